@@ -1,0 +1,51 @@
+"""pedcli's command line: one thin typer module per command.
+
+Commands parse options, call a library function and render its result. Errors from the
+library (:class:`pedcli.errors.PedcliError`) end as one line on stderr and exit code 2;
+``--debug`` shows the traceback.
+"""
+
+from __future__ import annotations
+
+import sys
+import traceback
+
+import typer
+
+from pedcli.cli import version as _version  # noqa: F401
+from pedcli.cli.app import STATE, app
+from pedcli.errors import PedcliError
+
+# Each command module registers itself with `app` on import (one line per command, above).
+
+__all__ = ["app", "main"]
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Console-script entry point with pedcli's error policy."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    STATE["debug"] = "--debug" in args
+    try:
+        app(args=args, prog_name="pedcli", standalone_mode=False)
+    except PedcliError as exc:
+        if STATE["debug"]:
+            traceback.print_exc()
+        print(f"pedcli: error: {exc}", file=sys.stderr)
+        sys.exit(exc.exit_code)
+    except (typer.Abort, KeyboardInterrupt):
+        print("pedcli: interrupted", file=sys.stderr)
+        sys.exit(130)
+    except typer.Exit as exc:
+        sys.exit(exc.exit_code)
+    except SystemExit:
+        raise
+    except Exception as exc:
+        if hasattr(exc, "show") and hasattr(exc, "exit_code"):  # click usage/parameter errors
+            exc.show()
+            sys.exit(2)
+        # an internal bug: still one line unless --debug
+        if STATE["debug"]:
+            traceback.print_exc()
+        print(f"pedcli: internal error: {type(exc).__name__}: {exc} "
+              "(rerun with --debug for the traceback)", file=sys.stderr)
+        sys.exit(70)

@@ -1,0 +1,34 @@
+"""The typer application every command module registers with."""
+
+from __future__ import annotations
+
+import typer
+
+from pedcli import __version__
+
+app = typer.Typer(
+    name="pedcli",
+    help="Pedestrian crosswalk behaviour pipeline: ingest logs, label actions, extract gaps, "
+    "train the gap-acceptance model, predict trajectories and compare with HDV references.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+STATE: dict[str, bool] = {"debug": False}
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"pedcli {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    debug: bool = typer.Option(False, "--debug", help="Show full tracebacks on errors."),
+    version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                 help="Print the version and exit."),
+) -> None:
+    """pedcli: reproduce and extend Jayaraman et al. (2020) on pedestrian-AV crosswalk logs."""
+    STATE["debug"] = debug

@@ -1,0 +1,1 @@
+"""Reading and writing: log readers (MCAP, CSV), Parquet tables, atomic outputs."""

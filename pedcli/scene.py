@@ -1,0 +1,129 @@
+"""The scene of a session (DESIGN.md "Scene"): parsing and geometry checks."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pedcli.errors import SceneError
+
+
+@dataclass(frozen=True)
+class Scene:
+    """One session's scene: ids, crosswalk pose in the world frame and road layout (metres)."""
+
+    session_id: str
+    participant_id: str
+    condition: str
+    origin_x_m: float
+    origin_y_m: float
+    road_heading_rad: float
+    crosswalk_width_m: float
+    lanes: int
+    lane_width_m: float
+    one_way: bool = True
+    decision_zone_m: float = 3.0
+
+    @property
+    def origin_xy_m(self) -> tuple[float, float]:
+        return (self.origin_x_m, self.origin_y_m)
+
+    @property
+    def road_half_width_m(self) -> float:
+        """Distance from the road centre line to each kerb (m)."""
+        return self.lanes * self.lane_width_m / 2.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scene as the JSON object of the log contract."""
+        return {
+            "session_id": self.session_id,
+            "participant_id": self.participant_id,
+            "condition": self.condition,
+            "crosswalk": {
+                "origin_xy": [self.origin_x_m, self.origin_y_m],
+                "road_heading_rad": self.road_heading_rad,
+                "width_m": self.crosswalk_width_m,
+            },
+            "road": {"lanes": self.lanes, "lane_width_m": self.lane_width_m,
+                     "one_way": self.one_way},
+            "decision_zone_m": self.decision_zone_m,
+        }
+
+
+def _num(obj: dict[str, Any], key: str, where: str, source: str | Path | None) -> float:
+    if key not in obj:
+        raise SceneError(f"scene: missing {where}{key}", source)
+    val = obj[key]
+    if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
+        raise SceneError(f"scene: {where}{key} must be a finite number, found {val!r}", source)
+    return float(val)
+
+
+def parse_scene(obj: Any, source: str | Path | None = None) -> Scene:
+    """Validate a decoded scene object and return a :class:`Scene`.
+
+    Raises :class:`SceneError` naming ``source`` for missing fields and impossible
+    geometry (no lanes, non-positive widths, a negative decision zone).
+    """
+    if not isinstance(obj, dict):
+        raise SceneError(f"scene: expected a JSON object, found {type(obj).__name__}", source)
+    for key in ("session_id", "participant_id", "condition"):
+        if not isinstance(obj.get(key), str) or not obj.get(key):
+            raise SceneError(f"scene: {key} must be a non-empty string, found {obj.get(key)!r}",
+                             source)
+    cw = obj.get("crosswalk")
+    road = obj.get("road")
+    if not isinstance(cw, dict):
+        raise SceneError("scene: missing crosswalk object", source)
+    if not isinstance(road, dict):
+        raise SceneError("scene: missing road object", source)
+    origin = cw.get("origin_xy")
+    if (not isinstance(origin, list) or len(origin) != 2
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                       and math.isfinite(v) for v in origin)):
+        raise SceneError(f"scene: crosswalk.origin_xy must be two finite numbers, found {origin!r}",
+                         source)
+    heading = _num(cw, "road_heading_rad", "crosswalk.", source)
+    width = _num(cw, "width_m", "crosswalk.", source)
+    lanes_raw = road.get("lanes")
+    if isinstance(lanes_raw, bool) or not isinstance(lanes_raw, int):
+        raise SceneError(f"scene: road.lanes must be an integer, found {lanes_raw!r}", source)
+    lane_width = _num(road, "lane_width_m", "road.", source)
+    one_way = road.get("one_way", True)
+    if not isinstance(one_way, bool):
+        raise SceneError(f"scene: road.one_way must be true or false, found {one_way!r}", source)
+    dz = obj.get("decision_zone_m", 3.0)
+    if isinstance(dz, bool) or not isinstance(dz, (int, float)) or not math.isfinite(dz):
+        raise SceneError(f"scene: decision_zone_m must be a finite number, found {dz!r}", source)
+    if lanes_raw < 1:
+        raise SceneError(f"scene: road.lanes must be at least 1, found {lanes_raw}", source)
+    if lane_width <= 0:
+        raise SceneError(f"scene: road.lane_width_m must be positive, found {lane_width}", source)
+    if width <= 0:
+        raise SceneError(f"scene: crosswalk.width_m must be positive, found {width}", source)
+    if dz < 0:
+        raise SceneError(f"scene: decision_zone_m must not be negative, found {dz}", source)
+    return Scene(
+        session_id=obj["session_id"], participant_id=obj["participant_id"],
+        condition=obj["condition"], origin_x_m=float(origin[0]), origin_y_m=float(origin[1]),
+        road_heading_rad=heading, crosswalk_width_m=width, lanes=lanes_raw,
+        lane_width_m=lane_width, one_way=one_way, decision_zone_m=float(dz),
+    )
+
+
+def load_scene_json(path: str | Path) -> Scene:
+    """Read and validate a ``scene.json`` file."""
+    p = Path(path)
+    if not p.exists():
+        raise SceneError("no scene.json; every CSV session needs one", p)
+    try:
+        obj = json.loads(p.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise SceneError(f"scene.json is not UTF-8 text: {exc}", p) from exc
+    except json.JSONDecodeError as exc:
+        raise SceneError(f"not valid JSON (line {exc.lineno}, column {exc.colno}): {exc.msg}",
+                         p) from exc
+    return parse_scene(obj, p)

@@ -1,0 +1,219 @@
+"""Arrow schemas of every table pedcli reads or writes: defined once, checked at stage boundaries.
+
+Units are in the column names (``_m``, ``_s``, ``_mps``, ``_rad``). Positions are in the
+crosswalk frame (see :mod:`pedcli.frames`). A stage validates its input tables with
+:func:`validate` and writes its outputs with :func:`pedcli.io.parquet.write_table`, which
+casts to the schema, so a table on disk always has exactly the columns listed here
+(plus, for tables marked ``open``, extra columns kept as they came).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+import pyarrow as pa
+
+from pedcli.errors import SchemaError
+
+ACTIONS = ("approach", "wait", "cross", "walkaway")
+GAZE_TARGET_KINDS = ("vehicle", "road", "sidewalk", "other", "none")
+
+
+@dataclass(frozen=True)
+class TableSpec:
+    """One table's name, Arrow schema and which columns may hold nulls."""
+
+    name: str
+    schema: pa.Schema
+    open: bool = False  # extra columns allowed (kept, ignored unless asked for)
+
+    @property
+    def columns(self) -> list[str]:
+        return list(self.schema.names)
+
+    @property
+    def required(self) -> list[str]:
+        return [f.name for f in self.schema if not f.nullable]
+
+
+def _f(name: str, typ: pa.DataType, nullable: bool = False) -> pa.Field:
+    return pa.field(name, typ, nullable=nullable)
+
+
+STR = pa.string()
+F64 = pa.float64()
+I32 = pa.int32()
+I64 = pa.int64()
+BOOL = pa.bool_()
+
+# --- ingest outputs -------------------------------------------------------------------------
+PEDESTRIANS = TableSpec(
+    "pedestrians",
+    pa.schema([_f("session_id", STR), _f("pedestrian_id", STR), _f("t_s", F64),
+               _f("x_m", F64), _f("y_m", F64)]),
+)
+VEHICLES = TableSpec(
+    "vehicles",
+    pa.schema([_f("session_id", STR), _f("vehicle_id", STR), _f("t_s", F64),
+               _f("x_m", F64), _f("y_m", F64), _f("speed_mps", F64),
+               _f("lane", I32, nullable=True)]),
+)
+GAZE = TableSpec(
+    "gaze",
+    pa.schema([_f("session_id", STR), _f("t_s", F64), _f("target_kind", STR),
+               _f("target_id", STR, nullable=True)]),
+)
+SESSIONS = TableSpec(
+    "sessions",
+    pa.schema([
+        _f("session_id", STR), _f("participant_id", STR), _f("condition", STR),
+        _f("source_path", STR), _f("source_format", STR),
+        _f("origin_x_m", F64), _f("origin_y_m", F64), _f("road_heading_rad", F64),
+        _f("crosswalk_width_m", F64), _f("lanes", I32), _f("lane_width_m", F64),
+        _f("one_way", BOOL), _f("decision_zone_m", F64),
+    ]),
+)
+TRUTH_ACTIONS = TableSpec(
+    "truth_actions",
+    pa.schema([_f("session_id", STR), _f("pedestrian_id", STR), _f("t_s", F64),
+               _f("action", STR)]),
+)
+TRUTH_GAPS = TableSpec(
+    "truth_gaps",
+    pa.schema([
+        _f("session_id", STR), _f("pedestrian_id", STR), _f("gap_start_s", F64),
+        _f("accepted", BOOL),
+        _f("vehicle_id", STR, nullable=True),
+        _f("p_accept", F64, nullable=True),
+        _f("av_distance_m", F64, nullable=True), _f("av_speed_mps", F64, nullable=True),
+        _f("wait_time_s", F64, nullable=True), _f("gaze_ratio", F64, nullable=True),
+        _f("curb_distance_m", F64, nullable=True), _f("cw_distance_m", F64, nullable=True),
+        _f("ped_speed_mps", F64, nullable=True),
+    ]),
+)
+
+# --- features outputs -----------------------------------------------------------------------
+ACTIONS_TABLE = TableSpec(
+    "actions",
+    pa.schema([_f("session_id", STR), _f("pedestrian_id", STR), _f("t_s", F64),
+               _f("x_m", F64), _f("y_m", F64), _f("vx_mps", F64), _f("vy_mps", F64),
+               _f("action", STR)]),
+)
+GAP_FEATURES = (
+    "av_distance_m", "av_speed_mps", "wait_time_s", "gaze_ratio",
+    "curb_distance_m", "cw_distance_m", "ped_speed_mps",
+)
+GAPS = TableSpec(
+    "gaps",
+    pa.schema(
+        [_f("session_id", STR), _f("participant_id", STR), _f("condition", STR),
+         _f("pedestrian_id", STR), _f("gap_start_s", F64)]
+        + [_f(c, F64, nullable=True) for c in GAP_FEATURES]
+        + [_f("accepted", BOOL),
+           _f("gap_end_s", F64, nullable=True),
+           _f("opening_vehicle_id", STR, nullable=True),
+           _f("closing_vehicle_id", STR, nullable=True),
+           _f("crossing_id", I64, nullable=True),
+           _f("crossing_delay_s", F64, nullable=True)]
+    ),
+    open=True,
+)
+# The columns an outside gaps table (CSV/Parquet) must have for `train`.
+GAPS_REQUIRED_INPUT = (
+    "session_id", "participant_id", "condition", "pedestrian_id", "gap_start_s",
+    *GAP_FEATURES, "accepted",
+)
+CROSSINGS = TableSpec(
+    "crossings",
+    pa.schema([
+        _f("session_id", STR), _f("participant_id", STR), _f("condition", STR),
+        _f("pedestrian_id", STR), _f("crossing_id", I64),
+        _f("start_s", F64), _f("end_s", F64),
+        _f("direction", I32),  # +1: towards +y, -1: towards -y (crosswalk frame)
+        _f("wait_time_s", F64, nullable=True),
+        _f("sidewalk_speed_before_mps", F64, nullable=True),
+        _f("sidewalk_speed_after_mps", F64, nullable=True),
+        _f("crossing_speed_mps", F64, nullable=True),
+        _f("start_speed_mps", F64, nullable=True),
+        _f("accepted_gap_s", F64, nullable=True),
+        _f("gap_vehicle_id", STR, nullable=True),
+        _f("vehicle_stopped", BOOL, nullable=True),
+    ]),
+)
+
+# --- predict outputs ------------------------------------------------------------------------
+PREDICTIONS = TableSpec(
+    "predictions",
+    pa.schema([
+        _f("session_id", STR), _f("pedestrian_id", STR), _f("origin_s", F64),
+        _f("model", STR),
+        _f("sample", I32),  # 0: the most likely future; 1..K: sampled futures
+        _f("horizon_s", F64), _f("x_m", F64), _f("y_m", F64), _f("state", STR),
+        _f("origin_state", STR),
+        _f("true_x_m", F64, nullable=True), _f("true_y_m", F64, nullable=True),
+    ]),
+)
+
+ALL_TABLES = {
+    spec.name: spec
+    for spec in (PEDESTRIANS, VEHICLES, GAZE, SESSIONS, TRUTH_ACTIONS, TRUTH_GAPS,
+                 ACTIONS_TABLE, GAPS, CROSSINGS, PREDICTIONS)
+}
+
+
+def empty(spec: TableSpec) -> pd.DataFrame:
+    """An empty DataFrame with the table's columns and dtypes."""
+    return spec.schema.empty_table().to_pandas()
+
+
+def validate_arrow(df: pd.DataFrame, spec: TableSpec, path: str | Path | None = None) -> pa.Table:
+    """Check ``df`` against ``spec`` and return it as an Arrow table with exactly its schema.
+
+    Raises :class:`SchemaError` naming the file and the column for a missing column,
+    a value that cannot be converted, or a null in a non-nullable column.
+    """
+    missing = [c for c in spec.required if c not in df.columns]
+    if missing:
+        raise SchemaError(
+            f"{spec.name} table: missing column(s) {', '.join(missing)}; "
+            f"expected {', '.join(spec.columns)}", path)
+    try:
+        table = to_arrow(df, spec)
+    except (pa.ArrowInvalid, pa.ArrowTypeError, pa.ArrowNotImplementedError) as exc:
+        raise SchemaError(f"{spec.name} table: {exc}", path) from exc
+    for field in spec.schema:
+        nulls = table.column(field.name).null_count
+        if not field.nullable and nulls:
+            raise SchemaError(
+                f"{spec.name} table: column {field.name} has {nulls} empty value(s); "
+                "expected none", path)
+    return table
+
+
+def validate(df: pd.DataFrame, spec: TableSpec, path: str | Path | None = None) -> pd.DataFrame:
+    """Like :func:`validate_arrow`, returning a DataFrame in the schema's column order."""
+    return validate_arrow(df, spec, path).to_pandas()
+
+
+def to_arrow(df: pd.DataFrame, spec: TableSpec) -> pa.Table:
+    """Convert a (validated) DataFrame into an Arrow table with exactly the spec's schema.
+
+    For open tables, extra columns follow the schema's columns in their own order.
+    """
+    extra = [c for c in df.columns if c not in spec.columns] if spec.open else []
+    arrays = []
+    fields = []
+    for field in spec.schema:
+        if field.name in df.columns:
+            arr = pa.array(df[field.name], from_pandas=True)
+        else:
+            arr = pa.nulls(len(df))
+        arrays.append(arr.cast(field.type) if arr.type != field.type else arr)
+        fields.append(field)
+    for name in extra:
+        arr = pa.array(df[name], from_pandas=True)
+        arrays.append(arr)
+        fields.append(pa.field(name, arr.type))
+    return pa.Table.from_arrays(arrays, schema=pa.schema(fields))
