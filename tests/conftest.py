@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-SHARED_DATA = REPO.parent / "shared" / "data"
+# ../shared/data beside the repository; PEDCLI_SHARED_DATA overrides (e.g. for a git worktree).
+SHARED_DATA = Path(os.environ.get("PEDCLI_SHARED_DATA", REPO.parent / "shared" / "data"))
 SAMPLE_LOGS = REPO / "sample_logs"
 
 
