@@ -1,0 +1,253 @@
+"""The saved gap-acceptance model: a fitted pipeline plus what is needed to use it honestly.
+
+A bundle is stored with skops (never pickle). On disk it is a skops file holding a plain
+``dict`` (the dataclass fields); :func:`load_bundle` refuses any file that carries a type
+outside skops' defaults and the explicit :data:`TRUSTED_TYPES` list, and checks the
+loaded content before building a :class:`GapModelBundle`.
+
+Missing features at prediction time: the pipelines pedcli trains start with a
+``SimpleImputer(strategy="median")`` fitted on the training data, so a NaN feature (for
+example ``gaze_ratio`` of sessions recorded without an eye tracker) is replaced by its
+training median. :meth:`GapModelBundle.predict_accept_proba` never fails on NaN; callers
+that care can count NaNs with :meth:`GapModelBundle.nan_counts`.
+
+The crossing-start distributions used by the hybrid automaton (Algorithm 1 of the paper):
+
+- ``t_cross``: delay between the gap start of an accepted gap and the start of crossing,
+  exponential with rate ``t_cross_rate_per_s`` (1/s) shifted by ``t_cross_loc_s`` (s):
+  ``t_cross = loc + Exp(rate)``, so the mean delay is ``loc + 1/rate``.
+- ``v_start``: pedestrian speed at the start of crossing (m/s), Gaussian with mean
+  ``v_start_mean_mps`` and sd ``v_start_sd_mps``.
+
+Each is ``None`` when the training table had no data for it.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import re
+import zipfile
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pedcli.errors import ModelError
+from pedcli.io.atomic import write_bytes_atomic
+
+FORMAT = "pedcli-gap-model"
+FORMAT_VERSION = 1
+
+# Types beyond skops' default trusted set (scikit-learn estimators, builtins, numpy arrays)
+# that a pedcli gap model may contain. Anything else in a file is refused.
+TRUSTED_TYPES: list[str] = [
+    "numpy.dtype",
+    "sklearn.calibration._CalibratedClassifier",
+    "sklearn.calibration._SigmoidCalibration",
+]
+
+_FIXED_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
+
+
+@dataclass
+class GapModelBundle:
+    """A fitted gap-acceptance model and its provenance.
+
+    ``pipeline`` is a fitted scikit-learn estimator with ``predict_proba`` whose input is a
+    float array of shape (n, len(feature_names)) in the column order ``feature_names``
+    (units as in the column names); class ``True`` is "gap accepted".
+    """
+
+    pipeline: Any
+    feature_names: list[str]
+    protocol: dict[str, Any]
+    training_summary: dict[str, Any]
+    pedcli_version: str
+    t_cross_rate_per_s: float | None = None
+    t_cross_loc_s: float | None = None
+    v_start_mean_mps: float | None = None
+    v_start_sd_mps: float | None = None
+    library_versions: dict[str, str] = field(default_factory=dict)
+
+    def predict_accept_proba(self, X: np.ndarray) -> np.ndarray:
+        """P(gap accepted) for each row of ``X`` (shape (n, n_features)) -> shape (n,).
+
+        NaN features are imputed with their training medians inside the pipeline.
+        """
+        arr = np.asarray(X, dtype=np.float64)
+        if arr.ndim == 1 and arr.shape[0] == len(self.feature_names):
+            arr = arr.reshape(1, -1)
+        if arr.ndim != 2 or arr.shape[1] != len(self.feature_names):
+            raise ModelError(
+                f"gap model expects features of shape (n, {len(self.feature_names)}) "
+                f"in the order {', '.join(self.feature_names)}; got shape {arr.shape}")
+        if arr.shape[0] == 0:
+            return np.zeros(0, dtype=np.float64)
+        proba = self.pipeline.predict_proba(arr)
+        classes = list(self.pipeline.classes_)
+        col = _positive_index(classes)
+        return np.asarray(proba[:, col], dtype=np.float64)
+
+    def nan_counts(self, X: np.ndarray) -> dict[str, int]:
+        """Number of NaN values per feature in ``X`` (these are imputed at prediction)."""
+        arr = np.asarray(X, dtype=np.float64).reshape(-1, len(self.feature_names))
+        counts = np.isnan(arr).sum(axis=0)
+        return {n: int(c) for n, c in zip(self.feature_names, counts, strict=True) if c}
+
+    def sample_t_cross_s(self, rng: np.random.Generator, size: int | None = None) -> Any:
+        """Draw crossing-start delays (s) from the fitted exponential (0 when not fitted)."""
+        if self.t_cross_rate_per_s is None or self.t_cross_rate_per_s <= 0:
+            return np.zeros(size) if size is not None else 0.0
+        loc = self.t_cross_loc_s or 0.0
+        return loc + rng.exponential(1.0 / self.t_cross_rate_per_s, size)
+
+    def sample_v_start_mps(self, rng: np.random.Generator, size: int | None = None) -> Any:
+        """Draw crossing-start speeds (m/s) from the fitted Gaussian (truncated at 0)."""
+        if self.v_start_mean_mps is None:
+            raise ModelError("this gap model has no fitted v_start distribution")
+        sd = self.v_start_sd_mps or 0.0
+        return np.maximum(rng.normal(self.v_start_mean_mps, sd, size), 0.0)
+
+
+def _positive_index(classes: list[Any]) -> int:
+    for i, c in enumerate(classes):
+        if c is True or c == 1 or (isinstance(c, (np.bool_, bool)) and bool(c)):
+            return i
+    raise ModelError(f"gap model classes {classes} have no 'accepted' (True/1) class")
+
+
+def save_bundle(bundle: GapModelBundle, path: str | Path) -> None:
+    """Write ``bundle`` to ``path`` with skops, atomically and with deterministic bytes."""
+    payload: dict[str, Any] = {"format": FORMAT, "format_version": FORMAT_VERSION}
+    for f in fields(bundle):
+        value = getattr(bundle, f.name)
+        payload[f.name] = _plain(value) if f.name != "pipeline" else value
+    import skops.io as sio
+
+    raw = sio.dumps(payload)
+    write_bytes_atomic(path, _canonical_zip(raw))
+
+
+def load_bundle(path: str | Path) -> GapModelBundle:
+    """Load a bundle written by :func:`save_bundle`, refusing untrusted content.
+
+    Raises :class:`ModelError` (naming the file) if the file is missing, not a skops file,
+    carries a type outside skops' defaults and :data:`TRUSTED_TYPES`, or is not a pedcli
+    gap model.
+    """
+    import skops.io as sio
+
+    p = Path(path)
+    if not p.is_file():
+        raise ModelError("no such model file; expected gap_model.skops from `pedcli train`", p)
+    data = p.read_bytes()
+    try:
+        untrusted = sio.get_untrusted_types(data=data)
+    except Exception as exc:  # not a zip, no schema.json, bad JSON ...
+        raise ModelError(f"not a skops model file ({type(exc).__name__}: {exc})", p) from exc
+    unexpected = sorted(set(untrusted) - set(TRUSTED_TYPES))
+    if unexpected:
+        raise ModelError(
+            "refusing to load: the file contains types pedcli does not trust: "
+            f"{', '.join(unexpected)}", p)
+    try:
+        payload = sio.loads(data, trusted=TRUSTED_TYPES)
+    except Exception as exc:
+        raise ModelError(f"cannot load the skops model ({type(exc).__name__}: {exc})", p) from exc
+    return _from_payload(payload, p)
+
+
+def _from_payload(payload: Any, p: Path) -> GapModelBundle:
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        raise ModelError(f"not a pedcli gap model (expected format {FORMAT!r})", p)
+    if payload.get("format_version") != FORMAT_VERSION:
+        raise ModelError(
+            f"gap model format version {payload.get('format_version')} is not supported; "
+            f"expected {FORMAT_VERSION} (retrain with this pedcli)", p)
+    names = [f.name for f in fields(GapModelBundle)]
+    required = ["pipeline", "feature_names", "protocol", "training_summary", "pedcli_version"]
+    missing = [n for n in required if n not in payload]
+    if missing:
+        raise ModelError(f"gap model lacks {', '.join(missing)}", p)
+    kwargs = {n: payload[n] for n in names if n in payload}
+    pipe = kwargs["pipeline"]
+    if not hasattr(pipe, "predict_proba") or not hasattr(pipe, "classes_"):
+        raise ModelError("gap model pipeline is not a fitted classifier with predict_proba", p)
+    feats = kwargs["feature_names"]
+    if not isinstance(feats, list) or not all(isinstance(s, str) for s in feats):
+        raise ModelError("gap model feature_names is not a list of column names", p)
+    n_in = getattr(pipe, "n_features_in_", len(feats))
+    if n_in != len(feats):
+        raise ModelError(
+            f"gap model pipeline expects {n_in} features but lists {len(feats)}", p)
+    for key in ("t_cross_rate_per_s", "t_cross_loc_s", "v_start_mean_mps", "v_start_sd_mps"):
+        v = kwargs.get(key)
+        if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v)):
+            raise ModelError(f"gap model {key} is not a finite number: {v!r}", p)
+    return GapModelBundle(**kwargs)
+
+
+def _plain(obj: Any) -> Any:
+    """Convert numpy scalars/arrays in metadata to builtins (skops stores those as JSON)."""
+    if isinstance(obj, dict):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _plain(obj.tolist())
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+_NPY = re.compile(r"^\d+\.npy$")
+
+
+def _canonical_zip(raw: bytes) -> bytes:
+    """Rewrite a skops zip so equal objects give equal bytes.
+
+    skops names array members and memo ids after Python ``id()`` values and stamps members
+    with the current time; both are renumbered in first-use order and the time is fixed.
+    The mapping is one-to-one, so the loaded objects (shared references included) are
+    unchanged.
+    """
+    zin = zipfile.ZipFile(io.BytesIO(raw))
+    schema = json.loads(zin.read("schema.json"))
+    id_map: dict[int, int] = {}
+    file_map: dict[str, str] = {}
+
+    def walk(node: Any) -> None:
+        if isinstance(node, dict):
+            for key, value in node.items():
+                if key == "__id__" and isinstance(value, int):
+                    node[key] = id_map.setdefault(value, len(id_map) + 1)
+                elif key == "file" and isinstance(value, str) and _NPY.match(value):
+                    node[key] = file_map.setdefault(value, f"{len(file_map) + 1:06d}.npy")
+                else:
+                    walk(value)
+        elif isinstance(node, list):
+            for value in node:
+                walk(value)
+
+    walk(schema)
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w") as zout:
+        members = {"schema.json": json.dumps(schema, indent=2).encode("utf-8")}
+        for info in zin.infolist():
+            if info.filename == "schema.json":
+                continue
+            new_name = file_map.get(info.filename)
+            if new_name is None:
+                raise ModelError(f"skops wrote an unexpected member {info.filename!r}")
+            members[new_name] = zin.read(info.filename)
+        for name in sorted(members):
+            zi = zipfile.ZipInfo(name, date_time=_FIXED_ZIP_TIME)
+            zi.compress_type = zipfile.ZIP_STORED
+            zi.external_attr = 0o644 << 16
+            zout.writestr(zi, members[name])
+    return out.getvalue()

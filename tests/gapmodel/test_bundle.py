@@ -1,0 +1,128 @@
+"""The saved gap model: skops round trip, deterministic bytes, refusal of untrusted types."""
+
+from __future__ import annotations
+
+import zipfile
+from fractions import Fraction
+
+import numpy as np
+import pytest
+import skops.io as sio
+from sklearn.calibration import CalibratedClassifierCV
+from sklearn.impute import SimpleImputer
+from sklearn.pipeline import Pipeline
+from sklearn.preprocessing import StandardScaler
+from sklearn.svm import SVC
+
+from pedcli.errors import ModelError
+from pedcli.gapmodel.bundle import GapModelBundle, load_bundle, save_bundle
+
+FEATURES = ["av_distance_m", "av_speed_mps", "gaze_ratio"]
+
+
+def _fitted_pipeline(seed: int = 0) -> Pipeline:
+    rng = np.random.default_rng(seed)
+    X = rng.normal(size=(120, 3))
+    y = (X[:, 0] - 0.5 * X[:, 1] + rng.normal(scale=0.5, size=120)) > 0.3
+    pipe = Pipeline([
+        ("impute", SimpleImputer(strategy="median")),
+        ("scale", StandardScaler()),
+        ("clf", CalibratedClassifierCV(SVC(kernel="poly", degree=3), method="sigmoid", cv=3)),
+    ])
+    return pipe.fit(X, y)
+
+
+def _bundle() -> GapModelBundle:
+    return GapModelBundle(
+        pipeline=_fitted_pipeline(), feature_names=list(FEATURES),
+        protocol={"split": "random", "seed": 0, "test_size": 0.2, "repeats": 1},
+        training_summary={"n_rows": 120, "feature_mean": {"gaze_ratio": np.float64(0.1)}},
+        pedcli_version="0.1.0", t_cross_rate_per_s=0.8, t_cross_loc_s=0.0,
+        v_start_mean_mps=1.3, v_start_sd_mps=0.2, library_versions={"scikit-learn": "1.9"})
+
+
+def test_round_trip_gives_same_probabilities(tmp_path):
+    b = _bundle()
+    path = tmp_path / "gap_model.skops"
+    save_bundle(b, path)
+    loaded = load_bundle(path)
+    X = np.random.default_rng(1).normal(size=(20, 3))
+    np.testing.assert_allclose(loaded.predict_accept_proba(X), b.predict_accept_proba(X))
+    assert loaded.feature_names == FEATURES
+    assert loaded.protocol == b.protocol
+    assert loaded.training_summary["feature_mean"]["gaze_ratio"] == pytest.approx(0.1)
+    assert loaded.t_cross_rate_per_s == pytest.approx(0.8)
+    assert loaded.v_start_sd_mps == pytest.approx(0.2)
+    assert loaded.library_versions == {"scikit-learn": "1.9"}
+
+
+def test_save_is_byte_identical(tmp_path):
+    save_bundle(_bundle(), tmp_path / "a.skops")
+    save_bundle(_bundle(), tmp_path / "b.skops")
+    assert (tmp_path / "a.skops").read_bytes() == (tmp_path / "b.skops").read_bytes()
+
+
+def test_nan_gaze_is_imputed_not_a_crash():
+    b = _bundle()
+    X = np.array([[0.5, -0.2, np.nan], [np.nan, np.nan, np.nan]])
+    p = b.predict_accept_proba(X)
+    assert p.shape == (2,)
+    assert np.all(np.isfinite(p)) and np.all((p >= 0) & (p <= 1))
+    assert b.nan_counts(X) == {"av_distance_m": 1, "av_speed_mps": 1, "gaze_ratio": 2}
+
+
+def test_wrong_shape_is_a_model_error():
+    with pytest.raises(ModelError, match="shape"):
+        _bundle().predict_accept_proba(np.zeros((4, 5)))
+
+
+def test_probabilities_follow_the_signal():
+    b = _bundle()
+    hi = b.predict_accept_proba(np.array([[2.0, -1.0, 0.0]]))[0]
+    lo = b.predict_accept_proba(np.array([[-2.0, 1.0, 0.0]]))[0]
+    assert hi > 0.7 > 0.3 > lo
+
+
+class Evil:
+    """A type no pedcli model contains."""
+
+    def __init__(self) -> None:
+        self.payload = "rm -rf /"
+
+
+@pytest.mark.parametrize("intruder", [Evil(), Fraction(1, 3)])
+def test_untrusted_type_is_refused(tmp_path, intruder):
+    b = _bundle()
+    payload = {"format": "pedcli-gap-model", "format_version": 1, "pipeline": b.pipeline,
+               "feature_names": FEATURES, "protocol": {}, "training_summary": {"x": intruder},
+               "pedcli_version": "0.1.0"}
+    path = tmp_path / "evil.skops"
+    sio.dump(payload, path)
+    with pytest.raises(ModelError, match="does not trust") as info:
+        load_bundle(path)
+    assert str(path) in str(info.value)
+
+
+def test_not_a_skops_file_is_refused(tmp_path):
+    path = tmp_path / "junk.skops"
+    path.write_bytes(b"not a zip at all")
+    with pytest.raises(ModelError, match="not a skops"):
+        load_bundle(path)
+    with pytest.raises(ModelError, match="no such model file"):
+        load_bundle(tmp_path / "missing.skops")
+
+
+def test_skops_file_that_is_not_a_gap_model_is_refused(tmp_path):
+    path = tmp_path / "other.skops"
+    sio.dump({"hello": [1, 2, 3]}, path)
+    with pytest.raises(ModelError, match="not a pedcli gap model"):
+        load_bundle(path)
+
+
+def test_file_holds_no_pickle(tmp_path):
+    path = tmp_path / "m.skops"
+    save_bundle(_bundle(), path)
+    with zipfile.ZipFile(path) as z:
+        names = z.namelist()
+    assert "schema.json" in names
+    assert all(n == "schema.json" or n.endswith(".npy") for n in names)
