@@ -63,7 +63,8 @@ VEHICLES = TableSpec(
 GAZE = TableSpec(
     "gaze",
     pa.schema([_f("session_id", STR), _f("t_s", F64), _f("target_kind", STR),
-               _f("target_id", STR, nullable=True)]),
+               _f("target_id", STR, nullable=True),
+               _f("confidence", F64, nullable=True)]),
 )
 SESSIONS = TableSpec(
     "sessions",
