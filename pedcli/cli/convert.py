@@ -1,0 +1,56 @@
+"""`pedcli convert dut SRC --out LOGS`: public datasets -> CSV sessions of the log contract."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from pedcli.cli.app import app
+from pedcli.cli.common import console, progress_bar, render_table
+
+convert_app = typer.Typer(
+    name="convert", no_args_is_help=True, add_completion=False,
+    help="Convert public pedestrian datasets into CSV sessions of the log contract.",
+)
+app.add_typer(convert_app, name="convert")
+
+
+@convert_app.command("dut")
+def dut_cmd(
+    src: Path = typer.Argument(..., help="Folder with the DUT clips (intersection_NN_* files)."),
+    out: Path = typer.Option(..., "--out", help="Folder for the CSV sessions (one per clip)."),
+    keep_parked: bool = typer.Option(False, "--keep-parked",
+                                     help="Keep parked cars in vehicles.csv (default: left "
+                                          "out, listed in convert_report.json)."),
+    overlays: bool = typer.Option(False, "--overlays",
+                                  help="Also draw OUT/overlays/dut-NN.png: trajectories and "
+                                       "the measured geometry on each background image."),
+    quiet: bool = typer.Option(False, "--quiet", help="No progress bar or summary table."),
+) -> None:
+    """DUT crosswalk drone clips -> one CSV session per clip, geometry measured per clip."""
+    from pedcli.convert.dut import convert_dut, find_clips
+
+    n = len(find_clips(src))
+    with progress_bar(quiet) as prog:
+        task = prog.add_task("convert dut", total=n)
+        result = convert_dut(src, out, keep_parked=keep_parked, overlays=overlays,
+                             on_done=lambda _sid: prog.advance(task))
+    if quiet:
+        return
+    rows = []
+    for c in result.clips:
+        g, chk = c["geometry"], c["geometry_check"]["crossing_points"]
+        ox, oy = g["origin_xy_m"]
+        rows.append([c["session_id"], c["pedestrians"], c["vehicles_written"],
+                     len(c["parked_vehicles"]), c["duration_s"], f"{ox:.2f},{oy:.2f}",
+                     g["road_width_m"], g["crosswalk_width_m"],
+                     chk.get("share_within_1m_of_band", float("nan"))])
+    render_table(
+        "DUT clips converted", ["session", "peds", "vehicles", "parked", "dur_s", "origin_m",
+                                "road_m", "cw_m", "in_cw"],
+        rows,
+        caption="Geometry measured per clip from its background image (docs/dut.md). in_cw: "
+                "share of the pedestrians crossing the road centre line within 1 m of the "
+                "crosswalk band. t_s = frame / 23.98; no gaze; parked cars left out.")
+    console.print(f"wrote {len(rows)} sessions and convert_report.json to {out}")

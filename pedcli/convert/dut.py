@@ -1,0 +1,345 @@
+"""Convert the DUT crosswalk drone clips into CSV sessions of the log contract.
+
+Input layout (``../shared/data/dut/``), per clip ``intersection_NN``:
+
+- ``intersection_NN_traj_ped_filtered.csv``: ``id,frame,label,x_est,y_est,vx_est,vy_est``
+- ``intersection_NN_traj_veh_filtered.csv``: ``id,frame,label,x_est,y_est,psi_est,vel_est``
+- ``intersection_NN_ratio_pixel2meter.txt``: pixels per metre of the background image
+- ``intersection_NN_background_GSOC.png``: the top view
+
+Output: one CSV session folder ``dut-NN`` per clip (``scene.json``, ``pedestrian.csv``,
+``vehicles.csv``; no gaze: the clips have no eye tracker) and ``convert_report.json``.
+
+- Time: ``t_s = frame / 23.98`` (the recording's frame rate).
+- Positions: the dataset's metres (``x_est, y_est``) as the world frame. The dataset's
+  velocities (``vx_est, vy_est``) are not written: its Kalman smoother may use later samples.
+- Every pedestrian keeps its own id (``ped-<id>``); vehicles are ``veh-<id>`` with
+  ``speed_mps = vel_est`` (tiny negative values of the smoother, at standstill, set to 0 and
+  counted). ``lane`` is left empty: the road has no lane markings and cars drive where the
+  crowd lets them.
+- Parked cars (a track that moves less than :data:`PARKED_MAX_TRAVEL_M` with median speed
+  below :data:`PARKED_MAX_SPEED_MPS`) are left out of ``vehicles.csv`` by default (they are
+  static obstacles, not traffic; counted and listed in the report); ``keep_parked=True``
+  keeps them.
+- Scene: the crosswalk geometry of the clip measured from its background image
+  (:mod:`pedcli.convert.geometry`); ``one_way`` is false (cars drive both ways);
+  ``participant_id`` is the clip (its pedestrians are anonymous), ``condition`` is ``hdv``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from pedcli.convert.geometry import (
+    LANES,
+    ClipGeometry,
+    check_clip,
+    measure_background,
+    read_px_per_m,
+)
+from pedcli.errors import InputError, SchemaError
+from pedcli.io.atomic import atomic_outputs
+from pedcli.io.jsonio import write_json
+from pedcli.io.log_writer import SessionLog, write_csv_session
+from pedcli.scene import Scene
+
+FPS = 23.98
+PARKED_MAX_TRAVEL_M = 1.0
+PARKED_MAX_SPEED_MPS = 0.2
+DECISION_ZONE_M = 3.0
+CONDITION = "hdv"
+
+PED_COLUMNS = ("id", "frame", "x_est", "y_est")
+VEH_COLUMNS = ("id", "frame", "x_est", "y_est", "vel_est")
+_CLIP_RE = re.compile(r"^(intersection_\d+)_(traj_ped_filtered\.csv|traj_veh_filtered\.csv|"
+                      r"ratio_pixel2meter\.txt|background_GSOC\.png)$")
+_SUFFIXES = ("traj_ped_filtered.csv", "traj_veh_filtered.csv", "ratio_pixel2meter.txt",
+             "background_GSOC.png")
+
+
+@dataclass(frozen=True)
+class ClipFiles:
+    """The four files of one clip."""
+
+    clip: str
+    ped_csv: Path
+    veh_csv: Path
+    ratio_txt: Path
+    background_png: Path
+
+    @property
+    def session_id(self) -> str:
+        return "dut-" + self.clip.rsplit("_", 1)[1]
+
+
+@dataclass
+class ClipResult:
+    """One converted clip: the session, its geometry and its conversion report."""
+
+    files: ClipFiles
+    log: SessionLog
+    geometry: ClipGeometry
+    parked: pd.DataFrame
+    report: dict[str, Any] = field(default_factory=dict)
+
+
+def find_clips(src: str | Path) -> list[ClipFiles]:
+    """The clips of a DUT folder, sorted by name; every clip must have all four files."""
+    root = Path(src)
+    if not root.exists():
+        raise InputError("no such folder", root)
+    if not root.is_dir():
+        raise InputError("expected the DUT folder holding intersection_NN_* files", root)
+    names = sorted({m.group(1) for p in root.iterdir() if (m := _CLIP_RE.match(p.name))})
+    if not names:
+        raise InputError("no DUT clips found (expected files named "
+                         "intersection_NN_traj_ped_filtered.csv and the like)", root)
+    clips = []
+    for name in names:
+        paths = [root / f"{name}_{suffix}" for suffix in _SUFFIXES]
+        for p in paths:
+            if not p.is_file():
+                raise InputError(f"clip {name} is incomplete: missing {p.name}", p)
+        clips.append(ClipFiles(name, *paths))
+    return clips
+
+
+def read_track_csv(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:
+    """Read a DUT trajectory CSV, checking columns, numbers and (id, frame) uniqueness.
+
+    Returns the ``columns`` as int64 (``id``, ``frame``) and float64 (the rest), sorted by
+    frame and id. Raises :class:`SchemaError` naming the file, line and column.
+    """
+    try:
+        raw = pd.read_csv(path, dtype=str, keep_default_na=False)
+    except pd.errors.EmptyDataError:
+        raise SchemaError(f"empty file; expected a header {','.join(columns)}", path) from None
+    except (pd.errors.ParserError, UnicodeDecodeError) as exc:
+        raise SchemaError(f"not a readable CSV file: {exc}", path) from exc
+    missing = [c for c in columns if c not in raw.columns]
+    if missing:
+        raise SchemaError(f"missing column(s) {', '.join(missing)}; expected "
+                          f"{','.join(columns)}, found {','.join(map(str, raw.columns))}", path)
+    out = {}
+    for col in columns:
+        num = pd.to_numeric(raw[col].str.strip(), errors="coerce")
+        bad = ~np.isfinite(num.to_numpy(dtype=np.float64, na_value=np.nan))
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise SchemaError(f"line {i + 2}, column {col}: expected a finite number, found "
+                              f"{raw[col].iloc[i]!r} ({int(bad.sum())} such cell(s))", path)
+        if col in ("id", "frame"):
+            vals = num.to_numpy(dtype=np.float64)
+            if np.any(vals != np.round(vals)):
+                i = int(np.argmax(vals != np.round(vals)))
+                raise SchemaError(f"line {i + 2}, column {col}: expected an integer, found "
+                                  f"{raw[col].iloc[i]!r}", path)
+            out[col] = vals.astype(np.int64)
+        else:
+            out[col] = num.to_numpy(dtype=np.float64)
+    df = pd.DataFrame(out)
+    if (df["frame"] < 0).any():
+        i = int(np.argmax(df["frame"].to_numpy() < 0))
+        raise SchemaError(f"line {i + 2}, column frame: frame numbers must not be negative, "
+                          f"found {df['frame'].iloc[i]}", path)
+    dup = df.duplicated(["id", "frame"])
+    if dup.any():
+        i = int(np.argmax(dup.to_numpy()))
+        raise SchemaError(f"line {i + 2}: id {df['id'].iloc[i]} appears twice in frame "
+                          f"{df['frame'].iloc[i]} ({int(dup.sum())} duplicate row(s))", path)
+    return df.sort_values(["frame", "id"], kind="stable").reset_index(drop=True)
+
+
+def _parked_ids(veh: pd.DataFrame) -> list[int]:
+    ids = []
+    for _, g in veh.groupby("id", sort=True):
+        vid = int(g["id"].iloc[0])
+        travel = np.hypot(g["x_est"] - g["x_est"].iloc[0], g["y_est"] - g["y_est"].iloc[0])
+        if travel.max() < PARKED_MAX_TRAVEL_M and g["vel_est"].median() < PARKED_MAX_SPEED_MPS:
+            ids.append(vid)
+    return ids
+
+
+def _round(obj: Any) -> Any:
+    if isinstance(obj, float):
+        return round(obj, 4) if math.isfinite(obj) else obj
+    if isinstance(obj, dict):
+        return {k: _round(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_round(v) for v in obj]
+    return obj
+
+
+def convert_clip(files: ClipFiles, keep_parked: bool = False) -> ClipResult:
+    """Read one clip, measure its geometry and build its :class:`SessionLog`."""
+    ped = read_track_csv(files.ped_csv, PED_COLUMNS)
+    if ped.empty:
+        raise SchemaError("no pedestrian samples (only a header)", files.ped_csv)
+    veh = read_track_csv(files.veh_csv, VEH_COLUMNS)
+    px_per_m = read_px_per_m(files.ratio_txt)
+    geom = measure_background(files.background_png, px_per_m, files.clip)
+
+    parked_ids = _parked_ids(veh)
+    is_parked = veh["id"].isin(parked_ids)
+    parked = veh[is_parked]
+    moving = veh if keep_parked else veh[~is_parked]
+    negative = int((moving["vel_est"] < 0).sum())
+
+    pedestrians = pd.DataFrame({
+        "t_s": ped["frame"] / FPS,
+        "pedestrian_id": "ped-" + ped["id"].astype(str),
+        "x": ped["x_est"], "y": ped["y_est"],
+    })
+    vehicles = pd.DataFrame({
+        "t_s": moving["frame"] / FPS,
+        "vehicle_id": "veh-" + moving["id"].astype(str),
+        "x": moving["x_est"], "y": moving["y_est"],
+        "speed_mps": moving["vel_est"].clip(lower=0.0),
+    }).reset_index(drop=True)
+    ox, oy = geom.origin_xy_m
+    scene = Scene(
+        session_id=files.session_id, participant_id=files.session_id, condition=CONDITION,
+        origin_x_m=ox, origin_y_m=oy, road_heading_rad=geom.road_heading_rad,
+        crosswalk_width_m=geom.crosswalk_width_m, lanes=LANES,
+        lane_width_m=geom.lane_width_m, one_way=False, decision_zone_m=DECISION_ZONE_M,
+    )
+    log = SessionLog(scene=scene, pedestrians=pedestrians, vehicles=vehicles, gaze=None)
+
+    to_xy = {"id": "pedestrian_id", "x_est": "x", "y_est": "y"}
+    moving_only = pd.DataFrame({"vehicle_id": "veh-" + veh["id"].astype(str),
+                                "x": veh["x_est"], "y": veh["y_est"]})[~is_parked]
+    check = check_clip(geom, ped.rename(columns=to_xy), moving_only)
+    speeds = veh[~is_parked].groupby("id")["vel_est"]
+    report = {
+        "clip": files.clip,
+        "session_id": files.session_id,
+        "source_files": {k: str(getattr(files, k)) for k in
+                         ("ped_csv", "veh_csv", "ratio_txt", "background_png")},
+        "fps": FPS,
+        "frames": [int(min(ped["frame"].min(), veh["frame"].min() if len(veh) else 10**9)),
+                   int(max(ped["frame"].max(), veh["frame"].max() if len(veh) else 0))],
+        "duration_s": float((ped["frame"].max() - ped["frame"].min()) / FPS),
+        "pedestrians": int(ped["id"].nunique()),
+        "pedestrian_samples": len(ped),
+        "vehicles_written": int(moving["id"].nunique()),
+        "vehicle_samples_written": len(moving),
+        "moving_vehicles": int(veh[~is_parked]["id"].nunique()),
+        "moving_vehicle_speed_mps": {
+            "median": float(veh[~is_parked]["vel_est"].median()) if len(speeds) else math.nan,
+            "max": float(veh[~is_parked]["vel_est"].max()) if len(speeds) else math.nan,
+        },
+        "parked_vehicles": [
+            {"vehicle_id": f"veh-{vid}", "x_m": float(g["x_est"].mean()),
+             "y_m": float(g["y_est"].mean()), "samples": len(g),
+             "written": keep_parked}
+            for vid, g in parked.groupby("id", sort=True)
+        ],
+        "negative_speeds_set_to_zero": negative,
+        "geometry": geom.to_dict(),
+        "geometry_check": check,
+    }
+    return ClipResult(files, log, geom, parked, _round(report))
+
+
+@dataclass
+class ConvertResult:
+    """What :func:`convert_dut` wrote: the sessions' reports and the output folder."""
+
+    out_dir: Path
+    clips: list[dict[str, Any]]
+
+
+def convert_dut(src: str | Path, out: str | Path, *, keep_parked: bool = False,
+                overlays: bool = False,
+                on_done: Callable[[str], None] | None = None) -> ConvertResult:
+    """Convert every clip of the DUT folder ``src`` into CSV sessions under ``out``.
+
+    Writes ``out/dut-NN/{scene.json, pedestrian.csv, vehicles.csv}`` per clip,
+    ``out/convert_report.json`` and, with ``overlays``, ``out/overlays/dut-NN.png``
+    (trajectories and measured geometry on the background image). All outputs are staged
+    and moved in only when every clip converted. ``on_done(session_id)`` is called per clip.
+    """
+    clips = find_clips(src)
+    reports: list[dict[str, Any]] = []
+    with atomic_outputs(out) as stage:
+        for files in clips:
+            res = convert_clip(files, keep_parked=keep_parked)
+            write_csv_session(res.log, stage / files.session_id)
+            if overlays:
+                from pedcli.convert.overlay import plot_overlay
+
+                plot_overlay(files.background_png, res.geometry, res.log.pedestrians,
+                             res.log.vehicles, res.parked.rename(columns={"id": "vehicle_id",
+                                                                "x_est": "x", "y_est": "y"}),
+                             stage / "overlays" / f"{files.session_id}.png")
+            reports.append(res.report)
+            if on_done is not None:
+                on_done(files.session_id)
+        write_json(stage / "convert_report.json", {
+            "source": str(Path(src)),
+            "converter": "pedcli convert dut",
+            "fps": FPS,
+            "keep_parked": keep_parked,
+            "parked_rule": {"max_travel_m": PARKED_MAX_TRAVEL_M,
+                            "max_median_speed_mps": PARKED_MAX_SPEED_MPS},
+            "clips": reports,
+        })
+    return ConvertResult(Path(out), reports)
+
+
+SITE_FILE = Path(__file__).resolve().parents[1] / "data" / "dut_site.json"
+
+
+def site_document(src: str | Path) -> dict[str, Any]:
+    """The measured geometry of every clip of ``src`` with its check and how it was measured.
+
+    This is ``pedcli/data/dut_site.json`` (regenerate with
+    ``python -m pedcli.convert.dut ../shared/data/dut``); the converter measures each clip
+    again and a test keeps the file equal to the measurement.
+    """
+    from pedcli.convert import geometry
+
+    clips = {}
+    for files in find_clips(src):
+        res = convert_clip(files)
+        rep = res.report
+        clips[files.session_id] = {
+            "clip": files.clip,
+            "geometry": rep["geometry"],
+            "geometry_check": rep["geometry_check"],
+            "parked_vehicles": rep["parked_vehicles"],
+        }
+    return {
+        "site": "Dalian University of Technology campus, unsignalized zebra crossing at an "
+                "intersection (DUT dataset, Yang et al., IEEE IV 2019)",
+        "frames": "image: column u right, row v down (px); dataset/world: x_est = u / "
+                  "px_per_m, y_est = v / px_per_m (m), verified by overlays (docs/dut.md)",
+        "crosswalk_frame": "origin on the crosswalk band's centre row at the road centre line; "
+                           "x along the road pointing down the image (road_heading_rad about "
+                           "+pi/2 in the dataset frame; the direction most cars drive, "
+                           "southbound); y = x rotated +90 degrees (towards the image's left, "
+                           "the plaza side). one_way false: cars drive both ways.",
+        "road": f"kerb to kerb, {geometry.LANES} lanes of half the width each (no lane "
+                "markings; parked cars occupy about 4 m at the right kerb)",
+        "method": (geometry.__doc__ or "").strip(),
+        "fps": FPS,
+        "decision_zone_m": DECISION_ZONE_M,
+        "clips": clips,
+    }
+
+
+if __name__ == "__main__":  # pragma: no cover - maintenance script
+    import sys
+
+    from pedcli.io.jsonio import write_json as _write
+
+    _write(SITE_FILE, site_document(sys.argv[1]))
+    print(f"wrote {SITE_FILE}")

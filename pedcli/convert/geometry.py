@@ -1,0 +1,306 @@
+"""The DUT site's crosswalk geometry, measured per clip from its background image.
+
+Frames
+------
+*Image*: column ``u`` to the right, row ``v`` down, in pixels of
+``intersection_NN_background_GSOC.png``. *Dataset (world)*: ``x_est = u / px_per_m``,
+``y_est = v / px_per_m`` (metres; x to the right, y down the image), where ``px_per_m`` is
+the clip's ``intersection_NN_ratio_pixel2meter.txt``. This was established by overlaying the
+trajectories on the images (docs/dut.md): pedestrians cross on the zebra stripes, moving cars
+stay between the kerbs, and the two parked cars' tracks sit on the parked cars. The drone's
+framing differs between clips (the crosswalk centre moves by up to 3 m in the dataset frame),
+so every clip gets its own geometry.
+
+Measurement (:func:`measure_background`)
+-----------------------------------------
+The road runs along the image's vertical axis, the zebra crossing across it.
+
+1. Kerbs, from the rows above the crossing (the top 22 % of the image), in bands of 30 rows:
+   the left kerb is the brightest column of the left half (the light kerb stone between the
+   plaza and the asphalt); the right kerb is the strongest dark-to-bright step of the
+   (5-column smoothed) brightness profile in 50-85 % of the width (asphalt to the red brick
+   sidewalk). A straight line (column against row) is fitted to the left kerb's band
+   positions after discarding bands more than 6 px from their median (a car or a tree in the
+   band); the right kerb, a less crisp edge, gets the same direction and the median offset
+   of its inlying bands. The fitted tilt (within 2 degrees of the image's vertical in
+   the ten clips) gives the road heading.
+2. Crossing band: the mean absolute horizontal brightness gradient of each row over the
+   columns 15-55 % of the way across the road (the painted stripes left of the parked cars),
+   smoothed over 9 rows. The band is the longest run of rows, within 15-75 % of the height,
+   whose value exceeds the midpoint between the 15th percentile (bare asphalt) and the 90th
+   percentile (stripes) of the profile.
+3. The crosswalk origin is the centre of the band on the road centre line (midway between the
+   kerbs at the band's centre row); the road heading is the kerbs' mean direction pointing
+   down the image (about +pi/2 in the dataset frame); the road width is the kerb-to-kerb
+   distance perpendicular to that direction; the crosswalk width is the band's height.
+
+Sanity bounds (:data:`ROAD_WIDTH_BOUNDS_M`, :data:`CROSSWALK_WIDTH_BOUNDS_M`) reject a
+measurement that found something else (a :class:`SceneError` naming the image).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+from scipy.ndimage import uniform_filter1d
+
+from pedcli.errors import InputError, SceneError
+from pedcli.frames import world_to_crosswalk
+
+# Plausible sizes of this site (the ten clips measure 12.7-12.9 m and 6.0-6.4 m).
+ROAD_WIDTH_BOUNDS_M = (11.0, 14.5)
+CROSSWALK_WIDTH_BOUNDS_M = (4.5, 7.5)
+LANES = 2  # two-way road without lane markings: one "lane" per direction, kerb to kerb
+
+_KERB_ROWS_FRACTION = 0.22
+_KERB_BAND_PX = 30
+_KERB_OUTLIER_PX = 6.0
+
+
+@dataclass(frozen=True)
+class ClipGeometry:
+    """One clip's measured crosswalk geometry: pixels of the background image and metres.
+
+    Pixel values: ``left_kerb_px``/``right_kerb_px`` are kerb columns at the crossing band's
+    centre row, ``band_top_px``/``band_bottom_px`` the rows of the stripes' ends,
+    ``kerb_slope`` the kerbs' column change per row. Metre values are in the dataset frame.
+    """
+
+    clip: str
+    px_per_m: float
+    image_width_px: int
+    image_height_px: int
+    left_kerb_px: float
+    right_kerb_px: float
+    band_top_px: float
+    band_bottom_px: float
+    kerb_slope: float
+
+    @property
+    def band_centre_row_px(self) -> float:
+        return (self.band_top_px + self.band_bottom_px) / 2.0
+
+    @property
+    def origin_xy_m(self) -> tuple[float, float]:
+        """Crosswalk centre on the road centre line, dataset frame (m)."""
+        u = (self.left_kerb_px + self.right_kerb_px) / 2.0
+        return (u / self.px_per_m, self.band_centre_row_px / self.px_per_m)
+
+    @property
+    def road_heading_rad(self) -> float:
+        """Direction down the road (image down), dataset frame (rad, about +pi/2)."""
+        return math.atan2(1.0, self.kerb_slope)
+
+    @property
+    def road_width_m(self) -> float:
+        """Kerb to kerb, perpendicular to the road (m)."""
+        tilt = math.atan(self.kerb_slope)
+        return (self.right_kerb_px - self.left_kerb_px) * math.cos(tilt) / self.px_per_m
+
+    @property
+    def crosswalk_width_m(self) -> float:
+        """Length of the stripes along the road (m)."""
+        return (self.band_bottom_px - self.band_top_px) / self.px_per_m
+
+    @property
+    def lane_width_m(self) -> float:
+        return self.road_width_m / LANES
+
+    def to_dict(self) -> dict[str, Any]:
+        """Pixel measurements and the derived metre geometry (for dut_site.json and reports)."""
+        d: dict[str, Any] = asdict(self)
+        d.update(origin_xy_m=list(self.origin_xy_m), road_heading_rad=self.road_heading_rad,
+                 road_width_m=self.road_width_m, crosswalk_width_m=self.crosswalk_width_m,
+                 lanes=LANES, lane_width_m=self.lane_width_m)
+        return d
+
+
+FloatArray = npt.NDArray[np.float64]
+
+
+def read_px_per_m(path: str | Path) -> float:
+    """Read ``intersection_NN_ratio_pixel2meter.txt`` (one positive number, pixels per metre)."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError("missing pixel-to-metre ratio file", p)
+    text = p.read_text(encoding="utf-8", errors="replace").strip()
+    try:
+        ratio = float(text)
+    except ValueError:
+        raise InputError(f"expected one number (pixels per metre), found {text[:40]!r}",
+                         p) from None
+    if not math.isfinite(ratio) or ratio <= 0:
+        raise InputError(f"pixels per metre must be a positive number, found {ratio}", p)
+    return ratio
+
+
+def read_grey(path: str | Path) -> FloatArray:
+    """The background image as grey levels in [0, 1], shape (rows, columns)."""
+    import matplotlib.image as mpimg
+
+    p = Path(path)
+    if not p.is_file():
+        raise InputError("missing background image", p)
+    try:
+        img = np.asarray(mpimg.imread(p), dtype=np.float64)
+    except Exception as exc:  # PIL/matplotlib raise many types for a broken image
+        raise InputError(f"not a readable PNG image: {exc}", p) from exc
+    if img.ndim == 3:
+        img = img[..., :3].mean(axis=2)
+    if img.ndim != 2 or min(img.shape) < 100:
+        raise InputError(f"expected a colour or grey image of at least 100x100 pixels, "
+                         f"found shape {img.shape}", p)
+    if img.max() > 1.0:  # 16-bit or integer PNGs
+        img = img / img.max()
+    return img
+
+
+def _fit_kerb(rows: FloatArray, cols: FloatArray) -> tuple[float, float, int]:
+    """Robust line col = a + b * row; returns (a, b, bands used)."""
+    keep = np.abs(cols - np.median(cols)) <= _KERB_OUTLIER_PX
+    r, c = rows[keep], cols[keep]
+    if len(r) < 2:
+        return float(np.median(cols)), 0.0, int(keep.sum())
+    b, a = np.polyfit(r, c, 1)
+    return float(a), float(b), int(keep.sum())
+
+
+def measure_grey(grey: FloatArray, px_per_m: float, clip: str,
+                 source: str | Path | None = None) -> ClipGeometry:
+    """Measure kerbs and the crossing band on a grey image (see the module docstring)."""
+    H, W = grey.shape
+    band_rows = np.arange(0, max(int(H * _KERB_ROWS_FRACTION) - _KERB_BAND_PX, 1),
+                          _KERB_BAND_PX)
+    centres, left, right = [], [], []
+    lo_r, hi_r = W // 2, int(W * 0.85)
+    for r0 in band_rows:
+        prof = grey[r0:r0 + _KERB_BAND_PX].mean(axis=0)
+        left.append(float(np.argmax(prof[: W // 2])))
+        step = np.diff(uniform_filter1d(prof, 5))
+        right.append(float(lo_r + np.argmax(step[lo_r:hi_r])))
+        centres.append(r0 + _KERB_BAND_PX / 2.0)
+    rows = np.asarray(centres)
+    la, slope, _ = _fit_kerb(rows, np.asarray(left))
+    # the right kerb shares the left kerb's direction; its offset is the inliers' median
+    right_arr = np.asarray(right) - slope * rows
+    ra = float(np.median(right_arr[np.abs(right_arr - np.median(right_arr))
+                                   <= _KERB_OUTLIER_PX]))
+    lb = rb = slope
+
+    # crossing band from the stripes' horizontal edges, between the kerbs
+    l_mid, r_mid = la + lb * H * 0.45, ra + rb * H * 0.45
+    w = r_mid - l_mid
+    c0, c1 = int(l_mid + 0.15 * w), int(l_mid + 0.55 * w)
+    if w <= 0 or c1 - c0 < 10:
+        raise SceneError(f"could not find the kerbs of the road (left {l_mid:.0f} px, "
+                         f"right {r_mid:.0f} px)", source)
+    gx = np.abs(np.diff(grey, axis=1))[:, c0:c1].mean(axis=1)
+    prof = uniform_filter1d(gx, 9)
+    lo = np.percentile(prof[: int(H * 0.75)], 15)
+    hi = np.percentile(prof[int(H * 0.15): int(H * 0.7)], 90)
+    above = prof > (lo + hi) / 2.0
+    best = (0, 0)
+    start: int | None = None
+    r_lo, r_hi = int(H * 0.15), int(H * 0.75)
+    for i in range(r_lo, r_hi + 1):
+        on = i < r_hi and bool(above[i])
+        if on and start is None:
+            start = i
+        elif not on and start is not None:
+            if i - start > best[1] - best[0]:
+                best = (start, i)
+            start = None
+    top, bottom = float(best[0]), float(best[1])
+    mid = (top + bottom) / 2.0
+    geom = ClipGeometry(
+        clip=clip, px_per_m=px_per_m, image_width_px=int(W), image_height_px=int(H),
+        left_kerb_px=la + lb * mid, right_kerb_px=ra + rb * mid,
+        band_top_px=top, band_bottom_px=bottom, kerb_slope=slope,
+    )
+    lo_w, hi_w = ROAD_WIDTH_BOUNDS_M
+    if not lo_w <= geom.road_width_m <= hi_w:
+        raise SceneError(f"measured road width {geom.road_width_m:.2f} m is outside "
+                         f"{lo_w}-{hi_w} m: the kerbs were not found", source)
+    lo_c, hi_c = CROSSWALK_WIDTH_BOUNDS_M
+    if not lo_c <= geom.crosswalk_width_m <= hi_c:
+        raise SceneError(f"measured crosswalk width {geom.crosswalk_width_m:.2f} m is outside "
+                         f"{lo_c}-{hi_c} m: the zebra stripes were not found", source)
+    return geom
+
+
+def measure_background(png: str | Path, px_per_m: float, clip: str) -> ClipGeometry:
+    """Measure one clip's geometry from its background image (see the module docstring)."""
+    return measure_grey(read_grey(png), px_per_m, clip, png)
+
+
+# --- checks against the trajectories ----------------------------------------------------------
+
+def check_clip(geom: ClipGeometry, pedestrians: pd.DataFrame,
+               vehicles: pd.DataFrame) -> dict[str, Any]:
+    """Check the measured geometry against the clip's own trajectories.
+
+    ``pedestrians``: columns ``pedestrian_id, x, y`` (dataset frame, m); ``vehicles``:
+    ``vehicle_id, x, y`` (moving vehicles only). Returns, in the crosswalk frame:
+
+    - ``crossing_points``: for every pedestrian whose track crosses the road centre line,
+      where along the road (x, m) it does so: count, median, quartiles, and the share
+      inside the crosswalk band (|x| <= width/2) and within 1 m of it;
+    - ``on_road``: of all pedestrian samples between the kerbs (1 m margin) and within 8 m
+      of the crosswalk along the road, the share inside the band and the along-road
+      position of the densest 0.5 m bin (where the crowd crosses);
+    - ``vehicles_at_crosswalk``: of the moving vehicles' samples within the band
+      (|x| <= width/2), the share between the kerbs (|y| <= road half width), and the
+      vehicles' direction of travel along the road (+1 with the heading, -1 against it).
+    """
+    origin, heading = geom.origin_xy_m, geom.road_heading_rad
+    half_cw, half_road = geom.crosswalk_width_m / 2.0, geom.road_width_m / 2.0
+    xs: list[float] = []
+    for _, g in pedestrians.groupby("pedestrian_id", sort=True):
+        x, y = world_to_crosswalk(g["x"].to_numpy(), g["y"].to_numpy(), origin, heading)
+        sign = np.sign(y)
+        idx = np.nonzero(sign[:-1] * sign[1:] < 0)[0]
+        for i in idx:  # interpolate the along-road position where y changes sign
+            f = y[i] / (y[i] - y[i + 1])
+            xs.append(float(x[i] + f * (x[i + 1] - x[i])))
+    arr = np.asarray(xs)
+    crossing: dict[str, Any] = {"n": len(arr)}
+    if len(arr):
+        q1, med, q3 = np.percentile(arr, [25, 50, 75])
+        crossing.update(
+            median_x_m=float(med), q25_x_m=float(q1), q75_x_m=float(q3),
+            share_in_band=float(np.mean(np.abs(arr) <= half_cw)),
+            share_within_1m_of_band=float(np.mean(np.abs(arr) <= half_cw + 1.0)),
+        )
+    px, py = world_to_crosswalk(pedestrians["x"].to_numpy(), pedestrians["y"].to_numpy(),
+                                origin, heading)
+    near = (np.abs(py) <= half_road - 1.0) & (np.abs(px) <= 8.0)
+    on_road: dict[str, Any] = {"samples": int(near.sum())}
+    if near.any():
+        counts, edges = np.histogram(px[near], bins=np.arange(-8.0, 8.01, 0.5))
+        k = int(np.argmax(counts))
+        on_road.update(share_in_band=float(np.mean(np.abs(px[near]) <= half_cw)),
+                       densest_x_m=float((edges[k] + edges[k + 1]) / 2.0),
+                       median_x_m=float(np.median(px[near])))
+    veh: dict[str, Any] = {"n_vehicles": int(vehicles["vehicle_id"].nunique())
+                           if len(vehicles) else 0}
+    if len(vehicles):
+        directions = {}
+        in_band, between = 0, 0
+        for vid, g in vehicles.groupby("vehicle_id", sort=True):
+            x, y = world_to_crosswalk(g["x"].to_numpy(), g["y"].to_numpy(), origin, heading)
+            band = np.abs(x) <= half_cw
+            in_band += int(band.sum())
+            between += int((np.abs(y[band]) <= half_road).sum())
+            if band.any():
+                dx = x[band][-1] - x[band][0]
+                directions[str(vid)] = int(np.sign(dx))
+        veh.update(samples_in_band=in_band,
+                   share_between_kerbs=(between / in_band) if in_band else float("nan"),
+                   direction_at_crosswalk=directions)
+    return {"crossing_points": crossing, "on_road": on_road, "vehicles_at_crosswalk": veh}
