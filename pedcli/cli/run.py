@@ -1,0 +1,56 @@
+"""`pedcli run PIPELINE.yaml`: run the stages of a pipeline that are out of date."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import typer
+
+from pedcli.cli.app import app
+from pedcli.cli.common import render_table
+
+
+def _command_names() -> list[str]:
+    return [c.name or (c.callback.__name__ if c.callback else "") for c in app.registered_commands]
+
+
+@app.command("run")
+def run_cmd(
+    pipeline: Path = typer.Argument(..., help="The pipeline file (YAML), e.g. "
+                                    "pipelines/smoke.yaml."),
+    force: bool = typer.Option(False, "--force",
+                               help="Run every selected stage, up to date or not."),
+    dry_run: bool = typer.Option(False, "--dry-run",
+                                 help="List what would run and why; run nothing."),
+    only: str | None = typer.Option(None, "--only", metavar="STAGE",
+                                    help="Run just this stage (its inputs must exist)."),
+    set_: list[str] = typer.Option([], "--set", metavar="KEY=VALUE",
+                                   help="Override a variable (name=value) or a stage "
+                                   "parameter (stage.param=value); repeatable."),
+    quiet: bool = typer.Option(False, "--quiet", help="Hide the stages' own output."),
+) -> None:
+    """Run a pipeline: a stage reruns only when an input's content, a parameter, its command
+    or the pedcli version changed; otherwise it is skipped as up to date."""
+    from pedcli.pipeline import engine
+    from pedcli.pipeline.spec import load_pipeline
+    from pedcli.pipeline.status import TABLE_COLUMNS, table_rows
+
+    spec = load_pipeline(pipeline, overrides=set_, commands=_command_names())
+    caption = f"state file {spec.state_file}"
+    if dry_run:
+        rows = engine.plan(spec, force=force, only=only)
+        render_table(f"pipeline {spec.name}: dry run (nothing executed)", TABLE_COLUMNS,
+                     table_rows(rows), caption=caption)
+        return
+    t0 = time.perf_counter()
+    try:
+        rows = engine.run(spec, force=force, only=only, quiet=quiet)
+    except engine.StageFailedError as exc:
+        render_table(f"pipeline {spec.name}: failed", TABLE_COLUMNS, table_rows(exc.rows),
+                     caption=caption)
+        engine.write_run_record(spec, exc.rows)
+        raise
+    engine.write_run_record(spec, rows)
+    render_table(f"pipeline {spec.name}", TABLE_COLUMNS, table_rows(rows),
+                 caption=f"{caption}; {time.perf_counter() - t0:.2f} s in all")

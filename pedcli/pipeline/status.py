@@ -1,0 +1,65 @@
+"""Per-stage status rows of a pipeline run or plan (what the rich table and the JSON show)."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+# status values
+RAN = "ran"
+UP_TO_DATE = "up to date"
+FAILED = "failed"
+NOT_RUN = "not run"
+WOULD_RUN = "would run"
+INTERRUPTED = "interrupted"
+
+
+@dataclass
+class StageStatus:
+    """One stage's row: what happened (or would happen), why, how long, what it wrote.
+
+    ``time_s`` is the wall time of the stage's command (0 when it did not run).
+    """
+
+    stage: str
+    status: str
+    reason: str = ""
+    time_s: float = 0.0
+    outputs: list[str] = field(default_factory=list)
+    command: str = ""
+    error: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def describe_outputs(outputs: tuple[Path, ...] | list[Path], root: Path) -> list[str]:
+    """Outputs as paths relative to ``root`` where possible (as a user typed them)."""
+    out = []
+    for p in outputs:
+        try:
+            out.append(os.path.relpath(p, root))
+        except ValueError:  # another drive (Windows)
+            out.append(str(p))
+    return out
+
+
+def summarize_outputs(outputs: list[str]) -> str:
+    """A short cell: the common folder and the file count, or the single file."""
+    if not outputs:
+        return ""
+    if len(outputs) == 1:
+        return outputs[0]
+    common = os.path.commonpath(outputs)
+    return f"{common}/ ({len(outputs)} files)" if common else f"{len(outputs)} files"
+
+
+def table_rows(rows: list[StageStatus]) -> list[tuple[str, str, str, str, str]]:
+    """Rows for :func:`pedcli.cli.common.render_table`: stage, status, time, outputs, reason."""
+    return [(r.stage, r.status, f"{r.time_s:.2f}" if r.status in (RAN, FAILED, INTERRUPTED)
+             else "–", summarize_outputs(r.outputs), r.error or r.reason) for r in rows]
+
+
+TABLE_COLUMNS = ("stage", "status", "time_s", "outputs", "why")

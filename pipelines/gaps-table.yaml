@@ -1,0 +1,38 @@
+# Train and rank the gap-acceptance models on a gaps table you give:
+#   pedcli run pipelines/gaps-table.yaml --set gaps=../shared/data/vavi/vavi_gaps_p01-p10.csv
+# The table is CSV or Parquet in the gaps-table layout of DESIGN.md. Change the work folder
+# per table (--set work=results/vavi) to keep results of several tables apart.
+description: >-
+  Tables III and IV (classifier metrics, drop-column feature ranking, reliability diagram)
+  on a given gaps table, under the paper's random 80/20 split and split by participant.
+work: results/gaps-table
+vars:
+  gaps: null          # required: --set gaps=PATH
+  seed: 2020
+  repeats: 5
+stages:
+  train:
+    command: train ${gaps} --out ${out}
+    out: ${work}/model
+    deps: ["${gaps}"]
+    params:
+      split: random
+      seed: ${seed}
+      test-size: 0.2
+      repeats: ${repeats}
+    outputs: &train_outputs [classifier_metrics.json, classifier_metrics.csv,
+                             feature_ranking.csv, feature_ranking.json,
+                             reliability_diagram.png, gap_model.skops, params.json]
+  train-participant:
+    command: train ${gaps} --out ${out}
+    out: ${work}/model-participant
+    deps: ["${gaps}"]
+    params:
+      split: participant
+      seed: ${seed}
+    outputs: *train_outputs
+  report:
+    command: report ${work}/model ${work}/model-participant --out ${out}
+    out: ${work}/report
+    deps: ["${work}/model", "${work}/model-participant"]
+    outputs: [report.md, report.html, params.json]

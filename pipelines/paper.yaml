@@ -1,0 +1,87 @@
+# The paper's whole study (Jayaraman et al. 2020): simulate the 30-participant VR study,
+# then every stage, then the report.   pedcli run pipelines/paper.yaml
+# Override with --set, e.g. --set seed=7 or --set train.repeats=10 (see docs/pipelines.md).
+description: >-
+  Simulated 30-participant study -> ingest -> features -> gap-acceptance models
+  (the paper's random 80/20 split, and split by participant) -> hybrid vs constant-velocity
+  trajectory prediction -> evaluation -> comparison with HDV references -> report.
+work: results/paper
+vars:
+  participants: 30
+  seed: 2020
+  horizon_s: 10
+  dt_s: 0.1
+stages:
+  simulate:
+    description: the VR study, 30 participants x 3 driving behaviours, seeded
+    command: simulate --out ${out}
+    out: ${work}/logs
+    params:
+      participants: ${participants}
+      seed: ${seed}
+      format: mcap
+    outputs: [params.json]
+  ingest:
+    command: ingest ${work}/logs --out ${out}
+    out: ${work}/tracks
+    deps: ["${work}/logs"]
+    outputs: [pedestrians.parquet, vehicles.parquet, gaze.parquet, sessions.parquet,
+              ingest_report.json, params.json]
+  features:
+    command: features ${work}/tracks --out ${out}
+    out: ${work}/features
+    deps: ["${work}/tracks"]
+    outputs: [actions.parquet, gaps.parquet, crossings.parquet, features_report.json,
+              params.json]
+  train:
+    description: Table III and IV under the paper's protocol (stratified random 80/20)
+    command: train ${work}/features/gaps.parquet --out ${out}
+    out: ${work}/model
+    deps: ["${work}/features/gaps.parquet"]
+    params:
+      split: random
+      seed: ${seed}
+      test-size: 0.2
+      repeats: 5
+    outputs: &train_outputs [classifier_metrics.json, classifier_metrics.csv,
+                             feature_ranking.csv, feature_ranking.json,
+                             reliability_diagram.png, gap_model.skops, params.json]
+  train-participant:
+    description: the same models, split by participant (no participant in train and test)
+    command: train ${work}/features/gaps.parquet --out ${out}
+    out: ${work}/model-participant
+    deps: ["${work}/features/gaps.parquet"]
+    params:
+      split: participant
+      seed: ${seed}
+    outputs: *train_outputs
+  predict:
+    command: predict ${work}/tracks --model ${work}/model --out ${out}
+    out: ${work}/predictions
+    deps: ["${work}/tracks", "${work}/model/gap_model.skops"]
+    params:
+      horizon-s: ${horizon_s}
+      dt-s: ${dt_s}
+      seed: ${seed}
+    outputs: [predictions.parquet, params.json]
+  evaluate:
+    command: evaluate ${work}/predictions --out ${out}
+    out: ${work}/evaluation
+    deps: ["${work}/predictions"]
+    outputs: [trajectory_metrics.json, trajectory_metrics.csv,
+              trajectory_metrics_by_state.json, trajectory_metrics_by_state.csv,
+              error_vs_horizon.png, error_by_state.png, params.json]
+  compare:
+    command: compare ${work}/features --out ${out}
+    out: ${work}/comparison
+    deps: ["${work}/features"]
+    outputs: [comparison.json, comparison.csv, walking_speed.csv, gap_cdf.png,
+              walking_speed.png, params.json]
+  report:
+    command: >-
+      report ${work}/tracks ${work}/features ${work}/model ${work}/model-participant
+      ${work}/evaluation ${work}/comparison --out ${out}
+    out: ${work}/report
+    deps: ["${work}/tracks", "${work}/features", "${work}/model", "${work}/model-participant",
+           "${work}/evaluation", "${work}/comparison"]
+    outputs: [report.md, report.html, params.json]

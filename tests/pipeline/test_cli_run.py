@@ -1,0 +1,60 @@
+"""`pedcli run` from the command line: errors are one line with exit code 2; --dry-run."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def pedcli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "PYTHONPATH": str(REPO), "COLUMNS": "200"}
+    return subprocess.run([sys.executable, "-m", "pedcli", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize(("text", "match"), [
+    ("work: w\nstages:\n  a: {command: version, outputs: [o], typo: 1}\n",
+     "unknown key 'typo' in stage 'a'"),
+    ("work: w\nstages:\n  a: {command: frobnicate, outputs: [o]}\n",
+     "unknown pedcli command 'frobnicate'"),
+    ("work: w\nstages:\n  a: {command: version, deps: [o], outputs: [o]}\n",
+     "dependency cycle a -> a"),
+    ("work: [\n", "not valid YAML"),
+])
+def test_bad_pipeline_files_give_one_line_and_exit_2(tmp_path: Path, text: str,
+                                                      match: str) -> None:
+    (tmp_path / "p.yaml").write_text(text)
+    out = pedcli("run", "p.yaml", cwd=tmp_path)
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in out.stderr
+    assert lines[0].startswith("pedcli: error: p.yaml: ") and match in lines[0]
+
+
+def test_set_unknown_variable_and_missing_file(tmp_path: Path) -> None:
+    (tmp_path / "p.yaml").write_text("work: w\nstages:\n  a: {command: version, outputs: [o]}\n")
+    out = pedcli("run", "p.yaml", "--set", "nope=1", cwd=tmp_path)
+    assert out.returncode == 2 and "--set nope: no such variable" in out.stderr
+    out = pedcli("run", "missing.yaml", cwd=tmp_path)
+    assert out.returncode == 2 and "missing.yaml: no such pipeline file" in out.stderr
+
+
+def test_dry_run_and_a_failing_stage(tmp_path: Path) -> None:
+    # `pedcli version` writes no files: the stage runs, then fails for its missing output
+    (tmp_path / "p.yaml").write_text(
+        "work: w\nstages:\n  v:\n    command: version\n    outputs: [w/version.txt]\n")
+    out = pedcli("run", "p.yaml", "--dry-run", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert "would run" in out.stdout and "never ran" in out.stdout
+    assert not (tmp_path / "w").exists()
+    out = pedcli("run", "p.yaml", "--quiet", cwd=tmp_path)
+    assert out.returncode == 2
+    assert out.stderr.strip().splitlines()[-1].startswith(
+        "pedcli: error: p.yaml: stage 'v' failed: finished but did not write")
+    assert "failed" in out.stdout  # the status table
