@@ -1,0 +1,243 @@
+"""``pedcli ingest``: MCAP files and CSV session folders -> the track tables and a report.
+
+Each session is read by one task (:func:`pedcli.parallel.map_tasks`: in-process, worker
+processes or Dask) into Arrow part files in the staging folder; the parts are then appended
+in input order to one Parquet file per table, so the output does not depend on ``workers``.
+Everything is staged with :func:`pedcli.io.atomic.atomic_outputs`: a failed ingest leaves
+``--out`` as it was.
+"""
+
+from __future__ import annotations
+
+import shutil
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from pedcli import __version__
+from pedcli.errors import InputError
+from pedcli.ingest.session import STREAMS, SessionResult, ingest_csv, ingest_mcap
+from pedcli.io.atomic import atomic_outputs
+from pedcli.io.jsonio import write_json
+from pedcli.io.parquet import write_table
+from pedcli.parallel import map_tasks
+from pedcli.provenance import library_versions
+from pedcli.tables import SESSIONS, TableSpec
+
+ROW_GROUP_ROWS = 131_072
+REPORT_NAME = "ingest_report.json"
+
+
+@dataclass(frozen=True)
+class Source:
+    """One session to ingest: where it is, how to show it, its format."""
+
+    path: Path
+    display: str
+    format: str  # "mcap" or "csv"
+
+
+@dataclass
+class IngestResult:
+    """What :func:`ingest` wrote: the report (as written) and where."""
+
+    out: Path
+    report: dict[str, Any]
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def sessions(self) -> list[dict[str, Any]]:
+        return list(self.report["sessions"])
+
+
+# --- finding sessions -----------------------------------------------------------------------
+
+def is_csv_session(folder: Path) -> bool:
+    """A CSV session folder holds ``scene.json`` or ``pedestrian.csv``."""
+    return (folder / "scene.json").is_file() or (folder / "pedestrian.csv").is_file()
+
+
+def discover(inputs: Sequence[str | Path]) -> list[Source]:
+    """The sessions named by ``inputs`` (MCAP files, CSV session folders, folders of them).
+
+    Folders are searched recursively in sorted order; a path given twice counts once.
+    Raises :class:`InputError` for a missing path or a folder with no session.
+    """
+    if not inputs:
+        raise InputError("no input given; expected MCAP files or CSV session folders")
+    found: list[Source] = []
+    seen: set[Path] = set()
+
+    def add(p: Path, fmt: str) -> None:
+        key = p.resolve()
+        if key not in seen:
+            seen.add(key)
+            found.append(Source(p, str(p), fmt))
+
+    for raw in inputs:
+        p = Path(raw)
+        if not p.exists():
+            raise InputError("no such file or folder; expected an MCAP file or a CSV session "
+                             "folder", p)
+        if p.is_file():
+            if p.suffix.lower() == ".csv" or p.name == "scene.json":
+                raise InputError("is a file of a CSV session; give the session's folder "
+                                 "instead", p)
+            add(p, "mcap")
+            continue
+        if is_csv_session(p):
+            add(p, "csv")
+            continue
+        before = len(found)
+        for sub in sorted(p.rglob("*")):
+            if any(part.startswith(".") for part in sub.relative_to(p).parts):
+                continue
+            if sub.is_file() and sub.suffix.lower() == ".mcap":
+                add(sub, "mcap")
+            elif sub.is_dir() and is_csv_session(sub):
+                add(sub, "csv")
+        if len(found) == before:
+            raise InputError("no MCAP files (*.mcap) or CSV session folders (with scene.json) "
+                             "found in this folder", p)
+    return found
+
+
+# --- one task per session -------------------------------------------------------------------
+
+def _run_source(task: tuple[int, Source, str, bool]) -> SessionResult:
+    index, src, parts_root, strict = task
+    parts = Path(parts_root) / f"{index:06d}"
+    if src.format == "csv":
+        return ingest_csv(index, src.path, src.display, parts, strict=strict)
+    return ingest_mcap(index, src.path, src.display, parts, strict=strict)
+
+
+# --- assembling the tables ------------------------------------------------------------------
+
+def _append_parts(spec: TableSpec, parts: list[str], path: Path) -> None:
+    """Concatenate IPC part files (in order) into one Parquet file, in bounded row groups."""
+    writer = pq.ParquetWriter(str(path), spec.schema, compression="zstd", store_schema=False)
+    buffered: list[pa.RecordBatch] = []
+    rows = 0
+
+    def emit() -> None:
+        nonlocal buffered, rows
+        if buffered:
+            writer.write_table(pa.Table.from_batches(buffered, schema=spec.schema),
+                               row_group_size=max(rows, 1))
+        buffered, rows = [], 0
+
+    try:
+        for part in parts:
+            with pa.ipc.open_stream(part) as rd:
+                for batch in rd:
+                    buffered.append(batch)
+                    rows += batch.num_rows
+                    if rows >= ROW_GROUP_ROWS:
+                        emit()
+        emit()
+    finally:
+        writer.close()
+
+
+def _sessions_frame(results: list[SessionResult]) -> pd.DataFrame:
+    rows = []
+    for r in results:
+        s = r.scene
+        rows.append({
+            "session_id": s.session_id, "participant_id": s.participant_id,
+            "condition": s.condition, "source_path": r.source_path,
+            "source_format": r.source_format, "origin_x_m": s.origin_x_m,
+            "origin_y_m": s.origin_y_m, "road_heading_rad": s.road_heading_rad,
+            "crosswalk_width_m": s.crosswalk_width_m, "lanes": s.lanes,
+            "lane_width_m": s.lane_width_m, "one_way": s.one_way,
+            "decision_zone_m": s.decision_zone_m,
+        })
+    return pd.DataFrame(rows, columns=SESSIONS.columns)
+
+
+def _check_unique_ids(results: list[SessionResult]) -> None:
+    first: dict[str, str] = {}
+    for r in results:
+        sid = r.scene.session_id
+        if sid in first:
+            raise InputError(f"session_id {sid!r} is also the session of {first[sid]}; "
+                             "every session needs its own id", r.source_path)
+        first[sid] = r.source_path
+
+
+def build_report(inputs: Sequence[str | Path], strict: bool,
+                 results: list[SessionResult]) -> dict[str, Any]:
+    """The content of ``ingest_report.json`` (deterministic: no times, no worker counts)."""
+    sessions = [r.report() for r in results]
+    totals: dict[str, dict[str, int]] = {}
+    for sd in STREAMS:
+        t = {"read": 0, "kept": 0, "nonfinite_dropped": 0, "duplicates_removed": 0,
+             "unsorted_reordered": 0}
+        for r in results:
+            c = r.counts.get(sd.name)
+            if c is None:
+                continue
+            t["read"] += c.read
+            t["kept"] += c.kept
+            t["nonfinite_dropped"] += c.nonfinite
+            t["duplicates_removed"] += c.duplicates
+            t["unsorted_reordered"] += c.unsorted
+        totals[sd.name] = t
+    return {
+        "stage": "ingest",
+        "pedcli_version": __version__,
+        "versions": library_versions(),
+        "parameters": {"inputs": [str(i) for i in inputs], "strict": strict},
+        "frame": "crosswalk (DESIGN.md): x along the road in the direction of travel, y across "
+                 "it, origin at the crosswalk centre on the road centre line; metres; t_s is "
+                 "session time in seconds (zero at the /scene message in MCAP)",
+        "session_count": len(sessions),
+        "sessions": sessions,
+        "totals": totals,
+        "repaired_records": sum(s["repaired_records"] for s in sessions),
+        "rejected_records": sum(s["rejected_records"] for s in sessions),
+        "warnings": [w for r in results for w in r.warnings],
+    }
+
+
+def ingest(inputs: Sequence[str | Path], out: str | Path, *, strict: bool = False,
+           workers: int = 1, dask_address: str | None = None,
+           on_progress: Callable[[int, int], None] | None = None) -> IngestResult:
+    """Ingest every session of ``inputs`` into ``out`` and return the report.
+
+    Writes ``pedestrians``, ``vehicles``, ``gaze``, ``sessions``, ``truth_actions`` and
+    ``truth_gaps`` (``.parquet``) and ``ingest_report.json``. ``on_progress(done, total)``
+    is called as sessions finish. Raises a :class:`pedcli.errors.PedcliError` naming the file
+    for bad input; ``strict`` turns every repair and recovery warning into an error.
+    With ``dask_address``, the workers must see ``out``'s parent folder (a shared file system).
+    """
+    sources = discover(inputs)
+    out_dir = Path(out)
+    done = 0
+
+    def progress(_: int) -> None:
+        nonlocal done
+        done += 1
+        if on_progress:
+            on_progress(done, len(sources))
+
+    with atomic_outputs(out_dir) as stage:
+        parts_root = (stage / ".parts").resolve()
+        tasks = [(i, src, str(parts_root), strict) for i, src in enumerate(sources)]
+        results = map_tasks(_run_source, tasks, workers=workers, dask_address=dask_address,
+                            on_done=progress)
+        _check_unique_ids(results)
+        for sd in STREAMS:
+            parts = [r.parts[sd.name] for r in results if sd.name in r.parts]
+            _append_parts(sd.spec, parts, stage / f"{sd.spec.name}.parquet")
+        write_table(_sessions_frame(results), SESSIONS, stage / "sessions.parquet")
+        report = build_report(inputs, strict, results)
+        write_json(stage / REPORT_NAME, report)
+        shutil.rmtree(parts_root, ignore_errors=True)
+    return IngestResult(out_dir, report, list(report["warnings"]))

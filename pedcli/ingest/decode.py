@@ -1,0 +1,156 @@
+"""Batched decoding of JSON message payloads into Arrow columns, checked against the contract.
+
+The fast path hands a whole batch (newline-joined payloads) to ``pyarrow.json`` with the
+topic's explicit Arrow schema: no Python object per message or field. When that fails
+(a payload that is not a JSON object, a value of the wrong type, NaN literals), the batch is
+decoded again message by message to name the first offending record, or to turn
+``NaN``/``Infinity`` literals into missing values that the stream repairs count.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.json as pj
+
+from pedcli.errors import SchemaError
+from pedcli.io import log_schemas as ls
+from pedcli.tables import ACTIONS, GAZE_TARGET_KINDS
+
+
+@dataclass(frozen=True)
+class TopicFields:
+    """The message fields ingest reads from one topic: Arrow types, requiredness, enums."""
+
+    schema: pa.Schema
+    required_strings: tuple[str, ...]  # must be present and non-null
+    enums: dict[str, tuple[str, ...]]
+    required_bools: tuple[str, ...] = ()
+
+
+_S, _F, _I, _B = pa.string(), pa.float64(), pa.int64(), pa.bool_()
+_GAP_NUM = ("gap_start_s", "p_accept", "av_distance_m", "av_speed_mps", "wait_time_s",
+            "gaze_ratio", "curb_distance_m", "cw_distance_m", "ped_speed_mps")
+
+TOPIC_FIELDS: dict[str, TopicFields] = {
+    ls.PEDESTRIAN_STATE: TopicFields(
+        pa.schema([("pedestrian_id", _S), ("x", _F), ("y", _F)]), ("pedestrian_id",), {}),
+    ls.VEHICLE_STATE: TopicFields(
+        pa.schema([("vehicle_id", _S), ("x", _F), ("y", _F), ("speed_mps", _F), ("lane", _I)]),
+        ("vehicle_id",), {}),
+    ls.GAZE_TOPIC: TopicFields(
+        pa.schema([("target_kind", _S), ("target_id", _S), ("confidence", _F)]),
+        ("target_kind",), {"target_kind": GAZE_TARGET_KINDS}),
+    ls.TRUTH_ACTION: TopicFields(
+        pa.schema([("pedestrian_id", _S), ("action", _S)]), ("pedestrian_id", "action"),
+        {"action": ACTIONS}),
+    ls.TRUTH_GAP: TopicFields(
+        pa.schema([("pedestrian_id", _S), ("accepted", _B), ("vehicle_id", _S)]
+                  + [(n, _F) for n in _GAP_NUM]),
+        ("pedestrian_id",), {}, ("accepted",)),
+}
+
+
+def decode_batch(topic: str, payloads: list[bytes], first_number: int,
+                 path: str | Path) -> pa.Table:
+    """Decode JSON ``payloads`` of ``topic`` into a table of its fields (missing -> null).
+
+    Raises :class:`SchemaError` naming ``path``, the topic and the record number
+    (``first_number`` is the 1-based number of ``payloads[0]``) for a payload that is not a
+    JSON object, a field of the wrong type, a missing id, or a value outside its enum.
+    """
+    spec = TOPIC_FIELDS[topic]
+    table: pa.Table | None = None
+    if payloads:
+        try:
+            table = pj.read_json(
+                pa.py_buffer(b"\n".join(payloads)),
+                read_options=pj.ReadOptions(use_threads=False,
+                                            block_size=max(1 << 20, 2 * sum(map(len, payloads)))),
+                parse_options=pj.ParseOptions(explicit_schema=spec.schema,
+                                              unexpected_field_behavior="ignore"))
+            if table.num_rows != len(payloads):
+                table = None
+        except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError):
+            table = None
+    if table is None:
+        table = _decode_slow(topic, spec, payloads, first_number, path, f"{topic} message")
+    else:
+        table = table.select(spec.schema.names)
+    check_fields(topic, table, first_number, path, f"{topic} message")
+    return table
+
+
+def check_fields(topic: str, table: pa.Table, first_number: int, path: str | Path,
+                 what: str) -> None:
+    """Required ids present, enums respected; raise :class:`SchemaError` at the first miss.
+
+    Messages read ``"<what> <first_number + i>: ..."`` (``what`` e.g. ``"line"``).
+    """
+    spec = TOPIC_FIELDS[topic]
+    for name in (*spec.required_strings, *spec.required_bools):
+        col = table.column(name)
+        if col.null_count:
+            i = _first_true(pc.is_null(col))
+            raise SchemaError(f"{what} {first_number + i}: missing {name}; "
+                              "every record needs one", path)
+    for name, allowed in spec.enums.items():
+        col = table.column(name)
+        bad = pc.invert(pc.is_in(col, value_set=pa.array(allowed)))
+        bad = pc.and_kleene(bad, pc.is_valid(col))
+        if pc.any(bad).as_py():
+            i = _first_true(bad)
+            raise SchemaError(f"{what} {first_number + i}: {name} is "
+                              f"{col[i].as_py()!r}; expected one of {', '.join(allowed)}", path)
+
+
+def _first_true(mask: pa.ChunkedArray | pa.Array) -> int:
+    return int(pc.index(mask, True).as_py())
+
+
+def _decode_slow(topic: str, spec: TopicFields, payloads: list[bytes], first_number: int,
+                 path: str | Path, what: str) -> pa.Table:
+    cols: dict[str, list[Any]] = {f.name: [] for f in spec.schema}
+    for k, raw in enumerate(payloads):
+        where = f"{what} {first_number + k}"
+        try:
+            obj = json.loads(raw)
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise SchemaError(f"{where}: not valid JSON ({exc})", path) from exc
+        if not isinstance(obj, dict):
+            raise SchemaError(f"{where}: expected a JSON object, found "
+                              f"{type(obj).__name__}", path)
+        for f in spec.schema:
+            v = obj.get(f.name)
+            cols[f.name].append(_check_value(v, f.type, where, f.name, path))
+    return pa.table({f.name: pa.array(cols[f.name], type=f.type) for f in spec.schema})
+
+
+def _check_value(v: Any, typ: pa.DataType, where: str, name: str, path: str | Path) -> Any:
+    if v is None:
+        return None
+    if typ == pa.float64():
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise SchemaError(f"{where}: {name} must be a number, found {v!r}", path)
+        fv = float(v)
+        return fv if math.isfinite(fv) else math.nan  # NaN/inf: repaired by the stream
+    if typ == pa.int64():
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or (
+                isinstance(v, float) and not v.is_integer()):
+            raise SchemaError(f"{where}: {name} must be an integer, found {v!r}", path)
+        if abs(v) >= 2**31:
+            raise SchemaError(f"{where}: {name} is out of range, found {v!r}", path)
+        return int(v)
+    if typ == pa.bool_():
+        if not isinstance(v, bool):
+            raise SchemaError(f"{where}: {name} must be true or false, found {v!r}", path)
+        return v
+    if not isinstance(v, str):
+        raise SchemaError(f"{where}: {name} must be a string, found {v!r}", path)
+    return v

@@ -1,0 +1,299 @@
+"""Ingest one session (an MCAP file or a CSV session folder) into per-stream part files.
+
+World positions are mapped to the crosswalk frame (:mod:`pedcli.frames`); times become session
+time (s; zero at the ``/scene`` message in MCAP). The result carries the session's row of the
+sessions table and its section of ``ingest_report.json``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+
+from pedcli.errors import McapError, SceneError, SchemaError, StrictModeError
+from pedcli.frames import world_to_crosswalk
+from pedcli.ingest.decode import TOPIC_FIELDS, check_fields, decode_batch
+from pedcli.ingest.streams import StreamCounts, StreamWriter
+from pedcli.io import log_schemas as ls
+from pedcli.io.csv_reader import iter_csv_batches
+from pedcli.io.log_writer import CSV_FILES
+from pedcli.io.mcap_reader import ChannelBatch, McapBatchReader
+from pedcli.scene import Scene, load_scene_json, parse_scene
+from pedcli.tables import (
+    GAZE,
+    PEDESTRIANS,
+    TRUTH_ACTIONS,
+    TRUTH_GAPS,
+    VEHICLES,
+    TableSpec,
+)
+
+
+@dataclass(frozen=True)
+class StreamDef:
+    """One output stream: its table, topic, CSV file, time and id columns, finite columns."""
+
+    name: str
+    spec: TableSpec
+    topic: str
+    time_col: str
+    id_col: str | None
+    finite_cols: tuple[str, ...]
+    optional: bool  # may be absent from a session
+
+
+STREAMS: tuple[StreamDef, ...] = (
+    StreamDef("pedestrians", PEDESTRIANS, ls.PEDESTRIAN_STATE, "t_s", "pedestrian_id",
+              ("t_s", "x_m", "y_m"), False),
+    StreamDef("vehicles", VEHICLES, ls.VEHICLE_STATE, "t_s", "vehicle_id",
+              ("t_s", "x_m", "y_m", "speed_mps"), True),
+    StreamDef("gaze", GAZE, ls.GAZE_TOPIC, "t_s", None, ("t_s",), True),
+    StreamDef("truth_actions", TRUTH_ACTIONS, ls.TRUTH_ACTION, "t_s", "pedestrian_id",
+              ("t_s",), True),
+    StreamDef("truth_gaps", TRUTH_GAPS, ls.TRUTH_GAP, "gap_start_s", "pedestrian_id",
+              ("gap_start_s",), True),
+)
+BY_TOPIC = {s.topic: s for s in STREAMS}
+
+# CSV columns per stream: (types, required). Positions are read as world x, y.
+_F, _S, _B = pa.float64(), pa.string(), pa.bool_()
+CSV_COLUMNS: dict[str, tuple[dict[str, pa.DataType], tuple[str, ...]]] = {
+    "pedestrians": ({"t_s": _F, "pedestrian_id": _S, "x": _F, "y": _F},
+                    ("t_s", "pedestrian_id", "x", "y")),
+    "vehicles": ({"t_s": _F, "vehicle_id": _S, "x": _F, "y": _F, "speed_mps": _F,
+                  "lane": _F}, ("t_s", "vehicle_id", "x", "y", "speed_mps")),
+    "gaze": ({"t_s": _F, "target_kind": _S, "target_id": _S, "confidence": _F},
+             ("t_s", "target_kind", "target_id")),
+    "truth_actions": ({"t_s": _F, "pedestrian_id": _S, "action": _S},
+                      ("t_s", "pedestrian_id", "action")),
+    "truth_gaps": ({"pedestrian_id": _S, "gap_start_s": _F, "accepted": _B, "vehicle_id": _S,
+                    "p_accept": _F, "av_distance_m": _F, "av_speed_mps": _F,
+                    "wait_time_s": _F, "gaze_ratio": _F, "curb_distance_m": _F,
+                    "cw_distance_m": _F, "ped_speed_mps": _F},
+                   ("pedestrian_id", "gap_start_s", "accepted")),
+}
+
+
+@dataclass
+class SessionResult:
+    """What one session's ingest produced: scene, part files, counts and warnings."""
+
+    index: int
+    source_path: str
+    source_format: str
+    scene: Scene
+    parts: dict[str, str]  # stream name -> part file (absent when the stream is empty)
+    counts: dict[str, StreamCounts]
+    reader: dict[str, Any] = field(default_factory=dict)
+    ignored: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+    def report(self) -> dict[str, Any]:
+        """This session's section of ``ingest_report.json``."""
+        rejected = int(self.reader.get("messages_lost") or 0) + int(
+            self.reader.get("orphan_messages") or 0)
+        return {
+            "session_id": self.scene.session_id,
+            "participant_id": self.scene.participant_id,
+            "condition": self.scene.condition,
+            "source_path": self.source_path,
+            "source_format": self.source_format,
+            "reader": self.reader,
+            "streams": {k: c.as_dict() for k, c in self.counts.items()},
+            "repaired_records": sum(c.nonfinite + c.duplicates + c.unsorted
+                                    for c in self.counts.values()),
+            "rejected_records": rejected,
+            "ignored": self.ignored,
+            "warnings": list(self.warnings),
+        }
+
+
+# --- building stream tables -----------------------------------------------------------------
+
+def _f64(col: pa.ChunkedArray | pa.Array) -> np.ndarray:
+    return np.asarray(pc.fill_null(col.cast(pa.float64()), np.nan).to_numpy(zero_copy_only=False),
+                      dtype=np.float64)
+
+
+def _lane(col: pa.ChunkedArray | pa.Array, first: int, what: str,
+          path: str | Path) -> pa.Array:
+    v = _f64(col)
+    finite = np.isfinite(v)
+    bad = finite & ((v != np.round(v)) | (np.abs(v) >= 2**31))
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise SchemaError(f"{what} {first + i}: lane must be an integer, found {v[i]!r}", path)
+    out = np.where(finite, v, 0).astype(np.int32)
+    return pa.array(out, mask=~finite)
+
+
+def stream_table(sd: StreamDef, fields: pa.Table, t_s: np.ndarray | None, scene: Scene,
+                 first: int, what: str, path: str | Path) -> pa.Table:
+    """Message/CSV fields (world frame) -> the stream's columns (crosswalk frame)."""
+    cols: dict[str, Any] = {}
+    if sd.time_col == "t_s":
+        cols["t_s"] = pa.array(t_s, type=pa.float64())
+    if sd.name in ("pedestrians", "vehicles"):
+        x, y = world_to_crosswalk(_f64(fields.column("x")), _f64(fields.column("y")),
+                                  scene.origin_xy_m, scene.road_heading_rad)
+        cols[sd.id_col or ""] = fields.column(sd.id_col or "")
+        cols["x_m"] = pa.array(x)
+        cols["y_m"] = pa.array(y)
+        if sd.name == "vehicles":
+            cols["speed_mps"] = pa.array(_f64(fields.column("speed_mps")))
+            lane = (fields.column("lane") if "lane" in fields.column_names
+                    else pa.nulls(fields.num_rows, pa.float64()))
+            cols["lane"] = _lane(lane, first, what, path)
+    else:
+        for f in sd.spec.schema:
+            if f.name in ("session_id", "t_s"):
+                continue
+            if f.name in fields.column_names:
+                cols[f.name] = fields.column(f.name).cast(f.type)
+            else:
+                cols[f.name] = pa.nulls(fields.num_rows, f.type)
+    return pa.table(cols)
+
+
+def _writers(scene: Scene, parts_dir: Path) -> dict[str, StreamWriter]:
+    return {sd.name: StreamWriter(sd.spec, scene.session_id, sd.time_col, sd.id_col,
+                                  sd.finite_cols, parts_dir / f"{sd.name}.arrows")
+            for sd in STREAMS}
+
+
+def _finish(result: SessionResult, writers: dict[str, StreamWriter], strict: bool) -> None:
+    path = result.source_path
+    for name, w in writers.items():
+        c = w.close()
+        result.counts[name] = c
+        if c.kept:
+            result.parts[name] = str(w.part_path)
+        if c.nonfinite:
+            result.warnings.append(f"{path}: {name}: dropped {c.nonfinite} sample(s) with a "
+                                   "missing or non-finite time, position or speed")
+        if c.duplicates:
+            result.warnings.append(f"{path}: {name}: removed {c.duplicates} duplicated "
+                                   "sample(s) (same id and time; kept the first)")
+        if c.unsorted:
+            result.warnings.append(f"{path}: {name}: put {c.unsorted} out-of-order sample(s) "
+                                   "back in time order")
+    if strict and result.warnings:
+        raise StrictModeError(result.warnings[0].split(": ", 1)[1] + " (--strict)", path)
+
+
+# --- MCAP -----------------------------------------------------------------------------------
+
+def ingest_mcap(index: int, path: Path, display: str, parts_dir: Path,
+                strict: bool = False, batch_messages: int = 32_768) -> SessionResult:
+    """Read one MCAP session into part files under ``parts_dir``."""
+    reader = McapBatchReader(path, name=display, batch_messages=batch_messages,
+                             eager_topics=(ls.SCENE,))
+    scene: Scene | None = None
+    t0 = 0
+    held: list[ChannelBatch] = []
+    writers: dict[str, StreamWriter] = {}
+    ignored: dict[str, int] = {}
+    extra_scenes = 0
+
+    def process(batch: ChannelBatch, scene: Scene) -> None:
+        sd = BY_TOPIC[batch.topic]
+        if batch.message_encoding != ls.MESSAGE_ENCODING:
+            raise McapError(f"topic {batch.topic}: message encoding "
+                            f"{batch.message_encoding!r}; expected 'json'", display)
+        fields = decode_batch(batch.topic, batch.payloads, batch.first_number, display)
+        t_s = ((batch.log_time_ns - t0).astype(np.float64) / 1e9
+               if sd.time_col == "t_s" else None)
+        table = stream_table(sd, fields, t_s, scene, batch.first_number,
+                             f"{batch.topic} message", display)
+        writers[sd.name].add(table)
+
+    for batch in reader.batches():
+        if batch.topic == ls.SCENE:
+            if scene is not None:
+                extra_scenes += len(batch)
+                continue
+            scene = _mcap_scene(batch, display)
+            t0 = int(batch.log_time_ns[0])
+            extra_scenes += len(batch) - 1
+            writers = _writers(scene, parts_dir)
+            for b in held:
+                process(b, scene)
+            held = []
+            continue
+        if batch.topic not in TOPIC_FIELDS:
+            ignored[batch.topic] = ignored.get(batch.topic, 0) + len(batch)
+            continue
+        if scene is None:
+            held.append(batch)
+        else:
+            process(batch, scene)
+    if scene is None:
+        if reader.stats.damaged:
+            raise McapError("no /scene message could be read (file truncated or corrupt: "
+                            f"{reader.stats.problems[0]})", display)
+        raise SceneError("no /scene message; every MCAP session needs one (the scene object "
+                         "of the log contract, first in the file)", display)
+    st = reader.stats
+    lost = (st.expected - st.messages) if st.expected is not None else None
+    result = SessionResult(index, display, "mcap", scene, {}, {}, reader={
+        "mode": st.mode, "messages_recovered": st.messages, "messages_expected": st.expected,
+        "messages_lost": lost, "skipped_chunks": st.skipped_chunks,
+        "orphan_messages": st.orphan_messages}, ignored={
+        "topics": dict(sorted(ignored.items())), "extra_scene_messages": extra_scenes})
+    if st.damaged:
+        announced = f" of {st.expected} announced" if st.expected is not None else ""
+        result.warnings.append(
+            f"{display}: truncated or corrupt MCAP: recovered {st.messages}{announced} "
+            f"complete message(s) ({'; '.join(st.problems[:3])})")
+    if st.orphan_messages:
+        result.warnings.append(f"{display}: ignored {st.orphan_messages} message(s) of "
+                               "undefined channels")
+    for topic, n in sorted(ignored.items()):
+        result.warnings.append(f"{display}: ignored {n} message(s) on topic {topic}, which is "
+                               "not in the log contract")
+    if extra_scenes:
+        result.warnings.append(f"{display}: ignored {extra_scenes} /scene message(s) after "
+                               "the first")
+    _finish(result, writers, strict)
+    return result
+
+
+def _mcap_scene(batch: ChannelBatch, display: str) -> Scene:
+    try:
+        obj = json.loads(batch.payloads[0])
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise SceneError(f"/scene message: not valid JSON ({exc})", display) from exc
+    return parse_scene(obj, display)
+
+
+# --- CSV ------------------------------------------------------------------------------------
+
+def ingest_csv(index: int, folder: Path, display: str, parts_dir: Path,
+               strict: bool = False, block_bytes: int = 4 << 20) -> SessionResult:
+    """Read one CSV session folder into part files under ``parts_dir``."""
+    scene = load_scene_json(folder / "scene.json")
+    writers = _writers(scene, parts_dir)
+    result = SessionResult(index, display, "csv", scene, {}, {}, reader={"mode": "csv"})
+    for sd in STREAMS:
+        file = folder / CSV_FILES[sd.name]
+        shown = f"{display.rstrip('/')}/{CSV_FILES[sd.name]}"
+        if not file.exists():
+            if not sd.optional:
+                raise SchemaError(f"no {CSV_FILES[sd.name]}; every CSV session needs one "
+                                  f"(columns {','.join(CSV_COLUMNS[sd.name][0])})", display)
+            result.reader.setdefault("absent_files", []).append(CSV_FILES[sd.name])
+            continue
+        types, required = CSV_COLUMNS[sd.name]
+        for table, first_line in iter_csv_batches(file, types, required, block_bytes):
+            check_fields(sd.topic, table, first_line, shown, "line")
+            t_s = _f64(table.column("t_s")) if "t_s" in table.column_names else None
+            writers[sd.name].add(stream_table(sd, table, t_s, scene, first_line, "line", shown))
+    _finish(result, writers, strict)
+    return result
+

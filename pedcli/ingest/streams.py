@@ -1,0 +1,196 @@
+"""One session stream (e.g. its pedestrian samples) from raw batches to a sorted, clean part.
+
+Batches arrive in file order. Each :class:`StreamWriter` repairs what can be repaired and
+counts every repair:
+
+- rows with a missing or non-finite time, position or speed are dropped (``nonfinite``);
+- samples earlier than a previous sample of the same entity are put in order (``unsorted``);
+- repeated ``(entity, time)`` samples keep the first one read (``duplicates``).
+
+Output rows are sorted by ``(time, entity id)`` and written to an Arrow IPC part file in
+flushes, so memory holds about one batch: rows earlier than the newest batch's first time are
+final and written. A sample that arrives after later ones were written ("late") switches the
+stream to a final merge that re-reads its part (memory then grows with that one stream).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+
+from pedcli.tables import TableSpec
+
+
+@dataclass
+class StreamCounts:
+    """Counts of one stream of one session (records)."""
+
+    read: int = 0
+    kept: int = 0
+    nonfinite: int = 0
+    duplicates: int = 0
+    unsorted: int = 0
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"read": self.read, "kept": self.kept,
+                "repaired": {"nonfinite_dropped": self.nonfinite,
+                             "duplicates_removed": self.duplicates,
+                             "unsorted_reordered": self.unsorted},
+                "rejected": 0}
+
+
+class StreamWriter:
+    """Repair, sort and write one stream of one session to ``part_path`` (Arrow IPC)."""
+
+    def __init__(self, spec: TableSpec, session_id: str, time_col: str, id_col: str | None,
+                 finite_cols: tuple[str, ...], part_path: Path) -> None:
+        self.spec = spec
+        self.session_id = session_id
+        self.time_col = time_col
+        self.id_col = id_col
+        self.finite_cols = finite_cols
+        self.part_path = part_path
+        self.counts = StreamCounts()
+        self._value_schema = pa.schema([f for f in spec.schema if f.name != "session_id"])
+        self._pending: pa.Table | None = None
+        self._flushed_max = -math.inf
+        self._late: list[pa.Table] = []
+        self._last: dict[Any, float] = {}
+        self._writer: pa.ipc.RecordBatchStreamWriter | None = None
+
+    # --- input -----------------------------------------------------------------------------
+    def add(self, table: pa.Table) -> None:
+        """Add rows (columns of the table spec except ``session_id``) in file order."""
+        n = table.num_rows
+        if n == 0:
+            return
+        self.counts.read += n
+        table = table.select(self._value_schema.names)
+        ok = None
+        for name in self.finite_cols:
+            col = table.column(name)
+            good = pc.is_finite(col).fill_null(False)
+            ok = good if ok is None else pc.and_(ok, good)
+        if ok is not None and not pc.all(ok).as_py():
+            table = table.filter(ok)
+            self.counts.nonfinite += n - table.num_rows
+        if table.num_rows == 0:
+            return
+        t = table.column(self.time_col).to_numpy()
+        self._count_unsorted(table, t)
+        if t.min() <= self._flushed_max:
+            late = t <= self._flushed_max
+            self._late.append(table.filter(pa.array(late)))
+            table = table.filter(pa.array(~late))
+            t = t[~late]
+            if table.num_rows == 0:
+                return
+        pending = table if self._pending is None else pa.concat_tables([self._pending, table])
+        self._pending = self._flush(pending, float(t.min()))
+
+    def _count_unsorted(self, table: pa.Table, t: np.ndarray) -> None:
+        if self.id_col is None:
+            groups: list[tuple[Any, np.ndarray]] = [(None, t)]
+        else:
+            enc = pc.dictionary_encode(table.column(self.id_col)).combine_chunks()
+            codes = enc.indices.to_numpy(zero_copy_only=False)
+            names = enc.dictionary.to_pylist()
+            if len(names) == 1:
+                groups = [(names[0], t)]
+            else:
+                order = np.argsort(codes, kind="stable")
+                sc = codes[order]
+                cuts = np.flatnonzero(np.diff(sc)) + 1
+                starts = np.concatenate([[0], cuts])
+                groups = [(names[sc[s]], seg) for s, seg in
+                          zip(starts.tolist(), np.split(t[order], cuts), strict=True)]
+        for key, seg in groups:
+            prev = self._last.get(key, -math.inf)
+            run = np.maximum.accumulate(seg)
+            before = np.empty_like(seg)
+            before[0] = prev
+            if len(seg) > 1:
+                before[1:] = np.maximum(run[:-1], prev)
+            self.counts.unsorted += int(np.count_nonzero(seg < before))
+            self._last[key] = max(prev, float(run[-1]))
+
+    # --- output ----------------------------------------------------------------------------
+    def _sort_dedupe(self, table: pa.Table) -> pa.Table:
+        keys = [(self.time_col, "ascending")]
+        if self.id_col is not None:
+            keys.append((self.id_col, "ascending"))
+        table = table.take(pc.sort_indices(table, sort_keys=keys))
+        if table.num_rows < 2:
+            return table
+        t = table.column(self.time_col)
+        same = pc.equal(t.slice(1), t.slice(0, table.num_rows - 1))
+        if self.id_col is not None:
+            ids = table.column(self.id_col)
+            same = pc.and_(same, pc.equal(ids.slice(1), ids.slice(0, table.num_rows - 1)))
+        if pc.any(same).as_py():
+            keep = np.concatenate([[True], ~same.to_numpy(zero_copy_only=False)])
+            self.counts.duplicates += int(np.count_nonzero(~keep))
+            table = table.filter(pa.array(keep))
+        return table
+
+    def _flush(self, pending: pa.Table, watermark: float) -> pa.Table | None:
+        """Write rows with time < ``watermark``; return the rest (sorted)."""
+        pending = self._sort_dedupe(pending)
+        t = pending.column(self.time_col).to_numpy()
+        k = int(np.searchsorted(t, watermark, side="left"))
+        if k:
+            self._write(pending.slice(0, k))
+            self._flushed_max = float(t[k - 1])
+        rest = pending.slice(k)
+        return rest if rest.num_rows else None
+
+    def _write(self, table: pa.Table) -> None:
+        n = table.num_rows
+        sid = pa.DictionaryArray.from_arrays(pa.array(np.zeros(n, dtype=np.int32)),
+                                             pa.array([self.session_id])).cast(pa.string())
+        arrays = [sid] + [table.column(f.name).cast(f.type) for f in self._value_schema]
+        out = pa.Table.from_arrays(arrays, schema=self.spec.schema)
+        if self._writer is None:
+            self.part_path.parent.mkdir(parents=True, exist_ok=True)
+            self._writer = pa.ipc.new_stream(str(self.part_path), self.spec.schema)
+        self._writer.write_table(out)
+        self.counts.kept += n
+
+    def close(self) -> StreamCounts:
+        """Write the remaining rows (merging late samples if any); return the counts."""
+        if self._pending is not None:
+            self._flush(self._pending, math.inf)
+            self._pending = None
+        if self._late:
+            self._merge_late()
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+        return self.counts
+
+    def _merge_late(self) -> None:
+        if self._writer is not None:  # late rows imply written rows
+            self._writer.close()
+            self._writer = None
+        with pa.ipc.open_stream(str(self.part_path)) as rd:
+            written = rd.read_all()
+        values = written.select(self._value_schema.names)
+        everything = pa.concat_tables([values, *[t.cast(self._value_schema)
+                                                 for t in self._late]])
+        self._late = []
+        self.counts.kept = 0
+        merged = self._sort_dedupe(everything)
+        self.part_path.unlink()
+        self._write(merged)
+
+
+def read_part(path: Path) -> pa.Table:
+    """An IPC part file as a table (tests and small parts)."""
+    with pa.ipc.open_stream(str(path)) as rd:
+        return rd.read_all()

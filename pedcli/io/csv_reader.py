@@ -1,0 +1,128 @@
+"""Streaming CSV reading into typed Arrow batches, with errors that name line and column.
+
+``pyarrow.csv`` parses and converts whole blocks in C++; when it rejects a block, the file is
+scanned with the ``csv`` module to name the first bad line and column for the user.
+Empty cells and ``NaN``/``inf`` in numeric columns become missing/non-finite values that the
+ingest stream repairs (drops and counts); they are not errors.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.csv as pacsv
+
+from pedcli.errors import InputError, SchemaError
+
+DEFAULT_BLOCK_BYTES = 4 << 20
+_NULLS = ["", "NA", "N/A", "NULL", "null"]  # not "none": a gaze target kind
+
+
+def read_header(path: str | Path, expected: Sequence[str]) -> list[str]:
+    """The column names of a CSV file; raise if it is missing, empty or has no header."""
+    p = Path(path)
+    if not p.exists():
+        raise InputError(f"no such file; expected a CSV file with columns {','.join(expected)}",
+                         p)
+    if p.is_dir():
+        raise InputError("is a folder; expected a CSV file", p)
+    with open(p, "rb") as fh:
+        first = fh.readline(1 << 20)
+    if not first.strip():
+        raise InputError(f"empty file; expected a header line {','.join(expected)}", p)
+    try:
+        text = first.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"line 1: not UTF-8 text ({exc.reason})", p) from exc
+    return [c.strip() for c in next(csv.reader([text]))]
+
+
+def iter_csv_batches(path: str | Path, types: Mapping[str, pa.DataType],
+                     required: Sequence[str],
+                     block_bytes: int = DEFAULT_BLOCK_BYTES) -> Iterator[tuple[pa.Table, int]]:
+    """Yield ``(table, first_line)`` blocks of the columns of ``types`` present in the file.
+
+    ``required`` columns must be in the header (else :class:`SchemaError` naming them);
+    optional columns absent from the file are absent from the tables. ``first_line`` is the
+    1-based file line of the block's first row (the header is line 1).
+    """
+    p = Path(path)
+    header = read_header(p, list(types))
+    missing = [c for c in required if c not in header]
+    if missing:
+        raise SchemaError(f"missing column(s) {', '.join(missing)}; expected "
+                          f"{','.join(types)} (found {','.join(header)})", p)
+    dupes = sorted({c for c in header if header.count(c) > 1 and c in types})
+    if dupes:
+        raise SchemaError(f"column(s) {', '.join(dupes)} appear more than once", p)
+    present = [c for c in types if c in header]
+    convert = pacsv.ConvertOptions(
+        column_types={c: types[c] for c in present}, include_columns=present,
+        null_values=_NULLS, strings_can_be_null=True, quoted_strings_can_be_null=True)
+    read = pacsv.ReadOptions(block_size=block_bytes, use_threads=False,
+                             column_names=header, skip_rows=1)
+    line = 2
+    try:
+        reader = pacsv.open_csv(p, read_options=read, convert_options=convert)
+        for batch in reader:
+            table = pa.Table.from_batches([batch]).select(present)
+            yield table, line
+            line += table.num_rows
+    except (pa.ArrowInvalid, pa.ArrowTypeError, UnicodeDecodeError) as exc:
+        _locate_error(p, header, types)
+        raise SchemaError(f"cannot read the CSV file near line {line}: {exc}", p) from exc
+
+
+def _locate_error(path: Path, header: list[str], types: Mapping[str, pa.DataType]) -> None:
+    """Scan the file with the ``csv`` module; raise :class:`SchemaError` at the first bad cell."""
+    try:
+        with open(path, encoding="utf-8-sig", newline="") as fh:
+            rows = csv.reader(fh)
+            next(rows, None)
+            for row in rows:
+                line = rows.line_num
+                if len(row) != len(header):
+                    if not row or (len(row) == 1 and not row[0].strip()):
+                        continue
+                    raise SchemaError(f"line {line}: expected {len(header)} fields "
+                                      f"({','.join(header)}), found {len(row)}", path)
+                for name, value in zip(header, row, strict=True):
+                    typ = types.get(name)
+                    if typ is None:
+                        continue
+                    _check_cell(value, typ, name, line, path)
+    except UnicodeDecodeError as exc:
+        raise SchemaError(f"not UTF-8 text ({exc.reason} at byte {exc.start})", path) from exc
+    except csv.Error as exc:
+        raise SchemaError(f"not a readable CSV file: {exc}", path) from exc
+
+
+def _check_cell(value: str, typ: pa.DataType, name: str, line: int, path: Path) -> None:
+    v = value.strip()
+    if v in _NULLS:
+        return
+    if pa.types.is_floating(typ):
+        try:
+            float(v)
+        except ValueError:
+            raise SchemaError(f"line {line}, column {name}: expected a number, found {value!r}",
+                              path) from None
+    elif pa.types.is_integer(typ):
+        try:
+            f = float(v)
+        except ValueError:
+            f = math.nan
+        if not math.isfinite(f) or not f.is_integer() or abs(f) >= 2**31:
+            raise SchemaError(f"line {line}, column {name}: expected an integer, "
+                              f"found {value!r}", path)
+        if v != str(int(f)):  # e.g. "1.0": pyarrow refuses it for an integer column
+            raise SchemaError(f"line {line}, column {name}: expected an integer, "
+                              f"found {value!r}", path)
+    elif pa.types.is_boolean(typ) and v.lower() not in ("true", "false", "1", "0"):
+        raise SchemaError(f"line {line}, column {name}: expected true or false, "
+                          f"found {value!r}", path)
+

@@ -1,0 +1,258 @@
+"""Streaming MCAP reading with the ``mcap`` package: per-channel batches of raw payloads.
+
+Indexed files are read chunk by chunk through their summary's chunk index; files without a
+summary or index, and non-seekable streams, are read sequentially record by record. Memory
+holds at most one chunk and one batch per channel. A truncated or partly corrupt file yields
+every message of its intact chunks; :attr:`McapBatchReader.stats` says what was lost.
+Decoding the JSON payloads is the caller's job (see :mod:`pedcli.ingest.decode`), done per
+batch so that no Python object is made per field.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import struct
+import zlib
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+from mcap.data_stream import ReadDataStream
+from mcap.exceptions import InvalidMagic
+from mcap.exceptions import McapError as _LibMcapError
+from mcap.opcode import Opcode
+from mcap.reader import SeekingReader
+from mcap.records import Channel, Chunk, Message, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk, read_magic
+from mcap.summary import Summary
+
+from pedcli.errors import McapError
+
+DEFAULT_BATCH_MESSAGES = 32_768
+
+# What the mcap library (and the codecs under it) raise on damaged bytes.
+_DAMAGE: tuple[type[BaseException], ...] = (
+    _LibMcapError, EOFError, struct.error, ValueError, KeyError, IndexError,
+    UnicodeDecodeError, OverflowError, MemoryError, zlib.error, RuntimeError)
+try:  # pragma: no cover - depends on installed codecs
+    import zstandard
+
+    _DAMAGE = (*_DAMAGE, zstandard.ZstdError)
+except ImportError:  # pragma: no cover
+    pass
+
+
+@dataclass
+class ChannelBatch:
+    """Consecutive messages (file order) of one channel: raw JSON payloads and log times."""
+
+    topic: str
+    message_encoding: str
+    schema_name: str
+    log_time_ns: np.ndarray  # int64, shape (n,)
+    payloads: list[bytes]
+    first_number: int  # 1-based number of the batch's first message within its topic
+
+    def __len__(self) -> int:
+        return len(self.payloads)
+
+
+@dataclass
+class ReadStats:
+    """How a file was read and what could not be."""
+
+    mode: str = ""  # "indexed" (through the summary) or "sequential"
+    messages: int = 0  # messages recovered
+    expected: int | None = None  # messages the summary's statistics announce
+    skipped_chunks: int = 0
+    orphan_messages: int = 0  # messages of a channel never defined
+    problems: list[str] = field(default_factory=list)
+
+    @property
+    def damaged(self) -> bool:
+        return bool(self.problems)
+
+
+class McapBatchReader:
+    """Read an MCAP file or stream as :class:`ChannelBatch` es, in file order.
+
+    ``source`` is a path or a binary stream (seekable or not); ``name`` is the file name used
+    in messages. Iterate :meth:`batches` once; :attr:`stats` is complete afterwards.
+    """
+
+    def __init__(self, source: str | Path | IO[bytes], name: str | Path | None = None,
+                 batch_messages: int = DEFAULT_BATCH_MESSAGES,
+                 eager_topics: tuple[str, ...] = ()) -> None:
+        self._source = source
+        self.name = str(name if name is not None else source)
+        self.batch_messages = max(1, int(batch_messages))
+        self.stats = ReadStats()
+        self._channels: dict[int, Channel] = {}
+        self._schemas: dict[int, Schema] = {}
+        self._bufs: dict[int, tuple[list[int], list[bytes]]] = {}
+        self._counts: dict[str, int] = {}
+        self._eager_topics = frozenset(eager_topics)  # yielded one message at a time
+        self._eager: set[int] = set()
+
+    # --- public ----------------------------------------------------------------------------
+    def batches(self) -> Iterator[ChannelBatch]:
+        """Every message as per-channel batches (up to ``batch_messages`` each), file order."""
+        if isinstance(self._source, (str, Path)):
+            path = Path(self._source)
+            if not path.exists():
+                raise McapError("no such file; expected an MCAP file", path)
+            if path.is_dir():
+                raise McapError("is a folder; expected an MCAP file", path)
+            with open(path, "rb") as fh:
+                yield from self._read(fh, size=os.fstat(fh.fileno()).st_size)
+        else:
+            size = None
+            stream = self._source
+            if _seekable(stream):
+                pos = stream.tell()
+                size = stream.seek(0, io.SEEK_END) - pos
+                stream.seek(pos)
+            yield from self._read(stream, size=size)
+
+    # --- reading ---------------------------------------------------------------------------
+    def _read(self, stream: IO[bytes], size: int | None) -> Iterator[ChannelBatch]:
+        if size == 0:
+            raise McapError("empty file; expected an MCAP file", self.name)
+        seekable = _seekable(stream)
+        start = stream.tell() if seekable else 0
+        try:
+            read_magic(ReadDataStream(stream))
+        except InvalidMagic as exc:
+            raise McapError("not an MCAP file (it does not start with the MCAP magic bytes)",
+                            self.name) from exc
+        except _DAMAGE as exc:
+            raise McapError("not an MCAP file (shorter than the MCAP magic)", self.name) from exc
+        summary: Summary | None = None
+        if seekable:
+            try:
+                stream.seek(start)
+                summary = SeekingReader(stream).get_summary()
+            except _DAMAGE:
+                summary = None  # no valid footer: truncated, or damaged at the end
+        limit = size if size is not None else 4 * 2**30
+        if summary is not None and summary.chunk_indexes:
+            self.stats.mode = "indexed"
+            if summary.statistics is not None:
+                self.stats.expected = int(summary.statistics.message_count)
+            self._schemas.update(summary.schemas)
+            for ch in summary.channels.values():
+                self._add_channel(ch)
+            yield from self._read_indexed(stream, summary, start, limit)
+        else:
+            self.stats.mode = "sequential"
+            if seekable:
+                stream.seek(start)
+            yield from self._read_sequential(stream, limit)
+        yield from self._flush_all()
+        if self.stats.expected is not None and self.stats.messages < self.stats.expected:
+            lost = self.stats.expected - self.stats.messages
+            if not self.stats.problems:
+                self.stats.problems.append(f"{lost} announced message(s) missing")
+
+    def _read_indexed(self, stream: IO[bytes], summary: Summary, start: int,
+                      limit: int) -> Iterator[ChannelBatch]:
+        for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+            try:
+                stream.seek(start + ci.chunk_start_offset)
+                head = stream.read(9)
+                if len(head) < 9 or head[0] != Opcode.CHUNK:
+                    raise _LibMcapError("no chunk record at the indexed offset")
+                (length,) = struct.unpack("<Q", head[1:])
+                if length > limit:
+                    raise _LibMcapError("chunk length beyond the end of the file")
+                chunk = Chunk.read(ReadDataStream(stream))
+                records = breakup_chunk(chunk, validate_crc=True)
+            except _DAMAGE as exc:
+                self.stats.skipped_chunks += 1
+                self.stats.problems.append(
+                    f"chunk at byte {ci.chunk_start_offset} unreadable ({_why(exc)})")
+                continue
+            yield from self._take(records)
+
+    def _read_sequential(self, stream: IO[bytes], limit: int) -> Iterator[ChannelBatch]:
+        reader = StreamReader(stream, skip_magic=False, emit_chunks=True,
+                              record_size_limit=limit)
+        records = reader.records
+        while True:
+            try:
+                record = next(records)
+            except StopIteration:
+                return
+            except _DAMAGE as exc:
+                self.stats.problems.append(
+                    f"file ends in a truncated or corrupt record after {self.stats.messages} "
+                    f"message(s) ({_why(exc)})")
+                return
+            if isinstance(record, Chunk):
+                try:
+                    inner = breakup_chunk(record, validate_crc=True)
+                except _DAMAGE as exc:
+                    self.stats.skipped_chunks += 1
+                    self.stats.problems.append(f"a chunk is unreadable ({_why(exc)})")
+                    continue
+                yield from self._take(inner)
+            else:
+                yield from self._take([record])
+
+    def _take(self, records: list[Any]) -> Iterator[ChannelBatch]:
+        bufs = self._bufs
+        limit = self.batch_messages
+        n = 0
+        for rec in records:
+            if type(rec) is Message:
+                buf = bufs.get(rec.channel_id)
+                if buf is None:
+                    if rec.channel_id not in self._channels:
+                        self.stats.orphan_messages += 1
+                        continue
+                    buf = bufs[rec.channel_id] = ([], [])
+                buf[0].append(rec.log_time)
+                buf[1].append(rec.data)
+                n += 1
+                if len(buf[1]) >= limit or rec.channel_id in self._eager:
+                    yield self._batch(rec.channel_id)
+            elif isinstance(rec, Channel):
+                self._add_channel(rec)
+            elif isinstance(rec, Schema):
+                self._schemas[rec.id] = rec
+        self.stats.messages += n
+
+    def _add_channel(self, channel: Channel) -> None:
+        self._channels[channel.id] = channel
+        if channel.topic in self._eager_topics:
+            self._eager.add(channel.id)
+
+    def _batch(self, channel_id: int) -> ChannelBatch:
+        times, payloads = self._bufs.pop(channel_id)
+        channel = self._channels[channel_id]
+        schema = self._schemas.get(channel.schema_id)
+        first = self._counts.get(channel.topic, 0)
+        self._counts[channel.topic] = first + len(payloads)
+        return ChannelBatch(channel.topic, channel.message_encoding,
+                            schema.name if schema is not None else "",
+                            np.asarray(times, dtype=np.int64), payloads, first + 1)
+
+    def _flush_all(self) -> Iterator[ChannelBatch]:
+        for cid in sorted(self._bufs):
+            if self._bufs[cid][1]:
+                yield self._batch(cid)
+
+
+def _seekable(stream: IO[bytes]) -> bool:
+    try:
+        return bool(stream.seekable())
+    except (AttributeError, OSError, ValueError):
+        return False
+
+
+def _why(exc: BaseException) -> str:
+    text = str(exc).strip() or type(exc).__name__
+    return text if len(text) < 120 else text[:117] + "..."
