@@ -1,0 +1,55 @@
+"""`pedcli predict`: hybrid-automaton and constant-velocity trajectory predictions."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from pedcli.cli.app import app
+from pedcli.cli.common import console, progress_bar, render_table
+from pedcli.predict.stage import run_predict
+
+
+@app.command("predict")
+def predict_cmd(
+    tracks: Path = typer.Argument(..., help="Tracks folder from `pedcli ingest`."),
+    out: Path = typer.Option(..., "--out", help="Output folder."),
+    model: Path | None = typer.Option(
+        None, "--model", help="Gap model folder (gap_model.skops) or file; default: the "
+        "model shipped with pedcli."),
+    horizon_s: float = typer.Option(10.0, "--horizon-s", help="Prediction horizon [s]."),
+    dt_s: float = typer.Option(0.1, "--dt-s", help="Prediction time step [s]."),
+    stride_s: float = typer.Option(1.0, "--stride-s", help="Time between origins [s]."),
+    history_s: float = typer.Option(
+        1.0, "--history-s", help="Tracked history needed before the first origin [s]."),
+    samples: int = typer.Option(5, "--samples", help="Sampled futures K per origin."),
+    models: str = typer.Option("hybrid,cv", "--models", help="Comma-separated: hybrid, cv."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the sampled futures."),
+    workers: int = typer.Option(1, "--workers", help="Worker processes."),
+    dask: str | None = typer.Option(None, "--dask", help="Dask scheduler address."),
+    quiet: bool = typer.Option(False, "--quiet", help="No progress bar or tables."),
+) -> None:
+    """Predict pedestrian trajectories from every origin (Algorithm 1) -> predictions.parquet."""
+    with progress_bar(quiet) as prog:
+        tasks: dict[str, int] = {}
+
+        def progress(stage: str, done: int, total: int) -> None:
+            if stage not in tasks:
+                tasks[stage] = prog.add_task(stage, total=total)
+            prog.update(tasks[stage], completed=done)
+
+        s = run_predict(tracks, out, model=model, models=tuple(models.split(",")),
+                        horizon_s=horizon_s, dt_s=dt_s, stride_s=stride_s,
+                        history_s=history_s, samples=samples, seed=seed, workers=workers,
+                        dask_address=dask, progress=progress)
+    if quiet:
+        return
+    render_table("predict", ["origin state", "origins"],
+                 [*s.origins_by_state.items(), ("total", s.n_origins)],
+                 caption=f"models {', '.join(s.models)}; horizon {horizon_s} s at dt {dt_s} s, "
+                 f"stride {stride_s} s, history >= {history_s} s, K = {samples}, seed {seed}; "
+                 f"{s.n_rows} rows; gap evaluations {s.n_gap_evaluations}, accepted futures "
+                 f"{s.n_accepted_futures}")
+    render_table("tracking repairs", list(s.tracking), [list(s.tracking.values())])
+    console.print(f"wrote {out / 'predictions.parquet'} and {out / 'params.json'}")

@@ -1,0 +1,186 @@
+"""Trajectory prediction metrics by horizon and by the discrete state at the origin.
+
+For a model and a horizon h (s), over the scored origins, with d_k the distance (m) between
+the predicted and the measured position k steps ahead of the origin (k*dt <= h):
+
+- ``ade_m``: mean over origins of the mean of d_k over k <= h (most likely future, sample 0);
+- ``fde_m``: mean over origins of d at k*dt = h (sample 0);
+- ``rmse_m``: sqrt of the mean of d_k^2 over all origins and k <= h (sample 0);
+- ``min_ade_m`` / ``min_fde_m``: mean over origins of the smallest ADE / FDE among the
+  sampled futures 1..K; a model without sampled futures (the deterministic constant-velocity
+  baseline, or K = 0) uses its single future, so there they equal ADE / FDE;
+- ``n``: number of origins scored.
+
+Scored origins: those with ground truth at every step up to the largest evaluated horizon
+(the same origins on every row of a model, so errors at different horizons are comparable);
+origins whose track ends earlier are left out and counted (``n_origins_partial``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+
+from pedcli.errors import InputError, SchemaError
+from pedcli.tables import ACTIONS, PREDICTIONS
+
+METRIC_KEYS = ("ade_m", "fde_m", "rmse_m", "min_ade_m", "min_fde_m")
+
+
+@dataclass
+class Futures:
+    """Predictions reshaped to one row per future.
+
+    ``origin`` (F,) index of the origin; ``model`` (F,) model name; ``sample`` (F,);
+    ``dist_m`` (F, N) distance to the truth (NaN where no truth); ``origin_state`` (n_o,).
+    """
+
+    origin: np.ndarray
+    model: np.ndarray
+    sample: np.ndarray
+    dist_m: np.ndarray
+    horizons_s: np.ndarray
+    origin_state: np.ndarray
+    n_origins: int
+
+
+def _codes(col: pa.ChunkedArray) -> tuple[np.ndarray, list[str]]:
+    enc = pc.dictionary_encode(col).combine_chunks()
+    return (np.asarray(enc.indices.to_numpy(zero_copy_only=False), dtype=np.int64),
+            [str(v) for v in enc.dictionary.to_pylist()])
+
+
+def load_futures(path: str | Path) -> Futures:
+    """Read predictions.parquet and arrange it as futures x steps."""
+    p = Path(path)
+    if p.is_dir():
+        p = p / "predictions.parquet"
+    if not p.exists():
+        raise InputError("no such file; expected predictions.parquet from `pedcli predict`", p)
+    try:
+        tab = pq.read_table(p)
+    except (OSError, pa.ArrowException) as exc:
+        raise SchemaError(f"cannot read the predictions table: {exc}", p) from exc
+    missing = [c for c in PREDICTIONS.columns if c not in tab.column_names]
+    if missing:
+        raise SchemaError(f"predictions table: missing column(s) {', '.join(missing)}", p)
+    return futures_from_table(tab, p)
+
+
+def futures_from_table(tab: pa.Table, path: str | Path | None = None) -> Futures:
+    """Arrange a PREDICTIONS table (Arrow) as futures x steps."""
+    if tab.num_rows == 0:
+        raise InputError("the predictions table is empty: nothing to evaluate", path)
+    sess, _ = _codes(tab.column("session_id"))
+    ped, _ = _codes(tab.column("pedestrian_id"))
+    model, model_names = _codes(tab.column("model"))
+    ostate, ostate_names = _codes(tab.column("origin_state"))
+    origin = tab.column("origin_s").to_numpy()
+    sample = tab.column("sample").to_numpy().astype(np.int64)
+    hz = tab.column("horizon_s").to_numpy()
+    order = np.lexsort((hz, sample, model, origin, ped, sess))
+    hz_s = np.round(hz[order], 6)
+    horizons = np.unique(hz_s)
+    N = len(horizons)
+    if len(order) % N:
+        raise SchemaError("predictions table: futures do not all have the same horizons", path)
+    F = len(order) // N
+    hz2 = hz_s.reshape(F, N)
+    if not (hz2 == horizons[None, :]).all():
+        raise SchemaError("predictions table: futures do not all have the same horizons", path)
+    first = order.reshape(F, N)[:, 0]
+
+    def col(name: str) -> np.ndarray:
+        return np.asarray(tab.column(name).to_numpy(zero_copy_only=False),
+                          dtype=np.float64)[order].reshape(F, N)
+
+    dist = np.hypot(col("x_m") - col("true_x_m"), col("y_m") - col("true_y_m"))
+    okey = np.column_stack([sess[first], ped[first], origin[first].view(np.int64)])
+    _, oidx = np.unique(okey, axis=0, return_inverse=True)
+    oidx = oidx.ravel()
+    n_o = int(oidx.max()) + 1
+    ost = np.empty(n_o, dtype=object)
+    ost[oidx] = np.asarray(ostate_names, dtype=object)[ostate[first]]
+    return Futures(origin=oidx, model=np.asarray(model_names, dtype=object)[model[first]],
+                   sample=sample[first], dist_m=dist, horizons_s=horizons, origin_state=ost,
+                   n_origins=n_o)
+
+
+def eval_horizons(horizons_s: np.ndarray, max_s: float = 10.0) -> list[float]:
+    """Whole seconds 1..min(max_s, predicted horizon) that are on the prediction grid."""
+    hmax = float(horizons_s.max())
+    out = [float(h) for h in range(1, int(np.floor(min(hmax, max_s) + 1e-9)) + 1)
+           if np.any(np.abs(horizons_s - h) < 1e-6)]
+    return out or [hmax]
+
+
+def _rows(fut: Futures, horizons: list[float], keep_origin: np.ndarray) -> list[dict]:
+    rows = []
+    steps = [int(np.flatnonzero(np.abs(fut.horizons_s - h) < 1e-6)[0]) for h in horizons]
+    for m in sorted(set(fut.model)):
+        sel = (fut.model == m) & keep_origin[fut.origin]
+        best = sel & (fut.sample == 0)
+        drawn = sel & (fut.sample > 0)
+        if not drawn.any():
+            drawn = best
+        d0 = fut.dist_m[best]
+        cums = np.cumsum(d0, axis=1)
+        cums2 = np.cumsum(d0 ** 2, axis=1)
+        dd = fut.dist_m[drawn]
+        cumd = np.cumsum(dd, axis=1)
+        o_d = fut.origin[drawn]
+        for h, j in zip(horizons, steps, strict=True):
+            n = len(d0)
+            row = {"model": m, "horizon_s": h, "n": int(n)}
+            if n == 0:
+                row.update(dict.fromkeys(METRIC_KEYS, float("nan")))
+                rows.append(row)
+                continue
+            row["ade_m"] = float(np.mean(cums[:, j] / (j + 1)))
+            row["fde_m"] = float(np.mean(d0[:, j]))
+            row["rmse_m"] = float(np.sqrt(np.mean(cums2[:, j] / (j + 1))))
+            ade_s = cumd[:, j] / (j + 1)
+            fde_s = dd[:, j]
+            min_ade = np.full(fut.n_origins, np.inf)
+            min_fde = np.full(fut.n_origins, np.inf)
+            np.minimum.at(min_ade, o_d, ade_s)
+            np.minimum.at(min_fde, o_d, fde_s)
+            used = np.isfinite(min_ade)
+            row["min_ade_m"] = float(np.mean(min_ade[used]))
+            row["min_fde_m"] = float(np.mean(min_fde[used]))
+            rows.append(row)
+    return rows
+
+
+@dataclass
+class Evaluation:
+    protocol: dict
+    rows: list[dict]
+    rows_by_state: list[dict]
+    n_origins_partial: int
+
+
+def evaluate_futures(fut: Futures, history_s: float | None = None,
+                     max_horizon_s: float = 10.0) -> Evaluation:
+    """Metrics by horizon (1..10 s) for every model, overall and by origin state."""
+    horizons = eval_horizons(fut.horizons_s, max_horizon_s)
+    last = int(np.flatnonzero(np.abs(fut.horizons_s - horizons[-1]) < 1e-6)[0])
+    complete = np.isfinite(fut.dist_m[:, : last + 1]).all(axis=1)
+    keep = np.ones(fut.n_origins, dtype=bool)
+    np.logical_and.at(keep, fut.origin, complete)
+    dt = float(np.round(np.min(np.diff(fut.horizons_s)), 6)) if len(fut.horizons_s) > 1 \
+        else float(fut.horizons_s[0])
+    protocol = {"dt_s": dt, "horizons_s": horizons, "n_origins": int(keep.sum()),
+                "history_s": history_s}
+    rows = _rows(fut, horizons, keep)
+    by_state = []
+    states = [s for s in ACTIONS if s in set(fut.origin_state)]
+    for s in states:
+        for r in _rows(fut, horizons, keep & (fut.origin_state == s)):
+            by_state.append({"origin_state": s, **r})
+    return Evaluation(protocol, rows, by_state, int((~keep).sum()))

@@ -1,0 +1,51 @@
+"""The `evaluate` stage: predictions.parquet -> trajectory metrics (JSON, CSV) and figures."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+
+from pedcli.evaluate.metrics import METRIC_KEYS, Evaluation, evaluate_futures, load_futures
+from pedcli.evaluate.plots import plot_error_by_state, plot_error_vs_horizon
+from pedcli.io.atomic import atomic_outputs, write_text_atomic
+from pedcli.io.jsonio import write_json
+
+ROW_COLUMNS = ["model", "horizon_s", *METRIC_KEYS, "n"]
+
+
+def _history_from_params(pred_path: Path) -> float | None:
+    params = (pred_path if pred_path.is_dir() else pred_path.parent) / "params.json"
+    if not params.exists():
+        return None
+    try:
+        value = json.loads(params.read_text())["protocol"]["history_s"]
+    except (ValueError, KeyError, TypeError):
+        return None
+    return float(value) if value is not None else None
+
+
+def run_evaluate(predictions: str | Path, out_dir: str | Path,
+                 max_horizon_s: float = 10.0) -> Evaluation:
+    """Score ``predictions`` (file or folder) and write the metric tables and figures.
+
+    The observed history comes from ``params.json`` beside the predictions (null if absent).
+    """
+    pred = Path(predictions)
+    fut = load_futures(pred)
+    ev = evaluate_futures(fut, _history_from_params(pred), max_horizon_s)
+    with atomic_outputs(out_dir) as stage:
+        write_json(stage / "trajectory_metrics.json", {"protocol": ev.protocol, "rows": ev.rows})
+        write_text_atomic(stage / "trajectory_metrics.csv",
+                          pd.DataFrame(ev.rows, columns=ROW_COLUMNS).to_csv(
+                              index=False, float_format="%.6g", lineterminator="\n"))
+        write_json(stage / "trajectory_metrics_by_state.json",
+                   {"protocol": ev.protocol, "rows": ev.rows_by_state})
+        write_text_atomic(stage / "trajectory_metrics_by_state.csv",
+                          pd.DataFrame(ev.rows_by_state,
+                                       columns=["origin_state", *ROW_COLUMNS]).to_csv(
+                              index=False, float_format="%.6g", lineterminator="\n"))
+        plot_error_vs_horizon(ev.rows, ev.protocol, stage / "error_vs_horizon.png")
+        plot_error_by_state(ev.rows_by_state, ev.protocol, stage / "error_by_state.png")
+    return ev

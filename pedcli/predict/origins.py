@@ -1,0 +1,242 @@
+"""Prediction origins: the tracked state and the Table II context at each origin, causally.
+
+Origins lie on an absolute time grid (multiples of ``stride_s``) so that cutting a track
+never moves them. A grid time is an origin of a pedestrian when the tracker has at least
+``history_s`` of continuous track before it and its last accepted sample is at most
+``max_age_s`` old. Everything in an :class:`OriginBatch` except ``truth_xy_m`` uses samples
+at or before the origin; ``truth_xy_m`` (the measured position at origin + horizon,
+linearly interpolated, NaN beyond the track end or across a measurement gap longer than
+``max_gap_s``) is for evaluation only and never feeds a prediction.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, fields
+
+import numpy as np
+import pandas as pd
+
+from pedcli.predict.states import APPROACH, WAIT, WALKAWAY, guard_states
+from pedcli.predict.tracking import Track, TrackingParams, TrackReport, state_at, track_pedestrian
+from pedcli.predict.vehicles import vehicles_at_origins
+
+DEFAULT_SIDEWALK_SPEED_MPS = 1.48  # the paper's real-world sidewalk speed (section V-C)
+
+
+@dataclass(frozen=True)
+class OriginParams:
+    """Where origins are and the horizon grid (seconds)."""
+
+    horizon_s: float = 10.0
+    dt_s: float = 0.1
+    stride_s: float = 1.0
+    history_s: float = 1.0
+    max_age_s: float = 0.5
+    max_vehicles: int = 6
+    feature_window_s: float = 1.0  # ped speed and gaze ratio: mean over the previous 1 s
+
+    @property
+    def n_steps(self) -> int:
+        return round(self.horizon_s / self.dt_s)
+
+
+@dataclass
+class OriginBatch:
+    """Per-origin inputs of the predictors; every array has the origins on axis 0.
+
+    ``state0`` (n, 4) filtered (x, y, vx, vy) at the origin (m, m/s); ``q0`` (n,) state code;
+    ``wait_time_s``, ``ped_speed_mps`` (mean speed over the previous second),
+    ``gaze_ratio`` (NaN without gaze), ``sidewalk_speed_mps`` (mean sidewalk speed so far),
+    ``side`` (+1/-1: the side of the road the pedestrian was last on a sidewalk),
+    ``walk_dir`` (+1/-1: x direction of walking away after a crossing), ``half_road_m``,
+    ``zone_m``; ``veh_x_m``, ``veh_vx_mps`` (n, V) vehicles at the origin (NaN padded);
+    ``key`` (n,) uint64 random-stream key of the origin; ``truth_xy_m`` (n, N, 2).
+    """
+
+    session_id: np.ndarray
+    pedestrian_id: np.ndarray
+    origin_s: np.ndarray
+    state0: np.ndarray
+    q0: np.ndarray
+    wait_time_s: np.ndarray
+    ped_speed_mps: np.ndarray
+    gaze_ratio: np.ndarray
+    sidewalk_speed_mps: np.ndarray
+    side: np.ndarray
+    walk_dir: np.ndarray
+    half_road_m: np.ndarray
+    zone_m: np.ndarray
+    veh_x_m: np.ndarray
+    veh_vx_mps: np.ndarray
+    key: np.ndarray
+    truth_xy_m: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.origin_s)
+
+    def take(self, idx: np.ndarray | slice) -> OriginBatch:
+        return OriginBatch(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
+
+
+def concat_batches(batches: list[OriginBatch], n_steps: int, max_vehicles: int) -> OriginBatch:
+    """Concatenate batches along the origins."""
+    if not batches:
+        return empty_batch(n_steps, max_vehicles)
+    V = max(b.veh_x_m.shape[1] for b in batches)
+
+    def pad(a: np.ndarray) -> np.ndarray:
+        return np.pad(a, ((0, 0), (0, V - a.shape[1])), constant_values=np.nan)
+
+    batches = [OriginBatch(**{**{f.name: getattr(b, f.name) for f in fields(b)},
+                              "veh_x_m": pad(b.veh_x_m), "veh_vx_mps": pad(b.veh_vx_mps)})
+               for b in batches]
+    return OriginBatch(**{f.name: np.concatenate([getattr(b, f.name) for b in batches])
+                          for f in fields(OriginBatch)})
+
+
+def empty_batch(n_steps: int, max_vehicles: int) -> OriginBatch:
+    z = np.zeros(0)
+    return OriginBatch(
+        session_id=np.zeros(0, dtype=object), pedestrian_id=np.zeros(0, dtype=object),
+        origin_s=z, state0=np.zeros((0, 4)), q0=np.zeros(0, dtype=np.int8), wait_time_s=z,
+        ped_speed_mps=z, gaze_ratio=z, sidewalk_speed_mps=z, side=z, walk_dir=z,
+        half_road_m=z, zone_m=z, veh_x_m=np.zeros((0, max_vehicles)),
+        veh_vx_mps=np.zeros((0, max_vehicles)), key=np.zeros(0, dtype=np.uint64),
+        truth_xy_m=np.zeros((0, n_steps, 2)))
+
+
+def origin_key(seed: int, session_id: str, pedestrian_id: str, origin_s: np.ndarray) -> np.ndarray:
+    """A 64-bit random-stream key per origin from (seed, session, pedestrian, origin time).
+
+    Depends on nothing else, so an origin's sampled futures do not change with batching,
+    workers, or data after the origin.
+    """
+    h = hashlib.sha256(f"{seed}\x1f{session_id}\x1f{pedestrian_id}".encode()).digest()
+    base = np.uint64(int.from_bytes(h[:8], "little"))
+    ms = np.round(np.asarray(origin_s) * 1000.0).astype(np.int64).astype(np.uint64)
+    with np.errstate(over="ignore"):
+        return base ^ (ms * np.uint64(0x9E3779B97F4A7C15))
+
+
+def _trailing_mean(t: np.ndarray, v: np.ndarray, at: np.ndarray, window_s: float) -> np.ndarray:
+    """Mean of samples ``v`` with times in (at - window, at]; NaN where there are none."""
+    c = np.concatenate([[0.0], np.cumsum(v)])
+    hi = np.searchsorted(t, at, side="right")
+    lo = np.searchsorted(t, at - window_s, side="right")
+    cnt = hi - lo
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(cnt > 0, (c[hi] - c[lo]) / np.maximum(cnt, 1), np.nan)
+
+
+def _last_true_time(t: np.ndarray, flag: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """Time of the last sample with ``flag`` at or before each ``at`` (-inf if none)."""
+    tt = np.where(flag, t, -np.inf)
+    run = np.maximum.accumulate(tt) if len(tt) else tt
+    hi = np.searchsorted(t, at, side="right") - 1
+    return np.where(hi >= 0, run[np.maximum(hi, 0)], -np.inf)
+
+
+def truth_positions(track: Track, origin_s: np.ndarray, n_steps: int, dt_s: float,
+                    max_gap_s: float) -> np.ndarray:
+    """Measured position at origin + k*dt (k = 1..N), interpolated; (n, N, 2), NaN if unknown."""
+    t = track.raw_t_s
+    tau = origin_s[:, None] + dt_s * np.arange(1, n_steps + 1)[None, :]
+    out = np.full((*tau.shape, 2), np.nan)
+    if len(t) < 2:
+        return out
+    flat = tau.ravel()
+    out[..., 0] = np.interp(flat, t, track.raw_xy_m[:, 0]).reshape(tau.shape)
+    out[..., 1] = np.interp(flat, t, track.raw_xy_m[:, 1]).reshape(tau.shape)
+    j = np.searchsorted(t, flat, side="left")
+    inside = (j > 0) & (j < len(t))
+    jj = np.clip(j, 1, len(t) - 1)
+    gap = t[jj] - t[jj - 1]
+    exact = (j < len(t)) & (t[np.minimum(j, len(t) - 1)] == flat)
+    ok = (inside & (gap <= max_gap_s)) | exact
+    out[~ok.reshape(tau.shape)] = np.nan
+    return out
+
+
+def session_origins(peds: pd.DataFrame, vehicles: pd.DataFrame, gaze: pd.DataFrame,
+                    session: pd.Series, params: OriginParams, tracking: TrackingParams,
+                    seed: int) -> tuple[OriginBatch, TrackReport]:
+    """Track every pedestrian of one session and build its prediction origins."""
+    sid = str(session["session_id"])
+    half_road = float(session["lanes"]) * float(session["lane_width_m"]) / 2.0
+    zone = float(session["decision_zone_m"])
+    report = TrackReport()
+    gz_t = np.zeros(0)
+    gz_v = np.zeros(0)
+    if not gaze.empty:
+        g = gaze.sort_values("t_s", kind="stable")
+        gz_t = g["t_s"].to_numpy(np.float64)
+        gz_v = (g["target_kind"].astype(str).to_numpy() == "vehicle").astype(np.float64)
+    batches = []
+    for pid, p in peds.groupby("pedestrian_id", sort=True):
+        tr = track_pedestrian(p["t_s"].to_numpy(), p["x_m"].to_numpy(), p["y_m"].to_numpy(),
+                              tracking)
+        report.add(tr.report)
+        if len(tr.t_s) == 0:
+            continue
+        batches.append(_pedestrian_origins(sid, str(pid), tr, vehicles, gz_t, gz_v, half_road,
+                                           zone, params, tracking, seed))
+    return concat_batches(batches, params.n_steps, params.max_vehicles), report
+
+
+def _pedestrian_origins(sid: str, pid: str, tr: Track, vehicles: pd.DataFrame,
+                        gz_t: np.ndarray, gz_v: np.ndarray, half_road: float, zone: float,
+                        params: OriginParams, tracking: TrackingParams,
+                        seed: int) -> OriginBatch:
+    stride = params.stride_s
+    k0 = np.ceil((tr.t_s[0] + params.history_s) / stride - 1e-9)
+    k1 = np.floor((tr.t_s[-1] + params.max_age_s) / stride + 1e-9)  # until the track is lost
+    grid = np.arange(k0, k1 + 1) * stride if k1 >= k0 else np.zeros(0)
+    grid = np.round(grid, 9)
+    st, age, seg_start = state_at(tr, grid)
+    ok = (age <= params.max_age_s) & (grid - seg_start >= params.history_s - 1e-9)
+    grid, st = grid[ok], st[ok]
+    n = len(grid)
+    # causal per-sample quantities
+    t = tr.t_s
+    xs, ys, vxs, vys = tr.state.T
+    q_samples = guard_states(xs, vxs, vys)
+    speed = np.hypot(vxs, vys)
+    q0 = guard_states(st[:, 0], st[:, 2], st[:, 3])
+    # wait time: time since the last sample that was not in wait (0 when not waiting)
+    last_move = _last_true_time(t, q_samples != WAIT, grid)
+    first_t = t[0]
+    wait_time = np.where(q0 == WAIT, grid - np.maximum(last_move, first_t), 0.0)
+    ped_speed = _trailing_mean(t, speed, grid, params.feature_window_s)
+    ped_speed = np.where(np.isnan(ped_speed), np.hypot(st[:, 2], st[:, 3]), ped_speed)
+    gaze_ratio = (_trailing_mean(gz_t, gz_v, grid, params.feature_window_s)
+                  if len(gz_t) else np.full(n, np.nan))
+    # mean sidewalk speed so far (approach / walkaway samples)
+    sw = (q_samples == APPROACH) | (q_samples == WALKAWAY)
+    c_sp = np.concatenate([[0.0], np.cumsum(np.where(sw, speed, 0.0))])
+    c_n = np.concatenate([[0], np.cumsum(sw)])
+    hi = np.searchsorted(t, grid, side="right")
+    sw_speed = np.where(c_n[hi] > 0, c_sp[hi] / np.maximum(c_n[hi], 1), DEFAULT_SIDEWALK_SPEED_MPS)
+    # side of the road the pedestrian was last on a sidewalk (crossing goes to the other side)
+    on_sidewalk = np.abs(ys) > half_road
+    last_sw = np.searchsorted(t, grid, side="right") - 1
+    sw_idx = np.where(on_sidewalk, np.arange(len(t)), -1)
+    sw_run = np.maximum.accumulate(sw_idx) if len(sw_idx) else sw_idx
+    js = sw_run[np.maximum(last_sw, 0)]
+    side = np.where(js >= 0, np.sign(ys[np.maximum(js, 0)]), np.sign(st[:, 1]))
+    side = np.where(side == 0, -1.0, side)
+    # walk-away direction: continue the direction of the last approach along the sidewalk
+    app_idx = np.where(q_samples == APPROACH, np.arange(len(t)), -1)
+    app_run = np.maximum.accumulate(app_idx) if len(app_idx) else app_idx
+    ja = app_run[np.maximum(last_sw, 0)]
+    walk_dir = np.where(ja >= 0, np.sign(vxs[np.maximum(ja, 0)]), 1.0)
+    walk_dir = np.where(walk_dir == 0, 1.0, walk_dir)
+    vx_m, vv = vehicles_at_origins(vehicles, grid, st[:, 0], params.max_vehicles,
+                                   params.max_age_s)
+    truth = truth_positions(tr, grid, params.n_steps, params.dt_s, tracking.max_gap_s)
+    return OriginBatch(
+        session_id=np.full(n, sid, dtype=object), pedestrian_id=np.full(n, pid, dtype=object),
+        origin_s=grid, state0=st, q0=q0, wait_time_s=wait_time, ped_speed_mps=ped_speed,
+        gaze_ratio=gaze_ratio, sidewalk_speed_mps=sw_speed, side=side, walk_dir=walk_dir,
+        half_road_m=np.full(n, half_road), zone_m=np.full(n, zone), veh_x_m=vx_m,
+        veh_vx_mps=vv, key=origin_key(seed, sid, pid, grid), truth_xy_m=truth)

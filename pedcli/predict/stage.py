@@ -1,0 +1,319 @@
+"""The `predict` stage: tracks (+ gap model) -> predictions.parquet and params.json.
+
+Algorithm 1's loop, per pedestrian: the Kalman filter runs causally over the measurements
+(predict to each sample time, update with it); at every origin on the stride grid while the
+pedestrian is tracked, the filter state at the origin is the start of an N-step prediction
+with each requested model. Predictions from different origins are independent, so they
+are computed in batches of origins (vectorised across origins and samples).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from pedcli.errors import InputError, ModelError, ParameterError
+from pedcli.io.atomic import atomic_outputs
+from pedcli.io.jsonio import write_json
+from pedcli.io.parquet import find_table, read_table
+from pedcli.parallel import map_tasks
+from pedcli.predict.cv import predict_cv
+from pedcli.predict.hybrid import GapModel, HybridParams, predict_hybrid
+from pedcli.predict.origins import OriginBatch, OriginParams, concat_batches, session_origins
+from pedcli.predict.states import STATE_NAMES
+from pedcli.predict.tracking import TrackingParams, TrackReport
+from pedcli.provenance import file_sha256, library_versions
+from pedcli.tables import GAZE, PEDESTRIANS, PREDICTIONS, SESSIONS, VEHICLES
+
+MODELS = ("cv", "hybrid")
+CHUNK_ORIGINS = 2048
+DEFAULT_MODEL_RESOURCE = "default_gap_model.skops"
+
+
+@dataclass
+class PredictSummary:
+    """What the stage did: counts per model and session, repairs, parameters."""
+
+    n_origins: int
+    n_rows: int
+    models: list[str]
+    origins_by_state: dict[str, int]
+    per_session: dict[str, int]
+    tracking: dict[str, int]
+    n_gap_evaluations: int
+    n_accepted_futures: int
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+def default_model_path() -> Path:
+    """The gap model shipped with pedcli (package data)."""
+    return Path(str(resources.files("pedcli") / "data" / DEFAULT_MODEL_RESOURCE))
+
+
+def resolve_model_path(model: str | Path | None) -> Path:
+    """``MODEL_DIR/gap_model.skops``, a .skops file itself, or the shipped default."""
+    if model is None:
+        p = default_model_path()
+        if not p.is_file():
+            raise ModelError("pedcli's default gap model is not installed; pass --model", p)
+        return p
+    p = Path(model)
+    if p.is_dir():
+        p = p / "gap_model.skops"
+    if not p.is_file():
+        raise ModelError("no gap model here; expected gap_model.skops from `pedcli train`", p)
+    return p
+
+
+def load_gap_model(path: Path) -> GapModel:
+    """Load a gap-model bundle with the gapmodel stage's safe loader."""
+    try:
+        from pedcli.gapmodel.bundle import load_bundle
+    except ImportError as exc:  # pragma: no cover - gapmodel is part of pedcli
+        raise ModelError(f"cannot load gap models: {exc}", path) from exc
+    bundle: GapModel = load_bundle(path)
+    return bundle
+
+
+def _read_tracks(tracks: Path) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame, pd.DataFrame]:
+    peds = read_table(find_table(tracks, PEDESTRIANS), PEDESTRIANS)
+    sessions = read_table(find_table(tracks, SESSIONS), SESSIONS)
+    vpath = tracks / "vehicles.parquet"
+    vehicles = read_table(vpath, VEHICLES) if vpath.exists() else pd.DataFrame(
+        columns=VEHICLES.columns)
+    gpath = tracks / "gaze.parquet"
+    gaze = read_table(gpath, GAZE) if gpath.exists() else pd.DataFrame(columns=GAZE.columns)
+    return peds, vehicles, gaze, sessions
+
+
+@dataclass(frozen=True)
+class _SessionTask:
+    peds: pd.DataFrame
+    vehicles: pd.DataFrame
+    gaze: pd.DataFrame
+    session: pd.Series
+    origins: OriginParams
+    tracking: TrackingParams
+    seed: int
+
+
+def _run_session(task: _SessionTask) -> tuple[OriginBatch, TrackReport]:
+    return session_origins(task.peds, task.vehicles, task.gaze, task.session, task.origins,
+                           task.tracking, task.seed)
+
+
+@dataclass(frozen=True)
+class _ChunkTask:
+    batch: OriginBatch
+    models: tuple[str, ...]
+    model: GapModel | None
+    hybrid: HybridParams
+
+
+@dataclass
+class ChunkResult:
+    """Futures of one chunk: ``xy`` (n, F, N, 2), ``state`` (n, F, N), future labels."""
+
+    xy: np.ndarray
+    state: np.ndarray
+    future_model: list[str]
+    future_sample: list[int]
+    n_eval: int = 0
+    n_accepted: int = 0
+
+
+def predict_chunk(batch: OriginBatch, models: tuple[str, ...], model: GapModel | None,
+                  hp: HybridParams) -> ChunkResult:
+    """Run the requested models on a batch of origins; futures in the order cv, hybrid."""
+    xys, sts, fm, fs = [], [], [], []
+    n_eval = n_acc = 0
+    N = hp.n_steps
+    if "cv" in models:
+        xy = predict_cv(batch, N, hp.dt_s)
+        xys.append(xy[:, None])
+        sts.append(np.repeat(batch.q0[:, None, None], N, axis=2).astype(np.int8))
+        fm.append("cv")
+        fs.append(0)
+    if "hybrid" in models:
+        if model is None:
+            raise ModelError("the hybrid model needs a gap model")
+        res = predict_hybrid(batch, model, hp)
+        xys.append(res.xy_m)
+        sts.append(res.state)
+        fm += ["hybrid"] * (hp.n_samples + 1)
+        fs += list(range(hp.n_samples + 1))
+        n_eval, n_acc = res.n_gap_evaluations, res.n_accepted
+    return ChunkResult(np.concatenate(xys, axis=1), np.concatenate(sts, axis=1), fm, fs,
+                       n_eval, n_acc)
+
+
+def _run_chunk(task: _ChunkTask) -> ChunkResult:
+    return predict_chunk(task.batch, task.models, task.model, task.hybrid)
+
+
+def _str_column(values: np.ndarray, repeat: int) -> pa.Array:
+    uniq, inv = np.unique(values.astype(str), return_inverse=True)
+    idx = pa.array(np.repeat(inv.astype(np.int32), repeat))
+    return pa.DictionaryArray.from_arrays(idx, pa.array(uniq.tolist(), pa.string())).cast(
+        pa.string())
+
+
+def chunk_table(batch: OriginBatch, res: ChunkResult, dt_s: float) -> pa.Table:
+    """The PREDICTIONS rows of one chunk, ordered origin, future (cv, hybrid 0..K), step."""
+    n, F, N = res.state.shape
+    per_origin = F * N
+    horizon = np.round(dt_s * np.arange(1, N + 1), 9)
+    names = np.asarray(STATE_NAMES)
+    model_idx = np.array([MODELS.index(m) for m in res.future_model], dtype=np.int32)
+    cols = {
+        "session_id": _str_column(batch.session_id, per_origin),
+        "pedestrian_id": _str_column(batch.pedestrian_id, per_origin),
+        "origin_s": pa.array(np.repeat(batch.origin_s, per_origin)),
+        "model": pa.DictionaryArray.from_arrays(
+            pa.array(np.tile(np.repeat(model_idx, N), n)),
+            pa.array(list(MODELS), pa.string())).cast(pa.string()),
+        "sample": pa.array(np.tile(np.repeat(np.array(res.future_sample, np.int32), N), n)),
+        "horizon_s": pa.array(np.tile(horizon, n * F)),
+        "x_m": pa.array(res.xy[..., 0].ravel()),
+        "y_m": pa.array(res.xy[..., 1].ravel()),
+        "state": pa.DictionaryArray.from_arrays(
+            pa.array(res.state.ravel().astype(np.int32)),
+            pa.array(names.tolist(), pa.string())).cast(pa.string()),
+        "origin_state": pa.DictionaryArray.from_arrays(
+            pa.array(np.repeat(batch.q0.astype(np.int32), per_origin)),
+            pa.array(names.tolist(), pa.string())).cast(pa.string()),
+        "true_x_m": pa.array(np.repeat(batch.truth_xy_m[:, None, :, 0], F, axis=1).ravel(),
+                             from_pandas=True),
+        "true_y_m": pa.array(np.repeat(batch.truth_xy_m[:, None, :, 1], F, axis=1).ravel(),
+                             from_pandas=True),
+    }
+    return pa.Table.from_arrays([cols[c] for c in PREDICTIONS.columns], schema=PREDICTIONS.schema)
+
+
+def build_origins(peds: pd.DataFrame, vehicles: pd.DataFrame, gaze: pd.DataFrame,
+                  sessions: pd.DataFrame, op: OriginParams, tp: TrackingParams, seed: int,
+                  workers: int = 1, dask_address: str | None = None,
+                  on_done: Callable[[int], None] | None = None,
+                  ) -> tuple[OriginBatch, TrackReport, dict[str, int]]:
+    """Track every pedestrian and collect the origins of all sessions (in session order)."""
+    sess = sessions.sort_values("session_id", kind="stable").reset_index(drop=True)
+    by_p = dict(tuple(peds.groupby("session_id", sort=False)))
+    by_v = dict(tuple(vehicles.groupby("session_id", sort=False))) if len(vehicles) else {}
+    by_g = dict(tuple(gaze.groupby("session_id", sort=False))) if len(gaze) else {}
+    unknown = sorted(str(s) for s in set(by_p) - set(sess["session_id"]))
+    if unknown:
+        raise InputError(f"pedestrians of session(s) {', '.join(map(str, unknown[:5]))} "
+                         "have no row in sessions.parquet")
+    tasks = []
+    for _, row in sess.iterrows():
+        sid = row["session_id"]
+        if sid not in by_p:
+            continue
+        tasks.append(_SessionTask(by_p[sid], by_v.get(sid, vehicles.iloc[0:0]),
+                                  by_g.get(sid, gaze.iloc[0:0]), row, op, tp, seed))
+    results = map_tasks(_run_session, tasks, workers, dask_address, on_done)
+    report = TrackReport()
+    per_session = {}
+    for t, (b, r) in zip(tasks, results, strict=True):
+        report.add(r)
+        per_session[str(t.session["session_id"])] = len(b)
+    batch = concat_batches([b for b, _ in results], op.n_steps, op.max_vehicles)
+    return batch, report, per_session
+
+
+def run_predict(tracks: str | Path, out_dir: str | Path, model: str | Path | None = None,
+                models: tuple[str, ...] = ("hybrid", "cv"), horizon_s: float = 10.0,
+                dt_s: float = 0.1, stride_s: float = 1.0, history_s: float = 1.0,
+                samples: int = 5, seed: int = 0, workers: int = 1,
+                dask_address: str | None = None, tracking: TrackingParams | None = None,
+                gap_model: GapModel | None = None,
+                progress: Callable[[str, int, int], None] | None = None) -> PredictSummary:
+    """Predict every origin of every pedestrian in ``tracks``; write ``out_dir``.
+
+    ``gap_model`` (an already loaded bundle) overrides ``model`` (a path). Writes
+    ``predictions.parquet`` (PREDICTIONS schema) and ``params.json``.
+    """
+    models = tuple(dict.fromkeys(m.strip() for m in models))
+    bad = [m for m in models if m not in MODELS]
+    if bad or not models:
+        raise ParameterError(f"--models: unknown model(s) {', '.join(bad) or '(none)'}; "
+                             f"expected a comma-separated subset of {', '.join(MODELS)}")
+    if dt_s <= 0 or horizon_s < dt_s or stride_s <= 0 or history_s < 0 or samples < 0:
+        raise ParameterError("need dt-s > 0, horizon-s >= dt-s, stride-s > 0, history-s >= 0 "
+                             f"and samples >= 0; got dt {dt_s}, horizon {horizon_s}, "
+                             f"stride {stride_s}, history {history_s}, samples {samples}")
+    if abs(horizon_s / dt_s - round(horizon_s / dt_s)) > 1e-6:
+        raise ParameterError(f"--horizon-s {horizon_s} is not a whole number of --dt-s {dt_s}")
+    tracks = Path(tracks)
+    if not tracks.exists():
+        raise InputError("no such tracks folder; expected the output of `pedcli ingest`", tracks)
+    tp = tracking or TrackingParams()
+    op = OriginParams(horizon_s=horizon_s, dt_s=dt_s, stride_s=stride_s, history_s=history_s)
+    hp = HybridParams(dt_s=dt_s, n_steps=op.n_steps, n_samples=samples)
+    model_path: Path | None = None
+    model_hash: str | None = None
+    if "hybrid" in models and gap_model is None:
+        model_path = resolve_model_path(model)
+        gap_model = load_gap_model(model_path)
+    if model_path is not None:
+        model_hash = file_sha256(model_path)
+    peds, vehicles, gaze, sessions = _read_tracks(tracks)
+    n_sess = peds["session_id"].nunique()
+    batch, report, per_session = build_origins(
+        peds, vehicles, gaze, sessions, op, tp, seed, workers, dask_address,
+        (lambda i: progress("track", i + 1, n_sess)) if progress else None)
+    starts = list(range(0, len(batch), CHUNK_ORIGINS))
+    ctasks = [_ChunkTask(batch.take(slice(s, s + CHUNK_ORIGINS)), models,
+                         gap_model if "hybrid" in models else None, hp) for s in starts]
+    params = {
+        "protocol": {"dt_s": dt_s, "horizon_s": horizon_s, "stride_s": stride_s,
+                     "history_s": history_s, "samples": samples, "seed": seed,
+                     "models": list(models)},
+        "model_file": model_path.name if model_path else None,
+        "model_sha256": model_hash,
+        "tracking": asdict(tp),
+        "origins": {"max_age_s": op.max_age_s, "max_vehicles": op.max_vehicles,
+                    "feature_window_s": op.feature_window_s},
+        "hybrid": asdict(hp),
+        "library_versions": library_versions(),
+    }
+    n_rows = n_eval = n_acc = 0
+    with atomic_outputs(out_dir) as stage:
+        path = stage / "predictions.parquet"
+        writer = pq.ParquetWriter(path, PREDICTIONS.schema, compression="zstd",
+                                  store_schema=False)
+        try:
+            # chunks are predicted (possibly in parallel) and written in order
+            for i0 in range(0, len(ctasks), max(1, workers) * 2):
+                group = ctasks[i0:i0 + max(1, workers) * 2]
+                res = map_tasks(_run_chunk, group, workers, dask_address)
+                for t, r in zip(group, res, strict=True):
+                    tab = chunk_table(t.batch, r, dt_s)
+                    writer.write_table(tab)
+                    n_rows += tab.num_rows
+                    n_eval += r.n_eval
+                    n_acc += r.n_accepted
+                if progress:
+                    progress("predict", min(i0 + len(group), len(ctasks)), len(ctasks))
+            if not ctasks:
+                writer.write_table(PREDICTIONS.schema.empty_table())
+        finally:
+            writer.close()
+        counts = {str(STATE_NAMES[c]): int(np.sum(batch.q0 == c)) for c in range(4)}
+        summary = PredictSummary(
+            n_origins=len(batch), n_rows=n_rows, models=list(models), origins_by_state=counts,
+            per_session=per_session, tracking=vars(report).copy(), n_gap_evaluations=n_eval,
+            n_accepted_futures=n_acc, params=params)
+        write_json(stage / "params.json", {**params, "summary": {
+            "n_origins": summary.n_origins, "n_rows": n_rows, "origins_by_state": counts,
+            "origins_per_session": per_session, "tracking_repairs": summary.tracking,
+            "n_gap_evaluations": n_eval, "n_accepted_futures": n_acc}})
+    return summary

@@ -1,0 +1,57 @@
+"""Vehicle states at each prediction origin, from measurements up to the origin only.
+
+A vehicle is known at an origin when its last measurement at or before the origin is at
+most ``max_age_s`` old; its position is that measurement propagated at constant velocity
+to the origin. The velocity is along the road (x): the measured ``speed_mps`` with the sign
+of the vehicle's last x displacement (vehicles of a one-way road travel +x). Only vehicles
+that have not yet passed the pedestrian (or passed by at most ``behind_m``) are kept, the
+``max_vehicles`` nearest upstream first.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+
+def vehicles_at_origins(vehicles: pd.DataFrame, origin_s: np.ndarray, ped_x_m: np.ndarray,
+                        max_vehicles: int = 6, max_age_s: float = 0.5,
+                        behind_m: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
+    """Vehicle x (m) at each origin and x velocity (m/s), shapes (n_origins, max_vehicles).
+
+    ``vehicles``: one session's rows of the VEHICLES table. Missing slots are NaN.
+    """
+    n = len(origin_s)
+    if n == 0 or vehicles.empty:
+        return np.full((n, max_vehicles), np.nan), np.full((n, max_vehicles), np.nan)
+    xs, vs = [], []
+    for _, g in vehicles.groupby("vehicle_id", sort=True):
+        g = g.sort_values("t_s", kind="stable")
+        t = g["t_s"].to_numpy(np.float64)
+        x = g["x_m"].to_numpy(np.float64)
+        sp = np.abs(g["speed_mps"].to_numpy(np.float64))
+        idx = np.searchsorted(t, origin_s, side="right") - 1
+        ok = idx >= 0
+        j = np.where(ok, idx, 0)
+        age = origin_s - t[j]
+        ok &= age <= max_age_s
+        dx = np.where(j > 0, x[j] - x[np.maximum(j - 1, 0)], 1.0)
+        sign = np.where(dx < 0, -1.0, 1.0)
+        v = sign * np.nan_to_num(sp[j], nan=0.0)
+        xo = x[j] + v * age
+        xs.append(np.where(ok, xo, np.nan))
+        vs.append(np.where(ok, v, np.nan))
+    X = np.column_stack(xs)
+    V = np.column_stack(vs)
+    # upstream distance in the direction of travel: positive for vehicles still to come
+    ahead = (ped_x_m[:, None] - X) * np.sign(np.where(np.isnan(V), 1.0, V) + 1e-12)
+    keep = np.isfinite(X) & (ahead > -behind_m)
+    key = np.where(keep, ahead, np.inf)
+    order = np.argsort(key, axis=1, kind="stable")[:, :max_vehicles]
+    Xs = np.take_along_axis(np.where(keep, X, np.nan), order, axis=1)
+    Vs = np.take_along_axis(np.where(keep, V, np.nan), order, axis=1)
+    if Xs.shape[1] < max_vehicles:
+        pad = max_vehicles - Xs.shape[1]
+        Xs = np.pad(Xs, ((0, 0), (0, pad)), constant_values=np.nan)
+        Vs = np.pad(Vs, ((0, 0), (0, pad)), constant_values=np.nan)
+    return Xs, Vs

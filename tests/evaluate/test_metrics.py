@@ -1,0 +1,97 @@
+"""Trajectory metrics against hand calculations; output files and their exact layout."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pedcli.evaluate.stage import run_evaluate
+from pedcli.io.parquet import write_table
+from pedcli.tables import PREDICTIONS
+
+
+def _table(rows):
+    return pd.DataFrame(rows, columns=PREDICTIONS.columns)
+
+
+def _futures(origin, model, sample, errors, state="wait", truth_until=None, dt=0.5):
+    """Predictions along x with the given errors (m) at each step; truth at x = 0."""
+    rows = []
+    for k, e in enumerate(errors, start=1):
+        h = k * dt
+        has = truth_until is None or h <= truth_until
+        rows.append(["s", "p", origin, model, sample, h, e, 0.0, "wait", state,
+                     0.0 if has else np.nan, 0.0 if has else np.nan])
+    return rows
+
+
+@pytest.fixture
+def preds(tmp_path):
+    rows = []
+    # origin 0: cv errors 1,2,3,4 ; hybrid ML 1,1,1,1 ; samples 2,2,2,2 and 0,0,0,8
+    rows += _futures(0.0, "cv", 0, [1, 2, 3, 4])
+    rows += _futures(0.0, "hybrid", 0, [1, 1, 1, 1])
+    rows += _futures(0.0, "hybrid", 1, [2, 2, 2, 2])
+    rows += _futures(0.0, "hybrid", 2, [0, 0, 0, 8])
+    # origin 1 (approach): cv 0,0,0,0 ; hybrid 2,2,2,2, samples 1,1,1,1 and 3,3,3,3
+    rows += _futures(1.0, "cv", 0, [0, 0, 0, 0], state="approach")
+    rows += _futures(1.0, "hybrid", 0, [2, 2, 2, 2], state="approach")
+    rows += _futures(1.0, "hybrid", 1, [1, 1, 1, 1], state="approach")
+    rows += _futures(1.0, "hybrid", 2, [3, 3, 3, 3], state="approach")
+    # origin 2: track ends after 1 s -> not scored
+    rows += _futures(2.0, "cv", 0, [9, 9, 9, 9], truth_until=1.0)
+    rows += _futures(2.0, "hybrid", 0, [9, 9, 9, 9], truth_until=1.0)
+    path = tmp_path / "pred" / "predictions.parquet"
+    write_table(_table(rows), PREDICTIONS, path)
+    (tmp_path / "pred" / "params.json").write_text(json.dumps({"protocol": {"history_s": 2.0}}))
+    return path
+
+
+def test_metrics_match_hand_calculation(tmp_path, preds):
+    ev = run_evaluate(preds, tmp_path / "ev")
+    data = json.loads((tmp_path / "ev" / "trajectory_metrics.json").read_text())
+    assert set(data) == {"protocol", "rows"}
+    assert data["protocol"] == {"dt_s": 0.5, "horizons_s": [1.0, 2.0], "n_origins": 2,
+                                "history_s": 2.0}
+    rows = {(r["model"], r["horizon_s"]): r for r in data["rows"]}
+    assert set(rows[("cv", 1.0)]) == {"model", "horizon_s", "ade_m", "fde_m", "rmse_m",
+                                      "min_ade_m", "min_fde_m", "n"}
+    cv2 = rows[("cv", 2.0)]
+    assert cv2["n"] == 2
+    assert cv2["ade_m"] == pytest.approx((2.5 + 0) / 2)
+    assert cv2["fde_m"] == pytest.approx(2.0)
+    assert cv2["rmse_m"] == pytest.approx(np.sqrt((1 + 4 + 9 + 16) / 8))
+    assert cv2["min_ade_m"] == cv2["ade_m"]  # deterministic: its single future
+    h1 = rows[("hybrid", 1.0)]
+    assert h1["ade_m"] == pytest.approx(1.5) and h1["fde_m"] == pytest.approx(1.5)
+    assert h1["min_ade_m"] == pytest.approx((0 + 1) / 2)
+    h2 = rows[("hybrid", 2.0)]
+    assert h2["min_ade_m"] == pytest.approx((2 + 1) / 2)  # sample 2 has ADE 2 at 2 s
+    assert h2["min_fde_m"] == pytest.approx((2 + 1) / 2)
+    assert ev.n_origins_partial == 1
+    by = pd.read_csv(tmp_path / "ev" / "trajectory_metrics_by_state.csv")
+    w = by[(by.origin_state == "wait") & (by.model == "cv") & (by.horizon_s == 2.0)]
+    assert w["ade_m"].item() == pytest.approx(2.5) and w["n"].item() == 1
+    csv = pd.read_csv(tmp_path / "ev" / "trajectory_metrics.csv")
+    assert list(csv.columns) == ["model", "horizon_s", "ade_m", "fde_m", "rmse_m",
+                                 "min_ade_m", "min_fde_m", "n"]
+    assert len(csv) == 4
+    for png in ("error_vs_horizon.png", "error_by_state.png"):
+        assert (tmp_path / "ev" / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_evaluate_is_deterministic(tmp_path, preds):
+    run_evaluate(preds, tmp_path / "a")
+    run_evaluate(preds, tmp_path / "b")
+    for f in ("trajectory_metrics.json", "trajectory_metrics.csv", "error_vs_horizon.png"):
+        assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes()
+
+
+def test_missing_predictions_is_an_input_error(tmp_path):
+    from pedcli.errors import InputError
+
+    with pytest.raises(InputError, match=r"predictions\.parquet"):
+        run_evaluate(tmp_path / "none", tmp_path / "o")

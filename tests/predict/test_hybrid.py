@@ -1,0 +1,149 @@
+"""The hybrid automaton: guards, reset maps, gap starts on predicted states, sampling."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pedcli.predict.hybrid import HybridParams, crossing_draws, hash_uniform, predict_hybrid
+from pedcli.predict.origins import concat_batches
+from pedcli.predict.states import APPROACH, CROSS, WAIT, WALKAWAY, guard_states
+from pedcli.tables import GAP_FEATURES
+from tests.predict.helpers import RecordingModel, batch
+
+HP = HybridParams(dt_s=0.1, n_steps=100, n_samples=0)
+F = {n: i for i, n in enumerate(GAP_FEATURES)}
+
+
+def test_guards_each_state():
+    x = np.array([-5.0, 5.0, -5.0, 5.0, 0.0, 1.0])
+    vx = np.array([1.4, -1.4, -1.4, 1.4, 0.05, 0.2])
+    vy = np.array([0.1, 0.0, 0.0, 0.0, 0.0, 1.5])
+    assert guard_states(x, vx, vy).tolist() == [APPROACH, APPROACH, WALKAWAY, WALKAWAY,
+                                                WAIT, CROSS]
+
+
+def test_approach_reaching_the_crosswalk_waits_with_zero_velocity():
+    b = batch((-2.0, -4.5, 1.0, 0.0), APPROACH)
+    r = predict_hybrid(b, RecordingModel(), HP)
+    q = r.state[0, 0]
+    xy = r.xy_m[0, 0]
+    k = int(np.argmax(q == WAIT))
+    assert k == 19  # x crosses 0 at step 20 (t = 2.0 s)
+    assert (q[:k] == APPROACH).all() and (q[k:] == WAIT).all()
+    np.testing.assert_allclose(xy[k:, 0], 0.0)
+    np.testing.assert_allclose(xy[k:, 1], -4.5)
+
+
+def test_wait_to_cross_after_accepted_gap_start_with_the_reset():
+    # a vehicle 15.6 m upstream passes x = 0 at t = 1.0 s; a second one is 60 m behind it
+    m = RecordingModel(p=0.9)
+    b = batch((0.0, -3.8, 0.0, 0.0), WAIT, veh_x=(-15.6, -75.6), veh_vx=(15.6, 15.6),
+              wait_time=2.0, gaze=0.4, ped_speed=0.1)
+    r = predict_hybrid(b, m, HP)
+    assert m.calls == 1 and len(m.seen) == 1
+    f = m.seen[0]
+    assert f[F["av_distance_m"]] == pytest.approx(60.0, abs=0.2)
+    assert f[F["av_speed_mps"]] == pytest.approx(15.6)
+    assert f[F["wait_time_s"]] == pytest.approx(3.0, abs=0.11)
+    assert f[F["gaze_ratio"]] == pytest.approx(0.4)
+    assert f[F["curb_distance_m"]] == pytest.approx(0.3)
+    assert f[F["cw_distance_m"]] == pytest.approx(0.0)
+    assert f[F["ped_speed_mps"]] == pytest.approx(0.0, abs=0.11)
+    q = r.state[0, 0]
+    # most likely t_cross = loc + 1/rate = 1.0 s after the gap start at t = 1.0 s
+    k = int(np.argmax(q == CROSS))
+    assert (k + 1) * 0.1 == pytest.approx(2.0)
+    vy = np.diff(r.xy_m[0, 0, :, 1]) / 0.1
+    assert vy[k + 1] == pytest.approx(1.6)  # v_start mean, towards the far side (+y)
+    k_end = int(np.argmax(q == WALKAWAY))
+    assert k_end > k + 1
+    assert np.allclose(np.diff(r.xy_m[0, 0, k:k_end, 0]), 0.0, atol=1e-12)
+
+
+def test_rejected_gap_keeps_waiting_and_next_gap_is_evaluated():
+    m = RecordingModel(p=0.2)
+    b = batch((0.0, -3.8, 0.0, 0.0), WAIT, veh_x=(-15.6, -60.0), veh_vx=(15.6, 15.6))
+    r = predict_hybrid(b, m, HP)
+    assert (r.state[0, 0] == WAIT).all()
+    assert len(m.seen) == 2  # both vehicles pass within 10 s
+    assert m.seen[1][F["av_distance_m"]] != m.seen[1][F["av_distance_m"]]  # none behind: NaN
+
+
+def test_no_evaluation_outside_the_decision_zone_or_when_walking_away():
+    for st, q0 in [((-6.0, -4.5, 0.0, 0.0), WAIT), ((1.0, -4.5, 1.0, 0.0), WALKAWAY)]:
+        m = RecordingModel()
+        predict_hybrid(batch(st, q0, veh_x=(-15.6,), veh_vx=(15.6,)), m, HP)
+        assert m.seen == []
+
+
+def test_gap_start_on_predicted_position_of_an_approaching_pedestrian():
+    # pedestrian at x=-2.5 approaching at 1 m/s; vehicle passes the *moving* pedestrian
+    # x_v = -20 + 15.6 t = -2.5 + t  ->  t = 17.5 / 14.6 = 1.1986 s (step 12)
+    m = RecordingModel(p=0.1)
+    b = batch((-2.5, -4.5, 1.0, 0.0), APPROACH, veh_x=(-20.0,), veh_vx=(15.6,))
+    predict_hybrid(b, m, HP)
+    assert len(m.seen) == 1
+    assert m.seen[0][F["cw_distance_m"]] == pytest.approx(2.5 - 1.2, abs=1e-9)
+    assert m.seen[0][F["wait_time_s"]] == 0.0
+
+
+def test_accepted_while_approaching_gives_an_instantaneous_wait():
+    m = RecordingModel(p=0.9, t_cross_loc_s=0.0, t_cross_rate_per_s=10.0)  # mean 0.1 s
+    b = batch((-2.5, -3.8, 1.0, 0.0), APPROACH, veh_x=(-20.0,), veh_vx=(15.6,))
+    r = predict_hybrid(b, m, HP)
+    q = r.state[0, 0]
+    k_wait = int(np.argmax(q != APPROACH))
+    assert q[k_wait] == CROSS  # the wait at the kerb lasted no step
+    assert r.xy_m[0, 0, k_wait, 0] == 0.0
+
+
+def test_cross_reaching_the_far_kerb_walks_away_at_sidewalk_speed():
+    b = batch((0.2, 2.0, 0.0, 1.5), CROSS, side=-1.0, walk_dir=-1.0, sidewalk_speed=1.3)
+    r = predict_hybrid(b, RecordingModel(), HP)
+    q = r.state[0, 0]
+    k = int(np.argmax(q == WALKAWAY))
+    assert r.xy_m[0, 0, k, 1] >= 3.5 > r.xy_m[0, 0, k - 1, 1]
+    v = np.diff(r.xy_m[0, 0, k:, :], axis=0) / 0.1
+    np.testing.assert_allclose(v[:, 0], -1.3)  # |x| < 0.5: the approach direction
+    np.testing.assert_allclose(v[:, 1], 0.0, atol=1e-12)
+    # more than 0.5 m from the crosswalk line: away from it
+    b = batch((-1.0, 2.0, 0.0, 1.5), CROSS, walk_dir=1.0, sidewalk_speed=1.3)
+    r = predict_hybrid(b, RecordingModel(), HP)
+    assert np.diff(r.xy_m[0, 0, -5:, 0]).mean() == pytest.approx(-0.13)
+
+
+def test_samples_draw_decisions_delays_and_speeds():
+    hp = HybridParams(dt_s=0.1, n_steps=100, n_samples=400)
+    m = RecordingModel(p=0.6)
+    b = batch((0.0, -3.8, 0.0, 0.0), WAIT, veh_x=(-15.6,), veh_vx=(15.6,))
+    r = predict_hybrid(b, m, hp)
+    crossed = (r.state[0] == CROSS).any(axis=1)
+    assert crossed[0]  # most likely: P = 0.6 > 0.5
+    share = crossed[1:].mean()
+    assert 0.5 < share < 0.7  # Bernoulli(0.6)
+    t, v = crossing_draws(m, np.full(4000, 7, dtype=np.uint64),
+                          np.arange(4000, dtype=np.uint64), hp)
+    assert t[0] == pytest.approx(1.0) and v[0] == pytest.approx(1.6)
+    assert t[1:].mean() == pytest.approx(1.0, abs=0.05) and t[1:].min() >= 0.5
+    assert v[1:].std() == pytest.approx(0.2, abs=0.02)
+
+
+def test_futures_do_not_depend_on_the_batch():
+    m = RecordingModel(p=0.5)
+    hp = HybridParams(dt_s=0.1, n_steps=60, n_samples=8)
+    a = batch((0.0, -3.8, 0.0, 0.0), WAIT, veh_x=(-15.6,), veh_vx=(15.6,), key=11,
+              n_steps=60)
+    b = batch((-2.0, -4.5, 1.0, 0.0), APPROACH, veh_x=(-30.0, -90.0), veh_vx=(15.6, 15.6),
+              key=12, n_steps=60)
+    both = predict_hybrid(concat_batches([b, a], 60, 2), m, hp)
+    alone = predict_hybrid(a, m, hp)
+    np.testing.assert_array_equal(both.xy_m[1], alone.xy_m[0])
+    np.testing.assert_array_equal(both.state[1], alone.state[0])
+
+
+def test_hash_uniform_is_uniform_and_deterministic():
+    u = hash_uniform(np.full(20000, 3, dtype=np.uint64), np.arange(20000, dtype=np.uint64), 5)
+    assert u.min() > 0 and u.max() < 1 and abs(u.mean() - 0.5) < 0.01
+    np.testing.assert_array_equal(u, hash_uniform(np.full(20000, 3, dtype=np.uint64),
+                                                  np.arange(20000, dtype=np.uint64), 5))

@@ -1,0 +1,107 @@
+"""The predict stage end to end on a synthetic study: schema, no leakage, determinism."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pedcli.cli import main
+from pedcli.errors import InputError, ParameterError
+from pedcli.io.parquet import read_table
+from pedcli.predict.stage import run_predict
+from pedcli.tables import PREDICTIONS
+from tests.predict.synth import make_study, stand_in_model, write_tracks
+
+
+@pytest.fixture(scope="module")
+def study():
+    return make_study(2, seed=3, crossings=2)
+
+
+def _run(tmp, study, name, **kw):
+    d = tmp / f"tracks_{name}"
+    d.mkdir()
+    write_tracks(study, d)
+    out = tmp / f"pred_{name}"
+    kw.setdefault("gap_model", stand_in_model())
+    s = run_predict(d, out, **kw)
+    return s, read_table(out / "predictions.parquet", PREDICTIONS), out
+
+
+def test_predictions_table_and_params(tmp_path, study):
+    s, p, out = _run(tmp_path, study, "a", stride_s=2.0, samples=3, horizon_s=5.0)
+    assert s.n_origins > 20 and s.n_rows == len(p)
+    n_fut = p.groupby(["session_id", "pedestrian_id", "origin_s", "model", "sample"]).size()
+    assert (n_fut == 50).all()
+    assert set(p["model"]) == {"cv", "hybrid"}
+    assert set(p.loc[p.model == "hybrid", "sample"]) == {0, 1, 2, 3}
+    assert set(p.loc[p.model == "cv", "sample"]) == {0}
+    assert np.allclose(np.sort(p["origin_s"].unique()) % 2.0, 0.0)
+    # truth is NaN only beyond the track end
+    end = study.pedestrians.groupby("session_id")["t_s"].max()
+    beyond = p["origin_s"] + p["horizon_s"] > p["session_id"].map(end) + 1e-9
+    assert p.loc[beyond, "true_x_m"].isna().all()
+    assert p.loc[~beyond, "true_x_m"].notna().mean() > 0.99
+    params = json.loads((out / "params.json").read_text())
+    assert params["protocol"] == {"dt_s": 0.1, "horizon_s": 5.0, "stride_s": 2.0,
+                                  "history_s": 1.0, "samples": 3, "seed": 0,
+                                  "models": ["hybrid", "cv"]}
+
+
+def test_no_leakage_truncated_track_gives_the_same_predictions(tmp_path, study):
+    _, full, _ = _run(tmp_path, study, "full", stride_s=1.0, samples=2, horizon_s=4.0)
+    origin = 31.0
+    cut = make_study(2, seed=3, crossings=2)
+    cut.pedestrians = cut.pedestrians[cut.pedestrians.t_s <= origin]
+    cut.vehicles = cut.vehicles[cut.vehicles.t_s <= origin]
+    cut.gaze = cut.gaze[cut.gaze.t_s <= origin]
+    _, part, _ = _run(tmp_path, cut, "cut", stride_s=1.0, samples=2, horizon_s=4.0)
+    cols = ["session_id", "pedestrian_id", "model", "sample", "horizon_s", "x_m", "y_m",
+            "state", "origin_state"]
+    a = full[full.origin_s == origin][cols].reset_index(drop=True)
+    b = part[part.origin_s == origin][cols].reset_index(drop=True)
+    assert len(a) == 2 * 4 * 40  # two sessions, cv + 3 hybrid futures, 40 steps
+    pd.testing.assert_frame_equal(a, b)
+    # earlier origins too; only the truth columns may differ (they look ahead by design)
+    a2 = full[full.origin_s < origin][cols].reset_index(drop=True)
+    b2 = part[part.origin_s < origin][cols].reset_index(drop=True)
+    pd.testing.assert_frame_equal(a2, b2)
+
+
+def test_same_seed_same_bytes_other_seed_other_samples(tmp_path, study):
+    _, p1, o1 = _run(tmp_path, study, "s1", stride_s=3.0, samples=4, seed=5)
+    _, _, o2 = _run(tmp_path, study, "s2", stride_s=3.0, samples=4, seed=5, workers=2)
+    _, p3, _ = _run(tmp_path, study, "s3", stride_s=3.0, samples=4, seed=6)
+    assert (o1 / "predictions.parquet").read_bytes() == (o2 / "predictions.parquet").read_bytes()
+    ml1 = p1[p1["sample"] == 0].reset_index(drop=True)
+    ml3 = p3[p3["sample"] == 0].reset_index(drop=True)
+    pd.testing.assert_frame_equal(ml1, ml3)  # the most likely future is not random
+    s1 = p1[p1["sample"] > 0]["y_m"].to_numpy()
+    s3 = p3[p3["sample"] > 0]["y_m"].to_numpy()
+    assert not np.array_equal(s1, s3)
+
+
+def test_bad_parameters_and_inputs(tmp_path, study):
+    with pytest.raises(ParameterError, match="unknown model"):
+        run_predict(tmp_path, tmp_path / "o", models=("lstm",))
+    with pytest.raises(InputError, match="tracks folder"):
+        run_predict(tmp_path / "nope", tmp_path / "o", models=("cv",))
+    with pytest.raises(ParameterError, match="whole number"):
+        run_predict(tmp_path, tmp_path / "o", models=("cv",), horizon_s=1.05, dt_s=0.1)
+
+
+def test_cli_error_is_one_line_exit_2(tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["predict", str(tmp_path / "missing"), "--out", str(tmp_path / "o"),
+              "--models", "cv"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "missing" in err[0]
+
+
+def test_cv_only_needs_no_model(tmp_path, study):
+    s, p, _ = _run(tmp_path, study, "cv", models=("cv",), gap_model=None, stride_s=4.0)
+    assert set(p["model"]) == {"cv"} and s.n_rows == len(p)
