@@ -22,7 +22,12 @@ Output: one CSV session folder ``dut-NN`` per clip (``scene.json``, ``pedestrian
   static obstacles, not traffic; counted and listed in the report); ``keep_parked=True``
   keeps them.
 - Scene: the crosswalk geometry of the clip measured from its background image
-  (:mod:`pedcli.convert.geometry`); ``one_way`` is false (cars drive both ways);
+  (:mod:`pedcli.convert.geometry`). The road carries traffic both ways (``one_way`` false),
+  but within each clip all cars that pass the crosswalk drive the same way; the crosswalk
+  frame's x (``road_heading_rad``) points in that direction (DESIGN.md: x positive in the
+  direction of vehicle travel), so that "approaching" means x_vehicle < x_pedestrian as the
+  later stages assume. Cars against that direction would be counted in the report
+  (``geometry_check.vehicles_at_crosswalk.against_heading``; none in clips 01-10);
   ``participant_id`` is the clip (its pedestrians are anonymous), ``condition`` is ``hdv``.
 """
 
@@ -31,7 +36,7 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +49,7 @@ from pedcli.convert.geometry import (
     check_clip,
     measure_background,
     read_px_per_m,
+    traffic_direction,
 )
 from pedcli.errors import InputError, SchemaError
 from pedcli.io.atomic import atomic_outputs
@@ -189,6 +195,10 @@ def convert_clip(files: ClipFiles, keep_parked: bool = False) -> ClipResult:
 
     parked_ids = _parked_ids(veh)
     is_parked = veh["id"].isin(parked_ids)
+    moving_only = pd.DataFrame({"vehicle_id": "veh-" + veh["id"].astype(str),
+                                "x": veh["x_est"], "y": veh["y_est"]})[~is_parked]
+    direction, _ = traffic_direction(geom, moving_only)
+    geom = replace(geom, direction=direction)
     parked = veh[is_parked]
     moving = veh if keep_parked else veh[~is_parked]
     negative = int((moving["vel_est"] < 0).sum())
@@ -214,8 +224,6 @@ def convert_clip(files: ClipFiles, keep_parked: bool = False) -> ClipResult:
     log = SessionLog(scene=scene, pedestrians=pedestrians, vehicles=vehicles, gaze=None)
 
     to_xy = {"id": "pedestrian_id", "x_est": "x", "y_est": "y"}
-    moving_only = pd.DataFrame({"vehicle_id": "veh-" + veh["id"].astype(str),
-                                "x": veh["x_est"], "y": veh["y_est"]})[~is_parked]
     check = check_clip(geom, ped.rename(columns=to_xy), moving_only)
     speeds = veh[~is_parked].groupby("id")["vel_est"]
     report = {
@@ -323,10 +331,11 @@ def site_document(src: str | Path) -> dict[str, Any]:
         "frames": "image: column u right, row v down (px); dataset/world: x_est = u / "
                   "px_per_m, y_est = v / px_per_m (m), verified by overlays (docs/dut.md)",
         "crosswalk_frame": "origin on the crosswalk band's centre row at the road centre line; "
-                           "x along the road pointing down the image (road_heading_rad about "
-                           "+pi/2 in the dataset frame; the direction most cars drive, "
-                           "southbound); y = x rotated +90 degrees (towards the image's left, "
-                           "the plaza side). one_way false: cars drive both ways.",
+                           "x along the road in the direction of the clip's traffic past the "
+                           "crosswalk: down the image (road_heading_rad about +pi/2, "
+                           "southbound) or up it (about -pi/2, northbound; clips 04, 05, 10); "
+                           "y = x rotated +90 degrees. one_way false: the road is two-way, "
+                           "but in each clip all cars passing the crosswalk drive one way.",
         "road": f"kerb to kerb, {geometry.LANES} lanes of half the width each (no lane "
                 "markings; parked cars occupy about 4 m at the right kerb)",
         "method": (geometry.__doc__ or "").strip(),

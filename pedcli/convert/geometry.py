@@ -41,7 +41,7 @@ measurement that found something else (a :class:`SceneError` naming the image).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -70,6 +70,8 @@ class ClipGeometry:
     Pixel values: ``left_kerb_px``/``right_kerb_px`` are kerb columns at the crossing band's
     centre row, ``band_top_px``/``band_bottom_px`` the rows of the stripes' ends,
     ``kerb_slope`` the kerbs' column change per row. Metre values are in the dataset frame.
+    ``direction`` chooses which way along the road the crosswalk frame's x points (the
+    direction of the clip's traffic, :func:`traffic_direction`).
     """
 
     clip: str
@@ -81,6 +83,7 @@ class ClipGeometry:
     band_top_px: float
     band_bottom_px: float
     kerb_slope: float
+    direction: int = 1  # +1: the crosswalk frame's x points down the image, -1: up
 
     @property
     def band_centre_row_px(self) -> float:
@@ -94,8 +97,13 @@ class ClipGeometry:
 
     @property
     def road_heading_rad(self) -> float:
-        """Direction down the road (image down), dataset frame (rad, about +pi/2)."""
-        return math.atan2(1.0, self.kerb_slope)
+        """The crosswalk frame's x direction along the road, dataset frame (rad).
+
+        About +pi/2 (down the image, southbound) for ``direction = +1``, about -pi/2 (up the
+        image, northbound) for ``direction = -1``.
+        """
+        d = 1.0 if self.direction >= 0 else -1.0
+        return math.atan2(d, d * self.kerb_slope)
 
     @property
     def road_width_m(self) -> float:
@@ -239,6 +247,27 @@ def measure_background(png: str | Path, px_per_m: float, clip: str) -> ClipGeome
     return measure_grey(read_grey(png), px_per_m, clip, png)
 
 
+def traffic_direction(geom: ClipGeometry, vehicles: pd.DataFrame) -> tuple[int, dict[str, int]]:
+    """The direction of travel of the clip's vehicles past the crosswalk.
+
+    ``vehicles``: ``vehicle_id, x, y`` of the moving vehicles (dataset frame, m). Each
+    vehicle with samples inside the crosswalk band between the kerbs counts with the sign of
+    its displacement down the image (+1) or up it (-1) while there. Returns the majority
+    (+1 on a tie or without such vehicles: down the image, the site's more common
+    direction) and each counted vehicle's direction.
+    """
+    down = replace(geom, direction=1)
+    origin, heading = down.origin_xy_m, down.road_heading_rad
+    dirs: dict[str, int] = {}
+    for vid, g in vehicles.groupby("vehicle_id", sort=True):
+        x, y = world_to_crosswalk(g["x"].to_numpy(), g["y"].to_numpy(), origin, heading)
+        at = (np.abs(x) <= down.crosswalk_width_m / 2) & (np.abs(y) <= down.road_width_m / 2)
+        if at.sum() >= 2:
+            dirs[str(vid)] = int(np.sign(x[at][-1] - x[at][0]))
+    total = sum(dirs.values())
+    return (-1 if total < 0 else 1), dirs
+
+
 # --- checks against the trajectories ----------------------------------------------------------
 
 def check_clip(geom: ClipGeometry, pedestrians: pd.DataFrame,
@@ -302,5 +331,6 @@ def check_clip(geom: ClipGeometry, pedestrians: pd.DataFrame,
                 directions[str(vid)] = int(np.sign(dx))
         veh.update(samples_in_band=in_band,
                    share_between_kerbs=(between / in_band) if in_band else float("nan"),
-                   direction_at_crosswalk=directions)
+                   direction_at_crosswalk=directions,
+                   against_heading=sorted(k for k, v in directions.items() if v < 0))
     return {"crossing_points": crossing, "on_road": on_road, "vehicles_at_crosswalk": veh}

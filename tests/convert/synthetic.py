@@ -34,8 +34,13 @@ def background(slope: float = 0.0) -> np.ndarray:
     return img
 
 
-def write_clip(folder: Path, nn: str = "01", slope: float = 0.0) -> dict[str, Path]:
-    """Write the four files of clip ``intersection_<nn>`` into ``folder``."""
+def write_clip(folder: Path, nn: str = "01", slope: float = 0.0,
+               northbound: bool = False) -> dict[str, Path]:
+    """Write the four files of clip ``intersection_<nn>`` into ``folder``.
+
+    Two pedestrians cross on the stripes; one car drives down the image (up it with
+    ``northbound``) at 2 m/s; one car is parked.
+    """
     import matplotlib.image as mpimg
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -59,7 +64,9 @@ def write_clip(folder: Path, nn: str = "01", slope: float = 0.0) -> dict[str, Pa
     pd.concat(peds).to_csv(paths["ped"], index=False)
     veh = pd.concat([
         pd.DataFrame({"id": 0, "frame": frames, "label": "veh", "x_est": 13.0,
-                      "y_est": 2.0 + 2.0 * frames / 23.98, "psi_est": np.pi / 2,
+                      "y_est": (22.0 - 2.0 * frames / 23.98) if northbound
+                      else (2.0 + 2.0 * frames / 23.98),
+                      "psi_est": -np.pi / 2 if northbound else np.pi / 2,
                       "vel_est": 2.0}),
         pd.DataFrame({"id": 1, "frame": frames, "label": "veh", "x_est": 21.5,
                       "y_est": 5.3, "psi_est": np.pi, "vel_est": -0.004}),  # parked

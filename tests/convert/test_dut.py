@@ -59,6 +59,21 @@ def test_synthetic_clip_converts(tmp_path: Path) -> None:
     assert res.clips[0]["session_id"] == "dut-07"
 
 
+def test_northbound_traffic_turns_the_crosswalk_frame(tmp_path: Path) -> None:
+    src = tmp_path / "dut"
+    syn.write_clip(src, "04", northbound=True)
+    convert_dut(src, tmp_path / "logs")
+    scene = load_scene_json(tmp_path / "logs" / "dut-04" / "scene.json")
+    assert scene.road_heading_rad == pytest.approx(-math.pi / 2, abs=0.01)
+    assert scene.one_way is False
+    veh = pd.read_csv(tmp_path / "logs" / "dut-04" / "vehicles.csv")
+    x, _ = world_to_crosswalk(veh["x"], veh["y"], scene.origin_xy_m, scene.road_heading_rad)
+    assert np.all(np.diff(x) > 0)  # the car drives in +x: approaching means x_v < x_p
+    rep = json.loads((tmp_path / "logs" / "convert_report.json").read_text())
+    va = rep["clips"][0]["geometry_check"]["vehicles_at_crosswalk"]
+    assert va["direction_at_crosswalk"] == {"veh-0": 1} and va["against_heading"] == []
+
+
 def test_keep_parked_keeps_parked_cars_with_zero_speed(tmp_path: Path) -> None:
     src = tmp_path / "dut"
     syn.write_clip(src)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,7 @@ from pedcli.convert.geometry import (
     measure_background,
     measure_grey,
     read_px_per_m,
+    traffic_direction,
 )
 from pedcli.errors import InputError, SceneError
 from tests.convert import synthetic as syn
@@ -90,6 +92,25 @@ def test_check_counts_crossings_in_the_band() -> None:
     assert va["direction_at_crosswalk"] == {"v": 1}
 
 
+def test_traffic_direction_is_the_majority_past_the_crosswalk() -> None:
+    g = _geom()
+    t = np.linspace(0, 1, 20)
+    south = pd.DataFrame({"vehicle_id": "s", "x": 13.0, "y": 5 + 20 * t})
+    north = pd.DataFrame({"vehicle_id": "n", "x": 16.0, "y": 25 - 20 * t})
+    north2 = north.assign(vehicle_id="n2")
+    cross = pd.DataFrame({"vehicle_id": "c", "x": 5 + 20 * t, "y": 26.0})  # cross street
+    assert traffic_direction(g, pd.concat([south, cross])) == (1, {"s": 1})
+    assert traffic_direction(g, pd.concat([south, north, north2]))[0] == -1
+    assert traffic_direction(g, pd.concat([south, north]))[0] == 1  # tie: down the image
+    assert traffic_direction(g, cross) == (1, {})
+    up = replace(g, direction=-1)
+    assert up.road_heading_rad == pytest.approx(-math.pi / 2)
+    assert up.origin_xy_m == g.origin_xy_m
+    chk = check_clip(up, pd.DataFrame({"pedestrian_id": [], "x": [], "y": []}),
+                     pd.concat([south, north]))
+    assert chk["vehicles_at_crosswalk"]["against_heading"] == ["s"]
+
+
 def test_site_file_matches_the_measurement_of_every_shared_clip(shared_data: Path) -> None:
     site = json.loads(SITE_FILE.read_text())
     dut = shared_data / "dut"
@@ -100,9 +121,10 @@ def test_site_file_matches_the_measurement_of_every_shared_clip(shared_data: Pat
         g = measure_background(dut / f"{clip}_background_GSOC.png", r, clip)
         stored = rec["geometry"]
         assert g.origin_xy_m == pytest.approx(stored["origin_xy_m"], abs=1e-3), sid
-        assert g.road_heading_rad == pytest.approx(stored["road_heading_rad"], abs=1e-3)
         assert g.crosswalk_width_m == pytest.approx(stored["crosswalk_width_m"], abs=1e-3)
         # the site: 12.7-12.9 m kerb to kerb, 6.0-6.5 m stripes, heading within 2 deg
         assert 12.6 < g.road_width_m < 13.0, sid
         assert 5.9 < g.crosswalk_width_m < 6.5, sid
         assert abs(g.road_heading_rad - math.pi / 2) < math.radians(2), sid
+        heading = replace(g, direction=stored["direction"]).road_heading_rad
+        assert heading == pytest.approx(stored["road_heading_rad"], abs=1e-3)
