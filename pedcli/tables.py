@@ -141,6 +141,8 @@ CROSSINGS = TableSpec(
         _f("accepted_gap_s", F64, nullable=True),
         _f("gap_vehicle_id", STR, nullable=True),
         _f("vehicle_stopped", BOOL, nullable=True),
+        _f("road_entry_s", F64, nullable=True),  # |y| passes the road edge (features stage)
+        _f("road_exit_s", F64, nullable=True),
     ]),
 )
 

@@ -14,6 +14,7 @@ import typer
 
 from pedcli.cli import convert as _convert  # noqa: F401
 from pedcli.cli import evaluate as _evaluate  # noqa: F401
+from pedcli.cli import features as _features  # noqa: F401
 from pedcli.cli import ingest as _ingest  # noqa: F401
 from pedcli.cli import predict as _predict  # noqa: F401
 from pedcli.cli import run as _run  # noqa: F401

@@ -1,0 +1,64 @@
+"""`pedcli features TRACKS --out DIR`: action labels, gaps and crossings from ingested tracks."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from pedcli.cli.app import app
+from pedcli.cli.common import console, progress_bar, render_table, warn
+from pedcli.features.stage import run_features
+
+
+@app.command("features")
+def features_cmd(
+    tracks: Path = typer.Argument(..., help="Folder written by `pedcli ingest` (pedestrians, "
+                                  "vehicles, gaze, sessions Parquet tables)."),
+    out: Path = typer.Option(..., "--out", help="Output folder for actions.parquet, "
+                             "gaps.parquet, crossings.parquet, features_report.json, "
+                             "params.json."),
+    workers: int = typer.Option(1, "--workers", help="Worker processes (one session per task)."),
+    dask: str | None = typer.Option(None, "--dask", help="Address of a running Dask scheduler "
+                                    "(tcp://host:port) to process sessions on."),
+    quiet: bool = typer.Option(False, "--quiet", help="No progress bar, no table."),
+) -> None:
+    """Label actions (guards g1..g4), extract the evaluated gaps with their Table II features
+    and the crossings (accepted gap per Yannis et al.)."""
+    with progress_bar(quiet) as prog:
+        task = prog.add_task("features", total=None)
+        result = run_features(
+            tracks, out, workers=workers, dask_address=dask,
+            on_start=lambda n: prog.update(task, total=n),
+            on_done=lambda _i: prog.advance(task))
+    rep = result.report
+    if quiet:
+        return
+    rows = [(s["session_id"], s["pedestrians"], s["pedestrian_samples"], s["passing_events"],
+             s["gaps_evaluated"], s["gaps_accepted"], s["crossings"],
+             s["gaps_gaze_ratio_nan"]) for s in rep["sessions"]]
+    tot = rep["totals"]
+    rows.append(("total", tot.get("pedestrians", 0), tot.get("pedestrian_samples", 0),
+                 tot.get("passing_events", 0), tot.get("gaps_evaluated", 0),
+                 tot.get("gaps_accepted", 0), tot.get("crossings", 0),
+                 tot.get("gaps_gaze_ratio_nan", 0)))
+    render_table(
+        "features: counts per session",
+        ["session", "pedestrians", "samples", "vehicle passings", "gaps evaluated",
+         "accepted", "crossings", "gaze NaN"], rows,
+        caption="Gap start: a vehicle reaches the pedestrian's x; evaluated in wait or in "
+        "approach inside the decision zone; features from samples at or before the gap start. "
+        f"Written to {result.out_dir}")
+    if rep["sessions_without_gaze"]:
+        warn(f"{len(rep['sessions_without_gaze'])} session(s) without gaze (gaze_ratio NaN): "
+             + ", ".join(rep["sessions_without_gaze"][:10]))
+    tc = rep.get("truth_check")
+    if tc:
+        lab, gp = tc.get("labels"), tc.get("gaps")
+        if lab:
+            console.print(f"truth: labels agree on {lab['agreement']:.1%} of "
+                          f"{lab['samples']} samples")
+        if gp:
+            console.print(f"truth: {gp['matched']} of {gp['truth']} truth gaps matched within "
+                          f"{gp['tolerance_s']} s ({gp['extracted']} extracted), accepted "
+                          f"agrees on {gp['accepted_agree']}")
