@@ -43,6 +43,7 @@ try:  # pragma: no cover - depends on installed codecs
     _DAMAGE = (*_DAMAGE, zstandard.ZstdError)
 except ImportError:  # pragma: no cover
     pass
+_DAMAGE_OR_OS: tuple[type[BaseException], ...] = (*_DAMAGE, OSError)
 
 
 @dataclass
@@ -111,6 +112,8 @@ class McapBatchReader:
         else:
             size = None
             stream = self._source
+            if isinstance(stream, io.RawIOBase):  # short reads: buffer them
+                stream = io.BufferedReader(stream)
             if _seekable(stream):
                 pos = stream.tell()
                 size = stream.seek(0, io.SEEK_END) - pos
@@ -135,7 +138,7 @@ class McapBatchReader:
             try:
                 stream.seek(start)
                 summary = SeekingReader(stream).get_summary()
-            except _DAMAGE:
+            except _DAMAGE_OR_OS:
                 summary = None  # no valid footer: truncated, or damaged at the end
         limit = size if size is not None else 4 * 2**30
         if summary is not None and summary.chunk_indexes:
@@ -149,7 +152,7 @@ class McapBatchReader:
         else:
             self.stats.mode = "sequential"
             if seekable:
-                stream.seek(start)
+                stream.seek(start + 8)  # after the magic, like a non-seekable stream
             yield from self._read_sequential(stream, limit)
         yield from self._flush_all()
         if self.stats.expected is not None and self.stats.messages < self.stats.expected:
@@ -178,7 +181,7 @@ class McapBatchReader:
             yield from self._take(records)
 
     def _read_sequential(self, stream: IO[bytes], limit: int) -> Iterator[ChannelBatch]:
-        reader = StreamReader(stream, skip_magic=False, emit_chunks=True,
+        reader = StreamReader(stream, skip_magic=True, emit_chunks=True,
                               record_size_limit=limit)
         records = reader.records
         while True:

@@ -1,0 +1,57 @@
+"""Truncated and corrupt MCAP files: complete records kept, a warning naming the file and the
+count, and an error under --strict."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from pedcli.io.log_writer import write_mcap_session
+from pedcli.io.parquet import read_table
+from pedcli.tables import PEDESTRIANS
+from tests.io.sessions import small_log
+
+
+def _write(tmp_path: Path) -> Path:
+    path = tmp_path / "long.mcap"
+    write_mcap_session(small_log(300), path, chunk_size=4096)
+    return path
+
+
+def test_truncated_mcap_warns_and_keeps_prefix(run_cli, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    full = _write(tmp_path)
+    assert run_cli("ingest", full, "--out", tmp_path / "full", "--quiet").code == 0
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(full.read_bytes()[: int(full.stat().st_size * 0.5)])
+    ans = run_cli("ingest", cut, "--out", tmp_path / "cut")
+    assert ans.code == 0, ans.err
+    assert "cut.mcap" in ans.err and "truncated or corrupt MCAP: recovered" in ans.err
+    report = json.loads((tmp_path / "cut" / "ingest_report.json").read_text())
+    rec = report["sessions"][0]["reader"]["messages_recovered"]
+    assert f"recovered {rec} complete message(s)" in report["warnings"][0]
+    a = read_table(tmp_path / "full" / "pedestrians.parquet", PEDESTRIANS)
+    b = read_table(tmp_path / "cut" / "pedestrians.parquet", PEDESTRIANS)
+    assert 0 < len(b) < len(a)
+    assert b.equals(a.iloc[: len(b)])  # complete records only, identical values
+
+    strict = run_cli("ingest", cut, "--out", tmp_path / "strict", "--strict")
+    assert strict.code == 2 and "cut.mcap" in strict.err and "--strict" in strict.err
+    assert len(strict.err.strip().splitlines()) == 1
+    assert not (tmp_path / "strict").exists()
+
+
+def test_bit_flipped_mcap_counts_lost_messages(run_cli, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    full = _write(tmp_path)
+    data = bytearray(full.read_bytes())
+    data[len(data) // 3] ^= 0xFF
+    bad = tmp_path / "flip.mcap"
+    bad.write_bytes(bytes(data))
+    ans = run_cli("ingest", bad, "--out", tmp_path / "out")
+    assert ans.code == 0, ans.err
+    report = json.loads((tmp_path / "out" / "ingest_report.json").read_text())
+    reader = report["sessions"][0]["reader"]
+    assert reader["messages_lost"] > 0
+    assert reader["messages_recovered"] + reader["messages_lost"] == reader["messages_expected"]
+    assert report["sessions"][0]["rejected_records"] == reader["messages_lost"]
+    assert "flip.mcap" in ans.err
+    assert f"of {reader['messages_expected']} announced" in ans.err
