@@ -1,0 +1,32 @@
+"""`pedcli report RESULTS... --out DIR`: one Markdown report and a self-contained HTML page."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from pedcli.cli.app import app
+from pedcli.cli.common import render_table
+
+
+@app.command("report")
+def report_cmd(
+    results: list[Path] = typer.Argument(..., help="Stage output folders (or a folder of "
+                                         "them, e.g. results/paper) and result files."),
+    out: Path = typer.Option(..., "--out", help="Folder for report.md, report.html, figures/."),
+    quiet: bool = typer.Option(False, "--quiet", help="Print nothing on success."),
+) -> None:
+    """Collect every table and figure of the results (Tables III and IV, trajectory metrics,
+    comparisons, Fig. 5a/5b/6, reliability diagram) with the paper's values beside ours."""
+    from pedcli.report import build_report
+
+    summary = build_report(results, out)
+    if quiet:
+        return
+    rows = [("report.md", str(out / "report.md")), ("report.html", str(out / "report.html")),
+            ("input files", summary.n_inputs), ("tables", summary.n_tables),
+            ("figures", summary.n_figures), ("pieces not produced", len(summary.missing))]
+    render_table("pedcli report", ["item", "value"], rows,
+                 caption="; ".join(m.strip("*").split("*")[0] for m in summary.missing)
+                 or "every table and figure is present")

@@ -1,0 +1,72 @@
+"""``build_report``: result folders -> report.md (+ figures/) and a self-contained report.html."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pedcli import __version__
+from pedcli.errors import InputError
+from pedcli.io.atomic import atomic_outputs
+from pedcli.io.jsonio import write_json
+from pedcli.report.collect import collect, input_files
+from pedcli.report.document import Figure, Table, Text, build_document
+from pedcli.report.render import to_html, to_markdown
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+@dataclass
+class ReportSummary:
+    """What the report holds: counts of tables and figures, and the pieces not produced."""
+
+    out: Path
+    n_inputs: int
+    n_tables: int
+    n_figures: int
+    missing: list[str] = field(default_factory=list)
+
+
+def build_report(results: list[Path], out: Path) -> ReportSummary:
+    """Read every known result file under ``results`` and write the report to ``out``.
+
+    Writes ``report.md`` with its figures in ``figures/``, ``report.html`` (one file, figures
+    embedded) and ``params.json``; all atomically. Output bytes depend only on the inputs.
+    """
+    out = Path(out)
+    dirs = collect([Path(r) for r in results], exclude=out)
+    if not dirs:
+        raise InputError("no pedcli result files here (expected the output folders of "
+                         "train, evaluate, compare, ...)", ", ".join(map(str, results)))
+    inputs = input_files(dirs)
+    doc = build_document(dirs, inputs, __version__)
+    figures = [b for s in doc.sections for b in s.blocks if isinstance(b, Figure)]
+    images: dict[str, bytes] = {}
+    names: dict[str, str] = {}
+    for f in figures:
+        data = f.path.read_bytes()
+        if not data.startswith(PNG_SIGNATURE):
+            raise InputError("not a PNG image", f.path)
+        images[str(f.path)] = data
+        base = re.sub(r"[^A-Za-z0-9_.-]+", "_", f"{f.path.parent.name}-{f.path.name}")
+        name, k = base, 2
+        while name in names.values():
+            name, k = f"{k}-{base}", k + 1
+        names[str(f.path)] = f"figures/{name}"
+    with atomic_outputs(out) as stage:
+        (stage / "figures").mkdir()
+        for src, rel in names.items():
+            (stage / rel).write_bytes(images[src])
+        (stage / "report.md").write_text(to_markdown(doc, names), encoding="utf-8")
+        (stage / "report.html").write_text(to_html(doc, images), encoding="utf-8")
+        write_json(stage / "params.json", {
+            "command": "report", "pedcli": __version__,
+            "results": [str(r) for r in results],
+            "inputs": {f.path: f.sha256 for f in inputs},
+        })
+    missing = [b.text for s in doc.sections for b in s.blocks
+               if isinstance(b, Text) and "not produced" in b.text]
+    n_tables = sum(isinstance(b, Table) for s in doc.sections for b in s.blocks)
+    return ReportSummary(out=out, n_inputs=len(inputs), n_tables=n_tables,
+                         n_figures=len(figures), missing=missing)

@@ -1,0 +1,436 @@
+"""The report's content: sections of tables, figures and text, built from result files.
+
+Nothing here computes a result: every number comes from a stage's result file or, marked as
+such, from the paper (:mod:`pedcli.report.paper_values`). A missing piece is said to be
+"not produced".
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pedcli.provenance import library_versions
+from pedcli.report import paper_values as paper
+from pedcli.report.collect import InputFile, ResultDir
+
+Cell = str
+
+
+@dataclass
+class Table:
+    """A table of formatted cells; ``protocol`` says how its numbers were obtained."""
+
+    title: str
+    columns: list[str]
+    rows: list[list[Cell]]
+    protocol: str = ""
+    note: str = ""
+
+
+@dataclass
+class Figure:
+    """A PNG figure produced by a stage."""
+
+    title: str
+    path: Path
+    caption: str
+    protocol: str = ""
+
+
+@dataclass
+class Text:
+    text: str
+
+
+Block = Table | Figure | Text
+
+
+@dataclass
+class Section:
+    title: str
+    blocks: list[Block] = field(default_factory=list)
+
+
+@dataclass
+class Document:
+    title: str
+    intro: list[str]
+    sections: list[Section]
+
+
+# --------------------------------------------------------------------------- formatting
+
+
+def fmt(v: Any) -> Cell:
+    """A cell: 3 decimals for floats, mean ± sd for {mean, sd}, – for missing."""
+    if v is None:
+        return "–"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            return "–"
+        return f"{v:.3f}" if abs(v) >= 0.001 or v == 0 else f"{v:.2e}"
+    if isinstance(v, dict):
+        if "mean" in v:
+            s = fmt(v["mean"])
+            sd = v.get("sd", v.get("std"))
+            if sd is not None:
+                s += f" ± {fmt(sd)}"
+            return s
+        if "value" in v:
+            s = fmt(v["value"])
+            ci = v.get("ci") or v.get("ci95")
+            if isinstance(ci, list | tuple) and len(ci) == 2:
+                s += f" [{fmt(ci[0])}, {fmt(ci[1])}]"
+            elif "ci_low" in v and "ci_high" in v:
+                s += f" [{fmt(v['ci_low'])}, {fmt(v['ci_high'])}]"
+            return s
+        return json.dumps(v, sort_keys=True, default=str)
+    if isinstance(v, list | tuple):
+        return ", ".join(fmt(x) for x in v)
+    return str(v)
+
+
+def protocol_text(protocol: Any) -> str:
+    """``{"split": "random", "seed": 1}`` -> ``split: random; seed: 1``."""
+    if not protocol:
+        return ""
+    if not isinstance(protocol, dict):
+        return fmt(protocol)
+    return "; ".join(f"{k}: {fmt(v)}" for k, v in sorted(protocol.items()))
+
+
+def _num(v: Any) -> float | None:
+    if isinstance(v, bool):
+        return None
+    if isinstance(v, int | float):
+        return float(v)
+    if isinstance(v, dict) and isinstance(v.get("mean"), int | float):
+        return float(v["mean"])
+    return None
+
+
+def _rows_of(data: Any) -> list[dict[str, Any]]:
+    """Rows from a result JSON: a list, or the list under rows/ranking/features/..."""
+    if isinstance(data, list):
+        return [r for r in data if isinstance(r, dict)]
+    if isinstance(data, dict):
+        for key in ("rows", "ranking", "features", "table", "drop_column"):
+            val = data.get(key)
+            if isinstance(val, list):
+                return [r for r in val if isinstance(r, dict)]
+            if isinstance(val, dict) and val and all(isinstance(x, dict) for x in val.values()):
+                return [{"feature": k, **x} for k, x in val.items()]
+    return []
+
+
+def _columns(rows: list[dict[str, Any]], first: list[str]) -> list[str]:
+    cols = [c for c in first if any(c in r for r in rows)]
+    for r in rows:
+        for k in r:
+            if k not in cols:
+                cols.append(k)
+    return cols
+
+
+def _not_produced(what: str, files: str) -> Text:
+    return Text(f"*{what}: not produced* (no {files} among the results given to the report).")
+
+
+# --------------------------------------------------------------------------- sections
+
+METRICS = ("accuracy", "precision", "recall", "f1")
+
+
+def classifier_section(dirs: list[ResultDir]) -> Section:
+    sec = Section("Gap acceptance models (Table III)")
+    found = [d for d in dirs if d.has("classifier_metrics.json")]
+    if not found:
+        sec.blocks.append(_not_produced("Table III", "classifier_metrics.json"))
+    for d in found:
+        data = d.json("classifier_metrics.json")
+        models = data.get("models", {}) if isinstance(data, dict) else {}
+        columns = ["model"]
+        for m in METRICS:
+            columns += [m, f"paper {m}"]
+        columns += ["brier", "roc_auc", "n_test"]
+        rows = []
+        order = [m for m in ("svm", "logreg", "cpd") if m in models] + \
+            sorted(m for m in models if m not in ("svm", "logreg", "cpd"))
+        for name in order:
+            vals = models[name] if isinstance(models[name], dict) else {}
+            row = [paper.MODEL_NAMES.get(name, name)]
+            for m in METRICS:
+                v = vals.get(m)
+                if vals.get(f"{m}_sd") is not None and not isinstance(v, dict):
+                    v = {"mean": v, "sd": vals[f"{m}_sd"]}
+                row += [fmt(v), fmt(paper.TABLE_III.get(name, {}).get(m))]
+            row += [fmt(vals.get("brier")), fmt(vals.get("roc_auc")), fmt(vals.get("n_test"))]
+            rows.append(row)
+        protocol = data.get("protocol") if isinstance(data, dict) else None
+        sec.blocks.append(Table(
+            title=f"Table III — {d.label} ({d.files['classifier_metrics.json']})",
+            columns=columns, rows=rows, protocol=protocol_text(protocol),
+            note=f"paper: {paper.TABLE_III_PROTOCOL}. Ours: the protocol above."))
+        if not rows:
+            sec.blocks.append(Text(f"*{d.files['classifier_metrics.json']} lists no models.*"))
+    ranking = [d for d in dirs if d.has("feature_ranking.json")]
+    sec.blocks.append(Text("**Table IV — feature ranking** (the SVM refitted without each "
+                           "feature; the paper's values beside)."))
+    if not ranking:
+        sec.blocks.append(_not_produced("Table IV", "feature_ranking.json"))
+    for d in ranking:
+        sec.blocks.append(_ranking_table(d))
+    reli = [d for d in dirs if d.has("reliability_diagram.png")]
+    if not reli:
+        sec.blocks.append(_not_produced("Reliability diagram", "reliability_diagram.png"))
+    for d in reli:
+        proto = ""
+        if d.has("classifier_metrics.json") and isinstance(d.json("classifier_metrics.json"),
+                                                            dict):
+            proto = protocol_text(d.json("classifier_metrics.json").get("protocol"))
+        sec.blocks.append(Figure(
+            title=f"Reliability diagram — {d.label}", path=d.files["reliability_diagram.png"],
+            caption="Calibration of each model's probability of accepting a gap on the test "
+                    "data (the paper shows none).", protocol=proto))
+    return sec
+
+
+def _feature_key(row: dict[str, Any]) -> str:
+    for k in ("feature", "feature_removed", "removed", "name"):
+        if isinstance(row.get(k), str):
+            return str(row[k])
+    return ""
+
+
+def _ranking_table(d: ResultDir) -> Block:
+    data = d.json("feature_ranking.json")
+    rows = _rows_of(data)
+    if not rows:
+        return Text(f"*{d.files['feature_ranking.json']}: no ranking rows found.*")
+    cols = _columns(rows, ["rank", "feature", "feature_removed"])
+    paper_order = list(paper.TABLE_IV)
+    out = []
+    for r in rows:
+        key = _feature_key(r)
+        p = paper.TABLE_IV.get(key, {})
+        cells = [fmt(r.get(c)) for c in cols]
+        if key in paper.FEATURE_NAMES:
+            cells[cols.index(_feature_col(cols))] = f"{paper.FEATURE_NAMES[key]} ({key})"
+        cells += [fmt(p.get("f1")), fmt(p.get("accuracy")),
+                  str(paper_order.index(key) + 1) if key in paper_order else "–"]
+        out.append(cells)
+    protocol = data.get("protocol") if isinstance(data, dict) else None
+    if not protocol and d.has("classifier_metrics.json"):
+        cm = d.json("classifier_metrics.json")
+        protocol = cm.get("protocol") if isinstance(cm, dict) else None
+    return Table(title=f"Table IV — {d.label} ({d.files['feature_ranking.json']})",
+                 columns=[*cols, "paper F1 without", "paper accuracy without", "paper rank"],
+                 rows=out, protocol=protocol_text(protocol),
+                 note="paper: SVM with the feature removed, random 80/20 split, 30 VR "
+                      "participants; rank 1 = most important.")
+
+
+def _feature_col(cols: list[str]) -> str:
+    for c in ("feature", "feature_removed", "removed", "name"):
+        if c in cols:
+            return c
+    return cols[0]
+
+
+TRAJ_COLS = ["model", "horizon_s", "ade_m", "fde_m", "rmse_m", "min_ade_m", "min_fde_m", "n"]
+
+
+def trajectory_section(dirs: list[ResultDir]) -> Section:
+    sec = Section("Trajectory prediction (Fig. 6)")
+    found = [d for d in dirs if d.has("trajectory_metrics.json")]
+    if not found:
+        sec.blocks.append(_not_produced("Trajectory metrics by horizon",
+                                        "trajectory_metrics.json"))
+    for d in found:
+        data = d.json("trajectory_metrics.json")
+        rows = _rows_of(data)
+        rows = sorted(rows, key=lambda r: (str(r.get("model")), _num(r.get("horizon_s")) or 0))
+        cols = _columns(rows, TRAJ_COLS)
+        sec.blocks.append(Table(
+            title=f"Trajectory errors by horizon — {d.label}", columns=cols,
+            rows=[[fmt(r.get(c)) for c in cols] for r in rows],
+            protocol=protocol_text(data.get("protocol") if isinstance(data, dict) else None),
+            note="The paper gives these errors as a figure only (Fig. 6): no published "
+                 "numbers to compare. ADE/FDE/RMSE of the most likely future, minADE/minFDE "
+                 "over the sampled futures (m)."))
+    figs = [d for d in dirs if d.has("error_vs_horizon.png")]
+    if not figs:
+        sec.blocks.append(_not_produced("Fig. 6", "error_vs_horizon.png"))
+    for d in figs:
+        sec.blocks.append(Figure(
+            title=f"Fig. 6 — {d.label}", path=d.files["error_vs_horizon.png"],
+            caption="ADE, FDE and RMSE against the prediction horizon, hybrid model vs "
+                    "constant velocity (the paper's Fig. 6).", protocol=_protocol_of(d)))
+    by_state = [d for d in dirs if d.has("trajectory_metrics_by_state.json")]
+    if not by_state:
+        sec.blocks.append(_not_produced("Trajectory metrics by state",
+                                        "trajectory_metrics_by_state.json"))
+    for d in by_state:
+        data = d.json("trajectory_metrics_by_state.json")
+        rows = _rows_of(data)
+        rows = sorted(rows, key=lambda r: (str(r.get("state")), str(r.get("model")),
+                                           _num(r.get("horizon_s")) or 0))
+        cols = _columns(rows, ["state", *TRAJ_COLS])
+        sec.blocks.append(Table(
+            title=f"Trajectory errors by the discrete state at the origin — {d.label}",
+            columns=cols, rows=[[fmt(r.get(c)) for c in cols] for r in rows],
+            protocol=protocol_text(data.get("protocol") if isinstance(data, dict) else None),
+            note="Beyond the paper (which reports no breakdown by state)."))
+    for d in [d for d in dirs if d.has("error_by_state.png")]:
+        sec.blocks.append(Figure(
+            title=f"Errors by state — {d.label}", path=d.files["error_by_state.png"],
+            caption="Errors by the pedestrian's discrete state at the prediction origin.",
+            protocol=_protocol_of(d)))
+    return sec
+
+
+def _protocol_of(d: ResultDir) -> str:
+    if d.has("trajectory_metrics.json"):
+        data = d.json("trajectory_metrics.json")
+        if isinstance(data, dict):
+            return protocol_text(data.get("protocol"))
+    return ""
+
+
+def comparison_section(dirs: list[ResultDir]) -> Section:
+    sec = Section("Crossing behaviour vs human-driven vehicles (Fig. 5, KL divergence)")
+    found = [d for d in dirs if d.has("comparison.json")]
+    if not found:
+        sec.blocks.append(_not_produced("Comparison with HDV references", "comparison.json"))
+    for d in found:
+        data = d.json("comparison.json")
+        if not isinstance(data, dict):
+            sec.blocks.append(Text(f"*{d.files['comparison.json']}: not a JSON object.*"))
+            continue
+        kl = data.get("kl_divergence") or {}
+        ks = data.get("ks") or {}
+        ws = data.get("wasserstein_s") or {}
+        refs = sorted({*kl, *ks, *ws}) if all(isinstance(x, dict) for x in (kl, ks, ws)) else []
+        rows = []
+        for ref in refs:
+            is_yannis = "yannis" in ref.lower()
+            rows.append([ref, fmt(kl.get(ref)), fmt(ks.get(ref)), fmt(ws.get(ref)),
+                         fmt(paper.KL_DIVERGENCE) if is_yannis else "–"])
+        sec.blocks.append(Table(
+            title=f"Accepted gaps against each reference — {d.label}",
+            columns=["reference", "KL divergence", "KS statistic", "Wasserstein (s)",
+                     "paper KL"],
+            rows=rows, protocol=protocol_text(data.get("binning")),
+            note=f"The paper reports KL = {paper.KL_DIVERGENCE} between its VR study and "
+                 f"{paper.KL_REFERENCE}; it publishes no KS or Wasserstein values."
+                 + ("" if any("yannis" in r.lower() for r in refs) else
+                    " No Yannis et al. curve was among the references here, so that value "
+                    "has nothing of ours beside it.")))
+        speed = data.get("walking_speed_mps") or {}
+        if isinstance(speed, dict) and speed:
+            pv = paper.WALKING_SPEED_MPS
+            sec.blocks.append(Table(
+                title=f"Walking speed (m/s) — {d.label}",
+                columns=["where", "ours (mean)", "ours (sd)", "paper VR", "paper real world"],
+                rows=[["sidewalk", fmt(speed.get("sidewalk")), fmt(speed.get("sidewalk_sd")),
+                       fmt(pv["vr_sidewalk"]), fmt(pv["real_sidewalk"])],
+                      ["crossing", fmt(speed.get("crossing")), fmt(speed.get("crossing_sd")),
+                       fmt(pv["vr_crossing"]), fmt(pv["real_crossing"])]],
+                protocol=f"{fmt(speed.get('n_crossings'))} crossings of "
+                         f"{fmt(speed.get('n_participants'))} participants",
+                note="paper: section V-C (VR study; real world after its reference [33])."))
+        else:
+            sec.blocks.append(_not_produced("Walking speeds", "walking_speed_mps in "
+                                            "comparison.json"))
+        extra = {k: v for k, v in data.items() if k not in (
+            "kl_divergence", "ks", "wasserstein_s", "walking_speed_mps", "references",
+            "binning")}
+        if extra:
+            sec.blocks.append(_kv_table(f"Further comparison results — {d.label}", extra))
+        refs_meta = data.get("references")
+        if isinstance(refs_meta, list) and refs_meta:
+            meta_rows = [r if isinstance(r, dict) else {"reference": r} for r in refs_meta]
+            cols = _columns(meta_rows, ["name", "citation", "kind", "measure"])
+            sec.blocks.append(Table(title=f"Reference curves (provenance) — {d.label}",
+                                    columns=cols,
+                                    rows=[[fmt(r.get(c)) for c in cols] for r in meta_rows]))
+    for name, title, caption in (
+            ("gap_cdf.png", "Fig. 5a", "Cumulative distribution of accepted gaps, ours "
+             "against each HDV reference (the paper's Fig. 5a)."),
+            ("walking_speed.png", "Fig. 5b", "Sidewalk and crossing walking speeds against the "
+             "references (the paper's Fig. 5b).")):
+        figs = [d for d in dirs if d.has(name)]
+        if not figs:
+            sec.blocks.append(_not_produced(title, name))
+        for d in figs:
+            proto = protocol_text(d.json("comparison.json").get("binning")) \
+                if d.has("comparison.json") and isinstance(d.json("comparison.json"), dict) \
+                and name == "gap_cdf.png" else ""
+            sec.blocks.append(Figure(title=f"{title} — {d.label}", path=d.files[name],
+                                     caption=caption, protocol=proto))
+    return sec
+
+
+def _flatten(obj: Any, prefix: str = "", depth: int = 3) -> list[tuple[str, Any]]:
+    if isinstance(obj, dict) and depth > 0:
+        out: list[tuple[str, Any]] = []
+        for k in sorted(obj, key=str):
+            out += _flatten(obj[k], f"{prefix}{k}.", depth - 1)
+        return out
+    return [(prefix.rstrip("."), obj)]
+
+
+def _kv_table(title: str, obj: Any, limit: int = 60, protocol: str = "") -> Table:
+    items = _flatten(obj)
+    rows = [[k, fmt(v)] for k, v in items[:limit]]
+    note = f"{len(items) - limit} more entries in the file." if len(items) > limit else ""
+    return Table(title=title, columns=["key", "value"], rows=rows, note=note, protocol=protocol)
+
+
+def data_section(dirs: list[ResultDir]) -> Section:
+    sec = Section("Data")
+    for name, what in (("ingest_report.json", "Ingest report"),
+                       ("features_report.json", "Features report")):
+        found = [d for d in dirs if d.has(name)]
+        if not found:
+            sec.blocks.append(_not_produced(what, name))
+        for d in found:
+            sec.blocks.append(_kv_table(f"{what} — {d.label}", d.json(name)))
+    return sec
+
+
+def provenance_section(dirs: list[ResultDir], inputs: list[InputFile]) -> Section:
+    sec = Section("Provenance: inputs, parameters, seeds, versions")
+    sec.blocks.append(Table(
+        title="Files this report read", columns=["file", "sha256", "bytes"],
+        rows=[[f.path, f.sha256, str(f.size_bytes)] for f in inputs]))
+    params = [d for d in dirs if d.has("params.json")]
+    if not params:
+        sec.blocks.append(_not_produced("Stage parameters", "params.json"))
+    for d in params:
+        sec.blocks.append(_kv_table(f"Parameters of {d.label} ({d.files['params.json']})",
+                                    d.json("params.json")))
+    sec.blocks.append(Table(title="Versions (of the run that wrote this report)",
+                            columns=["package", "version"],
+                            rows=[[k, v] for k, v in sorted(library_versions().items())]))
+    return sec
+
+
+def build_document(dirs: list[ResultDir], inputs: list[InputFile], version: str) -> Document:
+    """The whole report; every section present, with "not produced" where a piece is missing."""
+    intro = [
+        f"Written by pedcli {version} from {len(inputs)} result files in {len(dirs)} folders. "
+        "Every number below is read from those files; values marked *paper* are the "
+        f"published ones ({paper.CITATION}), shown beside ours where the paper gives them.",
+    ]
+    return Document(title="pedcli report", intro=intro, sections=[
+        classifier_section(dirs), trajectory_section(dirs), comparison_section(dirs),
+        data_section(dirs), provenance_section(dirs, inputs)])

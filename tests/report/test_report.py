@@ -1,0 +1,178 @@
+"""`pedcli report`: every table and figure, paper values beside, missing pieces said, nothing
+invented, self-contained HTML, deterministic bytes."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import pytest
+
+from pedcli.errors import InputError
+from pedcli.report import build_report
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _png(path: Path, label: str) -> None:
+    fig, ax = plt.subplots(figsize=(2, 1.5))
+    ax.plot([0, 1], [0, 1], label=label)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", metadata={"Software": None})
+    plt.close(fig)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(buf.getvalue())
+
+
+def _json(path: Path, obj: object) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(obj))
+
+
+@pytest.fixture
+def results(tmp_path: Path) -> Path:
+    w = tmp_path / "w"
+    _json(w / "tracks/ingest_report.json", {"n_sessions": 3, "repaired": {"duplicates": 4}})
+    _json(w / "tracks/params.json", {"command": "ingest", "inputs": ["sample_logs"]})
+    _json(w / "features/features_report.json", {"n_gaps": 123})
+    _json(w / "model/classifier_metrics.json", {
+        "protocol": {"split": "random", "test_size": 0.2, "seed": 7, "repeats": 5},
+        "models": {
+            "svm": {"accuracy": {"mean": 0.8123, "sd": 0.0211}, "precision": 0.6111,
+                    "recall": 0.5222, "f1": 0.5633, "brier": 0.1234, "roc_auc": 0.8765,
+                    "n_test": 40},
+            "logreg": {"accuracy": 0.7011, "precision": 0.6011, "recall": 0.4011,
+                       "f1": 0.4811, "f1_sd": 0.0311, "brier": 0.2, "roc_auc": 0.7,
+                       "n_test": 40},
+            "cpd": {"accuracy": 0.6511, "precision": 0.5511, "recall": 0.3511, "f1": 0.4311,
+                    "brier": 0.25, "roc_auc": 0.66, "n_test": 40}}})
+    _json(w / "model/feature_ranking.json", {"protocol": {"split": "random"}, "rows": [
+        {"rank": 1, "feature": "av_distance_m", "f1": 0.4411, "delta_f1": -0.1222,
+         "permutation_importance": 0.0912},
+        {"rank": 2, "feature": "gaze_ratio", "f1": 0.5511, "delta_f1": -0.0122,
+         "permutation_importance": 0.0012}]})
+    _png(w / "model/reliability_diagram.png", "reli")
+    _json(w / "model/params.json", {"command": "train", "seed": 7})
+    _json(w / "evaluation/trajectory_metrics.json", {
+        "protocol": {"dt_s": 0.1, "horizons_s": [1, 2], "n_origins": 999, "history_s": 1.0},
+        "rows": [{"model": m, "horizon_s": h, "ade_m": 0.1 * h + (0.05 if m == "cv" else 0),
+                  "fde_m": 0.2 * h, "rmse_m": 0.15 * h, "min_ade_m": 0.09 * h,
+                  "min_fde_m": 0.18 * h, "n": 999} for m in ("hybrid", "cv") for h in (1, 2)]})
+    _json(w / "evaluation/trajectory_metrics_by_state.json", {
+        "protocol": {"dt_s": 0.1}, "rows": [{"state": "wait", "model": "hybrid",
+                                             "horizon_s": 1, "ade_m": 0.3131, "n": 12}]})
+    for name in ("error_vs_horizon.png", "error_by_state.png"):
+        _png(w / "evaluation" / name, name)
+    _json(w / "comparison/comparison.json", {
+        "kl_divergence": {"brewer2006": 0.2345, "yannis2013-digitised": 0.1919},
+        "ks": {"brewer2006": {"value": 0.1112, "ci": [0.05, 0.2]}},
+        "wasserstein_s": {"brewer2006": 0.4321},
+        "walking_speed_mps": {"sidewalk": 1.5111, "crossing": 1.6999, "sidewalk_sd": 0.1222,
+                              "crossing_sd": 0.1333, "n_crossings": 18, "n_participants": 1},
+        "references": [{"name": "brewer2006", "citation": "Brewer et al. 2006, TRR 1982"}],
+        "binning": {"edges_s": [0, 1, 2], "smoothing": "add 1e-6", "direction": "KL(P||Q)"}})
+    for name in ("gap_cdf.png", "walking_speed.png"):
+        _png(w / "comparison" / name, name)
+    return w
+
+
+def test_every_table_and_figure_with_paper_values(results: Path, tmp_path: Path) -> None:
+    out = tmp_path / "report"
+    summary = build_report([results], out)
+    md = (out / "report.md").read_text()
+    page = (out / "report.html").read_text()
+    assert summary.n_figures == 5 and summary.n_inputs == 14
+    assert summary.missing == []
+    for title in ("Table III", "Table IV", "Reliability diagram", "Fig. 6",
+                  "Trajectory errors by horizon", "by the discrete state", "Fig. 5a",
+                  "Fig. 5b", "Walking speed", "KL divergence", "Provenance"):
+        assert title in md and title in page
+    # ours, as in the files
+    for ours in ("0.812 ± 0.021", "0.563", "0.481 ± 0.031", "0.441", "0.313", "0.234",
+                 "0.111 [0.050, 0.200]", "1.511", "1.700", "0.192", "999"):
+        assert ours in md, ours
+    # the paper's, beside
+    for published in ("0.880", "0.740", "0.600", "0.560", "0.630", "0.750", "0.170", "1.520",
+                      "1.680", "1.480", "1.580"):
+        assert published in md, published
+    # protocols next to the metrics
+    assert "split: random" in md and "dt_s: 0.100" in md and "KL(P||Q)" in md
+    # figures: files beside the Markdown, embedded in the HTML
+    links = re.findall(r"!\[[^]]*\]\(([^)]+)\)", md)
+    assert len(links) == 5 and all((out / link).is_file() for link in links)
+    assert page.count('src="data:image/png;base64,') == 5
+    assert "http://" not in page and "https://" not in page
+    assert re.findall(r'src="(?!data:)', page) == []
+    # hashes of the inputs
+    from pedcli.provenance import file_sha256
+    assert file_sha256(results / "model/classifier_metrics.json") in md
+
+
+def test_deterministic_bytes(results: Path, tmp_path: Path) -> None:
+    build_report([results], tmp_path / "a")
+    build_report([results], tmp_path / "b")
+    for name in ("report.md", "report.html"):
+        a = (tmp_path / "a" / name).read_bytes()
+        b = (tmp_path / "b" / name).read_bytes()
+        assert a == b
+
+
+def test_missing_pieces_are_said_and_no_numbers_invented(results: Path, tmp_path: Path) -> None:
+    out = tmp_path / "r"
+    summary = build_report([results / "tracks"], out)
+    md = (out / "report.md").read_text()
+    assert len(summary.missing) >= 8
+    for piece in ("Table III: not produced", "Table IV: not produced", "Fig. 6: not produced",
+                  "Fig. 5a: not produced", "Fig. 5b: not produced",
+                  "Reliability diagram: not produced", "Comparison with HDV references: "
+                  "not produced"):
+        assert piece in md, piece
+    # no classifier results: no Table III rows, so none of the paper's numbers either
+    for published in ("0.880", "0.740", "1.520"):
+        assert published not in md
+
+
+def test_the_report_folder_itself_is_not_read_back(results: Path) -> None:
+    build_report([results], results / "report")
+    summary = build_report([results], results / "report")
+    assert summary.n_inputs == 14
+
+
+def test_bad_inputs(results: Path, tmp_path: Path) -> None:
+    with pytest.raises(InputError, match="no such results"):
+        build_report([tmp_path / "none"], tmp_path / "o")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(InputError, match="no pedcli result files"):
+        build_report([tmp_path / "empty"], tmp_path / "o")
+    (results / "model/classifier_metrics.json").write_text("{broken")
+    with pytest.raises(InputError, match=r"classifier_metrics\.json: not a readable JSON"):
+        build_report([results], tmp_path / "o")
+    assert not (tmp_path / "o").exists()  # nothing half-written
+    (results / "model/classifier_metrics.json").write_text("{}")
+    (results / "comparison/gap_cdf.png").write_text("not a png")
+    with pytest.raises(InputError, match=r"gap_cdf\.png: not a PNG"):
+        build_report([results], tmp_path / "o")
+
+
+def test_cli_report(results: Path, tmp_path: Path) -> None:
+    env = {**os.environ, "PYTHONPATH": str(REPO), "COLUMNS": "200"}
+    out = subprocess.run([sys.executable, "-m", "pedcli", "report", str(results / "model"),
+                          str(results / "evaluation"), "--out", str(tmp_path / "r")],
+                         capture_output=True, text=True, env=env, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "report.html" in out.stdout and (tmp_path / "r" / "report.html").exists()
+    out = subprocess.run([sys.executable, "-m", "pedcli", "report", str(tmp_path / "nope"),
+                          "--out", str(tmp_path / "r2")], capture_output=True, text=True,
+                         env=env, timeout=120)
+    assert out.returncode == 2
+    assert out.stderr.strip().splitlines() == [
+        f"pedcli: error: {tmp_path / 'nope'}: no such results file or folder"]
