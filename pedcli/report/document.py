@@ -166,7 +166,7 @@ def classifier_section(dirs: list[ResultDir]) -> Section:
             sorted(m for m in models if m not in ("svm", "logreg", "cpd"))
         for name in order:
             vals = models[name] if isinstance(models[name], dict) else {}
-            row = [paper.MODEL_NAMES.get(name, name)]
+            row: list[str] = [str(paper.MODEL_NAMES.get(name, name))]
             for m in METRICS:
                 v = vals.get(m)
                 if vals.get(f"{m}_sd") is not None and not isinstance(v, dict):
