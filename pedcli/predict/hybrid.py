@@ -17,14 +17,20 @@ each discrete state. Per step, in this order:
 4. **gap start**: a vehicle passes the predicted pedestrian's x between the previous step
    and this one. If the pedestrian is then in the decision zone (``|x| < zone``) and in wait
    (or approach), with no gap accepted yet, the Table II features are computed from the
-   predicted states (:func:`gap_features`) and the gap model gives P(accept) - one
-   classifier call per step for the whole batch. Most likely future: accepted when
-   P > 0.5. Sampled futures: accepted with probability P (a Bernoulli draw). On acceptance
-   the crossing is scheduled ``t_cross`` later.
+   predicted states (:func:`gap_features`) and the gap model gives P(accept). Most likely
+   future: accepted when P > 0.5. Sampled futures: accepted with probability P (a Bernoulli
+   draw). On acceptance the crossing is scheduled ``t_cross`` later; later gap starts are
+   not evaluated (the decision holds).
 5. **wait -> cross**: when the scheduled time is reached while waiting (an approaching
    pedestrian who accepted a gap crosses as soon as it reaches the kerb: an instantaneous
    wait). Reset: ``vx = 0``, ``vy = direction * v_start`` towards the far side
    (``direction = -side``).
+
+Batched classifier calls: a rejected gap changes nothing in a future, so every future is
+first run with all gaps rejected, recording each evaluated gap start and its features
+(pass 1); the gap model is called once for all of them; the first accepted gap of each
+future is found; and only the futures that accept a gap are run again with that acceptance
+(pass 2, no classifier calls). This gives exactly the futures of a step-by-step run.
 
 ``t_cross = loc + Exp(rate)`` and ``v_start ~ N(mean, sd)`` (truncated at
 ``min_v_start_mps``) come from the gap-model bundle; the most likely future uses their
@@ -151,103 +157,205 @@ def gap_features(names: list[str], x: np.ndarray, y: np.ndarray, veh_x: np.ndarr
     return np.column_stack([cols[n] for n in names]) if len(x) else np.zeros((0, len(names)))
 
 
-def predict_hybrid(batch: OriginBatch, model: GapModel, params: HybridParams) -> HybridResult:
-    """Predict ``n_steps`` of every origin's K+1 futures with the hybrid automaton."""
-    n = len(batch)
-    S = params.n_samples + 1
-    N = params.n_steps
-    dt = params.dt_s
-    M = n * S
-    rep = np.repeat
-    x = rep(batch.state0[:, 0], S)
-    y = rep(batch.state0[:, 1], S)
-    vx = rep(batch.state0[:, 2], S)
-    vy = rep(batch.state0[:, 3], S)
-    q = rep(batch.q0, S).astype(np.int8)
-    sample = np.tile(np.arange(S, dtype=np.uint64), n)
-    key = rep(batch.key, S)
-    half = rep(batch.half_road_m, S)
-    zone = rep(batch.zone_m, S)
-    direction = -rep(batch.side, S)
-    sw_speed = rep(batch.sidewalk_speed_mps, S)
-    walk_dir = rep(batch.walk_dir, S)
-    gaze = rep(batch.gaze_ratio, S)
-    wait_el = np.where(q == WAIT, rep(batch.wait_time_s, S), 0.0)
-    t_cross, v_start = crossing_draws(model, key, sample, params)
+@dataclass
+class _Futures:
+    """Flat per-future inputs of the simulation loop (size M) and per-origin vehicles."""
+
+    q: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    vx: np.ndarray
+    vy: np.ndarray
+    origin: np.ndarray  # origin index of each future
+    half: np.ndarray
+    zone: np.ndarray
+    direction: np.ndarray
+    walk_dir: np.ndarray
+    sidewalk_speed: np.ndarray
+    wait_from: np.ndarray
+    t_cross: np.ndarray
+    v_start: np.ndarray
+    gaze: np.ndarray
+    ped_speed0: np.ndarray
+
+    def take(self, idx: np.ndarray) -> _Futures:
+        return _Futures(**{k: v[idx] for k, v in vars(self).items()})
+
+
+@dataclass
+class _Events:
+    """Evaluated gap starts of pass 1: future index, step, features (rows)."""
+
+    future: list[np.ndarray]
+    step: list[np.ndarray]
+    features: list[np.ndarray]
+
+
+def _simulate(f: _Futures, batch: OriginBatch, names: list[str], params: HybridParams,
+              accept_step: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                      _Events]:
+    """Run the automaton over N steps for the futures ``f``.
+
+    ``accept_step`` None: pass 1 (every gap rejected; evaluated gap starts recorded).
+    Otherwise the step at which each future accepts a gap (a large value for never), with no
+    gap detection. Returns x (N, M), y (N, M), state codes (N, M) and the events.
+    """
+    N, dt = params.n_steps, params.dt_s
+    M = len(f.q)
+    q = f.q.copy()
+    x, y, vx, vy = f.x.copy(), f.y.copy(), f.vx.copy(), f.vy.copy()
+    wait_from = f.wait_from.copy()
     scheduled = np.full(M, np.inf)
-    accepted = np.zeros(M, dtype=bool)
-    is_ml = sample == 0
-    # ped speed averaged over the previous second: ring buffer, initialised with the origin mean
+    n_pending = 0
     w = max(1, round(1.0 / dt))
-    ring = np.repeat(rep(batch.ped_speed_mps, S)[:, None], w, axis=1)
-    ring_sum = ring.sum(axis=1)
+    sp = np.hypot(vx, vy)
+    detect = accept_step is None
+    sp_hist = np.empty((N, M)) if detect else np.empty((0, M))
     veh_x0 = batch.veh_x_m
     veh_vx = np.nan_to_num(batch.veh_vx_mps, nan=0.0)
     veh_dir = np.where(veh_vx < 0, -1.0, 1.0)
-    V = veh_x0.shape[1]
-    origin_idx = rep(np.arange(n), S)
-    out_xy = np.empty((M, N, 2))
-    out_q = np.empty((M, N), dtype=np.int8)
-    names = list(model.feature_names)
-    rel_prev = ((veh_x0[:, None, :] - x.reshape(n, S)[:, :, None]) * veh_dir[:, None, :]
-                ).reshape(M, V) if V else np.zeros((M, 0))
-    n_eval = 0
+    zone_o = batch.zone_m[:, None]
+    # futures of each origin, for the origins with a vehicle in the zone
+    order = np.argsort(f.origin, kind="stable")
+    first = np.searchsorted(f.origin[order], np.arange(len(batch) + 1))
+    out_x = np.empty((N, M))
+    out_y = np.empty((N, M))
+    out_q = np.empty((N, M), dtype=np.int8)
+    ev = _Events([], [], [])
+    acc_at = accept_step
     for k in range(1, N + 1):
         tau = k * dt
-        x_prev = x
-        x = x + vx * dt
-        y = y + vy * dt
+        # 1. move
+        x_prev = x.copy()
+        x += vx * dt
+        y += vy * dt
         # 2. approach -> wait at the crosswalk line
-        arrive = (q == APPROACH) & (x_prev * x <= 0) & (vx != 0)
+        arrive = (q == APPROACH) & (x_prev * x <= 0.0) & (vx != 0.0)
         if arrive.any():
-            x = np.where(arrive, 0.0, x)
-            vx = np.where(arrive, 0.0, vx)
-            vy = np.where(arrive, 0.0, vy)
-            q = np.where(arrive, WAIT, q).astype(np.int8)
-            wait_el = np.where(arrive, 0.0, wait_el)
+            x[arrive] = 0.0
+            vx[arrive] = 0.0
+            vy[arrive] = 0.0
+            sp[arrive] = 0.0
+            q[arrive] = WAIT
+            wait_from[arrive] = tau
         # 3. cross -> walkaway at the far kerb
-        far = (q == CROSS) & (direction * y >= half)
+        far = (q == CROSS) & (f.direction * y >= f.half)
         if far.any():
-            wd = np.where(np.abs(x) > params.walk_dir_min_offset_m, np.sign(x), walk_dir)
-            vx = np.where(far, wd * sw_speed, vx)
-            vy = np.where(far, 0.0, vy)
-            q = np.where(far, WALKAWAY, q).astype(np.int8)
-        # 4. gap starts on the predicted states
-        if V:
-            vxk = veh_x0 + veh_vx * tau  # (n, V)
-            rel = ((vxk[:, None, :] - x.reshape(n, S)[:, :, None]) * veh_dir[:, None, :]
-                   ).reshape(M, V)
-            start = ((rel_prev < 0) & (rel >= 0)).any(axis=1)
-            rel_prev = rel
-            cand = (start & ~accepted & (np.abs(x) < zone)
-                    & ((q == WAIT) | (q == APPROACH)))
-            if cand.any():
-                ci = np.flatnonzero(cand)
-                oi = origin_idx[ci]
-                ped_speed = ring_sum[ci] / w
-                X = gap_features(names, x[ci], y[ci], vxk[oi], batch.veh_vx_mps[oi],
-                                 np.where(q[ci] == WAIT, wait_el[ci], 0.0), gaze[ci],
-                                 ped_speed, half[ci])
-                p = np.asarray(model.predict_accept_proba(X), dtype=np.float64)
-                n_eval += len(ci)
-                u = hash_uniform(key[ci], sample[ci], 2 + k)
-                acc = np.where(is_ml[ci], p > params.threshold, u < p)
-                acc_i = ci[acc]
-                accepted[acc_i] = True
-                scheduled[acc_i] = tau + t_cross[acc_i]
+            fi = np.flatnonzero(far)
+            xf = x[fi]
+            wd = np.where(np.abs(xf) > params.walk_dir_min_offset_m, np.sign(xf), f.walk_dir[fi])
+            vx[fi] = wd * f.sidewalk_speed[fi]
+            vy[fi] = 0.0
+            sp[fi] = np.abs(vx[fi])
+            q[fi] = WALKAWAY
+        if detect:
+            # 4. gap starts on the predicted states where they can matter: only futures in
+            # the decision zone evaluate gaps, so only origins with a vehicle moving through
+            # the zone in this step need the test
+            v_now = veh_x0 + veh_vx * tau
+            v_prev = v_now - veh_vx * dt
+            near = ((np.maximum(v_now, v_prev) >= -zone_o)
+                    & (np.minimum(v_now, v_prev) <= zone_o)).any(axis=1)
+            no = np.flatnonzero(near)
+            if len(no):
+                ei = order[np.concatenate([np.arange(first[o], first[o + 1]) for o in no])] \
+                    if len(no) < 64 else order[np.isin(f.origin[order], no)]
+                ei = ei[(q[ei] <= WAIT) & (np.abs(x[ei]) < f.zone[ei])]
+                if len(ei):
+                    oi = f.origin[ei]
+                    vxo = veh_vx[oi]
+                    dirs = veh_dir[oi]
+                    x0v = veh_x0[oi]
+                    rel = (x0v + vxo * tau - x[ei, None]) * dirs
+                    rel_prev = (x0v + vxo * (tau - dt) - x_prev[ei, None]) * dirs
+                    start = ((rel_prev < 0) & (rel >= 0)).any(axis=1)
+                    if start.any():
+                        ci = ei[start]
+                        lo = max(0, k - w)
+                        hist = sp_hist[lo:k - 1, ci].sum(axis=0) + sp[ci]
+                        ped_speed = (hist + f.ped_speed0[ci] * (w - (k - lo))) / w
+                        ev.features.append(gap_features(
+                            names, x[ci], y[ci], x0v[start] + vxo[start] * tau,
+                            batch.veh_vx_mps[oi[start]],
+                            np.where(q[ci] == WAIT, tau - wait_from[ci], 0.0), f.gaze[ci],
+                            ped_speed, f.half[ci]))
+                        ev.future.append(ci)
+                        ev.step.append(np.full(len(ci), k))
+        else:
+            assert acc_at is not None
+            acc = acc_at == k
+            if acc.any():
+                scheduled[acc] = tau + f.t_cross[acc]
+                n_pending += int(acc.sum())
         # 5. wait -> cross (an approaching pedestrian's wait at the kerb may be instantaneous)
-        go = (q == WAIT) & (tau + 1e-9 >= scheduled)
-        if go.any():
-            vx = np.where(go, 0.0, vx)
-            vy = np.where(go, direction * v_start, vy)
-            q = np.where(go, CROSS, q).astype(np.int8)
-        wait_el = np.where(q == WAIT, wait_el + dt, wait_el)
-        sp = np.hypot(vx, vy)
-        slot = (k - 1) % w
-        ring_sum += sp - ring[:, slot]
-        ring[:, slot] = sp
-        out_xy[:, k - 1, 0] = x
-        out_xy[:, k - 1, 1] = y
-        out_q[:, k - 1] = q
-    return HybridResult(xy_m=out_xy.reshape(n, S, N, 2), state=out_q.reshape(n, S, N),
-                        n_gap_evaluations=n_eval, n_accepted=int(accepted.sum()))
+        if n_pending:
+            go = (q == WAIT) & (scheduled <= tau + 1e-9)
+            if go.any():
+                vx[go] = 0.0
+                vy[go] = f.direction[go] * f.v_start[go]
+                sp[go] = f.v_start[go]
+                q[go] = CROSS
+                scheduled[go] = np.inf
+                n_pending -= int(go.sum())
+        if detect:
+            sp_hist[k - 1] = sp
+        out_x[k - 1] = x
+        out_y[k - 1] = y
+        out_q[k - 1] = q
+    return out_x, out_y, out_q, ev
+
+
+def predict_hybrid(batch: OriginBatch, model: GapModel, params: HybridParams) -> HybridResult:
+    """Predict ``n_steps`` of every origin's K+1 futures with the hybrid automaton.
+
+    A pedestrian in wait at the origin moves with the wait dynamics (zero velocity); the
+    other states start from the filtered velocity. One classifier call per batch.
+    """
+    n = len(batch)
+    S = params.n_samples + 1
+    N = params.n_steps
+    M = n * S
+    rep = np.repeat
+    q = rep(batch.q0, S).astype(np.int8)
+    waiting0 = q == WAIT
+    sample = np.tile(np.arange(S, dtype=np.uint64), n)
+    key = rep(batch.key, S)
+    t_cross, v_start = crossing_draws(model, key, sample, params)
+    f = _Futures(
+        q=q, x=rep(batch.state0[:, 0], S), y=rep(batch.state0[:, 1], S),
+        vx=np.where(waiting0, 0.0, rep(batch.state0[:, 2], S)),
+        vy=np.where(waiting0, 0.0, rep(batch.state0[:, 3], S)),
+        origin=rep(np.arange(n), S), half=rep(batch.half_road_m, S), zone=rep(batch.zone_m, S),
+        direction=-rep(batch.side, S), walk_dir=rep(batch.walk_dir, S),
+        sidewalk_speed=rep(batch.sidewalk_speed_mps, S),
+        wait_from=np.where(waiting0, -rep(batch.wait_time_s, S), 0.0),
+        t_cross=t_cross, v_start=v_start, gaze=rep(batch.gaze_ratio, S),
+        ped_speed0=rep(batch.ped_speed_mps, S))
+    names = list(model.feature_names)
+    out_x, out_y, out_q, ev = _simulate(f, batch, names, params, None)
+    n_eval = 0
+    n_acc = 0
+    if ev.future:
+        fut = np.concatenate(ev.future)
+        step = np.concatenate(ev.step)
+        p = np.asarray(model.predict_accept_proba(np.vstack(ev.features)), dtype=np.float64)
+        u = np.empty(len(fut))
+        # draw index 2 + step: the same numbers a step-by-step run would use
+        for kk in np.unique(step):
+            sel = step == kk
+            u[sel] = hash_uniform(key[fut[sel]], sample[fut[sel]], 2 + int(kk))
+        acc = np.where(sample[fut] == 0, p > params.threshold, u < p)
+        accept_step = np.full(M, N + 1, dtype=np.int64)
+        np.minimum.at(accept_step, fut[acc], step[acc])
+        # evaluations that a step-by-step run makes: up to the first acceptance
+        n_eval = int(np.sum(step <= accept_step[fut]))
+        chosen = np.flatnonzero(accept_step <= N)
+        n_acc = len(chosen)
+        if n_acc:
+            x2, y2, q2, _ = _simulate(f.take(chosen), batch, names, params, accept_step[chosen])
+            out_x[:, chosen] = x2
+            out_y[:, chosen] = y2
+            out_q[:, chosen] = q2
+    xy = np.stack([out_x.T, out_y.T], axis=-1).reshape(n, S, N, 2)
+    return HybridResult(xy_m=xy, state=out_q.T.reshape(n, S, N).copy(),
+                        n_gap_evaluations=n_eval, n_accepted=n_acc)

@@ -41,7 +41,9 @@ def test_wait_to_cross_after_accepted_gap_start_with_the_reset():
     b = batch((0.0, -3.8, 0.0, 0.0), WAIT, veh_x=(-15.6, -75.6), veh_vx=(15.6, 15.6),
               wait_time=2.0, gaze=0.4, ped_speed=0.1)
     r = predict_hybrid(b, m, HP)
-    assert m.calls == 1 and len(m.seen) == 1
+    # one batched classifier call; the second gap start (after the acceptance) is seen in
+    # pass 1 but does not count: the decision holds
+    assert m.calls == 1 and r.n_gap_evaluations == 1 and r.n_accepted == 1
     f = m.seen[0]
     assert f[F["av_distance_m"]] == pytest.approx(60.0, abs=0.2)
     assert f[F["av_speed_mps"]] == pytest.approx(15.6)
