@@ -9,7 +9,8 @@ each discrete state. Per step, in this order:
 2. **approach -> wait** (kerb reached): an approaching pedestrian whose x crosses the
    crosswalk line (x = 0) stops there. Reset: velocity zero.
 3. **cross -> walkaway** (far kerb reached): a crossing pedestrian whose y passes the far
-   road edge (``direction * y >= half_road``). Reset: velocity along the sidewalk,
+   road edge plus the pedestrian's observed sidewalk offset
+   (``direction * y >= half_road + sidewalk_offset``). Reset: velocity along the sidewalk,
    ``vx = walk_dir * sidewalk_speed``, ``vy = 0``, where ``walk_dir`` is ``sign(x)`` when the
    pedestrian is more than 0.5 m from the crosswalk line and otherwise continues the
    direction of the pedestrian's last observed approach; ``sidewalk_speed`` is the mean
@@ -168,6 +169,7 @@ class _Futures:
     vy: np.ndarray
     origin: np.ndarray  # origin index of each future
     half: np.ndarray
+    far_y: np.ndarray  # |y| where a crossing ends (far kerb + sidewalk offset)
     zone: np.ndarray
     direction: np.ndarray
     walk_dir: np.ndarray
@@ -239,7 +241,7 @@ def _simulate(f: _Futures, batch: OriginBatch, names: list[str], params: HybridP
             q[arrive] = WAIT
             wait_from[arrive] = tau
         # 3. cross -> walkaway at the far kerb
-        far = (q == CROSS) & (f.direction * y >= f.half)
+        far = (q == CROSS) & (f.direction * y >= f.far_y)
         if far.any():
             fi = np.flatnonzero(far)
             xf = x[fi]
@@ -325,7 +327,8 @@ def predict_hybrid(batch: OriginBatch, model: GapModel, params: HybridParams) ->
         q=q, x=rep(batch.state0[:, 0], S), y=rep(batch.state0[:, 1], S),
         vx=np.where(waiting0, 0.0, rep(batch.state0[:, 2], S)),
         vy=np.where(waiting0, 0.0, rep(batch.state0[:, 3], S)),
-        origin=rep(np.arange(n), S), half=rep(batch.half_road_m, S), zone=rep(batch.zone_m, S),
+        origin=rep(np.arange(n), S), half=rep(batch.half_road_m, S),
+        far_y=rep(batch.half_road_m + batch.sidewalk_offset_m, S), zone=rep(batch.zone_m, S),
         direction=-rep(batch.side, S), walk_dir=rep(batch.walk_dir, S),
         sidewalk_speed=rep(batch.sidewalk_speed_mps, S),
         wait_from=np.where(waiting0, -rep(batch.wait_time_s, S), 0.0),

@@ -17,10 +17,15 @@ from dataclasses import dataclass, fields
 import numpy as np
 import pandas as pd
 
-from pedcli.predict.states import APPROACH, WAIT, WALKAWAY, guard_states
+from pedcli.features.actions import label_track
+from pedcli.features.guards import APPROACH, WAIT, WALKAWAY
+from pedcli.features.kinematics import window_mean
+from pedcli.features.params import FeatureParams
+from pedcli.features.track import wait_starts
 from pedcli.predict.tracking import Track, TrackingParams, TrackReport, state_at, track_pedestrian
 from pedcli.predict.vehicles import vehicles_at_origins
 
+FEATURE_PARAMS = FeatureParams()
 DEFAULT_SIDEWALK_SPEED_MPS = 1.48  # the paper's real-world sidewalk speed (section V-C)
 
 
@@ -48,6 +53,8 @@ class OriginBatch:
     ``state0`` (n, 4) filtered (x, y, vx, vy) at the origin (m, m/s); ``q0`` (n,) state code;
     ``wait_time_s``, ``ped_speed_mps`` (mean speed over the previous second),
     ``gaze_ratio`` (NaN without gaze), ``sidewalk_speed_mps`` (mean sidewalk speed so far),
+    ``sidewalk_offset_m`` (mean distance from the kerb while walking on the sidewalk so far,
+    clipped to 0..2 m; where a crossing ends),
     ``side`` (+1/-1: the side of the road the pedestrian was last on a sidewalk),
     ``walk_dir`` (+1/-1: x direction of walking away after a crossing), ``half_road_m``,
     ``zone_m``; ``veh_x_m``, ``veh_vx_mps`` (n, V) vehicles at the origin (NaN padded);
@@ -63,6 +70,7 @@ class OriginBatch:
     ped_speed_mps: np.ndarray
     gaze_ratio: np.ndarray
     sidewalk_speed_mps: np.ndarray
+    sidewalk_offset_m: np.ndarray
     side: np.ndarray
     walk_dir: np.ndarray
     half_road_m: np.ndarray
@@ -100,7 +108,8 @@ def empty_batch(n_steps: int, max_vehicles: int) -> OriginBatch:
     return OriginBatch(
         session_id=np.zeros(0, dtype=object), pedestrian_id=np.zeros(0, dtype=object),
         origin_s=z, state0=np.zeros((0, 4)), q0=np.zeros(0, dtype=np.int8), wait_time_s=z,
-        ped_speed_mps=z, gaze_ratio=z, sidewalk_speed_mps=z, side=z, walk_dir=z,
+        ped_speed_mps=z, gaze_ratio=z, sidewalk_speed_mps=z, sidewalk_offset_m=z, side=z,
+        walk_dir=z,
         half_road_m=z, zone_m=z, veh_x_m=np.zeros((0, max_vehicles)),
         veh_vx_mps=np.zeros((0, max_vehicles)), key=np.zeros(0, dtype=np.uint64),
         truth_xy_m=np.zeros((0, n_steps, 2)))
@@ -200,23 +209,33 @@ def _pedestrian_origins(sid: str, pid: str, tr: Track, vehicles: pd.DataFrame,
     # causal per-sample quantities
     t = tr.t_s
     xs, ys, vxs, vys = tr.state.T
-    q_samples = guard_states(xs, vxs, vys)
+    # the features stage's causal labels (guards g1..g4, hysteresis, minimum duration) applied
+    # to the filtered states, so that predictor and features agree on the discrete state
+    fp = FEATURE_PARAMS
     speed = np.hypot(vxs, vys)
-    q0 = guard_states(st[:, 0], st[:, 2], st[:, 3])
-    # wait time: time since the last sample that was not in wait (0 when not waiting)
-    last_move = _last_true_time(t, q_samples != WAIT, grid)
-    first_t = t[0]
-    wait_time = np.where(q0 == WAIT, grid - np.maximum(last_move, first_t), 0.0)
-    ped_speed = _trailing_mean(t, speed, grid, params.feature_window_s)
+    q_samples, onset = label_track(t, xs, ys, vxs, vys, half_road, fp.guards, fp.labels)
+    w_start = wait_starts(q_samples, onset, fp.gaps.wait_merge_s)
+    j = np.maximum(np.searchsorted(t, grid, side="right") - 1, 0)
+    q0 = q_samples[j].astype(np.int8)
+    wait_time = np.where(q0 == WAIT, grid - w_start[j], 0.0)
+    ped_speed, _ = window_mean(t, speed, grid, fp.gaps.speed_window_s,
+                               fp.gaps.speed_max_hold_s)
     ped_speed = np.where(np.isnan(ped_speed), np.hypot(st[:, 2], st[:, 3]), ped_speed)
-    gaze_ratio = (_trailing_mean(gz_t, gz_v, grid, params.feature_window_s)
-                  if len(gz_t) else np.full(n, np.nan))
+    if len(gz_t):
+        gaze_ratio, cover = window_mean(gz_t, gz_v, grid, fp.gaps.gaze_window_s,
+                                        fp.gaps.gaze_max_hold_s)
+        gaze_ratio = np.where(cover >= fp.gaps.gaze_min_cover * fp.gaps.gaze_window_s,
+                              gaze_ratio, np.nan)
+    else:
+        gaze_ratio = np.full(n, np.nan)
     # mean sidewalk speed so far (approach / walkaway samples)
     sw = (q_samples == APPROACH) | (q_samples == WALKAWAY)
     c_sp = np.concatenate([[0.0], np.cumsum(np.where(sw, speed, 0.0))])
     c_n = np.concatenate([[0], np.cumsum(sw)])
     hi = np.searchsorted(t, grid, side="right")
     sw_speed = np.where(c_n[hi] > 0, c_sp[hi] / np.maximum(c_n[hi], 1), DEFAULT_SIDEWALK_SPEED_MPS)
+    c_off = np.concatenate([[0.0], np.cumsum(np.where(sw, np.abs(ys) - half_road, 0.0))])
+    sw_off = np.clip(np.where(c_n[hi] > 0, c_off[hi] / np.maximum(c_n[hi], 1), 0.0), 0.0, 2.0)
     # side of the road the pedestrian was last on a sidewalk (crossing goes to the other side)
     on_sidewalk = np.abs(ys) > half_road
     last_sw = np.searchsorted(t, grid, side="right") - 1
@@ -237,6 +256,7 @@ def _pedestrian_origins(sid: str, pid: str, tr: Track, vehicles: pd.DataFrame,
     return OriginBatch(
         session_id=np.full(n, sid, dtype=object), pedestrian_id=np.full(n, pid, dtype=object),
         origin_s=grid, state0=st, q0=q0, wait_time_s=wait_time, ped_speed_mps=ped_speed,
-        gaze_ratio=gaze_ratio, sidewalk_speed_mps=sw_speed, side=side, walk_dir=walk_dir,
+        gaze_ratio=gaze_ratio, sidewalk_speed_mps=sw_speed, sidewalk_offset_m=sw_off, side=side,
+        walk_dir=walk_dir,
         half_road_m=np.full(n, half_road), zone_m=np.full(n, zone), veh_x_m=vx_m,
         veh_vx_mps=vv, key=origin_key(seed, sid, pid, grid), truth_xy_m=truth)

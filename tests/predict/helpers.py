@@ -23,7 +23,8 @@ def batch(state0, q0, veh_x=(), veh_vx=(), wait_time=0.0, side=-1.0, walk_dir=1.
         origin_s=np.array([0.0]), state0=np.array([state0], dtype=float),
         q0=np.array([q0], dtype=np.int8), wait_time_s=np.array([wait_time]),
         ped_speed_mps=np.array([ped_speed]), gaze_ratio=np.array([gaze]),
-        sidewalk_speed_mps=np.array([sidewalk_speed]), side=np.array([side]),
+        sidewalk_speed_mps=np.array([sidewalk_speed]),
+        sidewalk_offset_m=np.array([0.0]), side=np.array([side]),
         walk_dir=np.array([walk_dir]), half_road_m=np.array([3.5]), zone_m=np.array([3.0]),
         veh_x_m=vx_, veh_vx_mps=vv_, key=np.array([key], dtype=np.uint64),
         truth_xy_m=np.full((1, n_steps, 2), np.nan))
