@@ -23,6 +23,9 @@ def dut_cmd(
     keep_parked: bool = typer.Option(False, "--keep-parked",
                                      help="Keep parked cars in vehicles.csv (default: left "
                                           "out, listed in convert_report.json)."),
+    keep_cross_street: bool = typer.Option(
+        False, "--keep-cross-street", help="Keep cars that never drive through the crosswalk "
+        "(the intersection's cross street; default: left out, listed in convert_report.json)."),
     overlays: bool = typer.Option(False, "--overlays",
                                   help="Also draw OUT/overlays/dut-NN.png: trajectories and "
                                        "the measured geometry on each background image."),
@@ -34,7 +37,8 @@ def dut_cmd(
     n = len(find_clips(src))
     with progress_bar(quiet) as prog:
         task = prog.add_task("convert dut", total=n)
-        result = convert_dut(src, out, keep_parked=keep_parked, overlays=overlays,
+        result = convert_dut(src, out, keep_parked=keep_parked,
+                             keep_cross_street=keep_cross_street, overlays=overlays,
                              on_done=lambda _sid: prog.advance(task))
     if quiet:
         return
@@ -43,14 +47,16 @@ def dut_cmd(
         g, chk = c["geometry"], c["geometry_check"]["crossing_points"]
         ox, oy = g["origin_xy_m"]
         rows.append([c["session_id"], c["pedestrians"], c["vehicles_written"],
-                     len(c["parked_vehicles"]), c["duration_s"], f"{ox:.2f},{oy:.2f}",
+                     len(c["parked_vehicles"]) + len(c["cross_street_vehicles"]),
+                     c["duration_s"], f"{ox:.2f},{oy:.2f}",
                      g["road_width_m"], g["crosswalk_width_m"],
                      chk.get("share_within_1m_of_band", float("nan"))])
     render_table(
-        "DUT clips converted", ["session", "peds", "vehicles", "parked", "dur_s", "origin_m",
+        "DUT clips converted", ["session", "peds", "vehicles", "left_out", "dur_s", "origin_m",
                                 "road_m", "cw_m", "in_cw"],
         rows,
         caption="Geometry measured per clip from its background image (docs/dut.md). in_cw: "
                 "share of the pedestrians crossing the road centre line within 1 m of the "
-                "crosswalk band. t_s = frame / 23.98; no gaze; parked cars left out.")
+                "crosswalk band. t_s = frame / 23.98; no gaze; left out: parked and "
+                "cross-street cars (unless kept).")
     console.print(f"wrote {len(rows)} sessions and convert_report.json to {out}")

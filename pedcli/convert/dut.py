@@ -21,6 +21,10 @@ Output: one CSV session folder ``dut-NN`` per clip (``scene.json``, ``pedestrian
   below :data:`PARKED_MAX_SPEED_MPS`) are left out of ``vehicles.csv`` by default (they are
   static obstacles, not traffic; counted and listed in the report); ``keep_parked=True``
   keeps them.
+- Cross-street cars (moving, but never inside the crosswalk band between the kerbs: they
+  drive along the cross street of the intersection, 8-10 m from the crosswalk, and never
+  open or close a gap at it) are left out too, listed in the report;
+  ``keep_cross_street=True`` keeps them.
 - Scene: the crosswalk geometry of the clip measured from its background image
   (:mod:`pedcli.convert.geometry`). The road carries traffic both ways (``one_way`` false),
   but within each clip all cars that pass the crosswalk drive the same way; the crosswalk
@@ -93,7 +97,7 @@ class ClipResult:
     files: ClipFiles
     log: SessionLog
     geometry: ClipGeometry
-    parked: pd.DataFrame
+    left_out: pd.DataFrame  # vehicle_id, x, y, kind (parked | cross_street), dataset frame
     report: dict[str, Any] = field(default_factory=dict)
 
 
@@ -184,7 +188,8 @@ def _round(obj: Any) -> Any:
     return obj
 
 
-def convert_clip(files: ClipFiles, keep_parked: bool = False) -> ClipResult:
+def convert_clip(files: ClipFiles, keep_parked: bool = False,
+                 keep_cross_street: bool = False) -> ClipResult:
     """Read one clip, measure its geometry and build its :class:`SessionLog`."""
     ped = read_track_csv(files.ped_csv, PED_COLUMNS)
     if ped.empty:
@@ -193,15 +198,20 @@ def convert_clip(files: ClipFiles, keep_parked: bool = False) -> ClipResult:
     px_per_m = read_px_per_m(files.ratio_txt)
     geom = measure_background(files.background_png, px_per_m, files.clip)
 
-    parked_ids = _parked_ids(veh)
-    is_parked = veh["id"].isin(parked_ids)
-    moving_only = pd.DataFrame({"vehicle_id": "veh-" + veh["id"].astype(str),
-                                "x": veh["x_est"], "y": veh["y_est"]})[~is_parked]
-    direction, _ = traffic_direction(geom, moving_only)
+    vid = "veh-" + veh["id"].astype(str)
+    is_parked = veh["id"].isin(_parked_ids(veh))
+    moving_xy = pd.DataFrame({"vehicle_id": vid, "x": veh["x_est"],
+                              "y": veh["y_est"]})[~is_parked]
+    direction, passing = traffic_direction(geom, moving_xy)
     geom = replace(geom, direction=direction)
-    parked = veh[is_parked]
-    moving = veh if keep_parked else veh[~is_parked]
-    negative = int((moving["vel_est"] < 0).sum())
+    is_cross = ~is_parked & ~vid.isin(list(passing))
+    keep = ~is_parked & ~is_cross
+    if keep_parked:
+        keep |= is_parked
+    if keep_cross_street:
+        keep |= is_cross
+    written = veh[keep]
+    negative = int((written["vel_est"] < 0).sum())
 
     pedestrians = pd.DataFrame({
         "t_s": ped["frame"] / FPS,
@@ -209,10 +219,10 @@ def convert_clip(files: ClipFiles, keep_parked: bool = False) -> ClipResult:
         "x": ped["x_est"], "y": ped["y_est"],
     })
     vehicles = pd.DataFrame({
-        "t_s": moving["frame"] / FPS,
-        "vehicle_id": "veh-" + moving["id"].astype(str),
-        "x": moving["x_est"], "y": moving["y_est"],
-        "speed_mps": moving["vel_est"].clip(lower=0.0),
+        "t_s": written["frame"] / FPS,
+        "vehicle_id": vid[keep],
+        "x": written["x_est"], "y": written["y_est"],
+        "speed_mps": written["vel_est"].clip(lower=0.0),
     }).reset_index(drop=True)
     ox, oy = geom.origin_xy_m
     scene = Scene(
@@ -224,8 +234,15 @@ def convert_clip(files: ClipFiles, keep_parked: bool = False) -> ClipResult:
     log = SessionLog(scene=scene, pedestrians=pedestrians, vehicles=vehicles, gaze=None)
 
     to_xy = {"id": "pedestrian_id", "x_est": "x", "y_est": "y"}
-    check = check_clip(geom, ped.rename(columns=to_xy), moving_only)
-    speeds = veh[~is_parked].groupby("id")["vel_est"]
+    check = check_clip(geom, ped.rename(columns=to_xy), moving_xy)
+    passing_speed = veh[~is_parked & ~is_cross]["vel_est"]
+
+    def listed(mask: pd.Series, kept: bool) -> list[dict[str, Any]]:
+        return [{"vehicle_id": f"veh-{i}", "x_m": float(g["x_est"].mean()),
+                 "y_m": float(g["y_est"].mean()), "samples": len(g),
+                 "median_speed_mps": float(g["vel_est"].median()), "written": kept}
+                for i, g in veh[mask].groupby("id", sort=True)]
+
     report = {
         "clip": files.clip,
         "session_id": files.session_id,
@@ -237,24 +254,23 @@ def convert_clip(files: ClipFiles, keep_parked: bool = False) -> ClipResult:
         "duration_s": float((ped["frame"].max() - ped["frame"].min()) / FPS),
         "pedestrians": int(ped["id"].nunique()),
         "pedestrian_samples": len(ped),
-        "vehicles_written": int(moving["id"].nunique()),
-        "vehicle_samples_written": len(moving),
-        "moving_vehicles": int(veh[~is_parked]["id"].nunique()),
-        "moving_vehicle_speed_mps": {
-            "median": float(veh[~is_parked]["vel_est"].median()) if len(speeds) else math.nan,
-            "max": float(veh[~is_parked]["vel_est"].max()) if len(speeds) else math.nan,
+        "vehicles_written": int(written["id"].nunique()),
+        "vehicle_samples_written": len(written),
+        "crosswalk_vehicles": sorted(passing),
+        "crosswalk_vehicle_speed_mps": {
+            "median": float(passing_speed.median()) if len(passing_speed) else math.nan,
+            "max": float(passing_speed.max()) if len(passing_speed) else math.nan,
         },
-        "parked_vehicles": [
-            {"vehicle_id": f"veh-{vid}", "x_m": float(g["x_est"].mean()),
-             "y_m": float(g["y_est"].mean()), "samples": len(g),
-             "written": keep_parked}
-            for vid, g in parked.groupby("id", sort=True)
-        ],
+        "parked_vehicles": listed(is_parked, keep_parked),
+        "cross_street_vehicles": listed(is_cross, keep_cross_street),
         "negative_speeds_set_to_zero": negative,
         "geometry": geom.to_dict(),
         "geometry_check": check,
     }
-    return ClipResult(files, log, geom, parked, _round(report))
+    left_out = pd.DataFrame({"vehicle_id": vid, "x": veh["x_est"], "y": veh["y_est"],
+                             "kind": np.where(is_parked, "parked", "cross_street")})
+    return ClipResult(files, log, geom, left_out[is_parked | is_cross].reset_index(drop=True),
+                      _round(report))
 
 
 @dataclass
@@ -266,7 +282,7 @@ class ConvertResult:
 
 
 def convert_dut(src: str | Path, out: str | Path, *, keep_parked: bool = False,
-                overlays: bool = False,
+                keep_cross_street: bool = False, overlays: bool = False,
                 on_done: Callable[[str], None] | None = None) -> ConvertResult:
     """Convert every clip of the DUT folder ``src`` into CSV sessions under ``out``.
 
@@ -279,14 +295,14 @@ def convert_dut(src: str | Path, out: str | Path, *, keep_parked: bool = False,
     reports: list[dict[str, Any]] = []
     with atomic_outputs(out) as stage:
         for files in clips:
-            res = convert_clip(files, keep_parked=keep_parked)
+            res = convert_clip(files, keep_parked=keep_parked,
+                               keep_cross_street=keep_cross_street)
             write_csv_session(res.log, stage / files.session_id)
             if overlays:
                 from pedcli.convert.overlay import plot_overlay
 
                 plot_overlay(files.background_png, res.geometry, res.log.pedestrians,
-                             res.log.vehicles, res.parked.rename(columns={"id": "vehicle_id",
-                                                                "x_est": "x", "y_est": "y"}),
+                             res.log.vehicles, res.left_out,
                              stage / "overlays" / f"{files.session_id}.png")
             reports.append(res.report)
             if on_done is not None:
@@ -296,6 +312,7 @@ def convert_dut(src: str | Path, out: str | Path, *, keep_parked: bool = False,
             "converter": "pedcli convert dut",
             "fps": FPS,
             "keep_parked": keep_parked,
+            "keep_cross_street": keep_cross_street,
             "parked_rule": {"max_travel_m": PARKED_MAX_TRAVEL_M,
                             "max_median_speed_mps": PARKED_MAX_SPEED_MPS},
             "clips": reports,

@@ -1,7 +1,8 @@
 """Overlay figure of one DUT clip: trajectories and the measured geometry on the background.
 
-Pedestrian tracks (red), moving vehicles (cyan, a dot at the start), parked vehicles (white
-crosses) are drawn at pixel ``(x_est * px_per_m, y_est * px_per_m)``; the measured kerbs
+Pedestrian tracks (red), the written vehicles (cyan, a dot at the start), the left-out parked
+cars (white crosses) and cross-street cars (dashed blue) are drawn at pixel
+``(x_est * px_per_m, y_est * px_per_m)``; the measured kerbs
 (yellow), the crosswalk band (green) and the crosswalk frame's origin and x (direction of
 travel, +heading) and y axes (magenta) are drawn from :class:`ClipGeometry`. A person checks
 by eye that the tracks fall on the stripes and the road and the lines on the painted ones.
@@ -20,11 +21,12 @@ from pedcli.io.atomic import atomic_path
 
 
 def plot_overlay(background_png: str | Path, geom: ClipGeometry, pedestrians: pd.DataFrame,
-                 vehicles: pd.DataFrame, parked: pd.DataFrame, out_png: str | Path) -> None:
+                 vehicles: pd.DataFrame, left_out: pd.DataFrame, out_png: str | Path) -> None:
     """Write the overlay PNG of a clip.
 
-    ``pedestrians`` (``pedestrian_id, x, y``), ``vehicles`` and ``parked``
-    (``vehicle_id, x, y``) are in the dataset frame (m).
+    ``pedestrians`` (``pedestrian_id, x, y``), ``vehicles`` (``vehicle_id, x, y``) and
+    ``left_out`` (``vehicle_id, x, y, kind``: ``parked`` or ``cross_street``) are in the
+    dataset frame (m).
     """
     import matplotlib
 
@@ -42,8 +44,11 @@ def plot_overlay(background_png: str | Path, geom: ClipGeometry, pedestrians: pd
     for _, g in vehicles.groupby("vehicle_id", sort=True):
         ax.plot(g["x"] * r, g["y"] * r, "-", color="cyan", lw=2)
         ax.plot(g["x"].iloc[0] * r, g["y"].iloc[0] * r, "o", color="cyan", ms=5)
-    for _, g in parked.groupby("vehicle_id", sort=True):
-        ax.plot(g["x"].mean() * r, g["y"].mean() * r, "x", color="white", ms=12, mew=2)
+    for _, g in left_out.groupby("vehicle_id", sort=True):
+        if g["kind"].iloc[0] == "parked":
+            ax.plot(g["x"].mean() * r, g["y"].mean() * r, "x", color="white", ms=12, mew=2)
+        else:
+            ax.plot(g["x"] * r, g["y"] * r, "--", color="royalblue", lw=2)
     rows = np.array([0.0, h - 1.0])
     mid = geom.band_centre_row_px
     for kerb in (geom.left_kerb_px, geom.right_kerb_px):

@@ -39,7 +39,8 @@ def write_clip(folder: Path, nn: str = "01", slope: float = 0.0,
     """Write the four files of clip ``intersection_<nn>`` into ``folder``.
 
     Two pedestrians cross on the stripes; one car drives down the image (up it with
-    ``northbound``) at 2 m/s; one car is parked.
+    ``northbound``) at 2 m/s; one car is parked; one drives along the cross street
+    (y = 22 m) at 5 m/s.
     """
     import matplotlib.image as mpimg
 
@@ -70,6 +71,9 @@ def write_clip(folder: Path, nn: str = "01", slope: float = 0.0,
                       "vel_est": 2.0}),
         pd.DataFrame({"id": 1, "frame": frames, "label": "veh", "x_est": 21.5,
                       "y_est": 5.3, "psi_est": np.pi, "vel_est": -0.004}),  # parked
+        pd.DataFrame({"id": 2, "frame": frames, "label": "veh",  # on the cross street
+                      "x_est": 4.0 + 5.0 * frames / 23.98, "y_est": 22.0, "psi_est": 0.0,
+                      "vel_est": 5.0}),
     ])
     veh.to_csv(paths["veh"], index=False)
     return paths

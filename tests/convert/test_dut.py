@@ -5,19 +5,18 @@ from __future__ import annotations
 import json
 import math
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+from typer.testing import CliRunner
 
+from pedcli.cli import app, main
 from pedcli.convert.dut import FPS, SITE_FILE, convert_dut, find_clips, read_track_csv
 from pedcli.errors import InputError, SchemaError
 from pedcli.frames import world_to_crosswalk
 from pedcli.scene import load_scene_json
-from tests.conftest import REPO
 from tests.convert import synthetic as syn
 
 
@@ -50,6 +49,8 @@ def test_synthetic_clip_converts(tmp_path: Path) -> None:
     rep = json.loads((tmp_path / "logs" / "convert_report.json").read_text())
     clip = rep["clips"][0]
     assert clip["parked_vehicles"][0]["vehicle_id"] == "veh-1"
+    assert [v["vehicle_id"] for v in clip["cross_street_vehicles"]] == ["veh-2"]
+    assert clip["crosswalk_vehicles"] == ["veh-0"]
     assert clip["pedestrians"] == 2 and clip["pedestrian_samples"] == 480
     # both pedestrians cross the centre line inside the band; the car drives with the heading
     assert clip["geometry_check"]["crossing_points"]["n"] == 2
@@ -74,12 +75,15 @@ def test_northbound_traffic_turns_the_crosswalk_frame(tmp_path: Path) -> None:
     assert va["direction_at_crosswalk"] == {"veh-0": 1} and va["against_heading"] == []
 
 
-def test_keep_parked_keeps_parked_cars_with_zero_speed(tmp_path: Path) -> None:
+def test_keep_options_keep_parked_and_cross_street_cars(tmp_path: Path) -> None:
     src = tmp_path / "dut"
     syn.write_clip(src)
     convert_dut(src, tmp_path / "logs", keep_parked=True)
     veh = pd.read_csv(tmp_path / "logs" / "dut-01" / "vehicles.csv")
     assert sorted(veh["vehicle_id"].unique()) == ["veh-0", "veh-1"]
+    convert_dut(src, tmp_path / "logs2", keep_cross_street=True)
+    veh2 = pd.read_csv(tmp_path / "logs2" / "dut-01" / "vehicles.csv")
+    assert sorted(veh2["vehicle_id"].unique()) == ["veh-0", "veh-2"]
     parked = veh[veh["vehicle_id"] == "veh-1"]
     assert (parked["speed_mps"] == 0.0).all()  # -0.004 from the smoother, clipped
     rep = json.loads((tmp_path / "logs" / "convert_report.json").read_text())
@@ -140,12 +144,14 @@ def test_failed_conversion_leaves_previous_outputs(tmp_path: Path) -> None:
     assert not (out / "dut-02").exists()
 
 
-def test_cli_bad_input_is_one_line_exit_2(tmp_path: Path) -> None:
-    out = subprocess.run([sys.executable, "-m", "pedcli", "convert", "dut",
-                          str(tmp_path / "nope"), "--out", str(tmp_path / "o")],
-                         cwd=REPO, capture_output=True, text=True)
-    assert out.returncode == 2
-    assert out.stderr.strip().count("\n") == 0 and "nope: no such folder" in out.stderr
+def test_cli_bad_input_is_one_line_exit_2(tmp_path: Path,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["convert", "dut", str(tmp_path / "nope"), "--out", str(tmp_path / "o")])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.strip().count("\n") == 0 and "nope: no such folder" in err
+    assert "Traceback" not in err
 
 
 # --- one real clip ------------------------------------------------------------------------
@@ -163,11 +169,10 @@ def test_shared_clip_converts_with_the_site_geometry(shared_data: Path,
                                                      tmp_path: Path) -> None:
     src = _one_clip(shared_data, tmp_path)
     out = tmp_path / "logs"
-    cli = subprocess.run([sys.executable, "-m", "pedcli", "convert", "dut", str(src),
-                          "--out", str(out), "--overlays"],
-                         cwd=REPO, capture_output=True, text=True)
-    assert cli.returncode == 0, cli.stderr
-    assert "dut-02" in cli.stdout
+    cli = CliRunner().invoke(app, ["convert", "dut", str(src), "--out", str(out),
+                                   "--overlays"])
+    assert cli.exit_code == 0, cli.output
+    assert "dut-02" in cli.output
     scene = load_scene_json(out / "dut-02" / "scene.json")
     site = json.loads(SITE_FILE.read_text())["clips"]["dut-02"]["geometry"]
     assert [scene.origin_x_m, scene.origin_y_m] == pytest.approx(site["origin_xy_m"], abs=1e-3)
