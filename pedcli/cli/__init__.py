@@ -12,6 +12,7 @@ import traceback
 
 import typer
 
+from pedcli.cli import compare as _compare  # noqa: F401
 from pedcli.cli import convert as _convert  # noqa: F401
 from pedcli.cli import evaluate as _evaluate  # noqa: F401
 from pedcli.cli import features as _features  # noqa: F401

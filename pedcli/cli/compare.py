@@ -1,0 +1,107 @@
+"""`pedcli compare`: crossing behaviour against human-driven-vehicle references (Fig. 5)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import typer
+from rich.table import Table
+
+from pedcli.cli.app import app
+from pedcli.cli.common import console, progress_bar, warn
+
+# The same defaults as pedcli.compare.distributions (not imported here: scipy and matplotlib
+# load only when the command runs, so other commands start fast); a test checks they agree.
+DEFAULT_BIN_WIDTH_S = 0.5
+DEFAULT_MAX_GAP_S = 20.0
+
+
+def _val(value: float | None, ci: list[float] | None = None, digits: int = 3) -> str:
+    """A value with its 95% interval, e.g. ``0.629 [0.488, 0.933]``."""
+    if value is None or not math.isfinite(value):
+        return "–"
+    text = f"{value:.{digits}g}" if abs(value) < 1e-3 and value != 0 else f"{value:.{digits}f}"
+    if ci:
+        text += f" [{ci[0]:.{digits}f}, {ci[1]:.{digits}f}]"
+    return text
+
+
+def _table(title: str, columns: list[str], rows: list[list[str]], caption: str) -> None:
+    table = Table(title=title, caption=caption, caption_justify="left")
+    for i, col in enumerate(columns):
+        table.add_column(col, justify="left" if i == 0 else "right", no_wrap=i == 0)
+    for row in rows:
+        table.add_row(*row)
+    console.print(table)
+
+
+@app.command("compare")
+def compare_cmd(
+    features: Path = typer.Argument(..., help="Output folder of `pedcli features` (holds "
+                                    "crossings.parquet), or the crossings.parquet file."),
+    out: Path = typer.Option(..., "--out", help="Output folder (comparison.json, CSVs, PNGs)."),
+    reference: list[str] | None = typer.Option(
+        None, "--reference", help="A shipped reference name (e.g. brewer2006) or a YAML "
+        "reference file; repeat for several. Default: every shipped reference."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the participant bootstrap."),
+    bootstrap: int = typer.Option(1000, "--bootstrap", min=0,
+                                  help="Bootstrap replicates (0: no intervals)."),
+    bin_width: float = typer.Option(DEFAULT_BIN_WIDTH_S, "--bin-width",
+                                    help="KL bin width (s)."),
+    max_gap: float = typer.Option(DEFAULT_MAX_GAP_S, "--max-gap",
+                                  help="Upper edge of the KL bins (s); the last bin is open."),
+    quiet: bool = typer.Option(False, "--quiet", help="No progress bar, warnings or tables."),
+) -> None:
+    """Compare accepted gaps (KL, KS, Wasserstein) and walking speeds with references."""
+    from pedcli.compare import run_compare
+    with progress_bar(quiet) as prog:
+        task = prog.add_task("bootstrap", total=2 * bootstrap)
+
+        def on_progress(done: int, total: int) -> None:
+            prog.update(task, completed=done, total=total)
+
+        result = run_compare(features, out, reference, seed=seed, bootstrap=bootstrap,
+                             bin_width_s=bin_width, max_gap_s=max_gap, progress=on_progress)
+    s = result.summary
+    if quiet:
+        return
+    gs = s["gap_sample"]
+    excluded = gs["excluded_vehicle_stopped"] + gs["excluded_no_accepted_gap"]
+    if excluded:
+        warn(f"{excluded} of {gs['n_crossings']} crossings left out of the gap CDF: "
+             f"{gs['excluded_vehicle_stopped']} with a stopped vehicle, "
+             f"{gs['excluded_no_accepted_gap']} without an accepted gap")
+    if gs["note"]:
+        warn(gs["note"])
+    rows = [[name, _val(s["kl_divergence"][name], s["kl_divergence_ci95"][name]),
+             _val(s["ks"][name], s["ks_ci95"][name]), _val(s["ks_pvalue"][name]),
+             _val(s["wasserstein_s"][name], s["wasserstein_s_ci95"][name])]
+            for name in s["kl_divergence"]]
+    b = s["binning"]
+    _table(f"Accepted gaps vs references (n = {gs['n_used']} gaps, "
+           f"{gs['n_participants']} participants)",
+           ["reference", "KL(P||Q) nats [95% CI]", "KS [95% CI]", "KS p", "W1 s [95% CI]"],
+           rows,
+           caption=f"P = this study, Q = reference; {b['n_bins']} bins of "
+                   f"{b['bin_width_s']:g} s on [0, {b['max_gap_s']:g}] s, outer bins open, "
+                   f"epsilon {b['smoothing']['epsilon']:g}; 95% CI: participant bootstrap, "
+                   f"{s['bootstrap']['replicates']} replicates, seed {s['bootstrap']['seed']}; "
+                   "KS p treats gaps as independent")
+    ws, ci = s["walking_speed_mps"], s["walking_speed_ci95"]
+    speed_rows = [["this study", _val(ws["sidewalk"], ci["sidewalk"], 2),
+                   _val(ws["sidewalk_sd"], None, 2), _val(ws["crossing"], ci["crossing"], 2),
+                   _val(ws["crossing_sd"], None, 2),
+                   f"{ws['n_crossings']} / {ws['n_participants']}"]]
+    for name, ref in s["walking_speed_references"].items():
+        speed_rows.append([name, _val(ref["sidewalk_mps"], None, 2), "",
+                           _val(ref["crossing_mps"], None, 2), "", ""])
+    t = s["walking_speed_test"]
+    _table("Walking speed (m/s)",
+           ["source", "sidewalk [95% CI]", "sd", "crossing [95% CI]", "sd",
+            "crossings / participants"], speed_rows,
+           caption=f"paired over {t['n_participants']} participants, H1 crossing > "
+                   f"sidewalk: mean difference {_val(t['mean_difference_mps'])} m/s, "
+                   f"t-test p = {_val(t['ttest_rel']['pvalue'])}, Wilcoxon p = "
+                   f"{_val(t['wilcoxon']['pvalue'])}" + (f" ({t['note']})" if t["note"] else ""))
+    console.print(f"wrote {len(result.files)} files to {out}", highlight=False)

@@ -1,0 +1,107 @@
+"""Fig. 5a (gap_cdf.png) and Fig. 5b (walking_speed.png) with matplotlib's Agg canvas."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from pedcli.compare.distributions import ecdf
+from pedcli.compare.references import GapCdfReference, SpeedReference
+from pedcli.io.atomic import atomic_path
+
+_DPI = 150
+_COLOURS = ("#d62728", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f")
+_MEASURED = "#1f77b4"
+
+
+def _save(fig: Figure, path: Path) -> None:
+    FigureCanvasAgg(fig)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=_DPI, metadata={"Software": None})
+
+
+def plot_gap_cdf(gaps_s: np.ndarray, n_participants: int, refs: Sequence[GapCdfReference],
+                 kl: dict[str, float], path: Path) -> None:
+    """Cumulative probability of accepted gaps (s): this study's ECDF and each reference."""
+    fig = Figure(figsize=(6.4, 4.4))
+    ax = fig.add_subplot()
+    tops = [float(np.max(gaps_s)) if len(gaps_s) else 0.0]
+    for r in refs:
+        pts = np.linspace(0.0, r.upper_s, 4001)
+        c = r.cdf(pts)
+        tops.append(float(pts[np.searchsorted(c, 0.995)]) if c[-1] >= 0.995 else r.upper_s)
+    x_max = max(1.0, 1.05 * max(tops))
+    if len(gaps_s):
+        q, prob = ecdf(gaps_s)
+        xs = np.concatenate([[0.0], q, [x_max]])
+        ys = np.concatenate([[0.0], prob, [1.0]])
+        ax.step(xs, ys, where="post", color=_MEASURED, lw=2,
+                label=f"this study (n = {len(gaps_s)} gaps, {n_participants} participants)")
+    else:
+        ax.plot([], [], color=_MEASURED, label="this study (no accepted gaps)")
+    grid = np.linspace(0.0, x_max, 600)
+    for i, r in enumerate(refs):
+        val = kl.get(r.name, math.nan)
+        kl_txt = f"KL(P||Q) = {val:.2f} nats" if math.isfinite(val) else "KL undefined"
+        ax.plot(grid, r.cdf(grid), color=_COLOURS[i % len(_COLOURS)], lw=2,
+                ls="--" if r.obtained == "parametric" else "-",
+                label=f"{r.label} [{r.obtained}]; {kl_txt}")
+    ax.set_xlim(0.0, x_max)
+    ax.set_ylim(0.0, 1.02)
+    ax.set_xlabel("accepted gap (s)")
+    ax.set_ylabel("cumulative probability")
+    ax.set_title("Accepted gaps: this study vs human-driven-vehicle references (Fig. 5a)",
+                 fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def plot_walking_speed(measured: dict[str, Any], refs: Sequence[SpeedReference],
+                       test: dict[str, Any], path: Path) -> None:
+    """Mean walking speed (m/s) on the sidewalk and while crossing: study vs references."""
+    fig = Figure(figsize=(6.4, 4.4))
+    ax = fig.add_subplot()
+    groups = ("sidewalk", "crossing")
+    series: list[tuple[str, list[float], list[float] | None, str]] = [
+        (f"this study (mean ± sd; {measured['n_crossings']} crossings, "
+         f"{measured['n_participants']} participants)",
+         [measured["sidewalk"], measured["crossing"]],
+         [measured["sidewalk_sd"], measured["crossing_sd"]], _MEASURED)]
+    for i, r in enumerate(refs):
+        sd = [r.sidewalk_sd_mps, r.crossing_sd_mps]
+        series.append((r.label, [r.sidewalk_mps, r.crossing_mps],
+                       None if all(s is None for s in sd)
+                       else [math.nan if s is None else s for s in sd],
+                       _COLOURS[i % len(_COLOURS)]))
+    width = 0.8 / len(series)
+    x = np.arange(len(groups))
+    top = 0.0
+    for k, (label, vals, err, colour) in enumerate(series):
+        pos = x - 0.4 + width * (k + 0.5)
+        v = np.array([np.nan if val is None else val for val in vals], dtype=float)
+        e = None if err is None else np.nan_to_num(np.array(err, dtype=float))
+        ax.bar(pos, np.nan_to_num(v), width * 0.92, yerr=e, capsize=4, color=colour,
+               label=label, edgecolor="black", linewidth=0.5)
+        for px, pv, pe in zip(pos, v, e if e is not None else np.zeros(2), strict=True):
+            if math.isfinite(pv):
+                ax.text(px, pv + pe + 0.02, f"{pv:.2f}", ha="center", va="bottom", fontsize=8)
+                top = max(top, pv + pe)
+    ax.set_xticks(x, ["sidewalk (approach, walk away)", "crossing"])
+    ax.set_ylabel("walking speed (m/s)")
+    ax.set_ylim(0.0, max(2.0, top * 1.25))
+    p = test.get("ttest_rel", {}).get("pvalue", math.nan)
+    p_txt = f"paired t-test crossing > sidewalk: p = {p:.3g}" if math.isfinite(p) else \
+        "paired t-test: not computable"
+    ax.set_title(f"Walking speeds (Fig. 5b); {p_txt}", fontsize=10)
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    _save(fig, path)

@@ -1,0 +1,401 @@
+"""The compare stage: crossings table + reference files -> comparison.json, CSVs, figures.
+
+Accepted gaps entering the gap CDF (the policy, also written into comparison.json):
+
+* a crossing with ``vehicle_stopped = True`` is excluded (the vehicle yielded: the pedestrian
+  crossed in front of a stopped car, not into a traffic gap); counted;
+* a crossing with no ``accepted_gap_s`` (empty) is excluded (no vehicle defined a gap);
+  counted;
+* ``vehicle_stopped`` empty (unknown) with a gap is included; counted;
+* a negative or infinite ``accepted_gap_s`` is bad input (InputError naming the crossing).
+
+Walking speeds use every crossing (see :mod:`pedcli.compare.speeds`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from pedcli.compare import distributions as dist
+from pedcli.compare import plots
+from pedcli.compare.references import (
+    AnyReference,
+    GapCdfReference,
+    SpeedReference,
+    load_references,
+)
+from pedcli.compare.speeds import (
+    SIDEWALK_COLUMNS,
+    SPEED_DEFINITION,
+    crossing_values,
+    paired_speed_test,
+    per_participant_speeds,
+    sidewalk_values,
+    speed_record,
+    walking_speeds,
+)
+from pedcli.errors import InputError
+from pedcli.io.atomic import atomic_outputs, write_text_atomic
+from pedcli.io.jsonio import write_json
+from pedcli.io.parquet import find_table, read_table
+from pedcli.provenance import file_sha256, library_versions
+from pedcli.tables import CROSSINGS, validate
+
+ProgressFn = Callable[[int, int], None]
+
+KL_DIRECTION = ("KL(P || Q) in nats (natural log): P = histogram of this study's accepted gaps "
+                "(crossings.parquet accepted_gap_s), Q = the reference curve's probability mass "
+                "in the same bins")
+GAP_POLICY = ("gap CDF uses crossings with a non-empty accepted_gap_s whose vehicle did not "
+              "stop (vehicle_stopped not true); vehicle_stopped = true is excluded (the vehicle "
+              "yielded, no traffic gap was accepted); vehicle_stopped empty is included; "
+              "every exclusion is counted here")
+KS_NOTE = ("one-sample KS against the reference's continuous CDF (scipy.stats.kstest); the "
+           "p-value treats gaps as independent, which gaps of one participant are not: "
+           "read the participant-bootstrap interval instead")
+WASSERSTEIN_NOTE = (f"Wasserstein-1 between the gap sample and the reference discretised into "
+                    f"{dist.WASSERSTEIN_CELLS} equal cells of [0, upper] "
+                    "(scipy.stats.wasserstein_distance), in seconds")
+OUTPUT_FILES = ("comparison.json", "comparison.csv", "walking_speed.csv",
+                "walking_speed_participants.csv", "gap_bins.csv", "gap_cdf.png",
+                "walking_speed.png")
+
+
+@dataclass
+class GapSample:
+    """The accepted gaps used for the CDF comparison and what was left out."""
+
+    gaps: pd.DataFrame  # participant_id, accepted_gap_s (s)
+    counts: dict[str, int]
+
+    @property
+    def values_s(self) -> np.ndarray:
+        return self.gaps["accepted_gap_s"].to_numpy(dtype=float)
+
+    def groups(self) -> list[np.ndarray]:
+        """Gap arrays (s), one per participant, in participant order."""
+        return [g["accepted_gap_s"].to_numpy(dtype=float)
+                for _, g in self.gaps.groupby("participant_id", sort=True)]
+
+
+@dataclass
+class Comparison:
+    """Everything compare computes; ``summary`` is comparison.json."""
+
+    summary: dict[str, Any]
+    comparison_table: pd.DataFrame
+    speed_table: pd.DataFrame
+    participants: pd.DataFrame
+    gap_bins: pd.DataFrame
+    gap_sample: GapSample
+    gap_references: list[GapCdfReference]
+    speed_references: list[SpeedReference]
+    files: list[Path] = field(default_factory=list)
+
+
+def check_crossings(crossings: pd.DataFrame, path: str | Path | None = None) -> pd.DataFrame:
+    """Validate a crossings table (schema, gaps >= 0, speeds >= 0); return it in schema order."""
+    df = validate(crossings, CROSSINGS, path)
+    if df.empty:
+        raise InputError("crossings table has no rows; expected at least one crossing", path)
+    for col in ("accepted_gap_s", *SIDEWALK_COLUMNS, "crossing_speed_mps", "start_speed_mps",
+                "wait_time_s"):
+        vals = df[col].to_numpy(dtype=float)
+        bad = np.isinf(vals) | (vals < 0)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise InputError(
+                f"crossings table: column {col} has {int(bad.sum())} negative or infinite "
+                f"value(s), first {vals[i]} at session {df['session_id'].iloc[i]} crossing "
+                f"{df['crossing_id'].iloc[i]}; expected a finite value >= 0 or empty", path)
+    return df
+
+
+def select_accepted_gaps(crossings: pd.DataFrame) -> GapSample:
+    """Apply the gap policy (module docstring) to a validated crossings table."""
+    gap = crossings["accepted_gap_s"].to_numpy(dtype=float)
+    stopped = crossings["vehicle_stopped"]
+    is_stopped = stopped.fillna(False).astype(bool).to_numpy()
+    unknown = stopped.isna().to_numpy()
+    has_gap = np.isfinite(gap)
+    use = has_gap & ~is_stopped
+    counts = {
+        "n_crossings": len(crossings),
+        "n_used": int(use.sum()),
+        "excluded_vehicle_stopped": int(is_stopped.sum()),
+        "excluded_no_accepted_gap": int((~has_gap & ~is_stopped).sum()),
+        "included_vehicle_stopped_unknown": int((unknown & has_gap).sum()),
+    }
+    gaps = crossings.loc[use, ["participant_id", "accepted_gap_s"]].reset_index(drop=True)
+    counts["n_participants"] = int(gaps["participant_id"].nunique())
+    return GapSample(gaps=gaps, counts=counts)
+
+
+def compare_crossings(crossings: pd.DataFrame, references: Sequence[AnyReference], *,
+                      seed: int = 0, bootstrap: int = 1000,
+                      binning: dist.Binning | None = None,
+                      progress: ProgressFn | None = None,
+                      inputs: dict[str, Any] | None = None) -> Comparison:
+    """Compare a validated crossings table with gap-CDF and walking-speed references."""
+    binning = binning or dist.Binning()
+    if bootstrap < 0:
+        raise InputError(f"bootstrap replicates must be >= 0, found {bootstrap}")
+    gap_refs = [r for r in references if isinstance(r, GapCdfReference)]
+    speed_refs = [r for r in references if isinstance(r, SpeedReference)]
+    sample = select_accepted_gaps(crossings)
+    total = 2 * bootstrap
+    done = [0]
+
+    def tick() -> None:
+        done[0] += 1
+        if progress is not None:
+            progress(done[0], total)
+
+    gap = _gap_metrics(sample, gap_refs, binning, seed, bootstrap, tick)
+    speed = _speed_metrics(crossings, speed_refs, seed, bootstrap, tick)
+    summary: dict[str, Any] = {
+        **gap["summary"], **speed["summary"],
+        "references": [r.provenance() for r in references],
+        "binning": binning.describe(),
+        "bootstrap": {
+            "replicates": bootstrap, "seed": seed, "unit": "participant",
+            "method": "percentile bootstrap over participants (scipy.stats.bootstrap, "
+                      "method='percentile'): participants resampled with replacement, each "
+                      "bringing all its crossings",
+            "confidence_level": 0.95,
+        },
+        "protocol": (
+            "Section V-C of Jayaraman et al. (2020): accepted gaps (Yannis et al.'s measure, "
+            "crossings.parquet accepted_gap_s, s) against each gap_cdf reference by KL "
+            f"divergence on {binning.n_bins} bins of {binning.width_s:g} s from 0 to "
+            f"{binning.max_s:g} s, KS and Wasserstein-1; walking speeds against each "
+            "walking_speed reference; 95% intervals from a participant bootstrap with "
+            f"{bootstrap} replicates, seed {seed}"),
+        "inputs": inputs or {},
+        "versions": library_versions(),
+    }
+    return Comparison(summary=summary, comparison_table=pd.concat(
+        [gap["table"], speed["table"]], ignore_index=True),
+        speed_table=speed["speed_table"], participants=speed["participants"],
+        gap_bins=gap["bins"], gap_sample=sample, gap_references=gap_refs,
+        speed_references=speed_refs)
+
+
+def _ci(bounds: tuple[np.ndarray, np.ndarray] | None, i: int) -> list[float] | None:
+    if bounds is None:
+        return None
+    lo, hi = float(bounds[0][i]), float(bounds[1][i])
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return None
+    return [lo, hi]
+
+
+def _gap_metrics(sample: GapSample, refs: list[GapCdfReference], binning: dist.Binning,
+                 seed: int, bootstrap: int, tick: Callable[[], None]) -> dict[str, Any]:
+    x = sample.values_s
+    p = dist.sample_bin_probabilities(x, binning)
+    qs = [dist.cdf_bin_probabilities(r.cdf, binning) for r in refs]
+    upper = float(x.max()) if x.size else 0.0
+    cells = [dist.reference_cells(r.cdf, max(r.upper_s, upper)) for r in refs]
+    kl = {r.name: dist.kl_divergence(p, q, binning.epsilon) for r, q in zip(refs, qs,
+                                                                              strict=True)}
+    ks_pairs = {r.name: dist.ks_test(x, r.cdf) for r in refs}
+    ws = {r.name: dist.wasserstein_to_cells(x, c) for r, c in zip(refs, cells, strict=True)}
+    groups = sample.groups()
+
+    def statistic(idx: np.ndarray) -> np.ndarray:
+        tick()
+        xs = np.concatenate([groups[k] for k in idx])
+        pb = dist.sample_bin_probabilities(xs, binning)
+        out = []
+        for r, q, c in zip(refs, qs, cells, strict=True):
+            out += [dist.kl_divergence(pb, q, binning.epsilon),
+                    dist.ks_test(xs, r.cdf, method="asymp")[0],
+                    dist.wasserstein_to_cells(xs, c)]
+        return np.array(out)
+
+    bounds = None
+    if refs and x.size:
+        bounds = dist.cluster_bootstrap(len(groups), statistic, bootstrap,
+                                        np.random.default_rng([seed, 1]))
+    note = None
+    if not x.size:
+        note = "no accepted gaps passed the gap policy: gap metrics are empty"
+    elif bootstrap and len(groups) < 2:
+        note = "fewer than 2 participants with gaps: no participant-bootstrap interval"
+    summary: dict[str, Any] = {
+        "kl_divergence": kl,
+        "kl_divergence_ci95": {r.name: _ci(bounds, 3 * i) for i, r in enumerate(refs)},
+        "kl_direction": KL_DIRECTION,
+        "ks": {k: v[0] for k, v in ks_pairs.items()},
+        "ks_pvalue": {k: v[1] for k, v in ks_pairs.items()},
+        "ks_ci95": {r.name: _ci(bounds, 3 * i + 1) for i, r in enumerate(refs)},
+        "ks_note": KS_NOTE,
+        "wasserstein_s": ws,
+        "wasserstein_s_ci95": {r.name: _ci(bounds, 3 * i + 2) for i, r in enumerate(refs)},
+        "wasserstein_note": WASSERSTEIN_NOTE,
+        "gap_sample": {
+            **sample.counts,
+            "n_beyond_max_gap": int((x > binning.max_s).sum()),
+            "mean_s": float(x.mean()) if x.size else math.nan,
+            "median_s": float(np.median(x)) if x.size else math.nan,
+            "policy": GAP_POLICY, "note": note,
+        },
+    }
+    rows = []
+    for r in refs:
+        for metric, val, units, ci in (
+                ("kl_divergence", kl[r.name], "nats", summary["kl_divergence_ci95"][r.name]),
+                ("ks_statistic", ks_pairs[r.name][0], "", summary["ks_ci95"][r.name]),
+                ("ks_pvalue", ks_pairs[r.name][1], "", None),
+                ("wasserstein", ws[r.name], "s", summary["wasserstein_s_ci95"][r.name])):
+            rows.append(_row(r.name, "accepted_gap", metric, val, units, ci,
+                             sample.counts["n_used"], sample.counts["n_participants"]))
+    edges = binning.edges_s
+    counts = dist.sample_bin_counts(x, binning)
+    bins = pd.DataFrame({"bin_low_s": edges[:-1], "bin_high_s": edges[1:],
+                         "n_gaps": counts, "p_measured": p})
+    for r, q in zip(refs, qs, strict=True):
+        bins[f"q_{r.name}"] = q
+    return {"summary": summary, "table": pd.DataFrame(rows), "bins": bins}
+
+
+def _row(ref: str, measure: str, metric: str, val: float, units: str,
+         ci: list[float] | None, n_obs: int, n_part: int) -> dict[str, Any]:
+    return {"reference": ref, "measure": measure, "metric": metric, "value": val,
+            "ci95_low": ci[0] if ci else math.nan, "ci95_high": ci[1] if ci else math.nan,
+            "units": units, "n_observations": n_obs, "n_participants": n_part}
+
+
+def _speed_metrics(crossings: pd.DataFrame, refs: list[SpeedReference], seed: int,
+                   bootstrap: int, tick: Callable[[], None]) -> dict[str, Any]:
+    ws, ws_counts = speed_record(walking_speeds(crossings))
+    parts = per_participant_speeds(crossings)
+    test = paired_speed_test(parts)
+    groups = [(sidewalk_values(g), crossing_values(g))
+              for _, g in crossings.groupby("participant_id", sort=True)]
+
+    def statistic(idx: np.ndarray) -> np.ndarray:
+        tick()
+        side = np.concatenate([groups[k][0] for k in idx])
+        cross = np.concatenate([groups[k][1] for k in idx])
+        return np.array([side.mean() if side.size else math.nan,
+                         cross.mean() if cross.size else math.nan])
+
+    bounds = dist.cluster_bootstrap(len(groups), statistic, bootstrap,
+                                    np.random.default_rng([seed, 2]))
+    ci = {"sidewalk": _ci(bounds, 0), "crossing": _ci(bounds, 1)}
+    by_condition = {}
+    for cond, grp in crossings.groupby("condition", sort=True):
+        by_condition[str(cond)] = walking_speeds(grp)
+    ref_summary = {}
+    rows = []
+    for r in refs:
+        d_side, d_cross = ws["sidewalk"] - r.sidewalk_mps, ws["crossing"] - r.crossing_mps
+        ref_summary[r.name] = {
+            "sidewalk_mps": r.sidewalk_mps, "crossing_mps": r.crossing_mps,
+            "sidewalk_difference_mps": d_side, "crossing_difference_mps": d_cross,
+            "sidewalk_in_ci95": _inside(r.sidewalk_mps, ci["sidewalk"]),
+            "crossing_in_ci95": _inside(r.crossing_mps, ci["crossing"]),
+            "reference_crossing_faster": r.crossing_mps > r.sidewalk_mps,
+        }
+        rows.append(_row(r.name, "walking_speed", "sidewalk_difference_mps", d_side, "m/s",
+                         None, ws_counts["n_sidewalk_values"], ws["n_participants"]))
+        rows.append(_row(r.name, "walking_speed", "crossing_difference_mps", d_cross, "m/s",
+                         None, ws_counts["n_crossing_values"], ws["n_participants"]))
+    speed_rows = [{"source": "this study", "kind": "measured", "condition": "all",
+                   "sidewalk_mps": ws["sidewalk"], "sidewalk_sd_mps": ws["sidewalk_sd"],
+                   "crossing_mps": ws["crossing"], "crossing_sd_mps": ws["crossing_sd"],
+                   "sidewalk_ci95_low": ci["sidewalk"][0] if ci["sidewalk"] else math.nan,
+                   "sidewalk_ci95_high": ci["sidewalk"][1] if ci["sidewalk"] else math.nan,
+                   "crossing_ci95_low": ci["crossing"][0] if ci["crossing"] else math.nan,
+                   "crossing_ci95_high": ci["crossing"][1] if ci["crossing"] else math.nan,
+                   "n_crossings": ws["n_crossings"], "n_participants": ws["n_participants"]}]
+    for cond, rec in by_condition.items():
+        speed_rows.append({"source": "this study", "kind": "measured", "condition": cond,
+                           "sidewalk_mps": rec["sidewalk"], "sidewalk_sd_mps": rec["sidewalk_sd"],
+                           "crossing_mps": rec["crossing"], "crossing_sd_mps": rec["crossing_sd"],
+                           "n_crossings": rec["n_crossings"],
+                           "n_participants": rec["n_participants"]})
+    for r in refs:
+        speed_rows.append({"source": r.name, "kind": "reference", "condition": "",
+                           "sidewalk_mps": r.sidewalk_mps,
+                           "sidewalk_sd_mps": _nan(r.sidewalk_sd_mps),
+                           "crossing_mps": r.crossing_mps,
+                           "crossing_sd_mps": _nan(r.crossing_sd_mps)})
+    speed_cols = ["source", "kind", "condition", "sidewalk_mps", "sidewalk_sd_mps",
+                  "crossing_mps", "crossing_sd_mps", "sidewalk_ci95_low", "sidewalk_ci95_high",
+                  "crossing_ci95_low", "crossing_ci95_high", "n_crossings", "n_participants"]
+    summary: dict[str, Any] = {
+        "walking_speed_mps": ws,
+        "walking_speed_counts": ws_counts,
+        "walking_speed_definition": SPEED_DEFINITION,
+        "walking_speed_ci95": ci,
+        "walking_speed_by_condition": by_condition,
+        "walking_speed_test": test,
+        "walking_speed_references": ref_summary,
+    }
+    return {"summary": summary, "table": pd.DataFrame(rows),
+            "speed_table": pd.DataFrame(speed_rows, columns=speed_cols),
+            "participants": parts}
+
+
+def _inside(val: float, ci: list[float] | None) -> bool | None:
+    return None if ci is None else bool(ci[0] <= val <= ci[1])
+
+
+def _nan(val: float | None) -> float:
+    return math.nan if val is None else float(val)
+
+
+def _csv(df: pd.DataFrame) -> str:
+    return df.to_csv(index=False, float_format="%.10g", lineterminator="\n")
+
+
+def write_comparison(result: Comparison, folder: Path) -> list[Path]:
+    """Write comparison.json, the CSVs and both figures into ``folder``; return the paths."""
+    write_json(folder / "comparison.json", result.summary)
+    write_text_atomic(folder / "comparison.csv", _csv(result.comparison_table))
+    write_text_atomic(folder / "walking_speed.csv", _csv(result.speed_table))
+    write_text_atomic(folder / "walking_speed_participants.csv", _csv(result.participants))
+    write_text_atomic(folder / "gap_bins.csv", _csv(result.gap_bins))
+    plots.plot_gap_cdf(result.gap_sample.values_s, result.gap_sample.counts["n_participants"],
+                       result.gap_references, result.summary["kl_divergence"],
+                       folder / "gap_cdf.png")
+    plots.plot_walking_speed(result.summary["walking_speed_mps"], result.speed_references,
+                             result.summary["walking_speed_test"], folder / "walking_speed.png")
+    return [folder / name for name in OUTPUT_FILES]
+
+
+def run_compare(features: str | Path, out: str | Path,
+                references: Sequence[str | Path] | None = None, *, seed: int = 0,
+                bootstrap: int = 1000, bin_width_s: float = dist.DEFAULT_BIN_WIDTH_S,
+                max_gap_s: float = dist.DEFAULT_MAX_GAP_S,
+                epsilon: float = dist.DEFAULT_EPSILON,
+                progress: ProgressFn | None = None) -> Comparison:
+    """``pedcli compare``: read FEATURES/crossings.parquet, compare, write outputs atomically.
+
+    ``references`` are shipped names or YAML paths (default: every shipped reference).
+    """
+    binning = dist.Binning(bin_width_s, max_gap_s, epsilon)
+    refs = load_references(references)
+    path = find_table(features, CROSSINGS)
+    crossings = check_crossings(read_table(path, CROSSINGS), path)
+    inputs = {"crossings": {"file": path.name, "sha256": file_sha256(path)}}
+    result = compare_crossings(crossings, refs, seed=seed, bootstrap=bootstrap,
+                               binning=binning, progress=progress, inputs=inputs)
+    result.summary["parameters"] = {"seed": seed, "bootstrap": bootstrap,
+                                    "bin_width_s": bin_width_s, "max_gap_s": max_gap_s,
+                                    "epsilon": epsilon,
+                                    "references": [r.name for r in refs]}
+    with atomic_outputs(out) as staging:
+        write_comparison(result, staging)
+    result.files = [Path(out) / name for name in OUTPUT_FILES]
+    return result
