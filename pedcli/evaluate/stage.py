@@ -11,6 +11,7 @@ from pedcli.evaluate.metrics import METRIC_KEYS, Evaluation, evaluate_futures, l
 from pedcli.evaluate.plots import plot_error_by_state, plot_error_vs_horizon
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
 from pedcli.io.jsonio import write_json
+from pedcli.provenance import file_sha256, library_versions
 
 ROW_COLUMNS = ["model", "horizon_s", *METRIC_KEYS, "n"]
 
@@ -34,6 +35,7 @@ def run_evaluate(predictions: str | Path, out_dir: str | Path,
     """
     pred = Path(predictions)
     fut = load_futures(pred)
+    pred_file = pred / "predictions.parquet" if pred.is_dir() else pred
     ev = evaluate_futures(fut, _history_from_params(pred), max_horizon_s)
     with atomic_outputs(out_dir) as stage:
         write_json(stage / "trajectory_metrics.json", {"protocol": ev.protocol, "rows": ev.rows})
@@ -48,4 +50,12 @@ def run_evaluate(predictions: str | Path, out_dir: str | Path,
                               index=False, float_format="%.6g", lineterminator="\n"))
         plot_error_vs_horizon(ev.rows, ev.protocol, stage / "error_vs_horizon.png")
         plot_error_by_state(ev.rows_by_state, ev.protocol, stage / "error_by_state.png")
+        write_json(stage / "params.json", {
+            "predictions": pred_file.name, "predictions_sha256": file_sha256(pred_file),
+            "max_horizon_s": max_horizon_s, "protocol": ev.protocol,
+            "scoring": "origins with ground truth at every step up to the largest horizon; "
+                       "ADE/FDE/RMSE of sample 0 (most likely future); minADE/minFDE over "
+                       "samples 1..K (sample 0 for models without samples)",
+            "n_origins_partial": ev.n_origins_partial,
+            "library_versions": library_versions()})
     return ev

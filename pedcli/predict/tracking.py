@@ -109,7 +109,14 @@ def _make_filter(z: np.ndarray, p: TrackingParams) -> KalmanFilter:
     kf.R = np.eye(2) * p.meas_sd_m ** 2
     kf.P = np.diag([p.meas_sd_m ** 2, p.init_speed_sd_mps ** 2,
                     p.meas_sd_m ** 2, p.init_speed_sd_mps ** 2])
+    kf.inv = _inv2  # the innovation covariance is 2x2: closed-form inverse
     return kf
+
+
+def _inv2(S: np.ndarray) -> np.ndarray:
+    """Inverse of a 2x2 matrix."""
+    a, b, c, d = S[0, 0], S[0, 1], S[1, 0], S[1, 1]
+    return np.array([[d, -b], [-c, a]]) / (a * d - b * c)
 
 
 def transition(dt: float) -> np.ndarray:
@@ -147,7 +154,10 @@ def track_pedestrian(t: np.ndarray, x: np.ndarray, y: np.ndarray,
     n_seg = -1
     rejects = 0
     start = 0.0
-    R_inv_scale = p.meas_sd_m ** 2
+    r2 = p.meas_sd_m ** 2
+    q = p.accel_psd_m2ps3
+    F = np.eye(4)
+    Q = np.zeros((4, 4))
     for i in range(n):
         z = xy[i]
         if kf is None or ts[i] - t_last > p.max_gap_s or rejects >= p.max_rejects:
@@ -158,11 +168,18 @@ def track_pedestrian(t: np.ndarray, x: np.ndarray, y: np.ndarray,
             start = ts[i]
             rejects = 0
         else:
-            dt = ts[i] - t_last
-            kf.predict(F=transition(dt), Q=process_noise(dt, p.accel_psd_m2ps3))
-            innov = z - kf.x[[0, 2]]
-            S = kf.P[np.ix_([0, 2], [0, 2])] + np.eye(2) * R_inv_scale
-            d2 = float(innov @ np.linalg.solve(S, innov))
+            dt = float(ts[i] - t_last)
+            F[0, 1] = F[2, 3] = dt
+            q3, q2, q1 = q * dt ** 3 / 3.0, q * dt ** 2 / 2.0, q * dt
+            Q[0, 0] = Q[2, 2] = q3
+            Q[0, 1] = Q[1, 0] = Q[2, 3] = Q[3, 2] = q2
+            Q[1, 1] = Q[3, 3] = q1
+            kf.predict(F=F, Q=Q)
+            # innovation gate (2x2 in closed form)
+            P = kf.P
+            a, b, d = P[0, 0] + r2, P[0, 2], P[2, 2] + r2
+            ex, ey = z[0] - kf.x[0], z[1] - kf.x[2]
+            d2 = (d * ex * ex - 2.0 * b * ex * ey + a * ey * ey) / (a * d - b * b)
             if d2 > p.gate_chi2:
                 report.rejected += 1
                 rejects += 1

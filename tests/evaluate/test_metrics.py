@@ -79,6 +79,7 @@ def test_metrics_match_hand_calculation(tmp_path, preds):
     assert list(csv.columns) == ["model", "horizon_s", "ade_m", "fde_m", "rmse_m",
                                  "min_ade_m", "min_fde_m", "n"]
     assert len(csv) == 4
+    assert json.loads((tmp_path / "ev" / "params.json").read_text())["n_origins_partial"] == 1
     for png in ("error_vs_horizon.png", "error_by_state.png"):
         assert (tmp_path / "ev" / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 

@@ -105,3 +105,25 @@ def test_cli_error_is_one_line_exit_2(tmp_path, capsys):
 def test_cv_only_needs_no_model(tmp_path, study):
     s, p, _ = _run(tmp_path, study, "cv", models=("cv",), gap_model=None, stride_s=4.0)
     assert set(p["model"]) == {"cv"} and s.n_rows == len(p)
+
+
+def test_end_to_end_with_a_saved_gap_model(tmp_path, study):
+    from pedcli.evaluate.stage import run_evaluate
+    from tests.predict.bundles import make_bundle
+
+    mdir = tmp_path / "model"
+    make_bundle(mdir / "gap_model.skops")
+    d = tmp_path / "tracks"
+    d.mkdir()
+    write_tracks(study, d)
+    s = run_predict(d, tmp_path / "pred", model=mdir, stride_s=2.0, samples=2)
+    assert s.n_gap_evaluations > 0 and s.n_accepted_futures > 0
+    params = json.loads((tmp_path / "pred" / "params.json").read_text())
+    from pedcli.provenance import file_sha256
+
+    assert params["model_sha256"] == file_sha256(mdir / "gap_model.skops")
+    ev = run_evaluate(tmp_path / "pred", tmp_path / "eval")
+    rows = {(r["model"], r["horizon_s"]): r for r in ev.rows}
+    # the automaton beats constant velocity on this study at long horizons
+    assert rows[("hybrid", 10.0)]["ade_m"] < rows[("cv", 10.0)]["ade_m"]
+    assert rows[("hybrid", 10.0)]["fde_m"] < rows[("cv", 10.0)]["fde_m"]
