@@ -29,7 +29,7 @@ from pedcli.parallel import map_tasks
 from pedcli.provenance import library_versions
 from pedcli.tables import SESSIONS, TableSpec
 
-ROW_GROUP_ROWS = 131_072
+ROW_GROUP_ROWS = 65_536
 REPORT_NAME = "ingest_report.json"
 
 
@@ -134,7 +134,8 @@ def _append_parts(spec: TableSpec, parts: list[str], path: Path) -> None:
 
     try:
         for part in parts:
-            with pa.ipc.open_stream(part) as rd:
+            # a plain file, not a memory map: mapped pages would count as resident memory
+            with pa.OSFile(part, "rb") as fh, pa.ipc.open_stream(fh) as rd:
                 for batch in rd:
                     buffered.append(batch)
                     rows += batch.num_rows

@@ -190,7 +190,7 @@ def _finish(result: SessionResult, writers: dict[str, StreamWriter], strict: boo
 # --- MCAP -----------------------------------------------------------------------------------
 
 def ingest_mcap(index: int, path: Path, display: str, parts_dir: Path,
-                strict: bool = False, batch_messages: int = 32_768) -> SessionResult:
+                strict: bool = False, batch_messages: int = 8_192) -> SessionResult:
     """Read one MCAP session into part files under ``parts_dir``."""
     reader = McapBatchReader(path, name=display, batch_messages=batch_messages,
                              eager_topics=(ls.SCENE,))

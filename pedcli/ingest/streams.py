@@ -178,7 +178,7 @@ class StreamWriter:
         if self._writer is not None:  # late rows imply written rows
             self._writer.close()
             self._writer = None
-        with pa.ipc.open_stream(str(self.part_path)) as rd:
+        with pa.OSFile(str(self.part_path), "rb") as fh, pa.ipc.open_stream(fh) as rd:
             written = rd.read_all()
         values = written.select(self._value_schema.names)
         everything = pa.concat_tables([values, *[t.cast(self._value_schema)
@@ -192,5 +192,5 @@ class StreamWriter:
 
 def read_part(path: Path) -> pa.Table:
     """An IPC part file as a table (tests and small parts)."""
-    with pa.ipc.open_stream(str(path)) as rd:
+    with pa.OSFile(str(path), "rb") as fh, pa.ipc.open_stream(fh) as rd:
         return rd.read_all()

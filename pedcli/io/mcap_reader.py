@@ -31,7 +31,7 @@ from mcap.summary import Summary
 
 from pedcli.errors import McapError
 
-DEFAULT_BATCH_MESSAGES = 32_768
+DEFAULT_BATCH_MESSAGES = 8_192
 
 # What the mcap library (and the codecs under it) raise on damaged bytes.
 _DAMAGE: tuple[type[BaseException], ...] = (
