@@ -1,0 +1,175 @@
+"""Why the hybrid model wins or loses on the DUT clips: errors by predicted transition.
+
+``python -m pedcli.convert.dut_analysis RESULTS --out DIR`` reads the stage outputs of
+``pipelines/dut.yaml`` under ``RESULTS`` (``predictions/``, ``features/``, ``logs/``) and
+writes ``dut_breakdown.{json,csv,md}``:
+
+- **by transition**: every prediction origin whose measured track covers the whole horizon
+  (the protocol of ``pedcli evaluate``) is grouped by its discrete state at the origin and the
+  sequence of states of the hybrid model's most likely future (``approach>wait``: the
+  automaton stopped the pedestrian at the crosswalk line). Per group: origins, ADE at 3 s and
+  at the horizon and FDE at the horizon of the hybrid and the constant-velocity model (same
+  filter, same origins), and the group's share of the total ADE difference (positive: the
+  hybrid is worse). Groups whose future never leaves the origin state predict exactly what CV
+  predicts (difference 0): the hybrid can only gain or lose through its transitions.
+- **gap model**: how often the gap model was asked (gap evaluations in all K + 1 futures of
+  all origins, from the predict stage's ``params.json``) and how often it accepted.
+- **observed behaviour** (features stage): crossings and how long people waited before them,
+  evaluated gaps and how many were accepted, how many had a next approaching vehicle at all,
+  and the speed of the cars that drive through the crosswalk (convert report).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from pedcli.errors import InputError
+from pedcli.io.atomic import atomic_outputs, write_text_atomic
+from pedcli.io.jsonio import write_json
+
+KEY = ["session_id", "pedestrian_id", "origin_s"]
+
+
+def _read(path: Path) -> pd.DataFrame:
+    if not path.is_file():
+        raise InputError("missing; run pipelines/dut.yaml first", path)
+    return pd.read_parquet(path)
+
+
+def transition_table(pred: pd.DataFrame, horizon_s: float,
+                     mid_s: float = 3.0) -> tuple[pd.DataFrame, int]:
+    """Per (origin state, hybrid state sequence): origins and errors of hybrid and CV (m).
+
+    ``pred``: the PREDICTIONS table. Only origins with truth up to ``horizon_s`` count.
+    Returns the table and the number of origins.
+    """
+    ml = pred[pred["sample"] == 0]
+    hyb = ml[ml["model"] == "hybrid"]
+    cv = ml[ml["model"] == "cv"]
+    cols = [*KEY, "horizon_s"]
+    j = hyb.merge(cv[[*cols, "x_m", "y_m"]], on=cols, suffixes=("", "_cv"))
+    seq = (j.sort_values("horizon_s").groupby(KEY, sort=True)["state"]
+           .agg(lambda s: ">".join(pd.unique(s))).rename("sequence"))
+    truth = j.dropna(subset=["true_x_m", "true_y_m"])
+    covered = truth.groupby(KEY)["horizon_s"].max()
+    full = covered[covered >= horizon_s - 1e-6].index
+    t = truth.set_index(KEY).loc[full].reset_index()
+    t["e_h"] = np.hypot(t["x_m"] - t["true_x_m"], t["y_m"] - t["true_y_m"])
+    t["e_cv"] = np.hypot(t["x_m_cv"] - t["true_x_m"], t["y_m_cv"] - t["true_y_m"])
+    g = t.groupby(KEY)
+    mid = t[t["horizon_s"] <= mid_s + 1e-6].groupby(KEY)
+    end = t[np.isclose(t["horizon_s"], horizon_s)].set_index(KEY)
+    per = pd.DataFrame({
+        "origin_state": g["origin_state"].first(),
+        f"ade{mid_s:g}_hybrid_m": mid["e_h"].mean(), f"ade{mid_s:g}_cv_m": mid["e_cv"].mean(),
+        "ade_hybrid_m": g["e_h"].mean(), "ade_cv_m": g["e_cv"].mean(),
+        "fde_hybrid_m": end["e_h"], "fde_cv_m": end["e_cv"],
+    }).join(seq)
+    per["diff"] = per["ade_hybrid_m"] - per["ade_cv_m"]
+    total = float(per["diff"].sum())
+    tab = per.groupby(["origin_state", "sequence"], sort=True).agg(
+        origins=("diff", "size"),
+        **{f"ade{mid_s:g}_hybrid_m": (f"ade{mid_s:g}_hybrid_m", "mean"),
+           f"ade{mid_s:g}_cv_m": (f"ade{mid_s:g}_cv_m", "mean")},
+        ade_hybrid_m=("ade_hybrid_m", "mean"), ade_cv_m=("ade_cv_m", "mean"),
+        fde_hybrid_m=("fde_hybrid_m", "mean"), fde_cv_m=("fde_cv_m", "mean"),
+        ade_diff_sum_m=("diff", "sum"),
+    ).reset_index()
+    tab["share_of_ade_difference"] = tab["ade_diff_sum_m"] / total if total else math.nan
+    tab = tab.sort_values(["origins"], ascending=False, kind="stable").reset_index(drop=True)
+    return tab, len(per)
+
+
+def observed_behaviour(features: Path, convert_report: Path) -> dict[str, Any]:
+    """Crossings, waits, gaps and car speeds measured on the clips themselves."""
+    crossings = _read(features / "crossings.parquet")
+    gaps = _read(features / "gaps.parquet")
+    actions = _read(features / "actions.parquet")
+    rep = json.loads(convert_report.read_text()) if convert_report.is_file() else {}
+    speeds = [c["crosswalk_vehicle_speed_mps"]["median"] for c in rep.get("clips", [])]
+    wait = crossings["wait_time_s"].dropna()
+    return {
+        "pedestrians": int(actions.groupby(["session_id", "pedestrian_id"]).ngroups),
+        "samples_by_action": {str(k): int(v) for k, v in actions["action"].value_counts().items()},
+        "crossings": len(crossings),
+        "crossings_waited_over_0_5_s": int((wait > 0.5).sum()),
+        "wait_time_s": {"median": float(wait.median()) if len(wait) else math.nan,
+                        "max": float(wait.max()) if len(wait) else math.nan},
+        "crossing_speed_mps_mean": float(crossings["crossing_speed_mps"].mean()),
+        "crossings_with_a_vehicle": int(crossings["accepted_gap_s"].notna().sum()),
+        "crossings_vehicle_stopped": int(crossings["vehicle_stopped"].fillna(False).sum()),
+        "gaps_evaluated": len(gaps),
+        "gaps_accepted": int(gaps["accepted"].sum()),
+        "gaps_with_a_next_approaching_vehicle": int(gaps["av_distance_m"].notna().sum()),
+        "crosswalk_cars": sum(len(c["crosswalk_vehicles"]) for c in rep.get("clips", [])),
+        "crosswalk_car_median_speed_mps_by_clip": speeds,
+    }
+
+
+def breakdown(results: str | Path) -> dict[str, Any]:
+    """The whole breakdown as a JSON-able dict (see the module docstring)."""
+    root = Path(results)
+    pred_dir = root / "predictions"
+    pred = _read(pred_dir / "predictions.parquet")
+    params_path = pred_dir / "params.json"
+    params = json.loads(params_path.read_text()) if params_path.is_file() else {}
+    horizon = float(params.get("protocol", {}).get("horizon_s", pred["horizon_s"].max()))
+    tab, n = transition_table(pred, horizon)
+    summary = params.get("summary", {})
+    n_futures = summary.get("n_origins", 0) * (params.get("protocol", {}).get("samples", 0) + 1)
+    return {
+        "protocol": {"horizon_s": horizon, "mid_horizon_s": 3.0, "origins": n,
+                     "selection": "origins with measured positions over the whole horizon "
+                                  "(as pedcli evaluate); most likely futures (sample 0)",
+                     "ade_diff": "hybrid minus constant velocity, summed over the origins "
+                                 "of a group (m); share: of the sum over all origins"},
+        "by_transition": tab.to_dict(orient="records"),
+        "gap_model": {"gap_evaluations": summary.get("n_gap_evaluations"),
+                      "accepted_futures": summary.get("n_accepted_futures"),
+                      "futures": n_futures, "origins": summary.get("n_origins"),
+                      "origins_by_state": summary.get("origins_by_state")},
+        "observed": observed_behaviour(root / "features", root / "logs" / "convert_report.json"),
+    }
+
+
+def _markdown(b: dict[str, Any]) -> str:
+    cols = ["origin_state", "sequence", "origins", "ade3_hybrid_m", "ade3_cv_m", "ade_hybrid_m",
+            "ade_cv_m", "fde_hybrid_m", "fde_cv_m", "ade_diff_sum_m", "share_of_ade_difference"]
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for r in b["by_transition"]:
+        lines.append("| " + " | ".join(
+            f"{r[c]:.3f}" if isinstance(r[c], float) else str(r[c]) for c in cols) + " |")
+    p = b["protocol"]
+    return (f"Errors by predicted transition, horizon {p['horizon_s']:g} s ({p['origins']} "
+            f"origins; {p['selection']}; ade3 = ADE up to 3 s; {p['ade_diff']}).\n\n"
+            + "\n".join(lines) + "\n\n```json\n"
+            + json.dumps({"gap_model": b["gap_model"], "observed": b["observed"]}, indent=2)
+            + "\n```\n")
+
+
+def write_breakdown(results: str | Path, out: str | Path) -> dict[str, Any]:
+    """Compute :func:`breakdown` and write ``dut_breakdown.{json,csv,md}`` into ``out``."""
+    b = breakdown(results)
+    with atomic_outputs(out) as stage:
+        write_json(stage / "dut_breakdown.json", b)
+        write_text_atomic(stage / "dut_breakdown.csv",
+                          pd.DataFrame(b["by_transition"]).to_csv(index=False,
+                                                                  lineterminator="\n"))
+        write_text_atomic(stage / "dut_breakdown.md", _markdown(b))
+    return b
+
+
+if __name__ == "__main__":  # pragma: no cover - command-line use
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("results", help="the work folder of pipelines/dut.yaml (results/dut)")
+    ap.add_argument("--out", required=True)
+    a = ap.parse_args()
+    print(_markdown(write_breakdown(a.results, a.out)))

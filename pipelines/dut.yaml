@@ -1,0 +1,104 @@
+# Real-world validation on the DUT crosswalk clips (issue 9; docs/dut.md):
+#   pedcli run pipelines/dut.yaml
+# The ten drone clips of an unsignalized campus crosswalk (../shared/data/dut, not in this
+# repository) -> CSV sessions with per-clip geometry -> ingest -> features -> hybrid vs
+# constant-velocity prediction at horizons 1-5 s (the clips last 8-24 s) -> evaluation.
+# The gap model is trained on the paper's own VR gaps (../shared/data/vavi), the study the
+# hybrid model was built for; --set gaps=PATH trains it on another gaps table.
+description: >-
+  DUT real-world clips: convert (geometry measured per clip from the background images),
+  ingest, features, gap model trained on the VR gaps, hybrid vs constant-velocity
+  prediction (5 s horizon), evaluation overall and by the state at the origin, report.
+work: results/dut
+vars:
+  dut: ../shared/data/dut
+  gaps: ../shared/data/vavi/vavi_gaps_p01-p10.csv
+  seed: 2020
+  horizon_s: 5
+  dt_s: 0.1
+stages:
+  convert:
+    description: one CSV session per clip, crosswalk geometry measured from its image
+    command: convert dut ${dut} --out ${out}
+    out: ${work}/logs
+    deps: ["${dut}"]
+    params:
+      overlays: true
+    outputs:
+      - convert_report.json
+      - dut-01/scene.json
+      - dut-01/pedestrian.csv
+      - dut-01/vehicles.csv
+      - dut-02/scene.json
+      - dut-02/pedestrian.csv
+      - dut-02/vehicles.csv
+      - dut-03/scene.json
+      - dut-03/pedestrian.csv
+      - dut-03/vehicles.csv
+      - dut-04/scene.json
+      - dut-04/pedestrian.csv
+      - dut-04/vehicles.csv
+      - dut-05/scene.json
+      - dut-05/pedestrian.csv
+      - dut-05/vehicles.csv
+      - dut-06/scene.json
+      - dut-06/pedestrian.csv
+      - dut-06/vehicles.csv
+      - dut-07/scene.json
+      - dut-07/pedestrian.csv
+      - dut-07/vehicles.csv
+      - dut-08/scene.json
+      - dut-08/pedestrian.csv
+      - dut-08/vehicles.csv
+      - dut-09/scene.json
+      - dut-09/pedestrian.csv
+      - dut-09/vehicles.csv
+      - dut-10/scene.json
+      - dut-10/pedestrian.csv
+      - dut-10/vehicles.csv
+      - overlays/dut-01.png
+      - overlays/dut-02.png
+      - overlays/dut-03.png
+      - overlays/dut-04.png
+      - overlays/dut-05.png
+      - overlays/dut-06.png
+      - overlays/dut-07.png
+      - overlays/dut-08.png
+      - overlays/dut-09.png
+      - overlays/dut-10.png
+  ingest:
+    command: ingest ${work}/logs --out ${out}
+    out: ${work}/tracks
+    deps: ["${work}/logs"]
+    outputs: [pedestrians.parquet, vehicles.parquet, gaze.parquet, sessions.parquet,
+              ingest_report.json]
+  features:
+    command: features ${work}/tracks --out ${out}
+    out: ${work}/features
+    deps: ["${work}/tracks"]
+    outputs: [actions.parquet, gaps.parquet, crossings.parquet, features_report.json]
+  train:
+    description: the gap-acceptance model of the hybrid automaton, on the VR gaps
+    command: train ${gaps} --out ${out}
+    out: ${work}/model
+    deps: ["${gaps}"]
+    params:
+      split: random
+      seed: ${seed}
+    outputs: [gap_model.skops, classifier_metrics.json]
+  predict:
+    command: predict ${work}/tracks --model ${work}/model --out ${out}
+    out: ${work}/predictions
+    deps: ["${work}/tracks", "${work}/model/gap_model.skops"]
+    params:
+      horizon-s: ${horizon_s}
+      dt-s: ${dt_s}
+      seed: ${seed}
+    outputs: [predictions.parquet, params.json]
+  evaluate:
+    command: evaluate ${work}/predictions --out ${out}
+    out: ${work}/evaluation
+    deps: ["${work}/predictions"]
+    outputs: [trajectory_metrics.json, trajectory_metrics.csv,
+              trajectory_metrics_by_state.json, trajectory_metrics_by_state.csv,
+              error_vs_horizon.png, error_by_state.png]

@@ -1,0 +1,42 @@
+"""The breakdown of hybrid vs CV errors by predicted transition."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pedcli.convert.dut_analysis import transition_table
+
+
+def _origin(pid: str, states: list[str], hybrid_x: np.ndarray, cv_x: np.ndarray,
+            true_x: np.ndarray, origin_state: str) -> pd.DataFrame:
+    h = np.arange(1, len(states) + 1) * 1.0
+    rows = []
+    for model, x in (("hybrid", hybrid_x), ("cv", cv_x)):
+        rows.append(pd.DataFrame({
+            "session_id": "s", "pedestrian_id": pid, "origin_s": 0.0, "model": model,
+            "sample": 0, "horizon_s": h, "x_m": x, "y_m": 0.0,
+            "state": states if model == "hybrid" else origin_state,
+            "origin_state": origin_state, "true_x_m": true_x, "true_y_m": 0.0}))
+    return pd.concat(rows)
+
+
+def test_groups_by_transition_and_shares_the_difference() -> None:
+    walk = np.arange(1, 6) * 1.0
+    same = _origin("a", ["cross"] * 5, walk, walk, walk + 0.5, "cross")
+    # the automaton stops the pedestrian after 2 s; the person walks on (CV is right)
+    stop = _origin("b", ["approach", "approach", "wait", "wait", "wait"],
+                   np.array([1, 2, 2, 2, 2.0]), walk, walk, "approach")
+    short = _origin("c", ["cross"] * 5, walk, walk, walk, "cross")
+    short.loc[short["horizon_s"] > 3, ["true_x_m", "true_y_m"]] = np.nan  # track ends at 3 s
+    tab, n = transition_table(pd.concat([same, stop, short]), horizon_s=5.0)
+    assert n == 2  # the origin without truth over the whole horizon is left out
+    t = tab.set_index("sequence")
+    assert t.loc["cross", "ade_diff_sum_m"] == 0.0
+    assert t.loc["cross", "ade_cv_m"] == pytest.approx(0.5)
+    # hybrid errors 0, 0, 1, 2, 3 -> ADE 1.2, FDE 3; CV errors 0
+    assert t.loc["approach>wait", "ade_hybrid_m"] == pytest.approx(1.2)
+    assert t.loc["approach>wait", "ade3_hybrid_m"] == pytest.approx(1 / 3)
+    assert t.loc["approach>wait", "fde_hybrid_m"] == pytest.approx(3.0)
+    assert t.loc["approach>wait", "share_of_ade_difference"] == pytest.approx(1.0)
