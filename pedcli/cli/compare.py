@@ -27,6 +27,14 @@ def _val(value: float | None, ci: list[float] | None = None, digits: int = 3) ->
     return text
 
 
+def _speed(mean: float, sd: float, ci: list[float] | None) -> str:
+    """``1.31 ± 0.22 [1.21, 1.37]`` (m/s)."""
+    if mean is None or not math.isfinite(mean):
+        return "–"
+    text = f"{mean:.2f}" + (f" ± {sd:.2f}" if sd is not None and math.isfinite(sd) else "")
+    return text + (f" [{ci[0]:.2f}, {ci[1]:.2f}]" if ci else "")
+
+
 def _table(title: str, columns: list[str], rows: list[list[str]], caption: str) -> None:
     table = Table(title=title, caption=caption, caption_justify="left")
     for i, col in enumerate(columns):
@@ -89,17 +97,15 @@ def compare_cmd(
                    f"{s['bootstrap']['replicates']} replicates, seed {s['bootstrap']['seed']}; "
                    "KS p treats gaps as independent")
     ws, ci = s["walking_speed_mps"], s["walking_speed_ci95"]
-    speed_rows = [["this study", _val(ws["sidewalk"], ci["sidewalk"], 2),
-                   _val(ws["sidewalk_sd"], None, 2), _val(ws["crossing"], ci["crossing"], 2),
-                   _val(ws["crossing_sd"], None, 2),
-                   f"{ws['n_crossings']} / {ws['n_participants']}"]]
+    speed_rows = [["this study", _speed(ws["sidewalk"], ws["sidewalk_sd"], ci["sidewalk"]),
+                   _speed(ws["crossing"], ws["crossing_sd"], ci["crossing"]),
+                   str(ws["n_crossings"]), str(ws["n_participants"])]]
     for name, ref in s["walking_speed_references"].items():
-        speed_rows.append([name, _val(ref["sidewalk_mps"], None, 2), "",
+        speed_rows.append([name, _val(ref["sidewalk_mps"], None, 2),
                            _val(ref["crossing_mps"], None, 2), "", ""])
     t = s["walking_speed_test"]
-    _table("Walking speed (m/s)",
-           ["source", "sidewalk [95% CI]", "sd", "crossing [95% CI]", "sd",
-            "crossings / participants"], speed_rows,
+    _table("Walking speed (m/s): mean ± sd [95% CI of the mean]",
+           ["source", "sidewalk", "crossing", "crossings", "participants"], speed_rows,
            caption=f"paired over {t['n_participants']} participants, H1 crossing > "
                    f"sidewalk: mean difference {_val(t['mean_difference_mps'])} m/s, "
                    f"t-test p = {_val(t['ttest_rel']['pvalue'])}, Wilcoxon p = "

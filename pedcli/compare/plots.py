@@ -59,7 +59,7 @@ def plot_gap_cdf(gaps_s: np.ndarray, n_participants: int, refs: Sequence[GapCdfR
     ax.set_title("Accepted gaps: this study vs human-driven-vehicle references (Fig. 5a)",
                  fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend(loc="lower right", fontsize=8)
+    ax.legend(loc="upper left", fontsize=8)
     fig.tight_layout()
     _save(fig, path)
 

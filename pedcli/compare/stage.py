@@ -65,7 +65,7 @@ WASSERSTEIN_NOTE = (f"Wasserstein-1 between the gap sample and the reference dis
                     "(scipy.stats.wasserstein_distance), in seconds")
 OUTPUT_FILES = ("comparison.json", "comparison.csv", "walking_speed.csv",
                 "walking_speed_participants.csv", "gap_bins.csv", "gap_cdf.png",
-                "walking_speed.png")
+                "walking_speed.png", "params.json")
 
 
 @dataclass
@@ -371,6 +371,14 @@ def write_comparison(result: Comparison, folder: Path) -> list[Path]:
                        folder / "gap_cdf.png")
     plots.plot_walking_speed(result.summary["walking_speed_mps"], result.speed_references,
                              result.summary["walking_speed_test"], folder / "walking_speed.png")
+    write_json(folder / "params.json", {
+        "stage": "compare",
+        "params": result.summary.get("parameters", {}),
+        "inputs": {**result.summary.get("inputs", {}),
+                   **{f"reference:{r['name']}": {"file": r["file"], "sha256": r["sha256"]}
+                      for r in result.summary["references"]}},
+        "versions": result.summary["versions"],
+    })
     return [folder / name for name in OUTPUT_FILES]
 
 
