@@ -1,0 +1,207 @@
+"""Load and check a gaps table for training: features X, labels y, participant groups.
+
+Accepts the ``gaps.parquet`` written by ``pedcli features`` (or the folder holding it) and any
+CSV or Parquet file in the gaps-table layout of DESIGN.md (extra columns kept, ignored unless
+named in ``features``).
+
+Missing feature values (NaN) are allowed and counted: the model pipelines impute them with the
+training median (see :mod:`pedcli.gapmodel.models`). A feature with no value at all, an
+infinite value, a non-numeric feature column, labels other than booleans or 0/1, a single class
+or too few rows are errors naming the file and the column.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from pedcli.errors import InputError, SchemaError
+from pedcli.io.parquet import find_table
+from pedcli.tables import CROSSINGS, GAP_FEATURES, GAPS, GAPS_REQUIRED_INPUT, validate
+
+MIN_ROWS = 10  # below this no split is meaningful
+MIN_PER_CLASS = 3  # accepted and rejected gaps each
+
+
+@dataclass
+class GapsData:
+    """A checked gaps table ready for training.
+
+    ``X``: float array (n, len(feature_names)) in the units of the column names, NaN where a
+    feature is missing; ``y``: bool (n,), True = gap accepted; ``groups``: participant ids (n,).
+    """
+
+    path: Path
+    frame: pd.DataFrame
+    feature_names: list[str]
+    X: np.ndarray
+    y: np.ndarray
+    groups: np.ndarray
+    nan_counts: dict[str, int] = field(default_factory=dict)
+    start_speeds_mps: np.ndarray | None = None
+    start_speed_source: str | None = None
+    crossing_delays_s: np.ndarray | None = None
+
+    @property
+    def n_rows(self) -> int:
+        return int(self.y.shape[0])
+
+    @property
+    def n_accepted(self) -> int:
+        return int(self.y.sum())
+
+    @property
+    def participants(self) -> list[str]:
+        return sorted({str(g) for g in self.groups})
+
+
+def read_any_table(path: Path) -> pd.DataFrame:
+    """A CSV or Parquet file as a DataFrame (no schema check)."""
+    try:
+        if path.suffix.lower() == ".csv":
+            return pd.read_csv(path)
+        return pq.read_table(path).to_pandas()
+    except (OSError, ValueError, pa.ArrowException, pd.errors.ParserError) as exc:
+        raise SchemaError(f"cannot read the gaps table: {exc}", path) from exc
+
+
+def load_gaps(path: str | Path, features: list[str] | None = None) -> GapsData:
+    """Read and check the gaps table at ``path`` (a file, or a folder holding gaps.parquet).
+
+    ``features`` defaults to the seven Table II features (:data:`GAP_FEATURES`).
+    """
+    p = Path(path)
+    if not p.exists():
+        raise InputError("no such file or folder; expected a gaps table (CSV or Parquet)", p)
+    p = find_table(p, GAPS)
+    feats = list(features) if features else list(GAP_FEATURES)
+    if len(set(feats)) != len(feats):
+        raise SchemaError(f"--features lists a column twice: {', '.join(feats)}", p)
+    raw = read_any_table(p)
+    # The layout's id and label columns, and the chosen features (a table without gaze, for
+    # example, trains with --features leaving gaze_ratio out).
+    needed = list(dict.fromkeys(
+        [*(c for c in GAPS_REQUIRED_INPUT if c not in GAP_FEATURES), *feats]))
+    missing = [c for c in needed if c not in raw.columns]
+    if missing:
+        raise SchemaError(
+            f"gaps table: missing column(s) {', '.join(missing)}; expected at least "
+            f"{', '.join(needed)}", p)
+    raw = raw.copy()
+    raw["accepted"] = _labels(raw["accepted"], p)
+    for c in feats:
+        if not pd.api.types.is_numeric_dtype(raw[c]) or pd.api.types.is_bool_dtype(raw[c]):
+            raise SchemaError(
+                f"gaps table: feature column {c} is not numeric (dtype {raw[c].dtype})", p)
+    df = validate(raw, GAPS, p)
+    X = df[feats].to_numpy(dtype=np.float64, na_value=np.nan)
+    y = df["accepted"].to_numpy(dtype=bool)
+    groups = df["participant_id"].astype(str).to_numpy()
+    nan_counts: dict[str, int] = {}
+    for j, c in enumerate(feats):
+        col = X[:, j]
+        n_nan = int(np.isnan(col).sum())
+        if np.isinf(col).any():
+            rows = np.flatnonzero(np.isinf(col))[:5].tolist()
+            raise SchemaError(f"gaps table: feature {c} is infinite in row(s) {rows}", p)
+        if n_nan == len(col):
+            raise SchemaError(
+                f"gaps table: feature {c} has no values at all; leave it out with --features", p)
+        if n_nan:
+            nan_counts[c] = n_nan
+    n, n_acc = len(y), int(y.sum())
+    if n < MIN_ROWS:
+        raise InputError(f"gaps table has {n} gap(s); training needs at least {MIN_ROWS}", p)
+    if n_acc == 0 or n_acc == n:
+        only = "accepted" if n_acc == n else "rejected"
+        raise InputError(f"gaps table has only {only} gaps ({n}); a classifier needs both", p)
+    if min(n_acc, n - n_acc) < MIN_PER_CLASS:
+        raise InputError(
+            f"gaps table has {n_acc} accepted and {n - n_acc} rejected gaps; training needs "
+            f"at least {MIN_PER_CLASS} of each", p)
+    data = GapsData(path=p, frame=df, feature_names=feats, X=X, y=y, groups=groups,
+                    nan_counts=nan_counts)
+    _attach_crossing_start(data)
+    return data
+
+
+def _labels(col: pd.Series, p: Path) -> pd.Series:
+    """``accepted`` as booleans: bool, 0/1, or the strings true/false (any case)."""
+    if col.isna().any():
+        rows = np.flatnonzero(col.isna().to_numpy())[:5].tolist()
+        raise SchemaError(f"gaps table: column accepted is empty in row(s) {rows}", p)
+    if pd.api.types.is_bool_dtype(col):
+        return col.astype(bool)
+    if pd.api.types.is_numeric_dtype(col):
+        bad = ~col.isin([0, 1])
+        if bad.any():
+            vals = sorted({str(v) for v in col[bad].unique()})[:5]
+            raise SchemaError(
+                f"gaps table: column accepted must be true/false or 0/1; found {', '.join(vals)}",
+                p)
+        return col.astype(int).astype(bool)
+    text = col.astype(str).str.strip().str.lower()
+    mapping = {"true": True, "false": False, "1": True, "0": False}
+    bad = ~text.isin(list(mapping))
+    if bad.any():
+        vals = sorted(set(col[bad].astype(str)))[:5]
+        raise SchemaError(
+            f"gaps table: column accepted must be true/false or 0/1; found {', '.join(vals)}", p)
+    return text.map(mapping).astype(bool)
+
+
+def _attach_crossing_start(data: GapsData) -> None:
+    """Crossing-start delays and speeds for the t_cross / v_start distributions.
+
+    Delays: the gaps table's ``crossing_delay_s`` of accepted gaps. Speeds: the column
+    ``start_speed_mps`` of ``crossings.parquet`` in the same folder as the gaps table, else a
+    ``start_speed_mps`` column of the gaps table (accepted gaps). Non-finite values are left out.
+    """
+    df = data.frame
+    acc = df["accepted"].to_numpy(dtype=bool)
+    if "crossing_delay_s" in df.columns:
+        d = pd.to_numeric(df.loc[acc, "crossing_delay_s"], errors="coerce").to_numpy(float)
+        d = d[np.isfinite(d)]
+        data.crossing_delays_s = d if d.size else None
+    crossings = data.path.parent / f"{CROSSINGS.name}.parquet"
+    speeds: np.ndarray | None = None
+    if crossings.is_file():
+        try:
+            cdf = pq.read_table(crossings, columns=["start_speed_mps"]).to_pandas()
+        except (OSError, ValueError, KeyError, pa.ArrowException) as exc:
+            raise SchemaError(f"cannot read start_speed_mps: {exc}", crossings) from exc
+        speeds = cdf["start_speed_mps"].to_numpy(dtype=np.float64, na_value=np.nan)
+        data.start_speed_source = str(crossings)
+    elif "start_speed_mps" in df.columns:
+        speeds = pd.to_numeric(df.loc[acc, "start_speed_mps"], errors="coerce").to_numpy(float)
+        data.start_speed_source = f"{data.path}:start_speed_mps"
+    if speeds is not None:
+        speeds = speeds[np.isfinite(speeds)]
+        data.start_speeds_mps = speeds if speeds.size else None
+        if not speeds.size:
+            data.start_speed_source = None
+
+
+def feature_summary(data: GapsData) -> dict[str, dict[str, float | int | None]]:
+    """Per feature: mean, sd, median, min, max (NaN left out) and the NaN count."""
+    out: dict[str, dict[str, float | int | None]] = {}
+    for j, c in enumerate(data.feature_names):
+        col = data.X[:, j]
+        v = col[np.isfinite(col)]
+        out[c] = {
+            "mean": _f(np.mean(v)), "sd": _f(np.std(v, ddof=1)) if v.size > 1 else None,
+            "median": _f(np.median(v)), "min": _f(np.min(v)), "max": _f(np.max(v)),
+            "n_nan": int(col.size - v.size),
+        }
+    return out
+
+
+def _f(x: float) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None

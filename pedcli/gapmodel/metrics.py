@@ -1,0 +1,60 @@
+"""Classification metrics of one evaluation and their mean/sd over evaluations.
+
+The positive class is ``True`` (gap accepted); labels are probability > 0.5. Precision and
+recall are 0 when undefined (no predicted or no true accepted gaps); ROC AUC is NaN when the
+test part holds a single class. Brier score: mean squared error of P(accepted).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from sklearn.metrics import (
+    accuracy_score,
+    brier_score_loss,
+    f1_score,
+    precision_score,
+    recall_score,
+    roc_auc_score,
+)
+
+METRICS = ("accuracy", "precision", "recall", "f1", "brier", "roc_auc")
+THRESHOLD = 0.5
+
+
+def binary_metrics(y_true: np.ndarray, proba: np.ndarray) -> dict[str, float]:
+    """Metrics of P(accepted) ``proba`` (n,) against labels ``y_true`` (n,) + ``n_test``."""
+    y = np.asarray(y_true, dtype=bool)
+    p = np.asarray(proba, dtype=np.float64)
+    pred = p > THRESHOLD
+    both = y.any() and not y.all()
+    return {
+        "accuracy": float(accuracy_score(y, pred)),
+        "precision": float(precision_score(y, pred, zero_division=0)),
+        "recall": float(recall_score(y, pred, zero_division=0)),
+        "f1": float(f1_score(y, pred, zero_division=0)),
+        "brier": float(brier_score_loss(y, p, pos_label=True)),
+        "roc_auc": float(roc_auc_score(y, p)) if both else math.nan,
+        "n_test": int(y.size),
+    }
+
+
+def aggregate(rows: Sequence[dict[str, float]]) -> dict[str, float]:
+    """Mean of each metric over evaluations; with more than one, ``<metric>_sd`` (ddof=1).
+
+    ``n_test`` becomes the mean number of test gaps per evaluation; ``n_evaluations`` is added.
+    NaN values (an undefined ROC AUC) are left out of the mean and sd.
+    """
+    out: dict[str, float] = {}
+    for m in METRICS:
+        vals = np.array([r[m] for r in rows], dtype=np.float64)
+        vals = vals[np.isfinite(vals)]
+        out[m] = float(vals.mean()) if vals.size else math.nan
+        if len(rows) > 1:
+            out[f"{m}_sd"] = float(vals.std(ddof=1)) if vals.size > 1 else math.nan
+    n_test = [r["n_test"] for r in rows]
+    out["n_test"] = int(n_test[0]) if len(set(n_test)) == 1 else float(np.mean(n_test))
+    out["n_evaluations"] = len(rows)
+    return out

@@ -1,0 +1,89 @@
+"""Feature ranking of the SVM (Table IV): drop-column importance, permutation importance beside.
+
+Drop-column: for every evaluation of the protocol and every feature, the SVM is refitted on the
+same training part without that feature, with the hyperparameters tuning chose for all
+features in that evaluation (re-tuning per feature would multiply the cost by the grid size),
+and scored on the same test part. Importance = F1(all features) - F1(without the feature),
+mean (and sd) over evaluations; the features are ranked by it, most important first.
+
+Permutation: ``sklearn.inspection.permutation_importance`` of the fitted all-feature SVM on each
+test part (F1, ``n_repeats`` shuffles, seeded); the mean decrease of F1 over evaluations.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+from sklearn.inspection import permutation_importance
+
+from pedcli.gapmodel.metrics import aggregate, binary_metrics
+from pedcli.gapmodel.protocols import FittedModel, Split, positive_proba, refit_like
+
+# Table IV of the paper: metrics of the SVM with the feature removed (full model F1 0.74).
+PAPER_TABLE_IV: dict[str, dict[str, float]] = {
+    "av_distance_m": {"accuracy": 0.85, "precision": 0.74, "recall": 0.55, "f1": 0.63},
+    "cw_distance_m": {"accuracy": 0.86, "precision": 0.71, "recall": 0.66, "f1": 0.69},
+    "curb_distance_m": {"accuracy": 0.86, "precision": 0.71, "recall": 0.71, "f1": 0.71},
+    "wait_time_s": {"accuracy": 0.87, "precision": 0.72, "recall": 0.72, "f1": 0.72},
+    "av_speed_mps": {"accuracy": 0.88, "precision": 0.78, "recall": 0.68, "f1": 0.73},
+    "ped_speed_mps": {"accuracy": 0.87, "precision": 0.74, "recall": 0.71, "f1": 0.73},
+    "gaze_ratio": {"accuracy": 0.88, "precision": 0.76, "recall": 0.75, "f1": 0.75},
+}
+PAPER_FULL_F1 = 0.74
+PERMUTATION_REPEATS = 10
+
+
+def feature_ranking(
+    X: np.ndarray, y: np.ndarray, feature_names: Sequence[str], splits: Sequence[Split],
+    fitted: Sequence[FittedModel], base_rows: Sequence[dict[str, float]], seed: int,
+    on_step: Callable[[str], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Drop-column and permutation importance rows, ranked by drop-column F1 loss.
+
+    ``fitted[i]`` is the SVM fitted on ``splits[i].train`` with all features and
+    ``base_rows[i]`` its metrics on ``splits[i].test``.
+    """
+    n_feat = len(feature_names)
+    perm = np.zeros((len(splits), n_feat))
+    for i, (split, fm) in enumerate(zip(splits, fitted, strict=True)):
+        res = permutation_importance(
+            fm.estimator, X[split.test], y[split.test], scoring="f1",
+            n_repeats=PERMUTATION_REPEATS, random_state=seed + i)
+        perm[i] = res.importances_mean
+    rows: list[dict[str, Any]] = []
+    for j, name in enumerate(feature_names):
+        keep = [k for k in range(n_feat) if k != j]
+        per_split = []
+        for split, fm in zip(splits, fitted, strict=True):
+            if on_step is not None:
+                on_step(f"drop {name}")
+            est = refit_like(fm, X[split.train][:, keep], y[split.train])
+            per_split.append(binary_metrics(y[split.test],
+                                            positive_proba(est, X[split.test][:, keep])))
+        agg = aggregate(per_split)
+        drops = np.array([b["f1"] - r["f1"] for b, r in zip(base_rows, per_split, strict=True)])
+        paper = PAPER_TABLE_IV.get(name, {})
+        row: dict[str, Any] = {
+            "feature": name,
+            "accuracy": agg["accuracy"], "precision": agg["precision"],
+            "recall": agg["recall"], "f1": agg["f1"],
+            "f1_drop": float(drops.mean()),
+            "f1_drop_sd": float(drops.std(ddof=1)) if drops.size > 1 else math.nan,
+            "perm_f1_drop": float(perm[:, j].mean()),
+            "perm_f1_drop_sd": float(perm[:, j].std(ddof=1)) if len(splits) > 1 else math.nan,
+            "paper_f1_without": paper.get("f1", math.nan),
+        }
+        rows.append(row)
+    rows.sort(key=lambda r: (-r["f1_drop"], r["feature"]))
+    perm_order = sorted(rows, key=lambda r: (-r["perm_f1_drop"], r["feature"]))
+    perm_rank = {r["feature"]: i + 1 for i, r in enumerate(perm_order)}
+    paper_order = sorted(PAPER_TABLE_IV, key=lambda f: PAPER_TABLE_IV[f]["f1"])
+    for i, r in enumerate(rows):
+        r["rank"] = i + 1
+        r["perm_rank"] = perm_rank[r["feature"]]
+        r["paper_rank"] = paper_order.index(r["feature"]) + 1 if r["feature"] in paper_order \
+            else None
+    return rows

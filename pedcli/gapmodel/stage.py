@@ -1,0 +1,361 @@
+"""The ``train`` stage: evaluate the gap-acceptance models, rank the features, save the SVM.
+
+Outputs in ``out_dir`` (staged and moved in only when everything succeeded):
+
+- ``classifier_metrics.json`` / ``.csv`` / ``.md``: Table III, every model's accuracy,
+  precision, recall, F1, Brier score, ROC AUC and n_test under the protocol (mean and, with
+  several evaluations, sd), the paper's values beside.
+- ``feature_ranking.json`` / ``.csv``: Table IV (see :mod:`pedcli.gapmodel.ranking`).
+- ``reliability_diagram.png``: calibration of every model's probabilities.
+- ``gap_model.skops``: the SVM tuned and fitted on all gaps after the evaluation
+  (:class:`pedcli.gapmodel.bundle.GapModelBundle`).
+- ``params.json``: the stage parameters, input file and hash, library versions.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from threadpoolctl import threadpool_limits
+
+from pedcli import __version__
+from pedcli.gapmodel.bundle import GapModelBundle, save_bundle
+from pedcli.gapmodel.calibration import plot_reliability
+from pedcli.gapmodel.dataset import GapsData, feature_summary, load_gaps
+from pedcli.gapmodel.metrics import METRICS, THRESHOLD, aggregate, binary_metrics
+from pedcli.gapmodel.models import (
+    CPD_BINS,
+    MODEL_LABELS,
+    PAPER_TABLE_III,
+    SVM_PARAM_GRID,
+    parse_models,
+    short_params,
+)
+from pedcli.gapmodel.protocols import (
+    CALIBRATION_FOLDS,
+    INNER_FOLDS,
+    FittedModel,
+    Protocol,
+    fit_model,
+    make_splits,
+    positive_proba,
+)
+from pedcli.gapmodel.ranking import PAPER_FULL_F1, feature_ranking
+from pedcli.io.atomic import atomic_outputs, write_text_atomic
+from pedcli.io.jsonio import write_json
+from pedcli.provenance import file_sha256, library_versions
+
+OnStep = Callable[[int, int, str], None]  # (done, total, description)
+
+
+@dataclass
+class TrainResult:
+    """What ``train`` produced (also written to ``out_dir``)."""
+
+    out_dir: Path
+    protocol: dict[str, Any]
+    metrics: dict[str, dict[str, float]]
+    ranking: list[dict[str, Any]]
+    svm_params: dict[str, Any]
+    bundle: GapModelBundle
+    warnings: list[str] = field(default_factory=list)
+    files: list[str] = field(default_factory=list)
+
+
+def train(
+    gaps: str | Path, out_dir: str | Path, *, split: str = "random", seed: int = 0,
+    test_size: float = 0.2, repeats: int = 1, folds: int = 5,
+    models: str | list[str] | None = None, features: list[str] | None = None,
+    rank_features: bool = True, on_step: OnStep | None = None,
+    svm_grid: list[dict[str, list[Any]]] | None = None,
+) -> TrainResult:
+    """Evaluate ``models`` on the gaps table ``gaps`` under the protocol; write ``out_dir``.
+
+    The SVM is always evaluated (it is the saved model and the ranked one) and added to
+    ``models`` with a note if left out. ``svm_grid`` replaces the SVM's tuning grid
+    (:data:`pedcli.gapmodel.models.SVM_PARAM_GRID`; Pipeline parameter names).
+    """
+    grid = svm_grid if svm_grid is not None else SVM_PARAM_GRID
+    protocol = Protocol(split=split, seed=seed, test_size=test_size, repeats=repeats,
+                        folds=folds)
+    protocol.check()
+    names = parse_models(models)
+    notes: list[str] = []
+    if "svm" not in names:
+        names = ["svm", *names]
+        notes.append("svm added to --models: the saved model and the feature ranking use it")
+    data = load_gaps(gaps, features)
+    for col, n in data.nan_counts.items():
+        notes.append(f"{n} of {data.n_rows} gaps have no {col}: imputed with the training "
+                     "median inside each pipeline")
+    splits = make_splits(data.y, data.groups, protocol)
+    grouped = protocol.split == "participant"
+    n_feat = len(data.feature_names)
+    do_rank = rank_features and n_feat >= 2
+    total = len(splits) * len(names) + (len(splits) * n_feat if do_rank else 0) + 1
+    done = 0
+
+    def step(desc: str) -> None:
+        nonlocal done
+        done += 1
+        if on_step is not None:
+            on_step(done, total, desc)
+
+    # Single-threaded BLAS/OpenMP: the fits are many and small, and thread pools spinning on a
+    # busy machine made them 20-40x slower (scipy's L-BFGS in Platt scaling, boosting).
+    with threadpool_limits(limits=1), warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        per_model: dict[str, list[dict[str, float]]] = {n: [] for n in names}
+        pooled: dict[str, tuple[list[np.ndarray], list[np.ndarray]]] = {
+            n: ([], []) for n in names}
+        svm_fits: list[FittedModel] = []
+        for s in splits:
+            Xtr, ytr, Xte, yte = data.X[s.train], data.y[s.train], data.X[s.test], data.y[s.test]
+            gtr = data.groups[s.train] if grouped else None
+            for name in names:
+                fm = fit_model(name, Xtr, ytr, gtr, seed=s.seed,
+                               grid=grid if name == "svm" else None)
+                notes.extend(fm.plan.notes)
+                p = positive_proba(fm.estimator, Xte)
+                per_model[name].append(binary_metrics(yte, p))
+                pooled[name][0].append(yte)
+                pooled[name][1].append(p)
+                if name == "svm":
+                    svm_fits.append(fm)
+                step(f"{_where(s)} {name}")
+        ranking: list[dict[str, Any]] = []
+        if do_rank:
+            ranking = feature_ranking(
+                data.X, data.y, data.feature_names, splits, svm_fits, per_model["svm"],
+                seed=seed, on_step=lambda d: step(d))
+        final = fit_model("svm", data.X, data.y, data.groups if grouped else None, seed=seed,
+                          grid=grid)
+        notes.extend(f"final model: {n}" for n in final.plan.notes)
+        step("final SVM on all gaps")
+    notes.extend(_summarise_warnings(caught))
+
+    metrics = {n: aggregate(per_model[n]) for n in names}
+    proto = _protocol_dict(protocol, data, splits, names, svm_fits, final, grid)
+    bundle = _make_bundle(final, data, proto, notes)
+    out = Path(out_dir)
+    files: list[str] = []
+    with atomic_outputs(out) as stage:
+        files += _write_metrics(stage, proto, metrics, per_model)
+        if ranking:
+            files += _write_ranking(stage, proto, ranking, metrics["svm"])
+        plot_reliability(
+            {n: (np.concatenate(pooled[n][0]), np.concatenate(pooled[n][1])) for n in names},
+            stage / "reliability_diagram.png", caption=_caption(proto))
+        files.append("reliability_diagram.png")
+        save_bundle(bundle, stage / "gap_model.skops")
+        files.append("gap_model.skops")
+        write_json(stage / "params.json", _params(gaps, data, protocol, names, rank_features,
+                                                  notes))
+        files.append("params.json")
+    return TrainResult(out_dir=out, protocol=proto, metrics=metrics, ranking=ranking,
+                       svm_params=short_params(final.params), bundle=bundle,
+                       warnings=_dedupe(notes), files=files)
+
+
+def _where(s: Any) -> str:
+    return f"seed {s.seed}" if s.fold is None else f"repeat {s.repeat + 1} fold {s.fold + 1}"
+
+
+def _protocol_dict(protocol: Protocol, data: GapsData, splits: list[Any], names: list[str],
+                   svm_fits: list[FittedModel], final: FittedModel,
+                   grid: list[dict[str, list[Any]]]) -> dict[str, Any]:
+    grouped = protocol.split == "participant"
+    d: dict[str, Any] = {
+        "split": protocol.split,
+        "description": protocol.describe(),
+        "seed": protocol.seed,
+        "repeats": protocol.repeats,
+        "n_evaluations": len(splits),
+        "aggregation": ("mean and sd over the random test parts" if not grouped
+                        else "mean and sd over the participant folds"),
+        "features": list(data.feature_names),
+        "label": "accepted",
+        "threshold": THRESHOLD,
+        "models": names,
+        "n_rows": data.n_rows,
+        "n_accepted": data.n_accepted,
+        "n_participants": len(data.participants),
+        "inner_cv": (f"GridSearchCV(scoring=f1) on the training part, "
+                     f"{'StratifiedGroupKFold by participant_id' if grouped else 'StratifiedKFold'}"
+                     f"({INNER_FOLDS}, fewer on small parts)"),
+        "calibration": f"CalibratedClassifierCV(method=sigmoid, cv={CALIBRATION_FOLDS})",
+        "svm_grid": [short_params(g) for g in grid],
+        "svm_class_weight": "balanced",
+        "cpd_bins": CPD_BINS,
+        "svm_params_per_evaluation": [short_params(f.params) for f in svm_fits],
+        "svm_params_final": short_params(final.params),
+        "input": str(data.path),
+    }
+    if grouped:
+        d["folds"] = min(protocol.folds, len(data.participants))
+        d["grouped_by"] = "participant_id"
+    else:
+        d["test_size"] = protocol.test_size
+        d["stratified"] = True
+    return d
+
+
+def _make_bundle(final: FittedModel, data: GapsData, proto: dict[str, Any],
+                 notes: list[str]) -> GapModelBundle:
+    rate = loc = v_mean = v_sd = None
+    summary: dict[str, Any] = {
+        "n_rows": data.n_rows, "n_accepted": data.n_accepted,
+        "participants": data.participants, "features": feature_summary(data),
+        "svm_params": short_params(final.params),
+        "t_cross": None, "v_start": None,
+    }
+    d = data.crossing_delays_s
+    if d is not None:
+        neg = int((d < 0).sum())
+        d = d[d >= 0]
+        if neg:
+            notes.append(f"{neg} negative crossing_delay_s value(s) left out of the t_cross fit")
+        if d.size >= 2 and d.mean() > 0:
+            loc = 0.0
+            rate = float(1.0 / d.mean())  # maximum-likelihood exponential rate, loc fixed at 0
+            summary["t_cross"] = {"n": int(d.size), "mean_s": float(d.mean()),
+                                  "median_s": float(np.median(d)), "fit": "expon(loc=0) MLE"}
+    sp = data.start_speeds_mps
+    if sp is not None and sp.size >= 2:
+        v_mean, v_sd = float(sp.mean()), float(sp.std(ddof=1))
+        summary["v_start"] = {"n": int(sp.size), "source": data.start_speed_source,
+                              "fit": "normal (mean, sd ddof=1)"}
+    if summary["t_cross"] is None:
+        notes.append("no crossing_delay_s in the gaps table: the model has no t_cross "
+                     "distribution")
+    if summary["v_start"] is None:
+        notes.append("no start speeds (crossings.parquet beside the gaps table or a "
+                     "start_speed_mps column): the model has no v_start distribution")
+    return GapModelBundle(
+        pipeline=final.estimator, feature_names=list(data.feature_names), protocol=proto,
+        training_summary=summary, pedcli_version=__version__, t_cross_rate_per_s=rate,
+        t_cross_loc_s=loc, v_start_mean_mps=v_mean, v_start_sd_mps=v_sd,
+        library_versions=library_versions())
+
+
+def _caption(proto: dict[str, Any]) -> str:
+    return (f"Protocol: {proto['description']}; {proto['n_rows']} gaps "
+            f"({proto['n_accepted']} accepted), {proto['n_participants']} participant(s); "
+            f"label = P(accepted) > {proto['threshold']}.")
+
+
+def metrics_rows(metrics: dict[str, dict[str, float]]) -> list[dict[str, Any]]:
+    """One row per model: label, metrics (+ sd), n_test, the paper's Table III values."""
+    rows = []
+    for name, m in metrics.items():
+        row: dict[str, Any] = {"model": name, "label": MODEL_LABELS.get(name, name)}
+        for k in METRICS:
+            row[k] = m[k]
+            if f"{k}_sd" in m:
+                row[f"{k}_sd"] = m[f"{k}_sd"]
+        row["n_test"] = m["n_test"]
+        row["n_evaluations"] = m["n_evaluations"]
+        paper = PAPER_TABLE_III.get(name, {})
+        for k in ("accuracy", "precision", "recall", "f1"):
+            row[f"paper_{k}"] = paper.get(k, math.nan)
+        rows.append(row)
+    return rows
+
+
+def _write_metrics(stage: Path, proto: dict[str, Any], metrics: dict[str, dict[str, float]],
+                   per_model: dict[str, list[dict[str, float]]]) -> list[str]:
+    write_json(stage / "classifier_metrics.json", {
+        "protocol": proto, "models": metrics,
+        "per_evaluation": per_model,
+        "paper_table_iii": {**PAPER_TABLE_III, "protocol": "30 participants, random 80/20"},
+    })
+    rows = metrics_rows(metrics)
+    df = pd.DataFrame(rows)
+    df.insert(0, "protocol", proto["description"])
+    write_text_atomic(stage / "classifier_metrics.csv", df.to_csv(index=False))
+    write_text_atomic(stage / "classifier_metrics.md", _markdown_table_iii(rows, proto))
+    return ["classifier_metrics.json", "classifier_metrics.csv", "classifier_metrics.md"]
+
+
+def _pm(row: dict[str, Any], k: str) -> str:
+    v = row[k]
+    sd = row.get(f"{k}_sd")
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "–"
+    return f"{v:.2f} ± {sd:.2f}" if sd is not None and not math.isnan(sd) else f"{v:.2f}"
+
+
+def _markdown_table_iii(rows: list[dict[str, Any]], proto: dict[str, Any]) -> str:
+    lines = ["# Comparison of gap acceptance models (Table III)", "",
+             _caption(proto), "",
+             "| Model | Accuracy | Precision | Recall | F1-Score | Brier | ROC AUC "
+             "| paper Acc / Prec / Rec / F1 |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        paper = (" / ".join(f"{r[f'paper_{k}']:.2f}" for k in ("accuracy", "precision",
+                                                                  "recall", "f1"))
+                 if not math.isnan(r["paper_f1"]) else "–")
+        lines.append(f"| {r['label']} | {_pm(r, 'accuracy')} | {_pm(r, 'precision')} | "
+                     f"{_pm(r, 'recall')} | {_pm(r, 'f1')} | {_pm(r, 'brier')} | "
+                     f"{_pm(r, 'roc_auc')} | {paper} |")
+    lines += ["", "Paper: 30 participants, random 80/20 split (Jayaraman et al. 2020, "
+              "Table III).", ""]
+    return "\n".join(lines)
+
+
+def _write_ranking(stage: Path, proto: dict[str, Any], ranking: list[dict[str, Any]],
+                   svm: dict[str, float]) -> list[str]:
+    write_json(stage / "feature_ranking.json", {
+        "protocol": proto,
+        "method": ("drop-column: SVM refitted without the feature on each training part "
+                   "(hyperparameters as tuned with all features), F1 loss on the test part; "
+                   "permutation: F1 loss when the feature is shuffled in the test part "
+                   "(all-feature SVM)"),
+        "svm_all_features": {k: svm[k] for k in ("accuracy", "precision", "recall", "f1")},
+        "paper_full_f1": PAPER_FULL_F1,
+        "features": ranking,
+    })
+    df = pd.DataFrame(ranking)
+    cols = ["rank", "feature", "accuracy", "precision", "recall", "f1", "f1_drop",
+            "f1_drop_sd", "perm_f1_drop", "perm_f1_drop_sd", "perm_rank", "paper_f1_without",
+            "paper_rank"]
+    df = df[cols]
+    df.insert(0, "protocol", proto["description"])
+    write_text_atomic(stage / "feature_ranking.csv", df.to_csv(index=False))
+    return ["feature_ranking.json", "feature_ranking.csv"]
+
+
+def _params(gaps: str | Path, data: GapsData, protocol: Protocol, names: list[str],
+            rank: bool, notes: list[str]) -> dict[str, Any]:
+    return {
+        "stage": "train",
+        "input": str(data.path),
+        "input_sha256": file_sha256(data.path),
+        "split": protocol.split, "seed": protocol.seed, "test_size": protocol.test_size,
+        "repeats": protocol.repeats, "folds": protocol.folds,
+        "models": names, "features": list(data.feature_names), "rank_features": rank,
+        "versions": library_versions(),
+        "notes": _dedupe(notes),
+    }
+
+
+def _summarise_warnings(caught: list[warnings.WarningMessage]) -> list[str]:
+    """Library warnings raised while fitting, counted once per (category, message)."""
+    counts: Counter[str] = Counter()
+    for w in caught:
+        msg = str(w.message).strip().splitlines()[0][:160]
+        counts[f"{w.category.__name__}: {msg}"] += 1
+    return [f"{k} (x{n})" if n > 1 else k for k, n in sorted(counts.items())]
+
+
+def _dedupe(items: list[str]) -> list[str]:
+    counts = Counter(items)
+    return [f"{k} (x{counts[k]})" if counts[k] > 1 else k for k in dict.fromkeys(items)]

@@ -1,0 +1,63 @@
+"""`pedcli train` on the command line: outputs, tables, one-line errors with exit code 2."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import pytest
+
+from pedcli.cli import main
+from tests.gapmodel.conftest import synthetic_gaps
+
+
+@dataclass
+class Result:
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+@pytest.fixture
+def _run(capsys):
+    """Run ``pedcli train ARGS`` in-process with the CLI's error policy."""
+
+    def run(*args: str) -> Result:
+        code = 0
+        try:
+            main(["train", *args])
+        except SystemExit as exc:
+            code = int(exc.code or 0)
+        out = capsys.readouterr()
+        return Result(code, out.out, out.err)
+
+    return run
+
+
+def test_train_command_prints_tables_and_writes_outputs(tmp_path, _run):
+    df = synthetic_gaps(40, participants=2, seed=1)
+    df.to_csv(tmp_path / "g.csv", index=False)
+    out = tmp_path / "model"
+    r = _run(str(tmp_path / "g.csv"), "--out", str(out), "--seed", "3", "--models",
+             "svm,logreg", "--features", "av_distance_m,av_speed_mps,cw_distance_m")
+    assert r.returncode == 0, r.stderr
+    assert "Table III" in r.stdout and "Table IV" in r.stdout
+    assert "Protocol: random stratified 80%/20% split" in r.stdout
+    m = json.loads((out / "classifier_metrics.json").read_text())
+    assert m["protocol"]["seed"] == 3
+    assert m["protocol"]["features"] == ["av_distance_m", "av_speed_mps", "cw_distance_m"]
+    assert set(m["models"]) == {"svm", "logreg"}
+    params = json.loads((out / "params.json").read_text())
+    assert params["stage"] == "train" and len(params["input_sha256"]) == 64
+
+
+def test_bad_inputs_are_one_line_errors(tmp_path, _run):
+    synthetic_gaps(40).drop(columns=["av_speed_mps"]).to_csv(tmp_path / "g.csv", index=False)
+    r = _run(str(tmp_path / "g.csv"), "--out", str(tmp_path / "m"), "--quiet")
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr
+    assert r.stderr.strip().count("\n") == 0
+    assert "g.csv" in r.stderr and "av_speed_mps" in r.stderr
+    r = _run(str(tmp_path / "g.csv"), "--out", str(tmp_path / "m"), "--models", "svm,forest")
+    assert r.returncode == 2 and "forest" in r.stderr
+    assert not (tmp_path / "m").exists()

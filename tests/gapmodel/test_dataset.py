@@ -1,0 +1,134 @@
+"""Loading and checking a gaps table for training."""
+
+from __future__ import annotations
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from pedcli.errors import InputError, SchemaError
+from pedcli.gapmodel.dataset import feature_summary, load_gaps
+from pedcli.tables import GAP_FEATURES
+from tests.gapmodel.conftest import VAVI, synthetic_gaps
+
+
+def test_csv_and_parquet_load_the_same(tmp_path):
+    df = synthetic_gaps(60)
+    df.to_csv(tmp_path / "g.csv", index=False)
+    pq.write_table(pa.Table.from_pandas(df, preserve_index=False), tmp_path / "gaps.parquet")
+    a = load_gaps(tmp_path / "g.csv")
+    b = load_gaps(tmp_path)  # a folder holding gaps.parquet
+    assert b.path.name == "gaps.parquet"
+    np.testing.assert_allclose(a.X, b.X)
+    assert a.feature_names == list(GAP_FEATURES)
+    assert a.X.shape == (60, 7)
+    assert a.n_accepted == int(df["accepted"].sum())
+    assert a.participants == ["p01", "p02", "p03", "p04"]
+
+
+def test_missing_feature_column_names_it(tmp_path):
+    df = synthetic_gaps(40).drop(columns=["gaze_ratio"])
+    df.to_csv(tmp_path / "g.csv", index=False)
+    with pytest.raises(SchemaError, match=r"missing column.*gaze_ratio") as info:
+        load_gaps(tmp_path / "g.csv")
+    assert "g.csv" in str(info.value)
+    # ... unless the features chosen do not include it
+    data = load_gaps(tmp_path / "g.csv", features=["av_distance_m", "av_speed_mps"])
+    assert data.X.shape == (40, 2)
+
+
+def test_missing_label_column(tmp_path):
+    synthetic_gaps(40).drop(columns=["accepted"]).to_csv(tmp_path / "g.csv", index=False)
+    with pytest.raises(SchemaError, match="accepted"):
+        load_gaps(tmp_path / "g.csv")
+
+
+def test_extra_feature_column(tmp_path):
+    df = synthetic_gaps(40)
+    df["expected_gap_s"] = df["av_distance_m"] / df["av_speed_mps"]
+    df.to_csv(tmp_path / "g.csv", index=False)
+    data = load_gaps(tmp_path / "g.csv", features=["expected_gap_s", "cw_distance_m"])
+    np.testing.assert_allclose(data.X[:, 0], df["expected_gap_s"])
+
+
+def test_single_class_and_too_few(tmp_path):
+    df = synthetic_gaps(40)
+    df["accepted"] = False
+    df.to_csv(tmp_path / "g.csv", index=False)
+    with pytest.raises(InputError, match="only rejected"):
+        load_gaps(tmp_path / "g.csv")
+    df = synthetic_gaps(40)
+    df["accepted"] = False
+    df.loc[:1, "accepted"] = True
+    df.to_csv(tmp_path / "g.csv", index=False)
+    with pytest.raises(InputError, match="at least 3 of each"):
+        load_gaps(tmp_path / "g.csv")
+    synthetic_gaps(6).to_csv(tmp_path / "g.csv", index=False)
+    with pytest.raises(InputError, match="at least 10"):
+        load_gaps(tmp_path / "g.csv")
+
+
+def test_labels_as_01_and_text(tmp_path):
+    df = synthetic_gaps(40)
+    want = df["accepted"].to_numpy()
+    df["accepted"] = want.astype(int)
+    df.to_csv(tmp_path / "g.csv", index=False)
+    np.testing.assert_array_equal(load_gaps(tmp_path / "g.csv").y, want)
+    df["accepted"] = np.where(want, "TRUE", "false")
+    df.to_csv(tmp_path / "g.csv", index=False)
+    np.testing.assert_array_equal(load_gaps(tmp_path / "g.csv").y, want)
+    df["accepted"] = np.where(want, 2, 0)  # e.g. the sheet's crossing-decision codes
+    df.to_csv(tmp_path / "g.csv", index=False)
+    with pytest.raises(SchemaError, match="true/false or 0/1; found 2"):
+        load_gaps(tmp_path / "g.csv")
+
+
+def test_nan_features_are_counted_empty_or_infinite_ones_refused(tmp_path):
+    df = synthetic_gaps(40)
+    df.loc[[1, 5, 7], "gaze_ratio"] = np.nan
+    df.to_csv(tmp_path / "g.csv", index=False)
+    data = load_gaps(tmp_path / "g.csv")
+    assert data.nan_counts == {"gaze_ratio": 3}
+    assert feature_summary(data)["gaze_ratio"]["n_nan"] == 3
+    df["gaze_ratio"] = np.nan
+    df.to_csv(tmp_path / "g.csv", index=False)
+    with pytest.raises(SchemaError, match="gaze_ratio has no values"):
+        load_gaps(tmp_path / "g.csv")
+    df = synthetic_gaps(40)
+    df.loc[3, "wait_time_s"] = np.inf
+    df.to_csv(tmp_path / "g.csv", index=False)
+    with pytest.raises(SchemaError, match=r"wait_time_s is infinite in row\(s\) \[3\]"):
+        load_gaps(tmp_path / "g.csv")
+    df = synthetic_gaps(40)
+    df["ped_speed_mps"] = "fast"
+    df.to_csv(tmp_path / "g.csv", index=False)
+    with pytest.raises(SchemaError, match="ped_speed_mps is not numeric"):
+        load_gaps(tmp_path / "g.csv")
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(InputError, match="no such file"):
+        load_gaps(tmp_path / "nope.csv")
+    with pytest.raises(InputError, match=r"no gaps\.parquet"):
+        load_gaps(tmp_path)
+
+
+def test_crossing_start_from_crossings_parquet_beside(tmp_path):
+    df = synthetic_gaps(60)
+    df["crossing_delay_s"] = np.where(df["accepted"], 0.5, np.nan)
+    pq.write_table(pa.Table.from_pandas(df, preserve_index=False), tmp_path / "gaps.parquet")
+    pq.write_table(pa.table({"start_speed_mps": [1.0, 1.5, None, 2.0]}),
+                   tmp_path / "crossings.parquet")
+    data = load_gaps(tmp_path / "gaps.parquet")
+    np.testing.assert_allclose(data.start_speeds_mps, [1.0, 1.5, 2.0])
+    assert data.crossing_delays_s is not None
+    assert data.crossing_delays_s.size == int(df["accepted"].sum())
+
+
+def test_vavi_table_loads(shared_data):
+    data = load_gaps(shared_data / VAVI)
+    assert data.n_rows == 939 and data.n_accepted == 180
+    assert len(data.participants) == 10
+    assert data.nan_counts == {}
+    assert data.crossing_delays_s is None and data.start_speeds_mps is None

@@ -1,0 +1,146 @@
+"""The train stage end to end on small synthetic tables (both protocols) and on the VR table."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from pedcli.errors import InputError
+from pedcli.gapmodel.bundle import load_bundle
+from pedcli.gapmodel.stage import train
+from pedcli.tables import GAP_FEATURES
+from tests.gapmodel.conftest import VAVI, synthetic_gaps
+
+OUTPUTS = ["classifier_metrics.json", "classifier_metrics.csv", "classifier_metrics.md",
+           "feature_ranking.csv", "feature_ranking.json", "reliability_diagram.png",
+           "gap_model.skops", "params.json"]
+KEYS = {"accuracy", "precision", "recall", "f1", "brier", "roc_auc", "n_test"}
+# A 2-point grid keeps these tests fast; the default grid runs in the tiny and the VR tests.
+SMALL_GRID = [{"clf__estimator__C": [1.0, 10.0], "clf__estimator__gamma": [0.1],
+               "clf__estimator__coef0": [1.0]}]
+
+
+def test_random_protocol_outputs(gaps_csv, tmp_path):
+    out = tmp_path / "model"
+    res = train(gaps_csv, out, split="random", seed=1, repeats=2, models="svm,logreg,cpd",
+                svm_grid=SMALL_GRID)
+    # same inputs and seed: byte-identical outputs
+    train(gaps_csv, tmp_path / "again", split="random", seed=1, repeats=2,
+          models="svm,logreg,cpd", svm_grid=SMALL_GRID)
+    for name in OUTPUTS:
+        assert (out / name).read_bytes() == (tmp_path / "again" / name).read_bytes(), name
+    for name in OUTPUTS:
+        assert (out / name).is_file(), name
+    m = json.loads((out / "classifier_metrics.json").read_text())
+    assert m["protocol"]["split"] == "random" and m["protocol"]["test_size"] == 0.2
+    assert m["protocol"]["n_evaluations"] == 2
+    assert set(m["models"]) == {"svm", "logreg", "cpd"}
+    for vals in m["models"].values():
+        assert set(vals) >= KEYS and "f1_sd" in vals
+        assert vals["n_test"] == 32
+    # the signal is strong: the SVM learns it
+    assert m["models"]["svm"]["f1"] > 0.7 and m["models"]["svm"]["roc_auc"] > 0.9
+    csv = pd.read_csv(out / "classifier_metrics.csv")
+    assert list(csv["model"]) == ["svm", "logreg", "cpd"]
+    assert csv.loc[0, "paper_f1"] == 0.74 and "protocol" in csv.columns
+    rank = pd.read_csv(out / "feature_ranking.csv")
+    assert sorted(rank["feature"]) == sorted(GAP_FEATURES)
+    assert list(rank["rank"]) == list(range(1, 8))
+    # time to arrival (av distance / av speed) carries the signal, gaze ratio is noise
+    top2 = set(rank["feature"][:3])
+    assert "av_distance_m" in top2
+    assert rank.set_index("feature").loc["gaze_ratio", "f1_drop"] < 0.05
+    assert rank["f1_drop"].is_monotonic_decreasing
+    b = load_bundle(out / "gap_model.skops")
+    assert b.feature_names == list(GAP_FEATURES)
+    assert b.protocol["split"] == "random"
+    assert b.training_summary["n_rows"] == 160
+    assert b.t_cross_rate_per_s is None and b.v_start_mean_mps is None
+    assert set(res.svm_params) == {"C", "gamma", "coef0"}
+    assert any("t_cross" in w for w in res.warnings)
+
+
+def test_participant_protocol(gaps_csv, tmp_path):
+    out = tmp_path / "model"
+    res = train(gaps_csv, out, split="participant", folds=4, models="svm,gb",
+                rank_features=False, svm_grid=SMALL_GRID)
+    p = res.protocol
+    assert p["split"] == "participant" and p["grouped_by"] == "participant_id"
+    json.loads((out / "classifier_metrics.json").read_text())  # valid JSON, NaN as null
+    assert (out / "gap_model.skops").is_file() and not (out / "feature_ranking.csv").exists()
+    assert p["folds"] == 4 and p["n_evaluations"] == 4
+    assert "StratifiedGroupKFold" in p["inner_cv"]
+    assert res.metrics["svm"]["n_test"] == 40  # 160 gaps, 4 participants of 40
+    assert res.metrics["svm"]["f1"] > 0.6
+    assert "f1_sd" in res.metrics["svm"]
+    assert len(p["svm_params_per_evaluation"]) == 4
+
+
+def test_tiny_table_one_participant_trains_with_notes(tmp_path):
+    df = synthetic_gaps(30, participants=1, seed=3, accept_share=8 / 30)
+    assert df["accepted"].sum() == 8
+    df.to_csv(tmp_path / "tiny.csv", index=False)
+    res = train(tmp_path / "tiny.csv", tmp_path / "m", split="random", seed=0)
+    assert (tmp_path / "m" / "gap_model.skops").is_file()
+    assert any("small" in w for w in res.warnings)
+    assert res.metrics["svm"]["n_test"] == 6
+    with pytest.raises(InputError, match="at least 2 participants"):
+        train(tmp_path / "tiny.csv", tmp_path / "m2", split="participant")
+    assert not (tmp_path / "m2").exists() or not any((tmp_path / "m2").iterdir())
+
+
+def test_t_cross_and_v_start_are_fitted(tmp_path):
+    rng = np.random.default_rng(0)
+    df = synthetic_gaps(120)
+    acc = df["accepted"].to_numpy()
+    delays = rng.exponential(0.8, len(df))
+    df["crossing_delay_s"] = np.where(acc, delays, np.nan)
+    pq.write_table(pa.Table.from_pandas(df, preserve_index=False), tmp_path / "gaps.parquet")
+    speeds = rng.normal(1.4, 0.25, int(acc.sum()))
+    pq.write_table(pa.table({"start_speed_mps": speeds}), tmp_path / "crossings.parquet")
+    res = train(tmp_path / "gaps.parquet", tmp_path / "m", models="svm", rank_features=False,
+                svm_grid=SMALL_GRID)
+    b = load_bundle(tmp_path / "m" / "gap_model.skops")
+    assert b.t_cross_rate_per_s == pytest.approx(1.0 / delays[acc].mean())
+    assert b.t_cross_loc_s == 0.0
+    assert b.v_start_mean_mps == pytest.approx(speeds.mean())
+    assert b.v_start_sd_mps == pytest.approx(speeds.std(ddof=1))
+    assert b.training_summary["v_start"]["source"].endswith("crossings.parquet")
+    assert not (tmp_path / "m" / "feature_ranking.csv").exists()
+    assert res.ranking == []
+
+
+def test_nan_gaze_in_training_is_imputed_and_reported(tmp_path):
+    df = synthetic_gaps(120)
+    df.loc[df.index[::4], "gaze_ratio"] = np.nan
+    df.to_csv(tmp_path / "g.csv", index=False)
+    res = train(tmp_path / "g.csv", tmp_path / "m", models="svm", rank_features=False,
+                svm_grid=SMALL_GRID)
+    assert any("30 of 120 gaps have no gaze_ratio" in w for w in res.warnings)
+    b = load_bundle(tmp_path / "m" / "gap_model.skops")
+    X = np.array([[40.0, 10.0, 3.0, np.nan, 1.0, 0.5, 0.3]])
+    assert np.isfinite(b.predict_accept_proba(X)).all()
+
+
+def test_failed_run_keeps_previous_outputs(gaps_csv, tmp_path):
+    out = tmp_path / "m"
+    out.mkdir()
+    (out / "classifier_metrics.json").write_text("old")
+    with pytest.raises(InputError):
+        train(tmp_path / "missing.csv", out)
+    assert (out / "classifier_metrics.json").read_text() == "old"
+
+
+def test_vavi_random_split(shared_data, tmp_path):
+    res = train(shared_data / VAVI, tmp_path / "m", split="random", seed=0,
+                models="svm,logreg", rank_features=False)
+    svm, lr = res.metrics["svm"], res.metrics["logreg"]
+    assert svm["n_test"] == 188
+    assert svm["roc_auc"] > 0.85
+    assert svm["f1"] > lr["f1"]
+    assert 0.4 < svm["f1"] < 0.9
