@@ -85,24 +85,43 @@ def _col_values(df: pd.DataFrame, name: str, kind: str) -> list[Any]:
             else str(v) for v in s.astype(object).tolist()]
 
 
+def _encode(values: list[Any], kind: str) -> list[bytes]:
+    """JSON text of each value (null for missing; NaN/inf -> null, as orjson writes them)."""
+    dumps = orjson.dumps
+    if kind in ("num", "int", "bool"):
+        # one orjson call for the column, split at the commas (numbers hold none)
+        return dumps(values)[1:-1].split(b",") if values else []
+    cache: dict[Any, bytes] = {}
+    out = []
+    for v in values:
+        enc = cache.get(v)
+        if enc is None:
+            enc = cache[v] = dumps(v)
+        out.append(enc)
+    return out
+
+
 def _payloads(df: pd.DataFrame, fields: Sequence[tuple[str, str]],
               optional: Sequence[tuple[str, str]] = ()) -> list[bytes]:
-    """JSON payloads (one per row) with ``fields`` always and ``optional`` when not null."""
-    names = [f for f, _ in fields]
-    cols = [_col_values(df, f, k) for f, k in fields]
-    opt = [(f, _col_values(df, f, k)) for f, k in optional if f in df.columns]
-    dumps = orjson.dumps
-    if not opt:
-        return [dumps(dict(zip(names, row, strict=True))) for row in zip(*cols, strict=True)]
-    out = []
-    for i, row in enumerate(zip(*cols, strict=True)):
-        rec = dict(zip(names, row, strict=True))
-        for f, vals in opt:
-            v = vals[i]
-            if v is not None and not (isinstance(v, float) and math.isnan(v)):
-                rec[f] = v
-        out.append(dumps(rec))
-    return out
+    """JSON payloads (one per row) with ``fields`` always and ``optional`` when not null.
+
+    Each value is encoded once by orjson (shortest round-trip floats, escaped strings) and
+    the objects are assembled by byte formatting: no dict per row.
+    """
+    template = b"{" + b",".join(orjson.dumps(f) + b":%s" for f, _ in fields) + b"%s}"
+    cols = [_encode(_col_values(df, f, k), k) for f, k in fields]
+    opt_cols = []
+    for f, k in optional:
+        if f not in df.columns:
+            continue
+        key = b"," + orjson.dumps(f) + b":"
+        opt_cols.append([b"" if v == b"null" else key + v
+                         for v in _encode(_col_values(df, f, k), k)])
+    if opt_cols:
+        tails = [b"".join(parts) for parts in zip(*opt_cols, strict=True)]
+    else:
+        tails = [b""] * len(df)
+    return [template % row for row in zip(*cols, tails, strict=True)]
 
 
 _STREAMS: tuple[tuple[str, str, str, tuple[tuple[str, str], ...], tuple[tuple[str, str], ...]],
