@@ -7,7 +7,8 @@ each discrete state. Per step, in this order:
 
 1. **move**: ``(x, y) += (vx, vy) * dt``; vehicles move at their origin velocity.
 2. **approach -> wait** (kerb reached): an approaching pedestrian whose x crosses the
-   crosswalk line (x = 0) stops there. Reset: velocity zero.
+   crosswalk line (x = 0), or who reaches the road edge (``|y| <= half_road`` while moving
+   towards the road), stops there. Reset: velocity zero.
 3. **cross -> walkaway** (far kerb reached): a crossing pedestrian whose y passes the far
    road edge plus the pedestrian's observed sidewalk offset
    (``direction * y >= half_road + sidewalk_offset``). Reset: velocity along the sidewalk,
@@ -232,9 +233,10 @@ def _simulate(f: _Futures, batch: OriginBatch, names: list[str], params: HybridP
         x += vx * dt
         y += vy * dt
         # 2. approach -> wait at the crosswalk line
-        arrive = (q == APPROACH) & (x_prev * x <= 0.0) & (vx != 0.0)
+        at_line = (q == APPROACH) & (x_prev * x <= 0.0) & (vx != 0.0)
+        arrive = at_line | ((q == APPROACH) & (np.abs(y) <= f.half) & (y * vy < 0.0))
         if arrive.any():
-            x[arrive] = 0.0
+            x[at_line] = 0.0
             vx[arrive] = 0.0
             vy[arrive] = 0.0
             sp[arrive] = 0.0

@@ -149,3 +149,13 @@ def test_hash_uniform_is_uniform_and_deterministic():
     assert u.min() > 0 and u.max() < 1 and abs(u.mean() - 0.5) < 0.01
     np.testing.assert_array_equal(u, hash_uniform(np.full(20000, 3, dtype=np.uint64),
                                                   np.arange(20000, dtype=np.uint64), 5))
+
+
+def test_approach_drifting_to_the_kerb_stops_at_the_road_edge():
+    b = batch((-2.0, -4.5, 1.0, 0.8), APPROACH)
+    r = predict_hybrid(b, RecordingModel(), HP)
+    q = r.state[0, 0]
+    k = int(np.argmax(q == WAIT))
+    assert r.xy_m[0, 0, k, 1] >= -3.5 > r.xy_m[0, 0, k - 1, 1]
+    assert r.xy_m[0, 0, k, 0] < 0  # before the crosswalk line
+    np.testing.assert_allclose(r.xy_m[0, 0, k:], np.broadcast_to(r.xy_m[0, 0, k], (100 - k, 2)))
