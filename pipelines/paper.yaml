@@ -26,7 +26,7 @@ stages:
     out: ${work}/tracks
     deps: ["${work}/logs"]
     outputs: [pedestrians.parquet, vehicles.parquet, gaze.parquet, sessions.parquet,
-              ingest_report.json, params.json]
+              ingest_report.json]
   features:
     command: features ${work}/tracks --out ${out}
     out: ${work}/features
@@ -70,7 +70,7 @@ stages:
     deps: ["${work}/predictions"]
     outputs: [trajectory_metrics.json, trajectory_metrics.csv,
               trajectory_metrics_by_state.json, trajectory_metrics_by_state.csv,
-              error_vs_horizon.png, error_by_state.png, params.json]
+              error_vs_horizon.png, error_by_state.png]
   compare:
     command: compare ${work}/features --out ${out}
     out: ${work}/comparison

@@ -40,7 +40,8 @@ def describe_outputs(outputs: tuple[Path, ...] | list[Path], root: Path) -> list
     out = []
     for p in outputs:
         try:
-            out.append(os.path.relpath(p, root))
+            rel = os.path.relpath(p, root)
+            out.append(str(p) if rel.startswith("..") else rel)
         except ValueError:  # another drive (Windows)
             out.append(str(p))
     return out
