@@ -103,8 +103,17 @@ def protocol_text(protocol: Any) -> str:
     if not protocol:
         return ""
     if not isinstance(protocol, dict):
-        return fmt(protocol)
-    return "; ".join(f"{k}: {fmt(v)}" for k, v in sorted(protocol.items()))
+        return _compact(protocol)
+    return "; ".join(f"{k}: {_compact(v)}" for k, v in sorted(protocol.items()))
+
+
+def _compact(v: Any) -> str:
+    """Protocol values as written: 0.1, 10, [1, 2, 3] (not padded to 3 decimals)."""
+    if isinstance(v, float) and math.isfinite(v):
+        return f"{v:g}"
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_compact(x) for x in v) + "]"
+    return fmt(v)
 
 
 def _num(v: Any) -> float | None:
@@ -281,9 +290,9 @@ def trajectory_section(dirs: list[ResultDir]) -> Section:
     for d in by_state:
         data = d.json("trajectory_metrics_by_state.json")
         rows = _rows_of(data)
-        rows = sorted(rows, key=lambda r: (str(r.get("state")), str(r.get("model")),
-                                           _num(r.get("horizon_s")) or 0))
-        cols = _columns(rows, ["state", *TRAJ_COLS])
+        rows = sorted(rows, key=lambda r: (str(r.get("origin_state", r.get("state"))),
+                                           str(r.get("model")), _num(r.get("horizon_s")) or 0))
+        cols = _columns(rows, ["origin_state", "state", *TRAJ_COLS])
         sec.blocks.append(Table(
             title=f"Trajectory errors by the discrete state at the origin — {d.label}",
             columns=cols, rows=[[fmt(r.get(c)) for c in cols] for r in rows],

@@ -105,7 +105,7 @@ def test_every_table_and_figure_with_paper_values(results: Path, tmp_path: Path)
                       "1.680", "1.480", "1.580"):
         assert published in md, published
     # protocols next to the metrics
-    assert "split: random" in md and "dt_s: 0.100" in md and "KL(P||Q)" in md
+    assert "split: random" in md and "dt_s: 0.1;" in md and "KL(P||Q)" in md
     # figures: files beside the Markdown, embedded in the HTML
     links = re.findall(r"!\[[^]]*\]\(([^)]+)\)", md)
     assert len(links) == 5 and all((out / link).is_file() for link in links)
