@@ -346,6 +346,13 @@ def run(pipeline: Pipeline, force: bool = False, only: str | None = None, quiet:
     the finished ones in the state file and propagates.
     """
     planned = {r.stage: r for r in plan(pipeline, force=force, only=only)}
+    if only is not None:
+        missing = [p for p in pipeline.stages[only].file_deps if not p.exists()]
+        if missing:
+            ups = ", ".join(pipeline.stages[only].upstream) or "none"
+            first = describe_outputs(missing, pipeline.root)[0]
+            raise PipelineError(f"--only {only}: its input {first} does not exist (run the "
+                                f"stages before it first: {ups})", pipeline.path)
     selected = list(planned)
     pipeline.work.mkdir(parents=True, exist_ok=True)
     log: dict[str, dict[str, Any]] = {}

@@ -144,6 +144,9 @@ def test_force_reruns_everything(project: Path, load: Callable[..., Pipeline]) -
 def test_only_runs_one_stage(project: Path, load: Callable[..., Pipeline]) -> None:
     with pytest.raises(PipelineError, match="no such stage"):
         _run(load(), only="nope")
+    with pytest.raises(PipelineError, match=r"--only train: its input w/features/result\.txt "
+                       r"does not exist \(run the stages before it first: features\)"):
+        _run(load(), only="train")
     _run(load())
     calls(project)
     assert _run(load("train.param=1"), only="train") == {"train": RAN}
