@@ -350,8 +350,8 @@ def run(pipeline: Pipeline, force: bool = False, only: str | None = None, quiet:
         missing = [p for p in pipeline.stages[only].file_deps if not p.exists()]
         if missing:
             ups = ", ".join(pipeline.stages[only].upstream) or "none"
-            first = describe_outputs(missing, pipeline.root)[0]
-            raise PipelineError(f"--only {only}: its input {first} does not exist (run the "
+            first_missing = describe_outputs(missing, pipeline.root)[0]
+            raise PipelineError(f"--only {only}: its input {first_missing} does not exist (run the "
                                 f"stages before it first: {ups})", pipeline.path)
     selected = list(planned)
     pipeline.work.mkdir(parents=True, exist_ok=True)
