@@ -70,7 +70,7 @@ stages:
     deps: ["${work}/predictions"]
     outputs: [trajectory_metrics.json, trajectory_metrics.csv,
               trajectory_metrics_by_state.json, trajectory_metrics_by_state.csv,
-              error_vs_horizon.png, error_by_state.png]
+              error_vs_horizon.png, error_by_state.png, params.json]
   compare:
     command: compare ${work}/features --out ${out}
     out: ${work}/comparison
