@@ -7,6 +7,7 @@ Per pedestrian track (sorted by time), causally:
    again once |v| > ``move_speed_mps`` (the guard's hysteresis, :mod:`pedcli.features.guards`);
 3. the guard rules of :func:`pedcli.features.guards.classify`; inside the crosswalk deadband
    approach / walk away follows the last state outside it (cross counting as walk away);
+   standing beyond ``wait_zone_m`` keeps the previous state;
 4. a minimum duration: the label switches to a new state only after the guards have given
    that state for ``min_duration_s`` (so tracker noise cannot make it flicker). This delays
    every switch by ``min_duration_s`` and never uses a later sample.
@@ -29,6 +30,7 @@ import pandas as pd
 from pedcli.features.guards import (
     APPROACH,
     CROSS,
+    WAIT,
     WALKAWAY,
     GuardThresholds,
     classify,
@@ -42,7 +44,7 @@ CodeArray = npt.NDArray[np.int8]
 class LabelParams:
     """Minimum duration of a state before the label switches (s)."""
 
-    min_duration_s: float = 0.1
+    min_duration_s: float = 0.05
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -69,8 +71,12 @@ def raw_labels(
     known = (plain == CROSS) | ((~in_band) & ((plain == APPROACH) | (plain == WALKAWAY)))
     last = pd.Series(np.where(known, plain, np.nan)).ffill().to_numpy()
     hint = np.where(np.isnan(last), plain == WALKAWAY, (last == CROSS) | (last == WALKAWAY))
-    return classify(x_m, y_m, vx_mps, vy_mps, still, road_half_width_m, thresholds,
-                    away_hint=hint)
+    out = classify(x_m, y_m, vx_mps, vy_mps, still, road_half_width_m, thresholds,
+                   away_hint=hint)
+    # standing far from the crosswalk keeps the previous state (wait before any other)
+    far = still & (np.abs(np.asarray(x_m)) >= thresholds.wait_zone_m)
+    held = pd.Series(np.where(far, np.nan, out)).ffill().fillna(WAIT).to_numpy()
+    return held.astype(np.int8)
 
 
 def min_duration_filter(

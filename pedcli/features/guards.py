@@ -12,6 +12,8 @@ the position gives the context the bare guards leave out:
 
 1. **wait** (g2) when the speed |v| is below ``wait_speed_mps``. With hysteresis (``prev``
    given and equal to wait) the pedestrian stays in wait until |v| exceeds ``move_speed_mps``.
+   Standing further than ``wait_zone_m`` from the crosswalk is not the automaton's wait (which
+   always precedes a crossing): with ``prev`` given, the previous state is kept there.
 2. **cross** (g3) when moving and either on the road (|y| < road half width) or, within
    ``kerb_band_m`` of the road edge on the sidewalk, moving mostly across the road
    (|v_y| >= ``cross_speed_mps`` and |v_y| >= |v_x|): stepping off the kerb and onto the far one.
@@ -58,14 +60,19 @@ class GuardThresholds:
         kerb_band_m: width of the sidewalk strip beside the road in which lateral motion is
             crossing (leaving the kerb, reaching the far kerb).
         crosswalk_deadband_m: |x| below which sign(x) is undefined (approach vs walk away is
-            then taken from the previous state).
+            then taken from the previous state); half the 3 m crosswalk width, since
+            pedestrians wait anywhere on the crosswalk's width.
+        wait_zone_m: standing counts as wait only with |x| below this; a pedestrian standing
+            further along the sidewalk (e.g. turning round at the ball box) keeps its
+            previous state when ``prev`` is given (the automaton has no state for it).
     """
 
     wait_speed_mps: float = 0.3
-    move_speed_mps: float = 0.45
+    move_speed_mps: float = 0.35
     cross_speed_mps: float = 0.4
     kerb_band_m: float = 0.75
-    crosswalk_deadband_m: float = 0.5
+    crosswalk_deadband_m: float = 1.5
+    wait_zone_m: float = 6.0
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -140,7 +147,11 @@ def guard_state(
         sx = np.where(x >= 0.0, 1.0, -1.0)
         away_hint = np.where(p == APPROACH, False,
                              np.where((p == CROSS) | (p == WALKAWAY), True, sx * vx > 0.0))
-    return classify(x_m, y_m, vx, vy, stationary, road_half_width_m, thresholds, away_hint)
+    out = classify(x_m, y_m, vx, vy, stationary, road_half_width_m, thresholds, away_hint)
+    if prev is not None:
+        far = stationary & (np.abs(np.asarray(x_m, dtype=np.float64)) >= thresholds.wait_zone_m)
+        out = np.where(far, np.asarray(prev), out).astype(np.int8)
+    return out
 
 
 def code_names(codes: npt.ArrayLike) -> npt.NDArray[np.object_]:

@@ -23,7 +23,7 @@ FloatArray = npt.NDArray[np.float64]
 class VelocityParams:
     """Trailing least-squares window (seconds, samples)."""
 
-    window_s: float = 0.4
+    window_s: float = 0.25
     min_samples: int = 3
     max_span_s: float = 1.0
 
@@ -50,12 +50,23 @@ def causal_velocity(
     Where the window holds a single time (the first sample, or after a dropout longer than
     ``max_span_s``) the previous estimate is kept, and 0 before any estimate exists.
     """
+    vx, vy, _, _ = causal_fit(t_s, x_m, y_m, params)
+    return vx, vy
+
+
+def causal_fit(
+    t_s: npt.ArrayLike, x_m: npt.ArrayLike, y_m: npt.ArrayLike,
+    params: VelocityParams = VelocityParams(),
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """(vx, vy, xf, yf): the trailing least-squares lines' slopes (m/s) and their values at
+    each sample's own time (m): causally smoothed positions, without lag at constant velocity
+    (the raw position where the window holds a single time)."""
     t = np.asarray(t_s, dtype=np.float64)
     x = np.asarray(x_m, dtype=np.float64)
     y = np.asarray(y_m, dtype=np.float64)
     n = len(t)
     if n == 0:
-        return np.zeros(0), np.zeros(0)
+        return np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0)
     idx = np.arange(n)
     start = window_starts(t, params)
     count = idx - start + 1
@@ -85,7 +96,11 @@ def causal_velocity(
     with np.errstate(invalid="ignore", divide="ignore"):
         vx = np.where(ok, (s0 * stx - s1 * sx) / np.where(ok, den, 1.0), np.nan)
         vy = np.where(ok, (s0 * sty - s1 * sy) / np.where(ok, den, 1.0), np.nan)
-    return _ffill_zero(vx), _ffill_zero(vy)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # line value at dt = 0: mean + slope * (0 - mean dt), in coordinates relative to x_i
+        xf = np.where(ok, x + (sx - np.nan_to_num(vx) * s1) / s0, x)
+        yf = np.where(ok, y + (sy - np.nan_to_num(vy) * s1) / s0, y)
+    return _ffill_zero(vx), _ffill_zero(vy), xf, yf
 
 
 def _ffill_zero(v: FloatArray) -> FloatArray:

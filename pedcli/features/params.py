@@ -19,8 +19,9 @@ class GapParams:
         gaze_window_s: gaze ratio window before the gap start (the paper: 1 s).
         gaze_max_hold_s: a gaze sample holds until the next one, at most this long
             (longer eye-tracker dropouts are not counted as looking anywhere).
-        gaze_min_cover: the ratio is NaN (and counted) when gaze samples cover less than this
-            share of the window.
+        gaze_min_cover: the ratio is NaN (and counted) when tracked gaze samples cover less
+            than this share of the window.
+        gaze_min_confidence: gaze samples with a confidence below this are not tracked time.
         speed_window_s: pedestrian speed feature window (the paper: 1 s).
         speed_max_hold_s: a pedestrian sample's speed holds at most this long.
         max_stale_s: a vehicle or pedestrian sample older than this is not "current"
@@ -33,6 +34,7 @@ class GapParams:
     gaze_window_s: float = 1.0
     gaze_max_hold_s: float = 0.1
     gaze_min_cover: float = 0.5
+    gaze_min_confidence: float = 0.5
     speed_window_s: float = 1.0
     speed_max_hold_s: float = 0.25
     max_stale_s: float = 0.5

@@ -6,7 +6,7 @@ tracks folder (the output of ``pedcli ingest``), processes every session indepen
 and writes, atomically, into the output folder:
 
 - ``actions.parquet`` (:data:`pedcli.tables.ACTIONS_TABLE`), ``gaps.parquet``
-  (:data:`pedcli.tables.GAPS`, plus the extra columns ``action_at_start``,
+  (:data:`pedcli.tables.GAPS`, plus the extra columns ``pass_time_s``, ``action_at_start``,
   ``next_vehicle_id``, ``ped_x_m``, ``ped_y_m``), ``crossings.parquet``
   (:data:`pedcli.tables.CROSSINGS`);
 - ``features_report.json``: counts per session, the sessions without gaze, and, when the
@@ -28,7 +28,7 @@ import pandas as pd
 
 from pedcli.errors import InputError, SchemaError
 from pedcli.features.crossings import pedestrian_crossings
-from pedcli.features.gaps import Vehicles, passing_events, pedestrian_gaps
+from pedcli.features.gaps import Gaze, Vehicles, passing_events, pedestrian_gaps
 from pedcli.features.guards import code_names
 from pedcli.features.params import FeatureParams
 from pedcli.features.track import build_track
@@ -53,7 +53,7 @@ from pedcli.tables import (
     empty,
 )
 
-GAP_EXTRA = ("action_at_start", "next_vehicle_id", "ped_x_m", "ped_y_m")
+GAP_EXTRA = ("pass_time_s", "action_at_start", "next_vehicle_id", "ped_x_m", "ped_y_m")
 
 
 @dataclass
@@ -95,11 +95,9 @@ def process_session(task: SessionTask) -> SessionOutput:
     half = float(s["lanes"]) * float(s["lane_width_m"]) / 2.0
     zone = float(s["decision_zone_m"])
     veh = Vehicles.from_frame(task.vehicles)
-    gz = task.gaze.sort_values("t_s", kind="stable")
-    gaze_t = gz["t_s"].to_numpy(np.float64)
-    gaze_v = (gz["target_kind"].astype(str).to_numpy() == "vehicle").astype(np.float64)
+    gaze = Gaze.from_frame(task.gaze, p.gaps.gaze_min_confidence)
     actions, gaps, crossings = [], [], []
-    n_pass = n_incomplete = 0
+    n_pass = n_incomplete = n_no_next = 0
     peds = task.pedestrians
     for pid in sorted(pd.unique(peds["pedestrian_id"]).tolist()):
         rows = peds[peds["pedestrian_id"] == pid]
@@ -107,17 +105,19 @@ def process_session(task: SessionTask) -> SessionOutput:
         actions.append(pd.DataFrame({
             "pedestrian_id": pid, "t_s": tr.t, "x_m": tr.x, "y_m": tr.y,
             "vx_mps": tr.vx, "vy_mps": tr.vy, "action": code_names(tr.label)}))
-        times, vids = passing_events(tr, veh, p.gaps.max_stale_s)
-        cr, inc = pedestrian_crossings(tr, veh, half, p, times, vids)
+        _, vids, instants = passing_events(tr, veh, p.gaps.max_stale_s)
+        order = np.argsort(instants, kind="stable")
+        cr, inc = pedestrian_crossings(tr, veh, half, p, instants[order], vids[order])
         n_incomplete += inc
         if len(cr):
             c_start = cr["start_s"].to_numpy(np.float64)
             c_id = cr["crossing_id"].to_numpy(np.int64)
         else:
             c_start, c_id = np.zeros(0), np.zeros(0, np.int64)
-        gp, npass = pedestrian_gaps(tr, veh, gaze_t, gaze_v, half, zone, p.gaps, c_start, c_id,
+        gp, npass, nonext = pedestrian_gaps(tr, veh, gaze, half, zone, p.gaps, c_start, c_id,
                                     np.ones(len(c_start), bool))
         n_pass += npass
+        n_no_next += nonext
         crossings.append(cr)
         gaps.append(gp)
     ids = {"session_id": s["session_id"], "participant_id": s["participant_id"],
@@ -132,14 +132,15 @@ def process_session(task: SessionTask) -> SessionOutput:
         "pedestrian_samples": len(peds),
         "vehicles": len(veh.ids),
         "vehicle_samples": len(task.vehicles),
-        "gaze_samples": len(gaze_t),
-        "gaze_missing": len(gaze_t) == 0,
+        "gaze_samples": len(gaze.t),
+        "gaze_untracked_samples": int(len(gaze.t) - gaze.valid.sum()),
+        "gaze_missing": len(gaze.t) == 0,
         "action_samples": {a: int(counts.get(a, 0)) for a in ACTIONS},
         "passing_events": n_pass,
         "gaps_evaluated": len(gap),
         "gaps_accepted": int(gap["accepted"].sum()) if len(gap) else 0,
         "gaps_gaze_ratio_nan": int(gap["gaze_ratio"].isna().sum()) if len(gap) else 0,
-        "gaps_without_next_vehicle": int(gap["av_distance_m"].isna().sum()) if len(gap) else 0,
+        "gaps_without_next_vehicle": n_no_next,
         "crossings": len(cro),
         "crossings_incomplete": n_incomplete,
         "crossings_without_accepted_gap": int(

@@ -9,7 +9,7 @@ import numpy.typing as npt
 
 from pedcli.features.actions import label_track
 from pedcli.features.guards import CROSS, WAIT
-from pedcli.features.kinematics import causal_velocity
+from pedcli.features.kinematics import causal_fit
 from pedcli.features.params import FeatureParams
 
 FloatArray = npt.NDArray[np.float64]
@@ -18,13 +18,17 @@ CodeArray = npt.NDArray[np.int8]
 
 @dataclass
 class PedTrack:
-    """Arrays of shape (n,), sorted by time: positions (m), causal velocities (m/s), action
-    codes, run onsets (s) and, on wait samples, the start of the current wait (s, else NaN)."""
+    """Arrays of shape (n,), sorted by time: raw positions ``x``, ``y`` and causally smoothed
+    ones ``xf``, ``yf`` (m, :func:`pedcli.features.kinematics.causal_fit`), causal velocities
+    (m/s), action codes, run onsets (s) and, on wait samples, the start of the current wait
+    (s, else NaN)."""
 
     pedestrian_id: str
     t: FloatArray
     x: FloatArray
     y: FloatArray
+    xf: FloatArray
+    yf: FloatArray
     vx: FloatArray
     vy: FloatArray
     speed: FloatArray
@@ -81,10 +85,11 @@ def build_track(
     t = t[order]
     x = np.asarray(x_m, dtype=np.float64)[order]
     y = np.asarray(y_m, dtype=np.float64)[order]
-    vx, vy = causal_velocity(t, x, y, params.velocity)
+    vx, vy, xf, yf = causal_fit(t, x, y, params.velocity)
     label, onset = label_track(t, x, y, vx, vy, road_half_width_m, params.guards, params.labels)
     return PedTrack(
-        pedestrian_id=pedestrian_id, t=t, x=x, y=y, vx=vx, vy=vy, speed=np.hypot(vx, vy),
+        pedestrian_id=pedestrian_id, t=t, x=x, y=y, xf=xf, yf=yf, vx=vx, vy=vy,
+        speed=np.hypot(vx, vy),
         label=label, onset=onset,
         wait_start=wait_starts(label, onset, params.gaps.wait_merge_s),
     )
