@@ -15,8 +15,9 @@ Definitions (DESIGN.md "Gaps and features", the paper's section IV-A and Fig. 4)
 - **Gap end**: the next gap start of the same pedestrian (the next vehicle passing, in either
   lane); the vehicle that passes then is ``closing_vehicle_id``. No later passing: NaN.
 - **Evaluated**: the pedestrian's (causal) label at the gap start is wait, or approach with
-  |x| < the scene's ``decision_zone_m``, and a vehicle is approaching (the gap belongs to the
-  next approaching vehicle; passings with none behind are counted, not written).
+  |x| < the scene's ``decision_zone_m``. When no vehicle is approaching (sparse real traffic)
+  the gap is kept with NaN ``av_distance_m`` / ``av_speed_mps`` and counted in the report;
+  ``require_next_vehicle`` leaves such gaps out instead (the simulator's convention).
 - **Accepted**: a completed crossing of that pedestrian starts at or after the gap start and
   before the gap end. ``crossing_id`` is the next crossing starting at or after the gap start
   (accepted or not); ``crossing_delay_s`` (accepted gaps) is its start minus the gap start.
@@ -238,7 +239,7 @@ def pedestrian_gaps(
     crossing_completed: npt.NDArray[np.bool_],
 ) -> tuple[pd.DataFrame, int, int]:
     """Evaluated gaps of one pedestrian, the number of passing events seen, and the number of
-    would-be gaps left out because no vehicle was approaching.
+    evaluated gaps with no vehicle approaching.
 
     ``crossing_*`` describe this pedestrian's crossings (sorted by start).
     """
@@ -250,9 +251,9 @@ def pedestrian_gaps(
     feats = gap_features(track, veh, gaze, instants, road_half_width_m, params, vids)
     evaluated = evaluated_mask(feats["_code"].to_numpy(), feats["ped_x_m"].to_numpy(),
                                decision_zone_m)
-    # a gap belongs to the next approaching vehicle: with none in sight there is no gap
+    # no vehicle approaching: an open-ended gap with NaN AV features (or left out, on request)
     no_next = evaluated & feats["av_distance_m"].isna().to_numpy()
-    keep = evaluated & ~no_next
+    keep = evaluated & ~no_next if params.require_next_vehicle else evaluated
     # the next crossing at or after each gap start, and whether it starts before the gap end
     c = np.searchsorted(crossing_starts_s, times, side="left")
     has_c = c < len(crossing_starts_s)

@@ -29,6 +29,8 @@ class GapParams:
         wait_merge_s: two waits separated by less than this (without crossing) are one wait.
         start_speed_window_s: v_start is the mean speed over this first part of a crossing.
         stop_speed_mps: a vehicle below this speed has stopped.
+        require_next_vehicle: leave out gaps with no vehicle approaching (default: keep them
+            with NaN AV distance and speed; they are counted either way).
     """
 
     gaze_window_s: float = 1.0
@@ -41,6 +43,7 @@ class GapParams:
     wait_merge_s: float = 1.0
     start_speed_window_s: float = 1.0
     stop_speed_mps: float = 0.5
+    require_next_vehicle: bool = False
 
 
 @dataclass(frozen=True)
