@@ -20,6 +20,7 @@ from pedcli.cli import ingest as _ingest  # noqa: F401
 from pedcli.cli import predict as _predict  # noqa: F401
 from pedcli.cli import report as _report  # noqa: F401
 from pedcli.cli import run as _run  # noqa: F401
+from pedcli.cli import simulate as _simulate  # noqa: F401
 from pedcli.cli import train as _train  # noqa: F401
 from pedcli.cli import version as _version  # noqa: F401
 from pedcli.cli.app import STATE, app

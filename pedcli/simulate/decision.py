@@ -1,0 +1,96 @@
+"""The latent gap-acceptance model that drives the simulated pedestrians' decisions.
+
+At every evaluated gap start the pedestrian accepts with probability
+
+    p = expit(offset + sharpness * (b0 + b . z(features)) + u_i)
+
+where ``b0, b`` are the random-intercept logistic regression fitted to the real VR gaps
+(:mod:`pedcli.simulate.fit_decision`, covariates :data:`~pedcli.simulate.fit_decision.COVARIATES`,
+the expected time gap av_distance/av_speed first), ``u_i ~ N(0, (sharpness * sigma_u)^2)``
+is the participant's intercept, and ``sharpness``/``offset`` are the two calibration values
+of the parameter file (see docs/simulator.md: the latent utility's logistic noise scaled by
+1/sharpness, the threshold moved by offset).
+
+Accepted gaps are crossed after a delay t_cross (shifted exponential fitted to the real
+table), cut so that the crossing starts before the next vehicle can reach the pedestrian.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pedcli.errors import ParameterError
+from pedcli.simulate.fit_decision import covariates
+
+PARAMS_RESOURCE = "simulator_params.json"
+
+
+def load_params(path: str | Path | None = None) -> dict[str, Any]:
+    """The simulator parameter file (the packaged one when ``path`` is None)."""
+    try:
+        if path is None:
+            text = resources.files("pedcli").joinpath("data", PARAMS_RESOURCE).read_text("utf-8")
+        else:
+            text = Path(path).read_text(encoding="utf-8")
+        params = json.loads(text)
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ParameterError(f"cannot read simulator parameters: {exc}", path) from exc
+    for key in ("decision", "pedestrian", "sensors", "task"):
+        if key not in params:
+            raise ParameterError(f"simulator parameters: missing block {key!r}", path)
+    return params
+
+
+@dataclass(frozen=True)
+class LatentModel:
+    """Fixed effects (logit scale, already multiplied by the sharpness) and the intercept sd."""
+
+    intercept: float
+    coefficients: tuple[float, ...]
+    intercept_sd: float
+    delay_shift_s: float
+    delay_mean_excess_s: float
+    delay_margin_s: float
+    impatience_after_s: float = 1e9
+    impatience_per_s: float = 0.0
+
+    @classmethod
+    def from_params(cls, params: dict[str, Any]) -> LatentModel:
+        dec = params["decision"]
+        fit = dec["fit"]
+        cal = dec["calibration"]
+        k = float(cal["sharpness"])
+        sd_scale = k if cal.get("scale_sigma_u", True) else 1.0
+        delay = dec["delay_fit"]
+        return cls(
+            intercept=float(cal["offset"]) + k * float(fit["intercept"]),
+            coefficients=tuple(k * float(c) for c in fit["coefficients"]),
+            intercept_sd=sd_scale * float(fit["sigma_u"]),
+            delay_shift_s=float(delay["shift_s"]),
+            delay_mean_excess_s=float(delay["mean_excess_s"]),
+            delay_margin_s=float(cal["delay_margin_s"]),
+            impatience_after_s=float(cal["impatience_after_s"]),
+            impatience_per_s=float(cal["impatience_per_s"]),
+        )
+
+    def p_accept(self, participant_intercept: float, av_distance_m: float,
+                 av_speed_mps: float, wait_time_s: float, curb_distance_m: float,
+                 cw_distance_m: float, ped_speed_mps: float, gaze_ratio: float) -> float:
+        """Probability of accepting one gap (features in Table II units)."""
+        z = covariates([av_distance_m], [av_speed_mps], [wait_time_s], [curb_distance_m],
+                       [cw_distance_m], [ped_speed_mps], [gaze_ratio])[0]
+        eta = self.intercept + participant_intercept + float(np.dot(self.coefficients, z))
+        eta += self.impatience_per_s * max(0.0, wait_time_s - self.impatience_after_s)
+        return 1.0 / (1.0 + math.exp(-eta)) if eta > -700 else 0.0
+
+    def delay(self, rng: np.random.Generator, max_delay_s: float) -> float:
+        """Crossing delay (s) after accepting, at most ``max_delay_s - margin`` (>= 0)."""
+        d = self.delay_shift_s + float(rng.exponential(self.delay_mean_excess_s))
+        return float(min(d, max(0.0, max_delay_s - self.delay_margin_s)))

@@ -1,0 +1,221 @@
+"""Fit the simulator's latent gap-acceptance model to a real VR gaps table.
+
+Model (per evaluated gap j of participant i)::
+
+    logit P(accept) = b0 + u_i + sum_k b_k z_k(features_ij),   u_i ~ N(0, sigma_u^2)
+
+with the covariates ``z`` of :data:`COVARIATES` (the expected time gap
+``av_distance_m / av_speed_mps`` first). The fit is a random-intercept logistic regression
+estimated by the Laplace approximation of the marginal likelihood: for a given
+``sigma_u`` the fixed effects and the intercepts are the joint posterior mode (penalised
+likelihood, L-BFGS); ``sigma_u`` maximises the Laplace-approximate marginal likelihood
+(bounded scalar search over log sigma_u). statsmodels / lme4 are not available; this is the
+``nAGQ = 0``-style approximation of a GLMM.
+
+The crossing delay (gap start to crossing start of gaps accepted while waiting) is fitted as
+a shifted exponential (maximum likelihood: shift = minimum, scale = mean - minimum).
+
+Run ``python -m pedcli.simulate.fit_decision GAPS.csv [--out PARAMS.json]`` to refit; it
+rewrites only the ``decision.fit`` and ``decision.delay_fit`` blocks of the parameter file,
+keeping the documented calibration values and assumptions.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+from scipy import optimize, special
+
+from pedcli.errors import InputError
+
+FloatArray = npt.NDArray[np.float64]
+
+#: Covariates of the latent model, as (name, description); computed by :func:`covariates`.
+COVARIATES: tuple[tuple[str, str], ...] = (
+    ("expected_gap_s", "av_distance_m / av_speed_mps, capped at 20 s"),
+    ("waiting", "1 when wait_time_s > 0 (waiting), 0 while approaching"),
+    ("wait_time_capped_s", "min(wait_time_s, 10 s)"),
+    ("curb_distance_m", "lateral distance to the road edge (m)"),
+    ("cw_distance_m", "longitudinal distance to the crosswalk (m)"),
+    ("ped_speed_mps", "mean pedestrian speed over the previous 1 s"),
+    ("gaze_ratio", "share of the previous 1 s looking at vehicles"),
+)
+REQUIRED = ("participant_id", "av_distance_m", "av_speed_mps", "wait_time_s", "gaze_ratio",
+            "curb_distance_m", "cw_distance_m", "ped_speed_mps", "accepted")
+EXPECTED_GAP_CAP_S = 20.0
+#: Wait-time cap of the covariate; among log(1 + w), w and min(w, cap) for cap in 5..20 s,
+#: min(w, 10 s) had the best Laplace marginal likelihood on the VR table (248.7 vs 254.0 for
+#: log1p and 267.2 for linear). It also keeps the model from making a long wait ever longer.
+WAIT_CAP_S = 10.0
+
+
+def covariates(av_distance_m: npt.ArrayLike, av_speed_mps: npt.ArrayLike,
+               wait_time_s: npt.ArrayLike, curb_distance_m: npt.ArrayLike,
+               cw_distance_m: npt.ArrayLike, ped_speed_mps: npt.ArrayLike,
+               gaze_ratio: npt.ArrayLike) -> FloatArray:
+    """The covariate matrix (n, len(COVARIATES)) from the Table II features (arrays (n,))."""
+    d = np.asarray(av_distance_m, dtype=np.float64)
+    v = np.asarray(av_speed_mps, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        eg = np.where(v > 0.05, d / np.maximum(v, 0.05), EXPECTED_GAP_CAP_S)
+    eg = np.clip(eg, 0.0, EXPECTED_GAP_CAP_S)
+    w = np.maximum(np.asarray(wait_time_s, dtype=np.float64), 0.0)
+    return np.column_stack([
+        eg,
+        (w > 0).astype(np.float64),
+        np.minimum(w, WAIT_CAP_S),
+        np.asarray(curb_distance_m, dtype=np.float64),
+        np.asarray(cw_distance_m, dtype=np.float64),
+        np.asarray(ped_speed_mps, dtype=np.float64),
+        np.asarray(gaze_ratio, dtype=np.float64),
+    ])
+
+
+def _joint_mode(Z: FloatArray, y: FloatArray, g: npt.NDArray[np.int64], n_groups: int,
+                sigma_u: float, start: FloatArray | None) -> tuple[FloatArray, float]:
+    """Posterior mode of (b0, b, u) for a given sigma_u; returns (params, penalised NLL)."""
+    n, k = Z.shape
+    X = np.column_stack([np.ones(n), Z])
+    p_fix = k + 1
+
+    def nll(theta: FloatArray) -> tuple[float, FloatArray]:
+        beta, u = theta[:p_fix], theta[p_fix:]
+        eta = X @ beta + u[g]
+        # Bernoulli log-likelihood, numerically stable
+        ll = np.sum(y * eta - np.logaddexp(0.0, eta))
+        pen = 0.5 * np.sum(u * u) / sigma_u**2
+        r = y - special.expit(eta)
+        grad_beta = -(X.T @ r)
+        grad_u = -np.bincount(g, weights=r, minlength=n_groups) + u / sigma_u**2
+        return float(-ll + pen), np.concatenate([grad_beta, grad_u])
+
+    theta0 = start if start is not None else np.zeros(p_fix + n_groups)
+    res = optimize.minimize(nll, theta0, jac=True, method="L-BFGS-B",
+                            options={"maxiter": 5000, "gtol": 1e-8})
+    return np.asarray(res.x, dtype=np.float64), float(res.fun)
+
+
+def _laplace_neg_marginal(Z: FloatArray, y: FloatArray, g: npt.NDArray[np.int64],
+                          n_groups: int, sigma_u: float,
+                          start: FloatArray | None) -> tuple[float, FloatArray]:
+    theta, pnll = _joint_mode(Z, y, g, n_groups, sigma_u, start)
+    p_fix = Z.shape[1] + 1
+    X = np.column_stack([np.ones(len(y)), Z])
+    eta = X @ theta[:p_fix] + theta[p_fix:][g]
+    w = special.expit(eta) * (1 - special.expit(eta))
+    h_u = np.bincount(g, weights=w, minlength=n_groups) + 1.0 / sigma_u**2
+    # -log marginal ~ penalised NLL + n_groups*log(sigma_u) + 0.5*sum log h_u (+ const)
+    return pnll + n_groups * math.log(sigma_u) + 0.5 * float(np.sum(np.log(h_u))), theta
+
+
+def fit_random_intercept_logit(Z: FloatArray, y: FloatArray,
+                               groups: npt.ArrayLike) -> dict[str, Any]:
+    """Fit the random-intercept logistic model (Laplace approximation).
+
+    ``Z``: covariates (n, k); ``y``: 0/1 (n,); ``groups``: participant labels (n,).
+    Returns intercept, coefficients (k,), sigma_u, the intercepts' modes per group and the
+    approximate negative log marginal likelihood.
+    """
+    labels, g = np.unique(np.asarray(groups).astype(str), return_inverse=True)
+    g = g.astype(np.int64)
+    state: dict[str, Any] = {"start": None}
+
+    def objective(log_s: float) -> float:
+        val, theta = _laplace_neg_marginal(Z, y, g, len(labels), math.exp(log_s),
+                                           state["start"])
+        state["start"] = theta
+        return val
+
+    res = optimize.minimize_scalar(objective, bounds=(math.log(0.02), math.log(5.0)),
+                                   method="bounded", options={"xatol": 1e-3})
+    sigma_u = math.exp(float(res.x))
+    neg_ml, theta = _laplace_neg_marginal(Z, y, g, len(labels), sigma_u, state["start"])
+    k = Z.shape[1]
+    return {
+        "intercept": float(theta[0]),
+        "coefficients": [float(c) for c in theta[1:k + 1]],
+        "sigma_u": sigma_u,
+        "participant_intercepts": {str(lab): float(u) for lab, u in zip(labels, theta[k + 1:],
+                                                                           strict=True)},
+        "neg_log_marginal_likelihood": float(neg_ml),
+    }
+
+
+def load_gaps(path: str | Path) -> pd.DataFrame:
+    """Read a gaps table (CSV) with the columns of :data:`REQUIRED`."""
+    p = Path(path)
+    if not p.exists():
+        raise InputError("gaps table not found", p)
+    df = pd.read_csv(p)
+    missing = [c for c in REQUIRED if c not in df.columns]
+    if missing:
+        raise InputError(f"gaps table: missing column(s) {', '.join(missing)}", p)
+    df = df.dropna(subset=list(REQUIRED))
+    df["accepted"] = df["accepted"].astype(str).str.lower().isin(["true", "1"])
+    return df
+
+
+def fit_decision(df: pd.DataFrame) -> dict[str, Any]:
+    """Fit the latent model and the crossing-delay distribution to a gaps table."""
+    Z = covariates(df["av_distance_m"], df["av_speed_mps"], df["wait_time_s"],
+                   df["curb_distance_m"], df["cw_distance_m"], df["ped_speed_mps"],
+                   df["gaze_ratio"])
+    y = df["accepted"].to_numpy(dtype=np.float64)
+    fit = fit_random_intercept_logit(Z, y, df["participant_id"])
+    fit["covariates"] = [name for name, _ in COVARIATES]
+    fit["n_gaps"] = len(df)
+    fit["n_accepted"] = int(y.sum())
+    fit["n_participants"] = int(df["participant_id"].nunique())
+    out: dict[str, Any] = {"fit": fit}
+    if "gap_to_cross_start_s" in df.columns:
+        acc = df[df["accepted"] & (df["wait_time_s"] > 0)]["gap_to_cross_start_s"].dropna()
+        acc = acc[acc >= 0]
+        if len(acc) >= 5:
+            shift = float(acc.min())
+            out["delay_fit"] = {"shift_s": shift, "mean_excess_s": float(acc.mean() - shift),
+                                "n": len(acc),
+                                "source": "gap_to_cross_start_s of gaps accepted while waiting"}
+    return out
+
+
+def refit_params(gaps_csv: str | Path, params_path: str | Path) -> dict[str, Any]:
+    """Refit and rewrite the ``decision.fit`` / ``decision.delay_fit`` blocks of a params file."""
+    p = Path(params_path)
+    params = json.loads(p.read_text(encoding="utf-8")) if p.exists() else {}
+    fitted = fit_decision(load_gaps(gaps_csv))
+    dec = params.setdefault("decision", {})
+    dec["fit"] = fitted["fit"]
+    dec["fit"]["source"] = Path(gaps_csv).name
+    if "delay_fit" in fitted:
+        dec["delay_fit"] = fitted["delay_fit"]
+    p.write_text(json.dumps(params, indent=2, sort_keys=False) + "\n", encoding="utf-8")
+    return params
+
+
+def default_params_path() -> Path:
+    return Path(__file__).resolve().parent.parent / "data" / "simulator_params.json"
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("gaps_csv", help="a gaps table, e.g. vavi_gaps_p01-p10.csv")
+    ap.add_argument("--out", default=str(default_params_path()),
+                    help="parameter file to update (default: the packaged one)")
+    args = ap.parse_args(argv)
+    params = refit_params(args.gaps_csv, args.out)
+    fit = params["decision"]["fit"]
+    print(f"n={fit['n_gaps']} accepted={fit['n_accepted']} sigma_u={fit['sigma_u']:.3f}")
+    print("intercept", round(fit["intercept"], 4))
+    for name, c in zip(fit["covariates"], fit["coefficients"], strict=True):
+        print(f"  {name:20s} {c:+.4f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,79 @@
+"""Geometry of the simulated study: the road, crosswalk, kerbs, ball positions, world frame.
+
+Everything inside the simulator runs in the crosswalk frame of DESIGN.md (x along the road in
+the direction of travel, y across, origin at the crosswalk centre on the road centre line,
+metres). Only the logs are written in the world frame, which is offset and rotated from it
+(:data:`WORLD_ORIGIN_XY_M`, :data:`WORLD_ROAD_HEADING_RAD`), as a VR scene's frame would be.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from pedcli.frames import crosswalk_to_world
+from pedcli.scene import Scene
+
+FloatArray = npt.NDArray[np.float64]
+
+CONDITIONS = ("defensive", "normal", "aggressive")
+
+# The VR scene's world frame (an arbitrary Unity-like frame; assumption).
+WORLD_ORIGIN_XY_M = (112.4, -30.0)
+WORLD_ROAD_HEADING_RAD = 2.0944  # 120 degrees
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Road and task layout in the crosswalk frame (metres).
+
+    Paper: one-way road with two lanes (lane width 3.5 m is the issue's), sidewalks both
+    sides, unsignalised mid-block crosswalk. Assumptions: crosswalk 3 m wide, sidewalk 4 m
+    wide, the ball boxes 12 m from the crosswalk along the sidewalk (upstream on the y<0 side,
+    downstream on the y>0 side), vehicles spawn 150 m upstream (paper) and leave 80 m
+    downstream.
+    """
+
+    lanes: int = 2
+    lane_width_m: float = 3.5
+    crosswalk_width_m: float = 3.0
+    sidewalk_width_m: float = 4.0
+    decision_zone_m: float = 3.0
+    ball_distance_m: float = 12.0
+    spawn_x_m: float = -150.0
+    despawn_x_m: float = 80.0
+    wait_area_depth_m: float = 2.0  # the kerb strip (|x| < decision zone) Table I calls wait area
+
+    @property
+    def half_width_m(self) -> float:
+        """Road centre line to kerb (m)."""
+        return self.lanes * self.lane_width_m / 2.0
+
+    def lane_center_y(self, lane: int) -> float:
+        """Lane 1 is the right-hand lane (y < 0), lane 2 the left-hand one (y > 0)."""
+        return (lane - 1.5) * self.lane_width_m
+
+    def lane_of_y(self, y: float) -> int:
+        """The lane a point on the road is in (1 for y < 0, 2 otherwise)."""
+        return 1 if y < 0 else 2
+
+
+GEOMETRY = Geometry()
+
+
+def make_scene(participant_id: str, condition: str, geometry: Geometry = GEOMETRY) -> Scene:
+    """The session's scene (world-frame crosswalk pose) for the log."""
+    return Scene(
+        session_id=f"{participant_id}-{condition}", participant_id=participant_id,
+        condition=condition, origin_x_m=WORLD_ORIGIN_XY_M[0], origin_y_m=WORLD_ORIGIN_XY_M[1],
+        road_heading_rad=WORLD_ROAD_HEADING_RAD, crosswalk_width_m=geometry.crosswalk_width_m,
+        lanes=geometry.lanes, lane_width_m=geometry.lane_width_m, one_way=True,
+        decision_zone_m=geometry.decision_zone_m,
+    )
+
+
+def to_world(x_m: FloatArray, y_m: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Crosswalk-frame positions (n,) to the world frame of the logs (n,)."""
+    return crosswalk_to_world(x_m, y_m, WORLD_ORIGIN_XY_M, WORLD_ROAD_HEADING_RAD)

@@ -1,0 +1,41 @@
+"""The latent decision model: the fit on the real VR table and the packaged parameters."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pedcli.simulate.decision import LatentModel, load_params
+from pedcli.simulate.fit_decision import fit_decision, fit_random_intercept_logit, load_gaps
+
+
+def test_recovers_known_coefficients():
+    rng = np.random.default_rng(0)
+    n, groups = 4000, 20
+    g = rng.integers(0, groups, n)
+    u = rng.normal(0, 0.8, groups)
+    Z = rng.normal(size=(n, 2))
+    eta = -0.5 + 1.5 * Z[:, 0] - 1.0 * Z[:, 1] + u[g]
+    y = (rng.random(n) < 1 / (1 + np.exp(-eta))).astype(float)
+    fit = fit_random_intercept_logit(Z, y, g)
+    assert fit["coefficients"] == pytest.approx([1.5, -1.0], abs=0.15)
+    assert fit["sigma_u"] == pytest.approx(0.8, abs=0.3)
+
+
+@pytest.mark.shared_data
+def test_packaged_fit_matches_a_refit_of_the_vr_table(shared_data):
+    fitted = fit_decision(load_gaps(shared_data / "vavi" / "vavi_gaps_p01-p10.csv"))["fit"]
+    packaged = load_params()["decision"]["fit"]
+    assert fitted["coefficients"] == pytest.approx(packaged["coefficients"], abs=1e-3)
+    assert fitted["sigma_u"] == pytest.approx(packaged["sigma_u"], abs=1e-3)
+    assert fitted["covariates"][0] == "expected_gap_s"
+    assert fitted["coefficients"][0] > 0.5  # longer expected gaps are accepted more
+
+
+def test_p_accept_increases_with_expected_gap():
+    m = LatentModel.from_params(load_params())
+    base = {"wait_time_s": 3.0, "curb_distance_m": 0.4, "cw_distance_m": 0.5,
+            "ped_speed_mps": 0.0, "gaze_ratio": 0.6}
+    p = [m.p_accept(0.0, 15.6 * t, 15.6, **base) for t in (2.0, 3.0, 4.0, 5.0, 6.0)]
+    assert np.all(np.diff(p) > 0)
+    assert p[0] < 0.1 and p[-1] > 0.8

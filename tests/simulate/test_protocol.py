@@ -1,0 +1,239 @@
+"""The study protocol, checked from the logs of simulated sessions (crosswalk frame)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pedcli.simulate.study import SessionResult
+from tests.simulate.conftest import action_at, crosswalk_frame
+
+FULL = 15.6
+
+
+def _vehicle_tracks(res: SessionResult) -> dict[str, tuple[np.ndarray, ...]]:
+    v = res.log.vehicles
+    x, _ = crosswalk_frame(res, v)
+    out = {}
+    for vid, idx in v.groupby("vehicle_id").indices.items():
+        out[vid] = (v["t_s"].to_numpy()[idx], x[idx], v["speed_mps"].to_numpy()[idx],
+                    v["lane"].to_numpy()[idx])
+    return out
+
+
+def _ped(res: SessionResult) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    p = res.log.pedestrians
+    x, y = crosswalk_frame(res, p)
+    return p["t_s"].to_numpy(), x, y
+
+
+def test_six_crossings_in_order(small_study):
+    for res in small_study.values():
+        acts = res.log.truth_actions["action"].tolist()
+        assert acts.count("cross") == 6
+        # every cross is preceded by approach (and maybe wait) and followed by walk away
+        for i, a in enumerate(acts):
+            if a == "cross":
+                assert acts[i - 1] in ("approach", "wait")
+                assert acts[i + 1] == "walkaway"
+            if a == "wait":
+                assert acts[i - 1] == "approach"
+
+
+def test_spawn_gaps_are_3_or_5_s(small_study):
+    for res in small_study.values():
+        spawns = []
+        for t, x, v, _lane in _vehicle_tracks(res).values():
+            if x[0] < -148.0:  # first seen at the spawn point (not a warm-up vehicle)
+                spawns.append(t[0] - (x[0] + 150.0) / max(v[0], 0.1))
+        spawns = np.sort(spawns)
+        d = np.diff(spawns)
+        assert len(d) > 20
+        near3 = np.abs(d - 3.0) < 0.06
+        near5 = np.abs(d - 5.0) < 0.06
+        assert np.all(near3 | near5), d[~(near3 | near5)]
+        assert near3.any() and near5.any()
+
+
+def test_spawn_speed_and_both_lanes(small_study):
+    for res in small_study.values():
+        tracks = _vehicle_tracks(res)
+        first = [(x[0], v[0], lane[0]) for _t, x, v, lane in tracks.values() if x[0] < -148]
+        assert all(abs(v - FULL) < 1e-6 for _x, v, _l in first)
+        assert {lane for _x, _v, lane in first} == {1, 2}
+
+
+def _speeds_near_waiting_ped(res: SessionResult, dist_m: float) -> list[float]:
+    """Minimum speed of each vehicle within ``dist_m`` upstream of the pedestrian, for the
+    vehicles whose whole approach from ``dist_m`` until passing happened while the
+    pedestrian waited (so the vehicle had its full reaction distance to react)."""
+    tp, xp, _ = _ped(res)
+    out = []
+    for t, x, v, _lane in _vehicle_tracks(res).values():
+        xpi = np.interp(t, tp, xp)
+        act = action_at(res, t)
+        d = xpi - x
+        sel = (d > 0.0) & (d < dist_m)
+        if sel.sum() > 5 and (act[sel] == "wait").all() and d[sel].max() > dist_m - 2.0 \
+                and d[sel].min() < 1.0:
+            out.append(float(v[sel].min()))
+    return out
+
+
+def test_defensive_slows_near_waiting_pedestrian_aggressive_does_not(small_study):
+    for p in (1, 2):
+        dfn = _speeds_near_waiting_ped(small_study[(p, "defensive")], 50.0)
+        nrm = _speeds_near_waiting_ped(small_study[(p, "normal")], 30.0)
+        agg = _speeds_near_waiting_ped(small_study[(p, "aggressive")], 50.0)
+        assert dfn and nrm and agg
+        assert max(dfn) <= 4.0 + 0.3  # slow speed 4 m/s (Table I)
+        assert max(nrm) <= 7.0 + 0.5  # slow speed 7 m/s
+        assert min(agg) >= FULL - 0.01  # full speed past a waiting pedestrian
+
+
+def test_defensive_reaction_starts_within_50_m(small_study):
+    """A defensive vehicle is still at full speed beyond 50 m and brakes inside 50 m."""
+    res = small_study[(1, "defensive")]
+    tp, xp, _ = _ped(res)
+    braked = 0
+    for t, x, v, _lane in _vehicle_tracks(res).values():
+        xpi = np.interp(t, tp, xp)
+        act = action_at(res, t)
+        d = xpi - x
+        far = (act == "wait") & (d > 52.0) & (d < 80.0)
+        # far upstream of a waiting pedestrian it drives at full speed unless queueing
+        if far.any() and v[far].min() < FULL - 0.01:
+            continue
+        near = (act == "wait") & (d > 0) & (d < 50.0)
+        if near.sum() > 5 and v[near].min() < 10.0:
+            braked += 1
+    assert braked >= 3
+
+
+def test_stop_for_pedestrian_in_lane_keeps_stopped_distance(small_study):
+    res = small_study[(1, "defensive")]
+    tp, xp, yp = _ped(res)
+    stopped = 0
+    for t, x, v, _lane in _vehicle_tracks(res).values():
+        xpi = np.interp(t, tp, xp)
+        ypi = np.interp(t, tp, yp)
+        on_road = np.abs(ypi) < 3.5
+        sel = on_road & (v < 0.05) & (xpi - x > 0) & (xpi - x < 30)
+        if sel.any():
+            stopped += 1
+            # the first vehicle of a queue stands about 3 m from the pedestrian, never closer
+            assert (xpi[sel] - x[sel]).min() > 3.0 - 0.5
+    assert stopped >= 1
+
+
+def test_no_vehicle_passes_through_another(small_study):
+    for res in small_study.values():
+        v = res.log.vehicles
+        x, _ = crosswalk_frame(res, v)
+        df = v.assign(xc=x)
+        for (_t, _lane), grp in df.groupby(["t_s", "lane"]):
+            if len(grp) > 1:
+                xs = np.sort(grp["xc"].to_numpy())
+                assert np.diff(xs).min() > 4.5 + 0.4
+
+
+def test_gap_starts_are_vehicle_passes(small_study):
+    """At each truth gap start a vehicle's front is at the pedestrian's x."""
+    for res in small_study.values():
+        tp, xp, _ = _ped(res)
+        tracks = _vehicle_tracks(res)
+        for gs in res.log.truth_gaps["gap_start_s"]:
+            xpi = np.interp(gs, tp, xp)
+            best = min(abs(np.interp(gs, t, x) - xpi) for t, x, _v, _l in tracks.values()
+                       if t[0] <= gs <= t[-1])
+            assert best < 0.6
+
+
+def test_every_crossing_has_one_accepted_gap(small_study):
+    for res in small_study.values():
+        g = res.log.truth_gaps
+        ev = res.log.truth_actions
+        cross_t = ev.loc[ev["action"] == "cross", "t_s"].to_numpy()
+        acc = g.loc[g["accepted"], "gap_start_s"].to_numpy()
+        assert len(acc) == len(cross_t)
+        starts = g["gap_start_s"].to_numpy()
+        for a in acc:
+            c = cross_t[cross_t >= a].min()
+            nxt = starts[starts > a]
+            assert len(nxt) == 0 or c < nxt.min()  # crossing began before the next gap
+
+
+def test_gaps_evaluated_only_in_wait_or_decision_zone(small_study):
+    for res in small_study.values():
+        g = res.log.truth_gaps
+        act = action_at(res, g["gap_start_s"].to_numpy())
+        assert set(act) <= {"wait", "approach"}
+        appr = act == "approach"
+        assert (g.loc[appr, "cw_distance_m"] < 3.0).all()
+        assert (g.loc[appr, "wait_time_s"] == 0).all()
+        # standing for more than 1 s: mean speed over the previous 1 s is zero
+        stood = (act == "wait") & (g["wait_time_s"] > 1.01).to_numpy()
+        assert (g.loc[stood, "ped_speed_mps"] < 1e-9).all()
+
+
+def test_truth_features_are_sane(small_study):
+    import pandas as pd
+
+    all_gaps = pd.concat([r.log.truth_gaps for r in small_study.values()])
+    # the accepted gaps are the likelier ones
+    acc = all_gaps["accepted"].to_numpy(dtype=bool)
+    assert all_gaps["p_accept"][acc].mean() > all_gaps["p_accept"][~acc].mean() + 0.2
+    for res in small_study.values():
+        g = res.log.truth_gaps
+        assert (g["av_distance_m"] > 0).all()
+        assert g["av_speed_mps"].between(0, FULL + 1e-6).all()
+        assert g["gaze_ratio"].between(0, 1).all()
+        assert g["p_accept"].between(0, 1).all()
+
+
+def test_sensor_rates_jitter_drops_and_noise(small_study):
+    for res in small_study.values():
+        s = res.summary
+        assert 30 <= s["tracker_rate_hz"] <= 90
+        assert 60 <= s["eye_rate_hz"] <= 120
+        dt = np.diff(res.log.pedestrians["t_s"].to_numpy())
+        period = 1.0 / s["tracker_rate_hz"]
+        assert np.all(dt > 0)
+        assert np.median(dt) == pytest.approx(period, rel=0.05)
+        assert dt.std() > 1e-4  # jitter
+        assert (dt > 1.5 * period).sum() > 0  # dropped samples
+        gdt = np.diff(res.log.gaze["t_s"].to_numpy())
+        assert np.median(gdt) == pytest.approx(1.0 / s["eye_rate_hz"], rel=0.05)
+    # centimetre noise: positions while standing scatter by about 1 cm
+    res = small_study[(1, "normal")]
+    tp, xp, _yp = _ped(res)
+    act = action_at(res, tp)
+    ev = res.log.truth_actions
+    waits = ev.index[ev["action"] == "wait"]
+    i = waits[0]
+    t0, t1 = ev["t_s"][i] + 0.5, ev["t_s"][i + 1] - 0.1
+    sel = (tp > t0) & (tp < t1) & (act == "wait")
+    assert sel.sum() > 10
+    assert 0.005 < xp[sel].std() < 0.02
+
+
+def test_gaze_looks_at_vehicles_more_while_waiting(small_study):
+    share = {"wait": [], "walkaway": []}
+    for res in small_study.values():
+        gz = res.log.gaze
+        act = action_at(res, gz["t_s"].to_numpy())
+        veh = (gz["target_kind"] == "vehicle").to_numpy()
+        for a in share:
+            share[a].append(veh[act == a].mean())
+        assert set(gz["target_kind"]) <= {"vehicle", "road", "sidewalk", "other", "none"}
+        ids = gz.loc[gz["target_kind"] == "vehicle", "target_id"]
+        assert ids.notna().all() and set(ids) <= set(res.log.vehicles["vehicle_id"])
+    assert np.mean(share["wait"]) > np.mean(share["walkaway"]) + 0.2
+
+
+def test_world_frame_is_not_the_crosswalk_frame(small_study):
+    res = small_study[(1, "normal")]
+    sc = res.log.scene
+    assert sc.origin_xy_m != (0.0, 0.0) and sc.road_heading_rad % (np.pi / 2) != 0
+    _, _, y = _ped(res)
+    assert np.abs(y).min() > 0 and np.abs(y).max() < 3.5 + 4.0  # on sidewalks and road
