@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 import typer
+from rich.table import Table
 
 from pedcli.cli.app import app
 from pedcli.cli.common import console, progress_bar, render_table, warn
@@ -50,46 +51,53 @@ def train_cmd(
     if quiet:
         return
     proto = result.protocol
+    n_eval = proto["n_evaluations"]
     caption = (f"Protocol: {proto['description']}; {proto['n_rows']} gaps "
                f"({proto['n_accepted']} accepted), {proto['n_participants']} participant(s); "
-               f"accepted = P > {proto['threshold']}. Paper: 30 participants, random 80/20.")
-    rows = [[r["label"], _pm(r, "accuracy"), _pm(r, "precision"), _pm(r, "recall"),
-             _pm(r, "f1"), _pm(r, "brier"), _pm(r, "roc_auc"), _n(r["n_test"]),
-             _paper(r)] for r in metrics_rows(result.metrics)]
-    render_table("Table III: gap acceptance models",
-                 ["model", "accuracy", "precision", "recall", "F1", "Brier", "ROC AUC",
-                  "n_test", "paper A/P/R/F1"], rows, caption=caption)
+               f"accepted = P > {proto['threshold']}; mean over {n_eval} evaluation(s)"
+               f"{', ± sd' if n_eval > 1 else ''}. (paper): 30 participants, random 80/20. "
+               f"Brier, ROC AUC and all sds: {out / 'classifier_metrics.csv'}.")
+    rows = [[r["model"], _with_paper(r, "accuracy"), _with_paper(r, "precision"),
+             _with_paper(r, "recall"), _with_paper(r, "f1", sd=True), _n(r["n_test"])]
+            for r in metrics_rows(result.metrics)]
+    render_table("Table III: gap acceptance models (paper in brackets)",
+                 ["model", "accuracy", "precision", "recall", "F1", "n_test"], rows,
+                 caption=caption)
     if result.ranking:
-        rrows = [[r["rank"], r["feature"], r["accuracy"], r["precision"], r["recall"], r["f1"],
-                  _sd(r["f1_drop"], r["f1_drop_sd"]), _sd(r["perm_f1_drop"], r["perm_f1_drop_sd"]),
-                  r["paper_f1_without"], r["paper_rank"] or "–"] for r in result.ranking]
-        render_table("Table IV: SVM feature ranking (feature removed)",
-                     ["rank", "feature removed", "accuracy", "precision", "recall", "F1",
-                      "F1 drop", "perm. F1 drop", "paper F1", "paper rank"], rrows,
-                     caption=f"Drop-column: SVM refitted without the feature; {caption}")
+        rrows = [[str(r["rank"]), r["feature"], f"{r['f1']:.2f}", _num(r["paper_f1_without"]),
+                  f"{r['f1_drop']:+.3f}", f"{r['perm_f1_drop']:+.3f}",
+                  str(r["paper_rank"] or "–")] for r in result.ranking]
+        table = Table(title="Table IV: SVM feature ranking (drop-column)",
+                      caption="F1 w/o: the SVM refitted without the feature; F1 drop: "
+                              "all-feature F1 minus F1 w/o; perm.: F1 drop when the feature "
+                              "is shuffled in the test part; accuracy, precision, recall and "
+                              f"sds in {out / 'feature_ranking.csv'}. {caption}",
+                      caption_justify="left")
+        for col in ("rank", "feature removed", "F1 w/o", "paper", "F1 drop", "perm.",
+                    "paper rank"):
+            table.add_column(col, justify="left" if col == "feature removed" else "right")
+        for row in rrows:
+            table.add_row(*row)
+        console.print(table)
     svm = ", ".join(f"{k}={v}" for k, v in sorted(result.svm_params.items()))
     console.print(f"saved {result.out_dir / 'gap_model.skops'} (SVM {svm}); "
                   f"outputs: {', '.join(result.files)}", highlight=False, soft_wrap=True)
 
 
-def _pm(row: dict[str, Any], key: str) -> str:
-    v, sd = row[key], row.get(f"{key}_sd")
-    return _sd(v, sd)
+def _with_paper(row: dict[str, Any], key: str, sd: bool = False) -> str:
+    v, s = row[key], row.get(f"{key}_sd")
+    text = "–" if v is None or math.isnan(v) else f"{v:.2f}"
+    if sd and s is not None and not math.isnan(s):
+        text += f"±{s:.2f}"
+    paper = row.get(f"paper_{key}")
+    if paper is not None and not math.isnan(paper):
+        text += f" ({paper:.2f})"
+    return text
 
 
-def _sd(v: float, sd: float | None) -> str:
-    if v is None or math.isnan(v):
-        return "–"
-    if sd is None or math.isnan(sd):
-        return f"{v:.3f}"
-    return f"{v:.3f} ± {sd:.3f}"
+def _num(v: float) -> str:
+    return "–" if math.isnan(v) else f"{v:.2f}"
 
 
 def _n(v: float) -> str:
     return str(int(v)) if float(v).is_integer() else f"{v:.1f}"
-
-
-def _paper(row: dict[str, Any]) -> str:
-    if math.isnan(row["paper_f1"]):
-        return "–"
-    return "/".join(f"{row[f'paper_{k}']:.2f}" for k in ("accuracy", "precision", "recall", "f1"))

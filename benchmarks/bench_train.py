@@ -1,0 +1,141 @@
+"""Train benchmark: run time of ``pedcli train`` and the measured Tables III / IV.
+
+    python benchmarks/bench_train.py [--rows 2500] [--participants 30] [--repeats 5]
+                                     [--vavi-repeats 10] [--skip-vavi] [--out DIR]
+
+1. **Size of the paper pipeline**: a gaps table of ``--rows`` gaps of ``--participants``
+   participants (resampled with jitter from the shared VR table when it is present, else a
+   synthetic table with a time-to-arrival signal), trained like ``pipelines/paper.yaml``:
+   the random 80/20 split with ``--repeats`` seeds, and the participant split (5 folds), all
+   four models, drop-column + permutation ranking included. Wall time of each run.
+2. **The shared VR table** (``$PEDCLI_SHARED_DATA`` or ``../shared/data``,
+   ``vavi/vavi_gaps_p01-p10.csv``, 939 gaps of 10 participants): random 80/20 over
+   ``--vavi-repeats`` seeds and participant 5-fold, all models, with the ranking.
+
+Results print as rich tables and are saved to ``benchmarks/results/bench_train.json``;
+the stage outputs stay in ``--out`` (default: a temporary folder).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from pedcli.cli.common import render_table  # noqa: E402
+from pedcli.gapmodel.stage import train  # noqa: E402
+from pedcli.io.jsonio import dumps  # noqa: E402
+from pedcli.tables import GAP_FEATURES  # noqa: E402
+
+SHARED = Path(os.environ.get("PEDCLI_SHARED_DATA", REPO.parent / "shared" / "data"))
+VAVI = SHARED / "vavi" / "vavi_gaps_p01-p10.csv"
+
+
+def sized_table(rows: int, participants: int, seed: int = 0) -> pd.DataFrame:
+    """A gaps table of the paper pipeline's size."""
+    rng = np.random.default_rng(seed)
+    if VAVI.is_file():
+        src = pd.read_csv(VAVI)
+        out = src.sample(rows, replace=True, random_state=seed).reset_index(drop=True)
+        for c in GAP_FEATURES:
+            out[c] = out[c] + rng.normal(0.0, 0.05 * src[c].std(), rows)
+        out["gaze_ratio"] = out["gaze_ratio"].clip(0, 1)
+    else:
+        av_speed = rng.uniform(5.0, 15.6, rows)
+        av_distance = rng.uniform(5.0, 70.0, rows)
+        cw = rng.exponential(1.5, rows)
+        score = 2.2 * (av_distance / av_speed - 4.0) - (cw - 1.5) + rng.normal(0, 1.0, rows)
+        out = pd.DataFrame({
+            "av_distance_m": av_distance, "av_speed_mps": av_speed,
+            "wait_time_s": rng.exponential(5.0, rows), "gaze_ratio": rng.uniform(0, 1, rows),
+            "curb_distance_m": rng.uniform(0.2, 2.0, rows), "cw_distance_m": cw,
+            "ped_speed_mps": rng.uniform(0.0, 1.5, rows),
+            "accepted": score > np.quantile(score, 0.7),
+        })
+        out["condition"] = "normal"
+        out["gap_start_s"] = np.arange(rows) * 3.0
+    pid = np.array([f"s{i:02d}" for i in rng.integers(0, participants, rows)])
+    out["participant_id"] = pid
+    out["pedestrian_id"] = pid
+    out["session_id"] = [f"{p}-{c}" for p, c in zip(pid, out["condition"], strict=True)]
+    return out
+
+
+def timed_train(gaps: Path, out: Path, **kw: Any) -> dict[str, Any]:
+    t0 = time.perf_counter()
+    res = train(gaps, out, **kw)
+    wall = time.perf_counter() - t0
+    return {
+        "wall_s": wall, "params": kw, "protocol": res.protocol["description"],
+        "metrics": res.metrics, "svm_params_final": res.svm_params,
+        "ranking": [{k: r[k] for k in ("rank", "feature", "f1", "f1_drop", "f1_drop_sd",
+                                       "perm_f1_drop", "paper_rank")} for r in res.ranking],
+    }
+
+
+def show(name: str, run: dict[str, Any]) -> None:
+    rows = []
+    for model, m in run["metrics"].items():
+        rows.append([model] + [f"{m[k]:.3f} ± {m.get(k + '_sd', float('nan')):.3f}"
+                               for k in ("accuracy", "precision", "recall", "f1", "roc_auc")])
+    render_table(f"{name}: Table III ({run['wall_s']:.0f} s)",
+                 ["model", "accuracy", "precision", "recall", "F1", "ROC AUC"], rows,
+                 caption=run["protocol"])
+    if run["ranking"]:
+        render_table(f"{name}: Table IV", ["rank", "feature", "F1 w/o", "F1 drop",
+                                           "perm. drop", "paper rank"],
+                     [[r["rank"], r["feature"], r["f1"], r["f1_drop"], r["perm_f1_drop"],
+                       r["paper_rank"]] for r in run["ranking"]])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rows", type=int, default=2500)
+    ap.add_argument("--participants", type=int, default=30)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--vavi-repeats", type=int, default=10)
+    ap.add_argument("--skip-vavi", action="store_true")
+    ap.add_argument("--skip-sized", action="store_true")
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args()
+    out = args.out or Path(tempfile.mkdtemp(prefix="bench_train."))
+    out.mkdir(parents=True, exist_ok=True)
+    results: dict[str, Any] = {"machine": {"python": platform.python_version(),
+                                           "cpus": os.cpu_count(),
+                                           "load_1min": os.getloadavg()[0]}}
+    if not args.skip_sized:
+        table = out / "sized_gaps.csv"
+        sized_table(args.rows, args.participants).to_csv(table, index=False)
+        source = "resampled VR table" if VAVI.is_file() else "synthetic"
+        for split, kw in (("random", {"repeats": args.repeats}), ("participant", {})):
+            key = f"sized_{split}"
+            results[key] = timed_train(table, out / key, split=split, seed=2020, **kw)
+            results[key]["table"] = f"{args.rows} gaps, {args.participants} participants, {source}"
+            show(f"{args.rows} gaps ({source}), {split}", results[key])
+    if not args.skip_vavi:
+        if not VAVI.is_file():
+            print(f"skipping the VR table: {VAVI} not found")
+        else:
+            for split, kw in (("random", {"repeats": args.vavi_repeats}), ("participant", {})):
+                key = f"vavi_{split}"
+                results[key] = timed_train(VAVI, out / key, split=split, seed=0, **kw)
+                show(f"VR table p01-p10, {split}", results[key])
+    dest = REPO / "benchmarks" / "results" / "bench_train.json"
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    dest.write_text(dumps(results))
+    print(f"saved {dest}; stage outputs in {out}")
+
+
+if __name__ == "__main__":
+    main()
