@@ -85,7 +85,9 @@ stages:
     params:
       split: random
       seed: ${seed}
-    outputs: [gap_model.skops, classifier_metrics.json]
+      models: svm          # the hybrid automaton needs the SVM only
+      no-ranking: true     # Table IV is not needed here (pipelines/gaps-table.yaml has it)
+    outputs: [gap_model.skops, classifier_metrics.json, params.json]
   predict:
     command: predict ${work}/tracks --model ${work}/model --out ${out}
     out: ${work}/predictions
@@ -101,4 +103,4 @@ stages:
     deps: ["${work}/predictions"]
     outputs: [trajectory_metrics.json, trajectory_metrics.csv,
               trajectory_metrics_by_state.json, trajectory_metrics_by_state.csv,
-              error_vs_horizon.png, error_by_state.png]
+              error_vs_horizon.png, error_by_state.png, params.json]
