@@ -50,8 +50,9 @@ def compare_cmd(
                                     "crossings.parquet), or the crossings.parquet file."),
     out: Path = typer.Option(..., "--out", help="Output folder (comparison.json, CSVs, PNGs)."),
     reference: list[str] | None = typer.Option(
-        None, "--reference", help="A shipped reference name (e.g. brewer2006) or a YAML "
-        "reference file; repeat for several. Default: every shipped reference."),
+        None, "--reference", metavar="NAME|FILE",
+        help="A shipped reference name (e.g. brewer2006) or a YAML reference file; repeat for "
+        "several. Default: every shipped reference."),
     seed: int = typer.Option(0, "--seed", help="Seed of the participant bootstrap."),
     bootstrap: int = typer.Option(1000, "--bootstrap", min=0,
                                   help="Bootstrap replicates (0: no intervals)."),

@@ -170,6 +170,10 @@ def compare_crossings(crossings: pd.DataFrame, references: Sequence[AnyReference
                       "method='percentile'): participants resampled with replacement, each "
                       "bringing all its crossings",
             "confidence_level": 0.95,
+            "n_participants": {
+                "accepted_gap": sample.counts["n_participants"],
+                "walking_speed": int(crossings["participant_id"].nunique()),
+            },
         },
         "protocol": (
             "Section V-C of Jayaraman et al. (2020): accepted gaps (Yannis et al.'s measure, "
