@@ -28,11 +28,13 @@ each discrete state. Per step, in this order:
    wait). Reset: ``vx = 0``, ``vy = direction * v_start`` towards the far side
    (``direction = -side``).
 
-Batched classifier calls: a rejected gap changes nothing in a future, so every future is
-first run with all gaps rejected, recording each evaluated gap start and its features
-(pass 1); the gap model is called once for all of them; the first accepted gap of each
-future is found; and only the futures that accept a gap are run again with that acceptance
-(pass 2, no classifier calls). This gives exactly the futures of a step-by-step run.
+Batched classifier calls: a rejected gap changes nothing in a future, and the futures of an
+origin differ only after their first accepted gap. So one future per origin is first run
+with all gaps rejected, recording each evaluated gap start and its features (pass 1); the
+gap model is called once for all of them; each future's decisions are drawn and its first
+accepted gap found; and only the futures that accept a gap are run again with that
+acceptance (pass 2, no classifier calls). This gives exactly the futures of a step-by-step
+run.
 
 ``t_cross = loc + Exp(rate)`` and ``v_start ~ N(mean, sd)`` (truncated at
 ``min_v_start_mps``) come from the gap-model bundle; the most likely future uses their
@@ -313,51 +315,65 @@ def predict_hybrid(batch: OriginBatch, model: GapModel, params: HybridParams) ->
     """Predict ``n_steps`` of every origin's K+1 futures with the hybrid automaton.
 
     A pedestrian in wait at the origin moves with the wait dynamics (zero velocity); the
-    other states start from the filtered velocity. One classifier call per batch.
+    other states start from the filtered velocity. Until a future accepts a gap, all futures
+    of an origin are the same, so pass 1 runs one future per origin; one classifier call per
+    batch gives P(accept) at its gap starts; each future's decisions are drawn from those.
     """
     n = len(batch)
     S = params.n_samples + 1
     N = params.n_steps
     M = n * S
     rep = np.repeat
-    q = rep(batch.q0, S).astype(np.int8)
+    q = batch.q0.astype(np.int8)
     waiting0 = q == WAIT
-    sample = np.tile(np.arange(S, dtype=np.uint64), n)
-    key = rep(batch.key, S)
-    t_cross, v_start = crossing_draws(model, key, sample, params)
-    f = _Futures(
-        q=q, x=rep(batch.state0[:, 0], S), y=rep(batch.state0[:, 1], S),
-        vx=np.where(waiting0, 0.0, rep(batch.state0[:, 2], S)),
-        vy=np.where(waiting0, 0.0, rep(batch.state0[:, 3], S)),
-        origin=rep(np.arange(n), S), half=rep(batch.half_road_m, S),
-        far_y=rep(batch.half_road_m + batch.sidewalk_offset_m, S), zone=rep(batch.zone_m, S),
-        direction=-rep(batch.side, S), walk_dir=rep(batch.walk_dir, S),
-        sidewalk_speed=rep(batch.sidewalk_speed_mps, S),
-        wait_from=np.where(waiting0, -rep(batch.wait_time_s, S), 0.0),
-        t_cross=t_cross, v_start=v_start, gaze=rep(batch.gaze_ratio, S),
-        ped_speed0=rep(batch.ped_speed_mps, S))
     names = list(model.feature_names)
-    out_x, out_y, out_q, ev = _simulate(f, batch, names, params, None)
-    n_eval = 0
-    n_acc = 0
+
+    def futures(idx_origin: np.ndarray, sample: np.ndarray) -> _Futures:
+        o = idx_origin
+        key = batch.key[o]
+        t_cross, v_start = crossing_draws(model, key, sample, params)
+        return _Futures(
+            q=q[o], x=batch.state0[o, 0].copy(), y=batch.state0[o, 1].copy(),
+            vx=np.where(waiting0[o], 0.0, batch.state0[o, 2]),
+            vy=np.where(waiting0[o], 0.0, batch.state0[o, 3]),
+            origin=o, half=batch.half_road_m[o],
+            far_y=batch.half_road_m[o] + batch.sidewalk_offset_m[o], zone=batch.zone_m[o],
+            direction=-batch.side[o], walk_dir=batch.walk_dir[o],
+            sidewalk_speed=batch.sidewalk_speed_mps[o],
+            wait_from=np.where(waiting0[o], -batch.wait_time_s[o], 0.0),
+            t_cross=t_cross, v_start=v_start, gaze=batch.gaze_ratio[o],
+            ped_speed0=batch.ped_speed_mps[o])
+
+    # pass 1: one all-rejecting future per origin
+    base = futures(np.arange(n), np.zeros(n, dtype=np.uint64))
+    x1, y1, q1, ev = _simulate(base, batch, names, params, None)
+    out_x = rep(x1, S, axis=1)
+    out_y = rep(y1, S, axis=1)
+    out_q = rep(q1, S, axis=1)
+    n_eval = n_acc = 0
     if ev.future:
-        fut = np.concatenate(ev.future)
+        eo = np.concatenate(ev.future)  # origin of each evaluated gap start
         step = np.concatenate(ev.step)
         p = np.asarray(model.predict_accept_proba(np.vstack(ev.features)), dtype=np.float64)
-        u = np.empty(len(fut))
-        # draw index 2 + step: the same numbers a step-by-step run would use
+        samples = np.arange(S, dtype=np.uint64)
+        u = np.empty((len(eo), S))
+        # draw index 2 + step: one Bernoulli number per (origin, sample, step)
         for kk in np.unique(step):
-            sel = step == kk
-            u[sel] = hash_uniform(key[fut[sel]], sample[fut[sel]], 2 + int(kk))
-        acc = np.where(sample[fut] == 0, p > params.threshold, u < p)
+            sel = np.flatnonzero(step == kk)
+            u[sel] = hash_uniform(rep(batch.key[eo[sel]], S), np.tile(samples, len(sel)),
+                                  2 + int(kk)).reshape(len(sel), S)
+        acc = u < p[:, None]
+        acc[:, 0] = p > params.threshold  # the most likely future
         accept_step = np.full(M, N + 1, dtype=np.int64)
-        np.minimum.at(accept_step, fut[acc], step[acc])
-        # evaluations that a step-by-step run makes: up to the first acceptance
-        n_eval = int(np.sum(step <= accept_step[fut]))
+        fut = eo[:, None] * S + np.arange(S)[None, :]
+        np.minimum.at(accept_step, fut[acc], np.broadcast_to(step[:, None], acc.shape)[acc])
+        # evaluations of a step-by-step run: up to and including the first acceptance
+        n_eval = int(np.sum(step[:, None] <= accept_step[fut]))
         chosen = np.flatnonzero(accept_step <= N)
         n_acc = len(chosen)
         if n_acc:
-            x2, y2, q2, _ = _simulate(f.take(chosen), batch, names, params, accept_step[chosen])
+            f2 = futures(chosen // S, (chosen % S).astype(np.uint64))
+            x2, y2, q2, _ = _simulate(f2, batch, names, params, accept_step[chosen])
             out_x[:, chosen] = x2
             out_y[:, chosen] = y2
             out_q[:, chosen] = q2
