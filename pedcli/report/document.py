@@ -104,7 +104,20 @@ def protocol_text(protocol: Any) -> str:
         return ""
     if not isinstance(protocol, dict):
         return _compact(protocol)
-    return "; ".join(f"{k}: {_compact(v)}" for k, v in sorted(protocol.items()))
+    parts = [str(protocol["description"])] if isinstance(protocol.get("description"), str) \
+        else []
+    skipped = 0
+    for k, v in sorted(protocol.items()):
+        if k == "description":
+            continue
+        if isinstance(v, dict) or (isinstance(v, list | tuple) and (
+                len(v) > 12 or any(isinstance(x, dict | list) for x in v))):
+            skipped += 1
+            continue
+        parts.append(f"{k}: {_compact(v)}")
+    if skipped:
+        parts.append(f"({skipped} more entries in the file)")
+    return "; ".join(parts)
 
 
 def _compact(v: Any) -> str:
@@ -224,7 +237,8 @@ def _ranking_table(d: ResultDir) -> Block:
     rows = _rows_of(data)
     if not rows:
         return Text(f"*{d.files['feature_ranking.json']}: no ranking rows found.*")
-    cols = _columns(rows, ["rank", "feature", "feature_removed"])
+    cols = [c for c in _columns(rows, ["rank", "feature", "feature_removed"])
+            if not c.startswith("paper_")]  # the paper's values are added below, once
     paper_order = list(paper.TABLE_IV)
     out = []
     for r in rows:
@@ -314,6 +328,25 @@ def _protocol_of(d: ResultDir) -> str:
     return ""
 
 
+_COMPARISON_SHOWN = (
+    "kl_divergence", "ks", "wasserstein_s", "walking_speed_mps", "references", "binning",
+    "kl_divergence_ci95", "ks_ci95", "wasserstein_s_ci95", "ks_pvalue", "kl_direction",
+    "ks_note", "wasserstein_note", "protocol", "gap_sample", "walking_speed_ci95",
+    "walking_speed_definition", "walking_speed_test", "walking_speed_references",
+    "walking_speed_by_condition", "versions", "inputs")
+
+
+def _dict(v: Any) -> dict[str, Any]:
+    return v if isinstance(v, dict) else {}
+
+
+def _with_ci(v: Any, ci: Any) -> Cell:
+    s = fmt(v)
+    if isinstance(ci, list | tuple) and len(ci) == 2 and s != "–":
+        s += f" [{fmt(ci[0])}, {fmt(ci[1])}]"
+    return s
+
+
 def comparison_section(dirs: list[ResultDir]) -> Section:
     sec = Section("Crossing behaviour vs human-driven vehicles (Fig. 5, KL divergence)")
     found = [d for d in dirs if d.has("comparison.json")]
@@ -324,44 +357,67 @@ def comparison_section(dirs: list[ResultDir]) -> Section:
         if not isinstance(data, dict):
             sec.blocks.append(Text(f"*{d.files['comparison.json']}: not a JSON object.*"))
             continue
-        kl = data.get("kl_divergence") or {}
-        ks = data.get("ks") or {}
-        ws = data.get("wasserstein_s") or {}
-        refs = sorted({*kl, *ks, *ws}) if all(isinstance(x, dict) for x in (kl, ks, ws)) else []
+        kl = _dict(data.get("kl_divergence"))
+        ks = _dict(data.get("ks"))
+        ws = _dict(data.get("wasserstein_s"))
+        refs = sorted({*kl, *ks, *ws})
+        kl_ci, ks_ci = _dict(data.get("kl_divergence_ci95")), _dict(data.get("ks_ci95"))
+        ws_ci, ks_p = _dict(data.get("wasserstein_s_ci95")), _dict(data.get("ks_pvalue"))
         rows = []
         for ref in refs:
             is_yannis = "yannis" in ref.lower()
-            rows.append([ref, fmt(kl.get(ref)), fmt(ks.get(ref)), fmt(ws.get(ref)),
+            rows.append([ref, _with_ci(kl.get(ref), kl_ci.get(ref)),
+                         _with_ci(ks.get(ref), ks_ci.get(ref)), fmt(ks_p.get(ref)),
+                         _with_ci(ws.get(ref), ws_ci.get(ref)),
                          fmt(paper.KL_DIVERGENCE) if is_yannis else "–"])
+        proto = "; ".join(x for x in (
+            data.get("protocol") if isinstance(data.get("protocol"), str) else "",
+            f"KL direction: {data['kl_direction']}" if data.get("kl_direction") else "",
+            protocol_text(data.get("binning"))) if x)
+        notes = [str(data[k]) for k in ("ks_note", "wasserstein_note") if data.get(k)]
         sec.blocks.append(Table(
             title=f"Accepted gaps against each reference — {d.label}",
-            columns=["reference", "KL divergence", "KS statistic", "Wasserstein (s)",
-                     "paper KL"],
-            rows=rows, protocol=protocol_text(data.get("binning")),
-            note=f"The paper reports KL = {paper.KL_DIVERGENCE} between its VR study and "
+            columns=["reference", "KL divergence [95% CI]", "KS statistic [95% CI]",
+                     "KS p-value", "Wasserstein (s) [95% CI]", "paper KL"],
+            rows=rows, protocol=proto,
+            note=" ".join([*notes,
+                 f"The paper reports KL = {paper.KL_DIVERGENCE} between its VR study and "
                  f"{paper.KL_REFERENCE}; it publishes no KS or Wasserstein values."
                  + ("" if any("yannis" in r.lower() for r in refs) else
                     " No Yannis et al. curve was among the references here, so that value "
-                    "has nothing of ours beside it.")))
+                    "has nothing of ours beside it.")])))
+        if isinstance(data.get("gap_sample"), dict):
+            sec.blocks.append(_kv_table(f"Accepted-gap sample — {d.label}", data["gap_sample"]))
         speed = data.get("walking_speed_mps") or {}
         if isinstance(speed, dict) and speed:
             pv = paper.WALKING_SPEED_MPS
+            sci = _dict(data.get("walking_speed_ci95"))
             sec.blocks.append(Table(
                 title=f"Walking speed (m/s) — {d.label}",
-                columns=["where", "ours (mean)", "ours (sd)", "paper VR", "paper real world"],
-                rows=[["sidewalk", fmt(speed.get("sidewalk")), fmt(speed.get("sidewalk_sd")),
-                       fmt(pv["vr_sidewalk"]), fmt(pv["real_sidewalk"])],
-                      ["crossing", fmt(speed.get("crossing")), fmt(speed.get("crossing_sd")),
-                       fmt(pv["vr_crossing"]), fmt(pv["real_crossing"])]],
+                columns=["where", "ours (mean) [95% CI]", "ours (sd)", "paper VR",
+                         "paper real world"],
+                rows=[["sidewalk", _with_ci(speed.get("sidewalk"), sci.get("sidewalk")),
+                       fmt(speed.get("sidewalk_sd")), fmt(pv["vr_sidewalk"]),
+                       fmt(pv["real_sidewalk"])],
+                      ["crossing", _with_ci(speed.get("crossing"), sci.get("crossing")),
+                       fmt(speed.get("crossing_sd")), fmt(pv["vr_crossing"]),
+                       fmt(pv["real_crossing"])]],
                 protocol=f"{fmt(speed.get('n_crossings'))} crossings of "
-                         f"{fmt(speed.get('n_participants'))} participants",
+                         f"{fmt(speed.get('n_participants'))} participants"
+                         + (f"; {data['walking_speed_definition']}"
+                            if data.get("walking_speed_definition") else ""),
                 note="paper: section V-C (VR study; real world after its reference [33])."))
+            for key, title in (("walking_speed_test", "Crossing faster than sidewalk? "
+                                "(paired test over participants)"),
+                               ("walking_speed_references", "Walking speed against each "
+                                "reference"),
+                               ("walking_speed_by_condition", "Walking speed by condition")):
+                if data.get(key):
+                    sec.blocks.append(_kv_table(f"{title} — {d.label}", data[key]))
         else:
             sec.blocks.append(_not_produced("Walking speeds", "walking_speed_mps in "
                                             "comparison.json"))
-        extra = {k: v for k, v in data.items() if k not in (
-            "kl_divergence", "ks", "wasserstein_s", "walking_speed_mps", "references",
-            "binning")}
+        extra = {k: v for k, v in data.items() if k not in _COMPARISON_SHOWN}
         if extra:
             sec.blocks.append(_kv_table(f"Further comparison results — {d.label}", extra))
         refs_meta = data.get("references")

@@ -17,7 +17,7 @@ TABLE_III: dict[str, dict[str, float]] = {
     "cpd": {"accuracy": 0.76, "precision": 0.66, "recall": 0.51, "f1": 0.56},
 }
 MODEL_NAMES = {"svm": "Support Vector Machine (cubic)", "logreg": "Logistic Regression",
-               "cpd": "Probability Distributions"}
+               "cpd": "Probability Distributions", "gb": "Gradient Boosting (beyond the paper)"}
 TABLE_III_PROTOCOL = ("stratified random 80/20 split of 1703 gaps (508 accepted) of 30 VR "
                       "participants")
 
