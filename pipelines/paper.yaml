@@ -20,7 +20,7 @@ stages:
       participants: ${participants}
       seed: ${seed}
       format: mcap
-    outputs: [params.json]
+    outputs: [simulation.json]
   ingest:
     command: ingest ${work}/logs --out ${out}
     out: ${work}/tracks

@@ -154,12 +154,22 @@ def _rows_of(data: Any) -> list[dict[str, Any]]:
 
 
 def _columns(rows: list[dict[str, Any]], first: list[str]) -> list[str]:
+    """Column names in a stable order; ``x_sd`` columns are shown inside ``x`` (x ± sd)."""
     cols = [c for c in first if any(c in r for r in rows)]
     for r in rows:
         for k in r:
             if k not in cols:
                 cols.append(k)
-    return cols
+    return [c for c in cols if not (c.endswith("_sd") and c[:-3] in cols)]
+
+
+def _cell(row: dict[str, Any], col: str) -> Cell:
+    """``row[col]``, with ``row[col + "_sd"]`` beside it when present."""
+    v = row.get(col)
+    sd = row.get(f"{col}_sd")
+    if sd is not None and not isinstance(v, dict) and fmt(v) != "–":
+        return f"{fmt(v)} ± {fmt(sd)}"
+    return fmt(v)
 
 
 def _not_produced(what: str, files: str) -> Text:
@@ -244,7 +254,7 @@ def _ranking_table(d: ResultDir) -> Block:
     for r in rows:
         key = _feature_key(r)
         p = paper.TABLE_IV.get(key, {})
-        cells = [fmt(r.get(c)) for c in cols]
+        cells = [_cell(r, c) for c in cols]
         if key in paper.FEATURE_NAMES:
             cells[cols.index(_feature_col(cols))] = f"{paper.FEATURE_NAMES[key]} ({key})"
         cells += [fmt(p.get("f1")), fmt(p.get("accuracy")),
@@ -269,6 +279,33 @@ def _feature_col(cols: list[str]) -> str:
 
 
 TRAJ_COLS = ["model", "horizon_s", "ade_m", "fde_m", "rmse_m", "min_ade_m", "min_fde_m", "n"]
+_METRIC_COLS = ("ade_m", "fde_m", "rmse_m", "min_ade_m", "min_fde_m")
+
+
+def _pivot(rows: list[dict[str, Any]], keys: list[str]) -> tuple[list[str], list[list[Cell]]]:
+    """Rows per (keys..., horizon), one column per metric and model: models side by side.
+
+    Falls back to the rows as they are when they are not per model and horizon.
+    """
+    if not rows or not all("model" in r and "horizon_s" in r for r in rows):
+        cols = _columns(rows, [*keys, *TRAJ_COLS])
+        return cols, [[_cell(r, c) for c in cols] for r in rows]
+    models = sorted({str(r["model"]) for r in rows}, key=lambda m: (m != "hybrid", m))
+    metrics = [m for m in _METRIC_COLS if any(r.get(m) is not None for r in rows)]
+    groups: dict[tuple[Any, ...], dict[str, dict[str, Any]]] = {}
+    for r in rows:
+        g = (*[str(r.get(k)) for k in keys], _num(r.get("horizon_s")) or 0.0)
+        groups.setdefault(g, {})[str(r["model"])] = r
+    cols = [*keys, "horizon_s"] + [f"{m} {model}" for m in metrics for model in models] + \
+        [f"n {model}" for model in models]
+    out = []
+    for g in sorted(groups):
+        by_model = groups[g]
+        row: list[Cell] = [*(str(x) for x in g[:-1]), _compact(g[-1])]
+        row += [_cell(by_model.get(model, {}), m) for m in metrics for model in models]
+        row += [fmt(by_model.get(model, {}).get("n")) for model in models]
+        out.append(row)
+    return cols, out
 
 
 def trajectory_section(dirs: list[ResultDir]) -> Section:
@@ -279,16 +316,13 @@ def trajectory_section(dirs: list[ResultDir]) -> Section:
                                         "trajectory_metrics.json"))
     for d in found:
         data = d.json("trajectory_metrics.json")
-        rows = _rows_of(data)
-        rows = sorted(rows, key=lambda r: (str(r.get("model")), _num(r.get("horizon_s")) or 0))
-        cols = _columns(rows, TRAJ_COLS)
+        cols, rows = _pivot(_rows_of(data), [])
         sec.blocks.append(Table(
-            title=f"Trajectory errors by horizon — {d.label}", columns=cols,
-            rows=[[fmt(r.get(c)) for c in cols] for r in rows],
+            title=f"Trajectory errors by horizon — {d.label}", columns=cols, rows=rows,
             protocol=protocol_text(data.get("protocol") if isinstance(data, dict) else None),
             note="The paper gives these errors as a figure only (Fig. 6): no published "
-                 "numbers to compare. ADE/FDE/RMSE of the most likely future, minADE/minFDE "
-                 "over the sampled futures (m)."))
+                 "numbers to compare. ADE/FDE/RMSE (m) of the most likely future, "
+                 "minADE/minFDE (m) over the sampled futures; n = prediction origins."))
     figs = [d for d in dirs if d.has("error_vs_horizon.png")]
     if not figs:
         sec.blocks.append(_not_produced("Fig. 6", "error_vs_horizon.png"))
@@ -303,13 +337,12 @@ def trajectory_section(dirs: list[ResultDir]) -> Section:
                                         "trajectory_metrics_by_state.json"))
     for d in by_state:
         data = d.json("trajectory_metrics_by_state.json")
-        rows = _rows_of(data)
-        rows = sorted(rows, key=lambda r: (str(r.get("origin_state", r.get("state"))),
-                                           str(r.get("model")), _num(r.get("horizon_s")) or 0))
-        cols = _columns(rows, ["origin_state", "state", *TRAJ_COLS])
+        rows_in = _rows_of(data)
+        key = "origin_state" if any("origin_state" in r for r in rows_in) else "state"
+        cols, rows = _pivot(rows_in, [key])
         sec.blocks.append(Table(
             title=f"Trajectory errors by the discrete state at the origin — {d.label}",
-            columns=cols, rows=[[fmt(r.get(c)) for c in cols] for r in rows],
+            columns=cols, rows=rows,
             protocol=protocol_text(data.get("protocol") if isinstance(data, dict) else None),
             note="Beyond the paper (which reports no breakdown by state)."))
     for d in [d for d in dirs if d.has("error_by_state.png")]:
