@@ -1,15 +1,15 @@
 """Crossings: one row per crossing of the road, with speeds and the accepted gap.
 
 A crossing is a run of ``cross`` labels; runs separated only by samples on the road (a
-pedestrian pausing mid-road) are one crossing. The guards' onsets (when they first gave
-cross, and the state after it) lag the motion by part of the velocity window, so both ends are
-refined post hoc on the lateral position: the crossing **starts** where a line fitted to y over
-the first 0.5 s after the onset meets the median y over [onset - 1.2 s, onset - 0.3 s] (the
-steady kerb position), clipped to at most 0.6 s before the onset, and **ends** likewise where
-the last part of the crossing line meets the steady y after it (falling back to the onsets
-when too few samples). It is **completed** when the pedestrian ends
-on the other side of the road centre line than it started; others (turning back, or the log
-ending mid-road) are counted in the run report and not written as crossings.
+pedestrian pausing mid-road) are one crossing. It **starts** at the onset of its first cross
+run (when the guards first gave cross, ``min_duration_s`` before the label switched) and
+**ends** at the onset of the state after it. A crossing from standing is refined post hoc on
+the lateral position, since the guards' onset lags the motion by part of the velocity window:
+it starts where a line fitted to y over the first 0.5 s after the onset meets the median y of
+the wait (its samples in [onset - 1.2 s, onset - 0.3 s]), at most 0.6 s before the onset. It
+is **completed** when the pedestrian ends on the other side of the road centre line than it
+started; others (turning back, or the log ending mid-road) are counted in the run report and
+not written as crossings.
 
 Columns (see :data:`pedcli.tables.CROSSINGS`):
 
@@ -125,15 +125,15 @@ def pedestrian_crossings(
         nxt = last + 1
         complete_log = nxt < n
         end_s = float(track.onset[nxt]) if complete_log else float(t[last])
-        # refine both ends on the lateral position: where the steady y before (after) meets
-        # the crossing line (post-hoc; the guards' onsets lag the motion by the window)
-        on, off = start_s, end_s
-        k = _kink_time(t, track.y, (on - 1.2, on - 0.3), (on, on + 0.5), on - 0.6, on)
-        start_s = k if np.isfinite(k) else on
-        if complete_log:
-            k = _kink_time(t, track.y, (off + 0.3, off + 1.2), (off - 0.7, off - 0.2),
-                           off - 0.6, off)
-            end_s = k if np.isfinite(k) else off
+        # a crossing from standing: refine its start on the lateral position, where the
+        # steady y of the wait meets the crossing line (post hoc; the guards' onset lags the
+        # motion by part of the velocity window). From walking, the onset is kept.
+        r_prev = int(run_of[first]) - 1
+        if r_prev >= 0 and track.label[starts[r_prev]] == WAIT:
+            on = start_s
+            lo = max(float(track.onset[starts[r_prev]]) + 0.1, on - 1.2)
+            k = _kink_time(t, track.y, (lo, on - 0.3), (on, on + 0.5), on - 0.6, on)
+            start_s = k if np.isfinite(k) else on
         i0 = int(np.searchsorted(t, start_s, side="left"))
         y0, y1 = track.y[i0], track.y[min(nxt, n - 1)]
         if not complete_log or np.sign(y0) == np.sign(y1) or y0 == 0.0:

@@ -18,9 +18,10 @@ Definitions (DESIGN.md "Gaps and features", the paper's section IV-A and Fig. 4)
   |x| < the scene's ``decision_zone_m``. When no vehicle is approaching (sparse real traffic)
   the gap is kept with NaN ``av_distance_m`` / ``av_speed_mps`` and counted in the report;
   ``require_next_vehicle`` leaves such gaps out instead (the simulator's convention).
-- **Accepted**: a completed crossing of that pedestrian starts at or after the gap start and
-  before the gap end. ``crossing_id`` is the next crossing starting at or after the gap start
-  (accepted or not); ``crossing_delay_s`` (accepted gaps) is its start minus the gap start.
+- **Accepted**: a completed crossing of that pedestrian starts at or after the gap's pass
+  instant and before the next one. ``crossing_id`` is the next crossing starting at or after
+  the pass instant (accepted or not); ``crossing_delay_s`` (accepted gaps, the paper's
+  t_cross) is its start minus the pass instant.
 
 Table II features, at the pass instant t0 (see above), from samples at or before it:
 
@@ -255,12 +256,14 @@ def pedestrian_gaps(
     no_next = evaluated & feats["av_distance_m"].isna().to_numpy()
     keep = evaluated & ~no_next if params.require_next_vehicle else evaluated
     # the next crossing at or after each gap start, and whether it starts before the gap end
-    c = np.searchsorted(crossing_starts_s, times, side="left")
+    # the gap runs from its pass instant to the next one
+    c = np.searchsorted(crossing_starts_s, instants, side="left")
     has_c = c < len(crossing_starts_s)
     cc = np.minimum(c, max(len(crossing_starts_s) - 1, 0))
     c_start = np.where(has_c, crossing_starts_s[cc] if len(crossing_starts_s) else np.nan, np.nan)
     c_done = has_c & (crossing_completed[cc] if len(crossing_completed) else False)
-    accepted = c_done & ((c_start < ends) | np.isnan(ends))
+    next_instant = np.append(instants[1:], np.nan)
+    accepted = c_done & ((c_start < next_instant) | np.isnan(next_instant))
     out = feats.drop(columns=["_code"])
     out.insert(0, "pass_time_s", instants)
     out.insert(0, "gap_start_s", times)
@@ -272,5 +275,5 @@ def pedestrian_gaps(
     out["crossing_id"] = pd.array(
         np.where(has_c, crossing_ids[cc] if len(crossing_ids) else 0, 0), dtype="Int64")
     out.loc[~has_c, "crossing_id"] = pd.NA
-    out["crossing_delay_s"] = np.where(accepted, c_start - times, np.nan)
+    out["crossing_delay_s"] = np.where(accepted, c_start - instants, np.nan)
     return out[keep].reset_index(drop=True), len(times), int(no_next.sum())

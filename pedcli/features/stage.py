@@ -25,6 +25,9 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
 
 from pedcli.errors import InputError, SchemaError
 from pedcli.features.crossings import pedestrian_crossings
@@ -166,6 +169,57 @@ def _with_ids(parts: list[pd.DataFrame], ids: dict[str, Any], spec: TableSpec) -
     return df[cols + extra]
 
 
+# the columns each input table is read for (the rest of the schema is checked, not loaded)
+_USED = {
+    "pedestrians": ("session_id", "pedestrian_id", "t_s", "x_m", "y_m"),
+    "vehicles": ("session_id", "vehicle_id", "t_s", "x_m", "speed_mps"),
+    "gaze": ("session_id", "t_s", "target_kind", "confidence"),
+}
+
+
+def read_checked(path: Path, spec: TableSpec) -> pd.DataFrame:
+    """Read a Parquet table, check it against ``spec`` at the Arrow level and return the
+    columns the stage uses (all columns for tables not in ``_USED``).
+
+    Raises :class:`SchemaError` naming the file for an unreadable file, a missing column, a
+    column whose type cannot be cast to the schema's, or nulls in a non-nullable column.
+    """
+    used = _USED.get(spec.name)
+    if used is None or path.suffix.lower() != ".parquet":
+        return read_table(path, spec)
+    try:
+        schema = pq.read_schema(path)
+    except (OSError, pa.ArrowException) as exc:
+        raise SchemaError(f"cannot read the {spec.name} table: {exc}", path) from exc
+    missing = [c for c in spec.required if c not in schema.names]
+    if missing:
+        raise SchemaError(f"{spec.name} table: missing column(s) {', '.join(missing)}; "
+                          f"expected {', '.join(spec.columns)}", path)
+    cols = [c for c in used if c in schema.names]
+    try:
+        table = pq.read_table(path, columns=cols)
+    except (OSError, pa.ArrowException) as exc:
+        raise SchemaError(f"cannot read the {spec.name} table: {exc}", path) from exc
+    arrays = {}
+    for name in cols:
+        field = spec.schema.field(name)
+        col = table.column(name)
+        try:
+            col = col.cast(field.type) if col.type != field.type else col
+        except (pa.ArrowInvalid, pa.ArrowNotImplementedError) as exc:
+            raise SchemaError(f"{spec.name} table: column {name}: {exc}", path) from exc
+        if not field.nullable and col.null_count:
+            raise SchemaError(f"{spec.name} table: column {name} has {col.null_count} empty "
+                              "value(s); expected none", path)
+        if pa.types.is_floating(field.type) and not field.nullable:
+            nan = pc.sum(pc.is_nan(col).cast(pa.int64())).as_py() or 0
+            if nan:
+                raise SchemaError(f"{spec.name} table: column {name} has {nan} NaN value(s); "
+                                  "expected finite numbers", path)
+        arrays[name] = col
+    return pa.table(arrays).to_pandas()
+
+
 def _read_inputs(tracks: Path) -> tuple[dict[str, pd.DataFrame], dict[str, Path]]:
     if not tracks.exists():
         raise InputError("no such tracks folder; expected the output of `pedcli ingest`", tracks)
@@ -173,7 +227,7 @@ def _read_inputs(tracks: Path) -> tuple[dict[str, pd.DataFrame], dict[str, Path]
         raise InputError("expected a folder holding the ingest tables", tracks)
     paths = {spec.name: find_table(tracks, spec) for spec in (PEDESTRIANS, VEHICLES, GAZE,
                                                                SESSIONS)}
-    tables = {name: read_table(path, spec) for (name, path), spec in zip(
+    tables = {name: read_checked(path, spec) for (name, path), spec in zip(
         paths.items(), (PEDESTRIANS, VEHICLES, GAZE, SESSIONS), strict=True)}
     for spec in (TRUTH_ACTIONS, TRUTH_GAPS):
         p = tracks / f"{spec.name}.parquet"
@@ -187,7 +241,7 @@ def _read_inputs(tracks: Path) -> tuple[dict[str, pd.DataFrame], dict[str, Path]
                           paths["sessions"])
     known = set(sess["session_id"])
     for name in ("pedestrians", "vehicles", "gaze"):
-        unknown = sorted(set(tables[name]["session_id"]) - known)
+        unknown = sorted(set(pd.unique(tables[name]["session_id"]).tolist()) - known)
         if unknown:
             raise SchemaError(f"{name} table: session_id {unknown[0]!r} is not in the sessions "
                               "table", paths[name])
