@@ -13,7 +13,8 @@ from pedcli.cli.common import progress_bar, render_table, warn
 @app.command("ingest")
 def ingest_command(
     inputs: list[Path] = typer.Argument(
-        ..., help="MCAP files, CSV session folders, or folders containing them (recursive)."),
+        ..., help="MCAP files, CSV session folders, or folders containing them (recursive); "
+                  "- reads one MCAP session from standard input."),
     out: Path = typer.Option(..., "--out", help="Output folder for the track tables."),
     strict: bool = typer.Option(False, "--strict",
                                 help="Treat repairs and recovered damage as errors."),
@@ -45,7 +46,8 @@ def ingest_command(
         rows.append([s["session_id"], s["source_format"], st["pedestrians"]["kept"],
                      st["vehicles"]["kept"], st["gaze"]["kept"], s["repaired_records"],
                      s["rejected_records"]])
-    render_table(f"ingest → {out}", ["session", "format", "pedestrian samples",
-                                     "vehicle samples", "gaze samples", "repaired", "rejected"],
-                 rows, caption="Samples kept per stream; positions in the crosswalk frame (m), "
-                               "t_s in session time (s). Details: ingest_report.json")
+    render_table(f"ingest → {out}", ["session", "format", "pedestrians", "vehicles", "gaze",
+                                     "repaired", "rejected"],
+                 rows, caption="Samples kept per stream (repaired / rejected records of the "
+                               "session); positions in the crosswalk frame (m), t_s in session "
+                               "time (s). Details: ingest_report.json")

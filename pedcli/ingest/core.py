@@ -10,6 +10,7 @@ Everything is staged with :func:`pedcli.io.atomic.atomic_outputs`: a failed inge
 from __future__ import annotations
 
 import shutil
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,7 +21,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from pedcli import __version__
-from pedcli.errors import InputError
+from pedcli.errors import InputError, ParameterError
 from pedcli.ingest.session import STREAMS, SessionResult, ingest_csv, ingest_mcap
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
@@ -30,6 +31,8 @@ from pedcli.provenance import library_versions
 from pedcli.tables import SESSIONS, TableSpec
 
 ROW_GROUP_ROWS = 65_536
+STDIN = "-"  # an MCAP session read from standard input (a pipe: read sequentially)
+STDIN_NAME = "<stdin>"
 REPORT_NAME = "ingest_report.json"
 
 
@@ -80,6 +83,11 @@ def discover(inputs: Sequence[str | Path]) -> list[Source]:
             found.append(Source(p, str(p), fmt))
 
     for raw in inputs:
+        if str(raw) == STDIN:
+            if any(src.display == STDIN_NAME for src in found):
+                raise InputError("standard input (-) can be given only once")
+            found.append(Source(Path(STDIN), STDIN_NAME, "mcap"))
+            continue
         p = Path(raw)
         if not p.exists():
             raise InputError("no such file or folder; expected an MCAP file or a CSV session "
@@ -114,6 +122,8 @@ def _run_source(task: tuple[int, Source, str, bool]) -> SessionResult:
     parts = Path(parts_root) / f"{index:06d}"
     if src.format == "csv":
         return ingest_csv(index, src.path, src.display, parts, strict=strict)
+    if src.display == STDIN_NAME:
+        return ingest_mcap(index, sys.stdin.buffer, src.display, parts, strict=strict)
     return ingest_mcap(index, src.path, src.display, parts, strict=strict)
 
 
@@ -219,6 +229,9 @@ def ingest(inputs: Sequence[str | Path], out: str | Path, *, strict: bool = Fals
     With ``dask_address``, the workers must see ``out``'s parent folder (a shared file system).
     """
     sources = discover(inputs)
+    if (workers > 1 or dask_address) and any(s.display == STDIN_NAME for s in sources):
+        raise ParameterError("standard input (-) can only be read with --workers 1 and "
+                             "without --dask")
     out_dir = Path(out)
     done = 0
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 import pyarrow as pa
@@ -189,9 +189,9 @@ def _finish(result: SessionResult, writers: dict[str, StreamWriter], strict: boo
 
 # --- MCAP -----------------------------------------------------------------------------------
 
-def ingest_mcap(index: int, path: Path, display: str, parts_dir: Path,
+def ingest_mcap(index: int, path: Path | IO[bytes], display: str, parts_dir: Path,
                 strict: bool = False, batch_messages: int = 8_192) -> SessionResult:
-    """Read one MCAP session into part files under ``parts_dir``."""
+    """Read one MCAP session (a file, or a binary stream such as a pipe) into part files."""
     reader = McapBatchReader(path, name=display, batch_messages=batch_messages,
                              eager_topics=(ls.SCENE,))
     scene: Scene | None = None

@@ -304,3 +304,48 @@ def test_missing_optional_streams(tmp_path: Path) -> None:
     assert len(read_table(tmp_path / "out" / "gaze.parquet", GAZE)) == 0
     assert res.sessions[0]["reader"]["absent_files"] == [
         "vehicles.csv", "gaze.csv", "truth_actions.csv", "truth_gaps.csv"]
+
+
+def test_unknown_topic_and_encoding(run_cli, tmp_path: Path, out: Path) -> None:  # type: ignore[no-untyped-def]
+    scene = json.dumps(scripted.scene("s").to_dict()).encode()
+    good = b'{"pedestrian_id":"a","x":1.0,"y":2.0}'
+    _raw_mcap(tmp_path / "u.mcap", [("/scene", scene), ("/pedestrian/state", good),
+                                   ("/camera/info", b'{"fx": 500}')])
+    ans = run_cli("ingest", tmp_path / "u.mcap", "--out", tmp_path / "o")
+    assert ans.code == 0 and "ignored 1 message(s) on topic /camera/info" in ans.err
+    _one_line_error(run_cli("ingest", tmp_path / "u.mcap", "--out", out, "--strict"),
+                    "u.mcap", "/camera/info")
+    path = tmp_path / "cdr.mcap"
+    with open(path, "wb") as fh:
+        w = Writer(fh)
+        w.start()
+        ch = w.register_channel("/scene", "json", w.register_schema("s", "jsonschema", b"{}"))
+        w.add_message(ch, log_time=0, data=scene, publish_time=0)
+        ch = w.register_channel("/pedestrian/state", "cdr", w.register_schema("p", "ros2msg",
+                                                                              b"float64 x"))
+        w.add_message(ch, log_time=1, data=b"\x00\x01", publish_time=1)
+        w.finish()
+    _one_line_error(run_cli("ingest", path, "--out", out), "cdr.mcap", "message encoding 'cdr'")
+    _out_untouched(out)
+
+
+def test_mcap_from_a_pipe(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    from tests.conftest import REPO as ROOT
+
+    data = (FIXTURES / "rotated.mcap").read_bytes()
+    res = subprocess.run([sys.executable, "-m", "pedcli", "ingest", "-", "--out",
+                          str(tmp_path / "o"), "--quiet"], input=data, capture_output=True,
+                         cwd=ROOT, timeout=120)
+    assert res.returncode == 0, res.stderr.decode()
+    report = json.loads((tmp_path / "o" / "ingest_report.json").read_text())
+    s = report["sessions"][0]
+    assert s["source_path"] == "<stdin>" and s["reader"]["mode"] == "sequential"
+    assert s["streams"]["pedestrians"]["kept"] == len(scripted.PED_CW)
+    bad = subprocess.run([sys.executable, "-m", "pedcli", "ingest", "-", "--out",
+                          str(tmp_path / "o2")], input=b"not mcap", capture_output=True,
+                         cwd=ROOT, timeout=120)
+    assert bad.returncode == 2 and b"<stdin>: not an MCAP file" in bad.stderr
+    assert b"Traceback" not in bad.stderr
