@@ -162,6 +162,9 @@ def main() -> None:
                str(work / "out_cli"), "--quiet"]
         env = dict(os.environ, PYTHONPATH=str(REPO))
         t_cli = best(lambda: subprocess.run(cli, check=True, env=env), args.repeat)
+        version = [sys.executable, "-m", "pedcli", "--version"]
+        t_startup = best(lambda: subprocess.run(version, check=True, env=env,
+                                                capture_output=True), args.repeat)
         n_rows = n_msgs - args.sessions  # CSV rows: every sample, no scene message
         t_csv = best(lambda: ingest(csvs, work / "out_csv"), args.repeat)
         t_w1 = best(lambda: ingest(mcaps, work / "out_w1", workers=1), args.repeat)
@@ -190,6 +193,8 @@ def main() -> None:
         "ingest_to_bare_time_ratio": t_ingest / t_bare,
         "cli_msgs_per_s_incl_startup": n_msgs / t_cli,
         "cli_to_bare_time_ratio": t_cli / t_bare,
+        "cli_startup_s": t_startup,
+        "cli_minus_startup_to_bare_time_ratio": (t_cli - t_startup) / t_bare,
         "csv_rows_per_s": n_rows / t_csv,
         "workers2_speedup": t_w1 / t_w2,
         "decode_msgs_per_s": decode,
@@ -219,6 +224,9 @@ def _print(r: dict, args: argparse.Namespace) -> None:  # type: ignore[type-arg]
     t.add_row("pedcli ingest CLI incl. start-up (msg/s)",
               f"{r['cli_msgs_per_s_incl_startup']:,.0f}")
     t.add_row("ratio CLI / bare loop (time)", f"{r['cli_to_bare_time_ratio']:.2f}")
+    t.add_row("CLI start-up alone: pedcli --version (s)", f"{r['cli_startup_s']:.2f}")
+    t.add_row("ratio (CLI - start-up) / bare loop (time)",
+              f"{r['cli_minus_startup_to_bare_time_ratio']:.2f}")
     for k, v in r["decode_msgs_per_s"].items():
         t.add_row(f"decode /vehicle/state: {k} (msg/s)", f"{v:,.0f}")
     t.add_row("CSV ingest (rows/s)", f"{r['csv_rows_per_s']:,.0f}")
