@@ -8,7 +8,8 @@
 description: >-
   DUT real-world clips: convert (geometry measured per clip from the background images),
   ingest, features, gap model trained on the VR gaps, hybrid vs constant-velocity
-  prediction (5 s horizon), evaluation overall and by the state at the origin, report.
+  prediction (5 s horizon), evaluation overall and by the state at the origin, report
+  (results/dut/report); the breakdown by transition: python -m pedcli.convert.dut_analysis.
 work: results/dut
 vars:
   dut: ../shared/data/dut
@@ -104,3 +105,9 @@ stages:
     outputs: [trajectory_metrics.json, trajectory_metrics.csv,
               trajectory_metrics_by_state.json, trajectory_metrics_by_state.csv,
               error_vs_horizon.png, error_by_state.png, params.json]
+  report:
+    command: >-
+      report ${work}/tracks ${work}/features ${work}/model ${work}/evaluation --out ${out}
+    out: ${work}/report
+    deps: ["${work}/tracks", "${work}/features", "${work}/model", "${work}/evaluation"]
+    outputs: [report.md, report.html, params.json]

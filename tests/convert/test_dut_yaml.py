@@ -19,7 +19,7 @@ def test_dut_pipeline_plans_every_stage(shared_data: Path, tmp_path: Path) -> No
                                     f"work={tmp_path / 'dut'}"])
     rows = engine.plan(spec)
     assert [r.stage for r in rows] == ["convert", "ingest", "features", "train", "predict",
-                                      "evaluate"]
+                                      "evaluate", "report"]
     assert all(r.status == "would run" for r in rows)
     click_app = typer.main.get_command(app)
     convert = click_app.commands["convert"]  # type: ignore[attr-defined]
