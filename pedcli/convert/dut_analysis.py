@@ -2,7 +2,8 @@
 
 ``python -m pedcli.convert.dut_analysis RESULTS --out DIR`` reads the stage outputs of
 ``pipelines/dut.yaml`` under ``RESULTS`` (``predictions/``, ``features/``, ``logs/``) and
-writes ``dut_breakdown.{json,csv,md}``:
+writes ``dut_breakdown.{json,csv,md}`` (the Markdown also holds ``pedcli evaluate``'s tables
+by horizon and by origin state, for docs/dut.md):
 
 - **by transition**: every prediction origin whose measured track covers the whole horizon
   (the protocol of ``pedcli evaluate``) is grouped by its discrete state at the origin and the
@@ -138,6 +139,34 @@ def breakdown(results: str | Path) -> dict[str, Any]:
     }
 
 
+def evaluation_tables(evaluation: Path) -> str:
+    """Markdown tables of ``pedcli evaluate``'s metrics: by horizon, and by origin state."""
+    m = pd.read_csv(evaluation / "trajectory_metrics.csv")
+    s = pd.read_csv(evaluation / "trajectory_metrics_by_state.csv")
+    lines = ["| horizon (s) | ADE CV | ADE hybrid | FDE CV | FDE hybrid | RMSE CV | RMSE hybrid "
+             "| minADE_K hybrid | hybrid - CV (ADE) |", "|" + "---|" * 9]
+    for h in sorted(m["horizon_s"].unique()):
+        c = m[(m["model"] == "cv") & (m["horizon_s"] == h)].iloc[0]
+        y = m[(m["model"] == "hybrid") & (m["horizon_s"] == h)].iloc[0]
+        lines.append(f"| {h:g} | {c.ade_m:.3f} | {y.ade_m:.3f} | {c.fde_m:.3f} | {y.fde_m:.3f} "
+                     f"| {c.rmse_m:.3f} | {y.rmse_m:.3f} | {y.min_ade_m:.3f} "
+                     f"| {y.ade_m - c.ade_m:+.3f} m ({(y.ade_m / c.ade_m - 1) * 100:+.1f} %) |")
+    lines += ["", "| state at origin | origins | ADE@3 s CV | ADE@3 s hybrid | ADE@5 s CV "
+              "| ADE@5 s hybrid | FDE@5 s CV | FDE@5 s hybrid |", "|" + "---|" * 8]
+    hmax = float(m["horizon_s"].max())
+    for st in ("approach", "wait", "cross", "walkaway"):
+        def row(model: str, h: float, st: str = st) -> pd.Series:
+            return s[(s["origin_state"] == st) & (s["model"] == model)
+                     & np.isclose(s["horizon_s"], h)].iloc[0]
+        if not ((s["origin_state"] == st).any()):
+            continue
+        lines.append(f"| {st} | {row('cv', 3).n} | {row('cv', 3).ade_m:.3f} "
+                     f"| {row('hybrid', 3).ade_m:.3f} | {row('cv', hmax).ade_m:.3f} "
+                     f"| {row('hybrid', hmax).ade_m:.3f} | {row('cv', hmax).fde_m:.3f} "
+                     f"| {row('hybrid', hmax).fde_m:.3f} |")
+    return "\n".join(lines) + "\n"
+
+
 def _markdown(b: dict[str, Any]) -> str:
     cols = ["origin_state", "sequence", "origins", "ade3_hybrid_m", "ade3_cv_m", "ade_hybrid_m",
             "ade_cv_m", "fde_hybrid_m", "fde_cv_m", "ade_diff_sum_m", "share_of_ade_difference"]
@@ -156,12 +185,14 @@ def _markdown(b: dict[str, Any]) -> str:
 def write_breakdown(results: str | Path, out: str | Path) -> dict[str, Any]:
     """Compute :func:`breakdown` and write ``dut_breakdown.{json,csv,md}`` into ``out``."""
     b = breakdown(results)
+    ev = Path(results) / "evaluation"
+    tables = evaluation_tables(ev) if (ev / "trajectory_metrics.csv").is_file() else ""
     with atomic_outputs(out) as stage:
         write_json(stage / "dut_breakdown.json", b)
         write_text_atomic(stage / "dut_breakdown.csv",
                           pd.DataFrame(b["by_transition"]).to_csv(index=False,
                                                                   lineterminator="\n"))
-        write_text_atomic(stage / "dut_breakdown.md", _markdown(b))
+        write_text_atomic(stage / "dut_breakdown.md", tables + "\n" + _markdown(b))
     return b
 
 
