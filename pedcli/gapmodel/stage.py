@@ -249,7 +249,8 @@ def _make_bundle(final: FittedModel, data: GapsData, proto: dict[str, Any],
 def _caption(proto: dict[str, Any]) -> str:
     return (f"Protocol: {proto['description']}; {proto['n_rows']} gaps "
             f"({proto['n_accepted']} accepted), {proto['n_participants']} participant(s); "
-            f"label = P(accepted) > {proto['threshold']}.")
+            f"label = P(accepted) > {proto['threshold']}; mean over {proto['n_evaluations']} "
+            f"evaluation(s){' ± sd' if proto['n_evaluations'] > 1 else ''}.")
 
 
 def metrics_rows(metrics: dict[str, dict[str, float]]) -> list[dict[str, Any]]:
