@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -23,13 +24,14 @@ _MEASURED = "#1f77b4"
 def _save(fig: Figure, path: Path) -> None:
     FigureCanvasAgg(fig)
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=_DPI, metadata={"Software": None})
+        fig.savefig(tmp, format="png", dpi=_DPI, metadata={"Software": None},
+                    bbox_inches="tight", pad_inches=0.1)
 
 
 def plot_gap_cdf(gaps_s: np.ndarray, n_participants: int, refs: Sequence[GapCdfReference],
                  kl: dict[str, float], path: Path) -> None:
     """Cumulative probability of accepted gaps (s): this study's ECDF and each reference."""
-    fig = Figure(figsize=(6.4, 4.4))
+    fig = Figure(figsize=(6.4, 5.0), layout="constrained")
     ax = fig.add_subplot()
     tops = [float(np.max(gaps_s)) if len(gaps_s) else 0.0]
     for r in refs:
@@ -51,7 +53,7 @@ def plot_gap_cdf(gaps_s: np.ndarray, n_participants: int, refs: Sequence[GapCdfR
         kl_txt = f"KL(P||Q) = {val:.2f} nats" if math.isfinite(val) else "KL undefined"
         ax.plot(grid, r.cdf(grid), color=_COLOURS[i % len(_COLOURS)], lw=2,
                 ls="--" if r.obtained == "parametric" else "-",
-                label=f"{r.label} [{r.obtained}]; {kl_txt}")
+                label=textwrap.fill(f"{r.label} [{r.obtained}]; {kl_txt}", 75))
     ax.set_xlim(0.0, x_max)
     ax.set_ylim(0.0, 1.02)
     ax.set_xlabel("accepted gap (s)")
@@ -59,15 +61,14 @@ def plot_gap_cdf(gaps_s: np.ndarray, n_participants: int, refs: Sequence[GapCdfR
     ax.set_title("Accepted gaps: this study vs human-driven-vehicle references (Fig. 5a)",
                  fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend(loc="upper left", fontsize=8)
-    fig.tight_layout()
+    fig.legend(loc="outside lower center", fontsize=8)  # below the axes: never on a curve
     _save(fig, path)
 
 
 def plot_walking_speed(measured: dict[str, Any], refs: Sequence[SpeedReference],
                        test: dict[str, Any], path: Path) -> None:
     """Mean walking speed (m/s) on the sidewalk and while crossing: study vs references."""
-    fig = Figure(figsize=(6.4, 4.4))
+    fig = Figure(figsize=(6.4, 5.0), layout="constrained")
     ax = fig.add_subplot()
     groups = ("sidewalk", "crossing")
     series: list[tuple[str, list[float], list[float] | None, str]] = [
@@ -77,7 +78,7 @@ def plot_walking_speed(measured: dict[str, Any], refs: Sequence[SpeedReference],
          [measured["sidewalk_sd"], measured["crossing_sd"]], _MEASURED)]
     for i, r in enumerate(refs):
         sd = [r.sidewalk_sd_mps, r.crossing_sd_mps]
-        series.append((r.label, [r.sidewalk_mps, r.crossing_mps],
+        series.append((textwrap.fill(r.label, 75), [r.sidewalk_mps, r.crossing_mps],
                        None if all(s is None for s in sd)
                        else [math.nan if s is None else s for s in sd],
                        _COLOURS[i % len(_COLOURS)]))
@@ -96,12 +97,11 @@ def plot_walking_speed(measured: dict[str, Any], refs: Sequence[SpeedReference],
                 top = max(top, pv + pe)
     ax.set_xticks(x, ["sidewalk (approach, walk away)", "crossing"])
     ax.set_ylabel("walking speed (m/s)")
-    ax.set_ylim(0.0, max(2.0, top * 1.25))
+    ax.set_ylim(0.0, max(2.0, top * 1.15))
     p = test.get("ttest_rel", {}).get("pvalue", math.nan)
     p_txt = f"paired t-test crossing > sidewalk: p = {p:.3g}" if math.isfinite(p) else \
         "paired t-test: not computable"
     ax.set_title(f"Walking speeds (Fig. 5b); {p_txt}", fontsize=10)
     ax.grid(axis="y", alpha=0.3)
-    ax.legend(loc="upper left", fontsize=8)
-    fig.tight_layout()
+    fig.legend(loc="outside lower center", fontsize=8)
     _save(fig, path)
