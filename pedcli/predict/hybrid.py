@@ -22,7 +22,14 @@ each discrete state. Per step, in this order:
    predicted states (:func:`gap_features`) and the gap model gives P(accept). Most likely
    future: accepted when P > 0.5. Sampled futures: accepted with probability P (a Bernoulli
    draw). On acceptance the crossing is scheduled ``t_cross`` later; later gap starts are
-   not evaluated (the decision holds).
+   not evaluated (the decision holds). The gap current at the origin (started before it,
+   evaluated - the pedestrian was waiting, or approaching in the zone - and not crossed
+   since) is evaluated at step 0 with its Table II features computed by the features
+   stage's functions from the track up to its start. Not having crossed ``elapsed`` seconds
+   after it is evidence against acceptance, so P(accept) becomes the posterior
+   :func:`current_gap_posterior`; if accepted, the crossing is scheduled after the remaining
+   delay ``max(loc - elapsed, 0) + Exp(rate)`` (memoryless).
+
 5. **wait -> cross**: when the scheduled time is reached while waiting (an approaching
    pedestrian who accepted a gap crosses as soon as it reaches the kerb: an instantaneous
    wait). Reset: ``vx = 0``, ``vy = direction * v_start`` towards the far side
@@ -53,6 +60,7 @@ from scipy.special import ndtri
 from pedcli.errors import ModelError
 from pedcli.predict.origins import OriginBatch
 from pedcli.predict.states import APPROACH, CROSS, WAIT, WALKAWAY
+from pedcli.tables import GAP_FEATURES
 
 DEFAULT_V_START_MPS = 1.68  # the study's mean crossing speed (shared/data README)
 
@@ -126,6 +134,23 @@ def crossing_draws(model: GapModel, key: np.ndarray, sample: np.ndarray,
     return t_cross, np.maximum(v_start, params.min_v_start_mps)
 
 
+def current_gap_posterior(p: np.ndarray, elapsed_s: np.ndarray, model: GapModel) -> np.ndarray:
+    """P(accepted | not crossing ``elapsed_s`` after the gap start), by Bayes' rule.
+
+    With survival S(e) = P(t_cross > e) of the shifted exponential (1 before the shift):
+    ``p S / (p S + 1 - p)``.
+    """
+    rate = model.t_cross_rate_per_s
+    loc = model.t_cross_loc_s or 0.0
+    if rate is None or rate <= 0:
+        surv = np.where(elapsed_s < loc, 1.0, 0.0)
+    else:
+        surv = np.exp(-rate * np.maximum(elapsed_s - loc, 0.0))
+    num = p * surv
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(num + (1 - p) > 0, num / (num + (1 - p)), 0.0)
+
+
 def gap_features(names: list[str], x: np.ndarray, y: np.ndarray, veh_x: np.ndarray,
                  veh_vx: np.ndarray, wait_time_s: np.ndarray, gaze_ratio: np.ndarray,
                  ped_speed_mps: np.ndarray, half_road_m: np.ndarray) -> np.ndarray:
@@ -182,6 +207,7 @@ class _Futures:
     v_start: np.ndarray
     gaze: np.ndarray
     ped_speed0: np.ndarray
+    t_cross_now: np.ndarray  # delay after the origin when the current gap is accepted
 
     def take(self, idx: np.ndarray) -> _Futures:
         return _Futures(**{k: v[idx] for k, v in vars(self).items()})
@@ -228,6 +254,10 @@ def _simulate(f: _Futures, batch: OriginBatch, names: list[str], params: HybridP
     out_q = np.empty((N, M), dtype=np.int8)
     ev = _Events([], [], [])
     acc_at = accept_step
+    if acc_at is not None:
+        now = acc_at == 0  # the current gap (started before the origin) accepted
+        scheduled[now] = f.t_cross_now[now]
+        n_pending += int(now.sum())
     for k in range(1, N + 1):
         tau = k * dt
         # 1. move
@@ -327,6 +357,12 @@ def predict_hybrid(batch: OriginBatch, model: GapModel, params: HybridParams) ->
     q = batch.q0.astype(np.int8)
     waiting0 = q == WAIT
     names = list(model.feature_names)
+    loc = model.t_cross_loc_s or 0.0
+    if names != list(GAP_FEATURES):
+        col = {c: i for i, c in enumerate(GAP_FEATURES)}
+        cur_feats = batch.gap_features[:, [col[c] for c in names]]
+    else:
+        cur_feats = batch.gap_features
 
     def futures(idx_origin: np.ndarray, sample: np.ndarray) -> _Futures:
         o = idx_origin
@@ -342,11 +378,19 @@ def predict_hybrid(batch: OriginBatch, model: GapModel, params: HybridParams) ->
             sidewalk_speed=batch.sidewalk_speed_mps[o],
             wait_from=np.where(waiting0[o], -batch.wait_time_s[o], 0.0),
             t_cross=t_cross, v_start=v_start, gaze=batch.gaze_ratio[o],
-            ped_speed0=batch.ped_speed_mps[o])
+            ped_speed0=batch.ped_speed_mps[o],
+            t_cross_now=np.maximum(loc - np.nan_to_num(batch.gap_elapsed_s[o]), 0.0)
+            + (t_cross - loc))
 
     # pass 1: one all-rejecting future per origin
     base = futures(np.arange(n), np.zeros(n, dtype=np.uint64))
     x1, y1, q1, ev = _simulate(base, batch, names, params, None)
+    # the current gap (started before the origin) is evaluated at step 0
+    cur = np.flatnonzero(np.isfinite(batch.gap_elapsed_s))
+    if len(cur):
+        ev.future.insert(0, cur)
+        ev.step.insert(0, np.zeros(len(cur), dtype=np.int64))
+        ev.features.insert(0, cur_feats[cur])
     out_x = rep(x1, S, axis=1)
     out_y = rep(y1, S, axis=1)
     out_q = rep(q1, S, axis=1)
@@ -355,6 +399,10 @@ def predict_hybrid(batch: OriginBatch, model: GapModel, params: HybridParams) ->
         eo = np.concatenate(ev.future)  # origin of each evaluated gap start
         step = np.concatenate(ev.step)
         p = np.asarray(model.predict_accept_proba(np.vstack(ev.features)), dtype=np.float64)
+        if len(cur):
+            # the current gap: not crossed after `elapsed` s is evidence of a rejection
+            p[: len(cur)] = current_gap_posterior(p[: len(cur)], batch.gap_elapsed_s[cur],
+                                                  model)
         samples = np.arange(S, dtype=np.uint64)
         u = np.empty((len(eo), S))
         # draw index 2 + step: one Bernoulli number per (origin, sample, step)

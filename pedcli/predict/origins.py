@@ -18,12 +18,14 @@ import numpy as np
 import pandas as pd
 
 from pedcli.features.actions import label_track
-from pedcli.features.guards import APPROACH, WAIT, WALKAWAY
+from pedcli.features.gaps import Gaze, Vehicles, evaluated_mask, gap_features, passing_events
+from pedcli.features.guards import APPROACH, CROSS, WAIT, WALKAWAY
 from pedcli.features.kinematics import window_mean
 from pedcli.features.params import FeatureParams
-from pedcli.features.track import wait_starts
+from pedcli.features.track import PedTrack, wait_starts
 from pedcli.predict.tracking import Track, TrackingParams, TrackReport, state_at, track_pedestrian
 from pedcli.predict.vehicles import vehicles_at_origins
+from pedcli.tables import GAP_FEATURES
 
 FEATURE_PARAMS = FeatureParams()
 DEFAULT_SIDEWALK_SPEED_MPS = 1.48  # the paper's real-world sidewalk speed (section V-C)
@@ -59,6 +61,11 @@ class OriginBatch:
     ``walk_dir`` (+1/-1: x direction of walking away after a crossing), ``half_road_m``,
     ``zone_m``; ``veh_x_m``, ``veh_vx_mps`` (n, V) vehicles at the origin (NaN padded);
     ``key`` (n,) uint64 random-stream key of the origin; ``truth_xy_m`` (n, N, 2).
+    ``gap_features`` (n, 7) Table II features (``GAP_FEATURES`` order) of the *current* gap
+    - the last gap start at or before the origin, if it was evaluated (wait, or approach in
+    the decision zone), computed by the features stage's own functions from the filtered
+    track, and the pedestrian has not crossed since - else NaN; ``gap_elapsed_s`` (n,) time
+    from that gap start to the origin (NaN without one).
     """
 
     session_id: np.ndarray
@@ -79,6 +86,8 @@ class OriginBatch:
     veh_vx_mps: np.ndarray
     key: np.ndarray
     truth_xy_m: np.ndarray
+    gap_features: np.ndarray
+    gap_elapsed_s: np.ndarray
 
     def __len__(self) -> int:
         return len(self.origin_s)
@@ -112,7 +121,8 @@ def empty_batch(n_steps: int, max_vehicles: int) -> OriginBatch:
         walk_dir=z,
         half_road_m=z, zone_m=z, veh_x_m=np.zeros((0, max_vehicles)),
         veh_vx_mps=np.zeros((0, max_vehicles)), key=np.zeros(0, dtype=np.uint64),
-        truth_xy_m=np.zeros((0, n_steps, 2)))
+        truth_xy_m=np.zeros((0, n_steps, 2)),
+        gap_features=np.zeros((0, len(GAP_FEATURES))), gap_elapsed_s=z)
 
 
 def origin_key(seed: int, session_id: str, pedestrian_id: str, origin_s: np.ndarray) -> np.ndarray:
@@ -175,12 +185,8 @@ def session_origins(peds: pd.DataFrame, vehicles: pd.DataFrame, gaze: pd.DataFra
     half_road = float(session["lanes"]) * float(session["lane_width_m"]) / 2.0
     zone = float(session["decision_zone_m"])
     report = TrackReport()
-    gz_t = np.zeros(0)
-    gz_v = np.zeros(0)
-    if not gaze.empty:
-        g = gaze.sort_values("t_s", kind="stable")
-        gz_t = g["t_s"].to_numpy(np.float64)
-        gz_v = (g["target_kind"].astype(str).to_numpy() == "vehicle").astype(np.float64)
+    gz = Gaze.from_frame(gaze, FEATURE_PARAMS.gaps.gaze_min_confidence) if not gaze.empty \
+        else Gaze(np.zeros(0), np.zeros(0), np.zeros(0))
     batches = []
     for pid, p in peds.groupby("pedestrian_id", sort=True):
         tr = track_pedestrian(p["t_s"].to_numpy(), p["x_m"].to_numpy(), p["y_m"].to_numpy(),
@@ -188,13 +194,13 @@ def session_origins(peds: pd.DataFrame, vehicles: pd.DataFrame, gaze: pd.DataFra
         report.add(tr.report)
         if len(tr.t_s) == 0:
             continue
-        batches.append(_pedestrian_origins(sid, str(pid), tr, vehicles, gz_t, gz_v, half_road,
+        batches.append(_pedestrian_origins(sid, str(pid), tr, vehicles, gz, half_road,
                                            zone, params, tracking, seed))
     return concat_batches(batches, params.n_steps, params.max_vehicles), report
 
 
 def _pedestrian_origins(sid: str, pid: str, tr: Track, vehicles: pd.DataFrame,
-                        gz_t: np.ndarray, gz_v: np.ndarray, half_road: float, zone: float,
+                        gz: Gaze, half_road: float, zone: float,
                         params: OriginParams, tracking: TrackingParams,
                         seed: int) -> OriginBatch:
     stride = params.stride_s
@@ -221,13 +227,7 @@ def _pedestrian_origins(sid: str, pid: str, tr: Track, vehicles: pd.DataFrame,
     ped_speed, _ = window_mean(t, speed, grid, fp.gaps.speed_window_s,
                                fp.gaps.speed_max_hold_s)
     ped_speed = np.where(np.isnan(ped_speed), np.hypot(st[:, 2], st[:, 3]), ped_speed)
-    if len(gz_t):
-        gaze_ratio, cover = window_mean(gz_t, gz_v, grid, fp.gaps.gaze_window_s,
-                                        fp.gaps.gaze_max_hold_s)
-        gaze_ratio = np.where(cover >= fp.gaps.gaze_min_cover * fp.gaps.gaze_window_s,
-                              gaze_ratio, np.nan)
-    else:
-        gaze_ratio = np.full(n, np.nan)
+    gaze_ratio = gz.ratio(grid, fp.gaps)  # NaN without (enough) gaze
     # mean sidewalk speed so far (approach / walkaway samples)
     sw = (q_samples == APPROACH) | (q_samples == WALKAWAY)
     c_sp = np.concatenate([[0.0], np.cumsum(np.where(sw, speed, 0.0))])
@@ -250,6 +250,8 @@ def _pedestrian_origins(sid: str, pid: str, tr: Track, vehicles: pd.DataFrame,
     ja = app_run[np.maximum(last_sw, 0)]
     walk_dir = np.where(ja >= 0, np.sign(vxs[np.maximum(ja, 0)]), 1.0)
     walk_dir = np.where(walk_dir == 0, 1.0, walk_dir)
+    cur_f, cur_el = _current_gaps(pid, tr, q_samples, onset, w_start, vehicles, gz,
+                                  half_road, zone, grid, q0)
     vx_m, vv = vehicles_at_origins(vehicles, grid, st[:, 0], params.max_vehicles,
                                    params.max_age_s)
     truth = truth_positions(tr, grid, params.n_steps, params.dt_s, tracking.max_gap_s)
@@ -259,4 +261,41 @@ def _pedestrian_origins(sid: str, pid: str, tr: Track, vehicles: pd.DataFrame,
         gaze_ratio=gaze_ratio, sidewalk_speed_mps=sw_speed, sidewalk_offset_m=sw_off, side=side,
         walk_dir=walk_dir,
         half_road_m=np.full(n, half_road), zone_m=np.full(n, zone), veh_x_m=vx_m,
-        veh_vx_mps=vv, key=origin_key(seed, sid, pid, grid), truth_xy_m=truth)
+        veh_vx_mps=vv, key=origin_key(seed, sid, pid, grid), truth_xy_m=truth,
+        gap_features=cur_f, gap_elapsed_s=cur_el)
+
+
+def _current_gaps(pid: str, tr: Track, label: np.ndarray, onset: np.ndarray,
+                  w_start: np.ndarray, vehicles: pd.DataFrame, gz: Gaze,
+                  half_road: float, zone: float, grid: np.ndarray,
+                  q0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Features of the current gap at each origin and the time since it started (causal)."""
+    n = len(grid)
+    feats = np.full((n, len(GAP_FEATURES)), np.nan)
+    elapsed = np.full(n, np.nan)
+    if vehicles.empty or n == 0:
+        return feats, elapsed
+    xs, ys, vxs, vys = tr.state.T
+    track = PedTrack(pedestrian_id=pid, t=tr.t_s, x=xs, y=ys, xf=xs, yf=ys, vx=vxs, vy=vys,
+                     speed=np.hypot(vxs, vys), label=label, onset=onset, wait_start=w_start)
+    veh = Vehicles.from_frame(vehicles)
+    gp = FEATURE_PARAMS.gaps
+    times, vids, instants = passing_events(track, veh, gp.max_stale_s)
+    if len(times) == 0:
+        return feats, elapsed
+    g = np.searchsorted(times, grid, side="right") - 1
+    has = g >= 0
+    gi = np.maximum(g, 0)
+    f = gap_features(track, veh, gz, instants, half_road, gp, vids)
+    evaluated = evaluated_mask(f["_code"].to_numpy(), f["ped_x_m"].to_numpy(), zone)
+    # no crossing between the gap start and the origin
+    cross_idx = np.where(label == CROSS, np.arange(len(label)), -1)
+    last_cross = np.maximum.accumulate(cross_idx) if len(cross_idx) else cross_idx
+    j = np.searchsorted(tr.t_s, grid, side="right") - 1
+    lc = last_cross[np.maximum(j, 0)]
+    crossed_since = (lc >= 0) & (tr.t_s[np.maximum(lc, 0)] >= times[gi])
+    ok = has & evaluated[gi] & ((q0 == WAIT) | (q0 == APPROACH)) & ~crossed_since
+    vals = f[list(GAP_FEATURES)].to_numpy(np.float64)
+    feats[ok] = vals[gi[ok]]
+    elapsed[ok] = grid[ok] - times[gi[ok]]
+    return feats, elapsed

@@ -11,7 +11,8 @@ from pedcli.tables import GAP_FEATURES
 
 
 def batch(state0, q0, veh_x=(), veh_vx=(), wait_time=0.0, side=-1.0, walk_dir=1.0,
-          sidewalk_speed=1.5, ped_speed=0.0, gaze=0.5, n_steps=100, key=1) -> OriginBatch:
+          sidewalk_speed=1.5, ped_speed=0.0, gaze=0.5, n_steps=100, key=1, cur_gap=None,
+          cur_elapsed=0.0) -> OriginBatch:
     """One origin with the given filter state (x, y, vx, vy) and vehicles (x, vx)."""
     V = max(1, len(veh_x))
     vx_ = np.full((1, V), np.nan)
@@ -27,7 +28,10 @@ def batch(state0, q0, veh_x=(), veh_vx=(), wait_time=0.0, side=-1.0, walk_dir=1.
         sidewalk_offset_m=np.array([0.0]), side=np.array([side]),
         walk_dir=np.array([walk_dir]), half_road_m=np.array([3.5]), zone_m=np.array([3.0]),
         veh_x_m=vx_, veh_vx_mps=vv_, key=np.array([key], dtype=np.uint64),
-        truth_xy_m=np.full((1, n_steps, 2), np.nan))
+        truth_xy_m=np.full((1, n_steps, 2), np.nan),
+        gap_features=np.full((1, len(GAP_FEATURES)), np.nan) if cur_gap is None
+        else np.array([cur_gap], dtype=float),
+        gap_elapsed_s=np.array([np.nan if cur_gap is None else cur_elapsed]))
 
 
 @dataclass

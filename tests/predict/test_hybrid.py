@@ -159,3 +159,22 @@ def test_approach_drifting_to_the_kerb_stops_at_the_road_edge():
     assert r.xy_m[0, 0, k, 1] >= -3.5 > r.xy_m[0, 0, k - 1, 1]
     assert r.xy_m[0, 0, k, 0] < 0  # before the crosswalk line
     np.testing.assert_allclose(r.xy_m[0, 0, k:], np.broadcast_to(r.xy_m[0, 0, k], (100 - k, 2)))
+
+
+def test_current_gap_is_evaluated_at_the_origin_with_the_posterior():
+    from pedcli.predict.hybrid import current_gap_posterior
+
+    m = RecordingModel(p=0.9)  # t_cross = 0.5 + Exp(rate 2)
+    feats = [50.0, 15.0, 3.0, 0.5, 0.3, 0.1, 0.0]
+    # 0.2 s after the gap start: still inside the shift, posterior = P; cross after 0.3 + 0.5
+    b = batch((0.0, -3.8, 0.0, 0.0), WAIT, cur_gap=feats, cur_elapsed=0.2)
+    r = predict_hybrid(b, m, HP)
+    assert m.seen[0] == feats and r.n_gap_evaluations == 1
+    k = int(np.argmax(r.state[0, 0] == CROSS))
+    assert (k + 1) * 0.1 == pytest.approx(0.3 + 0.5, abs=1e-9)
+    # 3 s after the gap start without crossing: P(accept) falls to 0.9*e^-5 / (...) < 0.5
+    post = current_gap_posterior(np.array([0.9]), np.array([3.0]), m)[0]
+    assert post == pytest.approx(0.9 * np.exp(-5) / (0.9 * np.exp(-5) + 0.1))
+    r = predict_hybrid(batch((0.0, -3.8, 0.0, 0.0), WAIT, cur_gap=feats, cur_elapsed=3.0),
+                       RecordingModel(p=0.9), HP)
+    assert (r.state[0, 0] == WAIT).all()
