@@ -353,6 +353,9 @@ def _summarise_warnings(caught: list[warnings.WarningMessage]) -> list[str]:
     counts: Counter[str] = Counter()
     for w in caught:
         msg = str(w.message).strip().splitlines()[0][:160]
+        if msg.startswith("Solver terminated early"):  # libsvm's cap, not unscaled data
+            msg = (f"libsvm stopped at its iteration cap on some SVM grid points "
+                   f"({msg.split('(')[1].split(')')[0]}; the features are standardised)")
         counts[f"{w.category.__name__}: {msg}"] += 1
     return [f"{k} (x{n})" if n > 1 else k for k, n in sorted(counts.items())]
 

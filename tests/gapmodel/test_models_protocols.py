@@ -123,3 +123,23 @@ def test_aggregate_mean_and_sd():
     assert agg["roc_auc"] == pytest.approx(0.8)  # the undefined AUC is left out
     assert agg["n_test"] == 10 and agg["n_evaluations"] == 2
     assert "f1_sd" not in aggregate(rows[:1])
+
+
+def test_inner_tuning_folds_never_split_a_participant(monkeypatch):
+    from pedcli.gapmodel import protocols
+
+    overlaps: list[set[str]] = []
+
+    class SpyGridSearchCV(protocols.GridSearchCV):
+        def fit(self, X, y, groups=None, **kw):  # type: ignore[override]
+            for tr, te in self.cv.split(X, y, groups):
+                overlaps.append(set(groups[tr]) & set(groups[te]))
+            return super().fit(X, y, groups=groups, **kw)
+
+    monkeypatch.setattr(protocols, "GridSearchCV", SpyGridSearchCV)
+    X, y, g = _xyg(160, participants=5)
+    grid = [{"clf__estimator__C": [1.0, 10.0], "clf__estimator__gamma": [0.1],
+             "clf__estimator__coef0": [1.0]}]
+    fm = protocols.fit_model("svm", X, y, g, seed=0, grid=grid)
+    assert len(overlaps) == 3 and all(not o for o in overlaps)
+    assert fm.params["clf__estimator__C"] in (1.0, 10.0)
