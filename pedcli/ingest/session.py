@@ -260,6 +260,9 @@ def ingest_mcap(index: int, path: Path | IO[bytes], display: str, parts_dir: Pat
     if extra_scenes:
         result.warnings.append(f"{display}: ignored {extra_scenes} /scene message(s) after "
                                "the first")
+    if writers["pedestrians"].counts.read == 0:
+        result.warnings.append(f"{display}: no {ls.PEDESTRIAN_STATE} messages; the session "
+                               "has no pedestrian samples")
     _finish(result, writers, strict)
     return result
 

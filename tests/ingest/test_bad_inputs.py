@@ -349,3 +349,12 @@ def test_mcap_from_a_pipe(tmp_path: Path) -> None:
                          cwd=ROOT, timeout=120)
     assert bad.returncode == 2 and b"<stdin>: not an MCAP file" in bad.stderr
     assert b"Traceback" not in bad.stderr
+
+
+def test_mcap_without_pedestrian_topic(run_cli, tmp_path: Path, out: Path) -> None:  # type: ignore[no-untyped-def]
+    scene = json.dumps(scripted.scene("s").to_dict()).encode()
+    _raw_mcap(tmp_path / "np.mcap", [("/scene", scene), ("/gaze", b'{"target_kind":"road"}')])
+    ans = run_cli("ingest", tmp_path / "np.mcap", "--out", tmp_path / "o")
+    assert ans.code == 0 and "no /pedestrian/state messages" in ans.err
+    _one_line_error(run_cli("ingest", tmp_path / "np.mcap", "--out", out, "--strict"),
+                    "np.mcap", "no /pedestrian/state messages")
