@@ -48,6 +48,7 @@ from pedcli.simulate.vehicles import BEHAVIOURS, Fleet, Vehicle
 
 CONDITION_INDEX = {c: i for i, c in enumerate(CONDITIONS)}
 SUMMARY_FILE = "simulation.json"
+PARAMS_FILE = "params.json"
 
 
 @dataclass(frozen=True)
@@ -482,9 +483,9 @@ def simulate_study(n_participants: int, seed: int, out_dir: str | Path, fmt: str
 
     Sessions are seeded from (seed, participant, condition), so the files do not depend on
     ``workers`` or on which other sessions are simulated. The folder is staged and moved in
-    when every session is written; ``simulation.json`` beside the sessions records the
-    command's parameters, the simulator parameters and one summary per session. Returns
-    that record.
+    when every session is written. Beside the sessions, ``params.json`` records the
+    command's parameters and the simulator parameters (as every stage does), and
+    ``simulation.json`` the same plus totals and one summary per session. Returns the latter.
     """
     if fmt not in ("mcap", "csv"):
         raise ParameterError(f"--format must be mcap or csv, found {fmt!r}")
@@ -503,6 +504,9 @@ def simulate_study(n_participants: int, seed: int, out_dir: str | Path, fmt: str
             "sessions": sessions,
         }
         write_json(stage / SUMMARY_FILE, record)
+        write_json(stage / PARAMS_FILE, {"stage": "simulate", "pedcli_version": __version__,
+                                         "command": record["command"],
+                                         "parameters": params})
     return record
 
 

@@ -22,8 +22,9 @@ def test_simulate_writes_sessions_and_summary(tmp_path):
     assert out.returncode == 0, out.stderr
     files = sorted(p.name for p in (tmp_path / "d").iterdir())
     assert files == ["p01-aggressive.mcap", "p01-defensive.mcap", "p01-normal.mcap",
-                     "simulation.json"]
+                     "params.json", "simulation.json"]
     rec = json.loads((tmp_path / "d" / "simulation.json").read_text())
+    assert json.loads((tmp_path / "d" / "params.json").read_text())["command"]["seed"] == 2
     assert rec["totals"]["sessions"] == 3 and rec["totals"]["crossings"] == 6
     with open(tmp_path / "d" / "p01-normal.mcap", "rb") as fh:
         reader = make_reader(fh)
