@@ -1,14 +1,14 @@
 """Features benchmark: the `features` stage on a simulated 30-participant study (goal < 30 s).
 
     python benchmarks/bench_features.py [--tracks DIR] [--participants 30] [--seed 1]
-                                        [--workers 1] [--repeat 1]
+                                        [--workers 1] [--repeat 1] [--json PATH]
 
 Without ``--tracks`` it simulates the study (``pedcli simulate``, MCAP) and ingests it
 (``pedcli ingest``) into a temporary folder first; those steps are not timed. Then it times
 :func:`pedcli.features.stage.run_features` (reading the four ingest tables, labelling, gaps,
 crossings, writing every output), best of ``--repeat`` runs, and prints the time, the counts
-and, when the tracks hold simulator truth, the agreement with it. Results are also written to
-``benchmarks/results/bench_features.json``.
+and, when the tracks hold simulator truth, the agreement with it (``--json`` also writes them
+to a file).
 """
 
 from __future__ import annotations
@@ -42,6 +42,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--json", type=Path, default=None, help="also write the results here")
     args = ap.parse_args()
     console = Console()
     with tempfile.TemporaryDirectory(prefix="bench_features_") as tmp:
@@ -94,9 +95,8 @@ def main() -> None:
         console.print(f"truth gaps: {g['truth']}, extracted {g['extracted']}, matched within "
                       f"{g['tolerance_s']} s: {g['matched']}, accepted agrees: "
                       f"{g['accepted_agree']}")
-    res = REPO / "benchmarks" / "results"
-    res.mkdir(parents=True, exist_ok=True)
-    (res / "bench_features.json").write_text(json.dumps(out, indent=2, sort_keys=True) + "\n")
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=2, sort_keys=True) + "\n")
 
 
 if __name__ == "__main__":

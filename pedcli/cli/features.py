@@ -44,11 +44,11 @@ def features_cmd(
                  tot.get("gaps_gaze_ratio_nan", 0)))
     render_table(
         "features: counts per session",
-        ["session", "pedestrians", "samples", "vehicle passings", "gaps evaluated",
-         "accepted", "crossings", "gaze NaN"], rows,
-        caption="Gap start: a vehicle reaches the pedestrian's x; evaluated in wait or in "
-        "approach inside the decision zone; features from samples at or before the gap start. "
-        f"Written to {result.out_dir}")
+        ["session", "peds", "samples", "passings", "gaps", "accepted", "crossings",
+         "gaze NaN"], rows,
+        caption="passings: vehicles reaching a pedestrian's x; gaps: those evaluated (in wait, "
+        "or approaching inside the decision zone), features from samples at or before the gap "
+        f"start; accepted: crossed before the next passing. Written to {result.out_dir}")
     if rep["sessions_without_gaze"]:
         warn(f"{len(rep['sessions_without_gaze'])} session(s) without gaze (gaze_ratio NaN): "
              + ", ".join(rep["sessions_without_gaze"][:10]))
