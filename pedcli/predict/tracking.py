@@ -31,8 +31,8 @@ import numpy as np
 from filterpy.kalman import KalmanFilter
 
 # Tuned by benchmarks/tune_tracking.py (see README "Tracking filter"): 1 s-ahead CV error.
-DEFAULT_ACCEL_PSD_M2PS3 = 0.5
-DEFAULT_MEAS_SD_M = 0.05
+DEFAULT_ACCEL_PSD_M2PS3 = 0.3
+DEFAULT_MEAS_SD_M = 0.03
 
 
 @dataclass(frozen=True)

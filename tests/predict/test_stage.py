@@ -127,3 +127,14 @@ def test_end_to_end_with_a_saved_gap_model(tmp_path, study):
     # the automaton beats constant velocity on this study at long horizons
     assert rows[("hybrid", 10.0)]["ade_m"] < rows[("cv", 10.0)]["ade_m"]
     assert rows[("hybrid", 10.0)]["fde_m"] < rows[("cv", 10.0)]["fde_m"]
+
+
+def test_without_model_uses_the_shipped_default(tmp_path, study):
+    from pedcli.predict.stage import default_model_path
+
+    assert default_model_path().is_file()
+    s, p, out = _run(tmp_path, study, "default", gap_model=None, models=("hybrid",),
+                     stride_s=5.0, samples=1, horizon_s=3.0)
+    params = json.loads((out / "params.json").read_text())
+    assert params["model_file"] == "default_gap_model.skops" and params["model_sha256"]
+    assert set(p["model"]) == {"hybrid"} and s.n_origins > 0
