@@ -204,7 +204,7 @@ def classifier_section(dirs: list[ResultDir]) -> Section:
                 if vals.get(f"{m}_sd") is not None and not isinstance(v, dict):
                     v = {"mean": v, "sd": vals[f"{m}_sd"]}
                 row += [fmt(v), fmt(paper.TABLE_III.get(name, {}).get(m))]
-            row += [fmt(vals.get("brier")), fmt(vals.get("roc_auc")), fmt(vals.get("n_test"))]
+            row += [_cell(vals, "brier"), _cell(vals, "roc_auc"), fmt(vals.get("n_test"))]
             rows.append(row)
         protocol = data.get("protocol") if isinstance(data, dict) else None
         sec.blocks.append(Table(
@@ -407,7 +407,8 @@ def comparison_section(dirs: list[ResultDir]) -> Section:
             data.get("protocol") if isinstance(data.get("protocol"), str) else "",
             f"KL direction: {data['kl_direction']}" if data.get("kl_direction") else "",
             protocol_text(data.get("binning"))) if x)
-        notes = [str(data[k]) for k in ("ks_note", "wasserstein_note") if data.get(k)]
+        notes = [str(data[k]).rstrip(". ") + "." for k in ("ks_note", "wasserstein_note")
+                 if data.get(k)]
         sec.blocks.append(Table(
             title=f"Accepted gaps against each reference — {d.label}",
             columns=["reference", "KL divergence [95% CI]", "KS statistic [95% CI]",
@@ -456,8 +457,12 @@ def comparison_section(dirs: list[ResultDir]) -> Section:
         refs_meta = data.get("references")
         if isinstance(refs_meta, list) and refs_meta:
             meta_rows = [r if isinstance(r, dict) else {"reference": r} for r in refs_meta]
-            cols = _columns(meta_rows, ["name", "citation", "kind", "measure"])
-            sec.blocks.append(Table(title=f"Reference curves (provenance) — {d.label}",
+            wanted = ["name", "kind", "citation", "obtained", "measure", "units", "file",
+                      "sha256"]
+            cols = [c for c in wanted if any(c in r for r in meta_rows)] or \
+                _columns(meta_rows, [])
+            sec.blocks.append(Table(title=f"Reference curves (provenance; the rest is in "
+                                          f"comparison.json) — {d.label}",
                                     columns=cols,
                                     rows=[[fmt(r.get(c)) for c in cols] for r in meta_rows]))
     for name, title, caption in (
