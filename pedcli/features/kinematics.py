@@ -24,7 +24,7 @@ class VelocityParams:
     """Trailing least-squares window (seconds, samples)."""
 
     window_s: float = 0.25
-    min_samples: int = 3
+    min_samples: int = 6
     max_span_s: float = 1.0
 
     def to_dict(self) -> dict[str, Any]:
