@@ -8,7 +8,6 @@ import typer
 
 from pedcli.cli.app import app
 from pedcli.cli.common import console, render_table
-from pedcli.evaluate.stage import ROW_COLUMNS, run_evaluate
 
 
 @app.command("evaluate")
@@ -18,6 +17,7 @@ def evaluate_cmd(
     quiet: bool = typer.Option(False, "--quiet", help="Do not print the tables."),
 ) -> None:
     """Score trajectory predictions against the measured tracks (paper Fig. 6)."""
+    from pedcli.evaluate.stage import ROW_COLUMNS, run_evaluate  # lazy: keeps CLI start-up fast
     ev = run_evaluate(predictions, out)
     if quiet:
         return

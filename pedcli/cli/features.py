@@ -8,7 +8,6 @@ import typer
 
 from pedcli.cli.app import app
 from pedcli.cli.common import console, progress_bar, render_table, warn
-from pedcli.features.stage import run_features
 
 
 @app.command("features")
@@ -27,6 +26,7 @@ def features_cmd(
     and the crossings (accepted gap per Yannis et al.)."""
     with progress_bar(quiet) as prog:
         task = prog.add_task("features", total=None)
+        from pedcli.features.stage import run_features  # lazy: keeps CLI start-up fast
         result = run_features(
             tracks, out, workers=workers, dask_address=dask,
             on_start=lambda n: prog.update(task, total=n),

@@ -8,7 +8,6 @@ import typer
 
 from pedcli.cli.app import app
 from pedcli.cli.common import console, progress_bar, render_table
-from pedcli.predict.stage import run_predict
 
 
 @app.command("predict")
@@ -39,6 +38,7 @@ def predict_cmd(
                 tasks[stage] = prog.add_task(stage, total=total)
             prog.update(tasks[stage], completed=done)
 
+        from pedcli.predict.stage import run_predict  # lazy: keeps CLI start-up fast
         s = run_predict(tracks, out, model=model, models=tuple(models.split(",")),
                         horizon_s=horizon_s, dt_s=dt_s, stride_s=stride_s,
                         history_s=history_s, samples=samples, seed=seed, workers=workers,

@@ -9,7 +9,6 @@ import typer
 from pedcli.cli.app import app
 from pedcli.cli.common import console, progress_bar, render_table
 from pedcli.simulate.scenario import CONDITIONS
-from pedcli.simulate.study import simulate_study, study_specs
 
 
 @app.command("simulate")
@@ -40,6 +39,7 @@ def simulate_cmd(
     options = {"crossings": crossings, "tracker_rate_hz": tracker_rate,
                "eye_rate_hz": eye_rate, "vehicle_rate_hz": vehicle_rate,
                "params_path": str(params) if params else None}
+    from pedcli.simulate.study import simulate_study, study_specs  # lazy: keeps CLI start-up fast
     n = len(study_specs(participants, seed, conditions, **options))
     with progress_bar(quiet) as prog:
         task = prog.add_task("simulate", total=n)

@@ -15,3 +15,12 @@ def test_unknown_command_exits_2():
                          capture_output=True, text=True)
     assert out.returncode == 2
     assert "Traceback" not in out.stderr
+
+
+def test_cli_start_up_does_not_import_the_heavy_libraries():
+    # Pipelines start one pedcli process per stage: the CLI must stay cheap to import.
+    code = ("import sys, pedcli.cli; heavy = [m for m in ('sklearn', 'scipy', 'matplotlib', "
+            "'filterpy', 'dask', 'skops', 'pandas') if m in sys.modules]; print(','.join(heavy))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == ""
