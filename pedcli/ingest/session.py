@@ -297,6 +297,9 @@ def ingest_csv(index: int, folder: Path, display: str, parts_dir: Path,
             check_fields(sd.topic, table, first_line, shown, "line")
             t_s = _f64(table.column("t_s")) if "t_s" in table.column_names else None
             writers[sd.name].add(stream_table(sd, table, t_s, scene, first_line, "line", shown))
+    if writers["pedestrians"].counts.read == 0:
+        result.warnings.append(f"{display.rstrip('/')}/{CSV_FILES['pedestrians']}: no rows; "
+                               "the session has no pedestrian samples")
     _finish(result, writers, strict)
     return result
 

@@ -1,0 +1,50 @@
+"""Shared tiny inputs for the reliability tests: the repo's sample logs run once through
+ingest and features (session-scoped), plus an in-process CLI runner."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+from typing import NamedTuple
+
+import pytest
+
+from pedcli.cli import main
+
+REPO = Path(__file__).resolve().parents[2]
+SAMPLE_LOGS = REPO / "sample_logs"
+
+
+class Result(NamedTuple):
+    code: int
+    out: str
+    err: str
+
+
+def call(argv: list[str], capsys: pytest.CaptureFixture[str]) -> Result:
+    """Run ``pedcli argv`` in-process (pedcli.cli.main) and return exit code and output."""
+    capsys.readouterr()
+    try:
+        main(argv)
+        code = 0
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    captured = capsys.readouterr()
+    return Result(code, captured.out, captured.err)
+
+
+@pytest.fixture(scope="session")
+def valid(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Valid inputs of every stage: sample logs, their tracks, features and a gaps CSV."""
+    from pedcli.features.stage import run_features
+    from pedcli.ingest import ingest
+
+    root = tmp_path_factory.mktemp("valid")
+    logs = root / "logs"
+    shutil.copytree(SAMPLE_LOGS, logs, ignore=shutil.ignore_patterns("*.py", "*.md"))
+    tracks = root / "tracks"
+    ingest([logs / "p01-aggressive.mcap", logs / "p02-defensive"], tracks)
+    features = root / "features"
+    run_features(tracks, features)
+    return {"logs": logs, "csv_session": logs / "p02-defensive",
+            "mcap": logs / "p01-aggressive.mcap", "tracks": tracks, "features": features}

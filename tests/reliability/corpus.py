@@ -1,0 +1,386 @@
+"""The malformed-input corpus: each case builds its bad input in a temporary folder.
+
+A case is ``(stage, name, build)``; ``build(tmp, valid)`` writes the bad input under ``tmp``
+and returns ``(argv_without_out, path_the_error_must_name)``. The test adds ``--out OUT``.
+Inputs are derived from the repo's sample logs (see conftest.py), so the corpus is generated,
+not stored: every case is a few lines that say exactly what is wrong with the file.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+Build = Callable[[Path, dict[str, Path]], tuple[list[str], Path]]
+CASES: list[tuple[str, str, Build]] = []
+
+
+def case(stage: str, name: str) -> Callable[[Build], Build]:
+    def register(build: Build) -> Build:
+        CASES.append((stage, name, build))
+        return build
+    return register
+
+
+def _text(path: Path, text: str) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    return path
+
+
+def _csv_session(tmp: Path, valid: dict[str, Path]) -> Path:
+    dst = tmp / "session"
+    shutil.copytree(valid["csv_session"], dst)
+    return dst
+
+
+def _edit_csv(path: Path, edit: Callable[[list[str]], list[str]]) -> Path:
+    path.write_text("\n".join(edit(path.read_text().splitlines())) + "\n")
+    return path
+
+
+def _copy_dir(src: Path, dst: Path) -> Path:
+    shutil.copytree(src, dst)
+    return dst
+
+
+def _drop_column(path: Path, column: str) -> Path:
+    table = pq.read_table(path)
+    pq.write_table(table.drop_columns([column]), path)
+    return path
+
+
+# ---------------------------------------------------------------- ingest
+@case("ingest", "missing path")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = tmp / "nowhere.mcap"
+    return ["ingest", str(p)], p
+
+
+@case("ingest", "empty .mcap")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = _text(tmp / "empty.mcap", "")
+    return ["ingest", str(p)], p
+
+
+@case("ingest", "text file named .mcap")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = _text(tmp / "notes.mcap", "t_s,x,y\n0,1,2\n")
+    return ["ingest", str(p)], p
+
+
+@case("ingest", "mcap cut inside its magic")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = tmp / "cut.mcap"
+    p.write_bytes(valid["mcap"].read_bytes()[:5])
+    return ["ingest", str(p)], p
+
+
+@case("ingest", "csv pedestrian.csv missing column")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    s = _csv_session(tmp, valid)
+    p = _edit_csv(s / "pedestrian.csv",
+                  lambda lines: [",".join(line.split(",")[:3]) for line in lines])
+    return ["ingest", str(s)], p
+
+
+@case("ingest", "csv non-numeric cell")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    s = _csv_session(tmp, valid)
+    p = _edit_csv(s / "vehicles.csv",
+                  lambda lines: [*lines[:5], "1.0,av1,abc,2.0,10.0,1", *lines[5:]])
+    return ["ingest", str(s)], p
+
+
+@case("ingest", "csv empty pedestrian.csv")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    s = _csv_session(tmp, valid)
+    p = _text(s / "pedestrian.csv", "")
+    return ["ingest", str(s)], p
+
+
+@case("ingest", "scene.json not JSON")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    s = _csv_session(tmp, valid)
+    p = _text(s / "scene.json", "{not json")
+    return ["ingest", str(s)], p
+
+
+@case("ingest", "scene.json empty")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    s = _csv_session(tmp, valid)
+    p = _text(s / "scene.json", "")
+    return ["ingest", str(s)], p
+
+
+def _scene_change(key: str, value: object) -> Build:
+    def build(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+        s = _csv_session(tmp, valid)
+        scene = json.loads((s / "scene.json").read_text())
+        target = scene
+        *parents, last = key.split(".")
+        for k in parents:
+            target = target[k]
+        target[last] = value
+        p = _text(s / "scene.json", json.dumps(scene))
+        return ["ingest", str(s)], p
+    return build
+
+
+for _key, _value in [("road.lanes", 0), ("road.lane_width_m", -3.5),
+                     ("crosswalk.width_m", 0.0), ("crosswalk.origin_xy", [1.0]),
+                     ("crosswalk.road_heading_rad", "east"), ("decision_zone_m", -1.0)]:
+    case("ingest", f"impossible scene {_key}={_value!r}")(_scene_change(_key, _value))
+
+
+@case("ingest", "scene.json is a list")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    s = _csv_session(tmp, valid)
+    p = _text(s / "scene.json", "[1, 2]")
+    return ["ingest", str(s)], p
+
+
+# ---------------------------------------------------------------- features
+@case("features", "missing tracks folder")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = tmp / "no-tracks"
+    return ["features", str(p)], p
+
+
+@case("features", "empty tracks folder")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = tmp / "tracks"
+    p.mkdir()
+    return ["features", str(p)], p
+
+
+@case("features", "text file named pedestrians.parquet")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    t = _copy_dir(valid["tracks"], tmp / "tracks")
+    p = _text(t / "pedestrians.parquet", "hello")
+    return ["features", str(t)], p
+
+
+@case("features", "pedestrians.parquet without x_m")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    t = _copy_dir(valid["tracks"], tmp / "tracks")
+    p = _drop_column(t / "pedestrians.parquet", _first_float_column(t / "pedestrians.parquet"))
+    return ["features", str(t)], p
+
+
+@case("features", "truncated vehicles.parquet")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    t = _copy_dir(valid["tracks"], tmp / "tracks")
+    p = t / "vehicles.parquet"
+    p.write_bytes(p.read_bytes()[: p.stat().st_size // 2])
+    return ["features", str(t)], p
+
+
+def _first_float_column(path: Path) -> str:
+    schema = pq.read_schema(path)
+    return next(f.name for f in schema if pa.types.is_floating(f.type))
+
+
+# ---------------------------------------------------------------- train
+_GAP_HEADER = ("session_id,participant_id,condition,pedestrian_id,gap_start_s,av_distance_m,"
+               "av_speed_mps,wait_time_s,gaze_ratio,curb_distance_m,cw_distance_m,"
+               "ped_speed_mps,accepted")
+
+
+def _gap_rows(n: int, accepted: Callable[[int], bool]) -> list[str]:
+    return [f"s{i % 4},p{i % 4},c,ped1,{i}.0,{20 + i},{8 + i % 3},{i % 5},0.5,0.3,0.5,"
+            f"{0.1 * (i % 4)},{accepted(i)}" for i in range(n)]
+
+
+@case("train", "missing gaps file")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = tmp / "gaps.csv"
+    return ["train", str(p), "--no-ranking"], p
+
+
+@case("train", "empty gaps.csv")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = _text(tmp / "gaps.csv", "")
+    return ["train", str(p), "--no-ranking"], p
+
+
+@case("train", "gaps.csv without the label column")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    lines = [_GAP_HEADER, *_gap_rows(40, lambda i: i % 2 == 0)]
+    p = _text(tmp / "gaps.csv", "\n".join(",".join(x.split(",")[:-1]) for x in lines) + "\n")
+    return ["train", str(p), "--no-ranking"], p
+
+
+@case("train", "gaps.csv with one class only")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = _text(tmp / "gaps.csv", "\n".join([_GAP_HEADER, *_gap_rows(40, lambda i: True)]) + "\n")
+    return ["train", str(p), "--no-ranking"], p
+
+
+@case("train", "gaps.csv with a non-numeric feature cell")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    rows = _gap_rows(40, lambda i: i % 2 == 0)
+    rows[3] = rows[3].replace(",0.5,0.3,", ",0.5,kerb,", 1)
+    p = _text(tmp / "gaps.csv", "\n".join([_GAP_HEADER, *rows]) + "\n")
+    return ["train", str(p), "--no-ranking"], p
+
+
+@case("train", "gaps.csv with an infinite feature")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    rows = _gap_rows(40, lambda i: i % 2 == 0)
+    rows[3] = rows[3].replace(",0.5,0.3,", ",0.5,inf,", 1)
+    p = _text(tmp / "gaps.csv", "\n".join([_GAP_HEADER, *rows]) + "\n")
+    return ["train", str(p), "--no-ranking"], p
+
+
+@case("train", "gaps.csv with a bad label")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    rows = _gap_rows(40, lambda i: i % 2 == 0)
+    rows[5] = rows[5].rsplit(",", 1)[0] + ",maybe"
+    p = _text(tmp / "gaps.csv", "\n".join([_GAP_HEADER, *rows]) + "\n")
+    return ["train", str(p), "--no-ranking"], p
+
+
+@case("train", "text file named gaps.parquet")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = _text(tmp / "gaps.parquet", "not parquet")
+    return ["train", str(p), "--no-ranking"], p
+
+
+# ---------------------------------------------------------------- predict
+@case("predict", "missing tracks folder")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = tmp / "no-tracks"
+    return ["predict", str(p), "--models", "cv"], p
+
+
+@case("predict", "text file named pedestrians.parquet")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    t = _copy_dir(valid["tracks"], tmp / "tracks")
+    p = _text(t / "pedestrians.parquet", "hello")
+    return ["predict", str(t), "--models", "cv"], p
+
+
+@case("predict", "model file that is not skops")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = _text(tmp / "gap_model.skops", "not a zip")
+    return ["predict", str(valid["tracks"]), "--model", str(p)], p
+
+
+@case("predict", "missing model file")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = tmp / "model" / "gap_model.skops"
+    return ["predict", str(valid["tracks"]), "--model", str(p)], p
+
+
+# ---------------------------------------------------------------- evaluate
+@case("evaluate", "missing predictions")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = tmp / "predictions.parquet"
+    return ["evaluate", str(p)], p
+
+
+@case("evaluate", "text file named predictions.parquet")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = _text(tmp / "predictions.parquet", "nope")
+    return ["evaluate", str(p)], p
+
+
+@case("evaluate", "parquet of another table")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = tmp / "predictions.parquet"
+    shutil.copy(valid["tracks"] / "pedestrians.parquet", p)
+    return ["evaluate", str(p)], p
+
+
+# ---------------------------------------------------------------- compare
+@case("compare", "missing features folder")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = tmp / "no-features"
+    return ["compare", str(p), "--bootstrap", "0"], p
+
+
+@case("compare", "text file named crossings.parquet")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    f = _copy_dir(valid["features"], tmp / "features")
+    p = _text(f / "crossings.parquet", "nope")
+    return ["compare", str(f), "--bootstrap", "0"], p
+
+
+@case("compare", "reference file not JSON")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = _text(tmp / "ref.json", "{oops")
+    return ["compare", str(valid["features"]), "--reference", str(p), "--bootstrap", "0"], p
+
+
+# ---------------------------------------------------------------- report
+@case("report", "missing results folder")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = tmp / "no-results"
+    return ["report", str(p)], p
+
+
+# ---------------------------------------------------------------- run
+@case("run", "missing pipeline file")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = tmp / "pipe.yaml"
+    return ["run", str(p)], p
+
+
+@case("run", "pipeline not YAML")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = _text(tmp / "pipe.yaml", "stages: [unclosed\n  - : :")
+    return ["run", str(p)], p
+
+
+@case("run", "pipeline with an unknown key")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = _text(tmp / "pipe.yaml", "stages:\n  a:\n    cmd: pedcli version\n    colour: red\n")
+    return ["run", str(p)], p
+
+
+@case("run", "pipeline with a cycle")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = _text(tmp / "pipe.yaml",
+              "stages:\n"
+              "  a:\n    cmd: pedcli version\n    deps: [b.txt]\n    outs: [a.txt]\n"
+              "  b:\n    cmd: pedcli version\n    deps: [a.txt]\n    outs: [b.txt]\n")
+    return ["run", str(p)], p
+
+
+@case("run", "empty pipeline file")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = _text(tmp / "pipe.yaml", "")
+    return ["run", str(p)], p
+
+
+# ---------------------------------------------------------------- simulate
+@case("simulate", "params file not JSON")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = _text(tmp / "params.json", "{oops")
+    return ["simulate", "-n", "1", "--params", str(p)], p
+
+
+@case("simulate", "missing params file")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = tmp / "params.json"
+    return ["simulate", "-n", "1", "--params", str(p)], p
+
+
+# ---------------------------------------------------------------- convert
+@case("convert", "missing DUT folder")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = tmp / "no-dut"
+    return ["convert", "dut", str(p)], p
+
+
+@case("convert", "DUT folder without clips")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = tmp / "dut"
+    _text(p / "readme.txt", "nothing here")
+    return ["convert", "dut", str(p)], p

@@ -1,0 +1,79 @@
+"""Records that can be kept are repaired: a warning naming the file, a count in
+ingest_report.json, exit code 0; under --strict the same input is a one-line exit-2 error."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from tests.reliability.conftest import call
+
+Edit = Callable[[list[str]], None]
+
+
+def _nonfinite(lines: list[str]) -> None:
+    lines[10] = "1.0,ped1,nan,2.0"
+    lines[11] = "1.1,ped1,inf,-2.0"
+
+
+def _unsorted(lines: list[str]) -> None:
+    lines[20], lines[21] = lines[21], lines[20]
+
+
+def _duplicated(lines: list[str]) -> None:
+    lines.insert(30, lines[30])
+
+
+CASES: list[tuple[str, Edit, str, int]] = [
+    ("NaN and inf positions", _nonfinite, "nonfinite_dropped", 2),
+    ("unsorted timestamps", _unsorted, "unsorted_reordered", 1),
+    ("duplicated timestamps", _duplicated, "duplicates_removed", 1),
+]
+
+
+@pytest.mark.parametrize(("name", "edit", "counter", "count"), CASES,
+                         ids=[c[0] for c in CASES])
+def test_repairable_pedestrian_samples_are_counted_and_warned(
+        name: str, edit: Edit, counter: str, count: int, tmp_path: Path,
+        valid: dict[str, Path], capsys: pytest.CaptureFixture[str]) -> None:
+    session = tmp_path / "s"
+    shutil.copytree(valid["csv_session"], session)
+    ped = session / "pedestrian.csv"
+    lines = ped.read_text().splitlines()
+    edit(lines)
+    ped.write_text("\n".join(lines) + "\n")
+
+    result = call(["ingest", str(session), "--out", str(tmp_path / "out")], capsys)
+    assert result.code == 0, result.err
+    warnings = [w for w in result.err.splitlines() if w.startswith("warning:")]
+    assert len(warnings) == 1 and str(session) in warnings[0], result.err
+    assert "Traceback" not in result.err
+    report = json.loads((tmp_path / "out" / "ingest_report.json").read_text())
+    repaired = report["sessions"][0]["streams"]["pedestrians"]["repaired"]
+    assert repaired[counter] == count
+    assert sum(repaired.values()) == count == report["repaired_records"]
+
+    strict = call(["ingest", str(session), "--out", str(tmp_path / "strict"), "--strict"],
+                  capsys)
+    lines_err = strict.err.strip().splitlines()
+    assert strict.code == 2 and len(lines_err) == 1 and str(session) in lines_err[0]
+    assert not (tmp_path / "strict").exists()
+
+
+def test_session_without_pedestrian_samples_is_kept_with_a_warning(
+        tmp_path: Path, valid: dict[str, Path], capsys: pytest.CaptureFixture[str]) -> None:
+    """A header-only pedestrian.csv is a valid, empty stream: warned, error under --strict."""
+    session = tmp_path / "s"
+    shutil.copytree(valid["csv_session"], session)
+    (session / "pedestrian.csv").write_text("t_s,pedestrian_id,x,y\n")
+    result = call(["ingest", str(session), "--out", str(tmp_path / "out")], capsys)
+    assert result.code == 0
+    assert "no pedestrian samples" in result.err and str(session) in result.err
+    strict = call(["ingest", str(session), "--out", str(tmp_path / "strict"), "--strict"],
+                  capsys)
+    assert strict.code == 2 and len(strict.err.strip().splitlines()) == 1
+    assert not (tmp_path / "strict").exists()
