@@ -25,7 +25,7 @@ stages:
     out: ${work}/tracks
     deps: ["${work}/logs"]
     outputs: [pedestrians.parquet, vehicles.parquet, gaze.parquet, sessions.parquet,
-              ingest_report.json, params.json]
+              ingest_report.json]
   features:
     command: features ${work}/tracks --out ${out}
     out: ${work}/features
