@@ -22,7 +22,7 @@ def test_sample_logs_end_to_end(tmp_path):
     make_bundle(tmp_path / "model" / "gap_model.skops")
     s = run_predict(tmp_path / "tracks", tmp_path / "pred", model=tmp_path / "model",
                     horizon_s=5.0, stride_s=1.0, samples=3)
-    assert set(s.per_session) == {"p01-aggressive", "p02-defensive"}
+    assert set(s.per_session) == {"p01-defensive", "p01-aggressive", "p01-normal"}
     assert all(n > 15 for n in s.per_session.values())
     assert s.origins_by_state["wait"] > 0 and s.origins_by_state["approach"] > 0
     p = read_table(tmp_path / "pred" / "predictions.parquet", PREDICTIONS)
@@ -32,7 +32,7 @@ def test_sample_logs_end_to_end(tmp_path):
     assert ev.protocol["n_origins"] > 20
     data = json.loads((tmp_path / "eval" / "trajectory_metrics.json").read_text())
     assert {r["model"] for r in data["rows"]} == {"cv", "hybrid"}
-    # the scripted pedestrians walk at constant velocity along straight legs: 1 s ahead both
+    # the simulated pedestrians walk straight legs at near-constant speed: 1 s ahead both
     # models are within decimetres
     one = [r for r in data["rows"] if r["horizon_s"] == 1.0]
     assert all(r["ade_m"] < 0.3 for r in one)
