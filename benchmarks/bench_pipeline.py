@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import json
 import shutil
 import subprocess
 import sys
@@ -41,6 +42,7 @@ def main() -> None:
     ap.add_argument("pipeline")
     ap.add_argument("--fresh", action="store_true")
     ap.add_argument("--set", action="append", default=[])
+    ap.add_argument("--json", type=Path, default=None, help="also write the figures here")
     a = ap.parse_args()
     spec = load_pipeline(a.pipeline, overrides=a.set)
     if a.fresh and spec.work.exists():
@@ -52,6 +54,11 @@ def main() -> None:
     same = before == _digest(spec.work)
     print(f"{a.pipeline}: first run {first:.1f} s, second run {second:.2f} s, "
           f"outputs byte-identical after the second run: {same} ({len(before)} files)")
+    if a.json is not None:
+        a.json.write_text(json.dumps({"pipeline": a.pipeline, "overrides": a.set,
+                                      "first_run_s": first, "second_run_s": second,
+                                      "outputs_identical": same, "files": len(before)},
+                                     indent=2, sort_keys=True) + "\n")
 
 
 if __name__ == "__main__":

@@ -19,6 +19,8 @@ ratio hybrid / constant velocity of both. Writing Parquet is not included.
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -82,6 +84,7 @@ def main() -> None:
     ap.add_argument("--samples", type=int, default=5)
     ap.add_argument("--horizon-s", type=float, default=10.0)
     ap.add_argument("--dt-s", type=float, default=0.1)
+    ap.add_argument("--json", type=Path, default=None, help="also write the figures here")
     a = ap.parse_args()
     tmp = None
     if a.tracks is None:
@@ -115,6 +118,20 @@ def main() -> None:
     print(f"gap model: {model.calls} calls, {model.rows} rows, {model.seconds:.2f} s")
     print(f"cost ratio hybrid / cv: prediction only {times['hybrid'] / times['cv']:.1f}x; "
           f"with tracking {(times['hybrid'] + t_track) / (times['cv'] + t_track):.2f}x")
+    if a.json is not None:
+        a.json.write_text(json.dumps({
+            "protocol": ("CPU seconds (process_time), one core, --workers 1; "
+                         f"stride {a.stride_s} s, "
+                         f"horizon {a.horizon_s} s at {a.dt_s} s, K = {a.samples}; "
+                         "Parquet writing excluded"),
+            "sessions": int(sessions.shape[0]), "pedestrian_samples": len(peds), "origins": n,
+            "tracking_s": t_track, "cv_s": times["cv"], "hybrid_s": times["hybrid"],
+            "cv_origins_per_s": n / times["cv"], "hybrid_origins_per_s": n / times["hybrid"],
+            "hybrid_to_cv_cost_ratio": times["hybrid"] / times["cv"],
+            "hybrid_to_cv_cost_ratio_with_tracking":
+                (times["hybrid"] + t_track) / (times["cv"] + t_track),
+            "gap_model_calls": model.calls, "gap_model_s": model.seconds,
+            "load1": os.getloadavg()[0]}, indent=2, sort_keys=True) + "\n")
     if tmp is not None:
         tmp.cleanup()
 

@@ -108,6 +108,8 @@ def main() -> None:
     ap.add_argument("--skip-vavi", action="store_true")
     ap.add_argument("--skip-sized", action="store_true")
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--json", type=Path, default=None,
+                    help="results file (default benchmarks/results/bench_train.json)")
     args = ap.parse_args()
     out = args.out or Path(tempfile.mkdtemp(prefix="bench_train."))
     out.mkdir(parents=True, exist_ok=True)
@@ -131,7 +133,7 @@ def main() -> None:
                 key = f"vavi_{split}"
                 results[key] = timed_train(VAVI, out / key, split=split, seed=0, **kw)
                 show(f"VR table p01-p10, {split}", results[key])
-    dest = REPO / "benchmarks" / "results" / "bench_train.json"
+    dest = args.json or REPO / "benchmarks" / "results" / "bench_train.json"
     dest.parent.mkdir(parents=True, exist_ok=True)
     dest.write_text(dumps(results))
     print(f"saved {dest}; stage outputs in {out}")
