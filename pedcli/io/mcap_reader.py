@@ -164,6 +164,8 @@ class McapBatchReader:
                       limit: int) -> Iterator[ChannelBatch]:
         for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
             try:
+                if not 0 <= ci.chunk_start_offset < limit:
+                    raise _LibMcapError("indexed chunk offset outside the file")
                 stream.seek(start + ci.chunk_start_offset)
                 head = stream.read(9)
                 if len(head) < 9 or head[0] != Opcode.CHUNK:
@@ -173,7 +175,7 @@ class McapBatchReader:
                     raise _LibMcapError("chunk length beyond the end of the file")
                 chunk = Chunk.read(ReadDataStream(stream))
                 records = breakup_chunk(chunk, validate_crc=True)
-            except _DAMAGE as exc:
+            except _DAMAGE_OR_OS as exc:  # OSError: a damaged index can point anywhere
                 self.stats.skipped_chunks += 1
                 self.stats.problems.append(
                     f"chunk at byte {ci.chunk_start_offset} unreadable ({_why(exc)})")

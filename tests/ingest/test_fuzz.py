@@ -7,7 +7,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from pedcli.errors import PedcliError
@@ -52,6 +52,7 @@ def test_random_bytes_as_mcap(data: bytes) -> None:
 @_SETTINGS
 @given(st.lists(st.tuples(st.integers(0, 10**6), st.integers(0, 255)), min_size=1, max_size=8),
        st.one_of(st.none(), st.floats(0.05, 1.0)))
+@example(flips=[(313409, 1)], keep=None)  # found by hypothesis: a chunk index pointing nowhere
 def test_mutated_mcap(flips: list[tuple[int, int]], keep: float | None) -> None:
     data = bytearray(_base_mcap())
     for pos, val in flips:
