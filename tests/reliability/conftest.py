@@ -43,8 +43,9 @@ def valid(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     logs = root / "logs"
     shutil.copytree(SAMPLE_LOGS, logs, ignore=shutil.ignore_patterns("*.py", "*.md"))
     tracks = root / "tracks"
-    ingest([logs / "p01-aggressive.mcap", logs / "p02-defensive"], tracks)
+    ingest([logs / "mcap" / "p01-aggressive.mcap", logs / "csv" / "p01-normal"], tracks)
     features = root / "features"
     run_features(tracks, features)
-    return {"logs": logs, "csv_session": logs / "p02-defensive",
-            "mcap": logs / "p01-aggressive.mcap", "tracks": tracks, "features": features}
+    return {"logs": logs, "csv_session": logs / "csv" / "p01-normal",
+            "mcap": logs / "mcap" / "p01-aggressive.mcap", "tracks": tracks,
+            "features": features}
