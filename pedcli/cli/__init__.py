@@ -36,7 +36,13 @@ def main(argv: list[str] | None = None) -> None:
     args = list(sys.argv[1:] if argv is None else argv)
     STATE["debug"] = "--debug" in args
     try:
-        app(args=args, prog_name="pedcli", standalone_mode=False)
+        # with standalone_mode=False typer *returns* the code of a typer.Exit, and turns
+        # Ctrl-C (KeyboardInterrupt) into Exit(130): a returned code must become the exit code
+        code = app(args=args, prog_name="pedcli", standalone_mode=False)
+        if code == 130:
+            print("pedcli: interrupted", file=sys.stderr)
+        if isinstance(code, int) and code:
+            sys.exit(code)
     except PedcliError as exc:
         if STATE["debug"]:
             traceback.print_exc()

@@ -166,7 +166,7 @@ def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
     return ["features", str(t)], p
 
 
-@case("features", "pedestrians.parquet without x_m")
+@case("features", "pedestrians.parquet missing a column")
 def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
     t = _copy_dir(valid["tracks"], tmp / "tracks")
     p = _drop_column(t / "pedestrians.parquet", _first_float_column(t / "pedestrians.parquet"))
@@ -340,16 +340,17 @@ def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
 
 @case("run", "pipeline with an unknown key")
 def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
-    p = _text(tmp / "pipe.yaml", "stages:\n  a:\n    cmd: pedcli version\n    colour: red\n")
+    p = _text(tmp / "pipe.yaml", "work: w\nstages:\n  a: {command: version, outputs: [o], "
+                                 "colour: red}\n")
     return ["run", str(p)], p
 
 
 @case("run", "pipeline with a cycle")
 def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
     p = _text(tmp / "pipe.yaml",
-              "stages:\n"
-              "  a:\n    cmd: pedcli version\n    deps: [b.txt]\n    outs: [a.txt]\n"
-              "  b:\n    cmd: pedcli version\n    deps: [a.txt]\n    outs: [b.txt]\n")
+              "work: w\nstages:\n"
+              "  a: {command: version, out: w/a, deps: [w/b/o], outputs: [o]}\n"
+              "  b: {command: version, out: w/b, deps: [w/a/o], outputs: [o]}\n")
     return ["run", str(p)], p
 
 
@@ -384,3 +385,45 @@ def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
     p = tmp / "dut"
     _text(p / "readme.txt", "nothing here")
     return ["convert", "dut", str(p)], p
+
+
+# ---------------------------------------------------------------- model files (skops)
+class Intruder:
+    """A type no pedcli model contains."""
+
+    def __init__(self) -> None:
+        self.payload = "os.system('echo owned')"
+
+
+def _model_with(tmp: Path, valid: dict[str, Path], intruder: object) -> tuple[list[str], Path]:
+    import skops.io as sio
+
+    from pedcli.predict.stage import default_model_path
+
+    payload = sio.load(default_model_path(), trusted=sio.get_untrusted_types(
+        file=default_model_path()))
+    payload["training_summary"] = {"x": intruder}
+    p = tmp / "gap_model.skops"
+    sio.dump(payload, p)
+    return ["predict", str(valid["tracks"]), "--model", str(p)], p
+
+
+@case("predict", "model file carrying an untrusted class")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    return _model_with(tmp, valid, Intruder())
+
+
+@case("predict", "model file carrying a Fraction")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    from fractions import Fraction
+
+    return _model_with(tmp, valid, Fraction(1, 3))
+
+
+@case("predict", "skops file that is not a gap model")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    import skops.io as sio
+
+    p = tmp / "gap_model.skops"
+    sio.dump({"hello": [1, 2, 3]}, p)
+    return ["predict", str(valid["tracks"]), "--model", str(p)], p
