@@ -1,28 +1,15 @@
 # sample_logs/ through every stage and the report, in under 2 minutes (CI runs it):
 #   pedcli run pipelines/smoke.yaml
-# The sample logs hold too few gaps to train a classifier on, so one simulated participant
-# (two sessions, seeded; conditions that do not clash with the sample sessions' ids) is
-# ingested with them.
-description: >-
-  sample_logs + one simulated participant -> ingest -> features -> train -> predict ->
-  evaluate -> compare -> report
+description: sample_logs -> ingest -> features -> train -> predict -> evaluate -> compare -> report
 work: results/smoke
 vars:
   logs: sample_logs
   seed: 7
 stages:
-  simulate:
-    command: simulate --out ${out}
-    out: ${work}/logs
-    params:
-      participants: 1
-      seed: ${seed}
-      conditions: [defensive, normal]
-    outputs: [simulation.json]
   ingest:
-    command: ingest ${logs} ${work}/logs --out ${out}
+    command: ingest ${logs} --out ${out}
     out: ${work}/tracks
-    deps: ["${logs}", "${work}/logs"]
+    deps: ["${logs}"]
     outputs: [pedestrians.parquet, vehicles.parquet, gaze.parquet, sessions.parquet,
               ingest_report.json]
   features:
