@@ -12,7 +12,10 @@ from pedcli.cli.common import render_table
 
 
 def _command_names() -> list[str]:
-    return [c.name or (c.callback.__name__ if c.callback else "") for c in app.registered_commands]
+    """Every pedcli command a stage may name, command groups (e.g. ``convert``) included."""
+    commands = [c.name or (c.callback.__name__ if c.callback else "")
+                for c in app.registered_commands]
+    return commands + [g.name for g in app.registered_groups if g.name]
 
 
 @app.command("run")

@@ -13,7 +13,9 @@ from tests.conftest import REPO
 
 
 def test_dut_pipeline_plans_every_stage(shared_data: Path, tmp_path: Path) -> None:
-    spec = load_pipeline(REPO / "pipelines" / "dut.yaml", root=REPO, commands=None,
+    from pedcli.cli.run import _command_names
+
+    spec = load_pipeline(REPO / "pipelines" / "dut.yaml", root=REPO, commands=_command_names(),
                          overrides=[f"dut={shared_data / 'dut'}",
                                     f"gaps={shared_data / 'vavi' / 'vavi_gaps_p01-p10.csv'}",
                                     f"work={tmp_path / 'dut'}"])
