@@ -21,18 +21,11 @@ from sklearn.inspection import permutation_importance
 
 from pedcli.gapmodel.metrics import aggregate, binary_metrics
 from pedcli.gapmodel.protocols import FittedModel, Split, positive_proba, refit_like
+from pedcli.report.paper_values import TABLE_III, TABLE_IV
 
-# Table IV of the paper: metrics of the SVM with the feature removed (full model F1 0.74).
-PAPER_TABLE_IV: dict[str, dict[str, float]] = {
-    "av_distance_m": {"accuracy": 0.85, "precision": 0.74, "recall": 0.55, "f1": 0.63},
-    "cw_distance_m": {"accuracy": 0.86, "precision": 0.71, "recall": 0.66, "f1": 0.69},
-    "curb_distance_m": {"accuracy": 0.86, "precision": 0.71, "recall": 0.71, "f1": 0.71},
-    "wait_time_s": {"accuracy": 0.87, "precision": 0.72, "recall": 0.72, "f1": 0.72},
-    "av_speed_mps": {"accuracy": 0.88, "precision": 0.78, "recall": 0.68, "f1": 0.73},
-    "ped_speed_mps": {"accuracy": 0.87, "precision": 0.74, "recall": 0.71, "f1": 0.73},
-    "gaze_ratio": {"accuracy": 0.88, "precision": 0.76, "recall": 0.75, "f1": 0.75},
-}
-PAPER_FULL_F1 = 0.74
+# The paper's Tables III and IV, defined once (pure data) in pedcli.report.paper_values.
+PAPER_TABLE_IV: dict[str, dict[str, float]] = TABLE_IV
+PAPER_FULL_F1 = TABLE_III["svm"]["f1"]
 PERMUTATION_REPEATS = 10
 
 
