@@ -25,6 +25,9 @@ def predict_cmd(
     samples: int = typer.Option(5, "--samples", help="Sampled futures K per origin."),
     models: str = typer.Option("hybrid,cv", "--models", help="Comma-separated: hybrid, cv."),
     seed: int = typer.Option(0, "--seed", help="Seed of the sampled futures."),
+    tracker: str = typer.Option(
+        "numpy", "--tracker", help="Kalman filter implementation: numpy (vectorised across "
+        "pedestrians) or filterpy (the reference); same results."),
     workers: int = typer.Option(1, "--workers", help="Worker processes."),
     dask: str | None = typer.Option(None, "--dask", help="Dask scheduler address."),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar or tables."),
@@ -39,10 +42,12 @@ def predict_cmd(
             prog.update(tasks[stage], completed=done)
 
         from pedcli.predict.stage import run_predict  # lazy: keeps CLI start-up fast
+        from pedcli.predict.tracking import TrackingParams
         s = run_predict(tracks, out, model=model, models=tuple(models.split(",")),
                         horizon_s=horizon_s, dt_s=dt_s, stride_s=stride_s,
                         history_s=history_s, samples=samples, seed=seed, workers=workers,
-                        dask_address=dask, progress=progress)
+                        dask_address=dask, tracking=TrackingParams(implementation=tracker),
+                        progress=progress)
     if quiet:
         return
     render_table("predict", ["origin state", "origins"],

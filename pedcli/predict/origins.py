@@ -23,7 +23,7 @@ from pedcli.features.guards import APPROACH, CROSS, WAIT, WALKAWAY
 from pedcli.features.kinematics import window_mean
 from pedcli.features.params import FeatureParams
 from pedcli.features.track import PedTrack, wait_starts
-from pedcli.predict.tracking import Track, TrackingParams, TrackReport, state_at, track_pedestrian
+from pedcli.predict.tracking import Track, TrackingParams, TrackReport, state_at, track_many
 from pedcli.predict.vehicles import vehicles_at_origins
 from pedcli.tables import GAP_FEATURES
 
@@ -177,32 +177,68 @@ def truth_positions(track: Track, origin_s: np.ndarray, n_steps: int, dt_s: floa
     return out
 
 
+@dataclass(frozen=True)
+class SessionInput:
+    """One session's rows of the ingest tables and its SESSIONS row."""
+
+    peds: pd.DataFrame
+    vehicles: pd.DataFrame
+    gaze: pd.DataFrame
+    session: pd.Series
+
+
+def sessions_origins(inputs: list[SessionInput], params: OriginParams,
+                     tracking: TrackingParams, seed: int, context: bool = True,
+                     ) -> list[tuple[OriginBatch, TrackReport]]:
+    """Track every pedestrian of several sessions and build each session's origins.
+
+    The Kalman filter runs once over all pedestrians of all ``inputs`` (vectorised across
+    them, :func:`~pedcli.predict.tracking.track_many`); each origin still uses its own
+    pedestrian's samples up to the origin only. ``context=False`` skips what only the
+    hybrid model reads (the current gap's features and the vehicles at the origin; NaN).
+    Returns one ``(batch, report)`` per input, in order.
+    """
+    keys: list[tuple[int, str]] = []
+    raw = []
+    for k, s in enumerate(inputs):
+        for pid, p in s.peds.groupby("pedestrian_id", sort=True):
+            keys.append((k, str(pid)))
+            raw.append((p["t_s"].to_numpy(), p["x_m"].to_numpy(), p["y_m"].to_numpy()))
+    tracks = track_many(raw, tracking)
+    per: list[list[tuple[str, Track]]] = [[] for _ in inputs]
+    for (k, pid), tr in zip(keys, tracks, strict=True):
+        per[k].append((pid, tr))
+    results = []
+    for s, peds_tracks in zip(inputs, per, strict=True):
+        sid = str(s.session["session_id"])
+        half_road = float(s.session["lanes"]) * float(s.session["lane_width_m"]) / 2.0
+        zone = float(s.session["decision_zone_m"])
+        report = TrackReport()
+        gz = Gaze.from_frame(s.gaze, FEATURE_PARAMS.gaps.gaze_min_confidence) \
+            if not s.gaze.empty else Gaze(np.zeros(0), np.zeros(0), np.zeros(0))
+        batches = []
+        for pid, tr in peds_tracks:
+            report.add(tr.report)
+            if len(tr.t_s) == 0:
+                continue
+            batches.append(_pedestrian_origins(sid, pid, tr, s.vehicles, gz, half_road,
+                                               zone, params, tracking, seed, context))
+        results.append((concat_batches(batches, params.n_steps, params.max_vehicles), report))
+    return results
+
+
 def session_origins(peds: pd.DataFrame, vehicles: pd.DataFrame, gaze: pd.DataFrame,
                     session: pd.Series, params: OriginParams, tracking: TrackingParams,
                     seed: int) -> tuple[OriginBatch, TrackReport]:
     """Track every pedestrian of one session and build its prediction origins."""
-    sid = str(session["session_id"])
-    half_road = float(session["lanes"]) * float(session["lane_width_m"]) / 2.0
-    zone = float(session["decision_zone_m"])
-    report = TrackReport()
-    gz = Gaze.from_frame(gaze, FEATURE_PARAMS.gaps.gaze_min_confidence) if not gaze.empty \
-        else Gaze(np.zeros(0), np.zeros(0), np.zeros(0))
-    batches = []
-    for pid, p in peds.groupby("pedestrian_id", sort=True):
-        tr = track_pedestrian(p["t_s"].to_numpy(), p["x_m"].to_numpy(), p["y_m"].to_numpy(),
-                              tracking)
-        report.add(tr.report)
-        if len(tr.t_s) == 0:
-            continue
-        batches.append(_pedestrian_origins(sid, str(pid), tr, vehicles, gz, half_road,
-                                           zone, params, tracking, seed))
-    return concat_batches(batches, params.n_steps, params.max_vehicles), report
+    return sessions_origins([SessionInput(peds, vehicles, gaze, session)], params, tracking,
+                            seed)[0]
 
 
 def _pedestrian_origins(sid: str, pid: str, tr: Track, vehicles: pd.DataFrame,
                         gz: Gaze, half_road: float, zone: float,
                         params: OriginParams, tracking: TrackingParams,
-                        seed: int) -> OriginBatch:
+                        seed: int, context: bool = True) -> OriginBatch:
     stride = params.stride_s
     k0 = np.ceil((tr.t_s[0] + params.history_s) / stride - 1e-9)
     k1 = np.floor((tr.t_s[-1] + params.max_age_s) / stride + 1e-9)  # until the track is lost
@@ -250,10 +286,16 @@ def _pedestrian_origins(sid: str, pid: str, tr: Track, vehicles: pd.DataFrame,
     ja = app_run[np.maximum(last_sw, 0)]
     walk_dir = np.where(ja >= 0, np.sign(vxs[np.maximum(ja, 0)]), 1.0)
     walk_dir = np.where(walk_dir == 0, 1.0, walk_dir)
-    cur_f, cur_el = _current_gaps(pid, tr, q_samples, onset, w_start, vehicles, gz,
-                                  half_road, zone, grid, q0)
-    vx_m, vv = vehicles_at_origins(vehicles, grid, st[:, 0], params.max_vehicles,
-                                   params.max_age_s)
+    if context:
+        cur_f, cur_el = _current_gaps(pid, tr, q_samples, onset, w_start, vehicles, gz,
+                                      half_road, zone, grid, q0)
+        vx_m, vv = vehicles_at_origins(vehicles, grid, st[:, 0], params.max_vehicles,
+                                       params.max_age_s)
+    else:  # constant velocity reads neither
+        cur_f = np.full((n, len(GAP_FEATURES)), np.nan)
+        cur_el = np.full(n, np.nan)
+        vx_m = np.full((n, params.max_vehicles), np.nan)
+        vv = np.full((n, params.max_vehicles), np.nan)
     truth = truth_positions(tr, grid, params.n_steps, params.dt_s, tracking.max_gap_s)
     return OriginBatch(
         session_id=np.full(n, sid, dtype=object), pedestrian_id=np.full(n, pid, dtype=object),

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from importlib import resources
+from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
@@ -27,14 +28,21 @@ from pedcli.io.parquet import find_table, read_table
 from pedcli.parallel import map_tasks
 from pedcli.predict.cv import predict_cv
 from pedcli.predict.hybrid import GapModel, HybridParams, predict_hybrid
-from pedcli.predict.origins import OriginBatch, OriginParams, concat_batches, session_origins
+from pedcli.predict.origins import (
+    OriginBatch,
+    OriginParams,
+    SessionInput,
+    concat_batches,
+    sessions_origins,
+)
 from pedcli.predict.states import STATE_NAMES
-from pedcli.predict.tracking import TrackingParams, TrackReport
+from pedcli.predict.tracking import IMPLEMENTATIONS, TrackingParams, TrackReport
 from pedcli.provenance import file_sha256, library_versions
 from pedcli.tables import GAZE, PEDESTRIANS, PREDICTIONS, SESSIONS, VEHICLES
 
 MODELS = ("cv", "hybrid")
 CHUNK_ORIGINS = 2048
+MAX_GROUP_SESSIONS = 64
 DEFAULT_MODEL_RESOURCE = "default_gap_model.skops"
 
 
@@ -95,19 +103,33 @@ def _read_tracks(tracks: Path) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame
 
 
 @dataclass(frozen=True)
-class _SessionTask:
-    peds: pd.DataFrame
-    vehicles: pd.DataFrame
-    gaze: pd.DataFrame
-    session: pd.Series
+class _GroupTask:
+    inputs: list[SessionInput]
     origins: OriginParams
     tracking: TrackingParams
     seed: int
+    context: bool
 
 
-def _run_session(task: _SessionTask) -> tuple[OriginBatch, TrackReport]:
-    return session_origins(task.peds, task.vehicles, task.gaze, task.session, task.origins,
-                           task.tracking, task.seed)
+def _run_group(task: _GroupTask) -> list[tuple[OriginBatch, TrackReport]]:
+    return sessions_origins(task.inputs, task.origins, task.tracking, task.seed, task.context)
+
+
+def session_groups(n_sessions: int, workers: int, parallel: bool) -> list[slice]:
+    """Contiguous groups of sessions tracked together (one task each).
+
+    At most ``MAX_GROUP_SESSIONS`` per group (the vectorised filter's padding and memory
+    stay bounded, and cost stays linear in the study size); with several workers or a
+    cluster at least two groups per worker. Grouping never changes a result.
+    """
+    if n_sessions == 0:
+        return []
+    n_groups = -(-n_sessions // MAX_GROUP_SESSIONS)
+    if parallel:
+        n_groups = max(n_groups, 2 * max(workers, 1))
+    n_groups = min(n_groups, n_sessions)
+    edges = np.linspace(0, n_sessions, n_groups + 1).round().astype(int)
+    return [slice(int(a), int(b)) for a, b in pairwise(edges)]
 
 
 @dataclass(frozen=True)
@@ -201,9 +223,13 @@ def chunk_table(batch: OriginBatch, res: ChunkResult, dt_s: float) -> pa.Table:
 def build_origins(peds: pd.DataFrame, vehicles: pd.DataFrame, gaze: pd.DataFrame,
                   sessions: pd.DataFrame, op: OriginParams, tp: TrackingParams, seed: int,
                   workers: int = 1, dask_address: str | None = None,
-                  on_done: Callable[[int], None] | None = None,
+                  on_done: Callable[[int], None] | None = None, context: bool = True,
                   ) -> tuple[OriginBatch, TrackReport, dict[str, int]]:
-    """Track every pedestrian and collect the origins of all sessions (in session order)."""
+    """Track every pedestrian and collect the origins of all sessions (in session order).
+
+    ``context=False`` (constant velocity only) skips the hybrid model's origin context.
+    ``on_done(i)`` is called with the number of sessions done minus one.
+    """
     sess = sessions.sort_values("session_id", kind="stable").reset_index(drop=True)
     by_p = dict(tuple(peds.groupby("session_id", sort=False)))
     by_v = dict(tuple(vehicles.groupby("session_id", sort=False))) if len(vehicles) else {}
@@ -212,19 +238,30 @@ def build_origins(peds: pd.DataFrame, vehicles: pd.DataFrame, gaze: pd.DataFrame
     if unknown:
         raise InputError(f"pedestrians of session(s) {', '.join(map(str, unknown[:5]))} "
                          "have no row in sessions.parquet")
-    tasks = []
+    inputs = []
     for _, row in sess.iterrows():
         sid = row["session_id"]
         if sid not in by_p:
             continue
-        tasks.append(_SessionTask(by_p[sid], by_v.get(sid, vehicles.iloc[0:0]),
-                                  by_g.get(sid, gaze.iloc[0:0]), row, op, tp, seed))
-    results = map_tasks(_run_session, tasks, workers, dask_address, on_done)
+        inputs.append(SessionInput(by_p[sid], by_v.get(sid, vehicles.iloc[0:0]),
+                                   by_g.get(sid, gaze.iloc[0:0]), row))
+    parallel = workers > 1 or dask_address is not None
+    tasks = [_GroupTask(inputs[g], op, tp, seed, context)
+             for g in session_groups(len(inputs), workers, parallel)]
+    done = [0]
+
+    def group_done(i: int) -> None:
+        done[0] += len(tasks[i].inputs)
+        if on_done is not None:
+            on_done(done[0] - 1)
+
+    grouped = map_tasks(_run_group, tasks, workers, dask_address, group_done)
+    results = [r for g in grouped for r in g]
     report = TrackReport()
     per_session = {}
-    for t, (b, r) in zip(tasks, results, strict=True):
+    for s_in, (b, r) in zip(inputs, results, strict=True):
         report.add(r)
-        per_session[str(t.session["session_id"])] = len(b)
+        per_session[str(s_in.session["session_id"])] = len(b)
     batch = concat_batches([b for b, _ in results], op.n_steps, op.max_vehicles)
     return batch, report, per_session
 
@@ -252,10 +289,13 @@ def run_predict(tracks: str | Path, out_dir: str | Path, model: str | Path | Non
                              f"stride {stride_s}, history {history_s}, samples {samples}")
     if abs(horizon_s / dt_s - round(horizon_s / dt_s)) > 1e-6:
         raise ParameterError(f"--horizon-s {horizon_s} is not a whole number of --dt-s {dt_s}")
+    tp = tracking or TrackingParams()
+    if tp.implementation not in IMPLEMENTATIONS:
+        raise ParameterError(f"--tracker {tp.implementation!r}: expected one of "
+                             f"{', '.join(IMPLEMENTATIONS)}")
     tracks = Path(tracks)
     if not tracks.exists():
         raise InputError("no such tracks folder; expected the output of `pedcli ingest`", tracks)
-    tp = tracking or TrackingParams()
     op = OriginParams(horizon_s=horizon_s, dt_s=dt_s, stride_s=stride_s, history_s=history_s)
     hp = HybridParams(dt_s=dt_s, n_steps=op.n_steps, n_samples=samples)
     model_path: Path | None = None
@@ -269,7 +309,8 @@ def run_predict(tracks: str | Path, out_dir: str | Path, model: str | Path | Non
     n_sess = peds["session_id"].nunique()
     batch, report, per_session = build_origins(
         peds, vehicles, gaze, sessions, op, tp, seed, workers, dask_address,
-        (lambda i: progress("track", i + 1, n_sess)) if progress else None)
+        (lambda i: progress("track", i + 1, n_sess)) if progress else None,
+        context="hybrid" in models)
     starts = list(range(0, len(batch), CHUNK_ORIGINS))
     ctasks = [_ChunkTask(batch.take(slice(s, s + CHUNK_ORIGINS)), models,
                          gap_model if "hybrid" in models else None, hp) for s in starts]

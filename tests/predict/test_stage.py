@@ -138,3 +138,40 @@ def test_without_model_uses_the_shipped_default(tmp_path, study):
     params = json.loads((out / "params.json").read_text())
     assert params["model_file"] == "default_gap_model.skops" and params["model_sha256"]
     assert set(p["model"]) == {"hybrid"} and s.n_origins > 0
+
+
+def test_trackers_and_grouping_give_the_same_predictions(tmp_path, study, monkeypatch):
+    from pedcli.predict import stage
+    from pedcli.predict.tracking import TrackingParams
+
+    kw = {"stride_s": 2.0, "samples": 2, "horizon_s": 4.0}
+    _, ref, _ = _run(tmp_path, study, "filterpy",
+                     tracking=TrackingParams(implementation="filterpy"), **kw)
+    monkeypatch.setattr(stage, "MAX_GROUP_SESSIONS", 1)  # one session per tracking group
+    _, vec, _ = _run(tmp_path, study, "numpy", **kw)
+    assert len(ref) == len(vec) > 0
+    for c in ("session_id", "pedestrian_id", "origin_s", "model", "sample", "state"):
+        assert (ref[c] == vec[c]).all(), c
+    np.testing.assert_allclose(vec[["x_m", "y_m"]], ref[["x_m", "y_m"]], rtol=0, atol=1e-6)
+    # constant velocity alone skips the hybrid context but predicts the same
+    _, cv, _ = _run(tmp_path, study, "cvonly", models=("cv",), gap_model=None, **kw)
+    full_cv = vec[vec.model == "cv"].reset_index(drop=True)
+    pd.testing.assert_frame_equal(cv.reset_index(drop=True), full_cv)
+
+
+def test_session_groups_cover_every_session_once():
+    from pedcli.predict.stage import MAX_GROUP_SESSIONS, session_groups
+    from pedcli.predict.tracking import TrackingParams
+
+    for n, w, par in [(1, 1, False), (90, 1, False), (90, 2, True), (3, 4, True),
+                      (MAX_GROUP_SESSIONS * 3 + 1, 1, False)]:
+        g = session_groups(n, w, par)
+        covered = [i for s in g for i in range(n)[s]]
+        assert covered == list(range(n))
+        assert max(s.stop - s.start for s in g) <= MAX_GROUP_SESSIONS
+        if par:
+            assert len(g) == min(n, max(-(-n // MAX_GROUP_SESSIONS), 2 * w))
+    assert session_groups(0, 1, False) == []
+    with pytest.raises(ParameterError, match="tracker"):
+        run_predict("nowhere", "out", tracking=TrackingParams(implementation="kalmanish"),
+                    models=("cv",))

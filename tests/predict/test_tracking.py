@@ -8,7 +8,9 @@ from pedcli.predict.tracking import (
     TrackingParams,
     cv_error_1s,
     state_at,
+    track_many,
     track_pedestrian,
+    track_pedestrians,
     tune_noise,
 )
 
@@ -83,3 +85,46 @@ def test_tuning_picks_a_better_point_than_the_extremes():
     assert scores[(best.accel_psd_m2ps3, best.meas_sd_m)] < min(
         scores[(0.01, 1.0)], scores[(50.0, 0.001)])
     assert cv_error_1s(tracks, best) == scores[(best.accel_psd_m2ps3, best.meas_sd_m)]
+
+
+def _messy_tracks(n_tracks=30, seed=0):
+    """Tracks with jitter, drops, outliers, NaNs, repeated times and long gaps."""
+    rng = np.random.default_rng(seed)
+    tracks = []
+    for _ in range(n_tracks):
+        n = int(rng.integers(1, 700))
+        t = np.cumsum(rng.exponential(1 / 60, n))
+        t[n // 2:] += rng.choice([0.0, 0.0, 2.5])  # sometimes a gap longer than max_gap_s
+        x = -10 + 1.3 * t + rng.normal(0, 0.03, n)
+        y = -4 - 0.2 * t + rng.normal(0, 0.03, n)
+        bad = rng.random(n) < 0.03
+        x[bad] += rng.normal(0, 3.0, int(bad.sum()))  # outliers, some gated
+        x[rng.random(n) < 0.01] = np.nan
+        if n > 10:
+            t[3] = t[2]
+        tracks.append((t, x, y))
+    return tracks
+
+
+def test_vectorised_filter_equals_the_filterpy_reference():
+    tracks = _messy_tracks()
+    ref = [track_pedestrian(t, x, y) for t, x, y in tracks]
+    vec = track_pedestrians(tracks)
+    assert sum(r.report.rejected for r in ref) > 20
+    assert sum(r.report.restarts for r in ref) > 3
+    for a, b in zip(ref, vec, strict=True):
+        np.testing.assert_array_equal(a.t_s, b.t_s)
+        np.testing.assert_allclose(b.state, a.state, rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(a.segment, b.segment)
+        np.testing.assert_array_equal(a.segment_start_s, b.segment_start_s)
+        assert vars(a.report) == vars(b.report)
+
+
+def test_vectorised_filter_does_not_depend_on_the_batch():
+    tracks = _messy_tracks(seed=1)
+    together = track_pedestrians(tracks)
+    for k in (0, 7, 21):
+        alone = track_pedestrians([tracks[k]])[0]
+        np.testing.assert_array_equal(alone.state, together[k].state)
+    assert [len(a.t_s) for a in track_many(tracks, TrackingParams(implementation="filterpy"))] \
+        == [len(a.t_s) for a in together]
