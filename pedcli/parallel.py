@@ -23,18 +23,24 @@ def map_tasks(
     workers: int = 1,
     dask_address: str | None = None,
     on_done: Callable[[int], None] | None = None,
+    costs: Sequence[float] | None = None,
 ) -> list[R]:
     """Apply ``func`` to every item; return the results in the order of ``items``.
 
     ``workers`` > 1 uses a process pool; ``dask_address`` (``tcp://host:port``) submits the
     same tasks to a running ``dask.distributed`` scheduler. ``on_done(i)`` is called as each
-    task finishes (for progress bars). Exceptions raised by a task (e.g. ``PedcliError``)
+    task finishes (for progress bars). ``costs`` (one per item, e.g. bytes to read) makes
+    the engines start the costliest tasks first, which shortens the run when tasks differ in
+    size; results are still in item order. Exceptions raised by a task (e.g. ``PedcliError``)
     propagate unchanged.
     """
     if workers < 1:
         raise ParameterError(f"--workers must be at least 1, found {workers}")
+    order = list(range(len(items)))
+    if costs is not None:
+        order.sort(key=lambda i: -costs[i])  # stable: equal costs keep item order
     if dask_address:
-        return _map_dask(func, items, dask_address, on_done)
+        return _map_dask(func, items, dask_address, on_done, order)
     if workers == 1 or len(items) <= 1:
         out = []
         for i, item in enumerate(items):
@@ -44,7 +50,7 @@ def map_tasks(
         return out
     results: list[Any] = [None] * len(items)
     with ProcessPoolExecutor(max_workers=min(workers, len(items))) as pool:
-        futures = {pool.submit(func, item): i for i, item in enumerate(items)}
+        futures = {pool.submit(func, items[i]): i for i in order}
         from concurrent.futures import as_completed
 
         for fut in as_completed(futures):
@@ -56,7 +62,7 @@ def map_tasks(
 
 
 def _map_dask(func: Callable[[T], R], items: Sequence[T], address: str,
-              on_done: Callable[[int], None] | None) -> list[R]:
+              on_done: Callable[[int], None] | None, order: list[int]) -> list[R]:
     try:
         from dask.distributed import Client, as_completed
     except ImportError as exc:  # pragma: no cover - dask is a dependency
@@ -66,11 +72,17 @@ def _map_dask(func: Callable[[T], R], items: Sequence[T], address: str,
     except (OSError, TimeoutError) as exc:
         raise ParameterError(f"cannot reach the Dask scheduler at {address}: {exc}") from exc
     try:
-        futures = client.map(func, list(items), pure=False)
-        index = {f.key: i for i, f in enumerate(futures)}
+        # priorities: the scheduler runs the costliest tasks first
+        futures = [client.submit(func, items[i], pure=False, priority=len(order) - rank)
+                   for rank, i in enumerate(order)]
+        index = {f.key: i for f, i in zip(futures, order, strict=True)}
         for fut in as_completed(futures):
             if on_done:
                 on_done(index[fut.key])
-        return list(client.gather(futures))
+        gathered = client.gather(futures)
+        results: list[Any] = [None] * len(items)
+        for i, r in zip(order, gathered, strict=True):
+            results[i] = r
+        return results
     finally:
         client.close()

@@ -2,16 +2,23 @@
 
 Each session is read by one task (:func:`pedcli.parallel.map_tasks`: in-process, worker
 processes or Dask) into Arrow part files in the staging folder; the parts are then appended
-in input order to one Parquet file per table, so the output does not depend on ``workers``.
+in input order to one Parquet file per table, in row groups of a fixed number of rows, so the
+output does not depend on ``workers``. With ``workers`` > 1, an indexed MCAP file larger than
+its share of the study (a single long log, say) is split into contiguous ranges of its chunk
+index (:func:`pedcli.io.mcap_reader.plan_chunk_ranges`), read by parallel tasks and joined in
+file order (:func:`pedcli.ingest.session.combine_ranges`) into what one reader would give; a
+file that cannot be joined exactly is read again sequentially.
 Everything is staged with :func:`pedcli.io.atomic.atomic_outputs`: a failed ingest leaves
 ``--out`` as it was.
 """
 
 from __future__ import annotations
 
+import json
 import shutil
 import sys
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,13 +28,25 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from pedcli import __version__
-from pedcli.errors import InputError, ParameterError
-from pedcli.ingest.session import STREAMS, SessionResult, ingest_csv, ingest_mcap
+from pedcli.errors import InputError, ParameterError, PedcliError
+from pedcli.ingest.session import (
+    STREAMS,
+    McapRead,
+    SessionResult,
+    combine_ranges,
+    ingest_csv,
+    ingest_mcap,
+    mcap_result,
+    read_mcap_range,
+)
+from pedcli.io import log_schemas as ls
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
+from pedcli.io.mcap_reader import ChunkPlan, plan_chunk_ranges
 from pedcli.io.parquet import write_table
 from pedcli.parallel import map_tasks
 from pedcli.provenance import library_versions
+from pedcli.scene import Scene, parse_scene
 from pedcli.tables import SESSIONS, TableSpec
 
 ROW_GROUP_ROWS = 65_536
@@ -115,11 +134,46 @@ def discover(inputs: Sequence[str | Path]) -> list[Source]:
     return found
 
 
-# --- one task per session -------------------------------------------------------------------
+# --- tasks: one per session, or one per chunk range of a long MCAP file --------------------
 
-def _run_source(task: tuple[int, Source, str, bool]) -> SessionResult:
-    index, src, parts_root, strict = task
-    parts = Path(parts_root) / f"{index:06d}"
+@dataclass(frozen=True)
+class _SessionTask:
+    index: int
+    src: Source
+    parts_root: str
+    strict: bool
+
+
+@dataclass(frozen=True)
+class _RangeTask:
+    index: int
+    src: Source
+    parts_root: str
+    scene: Scene
+    t0_ns: int
+    part: int
+    chunk_range: tuple[int, int]
+
+
+@dataclass(frozen=True)
+class _Split:
+    """A source read as chunk ranges: its plan and parsed scene."""
+
+    plan: ChunkPlan
+    scene: Scene
+
+
+def _run_task(task: _SessionTask | _RangeTask) -> SessionResult | McapRead:
+    if isinstance(task, _RangeTask):
+        parts = Path(task.parts_root) / f"{task.index:06d}" / f"r{task.part:03d}"
+        return read_mcap_range(task.src.path, task.src.display, parts, task.scene, task.t0_ns,
+                               task.chunk_range)
+    return _run_source(task.index, task.src, task.parts_root, task.strict)
+
+
+def _run_source(index: int, src: Source, parts_root: str, strict: bool,
+                sub: str = "") -> SessionResult:
+    parts = Path(parts_root) / f"{index:06d}{sub}"
     if src.format == "csv":
         return ingest_csv(index, src.path, src.display, parts, strict=strict)
     if src.display == STDIN_NAME:
@@ -127,20 +181,103 @@ def _run_source(task: tuple[int, Source, str, bool]) -> SessionResult:
     return ingest_mcap(index, src.path, src.display, parts, strict=strict)
 
 
+def _source_bytes(src: Source) -> int:
+    try:
+        if src.format == "mcap":
+            return src.path.stat().st_size
+        return sum(f.stat().st_size for f in src.path.iterdir() if f.is_file())
+    except OSError:
+        return 0
+
+
+def plan_splits(sources: Sequence[Source], workers: int) -> dict[int, _Split]:
+    """The MCAP files worth reading as several chunk ranges, by source index.
+
+    With ``workers`` > 1, a file bigger than its fair share of the study (total bytes /
+    workers) gets ``ceil(size / share)`` ranges, at most ``workers``: one long log is read by
+    every worker; a study of similar sessions is not split at all.
+    """
+    if workers < 2:
+        return {}
+    sizes = [_source_bytes(s) for s in sources]
+    share = sum(sizes) / workers
+    splits: dict[int, _Split] = {}
+    for i, (src, size) in enumerate(zip(sources, sizes, strict=True)):
+        if src.format != "mcap" or src.display == STDIN_NAME or share <= 0 or size <= share:
+            continue
+        k = min(workers, -(-size // max(int(share), 1)))
+        plan = plan_chunk_ranges(src.path, int(k), ls.SCENE)
+        if plan is None or len(plan.ranges) < 2:
+            continue
+        try:
+            scene = parse_scene(json.loads(plan.first_payload), src.display)
+        except (ValueError, PedcliError):
+            continue  # the sequential read reports it
+        splits[i] = _Split(plan, scene)
+    return splits
+
+
+def _tasks(sources: Sequence[Source], parts_root: str, strict: bool,
+           splits: dict[int, _Split]) -> list[_SessionTask | _RangeTask]:
+    tasks: list[_SessionTask | _RangeTask] = []
+    for i, src in enumerate(sources):
+        sp = splits.get(i)
+        if sp is None:
+            tasks.append(_SessionTask(i, src, parts_root, strict))
+            continue
+        for k, rng in enumerate(sp.plan.ranges):
+            tasks.append(_RangeTask(i, src, parts_root, sp.scene, sp.plan.first_log_time_ns, k,
+                                    rng))
+    return tasks
+
+
+def _task_cost(task: _SessionTask | _RangeTask, splits: dict[int, _Split]) -> float:
+    """About how long a task takes (bytes to read), to start the longest tasks first."""
+    if isinstance(task, _RangeTask):
+        a, b = task.chunk_range
+        return float(b - a) / max(splits[task.index].plan.chunks, 1) * _source_bytes(task.src)
+    return float(_source_bytes(task.src))
+
+
+def _gather(sources: Sequence[Source], tasks: list[_SessionTask | _RangeTask],
+            outputs: list[SessionResult | McapRead], splits: dict[int, _Split],
+            parts_root: str, strict: bool) -> list[SessionResult]:
+    """One result per source, in input order (chunk ranges joined, or the file re-read)."""
+    by_source: dict[int, list[Any]] = {}
+    for t, o in zip(tasks, outputs, strict=True):
+        by_source.setdefault(t.index, []).append(o)
+    results = []
+    for i, src in enumerate(sources):
+        outs = by_source[i]
+        sp = splits.get(i)
+        if sp is None:
+            results.append(outs[0])
+            continue
+        joined = combine_ranges(src.display, sp.scene, outs, sp.plan.expected,
+                                Path(parts_root) / f"{i:06d}")
+        if joined is None:  # not exactly joinable: read it as one task would have
+            results.append(_run_source(i, src, parts_root, strict, sub="-whole"))
+        else:
+            results.append(mcap_result(i, src.display, joined, strict))
+    return results
+
+
 # --- assembling the tables ------------------------------------------------------------------
 
 def _append_parts(spec: TableSpec, parts: list[str], path: Path) -> None:
-    """Concatenate IPC part files (in order) into one Parquet file, in bounded row groups."""
+    """Concatenate IPC part files (in order) into one Parquet file, in row groups of exactly
+    ``ROW_GROUP_ROWS`` rows (the last one shorter), whatever the parts' batch sizes."""
     writer = pq.ParquetWriter(str(path), spec.schema, compression="zstd", store_schema=False)
     buffered: list[pa.RecordBatch] = []
     rows = 0
 
-    def emit() -> None:
+    def emit(n: int) -> None:
         nonlocal buffered, rows
-        if buffered:
-            writer.write_table(pa.Table.from_batches(buffered, schema=spec.schema),
-                               row_group_size=max(rows, 1))
-        buffered, rows = [], 0
+        table = pa.Table.from_batches(buffered, schema=spec.schema)
+        writer.write_table(table.slice(0, n).combine_chunks(), row_group_size=max(n, 1))
+        rest = table.slice(n)
+        buffered = rest.to_batches() if rest.num_rows else []
+        rows = rest.num_rows
 
     try:
         for part in parts:
@@ -149,9 +286,10 @@ def _append_parts(spec: TableSpec, parts: list[str], path: Path) -> None:
                 for batch in rd:
                     buffered.append(batch)
                     rows += batch.num_rows
-                    if rows >= ROW_GROUP_ROWS:
-                        emit()
-        emit()
+                    while rows >= ROW_GROUP_ROWS:
+                        emit(ROW_GROUP_ROWS)
+        if rows:
+            emit(rows)
     finally:
         writer.close()
 
@@ -233,23 +371,36 @@ def ingest(inputs: Sequence[str | Path], out: str | Path, *, strict: bool = Fals
         raise ParameterError("standard input (-) can only be read with --workers 1 and "
                              "without --dask")
     out_dir = Path(out)
+    splits = plan_splits(sources, workers)
     done = 0
 
-    def progress(_: int) -> None:
-        nonlocal done
-        done += 1
-        if on_progress:
-            on_progress(done, len(sources))
-
     with atomic_outputs(out_dir) as stage:
-        parts_root = (stage / ".parts").resolve()
-        tasks = [(i, src, str(parts_root), strict) for i, src in enumerate(sources)]
-        results = map_tasks(_run_source, tasks, workers=workers, dask_address=dask_address,
-                            on_done=progress)
+        parts_root = str((stage / ".parts").resolve())
+        tasks = _tasks(sources, parts_root, strict, splits)
+        left: dict[int, int] = {}
+        for t in tasks:
+            left[t.index] = left.get(t.index, 0) + 1
+
+        def progress(k: int) -> None:  # a session is done when all its tasks are
+            nonlocal done
+            left[tasks[k].index] -= 1
+            if left[tasks[k].index] == 0:
+                done += 1
+                if on_progress:
+                    on_progress(done, len(sources))
+
+        outputs = map_tasks(_run_task, tasks, workers=workers, dask_address=dask_address,
+                            on_done=progress, costs=[_task_cost(t, splits) for t in tasks])
+        results = _gather(sources, tasks, outputs, splits, parts_root, strict)
         _check_unique_ids(results)
-        for sd in STREAMS:
-            parts = [r.parts[sd.name] for r in results if sd.name in r.parts]
-            _append_parts(sd.spec, parts, stage / f"{sd.spec.name}.parquet")
+        jobs = [(sd.spec, [p for r in results for p in r.parts.get(sd.name, [])],
+                 stage / f"{sd.spec.name}.parquet") for sd in STREAMS]
+        if workers > 1:  # one thread per table: Parquet encoding releases the GIL
+            with ThreadPoolExecutor(max_workers=workers) as pool:
+                list(pool.map(lambda job: _append_parts(*job), jobs))
+        else:
+            for job in jobs:
+                _append_parts(*job)
         write_table(_sessions_frame(results), SESSIONS, stage / "sessions.parquet")
         report = build_report(inputs, strict, results)
         write_json(stage / REPORT_NAME, report)

@@ -8,6 +8,7 @@ sessions table and its section of ``ingest_report.json``.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -16,14 +17,14 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 
-from pedcli.errors import McapError, SceneError, SchemaError, StrictModeError
+from pedcli.errors import McapError, PedcliError, SceneError, SchemaError, StrictModeError
 from pedcli.frames import world_to_crosswalk
 from pedcli.ingest.decode import TOPIC_FIELDS, check_fields, decode_batch
-from pedcli.ingest.streams import StreamCounts, StreamWriter
+from pedcli.ingest.streams import StreamBounds, StreamCounts, StreamWriter, merge_parts
 from pedcli.io import log_schemas as ls
 from pedcli.io.csv_reader import iter_csv_batches
 from pedcli.io.log_writer import CSV_FILES
-from pedcli.io.mcap_reader import ChannelBatch, McapBatchReader
+from pedcli.io.mcap_reader import ChannelBatch, McapBatchReader, ReadStats
 from pedcli.scene import Scene, load_scene_json, parse_scene
 from pedcli.tables import (
     GAZE,
@@ -88,7 +89,7 @@ class SessionResult:
     source_path: str
     source_format: str
     scene: Scene
-    parts: dict[str, str]  # stream name -> part file (absent when the stream is empty)
+    parts: dict[str, list[str]]  # stream name -> part files in order (absent when empty)
     counts: dict[str, StreamCounts]
     reader: dict[str, Any] = field(default_factory=dict)
     ignored: dict[str, Any] = field(default_factory=dict)
@@ -168,12 +169,17 @@ def _writers(scene: Scene, parts_dir: Path) -> dict[str, StreamWriter]:
 
 
 def _finish(result: SessionResult, writers: dict[str, StreamWriter], strict: bool) -> None:
-    path = result.source_path
     for name, w in writers.items():
         c = w.close()
         result.counts[name] = c
         if c.kept:
-            result.parts[name] = str(w.part_path)
+            result.parts[name] = [str(w.part_path)]
+    _repair_warnings(result, strict)
+
+
+def _repair_warnings(result: SessionResult, strict: bool) -> None:
+    path = result.source_path
+    for name, c in result.counts.items():
         if c.nonfinite:
             result.warnings.append(f"{path}: {name}: dropped {c.nonfinite} sample(s) with a "
                                    "missing or non-finite time, position or speed")
@@ -189,17 +195,39 @@ def _finish(result: SessionResult, writers: dict[str, StreamWriter], strict: boo
 
 # --- MCAP -----------------------------------------------------------------------------------
 
-def ingest_mcap(index: int, path: Path | IO[bytes], display: str, parts_dir: Path,
-                strict: bool = False, batch_messages: int = 8_192) -> SessionResult:
-    """Read one MCAP session (a file, or a binary stream such as a pipe) into part files."""
+@dataclass
+class McapRead:
+    """What reading an MCAP session, or one chunk range of it, gave (before its warnings)."""
+
+    scene: Scene | None
+    counts: dict[str, StreamCounts]
+    parts: dict[str, list[str]]
+    bounds: dict[str, StreamBounds]
+    stats: ReadStats
+    ignored: dict[str, int]
+    scene_messages: int  # /scene messages read (the session's scene included)
+    error: PedcliError | None = None  # a chunk-range task returns its error (see combine)
+
+
+def read_mcap(path: Path | IO[bytes], display: str, parts_dir: Path,
+              batch_messages: int = 8_192, scene_hint: tuple[Scene, int] | None = None,
+              chunk_range: tuple[int, int] | None = None) -> McapRead:
+    """Read an MCAP session (or, with ``chunk_range``, those chunks of it) into part files.
+
+    ``scene_hint`` is ``(scene, t0_ns)`` of the session when it is already known (a chunk
+    range need not hold the ``/scene`` message); every ``/scene`` message read is counted.
+    """
     reader = McapBatchReader(path, name=display, batch_messages=batch_messages,
-                             eager_topics=(ls.SCENE,))
+                             eager_topics=(ls.SCENE,), chunk_range=chunk_range)
     scene: Scene | None = None
     t0 = 0
     held: list[ChannelBatch] = []
     writers: dict[str, StreamWriter] = {}
     ignored: dict[str, int] = {}
-    extra_scenes = 0
+    scene_messages = 0
+    if scene_hint is not None:
+        scene, t0 = scene_hint
+        writers = _writers(scene, parts_dir)
 
     def process(batch: ChannelBatch, scene: Scene) -> None:
         sd = BY_TOPIC[batch.topic]
@@ -215,12 +243,11 @@ def ingest_mcap(index: int, path: Path | IO[bytes], display: str, parts_dir: Pat
 
     for batch in reader.batches():
         if batch.topic == ls.SCENE:
+            scene_messages += len(batch)
             if scene is not None:
-                extra_scenes += len(batch)
                 continue
             scene = _mcap_scene(batch, display)
             t0 = int(batch.log_time_ns[0])
-            extra_scenes += len(batch) - 1
             writers = _writers(scene, parts_dir)
             for b in held:
                 process(b, scene)
@@ -239,13 +266,30 @@ def ingest_mcap(index: int, path: Path | IO[bytes], display: str, parts_dir: Pat
                             f"{reader.stats.problems[0]})", display)
         raise SceneError("no /scene message; every MCAP session needs one (the scene object "
                          "of the log contract, first in the file)", display)
-    st = reader.stats
+    counts = {name: w.close() for name, w in writers.items()}
+    parts = {name: [str(w.part_path)] for name, w in writers.items() if w.counts.kept}
+    return McapRead(scene, counts, parts, {name: w.bounds() for name, w in writers.items()},
+                    reader.stats, ignored, scene_messages)
+
+
+def ingest_mcap(index: int, path: Path | IO[bytes], display: str, parts_dir: Path,
+                strict: bool = False, batch_messages: int = 8_192) -> SessionResult:
+    """Read one MCAP session (a file, or a binary stream such as a pipe) into part files."""
+    return mcap_result(index, display, read_mcap(path, display, parts_dir, batch_messages),
+                       strict)
+
+
+def mcap_result(index: int, display: str, rd: McapRead, strict: bool) -> SessionResult:
+    """The session's result (report section, warnings) from what was read."""
+    assert rd.scene is not None  # read_mcap raises without a scene
+    st = rd.stats
     lost = (st.expected - st.messages) if st.expected is not None else None
-    result = SessionResult(index, display, "mcap", scene, {}, {}, reader={
+    extra_scenes = rd.scene_messages - 1
+    result = SessionResult(index, display, "mcap", rd.scene, {}, {}, reader={
         "mode": st.mode, "messages_recovered": st.messages, "messages_expected": st.expected,
         "messages_lost": lost, "skipped_chunks": st.skipped_chunks,
         "orphan_messages": st.orphan_messages}, ignored={
-        "topics": dict(sorted(ignored.items())), "extra_scene_messages": extra_scenes})
+        "topics": dict(sorted(rd.ignored.items())), "extra_scene_messages": extra_scenes})
     if st.damaged:
         announced = f" of {st.expected} announced" if st.expected is not None else ""
         result.warnings.append(
@@ -254,17 +298,100 @@ def ingest_mcap(index: int, path: Path | IO[bytes], display: str, parts_dir: Pat
     if st.orphan_messages:
         result.warnings.append(f"{display}: ignored {st.orphan_messages} message(s) of "
                                "undefined channels")
-    for topic, n in sorted(ignored.items()):
+    for topic, n in sorted(rd.ignored.items()):
         result.warnings.append(f"{display}: ignored {n} message(s) on topic {topic}, which is "
                                "not in the log contract")
     if extra_scenes:
         result.warnings.append(f"{display}: ignored {extra_scenes} /scene message(s) after "
                                "the first")
-    if writers["pedestrians"].counts.read == 0:
+    if rd.counts["pedestrians"].read == 0:
         result.warnings.append(f"{display}: no {ls.PEDESTRIAN_STATE} messages; the session "
                                "has no pedestrian samples")
-    _finish(result, writers, strict)
+    result.counts = dict(rd.counts)
+    result.parts = {k: list(v) for k, v in rd.parts.items()}
+    _repair_warnings(result, strict)
     return result
+
+
+# --- one MCAP session read as chunk ranges ---------------------------------------------------
+
+def read_mcap_range(path: Path, display: str, parts_dir: Path, scene: Scene, t0_ns: int,
+                    chunk_range: tuple[int, int]) -> McapRead:
+    """One chunk range of an indexed MCAP session (a task of a parallel ingest).
+
+    A :class:`PedcliError` is returned in :attr:`McapRead.error`, not raised, so that the
+    session can be read again sequentially and fail exactly as it would have.
+    """
+    try:
+        return read_mcap(path, display, parts_dir, scene_hint=(scene, t0_ns),
+                         chunk_range=chunk_range)
+    except PedcliError as exc:
+        return McapRead(scene, {}, {}, {}, ReadStats(), {}, 0, error=exc)
+
+
+def combine_ranges(display: str, scene: Scene, reads: list[McapRead], expected: int | None,
+                   parts_dir: Path) -> McapRead | None:
+    """Join the chunk ranges of one session (in file order) into what one reader would give.
+
+    Parts are appended when each range's rows come after the previous ranges' rows
+    (``(time, id)`` strictly greater); a stream whose ranges overlap is merged again into one
+    part under ``parts_dir`` (sorted, first duplicate kept). Repair counts are summed; a
+    sample earlier than the same entity's latest sample in a previous range would be counted
+    differently, so then, and when a range failed or met undefined channels, ``None`` is
+    returned: the caller reads the file sequentially (same output, warnings and errors).
+    """
+    if any(r.error is not None for r in reads):
+        return None
+    if any(r.stats.orphan_messages for r in reads[1:]):
+        return None  # a channel may have been defined in an earlier range
+    counts: dict[str, StreamCounts] = {}
+    parts: dict[str, list[str]] = {}
+    for sd in STREAMS:
+        c = StreamCounts()
+        latest: dict[Any, float] = {}
+        last_key: tuple[Any, ...] | None = None
+        ordered = True
+        for r in reads:
+            rc, b = r.counts[sd.name], r.bounds[sd.name]
+            c.read += rc.read
+            c.kept += rc.kept
+            c.nonfinite += rc.nonfinite
+            c.duplicates += rc.duplicates
+            c.unsorted += rc.unsorted
+            for key, first in b.entity_first.items():
+                if first < latest.get(key, -math.inf):
+                    return None  # unsorted across the cut: counted only by one reader
+            for key, t in b.entity_max.items():
+                latest[key] = max(t, latest.get(key, -math.inf))
+            if b.first_key is not None:
+                if last_key is not None and not b.first_key > last_key:
+                    ordered = False
+                assert b.last_key is not None
+                last_key = b.last_key if last_key is None else max(last_key, b.last_key)
+        files = [p for r in reads for p in r.parts.get(sd.name, [])]
+        if not ordered:
+            w = StreamWriter(sd.spec, scene.session_id, sd.time_col, sd.id_col,
+                             sd.finite_cols, parts_dir / f"{sd.name}.merged.arrows")
+            m = merge_parts(w, files)
+            c.kept = m.kept
+            c.duplicates += m.duplicates
+            files = [str(w.part_path)] if m.kept else []
+        counts[sd.name] = c
+        if files:
+            parts[sd.name] = files
+    stats = ReadStats(mode="indexed", messages=sum(r.stats.messages for r in reads),
+                      expected=expected,
+                      skipped_chunks=sum(r.stats.skipped_chunks for r in reads),
+                      orphan_messages=reads[0].stats.orphan_messages,
+                      problems=[p for r in reads for p in r.stats.problems])
+    if stats.expected is not None and stats.messages < stats.expected and not stats.problems:
+        stats.problems.append(f"{stats.expected - stats.messages} announced message(s) missing")
+    ignored: dict[str, int] = {}
+    for r in reads:
+        for topic, n in r.ignored.items():
+            ignored[topic] = ignored.get(topic, 0) + n
+    return McapRead(scene, counts, parts, {}, stats, ignored,
+                    sum(r.scene_messages for r in reads))
 
 
 def _mcap_scene(batch: ChannelBatch, display: str) -> Scene:

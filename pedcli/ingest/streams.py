@@ -11,12 +11,17 @@ Output rows are sorted by ``(time, entity id)`` and written to an Arrow IPC part
 flushes, so memory holds about one batch: rows earlier than the newest batch's first time are
 final and written. A sample that arrives after later ones were written ("late") switches the
 stream to a final merge that re-reads its part (memory then grows with that one stream).
+
+A session read as several chunk ranges (one writer per range, see
+:func:`pedcli.ingest.session.combine_ranges`) is put together from each writer's
+:class:`StreamBounds`: the first and last output keys and every entity's first and latest
+time, enough to tell whether the parts can simply be appended.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +50,21 @@ class StreamCounts:
                 "rejected": 0}
 
 
+@dataclass
+class StreamBounds:
+    """What joining this stream's part to its neighbours needs (times in the time column).
+
+    ``first_key`` / ``last_key``: ``(time,)`` or ``(time, id)`` of the first and last output
+    rows (``None`` without rows); ``entity_first`` / ``entity_max``: per entity (``None`` for
+    streams without an id), the time of its first sample in file order and its latest time.
+    """
+
+    first_key: tuple[Any, ...] | None = None
+    last_key: tuple[Any, ...] | None = None
+    entity_first: dict[Any, float] = field(default_factory=dict)
+    entity_max: dict[Any, float] = field(default_factory=dict)
+
+
 class StreamWriter:
     """Repair, sort and write one stream of one session to ``part_path`` (Arrow IPC)."""
 
@@ -62,6 +82,9 @@ class StreamWriter:
         self._flushed_max = -math.inf
         self._late: list[pa.Table] = []
         self._last: dict[Any, float] = {}
+        self._first: dict[Any, float] = {}
+        self._first_key: tuple[Any, ...] | None = None
+        self._last_key: tuple[Any, ...] | None = None
         self._writer: pa.ipc.RecordBatchStreamWriter | None = None
 
     # --- input -----------------------------------------------------------------------------
@@ -111,6 +134,8 @@ class StreamWriter:
                 groups = [(names[sc[s]], seg) for s, seg in
                           zip(starts.tolist(), np.split(t[order], cuts), strict=True)]
         for key, seg in groups:
+            if key not in self._first:
+                self._first[key] = float(seg[0])
             prev = self._last.get(key, -math.inf)
             run = np.maximum.accumulate(seg)
             before = np.empty_like(seg)
@@ -160,7 +185,20 @@ class StreamWriter:
             self.part_path.parent.mkdir(parents=True, exist_ok=True)
             self._writer = pa.ipc.new_stream(str(self.part_path), self.spec.schema)
         self._writer.write_table(out)
+        if n:
+            if self.counts.kept == 0:
+                self._first_key = self._key(table, 0)
+            self._last_key = self._key(table, n - 1)
         self.counts.kept += n
+
+    def _key(self, table: pa.Table, i: int) -> tuple[Any, ...]:
+        t = table.column(self.time_col)[i].as_py()
+        return (t,) if self.id_col is None else (t, table.column(self.id_col)[i].as_py())
+
+    def bounds(self) -> StreamBounds:
+        """First/last output keys and per-entity first/latest times (after :meth:`close`)."""
+        return StreamBounds(self._first_key, self._last_key, dict(self._first),
+                            dict(self._last))
 
     def close(self) -> StreamCounts:
         """Write the remaining rows (merging late samples if any); return the counts."""
@@ -188,6 +226,24 @@ class StreamWriter:
         merged = self._sort_dedupe(everything)
         self.part_path.unlink()
         self._write(merged)
+
+
+def merge_parts(writer: StreamWriter, parts: list[str]) -> StreamCounts:
+    """Put the sorted parts of one stream (in file order) into ``writer``'s part as one sorted,
+    de-duplicated table; return the counts of that single merge (``kept``, ``duplicates``).
+
+    Used when chunk-range parts overlap in time: the result is the one a single writer would
+    have made (the first of a duplicated ``(id, time)`` in file order is kept). Memory holds
+    the whole stream.
+    """
+    tables = []
+    for part in parts:
+        with pa.OSFile(part, "rb") as fh, pa.ipc.open_stream(fh) as rd:
+            tables.append(rd.read_all().select(writer._value_schema.names))
+    merged = writer._sort_dedupe(pa.concat_tables(tables))
+    writer._write(merged)
+    writer.close()
+    return writer.counts
 
 
 def read_part(path: Path) -> pa.Table:

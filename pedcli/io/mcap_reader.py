@@ -1,7 +1,9 @@
 """Streaming MCAP reading with the ``mcap`` package: per-channel batches of raw payloads.
 
 Indexed files are read chunk by chunk through their summary's chunk index; files without a
-summary or index, and non-seekable streams, are read sequentially record by record. Memory
+summary or index, and non-seekable streams, are read sequentially record by record. An indexed
+file can also be read as contiguous *chunk ranges* (:func:`plan_chunk_ranges`, then one reader
+per range with ``chunk_range=``), e.g. by parallel processes. Memory
 holds at most one chunk and one batch per channel. A truncated or partly corrupt file yields
 every message of its intact chunks; :attr:`McapBatchReader.stats` says what was lost.
 Decoding the JSON payloads is the caller's job (see :mod:`pedcli.ingest.decode`), done per
@@ -86,8 +88,12 @@ class McapBatchReader:
 
     def __init__(self, source: str | Path | IO[bytes], name: str | Path | None = None,
                  batch_messages: int = DEFAULT_BATCH_MESSAGES,
-                 eager_topics: tuple[str, ...] = ()) -> None:
+                 eager_topics: tuple[str, ...] = (),
+                 chunk_range: tuple[int, int] | None = None) -> None:
         self._source = source
+        # positions [start, stop) in the chunk index sorted by chunk offset; only those chunks
+        # are read, and the end-of-file check of announced messages is left to the caller
+        self.chunk_range = chunk_range
         self.name = str(name if name is not None else source)
         self.batch_messages = max(1, int(batch_messages))
         self.stats = ReadStats()
@@ -141,6 +147,8 @@ class McapBatchReader:
             except _DAMAGE_OR_OS:
                 summary = None  # no valid footer: truncated, or damaged at the end
         limit = size if size is not None else 4 * 2**30
+        if self.chunk_range is not None and (summary is None or not summary.chunk_indexes):
+            raise McapError("cannot read a chunk range: the file has no chunk index", self.name)
         if summary is not None and summary.chunk_indexes:
             self.stats.mode = "indexed"
             if summary.statistics is not None:
@@ -155,6 +163,8 @@ class McapBatchReader:
                 stream.seek(start + 8)  # after the magic, like a non-seekable stream
             yield from self._read_sequential(stream, limit)
         yield from self._flush_all()
+        if self.chunk_range is not None:
+            return
         if self.stats.expected is not None and self.stats.messages < self.stats.expected:
             lost = self.stats.expected - self.stats.messages
             if not self.stats.problems:
@@ -162,7 +172,10 @@ class McapBatchReader:
 
     def _read_indexed(self, stream: IO[bytes], summary: Summary, start: int,
                       limit: int) -> Iterator[ChannelBatch]:
-        for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+        chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+        if self.chunk_range is not None:
+            chunks = chunks[self.chunk_range[0]:self.chunk_range[1]]
+        for ci in chunks:
             try:
                 if not 0 <= ci.chunk_start_offset < limit:
                     raise _LibMcapError("indexed chunk offset outside the file")
@@ -249,6 +262,94 @@ class McapBatchReader:
         for cid in sorted(self._bufs):
             if self._bufs[cid][1]:
                 yield self._batch(cid)
+
+
+@dataclass(frozen=True)
+class ChunkPlan:
+    """How to read one indexed MCAP file as contiguous chunk ranges.
+
+    ``ranges`` are ``[start, stop)`` positions in the chunk index sorted by chunk offset,
+    covering every chunk in order; ``first_message`` is the log time (ns) and payload of the
+    file's first message on the planned topic (e.g. ``/scene``).
+    """
+
+    ranges: list[tuple[int, int]]
+    first_log_time_ns: int
+    first_payload: bytes
+    chunks: int
+    expected: int | None
+
+
+def plan_chunk_ranges(path: str | Path, parts: int, topic: str) -> ChunkPlan | None:
+    """Split an indexed MCAP file into up to ``parts`` contiguous chunk ranges.
+
+    Ranges hold about the same uncompressed bytes, and every cut lies between chunks whose
+    message log times do not overlap (all messages before the cut are strictly earlier than
+    all after it), so time-ordered streams need no merging across ranges. Returns ``None``
+    when the file cannot be split cleanly: no summary or chunk index, a single chunk, no cut
+    with separated times, or a damaged chunk before the first ``topic`` message (that file is
+    then read sequentially, with the usual repairs and warnings).
+    """
+    if parts < 2:
+        return None
+    try:
+        with open(path, "rb") as fh:
+            size = os.fstat(fh.fileno()).st_size
+            read_magic(ReadDataStream(fh))
+            fh.seek(0)
+            summary = SeekingReader(fh).get_summary()
+            if summary is None or len(summary.chunk_indexes) < 2:
+                return None
+            chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+            channel_ids = {c.id for c in summary.channels.values() if c.topic == topic}
+            first = _first_message(fh, chunks, channel_ids, size)
+    except _DAMAGE_OR_OS:
+        return None
+    if first is None:
+        return None
+    n = len(chunks)
+    # a cut before chunk i is clean when max(end times of chunks < i) < min(start times >= i)
+    ends = np.maximum.accumulate(np.array([c.message_end_time for c in chunks], dtype=np.int64))
+    starts = np.minimum.accumulate(
+        np.array([c.message_start_time for c in chunks], dtype=np.int64)[::-1])[::-1]
+    clean = np.flatnonzero(ends[:-1] < starts[1:]) + 1  # candidate cut positions
+    if len(clean) == 0:
+        return None
+    weight = np.cumsum([max(int(c.uncompressed_size), 1) for c in chunks])
+    cuts: list[int] = []
+    for k in range(1, parts):
+        target = weight[-1] * k / parts
+        pos = np.searchsorted(weight, target)  # chunk holding the k-th quantile
+        cand = clean[np.argmin(np.abs(clean - (pos + 1)))]
+        if cand not in cuts and 0 < cand < n:
+            cuts.append(int(cand))
+    cuts = sorted(set(cuts))
+    if not cuts:
+        return None
+    bounds = [0, *cuts, n]
+    expected = (int(summary.statistics.message_count) if summary.statistics is not None
+                else None)
+    return ChunkPlan([(bounds[i], bounds[i + 1]) for i in range(len(bounds) - 1)],
+                     first[0], first[1], n, expected)
+
+
+def _first_message(fh: IO[bytes], chunks: list[Any], channel_ids: set[int],
+                   size: int) -> tuple[int, bytes] | None:
+    """The first message (file order) on ``channel_ids``; raises on a damaged chunk."""
+    if not channel_ids:
+        return None
+    for ci in chunks:
+        if not 0 <= ci.chunk_start_offset < size:
+            raise _LibMcapError("indexed chunk offset outside the file")
+        fh.seek(ci.chunk_start_offset)
+        head = fh.read(9)
+        if len(head) < 9 or head[0] != Opcode.CHUNK:
+            raise _LibMcapError("no chunk record at the indexed offset")
+        chunk = Chunk.read(ReadDataStream(fh))
+        for rec in breakup_chunk(chunk, validate_crc=True):
+            if type(rec) is Message and rec.channel_id in channel_ids:
+                return int(rec.log_time), bytes(rec.data)
+    return None
 
 
 def _seekable(stream: IO[bytes]) -> bool:
