@@ -6,16 +6,29 @@ time step ``dt`` at a time for ``N`` steps. Continuous dynamics: constant veloci
 each discrete state. Per step, in this order:
 
 1. **move**: ``(x, y) += (vx, vy) * dt``; vehicles move at their origin velocity.
-2. **approach -> wait** (kerb reached): an approaching pedestrian whose x crosses the
-   crosswalk line (x = 0), or who reaches the road edge (``|y| <= half_road`` while moving
-   towards the road), stops there. Reset: velocity zero.
+2. **approach -> wait, or -> cross through an instantaneous wait** (kerb reached): an
+   approaching pedestrian whose x crosses the crosswalk line (x = 0), or who reaches the road
+   edge (``|y| <= half_road`` while moving towards the road), stops there (reset: velocity
+   zero) *if a vehicle is in conflict* (:func:`vehicle_in_conflict`): a vehicle, propagated
+   at its origin velocity in either direction along x, that has not yet passed the
+   pedestrian's x, would reach it sooner than the pedestrian can be clear of the road
+   (:func:`clearance_time_s`: mean ``t_cross`` + road width / mean ``v_start``), and cannot
+   stop before it any more (its stopping distance ``v * 2.5 s + v^2 / (2 * 3.4 m/s^2)``, the
+   AASHTO stopping-sight-distance design values, reaches the pedestrian's x). With no
+   vehicle in conflict the pedestrian walks on: the paper's instantaneous wait, straight
+   across the road at the own speed (``vx = 0``, ``vy = direction * speed``, at least
+   ``min_v_start_mps``). ``kerb_conflict=False`` restores the unconditional stop; an
+   accepted gap whose delay is over crosses from the wait at ``v_start`` (step 5).
 3. **cross -> walkaway** (far kerb reached): a crossing pedestrian whose y passes the far
    road edge plus the pedestrian's observed sidewalk offset
    (``direction * y >= half_road + sidewalk_offset``). Reset: velocity along the sidewalk,
    ``vx = walk_dir * sidewalk_speed``, ``vy = 0``, where ``walk_dir`` is ``sign(x)`` when the
    pedestrian is more than 0.5 m from the crosswalk line and otherwise continues the
    direction of the pedestrian's last observed approach; ``sidewalk_speed`` is the mean
-   sidewalk speed observed so far in the track (1.48 m/s before any is observed).
+   sidewalk speed observed so far in the track (1.48 m/s before any is observed). No reset
+   (the crossing velocity is kept) for a pedestrian who came across the sidewalk rather than
+   along it, or was never seen on a sidewalk (``leave_across`` of the origin, with
+   ``keep_heading``): there is no along-sidewalk leg that the walk-away would mirror.
 4. **gap start**: a vehicle passes the predicted pedestrian's x between the previous step
    and this one. If the pedestrian is then in the decision zone (``|x| < zone``) and in wait
    (or approach), with no gap accepted yet, the Table II features are computed from the
@@ -88,6 +101,54 @@ class HybridParams:
     min_v_start_mps: float = 0.3
     default_v_start_mps: float = DEFAULT_V_START_MPS
     walk_dir_min_offset_m: float = 0.5
+    # kerb arrival (step 2): stop only for a vehicle in conflict; a vehicle that can still
+    # stop before the crossing line (AASHTO stopping sight distance: perception-reaction
+    # time 2.5 s, deceleration 3.4 m/s^2) yields. None/None: every vehicle that arrives
+    # before the pedestrian is clear of the road is in conflict.
+    kerb_conflict: bool = True
+    yield_reaction_s: float | None = 2.5
+    yield_decel_mps2: float | None = 3.4
+    # far kerb (step 3): a pedestrian who walked across the sidewalk keeps the heading
+    keep_heading: bool = True
+
+
+def clearance_time_s(model: GapModel, half_road_m: np.ndarray,
+                     params: HybridParams) -> np.ndarray:
+    """Time (s) a pedestrian at the kerb needs to be clear of the road, per future.
+
+    The most likely crossing: mean delay ``t_cross`` (``loc + 1/rate`` of the bundle, 0
+    without a fit) plus the road width ``2 * half_road_m`` at the mean start speed
+    ``v_start`` (the bundle's, else ``default_v_start_mps``). A vehicle that needs longer
+    than this to reach the pedestrian's crossing line is not in conflict.
+    """
+    rate = model.t_cross_rate_per_s
+    loc = model.t_cross_loc_s or 0.0
+    t_cross = loc + (1.0 / rate if rate is not None and rate > 0 else 0.0)
+    v = model.v_start_mean_mps or params.default_v_start_mps
+    return t_cross + 2.0 * np.asarray(half_road_m, dtype=np.float64) / max(v, 1e-6)
+
+
+def vehicle_in_conflict(x_m: np.ndarray, veh_x_m: np.ndarray, veh_vx_mps: np.ndarray,
+                        clear_s: np.ndarray, reaction_s: float | None = None,
+                        decel_mps2: float | None = None) -> np.ndarray:
+    """Whether a vehicle reaches the pedestrian's crossing line before it is clear, (m,).
+
+    ``x_m`` (m,) pedestrian x; ``veh_x_m``, ``veh_vx_mps`` (m, V) vehicles at that instant
+    (NaN: no vehicle), travelling in either direction along x (the sign of ``veh_vx``).
+    A vehicle is in conflict when it has not yet passed the pedestrian's x in its direction
+    of travel and its time to reach it at constant velocity, ``distance / |vx|``, is below
+    ``clear_s`` (m,). Standing vehicles (vx = 0) never reach it.
+    """
+    spd = np.abs(veh_vx_mps)
+    ahead = (x_m[:, None] - veh_x_m) * np.where(veh_vx_mps < 0, -1.0, 1.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        tta = np.where((ahead > 0) & (spd > 0), ahead / spd, np.inf)
+    conflict = tta < clear_s[:, None]
+    if reaction_s is not None and decel_mps2 is not None:
+        # a vehicle that can still stop before the crossing line yields
+        stop = spd * reaction_s + spd ** 2 / (2.0 * decel_mps2)
+        conflict &= ~(ahead > stop)
+    return np.asarray(conflict.any(axis=1))
 
 
 @dataclass
@@ -201,6 +262,7 @@ class _Futures:
     zone: np.ndarray
     direction: np.ndarray
     walk_dir: np.ndarray
+    keep_heading: np.ndarray  # beyond the far kerb: keep the crossing velocity
     sidewalk_speed: np.ndarray
     wait_from: np.ndarray
     t_cross: np.ndarray
@@ -208,6 +270,7 @@ class _Futures:
     gaze: np.ndarray
     ped_speed0: np.ndarray
     t_cross_now: np.ndarray  # delay after the origin when the current gap is accepted
+    clear_s: np.ndarray  # time to be clear of the road from the kerb (clearance_time_s)
 
     def take(self, idx: np.ndarray) -> _Futures:
         return _Futures(**{k: v[idx] for k, v in vars(self).items()})
@@ -269,15 +332,39 @@ def _simulate(f: _Futures, batch: OriginBatch, names: list[str], params: HybridP
         arrive = at_line | ((q == APPROACH) & (np.abs(y) <= f.half) & (y * vy < 0.0))
         if arrive.any():
             x[at_line] = 0.0
-            vx[arrive] = 0.0
-            vy[arrive] = 0.0
-            sp[arrive] = 0.0
-            q[arrive] = WAIT
-            wait_from[arrive] = tau
+            ai = np.flatnonzero(arrive)
+            if params.kerb_conflict:
+                # no vehicle in conflict: walk on across the road at the own speed (an
+                # instantaneous wait); otherwise stop and wait for a gap. A crossing that
+                # is due (accepted gap, delay over) starts from the wait below (v_start).
+                oi = f.origin[ai]
+                free = ~vehicle_in_conflict(x[ai], veh_x0[oi] + veh_vx[oi] * tau, veh_vx[oi],
+                                            f.clear_s[ai], params.yield_reaction_s,
+                                            params.yield_decel_mps2)
+                free &= ~(scheduled[ai] <= tau + 1e-9)
+                go_i = ai[free]
+                ai = ai[~free]
+                if len(go_i):
+                    v_on = np.maximum(np.hypot(vx[go_i], vy[go_i]), params.min_v_start_mps)
+                    vx[go_i] = 0.0
+                    vy[go_i] = f.direction[go_i] * v_on
+                    sp[go_i] = v_on
+                    q[go_i] = CROSS
+                    scheduled[go_i] = np.inf
+            vx[ai] = 0.0
+            vy[ai] = 0.0
+            sp[ai] = 0.0
+            q[ai] = WAIT
+            wait_from[ai] = tau
         # 3. cross -> walkaway at the far kerb
         far = (q == CROSS) & (f.direction * y >= f.far_y)
         if far.any():
             fi = np.flatnonzero(far)
+            if params.keep_heading:
+                # came across the sidewalk, not along it: leaves the same way (no reset)
+                keep = f.keep_heading[fi]
+                q[fi[keep]] = WALKAWAY
+                fi = fi[~keep]
             xf = x[fi]
             wd = np.where(np.abs(xf) > params.walk_dir_min_offset_m, np.sign(xf), f.walk_dir[fi])
             vx[fi] = wd * f.sidewalk_speed[fi]
@@ -358,6 +445,7 @@ def predict_hybrid(batch: OriginBatch, model: GapModel, params: HybridParams) ->
     waiting0 = q == WAIT
     names = list(model.feature_names)
     loc = model.t_cross_loc_s or 0.0
+    clear = clearance_time_s(model, batch.half_road_m, params)
     if names != list(GAP_FEATURES):
         col = {c: i for i, c in enumerate(GAP_FEATURES)}
         cur_feats = batch.gap_features[:, [col[c] for c in names]]
@@ -375,12 +463,13 @@ def predict_hybrid(batch: OriginBatch, model: GapModel, params: HybridParams) ->
             origin=o, half=batch.half_road_m[o],
             far_y=batch.half_road_m[o] + batch.sidewalk_offset_m[o], zone=batch.zone_m[o],
             direction=-batch.side[o], walk_dir=batch.walk_dir[o],
+            keep_heading=batch.leave_across[o],
             sidewalk_speed=batch.sidewalk_speed_mps[o],
             wait_from=np.where(waiting0[o], -batch.wait_time_s[o], 0.0),
             t_cross=t_cross, v_start=v_start, gaze=batch.gaze_ratio[o],
             ped_speed0=batch.ped_speed_mps[o],
             t_cross_now=np.maximum(loc - np.nan_to_num(batch.gap_elapsed_s[o]), 0.0)
-            + (t_cross - loc))
+            + (t_cross - loc), clear_s=clear[o])
 
     # pass 1: one all-rejecting future per origin
     base = futures(np.arange(n), np.zeros(n, dtype=np.uint64))

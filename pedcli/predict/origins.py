@@ -58,7 +58,11 @@ class OriginBatch:
     ``sidewalk_offset_m`` (mean distance from the kerb while walking on the sidewalk so far,
     clipped to 0..2 m; where a crossing ends),
     ``side`` (+1/-1: the side of the road the pedestrian was last on a sidewalk),
-    ``walk_dir`` (+1/-1: x direction of walking away after a crossing), ``half_road_m``,
+    ``walk_dir`` (+1/-1: x direction of walking away after a crossing),
+    ``leave_across`` (bool: beyond the far kerb the pedestrian keeps the crossing heading
+    instead of turning along the sidewalk - on the sidewalks so far they walked more across
+    the road than along it, sum |vy| > sum |vx| over the approach and walk-away samples, or
+    they have not been seen on a sidewalk, so no walk-away direction is known), ``half_road_m``,
     ``zone_m``; ``veh_x_m``, ``veh_vx_mps`` (n, V) vehicles at the origin (NaN padded);
     ``key`` (n,) uint64 random-stream key of the origin; ``truth_xy_m`` (n, N, 2).
     ``gap_features`` (n, 7) Table II features (``GAP_FEATURES`` order) of the *current* gap
@@ -80,6 +84,7 @@ class OriginBatch:
     sidewalk_offset_m: np.ndarray
     side: np.ndarray
     walk_dir: np.ndarray
+    leave_across: np.ndarray
     half_road_m: np.ndarray
     zone_m: np.ndarray
     veh_x_m: np.ndarray
@@ -118,7 +123,7 @@ def empty_batch(n_steps: int, max_vehicles: int) -> OriginBatch:
         session_id=np.zeros(0, dtype=object), pedestrian_id=np.zeros(0, dtype=object),
         origin_s=z, state0=np.zeros((0, 4)), q0=np.zeros(0, dtype=np.int8), wait_time_s=z,
         ped_speed_mps=z, gaze_ratio=z, sidewalk_speed_mps=z, sidewalk_offset_m=z, side=z,
-        walk_dir=z,
+        walk_dir=z, leave_across=np.zeros(0, dtype=bool),
         half_road_m=z, zone_m=z, veh_x_m=np.zeros((0, max_vehicles)),
         veh_vx_mps=np.zeros((0, max_vehicles)), key=np.zeros(0, dtype=np.uint64),
         truth_xy_m=np.zeros((0, n_steps, 2)),
@@ -286,6 +291,11 @@ def _pedestrian_origins(sid: str, pid: str, tr: Track, vehicles: pd.DataFrame,
     ja = app_run[np.maximum(last_sw, 0)]
     walk_dir = np.where(ja >= 0, np.sign(vxs[np.maximum(ja, 0)]), 1.0)
     walk_dir = np.where(walk_dir == 0, 1.0, walk_dir)
+    # sidewalk heading so far: mostly across the road (towards / away from it) or along it;
+    # never on a sidewalk: no walk-away direction known
+    c_ax = np.concatenate([[0.0], np.cumsum(np.where(sw, np.abs(vxs), 0.0))])
+    c_ay = np.concatenate([[0.0], np.cumsum(np.where(sw, np.abs(vys), 0.0))])
+    sw_across = (c_ay[hi] > c_ax[hi]) | (c_n[hi] == 0)
     if context:
         cur_f, cur_el = _current_gaps(pid, tr, q_samples, onset, w_start, vehicles, gz,
                                       half_road, zone, grid, q0)
@@ -301,7 +311,7 @@ def _pedestrian_origins(sid: str, pid: str, tr: Track, vehicles: pd.DataFrame,
         session_id=np.full(n, sid, dtype=object), pedestrian_id=np.full(n, pid, dtype=object),
         origin_s=grid, state0=st, q0=q0, wait_time_s=wait_time, ped_speed_mps=ped_speed,
         gaze_ratio=gaze_ratio, sidewalk_speed_mps=sw_speed, sidewalk_offset_m=sw_off, side=side,
-        walk_dir=walk_dir,
+        walk_dir=walk_dir, leave_across=sw_across,
         half_road_m=np.full(n, half_road), zone_m=np.full(n, zone), veh_x_m=vx_m,
         veh_vx_mps=vv, key=origin_key(seed, sid, pid, grid), truth_xy_m=truth,
         gap_features=cur_f, gap_elapsed_s=cur_el)

@@ -12,7 +12,7 @@ from pedcli.tables import GAP_FEATURES
 
 def batch(state0, q0, veh_x=(), veh_vx=(), wait_time=0.0, side=-1.0, walk_dir=1.0,
           sidewalk_speed=1.5, ped_speed=0.0, gaze=0.5, n_steps=100, key=1, cur_gap=None,
-          cur_elapsed=0.0) -> OriginBatch:
+          cur_elapsed=0.0, leave_across=False, half_road=3.5) -> OriginBatch:
     """One origin with the given filter state (x, y, vx, vy) and vehicles (x, vx)."""
     V = max(1, len(veh_x))
     vx_ = np.full((1, V), np.nan)
@@ -26,7 +26,8 @@ def batch(state0, q0, veh_x=(), veh_vx=(), wait_time=0.0, side=-1.0, walk_dir=1.
         ped_speed_mps=np.array([ped_speed]), gaze_ratio=np.array([gaze]),
         sidewalk_speed_mps=np.array([sidewalk_speed]),
         sidewalk_offset_m=np.array([0.0]), side=np.array([side]),
-        walk_dir=np.array([walk_dir]), half_road_m=np.array([3.5]), zone_m=np.array([3.0]),
+        walk_dir=np.array([walk_dir]), leave_across=np.array([leave_across]),
+        half_road_m=np.array([half_road]), zone_m=np.array([3.0]),
         veh_x_m=vx_, veh_vx_mps=vv_, key=np.array([key], dtype=np.uint64),
         truth_xy_m=np.full((1, n_steps, 2), np.nan),
         gap_features=np.full((1, len(GAP_FEATURES)), np.nan) if cur_gap is None

@@ -23,16 +23,20 @@ def test_guards_each_state():
                                                 WAIT, CROSS]
 
 
+# a vehicle in conflict at the kerb: 60 m upstream at 15.6 m/s, passes x = 0 at t = 3.85 s
+CONFLICT = {"veh_x": (-60.0,), "veh_vx": (15.6,)}
+
+
 def test_approach_reaching_the_crosswalk_waits_with_zero_velocity():
-    b = batch((-2.0, -4.5, 1.0, 0.0), APPROACH)
+    b = batch((-2.0, -4.5, 1.0, 0.0), APPROACH, **CONFLICT)
     r = predict_hybrid(b, RecordingModel(), HP)
     q = r.state[0, 0]
     xy = r.xy_m[0, 0]
     k = int(np.argmax(q == WAIT))
     assert k == 19  # x crosses 0 at step 20 (t = 2.0 s)
-    assert (q[:k] == APPROACH).all() and (q[k:] == WAIT).all()
-    np.testing.assert_allclose(xy[k:, 0], 0.0)
-    np.testing.assert_allclose(xy[k:, 1], -4.5)
+    assert (q[:k] == APPROACH).all() and (q[k:39] == WAIT).all()
+    np.testing.assert_allclose(xy[k:39, 0], 0.0)
+    np.testing.assert_allclose(xy[k:39, 1], -4.5)
 
 
 def test_wait_to_cross_after_accepted_gap_start_with_the_reset():
@@ -152,8 +156,8 @@ def test_hash_uniform_is_uniform_and_deterministic():
 
 
 def test_approach_drifting_to_the_kerb_stops_at_the_road_edge():
-    b = batch((-2.0, -4.5, 1.0, 0.8), APPROACH)
-    r = predict_hybrid(b, RecordingModel(), HP)
+    b = batch((-2.0, -4.5, 1.0, 0.8), APPROACH, **CONFLICT)
+    r = predict_hybrid(b, RecordingModel(p=0.1), HP)
     q = r.state[0, 0]
     k = int(np.argmax(q == WAIT))
     assert r.xy_m[0, 0, k, 1] >= -3.5 > r.xy_m[0, 0, k - 1, 1]
@@ -178,3 +182,70 @@ def test_current_gap_is_evaluated_at_the_origin_with_the_posterior():
     r = predict_hybrid(batch((0.0, -3.8, 0.0, 0.0), WAIT, cur_gap=feats, cur_elapsed=3.0),
                        RecordingModel(p=0.9), HP)
     assert (r.state[0, 0] == WAIT).all()
+
+
+def test_no_vehicle_in_conflict_walks_on_across_the_road_at_the_own_speed():
+    # nobody on the road: the wait at the kerb is instantaneous, at the arrival speed 1.0 m/s
+    b = batch((-2.0, -4.5, 1.0, 0.0), APPROACH)
+    m = RecordingModel()
+    r = predict_hybrid(b, m, HP)
+    q = r.state[0, 0]
+    assert m.seen == [] and not (q == WAIT).any()
+    k = int(np.argmax(q == CROSS))
+    assert k == 19 and (q[:k] == APPROACH).all()
+    xy = r.xy_m[0, 0]
+    np.testing.assert_allclose(xy[k:k + 20, 0], 0.0)
+    np.testing.assert_allclose(np.diff(xy[k:k + 20, 1]) / 0.1, 1.0)  # towards -side = +y
+    # the same pedestrian with kerb_conflict off stops (the paper's unconditional wait)
+    r = predict_hybrid(b, m, HybridParams(dt_s=0.1, n_steps=100, n_samples=0,
+                                          kerb_conflict=False))
+    assert (r.state[0, 0, 19:] == WAIT).all()
+
+
+@pytest.mark.parametrize(("veh_x", "veh_vx", "waits"), [
+    ((-60.0,), (15.6,), True),    # fast, 1.8 s from the crossing line on arrival: conflict
+    ((-150.0,), (15.6,), False),  # 7.6 s away on arrival (clear of the road after 5.4 s)
+    ((5.0,), (15.6,), False),     # already past the pedestrian
+    ((-2.6,), (1.0,), True),      # creeping, 0.6 m away on arrival: cannot stop any more
+    ((-6.0,), (1.0,), False),     # creeping, 4 m away: stops in 2.65 m, so it yields
+    ((-2.6,), (0.0,), False),     # standing vehicle
+    ((62.0,), (-15.6,), True),    # travelling -x, 2.0 s away on arrival: conflict
+    ((-64.0,), (-15.6,), False),  # travelling -x and already past
+])
+def test_kerb_arrival_stops_only_for_a_vehicle_in_conflict(veh_x, veh_vx, waits):
+    b = batch((-2.0, -4.5, 1.0, 0.0), APPROACH, veh_x=veh_x, veh_vx=veh_vx)
+    r = predict_hybrid(b, RecordingModel(p=0.1), HP)
+    assert r.state[0, 0, 19] == (WAIT if waits else CROSS)
+
+
+def test_vehicle_in_conflict_and_clearance_time():
+    from pedcli.predict.hybrid import clearance_time_s, vehicle_in_conflict
+
+    m = RecordingModel()  # t_cross = 0.5 + 1/2 s, v_start 1.6 m/s
+    clear = clearance_time_s(m, np.array([3.5, 6.4]), HP)
+    np.testing.assert_allclose(clear, [1.0 + 7.0 / 1.6, 1.0 + 12.8 / 1.6])
+    m0 = RecordingModel(t_cross_rate_per_s=None, t_cross_loc_s=None, v_start_mean_mps=None)
+    assert clearance_time_s(m0, np.array([6.4]), HP)[0] == pytest.approx(12.8 / 1.68)
+    x = np.zeros(4)
+    vx = np.array([[-40.0, np.nan], [np.nan, np.nan], [-40.0, 30.0], [40.0, np.nan]])
+    vv = np.array([[10.0, np.nan], [np.nan, np.nan], [20.0, -10.0], [-10.0, np.nan]])
+    c = np.full(4, 3.0)
+    # 4 s away / nothing / 2 s away and 3 s away (-x) / 4 s away (-x)
+    assert vehicle_in_conflict(x, vx, vv, c).tolist() == [False, False, True, False]
+    assert vehicle_in_conflict(x, vx, vv, np.full(4, 4.5)).tolist() == [True, False, True, True]
+    # a vehicle that can stop within its distance yields: 10 m/s stops in 25 + 14.7 m
+    assert not vehicle_in_conflict(np.zeros(1), np.array([[-45.0]]), np.array([[10.0]]),
+                                   np.array([9.0]), 2.5, 3.4)[0]
+    assert vehicle_in_conflict(np.zeros(1), np.array([[-35.0]]), np.array([[10.0]]),
+                               np.array([9.0]), 2.5, 3.4)[0]
+
+
+def test_crossing_pedestrian_who_came_across_the_sidewalk_keeps_the_heading():
+    # came straight at the road (or was never seen on a sidewalk): no turn at the far kerb
+    b = batch((0.2, 2.0, 0.3, 1.5), CROSS, side=-1.0, walk_dir=-1.0, leave_across=True)
+    r = predict_hybrid(b, RecordingModel(), HP)
+    q = r.state[0, 0]
+    k = int(np.argmax(q == WALKAWAY))
+    assert r.xy_m[0, 0, k, 1] >= 3.5 > r.xy_m[0, 0, k - 1, 1]
+    v = np.diff(r.xy_m[0, 0], axis=0) / 0.1
+    np.testing.assert_allclose(v, np.broadcast_to([0.3, 1.5], v.shape))  # constant velocity
