@@ -5,15 +5,20 @@
 
 Without ``--tracks`` it runs ``pedcli simulate --participants N --seed S`` and ``pedcli ingest``
 into a temporary folder. Times are CPU seconds of this process (``time.process_time``: one
-core, in-process, ``--workers 1``) for
+core, in-process, ``--workers 1``) of what ``pedcli predict --models cv`` and
+``--models hybrid`` each compute:
 
-- tracking: the Kalman filter over every sample and the origin context (shared by both models);
+- origins: the Kalman filter over every sample (vectorised across pedestrians), the state
+  labels, truth positions - and, for the hybrid only, its origin context (the current gap's
+  Table II features, the vehicles at the origin);
 - prediction: the model itself from the origin states, in batches of 2048 origins (the hybrid
   includes its one batched gap-model call per batch, with the model given by ``--model`` or
-  the default model shipped with pedcli);
+  the default model shipped with pedcli).
 
-and it prints origins/s for prediction alone and for tracking + prediction, and the cost
-ratio hybrid / constant velocity of both. Writing Parquet is not included.
+It prints origins/s of each model (origins + prediction, the issue's figure), of the
+prediction step alone, and the cost ratios hybrid / constant velocity. Writing Parquet is
+timed separately (``--write``: the whole stage, ``run_predict``, per model, wall clock),
+because the hybrid writes K + 1 futures per origin and constant velocity one.
 """
 
 from __future__ import annotations
@@ -85,6 +90,8 @@ def main() -> None:
     ap.add_argument("--horizon-s", type=float, default=10.0)
     ap.add_argument("--dt-s", type=float, default=0.1)
     ap.add_argument("--json", type=Path, default=None, help="also write the figures here")
+    ap.add_argument("--write", action="store_true",
+                    help="also time run_predict end to end with Parquet writing")
     a = ap.parse_args()
     tmp = None
     if a.tracks is None:
@@ -97,40 +104,65 @@ def main() -> None:
     peds, vehicles, gaze, sessions = _read_tracks(a.tracks)
     op = OriginParams(horizon_s=a.horizon_s, dt_s=a.dt_s, stride_s=a.stride_s)
     hp = HybridParams(dt_s=a.dt_s, n_steps=op.n_steps, n_samples=a.samples)
-    t = time.process_time()
-    batch, _report, _ = build_origins(peds, vehicles, gaze, sessions, op, TrackingParams(), 0)
-    t_track = time.process_time() - t
-    n = len(batch)
-    chunks = [batch.take(slice(s, s + CHUNK_ORIGINS)) for s in range(0, n, CHUNK_ORIGINS)]
+    t_orig, batches = {}, {}
+    for name in ("cv", "hybrid"):
+        t = time.process_time()
+        batches[name], _report, _ = build_origins(peds, vehicles, gaze, sessions, op,
+                                                  TrackingParams(), 0,
+                                                  context=name == "hybrid")
+        t_orig[name] = time.process_time() - t
+    n = len(batches["hybrid"])
+    assert len(batches["cv"]) == n
     times = {}
     for name in ("cv", "hybrid"):
+        b = batches[name]
+        chunks = [b.take(slice(s, s + CHUNK_ORIGINS)) for s in range(0, n, CHUNK_ORIGINS)]
         t = time.process_time()
         for c in chunks:
             predict_chunk(c, (name,), model if name == "hybrid" else None, hp)
         times[name] = time.process_time() - t
+    total = {m: t_orig[m] + times[m] for m in times}
     print(f"study: {sessions.shape[0]} sessions, {len(peds)} pedestrian samples, {n} origins "
-          f"(stride {a.stride_s} s), horizon {a.horizon_s} s at {a.dt_s} s, K = {a.samples}")
-    print(f"tracking + origin context: {t_track:.2f} s CPU "
-          f"({t_track / max(len(peds), 1) * 1e6:.1f} us/sample, {n / t_track:,.0f} origins/s)")
+          f"(stride {a.stride_s} s), horizon {a.horizon_s} s at {a.dt_s} s, K = {a.samples}; "
+          f"load average {os.getloadavg()[0]:.2f}")
     for name in ("cv", "hybrid"):
-        print(f"{name:>6} prediction only: {times[name]:.2f} s, {n / times[name]:,.0f} origins/s;"
-              f"  with tracking: {n / (times[name] + t_track):,.0f} origins/s")
+        print(f"{name:>6}: origins {t_orig[name]:.2f} s CPU "
+              f"({t_orig[name] / max(len(peds), 1) * 1e6:.1f} us/sample) + prediction "
+              f"{times[name]:.2f} s = {total[name]:.2f} s -> {n / total[name]:,.0f} origins/s "
+              f"(prediction alone {n / times[name]:,.0f} origins/s)")
     print(f"gap model: {model.calls} calls, {model.rows} rows, {model.seconds:.2f} s")
-    print(f"cost ratio hybrid / cv: prediction only {times['hybrid'] / times['cv']:.1f}x; "
-          f"with tracking {(times['hybrid'] + t_track) / (times['cv'] + t_track):.2f}x")
+    ratio = total["hybrid"] / total["cv"]
+    print(f"hybrid: {n / total['hybrid']:,.0f} origins/s (goal >= 5,000); cost ratio hybrid / cv "
+          f"{ratio:.2f}x (goal <= 3x); prediction step alone "
+          f"{times['hybrid'] / times['cv']:.1f}x")
+    write = {}
+    if a.write:
+        from pedcli.predict.stage import run_predict
+
+        for name in ("cv", "hybrid"):
+            with tempfile.TemporaryDirectory(prefix="bench_predict_out_") as out:
+                t = time.perf_counter()
+                s_ = run_predict(a.tracks, Path(out) / "p", models=(name,),
+                                 gap_model=model.model if name == "hybrid" else None,
+                                 horizon_s=a.horizon_s, dt_s=a.dt_s, stride_s=a.stride_s,
+                                 samples=a.samples)
+                write[name] = {"seconds": time.perf_counter() - t, "rows": s_.n_rows}
+            print(f"{name:>6}: run_predict with Parquet writing {write[name]['seconds']:.1f} s "
+                  f"wall, {write[name]['rows']:,} rows")
     if a.json is not None:
         a.json.write_text(json.dumps({
             "protocol": ("CPU seconds (process_time), one core, --workers 1; "
                          f"stride {a.stride_s} s, "
                          f"horizon {a.horizon_s} s at {a.dt_s} s, K = {a.samples}; "
-                         "Parquet writing excluded"),
+                         "each model's origins (tracking, labels, truth; hybrid context for "
+                         "the hybrid) + prediction; Parquet writing excluded"),
             "sessions": int(sessions.shape[0]), "pedestrian_samples": len(peds), "origins": n,
-            "tracking_s": t_track, "cv_s": times["cv"], "hybrid_s": times["hybrid"],
-            "cv_origins_per_s": n / times["cv"], "hybrid_origins_per_s": n / times["hybrid"],
-            "hybrid_to_cv_cost_ratio": times["hybrid"] / times["cv"],
-            "hybrid_to_cv_cost_ratio_with_tracking":
-                (times["hybrid"] + t_track) / (times["cv"] + t_track),
-            "gap_model_calls": model.calls, "gap_model_s": model.seconds,
+            "origins_s": t_orig, "prediction_s": times, "total_s": total,
+            "cv_origins_per_s": n / total["cv"], "hybrid_origins_per_s": n / total["hybrid"],
+            "hybrid_to_cv_cost_ratio": ratio,
+            "hybrid_to_cv_prediction_only_ratio": times["hybrid"] / times["cv"],
+            "gap_model_calls": model.calls, "gap_model_rows": model.rows,
+            "gap_model_s": model.seconds, "with_parquet_writing": write,
             "load1": os.getloadavg()[0]}, indent=2, sort_keys=True) + "\n")
     if tmp is not None:
         tmp.cleanup()

@@ -7,8 +7,11 @@ time (gaze of sessions without an eye tracker, for example) are replaced by trai
 
 - ``svm``: the paper's model. StandardScaler, then a cubic-polynomial SVC,
   ``(gamma <x, x'> + coef0)^3``, with probabilities by Platt scaling
-  (``CalibratedClassifierCV(method="sigmoid")``, 3 calibration folds by default, not
-  ``SVC(probability=True)``). C, gamma and coef0 are tuned by inner cross-validation (F1)
+  (``CalibratedClassifierCV(method="sigmoid", ensemble=False)``, 3 calibration folds by
+  default, not ``SVC(probability=True)``): Platt's own procedure - the sigmoid is fitted to
+  cross-validated decision values and applied to one SVC fitted on the whole training
+  part (``ensemble=True`` would keep one SVC per fold and cost 3x at prediction time, where
+  the hybrid automaton calls the model hundreds of thousands of times). C, gamma and coef0 are tuned by inner cross-validation (F1)
   over :data:`SVM_PARAM_GRID`; the SVC uses ``class_weight="balanced"`` (accepted gaps are a
   minority; the Platt step re-calibrates the probabilities on unweighted data).
   Note: on standardised data ``(gamma s + coef0)^3 = coef0^3 (gamma/coef0 s + 1)^3`` so,
@@ -76,7 +79,8 @@ def make_svm(calibration_folds: int = 3) -> Pipeline:
     return Pipeline([
         ("impute", SimpleImputer(strategy="median")),
         ("scale", StandardScaler()),
-        ("clf", CalibratedClassifierCV(svc, method="sigmoid", cv=calibration_folds)),
+        ("clf", CalibratedClassifierCV(svc, method="sigmoid", cv=calibration_folds,
+                                       ensemble=False)),
     ])
 
 

@@ -191,7 +191,8 @@ def _protocol_dict(protocol: Protocol, data: GapsData, splits: list[Any], names:
         "inner_cv": (f"GridSearchCV(scoring=f1) on the training part, "
                      f"{'StratifiedGroupKFold by participant_id' if grouped else 'StratifiedKFold'}"
                      f"({INNER_FOLDS}, fewer on small parts)"),
-        "calibration": f"CalibratedClassifierCV(method=sigmoid, cv={CALIBRATION_FOLDS})",
+        "calibration": f"CalibratedClassifierCV(method=sigmoid, cv={CALIBRATION_FOLDS}, "
+                       "ensemble=False)",
         "svm_grid": [short_params(g) for g in grid],
         "svm_class_weight": "balanced",
         "cpd_bins": CPD_BINS,

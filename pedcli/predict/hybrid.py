@@ -480,9 +480,12 @@ def predict_hybrid(batch: OriginBatch, model: GapModel, params: HybridParams) ->
         ev.future.insert(0, cur)
         ev.step.insert(0, np.zeros(len(cur), dtype=np.int64))
         ev.features.insert(0, cur_feats[cur])
-    out_x = rep(x1, S, axis=1)
-    out_y = rep(y1, S, axis=1)
-    out_q = rep(q1, S, axis=1)
+    # every future starts as the origin's all-rejecting one; accepting futures overwrite it
+    xy = np.empty((n, S, N, 2))
+    xy[..., 0] = np.ascontiguousarray(x1.T)[:, None, :]
+    xy[..., 1] = np.ascontiguousarray(y1.T)[:, None, :]
+    state = np.empty((n, S, N), dtype=np.int8)
+    state[...] = np.ascontiguousarray(q1.T)[:, None, :]
     n_eval = n_acc = 0
     if ev.future:
         eo = np.concatenate(ev.future)  # origin of each evaluated gap start
@@ -511,9 +514,8 @@ def predict_hybrid(batch: OriginBatch, model: GapModel, params: HybridParams) ->
         if n_acc:
             f2 = futures(chosen // S, (chosen % S).astype(np.uint64))
             x2, y2, q2, _ = _simulate(f2, batch, names, params, accept_step[chosen])
-            out_x[:, chosen] = x2
-            out_y[:, chosen] = y2
-            out_q[:, chosen] = q2
-    xy = np.stack([out_x.T, out_y.T], axis=-1).reshape(n, S, N, 2)
-    return HybridResult(xy_m=xy, state=out_q.T.reshape(n, S, N).copy(),
-                        n_gap_evaluations=n_eval, n_accepted=n_acc)
+            co, cs = chosen // S, chosen % S
+            xy[co, cs, :, 0] = x2.T
+            xy[co, cs, :, 1] = y2.T
+            state[co, cs] = q2.T
+    return HybridResult(xy_m=xy, state=state, n_gap_evaluations=n_eval, n_accepted=n_acc)

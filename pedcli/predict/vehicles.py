@@ -24,12 +24,18 @@ def vehicles_at_origins(vehicles: pd.DataFrame, origin_s: np.ndarray, ped_x_m: n
     n = len(origin_s)
     if n == 0 or vehicles.empty:
         return np.full((n, max_vehicles), np.nan), np.full((n, max_vehicles), np.nan)
+    # sort once by (vehicle, time); then each vehicle is a contiguous slice
+    codes, _ = pd.factorize(vehicles["vehicle_id"], sort=True)
+    t_all = vehicles["t_s"].to_numpy(np.float64)
+    order = np.lexsort((t_all, codes))
+    codes = codes[order]
+    t_all = t_all[order]
+    x_all = vehicles["x_m"].to_numpy(np.float64)[order]
+    sp_all = np.abs(vehicles["speed_mps"].to_numpy(np.float64))[order]
+    bounds = np.flatnonzero(np.diff(codes)) + 1
     xs, vs = [], []
-    for _, g in vehicles.groupby("vehicle_id", sort=True):
-        g = g.sort_values("t_s", kind="stable")
-        t = g["t_s"].to_numpy(np.float64)
-        x = g["x_m"].to_numpy(np.float64)
-        sp = np.abs(g["speed_mps"].to_numpy(np.float64))
+    for a, b in zip(np.r_[0, bounds], np.r_[bounds, len(codes)], strict=True):
+        t, x, sp = t_all[a:b], x_all[a:b], sp_all[a:b]
         idx = np.searchsorted(t, origin_s, side="right") - 1
         ok = idx >= 0
         j = np.where(ok, idx, 0)
