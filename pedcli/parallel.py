@@ -49,7 +49,8 @@ def map_tasks(
                 on_done(i)
         return out
     results: list[Any] = [None] * len(items)
-    with ProcessPoolExecutor(max_workers=min(workers, len(items))) as pool:
+    with ProcessPoolExecutor(max_workers=min(workers, len(items)),
+                             initializer=_init_worker) as pool:
         futures = {pool.submit(func, items[i]): i for i in order}
         from concurrent.futures import as_completed
 
@@ -59,6 +60,23 @@ def map_tasks(
             if on_done:
                 on_done(i)
     return results
+
+
+def _init_worker() -> None:
+    """One thread per worker process for Arrow and BLAS: ``workers`` processes then use
+    ``workers`` cores, instead of each spinning threads for every core (oversubscription)."""
+    try:
+        import pyarrow as pa
+
+        pa.set_cpu_count(1)
+    except ImportError:  # pragma: no cover - pyarrow is a dependency
+        pass
+    try:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(1)
+    except ImportError:  # pragma: no cover - comes with scikit-learn
+        pass
 
 
 def _map_dask(func: Callable[[T], R], items: Sequence[T], address: str,

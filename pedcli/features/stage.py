@@ -19,6 +19,7 @@ Outputs do not depend on the number of workers (results are gathered in session 
 from __future__ import annotations
 
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -29,13 +30,19 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from pedcli.errors import InputError, SchemaError
+from pedcli.errors import InputError, PedcliError, SchemaError
 from pedcli.features.crossings import pedestrian_crossings
 from pedcli.features.gaps import Gaze, Vehicles, passing_events, pedestrian_gaps
 from pedcli.features.guards import code_names
 from pedcli.features.params import FeatureParams
 from pedcli.features.track import build_track
-from pedcli.features.truth import truth_check
+from pedcli.features.truth import (
+    add_label_counts,
+    label_counts,
+    match_gaps,
+    truth_block,
+    truth_check,
+)
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
 from pedcli.io.parquet import find_table, read_table, write_table
@@ -54,6 +61,7 @@ from pedcli.tables import (
     VEHICLES,
     TableSpec,
     empty,
+    validate_arrow,
 )
 
 GAP_EXTRA = ("pass_time_s", "action_at_start", "next_vehicle_id", "ped_x_m", "ped_y_m")
@@ -187,6 +195,16 @@ def read_checked(path: Path, spec: TableSpec) -> pd.DataFrame:
     used = _USED.get(spec.name)
     if used is None or path.suffix.lower() != ".parquet":
         return read_table(path, spec)
+    cols = _used_columns(path, spec)
+    try:
+        table = pq.read_table(path, columns=cols)
+    except (OSError, pa.ArrowException) as exc:
+        raise SchemaError(f"cannot read the {spec.name} table: {exc}", path) from exc
+    return _check_columns(table, spec, path).to_pandas()
+
+
+def _used_columns(path: Path, spec: TableSpec) -> list[str]:
+    """The used columns present in the file; raises for an unreadable file or missing ones."""
     try:
         schema = pq.read_schema(path)
     except (OSError, pa.ArrowException) as exc:
@@ -195,13 +213,14 @@ def read_checked(path: Path, spec: TableSpec) -> pd.DataFrame:
     if missing:
         raise SchemaError(f"{spec.name} table: missing column(s) {', '.join(missing)}; "
                           f"expected {', '.join(spec.columns)}", path)
-    cols = [c for c in used if c in schema.names]
-    try:
-        table = pq.read_table(path, columns=cols)
-    except (OSError, pa.ArrowException) as exc:
-        raise SchemaError(f"cannot read the {spec.name} table: {exc}", path) from exc
+    return [c for c in _USED[spec.name] if c in schema.names]
+
+
+def _check_columns(table: pa.Table, spec: TableSpec, path: Path | str,
+                   where: str = "") -> pa.Table:
+    """Cast every column to the schema's type; no nulls or NaN where the schema forbids."""
     arrays = {}
-    for name in cols:
+    for name in table.column_names:
         field = spec.schema.field(name)
         col = table.column(name)
         try:
@@ -210,14 +229,14 @@ def read_checked(path: Path, spec: TableSpec) -> pd.DataFrame:
             raise SchemaError(f"{spec.name} table: column {name}: {exc}", path) from exc
         if not field.nullable and col.null_count:
             raise SchemaError(f"{spec.name} table: column {name} has {col.null_count} empty "
-                              "value(s); expected none", path)
+                              f"value(s){where}; expected none", path)
         if pa.types.is_floating(field.type) and not field.nullable:
             nan = pc.sum(pc.is_nan(col).cast(pa.int64())).as_py() or 0
             if nan:
-                raise SchemaError(f"{spec.name} table: column {name} has {nan} NaN value(s); "
-                                  "expected finite numbers", path)
+                raise SchemaError(f"{spec.name} table: column {name} has {nan} NaN "
+                                  f"value(s){where}; expected finite numbers", path)
         arrays[name] = col
-    return pa.table(arrays).to_pandas()
+    return pa.table(arrays)
 
 
 def _read_inputs(tracks: Path) -> tuple[dict[str, pd.DataFrame], dict[str, Path]]:
@@ -235,21 +254,13 @@ def _read_inputs(tracks: Path) -> tuple[dict[str, pd.DataFrame], dict[str, Path]
             paths[spec.name] = p
             tables[spec.name] = read_table(p, spec)
     sess = tables["sessions"]
-    dup = sess["session_id"][sess["session_id"].duplicated()]
-    if len(dup):
-        raise SchemaError(f"sessions table: session_id {dup.iloc[0]!r} appears twice",
-                          paths["sessions"])
+    _check_sessions(sess, paths["sessions"])
     known = set(sess["session_id"])
     for name in ("pedestrians", "vehicles", "gaze"):
         unknown = sorted(set(pd.unique(tables[name]["session_id"]).tolist()) - known)
         if unknown:
             raise SchemaError(f"{name} table: session_id {unknown[0]!r} is not in the sessions "
                               "table", paths[name])
-    bad = sess[(sess["lanes"] < 1) | ~(sess["lane_width_m"] > 0) | ~(sess["decision_zone_m"] >= 0)]
-    if len(bad):
-        raise SchemaError(f"sessions table: session {bad['session_id'].iloc[0]!r} has an "
-                          "impossible road (lanes >= 1, lane_width_m > 0, decision_zone_m >= 0)",
-                          paths["sessions"])
     return tables, paths
 
 
@@ -283,20 +294,7 @@ def extract(tables: dict[str, pd.DataFrame], params: FeatureParams | None = None
         "gaps": _concat([o.gaps for o in outs], GAPS),
         "crossings": _concat([o.crossings for o in outs], CROSSINGS),
     }
-    sessions = [o.report for o in outs]
-    keys = [k for k, v in (sessions[0].items() if sessions else []) if isinstance(v, int)
-            and not isinstance(v, bool)]
-    report: dict[str, Any] = {
-        "protocol": {
-            "gap_start": "vehicle sample at which its x first reaches the pedestrian's x",
-            "evaluated": "pedestrian in wait, or in approach with |x| < decision_zone_m",
-            "features": "Table II at the gap start from samples at or before it",
-        },
-        "sessions": sessions,
-        "totals": {k: int(sum(s[k] for s in sessions)) for k in keys},
-        "sessions_without_gaze": [s["session_id"] for s in sessions if s["gaze_missing"]],
-        "truth_check": None,
-    }
+    report = _report([o.report for o in outs])
     if "truth_actions" in tables or "truth_gaps" in tables:
         report["truth_check"] = truth_check(out["actions"], out["gaps"],
                                             tables.get("truth_actions"),
@@ -311,6 +309,227 @@ def _concat(parts: list[pd.DataFrame], spec: TableSpec) -> pd.DataFrame:
     return pd.concat(parts, ignore_index=True)
 
 
+# --- sessions read by their own task (run_features on ingest output) ------------------------
+
+# file tasks read at most SLACK rows per row of the study, plus SLACK_ROWS (else: whole tables)
+ROW_GROUP_SLACK = 3.0
+ROW_GROUP_SLACK_ROWS = 3 * 65_536
+
+
+@dataclass(frozen=True)
+class SessionRows:
+    """Where one session's rows of one input table are: these row groups of the Parquet
+    file (filtered on ``session_id`` after reading)."""
+
+    path: str
+    row_groups: tuple[int, ...]
+    columns: tuple[str, ...]
+
+
+@dataclass
+class FileTask:
+    """One session of a tracks folder, read by the task itself (picklable, small)."""
+
+    session: dict[str, Any]
+    rows: dict[str, SessionRows]  # pedestrians / vehicles / gaze (absent: no rows)
+    truth: dict[str, pd.DataFrame]  # the session's rows of truth_actions / truth_gaps
+    params: FeatureParams
+
+
+@dataclass
+class SessionTables:
+    """A session's outputs as Arrow tables (``None``: no rows), report and truth parts."""
+
+    tables: dict[str, pa.Table | None]
+    report: dict[str, Any]
+    labels: dict[str, Any] | None = None
+    pairs: pd.DataFrame | None = None
+    error: PedcliError | None = None
+
+
+_INPUT_SPECS = {"pedestrians": PEDESTRIANS, "vehicles": VEHICLES, "gaze": GAZE}
+_OUTPUT_SPECS = {"actions": ACTIONS_TABLE, "gaps": GAPS, "crossings": CROSSINGS}
+
+
+def _load_rows(rows: SessionRows | None, spec: TableSpec, sid: str) -> pd.DataFrame:
+    if rows is None:
+        return empty(spec)
+    path = Path(rows.path)
+    try:
+        table = pq.ParquetFile(path).read_row_groups(list(rows.row_groups),
+                                                     columns=list(rows.columns))
+    except (OSError, pa.ArrowException) as exc:
+        raise SchemaError(f"cannot read the {spec.name} table: {exc}", path) from exc
+    table = table.filter(pc.equal(table.column("session_id"), sid))
+    return _check_columns(table, spec, path, f" in session {sid!r}").to_pandas()
+
+
+def process_file_task(task: FileTask) -> SessionTables:
+    """Read one session's rows, run :func:`process_session`, return Arrow tables.
+
+    A :class:`PedcliError` is returned (not raised) so that the stage raises the error of
+    the first session in session order, whatever the engine.
+    """
+    sid = str(task.session["session_id"])
+    try:
+        frames = {name: _load_rows(task.rows.get(name), spec, sid)
+                  for name, spec in _INPUT_SPECS.items()}
+        out = process_session(SessionTask(task.session, frames["pedestrians"],
+                                          frames["vehicles"], frames["gaze"], task.params))
+        tables = {name: validate_arrow(df, spec) if len(df) else None
+                  for (name, spec), df in zip(_OUTPUT_SPECS.items(),
+                                              (out.actions, out.gaps, out.crossings),
+                                              strict=True)}
+    except PedcliError as exc:
+        return SessionTables({}, {}, error=exc)
+    labels = pairs = None
+    if "truth_actions" in task.truth:
+        labels = label_counts(out.actions, task.truth["truth_actions"])
+    if "truth_gaps" in task.truth:
+        pairs = match_gaps(out.gaps, task.truth["truth_gaps"])
+    return SessionTables(tables, out.report, labels, pairs)
+
+
+def _session_row_groups(path: Path, spec: TableSpec, known: set[str]
+                        ) -> tuple[dict[str, tuple[int, ...]], int, int]:
+    """Per session, the row groups of ``path`` holding its rows; total rows; rows a task per
+    session would read. Checks ``session_id`` (no nulls, every id in the sessions table)."""
+    try:
+        pf = pq.ParquetFile(path)
+        sid = pf.read(columns=["session_id"]).column("session_id")
+    except (OSError, pa.ArrowException) as exc:
+        raise SchemaError(f"cannot read the {spec.name} table: {exc}", path) from exc
+    if sid.null_count:
+        raise SchemaError(f"{spec.name} table: column session_id has {sid.null_count} empty "
+                          "value(s); expected none", path)
+    enc = pc.dictionary_encode(sid.cast(pa.string())).combine_chunks()
+    names = [str(v) for v in enc.dictionary.to_pylist()]
+    unknown = sorted(set(names) - known)
+    if unknown:
+        raise SchemaError(f"{spec.name} table: session_id {unknown[0]!r} is not in the sessions "
+                          "table", path)
+    rg_rows = np.array([pf.metadata.row_group(i).num_rows for i in range(pf.num_row_groups)],
+                       dtype=np.int64)
+    codes = enc.indices.to_numpy(zero_copy_only=False).astype(np.int64)
+    rg = np.repeat(np.arange(len(rg_rows), dtype=np.int64), rg_rows)
+    pairs = np.unique(codes * max(len(rg_rows), 1) + rg)  # sorted by (session code, group)
+    code_of, rg_of = np.divmod(pairs, max(len(rg_rows), 1))
+    out: dict[str, tuple[int, ...]] = {}
+    cuts = np.flatnonzero(np.diff(code_of)) + 1
+    for chunk_codes, chunk_rgs in zip(np.split(code_of, cuts), np.split(rg_of, cuts),
+                                      strict=True):
+        if len(chunk_codes):
+            out[names[int(chunk_codes[0])]] = tuple(int(g) for g in chunk_rgs)
+    read = int(sum(rg_rows[list(g)].sum() for g in out.values()))
+    return out, int(rg_rows.sum()), read
+
+
+def plan_file_tasks(tracks: Path, params: FeatureParams
+                    ) -> tuple[list[FileTask], dict[str, Path], dict[str, pd.DataFrame]] | None:
+    """One :class:`FileTask` per session (session_id order), or ``None`` when the tables'
+    row groups are so much bigger than sessions that tasks would read the study several
+    times over (the tables are then read once, see :func:`_read_inputs`)."""
+    if not tracks.exists():
+        raise InputError("no such tracks folder; expected the output of `pedcli ingest`", tracks)
+    if not tracks.is_dir():
+        raise InputError("expected a folder holding the ingest tables", tracks)
+    paths = {spec.name: find_table(tracks, spec) for spec in (PEDESTRIANS, VEHICLES, GAZE,
+                                                               SESSIONS)}
+    if any(paths[n].suffix.lower() != ".parquet" for n in _INPUT_SPECS):
+        return None
+    sess = read_checked(paths["sessions"], SESSIONS)
+    _check_sessions(sess, paths["sessions"])
+    known = set(sess["session_id"])
+    columns = {name: tuple(_used_columns(paths[name], spec))
+               for name, spec in _INPUT_SPECS.items()}
+    groups: dict[str, dict[str, tuple[int, ...]]] = {}
+    total = read = 0
+    for name, spec in _INPUT_SPECS.items():
+        groups[name], n, r = _session_row_groups(paths[name], spec, known)
+        total, read = total + n, read + r
+    if read > ROW_GROUP_SLACK * total + ROW_GROUP_SLACK_ROWS:
+        return None
+    truth: dict[str, pd.DataFrame] = {}
+    for spec in (TRUTH_ACTIONS, TRUTH_GAPS):
+        tp = tracks / f"{spec.name}.parquet"
+        if tp.exists():
+            paths[spec.name] = tp
+            truth[spec.name] = read_table(tp, spec)
+    by_truth = {name: dict(tuple(df.groupby("session_id", sort=True)))
+                for name, df in truth.items()}
+    tasks = []
+    for row in sess.sort_values("session_id").to_dict("records"):
+        sid = row["session_id"]
+        rows = {name: SessionRows(str(paths[name]), groups[name][sid], columns[name])
+                for name in _INPUT_SPECS if sid in groups[name]}
+        t = {name: by_truth[name].get(sid, truth[name].iloc[0:0]) for name in truth}
+        tasks.append(FileTask({str(k): v for k, v in row.items()}, rows, t, params))
+    return tasks, paths, truth
+
+
+def _check_sessions(sess: pd.DataFrame, path: Path) -> None:
+    dup = sess["session_id"][sess["session_id"].duplicated()]
+    if len(dup):
+        raise SchemaError(f"sessions table: session_id {dup.iloc[0]!r} appears twice", path)
+    bad = sess[(sess["lanes"] < 1) | ~(sess["lane_width_m"] > 0) | ~(sess["decision_zone_m"] >= 0)]
+    if len(bad):
+        raise SchemaError(f"sessions table: session {bad['session_id'].iloc[0]!r} has an "
+                          "impossible road (lanes >= 1, lane_width_m > 0, decision_zone_m >= 0)",
+                          path)
+
+
+def extract_files(tasks: list[FileTask], truth: dict[str, pd.DataFrame], workers: int = 1,
+                  dask_address: str | None = None,
+                  on_done: Callable[[int], None] | None = None
+                  ) -> tuple[dict[str, pa.Table | pd.DataFrame], dict[str, Any]]:
+    """Run the file tasks; the output tables (Arrow, session order) and the report, equal
+    to what :func:`extract` gives on the same tables."""
+    outs = map_tasks(process_file_task, tasks, workers=workers, dask_address=dask_address,
+                     on_done=on_done, costs=[_task_rows(t) for t in tasks])
+    for o in outs:
+        if o.error is not None:
+            raise o.error
+    tables: dict[str, pa.Table | pd.DataFrame] = {}
+    for name, spec in _OUTPUT_SPECS.items():
+        parts = [o.tables[name] for o in outs if o.tables.get(name) is not None]
+        tables[name] = (pa.concat_tables(parts, promote_options="permissive").combine_chunks()
+                        if parts else empty(spec))  # as extract() gives
+    sessions = [o.report for o in outs]
+    report = _report(sessions)
+    if truth:
+        labels = (add_label_counts([o.labels for o in outs if o.labels is not None])
+                  if "truth_actions" in truth else None)
+        pairs = None
+        if "truth_gaps" in truth:
+            found = [o.pairs for o in outs if o.pairs is not None and len(o.pairs)]
+            pairs = (pd.concat(found, ignore_index=True) if found
+                     else match_gaps(empty(GAPS), truth["truth_gaps"].iloc[0:0]))
+        report["truth_check"] = truth_block(
+            labels, pairs, len(truth["truth_gaps"]) if "truth_gaps" in truth else 0,
+            len(tables["gaps"]))
+    return tables, report
+
+
+def _task_rows(task: FileTask) -> float:
+    return float(sum(len(r.row_groups) for r in task.rows.values()))
+
+
+def _report(sessions: list[dict[str, Any]]) -> dict[str, Any]:
+    keys = [k for k, v in (sessions[0].items() if sessions else []) if isinstance(v, int)
+            and not isinstance(v, bool)]
+    return {
+        "protocol": {
+            "gap_start": "vehicle sample at which its x first reaches the pedestrian's x",
+            "evaluated": "pedestrian in wait, or in approach with |x| < decision_zone_m",
+            "features": "Table II at the gap start from samples at or before it",
+        },
+        "sessions": sessions,
+        "totals": {k: int(sum(s[k] for s in sessions)) for k in keys},
+        "sessions_without_gaze": [s["session_id"] for s in sessions if s["gaze_missing"]],
+        "truth_check": None,
+    }
+
+
 def run_features(tracks_dir: str | Path, out_dir: str | Path,
                  params: FeatureParams | None = None, workers: int = 1,
                  dask_address: str | None = None,
@@ -323,16 +542,33 @@ def run_features(tracks_dir: str | Path, out_dir: str | Path,
     """
     params = (params or FeatureParams()).check()
     tracks = Path(tracks_dir)
-    tables, paths = _read_inputs(tracks)
-    if on_start:
-        on_start(len(tables["sessions"]))
-    out, report = extract(tables, params, workers, dask_address, on_done)
+    # each task reads its own session from the ingest tables; over Dask (no shared file
+    # system assumed) or on tables with huge row groups, the tables are read here once
+    plan = None if dask_address else plan_file_tasks(tracks, params)
+    out: dict[str, pd.DataFrame | pa.Table]
+    if plan is not None:
+        tasks, paths, truth = plan
+        if on_start:
+            on_start(len(tasks))
+        out_arrow, report = extract_files(tasks, truth, workers, dask_address, on_done)
+        out = dict(out_arrow)
+    else:
+        tables, paths = _read_inputs(tracks)
+        if on_start:
+            on_start(len(tables["sessions"]))
+        out_pd, report = extract(tables, params, workers, dask_address, on_done)
+        out = dict(out_pd)
     files = ["actions.parquet", "gaps.parquet", "crossings.parquet", "features_report.json",
              "params.json"]
     with atomic_outputs(out_dir) as stage:
-        write_table(out["actions"], ACTIONS_TABLE, stage / "actions.parquet")
-        write_table(out["gaps"], GAPS, stage / "gaps.parquet")
-        write_table(out["crossings"], CROSSINGS, stage / "crossings.parquet")
+        jobs = [(out[name], spec, stage / f"{name}.parquet")
+                for name, spec in _OUTPUT_SPECS.items()]
+        if workers > 1:  # Parquet encoding releases the GIL: one thread per table
+            with ThreadPoolExecutor(max_workers=workers) as pool:
+                list(pool.map(lambda job: write_table(*job), jobs))
+        else:
+            for job in jobs:
+                write_table(*job)
         write_json(stage / "features_report.json", report)
         write_json(stage / "params.json", {
             "stage": "features",

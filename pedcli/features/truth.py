@@ -18,8 +18,9 @@ import numpy as np
 import pandas as pd
 
 
-def label_agreement(actions: pd.DataFrame, truth: pd.DataFrame) -> dict[str, Any]:
-    """Share of samples whose label equals the truth action in force (see module doc)."""
+def label_counts(actions: pd.DataFrame, truth: pd.DataFrame) -> dict[str, Any]:
+    """Raw counts behind :func:`label_agreement`: ``samples``, ``agree`` and, per truth
+    action, ``[samples, agreeing]`` (additive over sessions)."""
     n = agree = 0
     per_action: dict[str, list[int]] = {}
     tg = dict(tuple(truth.sort_values("t_s", kind="stable").groupby(
@@ -39,11 +40,35 @@ def label_agreement(actions: pd.DataFrame, truth: pd.DataFrame) -> dict[str, Any
             cnt = per_action.setdefault(str(act), [0, 0])
             cnt[0] += int(m.sum())
             cnt[1] += int((got[m] == act).sum())
+    return {"samples": n, "agree": agree, "per_action": per_action}
+
+
+def add_label_counts(parts: list[dict[str, Any]]) -> dict[str, Any]:
+    """The sum of :func:`label_counts` of disjoint parts (e.g. sessions)."""
+    per_action: dict[str, list[int]] = {}
+    for c in parts:
+        for act, (k, a) in c["per_action"].items():
+            cnt = per_action.setdefault(act, [0, 0])
+            cnt[0] += k
+            cnt[1] += a
+    return {"samples": sum(c["samples"] for c in parts),
+            "agree": sum(c["agree"] for c in parts), "per_action": per_action}
+
+
+def label_summary(counts: dict[str, Any]) -> dict[str, Any]:
+    """The report's ``labels`` block from :func:`label_counts`."""
+    n = counts["samples"]
     return {
         "samples": n,
-        "agreement": agree / n if n else float("nan"),
-        "recall_by_truth_action": {k: v[1] / v[0] for k, v in sorted(per_action.items())},
+        "agreement": counts["agree"] / n if n else float("nan"),
+        "recall_by_truth_action": {k: v[1] / v[0]
+                                   for k, v in sorted(counts["per_action"].items())},
     }
+
+
+def label_agreement(actions: pd.DataFrame, truth: pd.DataFrame) -> dict[str, Any]:
+    """Share of samples whose label equals the truth action in force (see module doc)."""
+    return label_summary(label_counts(actions, truth))
 
 
 def match_gaps(gaps: pd.DataFrame, truth: pd.DataFrame, tolerance_s: float = 0.1
@@ -78,16 +103,25 @@ def match_gaps(gaps: pd.DataFrame, truth: pd.DataFrame, tolerance_s: float = 0.1
 def truth_check(actions: pd.DataFrame, gaps: pd.DataFrame, truth_actions: pd.DataFrame | None,
                 truth_gaps: pd.DataFrame | None, tolerance_s: float = 0.1) -> dict[str, Any]:
     """The report's ``truth_check`` block (see the module docstring for the protocol)."""
+    return truth_block(
+        label_counts(actions, truth_actions) if truth_actions is not None else None,
+        match_gaps(gaps, truth_gaps, tolerance_s) if truth_gaps is not None else None,
+        len(truth_gaps) if truth_gaps is not None else 0, len(gaps), tolerance_s)
+
+
+def truth_block(labels: dict[str, Any] | None, pairs: pd.DataFrame | None, n_truth_gaps: int,
+                n_gaps: int, tolerance_s: float = 0.1) -> dict[str, Any]:
+    """:func:`truth_check` from its parts: label counts (``None``: no truth actions), the gap
+    pairs of :func:`match_gaps` (``None``: no truth gaps) and the two gap counts."""
     out: dict[str, Any] = {"protocol": __doc__.split("Protocol (also written into the report):")
                            [1].strip() if __doc__ else ""}
-    if truth_actions is not None:
-        out["labels"] = label_agreement(actions, truth_actions)
-    if truth_gaps is not None:
-        pairs = match_gaps(gaps, truth_gaps, tolerance_s)
+    if labels is not None:
+        out["labels"] = label_summary(labels)
+    if pairs is not None:
         out["gaps"] = {
             "tolerance_s": tolerance_s,
-            "truth": len(truth_gaps),
-            "extracted": len(gaps),
+            "truth": n_truth_gaps,
+            "extracted": n_gaps,
             "matched": len(pairs),
             "max_abs_dt_s": float((pairs["gap_start_s"] - pairs["truth_start_s"]).abs().max())
             if len(pairs) else float("nan"),

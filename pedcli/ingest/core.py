@@ -2,8 +2,9 @@
 
 Each session is read by one task (:func:`pedcli.parallel.map_tasks`: in-process, worker
 processes or Dask) into Arrow part files in the staging folder; the parts are then appended
-in input order to one Parquet file per table, in row groups of a fixed number of rows, so the
-output does not depend on ``workers``. With ``workers`` > 1, an indexed MCAP file larger than
+in input order to one Parquet file per table, in row groups of a fixed number of rows that
+never span two sessions, so the output does not depend on ``workers`` and later stages can
+read one session's row groups alone. With ``workers`` > 1, an indexed MCAP file larger than
 its share of the study (a single long log, say) is split into contiguous ranges of its chunk
 index (:func:`pedcli.io.mcap_reader.plan_chunk_ranges`), read by parallel tasks and joined in
 file order (:func:`pedcli.ingest.session.combine_ranges`) into what one reader would give; a
@@ -264,9 +265,11 @@ def _gather(sources: Sequence[Source], tasks: list[_SessionTask | _RangeTask],
 
 # --- assembling the tables ------------------------------------------------------------------
 
-def _append_parts(spec: TableSpec, parts: list[str], path: Path) -> None:
-    """Concatenate IPC part files (in order) into one Parquet file, in row groups of exactly
-    ``ROW_GROUP_ROWS`` rows (the last one shorter), whatever the parts' batch sizes."""
+def _append_parts(spec: TableSpec, sessions: list[list[str]], path: Path) -> None:
+    """Concatenate IPC part files into one Parquet file: each session's parts (in order) in
+    row groups of ``ROW_GROUP_ROWS`` rows, its last one shorter, so that a row group never
+    holds two sessions (a per-session task reads just its row groups) and the layout does not
+    depend on the parts' batch sizes."""
     writer = pq.ParquetWriter(str(path), spec.schema, compression="zstd", store_schema=False)
     buffered: list[pa.RecordBatch] = []
     rows = 0
@@ -280,16 +283,17 @@ def _append_parts(spec: TableSpec, parts: list[str], path: Path) -> None:
         rows = rest.num_rows
 
     try:
-        for part in parts:
-            # a plain file, not a memory map: mapped pages would count as resident memory
-            with pa.OSFile(part, "rb") as fh, pa.ipc.open_stream(fh) as rd:
-                for batch in rd:
-                    buffered.append(batch)
-                    rows += batch.num_rows
-                    while rows >= ROW_GROUP_ROWS:
-                        emit(ROW_GROUP_ROWS)
-        if rows:
-            emit(rows)
+        for parts in sessions:
+            for part in parts:
+                # a plain file, not a memory map: mapped pages would count as resident memory
+                with pa.OSFile(part, "rb") as fh, pa.ipc.open_stream(fh) as rd:
+                    for batch in rd:
+                        buffered.append(batch)
+                        rows += batch.num_rows
+                        while rows >= ROW_GROUP_ROWS:
+                            emit(ROW_GROUP_ROWS)
+            if rows:
+                emit(rows)
     finally:
         writer.close()
 
@@ -393,7 +397,7 @@ def ingest(inputs: Sequence[str | Path], out: str | Path, *, strict: bool = Fals
                             on_done=progress, costs=[_task_cost(t, splits) for t in tasks])
         results = _gather(sources, tasks, outputs, splits, parts_root, strict)
         _check_unique_ids(results)
-        jobs = [(sd.spec, [p for r in results for p in r.parts.get(sd.name, [])],
+        jobs = [(sd.spec, [r.parts[sd.name] for r in results if sd.name in r.parts],
                  stage / f"{sd.spec.name}.parquet") for sd in STREAMS]
         if workers > 1:  # one thread per table: Parquet encoding releases the GIL
             with ThreadPoolExecutor(max_workers=workers) as pool:

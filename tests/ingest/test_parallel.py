@@ -44,3 +44,19 @@ def test_dask_identical(study: Path, tmp_path: Path) -> None:
                                   dashboard_address=None) as cluster:
         ingest([study], tmp_path / "dask", dask_address=cluster.scheduler_address)
     assert _bytes(tmp_path / "w1") == _bytes(tmp_path / "dask")
+
+
+def test_row_groups_never_span_sessions(study: Path, tmp_path: Path,
+                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    import pyarrow.parquet as pq
+
+    import pedcli.ingest.core as core
+
+    monkeypatch.setattr(core, "ROW_GROUP_ROWS", 50)  # several groups per session
+    ingest([study], tmp_path / "out", workers=2)
+    pf = pq.ParquetFile(tmp_path / "out" / "vehicles.parquet")
+    per_group = [set(pf.read_row_group(i, columns=["session_id"]).column(0).to_pylist())
+                 for i in range(pf.num_row_groups)]
+    assert all(len(s) == 1 for s in per_group)
+    assert [pf.metadata.row_group(i).num_rows for i in range(pf.num_row_groups)].count(50) > 4
+    assert len({next(iter(s)) for s in per_group}) == 4
