@@ -8,8 +8,9 @@
 description: >-
   DUT real-world clips: convert (geometry measured per clip from the background images),
   ingest, features, gap model trained on the VR gaps, hybrid vs constant-velocity
-  prediction (5 s horizon), evaluation overall and by the state at the origin, report
-  (results/dut/report); the breakdown by transition: python -m pedcli.convert.dut_analysis.
+  prediction (5 s horizon), evaluation overall and by the state at the origin, the breakdown
+  by transition (pedcli convert dut-breakdown), report with a real-world section
+  (results/dut/report).
 work: results/dut
 vars:
   dut: ../shared/data/dut
@@ -105,9 +106,21 @@ stages:
     outputs: [trajectory_metrics.json, trajectory_metrics.csv,
               trajectory_metrics_by_state.json, trajectory_metrics_by_state.csv,
               error_vs_horizon.png, error_by_state.png, params.json]
+  breakdown:
+    description: hybrid vs CV by horizon, origin state and predicted transition; the goal check
+    command: convert dut-breakdown ${work} --out ${out}
+    out: ${work}/breakdown
+    deps: ["${work}/logs/convert_report.json", "${work}/features", "${work}/predictions",
+           "${work}/evaluation"]
+    params:
+      quiet: true
+    outputs: [dut_breakdown.json, dut_breakdown.csv, dut_breakdown.md]
   report:
+    description: with the real-world section (from the breakdown)
     command: >-
-      report ${work}/tracks ${work}/features ${work}/model ${work}/evaluation --out ${out}
+      report ${work}/tracks ${work}/features ${work}/model ${work}/evaluation
+      ${work}/breakdown --out ${out}
     out: ${work}/report
-    deps: ["${work}/tracks", "${work}/features", "${work}/model", "${work}/evaluation"]
+    deps: ["${work}/tracks", "${work}/features", "${work}/model", "${work}/evaluation",
+           "${work}/breakdown"]
     outputs: [report.md, report.html, params.json]

@@ -60,3 +60,33 @@ def dut_cmd(
                 "crosswalk band. t_s = frame / 23.98; no gaze; left out: parked and "
                 "cross-street cars (unless kept).")
     console.print(f"wrote {len(rows)} sessions and convert_report.json to {out}")
+
+
+@convert_app.command("dut-breakdown")
+def dut_breakdown_cmd(
+    results: Path = typer.Argument(..., help="The work folder of pipelines/dut.yaml (logs/, "
+                                             "features/, predictions/, evaluation/)."),
+    out: Path = typer.Option(..., "--out", help="Folder for dut_breakdown.{json,csv,md}."),
+    quiet: bool = typer.Option(False, "--quiet", help="No summary table."),
+) -> None:
+    """Hybrid vs constant velocity on the DUT clips: by horizon, origin state, transition."""
+    from pedcli.convert.dut_analysis import write_breakdown
+
+    b = write_breakdown(results, out)
+    if quiet:
+        return
+    rows = [[f"{r['horizon_s']:g}", r["ade_cv_m"], r["ade_hybrid_m"], f"{r['ade_diff_pct']:+.1f}",
+             r["fde_cv_m"], r["fde_hybrid_m"], r["rmse_cv_m"], r["rmse_hybrid_m"], r["n"]]
+            for r in b.get("by_horizon", [])]
+    p = b.get("evaluation_protocol", {})
+    g = b.get("gap_model", {})
+    render_table(
+        "DUT real-world clips: hybrid vs constant velocity",
+        ["horizon_s", "ade_cv", "ade_hybrid", "ade_diff_%", "fde_cv", "fde_hybrid", "rmse_cv",
+         "rmse_hybrid", "n"], rows,
+        caption=f"Protocol: dt {p.get('dt_s')} s, history >= {p.get('history_s')} s, "
+                f"{p.get('n_origins')} origins with the whole horizon measured, most likely "
+                f"future; metres. Gap model asked {g.get('gap_evaluations')} times in "
+                f"{g.get('futures')} futures, accepted {g.get('accepted_futures')}.")
+    console.print(f"goal (no worse at 3 s, better beyond): "
+                  f"{'met' if b.get('goal', {}).get('met') else 'not met'}; wrote {out}")

@@ -113,6 +113,50 @@ def observed_behaviour(features: Path, convert_report: Path) -> dict[str, Any]:
     }
 
 
+METRICS = ("ade_m", "fde_m", "rmse_m")
+
+
+def model_comparison(rows: list[dict[str, Any]], keys: tuple[str, ...] = ()
+                     ) -> list[dict[str, Any]]:
+    """Hybrid against constant velocity per (keys..., horizon) from ``pedcli evaluate`` rows.
+
+    ``rows``: the ``rows`` of ``trajectory_metrics.json`` (or ``..._by_state.json`` with
+    ``keys=("origin_state",)``). Per group: each metric of both models, the difference
+    hybrid - CV (m) and its ratio to CV (``*_diff_pct``, percent), and ``n`` origins.
+    """
+    groups: dict[tuple[Any, ...], dict[str, dict[str, Any]]] = {}
+    for r in rows:
+        g = (*[r.get(k) for k in keys], float(r["horizon_s"]))
+        groups.setdefault(g, {})[str(r["model"])] = r
+    out = []
+    for g in sorted(groups, key=lambda t: tuple(str(x) if isinstance(x, str) else x
+                                                for x in t)):
+        m = groups[g]
+        if "cv" not in m or "hybrid" not in m:
+            continue
+        row: dict[str, Any] = dict(zip([*keys, "horizon_s"], g, strict=True))
+        for k in METRICS:
+            c, h = float(m["cv"][k]), float(m["hybrid"][k])
+            row[f"{k[:-2]}_cv_m"] = c
+            row[f"{k[:-2]}_hybrid_m"] = h
+            row[f"{k[:-2]}_diff_m"] = h - c
+            row[f"{k[:-2]}_diff_pct"] = (h / c - 1.0) * 100.0 if c > 0 else math.nan
+        row["n"] = int(m["hybrid"]["n"])
+        out.append(row)
+    return out
+
+
+def goal_check(by_horizon: list[dict[str, Any]], at_s: float = 3.0) -> dict[str, Any]:
+    """Issue 9's goal on ADE: hybrid no worse than CV at ``at_s`` and better beyond."""
+    at = [r for r in by_horizon if math.isclose(r["horizon_s"], at_s)]
+    beyond = [r for r in by_horizon if r["horizon_s"] > at_s + 1e-9]
+    no_worse = bool(at) and at[0]["ade_hybrid_m"] <= at[0]["ade_cv_m"]
+    better = {f"{r['horizon_s']:g}": r["ade_hybrid_m"] < r["ade_cv_m"] for r in beyond}
+    return {"metric": "ADE of the most likely future", "at_s": at_s,
+            "no_worse_at": no_worse, "better_beyond": better,
+            "met": no_worse and bool(better) and all(better.values())}
+
+
 def breakdown(results: str | Path) -> dict[str, Any]:
     """The whole breakdown as a JSON-able dict (see the module docstring)."""
     root = Path(results)
@@ -136,7 +180,28 @@ def breakdown(results: str | Path) -> dict[str, Any]:
                       "futures": n_futures, "origins": summary.get("n_origins"),
                       "origins_by_state": summary.get("origins_by_state")},
         "observed": observed_behaviour(root / "features", root / "logs" / "convert_report.json"),
+        **evaluation_comparison(root / "evaluation"),
     }
+
+
+def evaluation_comparison(evaluation: Path) -> dict[str, Any]:
+    """Hybrid vs CV by horizon and by origin state, from ``pedcli evaluate``'s JSON files."""
+    out: dict[str, Any] = {}
+    m, s = evaluation / "trajectory_metrics.json", evaluation / "trajectory_metrics_by_state.json"
+    if m.is_file():
+        data = json.loads(m.read_text(encoding="utf-8"))
+        out["evaluation_protocol"] = data.get("protocol", {})
+        params = evaluation / "params.json"
+        if params.is_file():
+            out["evaluation_protocol"] = {
+                **out["evaluation_protocol"],
+                "scoring": json.loads(params.read_text(encoding="utf-8")).get("scoring")}
+        out["by_horizon"] = model_comparison(data.get("rows", []))
+        out["goal"] = goal_check(out["by_horizon"])
+    if s.is_file():
+        out["by_state"] = model_comparison(
+            json.loads(s.read_text(encoding="utf-8")).get("rows", []), ("origin_state",))
+    return out
 
 
 def evaluation_tables(evaluation: Path) -> str:

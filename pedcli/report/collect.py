@@ -18,7 +18,7 @@ KNOWN_FILES = (
     "trajectory_metrics.json", "trajectory_metrics_by_state.json",
     "error_vs_horizon.png", "error_by_state.png",
     "comparison.json", "walking_speed.csv", "gap_cdf.png", "walking_speed.png",
-    "params.json",
+    "dut_breakdown.json", "params.json",
 )
 
 

@@ -361,6 +361,113 @@ def _protocol_of(d: ResultDir) -> str:
     return ""
 
 
+def _pct(v: Any, scale: float = 1.0) -> Cell:
+    if not isinstance(v, int | float) or not math.isfinite(v):
+        return "–"
+    return f"{v * scale:+.1f} %" if round(v * scale, 1) != 0 else "0.0 %"
+
+
+def _signed(v: Any) -> Cell:
+    """A difference in metres: +0.012 (rounded to the millimetre, signed)."""
+    if not isinstance(v, int | float) or not math.isfinite(v):
+        return "–"
+    return f"{v:+.3f}" if round(v, 3) != 0 else "0.000"
+
+
+_RW_COLS = ["ADE cv", "ADE hybrid", "ADE hybrid − cv", "FDE cv", "FDE hybrid",
+            "FDE hybrid − cv", "RMSE cv", "RMSE hybrid", "RMSE hybrid − cv", "n"]
+
+
+def _rw_cells(r: dict[str, Any]) -> list[Cell]:
+    out: list[Cell] = []
+    for k in ("ade", "fde", "rmse"):
+        out += [fmt(r.get(f"{k}_cv_m")), fmt(r.get(f"{k}_hybrid_m")),
+                f"{_signed(r.get(f'{k}_diff_m'))} ({_pct(r.get(f'{k}_diff_pct'))})"]
+    return [*out, fmt(r.get("n"))]
+
+
+def realworld_section(dirs: list[ResultDir]) -> Section | None:
+    """Hybrid vs constant velocity on real recordings (``dut_breakdown.json``); None without."""
+    found = [d for d in dirs if d.has("dut_breakdown.json")]
+    if not found:
+        return None
+    sec = Section("Real-world validation: DUT drone clips, hybrid vs constant velocity")
+    for d in found:
+        b = d.json("dut_breakdown.json")
+        if not isinstance(b, dict):
+            sec.blocks.append(Text(f"*{d.files['dut_breakdown.json']}: not a JSON object.*"))
+            continue
+        obs = _dict(b.get("observed"))
+        ep = _dict(b.get("evaluation_protocol"))
+        proto = "; ".join(x for x in (
+            protocol_text({k: v for k, v in ep.items() if k != "scoring"}),
+            str(ep["scoring"]) if ep.get("scoring") else "") if x)
+        sec.blocks.append(Text(
+            "The paper's future work: validate the hybrid model on real-world data. Real drone "
+            "recordings of an unsignalised campus crosswalk (DUT, Yang et al., IEEE IV 2019; "
+            f"{fmt(obs.get('pedestrians'))} pedestrians, {fmt(obs.get('crossings'))} crossings, "
+            f"{fmt(obs.get('crosswalk_cars'))} cars through the crosswalk, no gaze), every "
+            "pedestrian tracked and predicted on its own from positions up to the origin only. "
+            "Errors in metres in the crosswalk frame; difference = hybrid − constant velocity "
+            "(negative: the hybrid is better)."))
+        by_h = [r for r in b.get("by_horizon", []) if isinstance(r, dict)]
+        if by_h:
+            sec.blocks.append(Table(
+                title=f"Real world: errors by horizon — {d.label}",
+                columns=["horizon_s", *_RW_COLS],
+                rows=[[_compact(r.get("horizon_s")), *_rw_cells(r)] for r in by_h],
+                protocol=proto,
+                note="Most likely future of the hybrid model (sample 0) and the "
+                     "constant-velocity baseline from the same filter state."))
+        else:
+            sec.blocks.append(_not_produced("Real-world errors by horizon",
+                                            "by_horizon in dut_breakdown.json"))
+        goal = _dict(b.get("goal"))
+        if goal:
+            beyond = ", ".join(f"{h} s: {'yes' if ok else 'no'}"
+                               for h, ok in _dict(goal.get("better_beyond")).items())
+            sec.blocks.append(Text(
+                f"**Goal** (issue 9: on real data the hybrid is no worse than constant velocity "
+                f"at {_compact(goal.get('at_s'))} s and better beyond; "
+                f"{goal.get('metric', 'ADE')}): **{'met' if goal.get('met') else 'not met'}** "
+                f"— no worse at {_compact(goal.get('at_s'))} s: "
+                f"{'yes' if goal.get('no_worse_at') else 'no'}; better at {beyond or '–'}."))
+        by_s = [r for r in b.get("by_state", []) if isinstance(r, dict)]
+        if by_s:
+            sec.blocks.append(Table(
+                title=f"Real world: errors by the discrete state at the origin — {d.label}",
+                columns=["origin_state", "horizon_s", *_RW_COLS],
+                rows=[[str(r.get("origin_state")), _compact(r.get("horizon_s")), *_rw_cells(r)]
+                      for r in by_s], protocol=proto))
+        trans = [r for r in b.get("by_transition", []) if isinstance(r, dict)]
+        if trans:
+            tp = _dict(b.get("protocol"))
+            cols = ["origin_state", "sequence", "origins", "ade3_cv_m", "ade3_hybrid_m",
+                    "ade_cv_m", "ade_hybrid_m", "fde_cv_m", "fde_hybrid_m", "ade_diff_sum_m",
+                    "share_of_ade_difference"]
+            sec.blocks.append(Table(
+                title=f"Real world: errors by the hybrid's predicted transitions — {d.label}",
+                columns=cols,
+                rows=[[_signed(r.get(c)) if c == "ade_diff_sum_m" else
+                       _pct(r.get(c), 100.0) if c == "share_of_ade_difference" else
+                       fmt(r.get(c)) for c in cols] for r in trans],
+                protocol=protocol_text(tp),
+                note="sequence: the discrete states of the hybrid's most likely future; "
+                     "ade3 = ADE up to 3 s, ade/fde at the horizon. Where the sequence never "
+                     "leaves the origin state the hybrid predicts exactly what constant "
+                     "velocity predicts. share: of the net difference over all origins (gains "
+                     "and losses of the groups partly cancel)."))
+        if b.get("gap_model"):
+            sec.blocks.append(_kv_table(f"Real world: how often the gap model fired — "
+                                        f"{d.label}", b["gap_model"],
+                                        protocol="gap evaluations and accepting futures over "
+                                                 "all origins and all K + 1 futures"))
+        if obs:
+            sec.blocks.append(_kv_table(f"Real world: observed behaviour (features stage) — "
+                                        f"{d.label}", obs))
+    return sec
+
+
 _COMPARISON_SHOWN = (
     "kl_divergence", "ks", "wasserstein_s", "walking_speed_mps", "references", "binning",
     "kl_divergence_ci95", "ks_ci95", "wasserstein_s_ci95", "ks_pvalue", "kl_direction",
@@ -534,6 +641,8 @@ def build_document(dirs: list[ResultDir], inputs: list[InputFile], version: str)
         "Every number below is read from those files; values marked *paper* are the "
         f"published ones ({paper.CITATION}), shown beside ours where the paper gives them.",
     ]
+    realworld = realworld_section(dirs)  # only for reports on real recordings
     return Document(title="pedcli report", intro=intro, sections=[
-        classifier_section(dirs), trajectory_section(dirs), comparison_section(dirs),
+        classifier_section(dirs), trajectory_section(dirs),
+        *([realworld] if realworld is not None else []), comparison_section(dirs),
         data_section(dirs), provenance_section(dirs, inputs)])

@@ -40,3 +40,23 @@ def test_groups_by_transition_and_shares_the_difference() -> None:
     assert t.loc["approach>wait", "ade3_hybrid_m"] == pytest.approx(1 / 3)
     assert t.loc["approach>wait", "fde_hybrid_m"] == pytest.approx(3.0)
     assert t.loc["approach>wait", "share_of_ade_difference"] == pytest.approx(1.0)
+
+
+def test_model_comparison_and_goal_check() -> None:
+    from pedcli.convert.dut_analysis import goal_check, model_comparison
+
+    def rows(cv: tuple[float, ...], hy: tuple[float, ...]) -> list[dict]:
+        return [{"model": m, "horizon_s": h, "ade_m": a, "fde_m": a, "rmse_m": a, "n": 5}
+                for m, vals in (("cv", cv), ("hybrid", hy))
+                for h, a in zip((2.0, 3.0, 4.0, 5.0), vals, strict=True)]
+
+    c = model_comparison(rows((0.2, 0.4, 0.6, 0.8), (0.21, 0.4, 0.55, 0.7)))
+    assert [r["horizon_s"] for r in c] == [2.0, 3.0, 4.0, 5.0]
+    assert c[3]["ade_diff_m"] == pytest.approx(-0.1)
+    assert c[3]["ade_diff_pct"] == pytest.approx(-12.5)
+    g = goal_check(c)
+    assert g["met"] and g["no_worse_at"] and g["better_beyond"] == {"4": True, "5": True}
+    # worse at 2 s does not matter; worse at 3 s or equal at 5 s does
+    cv = (0.2, 0.4, 0.6, 0.8)
+    assert not goal_check(model_comparison(rows(cv, (0.2, 0.41, 0.5, 0.7))))["met"]
+    assert not goal_check(model_comparison(rows(cv, (0.2, 0.4, 0.5, 0.8))))["met"]

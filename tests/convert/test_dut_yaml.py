@@ -21,8 +21,8 @@ def test_dut_pipeline_plans_every_stage(shared_data: Path, tmp_path: Path) -> No
                                     f"work={tmp_path / 'dut'}"])
     rows = engine.plan(spec)
     assert [r.stage for r in rows] == ["convert", "ingest", "features", "train", "predict",
-                                      "evaluate", "report"]
+                                      "evaluate", "breakdown", "report"]
     assert all(r.status == "would run" for r in rows)
     click_app = typer.main.get_command(app)
     convert = click_app.commands["convert"]  # type: ignore[attr-defined]
-    assert "dut" in convert.commands
+    assert "dut" in convert.commands and "dut-breakdown" in convert.commands

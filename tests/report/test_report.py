@@ -176,3 +176,32 @@ def test_cli_report(results: Path, tmp_path: Path) -> None:
     assert out.returncode == 2
     assert out.stderr.strip().splitlines() == [
         f"pedcli: error: {tmp_path / 'nope'}: no such results file or folder"]
+
+
+def test_real_world_section_from_the_dut_breakdown(results: Path, tmp_path: Path) -> None:
+    from pedcli.convert.dut_analysis import goal_check, model_comparison
+
+    rows = [{"model": m, "horizon_s": h, "ade_m": a, "fde_m": 2 * a, "rmse_m": 1.5 * a, "n": 9}
+            for m, hs in (("cv", (0.31, 0.52, 0.74)), ("hybrid", (0.30, 0.51, 0.7712)))
+            for h, a in zip((3.0, 4.0, 5.0), hs, strict=True)]
+    by_h = model_comparison(rows)
+    _json(results / "breakdown/dut_breakdown.json", {
+        "by_horizon": by_h, "goal": goal_check(by_h),
+        "evaluation_protocol": {"dt_s": 0.1, "n_origins": 9, "scoring": "sample 0"},
+        "by_state": model_comparison([{**r, "origin_state": "approach"} for r in rows],
+                                     ("origin_state",)),
+        "gap_model": {"gap_evaluations": 17, "accepted_futures": 3},
+        "observed": {"pedestrians": 41, "crossings": 12, "crosswalk_cars": 2}})
+    out = tmp_path / "report"
+    build_report([results], out)
+    md = (out / "report.md").read_text()
+    sec = md.split("## Real-world validation")[1].split("\n## ")[0]
+    assert "| 5 | 0.740 | 0.771 | +0.031 (+4.2 %) |" in sec  # hybrid worse at 5 s
+    assert "| 3 | 0.310 | 0.300 | -0.010 (-3.2 %) |" in sec
+    assert "**not met** — no worse at 3 s: yes; better at 4 s: yes, 5 s: no" in sec
+    assert "| approach | 4 | 0.520 | 0.510 | -0.010 (-1.9 %) |" in sec
+    assert "41 pedestrians, 12 crossings, 2 cars" in sec and "Protocol: dt_s: 0.1" in sec
+    assert "| gap_evaluations | 17 |" in sec
+    # without the breakdown there is no real-world section (and nothing "not produced")
+    build_report([results / "model"], tmp_path / "r2")
+    assert "Real-world" not in (tmp_path / "r2" / "report.md").read_text()
