@@ -11,9 +11,10 @@ time (gaze of sessions without an eye tracker, for example) are replaced by trai
   default, not ``SVC(probability=True)``): Platt's own procedure - the sigmoid is fitted to
   cross-validated decision values and applied to one SVC fitted on the whole training
   part (``ensemble=True`` would keep one SVC per fold and cost 3x at prediction time, where
-  the hybrid automaton calls the model hundreds of thousands of times). C, gamma and coef0 are tuned by inner cross-validation (F1)
-  over :data:`SVM_PARAM_GRID`; the SVC uses ``class_weight="balanced"`` (accepted gaps are a
-  minority; the Platt step re-calibrates the probabilities on unweighted data).
+  the hybrid automaton calls the model hundreds of thousands of times). C, gamma and coef0
+  are tuned by inner cross-validation (F1) over :data:`SVM_PARAM_GRID`; the SVC uses
+  ``class_weight="balanced"`` (accepted gaps are a minority; the Platt step re-calibrates
+  the probabilities on unweighted data).
   Note: on standardised data ``(gamma s + coef0)^3 = coef0^3 (gamma/coef0 s + 1)^3`` so,
   with C free, only gamma/coef0 and ``coef0 = 0`` vs ``> 0`` matter; the grid tunes gamma
   and C at coef0 = 1 and the homogeneous kernel (coef0 = 0) beside.

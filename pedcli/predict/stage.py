@@ -25,7 +25,7 @@ from pedcli.errors import InputError, ModelError, ParameterError
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
 from pedcli.io.parquet import find_table, read_table
-from pedcli.parallel import map_tasks
+from pedcli.parallel import iter_tasks, map_tasks
 from pedcli.predict.cv import predict_cv
 from pedcli.predict.hybrid import GapModel, HybridParams, predict_hybrid
 from pedcli.predict.origins import (
@@ -120,13 +120,13 @@ def session_groups(n_sessions: int, workers: int, parallel: bool) -> list[slice]
 
     At most ``MAX_GROUP_SESSIONS`` per group (the vectorised filter's padding and memory
     stay bounded, and cost stays linear in the study size); with several workers or a
-    cluster at least two groups per worker. Grouping never changes a result.
+    cluster at least one group per worker. Grouping never changes a result.
     """
     if n_sessions == 0:
         return []
     n_groups = -(-n_sessions // MAX_GROUP_SESSIONS)
-    if parallel:
-        n_groups = max(n_groups, 2 * max(workers, 1))
+    if parallel:  # the filter's cost grows with the longest track of a group: few groups
+        n_groups = max(n_groups, max(workers, 1))
     n_groups = min(n_groups, n_sessions)
     edges = np.linspace(0, n_sessions, n_groups + 1).round().astype(int)
     return [slice(int(a), int(b)) for a, b in pairwise(edges)]
@@ -177,8 +177,10 @@ def predict_chunk(batch: OriginBatch, models: tuple[str, ...], model: GapModel |
                        n_eval, n_acc)
 
 
-def _run_chunk(task: _ChunkTask) -> ChunkResult:
-    return predict_chunk(task.batch, task.models, task.model, task.hybrid)
+def _run_chunk(task: _ChunkTask) -> tuple[pa.Table, int, int]:
+    """Predict one chunk and build its PREDICTIONS rows (in the worker, when parallel)."""
+    res = predict_chunk(task.batch, task.models, task.model, task.hybrid)
+    return chunk_table(task.batch, res, task.hybrid.dt_s), res.n_eval, res.n_accepted
 
 
 def _str_column(values: np.ndarray, repeat: int) -> pa.Array:
@@ -332,18 +334,16 @@ def run_predict(tracks: str | Path, out_dir: str | Path, model: str | Path | Non
         writer = pq.ParquetWriter(path, PREDICTIONS.schema, compression="zstd",
                                   store_schema=False)
         try:
-            # chunks are predicted (possibly in parallel) and written in order
-            for i0 in range(0, len(ctasks), max(1, workers) * 2):
-                group = ctasks[i0:i0 + max(1, workers) * 2]
-                res = map_tasks(_run_chunk, group, workers, dask_address)
-                for t, r in zip(group, res, strict=True):
-                    tab = chunk_table(t.batch, r, dt_s)
-                    writer.write_table(tab)
-                    n_rows += tab.num_rows
-                    n_eval += r.n_eval
-                    n_acc += r.n_accepted
+            # chunks are predicted (possibly in parallel, one pool for all) and their
+            # tables written in order as they arrive
+            for i, (tab, ne, na) in enumerate(iter_tasks(_run_chunk, ctasks, workers,
+                                                         dask_address)):
+                writer.write_table(tab)
+                n_rows += tab.num_rows
+                n_eval += ne
+                n_acc += na
                 if progress:
-                    progress("predict", min(i0 + len(group), len(ctasks)), len(ctasks))
+                    progress("predict", i + 1, len(ctasks))
             if not ctasks:
                 writer.write_table(PREDICTIONS.schema.empty_table())
         finally:
