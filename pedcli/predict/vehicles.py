@@ -2,8 +2,13 @@
 
 A vehicle is known at an origin when its last measurement at or before the origin is at
 most ``max_age_s`` old; its position is that measurement propagated at constant velocity
-to the origin. The velocity is along the road (x): the measured ``speed_mps`` with the sign
-of the vehicle's last x displacement (vehicles of a one-way road travel +x). Only vehicles
+to the origin. The velocity is along the road (x): the measured ``speed_mps`` times the
+cosine between the road and the vehicle's displacement over its samples in the trailing
+``direction_window_s`` (``dx / hypot(dx, dy)``; +x at full speed when it did not move).
+So a vehicle travels +x or -x, whatever the road's ``one_way``, and a car that turns into a
+cross street stops approaching. One frame's displacement is not enough: a car creeping at
+0.5 m/s moves 2 cm per frame, and tracking noise flips its sign (on the DUT clips up to 7 %
+of the frames of a car driving steadily one way). Only vehicles
 that have not yet passed the pedestrian (or passed by at most ``behind_m``) are kept, the
 ``max_vehicles`` nearest upstream first.
 """
@@ -16,7 +21,8 @@ import pandas as pd
 
 def vehicles_at_origins(vehicles: pd.DataFrame, origin_s: np.ndarray, ped_x_m: np.ndarray,
                         max_vehicles: int = 6, max_age_s: float = 0.5,
-                        behind_m: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
+                        behind_m: float = 2.0, direction_window_s: float = 1.0,
+                        ) -> tuple[np.ndarray, np.ndarray]:
     """Vehicle x (m) at each origin and x velocity (m/s), shapes (n_origins, max_vehicles).
 
     ``vehicles``: one session's rows of the VEHICLES table. Missing slots are NaN.
@@ -31,19 +37,24 @@ def vehicles_at_origins(vehicles: pd.DataFrame, origin_s: np.ndarray, ped_x_m: n
     codes = codes[order]
     t_all = t_all[order]
     x_all = vehicles["x_m"].to_numpy(np.float64)[order]
+    y_all = vehicles["y_m"].to_numpy(np.float64)[order]
     sp_all = np.abs(vehicles["speed_mps"].to_numpy(np.float64))[order]
     bounds = np.flatnonzero(np.diff(codes)) + 1
     xs, vs = [], []
     for a, b in zip(np.r_[0, bounds], np.r_[bounds, len(codes)], strict=True):
-        t, x, sp = t_all[a:b], x_all[a:b], sp_all[a:b]
+        t, x, y, sp = t_all[a:b], x_all[a:b], y_all[a:b], sp_all[a:b]
         idx = np.searchsorted(t, origin_s, side="right") - 1
         ok = idx >= 0
         j = np.where(ok, idx, 0)
         age = origin_s - t[j]
         ok &= age <= max_age_s
-        dx = np.where(j > 0, x[j] - x[np.maximum(j - 1, 0)], 1.0)
-        sign = np.where(dx < 0, -1.0, 1.0)
-        v = sign * np.nan_to_num(sp[j], nan=0.0)
+        i0 = np.searchsorted(t, t[j] - direction_window_s, side="left")
+        i0 = np.minimum(i0, np.maximum(j - 1, 0))  # at least the last displacement
+        dx, dy = x[j] - x[i0], y[j] - y[i0]
+        dist = np.hypot(dx, dy)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            cos = np.where(dist > 1e-6, dx / dist, 1.0)
+        v = cos * np.nan_to_num(sp[j], nan=0.0)
         xo = x[j] + v * age
         xs.append(np.where(ok, xo, np.nan))
         vs.append(np.where(ok, v, np.nan))
