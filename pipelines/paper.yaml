@@ -56,9 +56,14 @@ stages:
       seed: ${seed}
     outputs: *train_outputs
   predict:
-    command: predict ${work}/tracks --model ${work}/model --out ${out}
+    # The gap model of the automaton is pedcli's default one (trained on a different
+    # simulated study, seed 2021; see pipelines/default-model.yaml), not ${work}/model: that
+    # one saw 80 % of this study's gaps, so trajectory errors at those gaps would be
+    # optimistic. (With --set seed=2021 the two studies would coincide.) The model ships
+    # with pedcli, whose version is part of every stage's configuration.
+    command: predict ${work}/tracks --out ${out}
     out: ${work}/predictions
-    deps: ["${work}/tracks", "${work}/model/gap_model.skops"]
+    deps: ["${work}/tracks"]
     params:
       horizon-s: ${horizon_s}
       dt-s: ${dt_s}
