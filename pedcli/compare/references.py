@@ -189,7 +189,9 @@ def load_reference_file(path: str | Path, display: str | None = None) -> AnyRefe
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"cannot read the reference file: {exc}", p) from exc
     except yaml.YAMLError as exc:
-        raise InputError(f"not valid YAML: {exc}".replace("\n", " "), p) from exc
+        hint = "" if p.suffix.lower() in (".yaml", ".yml") else (
+            " (a reference curve is a YAML file, see docs/references.md)")
+        raise InputError(f"not valid YAML{hint}: {' '.join(str(exc).split())}", p) from exc
     return parse_reference(raw, p, display=display, sha256=file_sha256(p))
 
 

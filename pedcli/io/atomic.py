@@ -6,6 +6,7 @@ A failed or interrupted stage leaves the previous outputs intact and nothing hal
 from __future__ import annotations
 
 import contextlib
+import glob
 import os
 import shutil
 import tempfile
@@ -60,11 +61,15 @@ def atomic_outputs(out_dir: str | Path) -> Iterator[Path]:
     When the block succeeds, every file in the temporary folder is moved into ``out_dir``
     (each by an atomic rename; files of ``out_dir`` the stage did not write are kept).
     When it fails or is interrupted, the temporary folder is removed and ``out_dir`` keeps
-    its previous contents.
+    its previous contents. A process killed outright (SIGKILL, power loss) cannot clean up:
+    its staging folder (``.OUT.<pid>.<random>.partial``) is removed by the next stage that
+    writes the same ``out_dir``, once no process with that pid is alive.
     """
     out = Path(out_dir)
     out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
+    remove_stale_staging(out)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.{os.getpid()}.", suffix=".partial",
+                                    dir=out.parent))
     try:
         yield staging
         out.mkdir(parents=True, exist_ok=True)
@@ -76,3 +81,27 @@ def atomic_outputs(out_dir: str | Path) -> Iterator[Path]:
             os.replace(src, dest)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # e.g. PermissionError: the pid exists (another user's process)
+        return True
+    return True
+
+
+def remove_stale_staging(out_dir: Path) -> list[Path]:
+    """Remove staging folders of ``out_dir`` left by processes that no longer exist."""
+    removed = []
+    prefix = f".{out_dir.name}."
+    for p in out_dir.parent.glob(f"{glob.escape(prefix)}*.partial"):
+        pid_part = p.name[len(prefix):].split(".", 1)[0]
+        if not p.is_dir() or not pid_part.isdigit():
+            continue
+        if int(pid_part) != os.getpid() and not _pid_alive(int(pid_part)):
+            shutil.rmtree(p, ignore_errors=True)
+            removed.append(p)
+    return removed
