@@ -113,6 +113,9 @@ stages:
     deps: ["${work}/logs/convert_report.json", "${work}/features", "${work}/predictions",
            "${work}/evaluation"]
     params:
+      # the automaton's yield reaction time was chosen on these clips (pedcli/predict/
+      # hybrid.py, HybridParams): the comparison is also given on clips 06-10 alone
+      tuning-clips: dut-01,dut-02,dut-03,dut-04,dut-05
       quiet: true
     outputs: [dut_breakdown.json, dut_breakdown.csv, dut_breakdown.md]
   report:

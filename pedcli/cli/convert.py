@@ -67,12 +67,16 @@ def dut_breakdown_cmd(
     results: Path = typer.Argument(..., help="The work folder of pipelines/dut.yaml (logs/, "
                                              "features/, predictions/, evaluation/)."),
     out: Path = typer.Option(..., "--out", help="Folder for dut_breakdown.{json,csv,md}."),
+    tuning_clips: str = typer.Option(
+        "", "--tuning-clips", help="Comma-separated sessions used to choose a parameter "
+        "(e.g. dut-01,dut-02): the comparison is also given on the other clips alone."),
     quiet: bool = typer.Option(False, "--quiet", help="No summary table."),
 ) -> None:
     """Hybrid vs constant velocity on the DUT clips: by horizon, origin state, transition."""
     from pedcli.convert.dut_analysis import write_breakdown
 
-    b = write_breakdown(results, out)
+    tuning = [c.strip() for c in tuning_clips.split(",") if c.strip()]
+    b = write_breakdown(results, out, tuning or None)
     if quiet:
         return
     rows = [[f"{r['horizon_s']:g}", r["ade_cv_m"], r["ade_hybrid_m"], f"{r['ade_diff_pct']:+.1f}",
@@ -88,5 +92,18 @@ def dut_breakdown_cmd(
                 f"{p.get('n_origins')} origins with the whole horizon measured, most likely "
                 f"future; metres. Gap model asked {g.get('gap_evaluations')} times in "
                 f"{g.get('futures')} futures, accepted {g.get('accepted_futures')}.")
+    held = b.get("held_out")
+    if held:
+        render_table(
+            "DUT held-out clips: hybrid vs constant velocity",
+            ["horizon_s", "ade_cv", "ade_hybrid", "ade_diff_%", "fde_cv", "fde_hybrid",
+             "rmse_cv", "rmse_hybrid", "n"],
+            [[f"{r['horizon_s']:g}", r["ade_cv_m"], r["ade_hybrid_m"],
+              f"{r['ade_diff_pct']:+.1f}", r["fde_cv_m"], r["fde_hybrid_m"], r["rmse_cv_m"],
+              r["rmse_hybrid_m"], r["n"]] for r in held["by_horizon"]],
+            caption=f"Clips {', '.join(held['sessions'])} only (parameters were chosen on "
+                    f"{', '.join(held['tuning_sessions'])}); same protocol as above.")
     console.print(f"goal (no worse at 3 s, better beyond): "
-                  f"{'met' if b.get('goal', {}).get('met') else 'not met'}; wrote {out}")
+                  f"{'met' if b.get('goal', {}).get('met') else 'not met'} on all clips"
+                  + (f", {'met' if held['goal']['met'] else 'not met'} on the held-out clips"
+                     if held else "") + f"; wrote {out}")

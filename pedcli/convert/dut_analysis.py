@@ -116,6 +116,36 @@ def observed_behaviour(features: Path, convert_report: Path) -> dict[str, Any]:
 METRICS = ("ade_m", "fde_m", "rmse_m")
 
 
+def clip_group_comparison(pred: pd.DataFrame, horizon_s: float, sessions: list[str],
+                          horizons_s: tuple[float, ...] = (1, 2, 3, 4, 5)
+                          ) -> list[dict[str, Any]]:
+    """Hybrid vs CV on the origins of ``sessions`` only, by horizon (rows as
+    :func:`model_comparison`), with ``pedcli evaluate``'s definitions and selection (origins
+    measured over the whole ``horizon_s``; most likely future)."""
+    ml = pred[(pred["sample"] == 0) & pred["session_id"].isin(sessions)]
+    ml = ml.dropna(subset=["true_x_m", "true_y_m"])
+    covered = ml.groupby([*KEY, "model"])["horizon_s"].transform("max")
+    ml = ml[covered >= horizon_s - 1e-6]
+    err = np.hypot(ml["x_m"] - ml["true_x_m"], ml["y_m"] - ml["true_y_m"])
+    d = ml.assign(e=err)
+    rows = []
+    for h in horizons_s:
+        if h > horizon_s + 1e-9:
+            continue
+        upto = d[d["horizon_s"] <= h + 1e-6]
+        for model in ("cv", "hybrid"):
+            u = upto[upto["model"] == model]
+            if u.empty:
+                continue
+            per = u.groupby(KEY)["e"]
+            at = u[np.isclose(u["horizon_s"], h)]
+            rows.append({"model": model, "horizon_s": float(h), "ade_m": float(per.mean().mean()),
+                         "fde_m": float(at["e"].mean()),
+                         "rmse_m": float(np.sqrt((u["e"] ** 2).mean())),
+                         "n": int(per.ngroups)})
+    return model_comparison(rows)
+
+
 def model_comparison(rows: list[dict[str, Any]], keys: tuple[str, ...] = ()
                      ) -> list[dict[str, Any]]:
     """Hybrid against constant velocity per (keys..., horizon) from ``pedcli evaluate`` rows.
@@ -157,8 +187,12 @@ def goal_check(by_horizon: list[dict[str, Any]], at_s: float = 3.0) -> dict[str,
             "met": no_worse and bool(better) and all(better.values())}
 
 
-def breakdown(results: str | Path) -> dict[str, Any]:
-    """The whole breakdown as a JSON-able dict (see the module docstring)."""
+def breakdown(results: str | Path, tuning_sessions: list[str] | None = None) -> dict[str, Any]:
+    """The whole breakdown as a JSON-able dict (see the module docstring).
+
+    ``tuning_sessions``: clips used to choose a parameter of the automaton; the comparison is
+    then also given on the other (held-out) clips alone, with the goal check there.
+    """
     root = Path(results)
     pred_dir = root / "predictions"
     pred = _read(pred_dir / "predictions.parquet")
@@ -166,6 +200,16 @@ def breakdown(results: str | Path) -> dict[str, Any]:
     params = json.loads(params_path.read_text()) if params_path.is_file() else {}
     horizon = float(params.get("protocol", {}).get("horizon_s", pred["horizon_s"].max()))
     tab, n = transition_table(pred, horizon)
+    split: dict[str, Any] = {}
+    if tuning_sessions:
+        allsess = sorted(str(x) for x in pred["session_id"].unique())
+        held = [x for x in allsess if x not in set(tuning_sessions)]
+        tuned = [x for x in allsess if x in set(tuning_sessions)]
+        by_h = clip_group_comparison(pred, horizon, held)
+        split = {"held_out": {"sessions": held, "tuning_sessions": tuned, "by_horizon": by_h,
+                              "goal": goal_check(by_h)},
+                 "tuning": {"sessions": tuned,
+                            "by_horizon": clip_group_comparison(pred, horizon, tuned)}}
     summary = params.get("summary", {})
     n_futures = summary.get("n_origins", 0) * (params.get("protocol", {}).get("samples", 0) + 1)
     return {
@@ -181,6 +225,7 @@ def breakdown(results: str | Path) -> dict[str, Any]:
                       "origins_by_state": summary.get("origins_by_state")},
         "observed": observed_behaviour(root / "features", root / "logs" / "convert_report.json"),
         **evaluation_comparison(root / "evaluation"),
+        **split,
     }
 
 
@@ -247,9 +292,10 @@ def _markdown(b: dict[str, Any]) -> str:
             + "\n```\n")
 
 
-def write_breakdown(results: str | Path, out: str | Path) -> dict[str, Any]:
+def write_breakdown(results: str | Path, out: str | Path,
+                    tuning_sessions: list[str] | None = None) -> dict[str, Any]:
     """Compute :func:`breakdown` and write ``dut_breakdown.{json,csv,md}`` into ``out``."""
-    b = breakdown(results)
+    b = breakdown(results, tuning_sessions)
     ev = Path(results) / "evaluation"
     tables = evaluation_tables(ev) if (ev / "trajectory_metrics.csv").is_file() else ""
     with atomic_outputs(out) as stage:

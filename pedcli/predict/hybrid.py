@@ -13,8 +13,9 @@ each discrete state. Per step, in this order:
    at its origin velocity in either direction along x, that has not yet passed the
    pedestrian's x, would reach it sooner than the pedestrian can be clear of the road
    (:func:`clearance_time_s`: mean ``t_cross`` + road width / mean ``v_start``), and cannot
-   stop before it any more (its stopping distance ``v * 2.5 s + v^2 / (2 * 3.4 m/s^2)``, the
-   AASHTO stopping-sight-distance design values, reaches the pedestrian's x). With no
+   stop before it any more (its stopping distance ``v * 0.75 s + v^2 / (2 * 3 m/s^2)``:
+   an expecting driver's reaction time, Table I's defensive braking; ``HybridParams``
+   says how they were chosen - reaches the pedestrian's x). With no
    vehicle in conflict the pedestrian walks on: the paper's instantaneous wait, straight
    across the road at the own speed (``vx = 0``, ``vy = direction * speed``, at least
    ``min_v_start_mps``). ``kerb_conflict=False`` restores the unconditional stop; an
@@ -102,12 +103,16 @@ class HybridParams:
     default_v_start_mps: float = DEFAULT_V_START_MPS
     walk_dir_min_offset_m: float = 0.5
     # kerb arrival (step 2): stop only for a vehicle in conflict; a vehicle that can still
-    # stop before the crossing line (AASHTO stopping sight distance: perception-reaction
-    # time 2.5 s, deceleration 3.4 m/s^2) yields. None/None: every vehicle that arrives
-    # before the pedestrian is clear of the road is in conflict.
+    # stop before the crossing line yields: stopping distance v * reaction + v^2 / (2 decel)
+    # with the perception-reaction time of a driver expecting the event (0.75 s, Green 2000;
+    # an AV reacts faster) and the paper's gentlest braking (Table I, defensive: 3 m/s^2).
+    # Chosen among the standard reaction times 0.75 / 1 / 1.5 / 2 / 2.5 s (AASHTO's design
+    # value) on DUT clips 01-05, reported on the held-out clips 06-10 (docs/dut.md); the
+    # simulated study does not tell them apart (ADE at 10 s within 0.01 m). None/None: every
+    # vehicle that arrives before the pedestrian is clear of the road is in conflict.
     kerb_conflict: bool = True
-    yield_reaction_s: float | None = 2.5
-    yield_decel_mps2: float | None = 3.4
+    yield_reaction_s: float | None = 0.75
+    yield_decel_mps2: float | None = 3.0
     # far kerb (step 3): a pedestrian who walked across the sidewalk keeps the heading
     keep_heading: bool = True
 

@@ -432,6 +432,23 @@ def realworld_section(dirs: list[ResultDir]) -> Section | None:
                 f"{goal.get('metric', 'ADE')}): **{'met' if goal.get('met') else 'not met'}** "
                 f"— no worse at {_compact(goal.get('at_s'))} s: "
                 f"{'yes' if goal.get('no_worse_at') else 'no'}; better at {beyond or '–'}."))
+        held = _dict(b.get("held_out"))
+        held_rows = [r for r in held.get("by_horizon", []) if isinstance(r, dict)]
+        if held_rows:
+            hg = _dict(held.get("goal"))
+            sec.blocks.append(Table(
+                title=f"Real world, held-out clips only: errors by horizon — {d.label}",
+                columns=["horizon_s", *_RW_COLS],
+                rows=[[_compact(r.get("horizon_s")), *_rw_cells(r)] for r in held_rows],
+                protocol=f"clips {', '.join(map(str, held.get('sessions', [])))}; a parameter "
+                         f"of the automaton was chosen on "
+                         f"{', '.join(map(str, held.get('tuning_sessions', [])))}; otherwise "
+                         "as above",
+                note=f"Goal on the held-out clips: {'met' if hg.get('met') else 'not met'} "
+                     f"(no worse at {_compact(hg.get('at_s'))} s: "
+                     f"{'yes' if hg.get('no_worse_at') else 'no'}; better at "
+                     + ", ".join(f"{h} s: {'yes' if ok else 'no'}"
+                                 for h, ok in _dict(hg.get("better_beyond")).items()) + ")."))
         by_s = [r for r in b.get("by_state", []) if isinstance(r, dict)]
         if by_s:
             sec.blocks.append(Table(

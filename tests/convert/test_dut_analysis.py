@@ -60,3 +60,16 @@ def test_model_comparison_and_goal_check() -> None:
     cv = (0.2, 0.4, 0.6, 0.8)
     assert not goal_check(model_comparison(rows(cv, (0.2, 0.41, 0.5, 0.7))))["met"]
     assert not goal_check(model_comparison(rows(cv, (0.2, 0.4, 0.5, 0.8))))["met"]
+
+
+def test_clip_group_comparison_uses_only_the_given_clips() -> None:
+    from pedcli.convert.dut_analysis import clip_group_comparison
+
+    walk = np.arange(1, 6) * 1.0
+    a = _origin("a", ["cross"] * 5, walk + 1.0, walk, walk, "cross")  # hybrid 1 m off
+    b = _origin("b", ["cross"] * 5, walk, walk + 2.0, walk, "cross")  # cv 2 m off
+    b["session_id"] = "t"
+    rows = clip_group_comparison(pd.concat([a, b]), 5.0, ["t"], horizons_s=(3.0, 5.0))
+    assert [r["horizon_s"] for r in rows] == [3.0, 5.0]
+    assert rows[1]["n"] == 1 and rows[1]["ade_hybrid_m"] == pytest.approx(0.0)
+    assert rows[1]["ade_cv_m"] == pytest.approx(2.0) and rows[1]["rmse_cv_m"] == pytest.approx(2.0)

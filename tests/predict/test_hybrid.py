@@ -207,7 +207,7 @@ def test_no_vehicle_in_conflict_walks_on_across_the_road_at_the_own_speed():
     ((-150.0,), (15.6,), False),  # 7.6 s away on arrival (clear of the road after 5.4 s)
     ((5.0,), (15.6,), False),     # already past the pedestrian
     ((-2.6,), (1.0,), True),      # creeping, 0.6 m away on arrival: cannot stop any more
-    ((-6.0,), (1.0,), False),     # creeping, 4 m away: stops in 2.65 m, so it yields
+    ((-6.0,), (1.0,), False),     # creeping, 4 m away: stops in 0.92 m, so it yields
     ((-2.6,), (0.0,), False),     # standing vehicle
     ((62.0,), (-15.6,), True),    # travelling -x, 2.0 s away on arrival: conflict
     ((-64.0,), (-15.6,), False),  # travelling -x and already past
