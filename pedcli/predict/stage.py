@@ -43,6 +43,8 @@ from pedcli.tables import GAZE, PEDESTRIANS, PREDICTIONS, SESSIONS, VEHICLES
 MODELS = ("cv", "hybrid")
 CHUNK_ORIGINS = 2048
 MAX_GROUP_SESSIONS = 64
+DICTIONARY_COLUMNS = ("session_id", "pedestrian_id", "origin_s", "model", "sample", "horizon_s",
+                      "state", "origin_state")
 DEFAULT_MODEL_RESOURCE = "default_gap_model.skops"
 
 
@@ -331,8 +333,10 @@ def run_predict(tracks: str | Path, out_dir: str | Path, model: str | Path | Non
     n_rows = n_eval = n_acc = 0
     with atomic_outputs(out_dir) as stage:
         path = stage / "predictions.parquet"
+        # dictionary-encode only the low-cardinality columns: trying it on the positions
+        # costs a third of the write time and makes the file larger
         writer = pq.ParquetWriter(path, PREDICTIONS.schema, compression="zstd",
-                                  store_schema=False)
+                                  store_schema=False, use_dictionary=list(DICTIONARY_COLUMNS))
         try:
             # chunks are predicted (possibly in parallel, one pool for all) and their
             # tables written in order as they arrive
