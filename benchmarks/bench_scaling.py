@@ -4,14 +4,17 @@
                                        [--budget-s 900] [--out benchmarks/results]
 
 For each size it simulates the study (``pedcli simulate --participants N``, MCAP, not timed),
-then times (wall clock, ``--workers 1``, in-process) :func:`pedcli.ingest.ingest` of the MCAP
+then times (``--workers 1``, each call in a fresh process with the imports done before the
+clock starts, so start-up costs the same at every size) :func:`pedcli.ingest.ingest` of the MCAP
 logs and :func:`pedcli.predict.stage.run_predict` (hybrid + CV, default shipped model,
-``--stride-s``, 5 samples, 10 s horizon) of the ingested tracks. The 1-minute load average
-is recorded next to every timing (the machine's 2 cores are shared). A least-squares line
-``time = a + b * participants`` is fitted to each series with its R²; growth is called
-linear when R² >= 0.98 and the time per participant of the largest size is within 25 % of
-the smallest size's (after the fitted intercept). Sizes are measured in increasing order and
-stop when the cumulative time passes ``--budget-s``: nothing is extrapolated.
+``--stride-s``, 5 samples, 10 s horizon) of the ingested tracks, both in wall-clock time and
+in CPU time of the process (``time.process_time``: all its threads; far less sensitive than
+wall time to other processes on a shared machine). The 1-minute load average is recorded
+next to every timing. A least-squares line ``time = a + b * participants`` is fitted to each
+series with its R²; growth is called linear when R² >= 0.98 and the time per participant of
+the largest size is within 25 % of the smallest size's (after the fitted intercept). The
+verdict of record uses CPU time; wall time is shown beside it. Sizes are measured in
+increasing order and stop when the cumulative time passes ``--budget-s``: nothing is extrapolated.
 
 Writes ``scaling.json`` and the plot ``scaling.png`` (time and time per participant against
 participants) into ``--out``.
@@ -22,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -34,8 +38,6 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from pedcli.ingest import ingest  # noqa: E402
-from pedcli.predict.stage import run_predict  # noqa: E402
 
 
 def linear_fit(x: list[float], y: list[float]) -> dict[str, float]:
@@ -59,27 +61,50 @@ def is_linear(x: list[float], y: list[float], fit: dict[str, float]) -> bool | N
     return bool(fit["r2"] >= 0.98 and abs(per_large / per_small - 1.0) <= 0.25)
 
 
+_TIMED = """
+import json, sys, time
+sys.path.insert(0, sys.argv[1])
+from pedcli.ingest import ingest
+from pedcli.predict.stage import run_predict
+what, src, out, stride = sys.argv[2:6]
+t0, c0 = time.perf_counter(), time.process_time()
+res = ingest([src], out) if what == "ingest" else run_predict(src, out, stride_s=float(stride))
+extra = {} if what == "ingest" else {"origins": res.n_origins, "rows": res.n_rows}
+print(json.dumps({"wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
+                  **extra}))
+"""
+
+
+def timed_call(what: str, src: Path, out: Path, stride_s: float) -> dict[str, Any]:
+    """Wall and CPU seconds of one library call (ingest or run_predict) in a fresh process,
+    imports done before the clock starts; the 1-minute load average at its start."""
+    load = os.getloadavg()[0]
+    res = subprocess.run([sys.executable, "-c", _TIMED, str(REPO), what, str(src), str(out),
+                          str(stride_s)], check=True, capture_output=True, text=True, cwd=REPO)
+    out_json: dict[str, Any] = json.loads(res.stdout.strip().splitlines()[-1])
+    out_json["load1"] = load
+    return out_json
+
+
 def measure(n: int, seed: int, stride_s: float, work: Path) -> dict[str, Any]:
     logs, tracks = work / f"logs{n}", work / f"tracks{n}"
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "pedcli", "simulate", "--participants", str(n),
-                    "--seed", str(seed), "--out", str(logs), "--format", "mcap", "--quiet"],
+                    "--seed", str(seed), "--out", str(logs), "--format", "mcap", "--quiet",
+                    "--workers", str(os.cpu_count() or 1)],
                    check=True, cwd=REPO, env=dict(os.environ, PYTHONPATH=str(REPO)))
     t_sim = time.perf_counter() - t0
     files = sorted(logs.rglob("*.mcap"))
     size_mb = sum(f.stat().st_size for f in files) / 1e6
-    load_ingest = os.getloadavg()[0]
-    t0 = time.perf_counter()
-    ingest([logs], tracks)
-    t_ingest = time.perf_counter() - t0
-    load_predict = os.getloadavg()[0]
-    t0 = time.perf_counter()
-    summary = run_predict(tracks, work / f"pred{n}", stride_s=stride_s)
-    t_predict = time.perf_counter() - t0
+    ing = timed_call("ingest", logs, tracks, stride_s)
+    pre = timed_call("predict", tracks, work / f"pred{n}", stride_s)
+    for folder in (logs, tracks, work / f"pred{n}"):  # keep the temporary folder small
+        shutil.rmtree(folder, ignore_errors=True)
     return {"participants": n, "sessions": len(files), "mcap_mb": size_mb,
-            "simulate_s": t_sim, "ingest_s": t_ingest, "load1_ingest": load_ingest,
-            "predict_s": t_predict, "load1_predict": load_predict,
-            "origins": summary.n_origins, "prediction_rows": summary.n_rows}
+            "simulate_s": t_sim, "ingest_s": ing["wall_s"], "ingest_cpu_s": ing["cpu_s"],
+            "load1_ingest": ing["load1"], "predict_s": pre["wall_s"],
+            "predict_cpu_s": pre["cpu_s"], "load1_predict": pre["load1"],
+            "origins": pre["origins"], "prediction_rows": pre["rows"]}
 
 
 def plot(rows: list[dict[str, Any]], fits: dict[str, dict[str, float]], path: Path) -> None:
@@ -90,22 +115,28 @@ def plot(rows: list[dict[str, Any]], fits: dict[str, dict[str, float]], path: Pa
 
     x = np.array([r["participants"] for r in rows], float)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    for key, colour in (("ingest_s", "tab:blue"), ("predict_s", "tab:orange")):
+    for key, colour in (("ingest_cpu_s", "tab:blue"), ("predict_cpu_s", "tab:orange"),
+                        ("ingest_s", "tab:cyan"), ("predict_s", "tab:red")):
+        if key not in fits:
+            continue
         y = np.array([r[key] for r in rows])
         f = fits[key]
-        label = key.replace("_s", "")
-        axes[0].plot(x, y, "o", color=colour, label=f"{label} (measured)")
+        label = key.removesuffix("_s").replace("_cpu", " CPU") + (
+            "" if "cpu" in key else " wall")
+        style = "o" if "cpu" in key else "x"
+        axes[0].plot(x, y, style, color=colour, label=f"{label} (measured)")
         if np.isfinite(f["slope_s_per_participant"]):
             xs = np.linspace(0, x.max(), 50)
-            axes[0].plot(xs, f["intercept_s"] + f["slope_s_per_participant"] * xs, "-",
-                         color=colour, alpha=0.6,
+            axes[0].plot(xs, f["intercept_s"] + f["slope_s_per_participant"] * xs,
+                         "-" if "cpu" in key else ":", color=colour, alpha=0.6,
                          label=f"{label} fit: {f['slope_s_per_participant']:.2f} s/participant,"
                                f" R²={f['r2']:.3f}")
-        axes[1].plot(x, y / x, "o-", color=colour, label=label)
-    axes[0].set(xlabel="participants (3 sessions each)", ylabel="wall time (s)",
-                title="cost against study size (--workers 1)")
+        axes[1].plot(x, y / x, style + ("-" if "cpu" in key else ":"), color=colour,
+                     label=label)
+    axes[0].set(xlabel="participants (3 sessions each)", ylabel="time (s)",
+                title="cost against study size (--workers 1; CPU and wall)")
     axes[0].legend(fontsize=8)
-    axes[1].set(xlabel="participants", ylabel="wall time per participant (s)",
+    axes[1].set(xlabel="participants", ylabel="time per participant (s)",
                 title="time per participant (flat = linear)", xscale="log")
     axes[1].set_ylim(bottom=0)
     axes[1].legend(fontsize=8)
@@ -139,13 +170,16 @@ def main() -> None:
             rows.append(measure(n, args.seed, args.stride_s, Path(tmp)))
             r = rows[-1]
             print(f"{n:4d} participants ({r['sessions']} sessions, {r['mcap_mb']:.0f} MB): "
-                  f"ingest {r['ingest_s']:.2f} s (load {r['load1_ingest']:.1f}), predict "
-                  f"{r['predict_s']:.2f} s (load {r['load1_predict']:.1f}), "
+                  f"ingest {r['ingest_cpu_s']:.2f} s CPU / {r['ingest_s']:.2f} s wall (load "
+                  f"{r['load1_ingest']:.1f}), predict {r['predict_cpu_s']:.2f} s CPU / "
+                  f"{r['predict_s']:.2f} s wall (load {r['load1_predict']:.1f}), "
                   f"{r['origins']} origins", flush=True)
     x = [float(r["participants"]) for r in rows]
-    fits = {k: linear_fit(x, [r[k] for r in rows]) for k in ("ingest_s", "predict_s")}
+    keys = ("ingest_cpu_s", "predict_cpu_s", "ingest_s", "predict_s")
+    fits = {k: linear_fit(x, [r[k] for r in rows]) for k in keys}
     result = {
-        "protocol": ("wall time, --workers 1, in-process; simulate not timed; predict: hybrid + "
+        "protocol": ("CPU time (process_time) and wall time, --workers 1, in-process; simulate "
+                     "not timed; linear verdict of record on CPU time; predict: hybrid + "
                      f"cv, default model, stride {args.stride_s} s, 5 samples, 10 s horizon; "
                      "fit time = a + b*participants by least squares; linear if R2 >= 0.98 and "
                      "per-participant time (minus intercept) of largest within 25% of smallest"),

@@ -130,7 +130,8 @@ def iter_tasks(
     if dask_address:
         yield from _iter_dask(func, items, dask_address, w)
         return
-    with ProcessPoolExecutor(max_workers=min(workers, len(items))) as pool:
+    with ProcessPoolExecutor(max_workers=min(workers, len(items)),
+                             initializer=_init_worker) as pool:
         pending: deque[Future[R]] = deque()
         nxt = 0
         while nxt < len(items) or pending:

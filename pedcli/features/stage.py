@@ -396,6 +396,9 @@ def _session_row_groups(path: Path, spec: TableSpec, known: set[str]
     session would read. Checks ``session_id`` (no nulls, every id in the sessions table)."""
     try:
         pf = pq.ParquetFile(path)
+        by_stats = _groups_from_statistics(pf, known)
+        if by_stats is not None:
+            return by_stats, pf.metadata.num_rows, pf.metadata.num_rows
         sid = pf.read(columns=["session_id"]).column("session_id")
     except (OSError, pa.ArrowException) as exc:
         raise SchemaError(f"cannot read the {spec.name} table: {exc}", path) from exc
@@ -422,6 +425,26 @@ def _session_row_groups(path: Path, spec: TableSpec, known: set[str]
             out[names[int(chunk_codes[0])]] = tuple(int(g) for g in chunk_rgs)
     read = int(sum(rg_rows[list(g)].sum() for g in out.values()))
     return out, int(rg_rows.sum()), read
+
+
+def _groups_from_statistics(pf: pq.ParquetFile, known: set[str]
+                            ) -> dict[str, tuple[int, ...]] | None:
+    """Session -> row groups from the row-group statistics alone, when every row group holds
+    one known session and no null ``session_id`` (as ingest writes them); else ``None``."""
+    md = pf.metadata
+    col = pf.schema_arrow.get_field_index("session_id")
+    if col < 0:
+        return None
+    out: dict[str, list[int]] = {}
+    for i in range(md.num_row_groups):
+        st = md.row_group(i).column(col).statistics
+        if st is None or not st.has_min_max or st.null_count != 0 or st.min != st.max:
+            return None
+        sid = st.min.decode() if isinstance(st.min, bytes) else str(st.min)
+        if sid not in known:
+            return None  # the column read names it
+        out.setdefault(sid, []).append(i)
+    return {k: tuple(v) for k, v in out.items()}
 
 
 def plan_file_tasks(tracks: Path, params: FeatureParams

@@ -51,6 +51,7 @@ from pedcli.scene import Scene, parse_scene
 from pedcli.tables import SESSIONS, TableSpec
 
 ROW_GROUP_ROWS = 65_536
+RANGES_PER_WORKER = 8  # chunk ranges per worker for a long MCAP file (load balance)
 STDIN = "-"  # an MCAP session read from standard input (a pipe: read sequentially)
 STDIN_NAME = "<stdin>"
 REPORT_NAME = "ingest_report.json"
@@ -195,8 +196,9 @@ def plan_splits(sources: Sequence[Source], workers: int) -> dict[int, _Split]:
     """The MCAP files worth reading as several chunk ranges, by source index.
 
     With ``workers`` > 1, a file bigger than its fair share of the study (total bytes /
-    workers) gets ``ceil(size / share)`` ranges, at most ``workers``: one long log is read by
-    every worker; a study of similar sessions is not split at all.
+    workers) gets up to ``RANGES_PER_WORKER * ceil(size / share)`` ranges (at most that many
+    per worker): one long log is read by every worker; a study of similar sessions is not
+    split at all.
     """
     if workers < 2:
         return {}
@@ -206,7 +208,8 @@ def plan_splits(sources: Sequence[Source], workers: int) -> dict[int, _Split]:
     for i, (src, size) in enumerate(zip(sources, sizes, strict=True)):
         if src.format != "mcap" or src.display == STDIN_NAME or share <= 0 or size <= share:
             continue
-        k = min(workers, -(-size // max(int(share), 1)))
+        # several ranges per share: the pool starts the longest first and evens the finish
+        k = RANGES_PER_WORKER * min(workers, -(-size // max(int(share), 1)))
         plan = plan_chunk_ranges(src.path, int(k), ls.SCENE)
         if plan is None or len(plan.ranges) < 2:
             continue

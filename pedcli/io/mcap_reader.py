@@ -283,7 +283,8 @@ class ChunkPlan:
 def plan_chunk_ranges(path: str | Path, parts: int, topic: str) -> ChunkPlan | None:
     """Split an indexed MCAP file into up to ``parts`` contiguous chunk ranges.
 
-    Ranges hold about the same uncompressed bytes, and every cut lies between chunks whose
+    Cuts lie near the quantiles of the uncompressed bytes (every possible cut when there are
+    fewer than ``parts``), and every cut lies between chunks whose
     message log times do not overlap (all messages before the cut are strictly earlier than
     all after it), so time-ordered streams need no merging across ranges. Returns ``None``
     when the file cannot be split cleanly: no summary or chunk index, a single chunk, no cut
@@ -315,15 +316,15 @@ def plan_chunk_ranges(path: str | Path, parts: int, topic: str) -> ChunkPlan | N
     clean = np.flatnonzero(ends[:-1] < starts[1:]) + 1  # candidate cut positions
     if len(clean) == 0:
         return None
-    weight = np.cumsum([max(int(c.uncompressed_size), 1) for c in chunks])
-    cuts: list[int] = []
-    for k in range(1, parts):
-        target = weight[-1] * k / parts
-        pos = np.searchsorted(weight, target)  # chunk holding the k-th quantile
-        cand = clean[np.argmin(np.abs(clean - (pos + 1)))]
-        if cand not in cuts and 0 < cand < n:
-            cuts.append(int(cand))
-    cuts = sorted(set(cuts))
+    if len(clean) < parts:
+        cuts = sorted(int(c) for c in clean)  # every clean cut: the finest split there is
+    else:
+        weight = np.cumsum([max(int(c.uncompressed_size), 1) for c in chunks])
+        found: set[int] = set()
+        for k in range(1, parts):
+            pos = np.searchsorted(weight, weight[-1] * k / parts)  # chunk of the k-th quantile
+            found.add(int(clean[np.argmin(np.abs(clean - (pos + 1)))]))
+        cuts = sorted(c for c in found if 0 < c < n)
     if not cuts:
         return None
     bounds = [0, *cuts, n]
