@@ -292,6 +292,22 @@ def _markdown(b: dict[str, Any]) -> str:
             + "\n```\n")
 
 
+def _held_out_markdown(b: dict[str, Any]) -> str:
+    held = b.get("held_out")
+    if not held:
+        return ""
+    lines = ["", f"Held-out clips only ({', '.join(held['sessions'])}; a parameter was chosen "
+             f"on {', '.join(held['tuning_sessions'])}):", "",
+             "| horizon (s) | ADE CV | ADE hybrid | FDE CV | FDE hybrid | RMSE CV | RMSE hybrid "
+             "| origins | hybrid - CV (ADE) |", "|" + "---|" * 9]
+    for r in held["by_horizon"]:
+        lines.append(f"| {r['horizon_s']:g} | {r['ade_cv_m']:.3f} | {r['ade_hybrid_m']:.3f} "
+                     f"| {r['fde_cv_m']:.3f} | {r['fde_hybrid_m']:.3f} | {r['rmse_cv_m']:.3f} "
+                     f"| {r['rmse_hybrid_m']:.3f} | {r['n']} | {r['ade_diff_m']:+.3f} m "
+                     f"({r['ade_diff_pct']:+.1f} %) |")
+    return "\n".join(lines) + "\n"
+
+
 def write_breakdown(results: str | Path, out: str | Path,
                     tuning_sessions: list[str] | None = None) -> dict[str, Any]:
     """Compute :func:`breakdown` and write ``dut_breakdown.{json,csv,md}`` into ``out``."""
@@ -303,7 +319,8 @@ def write_breakdown(results: str | Path, out: str | Path,
         write_text_atomic(stage / "dut_breakdown.csv",
                           pd.DataFrame(b["by_transition"]).to_csv(index=False,
                                                                   lineterminator="\n"))
-        write_text_atomic(stage / "dut_breakdown.md", tables + "\n" + _markdown(b))
+        write_text_atomic(stage / "dut_breakdown.md", tables + _held_out_markdown(b) + "\n"
+                          + _markdown(b))
     return b
 
 

@@ -249,3 +249,29 @@ def test_crossing_pedestrian_who_came_across_the_sidewalk_keeps_the_heading():
     assert r.xy_m[0, 0, k, 1] >= 3.5 > r.xy_m[0, 0, k - 1, 1]
     v = np.diff(r.xy_m[0, 0], axis=0) / 0.1
     np.testing.assert_allclose(v, np.broadcast_to([0.3, 1.5], v.shape))  # constant velocity
+
+
+def test_mirrored_scene_gives_mirrored_futures():
+    # traffic in -x instead of +x: x -> -x for pedestrians and vehicles, walk-away mirrored
+    from dataclasses import replace
+
+    m = RecordingModel(p=0.7)
+    hp = HybridParams(dt_s=0.1, n_steps=80, n_samples=4)
+    b = concat_batches([
+        batch((-2.0, -4.5, 1.0, 0.3), APPROACH, veh_x=(-40.0, -90.0), veh_vx=(15.6, 15.6),
+              key=3, n_steps=80),
+        batch((0.5, -3.8, 0.0, 0.0), WAIT, veh_x=(-15.6, -60.0), veh_vx=(15.6, 15.6), key=4,
+              wait_time=2.0, n_steps=80),
+        batch((-2.0, -4.5, 1.0, 0.0), APPROACH, veh_x=(-3.0,), veh_vx=(1.0,), key=5, n_steps=80),
+        batch((0.8, 1.0, 0.1, 1.5), CROSS, walk_dir=-1.0, key=6, n_steps=80),
+    ], 80, 2)
+    st = b.state0.copy()
+    st[:, [0, 2]] *= -1
+    mb = replace(b, state0=st, veh_x_m=-b.veh_x_m, veh_vx_mps=-b.veh_vx_mps,
+                 walk_dir=-b.walk_dir)
+    r, rm = predict_hybrid(b, m, hp), predict_hybrid(mb, m, hp)
+    assert r.n_gap_evaluations == rm.n_gap_evaluations > 0
+    np.testing.assert_array_equal(rm.state, r.state)
+    np.testing.assert_allclose(rm.xy_m[..., 0], -r.xy_m[..., 0], atol=1e-12)
+    np.testing.assert_allclose(rm.xy_m[..., 1], r.xy_m[..., 1], atol=1e-12)
+    assert {WAIT, CROSS, WALKAWAY} <= set(np.unique(r.state).tolist())
