@@ -100,3 +100,13 @@ def test_one_clip_end_to_end(shared_data: Path, tmp_path: Path) -> None:
     for _, g in rows.groupby("model"):
         assert g.sort_values("horizon_s")["ade_m"].is_monotonic_increasing
     assert (tmp_path / "eval" / "trajectory_metrics.json").exists()
+    # the kerb guard on real data: on this campus nobody waits (median wait 0.04 s) and the
+    # one car creeps; approaching pedestrians who reach the kerb mostly walk on (the paper's
+    # instantaneous wait), only those with the car in conflict stop
+    ml = pred[(pred["model"] == "hybrid") & (pred["sample"] == 0)
+              & (pred["origin_state"] == "approach")]
+    seq = ml.sort_values("horizon_s").groupby(["pedestrian_id", "origin_s"])["state"].agg(
+        lambda s: ">".join(pd.unique(s)))
+    walk_on = int((seq == "approach>cross").sum())
+    stop = int(seq.str.startswith("approach>wait").sum())
+    assert walk_on > 3 * stop
