@@ -161,3 +161,77 @@ def _iter_dask(func: Callable[[T], R], items: Sequence[T], address: str,
             yield pending.popleft().result()
     finally:
         client.close()
+
+
+class _Ready:
+    """A finished in-process task (same interface as a future)."""
+
+    def __init__(self, value: Any) -> None:
+        self._value = value
+
+    def result(self) -> Any:
+        return self._value
+
+
+class TaskPool:
+    """One engine for a whole stage: in-process, a process pool, or a Dask client.
+
+    ``submit(func, item)`` returns a future-like object (``.result()``); in-process tasks
+    run at submission. A stage can submit work, do something else in the main process while
+    the workers run (e.g. load a model), then collect; ``imap`` streams results in order.
+    """
+
+    def __init__(self, workers: int = 1, dask_address: str | None = None) -> None:
+        if workers < 1:
+            raise ParameterError(f"--workers must be at least 1, found {workers}")
+        self.workers = workers
+        self.dask_address = dask_address
+        self._pool: ProcessPoolExecutor | None = None
+        self._client: Any = None
+
+    @property
+    def parallel(self) -> bool:
+        return self.workers > 1 or self.dask_address is not None
+
+    def __enter__(self) -> TaskPool:
+        if self.dask_address:
+            try:
+                from dask.distributed import Client
+            except ImportError as exc:  # pragma: no cover - dask is a dependency
+                raise ParameterError("--dask needs dask.distributed installed") from exc
+            try:
+                self._client = Client(self.dask_address, timeout=10)
+            except (OSError, TimeoutError) as exc:
+                raise ParameterError(f"cannot reach the Dask scheduler at "
+                                     f"{self.dask_address}: {exc}") from exc
+        elif self.workers > 1:
+            self._pool = ProcessPoolExecutor(max_workers=self.workers,
+                                             initializer=_init_worker)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._client is not None:
+            self._client.close()
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def submit(self, func: Callable[[T], R], item: T) -> Any:
+        if self._client is not None:
+            return self._client.submit(func, item, pure=False)
+        if self._pool is not None:
+            return self._pool.submit(func, item)
+        return _Ready(func(item))
+
+    def imap(self, func: Callable[[T], R], items: Sequence[T],
+             window: int | None = None) -> Iterator[R]:
+        """Results in item order, at most ``window`` (default 2 * workers) in flight."""
+        w = window or 2 * self.workers
+        pending: deque[Any] = deque()
+        nxt = 0
+        while nxt < len(items) or pending:
+            while nxt < len(items) and (len(pending) < w or not self.parallel):
+                pending.append(self.submit(func, items[nxt]))
+                nxt += 1
+                if not self.parallel:
+                    break
+            yield pending.popleft().result()

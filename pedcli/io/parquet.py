@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 import pyarrow as pa
@@ -26,13 +27,26 @@ def write_table(df: pd.DataFrame | pa.Table, spec: TableSpec, path: str | Path) 
         pq.write_table(table, tmp, compression="zstd", store_schema=False)
 
 
-def read_table(path: str | Path, spec: TableSpec) -> pd.DataFrame:
-    """Read a Parquet (or, for open tables, CSV) file and check it against ``spec``."""
+def read_table(path: str | Path, spec: TableSpec,
+               filters: list[tuple[str, str, Any]] | None = None) -> pd.DataFrame:
+    """Read a Parquet (or, for open tables, CSV) file and check it against ``spec``.
+
+    ``filters`` (pyarrow's DNF, e.g. ``[("session_id", "in", ids)]``) reads only the
+    matching rows of a Parquet file, skipping row groups by their statistics.
+    """
     p = Path(path)
     if not p.exists():
         raise InputError(f"no such file; expected the {spec.name} table", p)
     try:
-        df = pd.read_csv(p) if p.suffix.lower() == ".csv" else pq.read_table(p).to_pandas()
+        if p.suffix.lower() == ".csv":
+            df = pd.read_csv(p)
+            if filters:
+                for col, op, val in filters:
+                    if op != "in":
+                        raise ValueError(f"unsupported CSV filter {op!r}")
+                    df = df[df[col].astype(str).isin([str(v) for v in val])]
+        else:
+            df = pq.read_table(p, filters=filters).to_pandas()
     except (OSError, ValueError, pa.ArrowException) as exc:
         raise SchemaError(f"cannot read the {spec.name} table: {exc}", p) from exc
     return validate(df, spec, p)

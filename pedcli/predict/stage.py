@@ -19,13 +19,14 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from pedcli.errors import InputError, ModelError, ParameterError
+from pedcli.errors import InputError, ModelError, ParameterError, SchemaError
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
 from pedcli.io.parquet import find_table, read_table
-from pedcli.parallel import iter_tasks, map_tasks
+from pedcli.parallel import TaskPool
 from pedcli.predict.cv import predict_cv
 from pedcli.predict.hybrid import GapModel, HybridParams, predict_hybrid
 from pedcli.predict.origins import (
@@ -106,15 +107,60 @@ def _read_tracks(tracks: Path) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame
 
 @dataclass(frozen=True)
 class _GroupTask:
-    inputs: list[SessionInput]
+    """Sessions tracked together: given in memory, or read by the task from ``tracks``."""
+
+    inputs: list[SessionInput] | None
     origins: OriginParams
     tracking: TrackingParams
     seed: int
     context: bool
+    tracks: Path | None = None
+    sessions: pd.DataFrame | None = None  # the SESSIONS rows to read, in order
 
 
 def _run_group(task: _GroupTask) -> list[tuple[OriginBatch, TrackReport]]:
-    return sessions_origins(task.inputs, task.origins, task.tracking, task.seed, task.context)
+    inputs = task.inputs
+    if inputs is None:
+        assert task.tracks is not None and task.sessions is not None
+        inputs = _read_group(task.tracks, task.sessions)
+    return sessions_origins(inputs, task.origins, task.tracking, task.seed, task.context)
+
+
+def _read_group(tracks: Path, sessions: pd.DataFrame) -> list[SessionInput]:
+    """Read only these sessions' rows of the ingest tables (Parquet row-group filters)."""
+    ids = [str(s) for s in sessions["session_id"]]
+    filt = [("session_id", "in", ids)]
+    peds = read_table(find_table(tracks, PEDESTRIANS), PEDESTRIANS, filters=filt)
+    vpath = tracks / "vehicles.parquet"
+    vehicles = read_table(vpath, VEHICLES, filters=filt) if vpath.exists() else pd.DataFrame(
+        columns=VEHICLES.columns)
+    gpath = tracks / "gaze.parquet"
+    gaze = read_table(gpath, GAZE, filters=filt) if gpath.exists() else pd.DataFrame(
+        columns=GAZE.columns)
+    return _session_inputs(peds, vehicles, gaze, sessions)
+
+
+def _session_inputs(peds: pd.DataFrame, vehicles: pd.DataFrame, gaze: pd.DataFrame,
+                    sess: pd.DataFrame) -> list[SessionInput]:
+    """One input per session of ``sess`` (in its order) that has pedestrian samples."""
+    by_p = dict(tuple(peds.groupby("session_id", sort=False)))
+    by_v = dict(tuple(vehicles.groupby("session_id", sort=False))) if len(vehicles) else {}
+    by_g = dict(tuple(gaze.groupby("session_id", sort=False))) if len(gaze) else {}
+    inputs = []
+    for _, row in sess.iterrows():
+        sid = row["session_id"]
+        if sid not in by_p:
+            continue
+        inputs.append(SessionInput(by_p[sid], by_v.get(sid, vehicles.iloc[0:0]),
+                                   by_g.get(sid, gaze.iloc[0:0]), row))
+    return inputs
+
+
+def _check_known(ped_sessions: set[str], sess: pd.DataFrame) -> None:
+    unknown = sorted(str(s) for s in ped_sessions - set(sess["session_id"]))
+    if unknown:
+        raise InputError(f"pedestrians of session(s) {', '.join(map(str, unknown[:5]))} "
+                         "have no row in sessions.parquet")
 
 
 def session_groups(n_sessions: int, workers: int, parallel: bool) -> list[slice]:
@@ -234,40 +280,62 @@ def build_origins(peds: pd.DataFrame, vehicles: pd.DataFrame, gaze: pd.DataFrame
     ``context=False`` (constant velocity only) skips the hybrid model's origin context.
     ``on_done(i)`` is called with the number of sessions done minus one.
     """
+    with TaskPool(workers, dask_address) as pool:
+        tasks = _memory_tasks(peds, vehicles, gaze, sessions, op, tp, seed, context, pool)
+        return _collect(tasks, [pool.submit(_run_group, t) for t in tasks], op, on_done)
+
+
+def _memory_tasks(peds: pd.DataFrame, vehicles: pd.DataFrame, gaze: pd.DataFrame,
+                  sessions: pd.DataFrame, op: OriginParams, tp: TrackingParams, seed: int,
+                  context: bool, pool: TaskPool) -> list[_GroupTask]:
     sess = sessions.sort_values("session_id", kind="stable").reset_index(drop=True)
-    by_p = dict(tuple(peds.groupby("session_id", sort=False)))
-    by_v = dict(tuple(vehicles.groupby("session_id", sort=False))) if len(vehicles) else {}
-    by_g = dict(tuple(gaze.groupby("session_id", sort=False))) if len(gaze) else {}
-    unknown = sorted(str(s) for s in set(by_p) - set(sess["session_id"]))
-    if unknown:
-        raise InputError(f"pedestrians of session(s) {', '.join(map(str, unknown[:5]))} "
-                         "have no row in sessions.parquet")
-    inputs = []
-    for _, row in sess.iterrows():
-        sid = row["session_id"]
-        if sid not in by_p:
-            continue
-        inputs.append(SessionInput(by_p[sid], by_v.get(sid, vehicles.iloc[0:0]),
-                                   by_g.get(sid, gaze.iloc[0:0]), row))
-    parallel = workers > 1 or dask_address is not None
-    tasks = [_GroupTask(inputs[g], op, tp, seed, context)
-             for g in session_groups(len(inputs), workers, parallel)]
-    done = [0]
+    _check_known({str(s) for s in pd.unique(peds["session_id"])}, sess)
+    inputs = _session_inputs(peds, vehicles, gaze, sess)
+    return [_GroupTask(inputs[g], op, tp, seed, context)
+            for g in session_groups(len(inputs), pool.workers, pool.parallel)]
 
-    def group_done(i: int) -> None:
-        done[0] += len(tasks[i].inputs)
-        if on_done is not None:
-            on_done(done[0] - 1)
 
-    grouped = map_tasks(_run_group, tasks, workers, dask_address, group_done)
-    results = [r for g in grouped for r in g]
+def _file_tasks(tracks: Path, op: OriginParams, tp: TrackingParams, seed: int,
+                context: bool, pool: TaskPool) -> list[_GroupTask]:
+    """Group tasks that read their own sessions' rows (worker processes on this machine)."""
+    ppath = find_table(tracks, PEDESTRIANS)
+    sessions = read_table(find_table(tracks, SESSIONS), SESSIONS)
+    sess = sessions.sort_values("session_id", kind="stable").reset_index(drop=True)
+    try:
+        ids = pq.read_table(ppath, columns=["session_id"]).column(0)
+    except (OSError, KeyError, pa.ArrowException) as exc:
+        raise SchemaError(f"cannot read the session_id column of the pedestrians table: "
+                          f"{exc}", ppath) from exc
+    present = {str(s) for s in pc.unique(ids).to_pylist()}
+    _check_known(present, sess)
+    sess = sess[sess["session_id"].astype(str).isin(present)].reset_index(drop=True)
+    return [_GroupTask(None, op, tp, seed, context, tracks=tracks, sessions=sess.iloc[g])
+            for g in session_groups(len(sess), pool.workers, pool.parallel)]
+
+
+def _task_ids(t: _GroupTask) -> list[str]:
+    if t.inputs is not None:
+        return [str(i.session["session_id"]) for i in t.inputs]
+    assert t.sessions is not None
+    return [str(sid) for sid in t.sessions["session_id"]]
+
+
+def _collect(tasks: list[_GroupTask], futures: list[Any], op: OriginParams,
+             on_done: Callable[[int], None] | None
+             ) -> tuple[OriginBatch, TrackReport, dict[str, int]]:
+    """Gather the group results in order: the study's origins, repairs, origins per session."""
+    batches: list[OriginBatch] = []
     report = TrackReport()
-    per_session = {}
-    for s_in, (b, r) in zip(inputs, results, strict=True):
-        report.add(r)
-        per_session[str(s_in.session["session_id"])] = len(b)
-    batch = concat_batches([b for b, _ in results], op.n_steps, op.max_vehicles)
-    return batch, report, per_session
+    per_session: dict[str, int] = {}
+    for t, f in zip(tasks, futures, strict=True):
+        ids = _task_ids(t)
+        for sid, (b, r) in zip(ids, f.result(), strict=True):
+            report.add(r)
+            per_session[sid] = len(b)
+            batches.append(b)
+        if on_done is not None:
+            on_done(len(per_session) - 1)
+    return concat_batches(batches, op.n_steps, op.max_vehicles), report, per_session
 
 
 def run_predict(tracks: str | Path, out_dir: str | Path, model: str | Path | None = None,
@@ -306,15 +374,38 @@ def run_predict(tracks: str | Path, out_dir: str | Path, model: str | Path | Non
     model_hash: str | None = None
     if "hybrid" in models and gap_model is None:
         model_path = resolve_model_path(model)
-        gap_model = load_gap_model(model_path)
     if model_path is not None:
         model_hash = file_sha256(model_path)
-    peds, vehicles, gaze, sessions = _read_tracks(tracks)
-    n_sess = peds["session_id"].nunique()
-    batch, report, per_session = build_origins(
-        peds, vehicles, gaze, sessions, op, tp, seed, workers, dask_address,
-        (lambda i: progress("track", i + 1, n_sess)) if progress else None,
-        context="hybrid" in models)
+    context = "hybrid" in models
+    pool = TaskPool(workers, dask_address)
+    with pool:
+        if pool.workers > 1 and not dask_address:
+            # worker processes on this machine read their own sessions' rows
+            tasks = _file_tasks(tracks, op, tp, seed, context, pool)
+        else:
+            peds, vehicles, gaze, sessions = _read_tracks(tracks)
+            tasks = _memory_tasks(peds, vehicles, gaze, sessions, op, tp, seed, context, pool)
+        n_sess = sum(len(_task_ids(t)) for t in tasks)
+        futures = [pool.submit(_run_group, t) for t in tasks]
+        if model_path is not None:  # while the workers track
+            gap_model = load_gap_model(model_path)
+        batch, report, per_session = _collect(
+            tasks, futures, op, (lambda i: progress("track", i + 1, n_sess)) if progress
+            else None)
+        summary = _predict_and_write(batch, report, per_session, pool, out_dir, models,
+                                     gap_model, hp, model_path, model_hash, tp, op, dt_s,
+                                     horizon_s, stride_s, history_s, samples, seed, progress)
+    return summary
+
+
+def _predict_and_write(batch: OriginBatch, report: TrackReport, per_session: dict[str, int],
+                       pool: TaskPool, out_dir: str | Path, models: tuple[str, ...],
+                       gap_model: GapModel | None, hp: HybridParams, model_path: Path | None,
+                       model_hash: str | None, tp: TrackingParams, op: OriginParams,
+                       dt_s: float, horizon_s: float, stride_s: float, history_s: float,
+                       samples: int, seed: int,
+                       progress: Callable[[str, int, int], None] | None) -> PredictSummary:
+    """Predict every chunk of origins (through ``pool``) and write the outputs atomically."""
     starts = list(range(0, len(batch), CHUNK_ORIGINS))
     ctasks = [_ChunkTask(batch.take(slice(s, s + CHUNK_ORIGINS)), models,
                          gap_model if "hybrid" in models else None, hp) for s in starts]
@@ -340,8 +431,7 @@ def run_predict(tracks: str | Path, out_dir: str | Path, model: str | Path | Non
         try:
             # chunks are predicted (possibly in parallel, one pool for all) and their
             # tables written in order as they arrive
-            for i, (tab, ne, na) in enumerate(iter_tasks(_run_chunk, ctasks, workers,
-                                                         dask_address)):
+            for i, (tab, ne, na) in enumerate(pool.imap(_run_chunk, ctasks)):
                 writer.write_table(tab)
                 n_rows += tab.num_rows
                 n_eval += ne
