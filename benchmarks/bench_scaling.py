@@ -11,9 +11,11 @@ logs and :func:`pedcli.predict.stage.run_predict` (hybrid + CV, default shipped 
 in CPU time of the process (``time.process_time``: all its threads; far less sensitive than
 wall time to other processes on a shared machine). The 1-minute load average is recorded
 next to every timing. A least-squares line ``time = a + b * participants`` is fitted to each
-series with its R²; growth is called linear when R² >= 0.98 and the time per participant of
-the largest size is within 25 % of the smallest size's (after the fitted intercept). The
-verdict of record uses CPU time; wall time is shown beside it. Sizes are measured in
+series with its R²; growth is called linear when R² >= 0.98 and a fitted quadratic term
+explains at most 15 % of the largest size's time (``quadratic_share``: 0 for a line, 1 for
+x², ~0.3 for x log x; negative for concave growth). The verdict of record uses CPU time;
+wall time is shown beside it. ``--replot FILE`` redoes fits, verdicts and plot from a saved
+``scaling.json`` without measuring. Sizes are measured in
 increasing order and stop when the cumulative time passes ``--budget-s``: nothing is extrapolated.
 
 Writes ``scaling.json`` and the plot ``scaling.png`` (time and time per participant against
@@ -53,12 +55,22 @@ def linear_fit(x: list[float], y: list[float]) -> dict[str, float]:
     return {"intercept_s": float(a), "slope_s_per_participant": float(b), "r2": r2}
 
 
+def quadratic_share(x: list[float], y: list[float]) -> float:
+    """Share of the largest size's time that a fitted quadratic term explains
+    (``c * x_max**2 / y_max`` of ``y = a + b x + c x^2``): about 0 for linear growth, 1 for
+    pure quadratic growth, ~0.3 for ``x log x`` or ``x**1.2`` on 3..100; negative when the
+    growth is concave (cheaper per participant at scale). NaN below 3 points."""
+    if len(x) < 3:
+        return float("nan")
+    c2 = float(np.polyfit(np.asarray(x, float), np.asarray(y, float), 2)[0])
+    return c2 * x[-1] ** 2 / y[-1]
+
+
 def is_linear(x: list[float], y: list[float], fit: dict[str, float]) -> bool | None:
+    """Linear (no superlinear growth): R² of the line >= 0.98 and quadratic share <= 0.15."""
     if len(x) < 3 or not np.isfinite(fit["r2"]):
         return None
-    per_small = (y[0] - fit["intercept_s"]) / x[0]
-    per_large = (y[-1] - fit["intercept_s"]) / x[-1]
-    return bool(fit["r2"] >= 0.98 and abs(per_large / per_small - 1.0) <= 0.25)
+    return bool(fit["r2"] >= 0.98 and quadratic_share(x, y) <= 0.15)
 
 
 _TIMED = """
@@ -158,12 +170,18 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=REPO / "benchmarks" / "results")
     ap.add_argument("--json", type=Path, default=None,
                     help="results file (default OUT/scaling.json)")
+    ap.add_argument("--replot", type=Path, default=None,
+                    help="recompute fits and plot from this scaling.json (no measuring)")
     args = ap.parse_args()
     rows: list[dict[str, Any]] = []
     skipped: list[int] = []
     start = time.perf_counter()
+    if args.replot is not None:
+        saved = json.loads(args.replot.read_text())
+        rows, skipped = saved["rows"], saved.get("sizes_not_measured", [])
+        args.seed = saved.get("seed", args.seed)
     with tempfile.TemporaryDirectory(prefix="bench_scaling_") as tmp:
-        for n in sorted(args.sizes):
+        for n in ([] if args.replot is not None else sorted(args.sizes)):
             if time.perf_counter() - start > args.budget_s:
                 skipped.append(n)
                 continue
@@ -178,13 +196,15 @@ def main() -> None:
     keys = ("ingest_cpu_s", "predict_cpu_s", "ingest_s", "predict_s")
     fits = {k: linear_fit(x, [r[k] for r in rows]) for k in keys}
     result = {
-        "protocol": ("CPU time (process_time) and wall time, --workers 1, in-process; simulate "
-                     "not timed; linear verdict of record on CPU time; predict: hybrid + "
-                     f"cv, default model, stride {args.stride_s} s, 5 samples, 10 s horizon; "
-                     "fit time = a + b*participants by least squares; linear if R2 >= 0.98 and "
-                     "per-participant time (minus intercept) of largest within 25% of smallest"),
+        "protocol": ("CPU time (process_time) and wall time, --workers 1, each call in a fresh "
+                     "process; simulate not timed; predict: hybrid + cv, default model, "
+                     f"stride {args.stride_s} s, 5 samples, 10 s horizon; fit time = a + "
+                     "b*participants by least squares; linear if R2 >= 0.98 and a fitted "
+                     "quadratic term explains <= 15% of the largest size's time; verdict of "
+                     "record on CPU time"),
         "seed": args.seed, "rows": rows, "fits": fits,
         "linear": {k: is_linear(x, [r[k] for r in rows], f) for k, f in fits.items()},
+        "quadratic_share": {k: quadratic_share(x, [r[k] for r in rows]) for k in keys},
         "sizes_not_measured": skipped,
         "not_measured_reason": (f"time budget {args.budget_s:.0f} s exceeded on the shared "
                                 "machine; not extrapolated") if skipped else None,
@@ -196,7 +216,8 @@ def main() -> None:
         plot(rows, fits, args.out / "scaling.png")
     for k, f in fits.items():
         print(f"{k}: {f['slope_s_per_participant']:.3f} s/participant + {f['intercept_s']:.2f} s,"
-              f" R² {f['r2']:.4f}, linear: {result['linear'][k]}")
+              f" R² {f['r2']:.4f}, quadratic share {result['quadratic_share'][k]:+.3f}, "
+              f"linear: {result['linear'][k]}")
     if skipped:
         print(f"not measured (budget): {skipped}")
 

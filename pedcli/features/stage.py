@@ -43,9 +43,9 @@ from pedcli.features.truth import (
     truth_block,
     truth_check,
 )
-from pedcli.io.atomic import atomic_outputs
+from pedcli.io.atomic import atomic_outputs, atomic_path
 from pedcli.io.jsonio import write_json
-from pedcli.io.parquet import find_table, read_table, write_table
+from pedcli.io.parquet import dictionary_columns, find_table, read_table
 from pedcli.parallel import map_tasks
 from pedcli.provenance import file_sha256, library_versions
 from pedcli.tables import (
@@ -553,6 +553,18 @@ def _report(sessions: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+def _write_output(data: pd.DataFrame | pa.Table, spec: TableSpec, path: Path) -> None:
+    """Validate (DataFrames) and write one output table atomically, deterministically, with
+    only its string columns dictionary-encoded (see :func:`dictionary_columns`)."""
+    table = validate_arrow(data, spec, path) if isinstance(data, pd.DataFrame) else data
+    if not spec.open and not table.schema.equals(spec.schema):
+        table = validate_arrow(table.to_pandas(), spec, path)
+    table = table.replace_schema_metadata(None)
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp, compression="zstd", store_schema=False,
+                       use_dictionary=dictionary_columns(table.schema))
+
+
 def run_features(tracks_dir: str | Path, out_dir: str | Path,
                  params: FeatureParams | None = None, workers: int = 1,
                  dask_address: str | None = None,
@@ -588,10 +600,10 @@ def run_features(tracks_dir: str | Path, out_dir: str | Path,
                 for name, spec in _OUTPUT_SPECS.items()]
         if workers > 1:  # Parquet encoding releases the GIL: one thread per table
             with ThreadPoolExecutor(max_workers=workers) as pool:
-                list(pool.map(lambda job: write_table(*job), jobs))
+                list(pool.map(lambda job: _write_output(*job), jobs))
         else:
             for job in jobs:
-                write_table(*job)
+                _write_output(*job)
         write_json(stage / "features_report.json", report)
         write_json(stage / "params.json", {
             "stage": "features",

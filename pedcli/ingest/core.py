@@ -44,7 +44,7 @@ from pedcli.io import log_schemas as ls
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
 from pedcli.io.mcap_reader import ChunkPlan, plan_chunk_ranges
-from pedcli.io.parquet import write_table
+from pedcli.io.parquet import dictionary_columns, write_table
 from pedcli.parallel import map_tasks
 from pedcli.provenance import library_versions
 from pedcli.scene import Scene, parse_scene
@@ -273,7 +273,8 @@ def _append_parts(spec: TableSpec, sessions: list[list[str]], path: Path) -> Non
     row groups of ``ROW_GROUP_ROWS`` rows, its last one shorter, so that a row group never
     holds two sessions (a per-session task reads just its row groups) and the layout does not
     depend on the parts' batch sizes."""
-    writer = pq.ParquetWriter(str(path), spec.schema, compression="zstd", store_schema=False)
+    writer = pq.ParquetWriter(str(path), spec.schema, compression="zstd", store_schema=False,
+                              use_dictionary=dictionary_columns(spec.schema))
     buffered: list[pa.RecordBatch] = []
     rows = 0
 

@@ -61,3 +61,11 @@ def find_table(folder: str | Path, spec: TableSpec) -> Path:
     if not candidate.exists():
         raise InputError(f"no {spec.name}.parquet here; expected the output of an earlier stage", p)
     return candidate
+
+
+def dictionary_columns(schema: pa.Schema) -> list[str]:
+    """The columns worth dictionary-encoding in Parquet: the strings (ids, labels). Floats
+    are nearly all distinct; trying a dictionary for them costs most of the encoding time
+    and makes the file bigger."""
+    return [f.name for f in schema if pa.types.is_string(f.type) or pa.types.is_large_string(
+        f.type) or pa.types.is_dictionary(f.type)]

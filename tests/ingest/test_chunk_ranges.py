@@ -222,3 +222,12 @@ def test_declined_join_reads_the_file_again(long_log: Path, tmp_path: Path,
     monkeypatch.setattr(core, "combine_ranges", decline)
     _same_as_one_worker([long_log], tmp_path, workers=(2,))
     assert len(calls) == 1
+
+
+def test_chunk_ranges_on_dask(long_log: Path, tmp_path: Path) -> None:
+    distributed = pytest.importorskip("dask.distributed")
+    ingest([long_log], tmp_path / "w1")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        ingest([long_log], tmp_path / "dask", workers=2, dask_address=cluster.scheduler_address)
+    assert _bytes(tmp_path / "w1") == _bytes(tmp_path / "dask")
