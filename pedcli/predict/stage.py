@@ -376,6 +376,18 @@ def run_predict(tracks: str | Path, out_dir: str | Path, model: str | Path | Non
         model_path = resolve_model_path(model)
     if model_path is not None:
         model_hash = file_sha256(model_path)
+    params = {
+        "protocol": {"dt_s": dt_s, "horizon_s": horizon_s, "stride_s": stride_s,
+                     "history_s": history_s, "samples": samples, "seed": seed,
+                     "models": list(models)},
+        "model_file": model_path.name if model_path else None,
+        "model_sha256": model_hash,
+        "tracking": asdict(tp),
+        "origins": {"max_age_s": op.max_age_s, "max_vehicles": op.max_vehicles,
+                    "feature_window_s": op.feature_window_s},
+        "hybrid": asdict(hp),
+        "library_versions": library_versions(),
+    }
     context = "hybrid" in models
     pool = TaskPool(workers, dask_address)
     with pool:
@@ -393,34 +405,18 @@ def run_predict(tracks: str | Path, out_dir: str | Path, model: str | Path | Non
             tasks, futures, op, (lambda i: progress("track", i + 1, n_sess)) if progress
             else None)
         summary = _predict_and_write(batch, report, per_session, pool, out_dir, models,
-                                     gap_model, hp, model_path, model_hash, tp, op, dt_s,
-                                     horizon_s, stride_s, history_s, samples, seed, progress)
+                                     gap_model, hp, params, progress)
     return summary
 
 
 def _predict_and_write(batch: OriginBatch, report: TrackReport, per_session: dict[str, int],
                        pool: TaskPool, out_dir: str | Path, models: tuple[str, ...],
-                       gap_model: GapModel | None, hp: HybridParams, model_path: Path | None,
-                       model_hash: str | None, tp: TrackingParams, op: OriginParams,
-                       dt_s: float, horizon_s: float, stride_s: float, history_s: float,
-                       samples: int, seed: int,
+                       gap_model: GapModel | None, hp: HybridParams, params: dict[str, Any],
                        progress: Callable[[str, int, int], None] | None) -> PredictSummary:
     """Predict every chunk of origins (through ``pool``) and write the outputs atomically."""
     starts = list(range(0, len(batch), CHUNK_ORIGINS))
     ctasks = [_ChunkTask(batch.take(slice(s, s + CHUNK_ORIGINS)), models,
                          gap_model if "hybrid" in models else None, hp) for s in starts]
-    params = {
-        "protocol": {"dt_s": dt_s, "horizon_s": horizon_s, "stride_s": stride_s,
-                     "history_s": history_s, "samples": samples, "seed": seed,
-                     "models": list(models)},
-        "model_file": model_path.name if model_path else None,
-        "model_sha256": model_hash,
-        "tracking": asdict(tp),
-        "origins": {"max_age_s": op.max_age_s, "max_vehicles": op.max_vehicles,
-                    "feature_window_s": op.feature_window_s},
-        "hybrid": asdict(hp),
-        "library_versions": library_versions(),
-    }
     n_rows = n_eval = n_acc = 0
     with atomic_outputs(out_dir) as stage:
         path = stage / "predictions.parquet"
