@@ -20,7 +20,9 @@ but every task run in-process and timed (``time.process_time``); the projected 2
 time is the serial CPU time (everything outside the tasks: planning, merging, writing,
 imports after the clock starts) plus, for each parallel phase, the makespan of its tasks on
 2 workers (longest first), and the projected speed-up is the in-process ``--workers 1`` CPU
-time over it. It leaves out process start-up and pickling (the measured ``cpu_overhead``
+time over it (``projected_speedup``; ``projected_command_speedup`` adds the command's
+start-up, its w1 CPU time minus the library call's, as serial time). It leaves out
+worker-process start-up and pickling (the measured ``cpu_overhead``
 shows those), so it is an upper bound that a quiet machine should approach. The script
 prints the load next to every figure and warns when the 1-minute load at the start exceeds
 0.5; rerun it on a quiet machine for the figure of record. Outputs of w1 and w2 are
@@ -140,9 +142,31 @@ else:
     call = lambda: mod.run_predict(os.path.join(work, "tracks"), os.path.join(work, "proj"),
                                    stride_s=1.0, workers=workers)
 mod.map_tasks = in_process
+by_func = {}
+if hasattr(mod, "TaskPool"):  # a stage-wide pool: tasks grouped into phases by function
+    from pedcli.parallel import TaskPool, _Ready
+
+    class TimedPool(TaskPool):
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return None
+
+        @property
+        def parallel(self):
+            return self.workers > 1
+
+        def submit(self, func, item):
+            c = time.process_time()
+            value = func(item)
+            by_func.setdefault(func.__name__, []).append(time.process_time() - c)
+            return _Ready(value)
+
+    mod.TaskPool = TimedPool
 c = time.process_time()
 call()
-print(json.dumps({"cpu_s": time.process_time() - c, "phases": phases}))
+print(json.dumps({"cpu_s": time.process_time() - c, "phases": phases + list(by_func.values())}))
 """
 
 
@@ -215,13 +239,19 @@ def main() -> None:
         for stage in args.stages:
             r = res[stage] = measure(stage, work, args.repeat)
             r["projection"] = pj = project(stage, work)
+            # the command also starts Python and imports the stage (serial): its CPU time is
+            # the command's w1 CPU minus the library call's
+            start = max(r["cpu_s"]["w1"] - pj["cpu_w1_s"], 0.0)
+            pj["startup_cpu_s"] = start
+            pj["projected_command_speedup"] = r["cpu_s"]["w1"] / (start + pj["projected_w2_s"])
             print(f"{stage:12s} w1 {r['best_wall_s']['w1']:6.2f} s (load "
                   f"{r['load1']['w1']:.1f})  w2 {r['best_wall_s']['w2']:6.2f} s (load "
                   f"{r['load1']['w2']:.1f})  speed-up {r['speedup']:.2f}x  CPU w2/w1 "
                   f"{r['cpu_overhead']:.2f}  identical {r['identical_outputs']} | projected "
-                  f"from CPU: {pj['projected_speedup']:.2f}x (serial "
+                  f"from CPU: stage {pj['projected_speedup']:.2f}x (serial "
                   f"{pj['serial_fraction']:.0%} of {pj['cpu_w2_plan_s']:.2f} s, tasks "
-                  f"{pj['tasks']})", flush=True)
+                  f"{pj['tasks']}), command {pj['projected_command_speedup']:.2f}x (start-up "
+                  f"{start:.2f} s)", flush=True)
     res["load_average_end"] = list(os.getloadavg())
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(res, indent=2) + "\n")

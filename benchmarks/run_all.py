@@ -6,11 +6,13 @@ Runs the existing benchmark scripts as subprocesses (each writes its figures wit
 or ``--out``) on one simulated study and merges them:
 
 - ingest (``bench_ingest.py``): MCAP ingest against the bare ``mcap`` + ``json.loads`` loop
-  (time ratio, goal <= 1.0), CSV rows/s, peak RSS on a normal and a 10x longer log,
-  ``--workers 2`` against 1;
-- features (``bench_features.py``) with ``--workers 1`` and ``--workers 2`` on the study;
+  (time ratio, goal <= 1.0), CSV rows/s, peak RSS on a normal and a 10x longer log;
+- features (``bench_features.py``) with ``--workers 1`` on the study;
 - predict (``bench_predict.py``): hybrid against constant velocity (origins/s, cost ratio),
-  and the ``predict`` stage wall time with ``--workers 1`` and ``--workers 2``;
+  and the ``predict`` stage wall time with ``--workers 1``;
+- ``--workers 2`` against 1 (``bench_workers.py``) for ingest (the study, and one long MCAP
+  file read as chunk ranges), features and predict: measured wall-time speed-up, CPU
+  overhead, and the speed-up projected from CPU time (goal >= 1.7x);
 - train (``bench_train.py``) on a sized gaps table;
 - a pipeline (``bench_pipeline.py pipelines/default-model.yaml``, small study): first run and
   the all-up-to-date second run;
@@ -103,19 +105,21 @@ def suite(args: argparse.Namespace, work: Path) -> dict[str, Any]:
     res["ingest"] = json.loads((work / "ingest" / "bench_ingest.json").read_text())
     res["ingest"].update(wall_s=wall, load1=load)
 
-    for w in (1, 2):
-        wall, load = run("bench_features.py", "--tracks", str(tracks), "--workers", str(w),
-                         "--json", str(work / f"features{w}.json"))
-        res[f"features_w{w}"] = json.loads((work / f"features{w}.json").read_text())
-        res[f"features_w{w}"]["load1"] = load
+    wall, load = run("bench_features.py", "--tracks", str(tracks), "--workers", "1",
+                     "--json", str(work / "features1.json"))
+    res["features_w1"] = json.loads((work / "features1.json").read_text())
+    res["features_w1"]["load1"] = load
 
     stride = "1.0" if q else "0.1"
     wall, load = run("bench_predict.py", "--tracks", str(tracks), "--stride-s", stride,
                      "--json", str(work / "predict.json"))
     res["predict"] = json.loads((work / "predict.json").read_text())
     res["predict"]["load1"] = load
-    for w in (1, 2):
-        res[f"predict_stage_w{w}"] = timed_predict(tracks, work / f"pred{w}", w, 1.0)
+    res["predict_stage_w1"] = timed_predict(tracks, work / "pred1", 1, 1.0)
+    wall, load = run("bench_workers.py", "--participants", str(args.participants), "--repeat",
+                     "1" if q else "3", "--long-s", "600" if q else "3000", "--json",
+                     str(work / "workers.json"))
+    res["workers"] = json.loads((work / "workers.json").read_text())
 
     tr = (["--rows", "600", "--repeats", "2", "--skip-vavi"] if q
           else ["--rows", "2500", "--repeats", "5", "--vavi-repeats", "5"])
@@ -161,13 +165,9 @@ def summary_rows(r: dict[str, Any]) -> list[tuple[str, str, str, str]]:
     for k, v in ing["peak_rss_mb"].items():
         rows.append((f"ingest peak RSS, {k.replace('_', ' ')} (MB)", f"{v:.0f}",
                      "bounded" if k.startswith("10x") else "", f"{ing['load1']:.1f}"))
-    rows.append(("ingest --workers 2 vs 1", f"{ing['workers2_speedup']:.2f}x", "goal >= 1.7x",
-                 f"{ing['load1']:.1f}"))
-    f1, f2 = r["features_w1"], r["features_w2"]
+    f1 = r["features_w1"]
     rows.append((f"features, {f1['sessions']} sessions, --workers 1 (s)", f"{f1['seconds']:.2f}",
                  "goal < 30 s for 30 participants", f"{f1['load1']:.1f}"))
-    rows.append(("features --workers 2 vs 1", f"{f1['seconds'] / f2['seconds']:.2f}x",
-                 f"w2 {f2['seconds']:.2f} s", f"{f2['load1']:.1f}"))
     p = r["predict"]
     rows.append((f"predict hybrid, prediction only (origins/s, {p['origins']} origins)",
                  f"{p['hybrid_origins_per_s']:,.0f}",
@@ -175,11 +175,19 @@ def summary_rows(r: dict[str, Any]) -> list[tuple[str, str, str, str]]:
     rows.append(("predict cv, prediction only (origins/s)", f"{p['cv_origins_per_s']:,.0f}",
                  "with tracking: hybrid / cv = "
                  f"{p['hybrid_to_cv_cost_ratio_with_tracking']:.2f}x", f"{p['load1']:.1f}"))
-    w1, w2 = r["predict_stage_w1"], r["predict_stage_w2"]
+    w1 = r["predict_stage_w1"]
     rows.append(("predict stage (stride 1 s), --workers 1 (s)", f"{w1['seconds']:.2f}", "",
                  f"{w1['load1']:.1f}"))
-    rows.append(("predict --workers 2 vs 1", f"{w1['seconds'] / w2['seconds']:.2f}x",
-                 f"w2 {w2['seconds']:.2f} s", f"{w2['load1']:.1f}"))
+    wk = r.get("workers", {})
+    for stage in ("ingest", "ingest-long", "features", "predict"):
+        if stage not in wk:
+            continue
+        v = wk[stage]
+        rows.append((f"{stage} --workers 2 vs 1 ({v['workload']})",
+                     f"{v['speedup']:.2f}x measured",
+                     f"{v['projection']['projected_speedup']:.2f}x projected from CPU time "
+                     f"(goal >= 1.7x); CPU w2/w1 {v['cpu_overhead']:.2f}",
+                     f"{v['load1']['w1']:.1f}/{v['load1']['w2']:.1f}"))
     for k, v in r["train"].items():
         if isinstance(v, dict):
             f1s = "" if v["svm_f1"] is None else f"SVM F1 {v['svm_f1']:.3f}"
