@@ -244,6 +244,9 @@ def main() -> None:
             start = max(r["cpu_s"]["w1"] - pj["cpu_w1_s"], 0.0)
             pj["startup_cpu_s"] = start
             pj["projected_command_speedup"] = r["cpu_s"]["w1"] / (start + pj["projected_w2_s"])
+            # the same run's CPU over its makespan: free of run-to-run CPU noise, but blind to
+            # extra work the 2-worker plan does compared with the 1-worker one
+            pj["projected_speedup_same_run"] = pj["cpu_w2_plan_s"] / pj["projected_w2_s"]
             print(f"{stage:12s} w1 {r['best_wall_s']['w1']:6.2f} s (load "
                   f"{r['load1']['w1']:.1f})  w2 {r['best_wall_s']['w2']:6.2f} s (load "
                   f"{r['load1']['w2']:.1f})  speed-up {r['speedup']:.2f}x  CPU w2/w1 "

@@ -18,7 +18,8 @@ def ingest_command(
     out: Path = typer.Option(..., "--out", help="Output folder for the track tables."),
     strict: bool = typer.Option(False, "--strict",
                                 help="Treat repairs and recovered damage as errors."),
-    workers: int = typer.Option(1, "--workers", help="Sessions read in parallel (processes)."),
+    workers: int = typer.Option(1, "--workers", help="Processes reading sessions in parallel (a "
+                                "long MCAP file is split into chunk ranges)."),
     dask: str | None = typer.Option(None, "--dask", metavar="ADDRESS",
                                     help="Run the per-session tasks on a Dask scheduler "
                                          "(tcp://host:port)."),
