@@ -251,10 +251,11 @@ def main() -> None:
                   f"{r['load1']['w1']:.1f})  w2 {r['best_wall_s']['w2']:6.2f} s (load "
                   f"{r['load1']['w2']:.1f})  speed-up {r['speedup']:.2f}x  CPU w2/w1 "
                   f"{r['cpu_overhead']:.2f}  identical {r['identical_outputs']} | projected "
-                  f"from CPU: stage {pj['projected_speedup']:.2f}x (serial "
-                  f"{pj['serial_fraction']:.0%} of {pj['cpu_w2_plan_s']:.2f} s, tasks "
-                  f"{pj['tasks']}), command {pj['projected_command_speedup']:.2f}x (start-up "
-                  f"{start:.2f} s)", flush=True)
+                  f"from CPU: {pj['projected_speedup_same_run']:.2f}x (against the w1 run "
+                  f"{pj['projected_speedup']:.2f}x; serial {pj['serial_fraction']:.0%} of "
+                  f"{pj['cpu_w2_plan_s']:.2f} s, tasks {pj['tasks']}; command with "
+                  f"{start:.2f} s start-up {pj['projected_command_speedup']:.2f}x)",
+                  flush=True)
     res["load_average_end"] = list(os.getloadavg())
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(res, indent=2) + "\n")

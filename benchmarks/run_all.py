@@ -183,10 +183,12 @@ def summary_rows(r: dict[str, Any]) -> list[tuple[str, str, str, str]]:
         if stage not in wk:
             continue
         v = wk[stage]
+        pj = v["projection"]
         rows.append((f"{stage} --workers 2 vs 1 ({v['workload']})",
                      f"{v['speedup']:.2f}x measured",
-                     f"{v['projection']['projected_speedup']:.2f}x projected from CPU time "
-                     f"(goal >= 1.7x); CPU w2/w1 {v['cpu_overhead']:.2f}",
+                     f"{pj.get('projected_speedup_same_run', pj['projected_speedup']):.2f}x "
+                     f"projected from CPU time (goal >= 1.7x); CPU w2/w1 "
+                     f"{v['cpu_overhead']:.2f}",
                      f"{v['load1']['w1']:.1f}/{v['load1']['w2']:.1f}"))
     for k, v in r["train"].items():
         if isinstance(v, dict):
