@@ -26,8 +26,8 @@ def predict_cmd(
     models: str = typer.Option("hybrid,cv", "--models", help="Comma-separated: hybrid, cv."),
     seed: int = typer.Option(0, "--seed", help="Seed of the sampled futures."),
     tracker: str = typer.Option(
-        "numpy", "--tracker", help="Kalman filter implementation: numpy (vectorised across "
-        "pedestrians) or filterpy (the reference); same results."),
+        "closed-form", "--tracker", help="Kalman filter implementation: closed-form (the "
+        "filter's equations in plain arithmetic) or filterpy (the reference); same results."),
     workers: int = typer.Option(1, "--workers", help="Worker processes."),
     dask: str | None = typer.Option(None, "--dask", help="Dask scheduler address."),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar or tables."),

@@ -166,15 +166,15 @@ def _check_known(ped_sessions: set[str], sess: pd.DataFrame) -> None:
 def session_groups(n_sessions: int, workers: int, parallel: bool) -> list[slice]:
     """Contiguous groups of sessions tracked together (one task each).
 
-    At most ``MAX_GROUP_SESSIONS`` per group (the vectorised filter's padding and memory
-    stay bounded, and cost stays linear in the study size); with several workers or a
-    cluster at least one group per worker. Grouping never changes a result.
+    At most ``MAX_GROUP_SESSIONS`` per group (a task's inputs and origins stay bounded in
+    memory); with several workers or a cluster at least two groups per worker, so that a
+    worker with short sessions picks up another group. Grouping never changes a result.
     """
     if n_sessions == 0:
         return []
     n_groups = -(-n_sessions // MAX_GROUP_SESSIONS)
-    if parallel:  # the filter's cost grows with the longest track of a group: few groups
-        n_groups = max(n_groups, max(workers, 1))
+    if parallel:
+        n_groups = max(n_groups, 2 * max(workers, 1))
     n_groups = min(n_groups, n_sessions)
     edges = np.linspace(0, n_sessions, n_groups + 1).round().astype(int)
     return [slice(int(a), int(b)) for a, b in pairwise(edges)]

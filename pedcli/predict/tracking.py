@@ -24,18 +24,23 @@ prediction error of the filtered state).
 
 Two implementations of the same filter:
 
-- :func:`track_pedestrian`: filterpy's ``KalmanFilter``, one pedestrian, one sample at a
-  time (the reference; ``TrackingParams(implementation="filterpy")``);
-- :func:`track_pedestrians`: the same equations vectorised across many pedestrians, one
-  NumPy step per sample index (the default, ``implementation="numpy"``). Because F, Q, H,
-  R and the initial P are block-diagonal per axis with identical blocks, both axes share
-  one 2x2 covariance ``(p00, p01, p11)``, and the filterpy update (Joseph form) reduces to
-  ``p00 r/S, p01 r/S, p11 - p01^2/S`` with ``S = p00 + r``. Tests check that both agree to
-  1e-9 m on tracks with jitter, drops, outliers and restarts (tests/predict/test_tracking.py).
+- :func:`track_pedestrian`: filterpy's ``KalmanFilter``, one sample at a time (the
+  reference; ``TrackingParams(implementation="filterpy")``, ``--tracker filterpy``);
+- :func:`track_closed_form`: the same equations in closed form (the default,
+  ``implementation="closed-form"``). F, Q, H, R and the initial P are block-diagonal per
+  axis with identical blocks, so both axes share one 2x2 covariance ``(p00, p01, p11)``:
+  predict ``p00 += dt (2 p01 + dt p11) + q dt^3/3``, ``p01 += dt p11 + q dt^2/2``,
+  ``p11 += q dt``; with ``S = p00 + r`` the gain is ``(p00, p01) / S`` and filterpy's
+  Joseph-form update reduces to ``p00 r/S, p01 r/S, p11 - p01^2/S``. Plain float
+  arithmetic: 0.9 us per sample against filterpy's 34 us (a NumPy version vectorised across
+  pedestrians took 3.5 us: its cost is per time step, whatever the number of pedestrians).
+  Tests check it against filterpy to 1e-9 m on tracks with jitter, drops, outliers and
+  restarts (tests/predict/test_tracking.py).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -56,7 +61,7 @@ class TrackingParams:
     gate_chi2: float = 25.0  # 2-dof chi-square; 25 is far beyond 99.9 %
     max_rejects: int = 5
     max_gap_s: float = 1.0
-    implementation: str = "numpy"  # or "filterpy" (the reference, ~25x slower)
+    implementation: str = "closed-form"  # or "filterpy" (the reference, ~35x slower)
 
 
 @dataclass
@@ -209,8 +214,7 @@ def track_pedestrian(t: np.ndarray, x: np.ndarray, y: np.ndarray,
                  segment_start_s=seg_start[kept], raw_t_s=ts, raw_xy_m=xy, report=report)
 
 
-IMPLEMENTATIONS = ("numpy", "filterpy")
-MAX_BATCH_PEDESTRIANS = 256
+IMPLEMENTATIONS = ("closed-form", "filterpy")
 
 
 def track_many(tracks: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
@@ -219,124 +223,78 @@ def track_many(tracks: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
     p = params or TrackingParams()
     if p.implementation == "filterpy":
         return [track_pedestrian(t, x, y, p) for t, x, y in tracks]
-    if p.implementation != "numpy":
+    if p.implementation != "closed-form":
         raise ValueError(f"unknown tracking implementation {p.implementation!r}; "
                          f"expected one of {', '.join(IMPLEMENTATIONS)}")
-    return track_pedestrians(tracks, p)
+    return [track_closed_form(t, x, y, p) for t, x, y in tracks]
 
 
-def track_pedestrians(tracks: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
-                      params: TrackingParams | None = None) -> list[Track]:
-    """:func:`track_pedestrian` for many pedestrians at once, vectorised across them.
-
-    Pedestrians are processed in batches of at most ``MAX_BATCH_PEDESTRIANS`` of similar
-    length; each step ``i`` advances every pedestrian with an ``i``-th sample. Returns one
-    :class:`Track` per input, in input order, equal to the filterpy reference to rounding.
-    """
+def track_closed_form(t: np.ndarray, x: np.ndarray, y: np.ndarray,
+                      params: TrackingParams | None = None) -> Track:
+    """:func:`track_pedestrian` with the filter equations in closed form (same result)."""
     p = params or TrackingParams()
-    cleaned = []
-    for t, x, y in tracks:
-        rep = TrackReport()
-        ts, xy = clean_samples(t, x, y, rep)
-        cleaned.append((ts, xy, rep))
-    out: list[Track | None] = [None] * len(cleaned)
-    order = sorted(range(len(cleaned)), key=lambda k: len(cleaned[k][0]))
-    for b0 in range(0, len(order), MAX_BATCH_PEDESTRIANS):
-        idx = order[b0:b0 + MAX_BATCH_PEDESTRIANS]
-        for k, tr in zip(idx, _track_batch([cleaned[k] for k in idx], p), strict=True):
-            out[k] = tr
-    return [tr for tr in out if tr is not None]
-
-
-def _track_batch(batch: list[tuple[np.ndarray, np.ndarray, TrackReport]],
-                 p: TrackingParams) -> list[Track]:
-    """One vectorised filter run over cleaned ``(t (n,), xy (n, 2), report)`` tracks."""
-    P = len(batch)
-    n = np.array([len(ts) for ts, _, _ in batch], dtype=np.int64)
-    L = int(n.max()) if P else 0
-    T = np.full((L, P), np.nan)
-    ZX = np.zeros((L, P))
-    ZY = np.zeros((L, P))
-    for k, (ts, xy, _) in enumerate(batch):
-        T[:n[k], k] = ts
-        ZX[:n[k], k] = xy[:, 0]
-        ZY[:n[k], k] = xy[:, 1]
+    report = TrackReport()
+    ts, xy = clean_samples(t, x, y, report)
     r2 = p.meas_sd_m ** 2
     s2 = p.init_speed_sd_mps ** 2
-    q = p.accel_psd_m2ps3
-    x = np.zeros(P)
-    vx = np.zeros(P)
-    y = np.zeros(P)
-    vy = np.zeros(P)
-    p00 = np.zeros(P)
-    p01 = np.zeros(P)
-    p11 = np.zeros(P)
-    t_last = np.full(P, -np.inf)
-    alive = np.zeros(P, dtype=bool)
-    rejects = np.zeros(P, dtype=np.int64)
-    n_seg = np.full(P, -1, dtype=np.int64)
-    start = np.zeros(P)
-    n_rejected = np.zeros(P, dtype=np.int64)
-    n_restarts = np.zeros(P, dtype=np.int64)
-    OUT = np.empty((L, 4, P))
-    KEPT = np.zeros((L, P), dtype=bool)
-    SEG = np.zeros((L, P), dtype=np.int64)
-    START = np.zeros((L, P))
-    steps = np.arange(L)
-    ACT = steps[:, None] < n[None, :]
-    where = np.where
-    for i in range(L):
-        act = ACT[i]
-        ti, zx, zy = T[i], ZX[i], ZY[i]
-        dt = where(act, ti - t_last, 0.0)
-        restart = act & (~alive | (dt > p.max_gap_s) | (rejects >= p.max_rejects))
-        go = act & ~restart
-        dt = where(go, dt, 0.0)
-        # predict: x' = F x, P' = F P F^T + Q(dt), per axis
-        xp = x + vx * dt
-        yp = y + vy * dt
+    q, gate, max_gap, max_rejects = p.accel_psd_m2ps3, p.gate_chi2, p.max_gap_s, p.max_rejects
+    xs = vxs = ys = vys = p00 = p01 = p11 = 0.0
+    alive = False
+    t_last = -math.inf
+    rejects = 0
+    n_seg = -1
+    start = 0.0
+    rows: list[tuple[int, float, float, float, float, int, float]] = []
+    for i, (ti, zx, zy) in enumerate(zip(ts.tolist(), xy[:, 0].tolist(), xy[:, 1].tolist(),
+                                         strict=True)):
+        dt = ti - t_last
+        if not alive or dt > max_gap or rejects >= max_rejects:
+            if alive:
+                report.restarts += 1
+            xs, ys, vxs, vys = zx, zy, 0.0, 0.0
+            p00, p01, p11 = r2, 0.0, s2
+            n_seg += 1
+            start = ti
+            rejects = 0
+            alive = True
+            t_last = ti
+            rows.append((i, xs, ys, vxs, vys, n_seg, start))
+            continue
+        # predict to the sample's time
+        xp = xs + vxs * dt
+        yp = ys + vys * dt
         a00 = p00 + dt * (2.0 * p01 + dt * p11) + q * dt ** 3 / 3.0
         a01 = p01 + dt * p11 + q * dt ** 2 / 2.0
         a11 = p11 + q * dt
         S = a00 + r2
         ex = zx - xp
         ey = zy - yp
-        rej = go & ((ex * ex + ey * ey) / S > p.gate_chi2)
-        upd = go & ~rej
-        k0 = where(upd, a00 / S, 0.0)
-        k1 = where(upd, a01 / S, 0.0)
-        # update (gain zero where rejected: the prediction stands); restart from z
-        x = where(restart, zx, where(go, xp + k0 * ex, x))
-        y = where(restart, zy, where(go, yp + k0 * ey, y))
-        vx = where(restart, 0.0, vx + k1 * ex)
-        vy = where(restart, 0.0, vy + k1 * ey)
-        p00 = where(restart, r2, where(upd, a00 * r2 / S, where(go, a00, p00)))
-        p01 = where(restart, 0.0, where(upd, a01 * r2 / S, where(go, a01, p01)))
-        p11 = where(restart, s2, where(upd, a11 - a01 * k1, where(go, a11, p11)))
-        n_restarts += restart & alive
-        n_rejected += rej
-        rejects = where(rej, rejects + 1, where(act, 0, rejects))
-        n_seg += restart
-        start = where(restart, ti, start)
-        t_last = where(act, ti, t_last)
-        alive |= act
-        kept = restart | upd
-        KEPT[i] = kept
-        OUT[i, 0] = x
-        OUT[i, 1] = y
-        OUT[i, 2] = vx
-        OUT[i, 3] = vy
-        SEG[i] = n_seg
-        START[i] = start
-    tracks = []
-    for k, (ts, xy, rep) in enumerate(batch):
-        m = KEPT[:n[k], k]
-        rep.rejected += int(n_rejected[k])
-        rep.restarts += int(n_restarts[k])
-        tracks.append(Track(t_s=ts[m], state=OUT[:n[k], :, k][m], segment=SEG[:n[k], k][m],
-                            segment_start_s=START[:n[k], k][m], raw_t_s=ts, raw_xy_m=xy,
-                            report=rep))
-    return tracks
+        t_last = ti
+        if (ex * ex + ey * ey) / S > gate:  # innovation gate: the prediction stands
+            report.rejected += 1
+            rejects += 1
+            xs, ys, p00, p01, p11 = xp, yp, a00, a01, a11
+            continue
+        rejects = 0
+        k0 = a00 / S
+        k1 = a01 / S
+        xs = xp + k0 * ex
+        ys = yp + k0 * ey
+        vxs = vxs + k1 * ex
+        vys = vys + k1 * ey
+        p00, p01, p11 = a00 * r2 / S, a01 * r2 / S, a11 - a01 * k1
+        rows.append((i, xs, ys, vxs, vys, n_seg, start))
+    if rows:
+        arr = np.array(rows, dtype=np.float64)
+        idx = arr[:, 0].astype(np.int64)
+        state = arr[:, 1:5].copy()
+        seg = arr[:, 5].astype(np.int64)
+        seg_start = arr[:, 6].copy()
+    else:
+        idx = np.zeros(0, dtype=np.int64)
+        state, seg, seg_start = np.zeros((0, 4)), np.zeros(0, dtype=np.int64), np.zeros(0)
+    return Track(t_s=ts[idx], state=state, segment=seg, segment_start_s=seg_start,
+                 raw_t_s=ts, raw_xy_m=xy, report=report)
 
 
 def state_at(track: Track, times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -148,7 +148,7 @@ def test_trackers_and_grouping_give_the_same_predictions(tmp_path, study, monkey
     _, ref, _ = _run(tmp_path, study, "filterpy",
                      tracking=TrackingParams(implementation="filterpy"), **kw)
     monkeypatch.setattr(stage, "MAX_GROUP_SESSIONS", 1)  # one session per tracking group
-    _, vec, _ = _run(tmp_path, study, "numpy", **kw)
+    _, vec, _ = _run(tmp_path, study, "closed_form", **kw)
     assert len(ref) == len(vec) > 0
     for c in ("session_id", "pedestrian_id", "origin_s", "model", "sample", "state"):
         assert (ref[c] == vec[c]).all(), c
@@ -170,7 +170,7 @@ def test_session_groups_cover_every_session_once():
         assert covered == list(range(n))
         assert max(s.stop - s.start for s in g) <= MAX_GROUP_SESSIONS
         if par:
-            assert len(g) == min(n, max(-(-n // MAX_GROUP_SESSIONS), w))
+            assert len(g) == min(n, max(-(-n // MAX_GROUP_SESSIONS), 2 * w))
     assert session_groups(0, 1, False) == []
     with pytest.raises(ParameterError, match="tracker"):
         run_predict("nowhere", "out", tracking=TrackingParams(implementation="kalmanish"),

@@ -8,9 +8,9 @@ from pedcli.predict.tracking import (
     TrackingParams,
     cv_error_1s,
     state_at,
+    track_closed_form,
     track_many,
     track_pedestrian,
-    track_pedestrians,
     tune_noise,
 )
 
@@ -106,10 +106,10 @@ def _messy_tracks(n_tracks=30, seed=0):
     return tracks
 
 
-def test_vectorised_filter_equals_the_filterpy_reference():
+def test_closed_form_filter_equals_the_filterpy_reference():
     tracks = _messy_tracks()
     ref = [track_pedestrian(t, x, y) for t, x, y in tracks]
-    vec = track_pedestrians(tracks)
+    vec = [track_closed_form(t, x, y) for t, x, y in tracks]
     assert sum(r.report.rejected for r in ref) > 20
     assert sum(r.report.restarts for r in ref) > 3
     for a, b in zip(ref, vec, strict=True):
@@ -120,11 +120,14 @@ def test_vectorised_filter_equals_the_filterpy_reference():
         assert vars(a.report) == vars(b.report)
 
 
-def test_vectorised_filter_does_not_depend_on_the_batch():
-    tracks = _messy_tracks(seed=1)
-    together = track_pedestrians(tracks)
-    for k in (0, 7, 21):
-        alone = track_pedestrians([tracks[k]])[0]
-        np.testing.assert_array_equal(alone.state, together[k].state)
-    assert [len(a.t_s) for a in track_many(tracks, TrackingParams(implementation="filterpy"))] \
-        == [len(a.t_s) for a in together]
+def test_track_many_dispatches_to_either_implementation():
+    tracks = _messy_tracks(seed=1)[:8]
+    a = track_many(tracks)
+    b = track_many(tracks, TrackingParams(implementation="filterpy"))
+    assert [len(u.t_s) for u in a] == [len(v.t_s) for v in b]
+    for u, v in zip(a, b, strict=True):
+        np.testing.assert_allclose(u.state, v.state, rtol=0, atol=1e-9)
+    import pytest
+
+    with pytest.raises(ValueError, match="unknown tracking implementation"):
+        track_many(tracks, TrackingParams(implementation="kalmanish"))
