@@ -269,8 +269,9 @@ class ChunkPlan:
     """How to read one indexed MCAP file as contiguous chunk ranges.
 
     ``ranges`` are ``[start, stop)`` positions in the chunk index sorted by chunk offset,
-    covering every chunk in order; ``first_message`` is the log time (ns) and payload of the
-    file's first message on the planned topic (e.g. ``/scene``).
+    covering every chunk in order; ``first_log_time_ns`` and ``first_payload`` are those of
+    the file's first message on the planned topic (e.g. ``/scene``); ``chunks`` is their
+    number and ``expected`` the message count the summary announces.
     """
 
     ranges: list[tuple[int, int]]
@@ -283,10 +284,10 @@ class ChunkPlan:
 def plan_chunk_ranges(path: str | Path, parts: int, topic: str) -> ChunkPlan | None:
     """Split an indexed MCAP file into up to ``parts`` contiguous chunk ranges.
 
-    Cuts lie near the quantiles of the uncompressed bytes (every possible cut when there are
-    fewer than ``parts``), and every cut lies between chunks whose
-    message log times do not overlap (all messages before the cut are strictly earlier than
-    all after it), so time-ordered streams need no merging across ranges. Returns ``None``
+    Every cut lies between chunks whose message log times do not overlap (all messages before
+    the cut strictly earlier than all after it), so time-ordered streams need no merging
+    across ranges; cuts are taken near the quantiles of the uncompressed bytes, or all of them
+    when there are fewer than ``parts``. Returns ``None``
     when the file cannot be split cleanly: no summary or chunk index, a single chunk, no cut
     with separated times, or a damaged chunk before the first ``topic`` message (that file is
     then read sequentially, with the usual repairs and warnings).
@@ -310,9 +311,9 @@ def plan_chunk_ranges(path: str | Path, parts: int, topic: str) -> ChunkPlan | N
         return None
     n = len(chunks)
     # a cut before chunk i is clean when max(end times of chunks < i) < min(start times >= i)
-    ends = np.maximum.accumulate(np.array([c.message_end_time for c in chunks], dtype=np.int64))
+    ends = np.maximum.accumulate(np.array([c.message_end_time for c in chunks], dtype=np.uint64))
     starts = np.minimum.accumulate(
-        np.array([c.message_start_time for c in chunks], dtype=np.int64)[::-1])[::-1]
+        np.array([c.message_start_time for c in chunks], dtype=np.uint64)[::-1])[::-1]
     clean = np.flatnonzero(ends[:-1] < starts[1:]) + 1  # candidate cut positions
     if len(clean) == 0:
         return None

@@ -231,3 +231,17 @@ def test_chunk_ranges_on_dask(long_log: Path, tmp_path: Path) -> None:
                                   dashboard_address=None) as cluster:
         ingest([long_log], tmp_path / "dask", workers=2, dask_address=cluster.scheduler_address)
     assert _bytes(tmp_path / "w1") == _bytes(tmp_path / "dask")
+
+
+def test_strict_error_is_the_same_when_split(long_log: Path, tmp_path: Path) -> None:
+    data = bytearray(long_log.read_bytes())
+    data[int(len(data) * 0.7)] ^= 0xFF
+    bad = tmp_path / "flip.mcap"
+    bad.write_bytes(bytes(data))
+    errors = []
+    for w in (1, 2):
+        with pytest.raises(Exception) as info:
+            ingest([bad], tmp_path / f"w{w}", strict=True, workers=w)
+        errors.append((type(info.value).__name__, str(info.value)))
+        assert not (tmp_path / f"w{w}").exists()
+    assert errors[0] == errors[1] and "--strict" in errors[0][1]
