@@ -100,6 +100,11 @@ def main() -> None:
         a.tracks = simulate(a.participants, a.seed, Path(tmp.name))
         print(f"simulated + ingested {a.participants} participants in "
               f"{time.perf_counter() - t:.1f} s")
+    # one core: one BLAS thread, as in `pedcli predict` (idle BLAS threads spinning on the
+    # other core would add CPU time that does no work)
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1, user_api="blas")
     model = CountingModel(load_gap_model(resolve_model_path(a.model)))
     peds, vehicles, gaze, sessions = _read_tracks(a.tracks)
     op = OriginParams(horizon_s=a.horizon_s, dt_s=a.dt_s, stride_s=a.stride_s)

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from pedcli.errors import ModelError
+from pedcli.gapmodel.cubic import CubicSVMProba, compile_cubic, probe_rows
 from pedcli.io.atomic import write_bytes_atomic
 
 FORMAT = "pedcli-gap-model"
@@ -86,10 +87,22 @@ class GapModelBundle:
                 f"in the order {', '.join(self.feature_names)}; got shape {arr.shape}")
         if arr.shape[0] == 0:
             return np.zeros(0, dtype=np.float64)
+        col = _positive_index(list(self.pipeline.classes_))
+        fast = self._cubic(col)
+        if fast is not None:
+            return fast(arr)
         proba = self.pipeline.predict_proba(arr)
-        classes = list(self.pipeline.classes_)
-        col = _positive_index(classes)
         return np.asarray(proba[:, col], dtype=np.float64)
+
+    def _cubic(self, col: int) -> CubicSVMProba | None:
+        """The cubic SVM as its polynomial (see :mod:`pedcli.gapmodel.cubic`), built once
+        per loaded bundle and only when it reproduces ``predict_proba``; else None."""
+        key = "_cubic_form"
+        if key not in self.__dict__:
+            self.__dict__[key] = compile_cubic(
+                self.pipeline, col, probe_rows(self.training_summary, self.feature_names))
+        fast: CubicSVMProba | None = self.__dict__[key]
+        return fast
 
     def nan_counts(self, X: np.ndarray) -> dict[str, int]:
         """Number of NaN values per feature in ``X`` (these are imputed at prediction)."""

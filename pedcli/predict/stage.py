@@ -390,7 +390,9 @@ def run_predict(tracks: str | Path, out_dir: str | Path, model: str | Path | Non
     }
     context = "hybrid" in models
     pool = TaskPool(workers, dask_address)
-    with pool:
+    # one BLAS thread here too (workers already have one): the matrices are small, and
+    # idle BLAS threads spinning on the other core only cost CPU
+    with pool, _one_blas_thread():
         if pool.workers > 1 and not dask_address:
             # worker processes on this machine read their own sessions' rows
             tasks = _file_tasks(tracks, op, tp, seed, context, pool)
@@ -407,6 +409,16 @@ def run_predict(tracks: str | Path, out_dir: str | Path, model: str | Path | Non
         summary = _predict_and_write(batch, report, per_session, pool, out_dir, models,
                                      gap_model, hp, params, progress)
     return summary
+
+
+def _one_blas_thread() -> Any:
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - comes with scikit-learn
+        import contextlib
+
+        return contextlib.nullcontext()
+    return threadpool_limits(1, user_api="blas")
 
 
 def _predict_and_write(batch: OriginBatch, report: TrackReport, per_session: dict[str, int],
