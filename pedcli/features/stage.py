@@ -515,7 +515,7 @@ def extract_files(tasks: list[FileTask], truth: dict[str, pd.DataFrame], workers
     tables: dict[str, pa.Table | pd.DataFrame] = {}
     for name, spec in _OUTPUT_SPECS.items():
         parts = [o.tables[name] for o in outs if o.tables.get(name) is not None]
-        tables[name] = (pa.concat_tables(parts, promote_options="permissive").combine_chunks()
+        tables[name] = (pa.concat_tables(parts, promote_options="permissive")
                         if parts else empty(spec))  # as extract() gives
     sessions = [o.report for o in outs]
     report = _report(sessions)
@@ -559,7 +559,9 @@ def _write_output(data: pd.DataFrame | pa.Table, spec: TableSpec, path: Path) ->
     table = validate_arrow(data, spec, path) if isinstance(data, pd.DataFrame) else data
     if not spec.open and not table.schema.equals(spec.schema):
         table = validate_arrow(table.to_pandas(), spec, path)
-    table = table.replace_schema_metadata(None)
+    # one chunk per column whichever path made the table: Parquet page boundaries can follow
+    # chunk boundaries, and the bytes must not depend on the path or the engine
+    table = table.replace_schema_metadata(None).combine_chunks()
     with atomic_path(path) as tmp:
         pq.write_table(table, tmp, compression="zstd", store_schema=False,
                        use_dictionary=dictionary_columns(table.schema))
