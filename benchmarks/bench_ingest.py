@@ -145,6 +145,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=REPO / "benchmarks" / "results")
     args = ap.parse_args()
 
+    load_start = list(os.getloadavg())
     work = Path(tempfile.mkdtemp(prefix="bench_ingest_"))
     try:
         mcaps, csvs = [], []
@@ -185,7 +186,9 @@ def main() -> None:
 
     results = {
         "machine": {"platform": platform.platform(), "python": platform.python_version(),
-                    "cpus": os.cpu_count(), "note": "shared machine; best of repeats"},
+                    "cpus": os.cpu_count(), "note": "shared machine; best of repeats",
+                    "load_average_start": load_start,
+                    "load_average_end": list(os.getloadavg())},
         "workload": {"sessions": args.sessions, "session_seconds": args.seconds,
                      "messages": n_msgs, "messages_per_session_second": MSGS_PER_S},
         "bare_loop_msgs_per_s": n_msgs / t_bare,
@@ -213,7 +216,9 @@ def _print(r: dict, args: argparse.Namespace) -> None:  # type: ignore[type-arg]
 
     t = Table(title="ingest benchmark", caption=(
         f"{r['workload']['sessions']} MCAP sessions x {args.seconds:.0f} s "
-        f"({r['workload']['messages']} messages); best of {args.repeat}; "
+        f"({r['workload']['messages']} messages); best of {args.repeat}; 1-min load "
+        f"{r['machine']['load_average_start'][0]:.1f} at start, "
+        f"{r['machine']['load_average_end'][0]:.1f} at end; "
         f"ratio = pedcli ingest time / bare loop time (goal <= 1.0)"), caption_justify="left")
     t.add_column("measure", justify="left")
     t.add_column("value", justify="right")
