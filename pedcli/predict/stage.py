@@ -44,6 +44,9 @@ from pedcli.tables import GAZE, PEDESTRIANS, PREDICTIONS, SESSIONS, VEHICLES
 MODELS = ("cv", "hybrid")
 CHUNK_ORIGINS = 2048
 MAX_GROUP_SESSIONS = 64
+WRITE_SCHEMA = pa.schema([
+    pa.field(f.name, pa.dictionary(pa.int32(), pa.string()), nullable=f.nullable)
+    if pa.types.is_string(f.type) else f for f in PREDICTIONS.schema])
 DICTIONARY_COLUMNS = ("session_id", "pedestrian_id", "origin_s", "model", "sample", "horizon_s",
                       "state", "origin_state")
 DEFAULT_MODEL_RESOURCE = "default_gap_model.skops"
@@ -234,12 +237,16 @@ def _run_chunk(task: _ChunkTask) -> tuple[pa.Table, int, int]:
 def _str_column(values: np.ndarray, repeat: int) -> pa.Array:
     uniq, inv = np.unique(values.astype(str), return_inverse=True)
     idx = pa.array(np.repeat(inv.astype(np.int32), repeat))
-    return pa.DictionaryArray.from_arrays(idx, pa.array(uniq.tolist(), pa.string())).cast(
-        pa.string())
+    return pa.DictionaryArray.from_arrays(idx, pa.array(uniq.tolist(), pa.string()))
 
 
 def chunk_table(batch: OriginBatch, res: ChunkResult, dt_s: float) -> pa.Table:
-    """The PREDICTIONS rows of one chunk, ordered origin, future (cv, hybrid 0..K), step."""
+    """The PREDICTIONS rows of one chunk, ordered origin, future (cv, hybrid 0..K), step.
+
+    String columns stay dictionary-encoded (:data:`WRITE_SCHEMA`): half the bytes to send
+    from a worker, no strings materialised; the file stores them as Parquet strings (read
+    back, the table has the PREDICTIONS schema).
+    """
     n, F, N = res.state.shape
     per_origin = F * N
     horizon = np.round(dt_s * np.arange(1, N + 1), 9)
@@ -251,23 +258,23 @@ def chunk_table(batch: OriginBatch, res: ChunkResult, dt_s: float) -> pa.Table:
         "origin_s": pa.array(np.repeat(batch.origin_s, per_origin)),
         "model": pa.DictionaryArray.from_arrays(
             pa.array(np.tile(np.repeat(model_idx, N), n)),
-            pa.array(list(MODELS), pa.string())).cast(pa.string()),
+            pa.array(list(MODELS), pa.string())),
         "sample": pa.array(np.tile(np.repeat(np.array(res.future_sample, np.int32), N), n)),
         "horizon_s": pa.array(np.tile(horizon, n * F)),
         "x_m": pa.array(res.xy[..., 0].ravel()),
         "y_m": pa.array(res.xy[..., 1].ravel()),
         "state": pa.DictionaryArray.from_arrays(
             pa.array(res.state.ravel().astype(np.int32)),
-            pa.array(names.tolist(), pa.string())).cast(pa.string()),
+            pa.array(names.tolist(), pa.string())),
         "origin_state": pa.DictionaryArray.from_arrays(
             pa.array(np.repeat(batch.q0.astype(np.int32), per_origin)),
-            pa.array(names.tolist(), pa.string())).cast(pa.string()),
+            pa.array(names.tolist(), pa.string())),
         "true_x_m": pa.array(np.repeat(batch.truth_xy_m[:, None, :, 0], F, axis=1).ravel(),
                              from_pandas=True),
         "true_y_m": pa.array(np.repeat(batch.truth_xy_m[:, None, :, 1], F, axis=1).ravel(),
                              from_pandas=True),
     }
-    return pa.Table.from_arrays([cols[c] for c in PREDICTIONS.columns], schema=PREDICTIONS.schema)
+    return pa.Table.from_arrays([cols[c] for c in PREDICTIONS.columns], schema=WRITE_SCHEMA)
 
 
 def build_origins(peds: pd.DataFrame, vehicles: pd.DataFrame, gaze: pd.DataFrame,
@@ -400,9 +407,9 @@ def run_predict(tracks: str | Path, out_dir: str | Path, model: str | Path | Non
             peds, vehicles, gaze, sessions = _read_tracks(tracks)
             tasks = _memory_tasks(peds, vehicles, gaze, sessions, op, tp, seed, context, pool)
         n_sess = sum(len(_task_ids(t)) for t in tasks)
-        futures = [pool.submit(_run_group, t) for t in tasks]
-        if model_path is not None:  # while the workers track
+        if model_path is not None:  # before the pool forks: workers inherit scikit-learn
             gap_model = load_gap_model(model_path)
+        futures = [pool.submit(_run_group, t) for t in tasks]
         batch, report, per_session = _collect(
             tasks, futures, op, (lambda i: progress("track", i + 1, n_sess)) if progress
             else None)
@@ -434,7 +441,7 @@ def _predict_and_write(batch: OriginBatch, report: TrackReport, per_session: dic
         path = stage / "predictions.parquet"
         # dictionary-encode only the low-cardinality columns: trying it on the positions
         # costs a third of the write time and makes the file larger
-        writer = pq.ParquetWriter(path, PREDICTIONS.schema, compression="zstd",
+        writer = pq.ParquetWriter(path, WRITE_SCHEMA, compression="zstd",
                                   store_schema=False, use_dictionary=list(DICTIONARY_COLUMNS))
         try:
             # chunks are predicted (possibly in parallel, one pool for all) and their
@@ -447,7 +454,7 @@ def _predict_and_write(batch: OriginBatch, report: TrackReport, per_session: dic
                 if progress:
                     progress("predict", i + 1, len(ctasks))
             if not ctasks:
-                writer.write_table(PREDICTIONS.schema.empty_table())
+                writer.write_table(WRITE_SCHEMA.empty_table())
         finally:
             writer.close()
         counts = {str(STATE_NAMES[c]): int(np.sum(batch.q0 == c)) for c in range(4)}
