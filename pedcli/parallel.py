@@ -193,6 +193,14 @@ class TaskPool:
     def parallel(self) -> bool:
         return self.workers > 1 or self.dask_address is not None
 
+    @property
+    def local_processes(self) -> bool:
+        """Worker processes forked from this one (they inherit its module state)."""
+        import multiprocessing
+
+        return (self.workers > 1 and self.dask_address is None
+                and multiprocessing.get_start_method() == "fork")
+
     def __enter__(self) -> TaskPool:
         if self.dask_address:
             try:

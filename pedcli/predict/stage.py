@@ -9,7 +9,10 @@ are computed in batches of origins (vectorised across origins and samples).
 
 from __future__ import annotations
 
+import os
+from collections import deque
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from importlib import resources
 from itertools import pairwise
@@ -170,14 +173,14 @@ def session_groups(n_sessions: int, workers: int, parallel: bool) -> list[slice]
     """Contiguous groups of sessions tracked together (one task each).
 
     At most ``MAX_GROUP_SESSIONS`` per group (a task's inputs and origins stay bounded in
-    memory); with several workers or a cluster at least two groups per worker, so that a
-    worker with short sessions picks up another group. Grouping never changes a result.
+    memory); with several workers or a cluster at least one group per worker (a group has a
+    fixed cost: reading its rows of three tables). Grouping never changes a result.
     """
     if n_sessions == 0:
         return []
     n_groups = -(-n_sessions // MAX_GROUP_SESSIONS)
     if parallel:
-        n_groups = max(n_groups, 2 * max(workers, 1))
+        n_groups = max(n_groups, max(workers, 1))
     n_groups = min(n_groups, n_sessions)
     edges = np.linspace(0, n_sessions, n_groups + 1).round().astype(int)
     return [slice(int(a), int(b)) for a, b in pairwise(edges)]
@@ -185,10 +188,19 @@ def session_groups(n_sessions: int, workers: int, parallel: bool) -> list[slice]
 
 @dataclass(frozen=True)
 class _ChunkTask:
+    """One chunk of origins; the gap model travels with it, or (for this machine's worker
+    processes, forked after it was loaded) is looked up by ``model_key`` in :data:`_MODELS`."""
+
     batch: OriginBatch
     models: tuple[str, ...]
     model: GapModel | None
     hybrid: HybridParams
+    model_key: str | None = None
+
+
+# Gap models registered before the worker processes fork (they inherit this dictionary), so
+# chunk tasks need not carry a pickled copy of the model each.
+_MODELS: dict[str, GapModel] = {}
 
 
 @dataclass
@@ -230,7 +242,8 @@ def predict_chunk(batch: OriginBatch, models: tuple[str, ...], model: GapModel |
 
 def _run_chunk(task: _ChunkTask) -> tuple[pa.Table, int, int]:
     """Predict one chunk and build its PREDICTIONS rows (in the worker, when parallel)."""
-    res = predict_chunk(task.batch, task.models, task.model, task.hybrid)
+    model = task.model if task.model_key is None else _MODELS[task.model_key]
+    res = predict_chunk(task.batch, task.models, model, task.hybrid)
     return chunk_table(task.batch, res, task.hybrid.dt_s), res.n_eval, res.n_accepted
 
 
@@ -409,6 +422,8 @@ def run_predict(tracks: str | Path, out_dir: str | Path, model: str | Path | Non
         n_sess = sum(len(_task_ids(t)) for t in tasks)
         if model_path is not None:  # before the pool forks: workers inherit scikit-learn
             gap_model = load_gap_model(model_path)
+        if gap_model is not None and pool.local_processes:
+            _MODELS[f"{os.getpid()}:{id(gap_model)}"] = gap_model  # inherited by the workers
         futures = [pool.submit(_run_group, t) for t in tasks]
         batch, report, per_session = _collect(
             tasks, futures, op, (lambda i: progress("track", i + 1, n_sess)) if progress
@@ -434,8 +449,10 @@ def _predict_and_write(batch: OriginBatch, report: TrackReport, per_session: dic
                        progress: Callable[[str, int, int], None] | None) -> PredictSummary:
     """Predict every chunk of origins (through ``pool``) and write the outputs atomically."""
     starts = list(range(0, len(batch), CHUNK_ORIGINS))
+    model = gap_model if "hybrid" in models else None
+    key = f"{os.getpid()}:{id(model)}" if model is not None and pool.local_processes else None
     ctasks = [_ChunkTask(batch.take(slice(s, s + CHUNK_ORIGINS)), models,
-                         gap_model if "hybrid" in models else None, hp) for s in starts]
+                         None if key else model, hp, key) for s in starts]
     n_rows = n_eval = n_acc = 0
     with atomic_outputs(out_dir) as stage:
         path = stage / "predictions.parquet"
@@ -446,13 +463,24 @@ def _predict_and_write(batch: OriginBatch, report: TrackReport, per_session: dic
         try:
             # chunks are predicted (possibly in parallel, one pool for all) and their
             # tables written in order as they arrive
-            for i, (tab, ne, na) in enumerate(pool.imap(_run_chunk, ctasks)):
-                writer.write_table(tab)
-                n_rows += tab.num_rows
-                n_eval += ne
-                n_acc += na
-                if progress:
-                    progress("predict", i + 1, len(ctasks))
+            # with workers, a writer thread encodes while the next results arrive (Arrow
+            # releases the GIL); --workers 1 stays on one core
+            with ThreadPoolExecutor(max_workers=1) as write_thread:
+                writes: deque[Any] = deque()
+                for i, (tab, ne, na) in enumerate(pool.imap(_run_chunk, ctasks)):
+                    if pool.parallel:
+                        writes.append(write_thread.submit(writer.write_table, tab))
+                        while len(writes) > 2:
+                            writes.popleft().result()
+                    else:
+                        writer.write_table(tab)
+                    n_rows += tab.num_rows
+                    n_eval += ne
+                    n_acc += na
+                    if progress:
+                        progress("predict", i + 1, len(ctasks))
+                for w in writes:
+                    w.result()
             if not ctasks:
                 writer.write_table(WRITE_SCHEMA.empty_table())
         finally:

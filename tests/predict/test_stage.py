@@ -170,7 +170,7 @@ def test_session_groups_cover_every_session_once():
         assert covered == list(range(n))
         assert max(s.stop - s.start for s in g) <= MAX_GROUP_SESSIONS
         if par:
-            assert len(g) == min(n, max(-(-n // MAX_GROUP_SESSIONS), 2 * w))
+            assert len(g) == min(n, max(-(-n // MAX_GROUP_SESSIONS), w))
     assert session_groups(0, 1, False) == []
     with pytest.raises(ParameterError, match="tracker"):
         run_predict("nowhere", "out", tracking=TrackingParams(implementation="kalmanish"),
