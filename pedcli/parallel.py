@@ -80,16 +80,23 @@ def _init_worker() -> None:
         pass
 
 
-def _map_dask(func: Callable[[T], R], items: Sequence[T], address: str,
-              on_done: Callable[[int], None] | None, order: list[int]) -> list[R]:
+def _dask_client(address: str) -> Any:
+    """A ``dask.distributed`` client of the scheduler at ``address`` (ParameterError if not)."""
     try:
-        from dask.distributed import Client, as_completed
+        from dask.distributed import Client
     except ImportError as exc:  # pragma: no cover - dask is a dependency
         raise ParameterError("--dask needs dask.distributed installed") from exc
     try:
-        client = Client(address, timeout=10)
+        return Client(address, timeout=10)
     except (OSError, TimeoutError) as exc:
         raise ParameterError(f"cannot reach the Dask scheduler at {address}: {exc}") from exc
+
+
+def _map_dask(func: Callable[[T], R], items: Sequence[T], address: str,
+              on_done: Callable[[int], None] | None, order: list[int]) -> list[R]:
+    from dask.distributed import as_completed
+
+    client = _dask_client(address)
     try:
         # priorities: the scheduler runs the costliest tasks first
         futures = [client.submit(func, items[i], pure=False, priority=len(order) - rank)
@@ -143,14 +150,7 @@ def iter_tasks(
 
 def _iter_dask(func: Callable[[T], R], items: Sequence[T], address: str,
                window: int) -> Iterator[R]:
-    try:
-        from dask.distributed import Client
-    except ImportError as exc:  # pragma: no cover - dask is a dependency
-        raise ParameterError("--dask needs dask.distributed installed") from exc
-    try:
-        client = Client(address, timeout=10)
-    except (OSError, TimeoutError) as exc:
-        raise ParameterError(f"cannot reach the Dask scheduler at {address}: {exc}") from exc
+    client = _dask_client(address)
     try:
         pending: deque[Any] = deque()
         nxt = 0
@@ -203,15 +203,7 @@ class TaskPool:
 
     def __enter__(self) -> TaskPool:
         if self.dask_address:
-            try:
-                from dask.distributed import Client
-            except ImportError as exc:  # pragma: no cover - dask is a dependency
-                raise ParameterError("--dask needs dask.distributed installed") from exc
-            try:
-                self._client = Client(self.dask_address, timeout=10)
-            except (OSError, TimeoutError) as exc:
-                raise ParameterError(f"cannot reach the Dask scheduler at "
-                                     f"{self.dask_address}: {exc}") from exc
+            self._client = _dask_client(self.dask_address)
         elif self.workers > 1:
             self._pool = ProcessPoolExecutor(max_workers=self.workers,
                                              initializer=_init_worker)
