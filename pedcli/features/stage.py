@@ -239,13 +239,18 @@ def _check_columns(table: pa.Table, spec: TableSpec, path: Path | str,
     return pa.table(arrays)
 
 
-def _read_inputs(tracks: Path) -> tuple[dict[str, pd.DataFrame], dict[str, Path]]:
+def _input_paths(tracks: Path) -> dict[str, Path]:
+    """The four ingest tables of a tracks folder, by table name (InputError if missing)."""
     if not tracks.exists():
         raise InputError("no such tracks folder; expected the output of `pedcli ingest`", tracks)
     if not tracks.is_dir():
         raise InputError("expected a folder holding the ingest tables", tracks)
-    paths = {spec.name: find_table(tracks, spec) for spec in (PEDESTRIANS, VEHICLES, GAZE,
-                                                               SESSIONS)}
+    return {spec.name: find_table(tracks, spec) for spec in (PEDESTRIANS, VEHICLES, GAZE,
+                                                             SESSIONS)}
+
+
+def _read_inputs(tracks: Path) -> tuple[dict[str, pd.DataFrame], dict[str, Path]]:
+    paths = _input_paths(tracks)
     tables = {name: read_checked(path, spec) for (name, path), spec in zip(
         paths.items(), (PEDESTRIANS, VEHICLES, GAZE, SESSIONS), strict=True)}
     for spec in (TRUTH_ACTIONS, TRUTH_GAPS):
@@ -452,12 +457,7 @@ def plan_file_tasks(tracks: Path, params: FeatureParams
     """One :class:`FileTask` per session (session_id order), or ``None`` when the tables'
     row groups are so much bigger than sessions that tasks would read the study several
     times over (the tables are then read once, see :func:`_read_inputs`)."""
-    if not tracks.exists():
-        raise InputError("no such tracks folder; expected the output of `pedcli ingest`", tracks)
-    if not tracks.is_dir():
-        raise InputError("expected a folder holding the ingest tables", tracks)
-    paths = {spec.name: find_table(tracks, spec) for spec in (PEDESTRIANS, VEHICLES, GAZE,
-                                                               SESSIONS)}
+    paths = _input_paths(tracks)
     if any(paths[n].suffix.lower() != ".parquet" for n in _INPUT_SPECS):
         return None
     sess = read_checked(paths["sessions"], SESSIONS)

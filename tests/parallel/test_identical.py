@@ -6,7 +6,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -17,30 +16,14 @@ from pedcli.predict.stage import run_predict
 from tests.features.test_stage import OUTPUTS as FEATURE_OUTPUTS
 from tests.features.test_stage import three_sessions
 from tests.features.test_stage import write_tracks as write_feature_tracks
-from tests.predict.synth import make_study, stand_in_model
-from tests.predict.synth import write_tracks as write_predict_tracks
+from tests.predict.synth import stand_in_model
 
 PREDICT_OUTPUTS = ("predictions.parquet", "params.json")
 
 
 @pytest.fixture(scope="module")
-def cluster() -> Iterator[Any]:
-    distributed = pytest.importorskip("dask.distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as c:
-        yield c
-
-
-@pytest.fixture(scope="module")
 def feature_tracks(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return write_feature_tracks(tmp_path_factory.mktemp("ftracks"), three_sessions())
-
-
-@pytest.fixture(scope="module")
-def predict_tracks(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    d = tmp_path_factory.mktemp("ptracks")
-    write_predict_tracks(make_study(3, seed=4, crossings=2), d)
-    return d
 
 
 def _bytes(out: Path, names: tuple[str, ...] | list[str]) -> dict[str, bytes]:

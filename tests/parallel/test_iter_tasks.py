@@ -9,9 +9,7 @@ import pytest
 
 from pedcli.errors import ParameterError
 from pedcli.parallel import TaskPool, _Ready
-from tests.parallel.test_identical import PREDICT_OUTPUTS, _predict, cluster, predict_tracks
-
-__all__ = ["cluster", "predict_tracks"]  # module fixtures shared with test_identical
+from tests.parallel.test_identical import PREDICT_OUTPUTS, _predict
 
 
 def _slow_square(x: int) -> int:

@@ -4,7 +4,6 @@ one thread per worker process."""
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
 from typing import Any
 
 import pytest
@@ -29,14 +28,6 @@ def one_thread(_: int) -> tuple[int, Any]:
     from threadpoolctl import threadpool_info
 
     return pa.cpu_count(), [i["num_threads"] for i in threadpool_info()]
-
-
-@pytest.fixture(scope="module")
-def cluster() -> Iterator[Any]:
-    distributed = pytest.importorskip("dask.distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as c:
-        yield c
 
 
 def test_order_and_costs() -> None:
