@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor
 from typing import Any, TypeVar
 
 from pedcli.errors import ParameterError
@@ -110,55 +110,6 @@ def _map_dask(func: Callable[[T], R], items: Sequence[T], address: str,
         for i, r in zip(order, gathered, strict=True):
             results[i] = r
         return results
-    finally:
-        client.close()
-
-
-def iter_tasks(
-    func: Callable[[T], R],
-    items: Sequence[T],
-    workers: int = 1,
-    dask_address: str | None = None,
-    window: int | None = None,
-) -> Iterator[R]:
-    """Yield ``func(item)`` for every item, in item order, as results become ready.
-
-    Like :func:`map_tasks` but streaming: one process pool (or Dask client) for all items,
-    at most ``window`` tasks in flight (default ``2 * workers``), so a stage can write each
-    result while later ones are computed, with bounded memory.
-    """
-    if workers < 1:
-        raise ParameterError(f"--workers must be at least 1, found {workers}")
-    if not dask_address and (workers == 1 or len(items) <= 1):
-        for item in items:
-            yield func(item)
-        return
-    w = window or 2 * max(workers, 1)
-    if dask_address:
-        yield from _iter_dask(func, items, dask_address, w)
-        return
-    with ProcessPoolExecutor(max_workers=min(workers, len(items)),
-                             initializer=_init_worker) as pool:
-        pending: deque[Future[R]] = deque()
-        nxt = 0
-        while nxt < len(items) or pending:
-            while nxt < len(items) and len(pending) < w:
-                pending.append(pool.submit(func, items[nxt]))
-                nxt += 1
-            yield pending.popleft().result()
-
-
-def _iter_dask(func: Callable[[T], R], items: Sequence[T], address: str,
-               window: int) -> Iterator[R]:
-    client = _dask_client(address)
-    try:
-        pending: deque[Any] = deque()
-        nxt = 0
-        while nxt < len(items) or pending:
-            while nxt < len(items) and len(pending) < window:
-                pending.append(client.submit(func, items[nxt], pure=False))
-                nxt += 1
-            yield pending.popleft().result()
     finally:
         client.close()
 

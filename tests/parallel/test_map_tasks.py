@@ -1,4 +1,4 @@
-"""map_tasks / iter_tasks: results in item order whatever the engine, costs, errors, and
+"""map_tasks / TaskPool: results in item order whatever the engine, costs, errors, and
 one thread per worker process."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from typing import Any
 import pytest
 
 from pedcli.errors import ParameterError, SchemaError
-from pedcli.parallel import iter_tasks, map_tasks
+from pedcli.parallel import TaskPool, map_tasks
 
 
 def slow_square(x: int) -> int:
@@ -41,9 +41,14 @@ def test_order_and_costs() -> None:
     assert sorted(done) == items
 
 
+def _pooled(func: Any, items: list[int]) -> list[Any]:
+    with TaskPool(workers=2) as pool:
+        return list(pool.imap(func, items))
+
+
 def test_errors_propagate() -> None:
     for run in (lambda: map_tasks(fail_on_three, range(6), workers=2),
-                lambda: list(iter_tasks(fail_on_three, list(range(6)), workers=2))):
+                lambda: _pooled(fail_on_three, list(range(6)))):
         with pytest.raises(SchemaError, match="bad record 3"):
             run()
     with pytest.raises(ParameterError):
@@ -51,8 +56,9 @@ def test_errors_propagate() -> None:
 
 
 def test_worker_processes_use_one_thread() -> None:
-    for arrow, blas in [*map_tasks(one_thread, [0, 1], workers=2),
-                        *iter_tasks(one_thread, [0, 1], workers=2)]:
+    with TaskPool(workers=2) as pool:
+        pooled = list(pool.imap(one_thread, [0, 1]))
+    for arrow, blas in [*map_tasks(one_thread, [0, 1], workers=2), *pooled]:
         assert arrow == 1 and all(n == 1 for n in blas)
 
 
