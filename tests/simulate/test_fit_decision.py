@@ -26,8 +26,13 @@ def test_recovers_known_coefficients():
 def test_packaged_fit_matches_a_refit_of_the_vr_table(shared_data):
     fitted = fit_decision(load_gaps(shared_data / "vavi" / "vavi_gaps_p01-p10.csv"))["fit"]
     packaged = load_params()["decision"]["fit"]
-    assert fitted["coefficients"] == pytest.approx(packaged["coefficients"], abs=1e-3)
-    assert fitted["sigma_u"] == pytest.approx(packaged["sigma_u"], abs=1e-3)
+    # The marginal likelihood is flat in sigma_u near its optimum (a change of 0.005 in sigma_u
+    # moves it by 1e-4 nats), so the optimiser's end point varies with scipy's version: the
+    # refit must reach the same optimum value and the same fixed effects, sigma_u to 0.02.
+    assert fitted["neg_log_marginal_likelihood"] == pytest.approx(
+        packaged["neg_log_marginal_likelihood"], abs=1e-3)
+    assert fitted["coefficients"] == pytest.approx(packaged["coefficients"], abs=2e-3)
+    assert fitted["sigma_u"] == pytest.approx(packaged["sigma_u"], abs=0.02)
     assert fitted["covariates"][0] == "expected_gap_s"
     assert fitted["coefficients"][0] > 0.5  # longer expected gaps are accepted more
 
