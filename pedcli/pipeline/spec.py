@@ -36,6 +36,7 @@ from typing import Any
 import yaml
 
 from pedcli.errors import PipelineError
+from pedcli.io import outdir
 
 TOP_KEYS = ("description", "work", "vars", "stages")
 STAGE_KEYS = ("command", "out", "deps", "outputs", "params", "description")
@@ -228,6 +229,9 @@ def parse_pipeline(text: str, path: str | Path, overrides: Sequence[str] = (),
     if not work_str.strip():
         raise PipelineError("'work' must be a folder path", path)
     work = _abs(root_dir, work_str)
+    problem = outdir.folder_problem(work)
+    if problem:
+        raise PipelineError(f"work: {work_str!r} {problem}", path)
     resolver.builtins = {"work": work_str, "pipeline_dir": str(path.parent)}
     resolved_vars = {n: resolver.value(n) for n in variables}
 
@@ -486,9 +490,6 @@ def _link(drafts: list[_Draft], root: Path, work: Path, path: Path) -> dict[str,
                                               or _is_within(other.out, d.out)):
                     raise PipelineError(f"stages.{d.name}.out: its folder overlaps the out "
                                         f"folder of stage '{other.name}'", path)
-            if _is_within(work, d.out):
-                raise PipelineError(f"stages.{d.name}.out: must be inside 'work', not contain "
-                                    "it", path)
             outs[d.out] = d
     state = work / STATE_FILE_NAME
     files: dict[str, list[Path]] = {}
@@ -532,6 +533,8 @@ def _link(drafts: list[_Draft], root: Path, work: Path, path: Path) -> dict[str,
         files[d.name] = list(dict.fromkeys(fdeps))
         upstream[d.name] = list(dict.fromkeys(ups))
     order = _topological(drafts, upstream, path)
+    for d in drafts:
+        _check_inside_work(d, root, work, path)
     by_name = {d.name: d for d in drafts}
     stages: dict[str, Stage] = {}
     for name in order:
@@ -541,6 +544,37 @@ def _link(drafts: list[_Draft], root: Path, work: Path, path: Path) -> dict[str,
                              params=d.params, upstream=tuple(upstream[name]),
                              description=d.description)
     return stages
+
+
+def _check_inside_work(d: _Draft, root: Path, work: Path, path: Path) -> None:
+    """A stage writes only strictly inside ``work`` (resolved: no ``..``, no symlink out).
+
+    Checked: its ``out`` and every ``--out`` of its command (which must be its ``out`` when
+    it has one); pedcli commands write only into their ``--out``.
+    """
+    where = f"stages.{d.name}"
+    if d.out is not None and (not outdir.is_within(d.out, work)
+                              or outdir.resolved(d.out) == outdir.resolved(work)):
+        raise PipelineError(f"{where}.out: {str(d.out)!r} must be a folder inside 'work' "
+                            f"({str(work)!r}; symlinks followed)", path)
+    problem = outdir.folder_problem(d.out) if d.out is not None else None
+    if problem:
+        raise PipelineError(f"{where}.out: {str(d.out)!r} {problem}", path)
+    for i, word in enumerate(d.argv):
+        value = d.argv[i + 1] if word == "--out" and i + 1 < len(d.argv) else (
+            word[len("--out="):] if word.startswith("--out=") else None)
+        if value is None:
+            continue
+        target = _abs(root, value)
+        if d.out is not None and outdir.resolved(target) != outdir.resolved(d.out):
+            raise PipelineError(f"{where}.command: --out {value!r} is not the stage's out "
+                                "folder (write --out ${out})", path)
+        problem = outdir.folder_problem(target)
+        if problem:
+            raise PipelineError(f"{where}.command: --out {value!r} {problem}", path)
+        if not outdir.is_within(target, work):
+            raise PipelineError(f"{where}.command: --out {value!r} is not inside 'work' "
+                                f"({str(work)!r}; symlinks followed)", path)
 
 
 def _files_in(folder: Path) -> list[Path]:
