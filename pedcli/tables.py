@@ -74,6 +74,7 @@ SESSIONS = TableSpec(
         _f("origin_x_m", F64), _f("origin_y_m", F64), _f("road_heading_rad", F64),
         _f("crosswalk_width_m", F64), _f("lanes", I32), _f("lane_width_m", F64),
         _f("one_way", BOOL), _f("decision_zone_m", F64),
+        _f("start_time_ns", I64, nullable=True),
     ]),
 )
 TRUTH_ACTIONS = TableSpec(
@@ -164,6 +165,95 @@ ALL_TABLES = {
     for spec in (PEDESTRIANS, VEHICLES, GAZE, SESSIONS, TRUTH_ACTIONS, TRUTH_GAPS,
                  ACTIONS_TABLE, GAPS, CROSSINGS, PREDICTIONS)
 }
+
+
+# --- what the columns mean (one line each; written into every Parquet file's metadata) --------
+FRAME = ("crosswalk frame: origin on the crosswalk centre line at the road centre line, x along "
+         "the road in the direction of vehicle travel, y across the road (x rotated +90 deg); "
+         "metres, seconds, m/s, radians; t_s and *_s times are session time (s), zero at the "
+         "session start (sessions.start_time_ns)")
+# By column name; "table.column" entries override the meaning in one table.
+COLUMN_DOCS: dict[str, str] = {
+    "session_id": "session: one participant in one driving condition (one log)",
+    "participant_id": "participant of the session",
+    "condition": "driving condition of the session (e.g. the AV's behaviour)",
+    "pedestrian_id": "pedestrian (track) id within the session",
+    "vehicle_id": "vehicle id within the session",
+    "t_s": "sample time, session time",
+    "x_m": "position along the road, crosswalk frame",
+    "y_m": "position across the road, crosswalk frame",
+    "speed_mps": "vehicle speed as logged",
+    "lane": "lane index as logged (null: not logged)",
+    "target_kind": "what the gaze falls on: vehicle, road, sidewalk, other or none",
+    "target_id": "id of the gazed-at object (a vehicle_id; null: none)",
+    "confidence": "eye-tracker confidence in [0, 1] (null: not logged)",
+    "source_path": "log file or CSV folder the session was read from",
+    "source_format": "mcap or csv",
+    "origin_x_m": "crosswalk-frame origin, world-frame x",
+    "origin_y_m": "crosswalk-frame origin, world-frame y",
+    "road_heading_rad": "direction of vehicle travel in the world frame (crosswalk x axis)",
+    "crosswalk_width_m": "width of the crosswalk along the road",
+    "lanes": "number of lanes",
+    "lane_width_m": "width of one lane",
+    "one_way": "true: one-way road (vehicles travel towards +x)",
+    "decision_zone_m": "|x| below which an approaching pedestrian evaluates gaps",
+    "start_time_ns": "session time zero on the log's clock: the MCAP log_time (ns) of the "
+                     "/scene message; null for CSV sessions",
+    "action": "action label: approach, wait, cross or walkaway",
+    "vx_mps": "causal velocity along the road (trailing window)",
+    "vy_mps": "causal velocity across the road (trailing window)",
+    "gap_start_s": "time of the vehicle sample showing it passed the pedestrian's x",
+    "accepted": "true: the pedestrian started crossing before the gap ended",
+    "p_accept": "simulator's probability of accepting the gap",
+    "av_distance_m": "|x| distance from the pedestrian to the next approaching vehicle",
+    "av_speed_mps": "logged speed of the next approaching vehicle",
+    "wait_time_s": "time since the current wait started (0 when approaching)",
+    "gaze_ratio": "share of the previous 1 s spent looking at vehicles (NaN: no gaze)",
+    "curb_distance_m": "|y| minus the road half width (positive on the sidewalk)",
+    "cw_distance_m": "|x|: distance along the road to the crosswalk centre line",
+    "ped_speed_mps": "mean causal pedestrian speed over the previous 1 s",
+    "gap_end_s": "next gap start of the same pedestrian (null: none before the log ends)",
+    "opening_vehicle_id": "vehicle whose passing started the gap",
+    "closing_vehicle_id": "vehicle whose passing ended the gap",
+    "crossing_id": "the next crossing of the pedestrian starting at or after the gap start",
+    "crossing_delay_s": "crossing start minus the gap's pass instant (accepted gaps: t_cross)",
+    "crossings.crossing_id": "crossing number within the pedestrian's track",
+    "start_s": "crossing start (onset of its first cross run)",
+    "end_s": "crossing end (onset of the state after it)",
+    "direction": "+1: crossing towards +y, -1: towards -y (crosswalk frame)",
+    "crossings.wait_time_s": "crossing start minus the start of the wait before it",
+    "sidewalk_speed_before_mps": "mean walking speed on the approach just before the crossing",
+    "sidewalk_speed_after_mps": "mean walking speed on the walk-away just after the crossing",
+    "crossing_speed_mps": "distance from road entry to road exit over the time between",
+    "start_speed_mps": "displacement over the first 1 s of the crossing divided by 1 s",
+    "accepted_gap_s": "road entry to the next vehicle passing the pedestrian's x",
+    "gap_vehicle_id": "the vehicle that closes the accepted gap",
+    "vehicle_stopped": "true: that vehicle stopped before passing",
+    "road_entry_s": "time |y| passes the road edge inwards",
+    "road_exit_s": "time |y| passes the road edge outwards",
+    "origin_s": "prediction origin: the last observed time",
+    "model": "predictor: hybrid (the paper's automaton) or cv (constant velocity)",
+    "sample": "0: the most likely future; 1..K: sampled futures",
+    "horizon_s": "time after the origin",
+    "predictions.x_m": "predicted position along the road, crosswalk frame",
+    "predictions.y_m": "predicted position across the road, crosswalk frame",
+    "state": "predicted discrete state (approach, wait, cross, walkaway)",
+    "origin_state": "discrete state at the origin",
+    "true_x_m": "measured position along the road at origin + horizon (null: not observed)",
+    "true_y_m": "measured position across the road at origin + horizon (null: not observed)",
+}
+# Units by column-name suffix (tables.py's convention); longest suffix first.
+UNIT_SUFFIXES = (("_mps", "m/s"), ("_rad", "rad"), ("_ns", "ns"), ("_m", "m"), ("_s", "s"))
+
+
+def column_doc(spec: TableSpec, column: str) -> str | None:
+    """The one-line meaning of ``column`` in ``spec``'s table (None if undocumented)."""
+    return COLUMN_DOCS.get(f"{spec.name}.{column}", COLUMN_DOCS.get(column))
+
+
+def column_unit(column: str) -> str | None:
+    """The unit a column's name declares (``_m``: m, ``_mps``: m/s, ...), None without one."""
+    return next((unit for suffix, unit in UNIT_SUFFIXES if column.endswith(suffix)), None)
 
 
 def empty(spec: TableSpec) -> pd.DataFrame:

@@ -45,7 +45,7 @@ from pedcli.features.truth import (
 )
 from pedcli.io.atomic import atomic_outputs, atomic_path
 from pedcli.io.jsonio import write_json
-from pedcli.io.parquet import dictionary_columns, find_table, read_table
+from pedcli.io.parquet import dictionary_columns, find_table, read_table, write_parquet
 from pedcli.parallel import map_tasks
 from pedcli.provenance import file_sha256, library_versions
 from pedcli.tables import (
@@ -563,8 +563,7 @@ def _write_output(data: pd.DataFrame | pa.Table, spec: TableSpec, path: Path) ->
     # chunk boundaries, and the bytes must not depend on the path or the engine
     table = table.replace_schema_metadata(None).combine_chunks()
     with atomic_path(path) as tmp:
-        pq.write_table(table, tmp, compression="zstd", store_schema=False,
-                       use_dictionary=dictionary_columns(table.schema))
+        write_parquet(table, tmp, spec, use_dictionary=dictionary_columns(table.schema))
 
 
 def run_features(tracks_dir: str | Path, out_dir: str | Path,

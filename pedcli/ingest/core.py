@@ -44,7 +44,7 @@ from pedcli.io import log_schemas as ls
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
 from pedcli.io.mcap_reader import ChunkPlan, plan_chunk_ranges
-from pedcli.io.parquet import dictionary_columns, write_table
+from pedcli.io.parquet import dictionary_columns, parquet_writer, write_table
 from pedcli.parallel import map_tasks
 from pedcli.provenance import library_versions
 from pedcli.scene import Scene, parse_scene
@@ -273,8 +273,13 @@ def _append_parts(spec: TableSpec, sessions: list[list[str]], path: Path) -> Non
     row groups of ``ROW_GROUP_ROWS`` rows, its last one shorter, so that a row group never
     holds two sessions (a per-session task reads just its row groups) and the layout does not
     depend on the parts' batch sizes."""
-    writer = pq.ParquetWriter(str(path), spec.schema, compression="zstd", store_schema=False,
-                              use_dictionary=dictionary_columns(spec.schema))
+    with parquet_writer(path, spec.schema, spec,
+                        use_dictionary=dictionary_columns(spec.schema)) as writer:
+        _append_sessions(spec, sessions, writer)
+
+
+def _append_sessions(spec: TableSpec, sessions: list[list[str]],
+                     writer: pq.ParquetWriter) -> None:
     buffered: list[pa.RecordBatch] = []
     rows = 0
 
@@ -286,20 +291,17 @@ def _append_parts(spec: TableSpec, sessions: list[list[str]], path: Path) -> Non
         buffered = rest.to_batches() if rest.num_rows else []
         rows = rest.num_rows
 
-    try:
-        for parts in sessions:
-            for part in parts:
-                # a plain file, not a memory map: mapped pages would count as resident memory
-                with pa.OSFile(part, "rb") as fh, pa.ipc.open_stream(fh) as rd:
-                    for batch in rd:
-                        buffered.append(batch)
-                        rows += batch.num_rows
-                        while rows >= ROW_GROUP_ROWS:
-                            emit(ROW_GROUP_ROWS)
-            if rows:
-                emit(rows)
-    finally:
-        writer.close()
+    for parts in sessions:
+        for part in parts:
+            # a plain file, not a memory map: mapped pages would count as resident memory
+            with pa.OSFile(part, "rb") as fh, pa.ipc.open_stream(fh) as rd:
+                for batch in rd:
+                    buffered.append(batch)
+                    rows += batch.num_rows
+                    while rows >= ROW_GROUP_ROWS:
+                        emit(ROW_GROUP_ROWS)
+        if rows:
+            emit(rows)
 
 
 def _sessions_frame(results: list[SessionResult]) -> pd.DataFrame:
@@ -315,7 +317,10 @@ def _sessions_frame(results: list[SessionResult]) -> pd.DataFrame:
             "lane_width_m": s.lane_width_m, "one_way": s.one_way,
             "decision_zone_m": s.decision_zone_m,
         })
-    return pd.DataFrame(rows, columns=SESSIONS.columns)
+    frame = pd.DataFrame(rows, columns=SESSIONS.columns)
+    # nullable int64: a column of ints and None would become float64 (ns need 63 bits)
+    frame["start_time_ns"] = pd.array([r.start_time_ns for r in results], dtype="Int64")
+    return frame
 
 
 def _check_unique_ids(results: list[SessionResult]) -> None:

@@ -94,6 +94,7 @@ class SessionResult:
     reader: dict[str, Any] = field(default_factory=dict)
     ignored: dict[str, Any] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    start_time_ns: int | None = None  # session time zero on the log's clock (MCAP log_time)
 
     def report(self) -> dict[str, Any]:
         """This session's section of ``ingest_report.json``."""
@@ -207,6 +208,7 @@ class McapRead:
     ignored: dict[str, int]
     scene_messages: int  # /scene messages read (the session's scene included)
     error: PedcliError | None = None  # a chunk-range task returns its error (see combine)
+    t0_ns: int | None = None  # log_time of the /scene message: session time zero
 
 
 def read_mcap(path: Path | IO[bytes], display: str, parts_dir: Path,
@@ -269,7 +271,7 @@ def read_mcap(path: Path | IO[bytes], display: str, parts_dir: Path,
     counts = {name: w.close() for name, w in writers.items()}
     parts = {name: [str(w.part_path)] for name, w in writers.items() if w.counts.kept}
     return McapRead(scene, counts, parts, {name: w.bounds() for name, w in writers.items()},
-                    reader.stats, ignored, scene_messages)
+                    reader.stats, ignored, scene_messages, t0_ns=t0)
 
 
 def ingest_mcap(index: int, path: Path | IO[bytes], display: str, parts_dir: Path,
@@ -289,7 +291,8 @@ def mcap_result(index: int, display: str, rd: McapRead, strict: bool) -> Session
         "mode": st.mode, "messages_recovered": st.messages, "messages_expected": st.expected,
         "messages_lost": lost, "skipped_chunks": st.skipped_chunks,
         "orphan_messages": st.orphan_messages}, ignored={
-        "topics": dict(sorted(rd.ignored.items())), "extra_scene_messages": extra_scenes})
+        "topics": dict(sorted(rd.ignored.items())), "extra_scene_messages": extra_scenes},
+        start_time_ns=rd.t0_ns)
     if st.damaged:
         announced = f" of {st.expected} announced" if st.expected is not None else ""
         result.warnings.append(
@@ -391,7 +394,7 @@ def combine_ranges(display: str, scene: Scene, reads: list[McapRead], expected: 
         for topic, n in r.ignored.items():
             ignored[topic] = ignored.get(topic, 0) + n
     return McapRead(scene, counts, parts, {}, stats, ignored,
-                    sum(r.scene_messages for r in reads))
+                    sum(r.scene_messages for r in reads), t0_ns=reads[0].t0_ns)
 
 
 def _mcap_scene(batch: ChannelBatch, display: str) -> Scene:

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -9,9 +12,64 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from pedcli import __version__
 from pedcli.errors import InputError, SchemaError
 from pedcli.io.atomic import atomic_path
-from pedcli.tables import TableSpec, validate, validate_arrow
+from pedcli.tables import FRAME, TableSpec, column_doc, column_unit, validate, validate_arrow
+
+# Keys of the key-value metadata of every Parquet file pedcli writes.
+META_VERSION, META_TABLE, META_FRAME = "pedcli_version", "pedcli_table", "frame"
+META_UNITS, META_COLUMNS = "units", "columns"
+
+
+def table_metadata(spec: TableSpec) -> dict[str, str]:
+    """The key-value metadata of ``spec``'s Parquet files: pedcli's version, the table name,
+    the frame, units (JSON: column -> unit) and one-line column meanings (JSON: column ->
+    text), in schema order. Depends only on the schema and the version (reproducible bytes)."""
+    units = {c: u for c in spec.columns if (u := column_unit(c)) is not None}
+    docs = {c: d for c in spec.columns if (d := column_doc(spec, c)) is not None}
+    return {META_VERSION: __version__, META_TABLE: spec.name, META_FRAME: FRAME,
+            META_UNITS: json.dumps(units), META_COLUMNS: json.dumps(docs)}
+
+
+def read_metadata(path: str | Path) -> dict[str, Any]:
+    """The pedcli metadata of a Parquet file (units and columns decoded from JSON); ``{}``
+    for a file pedcli did not write."""
+    p = Path(path)
+    try:
+        raw = pq.read_metadata(p).metadata or {}
+    except (OSError, pa.ArrowException) as exc:
+        raise InputError(f"cannot read the Parquet metadata: {exc}", p) from exc
+    meta: dict[str, Any] = {k.decode("utf-8", "replace"): v.decode("utf-8", "replace")
+                            for k, v in raw.items() if not k.startswith(b"ARROW:")}
+    for key in (META_UNITS, META_COLUMNS):
+        if key in meta:
+            try:
+                meta[key] = json.loads(meta[key])
+            except ValueError as exc:
+                raise InputError(f"Parquet metadata {key!r} is not JSON: {exc}", p) from exc
+    return meta
+
+
+@contextmanager
+def parquet_writer(path: str | Path, schema: pa.Schema, spec: TableSpec,
+                   **options: Any) -> Iterator[pq.ParquetWriter]:
+    """A :class:`pyarrow.parquet.ParquetWriter` (zstd, no Arrow schema nor pandas metadata:
+    equal tables give equal bytes) that stamps :func:`table_metadata` into the file as it
+    closes. ``options`` go to the writer (e.g. ``use_dictionary``)."""
+    writer = pq.ParquetWriter(str(path), schema, compression="zstd", store_schema=False,
+                              **options)
+    try:
+        yield writer
+        writer.add_key_value_metadata(table_metadata(spec))
+    finally:
+        writer.close()
+
+
+def write_parquet(table: pa.Table, path: str | Path, spec: TableSpec, **options: Any) -> None:
+    """Write an Arrow table (already in ``spec``'s schema) to ``path`` with the metadata."""
+    with parquet_writer(path, table.schema, spec, **options) as writer:
+        writer.write_table(table)
 
 
 def write_table(df: pd.DataFrame | pa.Table, spec: TableSpec, path: str | Path) -> None:
@@ -24,7 +82,7 @@ def write_table(df: pd.DataFrame | pa.Table, spec: TableSpec, path: str | Path) 
         table = validate_arrow(table.to_pandas(), spec, path)
     table = table.replace_schema_metadata(None)
     with atomic_path(path) as tmp:
-        pq.write_table(table, tmp, compression="zstd", store_schema=False)
+        write_parquet(table, tmp, spec)
 
 
 def read_table(path: str | Path, spec: TableSpec,

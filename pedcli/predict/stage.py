@@ -28,7 +28,7 @@ import pyarrow.parquet as pq
 from pedcli.errors import InputError, ModelError, ParameterError, SchemaError
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
-from pedcli.io.parquet import find_table, read_table
+from pedcli.io.parquet import find_table, parquet_writer, read_table
 from pedcli.parallel import TaskPool
 from pedcli.predict.cv import predict_cv
 from pedcli.predict.hybrid import GapModel, HybridParams, predict_hybrid
@@ -458,9 +458,8 @@ def _predict_and_write(batch: OriginBatch, report: TrackReport, per_session: dic
         path = stage / "predictions.parquet"
         # dictionary-encode only the low-cardinality columns: trying it on the positions
         # costs a third of the write time and makes the file larger
-        writer = pq.ParquetWriter(path, WRITE_SCHEMA, compression="zstd",
-                                  store_schema=False, use_dictionary=list(DICTIONARY_COLUMNS))
-        try:
+        with parquet_writer(path, WRITE_SCHEMA, PREDICTIONS,
+                            use_dictionary=list(DICTIONARY_COLUMNS)) as writer:
             # chunks are predicted (possibly in parallel, one pool for all) and their
             # tables written in order as they arrive
             # with workers, a writer thread encodes while the next results arrive (Arrow
@@ -483,8 +482,6 @@ def _predict_and_write(batch: OriginBatch, report: TrackReport, per_session: dic
                     w.result()
             if not ctasks:
                 writer.write_table(WRITE_SCHEMA.empty_table())
-        finally:
-            writer.close()
         counts = {str(STATE_NAMES[c]): int(np.sum(batch.q0 == c)) for c in range(4)}
         summary = PredictSummary(
             n_origins=len(batch), n_rows=n_rows, models=list(models), origins_by_state=counts,
