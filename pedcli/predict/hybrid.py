@@ -11,14 +11,15 @@ each discrete state. Per step, in this order:
    edge (``|y| <= half_road`` while moving towards the road), stops there (reset: velocity
    zero) *if a vehicle is in conflict* (:func:`vehicle_in_conflict`): a vehicle, propagated
    at its origin velocity in either direction along x, that has not yet passed the
-   pedestrian's x, would reach it sooner than the pedestrian can be clear of the road
-   (:func:`clearance_time_s`: mean ``t_cross`` + road width / mean ``v_start``), and cannot
-   stop before it any more (its stopping distance ``v * 0.75 s + v^2 / (2 * 3 m/s^2)``:
-   an expecting driver's reaction time, Table I's defensive braking; ``HybridParams``
-   says how they were chosen - reaches the pedestrian's x). With no
-   vehicle in conflict the pedestrian walks on: the paper's instantaneous wait, straight
-   across the road at the own speed (``vx = 0``, ``vy = direction * speed``, at least
-   ``min_v_start_mps``). ``kerb_conflict=False`` restores the unconditional stop; an
+   pedestrian's x, would be at the pedestrian's crossing line while the pedestrian, walking
+   straight across, is in its path (the vehicle's lateral band, from its measured y and
+   footprint), before the pedestrian can be clear of the road (:func:`clearance_time_s`:
+   mean ``t_cross`` + road width / mean ``v_start``), and cannot stop before it any more
+   (its stopping distance ``v * 0.75 s + v^2 / (2 * 3 m/s^2)``: an expecting driver's
+   reaction time, Table I's defensive braking; ``HybridParams`` says how they were
+   chosen). With no vehicle in conflict the pedestrian walks on: the paper's instantaneous
+   wait, straight across the road at the own speed (``vx = 0``, ``vy = direction * speed``,
+   at least ``min_v_start_mps``). ``kerb_conflict=False`` restores the unconditional stop; an
    accepted gap whose delay is over crosses from the wait at ``v_start`` (step 5).
 3. **cross -> walkaway** (far kerb reached): a crossing pedestrian whose y passes the far
    road edge plus the pedestrian's observed sidewalk offset
@@ -115,6 +116,16 @@ class HybridParams:
     yield_decel_mps2: float | None = 3.0
     # far kerb (step 3): a pedestrian who walked across the sidewalk keeps the heading
     keep_heading: bool = True
+    # a pedestrian in wait at the origin keeps the filter's velocity until a transition (the
+    # label's hysteresis calls a pedestrian slower than 0.5 m/s "waiting"; the filter knows
+    # better whether it stands). True: the paper's zero velocity. DUT clips 01-05, ADE
+    # hybrid/CV at 5 s 0.9996 -> 0.9961 (docs/dut.md).
+    wait_zero_velocity: bool = False
+    # conflict at the kerb: the vehicle's footprint (AASHTO's passenger-car design vehicle P,
+    # 2.1 x 5.8 m) and the pedestrian's body ellipse (HCM: 0.5 x 0.6 m, radius 0.3 m)
+    vehicle_width_m: float = 2.1
+    vehicle_length_m: float = 5.8
+    ped_body_radius_m: float = 0.3
 
 
 def clearance_time_s(model: GapModel, half_road_m: np.ndarray,
@@ -133,25 +144,58 @@ def clearance_time_s(model: GapModel, half_road_m: np.ndarray,
     return t_cross + 2.0 * np.asarray(half_road_m, dtype=np.float64) / max(v, 1e-6)
 
 
-def vehicle_in_conflict(x_m: np.ndarray, veh_x_m: np.ndarray, veh_vx_mps: np.ndarray,
-                        clear_s: np.ndarray, reaction_s: float | None = None,
-                        decel_mps2: float | None = None) -> np.ndarray:
-    """Whether a vehicle reaches the pedestrian's crossing line before it is clear, (m,).
+@dataclass(frozen=True)
+class KerbArrival:
+    """Pedestrians arriving at the kerb, (m,) each: where, and how they would cross.
 
-    ``x_m`` (m,) pedestrian x; ``veh_x_m``, ``veh_vx_mps`` (m, V) vehicles at that instant
-    (NaN: no vehicle), travelling in either direction along x (the sign of ``veh_vx``).
-    A vehicle is in conflict when it has not yet passed the pedestrian's x in its direction
-    of travel and its time to reach it at constant velocity, ``distance / |vx|``, is below
-    ``clear_s`` (m,). Standing vehicles (vx = 0) never reach it.
+    ``x_m``, ``y_m`` position; ``speed_mps`` the speed they would cross at; ``direction``
+    (+1/-1) the sign of their y velocity across the road; ``clear_s`` the time they need to
+    be clear of the road (:func:`clearance_time_s`).
+    """
+
+    x_m: np.ndarray
+    y_m: np.ndarray
+    speed_mps: np.ndarray
+    direction: np.ndarray
+    clear_s: np.ndarray
+
+
+def vehicle_in_conflict(ped: KerbArrival, veh_x_m: np.ndarray, veh_vx_mps: np.ndarray,
+                        veh_y_m: np.ndarray, params: HybridParams) -> np.ndarray:
+    """Whether a vehicle would meet the crossing pedestrian, (m,) bool.
+
+    ``veh_x_m``, ``veh_vx_mps``, ``veh_y_m`` (m, V) vehicles at that instant (x NaN: no
+    vehicle; y NaN: lateral position unknown), travelling in either direction along x (the
+    sign of ``veh_vx``). Standing vehicles (vx = 0) and vehicles that have passed the
+    pedestrian's x in their direction of travel are never in conflict. For the others:
+
+    - *when the vehicle is at the crossing line*: from its front reaching the pedestrian's x
+      until its rear has passed it, ``(ahead -/+ vehicle_length_m / 2 -/+ body) / |vx|``;
+    - *when the pedestrian is in the vehicle's path*: walking straight across at
+      ``speed_mps``, the time it enters and leaves the band ``|y - y_veh| <= vehicle_width_m
+      / 2 + body`` (``body`` = ``ped_body_radius_m``); a vehicle with unknown y occupies the
+      whole road: from now until ``clear_s``;
+    - in conflict when the two intervals overlap, the vehicle arrives before ``clear_s``,
+      and it cannot stop before the crossing line any more (with ``yield_reaction_s`` and
+      ``yield_decel_mps2`` set: a vehicle farther away than its stopping distance
+      ``v * t_r + v^2 / (2 a)`` yields).
     """
     spd = np.abs(veh_vx_mps)
-    ahead = (x_m[:, None] - veh_x_m) * np.where(veh_vx_mps < 0, -1.0, 1.0)
+    ahead = (ped.x_m[:, None] - veh_x_m) * np.where(veh_vx_mps < 0, -1.0, 1.0)
+    body = params.ped_body_radius_m
+    moving = (ahead > 0) & (spd > 0)
     with np.errstate(invalid="ignore", divide="ignore"):
-        tta = np.where((ahead > 0) & (spd > 0), ahead / spd, np.inf)
-    conflict = tta < clear_s[:, None]
-    if reaction_s is not None and decel_mps2 is not None:
-        # a vehicle that can still stop before the crossing line yields
-        stop = spd * reaction_s + spd ** 2 / (2.0 * decel_mps2)
+        t_front = np.where(moving, (ahead - params.vehicle_length_m / 2 - body) / spd, np.inf)
+        t_rear = np.where(moving, (ahead + params.vehicle_length_m / 2 + body) / spd, np.inf)
+        lateral = (veh_y_m - ped.y_m[:, None]) * ped.direction[:, None]
+        half_w = params.vehicle_width_m / 2 + body
+        v = np.maximum(ped.speed_mps, 1e-6)[:, None]
+        t_in = np.where(np.isfinite(lateral), np.maximum(lateral - half_w, 0.0) / v, 0.0)
+        t_out = np.where(np.isfinite(lateral), (lateral + half_w) / v, ped.clear_s[:, None])
+    conflict = ((ahead / np.where(spd > 0, spd, np.nan) < ped.clear_s[:, None])
+                & (t_front < t_out) & (t_rear > t_in) & (t_out > 0))
+    if params.yield_reaction_s is not None and params.yield_decel_mps2 is not None:
+        stop = spd * params.yield_reaction_s + spd ** 2 / (2.0 * params.yield_decel_mps2)
         conflict &= ~(ahead > stop)
     return np.asarray(conflict.any(axis=1))
 
@@ -343,9 +387,10 @@ def _simulate(f: _Futures, batch: OriginBatch, names: list[str], params: HybridP
                 # instantaneous wait); otherwise stop and wait for a gap. A crossing that
                 # is due (accepted gap, delay over) starts from the wait below (v_start).
                 oi = f.origin[ai]
-                free = ~vehicle_in_conflict(x[ai], veh_x0[oi] + veh_vx[oi] * tau, veh_vx[oi],
-                                            f.clear_s[ai], params.yield_reaction_s,
-                                            params.yield_decel_mps2)
+                v_on = np.maximum(np.hypot(vx[ai], vy[ai]), params.min_v_start_mps)
+                ped = KerbArrival(x[ai], y[ai], v_on, f.direction[ai], f.clear_s[ai])
+                free = ~vehicle_in_conflict(ped, veh_x0[oi] + veh_vx[oi] * tau, veh_vx[oi],
+                                            batch.veh_y_m[oi], params)
                 free &= ~(scheduled[ai] <= tau + 1e-9)
                 go_i = ai[free]
                 ai = ai[~free]
@@ -436,8 +481,9 @@ def _simulate(f: _Futures, batch: OriginBatch, names: list[str], params: HybridP
 def predict_hybrid(batch: OriginBatch, model: GapModel, params: HybridParams) -> HybridResult:
     """Predict ``n_steps`` of every origin's K+1 futures with the hybrid automaton.
 
-    A pedestrian in wait at the origin moves with the wait dynamics (zero velocity); the
-    other states start from the filtered velocity. Until a future accepts a gap, all futures
+    Every origin starts from the filtered velocity, a pedestrian in wait too (with
+    ``wait_zero_velocity``: from zero, the paper's wait dynamics), so a future without a
+    transition is the filter's constant-velocity extrapolation. Until a future accepts a gap, all futures
     of an origin are the same, so pass 1 runs one future per origin; one classifier call per
     batch gives P(accept) at its gap starts; each future's decisions are drawn from those.
     """
@@ -463,8 +509,8 @@ def predict_hybrid(batch: OriginBatch, model: GapModel, params: HybridParams) ->
         t_cross, v_start = crossing_draws(model, key, sample, params)
         return _Futures(
             q=q[o], x=batch.state0[o, 0].copy(), y=batch.state0[o, 1].copy(),
-            vx=np.where(waiting0[o], 0.0, batch.state0[o, 2]),
-            vy=np.where(waiting0[o], 0.0, batch.state0[o, 3]),
+            vx=np.where(waiting0[o] & params.wait_zero_velocity, 0.0, batch.state0[o, 2]),
+            vy=np.where(waiting0[o] & params.wait_zero_velocity, 0.0, batch.state0[o, 3]),
             origin=o, half=batch.half_road_m[o],
             far_y=batch.half_road_m[o] + batch.sidewalk_offset_m[o], zone=batch.zone_m[o],
             direction=-batch.side[o], walk_dir=batch.walk_dir[o],

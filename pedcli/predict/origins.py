@@ -63,7 +63,8 @@ class OriginBatch:
     instead of turning along the sidewalk - on the sidewalks so far they walked more across
     the road than along it, sum |vy| > sum |vx| over the approach and walk-away samples, or
     they have not been seen on a sidewalk, so no walk-away direction is known), ``half_road_m``,
-    ``zone_m``; ``veh_x_m``, ``veh_vx_mps`` (n, V) vehicles at the origin (NaN padded);
+    ``zone_m``; ``veh_x_m``, ``veh_vx_mps``, ``veh_y_m`` (n, V) vehicles at the origin (NaN
+    padded; ``veh_y_m`` NaN also where the lateral position is unknown);
     ``key`` (n,) uint64 random-stream key of the origin; ``truth_xy_m`` (n, N, 2).
     ``gap_features`` (n, 7) Table II features (``GAP_FEATURES`` order) of the *current* gap
     - the last gap start at or before the origin, if it was evaluated (wait, or approach in
@@ -89,6 +90,7 @@ class OriginBatch:
     zone_m: np.ndarray
     veh_x_m: np.ndarray
     veh_vx_mps: np.ndarray
+    veh_y_m: np.ndarray
     key: np.ndarray
     truth_xy_m: np.ndarray
     gap_features: np.ndarray
@@ -111,7 +113,8 @@ def concat_batches(batches: list[OriginBatch], n_steps: int, max_vehicles: int) 
         return np.pad(a, ((0, 0), (0, V - a.shape[1])), constant_values=np.nan)
 
     batches = [OriginBatch(**{**{f.name: getattr(b, f.name) for f in fields(b)},
-                              "veh_x_m": pad(b.veh_x_m), "veh_vx_mps": pad(b.veh_vx_mps)})
+                              "veh_x_m": pad(b.veh_x_m), "veh_vx_mps": pad(b.veh_vx_mps),
+                              "veh_y_m": pad(b.veh_y_m)})
                for b in batches]
     return OriginBatch(**{f.name: np.concatenate([getattr(b, f.name) for b in batches])
                           for f in fields(OriginBatch)})
@@ -125,7 +128,8 @@ def empty_batch(n_steps: int, max_vehicles: int) -> OriginBatch:
         ped_speed_mps=z, gaze_ratio=z, sidewalk_speed_mps=z, sidewalk_offset_m=z, side=z,
         walk_dir=z, leave_across=np.zeros(0, dtype=bool),
         half_road_m=z, zone_m=z, veh_x_m=np.zeros((0, max_vehicles)),
-        veh_vx_mps=np.zeros((0, max_vehicles)), key=np.zeros(0, dtype=np.uint64),
+        veh_vx_mps=np.zeros((0, max_vehicles)), veh_y_m=np.zeros((0, max_vehicles)),
+        key=np.zeros(0, dtype=np.uint64),
         truth_xy_m=np.zeros((0, n_steps, 2)),
         gap_features=np.zeros((0, len(GAP_FEATURES))), gap_elapsed_s=z)
 
@@ -299,13 +303,14 @@ def _pedestrian_origins(sid: str, pid: str, tr: Track, vehicles: pd.DataFrame,
     if context:
         cur_f, cur_el = _current_gaps(pid, tr, q_samples, onset, w_start, vehicles, gz,
                                       half_road, zone, grid, q0)
-        vx_m, vv = vehicles_at_origins(vehicles, grid, st[:, 0], params.max_vehicles,
+        vx_m, vv, vy_m = vehicles_at_origins(vehicles, grid, st[:, 0], params.max_vehicles,
                                        params.max_age_s)
     else:  # constant velocity reads neither
         cur_f = np.full((n, len(GAP_FEATURES)), np.nan)
         cur_el = np.full(n, np.nan)
         vx_m = np.full((n, params.max_vehicles), np.nan)
         vv = np.full((n, params.max_vehicles), np.nan)
+        vy_m = np.full((n, params.max_vehicles), np.nan)
     truth = truth_positions(tr, grid, params.n_steps, params.dt_s, tracking.max_gap_s)
     return OriginBatch(
         session_id=np.full(n, sid, dtype=object), pedestrian_id=np.full(n, pid, dtype=object),
@@ -313,7 +318,7 @@ def _pedestrian_origins(sid: str, pid: str, tr: Track, vehicles: pd.DataFrame,
         gaze_ratio=gaze_ratio, sidewalk_speed_mps=sw_speed, sidewalk_offset_m=sw_off, side=side,
         walk_dir=walk_dir, leave_across=sw_across,
         half_road_m=np.full(n, half_road), zone_m=np.full(n, zone), veh_x_m=vx_m,
-        veh_vx_mps=vv, key=origin_key(seed, sid, pid, grid), truth_xy_m=truth,
+        veh_vx_mps=vv, veh_y_m=vy_m, key=origin_key(seed, sid, pid, grid), truth_xy_m=truth,
         gap_features=cur_f, gap_elapsed_s=cur_el)
 
 

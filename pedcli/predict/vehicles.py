@@ -10,7 +10,8 @@ cross street stops approaching. One frame's displacement is not enough: a car cr
 0.5 m/s moves 2 cm per frame, and tracking noise flips its sign (on the DUT clips up to 7 %
 of the frames of a car driving steadily one way). Only vehicles
 that have not yet passed the pedestrian (or passed by at most ``behind_m``) are kept, the
-``max_vehicles`` nearest upstream first.
+``max_vehicles`` nearest upstream first. A vehicle's lateral position is its last measured y
+(vehicles move along x).
 """
 
 from __future__ import annotations
@@ -22,14 +23,15 @@ import pandas as pd
 def vehicles_at_origins(vehicles: pd.DataFrame, origin_s: np.ndarray, ped_x_m: np.ndarray,
                         max_vehicles: int = 6, max_age_s: float = 0.5,
                         behind_m: float = 2.0, direction_window_s: float = 1.0,
-                        ) -> tuple[np.ndarray, np.ndarray]:
-    """Vehicle x (m) at each origin and x velocity (m/s), shapes (n_origins, max_vehicles).
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vehicle x (m), x velocity (m/s) and y (m) at each origin, shapes (n_origins, max_vehicles).
 
     ``vehicles``: one session's rows of the VEHICLES table. Missing slots are NaN.
     """
     n = len(origin_s)
     if n == 0 or vehicles.empty:
-        return np.full((n, max_vehicles), np.nan), np.full((n, max_vehicles), np.nan)
+        empty = np.full((n, max_vehicles), np.nan)
+        return empty, empty.copy(), empty.copy()
     # sort once by (vehicle, time); then each vehicle is a contiguous slice
     codes, _ = pd.factorize(vehicles["vehicle_id"], sort=True)
     t_all = vehicles["t_s"].to_numpy(np.float64)
@@ -40,7 +42,7 @@ def vehicles_at_origins(vehicles: pd.DataFrame, origin_s: np.ndarray, ped_x_m: n
     y_all = vehicles["y_m"].to_numpy(np.float64)[order]
     sp_all = np.abs(vehicles["speed_mps"].to_numpy(np.float64))[order]
     bounds = np.flatnonzero(np.diff(codes)) + 1
-    xs, vs = [], []
+    xs, vs, ys = [], [], []
     for a, b in zip(np.r_[0, bounds], np.r_[bounds, len(codes)], strict=True):
         t, x, y, sp = t_all[a:b], x_all[a:b], y_all[a:b], sp_all[a:b]
         idx = np.searchsorted(t, origin_s, side="right") - 1
@@ -58,8 +60,10 @@ def vehicles_at_origins(vehicles: pd.DataFrame, origin_s: np.ndarray, ped_x_m: n
         xo = x[j] + v * age
         xs.append(np.where(ok, xo, np.nan))
         vs.append(np.where(ok, v, np.nan))
+        ys.append(np.where(ok, y[j], np.nan))
     X = np.column_stack(xs)
     V = np.column_stack(vs)
+    Y = np.column_stack(ys)
     # upstream distance in the direction of travel: positive for vehicles still to come
     ahead = (ped_x_m[:, None] - X) * np.sign(np.where(np.isnan(V), 1.0, V) + 1e-12)
     keep = np.isfinite(X) & (ahead > -behind_m)
@@ -67,8 +71,8 @@ def vehicles_at_origins(vehicles: pd.DataFrame, origin_s: np.ndarray, ped_x_m: n
     order = np.argsort(key, axis=1, kind="stable")[:, :max_vehicles]
     Xs = np.take_along_axis(np.where(keep, X, np.nan), order, axis=1)
     Vs = np.take_along_axis(np.where(keep, V, np.nan), order, axis=1)
+    Ys = np.take_along_axis(np.where(keep, Y, np.nan), order, axis=1)
     if Xs.shape[1] < max_vehicles:
-        pad = max_vehicles - Xs.shape[1]
-        Xs = np.pad(Xs, ((0, 0), (0, pad)), constant_values=np.nan)
-        Vs = np.pad(Vs, ((0, 0), (0, pad)), constant_values=np.nan)
-    return Xs, Vs
+        pad = ((0, 0), (0, max_vehicles - Xs.shape[1]))
+        Xs, Vs, Ys = (np.pad(a, pad, constant_values=np.nan) for a in (Xs, Vs, Ys))
+    return Xs, Vs, Ys

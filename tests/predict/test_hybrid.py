@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -219,25 +221,53 @@ def test_kerb_arrival_stops_only_for_a_vehicle_in_conflict(veh_x, veh_vx, waits)
 
 
 def test_vehicle_in_conflict_and_clearance_time():
-    from pedcli.predict.hybrid import clearance_time_s, vehicle_in_conflict
+    from pedcli.predict.hybrid import KerbArrival, clearance_time_s, vehicle_in_conflict
 
     m = RecordingModel()  # t_cross = 0.5 + 1/2 s, v_start 1.6 m/s
     clear = clearance_time_s(m, np.array([3.5, 6.4]), HP)
     np.testing.assert_allclose(clear, [1.0 + 7.0 / 1.6, 1.0 + 12.8 / 1.6])
     m0 = RecordingModel(t_cross_rate_per_s=None, t_cross_loc_s=None, v_start_mean_mps=None)
     assert clearance_time_s(m0, np.array([6.4]), HP)[0] == pytest.approx(12.8 / 1.68)
-    x = np.zeros(4)
     vx = np.array([[-40.0, np.nan], [np.nan, np.nan], [-40.0, 30.0], [40.0, np.nan]])
     vv = np.array([[10.0, np.nan], [np.nan, np.nan], [20.0, -10.0], [-10.0, np.nan]])
-    c = np.full(4, 3.0)
+    vy = np.full((4, 2), np.nan)  # lateral position unknown: the vehicle takes the whole road
+
+    def arrival(clear, n=4, y=0.0):
+        return KerbArrival(np.zeros(n), np.full(n, y), np.full(n, 1.2), np.full(n, -1.0),
+                           np.full(n, clear))
+
+    no_yield = replace(HP, yield_reaction_s=None, yield_decel_mps2=None)
     # 4 s away / nothing / 2 s away and 3 s away (-x) / 4 s away (-x)
-    assert vehicle_in_conflict(x, vx, vv, c).tolist() == [False, False, True, False]
-    assert vehicle_in_conflict(x, vx, vv, np.full(4, 4.5)).tolist() == [True, False, True, True]
+    assert vehicle_in_conflict(arrival(3.0), vx, vv, vy, no_yield).tolist() == [
+        False, False, True, False]
+    assert vehicle_in_conflict(arrival(4.5), vx, vv, vy, no_yield).tolist() == [
+        True, False, True, True]
     # a vehicle that can stop within its distance yields: 10 m/s stops in 25 + 14.7 m
-    assert not vehicle_in_conflict(np.zeros(1), np.array([[-45.0]]), np.array([[10.0]]),
-                                   np.array([9.0]), 2.5, 3.4)[0]
-    assert vehicle_in_conflict(np.zeros(1), np.array([[-35.0]]), np.array([[10.0]]),
-                               np.array([9.0]), 2.5, 3.4)[0]
+    aashto = replace(HP, yield_reaction_s=2.5, yield_decel_mps2=3.4)
+    one = np.full((1, 1), np.nan)
+    assert not vehicle_in_conflict(arrival(9.0, 1), np.array([[-45.0]]), np.array([[10.0]]),
+                                   one, aashto)[0]
+    assert vehicle_in_conflict(arrival(9.0, 1), np.array([[-35.0]]), np.array([[10.0]]), one,
+                               aashto)[0]
+
+
+def test_conflict_needs_the_pedestrian_in_the_vehicle_path_while_it_passes():
+    from pedcli.predict.hybrid import KerbArrival, vehicle_in_conflict
+
+    hp = replace(HP, yield_reaction_s=None, yield_decel_mps2=None)
+    # at the kerb y = 6.4 walking -y at 1.2 m/s; a car 2 m upstream at 1.4 m/s
+    ped = KerbArrival(np.zeros(1), np.array([6.4]), np.array([1.2]), np.array([-1.0]),
+                      np.array([10.0]))
+    car_x, car_v = np.array([[-2.0]]), np.array([[1.4]])
+    # far lane (y = -2): its rear passes (2 + 2.9 + 0.3) / 1.4 = 3.7 s, before the pedestrian
+    # gets there ((8.4 - 1.35) / 1.2 = 5.9 s): no conflict
+    assert not vehicle_in_conflict(ped, car_x, car_v, np.array([[-2.0]]), hp)[0]
+    # near lane (y = 4): the pedestrian is in its path from 0.9 s to 3.1 s: conflict
+    assert vehicle_in_conflict(ped, car_x, car_v, np.array([[4.0]]), hp)[0]
+    # behind the pedestrian's path (y = 8, the sidewalk it came from): never
+    assert not vehicle_in_conflict(ped, car_x, car_v, np.array([[8.5]]), hp)[0]
+    # the default yield rule: 1.4 m/s stops within 1.05 + 0.33 m < 2 m, so it yields
+    assert not vehicle_in_conflict(ped, car_x, car_v, np.array([[4.0]]), HP)[0]
 
 
 def test_crossing_pedestrian_who_came_across_the_sidewalk_keeps_the_heading():
@@ -253,7 +283,7 @@ def test_crossing_pedestrian_who_came_across_the_sidewalk_keeps_the_heading():
 
 def test_mirrored_scene_gives_mirrored_futures():
     # traffic in -x instead of +x: x -> -x for pedestrians and vehicles, walk-away mirrored
-    from dataclasses import replace
+
 
     m = RecordingModel(p=0.7)
     hp = HybridParams(dt_s=0.1, n_steps=80, n_samples=4)
@@ -275,3 +305,17 @@ def test_mirrored_scene_gives_mirrored_futures():
     np.testing.assert_allclose(rm.xy_m[..., 0], -r.xy_m[..., 0], atol=1e-12)
     np.testing.assert_allclose(rm.xy_m[..., 1], r.xy_m[..., 1], atol=1e-12)
     assert {WAIT, CROSS, WALKAWAY} <= set(np.unique(r.state).tolist())
+
+
+def test_wait_origin_without_a_transition_equals_the_filter_extrapolation():
+    # standing by the label's hysteresis, but the filter still has 0.2 m/s: no gap, no
+    # vehicle, so the future is the constant-velocity one (the paper's zero velocity with
+    # wait_zero_velocity)
+    from pedcli.predict.cv import predict_cv
+
+    b = batch((-4.0, -4.5, 0.2, 0.1), WAIT, wait_time=1.0)
+    r = predict_hybrid(b, RecordingModel(), HP)
+    assert (r.state[0, 0] == WAIT).all()
+    np.testing.assert_allclose(r.xy_m[0, 0], predict_cv(b, HP.n_steps, HP.dt_s)[0], atol=1e-9)
+    still = predict_hybrid(b, RecordingModel(), replace(HP, wait_zero_velocity=True))
+    np.testing.assert_allclose(still.xy_m[0, 0], np.broadcast_to([-4.0, -4.5], (100, 2)))

@@ -28,6 +28,6 @@ def test_direction_and_along_road_speed_from_the_trailing_second():
                 2.0)
     origins = np.array([2.9])
     for df, v_expected in ((creep, 0.5), (back, -10.0), (turn, 0.0)):
-        _, V = vehicles_at_origins(df, origins, np.array([0.0 if df is not turn else 10.0]))
+        _, V, _ = vehicles_at_origins(df, origins, np.array([0.0 if df is not turn else 10.0]))
         assert V[0, 0] == pytest.approx(v_expected, abs=1e-9)
         assert np.isnan(V[0, 1:]).all()
