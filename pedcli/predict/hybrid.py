@@ -483,9 +483,10 @@ def predict_hybrid(batch: OriginBatch, model: GapModel, params: HybridParams) ->
 
     Every origin starts from the filtered velocity, a pedestrian in wait too (with
     ``wait_zero_velocity``: from zero, the paper's wait dynamics), so a future without a
-    transition is the filter's constant-velocity extrapolation. Until a future accepts a gap, all futures
-    of an origin are the same, so pass 1 runs one future per origin; one classifier call per
-    batch gives P(accept) at its gap starts; each future's decisions are drawn from those.
+    transition is the filter's constant-velocity extrapolation. Until a future accepts a
+    gap, all futures of an origin are the same, so pass 1 runs one future per origin; one
+    classifier call per batch gives P(accept) at its gap starts; each future's decisions
+    are drawn from those.
     """
     n = len(batch)
     S = params.n_samples + 1
