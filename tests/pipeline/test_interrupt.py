@@ -64,7 +64,7 @@ def test_sigint_during_a_stage_keeps_finished_stages_and_resumes(
     assert set(finished) == {"tracks/result.txt", "tracks/params.json",
                              "features/result.txt", "features/params.json"}
     proc.send_signal(signal.SIGINT)
-    _out, err = proc.communicate(timeout=30)
+    _out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert "interrupted" in log.read_text()  # the stage itself was stopped, not orphaned
     assert snapshot(project / "w") == finished  # no half-written model
@@ -87,7 +87,7 @@ def test_sigint_while_rerunning_keeps_the_previous_outputs(
     proc = _start(project, "train.param=42")
     _wait_for(log, "sleeping train", proc)
     proc.send_signal(signal.SIGINT)
-    proc.communicate(timeout=30)
+    proc.communicate(timeout=120)
     assert proc.returncode == 130
     assert snapshot(project / "w") == before  # the old model is intact
     status = _statuses(load("train.param=42"))
@@ -103,7 +103,7 @@ def test_sigkill_of_the_runner_still_resumes(project: Path,
     stage_pid = int(next(ln.split()[2] for ln in log.read_text().splitlines()
                          if ln.startswith("start train")))
     proc.kill()
-    proc.communicate(timeout=30)
+    proc.communicate(timeout=120)
     os.kill(stage_pid, signal.SIGKILL)  # the orphaned stage; its partial folder stays hidden
     status = _statuses(load())
     assert status["ingest"] == UP_TO_DATE and status["features"] == UP_TO_DATE

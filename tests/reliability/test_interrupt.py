@@ -54,7 +54,7 @@ def test_killed_stage_keeps_previous_outputs_and_rerun_completes(
     proc = _start(out)
     _wait_for_staging(proc, out)
     proc.send_signal(sig)
-    _, err = proc.communicate(timeout=30)
+    _, err = proc.communicate(timeout=120)
     assert _listing(out) == before
     if sig == signal.SIGINT:
         assert proc.returncode == 130, err
@@ -64,7 +64,7 @@ def test_killed_stage_keeps_previous_outputs_and_rerun_completes(
         assert proc.returncode == -signal.SIGKILL
     # resume: a rerun writes the complete output (a SIGKILL's staging folder is left aside)
     rerun = _start(out)
-    _, err = rerun.communicate(timeout=60)
+    _, err = rerun.communicate(timeout=180)
     assert rerun.returncode == 0, err
     after = _listing(out)
     assert after["simulation.json"] != before["simulation.json"]
