@@ -29,9 +29,16 @@ except KeyboardInterrupt:
 """
 
 
+def _default_sigint() -> None:
+    """Ctrl-C's default in the child, even when this test runs in a background job (where
+    the shell ignores SIGINT and Python then installs no KeyboardInterrupt handler)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(project: Path, *overrides: str) -> subprocess.Popen[str]:
     env = {**os.environ, "PYTHONPATH": str(REPO), "FAKE_PEDCLI_SLEEP_TRAIN": "60"}
     return subprocess.Popen([sys.executable, "-c", DRIVER, *overrides], cwd=project, env=env,
+                            preexec_fn=_default_sigint,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
