@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import typer
 from rich.table import Table
@@ -44,11 +45,63 @@ def _table(title: str, columns: list[str], rows: list[list[str]], caption: str) 
     console.print(table)
 
 
+def _gap_cdf_table(s: dict[str, Any]) -> None:
+    gs, b = s["gap_sample"], s["binning"]
+    rows = [[name, _val(s["kl_divergence"][name], s["kl_divergence_ci95"][name]),
+             _val(s["ks"][name], s["ks_ci95"][name]), _val(s["ks_pvalue"][name]),
+             _val(s["wasserstein_s"][name], s["wasserstein_s_ci95"][name])]
+            for name in s["kl_divergence"]]
+    _table(f"Accepted gaps vs accepted-gap references (n = {gs['n_used']} gaps, "
+           f"{gs['n_participants']} participants)",
+           ["reference", "KL(P||Q) nats [95% CI]", "KS [95% CI]", "KS p", "W1 s [95% CI]"],
+           rows,
+           caption=f"P = this study, Q = reference; {_bins(b)}; 95% CI: participant "
+                   f"bootstrap, {s['bootstrap']['replicates']} replicates, seed "
+                   f"{s['bootstrap']['seed']}; KS p treats gaps as independent")
+
+
+def _bins(b: dict[str, Any]) -> str:
+    return (f"{b['n_bins']} bins of {b['bin_width_s']:g} s on [0, {b['max_gap_s']:g}] s, outer "
+            f"bins open, epsilon {b['smoothing']['epsilon']:g}")
+
+
+def _hdv_table(s: dict[str, Any]) -> None:
+    h = s["hdv_study"]
+    rows = [[label, _val(h[key], h[f"{key}_ci95"])] for label, key in (
+        ("KL(P||Q) nats", "kl_divergence"), ("KL(Q||P) nats", "kl_divergence_reverse"),
+        ("KS statistic", "ks_statistic"), ("Wasserstein-1 (s)", "wasserstein_s"))]
+    left = h["gap_sample"]["hdv_study"]["excluded_vehicle_stopped"]
+    _table(f"Accepted gaps: this study (P, {h['n_gaps'][0]} gaps) vs the HDV study (Q, "
+           f"{h['n_gaps'][1]} gaps)", ["metric", "value [95% CI]"], rows,
+           caption=f"same code and gap measure; vehicles that stopped left out "
+                   f"({h['gap_sample']['study']['excluded_vehicle_stopped']} / {left}); "
+                   f"{_bins(s['binning'])}; KL by bin width and epsilon: "
+                   "comparison.json hdv_study.kl_sensitivity")
+
+
+def _curve_table(s: dict[str, Any]) -> None:
+    c = s["acceptance_curve"]
+    st = c["study"]
+    rows = [["this study (logit fit)", _val(st["p50_gap_s"], st["p50_gap_s_ci95"], 2), "–"]]
+    rows += [[name, _val(e["p50_gap_s"], None, 2), _val(e["max_abs_dp"], e["max_abs_dp_ci95"],
+                                                        2)]
+             for name, e in c.items() if name != "study"]
+    _table(f"P(accept | gap size): {st['gaps']['n_used']} evaluated gaps, "
+           f"{st['gaps']['n_accepted_used']} accepted", ["curve", "p50 gap s [95% CI]",
+                                                         "max |dP| [95% CI]"], rows,
+           caption="max |dP| over the study's range of gap sizes; gap size = next vehicle's "
+                   "distance / speed at the gap start; 95% CI: participant bootstrap")
+
+
 @app.command("compare")
 def compare_cmd(
     features: Path = typer.Argument(..., help="Output folder of `pedcli features` (holds "
                                     "crossings.parquet), or the crossings.parquet file."),
     out: Path = typer.Option(..., "--out", help="Output folder (comparison.json, CSVs, PNGs)."),
+    hdv: Path | None = typer.Option(
+        None, "--hdv", metavar="HDV_FEATURES",
+        help="Features folder of a study with human-driven vehicles (e.g. the DUT clips), "
+        "measured by the same code: its accepted gaps against this study's (hdv_study)."),
     reference: list[str] | None = typer.Option(
         None, "--reference", metavar="NAME|FILE",
         help="A shipped reference name (e.g. brewer2006) or a YAML reference file; repeat for "
@@ -62,15 +115,16 @@ def compare_cmd(
                                   help="Upper edge of the KL bins (s); the last bin is open."),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar, warnings or tables."),
 ) -> None:
-    """Compare accepted gaps (KL, KS, Wasserstein) and walking speeds with references."""
+    """Compare accepted gaps, P(accept | gap) and walking speeds with references and an HDV
+    study."""
     from pedcli.compare import run_compare
     with progress_bar(quiet) as prog:
-        task = prog.add_task("bootstrap", total=2 * bootstrap)
+        task = prog.add_task("bootstrap", total=(3 + (hdv is not None)) * bootstrap)
 
         def on_progress(done: int, total: int) -> None:
             prog.update(task, completed=done, total=total)
 
-        result = run_compare(features, out, reference, seed=seed, bootstrap=bootstrap,
+        result = run_compare(features, out, reference, hdv=hdv, seed=seed, bootstrap=bootstrap,
                              bin_width_s=bin_width, max_gap_s=max_gap, progress=on_progress)
     s = result.summary
     if quiet:
@@ -83,20 +137,11 @@ def compare_cmd(
              f"{gs['excluded_no_accepted_gap']} without an accepted gap")
     if gs["note"]:
         warn(gs["note"])
-    rows = [[name, _val(s["kl_divergence"][name], s["kl_divergence_ci95"][name]),
-             _val(s["ks"][name], s["ks_ci95"][name]), _val(s["ks_pvalue"][name]),
-             _val(s["wasserstein_s"][name], s["wasserstein_s_ci95"][name])]
-            for name in s["kl_divergence"]]
-    b = s["binning"]
-    _table(f"Accepted gaps vs references (n = {gs['n_used']} gaps, "
-           f"{gs['n_participants']} participants)",
-           ["reference", "KL(P||Q) nats [95% CI]", "KS [95% CI]", "KS p", "W1 s [95% CI]"],
-           rows,
-           caption=f"P = this study, Q = reference; {b['n_bins']} bins of "
-                   f"{b['bin_width_s']:g} s on [0, {b['max_gap_s']:g}] s, outer bins open, "
-                   f"epsilon {b['smoothing']['epsilon']:g}; 95% CI: participant bootstrap, "
-                   f"{s['bootstrap']['replicates']} replicates, seed {s['bootstrap']['seed']}; "
-                   "KS p treats gaps as independent")
+    if s["kl_divergence"]:
+        _gap_cdf_table(s)
+    if s["hdv_study"] is not None:
+        _hdv_table(s)
+    _curve_table(s)
     ws, ci = s["walking_speed_mps"], s["walking_speed_ci95"]
     speed_rows = [["this study", _speed(ws["sidewalk"], ws["sidewalk_sd"], ci["sidewalk"]),
                    _speed(ws["crossing"], ws["crossing_sd"], ci["crossing"]),
@@ -110,5 +155,6 @@ def compare_cmd(
            caption=f"paired over {t['n_participants']} participants, H1 crossing > "
                    f"sidewalk: mean difference {_val(t['mean_difference_mps'])} m/s, "
                    f"t-test p = {_val(t['ttest_rel']['pvalue'])}, Wilcoxon p = "
-                   f"{_val(t['wilcoxon']['pvalue'])}" + (f" ({t['note']})" if t["note"] else ""))
+                   f"{_val(t['wilcoxon']['pvalue'])}" + (f" ({t['note']})" if t["note"] else "")
+                   + f"; {t['label']}; {s['walking_speed_definition']}")
     console.print(f"wrote {len(result.files)} files to {out}", highlight=False)

@@ -1,27 +1,32 @@
 """Crossing behaviour against human-driven-vehicle references (paper section V-C, Fig. 5).
 
-``run_compare`` is the ``pedcli compare`` stage; ``compare_crossings`` the same on a table in
-memory. Reference curves are YAML data files (:mod:`pedcli.compare.references`).
+``run_compare`` is the ``pedcli compare`` stage; ``compare_study`` the same on tables in
+memory (:class:`Study`). Reference curves are YAML data files
+(:mod:`pedcli.compare.references`).
 """
 
 from pedcli.compare.distributions import Binning
 from pedcli.compare.references import (
+    AcceptanceCurveReference,
     GapCdfReference,
     SpeedReference,
     load_reference,
     load_references,
     shipped_reference_names,
 )
-from pedcli.compare.stage import Comparison, compare_crossings, run_compare
+from pedcli.compare.stage import Comparison, Study, compare_study, load_study, run_compare
 
 __all__ = [
+    "AcceptanceCurveReference",
     "Binning",
     "Comparison",
     "GapCdfReference",
     "SpeedReference",
-    "compare_crossings",
+    "Study",
+    "compare_study",
     "load_reference",
     "load_references",
+    "load_study",
     "run_compare",
     "shipped_reference_names",
 ]

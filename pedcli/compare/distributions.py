@@ -185,3 +185,13 @@ def cluster_bootstrap(n_clusters: int, statistic: Callable[[np.ndarray], np.ndar
     low = np.atleast_1d(np.asarray(res.confidence_interval.low, dtype=float))
     high = np.atleast_1d(np.asarray(res.confidence_interval.high, dtype=float))
     return low, high
+
+
+def finite_or_none(value: float) -> float | None:
+    """A float for JSON: None when NaN or infinite."""
+    return float(value) if math.isfinite(value) else None
+
+
+def pair_or_none(low: float, high: float) -> list[float] | None:
+    """An interval [low, high] for JSON: None unless both ends are finite."""
+    return [float(low), float(high)] if math.isfinite(low) and math.isfinite(high) else None

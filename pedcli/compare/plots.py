@@ -6,19 +6,27 @@ import math
 import textwrap
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from pedcli.compare.distributions import ecdf
-from pedcli.compare.references import GapCdfReference, SpeedReference
+from pedcli.compare.references import (
+    AcceptanceCurveReference,
+    GapCdfReference,
+    SpeedReference,
+)
 from pedcli.io.atomic import atomic_path
+
+if TYPE_CHECKING:
+    from pedcli.compare.stage import GapSample
 
 _DPI = 150
 _COLOURS = ("#d62728", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f")
 _MEASURED = "#1f77b4"
+_HDV = "#ff7f0e"
 
 
 def _save(fig: Figure, path: Path) -> None:
@@ -28,25 +36,35 @@ def _save(fig: Figure, path: Path) -> None:
                     bbox_inches="tight", pad_inches=0.1)
 
 
-def plot_gap_cdf(gaps_s: np.ndarray, n_participants: int, refs: Sequence[GapCdfReference],
-                 kl: dict[str, float], path: Path) -> None:
-    """Cumulative probability of accepted gaps (s): this study's ECDF and each reference."""
+def _step_ecdf(ax: Any, gaps_s: np.ndarray, x_max: float, colour: str, label: str) -> None:
+    q, prob = ecdf(gaps_s)
+    ax.step(np.concatenate([[0.0], q, [x_max]]), np.concatenate([[0.0], prob, [1.0]]),
+            where="post", color=colour, lw=2, label=label)
+
+
+def plot_gap_cdf(sample: GapSample, refs: Sequence[GapCdfReference], kl: dict[str, float],
+                 hdv: GapSample | None, path: Path) -> None:
+    """Cumulative probability of accepted gaps (s): this study's ECDF, the HDV study's, refs."""
     fig = Figure(figsize=(6.4, 5.0), layout="constrained")
     ax = fig.add_subplot()
-    tops = [float(np.max(gaps_s)) if len(gaps_s) else 0.0]
+    gaps_s = sample.values_s
+    other = hdv.values_s if hdv is not None else np.zeros(0)
+    tops = [float(np.max(gaps_s)) if len(gaps_s) else 0.0,
+            float(np.max(other)) if len(other) else 0.0]
     for r in refs:
         pts = np.linspace(0.0, r.upper_s, 4001)
         c = r.cdf(pts)
         tops.append(float(pts[np.searchsorted(c, 0.995)]) if c[-1] >= 0.995 else r.upper_s)
     x_max = max(1.0, 1.05 * max(tops))
+    n_part = sample.counts["n_participants"]
     if len(gaps_s):
-        q, prob = ecdf(gaps_s)
-        xs = np.concatenate([[0.0], q, [x_max]])
-        ys = np.concatenate([[0.0], prob, [1.0]])
-        ax.step(xs, ys, where="post", color=_MEASURED, lw=2,
-                label=f"this study (n = {len(gaps_s)} gaps, {n_participants} participants)")
+        _step_ecdf(ax, gaps_s, x_max, _MEASURED,
+                   f"this study (n = {len(gaps_s)} gaps, {n_part} participants)")
     else:
         ax.plot([], [], color=_MEASURED, label="this study (no accepted gaps)")
+    if hdv is not None and len(other):
+        _step_ecdf(ax, other, x_max, _HDV, f"HDV study, same measure (n = {len(other)} gaps, "
+                   f"{hdv.counts['n_participants']} participants)")
     grid = np.linspace(0.0, x_max, 600)
     for i, r in enumerate(refs):
         val = kl.get(r.name, math.nan)
@@ -56,12 +74,49 @@ def plot_gap_cdf(gaps_s: np.ndarray, n_participants: int, refs: Sequence[GapCdfR
                 label=textwrap.fill(f"{r.label} [{r.obtained}]; {kl_txt}", 75))
     ax.set_xlim(0.0, x_max)
     ax.set_ylim(0.0, 1.02)
-    ax.set_xlabel("accepted gap (s)")
+    ax.set_xlabel("accepted gap (s): stepping onto the road to the vehicle passing")
     ax.set_ylabel("cumulative probability")
-    ax.set_title("Accepted gaps: this study vs human-driven-vehicle references (Fig. 5a)",
-                 fontsize=10)
+    ax.set_title("Accepted gaps (vehicles that stopped left out; Fig. 5a)", fontsize=10)
     ax.grid(alpha=0.3)
     fig.legend(loc="outside lower center", fontsize=8)  # below the axes: never on a curve
+    _save(fig, path)
+
+
+def plot_acceptance_curve(curves: dict[str, Any], refs: Sequence[AcceptanceCurveReference],
+                          path: Path) -> None:
+    """P(accept | gap size): the study's logit with its 95 % band, and each reference's."""
+    fig = Figure(figsize=(6.4, 5.0), layout="constrained")
+    ax = fig.add_subplot()
+    study = curves["study"]
+    g = np.array(study["curve"]["gap_s"], dtype=float)
+    p = np.array(study["curve"]["p_accept"], dtype=float)
+    lo = np.array(study["curve"]["p_accept_ci95_low"], dtype=float)
+    hi = np.array(study["curve"]["p_accept_ci95_high"], dtype=float)
+    n = study["gaps"]
+    p50 = study["p50_gap_s"]
+    ax.plot(g, p, color=_MEASURED, lw=2, label=(
+        f"this study, logit fit ({n['n_used']} evaluated gaps, {n['n_accepted_used']} "
+        f"accepted); p50 = " + (f"{p50:.2f} s" if p50 is not None else "undefined")))
+    if np.isfinite(lo).any():
+        ax.fill_between(g, lo, hi, color=_MEASURED, alpha=0.2, lw=0,
+                        label="95% participant-bootstrap band")
+    rng = study["gap_size_range_s"]
+    if rng:
+        ax.axvspan(rng[0], rng[1], color="0.9", zorder=0, label="range of the study's gaps")
+    for i, r in enumerate(refs):
+        e = curves[r.name]
+        dp = e["max_abs_dp"]
+        ax.plot(g, np.array(e["curve"]["p_accept"], dtype=float),
+                color=_COLOURS[i % len(_COLOURS)], lw=2, ls="--", label=textwrap.fill(
+                    f"{r.label}; p50 = {e['p50_gap_s']:.2f} s; max |dP| = "
+                    + (f"{dp:.2f}" if dp is not None else "–"), 75))
+    ax.set_xlim(0.0, float(g[-1]) if g.size else 1.0)
+    ax.set_ylim(0.0, 1.02)
+    ax.set_xlabel("gap size (s): next vehicle's distance / speed at the gap start")
+    ax.set_ylabel("P(accept | gap size)")
+    ax.set_title("Gap acceptance curve: this study vs logit references", fontsize=10)
+    ax.grid(alpha=0.3)
+    fig.legend(loc="outside lower center", fontsize=8)
     _save(fig, path)
 
 

@@ -1,10 +1,13 @@
 """Reference curves are data: YAML files with provenance, loaded by name or path, validated.
 
-Two kinds of reference (the format is documented in ``docs/references.md``):
+Three kinds of reference (the format is documented in ``docs/references.md``):
 
-* ``gap_cdf`` — a cumulative distribution of accepted (or critical) gaps, in seconds, given
-  either as a parametric curve (``model:``) or as ``points:`` (gap_s, cumulative_probability)
-  read from a table or digitised from a figure.
+* ``gap_cdf`` — a cumulative distribution of accepted gaps, in seconds, given either as a
+  parametric distribution (``model:``) or as ``points:`` (gap_s, cumulative_probability) read
+  from a table or digitised from a figure.
+* ``acceptance_curve`` — P(accept | gap size) from a logit model of accept / reject decisions
+  (``model: {family: logit, ...}``). It is not a distribution of accepted gaps (that is the
+  offered-gap density times this curve) and is compared curve against curve.
 * ``walking_speed`` — mean walking speeds on the sidewalk and while crossing, in m/s.
 
 Shipped references live in ``pedcli/data/references/<name>.yaml``; a user's file is given by
@@ -23,19 +26,17 @@ from typing import Any, NoReturn
 
 import numpy as np
 import yaml
-from scipy import stats
+from scipy import special, stats
 
 from pedcli.errors import InputError, ParameterError
 from pedcli.provenance import file_sha256
 
 FORMAT = "pedcli-reference/1"
-KINDS = ("gap_cdf", "walking_speed")
+KINDS = ("gap_cdf", "acceptance_curve", "walking_speed")
 OBTAINED = ("tabulated", "parametric", "digitised")
-UNITS = {"gap_cdf": "s", "walking_speed": "m/s"}
-# Parametric families of a gap CDF and their parameters (all gaps in seconds).
+UNITS = {"gap_cdf": "s", "acceptance_curve": "s", "walking_speed": "m/s"}
+# Parametric families of an accepted-gap CDF and their parameters (all gaps in seconds).
 FAMILIES: dict[str, tuple[str, ...]] = {
-    # P(accept | gap) = 1 - 1/(1 + exp(-(intercept + slope*gap))), slope < 0 (Brewer et al.)
-    "logistic_cdf": ("intercept", "slope"),
     "normal": ("mean_s", "sd_s"),
     "lognormal": ("median_s", "sigma"),
     "exponential": ("mean_s",),
@@ -45,7 +46,10 @@ UPPER_TAIL = 1e-6
 _COMMON_REQUIRED = ("format", "name", "kind", "citation", "obtained", "source", "units",
                     "measure", "measure_definition")
 _COMMON_OPTIONAL = ("label", "url", "notes", "site", "test_fixture")
-_KIND_FIELDS = {"gap_cdf": ("model", "points"), "walking_speed": ("speeds_mps", "sd_mps")}
+# Families of an acceptance curve: P(accept | gap) = 1 / (1 + exp(-(intercept + slope*gap))).
+CURVE_FAMILIES: dict[str, tuple[str, ...]] = {"logit": ("intercept", "slope")}
+_KIND_FIELDS = {"gap_cdf": ("model", "points"), "acceptance_curve": ("model",),
+                "walking_speed": ("speeds_mps", "sd_mps")}
 _NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_.-]*$")
 _PROB_TOL = 1e-9
 
@@ -122,6 +126,32 @@ class GapCdfReference(Reference):
 
 
 @dataclass(frozen=True, eq=False)
+class AcceptanceCurveReference(Reference):
+    """P(accept | gap) = 1 / (1 + exp(-(intercept + slope * gap_s))), slope > 0 (per s)."""
+
+    intercept: float = math.nan
+    slope: float = math.nan
+
+    def p_accept(self, gap_s: np.ndarray | Sequence[float] | float) -> np.ndarray:
+        """Probability of accepting a gap of each size (s); shape of ``gap_s``."""
+        return np.asarray(special.expit(self.intercept + self.slope * np.asarray(gap_s,
+                                                                                 dtype=float)))
+
+    @property
+    def p50_gap_s(self) -> float:
+        """The gap (s) accepted half of the time."""
+        return -self.intercept / self.slope
+
+    def provenance(self) -> dict[str, Any]:
+        out = super().provenance()
+        out["curve"] = {"type": "model", "family": "logit",
+                        "params": {"intercept": self.intercept, "slope": self.slope},
+                        "formula": "P(accept | gap_s) = 1 / (1 + exp(-(intercept + slope * "
+                                   "gap_s)))"}
+        return out
+
+
+@dataclass(frozen=True, eq=False)
 class SpeedReference(Reference):
     """Mean walking speeds (m/s) on the sidewalk and while crossing (sd if published)."""
 
@@ -137,7 +167,7 @@ class SpeedReference(Reference):
         return out
 
 
-AnyReference = GapCdfReference | SpeedReference
+AnyReference = GapCdfReference | AcceptanceCurveReference | SpeedReference
 
 
 def shipped_dir() -> Path:
@@ -236,6 +266,8 @@ def parse_reference(raw: Any, path: str | Path, display: str | None = None,
     }
     if kind == "gap_cdf":
         return _parse_gap_cdf(raw, v, common)
+    if kind == "acceptance_curve":
+        return _parse_acceptance_curve(raw, v, common)
     return _parse_speeds(raw, v, common)
 
 
@@ -261,26 +293,44 @@ def _parse_gap_cdf(raw: dict[str, Any], v: _Validator, common: dict[str, Any]) -
     return GapCdfReference(**common, points=pts, upper_s=float(pts[-1, 0]))
 
 
-def _parse_model(model: Any, v: _Validator) -> tuple[str, dict[str, float]]:
+def _parse_acceptance_curve(raw: dict[str, Any], v: _Validator,
+                            common: dict[str, Any]) -> AcceptanceCurveReference:
+    if raw.get("model") is None:
+        v.fail("model", "a mapping with 'family: logit', 'intercept' and 'slope'", "nothing")
+    if common["obtained"] != "parametric":
+        v.fail("obtained", "'parametric' for an acceptance curve given by a model",
+               repr(common["obtained"]))
+    _, params = _parse_model(raw["model"], v, CURVE_FAMILIES)
+    if params["slope"] <= 0:
+        v.fail("model.slope", "a number > 0 (P(accept) must rise with the gap)",
+               repr(params["slope"]))
+    return AcceptanceCurveReference(**common, intercept=params["intercept"],
+                                    slope=params["slope"])
+
+
+def _parse_model(model: Any, v: _Validator,
+                 families: dict[str, tuple[str, ...]] = FAMILIES
+                 ) -> tuple[str, dict[str, float]]:
     if not isinstance(model, dict):
         v.fail("model", "a mapping with 'family' and its parameters", type(model).__name__)
     family = model.get("family")
-    if family not in FAMILIES:
-        v.fail("model.family", f"one of {', '.join(FAMILIES)}", repr(family))
-    allowed = {"family", "formula", *FAMILIES[family]}
+    if family in ("logistic_cdf", "logit") and families is FAMILIES:
+        v.fail("model.family", "a distribution of accepted gaps (a logit P(accept | gap) is "
+               "not one: give it as kind: acceptance_curve, family: logit; see "
+               "docs/references.md)", repr(family))
+    if family not in families:
+        v.fail("model.family", f"one of {', '.join(families)}", repr(family))
+    allowed = {"family", "formula", *families[family]}
     unknown = sorted(str(k) for k in model if k not in allowed)
     if unknown:
         v.fail(f"model.{unknown[0]}", f"only {', '.join(sorted(allowed))} for family {family}",
                "an unknown field")
-    params = {k: v.number(model.get(k), f"model.{k}") for k in FAMILIES[family]}
-    positive = {"logistic_cdf": (), "normal": ("sd_s",), "lognormal": ("median_s", "sigma"),
+    params = {k: v.number(model.get(k), f"model.{k}") for k in families[family]}
+    positive = {"logit": (), "normal": ("sd_s",), "lognormal": ("median_s", "sigma"),
                 "exponential": ("mean_s",)}[family]
     for k in positive:
         if params[k] <= 0:
             v.fail(f"model.{k}", "a number > 0", repr(params[k]))
-    if family == "logistic_cdf" and params["slope"] >= 0:
-        v.fail("model.slope", "a number < 0 (P(accept) must rise with the gap)",
-               repr(params["slope"]))
     return str(family), params
 
 
@@ -350,9 +400,6 @@ def _parse_speeds(raw: dict[str, Any], v: _Validator, common: dict[str, Any]) ->
 def _frozen(family: str, params: dict[str, float]) -> Any:
     """The scipy.stats frozen distribution of a parametric gap CDF."""
     makers: dict[str, Callable[[dict[str, float]], Any]] = {
-        # 1 - sigmoid(a + b g) = sigmoid(-(a + b g)) = logistic(loc=-a/b, scale=-1/b) for b < 0
-        "logistic_cdf": lambda p: stats.logistic(loc=-p["intercept"] / p["slope"],
-                                                 scale=-1.0 / p["slope"]),
         "normal": lambda p: stats.norm(loc=p["mean_s"], scale=p["sd_s"]),
         "lognormal": lambda p: stats.lognorm(s=p["sigma"], scale=p["median_s"]),
         "exponential": lambda p: stats.expon(scale=p["mean_s"]),

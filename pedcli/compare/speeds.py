@@ -1,6 +1,7 @@
-"""Walking speeds from the crossings table: sidewalk vs crossing, and the paired test.
+"""Walking speeds pooled from per-crossing speeds: sidewalk vs crossing, and the paired test.
 
-Definitions (all speeds in m/s, per crossing as computed by ``pedcli features``):
+Definitions (all speeds in m/s, per crossing as measured by
+:func:`pedcli.compare.track_speeds.crossing_speeds`):
 
 * **sidewalk** speed values are ``sidewalk_speed_before_mps`` (approach) and
   ``sidewalk_speed_after_mps`` (walk away), pooled: each non-empty value is one observation.
@@ -43,12 +44,6 @@ def crossing_values(crossings: pd.DataFrame) -> np.ndarray:
     """All non-empty crossing speed observations (m/s), shape (n,)."""
     vals = crossings[CROSSING_COLUMN].to_numpy(dtype=float)
     return vals[np.isfinite(vals)]
-
-
-SPEED_DEFINITION = (
-    "sidewalk: sidewalk_speed_before_mps and sidewalk_speed_after_mps pooled (each non-empty "
-    "value one observation); crossing: crossing_speed_mps; mean and sample sd (ddof=1) over "
-    "all observations of the study, in m/s")
 
 
 def walking_speeds(crossings: pd.DataFrame) -> dict[str, Any]:

@@ -9,11 +9,15 @@ Accepted gaps entering the gap CDF (the policy, also written into comparison.jso
 * ``vehicle_stopped`` empty (unknown) with a gap is included; counted;
 * a negative or infinite ``accepted_gap_s`` is bad input (InputError naming the crossing).
 
-Walking speeds use every crossing (see :mod:`pedcli.compare.speeds`).
+The same policy selects the other study's gaps (``--hdv``, :mod:`pedcli.compare.studies`).
+Walking speeds use every crossing, measured from the labelled tracks as the authors did
+(:mod:`pedcli.compare.track_speeds`, pooled by :mod:`pedcli.compare.speeds`); P(accept | gap
+size) uses the evaluated gaps (:mod:`pedcli.compare.acceptance`).
 """
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -23,9 +27,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from pedcli.compare import acceptance as acc
 from pedcli.compare import distributions as dist
 from pedcli.compare import plots
+from pedcli.compare.paper import WALKING_SPEED_NOTE, origin_label, paper_kl_record
 from pedcli.compare.references import (
+    AcceptanceCurveReference,
     AnyReference,
     GapCdfReference,
     SpeedReference,
@@ -33,7 +40,6 @@ from pedcli.compare.references import (
 )
 from pedcli.compare.speeds import (
     SIDEWALK_COLUMNS,
-    SPEED_DEFINITION,
     crossing_values,
     paired_speed_test,
     per_participant_speeds,
@@ -41,15 +47,21 @@ from pedcli.compare.speeds import (
     speed_record,
     walking_speeds,
 )
+from pedcli.compare.studies import compare_studies
+from pedcli.compare.track_speeds import METHOD as SPEED_METHOD
+from pedcli.compare.track_speeds import crossing_speeds
 from pedcli.errors import InputError
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
 from pedcli.io.jsonio import write_json
 from pedcli.io.parquet import find_table, read_table
 from pedcli.provenance import file_sha256, library_versions
-from pedcli.tables import CROSSINGS, validate
+from pedcli.tables import ACTIONS_TABLE, CROSSINGS, GAPS, TableSpec, validate
 
 ProgressFn = Callable[[int, int], None]
 
+HDV_KL_DIRECTION = ("kl_divergence = KL(P || Q), kl_divergence_reverse = KL(Q || P), nats: P = "
+                    "histogram of this study's accepted gaps, Q = the other study's (--hdv), "
+                    "same bins, same gap policy")
 KL_DIRECTION = ("KL(P || Q) in nats (natural log): P = histogram of this study's accepted gaps "
                 "(crossings.parquet accepted_gap_s), Q = the reference curve's probability mass "
                 "in the same bins")
@@ -65,7 +77,7 @@ WASSERSTEIN_NOTE = (f"Wasserstein-1 between the gap sample and the reference dis
                     "(scipy.stats.wasserstein_distance), in seconds")
 OUTPUT_FILES = ("comparison.json", "comparison.csv", "walking_speed.csv",
                 "walking_speed_participants.csv", "gap_bins.csv", "gap_cdf.png",
-                "walking_speed.png", "params.json")
+                "acceptance_curve.png", "walking_speed.png", "params.json")
 
 
 @dataclass
@@ -97,6 +109,8 @@ class Comparison:
     gap_sample: GapSample
     gap_references: list[GapCdfReference]
     speed_references: list[SpeedReference]
+    curve_references: list[AcceptanceCurveReference] = field(default_factory=list)
+    hdv_sample: GapSample | None = None
     files: list[Path] = field(default_factory=list)
 
 
@@ -138,19 +152,35 @@ def select_accepted_gaps(crossings: pd.DataFrame) -> GapSample:
     return GapSample(gaps=gaps, counts=counts)
 
 
-def compare_crossings(crossings: pd.DataFrame, references: Sequence[AnyReference], *,
-                      seed: int = 0, bootstrap: int = 1000,
-                      binning: dist.Binning | None = None,
-                      progress: ProgressFn | None = None,
-                      inputs: dict[str, Any] | None = None) -> Comparison:
-    """Compare a validated crossings table with gap-CDF and walking-speed references."""
+@dataclass
+class Study:
+    """One study's tables from a features folder (validated) and where they came from."""
+
+    crossings: pd.DataFrame
+    gaps: pd.DataFrame | None = None
+    actions: pd.DataFrame | None = None
+    origin: str = "unknown"  # "simulated" (the logs held simulator truth), "recorded"
+    inputs: dict[str, Any] = field(default_factory=dict)
+
+
+def compare_study(study: Study, references: Sequence[AnyReference], *,
+                  hdv: Study | None = None, seed: int = 0, bootstrap: int = 1000,
+                  binning: dist.Binning | None = None,
+                  progress: ProgressFn | None = None) -> Comparison:
+    """Compare a study with references and, optionally, with a human-driven-vehicle study.
+
+    ``study`` needs ``gaps`` (acceptance curve) and ``actions`` (walking speeds).
+    """
     binning = binning or dist.Binning()
     if bootstrap < 0:
         raise InputError(f"bootstrap replicates must be >= 0, found {bootstrap}")
+    if study.gaps is None or study.actions is None:
+        raise InputError("the study needs its gaps and actions tables (pedcli features)")
     gap_refs = [r for r in references if isinstance(r, GapCdfReference)]
+    curve_refs = [r for r in references if isinstance(r, AcceptanceCurveReference)]
     speed_refs = [r for r in references if isinstance(r, SpeedReference)]
-    sample = select_accepted_gaps(crossings)
-    total = 2 * bootstrap
+    sample = select_accepted_gaps(study.crossings)
+    total = (3 + (hdv is not None)) * bootstrap
     done = [0]
 
     def tick() -> None:
@@ -159,37 +189,82 @@ def compare_crossings(crossings: pd.DataFrame, references: Sequence[AnyReference
             progress(done[0], total)
 
     gap = _gap_metrics(sample, gap_refs, binning, seed, bootstrap, tick)
-    speed = _speed_metrics(crossings, speed_refs, seed, bootstrap, tick)
+    speeds = crossing_speeds(study.actions, study.crossings)
+    speed = _speed_metrics(speeds, speed_refs, seed, bootstrap, tick)
+    speed["summary"]["walking_speed_test"].update(origin_label(study.origin))
+    evaluated = acc.select_evaluated_gaps(study.gaps, study.crossings)
     summary: dict[str, Any] = {
         **gap["summary"], **speed["summary"],
+        "acceptance_curve": acc.acceptance_curves(evaluated, curve_refs, binning.max_s, seed,
+                                                  bootstrap, tick),
+        "acceptance_curve_protocol": acc.CURVE_PROTOCOL,
+        "hdv_study": None if hdv is None else _hdv_metrics(sample, hdv, binning, seed,
+                                                           bootstrap, tick),
+        "paper_kl": paper_kl_record(gap_refs, gap["summary"]["kl_divergence"], binning,
+                                    study.origin, sample.counts),
         "references": [r.provenance() for r in references],
         "binning": binning.describe(),
-        "bootstrap": {
-            "replicates": bootstrap, "seed": seed, "unit": "participant",
-            "method": "percentile bootstrap over participants (scipy.stats.bootstrap, "
-                      "method='percentile'): participants resampled with replacement, each "
-                      "bringing all its crossings",
-            "confidence_level": 0.95,
-            "n_participants": {
-                "accepted_gap": sample.counts["n_participants"],
-                "walking_speed": int(crossings["participant_id"].nunique()),
-            },
-        },
-        "protocol": (
-            "Section V-C of Jayaraman et al. (2020): accepted gaps (Yannis et al.'s measure, "
-            "crossings.parquet accepted_gap_s, s) against each gap_cdf reference by KL "
-            f"divergence on {binning.n_bins} bins of {binning.width_s:g} s from 0 to "
-            f"{binning.max_s:g} s, KS and Wasserstein-1; walking speeds against each "
-            "walking_speed reference; 95% intervals from a participant bootstrap with "
-            f"{bootstrap} replicates, seed {seed}"),
-        "inputs": inputs or {},
+        "bootstrap": _bootstrap_record(bootstrap, seed, sample, study.crossings),
+        "protocol": _protocol(binning, bootstrap, seed),
+        "data_origin": study.origin,
+        "inputs": study.inputs,
         "versions": library_versions(),
     }
     return Comparison(summary=summary, comparison_table=pd.concat(
         [gap["table"], speed["table"]], ignore_index=True),
         speed_table=speed["speed_table"], participants=speed["participants"],
-        gap_bins=gap["bins"], gap_sample=sample, gap_references=gap_refs,
-        speed_references=speed_refs)
+        gap_bins=_with_hdv_bins(gap["bins"], hdv, binning), gap_sample=sample,
+        gap_references=gap_refs, speed_references=speed_refs, curve_references=curve_refs,
+        hdv_sample=None if hdv is None else select_accepted_gaps(hdv.crossings))
+
+
+def _bootstrap_record(bootstrap: int, seed: int, sample: GapSample,
+                      crossings: pd.DataFrame) -> dict[str, Any]:
+    return {
+        "replicates": bootstrap, "seed": seed, "unit": "participant",
+        "method": "percentile bootstrap over participants (scipy.stats.bootstrap, "
+                  "method='percentile'): participants resampled with replacement, each "
+                  "bringing all its crossings (hdv_study: the participants of each study "
+                  "resampled independently)",
+        "confidence_level": 0.95,
+        "n_participants": {
+            "accepted_gap": sample.counts["n_participants"],
+            "walking_speed": int(crossings["participant_id"].nunique()),
+        },
+    }
+
+
+def _protocol(binning: dist.Binning, bootstrap: int, seed: int) -> str:
+    return (
+        "Section V-C of Jayaraman et al. (2020), like for like: accepted gaps (Yannis et al.'s "
+        "measure, crossings.parquet accepted_gap_s, s) against each gap_cdf reference (an "
+        "accepted-gap distribution) and against another study measured by the same code "
+        f"(hdv_study) by KL divergence on {binning.n_bins} bins of {binning.width_s:g} s from 0 "
+        f"to {binning.max_s:g} s, KS and Wasserstein-1; P(accept | gap size) fitted to the "
+        "evaluated gaps against each acceptance_curve reference, curve against curve "
+        "(acceptance_curve); walking speeds measured as the authors did against each "
+        "walking_speed reference; 95% intervals from a participant bootstrap with "
+        f"{bootstrap} replicates, seed {seed}")
+
+
+def _hdv_metrics(sample: GapSample, hdv: Study, binning: dist.Binning, seed: int,
+                 bootstrap: int, tick: Callable[[], None]) -> dict[str, Any]:
+    other = select_accepted_gaps(hdv.crossings)
+    out = compare_studies(sample.groups(), other.groups(), binning, seed, bootstrap, tick)
+    out["gap_sample"] = {"study": sample.counts, "hdv_study": other.counts}
+    out["kl_direction"] = HDV_KL_DIRECTION
+    out["hdv_data_origin"] = hdv.origin
+    out["hdv_inputs"] = hdv.inputs
+    return out
+
+
+def _with_hdv_bins(bins: pd.DataFrame, hdv: Study | None, binning: dist.Binning
+                   ) -> pd.DataFrame:
+    if hdv is None:
+        return bins
+    x = select_accepted_gaps(hdv.crossings).values_s
+    return bins.assign(n_gaps_hdv_study=dist.sample_bin_counts(x, binning),
+                       p_hdv_study=dist.sample_bin_probabilities(x, binning))
 
 
 def _ci(bounds: tuple[np.ndarray, np.ndarray] | None, i: int) -> list[float] | None:
@@ -340,7 +415,8 @@ def _speed_metrics(crossings: pd.DataFrame, refs: list[SpeedReference], seed: in
     summary: dict[str, Any] = {
         "walking_speed_mps": ws,
         "walking_speed_counts": ws_counts,
-        "walking_speed_definition": SPEED_DEFINITION,
+        "walking_speed_definition": SPEED_METHOD,
+        "walking_speed_reference_note": WALKING_SPEED_NOTE,
         "walking_speed_ci95": ci,
         "walking_speed_by_condition": by_condition,
         "walking_speed_test": test,
@@ -364,15 +440,16 @@ def _csv(df: pd.DataFrame) -> str:
 
 
 def write_comparison(result: Comparison, folder: Path) -> list[Path]:
-    """Write comparison.json, the CSVs and both figures into ``folder``; return the paths."""
+    """Write comparison.json, the CSVs and the figures into ``folder``; return the paths."""
     write_json(folder / "comparison.json", result.summary)
     write_text_atomic(folder / "comparison.csv", _csv(result.comparison_table))
     write_text_atomic(folder / "walking_speed.csv", _csv(result.speed_table))
     write_text_atomic(folder / "walking_speed_participants.csv", _csv(result.participants))
     write_text_atomic(folder / "gap_bins.csv", _csv(result.gap_bins))
-    plots.plot_gap_cdf(result.gap_sample.values_s, result.gap_sample.counts["n_participants"],
-                       result.gap_references, result.summary["kl_divergence"],
-                       folder / "gap_cdf.png")
+    plots.plot_gap_cdf(result.gap_sample, result.gap_references, result.summary["kl_divergence"],
+                       result.hdv_sample, folder / "gap_cdf.png")
+    plots.plot_acceptance_curve(result.summary["acceptance_curve"], result.curve_references,
+                                folder / "acceptance_curve.png")
     plots.plot_walking_speed(result.summary["walking_speed_mps"], result.speed_references,
                              result.summary["walking_speed_test"], folder / "walking_speed.png")
     write_json(folder / "params.json", {
@@ -386,26 +463,61 @@ def write_comparison(result: Comparison, folder: Path) -> list[Path]:
     return [folder / name for name in OUTPUT_FILES]
 
 
+def _origin(folder: Path) -> str:
+    """"simulated" when the features report saw simulator truth, else "recorded"."""
+    path = folder / "features_report.json"
+    if not path.is_file():
+        return "unknown"
+    try:
+        report = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"cannot read the features report: {exc}", path) from exc
+    truth = report.get("truth_check") if isinstance(report, dict) else None
+    if not isinstance(truth, dict):
+        return "unknown"
+    gaps, labels = truth.get("gaps") or {}, truth.get("labels") or {}
+    return "simulated" if (gaps.get("truth") or labels.get("samples")) else "recorded"
+
+
+def load_study(features: str | Path, tables: Sequence[TableSpec] = (CROSSINGS, GAPS,
+                                                                     ACTIONS_TABLE)) -> Study:
+    """Read and check a features folder's tables (or those beside a crossings.parquet)."""
+    given = Path(features)
+    folder = given.parent if given.is_file() else given
+    frames: dict[str, pd.DataFrame] = {}
+    inputs: dict[str, Any] = {}
+    for spec in tables:
+        path = given if spec is CROSSINGS and given.is_file() else find_table(folder, spec)
+        df = read_table(path, spec)
+        frames[spec.name] = check_crossings(df, path) if spec is CROSSINGS else df
+        inputs[spec.name] = {"file": path.name, "sha256": file_sha256(path)}
+    return Study(crossings=frames["crossings"], gaps=frames.get("gaps"),
+                 actions=frames.get("actions"), origin=_origin(folder), inputs=inputs)
+
+
 def run_compare(features: str | Path, out: str | Path,
-                references: Sequence[str | Path] | None = None, *, seed: int = 0,
+                references: Sequence[str | Path] | None = None, *,
+                hdv: str | Path | None = None, seed: int = 0,
                 bootstrap: int = 1000, bin_width_s: float = dist.DEFAULT_BIN_WIDTH_S,
                 max_gap_s: float = dist.DEFAULT_MAX_GAP_S,
                 epsilon: float = dist.DEFAULT_EPSILON,
                 progress: ProgressFn | None = None) -> Comparison:
-    """``pedcli compare``: read FEATURES/crossings.parquet, compare, write outputs atomically.
+    """``pedcli compare``: read FEATURES (and HDV_FEATURES), compare, write outputs atomically.
 
-    ``references`` are shipped names or YAML paths (default: every shipped reference).
+    ``references`` are shipped names or YAML paths (default: every shipped reference);
+    ``hdv`` the features folder of the human-driven-vehicle study (its crossings.parquet).
+    Takes 9 parameters: the stage's options, each recorded in params.json.
     """
     binning = dist.Binning(bin_width_s, max_gap_s, epsilon)
     refs = load_references(references)
-    path = find_table(features, CROSSINGS)
-    crossings = check_crossings(read_table(path, CROSSINGS), path)
-    inputs = {"crossings": {"file": path.name, "sha256": file_sha256(path)}}
-    result = compare_crossings(crossings, refs, seed=seed, bootstrap=bootstrap,
-                               binning=binning, progress=progress, inputs=inputs)
+    study = load_study(features)
+    other = None if hdv is None else load_study(hdv, (CROSSINGS,))
+    result = compare_study(study, refs, hdv=other, seed=seed, bootstrap=bootstrap,
+                           binning=binning, progress=progress)
     result.summary["parameters"] = {"seed": seed, "bootstrap": bootstrap,
                                     "bin_width_s": bin_width_s, "max_gap_s": max_gap_s,
-                                    "epsilon": epsilon,
+                                    "epsilon": epsilon, "hdv": None if hdv is None else
+                                    Path(hdv).name,
                                     "references": [r.name for r in refs]}
     with atomic_outputs(out) as staging:
         write_comparison(result, staging)

@@ -10,6 +10,7 @@ import pytest
 import yaml
 
 from pedcli.compare.references import (
+    AcceptanceCurveReference,
     GapCdfReference,
     SpeedReference,
     load_reference,
@@ -33,18 +34,26 @@ def test_shipped_references_load_and_carry_provenance():
         assert prov["test_fixture"] is False  # shipped data is never a test fixture
 
 
-def test_brewer_is_the_public_logit_truncated_at_zero():
+def test_brewer_is_the_public_logit_as_an_acceptance_curve():
     ref = load_reference("brewer2006")
-    assert isinstance(ref, GapCdfReference) and ref.obtained == "parametric"
+    assert isinstance(ref, AcceptanceCurveReference) and ref.obtained == "parametric"
+    assert ref.kind == "acceptance_curve"
     g = np.array([0.0, 2.0, 4.0, 6.0, 6.2064 / 0.9420, 8.0, 10.0, 14.0])
-    logit = 1 - 1 / (1 + np.exp(-(6.2064 - 0.9420 * g)))
-    f0 = logit[0]
-    assert f0 == pytest.approx(ref.mass_below_zero) and 0.001 < f0 < 0.003
-    np.testing.assert_allclose(ref.cdf(g), (logit - f0) / (1 - f0), atol=1e-12)
-    assert ref.cdf(np.array([-1.0]))[0] == 0.0
+    p_stop = 1 / (1 + np.exp(-(6.2064 - 0.9420 * g)))  # the simulators' form: p_go = 1 - p_stop
+    np.testing.assert_allclose(ref.p_accept(g), 1 - p_stop, atol=1e-12)
+    assert ref.p50_gap_s == pytest.approx(6.2064 / 0.9420)
+    assert ref.p_accept(ref.p50_gap_s) == pytest.approx(0.5)
     # provenance says where the coefficients come from
     assert "reproduced by public pedestrian simulators" in ref.source
-    assert "NOT read from the" in ref.source
+    assert "NOT read from" in ref.source
+
+
+def test_a_logit_is_not_accepted_as_a_gap_distribution():
+    doc = _brewer_dict()
+    doc.update(kind="gap_cdf")
+    with pytest.raises(InputError, match=r"model.family: expected a distribution of accepted "
+                                         r"gaps .*kind: acceptance_curve"):
+        parse_reference(doc, "x.yaml")
 
 
 def test_speed_references_hold_the_papers_numbers():
@@ -122,11 +131,12 @@ BAD = [
      "model/points: expected exactly one"),
     ("points", lambda d: d.update(obtained="parametric"), "obtained: expected 'tabulated'"),
     ("points", lambda d: d.update(test_fixture="yes"), "test_fixture: expected true or false"),
-    ("model", lambda d: d["model"].update(slope=0.9), "model.slope: expected a number < 0"),
+    ("model", lambda d: d["model"].update(slope=-0.9), "model.slope: expected a number > 0"),
     ("model", lambda d: d["model"].update(family="weibull"), "model.family: expected one of"),
     ("model", lambda d: d["model"].pop("intercept"), "model.intercept: expected a number"),
     ("model", lambda d: d["model"].update(shape=2), "model.shape: expected only"),
     ("model", lambda d: d.update(obtained="digitised"), "obtained: expected 'parametric'"),
+    ("model", lambda d: d.pop("model"), "model: expected a mapping"),
     ("speed", lambda d: d["speeds_mps"].pop("crossing"), "speeds_mps: expected a mapping"),
     ("speed", lambda d: d["speeds_mps"].update(crossing=15.8),
      "speeds_mps.crossing: expected a walking speed"),

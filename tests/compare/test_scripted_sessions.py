@@ -15,6 +15,7 @@ import pandas as pd
 import pytest
 
 from pedcli.compare import run_compare
+from pedcli.compare.track_speeds import track_speed
 from pedcli.features.stage import run_features
 from pedcli.io.parquet import write_table
 from pedcli.tables import GAZE, PEDESTRIANS, SESSIONS, VEHICLES
@@ -45,13 +46,27 @@ def comparison(tmp_path_factory):
     return json.loads((root / "comparison" / "comparison.json").read_text())
 
 
+def true_crossing_speed(k: float) -> float:
+    """The authors' measure (track_speeds) of the noise-free scripted path over the true
+    crossing, start of motion to the far road edge: below CROSS_V / k, since the centred
+    windows ramp the speed up from standing (tests/compare/test_track_speeds.py)."""
+    t = np.arange(0.0, scripted.T_END, 0.01)
+    x, y = scripted.ped_position(t)
+    grid, speed = track_speed(t * k, x, y)
+    t_exit = scripted.T_CROSS + (scripted.KERB_Y + scripted.HALF) / scripted.CROSS_V
+    inside = (grid >= scripted.T_CROSS * k) & (grid <= t_exit * k)
+    return float(speed[inside].mean())
+
+
 def test_walking_speeds_within_005(comparison):
     ks = np.array(SCALES)
     ws = comparison["walking_speed_mps"]
     assert ws["n_crossings"] == len(SCALES) and ws["n_participants"] == len(SCALES)
     assert ws["sidewalk"] == pytest.approx(np.mean(scripted.WALK / ks), abs=0.05)
-    assert ws["crossing"] == pytest.approx(np.mean(scripted.CROSS_V / ks), abs=0.05)
-    assert ws["crossing_sd"] == pytest.approx(np.std(scripted.CROSS_V / ks, ddof=1), abs=0.05)
+    truth = np.array([true_crossing_speed(k) for k in SCALES])
+    assert np.all(truth < scripted.CROSS_V / ks)
+    assert ws["crossing"] == pytest.approx(np.mean(truth), abs=0.05)
+    assert ws["crossing_sd"] == pytest.approx(np.std(truth, ddof=1), abs=0.05)
     t = comparison["walking_speed_test"]
     assert t["n_participants"] == len(SCALES)
     assert t["mean_difference_mps"] == pytest.approx(
