@@ -38,6 +38,7 @@ from pedcli.compare.references import (
     SpeedReference,
     load_references,
 )
+from pedcli.compare.result import ComparisonResult
 from pedcli.compare.speeds import (
     SIDEWALK_COLUMNS,
     crossing_values,
@@ -441,7 +442,7 @@ def _csv(df: pd.DataFrame) -> str:
 
 def write_comparison(result: Comparison, folder: Path) -> list[Path]:
     """Write comparison.json, the CSVs and the figures into ``folder``; return the paths."""
-    write_json(folder / "comparison.json", result.summary)
+    ComparisonResult.from_summary(result.summary).save(folder / "comparison.json")
     write_text_atomic(folder / "comparison.csv", _csv(result.comparison_table))
     write_text_atomic(folder / "walking_speed.csv", _csv(result.speed_table))
     write_text_atomic(folder / "walking_speed_participants.csv", _csv(result.participants))

@@ -17,7 +17,8 @@ KNOWN_FILES = (
     "classifier_metrics.json", "feature_ranking.json", "reliability_diagram.png",
     "trajectory_metrics.json", "trajectory_metrics_by_state.json",
     "error_vs_horizon.png", "error_by_state.png",
-    "comparison.json", "walking_speed.csv", "gap_cdf.png", "walking_speed.png",
+    "comparison.json", "walking_speed.csv", "gap_cdf.png", "acceptance_curve.png",
+    "walking_speed.png",
     "dut_breakdown.json", "params.json",
 )
 

@@ -487,10 +487,12 @@ def realworld_section(dirs: list[ResultDir]) -> Section | None:
 
 _COMPARISON_SHOWN = (
     "kl_divergence", "ks", "wasserstein_s", "walking_speed_mps", "references", "binning",
+    "paper_kl", "hdv_study", "acceptance_curve", "acceptance_curve_protocol", "data_origin",
+    "parameters",
     "kl_divergence_ci95", "ks_ci95", "wasserstein_s_ci95", "ks_pvalue", "kl_direction",
     "ks_note", "wasserstein_note", "protocol", "gap_sample", "walking_speed_ci95",
     "walking_speed_definition", "walking_speed_test", "walking_speed_references",
-    "walking_speed_by_condition", "versions", "inputs")
+    "walking_speed_by_condition", "walking_speed_reference_note", "versions", "inputs")
 
 
 def _dict(v: Any) -> dict[str, Any]:
@@ -520,30 +522,65 @@ def comparison_section(dirs: list[ResultDir]) -> Section:
         refs = sorted({*kl, *ks, *ws})
         kl_ci, ks_ci = _dict(data.get("kl_divergence_ci95")), _dict(data.get("ks_ci95"))
         ws_ci, ks_p = _dict(data.get("wasserstein_s_ci95")), _dict(data.get("ks_pvalue"))
+        pk = _dict(data.get("paper_kl"))
+        beside = _dict(pk.get("beside"))
         rows = []
         for ref in refs:
-            is_yannis = "yannis" in ref.lower()
             rows.append([ref, _with_ci(kl.get(ref), kl_ci.get(ref)),
                          _with_ci(ks.get(ref), ks_ci.get(ref)), fmt(ks_p.get(ref)),
                          _with_ci(ws.get(ref), ws_ci.get(ref)),
-                         fmt(paper.KL_DIVERGENCE) if is_yannis else "–"])
+                         fmt(paper.KL_DIVERGENCE) if ref in beside else "–"])
         proto = "; ".join(x for x in (
             data.get("protocol") if isinstance(data.get("protocol"), str) else "",
             f"KL direction: {data['kl_direction']}" if data.get("kl_direction") else "",
             protocol_text(data.get("binning"))) if x)
         notes = [str(data[k]).rstrip(". ") + "." for k in ("ks_note", "wasserstein_note")
                  if data.get(k)]
-        sec.blocks.append(Table(
-            title=f"Accepted gaps against each reference — {d.label}",
-            columns=["reference", "KL divergence [95% CI]", "KS statistic [95% CI]",
-                     "KS p-value", "Wasserstein (s) [95% CI]", "paper KL"],
-            rows=rows, protocol=proto,
-            note=" ".join([*notes,
-                 f"The paper reports KL = {paper.KL_DIVERGENCE} between its VR study and "
-                 f"{paper.KL_REFERENCE}; it publishes no KS or Wasserstein values."
-                 + ("" if any("yannis" in r.lower() for r in refs) else
-                    " No Yannis et al. curve was among the references here, so that value "
-                    "has nothing of ours beside it.")])))
+        differs = [str(x) for x in pk.get("what_differs") or [] if x]
+        paper_note = (f"The paper reports KL = {paper.KL_DIVERGENCE} between its VR study and "
+                      f"{paper.KL_REFERENCE}; it publishes no KS or Wasserstein values. "
+                      + (f"Beside it, like for like, with what differs: {'; '.join(differs)}."
+                         if beside else str(pk.get("note") or "Nothing of ours is like for "
+                                            "like with it here.")))
+        if refs:
+            sec.blocks.append(Table(
+                title=f"Accepted gaps against each accepted-gap reference — {d.label}",
+                columns=["reference", "KL divergence [95% CI]", "KS statistic [95% CI]",
+                         "KS p-value", "Wasserstein (s) [95% CI]", "paper KL"],
+                rows=rows, protocol=proto, note=" ".join([*notes, paper_note])))
+        else:
+            sec.blocks.append(Text(f"*{paper_note}*"))
+        hdv = _dict(data.get("hdv_study"))
+        if hdv:
+            sens = [float(r["kl_divergence"]) for r in hdv.get("kl_sensitivity") or []
+                    if isinstance(r, dict) and isinstance(r.get("kl_divergence"), int | float)]
+            sec.blocks.append(Table(
+                title=f"Accepted gaps: this study (P) against the HDV study (Q) — {d.label}",
+                columns=["metric", "value [95% CI]"],
+                rows=[[name, _with_ci(hdv.get(key), hdv.get(f"{key}_ci95"))] for name, key in (
+                    ("KL(P||Q) (nats)", "kl_divergence"),
+                    ("KL(Q||P) (nats)", "kl_divergence_reverse"),
+                    ("KS statistic", "ks_statistic"), ("Wasserstein-1 (s)", "wasserstein_s"))]
+                + [["gaps [P, Q]", fmt(hdv.get("n_gaps"))]],
+                protocol="; ".join(x for x in (str(hdv.get("kl_direction") or ""),
+                                               protocol_text(data.get("binning"))) if x),
+                note="Same code and gap measure for both studies; vehicles that stopped for "
+                     "the pedestrian left out and counted (hdv_study.gap_sample)."
+                     + (f" KL(P||Q) over bin widths 0.25-2 s and epsilon 1e-9-1e-3: "
+                        f"{fmt(min(sens))} to {fmt(max(sens))} nats." if sens else "")))
+        curves = _dict(data.get("acceptance_curve"))
+        if curves:
+            st = _dict(curves.get("study"))
+            c_rows = [["this study (logit fit)", _with_ci(st.get("p50_gap_s"),
+                                                          st.get("p50_gap_s_ci95")), "–"]]
+            c_rows += [[name, fmt(e.get("p50_gap_s")), _with_ci(e.get("max_abs_dp"),
+                                                                 e.get("max_abs_dp_ci95"))]
+                       for name, e in sorted(curves.items())
+                       if name != "study" and isinstance(e, dict)]
+            sec.blocks.append(Table(
+                title=f"P(accept | gap size): this study against logit references — {d.label}",
+                columns=["curve", "p50 gap (s) [95% CI]", "max |dP| [95% CI]"], rows=c_rows,
+                protocol=str(data.get("acceptance_curve_protocol") or "")))
         if isinstance(data.get("gap_sample"), dict):
             sec.blocks.append(_kv_table(f"Accepted-gap sample — {d.label}", data["gap_sample"]))
         speed = data.get("walking_speed_mps") or {}
@@ -567,6 +604,8 @@ def comparison_section(dirs: list[ResultDir]) -> Section:
                 note="paper: section V-C (VR study; real world after its reference [33])."))
             for key, title in (("walking_speed_test", "Crossing faster than sidewalk? "
                                 "(paired test over participants)"),
+                               ("walking_speed_reference_note", "Real-world sidewalk speed: "
+                                "the paper's text and the authors' plot"),
                                ("walking_speed_references", "Walking speed against each "
                                 "reference"),
                                ("walking_speed_by_condition", "Walking speed by condition")):
@@ -591,7 +630,9 @@ def comparison_section(dirs: list[ResultDir]) -> Section:
                                     rows=[[fmt(r.get(c)) for c in cols] for r in meta_rows]))
     for name, title, caption in (
             ("gap_cdf.png", "Fig. 5a", "Cumulative distribution of accepted gaps, ours "
-             "against each HDV reference (the paper's Fig. 5a)."),
+             "against the HDV study and each accepted-gap reference (the paper's Fig. 5a)."),
+            ("acceptance_curve.png", "P(accept | gap)", "The logit fitted to this study's "
+             "evaluated gaps with its 95% band, against each logit reference."),
             ("walking_speed.png", "Fig. 5b", "Sidewalk and crossing walking speeds against the "
              "references (the paper's Fig. 5b).")):
         figs = [d for d in dirs if d.has(name)]

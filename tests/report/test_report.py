@@ -79,8 +79,12 @@ def results(tmp_path: Path) -> Path:
         "walking_speed_mps": {"sidewalk": 1.5111, "crossing": 1.6999, "sidewalk_sd": 0.1222,
                               "crossing_sd": 0.1333, "n_crossings": 18, "n_participants": 1},
         "references": [{"name": "brewer2006", "citation": "Brewer et al. 2006, TRR 1982"}],
+        "paper_kl": {"value_nats": 0.17, "beside": {"yannis2013-digitised": 0.1919},
+                     "what_differs": ["bins"], "note": None},
+        "acceptance_curve": {"study": {"p50_gap_s": 4.4321, "p50_gap_s_ci95": [4.1, 4.8]},
+                             "brewer2006": {"p50_gap_s": 6.5885, "max_abs_dp": 0.6543}},
         "binning": {"edges_s": [0, 1, 2], "smoothing": "add 1e-6", "direction": "KL(P||Q)"}})
-    for name in ("gap_cdf.png", "walking_speed.png"):
+    for name in ("gap_cdf.png", "acceptance_curve.png", "walking_speed.png"):
         _png(w / "comparison" / name, name)
     return w
 
@@ -90,7 +94,7 @@ def test_every_table_and_figure_with_paper_values(results: Path, tmp_path: Path)
     summary = build_report([results], out)
     md = (out / "report.md").read_text()
     page = (out / "report.html").read_text()
-    assert summary.n_figures == 5 and summary.n_inputs == 14
+    assert summary.n_figures == 6 and summary.n_inputs == 15
     assert summary.missing == []
     for title in ("Table III", "Table IV", "Reliability diagram", "Fig. 6",
                   "Trajectory errors by horizon", "by the discrete state", "Fig. 5a",
@@ -98,7 +102,8 @@ def test_every_table_and_figure_with_paper_values(results: Path, tmp_path: Path)
         assert title in md and title in page
     # ours, as in the files
     for ours in ("0.812 ± 0.021", "0.563", "0.481 ± 0.031", "0.441", "0.313", "0.234",
-                 "0.111 [0.050, 0.200]", "1.511", "1.700", "0.192", "999"):
+                 "0.111 [0.050, 0.200]", "1.511", "1.700", "0.192", "999", "4.432",
+                 "0.654"):
         assert ours in md, ours
     # the paper's, beside
     for published in ("0.880", "0.740", "0.600", "0.560", "0.630", "0.750", "0.170", "1.520",
@@ -108,8 +113,8 @@ def test_every_table_and_figure_with_paper_values(results: Path, tmp_path: Path)
     assert "split: random" in md and "dt_s: 0.1;" in md and "KL(P||Q)" in md
     # figures: files beside the Markdown, embedded in the HTML
     links = re.findall(r"!\[[^]]*\]\(([^)]+)\)", md)
-    assert len(links) == 5 and all((out / link).is_file() for link in links)
-    assert page.count('src="data:image/png;base64,') == 5
+    assert len(links) == 6 and all((out / link).is_file() for link in links)
+    assert page.count('src="data:image/png;base64,') == 6
     assert "http://" not in page and "https://" not in page
     assert re.findall(r'src="(?!data:)', page) == []
     # hashes of the inputs
@@ -144,7 +149,7 @@ def test_missing_pieces_are_said_and_no_numbers_invented(results: Path, tmp_path
 def test_the_report_folder_itself_is_not_read_back(results: Path) -> None:
     build_report([results], results / "report")
     summary = build_report([results], results / "report")
-    assert summary.n_inputs == 14
+    assert summary.n_inputs == 15
 
 
 def test_bad_inputs(results: Path, tmp_path: Path) -> None:
