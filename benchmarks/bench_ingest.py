@@ -1,6 +1,13 @@
 """Ingest benchmark: `pedcli ingest` against a bare mcap decoding loop, CSV speed, memory.
 
     python benchmarks/bench_ingest.py [--seconds 300] [--sessions 4] [--repeat 3] [--out DIR]
+        [--study-participants 10] [--study-logs DIR]
+
+First, on a simulated study (``--study-participants`` participants x 3 conditions, written by
+``pedcli.simulate``; or the MCAP files of ``--study-logs``): ``pedcli.ingest.ingest`` against
+the floor, reading every chunk record and decompressing it (mcap's ``Chunk.read`` and
+``get_chunk_data_stream``, nothing decoded), and against the bare loop below: wall and CPU
+time, both ratios, in one run. Then:
 
 Measures, on synthetic sessions written with :mod:`pedcli.io.log_writer` (1 pedestrian at
 60 Hz, 4 vehicles at 60 Hz, gaze at 120 Hz: 420 messages per second of session):
@@ -43,7 +50,10 @@ import pyarrow.json as pj
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from mcap.reader import make_reader  # noqa: E402
+from mcap.data_stream import ReadDataStream  # noqa: E402
+from mcap.reader import SeekingReader, make_reader  # noqa: E402
+from mcap.records import Chunk  # noqa: E402
+from mcap.stream_reader import get_chunk_data_stream  # noqa: E402
 
 from pedcli.ingest import ingest  # noqa: E402
 from pedcli.io.log_writer import SessionLog, write_csv_session, write_mcap_session  # noqa: E402
@@ -84,6 +94,53 @@ def best(fn: Callable[[], object], repeat: int) -> float:
         fn()
         times.append(time.perf_counter() - t0)
     return min(times)
+
+
+def best_wall_cpu(fn: Callable[[], object], repeat: int) -> tuple[float, float]:
+    """Best wall time and best CPU time (process_time) of ``repeat`` runs, in s."""
+    walls, cpus = [], []
+    for _ in range(repeat):
+        w, c = time.perf_counter(), time.process_time()
+        fn()
+        walls.append(time.perf_counter() - w)
+        cpus.append(time.process_time() - c)
+    return min(walls), min(cpus)
+
+
+def read_decompress(files: list[Path]) -> int:
+    """The floor: every chunk record read and decompressed (bytes out); nothing decoded."""
+    n = 0
+    for f in files:
+        with open(f, "rb") as fh:
+            summary = SeekingReader(fh).get_summary()
+            assert summary is not None
+            for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+                fh.seek(ci.chunk_start_offset + 9)  # after the record's opcode and length
+                _, size = get_chunk_data_stream(Chunk.read(ReadDataStream(fh)))
+                n += size
+    return n
+
+
+def study_vs_floor(files: list[Path], work: Path, repeat: int) -> dict[str, object]:
+    """ingest against the read+decompress floor and the bare loop, on the same files."""
+    floor = best_wall_cpu(lambda: read_decompress(files), repeat)
+    bare = best_wall_cpu(lambda: bare_loop(files), repeat)
+    run = best_wall_cpu(lambda: ingest(files, work / "out_study"), repeat)
+    return {
+        "files": len(files), "mcap_bytes": sum(f.stat().st_size for f in files),
+        "decompressed_bytes": read_decompress(files), "messages": bare_loop(files),
+        "floor_s": {"wall": floor[0], "cpu": floor[1]},
+        "bare_loop_s": {"wall": bare[0], "cpu": bare[1]},
+        "ingest_s": {"wall": run[0], "cpu": run[1]},
+        "ingest_to_floor_ratio": {"wall": run[0] / floor[0], "cpu": run[1] / floor[1]},
+        "ingest_to_bare_ratio": {"wall": run[0] / bare[0], "cpu": run[1] / bare[1]},
+    }
+
+
+def simulated_study(participants: int, out: Path) -> list[Path]:
+    from pedcli.simulate.study import simulate_study
+    simulate_study(participants, 2020, out, fmt="mcap")
+    return sorted(out.glob("*.mcap"))
 
 
 def bare_loop(files: list[Path]) -> int:
@@ -143,11 +200,22 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--long-factor", type=int, default=10)
     ap.add_argument("--out", type=Path, default=REPO / "benchmarks" / "results")
+    ap.add_argument("--study-participants", type=int, default=10,
+                    help="participants of the simulated study (0: skip that part)")
+    ap.add_argument("--study-logs", type=Path, default=None,
+                    help="MCAP files of an existing study instead of simulating one")
     args = ap.parse_args()
 
     load_start = list(os.getloadavg())
     work = Path(tempfile.mkdtemp(prefix="bench_ingest_"))
     try:
+        study = None
+        if args.study_logs is not None or args.study_participants > 0:
+            files = (sorted(args.study_logs.glob("*.mcap")) if args.study_logs is not None
+                     else simulated_study(args.study_participants, work / "study"))
+            study = study_vs_floor(files, work, args.repeat)
+            study["participants"] = (None if args.study_logs is not None
+                                     else args.study_participants)
         mcaps, csvs = [], []
         for i in range(args.sessions):
             log = make_session(f"p{i:02d}-bench", args.seconds, seed=i)
@@ -189,6 +257,7 @@ def main() -> None:
                     "cpus": os.cpu_count(), "note": "shared machine; best of repeats",
                     "load_average_start": load_start,
                     "load_average_end": list(os.getloadavg())},
+        "study": study,
         "workload": {"sessions": args.sessions, "session_seconds": args.seconds,
                      "messages": n_msgs, "messages_per_session_second": MSGS_PER_S},
         "bare_loop_msgs_per_s": n_msgs / t_bare,
@@ -222,6 +291,20 @@ def _print(r: dict, args: argparse.Namespace) -> None:  # type: ignore[type-arg]
         f"ratio = pedcli ingest time / bare loop time (goal <= 1.0)"), caption_justify="left")
     t.add_column("measure", justify="left")
     t.add_column("value", justify="right")
+    st = r["study"]
+    if st is not None:
+        t.add_row(f"study: {st['files']} MCAP files, {st['mcap_bytes'] / 1e6:.0f} MB, "
+                  f"{st['messages']:,} messages", "")
+        for key, label in (("floor_s", "read + decompress chunks (floor)"),
+                           ("bare_loop_s", "bare loop"), ("ingest_s", "pedcli ingest")):
+            t.add_row(f"  {label}: wall / CPU (s)",
+                      f"{st[key]['wall']:.2f} / {st[key]['cpu']:.2f}")
+        t.add_row("  ratio ingest / floor: wall / CPU",
+                  f"{st['ingest_to_floor_ratio']['wall']:.2f} / "
+                  f"{st['ingest_to_floor_ratio']['cpu']:.2f}")
+        t.add_row("  ratio ingest / bare loop: wall / CPU",
+                  f"{st['ingest_to_bare_ratio']['wall']:.2f} / "
+                  f"{st['ingest_to_bare_ratio']['cpu']:.2f}")
     t.add_row("bare loop: mcap iter_messages + json.loads (msg/s)",
               f"{r['bare_loop_msgs_per_s']:,.0f}")
     t.add_row("pedcli ingest, library call incl. Parquet (msg/s)", f"{r['ingest_msgs_per_s']:,.0f}")

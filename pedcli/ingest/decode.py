@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.json as pj
@@ -57,29 +58,32 @@ TOPIC_FIELDS: dict[str, TopicFields] = {
 }
 
 
-def decode_batch(topic: str, payloads: list[bytes], first_number: int,
+def decode_batch(topic: str, data: bytes, bounds: np.ndarray, first_number: int,
                  path: str | Path) -> pa.Table:
-    """Decode JSON ``payloads`` of ``topic`` into a table of its fields (missing -> null).
+    """Decode the JSON payloads of ``topic`` into a table of its fields (missing -> null).
 
-    Raises :class:`SchemaError` naming ``path``, the topic and the record number
-    (``first_number`` is the 1-based number of ``payloads[0]``) for a payload that is not a
-    JSON object, a field of the wrong type, a missing id, or a value outside its enum.
+    ``data`` holds the payloads joined by newlines, ``bounds`` (shape (n, 2)) the
+    ``[start, end)`` of each. Raises :class:`SchemaError` naming ``path``, the topic and the
+    record number (``first_number`` is the 1-based number of the first payload) for a payload
+    that is not a JSON object, a field of the wrong type, a missing id, or a value outside
+    its enum.
     """
     spec = TOPIC_FIELDS[topic]
     table: pa.Table | None = None
-    if payloads:
+    if len(bounds):
         try:
             table = pj.read_json(
-                pa.py_buffer(b"\n".join(payloads)),
+                pa.py_buffer(data),
                 read_options=pj.ReadOptions(use_threads=False,
-                                            block_size=max(1 << 20, 2 * sum(map(len, payloads)))),
+                                            block_size=max(1 << 20, 2 * len(data))),
                 parse_options=pj.ParseOptions(explicit_schema=spec.schema,
                                               unexpected_field_behavior="ignore"))
-            if table.num_rows != len(payloads):
+            if table.num_rows != len(bounds):
                 table = None
         except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError):
             table = None
     if table is None:
+        payloads = [data[a:b] for a, b in np.asarray(bounds).tolist()]
         table = _decode_slow(topic, spec, payloads, first_number, path, f"{topic} message")
     else:
         table = table.select(spec.schema.names)

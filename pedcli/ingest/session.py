@@ -236,7 +236,7 @@ def read_mcap(path: Path | IO[bytes], display: str, parts_dir: Path,
         if batch.message_encoding != ls.MESSAGE_ENCODING:
             raise McapError(f"topic {batch.topic}: message encoding "
                             f"{batch.message_encoding!r}; expected 'json'", display)
-        fields = decode_batch(batch.topic, batch.payloads, batch.first_number, display)
+        fields = decode_batch(batch.topic, batch.data, batch.bounds, batch.first_number, display)
         t_s = ((batch.log_time_ns - t0).astype(np.float64) / 1e9
                if sd.time_col == "t_s" else None)
         table = stream_table(sd, fields, t_s, scene, batch.first_number,

@@ -1,6 +1,9 @@
 """Streaming MCAP reading with the ``mcap`` package: per-channel batches of raw payloads.
 
-Indexed files are read chunk by chunk through their summary's chunk index; files without a
+Indexed files are read chunk by chunk through their summary's chunk index; each chunk's
+messages are sliced at once through its message index (:mod:`pedcli.io.mcap_chunks`), or
+record by record when that index does not describe the chunk exactly; every channel's
+messages of a chunk become one batch (at most ``batch_messages``). Files without a
 summary or index, and non-seekable streams, are read sequentially record by record. An indexed
 file can also be read as contiguous *chunk ranges* (:func:`plan_chunk_ranges`, then one reader
 per range with ``chunk_range=``), e.g. by parallel processes. Memory
@@ -28,39 +31,52 @@ from mcap.exceptions import McapError as _LibMcapError
 from mcap.opcode import Opcode
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, Message, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk, read_magic
+from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk, read_magic
 from mcap.summary import Summary
 
 from pedcli.errors import McapError
+from pedcli.io.mcap_chunks import chunk_data, index_chunk
 
 DEFAULT_BATCH_MESSAGES = 8_192
 
-# What the mcap library (and the codecs under it) raise on damaged bytes.
+# What damaged bytes raise: the mcap package's own errors (its CRC error is a ValueError),
+# the codecs' (wrapped by chunk_data; text fields: UnicodeDecodeError) and end-of-data errors.
 _DAMAGE: tuple[type[BaseException], ...] = (
-    _LibMcapError, EOFError, struct.error, ValueError, KeyError, IndexError,
-    UnicodeDecodeError, OverflowError, MemoryError, zlib.error, RuntimeError)
-try:  # pragma: no cover - depends on installed codecs
-    import zstandard
-
-    _DAMAGE = (*_DAMAGE, zstandard.ZstdError)
-except ImportError:  # pragma: no cover
-    pass
-_DAMAGE_OR_OS: tuple[type[BaseException], ...] = (*_DAMAGE, OSError)
+    _LibMcapError, CRCValidationError, EOFError, struct.error, UnicodeDecodeError, zlib.error)
+# Reading at an offset a damaged index gives: the OS refuses, or the offset does not fit.
+_DAMAGE_OR_OS: tuple[type[BaseException], ...] = (*_DAMAGE, OSError, OverflowError)
 
 
 @dataclass
 class ChannelBatch:
-    """Consecutive messages (file order) of one channel: raw JSON payloads and log times."""
+    """Consecutive messages (file order) of one channel: raw JSON payloads and log times.
+
+    ``data`` holds the payloads joined by ``b"\\n"``; ``bounds`` (int64, shape (n, 2)) the
+    ``[start, end)`` of each in ``data``.
+    """
 
     topic: str
     message_encoding: str
     schema_name: str
     log_time_ns: np.ndarray  # int64, shape (n,)
-    payloads: list[bytes]
+    data: bytes
+    bounds: np.ndarray
     first_number: int  # 1-based number of the batch's first message within its topic
 
     def __len__(self) -> int:
-        return len(self.payloads)
+        return len(self.bounds)
+
+    @property
+    def payloads(self) -> list[bytes]:
+        """Each message's payload (a copy)."""
+        return [self.data[a:b] for a, b in self.bounds.tolist()]
+
+
+def _joined(payloads: list[bytes] | list[memoryview]) -> tuple[bytes, np.ndarray]:
+    """Payloads joined by newlines and each one's [start, end) in the result."""
+    lens = np.fromiter(map(len, payloads), dtype=np.int64, count=len(payloads))
+    starts = np.cumsum(lens + 1) - (lens + 1)
+    return b"\n".join(payloads), np.stack([starts, starts + lens], axis=1)
 
 
 @dataclass
@@ -177,23 +193,86 @@ class McapBatchReader:
             chunks = chunks[self.chunk_range[0]:self.chunk_range[1]]
         for ci in chunks:
             try:
-                if not 0 <= ci.chunk_start_offset < limit:
-                    raise _LibMcapError("indexed chunk offset outside the file")
-                stream.seek(start + ci.chunk_start_offset)
-                head = stream.read(9)
-                if len(head) < 9 or head[0] != Opcode.CHUNK:
-                    raise _LibMcapError("no chunk record at the indexed offset")
-                (length,) = struct.unpack("<Q", head[1:])
-                if length > limit:
-                    raise _LibMcapError("chunk length beyond the end of the file")
-                chunk = Chunk.read(ReadDataStream(stream))
-                records = breakup_chunk(chunk, validate_crc=True)
+                data, index_block = self._chunk_bytes(stream, ci, start, limit)
+                indexed = index_chunk(data, index_block, ci.chunk_start_offset + ci.chunk_length,
+                                      ci.message_index_offsets)
+                records = None if self._fits(indexed) else breakup(data)
             except _DAMAGE_OR_OS as exc:  # OSError: a damaged index can point anywhere
                 self.stats.skipped_chunks += 1
                 self.stats.problems.append(
                     f"chunk at byte {ci.chunk_start_offset} unreadable ({_why(exc)})")
                 continue
-            yield from self._take(records)
+            if records is None:
+                assert indexed is not None
+                yield from self._take_indexed(indexed)
+            else:
+                yield from self._take(records)
+                yield from self._flush_all()
+
+    def _chunk_bytes(self, stream: IO[bytes], ci: Any, start: int, limit: int
+                     ) -> tuple[bytes, bytes]:
+        """A chunk's decompressed records and the message index bytes after it."""
+        if not 0 <= ci.chunk_start_offset < limit:
+            raise _LibMcapError("indexed chunk offset outside the file")
+        stream.seek(start + ci.chunk_start_offset)
+        head = stream.read(9)
+        if len(head) < 9 or head[0] != Opcode.CHUNK:
+            raise _LibMcapError("no chunk record at the indexed offset")
+        (length,) = struct.unpack("<Q", head[1:])
+        if length > limit:
+            raise _LibMcapError("chunk length beyond the end of the file")
+        data = chunk_data(Chunk.read(ReadDataStream(stream)))
+        index_block = b""
+        if ci.message_index_length and 0 < ci.message_index_length <= limit:
+            stream.seek(start + ci.chunk_start_offset + ci.chunk_length)
+            index_block = stream.read(ci.message_index_length)
+        return data, index_block
+
+    def _fits(self, indexed: Any) -> bool:
+        """Whether an indexed chunk can be taken as it is: each of its channels known before
+        it, and its channel records the same as the known ones (else: record by record)."""
+        if indexed is None:
+            return False
+        if any(isinstance(r, Channel) and self._channels.get(r.id) != r
+               for _, r in indexed.records):
+            return False
+        return set(np.unique(indexed.channel_ids).tolist()) <= set(self._channels)
+
+    def _take_indexed(self, ic: Any) -> Iterator[ChannelBatch]:
+        """Every channel's messages of an indexed chunk as batches, by first message.
+
+        The payloads of all channels are gathered at once, grouped by channel and each
+        followed by a newline (one NumPy gather over the chunk's bytes); a batch is a slice.
+        """
+        for _, rec in ic.records:
+            if isinstance(rec, Schema):
+                self._schemas[rec.id] = rec
+        n = len(ic.channel_ids)
+        self.stats.messages += n
+        if n == 0:
+            return
+        order = np.argsort(ic.channel_ids, kind="stable")  # by channel, file order within
+        # int32 positions: a chunk is at most MAX_CHUNK_BYTES (1 GiB) long
+        starts = ic.starts[order].astype(np.int32)
+        lens = (ic.ends[order] - ic.starts[order]).astype(np.int32)
+        out = np.cumsum(lens + 1, dtype=np.int64) - (lens + 1)  # payload starts, gathered
+        total = int(out[-1] + lens[-1] + 1)
+        src = np.repeat((starts - out).astype(np.int32), lens + 1) + np.arange(total,
+                                                                              dtype=np.int32)
+        src[out + lens] = len(ic.data)  # the separators: a newline appended to the chunk
+        gathered = np.frombuffer(ic.data + b"\n", np.uint8)[src].tobytes()
+        cids = ic.channel_ids[order]
+        cuts = np.flatnonzero(np.diff(cids)) + 1
+        pieces: list[tuple[int, int, int, int]] = []  # first offset, channel, rows [lo, hi)
+        for lo, hi in zip([0, *cuts.tolist()], [*cuts.tolist(), n], strict=True):
+            cid = int(cids[lo])
+            step = 1 if cid in self._eager else self.batch_messages
+            pieces += [(int(starts[k]), cid, k, min(k + step, hi)) for k in range(lo, hi, step)]
+        for _, cid, lo, hi in sorted(pieces):
+            base = int(out[lo])
+            bounds = np.stack([out[lo:hi] - base, out[lo:hi] - base + lens[lo:hi]], axis=1)
+            yield self._make_batch(cid, ic.log_time_ns[order[lo:hi]],
+                                   gathered[base:int(out[hi - 1] + lens[hi - 1])], bounds)
 
     def _read_sequential(self, stream: IO[bytes], limit: int) -> Iterator[ChannelBatch]:
         reader = StreamReader(stream, skip_magic=True, emit_chunks=True,
@@ -211,7 +290,7 @@ class McapBatchReader:
                 return
             if isinstance(record, Chunk):
                 try:
-                    inner = breakup_chunk(record, validate_crc=True)
+                    inner = breakup(chunk_data(record))
                 except _DAMAGE as exc:
                     self.stats.skipped_chunks += 1
                     self.stats.problems.append(f"a chunk is unreadable ({_why(exc)})")
@@ -250,13 +329,18 @@ class McapBatchReader:
 
     def _batch(self, channel_id: int) -> ChannelBatch:
         times, payloads = self._bufs.pop(channel_id)
+        data, bounds = _joined(payloads)
+        return self._make_batch(channel_id, np.asarray(times, dtype=np.int64), data, bounds)
+
+    def _make_batch(self, channel_id: int, times: np.ndarray, data: bytes,
+                    bounds: np.ndarray) -> ChannelBatch:
         channel = self._channels[channel_id]
         schema = self._schemas.get(channel.schema_id)
         first = self._counts.get(channel.topic, 0)
-        self._counts[channel.topic] = first + len(payloads)
+        self._counts[channel.topic] = first + len(bounds)
         return ChannelBatch(channel.topic, channel.message_encoding,
-                            schema.name if schema is not None else "",
-                            np.asarray(times, dtype=np.int64), payloads, first + 1)
+                            schema.name if schema is not None else "", times, data, bounds,
+                            first + 1)
 
     def _flush_all(self) -> Iterator[ChannelBatch]:
         for cid in sorted(self._bufs):
@@ -348,10 +432,17 @@ def _first_message(fh: IO[bytes], chunks: list[Any], channel_ids: set[int],
         if len(head) < 9 or head[0] != Opcode.CHUNK:
             raise _LibMcapError("no chunk record at the indexed offset")
         chunk = Chunk.read(ReadDataStream(fh))
-        for rec in breakup_chunk(chunk, validate_crc=True):
+        for rec in breakup(chunk_data(chunk)):
             if type(rec) is Message and rec.channel_id in channel_ids:
                 return int(rec.log_time), bytes(rec.data)
     return None
+
+
+def breakup(data: bytes) -> list[Any]:
+    """A decompressed chunk's records, one by one (mcap's parser, as breakup_chunk does)."""
+    return breakup_chunk(Chunk(compression="", data=data, message_start_time=0,
+                               message_end_time=0, uncompressed_crc=0,
+                               uncompressed_size=len(data)))
 
 
 def _seekable(stream: IO[bytes]) -> bool:

@@ -40,11 +40,14 @@ def _by_topic(msgs: list[tuple[str, int, bytes]]) -> dict[str, list[tuple[int, b
 
 
 def test_indexed_and_batches(indexed: Path) -> None:
+    # indexed: one batch per channel and chunk (4 kB chunks here: about 20 messages of a
+    # channel), split at batch_messages
+    assert max(len(b) for b in McapBatchReader(indexed, batch_messages=8).batches()) == 8
     reader = McapBatchReader(indexed, batch_messages=64)
     batches = list(reader.batches())
     assert reader.stats.mode == "indexed" and not reader.stats.damaged
     assert reader.stats.messages == reader.stats.expected == TOTAL
-    assert max(len(b) for b in batches) == 64
+    assert 8 < max(len(b) for b in batches) < 64
     numbers = {}
     for b in batches:  # batch numbering is consecutive per topic
         assert b.first_number == numbers.get(b.topic, 0) + 1
