@@ -82,7 +82,9 @@ def _hdv_table(s: dict[str, Any]) -> None:
 def _curve_table(s: dict[str, Any]) -> None:
     c = s["acceptance_curve"]
     st = c["study"]
-    rows = [["this study (logit fit)", _val(st["p50_gap_s"], st["p50_gap_s_ci95"], 2), "–"]]
+    beyond = "" if st["p50_within_gap_size_range"] else " (beyond the gaps: extrapolated)"
+    rows = [["this study (logit fit)" + beyond, _val(st["p50_gap_s"], st["p50_gap_s_ci95"], 2),
+             "–"]]
     rows += [[name, _val(e["p50_gap_s"], None, 2), _val(e["max_abs_dp"], e["max_abs_dp_ci95"],
                                                         2)]
              for name, e in c.items() if name != "study"]

@@ -158,6 +158,8 @@ def acceptance_curves(sample: EvaluatedGaps, refs: Sequence[AcceptanceCurveRefer
                   "p_accept_ci95_low": _list(lo[3:3 + grid.size]),
                   "p_accept_ci95_high": _list(hi[3:3 + grid.size])},
         "gap_size_range_s": [float(x.min()), float(x.max())] if x.size else None,
+        "p50_within_gap_size_range": bool(x.size) and math.isfinite(p50(b0, b1))
+        and bool(x.min() <= p50(b0, b1) <= x.max()),
         "gaps": sample.counts,
         "note": None if math.isfinite(b0) else "no logit could be fitted (fewer than 2 "
         "accepted or 2 rejected gaps, or perfectly separated decisions)",

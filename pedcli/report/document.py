@@ -571,8 +571,10 @@ def comparison_section(dirs: list[ResultDir]) -> Section:
         curves = _dict(data.get("acceptance_curve"))
         if curves:
             st = _dict(curves.get("study"))
-            c_rows = [["this study (logit fit)", _with_ci(st.get("p50_gap_s"),
-                                                          st.get("p50_gap_s_ci95")), "–"]]
+            beyond = "" if st.get("p50_within_gap_size_range", True) else \
+                " (p50 beyond the study's gaps: extrapolated)"
+            c_rows = [["this study (logit fit)" + beyond, _with_ci(
+                st.get("p50_gap_s"), st.get("p50_gap_s_ci95")), "–"]]
             c_rows += [[name, fmt(e.get("p50_gap_s")), _with_ci(e.get("max_abs_dp"),
                                                                  e.get("max_abs_dp_ci95"))]
                        for name, e in sorted(curves.items())

@@ -162,6 +162,7 @@ def test_a_logit_study_recovers_its_own_p50_within_its_interval():
                       seed=2).summary["acceptance_curve"]
     lo, hi = c["study"]["p50_gap_s_ci95"]
     assert lo < 4.0 < hi and hi - lo < 1.0
+    assert c["study"]["p50_within_gap_size_range"] is True
     assert c["study"]["slope_per_s"] == pytest.approx(1.5, rel=0.3)
     # against Brewer (p50 6.59 s, slope 0.942) on the same axis
     g = np.array(c["brewer2006"]["curve"]["gap_s"])
