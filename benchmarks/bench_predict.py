@@ -40,7 +40,6 @@ from pedcli.predict.hybrid import HybridParams
 from pedcli.predict.origins import OriginParams
 from pedcli.predict.stage import (
     CHUNK_ORIGINS,
-    _read_tracks,
     build_origins,
     load_gap_model,
     predict_chunk,
@@ -106,14 +105,16 @@ def main() -> None:
 
     threadpool_limits(1, user_api="blas")
     model = CountingModel(load_gap_model(resolve_model_path(a.model)))
-    peds, vehicles, gaze, sessions = _read_tracks(a.tracks)
+    import pyarrow.parquet as pq
+
+    n_sessions = pq.ParquetFile(Path(a.tracks) / "sessions.parquet").metadata.num_rows
+    n_samples = pq.ParquetFile(Path(a.tracks) / "pedestrians.parquet").metadata.num_rows
     op = OriginParams(horizon_s=a.horizon_s, dt_s=a.dt_s, stride_s=a.stride_s)
     hp = HybridParams(dt_s=a.dt_s, n_steps=op.n_steps, n_samples=a.samples)
     t_orig, batches = {}, {}
     for name in ("cv", "hybrid"):
         t = time.process_time()
-        batches[name], _report, _ = build_origins(peds, vehicles, gaze, sessions, op,
-                                                  TrackingParams(), 0,
+        batches[name], _report, _ = build_origins(a.tracks, op, TrackingParams(), 0,
                                                   context=name == "hybrid")
         t_orig[name] = time.process_time() - t
     n = len(batches["hybrid"])
@@ -127,12 +128,12 @@ def main() -> None:
             predict_chunk(c, (name,), model if name == "hybrid" else None, hp)
         times[name] = time.process_time() - t
     total = {m: t_orig[m] + times[m] for m in times}
-    print(f"study: {sessions.shape[0]} sessions, {len(peds)} pedestrian samples, {n} origins "
+    print(f"study: {n_sessions} sessions, {n_samples} pedestrian samples, {n} origins "
           f"(stride {a.stride_s} s), horizon {a.horizon_s} s at {a.dt_s} s, K = {a.samples}; "
           f"load average {os.getloadavg()[0]:.2f}")
     for name in ("cv", "hybrid"):
         print(f"{name:>6}: origins {t_orig[name]:.2f} s CPU "
-              f"({t_orig[name] / max(len(peds), 1) * 1e6:.1f} us/sample) + prediction "
+              f"({t_orig[name] / max(n_samples, 1) * 1e6:.1f} us/sample) + prediction "
               f"{times[name]:.2f} s = {total[name]:.2f} s -> {n / total[name]:,.0f} origins/s "
               f"(prediction alone {n / times[name]:,.0f} origins/s)")
     print(f"gap model: {model.calls} calls, {model.rows} rows, {model.seconds:.2f} s")
@@ -159,9 +160,10 @@ def main() -> None:
             "protocol": ("CPU seconds (process_time), one core, --workers 1; "
                          f"stride {a.stride_s} s, "
                          f"horizon {a.horizon_s} s at {a.dt_s} s, K = {a.samples}; "
-                         "each model's origins (tracking, labels, truth; hybrid context for "
-                         "the hybrid) + prediction; Parquet writing excluded"),
-            "sessions": int(sessions.shape[0]), "pedestrian_samples": len(peds), "origins": n,
+                         "each model's origins (reading the tables, tracking, labels, "
+                         "truth; hybrid context for the hybrid) + prediction; Parquet "
+                         "writing excluded"),
+            "sessions": n_sessions, "pedestrian_samples": n_samples, "origins": n,
             "origins_s": t_orig, "prediction_s": times, "total_s": total,
             "cv_origins_per_s": n / total["cv"], "hybrid_origins_per_s": n / total["hybrid"],
             "hybrid_to_cv_cost_ratio": ratio,

@@ -1,15 +1,18 @@
-"""Per-session parallelism: the same task function in-process, in worker processes, or on Dask.
+"""One executor for every stage: the same task function in-process, in worker processes, or
+on a Dask cluster.
 
-Stages call :func:`map_tasks` with a top-level (picklable) function and a list of task
-arguments; results come back in input order whatever the engine, so outputs do not depend
-on ``workers`` or on the cluster.
+A stage opens a :class:`TaskPool` and gives it top-level (picklable) task functions:
+``map`` (all results, in item order), ``imap`` (streamed in item order, a bounded number in
+flight) or ``submit`` (one future). Results never depend on the engine, so outputs do not
+depend on ``workers`` or on the cluster. :func:`map_tasks` is ``TaskPool(...).map`` in one
+call. Dask workers read the files a task names: they need the same file system.
 """
 
 from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any, TypeVar
 
 from pedcli.errors import ParameterError
@@ -26,41 +29,11 @@ def map_tasks(
     on_done: Callable[[int], None] | None = None,
     costs: Sequence[float] | None = None,
 ) -> list[R]:
-    """Apply ``func`` to every item; return the results in the order of ``items``.
-
-    ``workers`` > 1 uses a process pool; ``dask_address`` (``tcp://host:port``) submits the
-    same tasks to a running ``dask.distributed`` scheduler. ``on_done(i)`` is called as each
-    task finishes (for progress bars). ``costs`` (one per item, e.g. bytes to read) makes
-    the engines start the costliest tasks first, which shortens the run when tasks differ in
-    size; results are still in item order. Exceptions raised by a task (e.g. ``PedcliError``)
-    propagate unchanged.
-    """
-    if workers < 1:
-        raise ParameterError(f"--workers must be at least 1, found {workers}")
-    order = list(range(len(items)))
-    if costs is not None:
-        order.sort(key=lambda i: -costs[i])  # stable: equal costs keep item order
-    if dask_address:
-        return _map_dask(func, items, dask_address, on_done, order)
-    if workers == 1 or len(items) <= 1:
-        out = []
-        for i, item in enumerate(items):
-            out.append(func(item))
-            if on_done:
-                on_done(i)
-        return out
-    results: list[Any] = [None] * len(items)
-    with ProcessPoolExecutor(max_workers=min(workers, len(items)),
-                             initializer=_init_worker) as pool:
-        futures = {pool.submit(func, items[i]): i for i in order}
-        from concurrent.futures import as_completed
-
-        for fut in as_completed(futures):
-            i = futures[fut]
-            results[i] = fut.result()
-            if on_done:
-                on_done(i)
-    return results
+    """``func`` applied to every item, results in the order of ``items`` (see
+    :meth:`TaskPool.map`); one process per item at most."""
+    with TaskPool(min(workers, max(len(items), 1)) if workers >= 1 else workers,
+                  dask_address) as pool:
+        return pool.map(func, items, on_done=on_done, costs=costs)
 
 
 def _init_worker() -> None:
@@ -92,28 +65,6 @@ def _dask_client(address: str) -> Any:
         raise ParameterError(f"cannot reach the Dask scheduler at {address}: {exc}") from exc
 
 
-def _map_dask(func: Callable[[T], R], items: Sequence[T], address: str,
-              on_done: Callable[[int], None] | None, order: list[int]) -> list[R]:
-    from dask.distributed import as_completed
-
-    client = _dask_client(address)
-    try:
-        # priorities: the scheduler runs the costliest tasks first
-        futures = [client.submit(func, items[i], pure=False, priority=len(order) - rank)
-                   for rank, i in enumerate(order)]
-        index = {f.key: i for f, i in zip(futures, order, strict=True)}
-        for fut in as_completed(futures):
-            if on_done:
-                on_done(index[fut.key])
-        gathered = client.gather(futures)
-        results: list[Any] = [None] * len(items)
-        for i, r in zip(order, gathered, strict=True):
-            results[i] = r
-        return results
-    finally:
-        client.close()
-
-
 class _Ready:
     """A finished in-process task (same interface as a future)."""
 
@@ -125,11 +76,14 @@ class _Ready:
 
 
 class TaskPool:
-    """One engine for a whole stage: in-process, a process pool, or a Dask client.
+    """The executor of a stage: in-process (``workers=1``), a process pool (``workers`` > 1)
+    or a Dask client (``dask_address``, ``tcp://host:port``).
 
-    ``submit(func, item)`` returns a future-like object (``.result()``); in-process tasks
-    run at submission. A stage can submit work, do something else in the main process while
-    the workers run (e.g. load a model), then collect; ``imap`` streams results in order.
+    Use it as a context manager. ``submit(func, item)`` returns a future-like object
+    (``.result()``; in-process tasks run at submission), so a stage can submit work, do
+    something else while the workers run (e.g. load a model), then collect. Exceptions
+    raised by a task (e.g. ``PedcliError``) propagate unchanged from ``result``, ``map``
+    and ``imap``.
     """
 
     def __init__(self, workers: int = 1, dask_address: str | None = None) -> None:
@@ -166,12 +120,49 @@ class TaskPool:
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
 
-    def submit(self, func: Callable[[T], R], item: T) -> Any:
+    def submit(self, func: Callable[[T], R], item: T, priority: int = 0) -> Any:
+        """Start ``func(item)``; higher ``priority`` starts earlier on Dask."""
         if self._client is not None:
-            return self._client.submit(func, item, pure=False)
+            return self._client.submit(func, item, pure=False, priority=priority)
         if self._pool is not None:
             return self._pool.submit(func, item)
         return _Ready(func(item))
+
+    def map(self, func: Callable[[T], R], items: Sequence[T],
+            on_done: Callable[[int], None] | None = None,
+            costs: Sequence[float] | None = None) -> list[R]:
+        """``func`` applied to every item; the results in the order of ``items``.
+
+        ``on_done(i)`` is called as each task finishes (progress bars). ``costs`` (one per
+        item, e.g. bytes to read) starts the costliest tasks first, which shortens the run
+        when tasks differ in size; results are still in item order.
+        """
+        order = list(range(len(items)))
+        if costs is not None:
+            order.sort(key=lambda i: -costs[i])  # stable: equal costs keep item order
+        if self._client is None and (self._pool is None or len(items) <= 1):
+            out = []
+            for i, item in enumerate(items):
+                out.append(func(item))
+                if on_done:
+                    on_done(i)
+            return out
+        futures = {self.submit(func, items[i], priority=len(order) - rank): i
+                   for rank, i in enumerate(order)}
+        for fut in self._as_completed(list(futures)):
+            if on_done:
+                on_done(futures[fut])
+        results: list[Any] = [None] * len(items)
+        for fut, i in futures.items():
+            results[i] = fut.result()
+        return results
+
+    def _as_completed(self, futures: list[Any]) -> Iterator[Any]:
+        if self._client is not None:
+            from dask.distributed import as_completed as dask_completed
+
+            return iter(dask_completed(futures))
+        return as_completed(futures)
 
     def imap(self, func: Callable[[T], R], items: Sequence[T],
              window: int | None = None) -> Iterator[R]:

@@ -2,8 +2,9 @@
 
 :func:`run_features` reads ``pedestrians``, ``vehicles``, ``gaze`` and ``sessions`` from a
 tracks folder (the output of ``pedcli ingest``), processes every session independently
-(:func:`process_session`, per-session parallelism through :func:`pedcli.parallel.map_tasks`)
-and writes, atomically, into the output folder:
+(:func:`process_file_task`: one task per session reads its own rows and runs
+:func:`process_session`, on a :class:`pedcli.parallel.TaskPool`) and writes, atomically,
+into the output folder:
 
 - ``actions.parquet`` (:data:`pedcli.tables.ACTIONS_TABLE`), ``gaps.parquet``
   (:data:`pedcli.tables.GAPS`, plus the extra columns ``pass_time_s``, ``action_at_start``,
@@ -18,6 +19,7 @@ Outputs do not depend on the number of workers (results are gathered in session 
 
 from __future__ import annotations
 
+import tempfile
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -41,12 +43,17 @@ from pedcli.features.truth import (
     label_counts,
     match_gaps,
     truth_block,
-    truth_check,
 )
 from pedcli.io.atomic import atomic_outputs, atomic_path
 from pedcli.io.jsonio import write_json
-from pedcli.io.parquet import dictionary_columns, find_table, read_table, write_parquet
-from pedcli.parallel import map_tasks
+from pedcli.io.parquet import (
+    dictionary_columns,
+    find_table,
+    read_table,
+    write_parquet,
+    write_table,
+)
+from pedcli.parallel import TaskPool
 from pedcli.provenance import file_sha256, library_versions
 from pedcli.tables import (
     ACTIONS,
@@ -185,24 +192,6 @@ _USED = {
 }
 
 
-def read_checked(path: Path, spec: TableSpec) -> pd.DataFrame:
-    """Read a Parquet table, check it against ``spec`` at the Arrow level and return the
-    columns the stage uses (all columns for tables not in ``_USED``).
-
-    Raises :class:`SchemaError` naming the file for an unreadable file, a missing column, a
-    column whose type cannot be cast to the schema's, or nulls in a non-nullable column.
-    """
-    used = _USED.get(spec.name)
-    if used is None or path.suffix.lower() != ".parquet":
-        return read_table(path, spec)
-    cols = _used_columns(path, spec)
-    try:
-        table = pq.read_table(path, columns=cols)
-    except (OSError, pa.ArrowException) as exc:
-        raise SchemaError(f"cannot read the {spec.name} table: {exc}", path) from exc
-    return _check_columns(table, spec, path).to_pandas()
-
-
 def _used_columns(path: Path, spec: TableSpec) -> list[str]:
     """The used columns present in the file; raises for an unreadable file or missing ones."""
     try:
@@ -249,86 +238,36 @@ def _input_paths(tracks: Path) -> dict[str, Path]:
                                                              SESSIONS)}
 
 
-def _read_inputs(tracks: Path) -> tuple[dict[str, pd.DataFrame], dict[str, Path]]:
-    paths = _input_paths(tracks)
-    tables = {name: read_checked(path, spec) for (name, path), spec in zip(
-        paths.items(), (PEDESTRIANS, VEHICLES, GAZE, SESSIONS), strict=True)}
-    for spec in (TRUTH_ACTIONS, TRUTH_GAPS):
-        p = tracks / f"{spec.name}.parquet"
-        if p.exists():
-            paths[spec.name] = p
-            tables[spec.name] = read_table(p, spec)
-    sess = tables["sessions"]
-    _check_sessions(sess, paths["sessions"])
-    known = set(sess["session_id"])
-    for name in ("pedestrians", "vehicles", "gaze"):
-        unknown = sorted(set(pd.unique(tables[name]["session_id"]).tolist()) - known)
-        if unknown:
-            raise SchemaError(f"{name} table: session_id {unknown[0]!r} is not in the sessions "
-                              "table", paths[name])
-    return tables, paths
-
-
-def make_tasks(tables: dict[str, pd.DataFrame], params: FeatureParams) -> list[SessionTask]:
-    """One task per session, in session_id order."""
-    groups = {name: dict(tuple(tables[name].groupby("session_id", sort=True)))
-              for name in ("pedestrians", "vehicles", "gaze")}
-    tasks = []
-    for row in tables["sessions"].sort_values("session_id").to_dict("records"):
-        sid = row["session_id"]
-        tasks.append(SessionTask(
-            session={str(k): v for k, v in row.items()},
-            pedestrians=groups["pedestrians"].get(sid, empty(PEDESTRIANS)),
-            vehicles=groups["vehicles"].get(sid, empty(VEHICLES)),
-            gaze=groups["gaze"].get(sid, empty(GAZE)),
-            params=params))
-    return tasks
-
-
 def extract(tables: dict[str, pd.DataFrame], params: FeatureParams | None = None,
             workers: int = 1, dask_address: str | None = None,
             on_done: Callable[[int], None] | None = None
             ) -> tuple[dict[str, pd.DataFrame], dict[str, Any]]:
-    """Run the stage on in-memory tables: ({"actions", "gaps", "crossings"}, report)."""
+    """The stage on in-memory ingest tables (``pedestrians``, ``vehicles``, ``gaze``,
+    ``sessions``, optionally ``truth_actions`` / ``truth_gaps``): ({"actions", "gaps",
+    "crossings"}, report). The tables are written to a temporary tracks folder and go
+    through the stage's one path, so the results are those of :func:`run_features`."""
     params = (params or FeatureParams()).check()
-    tasks = make_tasks(tables, params)
-    outs = map_tasks(process_session, tasks, workers=workers, dask_address=dask_address,
-                     on_done=on_done)
-    out = {
-        "actions": _concat([o.actions for o in outs], ACTIONS_TABLE),
-        "gaps": _concat([o.gaps for o in outs], GAPS),
-        "crossings": _concat([o.crossings for o in outs], CROSSINGS),
-    }
-    report = _report([o.report for o in outs])
-    if "truth_actions" in tables or "truth_gaps" in tables:
-        report["truth_check"] = truth_check(out["actions"], out["gaps"],
-                                            tables.get("truth_actions"),
-                                            tables.get("truth_gaps"))
-    return out, report
-
-
-def _concat(parts: list[pd.DataFrame], spec: TableSpec) -> pd.DataFrame:
-    parts = [p for p in parts if len(p)]
-    if not parts:
-        return empty(spec)
-    return pd.concat(parts, ignore_index=True)
-
-
-# --- sessions read by their own task (run_features on ingest output) ------------------------
-
-# file tasks read at most SLACK rows per row of the study, plus SLACK_ROWS (else: whole tables)
-ROW_GROUP_SLACK = 3.0
-ROW_GROUP_SLACK_ROWS = 3 * 65_536
+    specs = {**_INPUT_SPECS, "sessions": SESSIONS, "truth_actions": TRUTH_ACTIONS,
+             "truth_gaps": TRUTH_GAPS}
+    with tempfile.TemporaryDirectory(prefix="pedcli-features-") as tmp:
+        for name, df in tables.items():
+            write_table(df, specs[name], Path(tmp) / f"{name}.parquet")
+        tasks, _, truth = plan_tasks(Path(tmp), params)
+        out, report = _run_tasks(tasks, truth, TaskPool(workers, dask_address), on_done)
+    frames = {name: t if isinstance(t, pd.DataFrame) else t.to_pandas()
+              for name, t in out.items()}
+    return frames, report
 
 
 @dataclass(frozen=True)
 class SessionRows:
-    """Where one session's rows of one input table are: these row groups of the Parquet
-    file (filtered on ``session_id`` after reading)."""
+    """Where one session's rows of one input table are: the rows of this Parquet file whose
+    ``session_id`` is the session's (read with ``filters=``, row groups skipped by their
+    statistics), these columns."""
 
     path: str
-    row_groups: tuple[int, ...]
     columns: tuple[str, ...]
+    n_rows: int
 
 
 @dataclass
@@ -361,11 +300,10 @@ def _load_rows(rows: SessionRows | None, spec: TableSpec, sid: str) -> pd.DataFr
         return empty(spec)
     path = Path(rows.path)
     try:
-        table = pq.ParquetFile(path).read_row_groups(list(rows.row_groups),
-                                                     columns=list(rows.columns))
+        table = pq.read_table(path, columns=list(rows.columns),
+                              filters=[("session_id", "==", sid)])
     except (OSError, pa.ArrowException) as exc:
         raise SchemaError(f"cannot read the {spec.name} table: {exc}", path) from exc
-    table = table.filter(pc.equal(table.column("session_id"), sid))
     return _check_columns(table, spec, path, f" in session {sid!r}").to_pandas()
 
 
@@ -395,96 +333,57 @@ def process_file_task(task: FileTask) -> SessionTables:
     return SessionTables(tables, out.report, labels, pairs)
 
 
-def _session_row_groups(path: Path, spec: TableSpec, known: set[str]
-                        ) -> tuple[dict[str, tuple[int, ...]], int, int]:
-    """Per session, the row groups of ``path`` holding its rows; total rows; rows a task per
-    session would read. Checks ``session_id`` (no nulls, every id in the sessions table)."""
+def _session_counts(path: Path, spec: TableSpec, known: set[str]) -> dict[str, int]:
+    """Rows per session of one input table; checks ``session_id`` (no nulls, every id in
+    the sessions table), so that no row is left out by the per-session reads."""
     try:
-        pf = pq.ParquetFile(path)
-        by_stats = _groups_from_statistics(pf, known)
-        if by_stats is not None:
-            return by_stats, pf.metadata.num_rows, pf.metadata.num_rows
-        sid = pf.read(columns=["session_id"]).column("session_id")
+        sid = pq.read_table(path, columns=["session_id"]).column("session_id")
     except (OSError, pa.ArrowException) as exc:
         raise SchemaError(f"cannot read the {spec.name} table: {exc}", path) from exc
     if sid.null_count:
         raise SchemaError(f"{spec.name} table: column session_id has {sid.null_count} empty "
                           "value(s); expected none", path)
-    enc = pc.dictionary_encode(sid.cast(pa.string())).combine_chunks()
-    names = [str(v) for v in enc.dictionary.to_pylist()]
-    unknown = sorted(set(names) - known)
+    counts = pc.value_counts(sid.cast(pa.string())).to_pylist()
+    out = {str(c["values"]): int(c["counts"]) for c in counts}
+    unknown = sorted(set(out) - known)
     if unknown:
         raise SchemaError(f"{spec.name} table: session_id {unknown[0]!r} is not in the sessions "
                           "table", path)
-    rg_rows = np.array([pf.metadata.row_group(i).num_rows for i in range(pf.num_row_groups)],
-                       dtype=np.int64)
-    codes = enc.indices.to_numpy(zero_copy_only=False).astype(np.int64)
-    rg = np.repeat(np.arange(len(rg_rows), dtype=np.int64), rg_rows)
-    pairs = np.unique(codes * max(len(rg_rows), 1) + rg)  # sorted by (session code, group)
-    code_of, rg_of = np.divmod(pairs, max(len(rg_rows), 1))
-    out: dict[str, tuple[int, ...]] = {}
-    cuts = np.flatnonzero(np.diff(code_of)) + 1
-    for chunk_codes, chunk_rgs in zip(np.split(code_of, cuts), np.split(rg_of, cuts),
-                                      strict=True):
-        if len(chunk_codes):
-            out[names[int(chunk_codes[0])]] = tuple(int(g) for g in chunk_rgs)
-    read = int(sum(rg_rows[list(g)].sum() for g in out.values()))
-    return out, int(rg_rows.sum()), read
+    return out
 
 
-def _groups_from_statistics(pf: pq.ParquetFile, known: set[str]
-                            ) -> dict[str, tuple[int, ...]] | None:
-    """Session -> row groups from the row-group statistics alone, when every row group holds
-    one known session and no null ``session_id`` (as ingest writes them); else ``None``."""
-    md = pf.metadata
-    col = pf.schema_arrow.get_field_index("session_id")
-    if col < 0:
-        return None
-    out: dict[str, list[int]] = {}
-    for i in range(md.num_row_groups):
-        st = md.row_group(i).column(col).statistics
-        if st is None or not st.has_min_max or st.null_count != 0 or st.min != st.max:
-            return None
-        sid = st.min.decode() if isinstance(st.min, bytes) else str(st.min)
-        if sid not in known:
-            return None  # the column read names it
-        out.setdefault(sid, []).append(i)
-    return {k: tuple(v) for k, v in out.items()}
-
-
-def plan_file_tasks(tracks: Path, params: FeatureParams
-                    ) -> tuple[list[FileTask], dict[str, Path], dict[str, pd.DataFrame]] | None:
-    """One :class:`FileTask` per session (session_id order), or ``None`` when the tables'
-    row groups are so much bigger than sessions that tasks would read the study several
-    times over (the tables are then read once, see :func:`_read_inputs`)."""
-    paths = _input_paths(tracks)
-    if any(paths[n].suffix.lower() != ".parquet" for n in _INPUT_SPECS):
-        return None
-    sess = read_checked(paths["sessions"], SESSIONS)
-    _check_sessions(sess, paths["sessions"])
-    known = set(sess["session_id"])
-    columns = {name: tuple(_used_columns(paths[name], spec))
-               for name, spec in _INPUT_SPECS.items()}
-    groups: dict[str, dict[str, tuple[int, ...]]] = {}
-    total = read = 0
-    for name, spec in _INPUT_SPECS.items():
-        groups[name], n, r = _session_row_groups(paths[name], spec, known)
-        total, read = total + n, read + r
-    if read > ROW_GROUP_SLACK * total + ROW_GROUP_SLACK_ROWS:
-        return None
+def _read_truth(tracks: Path, paths: dict[str, Path]) -> dict[str, pd.DataFrame]:
+    """The simulator truth tables present in ``tracks`` (small: read whole), adding their
+    paths to ``paths``."""
     truth: dict[str, pd.DataFrame] = {}
     for spec in (TRUTH_ACTIONS, TRUTH_GAPS):
         tp = tracks / f"{spec.name}.parquet"
         if tp.exists():
             paths[spec.name] = tp
             truth[spec.name] = read_table(tp, spec)
+    return truth
+
+
+def plan_tasks(tracks: Path, params: FeatureParams
+               ) -> tuple[list[FileTask], dict[str, Path], dict[str, pd.DataFrame]]:
+    """One :class:`FileTask` per session (session_id order), the input paths by table name
+    and the truth tables. Checks every table's schema and session ids first."""
+    paths = _input_paths(tracks)
+    sess = read_table(paths["sessions"], SESSIONS)
+    _check_sessions(sess, paths["sessions"])
+    known = set(sess["session_id"])
+    columns = {name: tuple(_used_columns(paths[name], spec))
+               for name, spec in _INPUT_SPECS.items()}
+    counts = {name: _session_counts(paths[name], spec, known)
+              for name, spec in _INPUT_SPECS.items()}
+    truth = _read_truth(tracks, paths)
     by_truth = {name: dict(tuple(df.groupby("session_id", sort=True)))
                 for name, df in truth.items()}
     tasks = []
     for row in sess.sort_values("session_id").to_dict("records"):
         sid = row["session_id"]
-        rows = {name: SessionRows(str(paths[name]), groups[name][sid], columns[name])
-                for name in _INPUT_SPECS if sid in groups[name]}
+        rows = {name: SessionRows(str(paths[name]), columns[name], counts[name][sid])
+                for name in _INPUT_SPECS if sid in counts[name]}
         t = {name: by_truth[name].get(sid, truth[name].iloc[0:0]) for name in truth}
         tasks.append(FileTask({str(k): v for k, v in row.items()}, rows, t, params))
     return tasks, paths, truth
@@ -501,14 +400,14 @@ def _check_sessions(sess: pd.DataFrame, path: Path) -> None:
                           path)
 
 
-def extract_files(tasks: list[FileTask], truth: dict[str, pd.DataFrame], workers: int = 1,
-                  dask_address: str | None = None,
-                  on_done: Callable[[int], None] | None = None
-                  ) -> tuple[dict[str, pa.Table | pd.DataFrame], dict[str, Any]]:
-    """Run the file tasks; the output tables (Arrow, session order) and the report, equal
-    to what :func:`extract` gives on the same tables."""
-    outs = map_tasks(process_file_task, tasks, workers=workers, dask_address=dask_address,
-                     on_done=on_done, costs=[_task_rows(t) for t in tasks])
+def _run_tasks(tasks: list[FileTask], truth: dict[str, pd.DataFrame], pool: TaskPool,
+               on_done: Callable[[int], None] | None = None
+               ) -> tuple[dict[str, pa.Table | pd.DataFrame], dict[str, Any]]:
+    """Run the session tasks on ``pool``: the output tables (Arrow, session order; an empty
+    DataFrame for a table without rows) and the report."""
+    with pool:
+        outs = pool.map(process_file_task, tasks, on_done=on_done,
+                        costs=[float(sum(r.n_rows for r in t.rows.values())) for t in tasks])
     for o in outs:
         if o.error is not None:
             raise o.error
@@ -516,25 +415,25 @@ def extract_files(tasks: list[FileTask], truth: dict[str, pd.DataFrame], workers
     for name, spec in _OUTPUT_SPECS.items():
         parts = [o.tables[name] for o in outs if o.tables.get(name) is not None]
         tables[name] = (pa.concat_tables(parts, promote_options="permissive")
-                        if parts else empty(spec))  # as extract() gives
-    sessions = [o.report for o in outs]
-    report = _report(sessions)
+                        if parts else empty(spec))
+    report = _report([o.report for o in outs])
     if truth:
-        labels = (add_label_counts([o.labels for o in outs if o.labels is not None])
-                  if "truth_actions" in truth else None)
-        pairs = None
-        if "truth_gaps" in truth:
-            found = [o.pairs for o in outs if o.pairs is not None and len(o.pairs)]
-            pairs = (pd.concat(found, ignore_index=True) if found
-                     else match_gaps(empty(GAPS), truth["truth_gaps"].iloc[0:0]))
-        report["truth_check"] = truth_block(
-            labels, pairs, len(truth["truth_gaps"]) if "truth_gaps" in truth else 0,
-            len(tables["gaps"]))
+        report["truth_check"] = _truth_check(outs, truth, len(tables["gaps"]))
     return tables, report
 
 
-def _task_rows(task: FileTask) -> float:
-    return float(sum(len(r.row_groups) for r in task.rows.values()))
+def _truth_check(outs: list[SessionTables], truth: dict[str, pd.DataFrame],
+                 n_gaps: int) -> dict[str, Any]:
+    """Agreement of the sessions' labels and gaps with the simulator truth."""
+    labels = (add_label_counts([o.labels for o in outs if o.labels is not None])
+              if "truth_actions" in truth else None)
+    pairs = None
+    if "truth_gaps" in truth:
+        found = [o.pairs for o in outs if o.pairs is not None and len(o.pairs)]
+        pairs = (pd.concat(found, ignore_index=True) if found
+                 else match_gaps(empty(GAPS), truth["truth_gaps"].iloc[0:0]))
+    return truth_block(labels, pairs, len(truth["truth_gaps"]) if "truth_gaps" in truth else 0,
+                       n_gaps)
 
 
 def _report(sessions: list[dict[str, Any]]) -> dict[str, Any]:
@@ -559,8 +458,8 @@ def _write_output(data: pd.DataFrame | pa.Table, spec: TableSpec, path: Path) ->
     table = validate_arrow(data, spec, path) if isinstance(data, pd.DataFrame) else data
     if not spec.open and not table.schema.equals(spec.schema):
         table = validate_arrow(table.to_pandas(), spec, path)
-    # one chunk per column whichever path made the table: Parquet page boundaries can follow
-    # chunk boundaries, and the bytes must not depend on the path or the engine
+    # one chunk per column: Parquet page boundaries can follow chunk boundaries, and the
+    # bytes must not depend on how many sessions (tasks) made the table
     table = table.replace_schema_metadata(None).combine_chunks()
     with atomic_path(path) as tmp:
         write_parquet(table, tmp, spec, use_dictionary=dictionary_columns(table.schema))
@@ -577,23 +476,10 @@ def run_features(tracks_dir: str | Path, out_dir: str | Path,
     :class:`pedcli.errors.PedcliError` (naming the file) for missing or malformed tables.
     """
     params = (params or FeatureParams()).check()
-    tracks = Path(tracks_dir)
-    # each task reads its own session from the ingest tables; over Dask (no shared file
-    # system assumed) or on tables with huge row groups, the tables are read here once
-    plan = None if dask_address else plan_file_tasks(tracks, params)
-    out: dict[str, pd.DataFrame | pa.Table]
-    if plan is not None:
-        tasks, paths, truth = plan
-        if on_start:
-            on_start(len(tasks))
-        out_arrow, report = extract_files(tasks, truth, workers, dask_address, on_done)
-        out = dict(out_arrow)
-    else:
-        tables, paths = _read_inputs(tracks)
-        if on_start:
-            on_start(len(tables["sessions"]))
-        out_pd, report = extract(tables, params, workers, dask_address, on_done)
-        out = dict(out_pd)
+    tasks, paths, truth = plan_tasks(Path(tracks_dir), params)
+    if on_start:
+        on_start(len(tasks))
+    out, report = _run_tasks(tasks, truth, TaskPool(workers, dask_address), on_done)
     files = ["actions.parquet", "gaps.parquet", "crossings.parquet", "features_report.json",
              "params.json"]
     with atomic_outputs(out_dir) as stage:

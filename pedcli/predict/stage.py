@@ -100,35 +100,20 @@ def load_gap_model(path: Path) -> GapModel:
     return bundle
 
 
-def _read_tracks(tracks: Path) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame, pd.DataFrame]:
-    peds = read_table(find_table(tracks, PEDESTRIANS), PEDESTRIANS)
-    sessions = read_table(find_table(tracks, SESSIONS), SESSIONS)
-    vpath = tracks / "vehicles.parquet"
-    vehicles = read_table(vpath, VEHICLES) if vpath.exists() else pd.DataFrame(
-        columns=VEHICLES.columns)
-    gpath = tracks / "gaze.parquet"
-    gaze = read_table(gpath, GAZE) if gpath.exists() else pd.DataFrame(columns=GAZE.columns)
-    return peds, vehicles, gaze, sessions
-
-
 @dataclass(frozen=True)
 class _GroupTask:
-    """Sessions tracked together: given in memory, or read by the task from ``tracks``."""
+    """Sessions tracked together; the task reads their rows from ``tracks`` itself."""
 
-    inputs: list[SessionInput] | None
+    tracks: Path
+    sessions: pd.DataFrame  # the SESSIONS rows to read, in order
     origins: OriginParams
     tracking: TrackingParams
     seed: int
     context: bool
-    tracks: Path | None = None
-    sessions: pd.DataFrame | None = None  # the SESSIONS rows to read, in order
 
 
 def _run_group(task: _GroupTask) -> list[tuple[OriginBatch, TrackReport]]:
-    inputs = task.inputs
-    if inputs is None:
-        assert task.tracks is not None and task.sessions is not None
-        inputs = _read_group(task.tracks, task.sessions)
+    inputs = _read_group(task.tracks, task.sessions)
     return sessions_origins(inputs, task.origins, task.tracking, task.seed, task.context)
 
 
@@ -290,34 +275,11 @@ def chunk_table(batch: OriginBatch, res: ChunkResult, dt_s: float) -> pa.Table:
     return pa.Table.from_arrays([cols[c] for c in PREDICTIONS.columns], schema=WRITE_SCHEMA)
 
 
-def build_origins(peds: pd.DataFrame, vehicles: pd.DataFrame, gaze: pd.DataFrame,
-                  sessions: pd.DataFrame, op: OriginParams, tp: TrackingParams, seed: int,
-                  workers: int = 1, dask_address: str | None = None,
-                  on_done: Callable[[int], None] | None = None, context: bool = True,
-                  ) -> tuple[OriginBatch, TrackReport, dict[str, int]]:
-    """Track every pedestrian and collect the origins of all sessions (in session order).
-
-    ``context=False`` (constant velocity only) skips the hybrid model's origin context.
-    ``on_done(i)`` is called with the number of sessions done minus one.
-    """
-    with TaskPool(workers, dask_address) as pool:
-        tasks = _memory_tasks(peds, vehicles, gaze, sessions, op, tp, seed, context, pool)
-        return _collect(tasks, [pool.submit(_run_group, t) for t in tasks], op, on_done)
-
-
-def _memory_tasks(peds: pd.DataFrame, vehicles: pd.DataFrame, gaze: pd.DataFrame,
-                  sessions: pd.DataFrame, op: OriginParams, tp: TrackingParams, seed: int,
-                  context: bool, pool: TaskPool) -> list[_GroupTask]:
-    sess = sessions.sort_values("session_id", kind="stable").reset_index(drop=True)
-    _check_known({str(s) for s in pd.unique(peds["session_id"])}, sess)
-    inputs = _session_inputs(peds, vehicles, gaze, sess)
-    return [_GroupTask(inputs[g], op, tp, seed, context)
-            for g in session_groups(len(inputs), pool.workers, pool.parallel)]
-
-
-def _file_tasks(tracks: Path, op: OriginParams, tp: TrackingParams, seed: int,
+def plan_groups(tracks: Path, op: OriginParams, tp: TrackingParams, seed: int,
                 context: bool, pool: TaskPool) -> list[_GroupTask]:
-    """Group tasks that read their own sessions' rows (worker processes on this machine)."""
+    """Group tasks (session_id order) over the sessions that have pedestrian samples; each
+    reads its own sessions' rows. ``context=False`` (constant velocity only) skips the
+    hybrid model's origin context."""
     ppath = find_table(tracks, PEDESTRIANS)
     sessions = read_table(find_table(tracks, SESSIONS), SESSIONS)
     sess = sessions.sort_values("session_id", kind="stable").reset_index(drop=True)
@@ -329,14 +291,25 @@ def _file_tasks(tracks: Path, op: OriginParams, tp: TrackingParams, seed: int,
     present = {str(s) for s in pc.unique(ids).to_pylist()}
     _check_known(present, sess)
     sess = sess[sess["session_id"].astype(str).isin(present)].reset_index(drop=True)
-    return [_GroupTask(None, op, tp, seed, context, tracks=tracks, sessions=sess.iloc[g])
+    return [_GroupTask(tracks, sess.iloc[g], op, tp, seed, context)
             for g in session_groups(len(sess), pool.workers, pool.parallel)]
 
 
+def build_origins(tracks: Path, op: OriginParams, tp: TrackingParams, seed: int,
+                  workers: int = 1, dask_address: str | None = None,
+                  on_done: Callable[[int], None] | None = None, context: bool = True,
+                  ) -> tuple[OriginBatch, TrackReport, dict[str, int]]:
+    """Track every pedestrian of a tracks folder and collect the origins of all sessions
+    (in session order): the origins, the tracking repairs, origins per session.
+
+    ``on_done(i)`` is called with the number of sessions done minus one.
+    """
+    with TaskPool(workers, dask_address) as pool:
+        tasks = plan_groups(tracks, op, tp, seed, context, pool)
+        return _collect(tasks, [pool.submit(_run_group, t) for t in tasks], op, on_done)
+
+
 def _task_ids(t: _GroupTask) -> list[str]:
-    if t.inputs is not None:
-        return [str(i.session["session_id"]) for i in t.inputs]
-    assert t.sessions is not None
     return [str(sid) for sid in t.sessions["session_id"]]
 
 
@@ -413,12 +386,7 @@ def run_predict(tracks: str | Path, out_dir: str | Path, model: str | Path | Non
     # one BLAS thread here too (workers already have one): the matrices are small, and
     # idle BLAS threads spinning on the other core only cost CPU
     with pool, _one_blas_thread():
-        if pool.workers > 1 and not dask_address:
-            # worker processes on this machine read their own sessions' rows
-            tasks = _file_tasks(tracks, op, tp, seed, context, pool)
-        else:
-            peds, vehicles, gaze, sessions = _read_tracks(tracks)
-            tasks = _memory_tasks(peds, vehicles, gaze, sessions, op, tp, seed, context, pool)
+        tasks = plan_groups(tracks, op, tp, seed, context, pool)
         n_sess = sum(len(_task_ids(t)) for t in tasks)
         if model_path is not None:  # before the pool forks: workers inherit scikit-learn
             gap_model = load_gap_model(model_path)

@@ -1,5 +1,6 @@
-"""The features stage reads each session in its own task: same bytes as reading the tables
-once, row groups planned per session, errors naming the file and the session."""
+"""The features stage reads each session in its own task (Parquet filters on session_id):
+bytes independent of workers and row groups, no row of an unknown session left out, errors
+naming the file and the session."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ import pytest
 import pedcli.features.stage as stage
 from pedcli.errors import SchemaError
 from pedcli.features.params import FeatureParams
-from pedcli.features.stage import plan_file_tasks, run_features
+from pedcli.features.stage import plan_tasks, run_features
 from pedcli.tables import TRUTH_ACTIONS, TRUTH_GAPS
 from tests.features.test_stage import OUTPUTS, three_sessions, write_tracks
 
@@ -43,34 +44,44 @@ def tracks(tmp_path: Path) -> Path:
     return folder
 
 
-def test_file_tasks_equal_reading_the_tables_once(tracks: Path, tmp_path: Path,
-                                                  monkeypatch: pytest.MonkeyPatch) -> None:
-    plan = plan_file_tasks(tracks, FeatureParams())
-    assert plan is not None
-    tasks, _, truth = plan
+def test_each_task_reads_its_own_session(tracks: Path, tmp_path: Path) -> None:
+    tasks, _, truth = plan_tasks(tracks, FeatureParams())
     assert [t.session["session_id"] for t in tasks] == ["s0", "s1", "s2"]
-    assert len({t.rows["pedestrians"].row_groups for t in tasks}) == 3  # own row groups
+    peds = pq.read_table(tracks / "pedestrians.parquet").column("session_id").to_pylist()
+    assert [t.rows["pedestrians"].n_rows for t in tasks] == [peds.count(f"s{i}")
+                                                             for i in range(3)]
+    one = stage.process_file_task(tasks[1])
+    assert one.error is None and one.report["session_id"] == "s1"
+    assert set(one.tables["actions"].column("session_id").to_pylist()) == {"s1"}
     assert set(truth) == {"truth_actions", "truth_gaps"}
     run_features(tracks, tmp_path / "w1", workers=1)
     run_features(tracks, tmp_path / "w2", workers=2)
     files = _bytes(tmp_path / "w1")
     assert files == _bytes(tmp_path / "w2")
-    monkeypatch.setattr(stage, "plan_file_tasks", lambda *a: None)  # the whole-table path
-    run_features(tracks, tmp_path / "once", workers=1)
-    assert files == _bytes(tmp_path / "once")
     assert b'"truth_check": {' in files["features_report.json"]
 
 
-def test_huge_row_groups_are_read_once(tracks: Path, tmp_path: Path,
-                                       monkeypatch: pytest.MonkeyPatch) -> None:
-    # vehicles and gaze are one row group holding three sessions: each task would read 3x
-    assert pq.ParquetFile(tracks / "vehicles.parquet").num_row_groups == 1
-    run_features(tracks, tmp_path / "tasks")
-    monkeypatch.setattr(stage, "ROW_GROUP_SLACK", 1.0)
-    monkeypatch.setattr(stage, "ROW_GROUP_SLACK_ROWS", 0)
-    assert plan_file_tasks(tracks, FeatureParams()) is None
-    run_features(tracks, tmp_path / "once", workers=2)  # tables read once, same outputs
-    assert _bytes(tmp_path / "tasks") == _bytes(tmp_path / "once")
+def test_outputs_do_not_depend_on_row_groups(tracks: Path, tmp_path: Path) -> None:
+    run_features(tracks, tmp_path / "per_session")
+    for name in ("pedestrians", "vehicles", "gaze"):  # one row group holding every session
+        table = pq.read_table(tracks / f"{name}.parquet")
+        pq.write_table(table, tracks / f"{name}.parquet", row_group_size=table.num_rows)
+        assert pq.ParquetFile(tracks / f"{name}.parquet").num_row_groups == 1
+    run_features(tracks, tmp_path / "one_group", workers=2)
+    before, after = _bytes(tmp_path / "per_session"), _bytes(tmp_path / "one_group")
+    assert before.pop("params.json") != after.pop("params.json")  # input hashes differ
+    assert before == after
+
+
+def test_unknown_session_is_an_error_not_dropped(tracks: Path, tmp_path: Path) -> None:
+    peds = pq.read_table(tracks / "pedestrians.parquet")
+    sid = peds.column("session_id").to_numpy(zero_copy_only=False).astype(object)
+    sid[0] = "s9"
+    peds = peds.set_column(peds.schema.get_field_index("session_id"), "session_id",
+                           pa.array(sid.tolist(), pa.string()))
+    pq.write_table(peds, tracks / "pedestrians.parquet")
+    with pytest.raises(SchemaError, match="session_id 's9' is not in the sessions table"):
+        run_features(tracks, tmp_path / "out")
 
 
 def test_bad_value_names_file_and_session(tracks: Path, tmp_path: Path) -> None:

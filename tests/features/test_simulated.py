@@ -17,8 +17,10 @@ import pandas as pd
 import pytest
 
 from pedcli.cli.app import app
-from pedcli.features.stage import _read_inputs, extract
+from pedcli.features.stage import extract
 from pedcli.features.truth import match_gaps
+from pedcli.io.parquet import read_table
+from pedcli.tables import GAZE, PEDESTRIANS, SESSIONS, TRUTH_ACTIONS, TRUTH_GAPS, VEHICLES
 from tests.conftest import REPO
 
 # The hand-fixture tolerances of issue 4, except two speeds: the simulator's truth av_speed is
@@ -51,9 +53,8 @@ def simulated(tmp_path_factory: pytest.TempPathFactory) -> dict[str, pd.DataFram
     _pedcli("simulate", "--participants", "1", "--seed", "5", "--out", str(root / "logs"),
             "--format", "csv")
     _pedcli("ingest", str(root / "logs"), "--out", str(root / "tracks"), "--quiet")
-    tables, _ = _read_inputs(Path(root / "tracks"))
-    assert "truth_actions" in tables and "truth_gaps" in tables
-    return tables
+    return {spec.name: read_table(Path(root / "tracks" / f"{spec.name}.parquet"), spec)
+            for spec in (PEDESTRIANS, VEHICLES, GAZE, SESSIONS, TRUTH_ACTIONS, TRUTH_GAPS)}
 
 
 @pytest.fixture(scope="module")

@@ -53,8 +53,8 @@ def test_predict_with_many_chunks_is_identical_across_engines(
     assert set(one) == set(PREDICT_OUTPUTS)
 
 
-def test_predict_workers_read_their_own_sessions(predict_tracks: Path) -> None:
-    """With --workers > 1 each group task reads only its sessions' rows: same origins."""
+def test_predict_groups_read_their_own_sessions(predict_tracks: Path) -> None:
+    """Each group task reads only its sessions' rows; grouping changes no origin."""
     import numpy as np
 
     from pedcli.predict import stage
@@ -63,8 +63,8 @@ def test_predict_workers_read_their_own_sessions(predict_tracks: Path) -> None:
 
     op, tp = OriginParams(stride_s=2.0, horizon_s=4.0), TrackingParams()
     pool = TaskPool(workers=3)  # not entered: the tasks run here, as a worker would run them
-    tasks = stage._file_tasks(predict_tracks, op, tp, 7, True, pool)
-    assert len(tasks) == 3 and all(t.inputs is None for t in tasks)
+    tasks = stage.plan_groups(predict_tracks, op, tp, 7, True, pool)
+    assert len(tasks) == 3
     ids = [stage._task_ids(t) for t in tasks]
     flat = [sid for g in ids for sid in g]
     assert flat == sorted(flat) and len(set(flat)) == len(flat) == 3
@@ -72,8 +72,8 @@ def test_predict_workers_read_their_own_sessions(predict_tracks: Path) -> None:
     assert [str(i.session["session_id"]) for i in read] == ids[1]
     assert {str(s) for s in read[0].peds["session_id"]} == set(ids[1])
     got = stage._collect(tasks, [_Ready(stage._run_group(t)) for t in tasks], op, None)
-    peds, veh, gaze, sess = stage._read_tracks(predict_tracks)
-    ref = stage.build_origins(peds, veh, gaze, sess, op, tp, 7)
+    ref = stage.build_origins(predict_tracks, op, tp, 7)  # one group of three sessions
     assert got[2] == ref[2] and vars(got[1]) == vars(ref[1])
+    assert sum(got[2].values()) > 0
     np.testing.assert_array_equal(got[0].state0, ref[0].state0)
     np.testing.assert_array_equal(got[0].gap_features, ref[0].gap_features)
