@@ -41,13 +41,15 @@ def predict_cmd(
                 tasks[stage] = prog.add_task(stage, total=total)
             prog.update(tasks[stage], completed=done)
 
-        from pedcli.predict.stage import run_predict  # lazy: keeps CLI start-up fast
+        from pedcli.predict.config import PredictConfig  # lazy: keeps CLI start-up fast
+        from pedcli.predict.stage import run_predict
         from pedcli.predict.tracking import TrackingParams
-        s = run_predict(tracks, out, model=model, models=tuple(models.split(",")),
-                        horizon_s=horizon_s, dt_s=dt_s, stride_s=stride_s,
-                        history_s=history_s, samples=samples, seed=seed, workers=workers,
-                        dask_address=dask, tracking=TrackingParams(implementation=tracker),
-                        progress=progress)
+        config = PredictConfig(model=model, models=tuple(models.split(",")),
+                               horizon_s=horizon_s, dt_s=dt_s, stride_s=stride_s,
+                               history_s=history_s, samples=samples, seed=seed,
+                               workers=workers, dask_address=dask,
+                               tracking=TrackingParams(implementation=tracker))
+        s = run_predict(tracks, out, config, progress=progress)
     if quiet:
         return
     render_table("predict", ["origin state", "origins"],

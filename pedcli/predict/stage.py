@@ -9,11 +9,11 @@ are computed in batches of origins (vectorised across origins and samples).
 
 from __future__ import annotations
 
-import os
+import functools
 from collections import deque
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from importlib import resources
 from itertools import pairwise
 from pathlib import Path
@@ -25,11 +25,12 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from pedcli.errors import InputError, ModelError, ParameterError, SchemaError
+from pedcli.errors import InputError, ModelError, SchemaError
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
 from pedcli.io.parquet import find_table, parquet_writer, read_table
 from pedcli.parallel import TaskPool
+from pedcli.predict.config import MODELS, PredictConfig
 from pedcli.predict.cv import predict_cv
 from pedcli.predict.hybrid import GapModel, HybridParams, predict_hybrid
 from pedcli.predict.origins import (
@@ -40,11 +41,10 @@ from pedcli.predict.origins import (
     sessions_origins,
 )
 from pedcli.predict.states import STATE_NAMES
-from pedcli.predict.tracking import IMPLEMENTATIONS, TrackingParams, TrackReport
+from pedcli.predict.tracking import TrackingParams, TrackReport
 from pedcli.provenance import file_sha256, library_versions
 from pedcli.tables import GAZE, PEDESTRIANS, PREDICTIONS, SESSIONS, VEHICLES
 
-MODELS = ("cv", "hybrid")
 CHUNK_ORIGINS = 2048
 MAX_GROUP_SESSIONS = 64
 WRITE_SCHEMA = pa.schema([
@@ -172,20 +172,30 @@ def session_groups(n_sessions: int, workers: int, parallel: bool) -> list[slice]
 
 
 @dataclass(frozen=True)
+class ModelFile:
+    """A gap model file named by its content: each process loads it once
+    (:func:`cached_model`), so chunk tasks carry the name, not a pickled model."""
+
+    path: str
+    sha256: str
+
+
+@functools.lru_cache(maxsize=4)
+def cached_model(ref: ModelFile) -> GapModel:
+    """The gap model of ``ref``, loaded once per process; worker processes forked after the
+    stage loaded it inherit the loaded model (and scikit-learn)."""
+    return load_gap_model(Path(ref.path))
+
+
+@dataclass(frozen=True)
 class _ChunkTask:
-    """One chunk of origins; the gap model travels with it, or (for this machine's worker
-    processes, forked after it was loaded) is looked up by ``model_key`` in :data:`_MODELS`."""
+    """One chunk of origins and the gap model (a file reference, or a model given in
+    memory, which then travels with the task)."""
 
     batch: OriginBatch
     models: tuple[str, ...]
-    model: GapModel | None
+    model: GapModel | ModelFile | None
     hybrid: HybridParams
-    model_key: str | None = None
-
-
-# Gap models registered before the worker processes fork (they inherit this dictionary), so
-# chunk tasks need not carry a pickled copy of the model each.
-_MODELS: dict[str, GapModel] = {}
 
 
 @dataclass
@@ -227,7 +237,7 @@ def predict_chunk(batch: OriginBatch, models: tuple[str, ...], model: GapModel |
 
 def _run_chunk(task: _ChunkTask) -> tuple[pa.Table, int, int]:
     """Predict one chunk and build its PREDICTIONS rows (in the worker, when parallel)."""
-    model = task.model if task.model_key is None else _MODELS[task.model_key]
+    model = cached_model(task.model) if isinstance(task.model, ModelFile) else task.model
     res = predict_chunk(task.batch, task.models, model, task.hybrid)
     return chunk_table(task.batch, res, task.hybrid.dt_s), res.n_eval, res.n_accepted
 
@@ -331,74 +341,53 @@ def _collect(tasks: list[_GroupTask], futures: list[Any], op: OriginParams,
     return concat_batches(batches, op.n_steps, op.max_vehicles), report, per_session
 
 
-def run_predict(tracks: str | Path, out_dir: str | Path, model: str | Path | None = None,
-                models: tuple[str, ...] = ("hybrid", "cv"), horizon_s: float = 10.0,
-                dt_s: float = 0.1, stride_s: float = 1.0, history_s: float = 1.0,
-                samples: int = 5, seed: int = 0, workers: int = 1,
-                dask_address: str | None = None, tracking: TrackingParams | None = None,
-                gap_model: GapModel | None = None,
-                progress: Callable[[str, int, int], None] | None = None) -> PredictSummary:
+def run_predict(tracks: str | Path, out_dir: str | Path, config: PredictConfig | None = None,
+                *, gap_model: GapModel | None = None,
+                progress: Callable[[str, int, int], None] | None = None,
+                **options: Any) -> PredictSummary:
     """Predict every origin of every pedestrian in ``tracks``; write ``out_dir``.
 
-    ``gap_model`` (an already loaded bundle) overrides ``model`` (a path). Writes
-    ``predictions.parquet`` (PREDICTIONS schema) and ``params.json``.
+    ``config`` holds the options (checked here, once); ``options`` are its fields as keyword
+    arguments instead (``run_predict(t, o, stride_s=2.0)``). ``gap_model`` (an already loaded
+    bundle) overrides ``config.model`` (a path). ``progress(stage, done, total)`` drives
+    progress bars. Writes ``predictions.parquet`` (PREDICTIONS schema) and ``params.json``.
     """
-    models = tuple(dict.fromkeys(m.strip() for m in models))
-    bad = [m for m in models if m not in MODELS]
-    if bad or not models:
-        raise ParameterError(f"--models: unknown model(s) {', '.join(bad) or '(none)'}; "
-                             f"expected a comma-separated subset of {', '.join(MODELS)}")
-    if dt_s <= 0 or horizon_s < dt_s or stride_s <= 0 or history_s < 0 or samples < 0:
-        raise ParameterError("need dt-s > 0, horizon-s >= dt-s, stride-s > 0, history-s >= 0 "
-                             f"and samples >= 0; got dt {dt_s}, horizon {horizon_s}, "
-                             f"stride {stride_s}, history {history_s}, samples {samples}")
-    if abs(horizon_s / dt_s - round(horizon_s / dt_s)) > 1e-6:
-        raise ParameterError(f"--horizon-s {horizon_s} is not a whole number of --dt-s {dt_s}")
-    tp = tracking or TrackingParams()
-    if tp.implementation not in IMPLEMENTATIONS:
-        raise ParameterError(f"--tracker {tp.implementation!r}: expected one of "
-                             f"{', '.join(IMPLEMENTATIONS)}")
+    if config is not None and options:
+        raise TypeError("run_predict: give a PredictConfig or its fields, not both")
+    cfg = (config if config is not None else PredictConfig(**options)).check()
     tracks = Path(tracks)
     if not tracks.exists():
         raise InputError("no such tracks folder; expected the output of `pedcli ingest`", tracks)
-    op = OriginParams(horizon_s=horizon_s, dt_s=dt_s, stride_s=stride_s, history_s=history_s)
-    hp = HybridParams(dt_s=dt_s, n_steps=op.n_steps, n_samples=samples)
-    model_path: Path | None = None
-    model_hash: str | None = None
-    if "hybrid" in models and gap_model is None:
-        model_path = resolve_model_path(model)
-    if model_path is not None:
+    model: GapModel | ModelFile | None = gap_model if "hybrid" in cfg.models else None
+    model_path = model_hash = None
+    if "hybrid" in cfg.models and gap_model is None:
+        model_path = resolve_model_path(cfg.model)
         model_hash = file_sha256(model_path)
-    params = {
-        "protocol": {"dt_s": dt_s, "horizon_s": horizon_s, "stride_s": stride_s,
-                     "history_s": history_s, "samples": samples, "seed": seed,
-                     "models": list(models)},
-        "model_file": model_path.name if model_path else None,
-        "model_sha256": model_hash,
-        "tracking": asdict(tp),
-        "origins": {"max_age_s": op.max_age_s, "max_vehicles": op.max_vehicles,
-                    "feature_window_s": op.feature_window_s},
-        "hybrid": asdict(hp),
-        "library_versions": library_versions(),
-    }
-    context = "hybrid" in models
-    pool = TaskPool(workers, dask_address)
+        model = ModelFile(str(model_path), model_hash)
+    params = {**cfg.params(model_path, model_hash), "library_versions": library_versions()}
+    op = cfg.origins
     # one BLAS thread here too (workers already have one): the matrices are small, and
     # idle BLAS threads spinning on the other core only cost CPU
-    with pool, _one_blas_thread():
-        tasks = plan_groups(tracks, op, tp, seed, context, pool)
+    with TaskPool(cfg.workers, cfg.dask_address) as pool, _one_blas_thread():
+        tasks = plan_groups(tracks, op, cfg.tracking, cfg.seed, "hybrid" in cfg.models, pool)
         n_sess = sum(len(_task_ids(t)) for t in tasks)
-        if model_path is not None:  # before the pool forks: workers inherit scikit-learn
-            gap_model = load_gap_model(model_path)
-        if gap_model is not None and pool.local_processes:
-            _MODELS[f"{os.getpid()}:{id(gap_model)}"] = gap_model  # inherited by the workers
+        if isinstance(model, ModelFile):  # before the pool forks: workers inherit it
+            cached_model(model)
         futures = [pool.submit(_run_group, t) for t in tasks]
         batch, report, per_session = _collect(
             tasks, futures, op, (lambda i: progress("track", i + 1, n_sess)) if progress
             else None)
-        summary = _predict_and_write(batch, report, per_session, pool, out_dir, models,
-                                     gap_model, hp, params, progress)
-    return summary
+        return _predict_and_write(_Origins(batch, report, per_session), pool, out_dir,
+                                  cfg, model, params, progress)
+
+
+@dataclass
+class _Origins:
+    """The study's origins, tracking repairs and origins per session."""
+
+    batch: OriginBatch
+    report: TrackReport
+    per_session: dict[str, int]
 
 
 def _one_blas_thread() -> Any:
@@ -411,16 +400,16 @@ def _one_blas_thread() -> Any:
     return threadpool_limits(1, user_api="blas")
 
 
-def _predict_and_write(batch: OriginBatch, report: TrackReport, per_session: dict[str, int],
-                       pool: TaskPool, out_dir: str | Path, models: tuple[str, ...],
-                       gap_model: GapModel | None, hp: HybridParams, params: dict[str, Any],
+def _predict_and_write(origins: _Origins, pool: TaskPool, out_dir: str | Path,
+                       cfg: PredictConfig, model: GapModel | ModelFile | None,
+                       params: dict[str, Any],
                        progress: Callable[[str, int, int], None] | None) -> PredictSummary:
     """Predict every chunk of origins (through ``pool``) and write the outputs atomically."""
+    batch, report, per_session = origins.batch, origins.report, origins.per_session
+    models, hp = cfg.models, cfg.hybrid
     starts = list(range(0, len(batch), CHUNK_ORIGINS))
-    model = gap_model if "hybrid" in models else None
-    key = f"{os.getpid()}:{id(model)}" if model is not None and pool.local_processes else None
-    ctasks = [_ChunkTask(batch.take(slice(s, s + CHUNK_ORIGINS)), models,
-                         None if key else model, hp, key) for s in starts]
+    ctasks = [_ChunkTask(batch.take(slice(s, s + CHUNK_ORIGINS)), models, model, hp)
+              for s in starts]
     n_rows = n_eval = n_acc = 0
     with atomic_outputs(out_dir) as stage:
         path = stage / "predictions.parquet"
