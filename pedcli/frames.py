@@ -1,6 +1,6 @@
 """The crosswalk frame and the world <-> crosswalk transform.
 
-Crosswalk frame (DESIGN.md): origin on the crosswalk centre line at the road centre line;
+Crosswalk frame (docs/design.md): origin on the crosswalk centre line at the road centre line;
 x along the road, positive in the direction of vehicle travel (``road_heading_rad`` in the
 world frame); y across the road (x rotated +90 degrees). Units: metres.
 """

@@ -1,4 +1,4 @@
-"""The scene of a session (DESIGN.md "Scene"): parsing and geometry checks."""
+"""The scene of a session (docs/design.md "Scene"): parsing and geometry checks."""
 
 from __future__ import annotations
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Iterable, Sequence
 from contextlib import contextmanager
 from typing import Any
@@ -62,7 +61,3 @@ def _fmt(v: Any) -> str:
             return "–"
         return f"{v:.3f}"
     return str(v)
-
-
-def stdout_is_tty() -> bool:
-    return sys.stdout.isatty()

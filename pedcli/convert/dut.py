@@ -28,7 +28,7 @@ Output: one CSV session folder ``dut-NN`` per clip (``scene.json``, ``pedestrian
 - Scene: the crosswalk geometry of the clip measured from its background image
   (:mod:`pedcli.convert.geometry`). The road carries traffic both ways (``one_way`` false),
   but within each clip all cars that pass the crosswalk drive the same way; the crosswalk
-  frame's x (``road_heading_rad``) points in that direction (DESIGN.md: x positive in the
+  frame's x (``road_heading_rad``) points in that direction (docs/design.md: x positive in the
   direction of vehicle travel), so that "approaching" means x_vehicle < x_pedestrian as the
   later stages assume. Cars against that direction would be counted in the report
   (``geometry_check.vehicles_at_crosswalk.against_heading``; none in clips 01-10);

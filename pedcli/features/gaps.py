@@ -1,6 +1,6 @@
 """Traffic gaps: gap starts, which gaps are evaluated, and the Table II features at each start.
 
-Definitions (DESIGN.md "Gaps and features", the paper's section IV-A and Fig. 4):
+Definitions (docs/design.md "Gaps and features", the paper's section IV-A and Fig. 4):
 
 - **Gap start**: a vehicle passes the pedestrian's longitudinal position, i.e. between two of
   its samples its x goes from behind the pedestrian's x to at or beyond it (in its direction of

@@ -1,7 +1,7 @@
 """Load and check a gaps table for training: features X, labels y, participant groups.
 
 Accepts the ``gaps.parquet`` written by ``pedcli features`` (or the folder holding it) and any
-CSV or Parquet file in the gaps-table layout of DESIGN.md (extra columns kept, ignored unless
+CSV or Parquet file in the gaps-table layout of docs/design.md (extra columns kept, ignored unless
 named in ``features``).
 
 Missing feature values (NaN) are allowed and counted: the model pipelines impute them with the

@@ -1,4 +1,4 @@
-"""The log contract's message schemas (DESIGN.md "The log contract"), defined once, here.
+"""The log contract's message schemas (docs/design.md "The log contract"), defined once, here.
 
 One JSON Schema (draft 2020-12) per MCAP topic. ``schemas/*.schema.json`` in the repository
 is generated from this module (``python -m pedcli.io.log_schemas schemas``) and a test checks

@@ -29,7 +29,7 @@ DEFAULT_CHUNK_SIZE = 1 << 20  # bytes of uncompressed messages per MCAP chunk
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                 "none": CompressionType.NONE, "": CompressionType.NONE}
 
-# CSV file of each stream and its columns (DESIGN.md "CSV sessions").
+# CSV file of each stream and its columns (docs/design.md "CSV sessions").
 CSV_FILES = {
     "pedestrians": "pedestrian.csv",
     "vehicles": "vehicles.csv",
@@ -227,7 +227,7 @@ def _csv_bytes(df: pd.DataFrame) -> bytes:
 
 
 def write_csv_session(log: SessionLog, folder: str | Path) -> None:
-    """Write ``log`` as a CSV session folder (DESIGN.md "CSV sessions"), atomically.
+    """Write ``log`` as a CSV session folder (docs/design.md "CSV sessions"), atomically.
 
     ``scene.json``, ``pedestrian.csv``, ``vehicles.csv``, ``gaze.csv`` (when given),
     ``truth_actions.csv`` and ``truth_gaps.csv`` (when given). Floats are written with

@@ -147,24 +147,6 @@ def origin_key(seed: int, session_id: str, pedestrian_id: str, origin_s: np.ndar
         return base ^ (ms * np.uint64(0x9E3779B97F4A7C15))
 
 
-def _trailing_mean(t: np.ndarray, v: np.ndarray, at: np.ndarray, window_s: float) -> np.ndarray:
-    """Mean of samples ``v`` with times in (at - window, at]; NaN where there are none."""
-    c = np.concatenate([[0.0], np.cumsum(v)])
-    hi = np.searchsorted(t, at, side="right")
-    lo = np.searchsorted(t, at - window_s, side="right")
-    cnt = hi - lo
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(cnt > 0, (c[hi] - c[lo]) / np.maximum(cnt, 1), np.nan)
-
-
-def _last_true_time(t: np.ndarray, flag: np.ndarray, at: np.ndarray) -> np.ndarray:
-    """Time of the last sample with ``flag`` at or before each ``at`` (-inf if none)."""
-    tt = np.where(flag, t, -np.inf)
-    run = np.maximum.accumulate(tt) if len(tt) else tt
-    hi = np.searchsorted(t, at, side="right") - 1
-    return np.where(hi >= 0, run[np.maximum(hi, 0)], -np.inf)
-
-
 def truth_positions(track: Track, origin_s: np.ndarray, n_steps: int, dt_s: float,
                     max_gap_s: float) -> np.ndarray:
     """Measured position at origin + k*dt (k = 1..N), interpolated; (n, N, 2), NaN if unknown."""

@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
-# Tuned by benchmarks/tune_tracking.py (see README "Tracking filter"): 1 s-ahead CV error.
+# Tuned by benchmarks/tune_tracking.py : the 1 s-ahead CV error.
 DEFAULT_ACCEL_PSD_M2PS3 = 0.3
 DEFAULT_MEAS_SD_M = 0.03
 
@@ -141,15 +141,6 @@ def transition(dt: float) -> np.ndarray:
     F = np.eye(4)
     F[0, 1] = F[2, 3] = dt
     return F
-
-
-def process_noise(dt: float, q: float) -> np.ndarray:
-    """White-noise-acceleration process covariance Q(dt) for (x, vx, y, vy)."""
-    blk = q * np.array([[dt ** 3 / 3.0, dt ** 2 / 2.0], [dt ** 2 / 2.0, dt]])
-    Q = np.zeros((4, 4))
-    Q[:2, :2] = blk
-    Q[2:, 2:] = blk
-    return Q
 
 
 def track_pedestrian(t: np.ndarray, x: np.ndarray, y: np.ndarray,

@@ -13,7 +13,7 @@ from pedcli.tables import GAP_FEATURES
 
 def synthetic_gaps(n: int = 160, participants: int = 4, seed: int = 0,
                    accept_share: float = 0.3) -> pd.DataFrame:
-    """A gaps table in the DESIGN.md layout; acceptance follows time-to-arrival and cw distance.
+    """A gaps table (docs/design.md layout); acceptance follows time-to-arrival and cw distance.
 
     ``gaze_ratio`` is pure noise, so it should rank last.
     """
