@@ -212,8 +212,8 @@ def sessions_origins(inputs: list[SessionInput], params: OriginParams,
             report.add(tr.report)
             if len(tr.t_s) == 0:
                 continue
-            batches.append(_pedestrian_origins(sid, pid, tr, s.vehicles, gz, half_road,
-                                               zone, params, tracking, seed, context))
+            ped = _Pedestrian(sid, pid, tr, s.vehicles, gz, half_road, zone)
+            batches.append(_pedestrian_origins(ped, params, tracking, seed, context))
         results.append((concat_batches(batches, params.n_steps, params.max_vehicles), report))
     return results
 
@@ -226,10 +226,31 @@ def session_origins(peds: pd.DataFrame, vehicles: pd.DataFrame, gaze: pd.DataFra
                             seed)[0]
 
 
-def _pedestrian_origins(sid: str, pid: str, tr: Track, vehicles: pd.DataFrame,
-                        gz: Gaze, half_road: float, zone: float,
-                        params: OriginParams, tracking: TrackingParams,
-                        seed: int, context: bool = True) -> OriginBatch:
+@dataclass(frozen=True)
+class _Pedestrian:
+    """One tracked pedestrian in its session's scene (road half-width and decision zone, m)."""
+
+    sid: str
+    pid: str
+    track: Track
+    vehicles: pd.DataFrame
+    gaze: Gaze
+    half_road: float
+    zone: float
+
+
+@dataclass(frozen=True)
+class _Labels:
+    """The features stage's causal labels of a track: state code, onset flags and wait
+    start time per sample."""
+
+    q: np.ndarray
+    onset: np.ndarray
+    w_start: np.ndarray
+
+
+def _origin_grid(tr: Track, params: OriginParams) -> tuple[np.ndarray, np.ndarray]:
+    """The origins of one track on the stride grid (s) and the filtered state there (n, 4)."""
     stride = params.stride_s
     k0 = np.ceil((tr.t_s[0] + params.history_s) / stride - 1e-9)
     k1 = np.floor((tr.t_s[-1] + params.max_age_s) / stride + 1e-9)  # until the track is lost
@@ -237,24 +258,15 @@ def _pedestrian_origins(sid: str, pid: str, tr: Track, vehicles: pd.DataFrame,
     grid = np.round(grid, 9)
     st, age, seg_start = state_at(tr, grid)
     ok = (age <= params.max_age_s) & (grid - seg_start >= params.history_s - 1e-9)
-    grid, st = grid[ok], st[ok]
-    n = len(grid)
-    # causal per-sample quantities
+    return grid[ok], st[ok]
+
+
+def _sidewalk_context(tr: Track, q_samples: np.ndarray, half_road: float, grid: np.ndarray,
+                      st: np.ndarray) -> dict[str, np.ndarray]:
+    """What the automaton reads of the pedestrian's sidewalk walking so far, per origin."""
     t = tr.t_s
-    xs, ys, vxs, vys = tr.state.T
-    # the features stage's causal labels (guards g1..g4, hysteresis, minimum duration) applied
-    # to the filtered states, so that predictor and features agree on the discrete state
-    fp = FEATURE_PARAMS
+    _, ys, vxs, vys = tr.state.T
     speed = np.hypot(vxs, vys)
-    q_samples, onset = label_track(t, xs, ys, vxs, vys, half_road, fp.guards, fp.labels)
-    w_start = wait_starts(q_samples, onset, fp.gaps.wait_merge_s)
-    j = np.maximum(np.searchsorted(t, grid, side="right") - 1, 0)
-    q0 = q_samples[j].astype(np.int8)
-    wait_time = np.where(q0 == WAIT, grid - w_start[j], 0.0)
-    ped_speed, _ = window_mean(t, speed, grid, fp.gaps.speed_window_s,
-                               fp.gaps.speed_max_hold_s)
-    ped_speed = np.where(np.isnan(ped_speed), np.hypot(st[:, 2], st[:, 3]), ped_speed)
-    gaze_ratio = gz.ratio(grid, fp.gaps)  # NaN without (enough) gaze
     # mean sidewalk speed so far (approach / walkaway samples)
     sw = (q_samples == APPROACH) | (q_samples == WALKAWAY)
     c_sp = np.concatenate([[0.0], np.cumsum(np.where(sw, speed, 0.0))])
@@ -282,11 +294,35 @@ def _pedestrian_origins(sid: str, pid: str, tr: Track, vehicles: pd.DataFrame,
     c_ax = np.concatenate([[0.0], np.cumsum(np.where(sw, np.abs(vxs), 0.0))])
     c_ay = np.concatenate([[0.0], np.cumsum(np.where(sw, np.abs(vys), 0.0))])
     sw_across = (c_ay[hi] > c_ax[hi]) | (c_n[hi] == 0)
+    return {"sidewalk_speed_mps": sw_speed, "sidewalk_offset_m": sw_off, "side": side,
+            "walk_dir": walk_dir, "leave_across": sw_across}
+
+
+def _pedestrian_origins(ped: _Pedestrian, params: OriginParams, tracking: TrackingParams,
+                        seed: int, context: bool = True) -> OriginBatch:
+    tr, half_road = ped.track, ped.half_road
+    grid, st = _origin_grid(tr, params)
+    n = len(grid)
+    # causal per-sample quantities
+    t = tr.t_s
+    xs, ys, vxs, vys = tr.state.T
+    # the features stage's causal labels (guards g1..g4, hysteresis, minimum duration) applied
+    # to the filtered states, so that predictor and features agree on the discrete state
+    fp = FEATURE_PARAMS
+    speed = np.hypot(vxs, vys)
+    q_samples, onset = label_track(t, xs, ys, vxs, vys, half_road, fp.guards, fp.labels)
+    labels = _Labels(q_samples, onset, wait_starts(q_samples, onset, fp.gaps.wait_merge_s))
+    j = np.maximum(np.searchsorted(t, grid, side="right") - 1, 0)
+    q0 = q_samples[j].astype(np.int8)
+    wait_time = np.where(q0 == WAIT, grid - labels.w_start[j], 0.0)
+    ped_speed, _ = window_mean(t, speed, grid, fp.gaps.speed_window_s,
+                               fp.gaps.speed_max_hold_s)
+    ped_speed = np.where(np.isnan(ped_speed), np.hypot(st[:, 2], st[:, 3]), ped_speed)
+    gaze_ratio = ped.gaze.ratio(grid, fp.gaps)  # NaN without (enough) gaze
     if context:
-        cur_f, cur_el = _current_gaps(pid, tr, q_samples, onset, w_start, vehicles, gz,
-                                      half_road, zone, grid, q0)
-        vx_m, vv, vy_m = vehicles_at_origins(vehicles, grid, st[:, 0], params.max_vehicles,
-                                       params.max_age_s)
+        cur_f, cur_el = _current_gaps(ped, labels, grid, q0)
+        vx_m, vv, vy_m = vehicles_at_origins(ped.vehicles, grid, st[:, 0],
+                                             params.max_vehicles, params.max_age_s)
     else:  # constant velocity reads neither
         cur_f = np.full((n, len(GAP_FEATURES)), np.nan)
         cur_el = np.full(n, np.nan)
@@ -294,30 +330,30 @@ def _pedestrian_origins(sid: str, pid: str, tr: Track, vehicles: pd.DataFrame,
         vv = np.full((n, params.max_vehicles), np.nan)
         vy_m = np.full((n, params.max_vehicles), np.nan)
     truth = truth_positions(tr, grid, params.n_steps, params.dt_s, tracking.max_gap_s)
+    sid, pid = ped.sid, ped.pid
     return OriginBatch(
         session_id=np.full(n, sid, dtype=object), pedestrian_id=np.full(n, pid, dtype=object),
         origin_s=grid, state0=st, q0=q0, wait_time_s=wait_time, ped_speed_mps=ped_speed,
-        gaze_ratio=gaze_ratio, sidewalk_speed_mps=sw_speed, sidewalk_offset_m=sw_off, side=side,
-        walk_dir=walk_dir, leave_across=sw_across,
-        half_road_m=np.full(n, half_road), zone_m=np.full(n, zone), veh_x_m=vx_m,
+        gaze_ratio=gaze_ratio, **_sidewalk_context(tr, q_samples, half_road, grid, st),
+        half_road_m=np.full(n, half_road), zone_m=np.full(n, ped.zone), veh_x_m=vx_m,
         veh_vx_mps=vv, veh_y_m=vy_m, key=origin_key(seed, sid, pid, grid), truth_xy_m=truth,
         gap_features=cur_f, gap_elapsed_s=cur_el)
 
 
-def _current_gaps(pid: str, tr: Track, label: np.ndarray, onset: np.ndarray,
-                  w_start: np.ndarray, vehicles: pd.DataFrame, gz: Gaze,
-                  half_road: float, zone: float, grid: np.ndarray,
+def _current_gaps(ped: _Pedestrian, labels: _Labels, grid: np.ndarray,
                   q0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Features of the current gap at each origin and the time since it started (causal)."""
     n = len(grid)
     feats = np.full((n, len(GAP_FEATURES)), np.nan)
     elapsed = np.full(n, np.nan)
-    if vehicles.empty or n == 0:
+    if ped.vehicles.empty or n == 0:
         return feats, elapsed
+    tr, label = ped.track, labels.q
     xs, ys, vxs, vys = tr.state.T
-    track = PedTrack(pedestrian_id=pid, t=tr.t_s, x=xs, y=ys, xf=xs, yf=ys, vx=vxs, vy=vys,
-                     speed=np.hypot(vxs, vys), label=label, onset=onset, wait_start=w_start)
-    veh = Vehicles.from_frame(vehicles)
+    track = PedTrack(pedestrian_id=ped.pid, t=tr.t_s, x=xs, y=ys, xf=xs, yf=ys, vx=vxs, vy=vys,
+                     speed=np.hypot(vxs, vys), label=label, onset=labels.onset,
+                     wait_start=labels.w_start)
+    veh = Vehicles.from_frame(ped.vehicles)
     gp = FEATURE_PARAMS.gaps
     times, vids, instants = passing_events(track, veh, gp.max_stale_s)
     if len(times) == 0:
@@ -325,8 +361,8 @@ def _current_gaps(pid: str, tr: Track, label: np.ndarray, onset: np.ndarray,
     g = np.searchsorted(times, grid, side="right") - 1
     has = g >= 0
     gi = np.maximum(g, 0)
-    f = gap_features(track, veh, gz, instants, half_road, gp, vids)
-    evaluated = evaluated_mask(f["_code"].to_numpy(), f["ped_x_m"].to_numpy(), zone)
+    f = gap_features(track, veh, ped.gaze, instants, ped.half_road, gp, vids)
+    evaluated = evaluated_mask(f["_code"].to_numpy(), f["ped_x_m"].to_numpy(), ped.zone)
     # no crossing between the gap start and the origin
     cross_idx = np.where(label == CROSS, np.arange(len(label)), -1)
     last_cross = np.maximum.accumulate(cross_idx) if len(cross_idx) else cross_idx
