@@ -1,9 +1,9 @@
 """Record the outputs of every stage as SHA-256 hashes, to show a refactor changes no byte.
 
 Runs simulate (2 participants, seed 5) and then, on sample_logs/ and on that simulated study:
-ingest -> features -> predict -> evaluate -> train (--no-ranking, 2 repeats) -> compare,
-and features / predict once more with --workers 2 (same bytes expected). Every output file
-except figures (PNG: their bytes depend on matplotlib's build, not on pedcli) is hashed.
+ingest -> features -> predict -> evaluate -> train (--no-ranking, 2 repeats) -> compare ->
+report, and features / predict once more with --workers 2 (same bytes expected). Every output
+file except the PNG figures is hashed (report.html embeds them: compare on one machine).
 
     python benchmarks/check_identical.py --root OLD_CHECKOUT --write hashes.json  # before
     python benchmarks/check_identical.py --against hashes.json                    # after
@@ -54,6 +54,8 @@ def _study(logs: Path, work: Path) -> None:
     _pedcli("evaluate", work / "predictions", "--out", work / "evaluation", "--quiet")
     _pedcli("compare", work / "features", "--out", work / "comparison", "--seed", "3",
             "--bootstrap", "50", "--quiet")
+    _pedcli("report", work / "tracks", work / "features", work / "model", work / "evaluation",
+            work / "comparison", "--out", work / "report", "--quiet")
 
 
 def _hashes(root: Path) -> dict[str, str]:

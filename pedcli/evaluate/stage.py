@@ -12,6 +12,7 @@ from pedcli.evaluate.plots import plot_error_by_state, plot_error_vs_horizon
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
 from pedcli.io.jsonio import write_json
 from pedcli.provenance import file_sha256, library_versions
+from pedcli.results import TrajectoryMetrics, TrajectoryMetricsByState
 
 ROW_COLUMNS = ["model", "horizon_s", *METRIC_KEYS, "n"]
 
@@ -38,12 +39,11 @@ def run_evaluate(predictions: str | Path, out_dir: str | Path,
     pred_file = pred / "predictions.parquet" if pred.is_dir() else pred
     ev = evaluate_futures(fut, _history_from_params(pred), max_horizon_s)
     with atomic_outputs(out_dir) as stage:
-        write_json(stage / "trajectory_metrics.json", {"protocol": ev.protocol, "rows": ev.rows})
+        TrajectoryMetrics(protocol=ev.protocol, rows=ev.rows).save(stage)
         write_text_atomic(stage / "trajectory_metrics.csv",
                           pd.DataFrame(ev.rows, columns=ROW_COLUMNS).to_csv(
                               index=False, float_format="%.6g", lineterminator="\n"))
-        write_json(stage / "trajectory_metrics_by_state.json",
-                   {"protocol": ev.protocol, "rows": ev.rows_by_state})
+        TrajectoryMetricsByState(protocol=ev.protocol, rows=ev.rows_by_state).save(stage)
         write_text_atomic(stage / "trajectory_metrics_by_state.csv",
                           pd.DataFrame(ev.rows_by_state,
                                        columns=["origin_state", *ROW_COLUMNS]).to_csv(

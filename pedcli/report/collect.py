@@ -6,10 +6,13 @@ import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from pedcli.errors import InputError
 from pedcli.provenance import file_sha256
+from pedcli.results import ResultFile
+
+R = TypeVar("R", bound=ResultFile)
 
 # every file the report knows how to show, by stage
 KNOWN_FILES = (
@@ -31,9 +34,18 @@ class ResultDir:
     label: str
     files: dict[str, Path] = field(default_factory=dict)
     _json: dict[str, Any] = field(default_factory=dict, repr=False)
+    _results: dict[str, ResultFile] = field(default_factory=dict, repr=False)
 
     def has(self, name: str) -> bool:
         return name in self.files
+
+    def result(self, cls: type[R]) -> R:
+        """The typed result file ``cls.FILE`` (checked against its schema on first read)."""
+        if cls.FILE not in self._results:
+            self._results[cls.FILE] = cls.load(self.files[cls.FILE])
+        found = self._results[cls.FILE]
+        assert isinstance(found, cls)
+        return found
 
     def json(self, name: str) -> Any:
         """The parsed JSON file ``name`` (InputError naming it if it is not JSON)."""

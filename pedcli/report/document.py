@@ -16,6 +16,12 @@ from typing import Any
 from pedcli.provenance import library_versions
 from pedcli.report import paper_values as paper
 from pedcli.report.collect import InputFile, ResultDir
+from pedcli.results import (
+    ClassifierMetrics,
+    FeatureRanking,
+    TrajectoryMetrics,
+    TrajectoryMetricsByState,
+)
 
 Cell = str
 
@@ -66,7 +72,8 @@ class Document:
 
 
 def fmt(v: Any) -> Cell:
-    """A cell: 3 decimals for floats, mean ± sd for {mean, sd}, – for missing."""
+    """A cell: 3 decimals for floats, mean ± sd for a ``{mean, sd}`` summary, the value and
+    its 95 % interval for a ``{value, ci95_low, ci95_high}`` one, – for missing."""
     if v is None:
         return "–"
     if isinstance(v, bool):
@@ -78,19 +85,15 @@ def fmt(v: Any) -> Cell:
             return "–"
         return f"{v:.3f}" if abs(v) >= 0.001 or v == 0 else f"{v:.2e}"
     if isinstance(v, dict):
-        if "mean" in v:
+        if "mean" in v:  # pedcli's summaries: {mean, sd, ...}
             s = fmt(v["mean"])
-            sd = v.get("sd", v.get("std"))
-            if sd is not None:
-                s += f" ± {fmt(sd)}"
+            if v.get("sd") is not None:
+                s += f" ± {fmt(v['sd'])}"
             return s
-        if "value" in v:
+        if "value" in v:  # compare's rows: {value, ci95_low, ci95_high, ...}
             s = fmt(v["value"])
-            ci = v.get("ci") or v.get("ci95")
-            if isinstance(ci, list | tuple) and len(ci) == 2:
-                s += f" [{fmt(ci[0])}, {fmt(ci[1])}]"
-            elif "ci_low" in v and "ci_high" in v:
-                s += f" [{fmt(v['ci_low'])}, {fmt(v['ci_high'])}]"
+            if "ci95_low" in v and "ci95_high" in v:
+                s += f" [{fmt(v['ci95_low'])}, {fmt(v['ci95_high'])}]"
             return s
         return json.dumps(v, sort_keys=True, default=str)
     if isinstance(v, list | tuple):
@@ -139,20 +142,6 @@ def _num(v: Any) -> float | None:
     return None
 
 
-def _rows_of(data: Any) -> list[dict[str, Any]]:
-    """Rows from a result JSON: a list, or the list under rows/ranking/features/..."""
-    if isinstance(data, list):
-        return [r for r in data if isinstance(r, dict)]
-    if isinstance(data, dict):
-        for key in ("rows", "ranking", "features", "table", "drop_column"):
-            val = data.get(key)
-            if isinstance(val, list):
-                return [r for r in val if isinstance(r, dict)]
-            if isinstance(val, dict) and val and all(isinstance(x, dict) for x in val.values()):
-                return [{"feature": k, **x} for k, x in val.items()]
-    return []
-
-
 def _columns(rows: list[dict[str, Any]], first: list[str]) -> list[str]:
     """Column names in a stable order; ``x_sd`` columns are shown inside ``x`` (x ± sd)."""
     cols = [c for c in first if any(c in r for r in rows)]
@@ -187,8 +176,8 @@ def classifier_section(dirs: list[ResultDir]) -> Section:
     if not found:
         sec.blocks.append(_not_produced("Table III", "classifier_metrics.json"))
     for d in found:
-        data = d.json("classifier_metrics.json")
-        models = data.get("models", {}) if isinstance(data, dict) else {}
+        result = d.result(ClassifierMetrics)
+        models = result.models
         columns = ["model"]
         for m in METRICS:
             columns += [m, f"paper {m}"]
@@ -197,16 +186,13 @@ def classifier_section(dirs: list[ResultDir]) -> Section:
         order = [m for m in ("svm", "logreg", "cpd") if m in models] + \
             sorted(m for m in models if m not in ("svm", "logreg", "cpd"))
         for name in order:
-            vals = models[name] if isinstance(models[name], dict) else {}
+            vals = models[name]
             row: list[str] = [str(paper.MODEL_NAMES.get(name, name))]
             for m in METRICS:
-                v = vals.get(m)
-                if vals.get(f"{m}_sd") is not None and not isinstance(v, dict):
-                    v = {"mean": v, "sd": vals[f"{m}_sd"]}
-                row += [fmt(v), fmt(paper.TABLE_III.get(name, {}).get(m))]
+                row += [_mean_sd(vals, m), fmt(paper.TABLE_III.get(name, {}).get(m))]
             row += [_cell(vals, "brier"), _cell(vals, "roc_auc"), fmt(vals.get("n_test"))]
             rows.append(row)
-        protocol = data.get("protocol") if isinstance(data, dict) else None
+        protocol = result.protocol
         sec.blocks.append(Table(
             title=f"Table III — {d.label} ({d.files['classifier_metrics.json']})",
             columns=columns, rows=rows, protocol=protocol_text(protocol),
@@ -225,9 +211,8 @@ def classifier_section(dirs: list[ResultDir]) -> Section:
         sec.blocks.append(_not_produced("Reliability diagram", "reliability_diagram.png"))
     for d in reli:
         proto = ""
-        if d.has("classifier_metrics.json") and isinstance(d.json("classifier_metrics.json"),
-                                                            dict):
-            proto = protocol_text(d.json("classifier_metrics.json").get("protocol"))
+        if d.has(ClassifierMetrics.FILE):
+            proto = protocol_text(d.result(ClassifierMetrics).protocol)
         sec.blocks.append(Figure(
             title=f"Reliability diagram — {d.label}", path=d.files["reliability_diagram.png"],
             caption="Calibration of each model's probability of accepting a gap on the test "
@@ -235,35 +220,35 @@ def classifier_section(dirs: list[ResultDir]) -> Section:
     return sec
 
 
-def _feature_key(row: dict[str, Any]) -> str:
-    for k in ("feature", "feature_removed", "removed", "name"):
-        if isinstance(row.get(k), str):
-            return str(row[k])
-    return ""
+def _mean_sd(vals: dict[str, Any], key: str) -> Cell:
+    """``vals[key]``, with `` ± vals[key_sd]`` when the sd is there (several evaluations)."""
+    cell = fmt(vals.get(key))
+    if vals.get(f"{key}_sd") is not None:
+        cell += f" ± {fmt(vals[f'{key}_sd'])}"
+    return cell
 
 
 def _ranking_table(d: ResultDir) -> Block:
-    data = d.json("feature_ranking.json")
-    rows = _rows_of(data)
+    result = d.result(FeatureRanking)
+    rows = result.features
     if not rows:
         return Text(f"*{d.files['feature_ranking.json']}: no ranking rows found.*")
-    cols = [c for c in _columns(rows, ["rank", "feature", "feature_removed"])
-            if not c.startswith("paper_")]  # the paper's values are added below, once
+    # the paper's values are added below, once
+    cols = [c for c in _columns(rows, ["rank", "feature"]) if not c.startswith("paper_")]
     paper_order = list(paper.TABLE_IV)
     out = []
     for r in rows:
-        key = _feature_key(r)
+        key = str(r["feature"])
         p = paper.TABLE_IV.get(key, {})
         cells = [_cell(r, c) for c in cols]
         if key in paper.FEATURE_NAMES:
-            cells[cols.index(_feature_col(cols))] = f"{paper.FEATURE_NAMES[key]} ({key})"
+            cells[cols.index("feature")] = f"{paper.FEATURE_NAMES[key]} ({key})"
         cells += [fmt(p.get("f1")), fmt(p.get("accuracy")),
                   str(paper_order.index(key) + 1) if key in paper_order else "–"]
         out.append(cells)
-    protocol = data.get("protocol") if isinstance(data, dict) else None
-    if not protocol and d.has("classifier_metrics.json"):
-        cm = d.json("classifier_metrics.json")
-        protocol = cm.get("protocol") if isinstance(cm, dict) else None
+    protocol = result.protocol
+    if not protocol and d.has(ClassifierMetrics.FILE):
+        protocol = d.result(ClassifierMetrics).protocol
     return Table(title=f"Table IV — {d.label} ({d.files['feature_ranking.json']})",
                  columns=[*cols, "paper F1 without", "paper accuracy without", "paper rank"],
                  rows=out, protocol=protocol_text(protocol),
@@ -271,25 +256,13 @@ def _ranking_table(d: ResultDir) -> Block:
                       "participants; rank 1 = most important.")
 
 
-def _feature_col(cols: list[str]) -> str:
-    for c in ("feature", "feature_removed", "removed", "name"):
-        if c in cols:
-            return c
-    return cols[0]
-
-
-TRAJ_COLS = ["model", "horizon_s", "ade_m", "fde_m", "rmse_m", "min_ade_m", "min_fde_m", "n"]
 _METRIC_COLS = ("ade_m", "fde_m", "rmse_m", "min_ade_m", "min_fde_m")
 
 
 def _pivot(rows: list[dict[str, Any]], keys: list[str]) -> tuple[list[str], list[list[Cell]]]:
-    """Rows per (keys..., horizon), one column per metric and model: models side by side.
-
-    Falls back to the rows as they are when they are not per model and horizon.
-    """
-    if not rows or not all("model" in r and "horizon_s" in r for r in rows):
-        cols = _columns(rows, [*keys, *TRAJ_COLS])
-        return cols, [[_cell(r, c) for c in cols] for r in rows]
+    """Rows per (keys..., horizon), one column per metric and model: models side by side."""
+    if not rows:
+        return [], []
     models = sorted({str(r["model"]) for r in rows}, key=lambda m: (m != "hybrid", m))
     metrics = [m for m in _METRIC_COLS if any(r.get(m) is not None for r in rows)]
     groups: dict[tuple[Any, ...], dict[str, dict[str, Any]]] = {}
@@ -315,11 +288,11 @@ def trajectory_section(dirs: list[ResultDir]) -> Section:
         sec.blocks.append(_not_produced("Trajectory metrics by horizon",
                                         "trajectory_metrics.json"))
     for d in found:
-        data = d.json("trajectory_metrics.json")
-        cols, rows = _pivot(_rows_of(data), [])
+        result = d.result(TrajectoryMetrics)
+        cols, rows = _pivot(result.rows, [])
         sec.blocks.append(Table(
             title=f"Trajectory errors by horizon — {d.label}", columns=cols, rows=rows,
-            protocol=protocol_text(data.get("protocol") if isinstance(data, dict) else None),
+            protocol=protocol_text(result.protocol),
             note="The paper gives these errors as a figure only (Fig. 6): no published "
                  "numbers to compare. ADE/FDE/RMSE (m) of the most likely future, "
                  "minADE/minFDE (m) over the sampled futures; n = prediction origins."))
@@ -336,14 +309,11 @@ def trajectory_section(dirs: list[ResultDir]) -> Section:
         sec.blocks.append(_not_produced("Trajectory metrics by state",
                                         "trajectory_metrics_by_state.json"))
     for d in by_state:
-        data = d.json("trajectory_metrics_by_state.json")
-        rows_in = _rows_of(data)
-        key = "origin_state" if any("origin_state" in r for r in rows_in) else "state"
-        cols, rows = _pivot(rows_in, [key])
+        by = d.result(TrajectoryMetricsByState)
+        cols, rows = _pivot(by.rows, ["origin_state"])
         sec.blocks.append(Table(
             title=f"Trajectory errors by the discrete state at the origin — {d.label}",
-            columns=cols, rows=rows,
-            protocol=protocol_text(data.get("protocol") if isinstance(data, dict) else None),
+            columns=cols, rows=rows, protocol=protocol_text(by.protocol),
             note="Beyond the paper (which reports no breakdown by state)."))
     for d in [d for d in dirs if d.has("error_by_state.png")]:
         sec.blocks.append(Figure(
@@ -354,10 +324,8 @@ def trajectory_section(dirs: list[ResultDir]) -> Section:
 
 
 def _protocol_of(d: ResultDir) -> str:
-    if d.has("trajectory_metrics.json"):
-        data = d.json("trajectory_metrics.json")
-        if isinstance(data, dict):
-            return protocol_text(data.get("protocol"))
+    if d.has(TrajectoryMetrics.FILE):
+        return protocol_text(d.result(TrajectoryMetrics).protocol)
     return ""
 
 
@@ -427,7 +395,7 @@ def realworld_section(dirs: list[ResultDir]) -> Section | None:
             beyond = ", ".join(f"{h} s: {'yes' if ok else 'no'}"
                                for h, ok in _dict(goal.get("better_beyond")).items())
             sec.blocks.append(Text(
-                f"**Goal** (issue 9: on real data the hybrid is no worse than constant velocity "
+                f"**Goal** (on real data the hybrid is no worse than constant velocity "
                 f"at {_compact(goal.get('at_s'))} s and better beyond; "
                 f"{goal.get('metric', 'ADE')}): **{'met' if goal.get('met') else 'not met'}** "
                 f"— no worse at {_compact(goal.get('at_s'))} s: "

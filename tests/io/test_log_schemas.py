@@ -25,9 +25,11 @@ def test_schema_files_equal_generated(topic: str) -> None:
 
 def test_no_extra_schema_files() -> None:
     from pedcli.compare.result import SCHEMA_NAME as COMPARISON  # result files' schemas
+    from pedcli.results import RESULT_TYPES, schema_file_name
+
     files = {p.name for p in (REPO / "schemas").glob("*.json")}
     assert files == {ls.schema_file_name(t) for t in ls.TOPICS} | {
-        f"{COMPARISON}.schema.json"}
+        f"{COMPARISON}.schema.json"} | {schema_file_name(cls) for cls in RESULT_TYPES}
 
 
 @pytest.mark.parametrize("topic", sorted(ls.TOPIC_COLUMNS))

@@ -17,7 +17,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import pytest
 
-from pedcli.errors import InputError
+from pedcli.errors import InputError, SchemaError
 from pedcli.report import build_report
 
 REPO = Path(__file__).resolve().parents[2]
@@ -45,9 +45,10 @@ def results(tmp_path: Path) -> Path:
     _json(w / "tracks/params.json", {"command": "ingest", "inputs": ["sample_logs"]})
     _json(w / "features/features_report.json", {"n_gaps": 123})
     _json(w / "model/classifier_metrics.json", {
-        "protocol": {"split": "random", "test_size": 0.2, "seed": 7, "repeats": 5},
+        "protocol": {"description": "random 80/20", "split": "random", "test_size": 0.2,
+                     "seed": 7, "repeats": 5},
         "models": {
-            "svm": {"accuracy": {"mean": 0.8123, "sd": 0.0211}, "precision": 0.6111,
+            "svm": {"accuracy": 0.8123, "accuracy_sd": 0.0211, "precision": 0.6111,
                     "recall": 0.5222, "f1": 0.5633, "brier": 0.1234, "roc_auc": 0.8765,
                     "n_test": 40},
             "logreg": {"accuracy": 0.7011, "precision": 0.6011, "recall": 0.4011,
@@ -55,7 +56,7 @@ def results(tmp_path: Path) -> Path:
                        "n_test": 40},
             "cpd": {"accuracy": 0.6511, "precision": 0.5511, "recall": 0.3511, "f1": 0.4311,
                     "brier": 0.25, "roc_auc": 0.66, "n_test": 40}}})
-    _json(w / "model/feature_ranking.json", {"protocol": {"split": "random"}, "rows": [
+    _json(w / "model/feature_ranking.json", {"protocol": {"split": "random"}, "features": [
         {"rank": 1, "feature": "av_distance_m", "f1": 0.4411, "delta_f1": -0.1222,
          "permutation_importance": 0.0912},
         {"rank": 2, "feature": "gaze_ratio", "f1": 0.5511, "delta_f1": -0.0122,
@@ -68,13 +69,13 @@ def results(tmp_path: Path) -> Path:
                   "fde_m": 0.2 * h, "rmse_m": 0.15 * h, "min_ade_m": 0.09 * h,
                   "min_fde_m": 0.18 * h, "n": 999} for m in ("hybrid", "cv") for h in (1, 2)]})
     _json(w / "evaluation/trajectory_metrics_by_state.json", {
-        "protocol": {"dt_s": 0.1}, "rows": [{"state": "wait", "model": "hybrid",
+        "protocol": {"dt_s": 0.1}, "rows": [{"origin_state": "wait", "model": "hybrid",
                                              "horizon_s": 1, "ade_m": 0.3131, "n": 12}]})
     for name in ("error_vs_horizon.png", "error_by_state.png"):
         _png(w / "evaluation" / name, name)
     _json(w / "comparison/comparison.json", {
         "kl_divergence": {"brewer2006": 0.2345, "yannis2013-digitised": 0.1919},
-        "ks": {"brewer2006": {"value": 0.1112, "ci": [0.05, 0.2]}},
+        "ks": {"brewer2006": 0.1112}, "ks_ci95": {"brewer2006": [0.05, 0.2]},
         "wasserstein_s": {"brewer2006": 0.4321},
         "walking_speed_mps": {"sidewalk": 1.5111, "crossing": 1.6999, "sidewalk_sd": 0.1222,
                               "crossing_sd": 0.1333, "n_crossings": 18, "n_participants": 1},
@@ -163,6 +164,10 @@ def test_bad_inputs(results: Path, tmp_path: Path) -> None:
         build_report([results], tmp_path / "o")
     assert not (tmp_path / "o").exists()  # nothing half-written
     (results / "model/classifier_metrics.json").write_text("{}")
+    with pytest.raises(SchemaError, match=r"classifier_metrics\.json: the top level: 'protocol' "
+                                          "is a required property"):
+        build_report([results], tmp_path / "o")
+    (results / "model/classifier_metrics.json").unlink()
     (results / "comparison/gap_cdf.png").write_text("not a png")
     with pytest.raises(InputError, match=r"gap_cdf\.png: not a PNG"):
         build_report([results], tmp_path / "o")

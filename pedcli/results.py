@@ -1,0 +1,195 @@
+"""Typed result files: one small dataclass per JSON result a stage writes and the report reads.
+
+Each class names its file (``FILE``) and declares its JSON Schema (``SCHEMA``, draft 2020-12;
+``schemas/<file>.schema.json`` is generated from it by :func:`write_schema_files`).
+``save(folder)`` writes the file deterministically (:func:`pedcli.io.jsonio.write_json`);
+``load(path)`` checks it against the schema and returns the dataclass, so a reader uses
+attributes, never guesses keys. The schemas require what readers use and allow more keys
+(kept in ``extra``, written back by ``save``), so a stage can add a result without breaking
+older readers.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any, ClassVar, TypeVar
+
+from pedcli.errors import InputError, SchemaError
+from pedcli.io.jsonio import write_json
+
+R = TypeVar("R", bound="ResultFile")
+
+_NUMBER = {"type": ["number", "null"]}  # NaN and infinities are written as null
+_PROTOCOL = {"type": "object"}
+
+
+def _schema(name: str, title: str, properties: dict[str, Any], required: list[str]
+            ) -> dict[str, Any]:
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema",
+            "$id": f"https://pedcli.invalid/schemas/{name}.schema.json", "title": title,
+            "type": "object", "required": required, "properties": properties}
+
+
+@dataclass
+class ResultFile:
+    """Base of the result dataclasses: ``extra`` holds keys the schema does not name."""
+
+    FILE: ClassVar[str] = ""
+    SCHEMA: ClassVar[dict[str, Any]] = {}
+
+    extra: dict[str, Any] = field(default_factory=dict, kw_only=True)
+
+    def to_json(self) -> dict[str, Any]:
+        """The file's content: the declared fields, then the extra keys."""
+        data = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "extra"}
+        return {**self.extra, **data}
+
+    def save(self, folder: str | Path) -> Path:
+        """Write ``FILE`` into ``folder`` (sorted keys, NaN as null); return its path."""
+        path = Path(folder) / self.FILE
+        write_json(path, self.to_json())
+        return path
+
+    @classmethod
+    def load(cls: type[R], path: str | Path) -> R:
+        """Read and check a result file (InputError if it is not JSON, SchemaError naming
+        the file and the key if it does not follow the schema)."""
+        p = Path(path)
+        try:
+            data = json.loads(p.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, ValueError) as exc:
+            raise InputError(f"not a readable JSON result file: {exc}", p) from exc
+        check(cls, data, p)
+        names = {f.name for f in fields(cls)} - {"extra"}
+        return cls(**{k: v for k, v in data.items() if k in names},
+                   extra={k: v for k, v in data.items() if k not in names})
+
+
+def check(cls: type[ResultFile], data: Any, path: Path) -> None:
+    """SchemaError (naming ``path`` and the first bad key) unless ``data`` follows
+    ``cls.SCHEMA``."""
+    import jsonschema
+
+    validator = jsonschema.Draft202012Validator(cls.SCHEMA)
+    error = jsonschema.exceptions.best_match(validator.iter_errors(data))
+    if error is not None:
+        where = ".".join(str(p) for p in error.absolute_path) or "the top level"
+        raise SchemaError(f"{where}: {error.message} (see schemas/{schema_file_name(cls)})",
+                          path)
+
+
+_TRAJECTORY_ROW = {"type": "object", "required": ["model", "horizon_s", "n"], "properties": {
+    "model": {"type": "string"}, "horizon_s": {"type": "number"}, "n": {"type": "integer"},
+    **{k: _NUMBER for k in ("ade_m", "fde_m", "rmse_m", "min_ade_m", "min_fde_m")}}}
+
+
+@dataclass
+class TrajectoryMetrics(ResultFile):
+    """``trajectory_metrics.json`` (evaluate): one row per model and horizon (errors in m,
+    ``n`` origins) and the scoring protocol."""
+
+    FILE: ClassVar[str] = "trajectory_metrics.json"
+    SCHEMA: ClassVar[dict[str, Any]] = _schema(
+        "trajectory_metrics", "pedcli trajectory metrics by horizon",
+        {"protocol": _PROTOCOL, "rows": {"type": "array", "items": _TRAJECTORY_ROW}},
+        ["protocol", "rows"])
+
+    protocol: dict[str, Any]
+    rows: list[dict[str, Any]]
+
+
+@dataclass
+class TrajectoryMetricsByState(TrajectoryMetrics):
+    """``trajectory_metrics_by_state.json`` (evaluate): the rows of
+    :class:`TrajectoryMetrics` per discrete state at the origin (``origin_state``)."""
+
+    FILE: ClassVar[str] = "trajectory_metrics_by_state.json"
+    SCHEMA: ClassVar[dict[str, Any]] = _schema(
+        "trajectory_metrics_by_state", "pedcli trajectory metrics by origin state",
+        {"protocol": _PROTOCOL, "rows": {"type": "array", "items": {
+            **_TRAJECTORY_ROW, "required": ["origin_state", "model", "horizon_s", "n"],
+            "properties": {**_TRAJECTORY_ROW["properties"],  # type: ignore[dict-item]
+                           "origin_state": {"type": "string"}}}}},
+        ["protocol", "rows"])
+
+
+_MODEL_METRICS = {"type": "object", "required": ["accuracy", "precision", "recall", "f1",
+                                                 "n_test"],
+                  "properties": {k: _NUMBER for k in (
+                      "accuracy", "precision", "recall", "f1", "brier", "roc_auc", "n_test",
+                      "accuracy_sd", "precision_sd", "recall_sd", "f1_sd", "brier_sd",
+                      "roc_auc_sd")}}
+
+
+@dataclass
+class ClassifierMetrics(ResultFile):
+    """``classifier_metrics.json`` (train, Table III): per model the test metrics (mean over
+    the evaluations, ``<metric>_sd`` beside when there were several), and the protocol
+    (``description`` says it in words)."""
+
+    FILE: ClassVar[str] = "classifier_metrics.json"
+    SCHEMA: ClassVar[dict[str, Any]] = _schema(
+        "classifier_metrics", "pedcli gap-acceptance classifier metrics (Table III)",
+        {"protocol": {"type": "object", "required": ["description"],
+                      "properties": {"description": {"type": "string"}}},
+         "models": {"type": "object", "additionalProperties": _MODEL_METRICS}},
+        ["protocol", "models"])
+
+    protocol: dict[str, Any]
+    models: dict[str, dict[str, Any]]
+
+
+_RANKING_ROW = {"type": "object", "required": ["rank", "feature", "f1"], "properties": {
+    "rank": {"type": "integer"}, "feature": {"type": "string"}, "f1": _NUMBER,
+    **{k: _NUMBER for k in ("accuracy", "precision", "recall", "f1_drop", "f1_drop_sd",
+                            "perm_f1_drop", "perm_f1_drop_sd", "paper_f1_without")}}}
+
+
+@dataclass
+class FeatureRanking(ResultFile):
+    """``feature_ranking.json`` (train, Table IV): one row per feature (``rank`` 1 = most
+    important; the SVM's metrics without the feature), the protocol and the method."""
+
+    FILE: ClassVar[str] = "feature_ranking.json"
+    SCHEMA: ClassVar[dict[str, Any]] = _schema(
+        "feature_ranking", "pedcli SVM feature ranking (Table IV)",
+        {"protocol": _PROTOCOL, "method": {"type": "string"},
+         "features": {"type": "array", "items": _RANKING_ROW}},
+        ["protocol", "features"])
+
+    protocol: dict[str, Any]
+    features: list[dict[str, Any]]
+
+
+RESULT_TYPES: tuple[type[ResultFile], ...] = (
+    TrajectoryMetrics, TrajectoryMetricsByState, ClassifierMetrics, FeatureRanking)
+
+
+def schema_file_name(cls: type[ResultFile]) -> str:
+    """``trajectory_metrics.json`` -> ``trajectory_metrics.schema.json``."""
+    return cls.FILE.replace(".json", ".schema.json")
+
+
+def schema_text(cls: type[ResultFile]) -> str:
+    """The canonical text of ``cls``'s JSON Schema (the file under schemas/)."""
+    return json.dumps(cls.SCHEMA, indent=2, sort_keys=True) + "\n"
+
+
+def write_schema_files(folder: str | Path) -> list[Path]:
+    """(Re)generate ``schemas/<result>.schema.json`` from this module."""
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for cls in RESULT_TYPES:
+        p = out / schema_file_name(cls)
+        p.write_text(schema_text(cls), encoding="utf-8")
+        paths.append(p)
+    return paths
+
+
+if __name__ == "__main__":  # pragma: no cover
+    for written in write_schema_files(sys.argv[1] if len(sys.argv) > 1 else "schemas"):
+        print(written)
