@@ -20,19 +20,14 @@ stages:
       participants: ${participants}
       seed: ${seed}
       format: mcap
-    outputs: [simulation.json]
   ingest:
     command: ingest ${work}/logs --out ${out}
     out: ${work}/tracks
     deps: ["${work}/logs"]
-    outputs: [pedestrians.parquet, vehicles.parquet, gaze.parquet, sessions.parquet,
-              ingest_report.json]
   features:
     command: features ${work}/tracks --out ${out}
     out: ${work}/features
     deps: ["${work}/tracks"]
-    outputs: [actions.parquet, gaps.parquet, crossings.parquet, features_report.json,
-              params.json]
   train:
     description: Table III and IV under the paper's protocol (stratified random 80/20)
     command: train ${work}/features/gaps.parquet --out ${out}
@@ -43,9 +38,6 @@ stages:
       seed: ${seed}
       test-size: 0.2
       repeats: 5
-    outputs: &train_outputs [classifier_metrics.json, classifier_metrics.csv,
-                             feature_ranking.csv, feature_ranking.json,
-                             reliability_diagram.png, gap_model.skops, params.json]
   train-participant:
     description: the same models, split by participant (no participant in train and test)
     command: train ${work}/features/gaps.parquet --out ${out}
@@ -54,7 +46,6 @@ stages:
     params:
       split: participant
       seed: ${seed}
-    outputs: *train_outputs
   predict:
     # The gap model of the automaton is pedcli's default one (trained on a different
     # simulated study, seed 2021; see pipelines/default-model.yaml), not ${work}/model: that
@@ -68,20 +59,14 @@ stages:
       horizon-s: ${horizon_s}
       dt-s: ${dt_s}
       seed: ${seed}
-    outputs: [predictions.parquet, params.json]
   evaluate:
     command: evaluate ${work}/predictions --out ${out}
     out: ${work}/evaluation
     deps: ["${work}/predictions"]
-    outputs: [trajectory_metrics.json, trajectory_metrics.csv,
-              trajectory_metrics_by_state.json, trajectory_metrics_by_state.csv,
-              error_vs_horizon.png, error_by_state.png, params.json]
   compare:
     command: compare ${work}/features --out ${out}
     out: ${work}/comparison
     deps: ["${work}/features"]
-    outputs: [comparison.json, comparison.csv, walking_speed.csv, gap_cdf.png,
-              walking_speed.png, params.json]
   report:
     command: >-
       report ${work}/tracks ${work}/features ${work}/model ${work}/model-participant
@@ -89,4 +74,3 @@ stages:
     out: ${work}/report
     deps: ["${work}/tracks", "${work}/features", "${work}/model", "${work}/model-participant",
            "${work}/evaluation", "${work}/comparison"]
-    outputs: [report.md, report.html, params.json]

@@ -24,6 +24,7 @@ stands for every (non-hidden) file in it. ``--set name=value`` overrides a varia
 
 from __future__ import annotations
 
+import graphlib
 import math
 import os
 import re
@@ -37,14 +38,14 @@ import yaml
 
 from pedcli.errors import PipelineError
 from pedcli.io import outdir
+from pedcli.pipeline.format import NAME_PATTERN, VAR_PATTERN, check_document
+from pedcli.pipeline.outputs import COMMAND_OUTPUTS, command_outputs
 
-TOP_KEYS = ("description", "work", "vars", "stages")
-STAGE_KEYS = ("command", "out", "deps", "outputs", "params", "description")
 BUILTIN_VARS = ("work", "out", "pipeline_dir")
 STATE_FILE_NAME = ".pedcli-state.json"
 
-_NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_-]*$")
-_VAR_NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_NAME_RE = re.compile(NAME_PATTERN)
+_VAR_NAME_RE = re.compile(VAR_PATTERN)
 _REF_RE = re.compile(r"\$\$|\$\{([^}]*)\}")
 _FORBIDDEN_COMMANDS = ("run",)
 
@@ -181,24 +182,13 @@ def parse_pipeline(text: str, path: str | Path, overrides: Sequence[str] = (),
     path = Path(path)
     root_dir = Path(os.path.abspath(root if root is not None else os.getcwd()))
     doc = _load_yaml(text, path)
-    if not isinstance(doc, dict):
-        raise PipelineError(f"expected a mapping with keys {', '.join(TOP_KEYS)}; found "
-                            f"{type(doc).__name__}", path)
-    _check_keys(doc, TOP_KEYS, "the pipeline", path)
-    for req in ("work", "stages"):
-        if req not in doc:
-            raise PipelineError(f"missing required key '{req}'", path)
+    check_document(doc, path)
     sets = parse_overrides(overrides, path)
 
     # variables: declared ones, --set overrides, then built-ins
     raw_vars = doc.get("vars") or {}
-    if not isinstance(raw_vars, dict):
-        raise PipelineError("'vars' must be a mapping of name: value", path)
     variables: dict[str, Scalar] = {}
     for name, value in raw_vars.items():
-        if not isinstance(name, str) or not _VAR_NAME_RE.match(name):
-            raise PipelineError(f"vars: {name!r} is not a valid variable name "
-                                "(letters, digits, _)", path)
         if name in BUILTIN_VARS:
             raise PipelineError(f"vars.{name}: '{name}' is built in and cannot be redefined",
                                 path)
@@ -236,8 +226,6 @@ def parse_pipeline(text: str, path: str | Path, overrides: Sequence[str] = (),
     resolved_vars = {n: resolver.value(n) for n in variables}
 
     raw_stages = doc["stages"]
-    if not isinstance(raw_stages, dict) or not raw_stages:
-        raise PipelineError("'stages' must be a non-empty mapping of stage name: stage", path)
     for st in stage_sets:
         if st not in raw_stages:
             raise PipelineError(f"--set {st}.…: no stage named '{st}' (stages: "
@@ -248,8 +236,6 @@ def parse_pipeline(text: str, path: str | Path, overrides: Sequence[str] = (),
               for name, body in raw_stages.items()]
     stages = _link(drafts, root_dir, work, path)
     description = doc.get("description") or ""
-    if not isinstance(description, str):
-        raise PipelineError("'description' must be text", path)
     return Pipeline(path=path, name=path.stem, description=description, root=root_dir,
                     work=work, variables=resolved_vars, stages=stages)
 
@@ -270,14 +256,6 @@ def _load_yaml(text: str, path: Path) -> Any:
     except (ValueError, TypeError, OverflowError, RecursionError) as exc:
         # the safe constructors raise these for impossible dates, huge numbers, deep nesting
         raise PipelineError(f"not valid YAML: {type(exc).__name__}: {exc}", path) from exc
-
-
-def _check_keys(mapping: Mapping[Any, Any], allowed: Sequence[str], where: str,
-                path: Path) -> None:
-    for key in mapping:
-        if key not in allowed:
-            raise PipelineError(f"unknown key {key!r} in {where} (expected one of: "
-                                f"{', '.join(allowed)})", path)
 
 
 def _scalar(value: Any, key: str, path: Path) -> Scalar:
@@ -360,16 +338,7 @@ class _Draft:
 
 def _parse_stage(name: Any, body: Any, sets: dict[str, Scalar], resolver: _Resolver,
                  root: Path, path: Path, commands: Collection[str] | None) -> _Draft:
-    if not isinstance(name, str) or not _NAME_RE.match(name):
-        raise PipelineError(f"stages: {name!r} is not a valid stage name (a letter, then "
-                            "letters, digits, - or _)", path)
     where = f"stages.{name}"
-    if not isinstance(body, dict):
-        raise PipelineError(f"{where}: expected a mapping with 'command' and 'outputs'", path)
-    _check_keys(body, STAGE_KEYS, f"stage '{name}'", path)
-    for req in ("command", "outputs"):
-        if req not in body:
-            raise PipelineError(f"{where}: missing required key '{req}'", path)
 
     local: dict[str, str] = {}
     out: Path | None = None
@@ -387,10 +356,8 @@ def _parse_stage(name: Any, body: Any, sets: dict[str, Scalar], resolver: _Resol
             words = shlex.split(cmd)
         except ValueError as exc:
             raise PipelineError(f"{where}.command: {exc}", path) from exc
-    elif isinstance(cmd, list):
-        words = [_text(_scalar(w, f"{where}.command", path)) for w in cmd]
     else:
-        raise PipelineError(f"{where}.command: expected a pedcli command line", path)
+        words = [_text(_scalar(w, f"{where}.command", path)) for w in cmd]
     if not words:
         raise PipelineError(f"{where}.command: empty command", path)
     argv = [resolver.sub(w, f"{where}.command", local=local) for w in words]
@@ -406,12 +373,8 @@ def _parse_stage(name: Any, body: Any, sets: dict[str, Scalar], resolver: _Resol
 
     # parameters, appended as options
     raw_params = body.get("params") or {}
-    if not isinstance(raw_params, dict):
-        raise PipelineError(f"{where}.params: expected a mapping of option: value", path)
     params: dict[str, Any] = {}
     for key, value in {**raw_params, **sets}.items():
-        if not isinstance(key, str) or not _NAME_RE.match(key):
-            raise PipelineError(f"{where}.params: {key!r} is not a valid option name", path)
         pkey = f"{where}.params.{key}"
         if isinstance(value, list):
             params[key] = [resolver.sub(_text(_scalar(v, pkey, path)), pkey, local=local)
@@ -432,7 +395,7 @@ def _parse_stage(name: Any, body: Any, sets: dict[str, Scalar], resolver: _Resol
             argv += [opt, value]
 
     deps = _path_list(body.get("deps"), f"{where}.deps", resolver, local, path)
-    outputs_raw = _path_list(body["outputs"], f"{where}.outputs", resolver, local, path)
+    outputs_raw = _outputs(body, argv, out, where, resolver, local, path)
     if not outputs_raw:
         raise PipelineError(f"{where}.outputs: declare at least one file the stage writes",
                             path)
@@ -446,11 +409,23 @@ def _parse_stage(name: Any, body: Any, sets: dict[str, Scalar], resolver: _Resol
     if len(set(outputs)) != len(outputs):
         raise PipelineError(f"{where}.outputs: an output is listed twice", path)
     desc = body.get("description") or ""
-    if not isinstance(desc, str):
-        raise PipelineError(f"{where}.description: must be text", path)
     return _Draft(name=name, argv=argv, out=out, deps=deps,
                   dep_paths=[_abs(root, d) for d in deps], outputs=outputs, params=params,
                   description=desc)
+
+
+def _outputs(body: dict[str, Any], argv: list[str], out: Path | None, where: str,
+             resolver: _Resolver, local: Mapping[str, str], path: Path) -> list[str]:
+    """The stage's declared ``outputs``, else the files its command is known to write into
+    its ``out`` folder (:mod:`pedcli.pipeline.outputs`)."""
+    if "outputs" in body:
+        return _path_list(body["outputs"], f"{where}.outputs", resolver, local, path)
+    known = command_outputs(argv)
+    if known is None or out is None:
+        raise PipelineError(f"{where}: missing required key 'outputs' (pedcli knows the "
+                            "outputs of a stage with 'out' that runs "
+                            f"{', '.join(COMMAND_OUTPUTS)})", path)
+    return list(known)
 
 
 def _path_list(value: Any, key: str, resolver: _Resolver, local: Mapping[str, str],
@@ -587,26 +562,27 @@ def _files_in(folder: Path) -> list[Path]:
 
 
 def _topological(drafts: list[_Draft], upstream: dict[str, list[str]], path: Path) -> list[str]:
-    """Stage names with every stage after its upstream, otherwise in file order.
+    """Stage names with every stage after its upstream; among the stages ready to run, the
+    earliest in the file first.
 
-    Raises PipelineError naming the cycle when stages depend on each other in a circle.
+    Raises PipelineError naming the cycle (``a -> b -> a``: a reads b's outputs, b reads a's,
+    from the first stage of the cycle in the file) when stages depend on each other.
     """
-    names = [d.name for d in drafts]
-    done: list[str] = []
-    state: dict[str, int] = {}  # 1 = on the stack, 2 = done
-
-    def visit(name: str, stack: list[str]) -> None:
-        if state.get(name) == 2:
-            return
-        if state.get(name) == 1:
-            cycle = " -> ".join([*stack[stack.index(name):], name])
-            raise PipelineError(f"stages: dependency cycle {cycle}", path)
-        state[name] = 1
-        for up in upstream[name]:
-            visit(up, [*stack, name])
-        state[name] = 2
-        done.append(name)
-
-    for n in names:
-        visit(n, [])
-    return done
+    index = {d.name: i for i, d in enumerate(drafts)}
+    sorter = graphlib.TopologicalSorter({d.name: upstream[d.name] for d in drafts})
+    try:
+        sorter.prepare()
+    except graphlib.CycleError as exc:
+        ring = list(reversed(exc.args[1][1:]))  # graphlib lists each stage before its reader
+        first = min(range(len(ring)), key=lambda i: index[ring[i]])
+        ring = ring[first:] + ring[:first]
+        raise PipelineError(f"stages: dependency cycle {' -> '.join([*ring, ring[0]])}",
+                            path) from exc
+    order: list[str] = []
+    ready: list[str] = []
+    while sorter.is_active():
+        ready = sorted([*ready, *sorter.get_ready()], key=index.__getitem__)
+        name = ready.pop(0)
+        order.append(name)
+        sorter.done(name)
+    return order

@@ -29,7 +29,8 @@ def test_no_extra_schema_files() -> None:
 
     files = {p.name for p in (REPO / "schemas").glob("*.json")}
     assert files == {ls.schema_file_name(t) for t in ls.TOPICS} | {
-        f"{COMPARISON}.schema.json"} | {schema_file_name(cls) for cls in RESULT_TYPES}
+        f"{COMPARISON}.schema.json", "pipeline.schema.json"} | {
+        schema_file_name(cls) for cls in RESULT_TYPES}
 
 
 @pytest.mark.parametrize("topic", sorted(ls.TOPIC_COLUMNS))

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from pedcli.errors import PedcliError, PipelineError
 from pedcli.pipeline import parse_pipeline
-from pedcli.pipeline.spec import STAGE_KEYS, TOP_KEYS
+from pedcli.pipeline.format import STAGE_KEYS, TOP_KEYS
 
 FUZZ = settings(max_examples=300, deadline=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture,

@@ -213,3 +213,35 @@ def test_shipped_pipelines_parse(tmp_path: Path) -> None:
             if name in upstream_closure:
                 upstream_closure |= set(p.stages[name].upstream)
         assert upstream_closure == set(p.stages) - {"report"}
+
+
+def test_outputs_known_by_the_command(root: Path) -> None:
+    text = """\
+work: w
+stages:
+  ingest: {command: 'ingest logs --out ${out}', out: w/tracks, deps: [logs]}
+  train:
+    command: train ${work}/tracks/gaps.parquet --out ${out}
+    out: w/model
+    params: {no-ranking: true}
+  other: {command: 'convert dut logs --out ${out}', out: w/c}
+"""
+    with pytest.raises(PipelineError, match=r"stages\.other: missing required key 'outputs'"):
+        parse(text)
+    p = parse(text.replace("w/c}", "w/c, outputs: [convert_report.json]}"))
+    assert root / "w/tracks/sessions.parquet" in p.stages["ingest"].outputs
+    train = {o.name for o in p.stages["train"].outputs}
+    assert "gap_model.skops" in train and "feature_ranking.json" not in train
+    assert p.stages["other"].outputs == (root / "w/c/convert_report.json",)
+
+
+def test_schema_file_equals_generated() -> None:
+    import json
+
+    import jsonschema
+
+    from pedcli.pipeline.format import schema_text
+    file = Path(__file__).resolve().parents[2] / "schemas" / "pipeline.schema.json"
+    assert file.read_text(encoding="utf-8") == schema_text(), (
+        f"{file} is stale: run python -m pedcli.pipeline.format schemas")
+    jsonschema.Draft202012Validator.check_schema(json.loads(file.read_text()))
