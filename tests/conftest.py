@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+
+from tests.helpers import CliResult, run_cli
 
 REPO = Path(__file__).resolve().parents[1]
 # ../shared/data beside the repository; PEDCLI_SHARED_DATA overrides (e.g. for a git worktree).
@@ -19,3 +22,9 @@ def shared_data() -> Path:
     if not SHARED_DATA.is_dir():
         pytest.skip(f"shared data not found at {SHARED_DATA} (tests on real data need it)")
     return SHARED_DATA
+
+
+@pytest.fixture
+def cli(capsys: pytest.CaptureFixture[str]) -> Callable[..., CliResult]:
+    """``cli("ingest", path, "--out", out)``: pedcli in-process (see tests/helpers.py)."""
+    return lambda *args: run_cli(capsys, *args)

@@ -1,31 +1,17 @@
-"""Helpers for the ingest tests: run the CLI in-process and capture its answer."""
+"""Helpers for the ingest tests: the in-process CLI runner of tests/helpers.py."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import pytest
 
-from pedcli.cli import main
+from tests.helpers import CliResult
+from tests.helpers import run_cli as _run_cli
 
-
-@dataclass
-class Answer:
-    code: int
-    out: str
-    err: str
+Answer = CliResult
 
 
 @pytest.fixture
-def run_cli(capsys: pytest.CaptureFixture[str]) -> Callable[..., Answer]:
-    def run(*args: str) -> Answer:
-        code = 0
-        try:
-            main([str(a) for a in args])
-        except SystemExit as exc:
-            code = int(exc.code or 0)
-        cap = capsys.readouterr()
-        return Answer(code, cap.out, cap.err)
-
-    return run
+def run_cli(capsys: pytest.CaptureFixture[str]) -> Callable[..., CliResult]:
+    return lambda *args: _run_cli(capsys, *args)

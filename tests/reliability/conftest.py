@@ -5,32 +5,21 @@ from __future__ import annotations
 
 import shutil
 from pathlib import Path
-from typing import NamedTuple
 
 import pytest
 
-from pedcli.cli import main
+from tests.helpers import CliResult, run_cli
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLE_LOGS = REPO / "sample_logs"
 
 
-class Result(NamedTuple):
-    code: int
-    out: str
-    err: str
+Result = CliResult
 
 
-def call(argv: list[str], capsys: pytest.CaptureFixture[str]) -> Result:
+def call(argv: list[str], capsys: pytest.CaptureFixture[str]) -> CliResult:
     """Run ``pedcli argv`` in-process (pedcli.cli.main) and return exit code and output."""
-    capsys.readouterr()
-    try:
-        main(argv)
-        code = 0
-    except SystemExit as exc:
-        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
-    captured = capsys.readouterr()
-    return Result(code, captured.out, captured.err)
+    return run_cli(capsys, *argv)
 
 
 @pytest.fixture(scope="session")
