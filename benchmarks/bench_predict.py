@@ -78,7 +78,7 @@ class CountingModel:
         return out  # type: ignore[no-any-return]
 
 
-def main() -> None:
+def _args() -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--tracks", type=Path)
     ap.add_argument("--model", type=Path)
@@ -91,7 +91,29 @@ def main() -> None:
     ap.add_argument("--json", type=Path, default=None, help="also write the figures here")
     ap.add_argument("--write", action="store_true",
                     help="also time run_predict end to end with Parquet writing")
-    a = ap.parse_args()
+    return ap.parse_args()
+
+
+def _time_write(a: argparse.Namespace, model: CountingModel) -> dict[str, dict[str, float]]:
+    """Wall time of run_predict end to end (Parquet writing included), per model."""
+    write: dict[str, dict[str, float]] = {}
+    from pedcli.predict.stage import run_predict
+
+    for name in ("cv", "hybrid"):
+        with tempfile.TemporaryDirectory(prefix="bench_predict_out_") as out:
+            t = time.perf_counter()
+            s_ = run_predict(a.tracks, Path(out) / "p", models=(name,),
+                             gap_model=model.model if name == "hybrid" else None,
+                             horizon_s=a.horizon_s, dt_s=a.dt_s, stride_s=a.stride_s,
+                             samples=a.samples)
+            write[name] = {"seconds": time.perf_counter() - t, "rows": s_.n_rows}
+        print(f"{name:>6}: run_predict with Parquet writing {write[name]['seconds']:.1f} s "
+              f"wall, {write[name]['rows']:,} rows")
+    return write
+
+
+def main() -> None:
+    a = _args()
     tmp = None
     if a.tracks is None:
         tmp = tempfile.TemporaryDirectory(prefix="bench_predict_")
@@ -141,20 +163,7 @@ def main() -> None:
     print(f"hybrid: {n / total['hybrid']:,.0f} origins/s (goal >= 5,000); cost ratio hybrid / cv "
           f"{ratio:.2f}x (goal <= 3x); prediction step alone "
           f"{times['hybrid'] / times['cv']:.1f}x")
-    write = {}
-    if a.write:
-        from pedcli.predict.stage import run_predict
-
-        for name in ("cv", "hybrid"):
-            with tempfile.TemporaryDirectory(prefix="bench_predict_out_") as out:
-                t = time.perf_counter()
-                s_ = run_predict(a.tracks, Path(out) / "p", models=(name,),
-                                 gap_model=model.model if name == "hybrid" else None,
-                                 horizon_s=a.horizon_s, dt_s=a.dt_s, stride_s=a.stride_s,
-                                 samples=a.samples)
-                write[name] = {"seconds": time.perf_counter() - t, "rows": s_.n_rows}
-            print(f"{name:>6}: run_predict with Parquet writing {write[name]['seconds']:.1f} s "
-                  f"wall, {write[name]['rows']:,} rows")
+    write = _time_write(a, model) if a.write else {}
     if a.json is not None:
         a.json.write_text(json.dumps({
             "protocol": ("CPU seconds (process_time), one core, --workers 1; "

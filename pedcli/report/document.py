@@ -365,93 +365,107 @@ def realworld_section(dirs: list[ResultDir]) -> Section | None:
         if not isinstance(b, dict):
             sec.blocks.append(Text(f"*{d.files['dut_breakdown.json']}: not a JSON object.*"))
             continue
-        obs = _dict(b.get("observed"))
-        ep = _dict(b.get("evaluation_protocol"))
-        proto = "; ".join(x for x in (
-            protocol_text({k: v for k, v in ep.items() if k != "scoring"}),
-            str(ep["scoring"]) if ep.get("scoring") else "") if x)
-        sec.blocks.append(Text(
-            "The paper's future work: validate the hybrid model on real-world data. Real drone "
-            "recordings of an unsignalised campus crosswalk (DUT, Yang et al., IEEE IV 2019; "
-            f"{fmt(obs.get('pedestrians'))} pedestrians, {fmt(obs.get('crossings'))} crossings, "
-            f"{fmt(obs.get('crosswalk_cars'))} cars through the crosswalk, no gaze), every "
-            "pedestrian tracked and predicted on its own from positions up to the origin only. "
-            "Errors in metres in the crosswalk frame; difference = hybrid − constant velocity "
-            "(negative: the hybrid is better)."))
-        by_h = [r for r in b.get("by_horizon", []) if isinstance(r, dict)]
-        if by_h:
-            sec.blocks.append(Table(
-                title=f"Real world: errors by horizon — {d.label}",
-                columns=["horizon_s", *_RW_COLS],
-                rows=[[_compact(r.get("horizon_s")), *_rw_cells(r)] for r in by_h],
-                protocol=proto,
-                note="Most likely future of the hybrid model (sample 0) and the "
-                     "constant-velocity baseline from the same filter state."))
-        else:
-            sec.blocks.append(_not_produced("Real-world errors by horizon",
-                                            "by_horizon in dut_breakdown.json"))
-        goal = _dict(b.get("goal"))
-        if goal:
-            beyond = ", ".join(f"{h} s: {'yes' if ok else 'no'}"
-                               for h, ok in _dict(goal.get("better_beyond")).items())
-            sec.blocks.append(Text(
-                f"**Goal** (on real data the hybrid is no worse than constant velocity "
-                f"at {_compact(goal.get('at_s'))} s and better beyond; "
-                f"{goal.get('metric', 'ADE')}): **{'met' if goal.get('met') else 'not met'}** "
-                f"— no worse at {_compact(goal.get('at_s'))} s: "
-                f"{'yes' if goal.get('no_worse_at') else 'no'}; better at {beyond or '–'}."))
-        held = _dict(b.get("held_out"))
-        held_rows = [r for r in held.get("by_horizon", []) if isinstance(r, dict)]
-        if held_rows:
-            hg = _dict(held.get("goal"))
-            sec.blocks.append(Table(
-                title=f"Real world, held-out clips only: errors by horizon — {d.label}",
-                columns=["horizon_s", *_RW_COLS],
-                rows=[[_compact(r.get("horizon_s")), *_rw_cells(r)] for r in held_rows],
-                protocol=f"clips {', '.join(map(str, held.get('sessions', [])))}; a parameter "
-                         f"of the automaton was chosen on "
-                         f"{', '.join(map(str, held.get('tuning_sessions', [])))}; otherwise "
-                         "as above",
-                note=f"Goal on the held-out clips: {'met' if hg.get('met') else 'not met'} "
-                     f"(no worse at {_compact(hg.get('at_s'))} s: "
-                     f"{'yes' if hg.get('no_worse_at') else 'no'}; better at "
-                     + ", ".join(f"{h} s: {'yes' if ok else 'no'}"
-                                 for h, ok in _dict(hg.get("better_beyond")).items()) + ")."))
-        by_s = [r for r in b.get("by_state", []) if isinstance(r, dict)]
-        if by_s:
-            sec.blocks.append(Table(
-                title=f"Real world: errors by the discrete state at the origin — {d.label}",
-                columns=["origin_state", "horizon_s", *_RW_COLS],
-                rows=[[str(r.get("origin_state")), _compact(r.get("horizon_s")), *_rw_cells(r)]
-                      for r in by_s], protocol=proto))
-        trans = [r for r in b.get("by_transition", []) if isinstance(r, dict)]
-        if trans:
-            tp = _dict(b.get("protocol"))
-            cols = ["origin_state", "sequence", "origins", "ade3_cv_m", "ade3_hybrid_m",
-                    "ade_cv_m", "ade_hybrid_m", "fde_cv_m", "fde_hybrid_m", "ade_diff_sum_m",
-                    "share_of_ade_difference"]
-            sec.blocks.append(Table(
-                title=f"Real world: errors by the hybrid's predicted transitions — {d.label}",
-                columns=cols,
-                rows=[[_signed(r.get(c)) if c == "ade_diff_sum_m" else
-                       _pct(r.get(c), 100.0) if c == "share_of_ade_difference" else
-                       fmt(r.get(c)) for c in cols] for r in trans],
-                protocol=protocol_text(tp),
-                note="sequence: the discrete states of the hybrid's most likely future; "
-                     "ade3 = ADE up to 3 s, ade/fde at the horizon. Where the sequence never "
-                     "leaves the origin state the hybrid predicts exactly what constant "
-                     "velocity predicts. share: of the net difference over all origins (gains "
-                     "and losses of the groups partly cancel)."))
-        if b.get("gap_model"):
-            sec.blocks.append(_kv_table(f"Real world: how often the gap model fired — "
-                                        f"{d.label}", b["gap_model"],
-                                        protocol="gap evaluations and accepting futures over "
-                                                 "all origins and all K + 1 futures"))
-        if obs:
-            sec.blocks.append(_kv_table(f"Real world: observed behaviour (features stage) — "
-                                        f"{d.label}", obs))
+        sec.blocks += _realworld_blocks(d, b)
     return sec
 
+
+def _realworld_blocks(d: ResultDir, b: dict[str, Any]) -> list[Block]:
+    """The real-world blocks of one ``dut_breakdown.json``: errors by horizon, the goal, the
+    held-out clips, then :func:`_realworld_details`."""
+    blocks: list[Block] = []
+    obs = _dict(b.get("observed"))
+    ep = _dict(b.get("evaluation_protocol"))
+    proto = "; ".join(x for x in (
+        protocol_text({k: v for k, v in ep.items() if k != "scoring"}),
+        str(ep["scoring"]) if ep.get("scoring") else "") if x)
+    blocks.append(Text(
+        "The paper's future work: validate the hybrid model on real-world data. Real drone "
+        "recordings of an unsignalised campus crosswalk (DUT, Yang et al., IEEE IV 2019; "
+        f"{fmt(obs.get('pedestrians'))} pedestrians, {fmt(obs.get('crossings'))} crossings, "
+        f"{fmt(obs.get('crosswalk_cars'))} cars through the crosswalk, no gaze), every "
+        "pedestrian tracked and predicted on its own from positions up to the origin only. "
+        "Errors in metres in the crosswalk frame; difference = hybrid − constant velocity "
+        "(negative: the hybrid is better)."))
+    by_h = [r for r in b.get("by_horizon", []) if isinstance(r, dict)]
+    if by_h:
+        blocks.append(Table(
+            title=f"Real world: errors by horizon — {d.label}",
+            columns=["horizon_s", *_RW_COLS],
+            rows=[[_compact(r.get("horizon_s")), *_rw_cells(r)] for r in by_h],
+            protocol=proto,
+            note="Most likely future of the hybrid model (sample 0) and the "
+                 "constant-velocity baseline from the same filter state."))
+    else:
+        blocks.append(_not_produced("Real-world errors by horizon",
+                                        "by_horizon in dut_breakdown.json"))
+    goal = _dict(b.get("goal"))
+    if goal:
+        beyond = ", ".join(f"{h} s: {'yes' if ok else 'no'}"
+                           for h, ok in _dict(goal.get("better_beyond")).items())
+        blocks.append(Text(
+            f"**Goal** (on real data the hybrid is no worse than constant velocity "
+            f"at {_compact(goal.get('at_s'))} s and better beyond; "
+            f"{goal.get('metric', 'ADE')}): **{'met' if goal.get('met') else 'not met'}** "
+            f"— no worse at {_compact(goal.get('at_s'))} s: "
+            f"{'yes' if goal.get('no_worse_at') else 'no'}; better at {beyond or '–'}."))
+    held = _dict(b.get("held_out"))
+    held_rows = [r for r in held.get("by_horizon", []) if isinstance(r, dict)]
+    if held_rows:
+        hg = _dict(held.get("goal"))
+        blocks.append(Table(
+            title=f"Real world, held-out clips only: errors by horizon — {d.label}",
+            columns=["horizon_s", *_RW_COLS],
+            rows=[[_compact(r.get("horizon_s")), *_rw_cells(r)] for r in held_rows],
+            protocol=f"clips {', '.join(map(str, held.get('sessions', [])))}; a parameter "
+                     f"of the automaton was chosen on "
+                     f"{', '.join(map(str, held.get('tuning_sessions', [])))}; otherwise "
+                     "as above",
+            note=f"Goal on the held-out clips: {'met' if hg.get('met') else 'not met'} "
+                 f"(no worse at {_compact(hg.get('at_s'))} s: "
+                 f"{'yes' if hg.get('no_worse_at') else 'no'}; better at "
+                 + ", ".join(f"{h} s: {'yes' if ok else 'no'}"
+                             for h, ok in _dict(hg.get("better_beyond")).items()) + ")."))
+    return [*blocks, *_realworld_details(d, b, proto)]
+
+
+def _realworld_details(d: ResultDir, b: dict[str, Any], proto: str) -> list[Block]:
+    """Errors by origin state and by predicted transition, gap-model firing, observations."""
+    obs = _dict(b.get("observed"))
+    blocks: list[Block] = []
+    by_s = [r for r in b.get("by_state", []) if isinstance(r, dict)]
+    if by_s:
+        blocks.append(Table(
+            title=f"Real world: errors by the discrete state at the origin — {d.label}",
+            columns=["origin_state", "horizon_s", *_RW_COLS],
+            rows=[[str(r.get("origin_state")), _compact(r.get("horizon_s")), *_rw_cells(r)]
+                  for r in by_s], protocol=proto))
+    trans = [r for r in b.get("by_transition", []) if isinstance(r, dict)]
+    if trans:
+        tp = _dict(b.get("protocol"))
+        cols = ["origin_state", "sequence", "origins", "ade3_cv_m", "ade3_hybrid_m",
+                "ade_cv_m", "ade_hybrid_m", "fde_cv_m", "fde_hybrid_m", "ade_diff_sum_m",
+                "share_of_ade_difference"]
+        blocks.append(Table(
+            title=f"Real world: errors by the hybrid's predicted transitions — {d.label}",
+            columns=cols,
+            rows=[[_signed(r.get(c)) if c == "ade_diff_sum_m" else
+                   _pct(r.get(c), 100.0) if c == "share_of_ade_difference" else
+                   fmt(r.get(c)) for c in cols] for r in trans],
+            protocol=protocol_text(tp),
+            note="sequence: the discrete states of the hybrid's most likely future; "
+                 "ade3 = ADE up to 3 s, ade/fde at the horizon. Where the sequence never "
+                 "leaves the origin state the hybrid predicts exactly what constant "
+                 "velocity predicts. share: of the net difference over all origins (gains "
+                 "and losses of the groups partly cancel)."))
+    if b.get("gap_model"):
+        blocks.append(_kv_table(f"Real world: how often the gap model fired — "
+                                    f"{d.label}", b["gap_model"],
+                                    protocol="gap evaluations and accepting futures over "
+                                             "all origins and all K + 1 futures"))
+    if obs:
+        blocks.append(_kv_table(f"Real world: observed behaviour (features stage) — "
+                                    f"{d.label}", obs))
+    return blocks
 
 _COMPARISON_SHOWN = (
     "kl_divergence", "ks", "wasserstein_s", "walking_speed_mps", "references", "binning",
