@@ -258,6 +258,9 @@ def main() -> None:
                     "load_average_start": load_start,
                     "load_average_end": list(os.getloadavg())},
         "study": study,
+        # the goal's figure: wall time on the simulated study, as the other ratios
+        "ingest_to_floor_time_ratio": (study["ingest_to_floor_ratio"]["wall"]  # type: ignore[index]
+                                       if study is not None else None),
         "workload": {"sessions": args.sessions, "session_seconds": args.seconds,
                      "messages": n_msgs, "messages_per_session_second": MSGS_PER_S},
         "bare_loop_msgs_per_s": n_msgs / t_bare,
