@@ -11,8 +11,9 @@ app = typer.Typer(
     help="Pedestrian crosswalk behaviour pipeline: ingest logs, label actions, extract gaps, "
     "train the gap-acceptance model, predict trajectories and compare with HDV references.",
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,  # --install-completion / --show-completion (bash, zsh, fish, ...)
     pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
 )
 
 STATE: dict[str, bool] = {"debug": False}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable, Sequence
 from contextlib import contextmanager
 from typing import Any
@@ -17,7 +18,10 @@ from rich.progress import (
 )
 from rich.table import Table
 
+from pedcli.cli.progress import PlainProgress
+
 console = Console()  # results (stdout)
+_NUMBER = re.compile(r"^[+\-]?(\d|\.\d)[\d.,eE+\-±% ]*$|^–$")
 err_console = Console(stderr=True)  # progress, warnings, errors
 
 
@@ -28,7 +32,12 @@ def show_progress(quiet: bool) -> bool:
 
 @contextmanager
 def progress_bar(quiet: bool) -> Any:
-    """A rich progress bar on stderr, or a no-op when not wanted."""
+    """A rich progress bar on a terminal's stderr; plain progress lines on any other stderr
+    (a batch job's log, :mod:`pedcli.cli.progress`); nothing with ``--quiet``."""
+    if not quiet and not err_console.is_terminal:
+        with PlainProgress() as plain:
+            yield plain
+        return
     prog = Progress(
         TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
         TimeElapsedColumn(), TimeRemainingColumn(), console=err_console,
@@ -46,13 +55,46 @@ def warn(message: str, quiet: bool = False) -> None:
 
 def render_table(title: str, columns: Sequence[str], rows: Iterable[Sequence[Any]],
                  caption: str | None = None) -> None:
-    """Print a rich table of ``rows`` (floats shown with 3 decimals) to stdout."""
+    """Print a rich table of ``rows`` (floats shown with 3 decimals) to stdout.
+
+    Nothing is cut at the console's width (80 columns off a terminal): values keep a line of
+    their own while every column's widest value fits (headers wrap, see
+    :func:`column_widths`); past that cells fold instead of ending in "…". Text columns are
+    left-aligned, numbers right-aligned.
+    """
+    cells = [[_fmt(v) for v in row] for row in rows]
+    names = [str(c) for c in columns]
+    numeric = [bool(col) and all(_NUMBER.match(c) for c in col)
+               for col in ([r[j] for r in cells if j < len(r)] for j in range(len(names)))]
+    widths = column_widths(names, cells, console.width)
     table = Table(title=title, caption=caption, caption_justify="left")
-    for col in columns:
-        table.add_column(str(col), justify="right" if col not in ("model", "stage") else "left")
-    for row in rows:
-        table.add_row(*[_fmt(v) for v in row])
+    for j, name in enumerate(names):
+        table.add_column(name, justify="right" if numeric[j] else "left", overflow="fold",
+                         width=widths[j] if widths else None)
+    for row in cells:
+        table.add_row(*row)
     console.print(table)
+
+
+def column_widths(names: Sequence[str], cells: Sequence[Sequence[str]],
+                  total: int) -> list[int] | None:
+    """Column widths (characters) that fit a table of ``cells`` in ``total`` characters with
+    no value broken: each column gets its widest value, then the longest word of its header,
+    then the rest of its header, as room allows. ``None``: the natural widths fit, or the
+    values alone do not (rich then folds cells)."""
+    n = len(names)
+    room = total - (3 * n + 1)  # a space each side of a cell and a border between
+    widest = [max((len(r[j]) for r in cells if j < len(r)), default=0) for j in range(n)]
+    natural = [max(w, len(h)) for w, h in zip(widest, names, strict=True)]
+    if sum(natural) <= room or sum(widest) > room:
+        return None
+    widths = [max(w, 1) for w in widest]
+    for want in ([max(w, *map(len, h.split() or [""])) for w, h in zip(widths, names,
+                                                                      strict=True)], natural):
+        for j in sorted(range(n), key=lambda k: want[k] - widths[k]):  # most columns whole
+            extra = min(want[j] - widths[j], room - sum(widths))
+            widths[j] += max(extra, 0)
+    return widths
 
 
 def _fmt(v: Any) -> str:

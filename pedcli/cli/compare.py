@@ -11,6 +11,7 @@ from rich.table import Table
 
 from pedcli.cli.app import app
 from pedcli.cli.common import console, progress_bar, warn
+from pedcli.cli.jsonout import JSON_HELP, emit_json
 
 # The same defaults as pedcli.compare.distributions (not imported here: scipy and matplotlib
 # load only when the command runs, so other commands start fast); a test checks they agree.
@@ -115,6 +116,7 @@ def compare_cmd(
                                     help="KL bin width (s)."),
     max_gap: float = typer.Option(DEFAULT_MAX_GAP_S, "--max-gap",
                                   help="Upper edge of the KL bins (s); the last bin is open."),
+    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar, warnings or tables."),
 ) -> None:
     """Compare accepted gaps, P(accept | gap) and walking speeds with references and an HDV
@@ -129,6 +131,9 @@ def compare_cmd(
         result = run_compare(features, out, reference, hdv=hdv, seed=seed, bootstrap=bootstrap,
                              bin_width_s=bin_width, max_gap_s=max_gap, progress=on_progress)
     s = result.summary
+    if as_json:
+        emit_json("compare", out, {**s, "files": [p.name for p in result.files]})
+        return
     if quiet:
         return
     gs = s["gap_sample"]

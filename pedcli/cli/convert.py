@@ -8,6 +8,7 @@ import typer
 
 from pedcli.cli.app import app
 from pedcli.cli.common import console, progress_bar, render_table
+from pedcli.cli.jsonout import JSON_HELP, emit_json
 
 convert_app = typer.Typer(
     name="convert", no_args_is_help=True, add_completion=False,
@@ -29,6 +30,7 @@ def dut_cmd(
     overlays: bool = typer.Option(False, "--overlays",
                                   help="Also draw OUT/overlays/dut-NN.png: trajectories and "
                                        "the measured geometry on each background image."),
+    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar or summary table."),
 ) -> None:
     """DUT crosswalk drone clips -> one CSV session per clip, geometry measured per clip."""
@@ -40,6 +42,9 @@ def dut_cmd(
         result = convert_dut(src, out, keep_parked=keep_parked,
                              keep_cross_street=keep_cross_street, overlays=overlays,
                              on_done=lambda _sid: prog.advance(task))
+    if as_json:
+        emit_json("convert dut", result.out_dir, {"clips": result.clips})
+        return
     if quiet:
         return
     rows = []
@@ -70,6 +75,7 @@ def dut_breakdown_cmd(
     tuning_clips: str = typer.Option(
         "", "--tuning-clips", help="Comma-separated sessions used to choose a parameter "
         "(e.g. dut-01,dut-02): the comparison is also given on the other clips alone."),
+    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
     quiet: bool = typer.Option(False, "--quiet", help="No summary table."),
 ) -> None:
     """Hybrid vs constant velocity on the DUT clips: by horizon, origin state, transition."""
@@ -77,6 +83,9 @@ def dut_breakdown_cmd(
 
     tuning = [c.strip() for c in tuning_clips.split(",") if c.strip()]
     b = write_breakdown(results, out, tuning or None)
+    if as_json:
+        emit_json("convert dut-breakdown", out, b)
+        return
     if quiet:
         return
     rows = [[f"{r['horizon_s']:g}", r["ade_cv_m"], r["ade_hybrid_m"], f"{r['ade_diff_pct']:+.1f}",

@@ -8,17 +8,24 @@ import typer
 
 from pedcli.cli.app import app
 from pedcli.cli.common import console, render_table
+from pedcli.cli.jsonout import JSON_HELP, emit_json
 
 
 @app.command("evaluate")
 def evaluate_cmd(
     predictions: Path = typer.Argument(..., help="predictions.parquet (or its folder)."),
     out: Path = typer.Option(..., "--out", help="Output folder."),
+    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
     quiet: bool = typer.Option(False, "--quiet", help="Do not print the tables."),
 ) -> None:
     """Score trajectory predictions against the measured tracks (paper Fig. 6)."""
     from pedcli.evaluate.stage import ROW_COLUMNS, run_evaluate  # lazy: keeps CLI start-up fast
     ev = run_evaluate(predictions, out)
+    if as_json:
+        emit_json("evaluate", out, {"protocol": ev.protocol, "rows": ev.rows,
+                                    "rows_by_state": ev.rows_by_state,
+                                    "n_origins_partial": ev.n_origins_partial})
+        return
     if quiet:
         return
     p = ev.protocol

@@ -8,6 +8,7 @@ import typer
 
 from pedcli.cli.app import app
 from pedcli.cli.common import console, progress_bar, render_table, warn
+from pedcli.cli.jsonout import JSON_HELP, emit_json
 
 
 @app.command("features")
@@ -20,6 +21,7 @@ def features_cmd(
     workers: int = typer.Option(1, "--workers", help="Worker processes (one session per task)."),
     dask: str | None = typer.Option(None, "--dask", help="Address of a running Dask scheduler "
                                     "(tcp://host:port) to process sessions on."),
+    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar, no table."),
 ) -> None:
     """Label actions (guards g1..g4), extract the evaluated gaps with their Table II features
@@ -32,6 +34,11 @@ def features_cmd(
             on_start=lambda n: prog.update(task, total=n),
             on_done=lambda _i: prog.advance(task))
     rep = result.report
+    if as_json:
+        keys = ("sessions", "totals", "sessions_without_gaze", "truth_check")
+        emit_json("features", result.out_dir,
+                  {**{k: rep[k] for k in keys}, "files": result.files})
+        return
     if quiet:
         return
     rows = [(s["session_id"], s["pedestrians"], s["pedestrian_samples"], s["passing_events"],

@@ -8,6 +8,7 @@ import typer
 
 from pedcli.cli.app import app
 from pedcli.cli.common import progress_bar, render_table, warn
+from pedcli.cli.jsonout import JSON_HELP, emit_json
 
 
 @app.command("ingest")
@@ -23,6 +24,12 @@ def ingest_command(
     dask: str | None = typer.Option(None, "--dask", metavar="ADDRESS",
                                     help="Run the per-session tasks on a Dask scheduler "
                                          "(tcp://host:port)."),
+    topics: Path | None = typer.Option(
+        None, "--topics", metavar="MAP.yaml",
+        help="Topic map for MCAP logs of other systems (ROS 2 CDR, protobuf, JSON): which "
+             "topics and fields are the log contract's streams, the scene from a side file "
+             "(docs/design.md)."),
+    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar, warnings or table."),
 ) -> None:
     """Read MCAP / CSV session logs into pedestrians, vehicles, gaze and sessions tables
@@ -36,9 +43,18 @@ def ingest_command(
             prog.update(task, completed=done, total=total)
 
         result = ingest(inputs, out, strict=strict, workers=workers, dask_address=dask,
-                        on_progress=on_progress)
+                        on_progress=on_progress, topics=topics)
     for message in result.warnings:
         warn(message, quiet)
+    if as_json:
+        keys = ("session_id", "participant_id", "condition", "source_path", "source_format",
+                "repaired_records", "rejected_records")
+        sessions = [{**{k: s[k] for k in keys},
+                     "kept": {name: c["kept"] for name, c in s["streams"].items()}}
+                    for s in result.sessions]
+        emit_json("ingest", out, {"sessions": sessions, "totals": result.report["totals"],
+                                  "warnings": result.warnings})
+        return
     if quiet:
         return
     rows = []

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from pathlib import Path
 
 import typer
 
 from pedcli.cli.app import app
 from pedcli.cli.common import console, progress_bar, render_table
+from pedcli.cli.jsonout import JSON_HELP, emit_json
 
 
 @app.command("predict")
@@ -30,6 +32,7 @@ def predict_cmd(
         "filter's equations in plain arithmetic) or filterpy (the reference); same results."),
     workers: int = typer.Option(1, "--workers", help="Worker processes."),
     dask: str | None = typer.Option(None, "--dask", help="Dask scheduler address."),
+    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar or tables."),
 ) -> None:
     """Predict pedestrian trajectories from every origin (Algorithm 1) -> predictions.parquet."""
@@ -50,6 +53,9 @@ def predict_cmd(
                                workers=workers, dask_address=dask,
                                tracking=TrackingParams(implementation=tracker))
         s = run_predict(tracks, out, config, progress=progress)
+    if as_json:
+        emit_json("predict", out, asdict(s))
+        return
     if quiet:
         return
     render_table("predict", ["origin state", "origins"],

@@ -8,6 +8,7 @@ import typer
 
 from pedcli.cli.app import app
 from pedcli.cli.common import render_table
+from pedcli.cli.jsonout import JSON_HELP, emit_json
 
 
 @app.command("report")
@@ -15,6 +16,7 @@ def report_cmd(
     results: list[Path] = typer.Argument(..., help="Stage output folders (or a folder of "
                                          "them, e.g. results/paper) and result files."),
     out: Path = typer.Option(..., "--out", help="Folder for report.md, report.html, figures/."),
+    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
     quiet: bool = typer.Option(False, "--quiet", help="Print nothing on success."),
 ) -> None:
     """Collect every table and figure of the results (Tables III and IV, trajectory metrics,
@@ -22,6 +24,12 @@ def report_cmd(
     from pedcli.report import build_report
 
     summary = build_report(results, out)
+    if as_json:
+        emit_json("report", out, {
+            "files": ["report.md", "report.html", "params.json"], "n_inputs": summary.n_inputs,
+            "n_tables": summary.n_tables, "n_figures": summary.n_figures,
+            "missing": summary.missing})
+        return
     if quiet:
         return
     rows = [("report.md", str(out / "report.md")), ("report.html", str(out / "report.html")),

@@ -8,6 +8,7 @@ import typer
 
 from pedcli.cli.app import app
 from pedcli.cli.common import console, progress_bar, render_table
+from pedcli.cli.jsonout import JSON_HELP, emit_json
 from pedcli.simulate.scenario import CONDITIONS
 
 
@@ -33,6 +34,7 @@ def simulate_cmd(
     params: Path | None = typer.Option(None, "--params",
                                        help="Simulator parameter file (default: packaged)."),
     workers: int = typer.Option(1, "--workers", help="Sessions simulated in parallel."),
+    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar, no table."),
 ) -> None:
     """Simulate N participants x conditions sessions of the ball-crossing task."""
@@ -46,6 +48,9 @@ def simulate_cmd(
         record = simulate_study(participants, seed, out, fmt=fmt, conditions=conditions,
                                 workers=workers, on_done=lambda _i: prog.advance(task),
                                 **options)
+    if as_json:
+        emit_json("simulate", out, {"seed": seed, "totals": record["totals"]})
+        return
     if quiet:
         return
     t = record["totals"]

@@ -11,6 +11,7 @@ from rich.table import Table
 
 from pedcli.cli.app import app
 from pedcli.cli.common import console, progress_bar, render_table, warn
+from pedcli.cli.jsonout import JSON_HELP, emit_json
 
 
 @app.command("train")
@@ -31,6 +32,7 @@ def train_cmd(
                                  help="Comma list of feature columns (default: Table II)."),
     no_ranking: bool = typer.Option(False, "--no-ranking",
                                     help="Skip the drop-column / permutation ranking."),
+    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar, warnings or tables."),
 ) -> None:
     """Evaluate the cubic SVM and its baselines on a gaps table; save the SVM as gap_model.skops."""
@@ -48,6 +50,12 @@ def train_cmd(
                        rank_features=not no_ranking, on_step=on_step)
     for note in result.warnings:
         warn(note, quiet)
+    if as_json:
+        emit_json("train", result.out_dir, {
+            "protocol": result.protocol, "metrics": result.metrics, "ranking": result.ranking,
+            "svm_params": result.svm_params, "files": result.files,
+            "warnings": result.warnings})
+        return
     if quiet:
         return
     proto = result.protocol

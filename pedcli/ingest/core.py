@@ -30,6 +30,7 @@ import pyarrow.parquet as pq
 
 from pedcli import __version__
 from pedcli.errors import InputError, ParameterError, PedcliError
+from pedcli.ingest.mapped import ingest_mapped
 from pedcli.ingest.session import (
     STREAMS,
     McapRead,
@@ -40,6 +41,7 @@ from pedcli.ingest.session import (
     mcap_result,
     read_mcap_range,
 )
+from pedcli.ingest.topicmap import TopicMap, load_topic_map
 from pedcli.io import log_schemas as ls
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
@@ -144,6 +146,7 @@ class _SessionTask:
     src: Source
     parts_root: str
     strict: bool
+    topic_map: TopicMap | None = None  # ingest --topics: MCAP files of other systems
 
 
 @dataclass(frozen=True)
@@ -170,14 +173,17 @@ def _run_task(task: _SessionTask | _RangeTask) -> SessionResult | McapRead:
         parts = Path(task.parts_root) / f"{task.index:06d}" / f"r{task.part:03d}"
         return read_mcap_range(task.src.path, task.src.display, parts, task.scene, task.t0_ns,
                                task.chunk_range)
-    return _run_source(task.index, task.src, task.parts_root, task.strict)
+    return _run_source(task.index, task.src, task.parts_root, task.strict,
+                       topic_map=task.topic_map)
 
 
 def _run_source(index: int, src: Source, parts_root: str, strict: bool,
-                sub: str = "") -> SessionResult:
+                sub: str = "", topic_map: TopicMap | None = None) -> SessionResult:
     parts = Path(parts_root) / f"{index:06d}{sub}"
     if src.format == "csv":
         return ingest_csv(index, src.path, src.display, parts, strict=strict)
+    if topic_map is not None:
+        return ingest_mapped(index, src.path, src.display, parts, topic_map, strict=strict)
     if src.display == STDIN_NAME:
         return ingest_mcap(index, sys.stdin.buffer, src.display, parts, strict=strict)
     return ingest_mcap(index, src.path, src.display, parts, strict=strict)
@@ -222,12 +228,13 @@ def plan_splits(sources: Sequence[Source], workers: int) -> dict[int, _Split]:
 
 
 def _tasks(sources: Sequence[Source], parts_root: str, strict: bool,
-           splits: dict[int, _Split]) -> list[_SessionTask | _RangeTask]:
+           splits: dict[int, _Split],
+           topic_map: TopicMap | None = None) -> list[_SessionTask | _RangeTask]:
     tasks: list[_SessionTask | _RangeTask] = []
     for i, src in enumerate(sources):
         sp = splits.get(i)
         if sp is None:
-            tasks.append(_SessionTask(i, src, parts_root, strict))
+            tasks.append(_SessionTask(i, src, parts_root, strict, topic_map))
             continue
         for k, rng in enumerate(sp.plan.ranges):
             tasks.append(_RangeTask(i, src, parts_root, sp.scene, sp.plan.first_log_time_ns, k,
@@ -334,7 +341,7 @@ def _check_unique_ids(results: list[SessionResult]) -> None:
 
 
 def build_report(inputs: Sequence[str | Path], strict: bool,
-                 results: list[SessionResult]) -> dict[str, Any]:
+                 results: list[SessionResult], topics: str | None = None) -> dict[str, Any]:
     """The content of ``ingest_report.json`` (deterministic: no times, no worker counts)."""
     sessions = [r.report() for r in results]
     totals: dict[str, dict[str, int]] = {}
@@ -355,7 +362,8 @@ def build_report(inputs: Sequence[str | Path], strict: bool,
         "stage": "ingest",
         "pedcli_version": __version__,
         "versions": library_versions(),
-        "parameters": {"inputs": [str(i) for i in inputs], "strict": strict},
+        "parameters": {"inputs": [str(i) for i in inputs], "strict": strict,
+                       **({"topics": topics} if topics is not None else {})},
         "frame": "crosswalk (DESIGN.md): x along the road in the direction of travel, y across "
                  "it, origin at the crosswalk centre on the road centre line; metres; t_s is "
                  "session time in seconds (zero at the /scene message in MCAP)",
@@ -370,7 +378,8 @@ def build_report(inputs: Sequence[str | Path], strict: bool,
 
 def ingest(inputs: Sequence[str | Path], out: str | Path, *, strict: bool = False,
            workers: int = 1, dask_address: str | None = None,
-           on_progress: Callable[[int, int], None] | None = None) -> IngestResult:
+           on_progress: Callable[[int, int], None] | None = None,
+           topics: str | Path | None = None) -> IngestResult:
     """Ingest every session of ``inputs`` into ``out`` and return the report.
 
     Writes ``pedestrians``, ``vehicles``, ``gaze``, ``sessions``, ``truth_actions`` and
@@ -378,18 +387,22 @@ def ingest(inputs: Sequence[str | Path], out: str | Path, *, strict: bool = Fals
     is called as sessions finish. Raises a :class:`pedcli.errors.PedcliError` naming the file
     for bad input; ``strict`` turns every repair and recovery warning into an error.
     With ``dask_address``, the workers must see ``out``'s parent folder (a shared file system).
+    ``topics``: a topic map (:mod:`pedcli.ingest.topicmap`) for MCAP files of other systems
+    (ROS 2, ...); CSV sessions are read as always.
     """
+    topic_map = load_topic_map(topics) if topics is not None else None
     sources = discover(inputs)
-    if (workers > 1 or dask_address) and any(s.display == STDIN_NAME for s in sources):
-        raise ParameterError("standard input (-) can only be read with --workers 1 and "
-                             "without --dask")
+    if (workers > 1 or dask_address or topic_map) and any(
+            s.display == STDIN_NAME for s in sources):
+        raise ParameterError("standard input (-) can only be read with --workers 1, without "
+                             "--dask and without --topics")
     out_dir = Path(out)
-    splits = plan_splits(sources, workers)
+    splits = plan_splits(sources, workers) if topic_map is None else {}
     done = 0
 
     with atomic_outputs(out_dir) as stage:
         parts_root = str((stage / ".parts").resolve())
-        tasks = _tasks(sources, parts_root, strict, splits)
+        tasks = _tasks(sources, parts_root, strict, splits, topic_map)
         left: dict[int, int] = {}
         for t in tasks:
             left[t.index] = left.get(t.index, 0) + 1
@@ -415,7 +428,8 @@ def ingest(inputs: Sequence[str | Path], out: str | Path, *, strict: bool = Fals
             for job in jobs:
                 _append_parts(*job)
         write_table(_sessions_frame(results), SESSIONS, stage / "sessions.parquet")
-        report = build_report(inputs, strict, results)
+        report = build_report(inputs, strict, results,
+                              str(topics) if topics is not None else None)
         write_json(stage / REPORT_NAME, report)
         shutil.rmtree(parts_root, ignore_errors=True)
     return IngestResult(out_dir, report, list(report["warnings"]))
