@@ -38,7 +38,10 @@ def read_header(path: str | Path, expected: Sequence[str]) -> list[str]:
         text = first.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise InputError(f"line 1: not UTF-8 text ({exc.reason})", p) from exc
-    return [c.strip() for c in next(csv.reader([text]))]
+    try:
+        return [c.strip() for c in next(csv.reader([text]))]
+    except csv.Error as exc:  # e.g. a carriage return inside an unquoted name
+        raise InputError(f"line 1: not a CSV header line ({exc})", p) from exc
 
 
 def iter_csv_batches(path: str | Path, types: Mapping[str, pa.DataType],

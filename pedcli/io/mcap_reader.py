@@ -40,9 +40,11 @@ from pedcli.io.mcap_chunks import chunk_data, index_chunk
 DEFAULT_BATCH_MESSAGES = 8_192
 
 # What damaged bytes raise: the mcap package's own errors (its CRC error is a ValueError),
-# the codecs' (wrapped by chunk_data; text fields: UnicodeDecodeError) and end-of-data errors.
+# the codecs' (wrapped by chunk_data; text fields: UnicodeDecodeError), end-of-data errors,
+# and MemoryError: a damaged record length makes the mcap package read that many bytes.
 _DAMAGE: tuple[type[BaseException], ...] = (
-    _LibMcapError, CRCValidationError, EOFError, struct.error, UnicodeDecodeError, zlib.error)
+    _LibMcapError, CRCValidationError, EOFError, struct.error, UnicodeDecodeError, zlib.error,
+    MemoryError)
 # Reading at an offset a damaged index gives: the OS refuses, or the offset does not fit.
 _DAMAGE_OR_OS: tuple[type[BaseException], ...] = (*_DAMAGE, OSError, OverflowError)
 
