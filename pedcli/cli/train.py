@@ -19,19 +19,26 @@ def train_cmd(
     gaps: Path = typer.Argument(..., help="gaps.parquet (or its folder), or a gaps-table CSV."),
     out: Path = typer.Option(..., "--out", help="Output folder (model, metrics, ranking)."),
     split: str = typer.Option("random", "--split",
-                              help="random (the paper's stratified split) or participant "
-                                   "(k-fold grouped by participant_id)."),
+                              help="random (the paper's stratified split), participant "
+                                   "(k-fold grouped by participant_id) or crossing (k-fold "
+                                   "grouped by participant, session and crossing_id: the "
+                                   "authors' protocol)."),
     seed: int = typer.Option(0, "--seed", help="Seed of every random step."),
     test_size: float = typer.Option(0.2, "--test-size", help="Test share of --split random."),
     repeats: int = typer.Option(1, "--repeats",
                                 help="Repeat the split with seeds seed..seed+R-1; mean ± sd."),
-    folds: int = typer.Option(5, "--folds", help="Participant folds of --split participant."),
-    models: str = typer.Option("svm,logreg,cpd,gb", "--models",
-                               help="Comma list of svm, logreg, cpd, gb."),
+    folds: int = typer.Option(5, "--folds",
+                              help="Folds of --split participant and --split crossing."),
+    models: str = typer.Option("svm,logreg,cpd,cpd_nb,gb", "--models",
+                               help="Comma list of svm, logreg, cpd, cpd_nb, gb."),
     features: str = typer.Option("", "--features",
                                  help="Comma list of feature columns (default: Table II)."),
     no_ranking: bool = typer.Option(False, "--no-ranking",
                                     help="Skip the drop-column / permutation ranking."),
+    causal_wait: bool = typer.Option(
+        False, "--causal-wait",
+        help="Use the wait at the gap start instead of the released VR table's wait_time_s "
+             "(accumulated to the gap's end); needs its crossing_id and actual_gap_s."),
     as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar, warnings or tables."),
 ) -> None:
@@ -47,7 +54,8 @@ def train_cmd(
 
         result = train(gaps, out, split=split, seed=seed, test_size=test_size, repeats=repeats,
                        folds=folds, models=models, features=feats,
-                       rank_features=not no_ranking, on_step=on_step)
+                       rank_features=not no_ranking, on_step=on_step,
+                       causal_wait=causal_wait)
     for note in result.warnings:
         warn(note, quiet)
     if as_json:
@@ -62,7 +70,8 @@ def train_cmd(
     n_eval = proto["n_evaluations"]
     caption = (f"Protocol: {proto['description']}; {proto['n_rows']} gaps "
                f"({proto['n_accepted']} accepted), {proto['n_participants']} participant(s); "
-               f"accepted = P > {proto['threshold']}; mean over {n_eval} evaluation(s)"
+               f"SVM accepted when {proto['rule']}; wait: {proto['wait_time_s']}; "
+               f"mean over {n_eval} evaluation(s)"
                f"{', ± sd' if n_eval > 1 else ''}. (paper): 30 participants, random 80/20. "
                f"Brier, ROC AUC and all sds: {out / 'classifier_metrics.csv'}.")
     rows = [[r["model"], _with_paper(r, "accuracy"), _with_paper(r, "precision"),

@@ -20,6 +20,15 @@ The crossing-start distributions used by the hybrid automaton (Algorithm 1 of th
   ``v_start_mean_mps`` and sd ``v_start_sd_mps``.
 
 Each is ``None`` when the training table had no data for it.
+
+The classification rule (:mod:`pedcli.gapmodel.svm`): a gap is accepted when the SVM's decision
+value reaches ``decision_threshold``, i.e. exactly when its Platt probability reaches
+``accept_proba_threshold`` (the sigmoid at that threshold); :meth:`predict_accept` and
+:meth:`accepts` give that rule, so the model that Table III scores is the model that predicts.
+
+The pipeline is fitted on a DataFrame of the named feature columns: a DataFrame with missing or
+misordered columns is refused (:class:`ModelError` here, scikit-learn's ``ValueError`` when
+the pipeline is used directly); arrays must hold the columns in ``feature_names`` order.
 """
 
 from __future__ import annotations
@@ -29,18 +38,21 @@ import json
 import math
 import re
 import zipfile
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 
 from pedcli.errors import ModelError
 from pedcli.gapmodel.cubic import CubicSVMProba, compile_cubic, probe_rows
+from pedcli.gapmodel.svm import decision_values
 from pedcli.io.atomic import write_bytes_atomic
 
 FORMAT = "pedcli-gap-model"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 # Types beyond skops' default trusted set (scikit-learn estimators, builtins, numpy arrays)
 # that a pedcli gap model may contain. Anything else in a file is refused.
@@ -48,6 +60,7 @@ TRUSTED_TYPES: list[str] = [
     "numpy.dtype",
     "sklearn.calibration._CalibratedClassifier",
     "sklearn.calibration._SigmoidCalibration",
+    "sklearn.model_selection._split.StratifiedKFold",  # the seeded Platt calibration folds
 ]
 
 _FIXED_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
@@ -58,8 +71,9 @@ class GapModelBundle:
     """A fitted gap-acceptance model and its provenance.
 
     ``pipeline`` is a fitted scikit-learn estimator with ``predict_proba`` whose input is a
-    float array of shape (n, len(feature_names)) in the column order ``feature_names``
-    (units as in the column names); class ``True`` is "gap accepted".
+    DataFrame of the columns ``feature_names`` (units as in the column names); class ``True``
+    is "gap accepted". ``decision_threshold`` is the SVM's threshold on its decision value,
+    ``accept_proba_threshold`` the Platt probability at it.
     """
 
     pipeline: Any
@@ -67,17 +81,30 @@ class GapModelBundle:
     protocol: dict[str, Any]
     training_summary: dict[str, Any]
     pedcli_version: str
+    decision_threshold: float
+    accept_proba_threshold: float
     t_cross_rate_per_s: float | None = None
     t_cross_loc_s: float | None = None
     v_start_mean_mps: float | None = None
     v_start_sd_mps: float | None = None
     library_versions: dict[str, str] = field(default_factory=dict)
 
-    def predict_accept_proba(self, X: np.ndarray) -> np.ndarray:
-        """P(gap accepted) for each row of ``X`` (shape (n, n_features)) -> shape (n,).
+    def frame(self, X: Any) -> pd.DataFrame:
+        """``X`` as a DataFrame of the model's columns; refuses other columns (ModelError).
 
-        NaN features are imputed with their training medians inside the pipeline.
+        A DataFrame must have exactly ``feature_names`` in that order; an array (n, d) or (d,)
+        is taken to be in that order.
         """
+        if isinstance(X, pd.DataFrame):
+            cols = [str(c) for c in X.columns]
+            if cols != self.feature_names:
+                missing = [c for c in self.feature_names if c not in cols]
+                extra = [c for c in cols if c not in self.feature_names]
+                what = (f"missing {', '.join(missing)}" if missing else
+                        f"extra {', '.join(extra)}" if extra else "in another order")
+                raise ModelError(f"gap model expects the columns {', '.join(self.feature_names)}"
+                                 f" in this order; the table's are {what}")
+            return X.astype(np.float64)
         arr = np.asarray(X, dtype=np.float64)
         if arr.ndim == 1 and arr.shape[0] == len(self.feature_names):
             arr = arr.reshape(1, -1)
@@ -85,14 +112,35 @@ class GapModelBundle:
             raise ModelError(
                 f"gap model expects features of shape (n, {len(self.feature_names)}) "
                 f"in the order {', '.join(self.feature_names)}; got shape {arr.shape}")
-        if arr.shape[0] == 0:
+        return pd.DataFrame(arr, columns=self.feature_names, copy=False)
+
+    def predict_accept_proba(self, X: Any) -> np.ndarray:
+        """Platt P(gap accepted) for each row of ``X`` (see :meth:`frame`) -> shape (n,).
+
+        NaN features are imputed with their training medians inside the pipeline.
+        """
+        df = self.frame(X)
+        if len(df) == 0:
             return np.zeros(0, dtype=np.float64)
         col = _positive_index(list(self.pipeline.classes_))
         fast = self._cubic(col)
         if fast is not None:
-            return fast(arr)
-        proba = self.pipeline.predict_proba(arr)
+            return fast(df)
+        proba = self.pipeline.predict_proba(df)
         return np.asarray(proba[:, col], dtype=np.float64)
+
+    def predict_accept(self, X: Any) -> np.ndarray:
+        """The model's decision (n,) bool: decision value >= ``decision_threshold``."""
+        df = self.frame(X)
+        if len(df) == 0:
+            return np.zeros(0, dtype=bool)
+        fast = self._cubic(_positive_index(list(self.pipeline.classes_)))
+        f = fast.decision(df) if fast is not None else decision_values(self.pipeline, df)
+        return np.asarray(f >= self.decision_threshold, dtype=bool)
+
+    def accepts(self, proba: np.ndarray) -> np.ndarray:
+        """The same rule on Platt probabilities: ``proba >= accept_proba_threshold`` (bool)."""
+        return np.asarray(proba, dtype=np.float64) >= self.accept_proba_threshold
 
     def _cubic(self, col: int) -> CubicSVMProba | None:
         """The cubic SVM as its polynomial (see :mod:`pedcli.gapmodel.cubic`), built once
@@ -100,7 +148,8 @@ class GapModelBundle:
         key = "_cubic_form"
         if key not in self.__dict__:
             self.__dict__[key] = compile_cubic(
-                self.pipeline, col, probe_rows(self.training_summary, self.feature_names))
+                self.pipeline, col,
+                self.frame(probe_rows(self.training_summary, self.feature_names)))
         fast: CubicSVMProba | None = self.__dict__[key]
         return fast
 
@@ -144,12 +193,13 @@ def save_bundle(bundle: GapModelBundle, path: str | Path) -> None:
     write_bytes_atomic(path, _canonical_zip(raw))
 
 
-def load_bundle(path: str | Path) -> GapModelBundle:
+def load_bundle(path: str | Path, computable: Sequence[str] | None = None) -> GapModelBundle:
     """Load a bundle written by :func:`save_bundle`, refusing untrusted content.
 
     Raises :class:`ModelError` (naming the file) if the file is missing, not a skops file,
-    carries a type outside skops' defaults and :data:`TRUSTED_TYPES`, or is not a pedcli
-    gap model.
+    carries a type outside skops' defaults and :data:`TRUSTED_TYPES`, is not a pedcli
+    gap model, or (``computable`` given: the features the caller can compute, e.g. the
+    Table II ones for ``pedcli predict``) uses a feature the caller cannot compute.
     """
     import skops.io as sio
 
@@ -170,7 +220,13 @@ def load_bundle(path: str | Path) -> GapModelBundle:
         payload = sio.loads(data, trusted=TRUSTED_TYPES)
     except Exception as exc:
         raise ModelError(f"cannot load the skops model ({type(exc).__name__}: {exc})", p) from exc
-    return _from_payload(payload, p)
+    bundle = _from_payload(payload, p)
+    missing = [f for f in bundle.feature_names if f not in (computable or bundle.feature_names)]
+    if missing and computable is not None:
+        raise ModelError(
+            f"the gap model uses {', '.join(missing)}, which cannot be computed here (only "
+            f"{', '.join(computable)}); retrain it with --features among those", p)
+    return bundle
 
 
 def _from_payload(payload: Any, p: Path) -> GapModelBundle:
@@ -181,7 +237,8 @@ def _from_payload(payload: Any, p: Path) -> GapModelBundle:
             f"gap model format version {payload.get('format_version')} is not supported; "
             f"expected {FORMAT_VERSION} (retrain with this pedcli)", p)
     names = [f.name for f in fields(GapModelBundle)]
-    required = ["pipeline", "feature_names", "protocol", "training_summary", "pedcli_version"]
+    required = ["pipeline", "feature_names", "protocol", "training_summary", "pedcli_version",
+                "decision_threshold", "accept_proba_threshold"]
     missing = [n for n in required if n not in payload]
     if missing:
         raise ModelError(f"gap model lacks {', '.join(missing)}", p)
@@ -196,6 +253,16 @@ def _from_payload(payload: Any, p: Path) -> GapModelBundle:
     if n_in != len(feats):
         raise ModelError(
             f"gap model pipeline expects {n_in} features but lists {len(feats)}", p)
+    fitted = [str(c) for c in getattr(pipe, "feature_names_in_", [])]
+    if fitted != feats:
+        raise ModelError("gap model pipeline was not fitted on the named columns "
+                         f"{', '.join(feats)} (fitted on: {', '.join(fitted) or 'an array'})", p)
+    for key in ("decision_threshold", "accept_proba_threshold"):
+        v = kwargs[key]
+        if not (isinstance(v, (int, float)) and math.isfinite(v)):
+            raise ModelError(f"gap model {key} is not a finite number: {v!r}", p)
+    if not 0.0 < kwargs["accept_proba_threshold"] < 1.0:
+        raise ModelError("gap model accept_proba_threshold is not a probability in (0, 1)", p)
     for key in ("t_cross_rate_per_s", "t_cross_loc_s", "v_start_mean_mps", "v_start_sd_mps"):
         v = kwargs.get(key)
         if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v)):

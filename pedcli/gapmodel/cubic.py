@@ -50,7 +50,7 @@ class CubicSVMProba:
         self.calibrate = calibrate
         self.positive_is_second = positive_is_second
 
-    def decision(self, X: np.ndarray) -> np.ndarray:
+    def decision(self, X: Any) -> np.ndarray:
         """The SVC's decision values f(z) for rows ``X`` (n, d) of raw features -> (n,)."""
         Z = np.asarray(self.transform(X), dtype=np.float64)
         n, d = Z.shape
@@ -58,7 +58,7 @@ class CubicSVMProba:
         return self.w0 + Z @ self.w1 + ((Z @ self.W2) * Z).sum(axis=1) + (
             (ZZ @ self.T) * Z).sum(axis=1)
 
-    def __call__(self, X: np.ndarray) -> np.ndarray:
+    def __call__(self, X: Any) -> np.ndarray:
         p = np.asarray(self.calibrate(self.decision(X)), dtype=np.float64)
         return p if self.positive_is_second else 1.0 - p
 
@@ -88,11 +88,12 @@ def _parts(pipeline: Any) -> tuple[Any, Any, Any] | None:
     return pipeline[:-1], svc, calibrators[0]
 
 
-def compile_cubic(pipeline: Any, positive_col: int, probe: np.ndarray) -> CubicSVMProba | None:
+def compile_cubic(pipeline: Any, positive_col: int, probe: Any) -> CubicSVMProba | None:
     """The polynomial form of ``pipeline`` if it reproduces ``predict_proba`` on ``probe``.
 
     ``positive_col`` is the column of ``predict_proba`` that is "accepted"; ``probe``
-    (m, d) raw feature rows (NaN allowed) on which both are compared.
+    (m, d) raw feature rows (NaN allowed; a DataFrame of the fitted column names) on which
+    both are compared.
     """
     parts = _parts(pipeline)
     if parts is None:

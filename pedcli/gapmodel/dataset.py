@@ -6,8 +6,16 @@ named in ``features``).
 
 Missing feature values (NaN) are allowed and counted: the model pipelines impute them with the
 training median (see :mod:`pedcli.gapmodel.models`). A feature with no value at all, an
-infinite value, a non-numeric feature column, labels other than booleans or 0/1, a single class
-or too few rows are errors naming the file and the column.
+infinite value or one beyond +-1e6 (no crosswalk scene has a distance, speed or wait that
+large: a unit or export error), a non-numeric feature column, labels other than booleans or
+0/1, a single class or too few rows are errors naming the file and the column.
+
+Duplicated rows (identical in every column) are counted and reported; the copies of one gap
+form a group (:attr:`GapsData.duplicate_groups`) that the random split keeps on one side, so
+no copy of a test gap is in the training part.
+
+``causal_wait`` replaces the released VR table's ``wait_time_s`` (accumulated to the gap's
+end) by the wait at the gap start (:func:`pedcli.features.wait.causal_wait_time`).
 """
 
 from __future__ import annotations
@@ -22,11 +30,13 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from pedcli.errors import InputError, SchemaError
+from pedcli.features.wait import causal_wait_time
 from pedcli.io.parquet import find_table
 from pedcli.tables import CROSSINGS, GAP_FEATURES, GAPS, GAPS_REQUIRED_INPUT, validate
 
 MIN_ROWS = 10  # below this no split is meaningful
 MIN_PER_CLASS = 3  # accepted and rejected gaps each
+FEATURE_LIMIT = 1e6  # |value| beyond this in any feature column is refused
 
 
 @dataclass
@@ -34,7 +44,10 @@ class GapsData:
     """A checked gaps table ready for training.
 
     ``X``: float array (n, len(feature_names)) in the units of the column names, NaN where a
-    feature is missing; ``y``: bool (n,), True = gap accepted; ``groups``: participant ids (n,).
+    feature is missing; ``y``: bool (n,), True = gap accepted; ``groups``: participant ids (n,);
+    ``crossings``: crossing keys (n,) (participant|session|crossing_id) or None without a
+    ``crossing_id`` column; ``duplicate_groups``: one id per distinct row (n,), or None when no
+    row is duplicated.
     """
 
     path: Path
@@ -47,6 +60,26 @@ class GapsData:
     start_speeds_mps: np.ndarray | None = None
     start_speed_source: str | None = None
     crossing_delays_s: np.ndarray | None = None
+    crossings: np.ndarray | None = None
+    duplicate_groups: np.ndarray | None = None
+    n_duplicates: int = 0
+    wait_column: str = "wait_time_s as given"
+
+    @property
+    def features(self) -> pd.DataFrame:
+        """The feature columns by name, (n, len(feature_names)) float (models fit on these)."""
+        return pd.DataFrame(self.X, columns=self.feature_names)
+
+    def split_groups(self, split: str) -> np.ndarray | None:
+        """The groups a protocol keeps apart: participants, crossings, or duplicate copies."""
+        if split == "participant":
+            return self.groups
+        if split == "crossing":
+            if self.crossings is None:
+                raise InputError("--split crossing needs a crossing_id column (the crossing "
+                                 "each gap precedes, as pedcli features writes)", self.path)
+            return self.crossings
+        return self.duplicate_groups
 
     @property
     def n_rows(self) -> int:
@@ -71,10 +104,12 @@ def read_any_table(path: Path) -> pd.DataFrame:
         raise SchemaError(f"cannot read the gaps table: {exc}", path) from exc
 
 
-def load_gaps(path: str | Path, features: list[str] | None = None) -> GapsData:
+def load_gaps(path: str | Path, features: list[str] | None = None,
+              causal_wait: bool = False) -> GapsData:
     """Read and check the gaps table at ``path`` (a file, or a folder holding gaps.parquet).
 
-    ``features`` defaults to the seven Table II features (:data:`GAP_FEATURES`).
+    ``features`` defaults to the seven Table II features (:data:`GAP_FEATURES`);
+    ``causal_wait`` turns the released table's ``wait_time_s`` into the wait at the gap start.
     """
     p = Path(path)
     if not p.exists():
@@ -95,6 +130,8 @@ def load_gaps(path: str | Path, features: list[str] | None = None) -> GapsData:
             f"{', '.join(needed)}", p)
     raw = raw.copy()
     raw["accepted"] = _labels(raw["accepted"], p)
+    if causal_wait:
+        raw["wait_time_s"] = _causal_wait(raw, p)
     for c in feats:
         if not pd.api.types.is_numeric_dtype(raw[c]) or pd.api.types.is_bool_dtype(raw[c]):
             raise SchemaError(
@@ -110,6 +147,13 @@ def load_gaps(path: str | Path, features: list[str] | None = None) -> GapsData:
         if np.isinf(col).any():
             rows = np.flatnonzero(np.isinf(col))[:5].tolist()
             raise SchemaError(f"gaps table: feature {c} is infinite in row(s) {rows}", p)
+        with np.errstate(invalid="ignore"):
+            huge = np.abs(col) > FEATURE_LIMIT
+        if huge.any():
+            rows = np.flatnonzero(huge)[:5].tolist()
+            raise SchemaError(
+                f"gaps table: feature {c} is {col[huge][0]:.3g} in row(s) {rows}; expected "
+                f"|value| <= {FEATURE_LIMIT:.0e} (a unit or export error?)", p)
         if n_nan == len(col):
             raise SchemaError(
                 f"gaps table: feature {c} has no values at all; leave it out with --features", p)
@@ -126,9 +170,40 @@ def load_gaps(path: str | Path, features: list[str] | None = None) -> GapsData:
             f"gaps table has {n_acc} accepted and {n - n_acc} rejected gaps; training needs "
             f"at least {MIN_PER_CLASS} of each", p)
     data = GapsData(path=p, frame=df, feature_names=feats, X=X, y=y, groups=groups,
-                    nan_counts=nan_counts)
+                    nan_counts=nan_counts, crossings=_crossing_keys(df),
+                    wait_column="causal (wait at the gap start)" if causal_wait
+                    else "wait_time_s as given")
+    data.duplicate_groups, data.n_duplicates = _duplicates(df)
     _attach_crossing_start(data)
     return data
+
+
+def _causal_wait(raw: pd.DataFrame, p: Path) -> pd.Series:
+    try:
+        return causal_wait_time(raw)
+    except InputError as exc:
+        raise InputError(f"--causal-wait: {exc.message}", p) from exc
+
+
+def _crossing_keys(df: pd.DataFrame) -> np.ndarray | None:
+    """participant|session|crossing_id per gap; gaps before no crossing: participant|session."""
+    if "crossing_id" not in df.columns:
+        return None
+    cid = pd.to_numeric(df["crossing_id"], errors="coerce")
+    if cid.isna().all():  # no crossing numbered (or the column added empty by the schema)
+        return None
+    base = df["participant_id"].astype(str) + "|" + df["session_id"].astype(str)
+    text = cid.map(lambda v: "none" if pd.isna(v) else str(int(v)))
+    return (base + "|" + text).to_numpy(dtype=str)
+
+
+def _duplicates(df: pd.DataFrame) -> tuple[np.ndarray | None, int]:
+    """One group id per distinct row, and the number of rows that repeat an earlier one."""
+    dup = df.duplicated(keep="first")
+    if not dup.any():
+        return None, 0
+    ids = df.groupby(list(df.columns), sort=False, dropna=False).ngroup()
+    return ids.to_numpy(dtype=np.int64), int(dup.sum())
 
 
 def _labels(col: pd.Series, p: Path) -> pd.Series:

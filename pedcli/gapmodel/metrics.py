@@ -1,6 +1,7 @@
 """Classification metrics of one evaluation and their mean/sd over evaluations.
 
-The positive class is ``True`` (gap accepted); labels are probability > 0.5. Precision and
+The positive class is ``True`` (gap accepted); labels come from each model's own rule
+(:data:`pedcli.gapmodel.models.MODEL_RULES`), probabilities are P(accepted). Precision and
 recall are 0 when undefined (no predicted or no true accepted gaps); ROC AUC is NaN when the
 test part holds a single class. Brier score: mean squared error of P(accepted).
 """
@@ -21,14 +22,17 @@ from sklearn.metrics import (
 )
 
 METRICS = ("accuracy", "precision", "recall", "f1", "brier", "roc_auc")
-THRESHOLD = 0.5
 
 
-def binary_metrics(y_true: np.ndarray, proba: np.ndarray) -> dict[str, float]:
-    """Metrics of P(accepted) ``proba`` (n,) against labels ``y_true`` (n,) + ``n_test``."""
+def binary_metrics(y_true: np.ndarray, pred: np.ndarray, proba: np.ndarray) -> dict[str, float]:
+    """Metrics of labels ``pred`` and P(accepted) ``proba`` (n,) against ``y_true`` (n,).
+
+    Accuracy, precision, recall and F1 from ``pred``; Brier and ROC AUC from ``proba``;
+    ``n_test`` added.
+    """
     y = np.asarray(y_true, dtype=bool)
     p = np.asarray(proba, dtype=np.float64)
-    pred = p > THRESHOLD
+    pred = np.asarray(pred, dtype=bool)
     both = y.any() and not y.all()
     return {
         "accuracy": float(accuracy_score(y, pred)),

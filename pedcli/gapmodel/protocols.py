@@ -1,16 +1,21 @@
-"""Evaluation protocols: the paper's random stratified 80/20 split and participant k-fold.
+"""Evaluation protocols: the paper's random stratified 80/20 split, participant and crossing folds.
 
 - ``random``: ``train_test_split(stratify=y, test_size)``; with ``repeats`` R, R splits with
   seeds ``seed, seed+1, ...``; metrics are the mean (and sd) over the R test parts.
 - ``participant``: ``StratifiedGroupKFold`` by ``participant_id`` (k = min(folds,
   participants), shuffled with the seed; R repeats reshuffle with ``seed+r``): no participant
   is in both the training and the test part. Metrics are the mean (and sd) over the folds.
+- ``crossing``: the authors' protocol (``SVMDataCompile.m`` splits by crossing number), the
+  same k-fold grouped by crossing: participant + session + ``crossing_id``, so no gap of one
+  crossing is in both parts. Gaps that precede no crossing (``crossing_id`` empty) form one
+  group per participant and session.
 
-Tuning (the SVM's C, gamma, coef0) is done by ``GridSearchCV`` (F1) on the training part only,
-with inner folds that are stratified (random protocol) or grouped by participant
-(participant protocol). The Platt-calibration folds inside ``CalibratedClassifierCV`` are
-stratified folds of whatever data the pipeline is fitted on. Training parts too small for
-3 inner and 3 calibration folds use 2, or no tuning at all, with a note saying so.
+Tuning (the SVM's C, gamma, class_weight and its decision threshold, see
+:mod:`pedcli.gapmodel.svm`) is done on the training part only, with inner folds that are
+stratified (random protocol) or grouped as the outer folds (participant / crossing). The
+Platt-calibration folds inside ``CalibratedClassifierCV`` are stratified folds of whatever data
+the pipeline is fitted on. Training parts too small for 3 inner and 3 calibration folds use 2,
+or no tuning at all, with a note saying so.
 """
 
 from __future__ import annotations
@@ -21,18 +26,20 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from sklearn.base import BaseEstimator, clone
+import pandas as pd
 from sklearn.model_selection import (
-    GridSearchCV,
     StratifiedGroupKFold,
     StratifiedKFold,
     train_test_split,
 )
 
 from pedcli.errors import InputError, ParameterError
-from pedcli.gapmodel.models import SVM_DEFAULT_PARAMS, make_model, param_grid
+from pedcli.gapmodel.models import make_model
+from pedcli.gapmodel.svm import SVMFit, fit_svm
 
-SPLITS = ("random", "participant")
+SPLITS = ("random", "participant", "crossing")
+GROUPED_BY = {"participant": "participant_id",
+              "crossing": "participant_id + session_id + crossing_id"}
 INNER_FOLDS = 3
 CALIBRATION_FOLDS = 3
 
@@ -63,7 +70,8 @@ class Protocol:
         if self.split == "random":
             return (f"random stratified {1 - self.test_size:.0%}/{self.test_size:.0%} split, "
                     f"{self.repeats} seed(s) from {self.seed}")
-        return (f"participant-grouped {self.folds}-fold (no participant in train and test), "
+        what = "participant" if self.split == "participant" else "crossing"
+        return (f"{what}-grouped {self.folds}-fold (no {what} in train and test), "
                 f"{self.repeats} repeat(s), seed {self.seed}")
 
 
@@ -90,16 +98,34 @@ class FitPlan:
 
 @dataclass
 class FittedModel:
-    """A fitted estimator and the hyperparameters tuning chose (pipeline parameter names)."""
+    """A fitted estimator, the hyperparameters tuning chose and how it labels gaps.
+
+    ``svm`` holds the SVM's fit (decision threshold) when ``name == "svm"``.
+    """
 
     name: str
     estimator: Any
     params: dict[str, Any]
     plan: FitPlan
+    svm: SVMFit | None = None
+
+    def predict(self, X: pd.DataFrame) -> np.ndarray:
+        """Labels (n,) bool by the model's own rule (:data:`models.MODEL_RULES`)."""
+        if self.svm is not None:
+            return self.svm.predict(X)
+        return np.asarray(self.estimator.predict(X), dtype=bool)
+
+    def proba(self, X: pd.DataFrame) -> np.ndarray:
+        """P(accepted) (n,)."""
+        return positive_proba(self.estimator, X)
 
 
-def make_splits(y: np.ndarray, groups: np.ndarray, protocol: Protocol) -> list[Split]:
-    """All evaluations of ``protocol`` over labels ``y`` (n,) and participants ``groups``."""
+def make_splits(y: np.ndarray, groups: np.ndarray | None, protocol: Protocol) -> list[Split]:
+    """All evaluations of ``protocol`` over labels ``y`` (n,) and ``groups`` (n,).
+
+    ``groups`` are what the protocol keeps apart (:meth:`GapsData.split_groups`): participant
+    ids, crossing keys, or for ``random`` the copies of duplicated gaps (None: no copies).
+    """
     protocol.check()
     n = y.shape[0]
     idx = np.arange(n)
@@ -113,14 +139,16 @@ def make_splits(y: np.ndarray, groups: np.ndarray, protocol: Protocol) -> list[S
                 f"({n} gaps, {n_min} in the smaller class)")
         for r in range(protocol.repeats):
             s = protocol.seed + r
-            tr, te = train_test_split(idx, test_size=protocol.test_size, stratify=y,
-                                      random_state=s, shuffle=True)
-            splits.append(Split(r, None, s, np.sort(tr), np.sort(te)))
+            te = _random_test_part(y, groups, protocol.test_size, s)
+            splits.append(Split(r, None, s, np.setdiff1d(idx, te), te))
         return splits
+    if groups is None:
+        raise ParameterError(f"--split {protocol.split} needs groups")
     n_groups = len(set(groups.tolist()))
     if n_groups < 2:
+        what = "participants" if protocol.split == "participant" else "crossings"
         raise InputError(
-            f"--split participant needs at least 2 participants; the table has {n_groups} "
+            f"--split {protocol.split} needs at least 2 {what}; the table has {n_groups} "
             "(use --split random)")
     k = min(protocol.folds, n_groups)
     for r in range(protocol.repeats):
@@ -133,10 +161,28 @@ def make_splits(y: np.ndarray, groups: np.ndarray, protocol: Protocol) -> list[S
             ytr = y[tr]
             if ytr.all() or not ytr.any():
                 raise InputError(
-                    f"participant fold {f + 1} of repeat {r + 1} has a single class in its "
-                    "training part; too few participants with accepted gaps")
+                    f"{protocol.split} fold {f + 1} of repeat {r + 1} has a single class in "
+                    f"its training part; too few {protocol.split}s with accepted gaps")
             splits.append(Split(r, f, s, np.sort(tr), np.sort(te)))
     return splits
+
+
+def _random_test_part(y: np.ndarray, groups: np.ndarray | None, test_size: float,
+                      seed: int) -> np.ndarray:
+    """Sorted test rows of a stratified random split; rows of one group stay together.
+
+    ``groups`` (copies of one duplicated gap) None: the plain split of every row. Otherwise the
+    distinct rows are split (stratified) and each copy follows its first occurrence.
+    """
+    idx = np.arange(y.shape[0])
+    if groups is None:
+        _, te = train_test_split(idx, test_size=test_size, stratify=y, random_state=seed,
+                                 shuffle=True)
+        return np.sort(te)
+    _, first = np.unique(groups, return_index=True)
+    _, te_first = train_test_split(first, test_size=test_size, stratify=y[first],
+                                   random_state=seed, shuffle=True)
+    return idx[np.isin(groups, groups[te_first])]
 
 
 def fit_plan(y: np.ndarray, groups: np.ndarray | None, tuned: bool) -> FitPlan:
@@ -156,56 +202,48 @@ def fit_plan(y: np.ndarray, groups: np.ndarray | None, tuned: bool) -> FitPlan:
                      f"default SVM settings, {cal} calibration folds")
     if n_groups is not None and inner:
         if n_groups < 2:
-            notes.append("a single training participant: no grouped inner tuning, "
+            notes.append("a single training group: no grouped inner tuning, "
                          "default SVM settings")
             inner = 0
         elif n_groups < inner:
             inner = n_groups
-            notes.append(f"only {n_groups} training participants: {inner} grouped inner folds")
+            notes.append(f"only {n_groups} training groups: {inner} grouped inner folds")
     return FitPlan(inner_folds=inner, calibration_folds=cal, tune=tuned and inner >= 2,
                    notes=notes if tuned else [])
 
 
-def fit_model(name: str, X: np.ndarray, y: np.ndarray, groups: np.ndarray | None,
-              seed: int, grid: list[dict[str, list[Any]]] | None = None) -> FittedModel:
-    """Fit model ``name`` on (X, y); tune it by inner CV if it has a grid.
-
-    ``groups`` (participant ids) given: inner folds grouped by participant; None: stratified.
-    ``grid`` overrides the model's default tuning grid (:func:`param_grid`).
-    """
-    if grid is None:
-        grid = param_grid(name)
-    plan = fit_plan(y, groups, tuned=grid is not None)
-    est = make_model(name, seed=seed, calibration_folds=plan.calibration_folds)
-    if grid is None:
-        return FittedModel(name, est.fit(X, y), {}, plan)
-    if not plan.tune:
-        est.set_params(**SVM_DEFAULT_PARAMS)
-        return FittedModel(name, est.fit(X, y), dict(SVM_DEFAULT_PARAMS), plan)
+def inner_cv(plan: FitPlan, groups: np.ndarray | None, seed: int) -> Any:
+    """The inner splitter of a training part: stratified, or grouped when ``groups``."""
     if groups is None:
-        cv: Any = StratifiedKFold(plan.inner_folds, shuffle=True, random_state=seed)
-        fit_kw: dict[str, Any] = {}
-    else:
-        cv = StratifiedGroupKFold(plan.inner_folds, shuffle=True, random_state=seed)
-        fit_kw = {"groups": groups}
-    search = GridSearchCV(est, grid, scoring="f1", cv=cv, refit=True, n_jobs=1,
-                          error_score=np.nan)
+        return StratifiedKFold(plan.inner_folds, shuffle=True, random_state=seed)
+    return StratifiedGroupKFold(plan.inner_folds, shuffle=True, random_state=seed)
+
+
+def fit_model(name: str, X: pd.DataFrame, y: np.ndarray, groups: np.ndarray | None,
+              seed: int, grid: dict[str, list[Any]] | None = None,
+              params: dict[str, Any] | None = None) -> FittedModel:
+    """Fit model ``name`` on (X, y); the SVM is tuned by inner CV on this part only.
+
+    ``X`` holds the feature columns by name. ``groups`` given: inner folds grouped by them;
+    None: stratified. ``grid`` replaces the SVM's grid (SVC parameter names); ``params``
+    fixes the SVM's hyperparameters (no grid search; the threshold is still chosen by
+    inner CV).
+    """
+    tuned = name == "svm"
+    plan = fit_plan(y, groups, tuned=tuned)
+    if not tuned:
+        est = make_model(name, seed=seed, feature_names=list(X.columns))
+        return FittedModel(name, est.fit(X, y), {}, plan)
+    cv = inner_cv(plan, groups, seed) if plan.tune else None
     try:
-        search.fit(X, y, **fit_kw)
+        fit = fit_svm(X, y, groups, cv, plan.calibration_folds, seed, grid=grid, params=params)
     except ValueError as exc:  # every inner fit failed (e.g. a class missing in a fold)
-        plan.notes.append(f"inner tuning failed ({exc}); default SVM settings")
-        est.set_params(**SVM_DEFAULT_PARAMS)
-        return FittedModel(name, est.fit(X, y), dict(SVM_DEFAULT_PARAMS), plan)
-    return FittedModel(name, search.best_estimator_, dict(search.best_params_), plan)
+        plan.notes.append(f"inner tuning failed ({exc}); default SVM settings, threshold 0")
+        fit = fit_svm(X, y, None, None, plan.calibration_folds, seed)
+    return FittedModel(name, fit.pipeline, dict(fit.params), plan, svm=fit)
 
 
-def refit_like(fitted: FittedModel, X: np.ndarray, y: np.ndarray) -> BaseEstimator:
-    """A clone of ``fitted.estimator`` (same hyperparameters) fitted on other columns/rows."""
-    est = clone(fitted.estimator)
-    return est.fit(X, y)
-
-
-def positive_proba(est: Any, X: np.ndarray) -> np.ndarray:
+def positive_proba(est: Any, X: Any) -> np.ndarray:
     """P(accepted) of a fitted classifier, shape (n,)."""
     classes = list(est.classes_)
     return np.asarray(est.predict_proba(X)[:, classes.index(True)], dtype=np.float64)

@@ -29,29 +29,25 @@ from threadpoolctl import threadpool_limits
 from pedcli import __version__
 from pedcli.gapmodel.bundle import GapModelBundle, save_bundle
 from pedcli.gapmodel.calibration import plot_reliability
+from pedcli.gapmodel.cpd import CPD_BINS
 from pedcli.gapmodel.dataset import GapsData, feature_summary, load_gaps
-from pedcli.gapmodel.metrics import METRICS, THRESHOLD, aggregate, binary_metrics
-from pedcli.gapmodel.models import (
-    CPD_BINS,
-    MODEL_LABELS,
-    PAPER_TABLE_III,
-    SVM_PARAM_GRID,
-    parse_models,
-    short_params,
-)
+from pedcli.gapmodel.metrics import METRICS, aggregate, binary_metrics
+from pedcli.gapmodel.models import MODEL_LABELS, MODEL_RULES, PAPER_TABLE_III, parse_models
 from pedcli.gapmodel.protocols import (
     CALIBRATION_FOLDS,
+    GROUPED_BY,
     INNER_FOLDS,
     FittedModel,
     Protocol,
     fit_model,
     make_splits,
-    positive_proba,
 )
 from pedcli.gapmodel.ranking import PAPER_FULL_F1, feature_ranking
+from pedcli.gapmodel.svm import SVC_GRID, THRESHOLD_RULE, threshold_proba
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
 from pedcli.io.jsonio import write_json
 from pedcli.provenance import file_sha256, library_versions
+from pedcli.tables import GAP_FEATURES
 
 OnStep = Callable[[int, int, str], None]  # (done, total, description)
 
@@ -75,15 +71,17 @@ def train(
     test_size: float = 0.2, repeats: int = 1, folds: int = 5,
     models: str | list[str] | None = None, features: list[str] | None = None,
     rank_features: bool = True, on_step: OnStep | None = None,
-    svm_grid: list[dict[str, list[Any]]] | None = None,
+    svm_grid: dict[str, list[Any]] | None = None, causal_wait: bool = False,
 ) -> TrainResult:
     """Evaluate ``models`` on the gaps table ``gaps`` under the protocol; write ``out_dir``.
 
     The SVM is always evaluated (it is the saved model and the ranked one) and added to
     ``models`` with a note if left out. ``svm_grid`` replaces the SVM's tuning grid
-    (:data:`pedcli.gapmodel.models.SVM_PARAM_GRID`; Pipeline parameter names).
+    (:data:`pedcli.gapmodel.svm.SVC_GRID`, SVC parameter names); ``causal_wait`` uses the
+    wait at the gap start instead of the released table's (see :func:`load_gaps`).
     """
-    grid = svm_grid if svm_grid is not None else SVM_PARAM_GRID
+    # (9 parameters: the CLI's options, passed through by name)
+    grid = svm_grid if svm_grid is not None else SVC_GRID
     protocol = Protocol(split=split, seed=seed, test_size=test_size, repeats=repeats,
                         folds=folds)
     protocol.check()
@@ -92,12 +90,10 @@ def train(
     if "svm" not in names:
         names = ["svm", *names]
         notes.append("svm added to --models: the saved model and the feature ranking use it")
-    data = load_gaps(gaps, features)
-    for col, n in data.nan_counts.items():
-        notes.append(f"{n} of {data.n_rows} gaps have no {col}: imputed with the training "
-                     "median inside each pipeline")
-    splits = make_splits(data.y, data.groups, protocol)
-    grouped = protocol.split == "participant"
+    data = load_gaps(gaps, features, causal_wait=causal_wait)
+    notes.extend(_data_notes(data))
+    groups = data.split_groups(protocol.split)
+    splits = make_splits(data.y, groups, protocol)
     n_feat = len(data.feature_names)
     do_rank = rank_features and n_feat >= 2
     total = len(splits) * len(names) + (len(splits) * n_feat if do_rank else 0) + 1
@@ -109,6 +105,7 @@ def train(
         if on_step is not None:
             on_step(done, total, desc)
 
+    X = data.features
     # Single-threaded BLAS/OpenMP: the fits are many and small, and thread pools spinning on a
     # busy machine made them 20-40x slower (scipy's L-BFGS in Platt scaling, boosting).
     with threadpool_limits(limits=1), warnings.catch_warnings(record=True) as caught:
@@ -118,14 +115,14 @@ def train(
             n: ([], []) for n in names}
         svm_fits: list[FittedModel] = []
         for s in splits:
-            Xtr, ytr, Xte, yte = data.X[s.train], data.y[s.train], data.X[s.test], data.y[s.test]
-            gtr = data.groups[s.train] if grouped else None
+            Xtr, ytr, Xte, yte = X.iloc[s.train], data.y[s.train], X.iloc[s.test], data.y[s.test]
+            gtr = groups[s.train] if groups is not None else None
             for name in names:
                 fm = fit_model(name, Xtr, ytr, gtr, seed=s.seed,
                                grid=grid if name == "svm" else None)
                 notes.extend(fm.plan.notes)
-                p = positive_proba(fm.estimator, Xte)
-                per_model[name].append(binary_metrics(yte, p))
+                p = fm.proba(Xte)
+                per_model[name].append(binary_metrics(yte, fm.predict(Xte), p))
                 pooled[name][0].append(yte)
                 pooled[name][1].append(p)
                 if name == "svm":
@@ -134,10 +131,9 @@ def train(
         ranking: list[dict[str, Any]] = []
         if do_rank:
             ranking = feature_ranking(
-                data.X, data.y, data.feature_names, splits, svm_fits, per_model["svm"],
+                X, data.y, groups, splits, svm_fits, per_model["svm"],
                 seed=seed, on_step=lambda d: step(d))
-        final = fit_model("svm", data.X, data.y, data.groups if grouped else None, seed=seed,
-                          grid=grid)
+        final = fit_model("svm", X, data.y, groups, seed=seed, grid=grid)
         notes.extend(f"final model: {n}" for n in final.plan.notes)
         step("final SVM on all gaps")
     notes.extend(_summarise_warnings(caught))
@@ -158,11 +154,26 @@ def train(
         save_bundle(bundle, stage / "gap_model.skops")
         files.append("gap_model.skops")
         write_json(stage / "params.json", _params(gaps, data, protocol, names, rank_features,
-                                                  notes))
+                                                  causal_wait, notes))
         files.append("params.json")
     return TrainResult(out_dir=out, protocol=proto, metrics=metrics, ranking=ranking,
-                       svm_params=short_params(final.params), bundle=bundle,
+                       svm_params=dict(final.params), bundle=bundle,
                        warnings=_dedupe(notes), files=files)
+
+
+def _data_notes(data: GapsData) -> list[str]:
+    """What the table made the stage do or warn about (NaNs, copies, uncomputable features)."""
+    notes = [f"{n} of {data.n_rows} gaps have no {col}: imputed with the training median "
+             "inside each pipeline" for col, n in data.nan_counts.items()]
+    if data.n_duplicates:
+        notes.append(f"{data.n_duplicates} of {data.n_rows} gaps repeat an earlier row exactly "
+                     "(duplicated rows): the copies of a gap are kept on one side of every "
+                     "split and of the inner folds")
+    extra = [f for f in data.feature_names if f not in GAP_FEATURES]
+    if extra:
+        notes.append(f"feature(s) {', '.join(extra)} are not Table II features: `pedcli "
+                     "predict` cannot compute them and refuses this model")
+    return notes
 
 
 def _where(s: Any) -> str:
@@ -171,8 +182,10 @@ def _where(s: Any) -> str:
 
 def _protocol_dict(protocol: Protocol, data: GapsData, splits: list[Any], names: list[str],
                    svm_fits: list[FittedModel], final: FittedModel,
-                   grid: list[dict[str, list[Any]]]) -> dict[str, Any]:
-    grouped = protocol.split == "participant"
+                   grid: dict[str, list[Any]]) -> dict[str, Any]:
+    grouped = protocol.split != "random"
+    inner = (f"StratifiedGroupKFold by {GROUPED_BY[protocol.split]}" if grouped
+             else "StratifiedKFold")
     d: dict[str, Any] = {
         "split": protocol.split,
         "description": protocol.describe(),
@@ -180,32 +193,41 @@ def _protocol_dict(protocol: Protocol, data: GapsData, splits: list[Any], names:
         "repeats": protocol.repeats,
         "n_evaluations": len(splits),
         "aggregation": ("mean and sd over the random test parts" if not grouped
-                        else "mean and sd over the participant folds"),
+                        else f"mean and sd over the {protocol.split} folds"),
         "features": list(data.feature_names),
+        "wait_time_s": data.wait_column,
         "label": "accepted",
-        "threshold": THRESHOLD,
+        "rule": MODEL_RULES["svm"],
+        "threshold_rule": THRESHOLD_RULE,
+        "rules": {n: MODEL_RULES[n] for n in names},
         "models": names,
         "n_rows": data.n_rows,
         "n_accepted": data.n_accepted,
         "n_participants": len(data.participants),
-        "inner_cv": (f"GridSearchCV(scoring=f1) on the training part, "
-                     f"{'StratifiedGroupKFold by participant_id' if grouped else 'StratifiedKFold'}"
-                     f"({INNER_FOLDS}, fewer on small parts)"),
+        "n_duplicated_rows": data.n_duplicates,
+        "inner_cv": (f"GridSearchCV(scoring=f1 of the decision sign) on the training part, "
+                     f"{inner}({INNER_FOLDS}, fewer on small parts); threshold from the "
+                     "out-of-fold decision values of the same folds"),
         "calibration": f"CalibratedClassifierCV(method=sigmoid, cv={CALIBRATION_FOLDS}, "
                        "ensemble=False)",
-        "svm_grid": [short_params(g) for g in grid],
-        "svm_class_weight": "balanced",
-        "cpd_bins": CPD_BINS,
-        "svm_params_per_evaluation": [short_params(f.params) for f in svm_fits],
-        "svm_params_final": short_params(final.params),
+        "svm_grid": grid,
+        "svm_kernel": "poly, degree 3, coef0 1",
+        "cpd_bins": [{"observation": o, "bin": w, "last_bin_at": hi} for o, w, hi in CPD_BINS],
+        "svm_params_per_evaluation": [f.params for f in svm_fits],
+        "svm_threshold_per_evaluation": [f.svm.threshold if f.svm else 0.0 for f in svm_fits],
+        "svm_params_final": final.params,
+        "svm_threshold_final": final.svm.threshold if final.svm else 0.0,
         "input": str(data.path),
     }
     if grouped:
-        d["folds"] = min(protocol.folds, len(data.participants))
-        d["grouped_by"] = "participant_id"
+        groups = data.split_groups(protocol.split)
+        d["folds"] = min(protocol.folds, len(set(groups.tolist())) if groups is not None else 0)
+        d["grouped_by"] = GROUPED_BY[protocol.split]
     else:
         d["test_size"] = protocol.test_size
         d["stratified"] = True
+        if data.n_duplicates:
+            d["grouped_by"] = "duplicated rows (copies of a gap stay together)"
     return d
 
 
@@ -215,7 +237,7 @@ def _make_bundle(final: FittedModel, data: GapsData, proto: dict[str, Any],
     summary: dict[str, Any] = {
         "n_rows": data.n_rows, "n_accepted": data.n_accepted,
         "participants": data.participants, "features": feature_summary(data),
-        "svm_params": short_params(final.params),
+        "svm_params": dict(final.params),
         "t_cross": None, "v_start": None,
     }
     d = data.crossing_delays_s
@@ -240,8 +262,10 @@ def _make_bundle(final: FittedModel, data: GapsData, proto: dict[str, Any],
     if summary["v_start"] is None:
         notes.append("no start speeds (crossings.parquet beside the gaps table or a "
                      "start_speed_mps column): the model has no v_start distribution")
+    thr = final.svm.threshold if final.svm is not None else 0.0
     return GapModelBundle(
         pipeline=final.estimator, feature_names=list(data.feature_names), protocol=proto,
+        decision_threshold=thr, accept_proba_threshold=threshold_proba(final.estimator, thr),
         training_summary=summary, pedcli_version=__version__, t_cross_rate_per_s=rate,
         t_cross_loc_s=loc, v_start_mean_mps=v_mean, v_start_sd_mps=v_sd,
         library_versions=library_versions())
@@ -250,7 +274,7 @@ def _make_bundle(final: FittedModel, data: GapsData, proto: dict[str, Any],
 def _caption(proto: dict[str, Any]) -> str:
     return (f"Protocol: {proto['description']}; {proto['n_rows']} gaps "
             f"({proto['n_accepted']} accepted), {proto['n_participants']} participant(s); "
-            f"label = P(accepted) > {proto['threshold']}; mean over {proto['n_evaluations']} "
+            f"SVM: {proto['rule']}; mean over {proto['n_evaluations']} "
             f"evaluation(s){' ± sd' if proto['n_evaluations'] > 1 else ''}.")
 
 
@@ -336,7 +360,7 @@ def _write_ranking(stage: Path, proto: dict[str, Any], ranking: list[dict[str, A
 
 
 def _params(gaps: str | Path, data: GapsData, protocol: Protocol, names: list[str],
-            rank: bool, notes: list[str]) -> dict[str, Any]:
+            rank: bool, causal_wait: bool, notes: list[str]) -> dict[str, Any]:
     return {
         "stage": "train",
         "input": str(data.path),
@@ -344,6 +368,7 @@ def _params(gaps: str | Path, data: GapsData, protocol: Protocol, names: list[st
         "split": protocol.split, "seed": protocol.seed, "test_size": protocol.test_size,
         "repeats": protocol.repeats, "folds": protocol.folds,
         "models": names, "features": list(data.feature_names), "rank_features": rank,
+        "causal_wait": causal_wait,
         "versions": library_versions(),
         "notes": _dedupe(notes),
     }

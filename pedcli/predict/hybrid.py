@@ -35,15 +35,16 @@ each discrete state. Per step, in this order:
    and this one. If the pedestrian is then in the decision zone (``|x| < zone``) and in wait
    (or approach), with no gap accepted yet, the Table II features are computed from the
    predicted states (:func:`gap_features`) and the gap model gives P(accept). Most likely
-   future: accepted when P > 0.5. Sampled futures: accepted with probability P (a Bernoulli
-   draw). On acceptance the crossing is scheduled ``t_cross`` later; later gap starts are
-   not evaluated (the decision holds). The gap current at the origin (started before it,
-   evaluated - the pedestrian was waiting, or approaching in the zone - and not crossed
-   since) is evaluated at step 0 with its Table II features computed by the features
-   stage's functions from the track up to its start. Not having crossed ``elapsed`` seconds
-   after it is evidence against acceptance, so P(accept) becomes the posterior
-   :func:`current_gap_posterior`; if accepted, the crossing is scheduled after the remaining
-   delay ``max(loc - elapsed, 0) + Exp(rate)`` (memoryless).
+   future: accepted by the model's own rule (``model.accepts``: P at least the Platt
+   probability of the SVM's decision threshold, the rule Table III scores). Sampled futures:
+   accepted with probability P (a Bernoulli draw). On acceptance the crossing is scheduled
+   ``t_cross`` later; later gap starts are not evaluated (the decision holds). The gap
+   current at the origin (started before it, evaluated - the pedestrian was waiting, or
+   approaching in the zone - and not crossed since) is evaluated at step 0 with its Table II
+   features computed by the features stage's functions from the track up to its start. Not
+   having crossed ``elapsed`` seconds after it is evidence against acceptance, so P(accept)
+   becomes the posterior :func:`current_gap_posterior`; if accepted, the crossing is
+   scheduled after the remaining delay ``max(loc - elapsed, 0) + Exp(rate)`` (memoryless).
 
 5. **wait -> cross**: when the scheduled time is reached while waiting (an approaching
    pedestrian who accepted a gap crosses as soon as it reaches the kerb: an instantaneous
@@ -91,6 +92,8 @@ class GapModel(Protocol):
 
     def predict_accept_proba(self, X: np.ndarray) -> np.ndarray: ...
 
+    def accepts(self, proba: np.ndarray) -> np.ndarray: ...
+
 
 @dataclass(frozen=True)
 class HybridParams:
@@ -99,7 +102,6 @@ class HybridParams:
     dt_s: float = 0.1
     n_steps: int = 100
     n_samples: int = 5
-    threshold: float = 0.5
     min_v_start_mps: float = 0.3
     default_v_start_mps: float = DEFAULT_V_START_MPS
     walk_dir_min_offset_m: float = 0.5
@@ -555,7 +557,7 @@ def predict_hybrid(batch: OriginBatch, model: GapModel, params: HybridParams) ->
             u[sel] = hash_uniform(rep(batch.key[eo[sel]], S), np.tile(samples, len(sel)),
                                   2 + int(kk)).reshape(len(sel), S)
         acc = u < p[:, None]
-        acc[:, 0] = p > params.threshold  # the most likely future
+        acc[:, 0] = model.accepts(p)  # the most likely future: the model's own rule
         accept_step = np.full(M, N + 1, dtype=np.int64)
         fut = eo[:, None] * S + np.arange(S)[None, :]
         np.minimum.at(accept_step, fut[acc], np.broadcast_to(step[:, None], acc.shape)[acc])

@@ -43,7 +43,7 @@ from pedcli.predict.origins import (
 from pedcli.predict.states import STATE_NAMES
 from pedcli.predict.tracking import TrackingParams, TrackReport
 from pedcli.provenance import file_sha256, library_versions
-from pedcli.tables import GAZE, PEDESTRIANS, PREDICTIONS, SESSIONS, VEHICLES
+from pedcli.tables import GAP_FEATURES, GAZE, PEDESTRIANS, PREDICTIONS, SESSIONS, VEHICLES
 
 CHUNK_ORIGINS = 2048
 MAX_GROUP_SESSIONS = 64
@@ -96,7 +96,7 @@ def load_gap_model(path: Path) -> GapModel:
         from pedcli.gapmodel.bundle import load_bundle
     except ImportError as exc:  # pragma: no cover - gapmodel is part of pedcli
         raise ModelError(f"cannot load gap models: {exc}", path) from exc
-    bundle: GapModel = load_bundle(path)
+    bundle: GapModel = load_bundle(path, computable=GAP_FEATURES)  # what the automaton computes
     return bundle
 
 

@@ -49,6 +49,9 @@ class _VaviGapModel:
     def predict_accept_proba(self, X: np.ndarray) -> np.ndarray:
         return np.asarray(self.pipeline.predict_proba(np.asarray(X, float))[:, 1])
 
+    def accepts(self, proba: np.ndarray) -> np.ndarray:
+        return np.asarray(proba) > 0.5
+
 
 def test_one_clip_end_to_end(shared_data: Path, tmp_path: Path) -> None:
     from pedcli.evaluate.stage import run_evaluate

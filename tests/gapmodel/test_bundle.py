@@ -6,6 +6,7 @@ import zipfile
 from fractions import Fraction
 
 import numpy as np
+import pandas as pd
 import pytest
 import skops.io as sio
 from sklearn.calibration import CalibratedClassifierCV
@@ -22,23 +23,29 @@ FEATURES = ["av_distance_m", "av_speed_mps", "gaze_ratio"]
 
 def _fitted_pipeline(seed: int = 0) -> Pipeline:
     rng = np.random.default_rng(seed)
-    X = rng.normal(size=(120, 3))
-    y = (X[:, 0] - 0.5 * X[:, 1] + rng.normal(scale=0.5, size=120)) > 0.3
+    X = pd.DataFrame(rng.normal(size=(120, 3)), columns=FEATURES)
+    y = (X.iloc[:, 0] - 0.5 * X.iloc[:, 1] + rng.normal(scale=0.5, size=120)).to_numpy() > 0.3
     pipe = Pipeline([
         ("impute", SimpleImputer(strategy="median")),
         ("scale", StandardScaler()),
-        ("clf", CalibratedClassifierCV(SVC(kernel="poly", degree=3), method="sigmoid", cv=3)),
+        ("clf", CalibratedClassifierCV(SVC(kernel="poly", degree=3), method="sigmoid", cv=3,
+                                       ensemble=False)),
     ])
     return pipe.fit(X, y)
 
 
-def _bundle() -> GapModelBundle:
+def _bundle(threshold: float = 0.0) -> GapModelBundle:
+    from pedcli.gapmodel.svm import threshold_proba
+
+    pipe = _fitted_pipeline()
     return GapModelBundle(
-        pipeline=_fitted_pipeline(), feature_names=list(FEATURES),
+        pipeline=pipe, feature_names=list(FEATURES),
         protocol={"split": "random", "seed": 0, "test_size": 0.2, "repeats": 1},
         training_summary={"n_rows": 120, "feature_mean": {"gaze_ratio": np.float64(0.1)}},
-        pedcli_version="0.1.0", t_cross_rate_per_s=0.8, t_cross_loc_s=0.0,
-        v_start_mean_mps=1.3, v_start_sd_mps=0.2, library_versions={"scikit-learn": "1.9"})
+        pedcli_version="0.1.0", decision_threshold=threshold,
+        accept_proba_threshold=threshold_proba(pipe, threshold), t_cross_rate_per_s=0.8,
+        t_cross_loc_s=0.0, v_start_mean_mps=1.3, v_start_sd_mps=0.2,
+        library_versions={"scikit-learn": "1.9"})
 
 
 def test_round_trip_gives_same_probabilities(tmp_path):
@@ -76,6 +83,42 @@ def test_wrong_shape_is_a_model_error():
         _bundle().predict_accept_proba(np.zeros((4, 5)))
 
 
+def test_misordered_or_missing_columns_are_refused_not_scored(tmp_path):
+    b = _bundle()
+    X = pd.DataFrame(np.random.default_rng(2).normal(size=(5, 3)), columns=FEATURES)
+    np.testing.assert_allclose(b.predict_accept_proba(X), b.predict_accept_proba(X.to_numpy()))
+    with pytest.raises(ModelError, match="another order"):
+        b.predict_accept_proba(X[FEATURES[::-1]])
+    with pytest.raises(ModelError, match="missing gaze_ratio"):
+        b.predict_accept(X[FEATURES[:2]])
+    # the pipeline on its own (loaded without pedcli) refuses them too
+    path = tmp_path / "m.skops"
+    save_bundle(b, path)
+    raw = sio.load(path, trusted=sio.get_untrusted_types(file=path))
+    assert raw["pipeline"].predict_proba(X).shape == (5, 2)
+    with pytest.raises(ValueError, match="feature names"):
+        raw["pipeline"].predict_proba(X[FEATURES[::-1]])
+
+
+@pytest.mark.parametrize("threshold", [-0.5, 0.0, 0.7])
+def test_decision_and_probability_rules_agree(threshold):
+    """f >= t exactly when Platt P >= P(t): the automaton's rule is the scored rule."""
+    b = _bundle(threshold)
+    X = np.random.default_rng(3).normal(size=(400, 3)) * 1.5
+    by_decision = b.predict_accept(X)
+    assert 0 < by_decision.sum() < len(X)
+    np.testing.assert_array_equal(b.accepts(b.predict_accept_proba(X)), by_decision)
+
+
+def test_features_the_caller_cannot_compute_are_refused_at_load(tmp_path):
+    path = tmp_path / "m.skops"
+    save_bundle(_bundle(), path)
+    assert load_bundle(path, computable=[*FEATURES, "wait_time_s"]).feature_names == FEATURES
+    with pytest.raises(ModelError, match="uses gaze_ratio, which cannot be computed") as info:
+        load_bundle(path, computable=FEATURES[:2])
+    assert str(path) in str(info.value)
+
+
 def test_probabilities_follow_the_signal():
     b = _bundle()
     hi = b.predict_accept_proba(np.array([[2.0, -1.0, 0.0]]))[0]
@@ -93,7 +136,7 @@ class Evil:
 @pytest.mark.parametrize("intruder", [Evil(), Fraction(1, 3)])
 def test_untrusted_type_is_refused(tmp_path, intruder):
     b = _bundle()
-    payload = {"format": "pedcli-gap-model", "format_version": 1, "pipeline": b.pipeline,
+    payload = {"format": "pedcli-gap-model", "format_version": 2, "pipeline": b.pipeline,
                "feature_names": FEATURES, "protocol": {}, "training_summary": {"x": intruder},
                "pedcli_version": "0.1.0"}
     path = tmp_path / "evil.skops"

@@ -61,3 +61,18 @@ def test_bad_inputs_are_one_line_errors(tmp_path, _run):
     r = _run(str(tmp_path / "g.csv"), "--out", str(tmp_path / "m"), "--models", "svm,forest")
     assert r.returncode == 2 and "forest" in r.stderr
     assert not (tmp_path / "m").exists()
+
+
+def test_huge_values_and_missing_causal_columns_are_one_line_errors(tmp_path, _run):
+    df = synthetic_gaps(40)
+    df.loc[2, "wait_time_s"] = 1e300
+    df.to_csv(tmp_path / "g.csv", index=False)
+    r = _run(str(tmp_path / "g.csv"), "--out", str(tmp_path / "m"), "--quiet")
+    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0
+    assert "g.csv" in r.stderr and "wait_time_s" in r.stderr and "Traceback" not in r.stderr
+    synthetic_gaps(40).to_csv(tmp_path / "g.csv", index=False)
+    r = _run(str(tmp_path / "g.csv"), "--out", str(tmp_path / "m"), "--causal-wait")
+    assert r.returncode == 2 and "--causal-wait" in r.stderr and "actual_gap_s" in r.stderr
+    r = _run(str(tmp_path / "g.csv"), "--out", str(tmp_path / "m"), "--split", "crossing")
+    assert r.returncode == 2 and "crossing_id" in r.stderr
+    assert not (tmp_path / "m").exists()

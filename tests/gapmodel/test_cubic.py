@@ -77,4 +77,5 @@ def test_bundle_uses_the_polynomial_and_gives_scikit_learns_probabilities():
     rows = probe_rows(b.training_summary, b.feature_names, n=500, seed=9)
     got = b.predict_accept_proba(rows)
     assert b.__dict__["_cubic_form"] is not None
-    np.testing.assert_allclose(got, b.pipeline.predict_proba(rows)[:, 1], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(got, b.pipeline.predict_proba(b.frame(rows))[:, 1], rtol=0,
+                               atol=1e-9)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
@@ -132,3 +133,35 @@ def test_vavi_table_loads(shared_data):
     assert len(data.participants) == 10
     assert data.nan_counts == {}
     assert data.crossing_delays_s is None and data.start_speeds_mps is None
+
+
+@pytest.mark.parametrize("value", [1e300, -1e7])
+def test_absurd_feature_values_are_refused_naming_the_column(tmp_path, value):
+    df = synthetic_gaps(40)
+    df.loc[4, "av_distance_m"] = value
+    df.to_csv(tmp_path / "g.csv", index=False)
+    with pytest.raises(SchemaError, match=r"av_distance_m is .* in row\(s\) \[4\]") as info:
+        load_gaps(tmp_path / "g.csv")
+    assert "g.csv" in str(info.value)
+
+
+def test_duplicated_rows_are_counted_and_grouped(tmp_path):
+    df = synthetic_gaps(40)
+    pd.concat([df, df.iloc[[3, 3, 7]]], ignore_index=True).to_csv(tmp_path / "g.csv",
+                                                                   index=False)
+    data = load_gaps(tmp_path / "g.csv")
+    assert data.n_duplicates == 3
+    g = data.split_groups("random")
+    assert g is not None and g[40] == g[41] == g[3] and g[42] == g[7]
+    assert len(set(g.tolist())) == 40
+    assert data.split_groups("participant") is data.groups
+
+
+def test_vavi_crossing_keys_and_causal_wait(shared_data):
+    data = load_gaps(shared_data / VAVI)
+    keys = data.split_groups("crossing")
+    assert keys is not None and len(set(keys.tolist())) == 180  # 10 x 3 sessions x 6
+    causal = load_gaps(shared_data / VAVI, causal_wait=True)
+    j = causal.feature_names.index("wait_time_s")
+    assert np.all(causal.X[:, j] <= data.X[:, j] + 1e-9)
+    assert causal.wait_column.startswith("causal")

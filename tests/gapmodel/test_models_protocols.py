@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 from sklearn.base import clone
 from sklearn.calibration import CalibratedClassifierCV
@@ -20,7 +21,7 @@ FEATS = ["av_distance_m", "av_speed_mps", "wait_time_s", "gaze_ratio", "curb_dis
 
 def _xyg(n=160, participants=4, seed=0):
     df = synthetic_gaps(n, participants, seed)
-    return (df[FEATS].to_numpy(float), df["accepted"].to_numpy(bool),
+    return (df[FEATS].astype(float), df["accepted"].to_numpy(bool),
             df["participant_id"].to_numpy())
 
 
@@ -32,10 +33,44 @@ def test_models_clone_and_fit_with_nan(name):
     twin = clone(est)
     assert twin.get_params().keys() == params.keys()
     X = X.copy()
-    X[::7, 3] = np.nan  # gaze missing in some rows
-    p = positive_proba(twin.fit(X, y), X)
+    X.iloc[::7, 3] = np.nan  # gaze missing in some rows
+    fitted = twin.fit(X, y)
+    p = positive_proba(fitted, X)
     assert p.shape == (len(y),) and np.all((p >= 0) & (p <= 1))
-    assert binary_metrics(y, p)["roc_auc"] > 0.8  # the signal is learnable
+    m = binary_metrics(y, fitted.predict(X), p)
+    assert m["roc_auc"] > 0.8 and m["f1"] > 0.5  # the signal is learnable
+
+
+def test_best_f1_threshold_maximises_f1_nearest_zero():
+    from pedcli.gapmodel.svm import best_f1_threshold
+
+    y = np.array([0, 0, 0, 1, 0, 1, 1], bool)
+    scores = np.array([-3.0, -2.0, -1.5, -1.0, -0.5, 0.5, 1.0])
+    assert best_f1_threshold(y, scores) == -1.0  # F1 0.86 (4 predicted, 3 right)
+    # F1 2/3 at t = 2 (one of one predicted) and at t = -3 (all predicted): nearest 0 wins
+    y2 = np.array([1, 0, 0, 1], bool)
+    assert best_f1_threshold(y2, np.array([-3.0, -1.0, 1.0, 2.0])) == 2.0
+
+
+def test_cpd_is_a_joint_histogram_with_bayes_rule_and_back_off():
+    from pedcli.gapmodel.cpd import JointHistogramCPD
+
+    names = ["av_distance_m", "av_speed_mps", "wait_time_s", "ped_speed_mps"]
+    # expected gap 2.2 s (bin 5), speed 0.1 (bin 1), wait 3.5 s (bin 4): 3 of 4 accepted
+    rows = [[22.0, 10.0, 3.5, 0.1]] * 4 + [[60.0, 10.0, 20.0, 1.0]] * 2
+    X = pd.DataFrame(rows, columns=names)
+    y = np.array([1, 1, 1, 0, 0, 0], bool)
+    m = JointHistogramCPD(names).fit(X, y)
+    test = pd.DataFrame([
+        [21.0, 10.0, 3.1, 0.15],   # same cell: 3/4
+        [22.0, 10.0, 9.0, 0.1],    # empty full cell -> (gap, speed) cell: 3/4
+        [22.0, 10.0, 9.0, 2.0],    # empty (gap, speed) -> (gap) cell: 3/4
+        [90.0, 10.0, 1.0, 0.1],    # gap 9 s never seen -> prior 3/6
+        [60.0, np.nan, 20.0, 1.0],  # no expected gap -> prior
+        [60.0, 10.0, 20.0, 1.0],   # 0/2
+    ], columns=names)
+    np.testing.assert_allclose(m.predict_proba(test)[:, 1], [0.75, 0.75, 0.75, 0.5, 0.5, 0.0])
+    np.testing.assert_array_equal(m.predict(test), [True, True, True, True, True, False])
 
 
 def test_svm_is_cubic_with_platt_scaling():
@@ -55,13 +90,13 @@ def test_parse_models():
 
 
 def test_random_split_is_stratified_and_seeded():
-    _, y, g = _xyg(200)
-    splits = make_splits(y, g, Protocol("random", seed=3, test_size=0.2, repeats=3))
+    _, y, _ = _xyg(200)
+    splits = make_splits(y, None, Protocol("random", seed=3, test_size=0.2, repeats=3))
     assert len(splits) == 3
     for s in splits:
         assert len(s.test) == 40 and not set(s.train) & set(s.test)
         assert abs(y[s.test].mean() - y.mean()) < 0.03
-    again = make_splits(y, g, Protocol("random", seed=3, test_size=0.2, repeats=3))
+    again = make_splits(y, None, Protocol("random", seed=3, test_size=0.2, repeats=3))
     assert all(np.array_equal(a.test, b.test) for a, b in zip(splits, again, strict=True))
     assert not np.array_equal(splits[0].test, splits[1].test)
 
@@ -75,6 +110,25 @@ def test_participant_split_keeps_participants_apart():
         assert not set(g[s.train]) & set(g[s.test])
         seen.extend(s.test)
     assert sorted(seen) == list(range(200))  # every gap tested exactly once
+
+
+def test_random_split_keeps_copies_of_a_gap_together():
+    _, y, _ = _xyg(200)
+    copies = np.r_[np.arange(200), np.arange(0, 200, 3)]  # every third gap twice
+    yy = y[copies]
+    for s in make_splits(yy, copies, Protocol("random", seed=0, repeats=5)):
+        assert not set(copies[s.train]) & set(copies[s.test])
+        assert 0.17 < len(s.test) / len(yy) < 0.23
+
+
+def test_crossing_split_keeps_crossings_apart():
+    _, y, g = _xyg(200, participants=2)
+    crossing = np.array([f"{p}|s|{i // 10}" for i, p in enumerate(g)])
+    splits = make_splits(y, crossing, Protocol("crossing", seed=0, folds=5))
+    assert len(splits) == 5
+    for s in splits:
+        assert not set(crossing[s.train]) & set(crossing[s.test])
+    assert "crossing-grouped 5-fold" in Protocol("crossing").describe()
 
 
 def test_participant_split_needs_two_participants():
@@ -102,15 +156,18 @@ def test_fit_plan_shrinks_on_small_parts():
     tiny = fit_plan(np.r_[np.ones(4, bool), np.zeros(18, bool)], None, tuned=True)
     assert not tiny.tune and "too small to tune" in tiny.notes[0]
     one = fit_plan(np.r_[np.ones(30, bool), np.zeros(60, bool)], np.array(["p1"] * 90), True)
-    assert not one.tune and "single training participant" in one.notes[0]
+    assert not one.tune and "single training group" in one.notes[0]
 
 
 def test_grouped_tuning_uses_only_training_participants():
     X, y, g = _xyg(160, participants=4)
     fm = fit_model("svm", X, y, g, seed=0)
     assert fm.plan.tune and fm.plan.inner_folds == 3
-    assert set(fm.params) == {"clf__estimator__C", "clf__estimator__gamma",
-                              "clf__estimator__coef0"}
+    assert set(fm.params) == {"C", "gamma", "class_weight"}
+    assert fm.svm is not None and np.isfinite(fm.svm.threshold)
+    # labels follow the decision rule, not Platt's P > 0.5
+    f = fm.svm.decision(X)
+    np.testing.assert_array_equal(fm.predict(X), f >= fm.svm.threshold)
 
 
 def test_aggregate_mean_and_sd():
@@ -126,20 +183,18 @@ def test_aggregate_mean_and_sd():
 
 
 def test_inner_tuning_folds_never_split_a_participant(monkeypatch):
-    from pedcli.gapmodel import protocols
+    from pedcli.gapmodel import protocols, svm
 
     overlaps: list[set[str]] = []
 
-    class SpyGridSearchCV(protocols.GridSearchCV):
+    class SpyGridSearchCV(svm.GridSearchCV):
         def fit(self, X, y, groups=None, **kw):  # type: ignore[override]
             for tr, te in self.cv.split(X, y, groups):
                 overlaps.append(set(groups[tr]) & set(groups[te]))
             return super().fit(X, y, groups=groups, **kw)
 
-    monkeypatch.setattr(protocols, "GridSearchCV", SpyGridSearchCV)
+    monkeypatch.setattr(svm, "GridSearchCV", SpyGridSearchCV)
     X, y, g = _xyg(160, participants=5)
-    grid = [{"clf__estimator__C": [1.0, 10.0], "clf__estimator__gamma": [0.1],
-             "clf__estimator__coef0": [1.0]}]
-    fm = protocols.fit_model("svm", X, y, g, seed=0, grid=grid)
+    fm = protocols.fit_model("svm", X, y, g, seed=0, grid={"C": [1.0, 10.0], "gamma": [0.1]})
     assert len(overlaps) == 3 and all(not o for o in overlaps)
-    assert fm.params["clf__estimator__C"] in (1.0, 10.0)
+    assert fm.params["C"] in (1.0, 10.0)

@@ -21,8 +21,7 @@ OUTPUTS = ["classifier_metrics.json", "classifier_metrics.csv", "classifier_metr
            "gap_model.skops", "params.json"]
 KEYS = {"accuracy", "precision", "recall", "f1", "brier", "roc_auc", "n_test"}
 # A 2-point grid keeps these tests fast; the default grid runs in the tiny and the VR tests.
-SMALL_GRID = [{"clf__estimator__C": [1.0, 10.0], "clf__estimator__gamma": [0.1],
-               "clf__estimator__coef0": [1.0]}]
+SMALL_GRID = {"C": [1.0, 10.0], "gamma": [0.1]}
 
 
 def test_random_protocol_outputs(gaps_csv, tmp_path):
@@ -61,7 +60,12 @@ def test_random_protocol_outputs(gaps_csv, tmp_path):
     assert b.protocol["split"] == "random"
     assert b.training_summary["n_rows"] == 160
     assert b.t_cross_rate_per_s is None and b.v_start_mean_mps is None
-    assert set(res.svm_params) == {"C", "gamma", "coef0"}
+    assert set(res.svm_params) == {"C", "gamma", "class_weight"}
+    # the saved model decides by the rule Table III scored
+    assert b.decision_threshold == m["protocol"]["svm_threshold_final"]
+    assert 0 < b.accept_proba_threshold < 1
+    assert "decision value >= t" in m["protocol"]["rule"]
+    assert m["protocol"]["rules"]["cpd"].startswith("P(accepted | joint cell) >= 0.5")
     assert any("t_cross" in w for w in res.warnings)
 
 
@@ -79,6 +83,46 @@ def test_participant_protocol(gaps_csv, tmp_path):
     assert res.metrics["svm"]["f1"] > 0.6
     assert "f1_sd" in res.metrics["svm"]
     assert len(p["svm_params_per_evaluation"]) == 4
+
+
+def test_crossing_protocol_groups_participant_session_crossing(tmp_path):
+    df = synthetic_gaps(160, participants=4)
+    df["crossing_id"] = np.arange(160) // 8 % 5 + 1  # 5 crossings per participant
+    df.to_csv(tmp_path / "g.csv", index=False)
+    res = train(tmp_path / "g.csv", tmp_path / "m", split="crossing", models="svm,cpd",
+                rank_features=False, svm_grid=SMALL_GRID)
+    p = res.protocol
+    assert p["split"] == "crossing" and p["n_evaluations"] == 5
+    assert p["grouped_by"] == "participant_id + session_id + crossing_id"
+    assert res.metrics["svm"]["f1"] > 0.6
+    df.drop(columns="crossing_id").to_csv(tmp_path / "g.csv", index=False)
+    with pytest.raises(InputError, match="--split crossing needs a crossing_id"):
+        train(tmp_path / "g.csv", tmp_path / "m2", split="crossing")
+
+
+def test_duplicated_rows_are_reported_and_never_straddle_a_split(tmp_path):
+    df = synthetic_gaps(120)
+    df = pd.concat([df, df.iloc[:30]], ignore_index=True)
+    df.to_csv(tmp_path / "g.csv", index=False)
+    res = train(tmp_path / "g.csv", tmp_path / "m", models="svm", repeats=2,
+                rank_features=False, svm_grid=SMALL_GRID)
+    assert any("30 of 150 gaps repeat an earlier row" in w for w in res.warnings)
+    assert res.protocol["n_duplicated_rows"] == 30
+    assert "duplicated rows" in res.protocol["grouped_by"]
+
+
+def test_feature_predict_cannot_compute_is_named(tmp_path):
+    df = synthetic_gaps(120)
+    df["expected_gap_s"] = df["av_distance_m"] / df["av_speed_mps"]
+    df.to_csv(tmp_path / "g.csv", index=False)
+    res = train(tmp_path / "g.csv", tmp_path / "m", models="svm", rank_features=False,
+                features=["expected_gap_s", "cw_distance_m"], svm_grid=SMALL_GRID)
+    assert any("expected_gap_s are not Table II features" in w for w in res.warnings)
+    from pedcli.errors import ModelError
+    from pedcli.predict.stage import load_gap_model
+
+    with pytest.raises(ModelError, match="uses expected_gap_s, which cannot be computed"):
+        load_gap_model(tmp_path / "m" / "gap_model.skops")
 
 
 def test_tiny_table_one_participant_trains_with_notes(tmp_path):
@@ -138,9 +182,21 @@ def test_failed_run_keeps_previous_outputs(gaps_csv, tmp_path):
 
 def test_vavi_random_split(shared_data, tmp_path):
     res = train(shared_data / VAVI, tmp_path / "m", split="random", seed=0,
-                models="svm,logreg", rank_features=False)
-    svm, lr = res.metrics["svm"], res.metrics["logreg"]
+                models="svm,logreg,cpd", rank_features=False)
+    svm, lr, cpd = res.metrics["svm"], res.metrics["logreg"], res.metrics["cpd"]
     assert svm["n_test"] == 188
     assert svm["roc_auc"] > 0.85
-    assert svm["f1"] > lr["f1"]
+    assert svm["f1"] > lr["f1"] and svm["f1"] > cpd["f1"]
     assert 0.4 < svm["f1"] < 0.9
+
+
+def test_vavi_causal_wait(shared_data, tmp_path):
+    res = train(shared_data / VAVI, tmp_path / "m", split="random", seed=0, models="svm",
+                rank_features=False, causal_wait=True, svm_grid=SMALL_GRID)
+    assert res.protocol["wait_time_s"].startswith("causal")
+    summary = res.bundle.training_summary["features"]["wait_time_s"]
+    released = pd.read_csv(shared_data / VAVI)["wait_time_s"]
+    assert summary["mean"] < released.mean()  # the wait stops at the gap start
+    synthetic_gaps(40).to_csv(tmp_path / "g.csv", index=False)
+    with pytest.raises(InputError, match=r"--causal-wait: .*actual_gap_s"):
+        train(tmp_path / "g.csv", tmp_path / "m2", causal_wait=True)

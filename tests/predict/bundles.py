@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 from sklearn.calibration import CalibratedClassifierCV
 from sklearn.impute import SimpleImputer
 from sklearn.pipeline import Pipeline
@@ -12,6 +13,7 @@ from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
 
 from pedcli.gapmodel.bundle import GapModelBundle, load_bundle, save_bundle
+from pedcli.gapmodel.svm import threshold_proba
 from pedcli.tables import GAP_FEATURES
 
 
@@ -32,11 +34,13 @@ def make_bundle(path: Path, seed: int = 0) -> GapModelBundle:
     X, y = synthetic_gaps(seed=seed)
     pipe = Pipeline([("impute", SimpleImputer(strategy="median")), ("scale", StandardScaler()),
                      ("svm", CalibratedClassifierCV(SVC(kernel="poly", degree=3),
-                                                    method="sigmoid", cv=3))])
-    pipe.fit(X, y)
+                                                    method="sigmoid", cv=3, ensemble=False))])
+    pipe.fit(pd.DataFrame(X, columns=list(GAP_FEATURES)), y)
     b = GapModelBundle(pipeline=pipe, feature_names=list(GAP_FEATURES),
                        protocol={"split": "synthetic test"}, training_summary={"n": len(y)},
-                       pedcli_version="test", t_cross_rate_per_s=1 / 0.7, t_cross_loc_s=0.5,
+                       pedcli_version="test", decision_threshold=0.0,
+                       accept_proba_threshold=threshold_proba(pipe, 0.0),
+                       t_cross_rate_per_s=1 / 0.7, t_cross_loc_s=0.5,
                        v_start_mean_mps=1.6, v_start_sd_mps=0.15)
     save_bundle(b, path)
     return load_bundle(path)

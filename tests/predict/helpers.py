@@ -58,3 +58,6 @@ class RecordingModel:
         self.calls += 1
         self.seen.extend(X.tolist())
         return np.full(len(X), self.p)
+
+    def accepts(self, proba: np.ndarray) -> np.ndarray:
+        return np.asarray(proba) > 0.5

@@ -186,6 +186,9 @@ class StandInModel:
             tta = np.where(np.isfinite(d), d / np.maximum(v, 0.1), 100.0)
         return 1.0 / (1.0 + np.exp(-4.0 * (tta - self.accept_gap_s)))
 
+    def accepts(self, proba: np.ndarray) -> np.ndarray:
+        return np.asarray(proba) > 0.5
+
 
 def stand_in_model() -> StandInModel:
     from pedcli.tables import GAP_FEATURES

@@ -1,0 +1,167 @@
+"""The paper's gap-acceptance SVM: tuned by inner CV, labelled by its decision function.
+
+The classification rule is MATLAB's ``predict`` for an SVM: a gap is accepted when the SVC's
+decision value ``f(x)`` reaches a threshold ``t``; Platt's sigmoid ``P(f)`` gives the
+probabilities (Brier score, reliability diagram, the hybrid automaton's sampled futures) and
+never the labels. Labelling by ``P > 0.5`` instead cost about 0.07 F1 on real VR gaps (the
+sigmoid's 0.5 point lies far on the accepting side of ``f = 0`` for a minority class).
+
+Fitting on one training part (:func:`fit_svm`):
+
+1. **Tuning**: ``GridSearchCV(scoring="f1")`` of the uncalibrated pipeline (median imputer,
+   StandardScaler, ``SVC(kernel="poly", degree=3, coef0=1)``, whose ``predict`` is the sign of
+   ``f``) over :data:`SVC_GRID`: C 0.1-100, gamma incl. ``"scale"``, class_weight
+   None / balanced. ``coef0`` stays 1: on standardised data only gamma/coef0 matters.
+2. **Threshold**: the out-of-fold decision values of the tuned pipeline over the same inner
+   folds (``cross_val_predict``); ``t`` maximises their F1 (ties: the ``t`` nearest 0).
+   Chosen against ``t = 0`` on participants p01-p07 of the shared VR table (random 80/20,
+   participant and crossing folds) and checked on p08-p10 (docs/gapmodel.md).
+3. **Platt**: the pipeline with ``CalibratedClassifierCV(SVC, method="sigmoid",
+   ensemble=False)``: the sigmoid fitted on cross-validated decision values, one SVC fitted on
+   the whole training part. ``threshold_proba = P(t)``: since the sigmoid increases with ``f``,
+   ``f >= t`` exactly when ``P >= P(t)``, which is how the hybrid automaton decides.
+
+The inner folds are stratified, or grouped (participant / crossing) as the outer protocol.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from sklearn.calibration import CalibratedClassifierCV
+from sklearn.impute import SimpleImputer
+from sklearn.metrics import precision_recall_curve
+from sklearn.model_selection import GridSearchCV, StratifiedKFold, cross_val_predict
+from sklearn.pipeline import Pipeline
+from sklearn.preprocessing import StandardScaler
+from sklearn.svm import SVC
+
+from pedcli.errors import ModelError
+
+# Inner-CV grid (56 candidates), SVC parameter names.
+SVC_GRID: dict[str, list[Any]] = {
+    "C": [0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0],
+    "gamma": ["scale", 0.03, 0.1, 0.3],
+    "class_weight": [None, "balanced"],
+}
+# Used when a training part is too small to tune (a note says so).
+SVC_DEFAULT_PARAMS: dict[str, Any] = {"C": 10.0, "gamma": "scale", "class_weight": None}
+SVM_MAX_ITER = 200_000  # libsvm iterations; a cap so a bad grid point cannot hang a run
+THRESHOLD_RULE = ("decision value f(x) >= t, t chosen per training part by inner CV "
+                  "(maximum F1 of out-of-fold decision values; ties nearest 0)")
+
+
+def make_svc(params: dict[str, Any] | None = None) -> SVC:
+    """The cubic-polynomial SVC ``(gamma <x, x'> + 1)^3`` with ``params`` (SVC names)."""
+    kw = {**SVC_DEFAULT_PARAMS, **(params or {})}
+    return SVC(kernel="poly", degree=3, coef0=1.0, max_iter=SVM_MAX_ITER, **kw)
+
+
+def _front() -> list[tuple[str, Any]]:
+    return [("impute", SimpleImputer(strategy="median")), ("scale", StandardScaler())]
+
+
+def tuning_pipeline(params: dict[str, Any] | None = None) -> Pipeline:
+    """Imputer, scaler, uncalibrated SVC (``predict`` = sign of the decision value)."""
+    return Pipeline([*_front(), ("svc", make_svc(params))])
+
+
+def calibrated_pipeline(params: dict[str, Any] | None = None, calibration_cv: Any = 3) -> Pipeline:
+    """Imputer, scaler, SVC with Platt probabilities (``CalibratedClassifierCV``)."""
+    clf = CalibratedClassifierCV(make_svc(params), method="sigmoid", cv=calibration_cv,
+                                 ensemble=False)
+    return Pipeline([*_front(), ("clf", clf)])
+
+
+@dataclass
+class SVMFit:
+    """A fitted calibrated SVM pipeline, its tuned SVC parameters and its decision threshold."""
+
+    pipeline: Pipeline
+    params: dict[str, Any]
+    threshold: float
+
+    def decision(self, X: pd.DataFrame | np.ndarray) -> np.ndarray:
+        """Decision values f(x) (n,) of the fitted SVC (positive: accepting side)."""
+        return decision_values(self.pipeline, X)
+
+    def predict(self, X: pd.DataFrame | np.ndarray) -> np.ndarray:
+        """Labels (n,) bool by the rule ``f(x) >= threshold``."""
+        return self.decision(X) >= self.threshold
+
+
+def _parts(pipeline: Pipeline) -> tuple[Pipeline, SVC, Any]:
+    clf = pipeline[-1]
+    members = getattr(clf, "calibrated_classifiers_", None)
+    if not isinstance(clf, CalibratedClassifierCV) or not members or len(members) != 1:
+        raise ModelError("the SVM pipeline does not end in a fitted CalibratedClassifierCV "
+                         "with one SVC (ensemble=False)")
+    return pipeline[:-1], members[0].estimator, members[0].calibrators[0]
+
+
+def decision_values(pipeline: Pipeline, X: pd.DataFrame | np.ndarray) -> np.ndarray:
+    """The SVC's decision values for rows ``X`` of a fitted :func:`calibrated_pipeline`."""
+    pre, svc, _ = _parts(pipeline)
+    return np.asarray(svc.decision_function(pre.transform(X)), dtype=np.float64)
+
+
+def threshold_proba(pipeline: Pipeline, threshold: float) -> float:
+    """Platt probability P(accepted) at decision value ``threshold``.
+
+    Raises :class:`ModelError` if the fitted sigmoid does not increase with the decision
+    value (then a probability threshold could not carry the rule).
+    """
+    _, _, sigmoid = _parts(pipeline)
+    if not float(sigmoid.a_) < 0.0:  # P = 1 / (1 + exp(a f + b)) increases iff a < 0
+        raise ModelError(f"the SVM's Platt sigmoid does not increase with the decision value "
+                         f"(a = {float(sigmoid.a_):.3g}); too few or inseparable training gaps")
+    classes = list(pipeline.classes_)
+    p = float(np.asarray(sigmoid.predict(np.array([threshold])))[0])
+    return p if classes.index(True) == 1 else 1.0 - p
+
+
+def best_f1_threshold(y: np.ndarray, scores: np.ndarray) -> float:
+    """The threshold t maximising F1 of ``scores >= t`` against ``y`` (ties: nearest 0)."""
+    precision, recall, thresholds = precision_recall_curve(y, scores)
+    p, r = precision[:-1], recall[:-1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        f1 = np.where(p + r > 0, 2 * p * r / (p + r), 0.0)
+    best = np.flatnonzero(f1 >= f1.max() - 1e-12)
+    return float(min((thresholds[i] for i in best), key=lambda t: (abs(t), t)))
+
+
+def fit_svm(X: pd.DataFrame, y: np.ndarray, groups: np.ndarray | None, cv: Any,
+            calibration_folds: int, seed: int, grid: dict[str, list[Any]] | None = None,
+            params: dict[str, Any] | None = None) -> SVMFit:
+    """Tune (when ``cv`` is given), choose the threshold and fit the calibrated SVM.
+
+    ``cv`` is the inner splitter (grouped when ``groups`` is given), or None: no tuning,
+    ``params`` or the defaults, threshold 0. ``grid`` in SVC parameter names (default
+    :data:`SVC_GRID`); ``params`` given: no grid search, only the threshold is chosen.
+    """
+    fit_kw: dict[str, Any] = {} if groups is None else {"groups": groups}
+    chosen = dict(params) if params is not None else dict(SVC_DEFAULT_PARAMS)
+    threshold = 0.0
+    if cv is not None:
+        if params is None:
+            chosen = {**SVC_DEFAULT_PARAMS, **_search(X, y, cv, grid or SVC_GRID, fit_kw)}
+        oof = cross_val_predict(tuning_pipeline(chosen), X, y, cv=cv,
+                                method="decision_function", **fit_kw)
+        threshold = best_f1_threshold(y, oof)
+    cal_cv = StratifiedKFold(calibration_folds, shuffle=True, random_state=seed)
+    pipe = calibrated_pipeline(chosen, cal_cv).fit(X, y)
+    return SVMFit(pipeline=pipe, params=chosen, threshold=threshold)
+
+
+def _search(X: pd.DataFrame, y: np.ndarray, cv: Any, grid: dict[str, list[Any]],
+            fit_kw: dict[str, Any]) -> dict[str, Any]:
+    """The grid point of best mean inner-CV F1 (labels: sign of the decision value)."""
+    search = GridSearchCV(tuning_pipeline(), {f"svc__{k}": v for k, v in grid.items()},
+                          scoring="f1", cv=cv, refit=False, n_jobs=1, error_score=np.nan)
+    search.fit(X, y, **fit_kw)
+    if not np.isfinite(search.cv_results_["mean_test_score"]).any():
+        raise ValueError("every inner fit failed")
+    return {k.removeprefix("svc__"): v for k, v in search.best_params_.items()}
