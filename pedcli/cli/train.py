@@ -39,6 +39,11 @@ def train_cmd(
         False, "--causal-wait",
         help="Use the wait at the gap start instead of the released VR table's wait_time_s "
              "(accumulated to the gap's end); needs its crossing_id and actual_gap_s."),
+    workers: int = typer.Option(1, "--workers",
+                                help="Worker processes (grid points, fits and ranking refits "
+                                     "as tasks; the same outputs as 1)."),
+    dask: str | None = typer.Option(None, "--dask", help="Address of a running Dask scheduler "
+                                    "(tcp://host:port) to run the tasks on instead."),
     as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar, warnings or tables."),
 ) -> None:
@@ -55,7 +60,7 @@ def train_cmd(
         result = train(gaps, out, split=split, seed=seed, test_size=test_size, repeats=repeats,
                        folds=folds, models=models, features=feats,
                        rank_features=not no_ranking, on_step=on_step,
-                       causal_wait=causal_wait)
+                       causal_wait=causal_wait, workers=workers, dask_address=dask)
     for note in result.warnings:
         warn(note, quiet)
     if as_json:

@@ -186,7 +186,10 @@ def save_bundle(bundle: GapModelBundle, path: str | Path) -> None:
     payload: dict[str, Any] = {"format": FORMAT, "format_version": FORMAT_VERSION}
     for f in fields(bundle):
         value = getattr(bundle, f.name)
-        payload[f.name] = _plain(value) if f.name != "pipeline" else value
+        # metadata as fresh JSON values: no object shared with the pipeline, so the bytes do
+        # not depend on where the pipeline was fitted (in this process or a worker)
+        payload[f.name] = json.loads(json.dumps(_plain(value))) if f.name != "pipeline" \
+            else value
     import skops.io as sio
 
     raw = sio.dumps(payload)

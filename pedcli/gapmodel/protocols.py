@@ -212,11 +212,19 @@ def fit_plan(y: np.ndarray, groups: np.ndarray | None, tuned: bool) -> FitPlan:
                    notes=notes if tuned else [])
 
 
-def inner_cv(plan: FitPlan, groups: np.ndarray | None, seed: int) -> Any:
-    """The inner splitter of a training part: stratified, or grouped when ``groups``."""
+def inner_folds(plan: FitPlan, X: pd.DataFrame, y: np.ndarray, groups: np.ndarray | None,
+                seed: int) -> list[tuple[np.ndarray, np.ndarray]] | None:
+    """The inner folds of a training part (stratified, or grouped when ``groups``), or None
+    when the plan does not tune."""
+    if not plan.tune:
+        return None
     if groups is None:
-        return StratifiedKFold(plan.inner_folds, shuffle=True, random_state=seed)
-    return StratifiedGroupKFold(plan.inner_folds, shuffle=True, random_state=seed)
+        cv: Any = StratifiedKFold(plan.inner_folds, shuffle=True, random_state=seed)
+    else:
+        cv = StratifiedGroupKFold(plan.inner_folds, shuffle=True, random_state=seed)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # "least populated class" notes
+        return list(cv.split(X, y, groups))
 
 
 def fit_model(name: str, X: pd.DataFrame, y: np.ndarray, groups: np.ndarray | None,
@@ -234,12 +242,12 @@ def fit_model(name: str, X: pd.DataFrame, y: np.ndarray, groups: np.ndarray | No
     if not tuned:
         est = make_model(name, seed=seed, feature_names=list(X.columns))
         return FittedModel(name, est.fit(X, y), {}, plan)
-    cv = inner_cv(plan, groups, seed) if plan.tune else None
+    folds = inner_folds(plan, X, y, groups, seed)
     try:
-        fit = fit_svm(X, y, groups, cv, plan.calibration_folds, seed, grid=grid, params=params)
+        fit = fit_svm(X, y, folds, plan.calibration_folds, seed, grid=grid, params=params)
     except ValueError as exc:  # every inner fit failed (e.g. a class missing in a fold)
         plan.notes.append(f"inner tuning failed ({exc}); default SVM settings, threshold 0")
-        fit = fit_svm(X, y, None, None, plan.calibration_folds, seed)
+        fit = fit_svm(X, y, None, plan.calibration_folds, seed)
     return FittedModel(name, fit.pipeline, dict(fit.params), plan, svm=fit)
 
 

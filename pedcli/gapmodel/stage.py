@@ -31,7 +31,7 @@ from pedcli.gapmodel.bundle import GapModelBundle, save_bundle
 from pedcli.gapmodel.calibration import plot_reliability
 from pedcli.gapmodel.cpd import CPD_BINS
 from pedcli.gapmodel.dataset import GapsData, feature_summary, load_gaps
-from pedcli.gapmodel.metrics import METRICS, aggregate, binary_metrics
+from pedcli.gapmodel.metrics import METRICS, aggregate
 from pedcli.gapmodel.models import MODEL_LABELS, MODEL_RULES, PAPER_TABLE_III, parse_models
 from pedcli.gapmodel.protocols import (
     CALIBRATION_FOLDS,
@@ -39,13 +39,14 @@ from pedcli.gapmodel.protocols import (
     INNER_FOLDS,
     FittedModel,
     Protocol,
-    fit_model,
     make_splits,
 )
 from pedcli.gapmodel.ranking import PAPER_FULL_F1, feature_ranking
 from pedcli.gapmodel.svm import SVC_GRID, THRESHOLD_RULE, threshold_proba
+from pedcli.gapmodel.tasks import evaluate
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
 from pedcli.io.jsonio import write_json
+from pedcli.parallel import TaskPool
 from pedcli.provenance import file_sha256, library_versions
 from pedcli.tables import GAP_FEATURES
 
@@ -72,6 +73,7 @@ def train(
     models: str | list[str] | None = None, features: list[str] | None = None,
     rank_features: bool = True, on_step: OnStep | None = None,
     svm_grid: dict[str, list[Any]] | None = None, causal_wait: bool = False,
+    workers: int = 1, dask_address: str | None = None,
 ) -> TrainResult:
     """Evaluate ``models`` on the gaps table ``gaps`` under the protocol; write ``out_dir``.
 
@@ -79,6 +81,8 @@ def train(
     ``models`` with a note if left out. ``svm_grid`` replaces the SVM's tuning grid
     (:data:`pedcli.gapmodel.svm.SVC_GRID`, SVC parameter names); ``causal_wait`` uses the
     wait at the gap start instead of the released table's (see :func:`load_gaps`).
+    ``workers`` / ``dask_address`` run the tuning, fits and refits as tasks on that many
+    processes or a Dask scheduler (:mod:`pedcli.gapmodel.tasks`): the same outputs as 1.
     """
     # (9 parameters: the CLI's options, passed through by name)
     grid = svm_grid if svm_grid is not None else SVC_GRID
@@ -105,38 +109,21 @@ def train(
         if on_step is not None:
             on_step(done, total, desc)
 
-    X = data.features
     # Single-threaded BLAS/OpenMP: the fits are many and small, and thread pools spinning on a
     # busy machine made them 20-40x slower (scipy's L-BFGS in Platt scaling, boosting).
-    with threadpool_limits(limits=1), warnings.catch_warnings(record=True) as caught:
+    with threadpool_limits(limits=1), warnings.catch_warnings(record=True) as caught, \
+            TaskPool(workers, dask_address) as pool:
         warnings.simplefilter("always")
-        per_model: dict[str, list[dict[str, float]]] = {n: [] for n in names}
-        pooled: dict[str, tuple[list[np.ndarray], list[np.ndarray]]] = {
-            n: ([], []) for n in names}
-        svm_fits: list[FittedModel] = []
-        for s in splits:
-            Xtr, ytr, Xte, yte = X.iloc[s.train], data.y[s.train], X.iloc[s.test], data.y[s.test]
-            gtr = groups[s.train] if groups is not None else None
-            for name in names:
-                fm = fit_model(name, Xtr, ytr, gtr, seed=s.seed,
-                               grid=grid if name == "svm" else None)
-                notes.extend(fm.plan.notes)
-                p = fm.proba(Xte)
-                per_model[name].append(binary_metrics(yte, fm.predict(Xte), p))
-                pooled[name][0].append(yte)
-                pooled[name][1].append(p)
-                if name == "svm":
-                    svm_fits.append(fm)
-                step(f"{_where(s)} {name}")
-        ranking: list[dict[str, Any]] = []
-        if do_rank:
-            ranking = feature_ranking(
-                X, data.y, groups, splits, svm_fits, per_model["svm"],
-                seed=seed, on_step=lambda d: step(d))
-        final = fit_model("svm", X, data.y, groups, seed=seed, grid=grid)
-        notes.extend(f"final model: {n}" for n in final.plan.notes)
-        step("final SVM on all gaps")
-    notes.extend(_summarise_warnings(caught))
+        ev = evaluate(pool, data.features, data.y, groups, splits, names, grid, seed, do_rank,
+                      step)
+    notes.extend(ev.notes)
+    notes.extend(_summarise_warnings(
+        [(w.category.__name__, str(w.message)) for w in caught] + ev.caught))
+    per_model, pooled, svm_fits, final = ev.metrics, ev.pooled, ev.svm_fits, ev.final
+    ranking: list[dict[str, Any]] = []
+    if do_rank and ev.permutation is not None:
+        ranking = feature_ranking(data.feature_names, per_model["svm"], ev.drops,
+                                  ev.permutation)
 
     metrics = {n: aggregate(per_model[n]) for n in names}
     proto = _protocol_dict(protocol, data, splits, names, svm_fits, final, grid)
@@ -176,10 +163,6 @@ def _data_notes(data: GapsData) -> list[str]:
     return notes
 
 
-def _where(s: Any) -> str:
-    return f"seed {s.seed}" if s.fold is None else f"repeat {s.repeat + 1} fold {s.fold + 1}"
-
-
 def _protocol_dict(protocol: Protocol, data: GapsData, splits: list[Any], names: list[str],
                    svm_fits: list[FittedModel], final: FittedModel,
                    grid: dict[str, list[Any]]) -> dict[str, Any]:
@@ -205,7 +188,8 @@ def _protocol_dict(protocol: Protocol, data: GapsData, splits: list[Any], names:
         "n_accepted": data.n_accepted,
         "n_participants": len(data.participants),
         "n_duplicated_rows": data.n_duplicates,
-        "inner_cv": (f"GridSearchCV(scoring=f1 of the decision sign) on the training part, "
+        "inner_cv": (f"grid search (F1 of the decision sign; GridSearchCV's ranking) on the "
+                     "training part, "
                      f"{inner}({INNER_FOLDS}, fewer on small parts); threshold from the "
                      "out-of-fold decision values of the same folds"),
         "calibration": f"CalibratedClassifierCV(method=sigmoid, cv={CALIBRATION_FOLDS}, "
@@ -374,15 +358,15 @@ def _params(gaps: str | Path, data: GapsData, protocol: Protocol, names: list[st
     }
 
 
-def _summarise_warnings(caught: list[warnings.WarningMessage]) -> list[str]:
-    """Library warnings raised while fitting, counted once per (category, message)."""
+def _summarise_warnings(caught: list[tuple[str, str]]) -> list[str]:
+    """Library warnings (category, message) raised while fitting, counted once per pair."""
     counts: Counter[str] = Counter()
-    for w in caught:
-        msg = str(w.message).strip().splitlines()[0][:160]
+    for category, message in caught:
+        msg = message.strip().splitlines()[0][:160]
         if msg.startswith("Solver terminated early"):  # libsvm's cap, not unscaled data
             msg = (f"libsvm stopped at its iteration cap on some SVM grid points "
                    f"({msg.split('(')[1].split(')')[0]}; the features are standardised)")
-        counts[f"{w.category.__name__}: {msg}"] += 1
+        counts[f"{category}: {msg}"] += 1
     return [f"{k} (x{n})" if n > 1 else k for k, n in sorted(counts.items())]
 
 

@@ -8,12 +8,16 @@ sigmoid's 0.5 point lies far on the accepting side of ``f = 0`` for a minority c
 
 Fitting on one training part (:func:`fit_svm`):
 
-1. **Tuning**: ``GridSearchCV(scoring="f1")`` of the uncalibrated pipeline (median imputer,
-   StandardScaler, ``SVC(kernel="poly", degree=3, coef0=1)``, whose ``predict`` is the sign of
-   ``f``) over :data:`SVC_GRID`: C 0.1-100, gamma incl. ``"scale"``, class_weight
-   None / balanced. ``coef0`` stays 1: on standardised data only gamma/coef0 matters.
-2. **Threshold**: the out-of-fold decision values of the tuned pipeline over the same inner
-   folds (``cross_val_predict``); ``t`` maximises their F1 (ties: the ``t`` nearest 0).
+1. **Tuning**: a grid search with F1, as ``GridSearchCV`` does it (every point of
+   ``ParameterGrid`` scored by its mean inner-fold F1, the first best kept), of the
+   uncalibrated pipeline (median imputer, StandardScaler, ``SVC(kernel="poly", degree=3,
+   coef0=1)``, labels = sign of ``f``) over :data:`SVC_GRID`: C 0.1-100, gamma incl.
+   ``"scale"``, class_weight None / balanced. ``coef0`` stays 1: on standardised data only
+   gamma/coef0 matters. Each point is one ``cross_val_predict`` over the inner folds, so the
+   points run as separate tasks under ``train --workers`` and the best point's out-of-fold
+   decision values are kept.
+2. **Threshold**: from those out-of-fold values of the chosen point, ``t`` maximises F1
+   (ties: the ``t`` nearest 0).
    Chosen against ``t = 0`` on participants p01-p07 of the shared VR table (random 80/20,
    participant and crossing folds) and checked on p08-p10 (docs/gapmodel.md).
 3. **Platt**: the pipeline with ``CalibratedClassifierCV(SVC, method="sigmoid",
@@ -26,6 +30,8 @@ The inner folds are stratified, or grouped (participant / crossing) as the outer
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,8 +39,8 @@ import numpy as np
 import pandas as pd
 from sklearn.calibration import CalibratedClassifierCV
 from sklearn.impute import SimpleImputer
-from sklearn.metrics import precision_recall_curve
-from sklearn.model_selection import GridSearchCV, StratifiedKFold, cross_val_predict
+from sklearn.metrics import f1_score, precision_recall_curve
+from sklearn.model_selection import ParameterGrid, StratifiedKFold, cross_val_predict
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
@@ -133,35 +139,67 @@ def best_f1_threshold(y: np.ndarray, scores: np.ndarray) -> float:
     return float(min((thresholds[i] for i in best), key=lambda t: (abs(t), t)))
 
 
-def fit_svm(X: pd.DataFrame, y: np.ndarray, groups: np.ndarray | None, cv: Any,
-            calibration_folds: int, seed: int, grid: dict[str, list[Any]] | None = None,
-            params: dict[str, Any] | None = None) -> SVMFit:
-    """Tune (when ``cv`` is given), choose the threshold and fit the calibrated SVM.
+def candidates(grid: dict[str, list[Any]] | None = None) -> list[dict[str, Any]]:
+    """The grid's points (SVC names, default :data:`SVC_GRID`) in ``GridSearchCV``'s order,
+    completed with the defaults."""
+    return [{**SVC_DEFAULT_PARAMS, **c} for c in ParameterGrid(grid or SVC_GRID)]
 
-    ``cv`` is the inner splitter (grouped when ``groups`` is given), or None: no tuning,
-    ``params`` or the defaults, threshold 0. ``grid`` in SVC parameter names (default
-    :data:`SVC_GRID`); ``params`` given: no grid search, only the threshold is chosen.
+
+Folds = Sequence[tuple[np.ndarray, np.ndarray]]
+
+
+def score_candidate(X: pd.DataFrame, y: np.ndarray, folds: Folds,
+                    params: dict[str, Any]) -> tuple[float, np.ndarray | None]:
+    """Mean inner-fold F1 of the sign of the decision value, and the out-of-fold values (n,).
+
+    ``folds`` partition the rows (the inner CV of one training part). A failed fit (e.g. a
+    class missing from a fold) scores NaN, as ``GridSearchCV(error_score=nan)`` would.
     """
-    fit_kw: dict[str, Any] = {} if groups is None else {"groups": groups}
+    try:
+        oof = cross_val_predict(tuning_pipeline(params), X, y, cv=list(folds),
+                                method="decision_function")
+    except ValueError:
+        return math.nan, None
+    f1 = [f1_score(y[te], oof[te] > 0, zero_division=0) for _, te in folds]
+    return float(np.mean(f1)), np.asarray(oof, dtype=np.float64)
+
+
+def select(scores: Sequence[float]) -> int:
+    """Index of the best mean F1 (the first of equals, as ``GridSearchCV`` ranks them)."""
+    s = np.asarray(scores, dtype=np.float64)
+    if not np.isfinite(s).any():
+        raise ValueError("every inner fit failed")
+    return int(np.nanargmax(s))
+
+
+def fit_calibrated(X: pd.DataFrame, y: np.ndarray, params: dict[str, Any],
+                   calibration_folds: int, seed: int) -> Pipeline:
+    """The Platt-calibrated SVM with ``params`` fitted on (X, y) (seeded stratified folds)."""
+    cal_cv = StratifiedKFold(calibration_folds, shuffle=True, random_state=seed)
+    return calibrated_pipeline(params, cal_cv).fit(X, y)
+
+
+def threshold_of(y: np.ndarray, oof: np.ndarray | None) -> float:
+    """The decision threshold from out-of-fold decision values (0 without them)."""
+    return best_f1_threshold(y, oof) if oof is not None else 0.0
+
+
+def fit_svm(X: pd.DataFrame, y: np.ndarray, folds: Folds | None, calibration_folds: int,
+            seed: int, grid: dict[str, list[Any]] | None = None,
+            params: dict[str, Any] | None = None) -> SVMFit:
+    """Tune (when ``folds`` are given), choose the threshold and fit the calibrated SVM.
+
+    ``folds``: the inner folds of this training part, or None: no tuning, ``params`` or the
+    defaults, threshold 0. ``grid`` in SVC parameter names (default :data:`SVC_GRID`);
+    ``params`` given: no grid search, only the threshold is chosen. ``train`` runs the same
+    steps as separate tasks (:mod:`pedcli.gapmodel.tasks`).
+    """
     chosen = dict(params) if params is not None else dict(SVC_DEFAULT_PARAMS)
     threshold = 0.0
-    if cv is not None:
-        if params is None:
-            chosen = {**SVC_DEFAULT_PARAMS, **_search(X, y, cv, grid or SVC_GRID, fit_kw)}
-        oof = cross_val_predict(tuning_pipeline(chosen), X, y, cv=cv,
-                                method="decision_function", **fit_kw)
-        threshold = best_f1_threshold(y, oof)
-    cal_cv = StratifiedKFold(calibration_folds, shuffle=True, random_state=seed)
-    pipe = calibrated_pipeline(chosen, cal_cv).fit(X, y)
+    if folds is not None:
+        cands = [chosen] if params is not None else candidates(grid)
+        results = [score_candidate(X, y, folds, c) for c in cands]
+        best = select([r[0] for r in results])
+        chosen, threshold = cands[best], threshold_of(y, results[best][1])
+    pipe = fit_calibrated(X, y, chosen, calibration_folds, seed)
     return SVMFit(pipeline=pipe, params=chosen, threshold=threshold)
-
-
-def _search(X: pd.DataFrame, y: np.ndarray, cv: Any, grid: dict[str, list[Any]],
-            fit_kw: dict[str, Any]) -> dict[str, Any]:
-    """The grid point of best mean inner-CV F1 (labels: sign of the decision value)."""
-    search = GridSearchCV(tuning_pipeline(), {f"svc__{k}": v for k, v in grid.items()},
-                          scoring="f1", cv=cv, refit=False, n_jobs=1, error_score=np.nan)
-    search.fit(X, y, **fit_kw)
-    if not np.isfinite(search.cv_results_["mean_test_score"]).any():
-        raise ValueError("every inner fit failed")
-    return {k.removeprefix("svc__"): v for k, v in search.best_params_.items()}

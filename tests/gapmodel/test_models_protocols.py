@@ -186,15 +186,30 @@ def test_inner_tuning_folds_never_split_a_participant(monkeypatch):
     from pedcli.gapmodel import protocols, svm
 
     overlaps: list[set[str]] = []
+    real = svm.score_candidate
 
-    class SpyGridSearchCV(svm.GridSearchCV):
-        def fit(self, X, y, groups=None, **kw):  # type: ignore[override]
-            for tr, te in self.cv.split(X, y, groups):
-                overlaps.append(set(groups[tr]) & set(groups[te]))
-            return super().fit(X, y, groups=groups, **kw)
+    def spy(X, y, folds, params):
+        for tr, te in folds:
+            overlaps.append(set(g[tr]) & set(g[te]))
+        return real(X, y, folds, params)
 
-    monkeypatch.setattr(svm, "GridSearchCV", SpyGridSearchCV)
+    monkeypatch.setattr(svm, "score_candidate", spy)
     X, y, g = _xyg(160, participants=5)
     fm = protocols.fit_model("svm", X, y, g, seed=0, grid={"C": [1.0, 10.0], "gamma": [0.1]})
-    assert len(overlaps) == 3 and all(not o for o in overlaps)
+    assert len(overlaps) == 2 * 3 and all(not o for o in overlaps)
     assert fm.params["C"] in (1.0, 10.0)
+
+
+def test_grid_search_chooses_as_gridsearchcv_does():
+    """The per-point scoring (what train runs as tasks) picks GridSearchCV's point."""
+    from sklearn.model_selection import GridSearchCV, StratifiedKFold
+
+    from pedcli.gapmodel import svm
+
+    X, y, _ = _xyg(160)
+    grid = {"C": [0.3, 3.0, 30.0], "gamma": ["scale", 0.3], "class_weight": [None, "balanced"]}
+    folds = list(StratifiedKFold(3, shuffle=True, random_state=4).split(X, y))
+    fit = svm.fit_svm(X, y, folds, 3, seed=0, grid=grid)
+    ref = GridSearchCV(svm.tuning_pipeline(), {f"svc__{k}": v for k, v in grid.items()},
+                       scoring="f1", cv=folds).fit(X, y)
+    assert fit.params == {k.removeprefix("svc__"): v for k, v in ref.best_params_.items()}

@@ -200,3 +200,14 @@ def test_vavi_causal_wait(shared_data, tmp_path):
     synthetic_gaps(40).to_csv(tmp_path / "g.csv", index=False)
     with pytest.raises(InputError, match=r"--causal-wait: .*actual_gap_s"):
         train(tmp_path / "g.csv", tmp_path / "m2", causal_wait=True)
+
+
+def test_workers_give_the_outputs_of_one_worker(gaps_csv, tmp_path):
+    kw = {"split": "random", "seed": 2, "repeats": 2, "models": "svm,logreg,cpd",
+          "svm_grid": {"C": [1.0, 10.0], "gamma": [0.1, "scale"]}}
+    one = train(gaps_csv, tmp_path / "one", **kw)
+    two = train(gaps_csv, tmp_path / "two", workers=2, **kw)
+    for name in ["classifier_metrics.json", "classifier_metrics.csv", "feature_ranking.json",
+                 "gap_model.skops"]:
+        assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes()
+    assert one.warnings == two.warnings
