@@ -37,6 +37,8 @@ from pedcli.tables import CROSSINGS, GAP_FEATURES, GAPS, GAPS_REQUIRED_INPUT, va
 MIN_ROWS = 10  # below this no split is meaningful
 MIN_PER_CLASS = 3  # accepted and rejected gaps each
 FEATURE_LIMIT = 1e6  # |value| beyond this in any feature column is refused
+# accepted gaps' delay from the gap start to the crossing start, first found wins
+DELAY_COLUMNS = ("crossing_delay_s", "on_road_offset_s")
 
 
 @dataclass
@@ -60,6 +62,7 @@ class GapsData:
     start_speeds_mps: np.ndarray | None = None
     start_speed_source: str | None = None
     crossing_delays_s: np.ndarray | None = None
+    crossing_delay_source: str | None = None
     crossings: np.ndarray | None = None
     duplicate_groups: np.ndarray | None = None
     n_duplicates: int = 0
@@ -234,16 +237,21 @@ def _labels(col: pd.Series, p: Path) -> pd.Series:
 def _attach_crossing_start(data: GapsData) -> None:
     """Crossing-start delays and speeds for the t_cross / v_start distributions.
 
-    Delays: the gaps table's ``crossing_delay_s`` of accepted gaps. Speeds: the column
-    ``start_speed_mps`` of ``crossings.parquet`` in the same folder as the gaps table, else a
-    ``start_speed_mps`` column of the gaps table (accepted gaps). Non-finite values are left out.
+    Delays: the gaps table's ``crossing_delay_s`` of accepted gaps (pedcli's), else the
+    released VR table's ``on_road_offset_s`` (gap start to stepping onto the road). Speeds:
+    the column ``start_speed_mps`` of ``crossings.parquet`` in the same folder as the gaps
+    table, else a ``start_speed_mps`` column of the gaps table (accepted gaps). Non-finite
+    values are left out.
     """
     df = data.frame
     acc = df["accepted"].to_numpy(dtype=bool)
-    if "crossing_delay_s" in df.columns:
-        d = pd.to_numeric(df.loc[acc, "crossing_delay_s"], errors="coerce").to_numpy(float)
-        d = d[np.isfinite(d)]
-        data.crossing_delays_s = d if d.size else None
+    for col in DELAY_COLUMNS:
+        if col in df.columns:
+            d = pd.to_numeric(df.loc[acc, col], errors="coerce").to_numpy(float)
+            d = d[np.isfinite(d)]
+            if d.size:
+                data.crossing_delays_s, data.crossing_delay_source = d, f"{data.path}:{col}"
+                break
     crossings = data.path.parent / f"{CROSSINGS.name}.parquet"
     speeds: np.ndarray | None = None
     if crossings.is_file():

@@ -233,7 +233,8 @@ def _make_bundle(final: FittedModel, data: GapsData, proto: dict[str, Any],
         if d.size >= 2 and d.mean() > 0:
             loc = 0.0
             rate = float(1.0 / d.mean())  # maximum-likelihood exponential rate, loc fixed at 0
-            summary["t_cross"] = {"n": int(d.size), "mean_s": float(d.mean()),
+            summary["t_cross"] = {"n": int(d.size), "source": data.crossing_delay_source,
+                                  "mean_s": float(d.mean()),
                                   "median_s": float(np.median(d)), "fit": "expon(loc=0) MLE"}
     sp = data.start_speeds_mps
     if sp is not None and sp.size >= 2:
@@ -241,8 +242,8 @@ def _make_bundle(final: FittedModel, data: GapsData, proto: dict[str, Any],
         summary["v_start"] = {"n": int(sp.size), "source": data.start_speed_source,
                               "fit": "normal (mean, sd ddof=1)"}
     if summary["t_cross"] is None:
-        notes.append("no crossing_delay_s in the gaps table: the model has no t_cross "
-                     "distribution")
+        notes.append("no crossing_delay_s (or on_road_offset_s) in the gaps table: the model "
+                     "has no t_cross distribution")
     if summary["v_start"] is None:
         notes.append("no start speeds (crossings.parquet beside the gaps table or a "
                      "start_speed_mps column): the model has no v_start distribution")

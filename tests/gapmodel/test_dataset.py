@@ -132,7 +132,11 @@ def test_vavi_table_loads(shared_data):
     assert data.n_rows == 939 and data.n_accepted == 180
     assert len(data.participants) == 10
     assert data.nan_counts == {}
-    assert data.crossing_delays_s is None and data.start_speeds_mps is None
+    # the released table's gap start -> on the road delay of the accepted gaps
+    assert data.crossing_delays_s is not None and data.crossing_delays_s.size == 180
+    assert data.crossing_delays_s.mean() == pytest.approx(2.331, abs=1e-3)
+    assert data.crossing_delay_source.endswith(":on_road_offset_s")
+    assert data.start_speeds_mps is None
 
 
 @pytest.mark.parametrize("value", [1e300, -1e7])
