@@ -11,6 +11,7 @@ work: results/default-model
 vars:
   participants: 30
   seed: 2021
+  workers: 2          # train's tasks on 2 processes (outputs identical to 1)
 stages:
   simulate:
     command: simulate --out ${out}
@@ -42,4 +43,5 @@ stages:
       test-size: 0.2
       models: svm
       no-ranking: true
+      workers: ${workers}
     outputs: [classifier_metrics.json, classifier_metrics.csv, gap_model.skops, params.json]

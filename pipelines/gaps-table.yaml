@@ -4,12 +4,14 @@
 # per table (--set work=results/vavi) to keep results of several tables apart.
 description: >-
   Tables III and IV (classifier metrics, drop-column feature ranking, reliability diagram)
-  on a given gaps table, under the paper's random 80/20 split and split by participant.
+  on a given gaps table, under the paper's random 80/20 split, split by participant and by
+  crossing (the authors' protocol; needs crossing_id).
 work: results/gaps-table
 vars:
   gaps: null          # required: --set gaps=PATH
   seed: 2020
   repeats: 5
+  workers: 2          # train's tasks on 2 processes (outputs identical to 1)
 stages:
   train:
     command: train ${gaps} --out ${out}
@@ -20,6 +22,7 @@ stages:
       seed: ${seed}
       test-size: 0.2
       repeats: ${repeats}
+      workers: ${workers}
     outputs: &train_outputs [classifier_metrics.json, classifier_metrics.csv,
                              feature_ranking.csv, feature_ranking.json,
                              reliability_diagram.png, gap_model.skops, params.json]
@@ -30,9 +33,19 @@ stages:
     params:
       split: participant
       seed: ${seed}
+      workers: ${workers}
+    outputs: *train_outputs
+  train-crossing:
+    command: train ${gaps} --out ${out}
+    out: ${work}/model-crossing
+    deps: ["${gaps}"]
+    params:
+      split: crossing
+      seed: ${seed}
+      workers: ${workers}
     outputs: *train_outputs
   report:
-    command: report ${work}/model ${work}/model-participant --out ${out}
+    command: report ${work}/model ${work}/model-participant ${work}/model-crossing --out ${out}
     out: ${work}/report
-    deps: ["${work}/model", "${work}/model-participant"]
+    deps: ["${work}/model", "${work}/model-participant", "${work}/model-crossing"]
     outputs: [report.md, report.html, params.json]
