@@ -193,10 +193,12 @@ def classifier_section(dirs: list[ResultDir]) -> Section:
             row += [_cell(vals, "brier"), _cell(vals, "roc_auc"), fmt(vals.get("n_test"))]
             rows.append(row)
         protocol = result.protocol
+        rule = protocol.get("rule") if isinstance(protocol, dict) else None
         sec.blocks.append(Table(
             title=f"Table III — {d.label} ({d.files['classifier_metrics.json']})",
             columns=columns, rows=rows, protocol=protocol_text(protocol),
-            note=f"paper: {paper.TABLE_III_PROTOCOL}. Ours: the protocol above."))
+            note=(f"SVM labels: {rule}. " if rule else "")
+            + f"paper: {paper.TABLE_III_PROTOCOL}. Ours: the protocol above."))
         if not rows:
             sec.blocks.append(Text(f"*{d.files['classifier_metrics.json']} lists no models.*"))
     ranking = [d for d in dirs if d.has("feature_ranking.json")]
