@@ -181,8 +181,10 @@ def test_failed_run_keeps_previous_outputs(gaps_csv, tmp_path):
 
 
 def test_vavi_random_split(shared_data, tmp_path):
+    # 12 of the 56 grid points (every dimension varied) keep the suite short
+    grid = {"C": [1.0, 10.0, 100.0], "gamma": ["scale", 0.03], "class_weight": [None, "balanced"]}
     res = train(shared_data / VAVI, tmp_path / "m", split="random", seed=0,
-                models="svm,logreg,cpd", rank_features=False)
+                models="svm,logreg,cpd", rank_features=False, svm_grid=grid)
     svm, lr, cpd = res.metrics["svm"], res.metrics["logreg"], res.metrics["cpd"]
     assert svm["n_test"] == 188
     assert svm["roc_auc"] > 0.85
