@@ -2,6 +2,7 @@
 
     python benchmarks/bench_train.py [--rows 2500] [--participants 30] [--repeats 5]
                                      [--vavi-repeats 10] [--skip-vavi] [--out DIR]
+                                     [--workers N]
 
 1. **Size of the paper pipeline**: a gaps table of ``--rows`` gaps of ``--participants``
    participants (resampled with jitter from the shared VR table when it is present, else a
@@ -11,6 +12,10 @@
 2. **The shared VR table** (``$PEDCLI_SHARED_DATA`` or ``../shared/data``,
    ``vavi/vavi_gaps_p01-p10.csv``, 939 gaps of 10 participants): random 80/20 over
    ``--vavi-repeats`` seeds and participant 5-fold, all models, with the ranking.
+
+3. ``--workers N``: ``train`` on the VR table (random split, seed 0, no ranking) with
+   ``workers=1`` and ``workers=N``: wall times, their ratio, the load average before each
+   run, and whether ``classifier_metrics.json`` and ``gap_model.skops`` are byte-identical.
 
 Results print as rich tables and are saved to ``benchmarks/results/bench_train.json``;
 the stage outputs stay in ``--out`` (default: a temporary folder).
@@ -99,6 +104,25 @@ def show(name: str, run: dict[str, Any]) -> None:
                        r["paper_rank"]] for r in run["ranking"]])
 
 
+def workers_check(out: Path, workers: int) -> dict[str, Any]:
+    """``train`` on the VR table with 1 and ``workers`` processes: times and identity."""
+    runs: dict[str, Any] = {}
+    for w in (1, workers):
+        load = os.getloadavg()[0]
+        t0 = time.perf_counter()
+        train(VAVI, out / f"workers{w}", split="random", seed=0, rank_features=False,
+              workers=w)
+        runs[str(w)] = {"wall_s": time.perf_counter() - t0, "load_1min_before": load}
+    same = {f: (out / "workers1" / f).read_bytes() == (out / f"workers{workers}" / f).read_bytes()
+            for f in ("classifier_metrics.json", "gap_model.skops")}
+    speedup = runs["1"]["wall_s"] / runs[str(workers)]["wall_s"]
+    print(f"train --workers {workers}: {speedup:.2f}x faster than 1 "
+          f"({runs['1']['wall_s']:.1f} s -> {runs[str(workers)]['wall_s']:.1f} s; load "
+          f"{runs['1']['load_1min_before']:.1f} / {runs[str(workers)]['load_1min_before']:.1f});"
+          f" identical outputs: {same}")
+    return {"runs": runs, "speedup": speedup, "identical": same}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rows", type=int, default=2500)
@@ -108,6 +132,8 @@ def main() -> None:
     ap.add_argument("--skip-vavi", action="store_true")
     ap.add_argument("--skip-sized", action="store_true")
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--workers", type=int, default=0,
+                    help="also time train on the VR table with 1 and N workers")
     ap.add_argument("--json", type=Path, default=None,
                     help="results file (default benchmarks/results/bench_train.json)")
     args = ap.parse_args()
@@ -133,6 +159,8 @@ def main() -> None:
                 key = f"vavi_{split}"
                 results[key] = timed_train(VAVI, out / key, split=split, seed=0, **kw)
                 show(f"VR table p01-p10, {split}", results[key])
+    if args.workers > 1 and VAVI.is_file():
+        results["workers"] = workers_check(out, args.workers)
     dest = args.json or REPO / "benchmarks" / "results" / "bench_train.json"
     dest.parent.mkdir(parents=True, exist_ok=True)
     dest.write_text(dumps(results))
