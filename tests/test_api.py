@@ -119,7 +119,8 @@ def _named_model(tmp_path: Path, named: bool) -> Path:
     pipe.fit(X if named else X.to_numpy(), y)
     path = tmp_path / "gap_model.skops"
     save_bundle(GapModelBundle(pipeline=pipe, feature_names=cols, protocol={},
-                               training_summary={}, pedcli_version=pedcli.__version__), path)
+                               training_summary={}, pedcli_version=pedcli.__version__,
+                               decision_threshold=0.0, accept_proba_threshold=0.5), path)
     return path
 
 

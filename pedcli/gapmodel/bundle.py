@@ -257,9 +257,12 @@ def _from_payload(payload: Any, p: Path) -> GapModelBundle:
         raise ModelError(
             f"gap model pipeline expects {n_in} features but lists {len(feats)}", p)
     fitted = [str(c) for c in getattr(pipe, "feature_names_in_", [])]
+    if not fitted:
+        raise ModelError("the gap model was fitted without column names (an array); retrain "
+                         "it with `pedcli train`", p)
     if fitted != feats:
-        raise ModelError("gap model pipeline was not fitted on the named columns "
-                         f"{', '.join(feats)} (fitted on: {', '.join(fitted) or 'an array'})", p)
+        raise ModelError(f"gap model pipeline was fitted on the columns {', '.join(fitted)}, "
+                         f"not its feature_names {', '.join(feats)}", p)
     for key in ("decision_threshold", "accept_proba_threshold"):
         v = kwargs[key]
         if not (isinstance(v, (int, float)) and math.isfinite(v)):
