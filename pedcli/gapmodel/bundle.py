@@ -48,7 +48,6 @@ import pandas as pd
 
 from pedcli.errors import ModelError
 from pedcli.gapmodel.cubic import CubicSVMProba, compile_cubic, probe_rows
-from pedcli.gapmodel.svm import decision_values
 from pedcli.io.atomic import write_bytes_atomic
 
 FORMAT = "pedcli-gap-model"
@@ -130,13 +129,10 @@ class GapModelBundle:
         return np.asarray(proba[:, col], dtype=np.float64)
 
     def predict_accept(self, X: Any) -> np.ndarray:
-        """The model's decision (n,) bool: decision value >= ``decision_threshold``."""
-        df = self.frame(X)
-        if len(df) == 0:
-            return np.zeros(0, dtype=bool)
-        fast = self._cubic(_positive_index(list(self.pipeline.classes_)))
-        f = fast.decision(df) if fast is not None else decision_values(self.pipeline, df)
-        return np.asarray(f >= self.decision_threshold, dtype=bool)
+        """The model's decision (n,) bool: Platt P >= ``accept_proba_threshold``, which is
+        the SVM's decision value >= ``decision_threshold`` (the sigmoid increases; checked
+        when ``train`` saves the model)."""
+        return self.accepts(self.predict_accept_proba(X))
 
     def accepts(self, proba: np.ndarray) -> np.ndarray:
         """The same rule on Platt probabilities: ``proba >= accept_proba_threshold`` (bool)."""

@@ -248,9 +248,14 @@ def _make_bundle(final: FittedModel, data: GapsData, proto: dict[str, Any],
         notes.append("no start speeds (crossings.parquet beside the gaps table or a "
                      "start_speed_mps column): the model has no v_start distribution")
     thr = final.svm.threshold if final.svm is not None else 0.0
+    p_thr = threshold_proba(final.estimator, thr)
+    if p_thr is None:
+        notes.append("final model: its Platt sigmoid does not increase with the decision value "
+                     "(too few or inseparable gaps): the saved model accepts at P >= 0.5")
+        p_thr = 0.5
     return GapModelBundle(
         pipeline=final.estimator, feature_names=list(data.feature_names), protocol=proto,
-        decision_threshold=thr, accept_proba_threshold=threshold_proba(final.estimator, thr),
+        decision_threshold=thr, accept_proba_threshold=p_thr,
         training_summary=summary, pedcli_version=__version__, t_cross_rate_per_s=rate,
         t_cross_loc_s=loc, v_start_mean_mps=v_mean, v_start_sd_mps=v_sd,
         library_versions=library_versions())

@@ -114,16 +114,15 @@ def decision_values(pipeline: Pipeline, X: pd.DataFrame | np.ndarray) -> np.ndar
     return np.asarray(svc.decision_function(pre.transform(X)), dtype=np.float64)
 
 
-def threshold_proba(pipeline: Pipeline, threshold: float) -> float:
+def threshold_proba(pipeline: Pipeline, threshold: float) -> float | None:
     """Platt probability P(accepted) at decision value ``threshold``.
 
-    Raises :class:`ModelError` if the fitted sigmoid does not increase with the decision
-    value (then a probability threshold could not carry the rule).
+    None if the fitted sigmoid does not increase with the decision value (a degenerate fit,
+    e.g. on a handful of gaps): then no probability threshold carries the rule.
     """
     _, _, sigmoid = _parts(pipeline)
     if not float(sigmoid.a_) < 0.0:  # P = 1 / (1 + exp(a f + b)) increases iff a < 0
-        raise ModelError(f"the SVM's Platt sigmoid does not increase with the decision value "
-                         f"(a = {float(sigmoid.a_):.3g}); too few or inseparable training gaps")
+        return None
     classes = list(pipeline.classes_)
     p = float(np.asarray(sigmoid.predict(np.array([threshold])))[0])
     return p if classes.index(True) == 1 else 1.0 - p

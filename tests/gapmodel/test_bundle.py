@@ -38,12 +38,14 @@ def _bundle(threshold: float = 0.0) -> GapModelBundle:
     from pedcli.gapmodel.svm import threshold_proba
 
     pipe = _fitted_pipeline()
+    p_thr = threshold_proba(pipe, threshold)
+    assert p_thr is not None  # the signal is strong: the sigmoid increases
     return GapModelBundle(
         pipeline=pipe, feature_names=list(FEATURES),
         protocol={"split": "random", "seed": 0, "test_size": 0.2, "repeats": 1},
         training_summary={"n_rows": 120, "feature_mean": {"gaze_ratio": np.float64(0.1)}},
         pedcli_version="0.1.0", decision_threshold=threshold,
-        accept_proba_threshold=threshold_proba(pipe, threshold), t_cross_rate_per_s=0.8,
+        accept_proba_threshold=p_thr, t_cross_rate_per_s=0.8,
         t_cross_loc_s=0.0, v_start_mean_mps=1.3, v_start_sd_mps=0.2,
         library_versions={"scikit-learn": "1.9"})
 
@@ -103,10 +105,13 @@ def test_misordered_or_missing_columns_are_refused_not_scored(tmp_path):
 @pytest.mark.parametrize("threshold", [-0.5, 0.0, 0.7])
 def test_decision_and_probability_rules_agree(threshold):
     """f >= t exactly when Platt P >= P(t): the automaton's rule is the scored rule."""
+    from pedcli.gapmodel.svm import decision_values
+
     b = _bundle(threshold)
     X = np.random.default_rng(3).normal(size=(400, 3)) * 1.5
-    by_decision = b.predict_accept(X)
+    by_decision = decision_values(b.pipeline, b.frame(X)) >= threshold
     assert 0 < by_decision.sum() < len(X)
+    np.testing.assert_array_equal(b.predict_accept(X), by_decision)
     np.testing.assert_array_equal(b.accepts(b.predict_accept_proba(X)), by_decision)
 
 

@@ -39,7 +39,7 @@ def make_bundle(path: Path, seed: int = 0) -> GapModelBundle:
     b = GapModelBundle(pipeline=pipe, feature_names=list(GAP_FEATURES),
                        protocol={"split": "synthetic test"}, training_summary={"n": len(y)},
                        pedcli_version="test", decision_threshold=0.0,
-                       accept_proba_threshold=threshold_proba(pipe, 0.0),
+                       accept_proba_threshold=threshold_proba(pipe, 0.0) or 0.5,
                        t_cross_rate_per_s=1 / 0.7, t_cross_loc_s=0.5,
                        v_start_mean_mps=1.6, v_start_sd_mps=0.15)
     save_bundle(b, path)
