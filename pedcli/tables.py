@@ -118,7 +118,9 @@ GAPS = TableSpec(
            _f("opening_vehicle_id", STR, nullable=True),
            _f("closing_vehicle_id", STR, nullable=True),
            _f("crossing_id", I64, nullable=True),
-           _f("crossing_delay_s", F64, nullable=True)]
+           _f("crossing_delay_s", F64, nullable=True),
+           # "gap_start" | "zone_entry" (docs/features.md); null in outside tables
+           _f("evaluated_at", STR, nullable=True)]
     ),
     open=True,
 )

@@ -212,3 +212,25 @@ def pedestrian_crossings(
             "road_exit_s": exit_,
         })
     return pd.DataFrame(rows), incomplete
+
+
+def number_in_session(crossings: pd.DataFrame, gaps: pd.DataFrame
+                      ) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Renumber ``crossing_id`` 1.. across a session's pedestrians in order of start time
+    (ties: pedestrian id), in the crossings and the gaps of that session (each as
+    :func:`pedestrian_crossings` / ``pedestrian_gaps`` numbered them, per pedestrian); so
+    (participant, session, crossing_id) identifies a crossing. Null gap ids stay null."""
+    if not len(crossings):
+        return crossings, gaps
+    order = crossings.sort_values(["start_s", "pedestrian_id"], kind="stable")
+    new_id = pd.Series(np.arange(1, len(order) + 1), index=pd.MultiIndex.from_frame(
+        order[["pedestrian_id", "crossing_id"]]))
+    cro = crossings.copy()
+    cro["crossing_id"] = new_id.reindex(pd.MultiIndex.from_frame(
+        cro[["pedestrian_id", "crossing_id"]])).to_numpy()
+    gap = gaps.copy()
+    if len(gap):
+        key = pd.MultiIndex.from_arrays([gap["pedestrian_id"],
+                                         gap["crossing_id"].astype("Int64")])
+        gap["crossing_id"] = pd.array(new_id.reindex(key).to_numpy(), dtype="Int64")
+    return cro, gap

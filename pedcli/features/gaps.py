@@ -1,29 +1,37 @@
-"""Traffic gaps: gap starts, which gaps are evaluated, and the Table II features at each start.
+"""Traffic gaps: gap starts, which gaps are evaluated, and the Table II features there.
 
-Definitions (docs/design.md "Gaps and features", the paper's section IV-A and Fig. 4):
+Definitions (docs/features.md gives each beside the paper's words and the authors' code;
+docs/design.md "Gaps and features"):
 
 - **Gap start**: a vehicle passes the pedestrian's longitudinal position, i.e. between two of
   its samples its x goes from behind the pedestrian's x to at or beyond it (in its direction of
-  travel, the sign of its last x displacement: +x on the paper's one-way road, either way on a
-  two-way road). ``gap_start_s`` is the time of the vehicle sample that shows the passing (the
-  first moment it is observable, at most one vehicle sample period after the instant); the
-  features and the evaluated test refer to the **pass instant** itself (``pass_time_s``, linear
-  interpolation between the two vehicle samples), computed from samples at or before it except
-  for the one sample that reveals the passing. The pedestrian's position at a time is its last
-  causally smoothed position (the trailing least-squares line at its sample) moved on by its
-  causal velocity; a vehicle's is its last sample moved on by its logged speed.
+  travel, :func:`trailing_heading`: +x on the paper's one-way road, either way on a two-way
+  road). ``gap_start_s`` is the time of the vehicle sample that shows the passing (the
+  gap-start sample, at most one vehicle sample period after the instant); ``pass_time_s`` is
+  the pass instant itself (linear interpolation between the two vehicle samples). The
+  pedestrian's position at a time is its last causally smoothed position (the trailing
+  least-squares line at its sample) moved on by its causal velocity; a vehicle's is its last
+  sample moved on by its logged speed.
 - **Gap end**: the next gap start of the same pedestrian (the next vehicle passing, in either
   lane); the vehicle that passes then is ``closing_vehicle_id``. No later passing: NaN.
-- **Evaluated**: the pedestrian's (causal) label at the gap start is wait, or approach with
-  |x| < the scene's ``decision_zone_m``. When no vehicle is approaching (sparse real traffic)
-  the gap is kept with NaN ``av_distance_m`` / ``av_speed_mps`` and counted in the report;
-  ``require_next_vehicle`` leaves such gaps out instead (the simulator's convention).
-- **Accepted**: a completed crossing of that pedestrian starts at or after the gap's pass
-  instant and before the next one. ``crossing_id`` is the next crossing starting at or after
-  the pass instant (accepted or not); ``crossing_delay_s`` (accepted gaps, the paper's
-  t_cross) is its start minus the pass instant.
+- **Evaluated at the gap start** (``evaluated_at = "gap_start"``): the pedestrian's (causal)
+  label at the gap-start sample is wait, or approach with |x| < the scene's
+  ``decision_zone_m``. The features are those at the gap-start sample.
+- **Evaluated at zone entry** (``evaluated_at = "zone_entry"``): a gap whose start was not
+  evaluated, running when the pedestrian is seen entering those states (:func:`zone_entries`),
+  is evaluated at the entry sample, once, with the features of that instant; its
+  ``gap_start_s`` is the entry time and ``pass_time_s`` the instant its opening vehicle passed
+  (NaN, with no ``opening_vehicle_id``, when none was seen).
+- When no vehicle is approaching (sparse real traffic) the gap is kept with NaN
+  ``av_distance_m`` / ``av_speed_mps`` and counted in the report; ``require_next_vehicle``
+  leaves such gaps out instead (the simulator's convention).
+- **Accepted**: a completed crossing of that pedestrian starts at or after the gap opened
+  for the pedestrian (its pass instant; for a zone-entry gap the entry) and before the next
+  pass instant. ``crossing_id`` is the next crossing starting at or after that moment
+  (accepted or not); ``crossing_delay_s`` (accepted gaps, the paper's t_cross) is its start
+  minus that moment.
 
-Table II features, at the pass instant t0 (see above), from samples at or before it:
+Table II features at the evaluation instant t0, from samples at or before it:
 
 - ``av_distance_m``, ``av_speed_mps``: the next approaching vehicle, the nearest vehicle
   behind the pedestrian in its direction of travel (either lane, a sample within
@@ -35,19 +43,21 @@ Table II features, at the pass instant t0 (see above), from samples at or before
   ``confidence`` below ``gaze_min_confidence`` are not tracked time. NaN when the session has
   no gaze or tracked samples cover less than ``gaze_min_cover`` of the window.
   Gaze belongs to the session (the participant), so every pedestrian of a session shares it.
-- ``curb_distance_m``: |y| - road half width (positive on the sidewalk, negative on the road).
-- ``cw_distance_m``: |x| (longitudinal distance to the crosswalk centre line).
+- ``curb_distance_m``, ``cw_distance_m``: :mod:`pedcli.features.geometry` (|y| - road half
+  width; the distance to the crosswalk's kerb point, as in the released VR table).
 - ``ped_speed_mps``: time-weighted mean of the causal speed over [t0 - 1 s, t0].
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
+from pedcli.features.geometry import curb_distance, cw_distance
 from pedcli.features.guards import APPROACH, WAIT, code_names
 from pedcli.features.kinematics import window_mean
 from pedcli.features.params import GapParams
@@ -56,12 +66,29 @@ from pedcli.features.track import PedTrack
 FloatArray = npt.NDArray[np.float64]
 
 
+def trailing_heading(t_s: FloatArray, x_m: FloatArray, window_s: float) -> FloatArray:
+    """Direction of travel along x (+1 / -1) at each sample of one vehicle (sorted by time),
+    shape (n,): the sign of its x displacement from its first sample in the trailing
+    ``window_s`` (at least the previous sample) to this one; where that displacement is
+    below 1 mm (standing) the previous heading holds, +1 before any. Tracking noise flips
+    one frame's step of a slow car (a car creeping at 0.5 m/s moves 2 cm a frame), not its
+    displacement over a second; the predictor's vehicle velocities use the same window."""
+    n = len(t_s)
+    if n == 0:
+        return np.zeros(0)
+    i0 = np.searchsorted(t_s, t_s - window_s, side="left")
+    i0 = np.minimum(i0, np.maximum(np.arange(n) - 1, 0))
+    dx = x_m - x_m[i0]
+    step = pd.Series(np.where(np.abs(dx) >= 1e-3, np.sign(dx), np.nan))
+    return np.asarray(step.ffill().fillna(1.0), dtype=np.float64)
+
+
 @dataclass
 class Vehicles:
     """All vehicle samples of a session sorted by (vehicle, time): arrays of shape (m,).
 
-    ``heading`` is the direction of travel along x at each sample (+1 or -1): the sign of the
-    last non-zero x displacement (+1 before any), so it uses no later sample.
+    ``heading`` is the direction of travel along x at each sample (+1 or -1,
+    :func:`trailing_heading`), so it uses no later sample.
     """
 
     vehicle_id: npt.NDArray[np.object_]
@@ -73,21 +100,18 @@ class Vehicles:
     bounds: list[tuple[int, int]]  # [start, end) of each vehicle in the arrays
 
     @classmethod
-    def from_frame(cls, df: pd.DataFrame) -> Vehicles:
+    def from_frame(cls, df: pd.DataFrame, heading_window_s: float = 1.0) -> Vehicles:
         d = df.sort_values(["vehicle_id", "t_s"], kind="stable")
         vid = d["vehicle_id"].to_numpy(dtype=object)
         ids = sorted(pd.unique(vid).tolist()) if len(vid) else []
         starts = np.searchsorted(vid, ids, side="left") if len(vid) else np.zeros(0, int)
         ends = np.searchsorted(vid, ids, side="right") if len(vid) else np.zeros(0, int)
+        t = d["t_s"].to_numpy(np.float64)
         x = d["x_m"].to_numpy(np.float64)
-        dx = np.diff(x, prepend=np.nan)
-        first = np.zeros(len(x), bool)
-        first[starts] = True
-        step = np.where(first | (np.abs(dx) < 1e-6), np.nan, np.sign(dx))
-        step[first] = np.where(np.isnan(step[first]), 1.0, step[first])
-        heading: FloatArray = np.asarray(pd.Series(step).ffill().fillna(1.0), dtype=np.float64)
-        return cls(vid, d["t_s"].to_numpy(np.float64), x,
-                   d["speed_mps"].to_numpy(np.float64), heading, ids,
+        heading = np.ones(len(x))
+        for a, b in zip(starts.tolist(), ends.tolist(), strict=True):
+            heading[a:b] = trailing_heading(t[a:b], x[a:b], heading_window_s)
+        return cls(vid, t, x, d["speed_mps"].to_numpy(np.float64), heading, ids,
                    list(zip(starts.tolist(), ends.tolist(), strict=True)))
 
     def state_at(self, times: FloatArray, max_stale_s: float
@@ -215,8 +239,8 @@ def gap_features(
         "av_speed_mps": av_v,
         "wait_time_s": wait,
         "gaze_ratio": ratio,
-        "curb_distance_m": np.abs(yp) - road_half_width_m,
-        "cw_distance_m": np.abs(xp),
+        "curb_distance_m": curb_distance(yp, road_half_width_m),
+        "cw_distance_m": cw_distance(xp, yp, road_half_width_m),
         "ped_speed_mps": speed,
         "action_at_start": code_names(label),
         "next_vehicle_id": next_id,
@@ -233,47 +257,136 @@ def evaluated_mask(codes: npt.ArrayLike, x_m: npt.ArrayLike, decision_zone_m: fl
     return (c == WAIT) | ((c == APPROACH) & (np.abs(np.asarray(x_m)) < decision_zone_m))
 
 
-def pedestrian_gaps(
-    track: PedTrack, veh: Vehicles, gaze: Gaze,
-    road_half_width_m: float, decision_zone_m: float, params: GapParams,
-    crossing_starts_s: FloatArray, crossing_ids: npt.NDArray[np.int64],
-    crossing_completed: npt.NDArray[np.bool_],
-) -> tuple[pd.DataFrame, int, int]:
-    """Evaluated gaps of one pedestrian, the number of passing events seen, and the number of
-    evaluated gaps with no vehicle approaching.
+def zone_entries(track: PedTrack, decision_zone_m: float, max_stale_s: float) -> FloatArray:
+    """Times (s) at which the pedestrian is seen entering the evaluated states: the first
+    sample in wait or in approach inside the zone (smoothed x) after a sample, at most
+    ``max_stale_s`` earlier, that was neither. A track that starts inside has no entry."""
+    ev = evaluated_mask(track.label, track.xf, decision_zone_m)
+    seen = np.r_[False, ~ev[:-1] & (np.diff(track.t) <= max_stale_s)]
+    return track.t[ev & seen]
 
-    ``crossing_*`` describe this pedestrian's crossings (sorted by start).
+
+@dataclass
+class Crossings:
+    """One pedestrian's crossings sorted by start: start times (s), ids, completed flags."""
+
+    starts_s: FloatArray
+    ids: npt.NDArray[np.int64]
+    completed: npt.NDArray[np.bool_]
+
+    def outcome(self, eval_s: FloatArray, next_pass_s: FloatArray) -> pd.DataFrame:
+        """``accepted``, ``crossing_id`` and ``crossing_delay_s`` of gaps evaluated at
+        ``eval_s`` whose next passing is at ``next_pass_s`` (NaN: none), shapes (k,): the
+        next crossing starting at or after ``eval_s``; accepted when it is completed and
+        starts before the next passing."""
+        n = len(self.starts_s)
+        c = np.searchsorted(self.starts_s, eval_s, side="left")
+        has_c = c < n
+        cc = np.minimum(c, max(n - 1, 0))
+        c_start = np.where(has_c, self.starts_s[cc] if n else np.nan, np.nan)
+        c_done = has_c & (self.completed[cc] if n else False)
+        accepted = c_done & ((c_start < next_pass_s) | np.isnan(next_pass_s))
+        ids = pd.array(np.where(has_c, self.ids[cc] if n else 0, 0), dtype="Int64")
+        ids[~has_c] = pd.NA
+        return pd.DataFrame({"accepted": accepted, "crossing_id": ids,
+                             "crossing_delay_s": np.where(accepted, c_start - eval_s, np.nan)})
+
+
+@dataclass
+class Passings:
+    """A pedestrian's passing events (see :func:`passing_events`), each of shape (k,)."""
+
+    times: FloatArray
+    vids: npt.NDArray[np.object_]
+    instants: FloatArray
+
+
+@dataclass
+class Road:
+    """The session's road: half width and decision zone half length (m)."""
+
+    half_width_m: float
+    decision_zone_m: float
+
+
+def _take(values: npt.NDArray[Any], idx: npt.NDArray[np.int64], ok: npt.NDArray[np.bool_],
+          fill: Any) -> npt.NDArray[Any]:
+    """``values[idx]`` where ``ok``, else ``fill`` (``values`` may be empty)."""
+    out = np.full(len(idx), fill, dtype=object if values.dtype == object else np.float64)
+    out[ok] = values[idx[ok]]
+    return out
+
+
+def _gap_rows(track: PedTrack, veh: Vehicles, gaze: Gaze, params: GapParams, road: Road,
+              crossings: Crossings, p: Passings, at: npt.NDArray[np.int64],
+              eval_s: FloatArray, kind: str) -> pd.DataFrame:
+    """Rows of the gaps opened by passing ``at`` (shape (k,); -1: before any passing seen),
+    evaluated at ``eval_s``; ``kind`` is their ``evaluated_at``. 9 parameters: the
+    pedestrian's, the session's and the gaps' own inputs."""
+    opened = at >= 0
+    nxt = at + 1
+    has_next = nxt < len(p.times)
+    feats = gap_features(track, veh, gaze, eval_s, road.half_width_m, params,
+                         p.vids[at] if kind == "gap_start" else None)
+    out = feats
+    out.insert(0, "pass_time_s", _take(p.instants, at, opened, np.nan))
+    out.insert(0, "gap_start_s", eval_s)
+    out.insert(0, "pedestrian_id", track.pedestrian_id)
+    # outcomes from the moment the gap opened for the pedestrian (pass instant / entry)
+    ref = p.instants[at] if kind == "gap_start" else eval_s
+    res = crossings.outcome(ref, _take(p.instants, nxt, has_next, np.nan))
+    out["accepted"] = res["accepted"].to_numpy()
+    out["gap_end_s"] = _take(p.times, nxt, has_next, np.nan)
+    out["opening_vehicle_id"] = _take(p.vids, at, opened, None)
+    out["closing_vehicle_id"] = _take(p.vids, nxt, has_next, None)
+    out["crossing_id"] = res["crossing_id"].to_numpy()
+    out["crossing_delay_s"] = res["crossing_delay_s"].to_numpy()
+    out["evaluated_at"] = kind
+    return out
+
+
+@dataclass
+class GapCounts:
+    """One pedestrian's counts for the run report."""
+
+    passing_events: int
+    without_next_vehicle: int  # evaluated gaps with no vehicle approaching
+    entries_without_traffic: int  # zone entries with no vehicle passed or approaching
+
+
+def pedestrian_gaps(track: PedTrack, veh: Vehicles, gaze: Gaze, road: Road,
+                    params: GapParams, crossings: Crossings
+                    ) -> tuple[pd.DataFrame, GapCounts]:
+    """Evaluated gaps of one pedestrian (sorted by ``gap_start_s``) and its counts.
+
+    A gap is evaluated at its start (``evaluated_at = "gap_start"``) when the pedestrian is
+    then in an evaluated state (:func:`evaluated_mask`); a gap whose start was not evaluated
+    is evaluated at the first zone entry (:func:`zone_entries`) while it runs
+    (``"zone_entry"``: ``gap_start_s`` is the entry time, the features are those at that
+    instant, and ``pass_time_s`` the instant its opening vehicle passed, NaN when none was
+    seen). An entry with no vehicle seen at all (none passed, none approaching) has no gap:
+    it is counted, not written.
     """
     times, vids, instants = passing_events(track, veh, params.max_stale_s)
-    if len(times) == 0:
-        return pd.DataFrame(), 0, 0
-    ends = np.append(times[1:], np.nan)
-    closing = np.concatenate([vids[1:], np.array([None], dtype=object)])
-    feats = gap_features(track, veh, gaze, instants, road_half_width_m, params, vids)
-    evaluated = evaluated_mask(feats["_code"].to_numpy(), feats["ped_x_m"].to_numpy(),
-                               decision_zone_m)
-    # no vehicle approaching: an open-ended gap with NaN AV features (or left out, on request)
-    no_next = evaluated & feats["av_distance_m"].isna().to_numpy()
-    keep = evaluated & ~no_next if params.require_next_vehicle else evaluated
-    # the next crossing at or after each gap start, and whether it starts before the gap end
-    # the gap runs from its pass instant to the next one
-    c = np.searchsorted(crossing_starts_s, instants, side="left")
-    has_c = c < len(crossing_starts_s)
-    cc = np.minimum(c, max(len(crossing_starts_s) - 1, 0))
-    c_start = np.where(has_c, crossing_starts_s[cc] if len(crossing_starts_s) else np.nan, np.nan)
-    c_done = has_c & (crossing_completed[cc] if len(crossing_completed) else False)
-    next_instant = np.append(instants[1:], np.nan)
-    accepted = c_done & ((c_start < next_instant) | np.isnan(next_instant))
-    out = feats.drop(columns=["_code"])
-    out.insert(0, "pass_time_s", instants)
-    out.insert(0, "gap_start_s", times)
-    out.insert(0, "pedestrian_id", track.pedestrian_id)
-    out["accepted"] = accepted
-    out["gap_end_s"] = ends
-    out["opening_vehicle_id"] = vids
-    out["closing_vehicle_id"] = closing
-    out["crossing_id"] = pd.array(
-        np.where(has_c, crossing_ids[cc] if len(crossing_ids) else 0, 0), dtype="Int64")
-    out.loc[~has_c, "crossing_id"] = pd.NA
-    out["crossing_delay_s"] = np.where(accepted, c_start - instants, np.nan)
-    return out[keep].reset_index(drop=True), len(times), int(no_next.sum())
+    p = Passings(times, vids, instants)
+    rows = _gap_rows(track, veh, gaze, params, road, crossings, p, np.arange(len(times)),
+                     times, "gap_start")
+    at_start = evaluated_mask(rows["_code"].to_numpy(), rows["ped_x_m"].to_numpy(),
+                              road.decision_zone_m)
+    # the gap running at each zone entry (-1: none seen yet), once per gap, unless its
+    # start was evaluated
+    entries = zone_entries(track, road.decision_zone_m, params.max_stale_s)
+    running = np.searchsorted(instants, entries, side="right") - 1
+    fresh = (running < 0) | ~np.r_[at_start, False][running]
+    first = np.unique(running[fresh], return_index=True)[1]
+    entry_rows = _gap_rows(track, veh, gaze, params, road, crossings, p,
+                           running[fresh][first], entries[fresh][first], "zone_entry")
+    # no vehicle passed before and none approaching: no traffic, so no gap to evaluate
+    traffic = entry_rows["opening_vehicle_id"].notna() | entry_rows["av_distance_m"].notna()
+    out = pd.concat([rows[at_start], entry_rows[traffic]], ignore_index=True
+                    ).drop(columns=["_code"])
+    no_next = out["av_distance_m"].isna().to_numpy()
+    if params.require_next_vehicle:
+        out = out[~no_next]
+    out = out.sort_values("gap_start_s", kind="stable").reset_index(drop=True)
+    return out, GapCounts(len(times), int(no_next.sum()), int((~traffic).sum()))

@@ -29,6 +29,8 @@ class GapParams:
         wait_merge_s: two waits separated by less than this (without crossing) are one wait.
         start_speed_window_s: v_start is the mean speed over this first part of a crossing.
         stop_speed_mps: a vehicle below this speed has stopped.
+        heading_window_s: a vehicle's direction of travel is the sign of its x displacement
+            over this trailing window (one frame's step is noise for a slow car).
         require_next_vehicle: leave out gaps with no vehicle approaching (default: keep them
             with NaN AV distance and speed; they are counted either way).
     """
@@ -43,6 +45,7 @@ class GapParams:
     wait_merge_s: float = 1.0
     start_speed_window_s: float = 1.0
     stop_speed_mps: float = 0.5
+    heading_window_s: float = 1.0
     require_next_vehicle: bool = False
 
 

@@ -33,8 +33,8 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from pedcli.errors import InputError, PedcliError, SchemaError
-from pedcli.features.crossings import pedestrian_crossings
-from pedcli.features.gaps import Gaze, Vehicles, passing_events, pedestrian_gaps
+from pedcli.features.crossings import number_in_session, pedestrian_crossings
+from pedcli.features.gaps import Crossings, Gaze, Road, Vehicles, passing_events, pedestrian_gaps
 from pedcli.features.guards import code_names
 from pedcli.features.params import FeatureParams
 from pedcli.features.track import build_track
@@ -112,10 +112,11 @@ def process_session(task: SessionTask) -> SessionOutput:
     p = task.params
     half = float(s["lanes"]) * float(s["lane_width_m"]) / 2.0
     zone = float(s["decision_zone_m"])
-    veh = Vehicles.from_frame(task.vehicles)
+    veh = Vehicles.from_frame(task.vehicles, p.gaps.heading_window_s)
     gaze = Gaze.from_frame(task.gaze, p.gaps.gaze_min_confidence)
+    road = Road(half, zone)
     actions, gaps, crossings = [], [], []
-    n_pass = n_incomplete = n_no_next = 0
+    n_pass = n_incomplete = n_no_next = n_no_traffic = 0
     peds = task.pedestrians
     for pid in sorted(pd.unique(peds["pedestrian_id"]).tolist()):
         rows = peds[peds["pedestrian_id"] == pid]
@@ -127,23 +128,23 @@ def process_session(task: SessionTask) -> SessionOutput:
         order = np.argsort(instants, kind="stable")
         cr, inc = pedestrian_crossings(tr, veh, half, p, instants[order], vids[order])
         n_incomplete += inc
-        if len(cr):
-            c_start = cr["start_s"].to_numpy(np.float64)
-            c_id = cr["crossing_id"].to_numpy(np.int64)
-        else:
-            c_start, c_id = np.zeros(0), np.zeros(0, np.int64)
-        gp, npass, nonext = pedestrian_gaps(tr, veh, gaze, half, zone, p.gaps, c_start, c_id,
-                                    np.ones(len(c_start), bool))
-        n_pass += npass
-        n_no_next += nonext
+        c_start = cr["start_s"].to_numpy(np.float64) if len(cr) else np.zeros(0)
+        c_id = cr["crossing_id"].to_numpy(np.int64) if len(cr) else np.zeros(0, np.int64)
+        gp, gc = pedestrian_gaps(tr, veh, gaze, road, p.gaps,
+                                 Crossings(c_start, c_id, np.ones(len(c_start), bool)))
+        n_pass += gc.passing_events
+        n_no_next += gc.without_next_vehicle
+        n_no_traffic += gc.entries_without_traffic
         crossings.append(cr)
         gaps.append(gp)
+    cr_all, gp_all = number_in_session(_cat(crossings), _cat(gaps))
     ids = {"session_id": s["session_id"], "participant_id": s["participant_id"],
            "condition": s["condition"]}
     act = _with_ids(actions, {"session_id": s["session_id"]}, ACTIONS_TABLE)
-    gap = _with_ids(gaps, ids, GAPS)
-    cro = _with_ids(crossings, ids, CROSSINGS)
+    gap = _with_ids([gp_all], ids, GAPS)
+    cro = _with_ids([cr_all], ids, CROSSINGS)
     counts = act["action"].value_counts()
+    entry = gap["evaluated_at"] == "zone_entry" if len(gap) else pd.Series(dtype=bool)
     report = {
         **ids,
         "pedestrians": int(peds["pedestrian_id"].nunique()),
@@ -157,14 +158,22 @@ def process_session(task: SessionTask) -> SessionOutput:
         "passing_events": n_pass,
         "gaps_evaluated": len(gap),
         "gaps_accepted": int(gap["accepted"].sum()) if len(gap) else 0,
+        "gaps_evaluated_at_zone_entry": int(entry.sum()),
+        "gaps_accepted_at_zone_entry": int((entry & gap["accepted"]).sum()) if len(gap) else 0,
         "gaps_gaze_ratio_nan": int(gap["gaze_ratio"].isna().sum()) if len(gap) else 0,
         "gaps_without_next_vehicle": n_no_next,
+        "zone_entries_without_traffic": n_no_traffic,
         "crossings": len(cro),
         "crossings_incomplete": n_incomplete,
         "crossings_without_accepted_gap": int(
             len(cro) - (gap.loc[gap["accepted"], "crossing_id"].nunique() if len(gap) else 0)),
     }
     return SessionOutput(act, gap, cro, report)
+
+
+def _cat(parts: list[pd.DataFrame]) -> pd.DataFrame:
+    parts = [d for d in parts if len(d)]
+    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
 
 
 def _with_ids(parts: list[pd.DataFrame], ids: dict[str, Any], spec: TableSpec) -> pd.DataFrame:
@@ -443,7 +452,10 @@ def _report(sessions: list[dict[str, Any]]) -> dict[str, Any]:
         "protocol": {
             "gap_start": "vehicle sample at which its x first reaches the pedestrian's x",
             "evaluated": "pedestrian in wait, or in approach with |x| < decision_zone_m",
-            "features": "Table II at the gap start from samples at or before it",
+            "zone_entry": "a gap whose start was not evaluated is evaluated at the first entry "
+                          "into those states while it runs (evaluated_at = zone_entry)",
+            "features": "Table II at the evaluation instant from samples at or before it "
+                        "(docs/features.md)",
         },
         "sessions": sessions,
         "totals": {k: int(sum(s[k] for s in sessions)) for k in keys},

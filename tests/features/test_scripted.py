@@ -22,7 +22,7 @@ def _gaps(scene: scripted.Scene) -> pd.DataFrame:
     return out["gaps"]
 
 
-def _check_against_hand(gaps: pd.DataFrame) -> None:
+def _check_against_hand(gaps: pd.DataFrame, crossing_id: int = 1) -> None:
     assert len(gaps) == len(EXPECTED), gaps
     assert np.allclose(gaps["gap_start_s"], EXPECTED["gap_start_s"], atol=0.05)
     assert gaps["accepted"].tolist() == EXPECTED["accepted"].tolist()
@@ -30,11 +30,13 @@ def _check_against_hand(gaps: pd.DataFrame) -> None:
         got, want = gaps[col].to_numpy(float), EXPECTED[col].to_numpy(float)
         both_nan = np.isnan(got) & np.isnan(want)
         assert (both_nan | (np.abs(got - want) <= tol)).all(), (col, got, want)
-    assert gaps["action_at_start"].tolist() == ["approach", "wait", "wait"]
-    assert gaps["opening_vehicle_id"].tolist() == ["v1", "v2", "v3"]
-    assert gaps["closing_vehicle_id"].tolist() == ["v2", "v3", "v4"]
-    assert np.allclose(gaps["gap_end_s"], [15.0, 21.0, 28.0], atol=0.05)
-    assert gaps["crossing_id"].tolist() == [1, 1, 1]
+    assert gaps["evaluated_at"].tolist() == EXPECTED["evaluated_at"].tolist()
+    assert gaps["action_at_start"].tolist() == ["approach", "approach", "wait", "wait"]
+    assert gaps["opening_vehicle_id"].tolist() == ["v0", "v1", "v2", "v3"]
+    assert gaps["closing_vehicle_id"].tolist() == ["v1", "v2", "v3", "v4"]
+    assert np.allclose(gaps["gap_end_s"], [8.5, 15.0, 21.0, 28.0], atol=0.05)
+    assert np.allclose(gaps["pass_time_s"], [4.0, 8.5, 15.0, 21.0], atol=0.02)
+    assert gaps["crossing_id"].tolist() == [crossing_id] * 4
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -102,7 +104,7 @@ def _cut(scene: scripted.Scene, t_cut: float) -> scripted.Scene:
 def test_no_future_data_in_gap_features() -> None:
     scene = base_scene(seed=6)
     full = _gaps(scene)
-    assert len(full) == 3
+    assert len(full) == 4
     for _, gap in full.iterrows():
         cut = _gaps(_cut(scene, gap["gap_start_s"]))
         row = cut[np.isclose(cut["gap_start_s"], gap["gap_start_s"])]
@@ -116,9 +118,9 @@ def test_session_without_gaze_gives_nan_and_is_reported() -> None:
     out, rep = extract(base_scene(seed=7, gaze=False).tables())
     assert out["gaps"]["gaze_ratio"].isna().all()
     assert rep["sessions_without_gaze"] == ["s1"]
-    assert rep["sessions"][0]["gaps_gaze_ratio_nan"] == 3
+    assert rep["sessions"][0]["gaps_gaze_ratio_nan"] == 4
     # the other features do not depend on gaze
-    assert len(out["gaps"]) == 3
+    assert len(out["gaps"]) == 4
 
 
 def test_several_pedestrians_both_sides_no_vehicle_session() -> None:
@@ -141,10 +143,13 @@ def test_several_pedestrians_both_sides_no_vehicle_session() -> None:
     by = {s["session_id"]: s for s in rep["sessions"]}
     assert by["s1"]["pedestrians"] == 3 and by["s2"]["vehicles"] == 0
     assert by["s2"]["gaps_evaluated"] == 0 and by["s2"]["crossings"] == 1
+    ids = cr[cr["session_id"] == "s1"].set_index("pedestrian_id")["crossing_id"]
+    assert sorted(ids) == [1, 2, 3]  # numbered per session
     for pid in ("north", "south"):
-        _check_against_hand(gaps[gaps["pedestrian_id"] == pid].reset_index(drop=True))
+        _check_against_hand(gaps[gaps["pedestrian_id"] == pid].reset_index(drop=True),
+                            int(ids[pid]))
     west = gaps[gaps["pedestrian_id"] == "west"]
-    assert west["accepted"].sum() == 1 and (west["cw_distance_m"] < 3).all()
+    assert west["accepted"].sum() == 1 and (west["ped_x_m"].abs() < 3).all()
     assert set(cr["direction"][cr["session_id"] == "s1"]) == {-1, 1}
     assert cr.groupby(["session_id", "pedestrian_id"]).size().tolist() == [1, 1, 1, 1]
     quiet_c = cr[cr["session_id"] == "s2"].iloc[0]

@@ -76,8 +76,11 @@ def test_gap_starts_and_acceptance_match_truth(
     truth = simulated["truth_gaps"]
     gaps = out["gaps"]
     assert len(truth) > 10
-    assert len(gaps) == len(truth)
-    pairs = match_gaps(gaps, truth, tolerance_s=0.1)
+    # the simulator's truth holds the gaps evaluated at their start; a gap running when the
+    # pedestrian enters the decision zone is evaluated there too (evaluated_at = zone_entry)
+    starts = gaps[gaps["evaluated_at"] == "gap_start"]
+    assert len(starts) == len(truth)
+    pairs = match_gaps(starts, truth, tolerance_s=0.1)
     assert len(pairs) == len(truth)
     assert (pairs["accepted"] == pairs["truth_accepted"]).all()
     assert rep["truth_check"]["gaps"]["accepted_agree"] == len(truth)
@@ -89,9 +92,14 @@ def test_features_agree_with_latent_inputs(
         simulated: dict[str, pd.DataFrame],
         extracted: tuple[dict[str, pd.DataFrame], dict]) -> None:
     gaps = extracted[0]["gaps"].sort_values("gap_start_s")
+    gaps = gaps[gaps["evaluated_at"] == "gap_start"]
     truth = simulated["truth_gaps"].sort_values("gap_start_s")
     m = pd.merge_asof(gaps, truth, on="gap_start_s", by=["session_id", "pedestrian_id"],
                       direction="nearest", tolerance=0.1, suffixes=("", "_truth"))
+    assert m["av_speed_mps_truth"].notna().all()
+    # the simulator's latent crosswalk distance is |x|; the feature is the distance to the
+    # crosswalk's kerb point (docs/features.md)
+    m["cw_distance_m_truth"] = np.hypot(m["cw_distance_m_truth"], m["curb_distance_m_truth"])
     for col, tol in FEATURE_TOL.items():
         err = (m[col] - m[f"{col}_truth"]).abs()
         assert err.max() <= tol, (col, err.max())

@@ -49,14 +49,17 @@ def test_writes_every_output_in_schema(tracks: Path, tmp_path: Path) -> None:
     gaps = read_table(out / "gaps.parquet", GAPS)
     acts = read_table(out / "actions.parquet", ACTIONS_TABLE)
     cr = read_table(out / "crossings.parquet", CROSSINGS)
-    assert len(gaps) == 9 and gaps["accepted"].sum() == 3
+    # per base scene: one gap evaluated at zone entry, three at their start, one accepted
+    assert len(gaps) == 12 and gaps["accepted"].sum() == 3
+    assert (gaps["evaluated_at"] == "zone_entry").sum() == 3
     assert len(cr) == 3 and set(acts["action"]) == {"approach", "wait", "cross", "walkaway"}
     assert pq.read_schema(out / "crossings.parquet").equals(CROSSINGS.schema)
     rep = json.loads((out / "features_report.json").read_text())
     assert rep["sessions_without_gaze"] == ["s2"]
-    assert [s["gaps_evaluated"] for s in rep["sessions"]] == [3, 3, 3]
+    assert [s["gaps_evaluated"] for s in rep["sessions"]] == [4, 4, 4]
+    assert rep["totals"]["gaps_evaluated_at_zone_entry"] == 3
     assert rep["totals"]["crossings"] == 3 and rep["truth_check"] is None
-    assert res.report["sessions"][2]["gaps_gaze_ratio_nan"] == 3
+    assert res.report["sessions"][2]["gaps_gaze_ratio_nan"] == 4
     params = json.loads((out / "params.json").read_text())
     assert params["params"]["guards"]["wait_speed_mps"] == 0.3
     assert set(params["inputs"]) == set(SPECS)
