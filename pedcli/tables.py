@@ -204,7 +204,8 @@ COLUMN_DOCS: dict[str, str] = {
     "action": "action label: approach, wait, cross or walkaway",
     "vx_mps": "causal velocity along the road (trailing window)",
     "vy_mps": "causal velocity across the road (trailing window)",
-    "gap_start_s": "time of the vehicle sample showing it passed the pedestrian's x",
+    "gap_start_s": "time of the vehicle sample showing it passed the pedestrian's x (the "
+                   "gap-start sample; evaluated_at = zone_entry: the entry time)",
     "accepted": "true: the pedestrian started crossing before the gap ended",
     "p_accept": "simulator's probability of accepting the gap",
     "av_distance_m": "|x| distance from the pedestrian to the next approaching vehicle",
@@ -212,14 +213,19 @@ COLUMN_DOCS: dict[str, str] = {
     "wait_time_s": "time since the current wait started (0 when approaching)",
     "gaze_ratio": "share of the previous 1 s spent looking at vehicles (NaN: no gaze)",
     "curb_distance_m": "|y| minus the road half width (positive on the sidewalk)",
-    "cw_distance_m": "|x|: distance along the road to the crosswalk centre line",
+    "cw_distance_m": "distance to the crosswalk's kerb point, hypot(x, curb_distance_m), as "
+                     "in the released VR table",
     "ped_speed_mps": "mean causal pedestrian speed over the previous 1 s",
     "gap_end_s": "next gap start of the same pedestrian (null: none before the log ends)",
     "opening_vehicle_id": "vehicle whose passing started the gap",
     "closing_vehicle_id": "vehicle whose passing ended the gap",
-    "crossing_id": "the next crossing of the pedestrian starting at or after the gap start",
-    "crossing_delay_s": "crossing start minus the gap's pass instant (accepted gaps: t_cross)",
-    "crossings.crossing_id": "crossing number within the pedestrian's track",
+    "crossing_id": "the crossing the gap precedes: the pedestrian's next crossing starting at "
+                   "or after the gap opened (null: none); numbered per session",
+    "crossing_delay_s": "crossing start minus the gap's pass instant or zone entry (accepted "
+                        "gaps: t_cross)",
+    "evaluated_at": "gap_start: evaluated at the gap-start sample; zone_entry: the gap running "
+                    "when the pedestrian entered the decision zone, evaluated at the entry",
+    "crossings.crossing_id": "crossing number within the session, in order of start time",
     "start_s": "crossing start (onset of its first cross run)",
     "end_s": "crossing end (onset of the state after it)",
     "direction": "+1: crossing towards +y, -1: towards -y (crosswalk frame)",
