@@ -120,8 +120,3 @@ def sample_gaze(rng: np.random.Generator, gaze: GazeProcess, times: FloatArray,
     conf = np.where(in_blink, rng.uniform(0.0, 0.3, len(times)), conf)
     return list(kinds), list(ids), np.round(conf, 3)
 
-
-def interpolate_track(t_grid: FloatArray, x_grid: FloatArray, y_grid: FloatArray,
-                      times: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Linear interpolation of a track on the simulation grid at ``times``."""
-    return np.interp(times, t_grid, x_grid), np.interp(times, t_grid, y_grid)

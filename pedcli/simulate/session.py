@@ -1,0 +1,215 @@
+"""One simulated session: the joint pedestrian-vehicle loop.
+
+The loop advances the pedestrian (:class:`~pedcli.simulate.walker.Walker`), the vehicles and
+the gaze process in steps of ``task.dt_s`` (50 ms) in the crosswalk frame; gap starts are
+found between steps (:mod:`pedcli.simulate.gapstart`) and decided by the latent model; the
+:class:`~pedcli.simulate.recorder.Recorder` keeps the true states for the sensors
+(:mod:`pedcli.simulate.logbuild`).
+
+Truth definitions (DESIGN.md "Gaps and features"):
+
+- a **gap starts** when a vehicle's front x passes the pedestrian's x (x_vehicle - x_ped
+  goes from < 0 to >= 0); the gap ends at the next such pass of any vehicle;
+- it is **evaluated** when at its start the pedestrian is in ``wait`` or in ``approach`` with
+  |x| < decision zone (3 m); it is **accepted** when the pedestrian's ``cross`` starts before
+  it ends;
+- its features are those at the gap start: ``av_distance_m``/``av_speed_mps`` of the next
+  approaching vehicle = the nearest vehicle, in either lane, whose front is behind the
+  pedestrian's x (longitudinal distance, m; speed, m/s); ``wait_time_s`` since the
+  current wait began (0 while approaching); ``gaze_ratio`` = share of the previous 1 s
+  fixating a vehicle; ``curb_distance_m`` = |y| - road half width (negative on the road);
+  ``cw_distance_m`` = |x| (distance to the crosswalk centre line); ``ped_speed_mps`` = mean
+  speed over the previous 1 s. ``vehicle_id`` is that next approaching vehicle.
+- ``/truth/action`` messages are events: the action holds from the message's time on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pedcli.errors import ParameterError
+from pedcli.io.log_writer import SessionLog
+from pedcli.simulate import pedestrian as ped
+from pedcli.simulate.decision import LatentModel, load_params
+from pedcli.simulate.gapstart import (
+    Step,
+    approaching_ids,
+    next_vehicle,
+    safe_start_time,
+    vehicle_passes,
+)
+from pedcli.simulate.logbuild import build_log
+from pedcli.simulate.recorder import Recorder
+from pedcli.simulate.scenario import CONDITIONS, GEOMETRY
+from pedcli.simulate.sensors import GazeProcess
+from pedcli.simulate.vehicles import BEHAVIOURS, Fleet, Vehicle
+from pedcli.simulate.walker import Walker
+
+CONDITION_INDEX = {c: i for i, c in enumerate(CONDITIONS)}
+
+
+@dataclass(frozen=True)
+class SessionSpec:
+    """What to simulate: participant (1-based index), condition, study seed, options."""
+
+    participant: int
+    condition: str
+    seed: int
+    n_participants: int = 30
+    crossings: int | None = None
+    tracker_rate_hz: float | None = None
+    eye_rate_hz: float | None = None
+    vehicle_rate_hz: float | None = None
+    params_path: str | None = None
+
+    @property
+    def participant_id(self) -> str:
+        width = max(2, len(str(self.n_participants)))
+        return f"p{self.participant:0{width}d}"
+
+
+@dataclass
+class SessionResult:
+    """A simulated session: its log and a summary of what happened."""
+
+    log: SessionLog
+    summary: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class Traffic:
+    """The spawn process: one vehicle every 3 s or 5 s (equally likely), random lane."""
+
+    fleet: Fleet
+    rng: np.random.Generator
+    spawn_gaps_s: list[float]
+    next_spawn: float
+    spawn_times: list[float] = field(default_factory=list)
+
+    def spawn_until(self, t: float) -> None:
+        while self.next_spawn <= t + 1e-9:
+            self.fleet.spawn(self.next_spawn, int(self.rng.integers(1, 3)))
+            self.spawn_times.append(self.next_spawn)
+            gaps = self.spawn_gaps_s
+            self.next_spawn += gaps[int(self.rng.integers(0, len(gaps)))]
+
+
+def session_rngs(seed: int, participant: int, condition: str) -> tuple[np.random.Generator, ...]:
+    """Independent generators: participant traits (shared by the participant's sessions),
+    and per session: traffic, pedestrian/decisions, gaze, sensors."""
+    traits = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(participant, 0)))
+    ss = np.random.SeedSequence(seed, spawn_key=(participant, 1 + CONDITION_INDEX[condition]))
+    return (traits, *[np.random.default_rng(s) for s in ss.spawn(4)])
+
+
+class SessionRun:
+    """The state of one session while it runs; :meth:`run` steps it to the end."""
+
+    def __init__(self, spec: SessionSpec, params: dict[str, Any]) -> None:
+        if spec.condition not in BEHAVIOURS:
+            raise ParameterError(f"unknown condition {spec.condition!r}; expected one of "
+                                 f"{', '.join(CONDITIONS)}")
+        task = params["task"]
+        n_cross = int(spec.crossings if spec.crossings is not None else task["crossings"])
+        if n_cross < 1:
+            raise ParameterError(f"crossings must be at least 1, found {n_cross}")
+        self.spec, self.params = spec, params
+        self.model = LatentModel.from_params(params)
+        r_traits, r_traffic, self.rng, r_gaze, self.sensor_rng = session_rngs(
+            spec.seed, spec.participant, spec.condition)
+        self.traits = ped.draw_traits(r_traits, params, self.model.intercept_sd)
+        self.behaviour = BEHAVIOURS[spec.condition]
+        self.fleet = Fleet(self.behaviour, GEOMETRY)
+        self.gaze = GazeProcess(r_gaze, self.traits.gaze_vehicle_share, params["sensors"]["gaze"])
+        self.walker = Walker(self.traits, params["pedestrian"], self.rng, GEOMETRY, n_cross,
+                             float(task["end_pause_s"]))
+        self.recorder = Recorder()
+        self.dt = float(task["dt_s"])
+        self.t = -float(task["warmup_s"])
+        self.traffic = Traffic(self.fleet, r_traffic, [float(s) for s in task["spawn_gaps_s"]],
+                               self.t)
+
+    @property
+    def t_end(self) -> float:
+        assert self.walker.t_end is not None
+        return self.walker.t_end
+
+    def run(self) -> SessionRun:
+        """Step until the walker's last walk away (plus the end pause) is over."""
+        max_t = float(self.params["task"]["max_session_s"])
+        w = self.walker
+        while True:
+            if self.t >= 0:
+                if not self.recorder.started:
+                    self.recorder.record(self.t, w.position(), self.fleet.vehicles)
+                w.transition(self.t, self.fleet.vehicles)
+            if w.t_end is not None and self.t >= w.t_end:
+                return self
+            if self.t > max_t:
+                raise ParameterError(f"session {self.spec.participant_id}-{self.spec.condition}"
+                                     f" did not finish within {max_t:.0f} s of simulated time")
+            self.traffic.spawn_until(self.t)
+            self._advance()
+
+    def _advance(self) -> None:
+        """Move everything to t + dt; gaze, speed window and gap starts in (t, t + dt]."""
+        t, dt, w = self.t, self.dt, self.walker
+        prev_pos = w.position()
+        prev_x = {v.vid: v.x for v in self.fleet.vehicles}
+        if t >= 0:
+            w.move(dt)
+        pos = w.position()
+        self.fleet.step(dt, pos[0], pos[1])
+        t_new = t + dt
+        if t >= 0:
+            self.gaze.update(t_new, w.gaze_action, approaching_ids(self.fleet.vehicles, pos[0]))
+            w.record_speed(t_new)
+            step = Step(t, dt, prev_pos, pos, prev_x, self.fleet.vehicles)
+            for t_pass, passing in vehicle_passes(step):
+                self._gap_start(step, t_pass, passing)
+        self.t = t_new
+        if self.t >= 0:
+            self.recorder.record(self.t, pos, self.fleet.vehicles)
+
+    def _gap_start(self, step: Step, t_pass: float, passing: Vehicle) -> None:
+        """A vehicle passed at ``t_pass``: record the gap when evaluated, and decide it."""
+        w = self.walker
+        f = step.fraction(t_pass)
+        xp, yp = step.ped_at(f)
+        w.open_gap = None
+        if not w.evaluates(xp):
+            return
+        nxt = next_vehicle(step, f, xp, passing)
+        if nxt is None:
+            return  # no vehicle approaching: not a gap
+        xv, w_next = nxt
+        feats = {
+            "av_distance_m": xp - xv,
+            "av_speed_mps": w_next.v,
+            "wait_time_s": (t_pass - w.wait_start) if w.state == "wait" else 0.0,
+            "gaze_ratio": self.gaze.vehicle_ratio(t_pass),
+            "curb_distance_m": abs(yp) - GEOMETRY.half_width_m,
+            "cw_distance_m": abs(xp),
+            "ped_speed_mps": w.mean_speed(t_pass),
+        }
+        p = self.model.p_accept(self.traits.intercept, **feats)
+        u = float(self.rng.random())  # drawn at every evaluated gap, also when already decided
+        accept = w.pending is None and u < p
+        w.gaps.append({"gap_start_s": t_pass, "vehicle_id": w_next.vid, "p_accept": p,
+                       "accepted": False, "decided": accept, "state": w.state,
+                       "crossing": w.k, **feats})
+        w.open_gap = len(w.gaps) - 1
+        if accept:
+            t_safe = safe_start_time(step, f, (xp, yp), passing, self.behaviour,
+                                     self.traits.crossing_speed_mps, GEOMETRY)
+            w.plan_crossing(t_pass, self.model.delay(self.rng, t_safe))
+
+
+def simulate_session(spec: SessionSpec, params: dict[str, Any] | None = None) -> SessionResult:
+    """Simulate one session and return its log (world frame) and a summary."""
+    P = params if params is not None else load_params(spec.params_path)
+    log, summary = build_log(SessionRun(spec, P).run())
+    return SessionResult(log=log, summary=summary)

@@ -1,0 +1,188 @@
+"""The simulated pedestrian's state machine: the ball task's legs and one function per
+transition (approach -> wait -> cross -> walk away -> next approach).
+
+The walker holds the truth it produces: ``events`` (``/truth/action``), ``crossings`` and
+``gaps`` (``/truth/gap`` rows, written by :mod:`pedcli.simulate.session`).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pedcli.simulate import pedestrian as ped
+from pedcli.simulate.scenario import Geometry
+from pedcli.simulate.vehicles import Vehicle
+
+EPS_S = 1e-9
+
+
+def hurry_speed(vehicles: list[Vehicle], pos: tuple[float, float], geo: Geometry,
+                v_max: float) -> float:
+    """Crossing speed needed to clear each approaching vehicle's lane before it arrives at
+    its current speed (capped at ``v_max``; 0 when no vehicle arrives within 6 s)."""
+    need = 0.0
+    for w in vehicles:
+        d = pos[0] - w.x
+        if d <= 0 or w.v < 0.5:
+            continue
+        t_arr = d / w.v
+        if t_arr > 6.0:
+            continue
+        far_edge = abs(geo.lane_center_y(w.lane) - pos[1]) + geo.lane_width_m / 2.0
+        need = max(need, far_edge / max(t_arr, 0.3))
+    return min(need, v_max)
+
+
+@dataclass
+class Walker:
+    """One participant's session: traits, the current leg and state, and the truth so far.
+
+    ``pp``: the ``pedestrian`` parameter block; ``rng``: the pedestrian/decision generator;
+    ``n_cross``: crossings to walk; ``end_pause_s``: recording after the last walk away.
+    """
+
+    traits: ped.Traits
+    pp: dict[str, Any]
+    rng: np.random.Generator
+    geo: Geometry
+    n_cross: int
+    end_pause_s: float
+    k: int = 0
+    state: str = "approach"
+    side: int = -1
+    direction: int = 1
+    leg: ped.Leg = field(init=False)
+    wait_start: float = 0.0
+    pending: float | None = None  # planned crossing start after an accepted decision
+    open_gap: int | None = None
+    t_end: float | None = None
+    events: list[tuple[float, str]] = field(default_factory=lambda: [(0.0, "approach")])
+    gaps: list[dict[str, Any]] = field(default_factory=list)
+    crossings: list[dict[str, Any]] = field(default_factory=list)
+    speed_hist: deque[tuple[float, float]] = field(default_factory=deque)
+
+    def __post_init__(self) -> None:
+        start = (-self.geo.ball_distance_m, -(self.geo.half_width_m + self.traits.walk_offset_m))
+        self._new_approach(start)
+
+    @property
+    def accel(self) -> tuple[float, float]:
+        return float(self.pp["accel_mps2"]), float(self.pp["decel_mps2"])
+
+    def position(self) -> tuple[float, float]:
+        return self.leg.position()
+
+    def _side_speed(self) -> float:
+        return float(np.clip(self.rng.normal(self.traits.sidewalk_speed_mps,
+                                             self.pp["sidewalk_speed_within_sd_mps"]), 0.7, 2.6))
+
+    def _new_approach(self, start: tuple[float, float]) -> None:
+        self.side = -1 if self.k % 2 == 0 else 1
+        self.direction = 1 if self.k % 2 == 0 else -1
+        x_wait = -self.direction * float(self.rng.uniform(*self.pp["wait_x_range_m"]))
+        off = float(np.clip(self.rng.normal(self.traits.wait_offset_m,
+                                            self.pp["wait_offset_within_sd_m"]), 0.05, 0.74))
+        self.leg = ped.approach_leg(start, self.side, self.direction, self.traits,
+                                    self._side_speed(), x_wait, off, *self.accel, self.geo)
+
+    # --- transitions at time t ---------------------------------------------------------------
+
+    def transition(self, t: float, vehicles: list[Vehicle]) -> None:
+        """Apply the state changes due at ``t`` (at most one leg change)."""
+        if self.state == "approach" and self.leg.done:
+            self._reach_kerb(t)
+        if self.state == "wait" and self._crossing_due(t):
+            self.state = "cross"
+        if self.state == "cross" and self.leg.kind != "cross":
+            self._start_crossing(t, vehicles)
+        elif self.state == "cross" and self.leg.done:
+            self._start_walkaway(t)
+        elif self.state == "walkaway" and self.leg.done:
+            self._finish_round(t)
+
+    def _crossing_due(self, t: float) -> bool:
+        return self.pending is not None and t >= self.pending - EPS_S
+
+    def _reach_kerb(self, t: float) -> None:
+        """End of the approach: cross on when the crossing is due, else wait."""
+        if self._crossing_due(t):
+            self.state = "cross"
+        else:
+            self.state = "wait"
+            self.wait_start = t
+            self.events.append((t, "wait"))
+
+    def _start_crossing(self, t: float, vehicles: list[Vehicle]) -> None:
+        pp = self.pp
+        pos = self.position()
+        v0 = self.leg.v
+        wait_s = t - self.wait_start if self.events[-1][1] == "wait" else 0.0
+        v_c = float(np.clip(self.rng.normal(self.traits.crossing_speed_mps,
+                                            pp["crossing_speed_within_sd_mps"]), 0.8, 3.2))
+        v_c = max(v_c, hurry_speed(vehicles, pos, self.geo, float(pp["hurry_max_mps"])))
+        drift = self.direction * float(self.rng.uniform(*pp["cross_drift_range_m"]))
+        far = float(self.rng.uniform(*pp["far_offset_range_m"]))
+        self.leg = ped.cross_leg(pos, self.side, drift, far, v0, v_c, *self.accel, self.geo)
+        self.events.append((t, "cross"))
+        self.crossings.append({"start_s": t, "wait_s": wait_s, "gap": self.open_gap})
+        if self.open_gap is not None:
+            self.gaps[self.open_gap]["accepted"] = True
+        self.pending = None
+
+    def _start_walkaway(self, t: float) -> None:
+        self.state = "walkaway"
+        self.crossings[-1]["end_s"] = t
+        self.leg = ped.walkaway_leg(self.position(), -self.side, self.direction, self.traits,
+                                    self.leg.v, self._side_speed(), *self.accel, self.geo)
+        self.events.append((t, "walkaway"))
+
+    def _finish_round(self, t: float) -> None:
+        """At the ball box: the next approach, or the end of the session."""
+        self.k += 1
+        if self.k >= self.n_cross:
+            self.t_end = t + self.end_pause_s
+            self.state = "done"
+        else:
+            self._new_approach(self.position())
+            self.state = "approach"
+            self.events.append((t, "approach"))
+
+    # --- motion and decisions ----------------------------------------------------------------
+
+    def move(self, dt: float) -> None:
+        """Walk the current leg for ``dt`` seconds (standing still while waiting)."""
+        if self.state not in ("wait", "done"):
+            self.leg.step(dt)
+
+    @property
+    def gaze_action(self) -> str:
+        return self.state if self.state != "done" else "walkaway"
+
+    def record_speed(self, t: float, window_s: float = 1.0) -> None:
+        """Keep the true speed over the last ``window_s`` (the gap feature's window)."""
+        self.speed_hist.append((t, self.leg.v if self.state != "wait" else 0.0))
+        while self.speed_hist and self.speed_hist[0][0] <= t - window_s - EPS_S:
+            self.speed_hist.popleft()
+
+    def mean_speed(self, t: float) -> float:
+        """Mean true speed (m/s) of the recorded window up to ``t``."""
+        speeds = [s for tt, s in self.speed_hist if tt <= t + EPS_S]
+        return float(np.mean(speeds)) if speeds else 0.0
+
+    def evaluates(self, xp: float) -> bool:
+        """Is a gap starting now evaluated (waiting, or approaching inside the zone)?"""
+        return self.state == "wait" or (self.state == "approach"
+                                        and abs(xp) < self.geo.decision_zone_m)
+
+    def plan_crossing(self, t_pass: float, delay_s: float) -> None:
+        """Accepted at ``t_pass``: cross ``delay_s`` later (on reaching the kerb without
+        stopping when the delay is over by then)."""
+        self.pending = t_pass + delay_s
+        if self.state == "approach":
+            arrive = t_pass + self.leg.remaining() / max(self.leg.v, 0.3)
+            if self.pending <= arrive:
+                self.leg.stop_at_end = False
