@@ -1,0 +1,194 @@
+"""Realism table: a simulated study through pedcli's own pipeline against a real gaps table.
+
+``python -m pedcli.simulate.realism --participants 30 --seed 2020 --real GAPS.csv
+--work DIR [--workers 2] [--holdout p08,p09,p10] [--markdown FILE]`` runs the commands a
+user would (``pedcli simulate``, ``ingest``, ``features``; ``pedcli train --split random
+--seed 0 --models svm,logreg --no-ranking`` on the simulated ``gaps.parquet`` and on the real
+table) and compares:
+
+- per Table II feature and class (accepted / rejected), the two-sample Kolmogorov-Smirnov
+  statistic between the simulated gaps (as ``pedcli features`` measured them from the logs)
+  and the real ones, against the whole real table and, with ``--holdout``, against its
+  held-out participants (those the simulator's parameters were not fitted to) and the rest;
+- the accepted share of the evaluated gaps;
+- the waits before crossing (one per accepted gap), median and mean: simulated = the
+  accepted gap's ``wait_time_s`` plus, when waiting, its ``crossing_delay_s`` (the wait to
+  the crossing start); real = ``wait_time_s`` of the accepted rows (the released table
+  accumulates the wait to the crossing start);
+- F1 of the SVM and of logistic regression under the same ``pedcli train`` protocol.
+
+The simulated results are a check of the pipeline, not a reproduction of the paper.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from pedcli.errors import InputError
+from pedcli.simulate.fit_decision import load_gaps
+
+#: The features compared (``wait_time_s`` is compared through the waits instead: the released
+#: table's column is not causal).
+KS_FEATURES = ("av_distance_m", "av_speed_mps", "gaze_ratio", "curb_distance_m",
+               "cw_distance_m", "ped_speed_mps")
+TRAIN_ARGS = ("--split", "random", "--seed", "0", "--models", "svm,logreg", "--no-ranking")
+
+
+def _pedcli(*args: str) -> None:
+    """Run one pedcli command (the installed CLI of this interpreter), quietly."""
+    cmd = [sys.executable, "-m", "pedcli", *args, "--quiet"]
+    done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise InputError(f"{' '.join(args[:1])} failed: {done.stderr.strip()[-500:]}")
+
+
+def run_pipeline(participants: int, seed: int, work: Path, workers: int) -> Path:
+    """Simulate, ingest and extract features into ``work``; returns the features folder."""
+    w = str(workers)
+    _pedcli("simulate", "--participants", str(participants), "--seed", str(seed),
+            "--out", str(work / "logs"), "--workers", w)
+    _pedcli("ingest", str(work / "logs"), "--out", str(work / "tracks"), "--workers", w)
+    _pedcli("features", str(work / "tracks"), "--out", str(work / "features"), "--workers", w)
+    return work / "features"
+
+
+def train_f1(gaps: Path, out: Path) -> dict[str, float]:
+    """F1 of svm and logreg from ``pedcli train`` (:data:`TRAIN_ARGS`) on a gaps table."""
+    _pedcli("train", str(gaps), "--out", str(out), *TRAIN_ARGS)
+    metrics = json.loads((out / "classifier_metrics.json").read_text(encoding="utf-8"))
+    return {name: float(metrics["models"][name]["f1"]) for name in ("svm", "logreg")}
+
+
+def ks_table(sim: pd.DataFrame, real: pd.DataFrame) -> pd.DataFrame:
+    """KS statistic (and sample sizes) per feature and class, simulated vs real."""
+    rows = []
+    for feat in KS_FEATURES:
+        for acc in (True, False):
+            a = sim.loc[sim["accepted"] == acc, feat].dropna().to_numpy(dtype=np.float64)
+            b = real.loc[real["accepted"] == acc, feat].dropna().to_numpy(dtype=np.float64)
+            ks = float(stats.ks_2samp(a, b).statistic) if len(a) and len(b) else float("nan")
+            rows.append({"feature": feat, "gaps": "accepted" if acc else "rejected",
+                         "ks": ks, "n_sim": len(a), "n_real": len(b),
+                         "sim_p50": float(np.median(a)) if len(a) else float("nan"),
+                         "real_p50": float(np.median(b)) if len(b) else float("nan")})
+    return pd.DataFrame(rows)
+
+
+def summary(gaps: pd.DataFrame, waits: np.ndarray) -> dict[str, float]:
+    """Gaps, accepted share, wait median and mean (s)."""
+    return {"gaps": len(gaps), "accepted_share": float(gaps["accepted"].mean()),
+            "wait_median_s": float(np.median(waits)) if len(waits) else float("nan"),
+            "wait_mean_s": float(np.mean(waits)) if len(waits) else float("nan")}
+
+
+def compare(features_dir: Path, real_csv: Path, holdout: list[str]) -> dict[str, Any]:
+    """KS tables and summaries of the simulated features against the real table (all rows,
+    held-out participants, fitted participants)."""
+    sim = pd.read_parquet(features_dir / "gaps.parquet")
+    sim["accepted"] = sim["accepted"].astype(bool)
+    acc = sim[sim["accepted"]]
+    sim_waits = (acc["wait_time_s"] + acc["crossing_delay_s"].where(acc["wait_time_s"] > 0, 0.0))
+    real = load_gaps(real_csv)
+    parts = {"all": real}
+    if holdout:
+        held = real["participant_id"].isin(holdout)
+        parts["held_out"] = real[held]
+        parts["fitted"] = real[~held]
+    out: dict[str, Any] = {
+        "simulated": summary(sim, sim_waits.dropna().to_numpy(dtype=np.float64)),
+        "real": {}, "ks": {}}
+    for name, df in parts.items():
+        acc_waits = df.loc[df["accepted"], "wait_time_s"].to_numpy(dtype=np.float64)
+        out["real"][name] = summary(df, acc_waits)
+        out["ks"][name] = ks_table(sim, df).to_dict(orient="records")
+    return out
+
+
+def markdown(result: dict[str, Any]) -> str:
+    """The realism table (Markdown) of a :func:`realism` result."""
+    ks = {k: pd.DataFrame(v) for k, v in result["ks"].items()}
+    base = ks["all"][["feature", "gaps"]].copy()
+    for name, df in ks.items():
+        base[f"KS vs {name}"] = df["ks"].round(3)
+    base["sim p50"] = ks["all"]["sim_p50"].round(2)
+    base["real p50"] = ks["all"]["real_p50"].round(2)
+    lines = [*_md_rows(base), "",
+             "| | simulated | real (all) | " + " | ".join(
+                 f"real ({k})" for k in result["real"] if k != "all") + " |",
+             "|---|---|---|" + "---|" * (len(result["real"]) - 1)]
+    sims, reals = result["simulated"], result["real"]
+    for key in ("gaps", "accepted_share", "wait_median_s", "wait_mean_s"):
+        vals = [sims[key], *[reals[k][key] for k in reals]]
+        lines.append(f"| {key} | " + " | ".join(_fmt(v) for v in vals) + " |")
+    f1s, f1r = result["f1_simulated"], result["f1_real"]
+    for m in ("svm", "logreg"):
+        lines.append(f"| F1 {m} (train --split random --seed 0) | {f1s[m]:.3f} | "
+                     f"{f1r[m]:.3f} |" + " |" * (len(reals) - 1))
+    return "\n".join(lines) + "\n"
+
+
+def _md_rows(df: pd.DataFrame) -> list[str]:
+    """A DataFrame as Markdown table lines."""
+    cols = [str(c) for c in df.columns]
+    rows = [" | ".join(str(v) for v in r) for r in df.itertuples(index=False)]
+    return ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols),
+            *[f"| {r} |" for r in rows]]
+
+
+def _fmt(v: float) -> str:
+    return f"{v:.0f}" if float(v).is_integer() else f"{v:.3f}"
+
+
+def realism(participants: int, seed: int, real_csv: Path, work: Path, workers: int = 1,
+            holdout: list[str] | None = None, reuse_real: bool = False) -> dict[str, Any]:
+    """Run the pipeline on a simulated study and compare it with ``real_csv`` (see module).
+    ``reuse_real``: read the real table's F1 from an earlier run's ``work/train_real``."""
+    features_dir = run_pipeline(participants, seed, work, workers)
+    result = {"participants": participants, "seed": seed, "real": str(real_csv),
+              "holdout": holdout or [], **compare(features_dir, real_csv, holdout or [])}
+    result["f1_simulated"] = train_f1(features_dir / "gaps.parquet", work / "train_sim")
+    real_out = work / "train_real"
+    if reuse_real and (real_out / "classifier_metrics.json").exists():
+        metrics = json.loads((real_out / "classifier_metrics.json").read_text(encoding="utf-8"))
+        result["f1_real"] = {m: float(metrics["models"][m]["f1"]) for m in ("svm", "logreg")}
+    else:
+        result["f1_real"] = train_f1(real_csv, real_out)
+    ks_all = pd.DataFrame(result["ks"]["all"])
+    result["max_ks_all"] = float(ks_all["ks"].max())
+    return result
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description="Simulated study vs a real gaps table")
+    ap.add_argument("--participants", type=int, default=30)
+    ap.add_argument("--seed", type=int, default=2020)
+    ap.add_argument("--real", required=True, type=Path, help="real gaps table (CSV)")
+    ap.add_argument("--work", required=True, type=Path, help="folder for the pipeline outputs")
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--holdout", default="", help="comma list of held-out participant ids")
+    ap.add_argument("--markdown", type=Path, default=None, help="write the table here too")
+    ap.add_argument("--reuse-real", action="store_true",
+                    help="reuse the real table's F1 from an earlier run in --work")
+    args = ap.parse_args(argv)
+    holdout = [p for p in args.holdout.split(",") if p]
+    result = realism(args.participants, args.seed, args.real, args.work, args.workers, holdout,
+                     args.reuse_real)
+    (args.work / "realism.json").write_text(json.dumps(result, indent=2) + "\n",
+                                            encoding="utf-8")
+    md = markdown(result)
+    print(md)
+    if args.markdown:
+        args.markdown.write_text(md, encoding="utf-8")
+
+
+if __name__ == "__main__":
+    main()

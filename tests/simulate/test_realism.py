@@ -1,0 +1,42 @@
+"""The realism comparison: KS per feature and class, summaries, the Markdown table."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pedcli.simulate.realism import KS_FEATURES, ks_table, markdown, summary
+
+
+def _gaps(rng: np.random.Generator, n: int, shift: float) -> pd.DataFrame:
+    df = pd.DataFrame({f: rng.normal(shift, 1.0, n) for f in KS_FEATURES})
+    df["accepted"] = np.arange(n) % 4 == 0
+    return df
+
+
+def test_ks_is_small_for_the_same_distribution_and_large_for_shifted_ones():
+    rng = np.random.default_rng(0)
+    same = ks_table(_gaps(rng, 2000, 0.0), _gaps(rng, 2000, 0.0))
+    assert len(same) == 2 * len(KS_FEATURES)
+    assert same["ks"].max() < 0.1
+    far = ks_table(_gaps(rng, 400, 0.0), _gaps(rng, 400, 3.0))
+    assert far["ks"].min() > 0.8
+    assert set(far["gaps"]) == {"accepted", "rejected"}
+    assert (far.loc[far["gaps"] == "accepted", "n_sim"] == 100).all()
+
+
+def test_summary_and_markdown():
+    rng = np.random.default_rng(1)
+    sim, real = _gaps(rng, 40, 0.0), _gaps(rng, 80, 0.5)
+    s = summary(sim, np.array([0.0, 2.0, 10.0]))
+    assert s == {"gaps": 40, "accepted_share": pytest.approx(0.25), "wait_median_s": 2.0,
+                 "wait_mean_s": pytest.approx(4.0)}
+    result = {"ks": {"all": ks_table(sim, real).to_dict(orient="records")},
+              "simulated": s, "real": {"all": summary(real, np.array([1.0]))},
+              "f1_simulated": {"svm": 0.6, "logreg": 0.5},
+              "f1_real": {"svm": 0.62, "logreg": 0.45}}
+    md = markdown(result)
+    assert "| av_distance_m | accepted |" in md
+    assert "| F1 svm (train --split random --seed 0) | 0.600 | 0.620 |" in md
+    assert "| accepted_share | 0.250 |" in md
