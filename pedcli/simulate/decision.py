@@ -2,14 +2,15 @@
 
 At every evaluated gap start the pedestrian accepts with probability
 
-    p = expit(offset + sharpness * (b0 + b . z(features)) + u_i)
+    p = expit(offset + k * (b0 + b . z(features)) + u_i)
 
-where ``b0, b`` are the random-intercept logistic regression fitted to the real VR gaps
-(:mod:`pedcli.simulate.fit_decision`, covariates :data:`~pedcli.simulate.fit_decision.COVARIATES`,
-the expected time gap av_distance/av_speed first), ``u_i ~ N(0, (sharpness * sigma_u)^2)``
-is the participant's intercept, and ``sharpness``/``offset`` are the two calibration values
-of the parameter file (see docs/simulator.md: the latent utility's logistic noise scaled by
-1/sharpness, the threshold moved by offset).
+where ``b0, b`` are the random-intercept logistic regression fitted to the real VR gaps on
+the causal wait time (:mod:`pedcli.simulate.fit_decision`, covariates
+:data:`~pedcli.simulate.fit_decision.COVARIATES`, the expected time gap av_distance/av_speed
+first), and the scale ``k`` and the participant intercept's sd (``u_i ~ N(0, s^2)``) are
+those of maximal held-out (leave-one-participant-out) likelihood (``decision.heldout_scale``).
+``offset`` (a base rate, ``decision.calibration``) moves the threshold; beyond
+``impatience_after_s`` of waiting the logit rises by ``impatience_per_s`` per second.
 
 Accepted gaps are crossed after a delay t_cross (shifted exponential fitted to the real
 table), cut so that the crossing starts before the next vehicle can reach the pedestrian.
@@ -50,7 +51,7 @@ def load_params(path: str | Path | None = None) -> dict[str, Any]:
 
 @dataclass(frozen=True)
 class LatentModel:
-    """Fixed effects (logit scale, already multiplied by the sharpness) and the intercept sd."""
+    """Fixed effects (logit scale, already multiplied by the scale k) and the intercept sd."""
 
     intercept: float
     coefficients: tuple[float, ...]
@@ -66,13 +67,12 @@ class LatentModel:
         dec = params["decision"]
         fit = dec["fit"]
         cal = dec["calibration"]
-        k = float(cal["sharpness"])
-        sd_scale = k if cal.get("scale_sigma_u", True) else 1.0
+        k = float(dec["heldout_scale"]["scale"])
         delay = dec["delay_fit"]
         return cls(
             intercept=float(cal["offset"]) + k * float(fit["intercept"]),
             coefficients=tuple(k * float(c) for c in fit["coefficients"]),
-            intercept_sd=sd_scale * float(fit["sigma_u"]),
+            intercept_sd=float(dec["heldout_scale"]["sigma_u"]),
             delay_shift_s=float(delay["shift_s"]),
             delay_mean_excess_s=float(delay["mean_excess_s"]),
             delay_margin_s=float(cal["delay_margin_s"]),

@@ -12,6 +12,17 @@ likelihood, L-BFGS); ``sigma_u`` maximises the Laplace-approximate marginal like
 (bounded scalar search over log sigma_u). statsmodels / lme4 are not available; this is the
 ``nAGQ = 0``-style approximation of a GLMM.
 
+The released table's ``wait_time_s`` is not causal: it is the wait accumulated to the gap's
+end (to the crossing start for an accepted gap). The fit uses the causal wait at the gap
+start instead (:func:`pedcli.features.wait.causal_wait_time`), which is what the simulator
+(and pedcli's features) measure.
+
+The scale of the linear predictor and the between-participant spread used for simulation
+are chosen by held-out likelihood (:func:`heldout_scale`): leave one participant out, fit
+the fixed effects on the others, and score the left-out participant's gaps by their marginal
+likelihood under ``expit(k * (b0 + b . z) + u)``, ``u ~ N(0, s^2)`` (Gauss-Hermite); (k, s)
+maximise the sum over participants. Nothing here looks at a classifier's score.
+
 The crossing delay (gap start to crossing start of gaps accepted while waiting) is fitted as
 a shifted exponential (maximum likelihood: shift = minimum, scale = mean - minimum).
 
@@ -34,6 +45,7 @@ import pandas as pd
 from scipy import optimize, special
 
 from pedcli.errors import InputError
+from pedcli.features.wait import causal_wait_time
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -47,8 +59,9 @@ COVARIATES: tuple[tuple[str, str], ...] = (
     ("ped_speed_mps", "mean pedestrian speed over the previous 1 s"),
     ("gaze_ratio", "share of the previous 1 s looking at vehicles"),
 )
-REQUIRED = ("participant_id", "av_distance_m", "av_speed_mps", "wait_time_s", "gaze_ratio",
-            "curb_distance_m", "cw_distance_m", "ped_speed_mps", "accepted")
+REQUIRED = ("participant_id", "session_id", "crossing_id", "gap_start_s", "av_distance_m",
+            "av_speed_mps", "wait_time_s", "gaze_ratio", "curb_distance_m", "cw_distance_m",
+            "ped_speed_mps", "accepted", "actual_gap_s")
 EXPECTED_GAP_CAP_S = 20.0
 #: Wait-time cap of the covariate; among log(1 + w), w and min(w, cap) for cap in 5..20 s,
 #: min(w, 10 s) had the best Laplace marginal likelihood on the VR table (248.7 vs 254.0 for
@@ -148,6 +161,45 @@ def fit_random_intercept_logit(Z: FloatArray, y: FloatArray,
     }
 
 
+def _linear_predictor(fit: dict[str, Any], Z: FloatArray) -> FloatArray:
+    return np.asarray(fit["intercept"] + Z @ np.asarray(fit["coefficients"]), dtype=np.float64)
+
+
+def heldout_scale(Z: FloatArray, y: FloatArray, groups: npt.ArrayLike,
+                  nodes: int = 41) -> dict[str, Any]:
+    """Scale k and spread s (logit) of maximal leave-one-participant-out likelihood.
+
+    ``Z`` (n, k) covariates, ``y`` (n,) 0/1, ``groups`` (n,) participants. Each left-out
+    participant's gaps are scored by log E_u[prod_j Bernoulli(y_j | expit(k eta_j + u))],
+    u ~ N(0, s^2), with eta from the fit on the other participants (Gauss-Hermite with
+    ``nodes`` nodes). Returns k, s, the held-out log likelihood and the number of folds.
+    """
+    g = np.asarray(groups).astype(str)
+    x, wts = np.polynomial.hermite_e.hermegauss(nodes)
+    logw = np.log(wts / wts.sum())
+    folds = []
+    for label in np.unique(g):
+        tr, te = g != label, g == label
+        fit = fit_random_intercept_logit(Z[tr], y[tr], g[tr])
+        folds.append((_linear_predictor(fit, Z[te]), y[te]))
+
+    def neg_ll(theta: FloatArray) -> float:
+        k, s = math.exp(theta[0]), math.exp(theta[1])
+        total = 0.0
+        for eta0, yt in folds:
+            eta = k * eta0[:, None] + s * x[None, :]
+            ll = (yt[:, None] * eta - np.logaddexp(0.0, eta)).sum(axis=0)
+            total += float(special.logsumexp(ll + logw))
+        return -total
+
+    res = optimize.minimize(neg_ll, np.zeros(2), method="Nelder-Mead",
+                            options={"xatol": 1e-4, "fatol": 1e-6})
+    return {"scale": float(math.exp(res.x[0])), "sigma_u": float(math.exp(res.x[1])),
+            "heldout_log_likelihood": float(-res.fun),
+            "heldout_log_likelihood_scale_1": float(-neg_ll(np.array([0.0, res.x[1]]))),
+            "folds": len(folds), "protocol": "leave one participant out"}
+
+
 def load_gaps(path: str | Path) -> pd.DataFrame:
     """Read a gaps table (CSV) with the columns of :data:`REQUIRED`."""
     p = Path(path)
@@ -163,8 +215,9 @@ def load_gaps(path: str | Path) -> pd.DataFrame:
 
 
 def fit_decision(df: pd.DataFrame) -> dict[str, Any]:
-    """Fit the latent model and the crossing-delay distribution to a gaps table."""
-    Z = covariates(df["av_distance_m"], df["av_speed_mps"], df["wait_time_s"],
+    """Fit the latent model (on the causal wait), its held-out scale and spread, and the
+    crossing-delay distribution to a gaps table."""
+    Z = covariates(df["av_distance_m"], df["av_speed_mps"], causal_wait_time(df),
                    df["curb_distance_m"], df["cw_distance_m"], df["ped_speed_mps"],
                    df["gaze_ratio"])
     y = df["accepted"].to_numpy(dtype=np.float64)
@@ -173,7 +226,8 @@ def fit_decision(df: pd.DataFrame) -> dict[str, Any]:
     fit["n_gaps"] = len(df)
     fit["n_accepted"] = int(y.sum())
     fit["n_participants"] = int(df["participant_id"].nunique())
-    out: dict[str, Any] = {"fit": fit}
+    fit["wait"] = "causal: pedcli.features.wait.causal_wait_time"
+    out: dict[str, Any] = {"fit": fit, "heldout_scale": heldout_scale(Z, y, df["participant_id"])}
     if "gap_to_cross_start_s" in df.columns:
         acc = df[df["accepted"] & (df["wait_time_s"] > 0)]["gap_to_cross_start_s"].dropna()
         acc = acc[acc >= 0]
@@ -185,14 +239,19 @@ def fit_decision(df: pd.DataFrame) -> dict[str, Any]:
     return out
 
 
-def refit_params(gaps_csv: str | Path, params_path: str | Path) -> dict[str, Any]:
-    """Refit and rewrite the ``decision.fit`` / ``decision.delay_fit`` blocks of a params file."""
+def refit_params(gaps_csv: str | Path, params_path: str | Path,
+                 holdout: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Refit and rewrite the ``decision.fit`` / ``heldout_scale`` / ``delay_fit`` blocks of a
+    params file."""
     p = Path(params_path)
     params = json.loads(p.read_text(encoding="utf-8")) if p.exists() else {}
-    fitted = fit_decision(load_gaps(gaps_csv))
+    gaps = load_gaps(gaps_csv)
+    fitted = fit_decision(gaps[~gaps["participant_id"].isin(holdout)])
     dec = params.setdefault("decision", {})
     dec["fit"] = fitted["fit"]
     dec["fit"]["source"] = Path(gaps_csv).name
+    dec["fit"]["held_out_participants"] = list(holdout)
+    dec["heldout_scale"] = fitted["heldout_scale"]
     if "delay_fit" in fitted:
         dec["delay_fit"] = fitted["delay_fit"]
     p.write_text(json.dumps(params, indent=2, sort_keys=False) + "\n", encoding="utf-8")
@@ -208,13 +267,18 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("gaps_csv", help="a gaps table, e.g. vavi_gaps_p01-p10.csv")
     ap.add_argument("--out", default=str(default_params_path()),
                     help="parameter file to update (default: the packaged one)")
+    ap.add_argument("--holdout", default="",
+                    help="comma list of participants left out of the fit (kept for checks)")
     args = ap.parse_args(argv)
-    params = refit_params(args.gaps_csv, args.out)
+    holdout = tuple(p for p in args.holdout.split(",") if p)
+    params = refit_params(args.gaps_csv, args.out, holdout)
     fit = params["decision"]["fit"]
     print(f"n={fit['n_gaps']} accepted={fit['n_accepted']} sigma_u={fit['sigma_u']:.3f}")
     print("intercept", round(fit["intercept"], 4))
     for name, c in zip(fit["covariates"], fit["coefficients"], strict=True):
         print(f"  {name:20s} {c:+.4f}")
+    scale = params["decision"]["heldout_scale"]
+    print(f"held-out scale k={scale['scale']:.3f} sigma_u={scale['sigma_u']:.3f}")
 
 
 if __name__ == "__main__":

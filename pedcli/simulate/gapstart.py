@@ -90,7 +90,7 @@ def safe_start_time(step: Step, f: float, ped: tuple[float, float], passing: Veh
         if xv >= xp:
             continue
         far_edge = abs(geo.lane_center_y(w.lane) - yp) + geo.lane_width_m / 2.0
-        t_w = (time_to_reach(xp - xv, w.v, behaviour.max_accel_mps2, behaviour.full_speed_mps)
+        t_w = (time_to_reach(xp - xv, w.v, behaviour.max_accel_mps2, w.v_full)
                - far_edge / crossing_speed_mps)
         t_safe = min(t_safe, t_w)
     return t_safe

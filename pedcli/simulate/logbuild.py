@@ -14,7 +14,7 @@ import pandas as pd
 
 from pedcli.io.log_writer import SessionLog
 from pedcli.simulate.recorder import Recorder
-from pedcli.simulate.scenario import GEOMETRY, make_scene, to_world
+from pedcli.simulate.scenario import Geometry, make_scene, to_world
 from pedcli.simulate.sensors import GazeProcess, sample_gaze, sample_times
 
 if TYPE_CHECKING:
@@ -38,7 +38,7 @@ def tracker_frame(rng: np.random.Generator, rec: Recorder, pid: str, t_end: floa
 
 
 def vehicle_frame(rng: np.random.Generator, rec: Recorder, t_end: float, rate_hz: float,
-                  sens: dict[str, Any]) -> pd.DataFrame:
+                  sens: dict[str, Any], geo: Geometry) -> pd.DataFrame:
     """The vehicle log: every vehicle present at each engine frame (world frame)."""
     tv = sample_times(rng, t_end, rate_hz, sens["vehicle_jitter_sd_s"],
                       sens["vehicle_drop_prob"])
@@ -56,7 +56,7 @@ def vehicle_frame(rng: np.random.Generator, rec: Recorder, t_end: float, rate_hz
             continue
         x = np.interp(sel, vt[a:b], vx[a:b])
         v = np.interp(sel, vt[a:b], vv[a:b])
-        y = np.full(len(sel), GEOMETRY.lane_center_y(track.lanes[j]))
+        y = np.full(len(sel), geo.lane_center_y(track.lanes[j]))
         parts.append(pd.DataFrame({"t_s": sel, "j": j, "x": x, "y": y, "speed_mps": v}))
     vdf = pd.concat(parts, ignore_index=True).sort_values(["t_s", "j"], kind="stable")
     wx, wy = to_world(vdf["x"].to_numpy(), vdf["y"].to_numpy())
@@ -98,12 +98,12 @@ def build_log(run: SessionRun) -> tuple[SessionLog, dict[str, Any]]:
     """The session's log (world frame) and its summary, from a finished run."""
     spec, sens, rng = run.spec, run.params["sensors"], run.sensor_rng
     pid, t_end, w = spec.participant_id, run.t_end, run.walker
-    scene = make_scene(pid, spec.condition, GEOMETRY)
+    scene = make_scene(pid, spec.condition, run.geo)
     tr_rate = spec.tracker_rate_hz or float(rng.uniform(*sens["tracker_rate_hz_range"]))
     eye_rate = spec.eye_rate_hz or float(rng.uniform(*sens["eye_rate_hz_range"]))
     veh_rate = spec.vehicle_rate_hz or float(sens["vehicle_rate_hz"])
     pedestrians = tracker_frame(rng, run.recorder, pid, t_end, tr_rate, sens)
-    vehicles = vehicle_frame(rng, run.recorder, t_end, veh_rate, sens)
+    vehicles = vehicle_frame(rng, run.recorder, t_end, veh_rate, sens, run.geo)
     gaze_df = gaze_frame(rng, run.gaze, t_end, eye_rate, sens)
     actions, truth_gaps, gdf = truth_frames(pid, w.events, w.gaps)
     log = SessionLog(scene=scene, pedestrians=pedestrians, vehicles=vehicles, gaze=gaze_df,

@@ -36,7 +36,7 @@ class Traits:
     sidewalk_speed_mps: float  # personal mean sidewalk speed
     crossing_speed_mps: float  # personal mean crossing speed
     walk_offset_m: float  # distance from the kerb while walking along the sidewalk
-    wait_offset_m: float  # distance from the kerb while waiting
+    wait_offset_m: float  # mean distance from the kerb while waiting
     gaze_vehicle_share: float  # share of fixations on vehicles while waiting
     intercept: float  # random intercept of the latent decision model (logit scale)
 
@@ -46,15 +46,17 @@ def draw_traits(rng: np.random.Generator, params: dict[str, Any],
     """Draw a participant's traits from the population parameters ``params['pedestrian']``."""
     p = params["pedestrian"]
     side = float(np.clip(rng.normal(p["sidewalk_speed_mean_mps"],
-                                    p["sidewalk_speed_between_sd_mps"]), 0.9, 2.3))
+                                    p["sidewalk_speed_between_sd_mps"]),
+                         *p["sidewalk_speed_between_clip_mps"]))
     delta = float(rng.normal(p["crossing_minus_sidewalk_mean_mps"],
                              p["crossing_minus_sidewalk_between_sd_mps"]))
-    cross = float(np.clip(side + delta, 0.9, 2.6))
+    cross = float(np.clip(side + delta, *p["crossing_speed_between_clip_mps"]))
     return Traits(
         sidewalk_speed_mps=side,
         crossing_speed_mps=cross,
         walk_offset_m=float(rng.uniform(*p["walk_offset_range_m"])),
-        wait_offset_m=float(rng.uniform(*p["wait_offset_range_m"])),
+        wait_offset_m=float(np.clip(rng.normal(*p["wait_offset_between_m"]),
+                                    *p["wait_offset_clip_m"])),
         gaze_vehicle_share=float(rng.beta(*p["gaze_vehicle_share_beta"])),
         intercept=float(rng.normal(0.0, intercept_sd)),
     )

@@ -44,7 +44,8 @@ class Geometry:
     ball_distance_m: float = 12.0
     spawn_x_m: float = -150.0
     despawn_x_m: float = 80.0
-    wait_area_depth_m: float = 2.0  # the kerb strip (|x| < decision zone) Table I calls wait area
+    wait_area_depth_m: float = 2.0  # the kerb strip Table I calls wait area ...
+    wait_area_half_length_m: float = 3.0  # ... along |x| < this (the paper's zone D)
 
     @property
     def half_width_m(self) -> float:

@@ -11,8 +11,9 @@ Truth definitions (DESIGN.md "Gaps and features"):
 - a **gap starts** when a vehicle's front x passes the pedestrian's x (x_vehicle - x_ped
   goes from < 0 to >= 0); the gap ends at the next such pass of any vehicle;
 - it is **evaluated** when at its start the pedestrian is in ``wait`` or in ``approach`` with
-  |x| < decision zone (3 m); it is **accepted** when the pedestrian's ``cross`` starts before
-  it ends;
+  |x| < the scene's decision zone (``task.decision_zone_m``); it is **accepted** when the
+  pedestrian's ``cross`` starts before it ends; a waiting pedestrian decides on it shortly
+  before it opens (:meth:`SessionRun._anticipate`), everyone else at its start;
 - its features are those at the gap start: ``av_distance_m``/``av_speed_mps`` of the next
   approaching vehicle = the nearest vehicle, in either lane, whose front is behind the
   pedestrian's x (longitudinal distance, m; speed, m/s); ``wait_time_s`` since the
@@ -25,7 +26,7 @@ Truth definitions (DESIGN.md "Gaps and features"):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -81,17 +82,21 @@ class SessionResult:
 
 @dataclass
 class Traffic:
-    """The spawn process: one vehicle every 3 s or 5 s (equally likely), random lane."""
+    """The spawn process: one vehicle every 3 s or 5 s (equally likely), random lane, each
+    with its own full speed N(mean, sd) (``task.full_speed_mps``: the VR engine's speeds
+    scatter around their set value)."""
 
     fleet: Fleet
     rng: np.random.Generator
     spawn_gaps_s: list[float]
     next_spawn: float
+    full_speed: tuple[float, float]  # mean, sd (m/s)
     spawn_times: list[float] = field(default_factory=list)
 
     def spawn_until(self, t: float) -> None:
         while self.next_spawn <= t + 1e-9:
-            self.fleet.spawn(self.next_spawn, int(self.rng.integers(1, 3)))
+            v_full = self.full_speed[0] + self.full_speed[1] * float(self.rng.normal())
+            self.fleet.spawn(self.next_spawn, int(self.rng.integers(1, 3)), v_full)
             self.spawn_times.append(self.next_spawn)
             gaps = self.spawn_gaps_s
             self.next_spawn += gaps[int(self.rng.integers(0, len(gaps)))]
@@ -122,15 +127,17 @@ class SessionRun:
             spec.seed, spec.participant, spec.condition)
         self.traits = ped.draw_traits(r_traits, params, self.model.intercept_sd)
         self.behaviour = BEHAVIOURS[spec.condition]
-        self.fleet = Fleet(self.behaviour, GEOMETRY)
+        self.geo = replace(GEOMETRY, decision_zone_m=float(task["decision_zone_m"]))
+        self.fleet = Fleet(self.behaviour, self.geo)
         self.gaze = GazeProcess(r_gaze, self.traits.gaze_vehicle_share, params["sensors"]["gaze"])
-        self.walker = Walker(self.traits, params["pedestrian"], self.rng, GEOMETRY, n_cross,
+        self.walker = Walker(self.traits, params["pedestrian"], self.rng, self.geo, n_cross,
                              float(task["end_pause_s"]))
         self.recorder = Recorder()
         self.dt = float(task["dt_s"])
         self.t = -float(task["warmup_s"])
         self.traffic = Traffic(self.fleet, r_traffic, [float(s) for s in task["spawn_gaps_s"]],
-                               self.t)
+                               self.t, (float(task["full_speed_mps"][0]),
+                                        float(task["full_speed_mps"][1])))
 
     @property
     def t_end(self) -> float:
@@ -160,6 +167,7 @@ class SessionRun:
         prev_pos = w.position()
         prev_x = {v.vid: v.x for v in self.fleet.vehicles}
         if t >= 0:
+            self._anticipate(t)
             w.move(dt)
         pos = w.position()
         self.fleet.step(dt, pos[0], pos[1])
@@ -174,6 +182,44 @@ class SessionRun:
         if self.t >= 0:
             self.recorder.record(self.t, pos, self.fleet.vehicles)
 
+    def _features(self, xp: float, yp: float, t_gap: float, t_now: float,
+                  nxt: tuple[float, Vehicle]) -> dict[str, float]:
+        """Table II features of a gap opening at ``t_gap``, pedestrian at (xp, yp), next
+        vehicle (its x at ``t_gap``, vehicle); gaze and speed windows end at ``t_now``."""
+        w = self.walker
+        return {
+            "av_distance_m": xp - nxt[0],
+            "av_speed_mps": nxt[1].v,
+            "wait_time_s": (t_gap - w.wait_start) if w.state == "wait" else 0.0,
+            "gaze_ratio": self.gaze.vehicle_ratio(t_now),
+            "curb_distance_m": abs(yp) - self.geo.half_width_m,
+            "cw_distance_m": abs(xp),
+            "ped_speed_mps": w.mean_speed(t_now),
+        }
+
+    def _anticipate(self, t: float) -> None:
+        """A waiting pedestrian decides on the coming gap ``lead_s`` before it opens (when
+        the vehicle about to pass is that close); accepting, they creep up to the kerb."""
+        w = self.walker
+        if w.state != "wait" or w.pending is not None or w.sway is None:
+            return
+        xp, yp = w.position()
+        moving = float(w.pp["hurry_min_vehicle_speed_mps"])  # slower: standing, not coming
+        up = sorted((v for v in self.fleet.vehicles if v.x < xp and v.v > moving),
+                    key=lambda v: xp - v.x)
+        if len(up) < 2 or (w.anticipated is not None and w.anticipated[0] == up[0].vid):
+            return
+        tau = (xp - up[0].x) / up[0].v
+        if tau > w.lead_s:
+            return
+        feats = self._features(xp, yp, t + tau, t, (up[1].x + up[1].v * tau, up[1]))
+        p = self.model.p_accept(self.traits.intercept, **feats)
+        accept = float(self.rng.random()) < p
+        w.anticipated = (up[0].vid, accept, p)
+        w.draw_lead()
+        if accept:
+            w.sway.creep()
+
     def _gap_start(self, step: Step, t_pass: float, passing: Vehicle) -> None:
         """A vehicle passed at ``t_pass``: record the gap when evaluated, and decide it."""
         w = self.walker
@@ -185,26 +231,21 @@ class SessionRun:
         nxt = next_vehicle(step, f, xp, passing)
         if nxt is None:
             return  # no vehicle approaching: not a gap
-        xv, w_next = nxt
-        feats = {
-            "av_distance_m": xp - xv,
-            "av_speed_mps": w_next.v,
-            "wait_time_s": (t_pass - w.wait_start) if w.state == "wait" else 0.0,
-            "gaze_ratio": self.gaze.vehicle_ratio(t_pass),
-            "curb_distance_m": abs(yp) - GEOMETRY.half_width_m,
-            "cw_distance_m": abs(xp),
-            "ped_speed_mps": w.mean_speed(t_pass),
-        }
-        p = self.model.p_accept(self.traits.intercept, **feats)
-        u = float(self.rng.random())  # drawn at every evaluated gap, also when already decided
-        accept = w.pending is None and u < p
+        w_next = nxt[1]
+        feats = self._features(xp, yp, t_pass, t_pass, nxt)
+        early = w.anticipated if w.anticipated and w.anticipated[0] == passing.vid else None
+        if early is not None:  # decided before the gap opened
+            p, accept = early[2], w.pending is None and early[1]
+        else:
+            p = self.model.p_accept(self.traits.intercept, **feats)
+            accept = w.pending is None and float(self.rng.random()) < p
         w.gaps.append({"gap_start_s": t_pass, "vehicle_id": w_next.vid, "p_accept": p,
                        "accepted": False, "decided": accept, "state": w.state,
                        "crossing": w.k, **feats})
         w.open_gap = len(w.gaps) - 1
         if accept:
             t_safe = safe_start_time(step, f, (xp, yp), passing, self.behaviour,
-                                     self.traits.crossing_speed_mps, GEOMETRY)
+                                     self.traits.crossing_speed_mps, self.geo)
             w.plan_crossing(t_pass, self.model.delay(self.rng, t_safe))
 
 

@@ -66,7 +66,7 @@ def pedestrian_zone(x: float, y: float, geometry: Geometry = GEOMETRY) -> str:
     ay = abs(y)
     if ay < h:
         return "road1" if y < 0 else "road2"
-    if abs(x) < geometry.decision_zone_m and ay - h <= geometry.wait_area_depth_m:
+    if abs(x) < geometry.wait_area_half_length_m and ay - h <= geometry.wait_area_depth_m:
         return "wait"
     return "sidewalk"
 
@@ -80,6 +80,7 @@ class Vehicle:
     x: float
     v: float
     spawn_t: float
+    v_full: float = FULL_SPEED_MPS  # this vehicle's full speed (m/s)
 
 
 @dataclass
@@ -101,10 +102,12 @@ class Fleet:
     stats: FleetStats = field(default_factory=FleetStats)
     n_spawned: int = 0
 
-    def spawn(self, t: float, lane: int) -> Vehicle:
-        """Add a vehicle at the spawn point at full speed (capped by a queue ahead)."""
+    def spawn(self, t: float, lane: int, v_full: float | None = None) -> Vehicle:
+        """Add a vehicle at the spawn point at its full speed ``v_full`` (default: the
+        behaviour's), capped by a queue ahead."""
         self.n_spawned += 1
-        v0 = self.behaviour.full_speed_mps
+        v_full = self.behaviour.full_speed_mps if v_full is None else v_full
+        v0 = v_full
         x0 = self.geometry.spawn_x_m
         ahead = [w for w in self.vehicles if w.lane == lane]
         if ahead:
@@ -112,7 +115,7 @@ class Fleet:
             if last.x - CAR_LENGTH_M - x0 < STANDSTILL_GAP_M + v0 * GIPPS_TAU_S:
                 self.stats.blocked_spawns += 1
                 v0 = min(v0, last.v)
-        veh = Vehicle(f"v{self.n_spawned:04d}", lane, x0, v0, t)
+        veh = Vehicle(f"v{self.n_spawned:04d}", lane, x0, v0, t, v_full)
         self.vehicles.append(veh)
         return veh
 
@@ -147,11 +150,11 @@ class Fleet:
             if reaction == "stop":
                 ds = dxp - b.stopped_distance_m
                 v_target = math.sqrt(2.0 * STOP_PROFILE_FRACTION * amax * ds) if ds > 0 else 0.0
-                v_target = min(v_target, b.full_speed_mps)
+                v_target = min(v_target, veh.v_full)
             elif reaction == "slow" and b.slow_speed_mps is not None:
                 v_target = b.slow_speed_mps
             else:
-                v_target = b.full_speed_mps
+                v_target = veh.v_full
             a = min(max((v_target - v) / dt, -amax), amax)
             if leader is not None:
                 gap = leader.x - CAR_LENGTH_M - x

@@ -7,6 +7,7 @@ The walker holds the truth it produces: ``events`` (``/truth/action``), ``crossi
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
@@ -15,26 +16,28 @@ import numpy as np
 
 from pedcli.simulate import pedestrian as ped
 from pedcli.simulate.scenario import Geometry
+from pedcli.simulate.sway import Sway
 from pedcli.simulate.vehicles import Vehicle
 
 EPS_S = 1e-9
 
 
 def hurry_speed(vehicles: list[Vehicle], pos: tuple[float, float], geo: Geometry,
-                v_max: float) -> float:
+                pp: dict[str, Any]) -> float:
     """Crossing speed needed to clear each approaching vehicle's lane before it arrives at
-    its current speed (capped at ``v_max``; 0 when no vehicle arrives within 6 s)."""
+    its current speed (capped at ``hurry_max_mps``; 0 when no vehicle faster than
+    ``hurry_min_vehicle_speed_mps`` arrives within ``hurry_horizon_s``)."""
     need = 0.0
     for w in vehicles:
         d = pos[0] - w.x
-        if d <= 0 or w.v < 0.5:
+        if d <= 0 or w.v < float(pp["hurry_min_vehicle_speed_mps"]):
             continue
         t_arr = d / w.v
-        if t_arr > 6.0:
+        if t_arr > float(pp["hurry_horizon_s"]):
             continue
         far_edge = abs(geo.lane_center_y(w.lane) - pos[1]) + geo.lane_width_m / 2.0
-        need = max(need, far_edge / max(t_arr, 0.3))
-    return min(need, v_max)
+        need = max(need, far_edge / max(t_arr, float(pp["hurry_min_time_s"])))
+    return min(need, float(pp["hurry_max_mps"]))
 
 
 @dataclass
@@ -56,6 +59,10 @@ class Walker:
     side: int = -1
     direction: int = 1
     leg: ped.Leg = field(init=False)
+    wait_offset_m: float = 0.0  # the current wait point's distance from the kerb
+    sway: Sway | None = None  # movement while waiting
+    lead_s: float = 0.0  # how long before a gap opens a waiting pedestrian decides on it
+    anticipated: tuple[str, bool, float] | None = None  # (vehicle id, accept, p) decided early
     wait_start: float = 0.0
     pending: float | None = None  # planned crossing start after an accepted decision
     open_gap: int | None = None
@@ -74,20 +81,29 @@ class Walker:
         return float(self.pp["accel_mps2"]), float(self.pp["decel_mps2"])
 
     def position(self) -> tuple[float, float]:
-        return self.leg.position()
+        x, y = self.leg.position()
+        if self.sway is None:
+            return x, y
+        return x + self.sway.dx, y + self.sway.dy
 
     def _side_speed(self) -> float:
         return float(np.clip(self.rng.normal(self.traits.sidewalk_speed_mps,
-                                             self.pp["sidewalk_speed_within_sd_mps"]), 0.7, 2.6))
+                                             self.pp["sidewalk_speed_within_sd_mps"]),
+                             *self.pp["sidewalk_speed_clip_mps"]))
 
     def _new_approach(self, start: tuple[float, float]) -> None:
         self.side = -1 if self.k % 2 == 0 else 1
         self.direction = 1 if self.k % 2 == 0 else -1
-        x_wait = -self.direction * float(self.rng.uniform(*self.pp["wait_x_range_m"]))
-        off = float(np.clip(self.rng.normal(self.traits.wait_offset_m,
-                                            self.pp["wait_offset_within_sd_m"]), 0.05, 0.74))
+        pp = self.pp
+        median, sigma = pp["wait_x_lognormal_m"]
+        x_wait = -self.direction * float(np.clip(median * math.exp(sigma * self.rng.normal()),
+                                                 *pp["wait_x_clip_m"]))
+        self.wait_offset_m = float(np.clip(self.rng.normal(self.traits.wait_offset_m,
+                                                           pp["wait_offset_within_sd_m"]),
+                                           *pp["wait_offset_clip_m"]))
         self.leg = ped.approach_leg(start, self.side, self.direction, self.traits,
-                                    self._side_speed(), x_wait, off, *self.accel, self.geo)
+                                    self._side_speed(), x_wait, self.wait_offset_m,
+                                    *self.accel, self.geo)
 
     # --- transitions at time t ---------------------------------------------------------------
 
@@ -114,19 +130,32 @@ class Walker:
         else:
             self.state = "wait"
             self.wait_start = t
+            waiting = self.pp["waiting"]
+            self.sway = Sway(self.rng, waiting, self.side,
+                             self.wait_offset_m - float(waiting["kerb_min_m"]))
+            self.draw_lead()
             self.events.append((t, "wait"))
+
+    def draw_lead(self) -> None:
+        """The decision lead for the next gap (s before it opens)."""
+        self.lead_s = float(self.rng.uniform(*self.pp["waiting"]["decision_lead_range_s"]))
 
     def _start_crossing(self, t: float, vehicles: list[Vehicle]) -> None:
         pp = self.pp
         pos = self.position()
-        v0 = self.leg.v
+        v0 = self.leg.v if self.sway is None else self.sway.speed  # a rolling start
         wait_s = t - self.wait_start if self.events[-1][1] == "wait" else 0.0
         v_c = float(np.clip(self.rng.normal(self.traits.crossing_speed_mps,
-                                            pp["crossing_speed_within_sd_mps"]), 0.8, 3.2))
-        v_c = max(v_c, hurry_speed(vehicles, pos, self.geo, float(pp["hurry_max_mps"])))
+                                            pp["crossing_speed_within_sd_mps"]),
+                            *pp["crossing_speed_clip_mps"]))
+        v_c = max(v_c, hurry_speed(vehicles, pos, self.geo, pp))
         drift = self.direction * float(self.rng.uniform(*pp["cross_drift_range_m"]))
         far = float(self.rng.uniform(*pp["far_offset_range_m"]))
-        self.leg = ped.cross_leg(pos, self.side, drift, far, v0, v_c, *self.accel, self.geo)
+        accel = float(self.rng.uniform(*pp["cross_accel_range_mps2"]))  # hesitant .. brisk
+        self.leg = ped.cross_leg(pos, self.side, drift, far, v0, v_c, accel, self.accel[1],
+                                 self.geo)
+        self.sway = None
+        self.anticipated = None
         self.events.append((t, "cross"))
         self.crossings.append({"start_s": t, "wait_s": wait_s, "gap": self.open_gap})
         if self.open_gap is not None:
@@ -154,8 +183,10 @@ class Walker:
     # --- motion and decisions ----------------------------------------------------------------
 
     def move(self, dt: float) -> None:
-        """Walk the current leg for ``dt`` seconds (standing still while waiting)."""
-        if self.state not in ("wait", "done"):
+        """Walk the current leg for ``dt`` seconds (swaying on the spot while waiting)."""
+        if self.state == "wait" and self.sway is not None:
+            self.sway.advance(dt)
+        elif self.state not in ("wait", "done"):
             self.leg.step(dt)
 
     @property
@@ -164,7 +195,8 @@ class Walker:
 
     def record_speed(self, t: float, window_s: float = 1.0) -> None:
         """Keep the true speed over the last ``window_s`` (the gap feature's window)."""
-        self.speed_hist.append((t, self.leg.v if self.state != "wait" else 0.0))
+        v = self.leg.v if self.state != "wait" else (self.sway.speed if self.sway else 0.0)
+        self.speed_hist.append((t, v))
         while self.speed_hist and self.speed_hist[0][0] <= t - window_s - EPS_S:
             self.speed_hist.popleft()
 
@@ -183,6 +215,7 @@ class Walker:
         stopping when the delay is over by then)."""
         self.pending = t_pass + delay_s
         if self.state == "approach":
-            arrive = t_pass + self.leg.remaining() / max(self.leg.v, 0.3)
+            v_min = float(self.pp["arrival_min_speed_mps"])
+            arrive = t_pass + self.leg.remaining() / max(self.leg.v, v_min)
             if self.pending <= arrive:
                 self.leg.stop_at_end = False

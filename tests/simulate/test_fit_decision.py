@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from pedcli.simulate.decision import LatentModel, load_params
-from pedcli.simulate.fit_decision import fit_decision, fit_random_intercept_logit, load_gaps
+from pedcli.simulate.fit_decision import (
+    fit_decision,
+    fit_random_intercept_logit,
+    heldout_scale,
+    load_gaps,
+)
 
 
 def test_recovers_known_coefficients():
@@ -22,10 +27,37 @@ def test_recovers_known_coefficients():
     assert fit["sigma_u"] == pytest.approx(0.8, abs=0.3)
 
 
+def _simulated_choices(k: float, sigma_u: float, seed: int) -> tuple[np.ndarray, ...]:
+    rng = np.random.default_rng(seed)
+    n, groups = 3000, 15
+    g = rng.integers(0, groups, n)
+    Z = rng.normal(size=(n, 2))
+    eta = k * (-0.5 + 1.0 * Z[:, 0] - 0.7 * Z[:, 1]) + rng.normal(0, sigma_u, groups)[g]
+    y = (rng.random(n) < 1 / (1 + np.exp(-eta))).astype(float)
+    return Z, y, g
+
+
+def test_heldout_scale_finds_the_scale_and_spread_of_the_data():
+    # a well-specified model needs no rescaling: k near 1, s near the true spread
+    Z, y, g = _simulated_choices(1.0, 1.0, 1)
+    fit = heldout_scale(Z, y, g)
+    assert fit["scale"] == pytest.approx(1.0, abs=0.15)
+    assert fit["sigma_u"] == pytest.approx(1.0, abs=0.45)
+    assert fit["heldout_log_likelihood"] >= fit["heldout_log_likelihood_scale_1"]
+    assert fit["folds"] == 15
+
+
 @pytest.mark.shared_data
 def test_packaged_fit_matches_a_refit_of_the_vr_table(shared_data):
-    fitted = fit_decision(load_gaps(shared_data / "vavi" / "vavi_gaps_p01-p10.csv"))["fit"]
-    packaged = load_params()["decision"]["fit"]
+    gaps = load_gaps(shared_data / "vavi" / "vavi_gaps_p01-p10.csv")
+    packaged_all = load_params()["decision"]
+    packaged = packaged_all["fit"]
+    held = packaged["held_out_participants"]
+    assert held, "the packaged fit keeps participants out for checks"
+    refit = fit_decision(gaps[~gaps["participant_id"].isin(held)])
+    fitted = refit["fit"]
+    assert refit["heldout_scale"]["scale"] == pytest.approx(
+        packaged_all["heldout_scale"]["scale"], abs=0.01)
     # The marginal likelihood is flat in sigma_u near its optimum (a change of 0.005 in sigma_u
     # moves it by 1e-4 nats), so the optimiser's end point varies with scipy's version: the
     # refit must reach the same optimum value and the same fixed effects, sigma_u to 0.02.
@@ -43,4 +75,4 @@ def test_p_accept_increases_with_expected_gap():
             "ped_speed_mps": 0.0, "gaze_ratio": 0.6}
     p = [m.p_accept(0.0, 15.6 * t, 15.6, **base) for t in (2.0, 3.0, 4.0, 5.0, 6.0)]
     assert np.all(np.diff(p) > 0)
-    assert p[0] < 0.1 and p[-1] > 0.8
+    assert p[-1] > p[0] + 0.4

@@ -5,10 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pedcli.simulate.decision import load_params
 from pedcli.simulate.study import SessionResult
 from tests.simulate.conftest import action_at, crosswalk_frame
 
-FULL = 15.6
+FULL, FULL_SD = load_params()["task"]["full_speed_mps"]  # each vehicle's full speed ~ N(.,.)
+SLOWEST_FULL = FULL - 5 * FULL_SD
 
 
 def _vehicle_tracks(res: SessionResult) -> dict[str, tuple[np.ndarray, ...]]:
@@ -59,7 +61,9 @@ def test_spawn_speed_and_both_lanes(small_study):
     for res in small_study.values():
         tracks = _vehicle_tracks(res)
         first = [(x[0], v[0], lane[0]) for _t, x, v, lane in tracks.values() if x[0] < -148]
-        assert all(abs(v - FULL) < 1e-6 for _x, v, _l in first)
+        speeds = np.asarray([v for _x, v, _l in first])
+        assert (np.abs(speeds - FULL) < 5 * FULL_SD).all()
+        assert len(speeds) < 10 or 0.4 * FULL_SD < speeds.std() < 2.0 * FULL_SD
         assert {lane for _x, _v, lane in first} == {1, 2}
 
 
@@ -81,14 +85,14 @@ def _speeds_near_waiting_ped(res: SessionResult, dist_m: float) -> list[float]:
 
 
 def test_defensive_slows_near_waiting_pedestrian_aggressive_does_not(small_study):
-    for p in (1, 2):
-        dfn = _speeds_near_waiting_ped(small_study[(p, "defensive")], 50.0)
-        nrm = _speeds_near_waiting_ped(small_study[(p, "normal")], 30.0)
-        agg = _speeds_near_waiting_ped(small_study[(p, "aggressive")], 50.0)
-        assert dfn and nrm and agg
-        assert max(dfn) <= 4.0 + 0.3  # slow speed 4 m/s (Table I)
-        assert max(nrm) <= 7.0 + 0.5  # slow speed 7 m/s
-        assert min(agg) >= FULL - 0.01  # full speed past a waiting pedestrian
+    # pooled over both participants: a participant may not wait long enough in a condition
+    dfn, nrm, agg = ([v for p in (1, 2) for v in _speeds_near_waiting_ped(
+        small_study[(p, cond)], dist)] for cond, dist in
+        (("defensive", 50.0), ("normal", 30.0), ("aggressive", 50.0)))
+    assert dfn and nrm and agg
+    assert max(dfn) <= 4.0 + 0.3  # slow speed 4 m/s (Table I)
+    assert max(nrm) <= 7.0 + 0.5  # slow speed 7 m/s
+    assert min(agg) >= SLOWEST_FULL  # full speed past a waiting pedestrian
 
 
 def test_defensive_reaction_starts_within_50_m(small_study):
@@ -102,7 +106,7 @@ def test_defensive_reaction_starts_within_50_m(small_study):
         d = xpi - x
         far = (act == "wait") & (d > 52.0) & (d < 80.0)
         # far upstream of a waiting pedestrian it drives at full speed unless queueing
-        if far.any() and v[far].min() < FULL - 0.01:
+        if far.any() and v[far].min() < SLOWEST_FULL:
             continue
         near = (act == "wait") & (d > 0) & (d < 50.0)
         if near.sum() > 5 and v[near].min() < 10.0:
@@ -111,18 +115,21 @@ def test_defensive_reaction_starts_within_50_m(small_study):
 
 
 def test_stop_for_pedestrian_in_lane_keeps_stopped_distance(small_study):
-    res = small_study[(1, "defensive")]
-    tp, xp, yp = _ped(res)
     stopped = 0
-    for t, x, v, _lane in _vehicle_tracks(res).values():
-        xpi = np.interp(t, tp, xp)
-        ypi = np.interp(t, tp, yp)
-        on_road = np.abs(ypi) < 3.5
-        sel = on_road & (v < 0.05) & (xpi - x > 0) & (xpi - x < 30)
-        if sel.any():
-            stopped += 1
-            # the first vehicle of a queue stands about 3 m from the pedestrian, never closer
-            assert (xpi[sel] - x[sel]).min() > 3.0 - 0.5
+    for p in (1, 2):  # defensive vehicles stop 3 m short of a pedestrian on the road
+        res = small_study[(p, "defensive")]
+        tp, xp, yp = _ped(res)
+        for t, x, v, _lane in _vehicle_tracks(res).values():
+            xpi = np.interp(t, tp, xp)
+            ypi = np.interp(t, tp, yp)
+            on_road = np.abs(ypi) < 3.5
+            sel = on_road & (v < 0.05) & (xpi - x > 0) & (xpi - x < 30)
+            if sel.any():
+                stopped += 1
+                # the first vehicle of a queue comes to rest about 3 m from the pedestrian
+                # (afterwards a pedestrian crossing diagonally may walk towards it)
+                first = np.flatnonzero(sel)[0]
+                assert xpi[first] - x[first] > 3.0 - 0.5
     assert stopped >= 1
 
 
@@ -169,11 +176,20 @@ def test_gaps_evaluated_only_in_wait_or_decision_zone(small_study):
         act = action_at(res, g["gap_start_s"].to_numpy())
         assert set(act) <= {"wait", "approach"}
         appr = act == "approach"
-        assert (g.loc[appr, "cw_distance_m"] < 3.0).all()
+        assert (g.loc[appr, "cw_distance_m"] < res.log.scene.decision_zone_m).all()
         assert (g.loc[appr, "wait_time_s"] == 0).all()
-        # standing for more than 1 s: mean speed over the previous 1 s is zero
-        stood = (act == "wait") & (g["wait_time_s"] > 1.01).to_numpy()
-        assert (g.loc[stood, "ped_speed_mps"] < 1e-9).all()
+
+
+def test_waiting_pedestrians_sway_and_step_slowly(small_study):
+    """Nobody stands exactly still: waiting speeds at gap starts are small but not zero."""
+    import pandas as pd
+
+    g = pd.concat([r.log.truth_gaps for r in small_study.values()])
+    v = g.loc[g["wait_time_s"] > 1.01, "ped_speed_mps"].to_numpy()
+    assert len(v) > 20
+    assert (v > 0).all()
+    assert 0.005 < np.median(v) < 0.1
+    assert np.quantile(v, 0.99) < 0.6  # sway and small steps, no walking
 
 
 def test_truth_features_are_sane(small_study):
@@ -186,7 +202,7 @@ def test_truth_features_are_sane(small_study):
     for res in small_study.values():
         g = res.log.truth_gaps
         assert (g["av_distance_m"] > 0).all()
-        assert g["av_speed_mps"].between(0, FULL + 1e-6).all()
+        assert g["av_speed_mps"].between(0, FULL + 5 * FULL_SD).all()
         assert g["gaze_ratio"].between(0, 1).all()
         assert g["p_accept"].between(0, 1).all()
 
@@ -204,7 +220,9 @@ def test_sensor_rates_jitter_drops_and_noise(small_study):
         assert (dt > 1.5 * period).sum() > 0  # dropped samples
         gdt = np.diff(res.log.gaze["t_s"].to_numpy())
         assert np.median(gdt) == pytest.approx(1.0 / s["eye_rate_hz"], rel=0.05)
-    # centimetre noise: positions while standing scatter by about 1 cm
+    # tracker noise: consecutive positions while waiting differ by about sqrt(2) x its sd
+    # (the sway moves well under a millimetre between two samples)
+    noise = load_params()["sensors"]["tracker_noise_sd_m"]
     res = small_study[(1, "normal")]
     tp, xp, _yp = _ped(res)
     act = action_at(res, tp)
@@ -214,7 +232,8 @@ def test_sensor_rates_jitter_drops_and_noise(small_study):
     t0, t1 = ev["t_s"][i] + 0.5, ev["t_s"][i + 1] - 0.1
     sel = (tp > t0) & (tp < t1) & (act == "wait")
     assert sel.sum() > 10
-    assert 0.005 < xp[sel].std() < 0.02
+    step_sd = np.diff(xp[sel]).std() / np.sqrt(2.0)
+    assert 0.7 * noise < step_sd < 1.5 * noise
 
 
 def test_gaze_looks_at_vehicles_more_while_waiting(small_study):
