@@ -156,10 +156,12 @@ class Leg:
 
 
 def approach_leg(start: tuple[float, float], side: int, direction: int, traits: Traits,
-                 target_mean_mps: float, x_wait: float, wait_offset_m: float,
-                 accel: float, decel: float, geometry: Geometry = GEOMETRY) -> Leg:
+                 target_mean_mps: float, wait: tuple[float, float],
+                 profile: tuple[float, float], geometry: Geometry = GEOMETRY) -> Leg:
     """Approach from ``start`` on sidewalk ``side`` (-1: y<0, +1: y>0) moving along
-    ``direction`` (+1: +x) to the wait point (``x_wait``, kerb + ``wait_offset_m``)."""
+    ``direction`` (+1: +x) to the wait point ``wait`` = (x, distance from the kerb), with
+    ``profile`` = (acceleration, deceleration) (m/s^2)."""
+    x_wait, wait_offset_m = wait
     h = geometry.half_width_m
     y_walk = side * (h + traits.walk_offset_m)
     y_wait = side * (h + wait_offset_m)
@@ -167,26 +169,27 @@ def approach_leg(start: tuple[float, float], side: int, direction: int, traits: 
     pts = [start, (x_bend, y_walk), (x_wait, y_wait)]
     if (x_bend - start[0]) * direction <= 0:
         pts = [start, (x_wait, y_wait)]
-    return Leg("approach", pts, 0.0, target_mean_mps, True, accel, decel)
+    return Leg("approach", pts, 0.0, target_mean_mps, True, *profile)
 
 
 def cross_leg(start: tuple[float, float], side: int, drift_m: float, far_offset_m: float,
-              v0: float, target_mean_mps: float, accel: float, decel: float,
+              v0: float, target_mean_mps: float, profile: tuple[float, float],
               geometry: Geometry = GEOMETRY) -> Leg:
     """Cross from ``start`` on ``side`` to the far sidewalk, ending ``far_offset_m`` beyond
-    the far kerb, ``drift_m`` along x from the start."""
+    the far kerb, ``drift_m`` along x from the start (``profile``: accel, decel)."""
     h = geometry.half_width_m
     end = (start[0] + drift_m, -side * (h + far_offset_m))
-    return Leg("cross", [start, end], v0, target_mean_mps, False, accel, decel)
+    return Leg("cross", [start, end], v0, target_mean_mps, False, *profile)
 
 
 def walkaway_leg(start: tuple[float, float], side: int, direction: int, traits: Traits,
-                 v0: float, target_mean_mps: float, accel: float, decel: float,
+                 v0: float, target_mean_mps: float, profile: tuple[float, float],
                  geometry: Geometry = GEOMETRY) -> Leg:
     """Walk away on ``side`` along ``direction`` to the ball box at x = direction * ball
-    distance, moving out to the walking offset over the first 2.5 m."""
+    distance, moving out to the walking offset over the first 2.5 m (``profile``: accel,
+    decel)."""
     h = geometry.half_width_m
     y_walk = side * (h + traits.walk_offset_m)
     x_ball = direction * geometry.ball_distance_m
     pts = [start, (start[0] + direction * 2.5, y_walk), (x_ball, y_walk)]
-    return Leg("walkaway", pts, v0, target_mean_mps, True, accel, decel)
+    return Leg("walkaway", pts, v0, target_mean_mps, True, *profile)

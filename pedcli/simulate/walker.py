@@ -102,8 +102,8 @@ class Walker:
                                                            pp["wait_offset_within_sd_m"]),
                                            *pp["wait_offset_clip_m"]))
         self.leg = ped.approach_leg(start, self.side, self.direction, self.traits,
-                                    self._side_speed(), x_wait, self.wait_offset_m,
-                                    *self.accel, self.geo)
+                                    self._side_speed(), (x_wait, self.wait_offset_m),
+                                    self.accel, self.geo)
 
     # --- transitions at time t ---------------------------------------------------------------
 
@@ -152,7 +152,7 @@ class Walker:
         drift = self.direction * float(self.rng.uniform(*pp["cross_drift_range_m"]))
         far = float(self.rng.uniform(*pp["far_offset_range_m"]))
         accel = float(self.rng.uniform(*pp["cross_accel_range_mps2"]))  # hesitant .. brisk
-        self.leg = ped.cross_leg(pos, self.side, drift, far, v0, v_c, accel, self.accel[1],
+        self.leg = ped.cross_leg(pos, self.side, drift, far, v0, v_c, (accel, self.accel[1]),
                                  self.geo)
         self.sway = None
         self.anticipated = None
@@ -166,7 +166,7 @@ class Walker:
         self.state = "walkaway"
         self.crossings[-1]["end_s"] = t
         self.leg = ped.walkaway_leg(self.position(), -self.side, self.direction, self.traits,
-                                    self.leg.v, self._side_speed(), *self.accel, self.geo)
+                                    self.leg.v, self._side_speed(), self.accel, self.geo)
         self.events.append((t, "walkaway"))
 
     def _finish_round(self, t: float) -> None:
