@@ -55,6 +55,23 @@ def _codes(col: pa.ChunkedArray) -> tuple[np.ndarray, list[str]]:
             [str(v) for v in enc.dictionary.to_pylist()])
 
 
+def _lex_order(keys: list[np.ndarray]) -> np.ndarray | None:
+    """The stable sort of rows by ``keys`` (most significant first); None if already sorted.
+
+    Checking the order costs a few comparisons per row, sorting 13 M rows several seconds;
+    `pedcli predict` writes its rows in this order. NaN keys always take the sort.
+    """
+    n = len(keys[0])
+    ordered = not any(k.dtype.kind == "f" and np.isnan(k).any() for k in keys)
+    tied = np.ones(max(n - 1, 0), dtype=bool)
+    for k in keys:
+        if not ordered:
+            break
+        ordered = not (tied & (k[1:] < k[:-1])).any()
+        tied &= k[1:] == k[:-1]
+    return None if ordered else np.lexsort(keys[::-1])
+
+
 def load_futures(path: str | Path) -> Futures:
     """Read predictions.parquet and arrange it as futures x steps."""
     p = Path(path)
@@ -63,10 +80,11 @@ def load_futures(path: str | Path) -> Futures:
     if not p.exists():
         raise InputError("no such file; expected predictions.parquet from `pedcli predict`", p)
     try:
-        tab = pq.read_table(p)
+        tab = pq.read_table(p, columns=[c for c in PREDICTIONS.columns if c != "state"])
     except (OSError, pa.ArrowException) as exc:
         raise SchemaError(f"cannot read the predictions table: {exc}", p) from exc
-    missing = [c for c in PREDICTIONS.columns if c not in tab.column_names]
+    names = pq.read_schema(p).names
+    missing = [c for c in PREDICTIONS.columns if c not in names]
     if missing:
         raise SchemaError(f"predictions table: missing column(s) {', '.join(missing)}", p)
     return futures_from_table(tab, p)
@@ -83,21 +101,25 @@ def futures_from_table(tab: pa.Table, path: str | Path | None = None) -> Futures
     origin = tab.column("origin_s").to_numpy()
     sample = tab.column("sample").to_numpy().astype(np.int64)
     hz = tab.column("horizon_s").to_numpy()
-    order = np.lexsort((hz, sample, model, origin, ped, sess))
-    hz_s = np.round(hz[order], 6)
+    order = _lex_order([sess, ped, origin, model, sample, hz])
+
+    def sort(a: np.ndarray) -> np.ndarray:
+        return a if order is None else a[order]
+
+    hz_s = np.round(sort(hz), 6)
     horizons = np.unique(hz_s)
     N = len(horizons)
-    if len(order) % N:
+    if len(hz) % N:
         raise SchemaError("predictions table: futures do not all have the same horizons", path)
-    F = len(order) // N
+    F = len(hz) // N
     hz2 = hz_s.reshape(F, N)
     if not (hz2 == horizons[None, :]).all():
         raise SchemaError("predictions table: futures do not all have the same horizons", path)
-    first = order.reshape(F, N)[:, 0]
+    first = np.arange(0, F * N, N) if order is None else order.reshape(F, N)[:, 0]
 
     def col(name: str) -> np.ndarray:
-        return np.asarray(tab.column(name).to_numpy(zero_copy_only=False),
-                          dtype=np.float64)[order].reshape(F, N)
+        return sort(np.asarray(tab.column(name).to_numpy(zero_copy_only=False),
+                               dtype=np.float64)).reshape(F, N)
 
     dist = np.hypot(col("x_m") - col("true_x_m"), col("y_m") - col("true_y_m"))
     okey = np.column_stack([sess[first], ped[first], origin[first].view(np.int64)])

@@ -96,3 +96,17 @@ def test_missing_predictions_is_an_input_error(tmp_path):
 
     with pytest.raises(InputError, match=r"predictions\.parquet"):
         run_evaluate(tmp_path / "none", tmp_path / "o")
+
+
+def test_rows_in_any_order_give_the_same_files(tmp_path, preds):
+    """predict's own row order skips the sort; any other order is sorted to the same result."""
+    run_evaluate(preds, tmp_path / "ordered")
+    shuffled = tmp_path / "shuffled" / "predictions.parquet"
+    table = pd.read_parquet(preds).sample(frac=1.0, random_state=3).reset_index(drop=True)
+    write_table(table, PREDICTIONS, shuffled)
+    (shuffled.parent / "params.json").write_bytes((preds.parent / "params.json").read_bytes())
+    run_evaluate(shuffled, tmp_path / "shuffled_ev")
+    for name in ("trajectory_metrics.json", "trajectory_metrics.csv",
+                 "trajectory_metrics_by_state.json", "trajectory_metrics_by_state.csv"):
+        assert ((tmp_path / "ordered" / name).read_bytes()
+                == (tmp_path / "shuffled_ev" / name).read_bytes()), name
