@@ -1,19 +1,29 @@
-"""Time a pipeline twice: the first run (whatever is stale) and the second (all up to date).
+"""Time a pipeline cold, stage by stage, then again (all up to date).
 
-    python benchmarks/bench_pipeline.py pipelines/smoke.yaml [--fresh] [--set k=v ...]
+    python benchmarks/bench_pipeline.py [PIPELINE] [--fresh] [--set k=v ...] [--json FILE]
 
-``--fresh`` deletes the pipeline's work folder first. Prints both wall times (the process,
-pedcli's start-up included) and checks that the second run left every output byte-identical.
+PIPELINE defaults to ``pipelines/paper.yaml`` (the main job). Unless ``--set work=DIR`` is
+given, the pipeline runs in a new temporary work folder (removed afterwards), so the first run
+is cold; ``--fresh`` deletes the given work folder first. Wall times are the process's, pedcli's
+start-up included; each stage's seconds come from the pipeline's own run record
+(``<work>/pipeline_run.json``), its share is of the first run's wall time, and what no stage
+accounts for is ``overhead_s``. The 1-minute load average is recorded before and after (the
+machine is shared: read every figure with it). The second run must leave every output
+byte-identical. Writes ``benchmarks/results/bench_pipeline.json`` unless ``--json`` says
+otherwise; then run ``python benchmarks/write_readme.py``.
 """
 
 from __future__ import annotations
 
 import argparse
+import datetime
 import hashlib
 import json
+import os
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -21,6 +31,8 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from pedcli.pipeline import load_pipeline  # noqa: E402
+
+DEFAULT_JSON = REPO / "benchmarks" / "results" / "bench_pipeline.json"
 
 
 def _digest(folder: Path) -> dict[str, str]:
@@ -33,32 +45,70 @@ def _digest(folder: Path) -> dict[str, str]:
 def _run(args: list[str]) -> float:
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "pedcli", "run", *args, "--quiet"], check=True,
-                   cwd=Path.cwd())
+                   cwd=Path.cwd(), stdout=subprocess.DEVNULL)
     return time.perf_counter() - t0
+
+
+def _stages(work: Path, total_s: float) -> dict[str, dict]:
+    """Seconds, share of ``total_s`` and status of every stage of the last run, in run order."""
+    record = json.loads((work / "pipeline_run.json").read_text())
+    return {s["stage"]: {"s": round(s["time_s"], 3), "share": round(s["time_s"] / total_s, 4),
+                         "status": s["status"]} for s in record["stages"]}
+
+
+def _timed(pipeline: str, sets: list[str]) -> dict:
+    """Run cold then again; the figures of both runs and the stage table of the first."""
+    spec = load_pipeline(pipeline, overrides=sets)
+    extra = [x for s in sets for x in ("--set", s)]
+    load_before = os.getloadavg()[0]
+    first = _run([pipeline, *extra])
+    load_after = os.getloadavg()[0]
+    stages = _stages(spec.work, first)
+    before = _digest(spec.work)
+    second = _run([pipeline, *extra])
+    return {"total_s": round(first, 2), "second_run_s": round(second, 3),
+            "first_run_s": round(first, 2),
+            "overhead_s": round(first - sum(s["s"] for s in stages.values()), 2),
+            "stages": stages, "load1_before": load_before, "load1_after": load_after,
+            "outputs_identical": before == _digest(spec.work), "files": len(before)}
+
+
+def _print(res: dict) -> None:
+    print(f"{res['pipeline']}: cold run {res['total_s']:.1f} s (load {res['load1_before']:.2f}"
+          f" before, {res['load1_after']:.2f} after), second run {res['second_run_s']:.2f} s, "
+          f"outputs byte-identical after it: {res['outputs_identical']} ({res['files']} files)")
+    for name, s in sorted(res["stages"].items(), key=lambda kv: -kv[1]["s"]):
+        print(f"  {name:<20} {s['s']:7.1f} s  {100 * s['share']:5.1f} %  {s['status']}")
+    print(f"  {'(start-up, scheduling)':<20} {res['overhead_s']:7.1f} s")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("pipeline")
-    ap.add_argument("--fresh", action="store_true")
+    ap.add_argument("pipeline", nargs="?", default="pipelines/paper.yaml")
+    ap.add_argument("--fresh", action="store_true", help="delete the --set work folder first")
     ap.add_argument("--set", action="append", default=[])
-    ap.add_argument("--json", type=Path, default=None, help="also write the figures here")
+    ap.add_argument("--json", type=Path, default=DEFAULT_JSON, help="write the figures here")
     a = ap.parse_args()
-    spec = load_pipeline(a.pipeline, overrides=a.set)
-    if a.fresh and spec.work.exists():
-        shutil.rmtree(spec.work)
-    extra = [x for s in a.set for x in ("--set", s)]
-    first = _run([a.pipeline, *extra])
-    before = _digest(spec.work)
-    second = _run([a.pipeline, *extra])
-    same = before == _digest(spec.work)
-    print(f"{a.pipeline}: first run {first:.1f} s, second run {second:.2f} s, "
-          f"outputs byte-identical after the second run: {same} ({len(before)} files)")
-    if a.json is not None:
-        a.json.write_text(json.dumps({"pipeline": a.pipeline, "overrides": a.set,
-                                      "first_run_s": first, "second_run_s": second,
-                                      "outputs_identical": same, "files": len(before)},
-                                     indent=2, sort_keys=True) + "\n")
+    sets = list(a.set)
+    tmp = None
+    if not any(s.startswith("work=") for s in sets):
+        tmp = Path(tempfile.mkdtemp(prefix="bench_pipeline_"))
+        sets.append(f"work={tmp / 'work'}")
+    elif a.fresh:
+        shutil.rmtree(load_pipeline(a.pipeline, overrides=sets).work, ignore_errors=True)
+    try:
+        res = {"pipeline": a.pipeline, "overrides": a.set,
+               "date_utc": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M"),
+               "machine": f"{os.cpu_count()} cores", **_timed(a.pipeline, sets),
+               "protocol": "one cold `pedcli run` in a fresh work folder (wall time, process "
+                           "start-up included), then a second run that must do nothing; "
+                           "stage seconds from the run's pipeline_run.json"}
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+    _print(res)
+    a.json.parent.mkdir(parents=True, exist_ok=True)
+    a.json.write_text(json.dumps(res, indent=2, sort_keys=True) + "\n")
 
 
 if __name__ == "__main__":
