@@ -49,7 +49,24 @@ class Futures:
     n_origins: int
 
 
+KEY_COLUMNS = ("session_id", "pedestrian_id", "model", "origin_state")
+
+
 def _codes(col: pa.ChunkedArray) -> tuple[np.ndarray, list[str]]:
+    """Integer codes (R,) of a column, numbered in order of first appearance, and the values.
+
+    A dictionary column read from Parquet keeps its codes when they already count up in order
+    of appearance (what pyarrow writes); any other column is encoded here.
+    """
+    if pa.types.is_dictionary(col.type) and col.num_chunks:
+        col = col.unify_dictionaries()
+        codes = np.concatenate([np.asarray(c.indices.to_numpy(zero_copy_only=False),
+                                           dtype=np.int64) for c in col.chunks])
+        values = col.chunk(0).dictionary
+        first_seen = np.concatenate([[-1], np.maximum.accumulate(codes)[:-1]]) + 1
+        if (codes <= first_seen).all() and codes.max(initial=-1) == len(values) - 1:
+            return codes, [str(v) for v in values.to_pylist()]
+        col = col.cast(values.type)
     enc = pc.dictionary_encode(col).combine_chunks()
     return (np.asarray(enc.indices.to_numpy(zero_copy_only=False), dtype=np.int64),
             [str(v) for v in enc.dictionary.to_pylist()])
@@ -80,13 +97,18 @@ def load_futures(path: str | Path) -> Futures:
     if not p.exists():
         raise InputError("no such file; expected predictions.parquet from `pedcli predict`", p)
     try:
-        tab = pq.read_table(p, columns=[c for c in PREDICTIONS.columns if c != "state"])
+        schema = pq.read_schema(p)
     except (OSError, pa.ArrowException) as exc:
         raise SchemaError(f"cannot read the predictions table: {exc}", p) from exc
-    names = pq.read_schema(p).names
-    missing = [c for c in PREDICTIONS.columns if c not in names]
+    missing = [c for c in PREDICTIONS.columns if c not in schema.names]
     if missing:
         raise SchemaError(f"predictions table: missing column(s) {', '.join(missing)}", p)
+    strings = [c for c in KEY_COLUMNS if pa.types.is_string(schema.field(c).type)]
+    try:
+        tab = pq.read_table(p, columns=[c for c in PREDICTIONS.columns if c != "state"],
+                            read_dictionary=strings)
+    except (OSError, pa.ArrowException) as exc:
+        raise SchemaError(f"cannot read the predictions table: {exc}", p) from exc
     return futures_from_table(tab, p)
 
 

@@ -6,8 +6,10 @@ import json
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 import pytest
 
+from pedcli.evaluate.metrics import _codes
 from pedcli.evaluate.stage import run_evaluate
 from pedcli.io.parquet import write_table
 from pedcli.tables import PREDICTIONS
@@ -110,3 +112,15 @@ def test_rows_in_any_order_give_the_same_files(tmp_path, preds):
                  "trajectory_metrics_by_state.json", "trajectory_metrics_by_state.csv"):
         assert ((tmp_path / "ordered" / name).read_bytes()
                 == (tmp_path / "shuffled_ev" / name).read_bytes()), name
+
+
+def test_codes_number_values_in_order_of_first_appearance():
+    """A dictionary column whose codes do not count up in appearance order is re-encoded."""
+    plain = pa.chunked_array([["b", "a"], ["b", "c"]])
+    unordered = pa.chunked_array([pa.DictionaryArray.from_arrays([1, 0], ["a", "b"]),
+                                  pa.DictionaryArray.from_arrays([0, 1], ["b", "c"])])
+    ordered = pa.chunked_array([pa.DictionaryArray.from_arrays([0, 1], ["b", "a"]),
+                                pa.DictionaryArray.from_arrays([0, 1], ["b", "c"])])
+    for col in (plain, unordered, ordered):
+        codes, values = _codes(col)
+        assert codes.tolist() == [0, 1, 0, 2] and values == ["b", "a", "c"]
