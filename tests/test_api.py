@@ -16,7 +16,15 @@ from sklearn.pipeline import Pipeline
 import pedcli
 from pedcli.errors import InputError, ModelError, SchemaError
 from pedcli.gapmodel.bundle import GapModelBundle, save_bundle
-from pedcli.tables import ACTIONS_TABLE, CROSSINGS, GAPS, PEDESTRIANS, PREDICTIONS, SESSIONS
+from pedcli.tables import (
+    ACTIONS_TABLE,
+    CROSSINGS,
+    GAP_FEATURES,
+    GAPS,
+    PEDESTRIANS,
+    PREDICTIONS,
+    SESSIONS,
+)
 from tests.conftest import REPO
 
 
@@ -35,8 +43,10 @@ def written(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     _cli("features", str(root / "tracks"), "--out", str(root / "features"))
     _cli("predict", str(root / "tracks"), "--out", str(root / "pred"), "--horizon-s", "2",
          "--stride-s", "5", "--samples", "1")
+    _cli("train", str(root / "features"), "--out", str(root / "model"), "--models", "svm",
+         "--no-ranking")
     return {"root": root, "tracks": root / "tracks", "features": root / "features",
-            "pred": root / "pred"}
+            "pred": root / "pred", "model": root / "model"}
 
 
 def test_load_tracks_gives_the_ingest_tables(written: dict[str, Path]) -> None:
@@ -108,6 +118,22 @@ def test_metadata_of_every_written_table(written: dict[str, Path]) -> None:
     assert ped["units"] == {"t_s": "s", "x_m": "m", "y_m": "m"}
     cross = pedcli.load_metadata(written["features"] / "crossings.parquet")
     assert "+1" in cross["columns"]["direction"]
+
+
+def test_gap_model_written_by_train_scores_gaps_and_refuses_misordered_columns(
+        written: dict[str, Path]) -> None:
+    model = pedcli.load_gap_model(written["model"])
+    cols = list(model.feature_names_in_)
+    assert cols == list(GAP_FEATURES)
+    gaps = pedcli.load_features(written["features"])["gaps"]
+    p = model.predict_proba(gaps[cols])[:, list(model.classes_).index(True)]
+    assert p.shape == (len(gaps),) and ((p >= 0) & (p <= 1)).all()
+    with pytest.raises(ValueError, match="feature names"):
+        model.predict_proba(gaps[cols[::-1]])
+    with pytest.raises(ValueError, match="feature names"):
+        model.predict_proba(gaps[cols[1:]])
+    default = pedcli.load_gap_model()  # the model shipped with pedcli: named columns too
+    assert list(default.feature_names_in_) == cols
 
 
 def _named_model(tmp_path: Path, named: bool) -> Path:
