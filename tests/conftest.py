@@ -28,3 +28,13 @@ def shared_data() -> Path:
 def cli(capsys: pytest.CaptureFixture[str]) -> Callable[..., CliResult]:
     """``cli("ingest", path, "--out", out)``: pedcli in-process (see tests/helpers.py)."""
     return lambda *args: run_cli(capsys, *args)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Mark ``slow`` the tests listed in tests/slow_tests.txt (see tools/slow_tests.py)."""
+    listed = REPO / "tests" / "slow_tests.txt"
+    slow = {line.strip() for line in listed.read_text(encoding="utf-8").splitlines()
+            if line.strip() and not line.startswith("#")} if listed.exists() else set()
+    for item in items:
+        if item.nodeid.split("[")[0] in slow:
+            item.add_marker(pytest.mark.slow)
