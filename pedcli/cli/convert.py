@@ -31,20 +31,31 @@ def dut_cmd(
                                   help="Also draw OUT/overlays/dut-NN.png: trajectories and "
                                        "the measured geometry on each background image."),
     as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
+    geometry: Path | None = typer.Option(
+        None, "--geometry", help="YAML file of per-clip geometry (dut-NN: origin_xy_m, "
+        "road_width_m, crosswalk_width_m[, road_heading_rad]) replacing the measurement "
+        "(docs/dut.md)."),
+    skip_bad_clips: bool = typer.Option(
+        False, "--skip-bad-clips", help="Leave out a clip that cannot be converted and list "
+        "it with its reason (default: the first such clip is an error)."),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar or summary table."),
 ) -> None:
-    """DUT crosswalk drone clips -> one CSV session per clip, geometry measured per clip."""
+    """DUT crosswalk drone clips -> one CSV session per clip, geometry found per clip."""
     from pedcli.convert.dut import convert_dut, find_clips
 
-    n = len(find_clips(src))
+    n = len(find_clips(src, [] if skip_bad_clips else None))
     with progress_bar(quiet) as prog:
         task = prog.add_task("convert dut", total=n)
         result = convert_dut(src, out, keep_parked=keep_parked,
                              keep_cross_street=keep_cross_street, overlays=overlays,
+                             geometry=geometry, skip_bad_clips=skip_bad_clips,
                              on_done=lambda _sid: prog.advance(task))
     if as_json:
-        emit_json("convert dut", result.out_dir, {"clips": result.clips})
+        emit_json("convert dut", result.out_dir, {"clips": result.clips,
+                                                  "skipped_clips": result.skipped})
         return
+    for s in result.skipped:
+        console.print(f"skipped {s['session_id']}: {s['reason']}")
     if quiet:
         return
     rows = []
@@ -60,10 +71,36 @@ def dut_cmd(
         "DUT clips converted", ["session", "peds", "vehicles", "left_out", "dur_s", "origin_m",
                                 "road_m", "cw_m", "in_cw"],
         rows,
-        caption="Geometry measured per clip from its background image (docs/dut.md). in_cw: "
+        caption="Geometry per clip from its background image and trajectories (docs/dut.md; "
+                "how: convert_report.json geometry_source). in_cw: "
                 "share of the pedestrians crossing the road centre line within 1 m of the "
                 "crosswalk band. t_s = frame / 23.98; no gaze; left out: parked and "
                 "cross-street cars (unless kept).")
+    console.print(f"wrote {len(rows)} sessions and convert_report.json to {out}")
+
+
+@convert_app.command("tracks")
+def tracks_cmd(
+    spec: Path = typer.Argument(..., help="YAML spec of the dataset: files, columns, agents, "
+                                          "units, scene (docs/convert-tracks.md)."),
+    out: Path = typer.Option(..., "--out", help="Folder for the CSV sessions."),
+    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
+    quiet: bool = typer.Option(False, "--quiet", help="No summary table."),
+) -> None:
+    """A CSV trajectory dataset (any top view) -> CSV sessions of the log contract."""
+    from pedcli.convert.tracks import convert_tracks
+
+    report = convert_tracks(spec, out)
+    if as_json:
+        emit_json("convert tracks", out, {"sessions": report["sessions"]})
+        return
+    if quiet:
+        return
+    rows = [[s["session_id"], s["pedestrians"], s["pedestrian_samples"], s["vehicles"],
+             s["vehicle_samples"], s["scene_source"]] for s in report["sessions"]]
+    render_table("Sessions converted", ["session", "peds", "ped_samples", "vehicles",
+                                        "veh_samples", "scene"], rows,
+                 caption=f"From {spec}; positions x unit_scale = metres (docs/convert-tracks.md).")
     console.print(f"wrote {len(rows)} sessions and convert_report.json to {out}")
 
 

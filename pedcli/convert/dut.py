@@ -25,12 +25,14 @@ Output: one CSV session folder ``dut-NN`` per clip (``scene.json``, ``pedestrian
   drive along the cross street of the intersection, 8-10 m from the crosswalk, and never
   open or close a gap at it) are left out too, listed in the report;
   ``keep_cross_street=True`` keeps them.
-- Scene: the crosswalk geometry of the clip measured from its background image
-  (:mod:`pedcli.convert.geometry`). The road carries traffic both ways (``one_way`` false),
-  but within each clip all cars that pass the crosswalk drive the same way; the crosswalk
-  frame's x (``road_heading_rad``) points in that direction (docs/design.md: x positive in the
-  direction of vehicle travel), so that "approaching" means x_vehicle < x_pedestrian as the
-  later stages assume. Cars against that direction would be counted in the report
+- Scene: the crosswalk geometry of the clip from its background image and its trajectories
+  (:mod:`pedcli.convert.combine`; how it was found and how well the two agree are the
+  report's ``geometry_source``), or given per clip (``geometry``, a YAML file). The road
+  carries traffic both ways (``one_way`` false), but within each clip all cars that pass
+  the crosswalk drive the same way; the crosswalk frame's x (``road_heading_rad``) points in
+  that direction (docs/design.md: x positive in the direction of vehicle travel), so that
+  "approaching" means x_vehicle < x_pedestrian as the later stages assume. Cars against
+  that direction would be counted in the report
   (``geometry_check.vehicles_at_crosswalk.against_heading``; none in clips 01-10);
   ``participant_id`` is the clip (its pedestrians are anonymous), ``condition`` is ``hdv``.
 """
@@ -47,15 +49,17 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from pedcli.convert.combine import find_geometry, override_geometry, read_overrides
 from pedcli.convert.geometry import (
     LANES,
     ClipGeometry,
     check_clip,
-    measure_background,
+    check_ratio,
+    read_grey,
     read_px_per_m,
     traffic_direction,
 )
-from pedcli.errors import InputError, SchemaError
+from pedcli.errors import InputError, PedcliError, SceneError, SchemaError
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
 from pedcli.io.log_writer import SessionLog, write_csv_session
@@ -101,8 +105,13 @@ class ClipResult:
     report: dict[str, Any] = field(default_factory=dict)
 
 
-def find_clips(src: str | Path) -> list[ClipFiles]:
-    """The clips of a DUT folder, sorted by name; every clip must have all four files."""
+def find_clips(src: str | Path,
+               incomplete: list[dict[str, Any]] | None = None) -> list[ClipFiles]:
+    """The clips of a DUT folder, sorted by name; every clip must have all four files.
+
+    With ``incomplete`` (a list), a clip missing a file is appended there (``clip``,
+    ``session_id``, ``reason``) instead of raising.
+    """
     root = Path(src)
     if not root.exists():
         raise InputError("no such folder", root)
@@ -115,9 +124,15 @@ def find_clips(src: str | Path) -> list[ClipFiles]:
     clips = []
     for name in names:
         paths = [root / f"{name}_{suffix}" for suffix in _SUFFIXES]
-        for p in paths:
-            if not p.is_file():
-                raise InputError(f"clip {name} is incomplete: missing {p.name}", p)
+        missing = [p for p in paths if not p.is_file()]
+        if missing and incomplete is None:
+            raise InputError(f"clip {name} is incomplete: missing {missing[0].name}", missing[0])
+        if missing:
+            assert incomplete is not None
+            incomplete.append({"clip": name, "session_id": "dut-" + name.rsplit("_", 1)[1],
+                               "reason": f"{missing[0]}: clip {name} is incomplete: missing "
+                                         f"{missing[0].name}"})
+            continue
         clips.append(ClipFiles(name, *paths))
     return clips
 
@@ -188,20 +203,51 @@ def _round(obj: Any) -> Any:
     return obj
 
 
+def _clip_geometry(files: ClipFiles, ped: pd.DataFrame, moving_xy: pd.DataFrame,
+                   px_per_m: float, override: dict[str, Any] | None,
+                   ) -> tuple[ClipGeometry, dict[str, Any]]:
+    """The clip's geometry and ``geometry_source``: the ``--geometry`` entry, else measured.
+
+    Any failure of the measurement is a :class:`SceneError` naming the clip.
+    """
+    grey = read_grey(files.background_png)
+    check_ratio(px_per_m, grey.shape, np.concatenate([ped["x_est"], moving_xy["x"]]),
+                np.concatenate([ped["y_est"], moving_xy["y"]]), files.ratio_txt)
+    peds_xy = pd.DataFrame({"pedestrian_id": ped["id"], "x": ped["x_est"], "y": ped["y_est"]})
+    try:
+        if override is not None:
+            geom = override_geometry(files.clip, px_per_m, grey.shape, override)
+            return geom, {"kerbs": "--geometry", "road_axis": "--geometry",
+                          "crosswalk": "--geometry", "given": override}
+        found = find_geometry(grey, px_per_m, files.clip, peds_xy, moving_xy,
+                              files.background_png)
+    except (ValueError, IndexError, ZeroDivisionError, FloatingPointError,
+            np.linalg.LinAlgError) as exc:
+        raise SceneError(f"clip {files.clip}: the geometry measurement failed "
+                         f"({type(exc).__name__}: {exc}); give the clip's geometry with "
+                         "--geometry", files.background_png) from exc
+    return found.geometry, found.source
+
+
 def convert_clip(files: ClipFiles, keep_parked: bool = False,
-                 keep_cross_street: bool = False) -> ClipResult:
-    """Read one clip, measure its geometry and build its :class:`SessionLog`."""
+                 keep_cross_street: bool = False,
+                 override: dict[str, Any] | None = None) -> ClipResult:
+    """Read one clip, find its geometry and build its :class:`SessionLog`.
+
+    ``override``: the clip's ``--geometry`` entry (:func:`pedcli.convert.combine.
+    override_geometry`), replacing the measurement.
+    """
     ped = read_track_csv(files.ped_csv, PED_COLUMNS)
     if ped.empty:
         raise SchemaError("no pedestrian samples (only a header)", files.ped_csv)
     veh = read_track_csv(files.veh_csv, VEH_COLUMNS)
     px_per_m = read_px_per_m(files.ratio_txt)
-    geom = measure_background(files.background_png, px_per_m, files.clip)
 
     vid = "veh-" + veh["id"].astype(str)
     is_parked = veh["id"].isin(_parked_ids(veh))
     moving_xy = pd.DataFrame({"vehicle_id": vid, "x": veh["x_est"],
                               "y": veh["y_est"]})[~is_parked]
+    geom, source = _clip_geometry(files, ped, moving_xy, px_per_m, override)
     direction, passing = traffic_direction(geom, moving_xy)
     geom = replace(geom, direction=direction)
     is_cross = ~is_parked & ~vid.isin(list(passing))
@@ -265,6 +311,7 @@ def convert_clip(files: ClipFiles, keep_parked: bool = False,
         "cross_street_vehicles": listed(is_cross, keep_cross_street),
         "negative_speeds_set_to_zero": negative,
         "geometry": geom.to_dict(),
+        "geometry_source": source,
         "geometry_check": check,
     }
     left_out = pd.DataFrame({"vehicle_id": vid, "x": veh["x_est"], "y": veh["y_est"],
@@ -279,24 +326,53 @@ class ConvertResult:
 
     out_dir: Path
     clips: list[dict[str, Any]]
+    skipped: list[dict[str, Any]] = field(default_factory=list)
+
+
+def _overrides_by_clip(path: str | Path | None,
+                       clips: list[ClipFiles]) -> dict[str, dict[str, Any]]:
+    """``--geometry`` entries keyed by clip name (the file may use clip or session ids)."""
+    if path is None:
+        return {}
+    given = read_overrides(path)
+    names = {c.clip: c.clip for c in clips} | {c.session_id: c.clip for c in clips}
+    unknown = sorted(k for k in given if k not in names)
+    if unknown:
+        raise InputError(f"{unknown[0]}: names no clip of the source (clips: "
+                         f"{', '.join(c.session_id for c in clips)})", path)
+    return {names[k]: v for k, v in given.items()}
 
 
 def convert_dut(src: str | Path, out: str | Path, *, keep_parked: bool = False,
                 keep_cross_street: bool = False, overlays: bool = False,
+                geometry: str | Path | None = None, skip_bad_clips: bool = False,
                 on_done: Callable[[str], None] | None = None) -> ConvertResult:
     """Convert every clip of the DUT folder ``src`` into CSV sessions under ``out``.
 
     Writes ``out/dut-NN/{scene.json, pedestrian.csv, vehicles.csv}`` per clip,
     ``out/convert_report.json`` and, with ``overlays``, ``out/overlays/dut-NN.png``
     (trajectories and measured geometry on the background image). All outputs are staged
-    and moved in only when every clip converted. ``on_done(session_id)`` is called per clip.
+    and moved in only when every clip converted. ``geometry``: a YAML file of per-clip
+    geometry replacing the measurement. A clip that cannot be converted is an error naming
+    it; with ``skip_bad_clips`` it is left out and listed (``skipped_clips`` of the report)
+    unless no clip converts. ``on_done(session_id)`` is called per clip.
     """
-    clips = find_clips(src)
+    skipped: list[dict[str, Any]] = []
+    clips = find_clips(src, skipped if skip_bad_clips else None)
+    overrides = _overrides_by_clip(geometry, clips)
     reports: list[dict[str, Any]] = []
     with atomic_outputs(out) as stage:
         for files in clips:
-            res = convert_clip(files, keep_parked=keep_parked,
-                               keep_cross_street=keep_cross_street)
+            try:
+                res = convert_clip(files, keep_parked=keep_parked,
+                                   keep_cross_street=keep_cross_street,
+                                   override=overrides.get(files.clip))
+            except PedcliError as exc:
+                if not skip_bad_clips:
+                    raise
+                skipped.append({"clip": files.clip, "session_id": files.session_id,
+                                "reason": str(exc)})
+                continue
             write_csv_session(res.log, stage / files.session_id)
             if overlays:
                 from pedcli.convert.overlay import plot_overlay
@@ -307,6 +383,9 @@ def convert_dut(src: str | Path, out: str | Path, *, keep_parked: bool = False,
             reports.append(res.report)
             if on_done is not None:
                 on_done(files.session_id)
+        if not reports:
+            raise InputError(f"no clip could be converted ({len(skipped)} skipped; first: "
+                             f"{skipped[0]['reason'] if skipped else '-'})", src)
         write_json(stage / "convert_report.json", {
             "source": str(Path(src)),
             "converter": "pedcli convert dut",
@@ -315,9 +394,12 @@ def convert_dut(src: str | Path, out: str | Path, *, keep_parked: bool = False,
             "keep_cross_street": keep_cross_street,
             "parked_rule": {"max_travel_m": PARKED_MAX_TRAVEL_M,
                             "max_median_speed_mps": PARKED_MAX_SPEED_MPS},
+            "geometry_file": None if geometry is None else str(geometry),
+            "skip_bad_clips": skip_bad_clips,
+            "skipped_clips": sorted(skipped, key=lambda d: d["clip"]),
             "clips": reports,
         })
-    return ConvertResult(Path(out), reports)
+    return ConvertResult(Path(out), reports, sorted(skipped, key=lambda d: d["clip"]))
 
 
 SITE_FILE = Path(__file__).resolve().parents[1] / "data" / "dut_site.json"

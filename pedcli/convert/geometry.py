@@ -16,26 +16,29 @@ Measurement (:func:`measure_background`)
 The road runs along the image's vertical axis, the zebra crossing across it.
 
 1. Kerbs, from the rows above the crossing (the top 22 % of the image), in bands of 30 rows:
-   the left kerb is the brightest column of the left half (the light kerb stone between the
-   plaza and the asphalt); the right kerb is the strongest dark-to-bright step of the
-   (5-column smoothed) brightness profile in 50-85 % of the width (asphalt to the red brick
+   the left kerb is the strongest bright-to-dark step of the (5-column smoothed) brightness
+   profile in the left half (the light kerb stone between the plaza and the asphalt; a step
+   survives blur where the stone's brightest column does not); the right kerb is the
+   strongest dark-to-bright step in 50-85 % of the width (asphalt to the red brick
    sidewalk). A straight line (column against row) is fitted to the left kerb's band
    positions after discarding bands more than 6 px from their median (a car or a tree in the
    band); the right kerb, a less crisp edge, gets the same direction and the median offset
    of its inlying bands. The fitted tilt (within 2 degrees of the image's vertical in
    the ten clips) gives the road heading.
-2. Crossing band: the mean absolute horizontal brightness gradient of each row over the
-   columns 15-55 % of the way across the road (the painted stripes left of the parked cars),
-   smoothed over 9 rows. The band is the longest run of rows, within 15-75 % of the height,
-   whose value exceeds the midpoint between the 15th percentile (bare asphalt) and the 90th
-   percentile (stripes) of the profile.
+2. Crossing band: the zebra stripes by a matched filter over the rows between the kerbs
+   (:mod:`pedcli.convert.stripes`; robust to a car standing on them, faded or blurred
+   stripes), and which candidate band is the crosswalk decided with the pedestrians'
+   crossings, or placed on them where the image shows none
+   (:mod:`pedcli.convert.combine`).
 3. The crosswalk origin is the centre of the band on the road centre line (midway between the
    kerbs at the band's centre row); the road heading is the kerbs' mean direction pointing
    down the image (about +pi/2 in the dataset frame); the road width is the kerb-to-kerb
    distance perpendicular to that direction; the crosswalk width is the band's height.
 
 Sanity bounds (:data:`ROAD_WIDTH_BOUNDS_M`, :data:`CROSSWALK_WIDTH_BOUNDS_M`) reject a
-measurement that found something else (a :class:`SceneError` naming the image).
+measurement that found something else (a :class:`SceneError` naming the clip and the image).
+:func:`check_ratio` checks the pixel-to-metre ratio against the image and the trajectories
+before anything is measured (an inverted ratio file is named as such).
 """
 
 from __future__ import annotations
@@ -50,17 +53,23 @@ import numpy.typing as npt
 import pandas as pd
 from scipy.ndimage import uniform_filter1d
 
-from pedcli.errors import InputError, SceneError
+from pedcli.errors import InputError
 from pedcli.frames import world_to_crosswalk
 
 # Plausible sizes of this site (the ten clips measure 12.7-12.9 m and 6.0-6.4 m).
 ROAD_WIDTH_BOUNDS_M = (11.0, 14.5)
 CROSSWALK_WIDTH_BOUNDS_M = (4.5, 7.5)
+# tracks at the ratio: within 25 % beyond the image's edges, spanning >= 25 % of it (on the
+# image); within 2 image sizes beyond, spanning >= 5 % (not far off it)
+RATIO_FIT = (0.25, 0.25)
+RATIO_LOOSE = (2.0, 0.05)
 LANES = 2  # two-way road without lane markings: one "lane" per direction, kerb to kerb
 
-_KERB_ROWS_FRACTION = 0.22
 _KERB_BAND_PX = 30
 _KERB_OUTLIER_PX = 6.0
+# grey levels per column for an edge, not noise (clips 01-10: 0.021-0.034; blurred by 3 px:
+# 0.007-0.009)
+_KERB_MIN_STEP = 0.003
 
 
 @dataclass(frozen=True)
@@ -179,67 +188,83 @@ def _fit_kerb(rows: FloatArray, cols: FloatArray) -> tuple[float, float, int]:
     return float(a), float(b), int(keep.sum())
 
 
-def measure_grey(grey: FloatArray, px_per_m: float, clip: str,
-                 source: str | Path | None = None) -> ClipGeometry:
-    """Measure kerbs and the crossing band on a grey image (see the module docstring)."""
+def measure_kerbs(grey: FloatArray, rows_end: int) -> tuple[float, float, float] | None:
+    """Kerb lines from rows ``0..rows_end`` (module docstring, step 1), or None.
+
+    Returns ``(left_a, slope, right_a)``: the kerbs' columns at row 0 and their common column
+    change per row. None when the rows hold fewer than two bands, the kerbs' steps are too
+    weak to be edges (median below :data:`_KERB_MIN_STEP`) or they come out crossed.
+    """
     H, W = grey.shape
-    band_rows = np.arange(0, max(int(H * _KERB_ROWS_FRACTION) - _KERB_BAND_PX, 1),
-                          _KERB_BAND_PX)
-    centres, left, right = [], [], []
+    band_rows = np.arange(0, max(min(rows_end, H) - _KERB_BAND_PX, 1), _KERB_BAND_PX)
+    centres, left, right, contrast = [], [], [], []
     lo_r, hi_r = W // 2, int(W * 0.85)
     for r0 in band_rows:
         prof = grey[r0:r0 + _KERB_BAND_PX].mean(axis=0)
-        left.append(float(np.argmax(prof[: W // 2])))
         step = np.diff(uniform_filter1d(prof, 5))
-        right.append(float(lo_r + np.argmax(step[lo_r:hi_r])))
+        i, j = int(np.argmin(step[: W // 2])), int(lo_r + np.argmax(step[lo_r:hi_r]))
+        left.append(i + 0.5)
+        right.append(float(j))
+        contrast.append(min(-step[i], step[j]))
         centres.append(r0 + _KERB_BAND_PX / 2.0)
+    if len(centres) < 2 or hi_r - lo_r < 2 or np.median(contrast) < _KERB_MIN_STEP:
+        return None
     rows = np.asarray(centres)
     la, slope, _ = _fit_kerb(rows, np.asarray(left))
     # the right kerb shares the left kerb's direction; its offset is the inliers' median
-    right_arr = np.asarray(right) - slope * rows
-    ra = float(np.median(right_arr[np.abs(right_arr - np.median(right_arr))
-                                   <= _KERB_OUTLIER_PX]))
-    lb = rb = slope
+    offsets = np.asarray(right) - slope * rows
+    near = np.abs(offsets - np.median(offsets)) <= _KERB_OUTLIER_PX
+    ra = float(np.median(offsets[near] if near.any() else offsets))
+    if not (math.isfinite(la) and math.isfinite(ra) and math.isfinite(slope)) or ra <= la:
+        return None
+    return la, slope, ra
 
-    # crossing band from the stripes' horizontal edges, between the kerbs
-    l_mid, r_mid = la + lb * H * 0.45, ra + rb * H * 0.45
-    w = r_mid - l_mid
-    c0, c1 = int(l_mid + 0.15 * w), int(l_mid + 0.55 * w)
-    if w <= 0 or c1 - c0 < 10:
-        raise SceneError(f"could not find the kerbs of the road (left {l_mid:.0f} px, "
-                         f"right {r_mid:.0f} px)", source)
-    gx = np.abs(np.diff(grey, axis=1))[:, c0:c1].mean(axis=1)
-    prof = uniform_filter1d(gx, 9)
-    lo = np.percentile(prof[: int(H * 0.75)], 15)
-    hi = np.percentile(prof[int(H * 0.15): int(H * 0.7)], 90)
-    above = prof > (lo + hi) / 2.0
-    best = (0, 0)
-    start: int | None = None
-    r_lo, r_hi = int(H * 0.15), int(H * 0.75)
-    for i in range(r_lo, r_hi + 1):
-        on = i < r_hi and bool(above[i])
-        if on and start is None:
-            start = i
-        elif not on and start is not None:
-            if i - start > best[1] - best[0]:
-                best = (start, i)
-            start = None
-    top, bottom = float(best[0]), float(best[1])
-    mid = (top + bottom) / 2.0
-    geom = ClipGeometry(
-        clip=clip, px_per_m=px_per_m, image_width_px=int(W), image_height_px=int(H),
-        left_kerb_px=la + lb * mid, right_kerb_px=ra + rb * mid,
-        band_top_px=top, band_bottom_px=bottom, kerb_slope=slope,
-    )
-    lo_w, hi_w = ROAD_WIDTH_BOUNDS_M
-    if not lo_w <= geom.road_width_m <= hi_w:
-        raise SceneError(f"measured road width {geom.road_width_m:.2f} m is outside "
-                         f"{lo_w}-{hi_w} m: the kerbs were not found", source)
-    lo_c, hi_c = CROSSWALK_WIDTH_BOUNDS_M
-    if not lo_c <= geom.crosswalk_width_m <= hi_c:
-        raise SceneError(f"measured crosswalk width {geom.crosswalk_width_m:.2f} m is outside "
-                         f"{lo_c}-{hi_c} m: the zebra stripes were not found", source)
-    return geom
+
+def measure_grey(grey: FloatArray, px_per_m: float, clip: str,
+                 source: str | Path | None = None) -> ClipGeometry:
+    """Kerbs and the strongest crosswalk band of a grey image, without trajectories.
+
+    :func:`pedcli.convert.combine.find_geometry` with no pedestrians: the module docstring,
+    and :class:`SceneError` when the kerbs or the stripes are not found.
+    """
+    from pedcli.convert.combine import find_geometry
+
+    empty = pd.DataFrame({"pedestrian_id": [], "x": [], "y": []})
+    return find_geometry(grey, px_per_m, clip, empty, empty.rename(
+        columns={"pedestrian_id": "vehicle_id"}), source).geometry
+
+
+def check_ratio(px_per_m: float, image_shape: tuple[int, int], x_m: np.ndarray,
+                y_m: np.ndarray, ratio_path: str | Path) -> None:
+    """Check that the trajectories at ``px_per_m`` fall on the image (cropped to them).
+
+    ``x_m``, ``y_m``: every position of the clip (dataset frame, m). In clips 01-10 the
+    tracks span 74-82 % of the image's width and 48-86 % of its height, inside it. Raises
+    :class:`InputError` naming the ratio file when the tracks lie far off the image
+    (:data:`RATIO_LOOSE`), or off it (:data:`RATIO_FIT`) while they lie on it at the
+    reciprocal ratio: then the message says the file holds metres per pixel.
+    """
+    H, W = image_shape
+
+    def fits(r: float, far: float, small: float) -> bool:
+        u0, u1 = float(np.min(x_m)) * r, float(np.max(x_m)) * r
+        v0, v1 = float(np.min(y_m)) * r, float(np.max(y_m)) * r
+        inside = (u0 >= -far * W and v0 >= -far * H and u1 <= (1 + far) * W
+                  and v1 <= (1 + far) * H)
+        return inside and max((u1 - u0) / W, (v1 - v0) / H) >= small
+
+    if not len(x_m) or fits(px_per_m, *RATIO_FIT) or (fits(px_per_m, *RATIO_LOOSE)
+                                                      and not fits(1 / px_per_m, *RATIO_FIT)):
+        return
+    span = (f"the trajectories span x {np.min(x_m):.1f}..{np.max(x_m):.1f} m, "
+            f"y {np.min(y_m):.1f}..{np.max(y_m):.1f} m and the image is {W}x{H} px")
+    if fits(1.0 / px_per_m, *RATIO_LOOSE):
+        raise InputError(f"the ratio {px_per_m:g} looks inverted: {span}, which fits "
+                         f"{1.0 / px_per_m:.4g} px/m; the file must hold pixels per metre, "
+                         "not metres per pixel", ratio_path)
+    raise InputError(f"the ratio {px_per_m:g} px/m does not fit the clip: {span}, so at "
+                     "this ratio the tracks would lie far off the image (wrong ratio file, "
+                     "or the image belongs to another clip)", ratio_path)
 
 
 def measure_background(png: str | Path, px_per_m: float, clip: str) -> ClipGeometry:

@@ -1,0 +1,376 @@
+"""`pedcli convert tracks SPEC.yaml --out LOGS`: any CSV trajectory dataset -> CSV sessions.
+
+The spec (YAML, validated against ``pedcli/data/convert_tracks_spec.schema.json``; written
+up in docs/convert-tracks.md) lists sessions; each session has sources (CSV files, given by
+glob patterns, one file per clip or one per agent) and a scene. Per source: which columns
+hold time (seconds) or frame (with ``fps``), id, x, y and optionally speed and heading; whether
+its rows are pedestrians, vehicles, or either by a label column; a unit scale (x, y and speed
+times ``unit_scale`` are metres and m/s). Vehicles without a speed column get the speed of
+their positions (central differences). The scene is either given (crosswalk centre, road
+heading, lanes and lane width, crosswalk width) or, where there are no kerbs, the road is the
+vehicles' path (``road_from_vehicles``: the principal axis of all vehicle samples, with a
+stated width; its direction that of the vehicles' travel; the crosswalk centre where the
+pedestrians cross it unless given).
+
+Output per session ``LOGS/<id>/{scene.json, pedestrian.csv, vehicles.csv}`` and
+``LOGS/convert_report.json``; written atomically, nothing when any input is bad.
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import yaml
+
+from pedcli.errors import InputError, SceneError, SchemaError
+from pedcli.frames import world_to_crosswalk
+from pedcli.io.atomic import atomic_outputs
+from pedcli.io.jsonio import write_json
+from pedcli.io.log_writer import SessionLog, write_csv_session
+from pedcli.scene import Scene
+
+SCHEMA_RESOURCE = "convert_tracks_spec.schema.json"
+DEFAULT_CONDITION = "unknown"
+COLUMN_KEYS = ("id", "x", "y", "time", "frame", "speed", "heading", "label")
+SCENE_KEYS = ("crosswalk_centre_m", "road_heading_rad", "lanes", "lane_width_m")
+
+
+def _schema() -> dict[str, Any]:
+    text = (resources.files("pedcli") / "data" / SCHEMA_RESOURCE).read_text(encoding="utf-8")
+    schema: dict[str, Any] = json.loads(text)
+    return schema
+
+
+def _key_path(parts: Any) -> str:
+    out = ""
+    for p in parts:
+        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+    return out or "(top level)"
+
+
+def load_spec(path: str | Path) -> dict[str, Any]:
+    """Read and validate a spec; :class:`InputError` naming the key on the first problem."""
+    import jsonschema
+
+    p = Path(path)
+    if not p.is_file():
+        raise InputError("no such spec file", p)
+    try:
+        spec = yaml.safe_load(p.read_text(encoding="utf-8"))
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}: " if mark is not None else ""
+        raise InputError(f"{where}not a readable YAML spec: "
+                         f"{getattr(exc, 'problem', None) or exc}", p) from None
+    if not isinstance(spec, dict):
+        raise InputError("expected a mapping with a 'sessions' list at the top level", p)
+    validator = jsonschema.Draft202012Validator(_schema())
+    err = jsonschema.exceptions.best_match(validator.iter_errors(spec))
+    if err is not None:
+        key = _key_path(err.absolute_path)
+        if err.validator == "additionalProperties":
+            extra = sorted(set(err.instance) - set(err.schema.get("properties", {})))
+            raise InputError(f"{key}: unknown key(s) {', '.join(map(repr, extra))}", p)
+        raise InputError(f"{key}: {err.message}", p)
+    for i, sess in enumerate(spec["sessions"]):
+        for j, src in enumerate(sess["sources"]):
+            _check_source(spec, src, f"sessions[{i}].sources[{j}]", p)
+        _check_scene(_scene_config(spec, sess), f"sessions[{i}].scene", p)
+    return spec
+
+
+def _columns(spec: dict[str, Any], src: dict[str, Any]) -> dict[str, str]:
+    return {**spec.get("columns", {}), **src.get("columns", {})}
+
+
+def _check_source(spec: dict[str, Any], src: dict[str, Any], key: str, p: Path) -> None:
+    cols = _columns(spec, src)
+    for need in ("x", "y"):
+        if need not in cols:
+            raise InputError(f"{key}.columns.{need}: missing (the column holding {need})", p)
+    if "time" not in cols and "frame" not in cols:
+        raise InputError(f"{key}.columns: give 'time' (seconds) or 'frame' (with fps)", p)
+    if "time" not in cols and "fps" not in src and "fps" not in spec:
+        raise InputError(f"{key}.fps: missing (frames need a frame rate)", p)
+    if src.get("id_from", "column") == "column" and "id" not in cols:
+        raise InputError(f"{key}.columns.id: missing (or id_from: file for a file per agent)",
+                         p)
+    if isinstance(src["agent"], dict) and "label" not in cols:
+        raise InputError(f"{key}.columns.label: missing (agent types are given by label)", p)
+
+
+def _scene_config(spec: dict[str, Any], sess: dict[str, Any]) -> dict[str, Any]:
+    return {**spec.get("scene", {}), **sess.get("scene", {})}
+
+
+def _check_scene(cfg: dict[str, Any], key: str, p: Path) -> None:
+    if "crosswalk_width_m" not in cfg:
+        raise InputError(f"{key}.crosswalk_width_m: missing", p)
+    if "road_from_vehicles" in cfg:
+        return
+    for k in SCENE_KEYS:
+        if k not in cfg:
+            raise InputError(f"{key}.{k}: missing (or road_from_vehicles with a width_m)", p)
+
+
+@dataclass
+class Agents:
+    """One session's samples: ``t_s, id, x, y`` (+ ``speed`` for vehicles), metres."""
+
+    pedestrians: pd.DataFrame
+    vehicles: pd.DataFrame
+    negative_speeds: int = 0
+
+
+def _number_column(raw: pd.DataFrame, col: str, path: Path) -> np.ndarray:
+    num = pd.to_numeric(raw[col].str.strip(), errors="coerce").to_numpy(np.float64,
+                                                                        na_value=np.nan)
+    bad = ~np.isfinite(num)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise SchemaError(f"line {i + 2}, column {col}: expected a finite number, found "
+                          f"{raw[col].iloc[i]!r} ({int(bad.sum())} such cell(s))", path)
+    return num
+
+
+def _read_file(path: Path, cols: dict[str, str], need: list[str]) -> pd.DataFrame:
+    try:
+        raw = pd.read_csv(path, dtype=str, keep_default_na=False)
+    except pd.errors.EmptyDataError:
+        raise SchemaError("empty file; expected a header row", path) from None
+    except (pd.errors.ParserError, UnicodeDecodeError) as exc:
+        raise SchemaError(f"not a readable CSV file: {exc}", path) from exc
+    missing = [cols[k] for k in need if cols[k] not in raw.columns]
+    if missing:
+        raise SchemaError(f"missing column(s) {', '.join(missing)}; found "
+                          f"{','.join(map(str, raw.columns))}", path)
+    return raw
+
+
+def _source_rows(spec: dict[str, Any], src: dict[str, Any], root: Path,
+                 key: str, spec_path: Path) -> list[tuple[str, pd.DataFrame]]:
+    """(agent kind, rows ``t_s, id, x, y, speed?``) of one source's files."""
+    cols = _columns(spec, src)
+    fps = src.get("fps", spec.get("fps"))
+    scale = float(src.get("unit_scale", spec.get("unit_scale", 1.0)))
+    patterns = [src["files"]] if isinstance(src["files"], str) else src["files"]
+    files: list[Path] = []
+    for pat in patterns:
+        hits = sorted(Path(h) for h in glob.glob(str(root / pat)))
+        if not hits:
+            raise InputError(f"{key}.files: {pat!r} matches no file under {root}", spec_path)
+        files += hits
+    by_label = isinstance(src["agent"], dict)
+    need: list[str] = [k for k in ("x", "y", "time" if "time" in cols else "frame", "speed",
+                                   "label") if k in cols and (k != "label" or by_label)]
+    if src.get("id_from", "column") == "column":
+        need.append("id")
+    out: list[tuple[str, pd.DataFrame]] = []
+    for f in files:
+        raw = _read_file(f, cols, need)
+        t = (_number_column(raw, cols["time"], f) if "time" in cols
+             else _number_column(raw, cols["frame"], f) / float(fps or 1.0))
+        ids = (np.full(len(raw), f.stem, dtype=object) if src.get("id_from") == "file"
+               else raw[cols["id"]].str.strip().to_numpy(dtype=object))
+        df = pd.DataFrame({"t_s": t, "id": ids,
+                           "x": _number_column(raw, cols["x"], f) * scale,
+                           "y": _number_column(raw, cols["y"], f) * scale})
+        if "speed" in cols:
+            df["speed"] = _number_column(raw, cols["speed"], f) * scale
+        kinds = _kinds(src["agent"], raw, cols, f)
+        excluded = {str(v) for v in src.get("exclude_ids", [])}
+        kinds = np.where(df["id"].astype(str).isin(excluded), "ignore", kinds)
+        for kind in ("pedestrian", "vehicle"):
+            part = df[kinds == kind]
+            if len(part):
+                out.append((kind, part))
+    return out
+
+
+def _kinds(agent: Any, raw: pd.DataFrame, cols: dict[str, str], path: Path) -> np.ndarray:
+    """Agent kind per row: the source's, or by the label column."""
+    if isinstance(agent, str):
+        return np.full(len(raw), agent, dtype=object)
+    labels = raw[cols["label"]].str.strip()
+    ped = {str(v) for v in agent["pedestrian"]}
+    veh = {str(v) for v in agent["vehicle"]}
+    ign = {str(v) for v in agent.get("ignore", [])}
+    unknown = ~labels.isin(ped | veh | ign)
+    if unknown.any():
+        i = int(np.argmax(unknown.to_numpy()))
+        raise SchemaError(f"line {i + 2}, column {cols['label']}: label {labels.iloc[i]!r} is "
+                          f"listed neither as pedestrian nor as vehicle (nor ignore)", path)
+    return np.where(labels.isin(ped), "pedestrian",
+                    np.where(labels.isin(veh), "vehicle", "ignore")).astype(object)
+
+
+def _sorted(df: pd.DataFrame) -> pd.DataFrame:
+    """By time, then the id as read (numerically when every one is a number)."""
+    num = pd.to_numeric(df["sort_id"], errors="coerce")
+    key = num if num.notna().all() else df["sort_id"].astype(str)
+    return (df.assign(sort_id=key.to_numpy()).sort_values(["t_s", "sort_id"], kind="stable")
+            .drop(columns="sort_id").reset_index(drop=True))
+
+
+def _positions_speed(v: pd.DataFrame) -> np.ndarray:
+    """Speed (m/s) of each vehicle sample from its positions (central differences)."""
+    out = np.zeros(len(v))
+    for _, g in v.groupby("id", sort=False):
+        g = g.sort_values("t_s", kind="stable")
+        if len(g) < 2:
+            continue
+        t = g["t_s"].to_numpy()
+        vx = np.gradient(g["x"].to_numpy(), t)
+        vy = np.gradient(g["y"].to_numpy(), t)
+        out[v.index.get_indexer(g.index)] = np.hypot(vx, vy)
+    return out
+
+
+def read_session(spec: dict[str, Any], sess: dict[str, Any], root: Path,
+                 key: str, spec_path: Path) -> Agents:
+    """All samples of one session, pedestrians and vehicles apart."""
+    peds: list[pd.DataFrame] = []
+    vehs: list[pd.DataFrame] = []
+    for j, src in enumerate(sess["sources"]):
+        for kind, df in _source_rows(spec, src, root, f"{key}.sources[{j}]", spec_path):
+            df = df.assign(sort_id=df["id"], id=src.get("id_prefix", "") + df["id"].astype(str))
+            (peds if kind == "pedestrian" else vehs).append(df)
+    if not peds:
+        raise InputError(f"{key}: no pedestrian samples in its sources", spec_path)
+    ped = _sorted(pd.concat(peds, ignore_index=True))
+    dup = ped.duplicated(["id", "t_s"])
+    if dup.any():
+        i = int(np.argmax(dup.to_numpy()))
+        raise InputError(f"{key}: pedestrian {ped['id'].iloc[i]} has two samples at t = "
+                         f"{ped['t_s'].iloc[i]} s ({int(dup.sum())} duplicate(s))", spec_path)
+    veh = (_sorted(pd.concat(vehs, ignore_index=True)) if vehs
+           else pd.DataFrame({"t_s": [], "id": [], "x": [], "y": []}))
+    if "speed" not in veh.columns or veh["speed"].isna().any():
+        # a source without a speed column: the speed of the positions
+        est = pd.Series(_positions_speed(veh), index=veh.index)
+        veh["speed"] = veh["speed"].fillna(est) if "speed" in veh.columns else est
+    negative = int((veh["speed"] < 0).sum())
+    veh["speed"] = veh["speed"].clip(lower=0.0)
+    return Agents(ped, veh, negative)
+
+
+def road_from_vehicles(vehicles: pd.DataFrame) -> tuple[tuple[float, float], float]:
+    """The vehicles' path: a point on it and its heading (rad) in their direction of travel.
+
+    The principal axis of all vehicle samples through their mean; the heading points the way
+    the vehicles' displacement along the axis adds up to (first sample to last, per vehicle).
+    """
+    xy = vehicles[["x", "y"]].to_numpy(np.float64)
+    centre = xy.mean(axis=0)
+    _, _, vt = np.linalg.svd(xy - centre, full_matrices=False)
+    axis = vt[0]
+    travel = 0.0
+    for _, g in vehicles.groupby("id", sort=False):
+        d = g[["x", "y"]].to_numpy()[-1] - g[["x", "y"]].to_numpy()[0]
+        travel += float(d @ axis)
+    if travel < 0:
+        axis = -axis
+    return (float(centre[0]), float(centre[1])), math.atan2(axis[1], axis[0])
+
+
+def _crossing_centre(peds: pd.DataFrame, point: tuple[float, float], heading: float,
+                     ) -> float | None:
+    """Median along-road position (m from ``point``) where pedestrians cross the road axis."""
+    xs: list[float] = []
+    for _, g in peds.groupby("id", sort=False):
+        x, y = world_to_crosswalk(g["x"].to_numpy(), g["y"].to_numpy(), point, heading)
+        i = np.flatnonzero((y[:-1] >= 0) != (y[1:] >= 0))  # a sample on the line counts
+        f = y[i] / (y[i] - y[i + 1])
+        xs.extend((x[i] + f * (x[i + 1] - x[i])).tolist())
+    return float(np.median(xs)) if xs else None
+
+
+def build_scene(cfg: dict[str, Any], agents: Agents, ids: tuple[str, str, str],
+                key: str, spec_path: Path) -> tuple[Scene, str]:
+    """The session's :class:`Scene` and how it was found. ``ids``: session, participant, cond."""
+    sid, pid, cond = ids
+    lanes = int(cfg.get("lanes", 1))
+    if "road_from_vehicles" in cfg:
+        if agents.vehicles.empty:
+            raise SceneError(f"{key}.road_from_vehicles: the session has no vehicle samples",
+                             spec_path)
+        point, heading = road_from_vehicles(agents.vehicles)
+        heading = float(cfg.get("road_heading_rad", heading))
+        width = float(cfg["road_from_vehicles"]["width_m"])
+        lane_width = width / lanes
+        if "crosswalk_centre_m" in cfg:
+            cx, cy = (float(v) for v in cfg["crosswalk_centre_m"])
+            how = "road axis from the vehicles' path; crosswalk centre given"
+        else:
+            along = _crossing_centre(agents.pedestrians, point, heading)
+            if along is None:
+                raise SceneError(f"{key}.scene: no pedestrian crosses the vehicles' path; give "
+                                 "crosswalk_centre_m", spec_path)
+            cx = point[0] + along * math.cos(heading)
+            cy = point[1] + along * math.sin(heading)
+            how = ("road axis from the vehicles' path; crosswalk centre where the pedestrians "
+                   "cross it (median)")
+    else:
+        cx, cy = (float(v) for v in cfg["crosswalk_centre_m"])
+        heading = float(cfg["road_heading_rad"])
+        lane_width = float(cfg["lane_width_m"])
+        how = "given"
+    scene = Scene(session_id=sid, participant_id=pid, condition=cond, origin_x_m=cx,
+                  origin_y_m=cy, road_heading_rad=heading,
+                  crosswalk_width_m=float(cfg["crosswalk_width_m"]), lanes=lanes,
+                  lane_width_m=lane_width, one_way=bool(cfg.get("one_way", True)),
+                  decision_zone_m=float(cfg.get("decision_zone_m", 3.0)))
+    return scene, how
+
+
+def convert_tracks(spec_path: str | Path, out: str | Path) -> dict[str, Any]:
+    """Convert the dataset described by ``spec_path`` into CSV sessions under ``out``.
+
+    Returns the report written to ``out/convert_report.json``.
+    """
+    p = Path(spec_path)
+    spec = load_spec(p)
+    root = (p.parent / spec.get("root", ".")).resolve()
+    if not root.is_dir():
+        raise InputError(f"root: no such folder {root}", p)
+    seen: set[str] = set()
+    reports: list[dict[str, Any]] = []
+    with atomic_outputs(out) as stage:
+        for i, sess in enumerate(spec["sessions"]):
+            key = f"sessions[{i}]"
+            sid = sess["id"]
+            if sid in seen:
+                raise InputError(f"{key}.id: session {sid!r} appears twice", p)
+            seen.add(sid)
+            agents = read_session(spec, sess, root, key, p)
+            ids = (sid, sess.get("participant_id", sid),
+                   sess.get("condition", spec.get("condition", DEFAULT_CONDITION)))
+            scene, how = build_scene(_scene_config(spec, sess), agents, ids, f"{key}.scene", p)
+            log = SessionLog(scene=scene, pedestrians=pd.DataFrame({
+                "t_s": agents.pedestrians["t_s"], "pedestrian_id": agents.pedestrians["id"],
+                "x": agents.pedestrians["x"], "y": agents.pedestrians["y"]}),
+                vehicles=pd.DataFrame({
+                    "t_s": agents.vehicles["t_s"], "vehicle_id": agents.vehicles["id"],
+                    "x": agents.vehicles["x"], "y": agents.vehicles["y"],
+                    "speed_mps": agents.vehicles["speed"]}))
+            write_csv_session(log, stage / sid)
+            reports.append({
+                "session_id": sid, "scene": scene.to_dict(), "scene_source": how,
+                "pedestrians": int(agents.pedestrians["id"].nunique()),
+                "pedestrian_samples": len(agents.pedestrians),
+                "vehicles": int(agents.vehicles["id"].nunique()),
+                "vehicle_samples": len(agents.vehicles),
+                "negative_speeds_set_to_zero": agents.negative_speeds,
+            })
+        report = {"spec": str(p), "root": str(root), "converter": "pedcli convert tracks",
+                  "sessions": reports}
+        write_json(stage / "convert_report.json", report)
+    return report
