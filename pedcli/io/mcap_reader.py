@@ -332,7 +332,9 @@ class McapBatchReader:
     def _batch(self, channel_id: int) -> ChannelBatch:
         times, payloads = self._bufs.pop(channel_id)
         data, bounds = _joined(payloads)
-        return self._make_batch(channel_id, np.asarray(times, dtype=np.int64), data, bounds)
+        # MCAP log times are uint64: read as such, viewed as pedcli's int64 ns (checked below)
+        log_times = np.asarray(times, dtype=np.uint64).astype(np.int64)
+        return self._make_batch(channel_id, log_times, data, bounds)
 
     def _make_batch(self, channel_id: int, times: np.ndarray, data: bytes,
                     bounds: np.ndarray) -> ChannelBatch:
@@ -340,6 +342,11 @@ class McapBatchReader:
         schema = self._schemas.get(channel.schema_id)
         first = self._counts.get(channel.topic, 0)
         self._counts[channel.topic] = first + len(bounds)
+        if len(times) and int(times.min()) < 0:  # uint64 log times >= 2^63 wrapped to int64
+            k = int(np.argmax(times < 0))
+            raise McapError(f"topic {channel.topic}, message {first + k + 1}: log_time "
+                            f"{int(times[k]) % 2**64} ns is beyond 2^63-1 ns (after the year "
+                            "2262); expected nanoseconds since the Unix epoch", self.name)
         return ChannelBatch(channel.topic, channel.message_encoding,
                             schema.name if schema is not None else "", times, data, bounds,
                             first + 1)

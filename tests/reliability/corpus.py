@@ -145,6 +145,36 @@ def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
     return ["ingest", str(s)], p
 
 
+def _mcap_with_log_time(path: Path, valid: dict[str, Path], log_time: int) -> Path:
+    """A valid scene, then one pedestrian sample at ``log_time`` (ns)."""
+    import orjson
+    from mcap.writer import Writer
+
+    from pedcli.io import log_schemas as ls
+
+    scene = json.loads((valid["csv_session"] / "scene.json").read_text())
+    t0 = 1_700_000_000_000_000_000
+    with open(path, "wb") as fh:
+        w = Writer(fh)
+        w.start()
+        ids = {}
+        for topic in (ls.SCENE, "/pedestrian/state"):
+            sid = w.register_schema(ls.schema_name(topic), ls.SCHEMA_ENCODING,
+                                    ls.schema_text(topic).encode())
+            ids[topic] = w.register_channel(topic, ls.MESSAGE_ENCODING, sid)
+        w.add_message(ids[ls.SCENE], log_time=t0, publish_time=t0, data=orjson.dumps(scene))
+        w.add_message(ids["/pedestrian/state"], log_time=log_time, publish_time=t0,
+                      data=b'{"pedestrian_id": "a", "x": 1.0, "y": 2.0}')
+        w.finish()
+    return path
+
+
+@case("ingest", "mcap log_time 2^64-1")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    p = _mcap_with_log_time(tmp / "future.mcap", valid, 2**64 - 1)
+    return ["ingest", str(p)], p
+
+
 # ---------------------------------------------------------------- features
 @case("features", "missing tracks folder")
 def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
