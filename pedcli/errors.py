@@ -51,3 +51,7 @@ class PipelineError(PedcliError):
 
 class ParameterError(PedcliError):
     """A command-line or stage parameter is out of range or inconsistent."""
+
+
+class PedcliWarning(UserWarning):
+    """A problem pedcli repaired or worked around; the CLI prints it as one warning line."""

@@ -16,6 +16,7 @@ import pandas as pd
 import pyarrow as pa
 
 from pedcli.errors import SchemaError
+from pedcli.plausible import check_plausible
 
 ACTIONS = ("approach", "wait", "cross", "walkaway")
 GAZE_TARGET_KINDS = ("vehicle", "road", "sidewalk", "other", "none")
@@ -290,6 +291,7 @@ def validate_arrow(df: pd.DataFrame, spec: TableSpec, path: str | Path | None = 
             raise SchemaError(
                 f"{spec.name} table: column {field.name} has {nulls} empty value(s); "
                 "expected none", path)
+    check_plausible(table, spec.name, path)
     return table
 
 

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import sys
 import traceback
+import warnings
+from typing import Any
 
 import typer
 
@@ -24,7 +26,8 @@ from pedcli.cli import simulate as _simulate  # noqa: F401
 from pedcli.cli import train as _train  # noqa: F401
 from pedcli.cli import version as _version  # noqa: F401
 from pedcli.cli.app import STATE, app
-from pedcli.errors import PedcliError
+from pedcli.cli.common import warn
+from pedcli.errors import PedcliError, PedcliWarning
 
 # Each command module registers itself with `app` on import (one line per command, above).
 
@@ -35,6 +38,22 @@ def main(argv: list[str] | None = None) -> None:
     """Console-script entry point with pedcli's error policy."""
     args = list(sys.argv[1:] if argv is None else argv)
     STATE["debug"] = "--debug" in args
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", PedcliWarning)
+        warnings.showwarning = _show_warning
+        _dispatch(args)
+
+
+def _show_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+                  file: Any = None, line: str | None = None) -> None:
+    """PedcliWarning (the library's repairs and notes): one ``warning:`` line on stderr."""
+    if issubclass(category, PedcliWarning):
+        warn(str(message))
+    else:
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
+
+
+def _dispatch(args: list[str]) -> None:
     try:
         # with standalone_mode=False typer *returns* the code of a typer.Exit, and turns
         # Ctrl-C (KeyboardInterrupt) into Exit(130): a returned code must become the exit code
@@ -55,13 +74,32 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(exc.exit_code)
     except SystemExit:
         raise
+    except OSError as exc:  # the file system refused (permission, disk full, ...): not a bug
+        if STATE["debug"]:
+            traceback.print_exc()
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"pedcli: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        sys.exit(2)
     except Exception as exc:
         if hasattr(exc, "show") and hasattr(exc, "exit_code"):  # click usage/parameter errors
-            exc.show()
-            sys.exit(2)
+            _usage_error(exc)
         # an internal bug: still one line unless --debug
         if STATE["debug"]:
             traceback.print_exc()
         print(f"pedcli: internal error: {type(exc).__name__}: {exc} "
               "(rerun with --debug for the traceback)", file=sys.stderr)
         sys.exit(70)
+
+
+def _usage_error(exc: Any) -> None:
+    """A click usage error as one line (``pedcli CMD --help`` has the usage); help is shown
+    as is when no arguments were given."""
+    message = exc.format_message() if hasattr(exc, "format_message") else str(exc)
+    ctx = getattr(exc, "ctx", None)
+    if not message or type(exc).__name__ == "NoArgsIsHelpError":
+        exc.show()
+    else:
+        command = ctx.command_path if ctx is not None else "pedcli"
+        print(f"pedcli: error: {' '.join(message.split())} (see `{command} --help`)",
+              file=sys.stderr)
+    sys.exit(2)

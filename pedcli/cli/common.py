@@ -19,10 +19,19 @@ from rich.progress import (
 from rich.table import Table
 
 from pedcli.cli.progress import PlainProgress
+from pedcli.options import check_option
 
 console = Console()  # results (stdout)
 _NUMBER = re.compile(r"^[+\-]?(\d|\.\d)[\d.,eE+\-±% ]*$|^–$")
 err_console = Console(stderr=True)  # progress, warnings, errors
+
+
+def bounded(name: str) -> Any:
+    """A typer callback that checks the numeric option ``name`` against
+    :data:`pedcli.options.BOUNDS` while the command line is parsed (before any work)."""
+    def callback(value: Any) -> Any:
+        return check_option(name, value)
+    return callback
 
 
 def show_progress(quiet: bool) -> bool:

@@ -10,7 +10,7 @@ import typer
 from rich.table import Table
 
 from pedcli.cli.app import app
-from pedcli.cli.common import console, progress_bar, warn
+from pedcli.cli.common import bounded, console, progress_bar, warn
 from pedcli.cli.jsonout import JSON_HELP, emit_json
 
 # The same defaults as pedcli.compare.distributions (not imported here: scipy and matplotlib
@@ -109,12 +109,14 @@ def compare_cmd(
         None, "--reference", metavar="NAME|FILE",
         help="A shipped reference name (e.g. brewer2006) or a YAML reference file; repeat for "
         "several. Default: every shipped reference."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the participant bootstrap."),
-    bootstrap: int = typer.Option(1000, "--bootstrap", min=0,
+    seed: int = typer.Option(0, "--seed",
+                             callback=bounded("--seed"), help="Seed of the participant bootstrap."),
+    bootstrap: int = typer.Option(1000, "--bootstrap", callback=bounded("--bootstrap"), min=0,
                                   help="Bootstrap replicates (0: no intervals)."),
     bin_width: float = typer.Option(DEFAULT_BIN_WIDTH_S, "--bin-width",
+                                    callback=bounded("--bin-width"),
                                     help="KL bin width (s)."),
-    max_gap: float = typer.Option(DEFAULT_MAX_GAP_S, "--max-gap",
+    max_gap: float = typer.Option(DEFAULT_MAX_GAP_S, "--max-gap", callback=bounded("--max-gap"),
                                   help="Upper edge of the KL bins (s); the last bin is open."),
     as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar, warnings or tables."),

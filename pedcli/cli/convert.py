@@ -42,7 +42,9 @@ def dut_cmd(
 ) -> None:
     """DUT crosswalk drone clips -> one CSV session per clip, geometry found per clip."""
     from pedcli.convert.dut import convert_dut, find_clips
+    from pedcli.io.outdir import check_out
 
+    check_out(out, "convert dut", inputs=[src])  # before find_clips reads the folder
     n = len(find_clips(src, [] if skip_bad_clips else None))
     with progress_bar(quiet) as prog:
         task = prog.add_task("convert dut", total=n)

@@ -7,7 +7,7 @@ from pathlib import Path
 import typer
 
 from pedcli.cli.app import app
-from pedcli.cli.common import console, progress_bar, render_table, warn
+from pedcli.cli.common import bounded, console, progress_bar, render_table, warn
 from pedcli.cli.jsonout import JSON_HELP, emit_json
 
 
@@ -18,7 +18,9 @@ def features_cmd(
     out: Path = typer.Option(..., "--out", help="Output folder for actions.parquet, "
                              "gaps.parquet, crossings.parquet, features_report.json, "
                              "params.json."),
-    workers: int = typer.Option(1, "--workers", help="Worker processes (one session per task)."),
+    workers: int = typer.Option(1, "--workers",
+                                callback=bounded("--workers"),
+                                help="Worker processes (one session per task)."),
     dask: str | None = typer.Option(None, "--dask", help="Address of a running Dask scheduler "
                                     "(tcp://host:port) to process sessions on."),
     as_json: bool = typer.Option(False, "--json", help=JSON_HELP),

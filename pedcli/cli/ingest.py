@@ -7,7 +7,7 @@ from pathlib import Path
 import typer
 
 from pedcli.cli.app import app
-from pedcli.cli.common import progress_bar, render_table, warn
+from pedcli.cli.common import bounded, progress_bar, render_table, warn
 from pedcli.cli.jsonout import JSON_HELP, emit_json
 
 
@@ -19,7 +19,9 @@ def ingest_command(
     out: Path = typer.Option(..., "--out", help="Output folder for the track tables."),
     strict: bool = typer.Option(False, "--strict",
                                 help="Treat repairs and recovered damage as errors."),
-    workers: int = typer.Option(1, "--workers", help="Processes reading sessions in parallel (a "
+    workers: int = typer.Option(1, "--workers",
+                                callback=bounded("--workers"),
+                                help="Processes reading sessions in parallel (a "
                                 "long MCAP file is split into chunk ranges)."),
     dask: str | None = typer.Option(None, "--dask", metavar="ADDRESS",
                                     help="Run the per-session tasks on a Dask scheduler "

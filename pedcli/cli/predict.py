@@ -8,7 +8,7 @@ from pathlib import Path
 import typer
 
 from pedcli.cli.app import app
-from pedcli.cli.common import console, progress_bar, render_table
+from pedcli.cli.common import bounded, console, progress_bar, render_table
 from pedcli.cli.jsonout import JSON_HELP, emit_json
 
 
@@ -19,18 +19,25 @@ def predict_cmd(
     model: Path | None = typer.Option(
         None, "--model", help="Gap model folder (gap_model.skops) or file; default: the "
         "model shipped with pedcli."),
-    horizon_s: float = typer.Option(10.0, "--horizon-s", help="Prediction horizon [s]."),
-    dt_s: float = typer.Option(0.1, "--dt-s", help="Prediction time step [s]."),
-    stride_s: float = typer.Option(1.0, "--stride-s", help="Time between origins [s]."),
+    horizon_s: float = typer.Option(10.0, "--horizon-s", callback=bounded("--horizon-s"),
+                                    help="Prediction horizon [s]."),
+    dt_s: float = typer.Option(0.1, "--dt-s", callback=bounded("--dt-s"),
+                               help="Prediction time step [s]."),
+    stride_s: float = typer.Option(1.0, "--stride-s", callback=bounded("--stride-s"),
+                                   help="Time between origins [s]."),
     history_s: float = typer.Option(
-        1.0, "--history-s", help="Tracked history needed before the first origin [s]."),
-    samples: int = typer.Option(5, "--samples", help="Sampled futures K per origin."),
+        1.0, "--history-s", callback=bounded("--history-s"),
+        help="Tracked history needed before the first origin [s]."),
+    samples: int = typer.Option(5, "--samples", callback=bounded("--samples"),
+                                help="Sampled futures K per origin."),
     models: str = typer.Option("hybrid,cv", "--models", help="Comma-separated: hybrid, cv."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the sampled futures."),
+    seed: int = typer.Option(0, "--seed", callback=bounded("--seed"),
+                             help="Seed of the sampled futures."),
     tracker: str = typer.Option(
         "closed-form", "--tracker", help="Kalman filter implementation: closed-form (the "
         "filter's equations in plain arithmetic) or filterpy (the reference); same results."),
-    workers: int = typer.Option(1, "--workers", help="Worker processes."),
+    workers: int = typer.Option(1, "--workers", callback=bounded("--workers"),
+                                help="Worker processes."),
     dask: str | None = typer.Option(None, "--dask", help="Dask scheduler address."),
     as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar or tables."),

@@ -7,33 +7,41 @@ from pathlib import Path
 import typer
 
 from pedcli.cli.app import app
-from pedcli.cli.common import console, progress_bar, render_table
+from pedcli.cli.common import bounded, console, progress_bar, render_table
 from pedcli.cli.jsonout import JSON_HELP, emit_json
 from pedcli.simulate.scenario import CONDITIONS
 
 
 @app.command("simulate")
 def simulate_cmd(
-    participants: int = typer.Option(30, "--participants", "-n", help="Number of participants."),
-    seed: int = typer.Option(0, "--seed", help="Study seed (same seed: byte-identical logs)."),
+    participants: int = typer.Option(30, "--participants", "-n",
+                                     callback=bounded("--participants"),
+                                     help="Number of participants."),
+    seed: int = typer.Option(0, "--seed",
+                             callback=bounded("--seed"),
+                             help="Study seed (same seed: byte-identical logs)."),
     out: Path = typer.Option(..., "--out", help="Output folder for the sessions."),
     fmt: str = typer.Option("mcap", "--format", help="mcap (one file per session) or csv "
                             "(one folder per session)."),
     conditions: list[str] = typer.Option(list(CONDITIONS), "--conditions",
                                          help="Driving behaviours to simulate (repeatable)."),
-    crossings: int | None = typer.Option(None, "--crossings",
+    crossings: int | None = typer.Option(None, "--crossings", callback=bounded("--crossings"),
                                          help="Crossings per session (default: the paper's 6)."),
     tracker_rate: float | None = typer.Option(None, "--tracker-rate-hz",
+                                              callback=bounded("--tracker-rate-hz"),
                                               help="Fixed position-tracker rate (default: "
                                               "random 30-90 Hz per session)."),
-    eye_rate: float | None = typer.Option(None, "--eye-rate-hz",
+    eye_rate: float | None = typer.Option(None, "--eye-rate-hz", callback=bounded("--eye-rate-hz"),
                                           help="Fixed eye-tracker rate (default: random "
                                           "60-120 Hz per session)."),
     vehicle_rate: float | None = typer.Option(None, "--vehicle-rate-hz",
+                                              callback=bounded("--vehicle-rate-hz"),
                                               help="Vehicle log rate (default 30 Hz)."),
     params: Path | None = typer.Option(None, "--params",
                                        help="Simulator parameter file (default: packaged)."),
-    workers: int = typer.Option(1, "--workers", help="Sessions simulated in parallel."),
+    workers: int = typer.Option(1, "--workers",
+                                callback=bounded("--workers"),
+                                help="Sessions simulated in parallel."),
     as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar, no table."),
 ) -> None:

@@ -10,7 +10,7 @@ import typer
 from rich.table import Table
 
 from pedcli.cli.app import app
-from pedcli.cli.common import console, progress_bar, render_table, warn
+from pedcli.cli.common import bounded, console, progress_bar, render_table, warn
 from pedcli.cli.jsonout import JSON_HELP, emit_json
 
 
@@ -23,11 +23,13 @@ def train_cmd(
                                    "(k-fold grouped by participant_id) or crossing (k-fold "
                                    "grouped by participant, session and crossing_id: the "
                                    "authors' protocol)."),
-    seed: int = typer.Option(0, "--seed", help="Seed of every random step."),
-    test_size: float = typer.Option(0.2, "--test-size", help="Test share of --split random."),
-    repeats: int = typer.Option(1, "--repeats",
+    seed: int = typer.Option(0, "--seed", callback=bounded("--seed"),
+                             help="Seed of every random step."),
+    test_size: float = typer.Option(0.2, "--test-size", callback=bounded("--test-size"),
+                                    help="Test share of --split random."),
+    repeats: int = typer.Option(1, "--repeats", callback=bounded("--repeats"),
                                 help="Repeat the split with seeds seed..seed+R-1; mean ± sd."),
-    folds: int = typer.Option(5, "--folds",
+    folds: int = typer.Option(5, "--folds", callback=bounded("--folds"),
                               help="Folds of --split participant and --split crossing."),
     models: str = typer.Option("svm,logreg,cpd,cpd_nb,gb", "--models",
                                help="Comma list of svm, logreg, cpd, cpd_nb, gb."),
@@ -39,7 +41,7 @@ def train_cmd(
         False, "--causal-wait",
         help="Use the wait at the gap start instead of the released VR table's wait_time_s "
              "(accumulated to the gap's end); needs its crossing_id and actual_gap_s."),
-    workers: int = typer.Option(1, "--workers",
+    workers: int = typer.Option(1, "--workers", callback=bounded("--workers"),
                                 help="Worker processes (grid points, fits and ranking refits "
                                      "as tasks; the same outputs as 1)."),
     dask: str | None = typer.Option(None, "--dask", help="Address of a running Dask scheduler "

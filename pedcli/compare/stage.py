@@ -54,6 +54,7 @@ from pedcli.compare.track_speeds import crossing_speeds
 from pedcli.errors import InputError
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
 from pedcli.io.jsonio import write_json
+from pedcli.io.outdir import check_out
 from pedcli.io.parquet import find_table, read_table
 from pedcli.provenance import file_sha256, library_versions
 from pedcli.tables import ACTIONS_TABLE, CROSSINGS, GAPS, TableSpec, validate
@@ -509,6 +510,8 @@ def run_compare(features: str | Path, out: str | Path,
     ``hdv`` the features folder of the human-driven-vehicle study (its crossings.parquet).
     Takes 9 parameters: the stage's options, each recorded in params.json.
     """
+    check_out(out, "compare", inputs=[features, *(r for r in references or ()
+                                                   if Path(r).exists())])
     binning = dist.Binning(bin_width_s, max_gap_s, epsilon)
     refs = load_references(references)
     study = load_study(features)
@@ -520,7 +523,7 @@ def run_compare(features: str | Path, out: str | Path,
                                     "epsilon": epsilon, "hdv": None if hdv is None else
                                     Path(hdv).name,
                                     "references": [r.name for r in refs]}
-    with atomic_outputs(out) as staging:
+    with atomic_outputs(out, "compare") as staging:
         write_comparison(result, staging)
     result.files = [Path(out) / name for name in OUTPUT_FILES]
     return result

@@ -63,6 +63,7 @@ from pedcli.errors import InputError, PedcliError, SceneError, SchemaError
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
 from pedcli.io.log_writer import SessionLog, write_csv_session
+from pedcli.io.outdir import check_out
 from pedcli.scene import Scene
 
 FPS = 23.98
@@ -357,11 +358,12 @@ def convert_dut(src: str | Path, out: str | Path, *, keep_parked: bool = False,
     it; with ``skip_bad_clips`` it is left out and listed (``skipped_clips`` of the report)
     unless no clip converts. ``on_done(session_id)`` is called per clip.
     """
+    check_out(out, "convert dut", inputs=[src])
     skipped: list[dict[str, Any]] = []
     clips = find_clips(src, skipped if skip_bad_clips else None)
     overrides = _overrides_by_clip(geometry, clips)
     reports: list[dict[str, Any]] = []
-    with atomic_outputs(out) as stage:
+    with atomic_outputs(out, "convert dut") as stage:
         for files in clips:
             try:
                 res = convert_clip(files, keep_parked=keep_parked,

@@ -33,6 +33,7 @@ import pandas as pd
 from pedcli.errors import InputError
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
 from pedcli.io.jsonio import write_json
+from pedcli.io.outdir import check_out
 
 KEY = ["session_id", "pedestrian_id", "origin_s"]
 
@@ -311,10 +312,11 @@ def _held_out_markdown(b: dict[str, Any]) -> str:
 def write_breakdown(results: str | Path, out: str | Path,
                     tuning_sessions: list[str] | None = None) -> dict[str, Any]:
     """Compute :func:`breakdown` and write ``dut_breakdown.{json,csv,md}`` into ``out``."""
+    check_out(out, "convert dut-breakdown", roots=[results])
     b = breakdown(results, tuning_sessions)
     ev = Path(results) / "evaluation"
     tables = evaluation_tables(ev) if (ev / "trajectory_metrics.csv").is_file() else ""
-    with atomic_outputs(out) as stage:
+    with atomic_outputs(out, "convert dut-breakdown") as stage:
         write_json(stage / "dut_breakdown.json", b)
         write_text_atomic(stage / "dut_breakdown.csv",
                           pd.DataFrame(b["by_transition"]).to_csv(index=False,

@@ -11,6 +11,7 @@ from pedcli.evaluate.metrics import METRIC_KEYS, Evaluation, evaluate_futures, l
 from pedcli.evaluate.plots import plot_error_by_state, plot_error_vs_horizon
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
 from pedcli.io.jsonio import write_json
+from pedcli.io.outdir import check_out
 from pedcli.provenance import file_sha256, library_versions
 from pedcli.results import TrajectoryMetrics, TrajectoryMetricsByState
 
@@ -35,10 +36,11 @@ def run_evaluate(predictions: str | Path, out_dir: str | Path,
     The observed history comes from ``params.json`` beside the predictions (null if absent).
     """
     pred = Path(predictions)
+    check_out(out_dir, "evaluate", inputs=[pred])
     fut = load_futures(pred)
     pred_file = pred / "predictions.parquet" if pred.is_dir() else pred
     ev = evaluate_futures(fut, _history_from_params(pred), max_horizon_s)
-    with atomic_outputs(out_dir) as stage:
+    with atomic_outputs(out_dir, "evaluate") as stage:
         TrajectoryMetrics(protocol=ev.protocol, rows=ev.rows).save(stage)
         write_text_atomic(stage / "trajectory_metrics.csv",
                           pd.DataFrame(ev.rows, columns=ROW_COLUMNS).to_csv(

@@ -46,6 +46,7 @@ from pedcli.features.truth import (
 )
 from pedcli.io.atomic import atomic_outputs, atomic_path
 from pedcli.io.jsonio import write_json
+from pedcli.io.outdir import check_out
 from pedcli.io.parquet import (
     dictionary_columns,
     find_table,
@@ -54,6 +55,7 @@ from pedcli.io.parquet import (
     write_table,
 )
 from pedcli.parallel import TaskPool
+from pedcli.plausible import check_plausible
 from pedcli.provenance import file_sha256, library_versions
 from pedcli.tables import (
     ACTIONS,
@@ -234,7 +236,9 @@ def _check_columns(table: pa.Table, spec: TableSpec, path: Path | str,
                 raise SchemaError(f"{spec.name} table: column {name} has {nan} NaN "
                                   f"value(s){where}; expected finite numbers", path)
         arrays[name] = col
-    return pa.table(arrays)
+    table = pa.table(arrays)
+    check_plausible(table, spec.name, path)
+    return table
 
 
 def _input_paths(tracks: Path) -> dict[str, Path]:
@@ -488,13 +492,14 @@ def run_features(tracks_dir: str | Path, out_dir: str | Path,
     :class:`pedcli.errors.PedcliError` (naming the file) for missing or malformed tables.
     """
     params = (params or FeatureParams()).check()
+    check_out(out_dir, "features", inputs=[Path(tracks_dir)])
     tasks, paths, truth = plan_tasks(Path(tracks_dir), params)
     if on_start:
         on_start(len(tasks))
     out, report = _run_tasks(tasks, truth, TaskPool(workers, dask_address), on_done)
     files = ["actions.parquet", "gaps.parquet", "crossings.parquet", "features_report.json",
              "params.json"]
-    with atomic_outputs(out_dir) as stage:
+    with atomic_outputs(out_dir, "features") as stage:
         jobs = [(out[name], spec, stage / f"{name}.parquet")
                 for name, spec in _OUTPUT_SPECS.items()]
         if workers > 1:  # Parquet encoding releases the GIL: one thread per table

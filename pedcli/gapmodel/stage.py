@@ -46,6 +46,7 @@ from pedcli.gapmodel.svm import SVC_GRID, THRESHOLD_RULE, threshold_proba
 from pedcli.gapmodel.tasks import evaluate
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
 from pedcli.io.jsonio import write_json
+from pedcli.io.outdir import check_out
 from pedcli.parallel import TaskPool
 from pedcli.provenance import file_sha256, library_versions
 from pedcli.tables import GAP_FEATURES
@@ -89,6 +90,7 @@ def train(
     protocol = Protocol(split=split, seed=seed, test_size=test_size, repeats=repeats,
                         folds=folds)
     protocol.check()
+    check_out(out_dir, "train", inputs=[gaps])
     names = parse_models(models)
     notes: list[str] = []
     if "svm" not in names:
@@ -130,7 +132,7 @@ def train(
     bundle = _make_bundle(final, data, proto, notes)
     out = Path(out_dir)
     files: list[str] = []
-    with atomic_outputs(out) as stage:
+    with atomic_outputs(out, "train") as stage:
         files += _write_metrics(stage, proto, metrics, per_model)
         if ranking:
             files += _write_ranking(stage, proto, ranking, metrics["svm"])

@@ -46,6 +46,7 @@ from pedcli.io import log_schemas as ls
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
 from pedcli.io.mcap_reader import ChunkPlan, plan_chunk_ranges
+from pedcli.io.outdir import check_out
 from pedcli.io.parquet import dictionary_columns, parquet_writer, write_table
 from pedcli.parallel import map_tasks
 from pedcli.provenance import library_versions
@@ -347,7 +348,7 @@ def build_report(inputs: Sequence[str | Path], strict: bool,
     totals: dict[str, dict[str, int]] = {}
     for sd in STREAMS:
         t = {"read": 0, "kept": 0, "nonfinite_dropped": 0, "duplicates_removed": 0,
-             "unsorted_reordered": 0}
+             "unsorted_reordered": 0, "implausible_dropped": 0}
         for r in results:
             c = r.counts.get(sd.name)
             if c is None:
@@ -357,6 +358,7 @@ def build_report(inputs: Sequence[str | Path], strict: bool,
             t["nonfinite_dropped"] += c.nonfinite
             t["duplicates_removed"] += c.duplicates
             t["unsorted_reordered"] += c.unsorted
+            t["implausible_dropped"] += c.implausible
         totals[sd.name] = t
     return {
         "stage": "ingest",
@@ -390,6 +392,7 @@ def ingest(inputs: Sequence[str | Path], out: str | Path, *, strict: bool = Fals
     ``topics``: a topic map (:mod:`pedcli.ingest.topicmap`) for MCAP files of other systems
     (ROS 2, ...); CSV sessions are read as always.
     """
+    check_out(out, "ingest", inputs=[i for i in inputs if str(i) != STDIN_NAME])
     topic_map = load_topic_map(topics) if topics is not None else None
     sources = discover(inputs)
     if (workers > 1 or dask_address or topic_map) and any(
@@ -400,7 +403,7 @@ def ingest(inputs: Sequence[str | Path], out: str | Path, *, strict: bool = Fals
     splits = plan_splits(sources, workers) if topic_map is None else {}
     done = 0
 
-    with atomic_outputs(out_dir) as stage:
+    with atomic_outputs(out_dir, "ingest") as stage:
         parts_root = str((stage / ".parts").resolve())
         tasks = _tasks(sources, parts_root, strict, splits, topic_map)
         left: dict[int, int] = {}

@@ -25,6 +25,7 @@ from pedcli.io import log_schemas as ls
 from pedcli.io.csv_reader import iter_csv_batches
 from pedcli.io.log_writer import CSV_FILES
 from pedcli.io.mcap_reader import ChannelBatch, McapBatchReader, ReadStats
+from pedcli.plausible import LIMITS, describe
 from pedcli.scene import Scene, load_scene_json, parse_scene
 from pedcli.tables import (
     GAZE,
@@ -61,6 +62,7 @@ STREAMS: tuple[StreamDef, ...] = (
               ("gap_start_s",), True),
 )
 BY_TOPIC = {s.topic: s for s in STREAMS}
+BY_NAME = {s.name: s for s in STREAMS}
 
 # CSV columns per stream: (types, required). Positions are read as world x, y.
 _F, _S, _B = pa.float64(), pa.string(), pa.bool_()
@@ -108,7 +110,7 @@ class SessionResult:
             "source_format": self.source_format,
             "reader": self.reader,
             "streams": {k: c.as_dict() for k, c in self.counts.items()},
-            "repaired_records": sum(c.nonfinite + c.duplicates + c.unsorted
+            "repaired_records": sum(c.nonfinite + c.duplicates + c.unsorted + c.implausible
                                     for c in self.counts.values()),
             "rejected_records": rejected,
             "ignored": self.ignored,
@@ -165,7 +167,8 @@ def stream_table(sd: StreamDef, fields: pa.Table, t_s: np.ndarray | None, scene:
 
 def _writers(scene: Scene, parts_dir: Path) -> dict[str, StreamWriter]:
     return {sd.name: StreamWriter(sd.spec, scene.session_id, sd.time_col, sd.id_col,
-                                  sd.finite_cols, parts_dir / f"{sd.name}.arrows")
+                                  sd.finite_cols, parts_dir / f"{sd.name}.arrows",
+                                  _limits(sd))
             for sd in STREAMS}
 
 
@@ -178,12 +181,21 @@ def _finish(result: SessionResult, writers: dict[str, StreamWriter], strict: boo
     _repair_warnings(result, strict)
 
 
+def _limits(sd: StreamDef) -> dict[str, float]:
+    return {c: LIMITS[c] for c in sd.finite_cols if c in LIMITS}
+
+
 def _repair_warnings(result: SessionResult, strict: bool) -> None:
     path = result.source_path
     for name, c in result.counts.items():
         if c.nonfinite:
             result.warnings.append(f"{path}: {name}: dropped {c.nonfinite} sample(s) with a "
                                    "missing or non-finite time, position or speed")
+        if c.implausible:
+            limits = ", ".join(describe(col) for col in _limits(BY_NAME[name]))
+            result.warnings.append(f"{path}: {name}: dropped {c.implausible} sample(s) with a "
+                                   f"value no crosswalk scene holds (expected {limits}; "
+                                   "metres, seconds)")
         if c.duplicates:
             result.warnings.append(f"{path}: {name}: removed {c.duplicates} duplicated "
                                    "sample(s) (same id and time; kept the first)")
@@ -361,6 +373,7 @@ def combine_ranges(display: str, scene: Scene, reads: list[McapRead], expected: 
             c.nonfinite += rc.nonfinite
             c.duplicates += rc.duplicates
             c.unsorted += rc.unsorted
+            c.implausible += rc.implausible
             for key, first in b.entity_first.items():
                 if first < latest.get(key, -math.inf):
                     return None  # unsorted across the cut: counted only by one reader
@@ -374,7 +387,8 @@ def combine_ranges(display: str, scene: Scene, reads: list[McapRead], expected: 
         files = [p for r in reads for p in r.parts.get(sd.name, [])]
         if not ordered:
             w = StreamWriter(sd.spec, scene.session_id, sd.time_col, sd.id_col,
-                             sd.finite_cols, parts_dir / f"{sd.name}.merged.arrows")
+                             sd.finite_cols, parts_dir / f"{sd.name}.merged.arrows",
+                             _limits(sd))
             m = merge_parts(w, files)
             c.kept = m.kept
             c.duplicates += m.duplicates

@@ -4,6 +4,8 @@ Batches arrive in file order. Each :class:`StreamWriter` repairs what can be rep
 counts every repair:
 
 - rows with a missing or non-finite time, position or speed are dropped (``nonfinite``);
+- rows with a value beyond its plausibility limit (``limits``, see :mod:`pedcli.plausible`)
+  are dropped (``implausible``);
 - samples earlier than a previous sample of the same entity are put in order (``unsorted``);
 - repeated ``(entity, time)`` samples keep the first one read (``duplicates``).
 
@@ -41,12 +43,14 @@ class StreamCounts:
     nonfinite: int = 0
     duplicates: int = 0
     unsorted: int = 0
+    implausible: int = 0
 
     def as_dict(self) -> dict[str, Any]:
         return {"read": self.read, "kept": self.kept,
                 "repaired": {"nonfinite_dropped": self.nonfinite,
                              "duplicates_removed": self.duplicates,
-                             "unsorted_reordered": self.unsorted},
+                             "unsorted_reordered": self.unsorted,
+                             "implausible_dropped": self.implausible},
                 "rejected": 0}
 
 
@@ -66,16 +70,21 @@ class StreamBounds:
 
 
 class StreamWriter:
-    """Repair, sort and write one stream of one session to ``part_path`` (Arrow IPC)."""
+    """Repair, sort and write one stream of one session to ``part_path`` (Arrow IPC).
+
+    ``limits`` maps columns to the largest plausible absolute value (rows beyond: dropped).
+    """
 
     def __init__(self, spec: TableSpec, session_id: str, time_col: str, id_col: str | None,
-                 finite_cols: tuple[str, ...], part_path: Path) -> None:
+                 finite_cols: tuple[str, ...], part_path: Path,
+                 limits: dict[str, float] | None = None) -> None:
         self.spec = spec
         self.session_id = session_id
         self.time_col = time_col
         self.id_col = id_col
         self.finite_cols = finite_cols
         self.part_path = part_path
+        self.limits = limits or {}
         self.counts = StreamCounts()
         self._value_schema = pa.schema([f for f in spec.schema if f.name != "session_id"])
         self._pending: pa.Table | None = None
@@ -103,6 +112,7 @@ class StreamWriter:
         if ok is not None and not pc.all(ok).as_py():
             table = table.filter(ok)
             self.counts.nonfinite += n - table.num_rows
+        table = self._drop_implausible(table)
         if table.num_rows == 0:
             return
         t = table.column(self.time_col).to_numpy()
@@ -116,6 +126,17 @@ class StreamWriter:
                 return
         pending = table if self._pending is None else pa.concat_tables([self._pending, table])
         self._pending = self._flush(pending, float(t.min()))
+
+    def _drop_implausible(self, table: pa.Table) -> pa.Table:
+        ok = None
+        for name, limit in self.limits.items():
+            good = pc.less_equal(pc.abs(table.column(name)), limit).fill_null(True)
+            ok = good if ok is None else pc.and_(ok, good)
+        if ok is None or pc.all(ok).as_py():
+            return table
+        kept = table.filter(ok)
+        self.counts.implausible += table.num_rows - kept.num_rows
+        return kept
 
     def _count_unsorted(self, table: pa.Table, t: np.ndarray) -> None:
         if self.id_col is None:

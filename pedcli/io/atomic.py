@@ -7,11 +7,16 @@ from __future__ import annotations
 
 import contextlib
 import glob
+import json
 import os
 import shutil
 import tempfile
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
+
+from pedcli.errors import ParameterError, PedcliWarning
+from pedcli.io import outdir
 
 
 @contextlib.contextmanager
@@ -55,32 +60,82 @@ def write_text_atomic(target: str | Path, text: str) -> None:
 
 
 @contextlib.contextmanager
-def atomic_outputs(out_dir: str | Path) -> Iterator[Path]:
+def atomic_outputs(out_dir: str | Path, stage: str | None = None) -> Iterator[Path]:
     """Stage a whole output folder: yield a fresh temporary folder beside ``out_dir``.
 
     When the block succeeds, every file in the temporary folder is moved into ``out_dir``
-    (each by an atomic rename; files of ``out_dir`` the stage did not write are kept).
-    When it fails or is interrupted, the temporary folder is removed and ``out_dir`` keeps
-    its previous contents. A process killed outright (SIGKILL, power loss) cannot clean up:
-    its staging folder (``.OUT.<pid>.<random>.partial``) is removed by the next stage that
-    writes the same ``out_dir``, once no process with that pid is alive.
+    (each by an atomic rename). With ``stage`` (the command, e.g. ``"train"``) the run's
+    outputs replace the previous run's as a whole: files the manifest
+    (:data:`pedcli.io.outdir.MANIFEST`) lists from the last run of ``stage`` and this run did
+    not write are removed, and the manifest then lists this run's files; files pedcli did
+    not write are kept, with a :class:`PedcliWarning` naming them; a folder holding another
+    stage's outputs is refused before the block runs. Without ``stage`` (a sub-folder
+    written inside a stage's own staging folder) files are only added.
+
+    When the block fails or is interrupted, the temporary folder is removed and ``out_dir``
+    keeps its previous contents. A process killed outright (SIGKILL, power loss) cannot
+    clean up: its staging folder (``.OUT.<pid>.<random>.partial``) is removed by the next
+    stage that writes the same ``out_dir``, once no process with that pid is alive.
     """
-    out = Path(out_dir)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    remove_stale_staging(out)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.{os.getpid()}.", suffix=".partial",
-                                    dir=out.parent))
+    out = outdir.resolved(out_dir)  # a symlinked folder is staged beside its target
+    problem = outdir.folder_problem(out)
+    if problem:
+        raise ParameterError(f"--out {problem}", out_dir)
+    previous = outdir.previous_outputs(out, stage) if stage is not None else set()
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale_staging(out)
+        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.{os.getpid()}.",
+                                        suffix=".partial", dir=out.parent))
+    except OSError as exc:
+        raise ParameterError(f"--out: cannot create the output folder ({exc.strerror})",
+                             out_dir) from exc
     try:
         yield staging
+        written = sorted(src.relative_to(staging).as_posix() for src in staging.rglob("*")
+                         if not src.is_dir())
         out.mkdir(parents=True, exist_ok=True)
-        for src in sorted(staging.rglob("*")):
-            if src.is_dir():
-                continue
-            dest = out / src.relative_to(staging)
+        if stage is not None:  # first: a crash below leaves every pedcli file listed
+            _write_manifest(staging, out, stage, sorted({*previous, *written}))
+        for rel in written:
+            dest = out / rel
             dest.parent.mkdir(parents=True, exist_ok=True)
-            os.replace(src, dest)
+            os.replace(staging / rel, dest)
+        if stage is not None:
+            _remove_stale(out, previous - set(written))
+            _write_manifest(staging, out, stage, written)
+            _warn_kept(out, stage, written)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+
+
+def _write_manifest(staging: Path, out: Path, stage: str, files: list[str]) -> None:
+    text = json.dumps({"stage": stage, "files": files}, indent=1) + "\n"
+    tmp = staging / outdir.MANIFEST
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, out / outdir.MANIFEST)
+
+
+def _remove_stale(out: Path, stale: set[str]) -> None:
+    """Remove files an earlier run wrote and this one did not, then their emptied folders."""
+    for rel in sorted(stale, reverse=True):
+        path = out / rel
+        with contextlib.suppress(FileNotFoundError):
+            path.unlink()
+        for parent in path.parents:
+            if parent == out:
+                break
+            with contextlib.suppress(OSError):  # not empty: another output is in it
+                parent.rmdir()
+
+
+def _warn_kept(out: Path, stage: str, written: list[str]) -> None:
+    kept = sorted(set(outdir.visible_files(out)) - set(written))
+    if kept:
+        warnings.warn(PedcliWarning(
+            f"{out}: kept {len(kept)} file(s) `pedcli {stage}` did not write (not pedcli "
+            f"outputs, so never removed): {', '.join(kept[:5])}"
+            f"{', ...' if len(kept) > 5 else ''}"), stacklevel=3)
 
 
 def _pid_alive(pid: int) -> bool:

@@ -1,13 +1,22 @@
 """Output-folder checks shared by every stage and by pipelines, done before any work.
 
 Paths are compared resolved (``os.path.realpath``: symlinks followed, ``..`` removed), so a
-symlink or a ``..`` cannot carry an output out of the folder it must stay in.
+symlink or a ``..`` cannot carry an output out of the folder it must stay in, nor onto an
+input. Every stage's output folder holds a manifest (:data:`MANIFEST`, written by
+:func:`pedcli.io.atomic.atomic_outputs`) naming the stage and the files its last run wrote:
+the next run of the same stage replaces exactly those; another stage is refused.
 """
 
 from __future__ import annotations
 
+import json
 import os
+from collections.abc import Sequence
 from pathlib import Path
+
+from pedcli.errors import ParameterError
+
+MANIFEST = ".pedcli-outputs.json"
 
 
 def resolved(path: str | Path) -> Path:
@@ -35,3 +44,97 @@ def folder_problem(path: str | Path) -> str | None:
                 return f"lies under {parent}, which is a file, not a folder"
             break
     return None
+
+
+def check_out(out: str | Path, stage: str, inputs: Sequence[str | Path] = (),
+              roots: Sequence[str | Path] = ()) -> Path:
+    """Refuse, before any work, an output folder that would lose data or mix runs.
+
+    ``stage`` is the command writing ``out`` (e.g. ``"train"``); ``inputs`` the files and
+    folders it reads; ``roots`` folders of results it searches (``report``), which may hold
+    ``out`` but must not be it or lie inside it. Refused (:class:`ParameterError` naming
+    ``out``): a file or a path under a file; an input, inside an input folder or holding an
+    input; inside another stage's output folder; holding another stage's outputs; not
+    writable. Returns ``out`` as a Path.
+    """
+    out_p = Path(out)
+    problem = folder_problem(out_p)
+    if problem:
+        raise ParameterError(f"--out {problem}", out_p)
+    _check_inputs(out_p, inputs, roots)
+    for parent in resolved(out_p).parents:
+        owner = read_manifest(parent)
+        if owner is not None:
+            raise ParameterError(f"--out lies inside {parent}, the output folder of "
+                                 f"`pedcli {owner['stage']}`; choose a folder outside it", out_p)
+    previous_outputs(out_p, stage)
+    _check_writable(out_p)
+    return out_p
+
+
+def _check_inputs(out: Path, inputs: Sequence[str | Path], roots: Sequence[str | Path]) -> None:
+    r = resolved(out)
+    for i in inputs:
+        ri = resolved(i)
+        if r == ri:
+            raise ParameterError(f"--out is the input {i}; choose another folder", out)
+        if ri in r.parents and ri.is_dir():
+            raise ParameterError(f"--out lies inside the input folder {i}; choose a folder "
+                                 "outside it", out)
+        if r in ri.parents:
+            raise ParameterError(f"--out holds the input {i}, which this run would replace; "
+                                 "choose another folder", out)
+    for root in roots:
+        rr = resolved(root)
+        if r == rr or r in rr.parents:
+            raise ParameterError(f"--out {'is' if r == rr else 'holds'} the results folder "
+                                 f"{root}; choose a folder inside or beside it", out)
+
+
+def _check_writable(out: Path) -> None:
+    existing = next((p for p in (out, *out.parents) if p.exists()), None)
+    if existing is None:
+        return
+    # the staging folder is made beside ``out``: its parent must be writable too
+    folders = [existing] if existing != out else [out, resolved(out).parent]
+    for folder in folders:
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise ParameterError(f"--out: cannot write in {folder} (permission denied)", out)
+
+
+def read_manifest(folder: str | Path) -> dict[str, object] | None:
+    """The manifest of a pedcli output folder (``{"stage", "files"}``), or None."""
+    path = Path(folder) / MANIFEST
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(data, dict) or not isinstance(data.get("stage"), str) \
+            or not isinstance(data.get("files"), list):
+        return None
+    return data
+
+
+def previous_outputs(out: Path, stage: str) -> set[str]:
+    """Files (relative, POSIX) the last run of ``stage`` wrote into ``out``, per its manifest.
+
+    Raises :class:`ParameterError` when ``out`` holds the outputs of another stage.
+    """
+    manifest = read_manifest(out) if out.is_dir() else None
+    if manifest is None:
+        return set()
+    if manifest["stage"] != stage:
+        raise ParameterError(f"--out holds the outputs of `pedcli {manifest['stage']}`; "
+                             f"`pedcli {stage}` would mix its outputs with them: choose "
+                             "another folder", out)
+    return {str(f) for f in manifest["files"]}  # type: ignore[attr-defined]
+
+
+def visible_files(folder: Path) -> list[str]:
+    """Relative POSIX paths of the files below ``folder``, hidden files and folders skipped."""
+    found = []
+    for dirpath, dirnames, filenames in os.walk(folder):
+        dirnames[:] = sorted(n for n in dirnames if not n.startswith("."))
+        rel = Path(dirpath).relative_to(folder)
+        found += [(rel / f).as_posix() for f in sorted(filenames) if not f.startswith(".")]
+    return found

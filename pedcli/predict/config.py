@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from pedcli.errors import ParameterError
+from pedcli.options import check_option
 from pedcli.predict.hybrid import HybridParams
 from pedcli.predict.origins import OriginParams
 from pedcli.predict.tracking import IMPLEMENTATIONS, TrackingParams
@@ -43,6 +44,11 @@ class PredictConfig:
         if bad or not models:
             raise ParameterError(f"--models: unknown model(s) {', '.join(bad) or '(none)'}; "
                                  f"expected a comma-separated subset of {', '.join(MODELS)}")
+        for name, value in (("--horizon-s", self.horizon_s), ("--dt-s", self.dt_s),
+                            ("--stride-s", self.stride_s), ("--history-s", self.history_s),
+                            ("--samples", self.samples), ("--seed", self.seed),
+                            ("--workers", self.workers)):
+            check_option(name, value)  # finite and in range (pedcli.options.BOUNDS)
         dt, horizon, stride, history = self.dt_s, self.horizon_s, self.stride_s, self.history_s
         if dt <= 0 or horizon < dt or stride <= 0 or history < 0 or self.samples < 0:
             raise ParameterError("need dt-s > 0, horizon-s >= dt-s, stride-s > 0, history-s >= "

@@ -28,6 +28,7 @@ import pyarrow.parquet as pq
 from pedcli.errors import InputError, ModelError, SchemaError
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
+from pedcli.io.outdir import check_out
 from pedcli.io.parquet import find_table, parquet_writer, read_table
 from pedcli.parallel import TaskPool
 from pedcli.predict.config import MODELS, PredictConfig
@@ -355,9 +356,15 @@ def run_predict(tracks: str | Path, out_dir: str | Path, config: PredictConfig |
     if config is not None and options:
         raise TypeError("run_predict: give a PredictConfig or its fields, not both")
     cfg = (config if config is not None else PredictConfig(**options)).check()
+    check_out(out_dir, "predict", inputs=[tracks] if cfg.model is None else [tracks, cfg.model])
     tracks = Path(tracks)
     if not tracks.exists():
         raise InputError("no such tracks folder; expected the output of `pedcli ingest`", tracks)
+    if not tracks.is_dir():
+        raise InputError("expected a folder holding the ingest tables", tracks)
+    # as in features: a missing vehicles table is refused, not read as an empty road
+    for spec in (PEDESTRIANS, VEHICLES, GAZE, SESSIONS):
+        find_table(tracks, spec)
     model: GapModel | ModelFile | None = gap_model if "hybrid" in cfg.models else None
     model_path = model_hash = None
     if "hybrid" in cfg.models and gap_model is None:
@@ -411,7 +418,7 @@ def _predict_and_write(origins: _Origins, pool: TaskPool, out_dir: str | Path,
     ctasks = [_ChunkTask(batch.take(slice(s, s + CHUNK_ORIGINS)), models, model, hp)
               for s in starts]
     n_rows = n_eval = n_acc = 0
-    with atomic_outputs(out_dir) as stage:
+    with atomic_outputs(out_dir, "predict") as stage:
         path = stage / "predictions.parquet"
         # dictionary-encode only the low-cardinality columns: trying it on the positions
         # costs a third of the write time and makes the file larger

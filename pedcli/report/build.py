@@ -10,6 +10,7 @@ from pedcli import __version__
 from pedcli.errors import InputError
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
+from pedcli.io.outdir import check_out
 from pedcli.report.collect import collect, input_files
 from pedcli.report.document import Figure, Table, Text, build_document
 from pedcli.report.render import to_html, to_markdown
@@ -34,7 +35,7 @@ def build_report(results: list[Path], out: Path) -> ReportSummary:
     Writes ``report.md`` with its figures in ``figures/``, ``report.html`` (one file, figures
     embedded) and ``params.json``; all atomically. Output bytes depend only on the inputs.
     """
-    out = Path(out)
+    out = check_out(out, "report", roots=results)
     dirs = collect([Path(r) for r in results], exclude=out)
     if not dirs:
         raise InputError("no pedcli result files here (expected the output folders of "
@@ -54,7 +55,7 @@ def build_report(results: list[Path], out: Path) -> ReportSummary:
         while name in names.values():
             name, k = f"{k}-{base}", k + 1
         names[str(f.path)] = f"figures/{name}"
-    with atomic_outputs(out) as stage:
+    with atomic_outputs(out, "report") as stage:
         (stage / "figures").mkdir()
         for src, rel in names.items():
             (stage / rel).write_bytes(images[src])

@@ -19,6 +19,7 @@ from pedcli.errors import ParameterError
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
 from pedcli.io.log_writer import write_csv_session, write_mcap_session
+from pedcli.io.outdir import check_out
 from pedcli.parallel import map_tasks
 from pedcli.simulate.decision import load_params
 from pedcli.simulate.scenario import CONDITIONS
@@ -82,9 +83,11 @@ def simulate_study(n_participants: int, seed: int, out_dir: str | Path, fmt: str
     """
     if fmt not in ("mcap", "csv"):
         raise ParameterError(f"--format must be mcap or csv, found {fmt!r}")
+    params_path = options.get("params_path")
+    check_out(out_dir, "simulate", inputs=[params_path] if params_path else [])
     specs = study_specs(n_participants, seed, conditions, **options)
     params = load_params(options.get("params_path"))
-    with atomic_outputs(out_dir) as stage:
+    with atomic_outputs(out_dir, "simulate") as stage:
         tasks = [StudyTask(s, str(stage), fmt) for s in specs]
         sessions = map_tasks(_run_task, tasks, workers=workers, on_done=on_done)
         record = {

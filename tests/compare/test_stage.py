@@ -204,8 +204,9 @@ def test_bad_input_raises_pedcli_error(tmp_path):
     with pytest.raises(InputError, match="crossings"):
         check_crossings(df.drop(columns=["accepted_gap_s", "crossing_speed_mps"]).assign(
             crossing_id=None), "x.parquet")
+    (tmp_path / "features").mkdir()
     with pytest.raises(InputError, match=r"no crossings\.parquet"):
-        run_compare(tmp_path, tmp_path / "out", bootstrap=0)
+        run_compare(tmp_path / "features", tmp_path / "out", bootstrap=0)
     write_table(df.iloc[:2].assign(accepted_gap_s=1.0), CROSSINGS, tmp_path / "f" /
                 "crossings.parquet")
     with pytest.raises(InputError, match=r"no gaps\.parquet"):
@@ -251,12 +252,14 @@ def test_cli_with_user_reference(features, tmp_path, capsys):
 
 
 def test_cli_bad_input_is_one_line_exit_2(tmp_path, capsys):
-    code, _, stderr = _cli(capsys, "compare", str(tmp_path), "--out", str(tmp_path / "o"))
+    features = tmp_path / "features"
+    features.mkdir()
+    code, _, stderr = _cli(capsys, "compare", str(features), "--out", str(tmp_path / "o"))
     assert code == 2 and "Traceback" not in stderr
     assert stderr.strip().count("\n") == 0 and "crossings.parquet" in stderr
     bad = tmp_path / "bad.yaml"
     bad.write_text("format: pedcli-reference/1\nkind: gap_cdf\n")
-    code, _, stderr = _cli(capsys, "compare", str(tmp_path), "--out", str(tmp_path / "o"),
+    code, _, stderr = _cli(capsys, "compare", str(features), "--out", str(tmp_path / "o"),
                            "--reference", str(bad))
     assert code == 2 and "bad.yaml" in stderr and "reference field" in stderr
     assert stderr.strip().count("\n") == 0

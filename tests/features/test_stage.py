@@ -14,6 +14,7 @@ import pytest
 
 from pedcli.errors import InputError, SchemaError
 from pedcli.features.stage import run_features
+from pedcli.io.outdir import MANIFEST
 from pedcli.io.parquet import read_table, write_table
 from pedcli.tables import ACTIONS_TABLE, CROSSINGS, GAPS, GAZE, PEDESTRIANS, SESSIONS, VEHICLES
 from tests.conftest import REPO
@@ -45,7 +46,7 @@ def tracks(tmp_path: Path) -> Path:
 def test_writes_every_output_in_schema(tracks: Path, tmp_path: Path) -> None:
     out = tmp_path / "features"
     res = run_features(tracks, out)
-    assert sorted(p.name for p in out.iterdir()) == sorted(OUTPUTS)
+    assert sorted(p.name for p in out.iterdir()) == sorted([*OUTPUTS, MANIFEST])
     gaps = read_table(out / "gaps.parquet", GAPS)
     acts = read_table(out / "actions.parquet", ACTIONS_TABLE)
     cr = read_table(out / "crossings.parquet", CROSSINGS)

@@ -229,7 +229,8 @@ def _check_repaired(out: Path) -> None:
     report = json.loads((out / "ingest_report.json").read_text())
     s = report["sessions"][0]
     rep = s["streams"]["pedestrians"]["repaired"]
-    assert rep == {"nonfinite_dropped": 2, "duplicates_removed": 1, "unsorted_reordered": 1}
+    assert rep == {"nonfinite_dropped": 2, "duplicates_removed": 1, "unsorted_reordered": 1,
+                   "implausible_dropped": 0}
     assert s["streams"]["pedestrians"]["read"] == 14 and s["streams"]["pedestrians"]["kept"] == 11
     assert s["repaired_records"] == 4
     assert len(report["warnings"]) == 3
@@ -288,7 +289,8 @@ def test_mcap_unsorted_messages(run_cli, tmp_path: Path) -> None:  # type: ignor
     report = json.loads((tmp_path / "out" / "ingest_report.json").read_text())
     rep = report["sessions"][0]["streams"]["pedestrians"]["repaired"]
     # every sample after the first (t = 5 s) is earlier than it
-    assert rep == {"nonfinite_dropped": 0, "duplicates_removed": 1, "unsorted_reordered": 5}
+    assert rep == {"nonfinite_dropped": 0, "duplicates_removed": 1, "unsorted_reordered": 5,
+                   "implausible_dropped": 0}
 
 
 def test_missing_optional_streams(tmp_path: Path) -> None:

@@ -21,8 +21,8 @@ def test_simulate_writes_sessions_and_summary(tmp_path):
                "--crossings", "2", "--quiet")
     assert out.returncode == 0, out.stderr
     files = sorted(p.name for p in (tmp_path / "d").iterdir())
-    assert files == ["p01-aggressive.mcap", "p01-defensive.mcap", "p01-normal.mcap",
-                     "params.json", "simulation.json"]
+    assert files == [".pedcli-outputs.json", "p01-aggressive.mcap", "p01-defensive.mcap",
+                     "p01-normal.mcap", "params.json", "simulation.json"]
     rec = json.loads((tmp_path / "d" / "simulation.json").read_text())
     assert json.loads((tmp_path / "d" / "params.json").read_text())["command"]["seed"] == 2
     assert rec["totals"]["sessions"] == 3 and rec["totals"]["crossings"] == 6
