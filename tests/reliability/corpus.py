@@ -457,3 +457,194 @@ def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
     p = tmp / "gap_model.skops"
     sio.dump({"hello": [1, 2, 3]}, p)
     return ["predict", str(valid["tracks"]), "--model", str(p)], p
+
+
+# ---------------------------------------------------------------- round 2: every command x
+# {missing input, empty file, wrong type, binary garbage, truncated, NaN/inf/huge values,
+# unicode and spaces in paths, symlinks} (out = input and unusable --out folders:
+# tests/reliability/test_outdir.py; option values: tests/reliability/test_options.py)
+GARBAGE = bytes((i * 73 + 41) % 256 for i in range(3000))  # not UTF-8, no magic bytes
+ODD_DIR = "dossier é avec espaces"
+
+
+def _garbage(path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(GARBAGE)
+    return path
+
+
+def _dangling(path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.symlink_to(path.parent / "gone-for-good")
+    return path
+
+
+def _edit_table(path: Path, column: str, row: int, value: float) -> Path:
+    df = pq.read_table(path).to_pandas()
+    df.loc[row, column] = value
+    pq.write_table(pa.Table.from_pandas(df, preserve_index=False), path)
+    return path
+
+
+def _tracks(tmp: Path, valid: dict[str, Path], name: str = "tracks") -> Path:
+    return _copy_dir(valid["tracks"], tmp / name)
+
+
+def _add(stage: str, name: str, build: Build) -> None:
+    case(stage, name)(build)
+
+
+# ingest
+_add("ingest", "binary garbage named .mcap",
+     lambda t, v: (["ingest", str(p := _garbage(t / "noise.mcap"))], p))
+_add("ingest", "dangling symlink",
+     lambda t, v: (["ingest", str(p := _dangling(t / "link.mcap"))], p))
+_add("ingest", "symlink to a text file named .mcap",
+     lambda t, v: (["ingest", str(_symlink(t / "to-notes.mcap", _text(t / "n.txt", "x\n")))],
+                   t / "to-notes.mcap"))
+_add("ingest", "garbage .mcap in a folder with unicode and spaces",
+     lambda t, v: (["ingest", str(p := _garbage(t / ODD_DIR / "séance 1.mcap"))], p))
+_add("ingest", "mcap log_time 2^63 (one past int64)",
+     lambda t, v: (["ingest", str(p := _mcap_with_log_time(t / "edge.mcap", v, 2**63))], p))
+_add("ingest", "binary garbage pedestrian.csv",
+     lambda t, v: (["ingest", str(s := _csv_session(t, v))], _garbage(s / "pedestrian.csv")))
+_add("ingest", "scene.json binary garbage",
+     lambda t, v: (["ingest", str(s := _csv_session(t, v))], _garbage(s / "scene.json")))
+
+
+def _symlink(link: Path, target: Path) -> Path:
+    link.parent.mkdir(parents=True, exist_ok=True)
+    link.symlink_to(target)
+    return link
+
+
+# features and predict: the same tracks folder problems
+def _tracks_case(stage: str, name: str, damage: Callable[[Path], Path]) -> None:
+    extra = ["--models", "cv"] if stage == "predict" else []
+
+    def build(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+        t = _tracks(tmp, valid, "pistes é")
+        return [stage, str(t), *extra], damage(t)
+    case(stage, name)(build)
+
+
+for _stage in ("features", "predict"):
+    _tracks_case(_stage, "binary garbage sessions.parquet",
+                 lambda t: _garbage(t / "sessions.parquet"))
+    _tracks_case(_stage, "empty (0 bytes) vehicles.parquet", lambda t: _text(
+        t / "vehicles.parquet", ""))
+    _tracks_case(_stage, "position of 1e308 m", lambda t: _edit_table(
+        t / "pedestrians.parquet", "x_m", 3, 1e308))
+    _tracks_case(_stage, "positions a million times too large", lambda t: _edit_table(
+        t / "pedestrians.parquet", "y_m", 0, 3.0e7))
+    _tracks_case(_stage, "infinite vehicle speed", lambda t: _edit_table(
+        t / "vehicles.parquet", "speed_mps", 2, float("inf")))
+    _tracks_case(_stage, "no vehicles.parquet", lambda t: (
+        (t / "vehicles.parquet").unlink(), t)[1])
+    _tracks_case(_stage, "tracks is a file", lambda t: (
+        shutil.rmtree(t), _garbage(t))[1])
+
+_add("predict", "truncated gap model", lambda t, v: (
+    ["predict", str(v["tracks"]), "--model", str(p := _truncated_model(t))], p))
+_add("predict", "--model folder without a model", lambda t, v: (
+    ["predict", str(v["tracks"]), "--model", str(p := _folder(t / "model"))], p))
+
+
+def _truncated_model(tmp: Path) -> Path:
+    from pedcli.predict.stage import default_model_path
+
+    return _truncated_copy(default_model_path(), tmp / "gap_model.skops")
+
+
+def _folder(path: Path) -> Path:
+    path.mkdir(parents=True)
+    return path
+
+
+# train
+_add("train", "binary garbage gaps.csv", lambda t, v: (
+    ["train", str(p := _garbage(t / "gaps.csv")), "--no-ranking"], p))
+_add("train", "folder without a gaps table", lambda t, v: (
+    ["train", str(p := _tracks(t, v)), "--no-ranking"], p))
+_add("train", "gaps.csv in a folder with unicode and spaces", lambda t, v: (
+    ["train", str(p := _text(t / ODD_DIR / "écarts.csv", "")), "--no-ranking"], p))
+_add("train", "dangling symlink as the gaps table", lambda t, v: (
+    ["train", str(p := _dangling(t / "gaps.csv")), "--no-ranking"], p))
+
+# evaluate
+_add("evaluate", "binary garbage predictions.parquet", lambda t, v: (
+    ["evaluate", str(p := _garbage(t / "predictions.parquet"))], p))
+_add("evaluate", "folder without predictions", lambda t, v: (
+    ["evaluate", str(p := _tracks(t, v))], p))
+_add("evaluate", "truncated predictions.parquet", lambda t, v: (
+    ["evaluate", str(p := _truncated_copy(v["tracks"] / "pedestrians.parquet",
+                                          t / "predictions.parquet"))], p))
+
+
+def _truncated_copy(src: Path, dst: Path) -> Path:
+    data = src.read_bytes()
+    dst.write_bytes(data[: len(data) // 2])
+    return dst
+
+
+# compare
+_add("compare", "binary garbage reference", lambda t, v: (
+    ["compare", str(v["features"]), "--reference", str(p := _garbage(t / "ref.yaml")),
+     "--bootstrap", "0"], p))
+_add("compare", "crossings.parquet binary garbage in a unicode folder", lambda t, v: (
+    ["compare", str(t / ODD_DIR), "--bootstrap", "0"],
+    _garbage(t / ODD_DIR / "crossings.parquet")))
+_add("compare", "crossings with an infinite gap", lambda t, v: (
+    ["compare", str(f := _copy_dir(v["features"], t / "features")), "--bootstrap", "0"],
+    _edit_table(f / "crossings.parquet", "accepted_gap_s", 0, float("inf"))))
+
+# report
+_add("report", "binary garbage result file", lambda t, v: (
+    ["report", str(p := _garbage(t / "comparison.json"))], p))
+_add("report", "folder without results", lambda t, v: (
+    ["report", str(p := _text(t / "empty" / "notes.txt", "").parent)], p))  # a stray file
+_add("report", "empty result file", lambda t, v: (
+    ["report", str(p := _text(t / "trajectory_metrics.json", ""))], p))
+
+# run
+_add("run", "binary garbage pipeline", lambda t, v: (
+    ["run", str(p := _garbage(t / "pipe.yaml"))], p))
+_add("run", "pipeline is a folder", lambda t, v: (
+    ["run", str(p := _folder(t / "pipe.yaml"))], p))
+_add("run", "stage out escaping work", lambda t, v: (
+    ["run", str(p := _text(t / "pipe.yaml",
+                           f"work: {t / 'w'}\nstages:\n  a:\n    command: simulate --out "
+                           "${out}\n    out: ${work}/../../escaped\n    outputs: [x]\n"))], p))
+_add("run", "work is a file", lambda t, v: (
+    ["run", str(p := _text(t / "pipe.yaml",
+                           f"work: {_text(t / 'w', 'x')}\nstages:\n  a: {{command: version, "
+                           "outputs: [o]}\n"))], p))
+
+# simulate
+_add("simulate", "binary garbage params", lambda t, v: (
+    ["simulate", "-n", "1", "--params", str(p := _garbage(t / "params.json"))], p))
+_add("simulate", "params is a folder", lambda t, v: (
+    ["simulate", "-n", "1", "--params", str(p := _folder(t / "params.json"))], p))
+_add("simulate", "params is a JSON list", lambda t, v: (
+    ["simulate", "-n", "1", "--params", str(p := _text(t / "params.json", "[1, 2]"))], p))
+_add("simulate", "params with an infinite value", lambda t, v: (
+    ["simulate", "-n", "1", "--params", str(p := _params_with(t, "Infinity"))], p))
+_add("simulate", "params with text for a number", lambda t, v: (
+    ["simulate", "-n", "1", "--params", str(p := _params_with(t, '"fast"'))], p))
+
+
+def _params_with(tmp: Path, value: str) -> Path:
+    from pedcli.simulate.decision import load_params
+
+    params = load_params(None)
+    params["pedestrian"]["sidewalk_speed_mean_mps"] = "@@"
+    return _text(tmp / "params.json", json.dumps(params).replace('"@@"', value))
+
+
+# convert
+_add("convert", "DUT folder is a file", lambda t, v: (
+    ["convert", "dut", str(p := _garbage(t / "dut"))], p))
+_add("convert", "incomplete DUT clip (binary garbage)", lambda t, v: (
+    ["convert", "dut", str(t / "dut")],
+    _garbage(t / "dut" / "intersection_01_traj_ped_filtered.csv").with_name(
+        "intersection_01_traj_veh_filtered.csv")))
