@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
@@ -28,7 +29,27 @@ def _duplicated(lines: list[str]) -> None:
     lines.insert(30, lines[30])
 
 
+def _huge(lines: list[str]) -> None:
+    lines[10] = "1.0,ped1,1e308,2.0"
+    lines[11] = "1.1,ped1,2.0,-1.7e308"
+
+
+def _million_times(lines: list[str]) -> None:
+    """Ten samples in micrometres read as metres (a million times too large)."""
+    for k in range(40, 50):
+        t, pid, x, y = lines[k].split(",")
+        lines[k] = f"{t},{pid},{float(x) * 1e6},{float(y) * 1e6}"
+
+
+def _time_in_nanoseconds(lines: list[str]) -> None:
+    t, pid, x, y = lines[60].split(",")
+    lines[60] = f"{float(t) * 1e9},{pid},{x},{y}"
+
+
 CASES: list[tuple[str, Edit, str, int]] = [
+    ("positions of 1e308 m", _huge, "implausible_dropped", 2),
+    ("positions a million times too large", _million_times, "implausible_dropped", 10),
+    ("a time a billion times too large", _time_in_nanoseconds, "implausible_dropped", 1),
     ("NaN and inf positions", _nonfinite, "nonfinite_dropped", 2),
     ("unsorted timestamps", _unsorted, "unsorted_reordered", 1),
     ("duplicated timestamps", _duplicated, "duplicates_removed", 1),
@@ -77,3 +98,21 @@ def test_session_without_pedestrian_samples_is_kept_with_a_warning(
                   capsys)
     assert strict.code == 2 and len(strict.err.strip().splitlines()) == 1
     assert not (tmp_path / "strict").exists()
+
+
+def test_implausible_positions_never_reach_features(
+        tmp_path: Path, valid: dict[str, Path], capsys: pytest.CaptureFixture[str]) -> None:
+    """ingest drops them (counted), so features runs without numpy overflow warnings."""
+    session = tmp_path / "s"
+    shutil.copytree(valid["csv_session"], session)
+    ped = session / "pedestrian.csv"
+    lines = ped.read_text().splitlines()
+    _huge(lines)
+    ped.write_text("\n".join(lines) + "\n")
+    assert call(["ingest", str(session), "--out", str(tmp_path / "t"), "--quiet"],
+                capsys).code == 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # an overflow would fail the run
+        result = call(["features", str(tmp_path / "t"), "--out", str(tmp_path / "f"),
+                       "--quiet"], capsys)
+    assert result.code == 0 and result.err == "", result.err
