@@ -18,7 +18,7 @@ def test_same_seed_same_bytes_independent_of_workers(tmp_path):
     simulate_study(2, 3, tmp_path / "a", workers=1, **opts)
     simulate_study(2, 3, tmp_path / "b", workers=2, **opts)
     da, db = _digests(tmp_path / "a"), _digests(tmp_path / "b")
-    assert len(da) == 6  # 4 sessions + params.json + simulation.json
+    assert len(da) == 7  # 4 sessions + params.json + simulation.json + .pedcli-outputs.json
     assert da == db
 
 
