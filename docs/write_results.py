@@ -50,17 +50,16 @@ RUNS: tuple[Run, ...] = (
         "Trajectory prediction on the DUT clips (real world)",
         "real: DUT drone clips 01-10, an unsignalized campus crosswalk",
         "pedcli run pipelines/dut.yaml"),
-    Run("dut_comparison.json", "results/dut/comparison/comparison.json", "comparison",
-        "HDV comparison on the DUT clips", "real: DUT drone clips 01-10",
-        "pedcli run pipelines/dut.yaml"),
+    Run("hdv_sim_vs_dut.json", "results/hdv/comparison.json", "comparison",
+        "Accepted gaps of the simulated AV study against the DUT clips' human-driven cars",
+        "simulated AV study (seed 2020) against real DUT clips 01-10: a demonstration of the "
+        "like-for-like comparison, not evidence about AVs",
+        "pedcli compare results/paper/features --hdv results/dut/features --out results/hdv"),
     Run("sim_random.json", "results/paper/model/classifier_metrics.json", "classifier",
         "Table III on the simulated study (a pipeline check, not evidence)",
         "simulated: pedcli simulate, seed 2020", "pedcli run pipelines/paper.yaml"),
     Run("sim_trajectory.json", "results/paper/evaluation/trajectory_metrics.json", "trajectory",
         "Trajectory prediction on the simulated study (a pipeline check, not evidence)",
-        "simulated: pedcli simulate, seed 2020", "pedcli run pipelines/paper.yaml"),
-    Run("sim_comparison.json", "results/paper/comparison/comparison.json", "comparison",
-        "HDV comparison on the simulated study (a pipeline check, not evidence)",
         "simulated: pedcli simulate, seed 2020", "pedcli run pipelines/paper.yaml"),
 )
 
