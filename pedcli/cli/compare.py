@@ -9,9 +9,10 @@ from typing import Any
 import typer
 from rich.table import Table
 
+from pedcli.cli import options
 from pedcli.cli.app import app
-from pedcli.cli.common import bounded, console, progress_bar, warn
-from pedcli.cli.jsonout import JSON_HELP, emit_json
+from pedcli.cli.common import console, progress_bar, warn
+from pedcli.cli.jsonout import emit_json
 
 # The same defaults as pedcli.compare.distributions (not imported here: scipy and matplotlib
 # load only when the command runs, so other commands start fast); a test checks they agree.
@@ -100,7 +101,7 @@ def _curve_table(s: dict[str, Any]) -> None:
 def compare_cmd(
     features: Path = typer.Argument(..., help="Output folder of `pedcli features` (holds "
                                     "crossings.parquet), or the crossings.parquet file."),
-    out: Path = typer.Option(..., "--out", help="Output folder (comparison.json, CSVs, PNGs)."),
+    out: Path = options.out("Output folder (comparison.json, CSVs, PNGs)."),
     hdv: Path | None = typer.Option(
         None, "--hdv", metavar="HDV_FEATURES",
         help="Features folder of a study with human-driven vehicles (e.g. the DUT clips), "
@@ -109,17 +110,14 @@ def compare_cmd(
         None, "--reference", metavar="NAME|FILE",
         help="A shipped reference name (e.g. brewer2006) or a YAML reference file; repeat for "
         "several. Default: every shipped reference."),
-    seed: int = typer.Option(0, "--seed",
-                             callback=bounded("--seed"), help="Seed of the participant bootstrap."),
-    bootstrap: int = typer.Option(1000, "--bootstrap", callback=bounded("--bootstrap"), min=0,
-                                  help="Bootstrap replicates (0: no intervals)."),
-    bin_width: float = typer.Option(DEFAULT_BIN_WIDTH_S, "--bin-width",
-                                    callback=bounded("--bin-width"),
-                                    help="KL bin width (s)."),
-    max_gap: float = typer.Option(DEFAULT_MAX_GAP_S, "--max-gap", callback=bounded("--max-gap"),
-                                  help="Upper edge of the KL bins (s); the last bin is open."),
-    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
-    quiet: bool = typer.Option(False, "--quiet", help="No progress bar, warnings or tables."),
+    seed: int = options.seed("Seed of the participant bootstrap."),
+    bootstrap: int = options.ranged(1000, "--bootstrap", "Bootstrap replicates (0: no "
+                                    "intervals).", min=0),
+    bin_width: float = options.ranged(DEFAULT_BIN_WIDTH_S, "--bin-width", "KL bin width (s)."),
+    max_gap: float = options.ranged(DEFAULT_MAX_GAP_S, "--max-gap",
+                                    "Upper edge of the KL bins (s); the last bin is open."),
+    as_json: bool = options.as_json(),
+    quiet: bool = options.quiet("No progress bar, warnings or tables."),
 ) -> None:
     """Compare accepted gaps, P(accept | gap) and walking speeds with references and an HDV
     study."""

@@ -6,9 +6,10 @@ from pathlib import Path
 
 import typer
 
+from pedcli.cli import options
 from pedcli.cli.app import app
 from pedcli.cli.common import console, progress_bar, render_table
-from pedcli.cli.jsonout import JSON_HELP, emit_json
+from pedcli.cli.jsonout import emit_json
 
 convert_app = typer.Typer(
     name="convert", no_args_is_help=True, add_completion=False,
@@ -20,7 +21,7 @@ app.add_typer(convert_app, name="convert")
 @convert_app.command("dut")
 def dut_cmd(
     src: Path = typer.Argument(..., help="Folder with the DUT clips (intersection_NN_* files)."),
-    out: Path = typer.Option(..., "--out", help="Folder for the CSV sessions (one per clip)."),
+    out: Path = options.out("Folder for the CSV sessions (one per clip)."),
     keep_parked: bool = typer.Option(False, "--keep-parked",
                                      help="Keep parked cars in vehicles.csv (default: left "
                                           "out, listed in convert_report.json)."),
@@ -30,7 +31,7 @@ def dut_cmd(
     overlays: bool = typer.Option(False, "--overlays",
                                   help="Also draw OUT/overlays/dut-NN.png: trajectories and "
                                        "the measured geometry on each background image."),
-    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
+    as_json: bool = options.as_json(),
     geometry: Path | None = typer.Option(
         None, "--geometry", help="YAML file of per-clip geometry (dut-NN: origin_xy_m, "
         "road_width_m, crosswalk_width_m[, road_heading_rad]) replacing the measurement "
@@ -38,7 +39,7 @@ def dut_cmd(
     skip_bad_clips: bool = typer.Option(
         False, "--skip-bad-clips", help="Leave out a clip that cannot be converted and list "
         "it with its reason (default: the first such clip is an error)."),
-    quiet: bool = typer.Option(False, "--quiet", help="No progress bar or summary table."),
+    quiet: bool = options.quiet("No progress bar or summary table."),
 ) -> None:
     """DUT crosswalk drone clips -> one CSV session per clip, geometry found per clip."""
     from pedcli.convert.dut import convert_dut, find_clips
@@ -85,9 +86,9 @@ def dut_cmd(
 def tracks_cmd(
     spec: Path = typer.Argument(..., help="YAML spec of the dataset: files, columns, agents, "
                                           "units, scene (docs/convert-tracks.md)."),
-    out: Path = typer.Option(..., "--out", help="Folder for the CSV sessions."),
-    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
-    quiet: bool = typer.Option(False, "--quiet", help="No summary table."),
+    out: Path = options.out("Folder for the CSV sessions."),
+    as_json: bool = options.as_json(),
+    quiet: bool = options.quiet("No summary table."),
 ) -> None:
     """A CSV trajectory dataset (any top view) -> CSV sessions of the log contract."""
     from pedcli.convert.tracks import convert_tracks
@@ -110,12 +111,12 @@ def tracks_cmd(
 def dut_breakdown_cmd(
     results: Path = typer.Argument(..., help="The work folder of pipelines/dut.yaml (logs/, "
                                              "features/, predictions/, evaluation/)."),
-    out: Path = typer.Option(..., "--out", help="Folder for dut_breakdown.{json,csv,md}."),
+    out: Path = options.out("Folder for dut_breakdown.{json,csv,md}."),
     tuning_clips: str = typer.Option(
         "", "--tuning-clips", help="Comma-separated sessions used to choose a parameter "
         "(e.g. dut-01,dut-02): the comparison is also given on the other clips alone."),
-    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
-    quiet: bool = typer.Option(False, "--quiet", help="No summary table."),
+    as_json: bool = options.as_json(),
+    quiet: bool = options.quiet("No summary table."),
 ) -> None:
     """Hybrid vs constant velocity on the DUT clips: by horizon, origin state, transition."""
     from pedcli.convert.dut_analysis import write_breakdown

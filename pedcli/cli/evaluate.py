@@ -6,17 +6,18 @@ from pathlib import Path
 
 import typer
 
+from pedcli.cli import options
 from pedcli.cli.app import app
 from pedcli.cli.common import console, render_table
-from pedcli.cli.jsonout import JSON_HELP, emit_json
+from pedcli.cli.jsonout import emit_json
 
 
 @app.command("evaluate")
 def evaluate_cmd(
     predictions: Path = typer.Argument(..., help="predictions.parquet (or its folder)."),
-    out: Path = typer.Option(..., "--out", help="Output folder."),
-    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
-    quiet: bool = typer.Option(False, "--quiet", help="Do not print the tables."),
+    out: Path = options.out(),
+    as_json: bool = options.as_json(),
+    quiet: bool = options.quiet("Do not print the tables."),
 ) -> None:
     """Score trajectory predictions against the measured tracks (paper Fig. 6)."""
     from pedcli.evaluate.stage import ROW_COLUMNS, run_evaluate  # lazy: keeps CLI start-up fast

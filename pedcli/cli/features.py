@@ -6,25 +6,23 @@ from pathlib import Path
 
 import typer
 
+from pedcli.cli import options
 from pedcli.cli.app import app
-from pedcli.cli.common import bounded, console, progress_bar, render_table, warn
-from pedcli.cli.jsonout import JSON_HELP, emit_json
+from pedcli.cli.common import console, progress_bar, render_table, warn
+from pedcli.cli.jsonout import emit_json
 
 
 @app.command("features")
 def features_cmd(
     tracks: Path = typer.Argument(..., help="Folder written by `pedcli ingest` (pedestrians, "
                                   "vehicles, gaze, sessions Parquet tables)."),
-    out: Path = typer.Option(..., "--out", help="Output folder for actions.parquet, "
-                             "gaps.parquet, crossings.parquet, features_report.json, "
-                             "params.json."),
-    workers: int = typer.Option(1, "--workers",
-                                callback=bounded("--workers"),
-                                help="Worker processes (one session per task)."),
-    dask: str | None = typer.Option(None, "--dask", help="Address of a running Dask scheduler "
-                                    "(tcp://host:port) to process sessions on."),
-    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
-    quiet: bool = typer.Option(False, "--quiet", help="No progress bar, no table."),
+    out: Path = options.out("Output folder for actions.parquet, gaps.parquet, "
+                            "crossings.parquet, features_report.json, params.json."),
+    workers: int = options.workers("Worker processes (one session per task)."),
+    dask: str | None = options.dask("Address of a running Dask scheduler (tcp://host:port) "
+                                    "to process sessions on."),
+    as_json: bool = options.as_json(),
+    quiet: bool = options.quiet("No progress bar, no table."),
 ) -> None:
     """Label actions (guards g1..g4), extract the evaluated gaps with their Table II features
     and the crossings (accepted gap per Yannis et al.)."""

@@ -7,40 +7,34 @@ from pathlib import Path
 
 import typer
 
+from pedcli.cli import options
 from pedcli.cli.app import app
-from pedcli.cli.common import bounded, console, progress_bar, render_table
-from pedcli.cli.jsonout import JSON_HELP, emit_json
+from pedcli.cli.common import console, progress_bar, render_table
+from pedcli.cli.jsonout import emit_json
 
 
 @app.command("predict")
 def predict_cmd(
     tracks: Path = typer.Argument(..., help="Tracks folder from `pedcli ingest`."),
-    out: Path = typer.Option(..., "--out", help="Output folder."),
+    out: Path = options.out(),
     model: Path | None = typer.Option(
         None, "--model", help="Gap model folder (gap_model.skops) or file; default: the "
         "model shipped with pedcli."),
-    horizon_s: float = typer.Option(10.0, "--horizon-s", callback=bounded("--horizon-s"),
-                                    help="Prediction horizon [s]."),
-    dt_s: float = typer.Option(0.1, "--dt-s", callback=bounded("--dt-s"),
-                               help="Prediction time step [s]."),
-    stride_s: float = typer.Option(1.0, "--stride-s", callback=bounded("--stride-s"),
-                                   help="Time between origins [s]."),
-    history_s: float = typer.Option(
-        1.0, "--history-s", callback=bounded("--history-s"),
-        help="Tracked history needed before the first origin [s]."),
-    samples: int = typer.Option(5, "--samples", callback=bounded("--samples"),
-                                help="Sampled futures K per origin."),
+    horizon_s: float = options.ranged(10.0, "--horizon-s", "Prediction horizon [s]."),
+    dt_s: float = options.ranged(0.1, "--dt-s", "Prediction time step [s]."),
+    stride_s: float = options.ranged(1.0, "--stride-s", "Time between origins [s]."),
+    history_s: float = options.ranged(1.0, "--history-s",
+                                      "Tracked history needed before the first origin [s]."),
+    samples: int = options.ranged(5, "--samples", "Sampled futures K per origin."),
     models: str = typer.Option("hybrid,cv", "--models", help="Comma-separated: hybrid, cv."),
-    seed: int = typer.Option(0, "--seed", callback=bounded("--seed"),
-                             help="Seed of the sampled futures."),
+    seed: int = options.seed("Seed of the sampled futures."),
     tracker: str = typer.Option(
         "closed-form", "--tracker", help="Kalman filter implementation: closed-form (the "
         "filter's equations in plain arithmetic) or filterpy (the reference); same results."),
-    workers: int = typer.Option(1, "--workers", callback=bounded("--workers"),
-                                help="Worker processes."),
-    dask: str | None = typer.Option(None, "--dask", help="Dask scheduler address."),
-    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
-    quiet: bool = typer.Option(False, "--quiet", help="No progress bar or tables."),
+    workers: int = options.workers(),
+    dask: str | None = options.dask(),
+    as_json: bool = options.as_json(),
+    quiet: bool = options.quiet(),
 ) -> None:
     """Predict pedestrian trajectories from every origin (Algorithm 1) -> predictions.parquet."""
     with progress_bar(quiet) as prog:

@@ -6,18 +6,19 @@ from pathlib import Path
 
 import typer
 
+from pedcli.cli import options
 from pedcli.cli.app import app
 from pedcli.cli.common import render_table
-from pedcli.cli.jsonout import JSON_HELP, emit_json
+from pedcli.cli.jsonout import emit_json
 
 
 @app.command("report")
 def report_cmd(
     results: list[Path] = typer.Argument(..., help="Stage output folders (or a folder of "
                                          "them, e.g. results/paper) and result files."),
-    out: Path = typer.Option(..., "--out", help="Folder for report.md, report.html, figures/."),
-    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
-    quiet: bool = typer.Option(False, "--quiet", help="Print nothing on success."),
+    out: Path = options.out("Folder for report.md, report.html, figures/."),
+    as_json: bool = options.as_json(),
+    quiet: bool = options.quiet("Print nothing on success."),
 ) -> None:
     """Collect every table and figure of the results (Tables III and IV, trajectory metrics,
     comparisons, Fig. 5a/5b/6, reliability diagram) with the paper's values beside ours."""
