@@ -18,7 +18,8 @@ from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
 from pedcli.errors import InputError, SchemaError
-from pedcli.io.jsonio import write_json
+from pedcli.io import jsonio
+from pedcli.io.jsonio import dumps, write_json
 
 R = TypeVar("R", bound="ResultFile")
 
@@ -175,21 +176,15 @@ def schema_file_name(cls: type[ResultFile]) -> str:
 
 def schema_text(cls: type[ResultFile]) -> str:
     """The canonical text of ``cls``'s JSON Schema (the file under schemas/)."""
-    return json.dumps(cls.SCHEMA, indent=2, sort_keys=True) + "\n"
+    return dumps(cls.SCHEMA)
 
 
 def write_schema_files(folder: str | Path) -> list[Path]:
     """(Re)generate ``schemas/<result>.schema.json`` from this module."""
-    out = Path(folder)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for cls in RESULT_TYPES:
-        p = out / schema_file_name(cls)
-        p.write_text(schema_text(cls), encoding="utf-8")
-        paths.append(p)
-    return paths
+    return jsonio.write_schema_files(folder, {schema_file_name(c): c.SCHEMA
+                                              for c in RESULT_TYPES})
 
 
 if __name__ == "__main__":  # pragma: no cover
-    for written in write_schema_files(sys.argv[1] if len(sys.argv) > 1 else "schemas"):
-        print(written)
+    for path in write_schema_files(sys.argv[1] if len(sys.argv) > 1 else "schemas"):
+        print(path)

@@ -19,7 +19,7 @@ from typing import Any
 import jsonschema
 
 from pedcli.errors import InputError
-from pedcli.io.jsonio import dumps, write_json
+from pedcli.io.jsonio import dumps, write_json, write_schema_files
 
 SCHEMA_NAME = "comparison"
 _DRAFT = "https://json-schema.org/draft/2020-12/schema"
@@ -182,10 +182,10 @@ def _validate(data: Any, path: str | Path) -> None:
 
 def schema_text() -> str:
     """The canonical text of schemas/comparison.schema.json."""
-    return json.dumps(SCHEMA, indent=2, sort_keys=True) + "\n"
+    return dumps(SCHEMA)
 
 
 if __name__ == "__main__":  # pragma: no cover
-    target = Path(sys.argv[1] if len(sys.argv) > 1 else "schemas") / f"{SCHEMA_NAME}.schema.json"
-    target.write_text(schema_text(), encoding="utf-8")
-    print(target)
+    for path in write_schema_files(sys.argv[1] if len(sys.argv) > 1 else "schemas",
+                                   {f"{SCHEMA_NAME}.schema.json": SCHEMA}):
+        print(path)

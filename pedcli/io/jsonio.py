@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -30,3 +31,14 @@ def dumps(obj: Any) -> str:
 def write_json(path: str | Path, obj: Any) -> None:
     """Write ``obj`` as deterministic JSON, atomically."""
     write_text_atomic(path, dumps(obj))
+
+
+def write_schema_files(folder: str | Path, schemas: Mapping[str, Any]) -> list[Path]:
+    """Write each JSON Schema of ``schemas`` (file name -> schema) into ``folder`` as
+    :func:`dumps` text (the canonical form of ``schemas/*.schema.json``); return the paths."""
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    for name, schema in schemas.items():
+        write_json(out / name, schema)
+    return [out / name for name in schemas]
+

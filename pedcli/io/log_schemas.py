@@ -14,6 +14,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from pedcli.io import jsonio
+from pedcli.io.jsonio import dumps
 from pedcli.tables import (
     ACTIONS,
     GAZE,
@@ -168,19 +170,12 @@ def schema_dict(topic: str) -> dict[str, Any]:
 
 def schema_text(topic: str) -> str:
     """The canonical text of the JSON Schema of ``topic`` (the file content under schemas/)."""
-    return json.dumps(_SCHEMAS[topic], indent=2, sort_keys=True) + "\n"
+    return dumps(_SCHEMAS[topic])
 
 
 def write_schema_files(folder: str | Path) -> list[Path]:
     """(Re)generate ``schemas/*.schema.json`` from this module."""
-    out = Path(folder)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for topic in TOPICS:
-        p = out / schema_file_name(topic)
-        p.write_text(schema_text(topic), encoding="utf-8")
-        paths.append(p)
-    return paths
+    return jsonio.write_schema_files(folder, {schema_file_name(t): _SCHEMAS[t] for t in TOPICS})
 
 
 if __name__ == "__main__":  # pragma: no cover
