@@ -37,10 +37,6 @@ class Band:
     bottom_px: float
     contrast: float
 
-    @property
-    def centre_px(self) -> float:
-        return (self.top_px + self.bottom_px) / 2.0
-
 
 def row_profile(grey: FloatArray, left_px: float, right_px: float, slope: float) -> FloatArray:
     """Median over column windows of each row's mean |horizontal gradient|, shape (rows,).

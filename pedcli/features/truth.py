@@ -19,8 +19,8 @@ import pandas as pd
 
 
 def label_counts(actions: pd.DataFrame, truth: pd.DataFrame) -> dict[str, Any]:
-    """Raw counts behind :func:`label_agreement`: ``samples``, ``agree`` and, per truth
-    action, ``[samples, agreeing]`` (additive over sessions)."""
+    """Raw counts behind the label agreement: ``samples``, ``agree`` (the label equals the truth
+    action in force) and, per truth action, ``[samples, agreeing]`` (additive over sessions)."""
     n = agree = 0
     per_action: dict[str, list[int]] = {}
     tg = dict(tuple(truth.sort_values("t_s", kind="stable").groupby(
@@ -66,11 +66,6 @@ def label_summary(counts: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def label_agreement(actions: pd.DataFrame, truth: pd.DataFrame) -> dict[str, Any]:
-    """Share of samples whose label equals the truth action in force (see module doc)."""
-    return label_summary(label_counts(actions, truth))
-
-
 def match_gaps(gaps: pd.DataFrame, truth: pd.DataFrame, tolerance_s: float = 0.1
                ) -> pd.DataFrame:
     """Pairs (session, pedestrian, truth start, extracted start, both accepted flags)."""
@@ -100,18 +95,10 @@ def match_gaps(gaps: pd.DataFrame, truth: pd.DataFrame, tolerance_s: float = 0.1
                                        "gap_start_s", "truth_accepted", "accepted"])
 
 
-def truth_check(actions: pd.DataFrame, gaps: pd.DataFrame, truth_actions: pd.DataFrame | None,
-                truth_gaps: pd.DataFrame | None, tolerance_s: float = 0.1) -> dict[str, Any]:
-    """The report's ``truth_check`` block (see the module docstring for the protocol)."""
-    return truth_block(
-        label_counts(actions, truth_actions) if truth_actions is not None else None,
-        match_gaps(gaps, truth_gaps, tolerance_s) if truth_gaps is not None else None,
-        len(truth_gaps) if truth_gaps is not None else 0, len(gaps), tolerance_s)
-
-
 def truth_block(labels: dict[str, Any] | None, pairs: pd.DataFrame | None, n_truth_gaps: int,
                 n_gaps: int, tolerance_s: float = 0.1) -> dict[str, Any]:
-    """:func:`truth_check` from its parts: label counts (``None``: no truth actions), the gap
+    """The report's ``truth_check`` block (see the module docstring for the protocol) from
+    its parts: label counts (``None``: no truth actions), the gap
     pairs of :func:`match_gaps` (``None``: no truth gaps) and the two gap counts."""
     out: dict[str, Any] = {"protocol": __doc__.split("Protocol (also written into the report):")
                            [1].strip() if __doc__ else ""}
