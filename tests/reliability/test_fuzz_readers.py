@@ -25,8 +25,10 @@ from pedcli.io.parquet import read_table
 from pedcli.plausible import LIMITS
 from pedcli.tables import PEDESTRIANS
 
+# derandomize: the same examples every run (CI reproducible); PEDCLI_FUZZ_EXAMPLES=N draws more
 _SETTINGS = settings(max_examples=int(os.environ.get("PEDCLI_FUZZ_EXAMPLES", "40")),
-                     deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+                     deadline=None, derandomize=True, database=None,
+                     suppress_health_check=[HealthCheck.function_scoped_fixture])
 _FLOATS = st.floats(allow_nan=True, allow_infinity=True, width=64)
 _JSON = st.recursive(st.none() | st.booleans() | st.integers() | _FLOATS | st.text(max_size=8),
                      lambda inner: st.lists(inner, max_size=4)

@@ -10,7 +10,7 @@ from typing import Any
 
 import pytest
 import typer.main
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pedcli.cli import app
@@ -72,6 +72,7 @@ def test_non_finite_or_huge_option_is_one_line_exit_2(
     assert not out.exists()
 
 
+@settings(derandomize=True, database=None)  # the same examples every run
 @given(name=st.sampled_from(sorted(BOUNDS)),
        value=st.one_of(st.floats(allow_nan=True, allow_infinity=True),
                        st.integers(min_value=-(2**70), max_value=2**70)))
@@ -88,6 +89,7 @@ def test_check_option_accepts_exactly_the_finite_values_in_range(name: str,
             check_option(name, value)
 
 
+@settings(derandomize=True, database=None)
 @given(name=st.sampled_from(sorted(BOUNDS)))
 def test_check_option_message_names_the_interval(name: str) -> None:
     with pytest.raises(ParameterError) as info:
