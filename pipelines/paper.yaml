@@ -1,76 +1,151 @@
-# The paper's whole study (Jayaraman et al. 2020): simulate the 30-participant VR study,
-# then every stage, then the report.   pedcli run pipelines/paper.yaml
-# Override with --set, e.g. --set seed=7 or --set train.repeats=10 (see docs/pipelines.md).
+# The paper (Jayaraman et al. 2020) on real data first, then the simulated study as a check of
+# the pipeline:   pedcli run pipelines/paper.yaml
+# Real data: the paper's VR gap table and the DUT drone clips, looked for in ../shared/data
+# beside the repository (--set vavi=PATH --set dut=PATH to point elsewhere).
+# Override with --set, e.g. --set seed=7 or --set sim-train.repeats=10 (docs/pipelines.md).
 description: >-
-  Simulated 30-participant study -> ingest -> features -> gap-acceptance models
-  (the paper's random 80/20 split, and split by participant) -> hybrid vs constant-velocity
-  trajectory prediction -> evaluation -> comparison with HDV references -> report.
+  Real data: Table III on the VR gap table under the paper's random 80/20 split (10 seeds),
+  split by participant and by crossing, with the released wait column and its causal
+  correction; trajectory prediction (hybrid automaton vs constant velocity) on the DUT clips.
+  Simulated 30-participant study as a pipeline check: ingest, features, Table III, prediction,
+  evaluation; its AV gaps against the DUT clips' human-driven cars and the HDV references.
+  One report.
 work: results/paper
 vars:
+  vavi: ../shared/data/vavi/vavi_gaps_p01-p10.csv
+  dut: ../shared/data/dut
   participants: 30
   seed: 2020
+  repeats: 10
   horizon_s: 10
+  dut_horizon_s: 5
   dt_s: 0.1
 stages:
-  simulate:
-    description: the VR study, 30 participants x 3 driving behaviours, seeded
+  # ---------------------------------------------------------------- real: VR gaps (Table III)
+  vr-random:
+    description: Table III and IV on the real VR gaps, the paper's random 80/20 split
+    command: train ${vavi} --out ${out}
+    out: ${work}/vr/model-random
+    deps: ["${vavi}"]
+    params: {split: random, seed: "${seed}", test-size: 0.2, repeats: "${repeats}"}
+  vr-participant:
+    description: the same models, 5 folds grouped by participant
+    command: train ${vavi} --out ${out}
+    out: ${work}/vr/model-participant
+    deps: ["${vavi}"]
+    params: {split: participant, seed: "${seed}", no-ranking: true}
+  vr-crossing:
+    description: the same models, 5 folds grouped by crossing (the authors' protocol)
+    command: train ${vavi} --out ${out}
+    out: ${work}/vr/model-crossing
+    deps: ["${vavi}"]
+    params: {split: crossing, seed: "${seed}", no-ranking: true}
+  vr-random-causal:
+    description: random 80/20 with the causal wait time (the released one sums to the gap end)
+    command: train ${vavi} --out ${out}
+    out: ${work}/vr/model-random-causal
+    deps: ["${vavi}"]
+    params: {split: random, seed: "${seed}", test-size: 0.2, repeats: "${repeats}",
+             causal-wait: true, no-ranking: true}
+  vr-participant-causal:
+    command: train ${vavi} --out ${out}
+    out: ${work}/vr/model-participant-causal
+    deps: ["${vavi}"]
+    params: {split: participant, seed: "${seed}", causal-wait: true, no-ranking: true}
+  vr-crossing-causal:
+    command: train ${vavi} --out ${out}
+    out: ${work}/vr/model-crossing-causal
+    deps: ["${vavi}"]
+    params: {split: crossing, seed: "${seed}", causal-wait: true, no-ranking: true}
+  # ---------------------------------------------------------------- real: DUT clips (Fig. 6)
+  dut-convert:
+    description: one CSV session per clip, crosswalk geometry measured from its image
+    command: convert dut ${dut} --out ${out}
+    out: ${work}/dut/logs
+    deps: ["${dut}"]
+    outputs: [convert_report.json]   # one session folder per clip, listed in this file
+  dut-ingest:
+    command: ingest ${work}/dut/logs --out ${out}
+    out: ${work}/dut/tracks
+    deps: ["${work}/dut/logs"]
+  dut-features:
+    command: features ${work}/dut/tracks --out ${out}
+    out: ${work}/dut/features
+    deps: ["${work}/dut/tracks"]
+  dut-predict:
+    description: the automaton's gap model is the SVM fitted on the real VR gaps (vr-random)
+    command: predict ${work}/dut/tracks --model ${work}/vr/model-random --out ${out}
+    out: ${work}/dut/predictions
+    deps: ["${work}/dut/tracks", "${work}/vr/model-random/gap_model.skops"]
+    params: {horizon-s: "${dut_horizon_s}", dt-s: "${dt_s}", seed: "${seed}"}
+  dut-evaluate:
+    command: evaluate ${work}/dut/predictions --out ${out}
+    out: ${work}/dut/evaluation
+    deps: ["${work}/dut/predictions"]
+  dut-breakdown:
+    description: hybrid vs CV by horizon, origin state and predicted transition
+    command: convert dut-breakdown ${work}/dut --out ${out}
+    out: ${work}/dut/breakdown
+    deps: ["${work}/dut/logs/convert_report.json", "${work}/dut/features",
+           "${work}/dut/predictions", "${work}/dut/evaluation"]
+    params:
+      # the automaton's yield reaction time was chosen on clips 01-05 (pedcli/predict/
+      # hybrid.py, HybridParams): the comparison is also given on clips 06-10 alone
+      tuning-clips: dut-01,dut-02,dut-03,dut-04,dut-05
+      quiet: true
+    outputs: [dut_breakdown.json, dut_breakdown.csv, dut_breakdown.md]
+  # ---------------------------------------------------------------- simulated: pipeline check
+  sim:
+    description: the VR study simulated, 30 participants x 3 driving behaviours, seeded
     command: simulate --out ${out}
-    out: ${work}/logs
-    params:
-      participants: ${participants}
-      seed: ${seed}
-      format: mcap
-  ingest:
-    command: ingest ${work}/logs --out ${out}
-    out: ${work}/tracks
-    deps: ["${work}/logs"]
-  features:
-    command: features ${work}/tracks --out ${out}
-    out: ${work}/features
-    deps: ["${work}/tracks"]
-  train:
-    description: Table III and IV under the paper's protocol (stratified random 80/20)
-    command: train ${work}/features/gaps.parquet --out ${out}
-    out: ${work}/model
-    deps: ["${work}/features/gaps.parquet"]
-    params:
-      split: random
-      seed: ${seed}
-      test-size: 0.2
-      repeats: 5
-  train-participant:
-    description: the same models, split by participant (no participant in train and test)
-    command: train ${work}/features/gaps.parquet --out ${out}
-    out: ${work}/model-participant
-    deps: ["${work}/features/gaps.parquet"]
-    params:
-      split: participant
-      seed: ${seed}
-  predict:
-    # The gap model of the automaton is pedcli's default one (trained on a different
-    # simulated study, seed 2021; see pipelines/default-model.yaml), not ${work}/model: that
-    # one saw 80 % of this study's gaps, so trajectory errors at those gaps would be
-    # optimistic. (With --set seed=2021 the two studies would coincide.) The model ships
-    # with pedcli, whose version is part of every stage's configuration.
-    command: predict ${work}/tracks --out ${out}
-    out: ${work}/predictions
-    deps: ["${work}/tracks"]
-    params:
-      horizon-s: ${horizon_s}
-      dt-s: ${dt_s}
-      seed: ${seed}
-  evaluate:
-    command: evaluate ${work}/predictions --out ${out}
-    out: ${work}/evaluation
-    deps: ["${work}/predictions"]
+    out: ${work}/sim/logs
+    params: {participants: "${participants}", seed: "${seed}", format: mcap}
+  sim-ingest:
+    command: ingest ${work}/sim/logs --out ${out}
+    out: ${work}/sim/tracks
+    deps: ["${work}/sim/logs"]
+  sim-features:
+    command: features ${work}/sim/tracks --out ${out}
+    out: ${work}/sim/features
+    deps: ["${work}/sim/tracks"]
+  sim-train:
+    description: Table III on the simulated gaps (a check of the pipeline, not evidence)
+    command: train ${work}/sim/features/gaps.parquet --out ${out}
+    out: ${work}/sim/model
+    deps: ["${work}/sim/features/gaps.parquet"]
+    params: {split: random, seed: "${seed}", test-size: 0.2, repeats: 5, no-ranking: true}
+  sim-predict:
+    # The automaton's gap model is pedcli's default one (trained on a different simulated
+    # study, seed 2021; pipelines/default-model.yaml), not sim-train's: that one saw 80 % of
+    # this study's gaps, so trajectory errors at those gaps would be optimistic.
+    command: predict ${work}/sim/tracks --out ${out}
+    out: ${work}/sim/predictions
+    deps: ["${work}/sim/tracks"]
+    params: {horizon-s: "${horizon_s}", dt-s: "${dt_s}", seed: "${seed}"}
+  sim-evaluate:
+    command: evaluate ${work}/sim/predictions --out ${out}
+    out: ${work}/sim/evaluation
+    deps: ["${work}/sim/predictions"]
   compare:
-    command: compare ${work}/features --out ${out}
+    description: >-
+      simulated AV study against the DUT clips' human-driven cars and the HDV references
+      (a demonstration of the like-for-like comparison: the AV side is simulated)
+    command: compare ${work}/sim/features --hdv ${work}/dut/features --out ${out}
     out: ${work}/comparison
-    deps: ["${work}/features"]
+    deps: ["${work}/sim/features", "${work}/dut/features"]
+    params: {seed: "${seed}"}
+  # ---------------------------------------------------------------- the report, real data first
   report:
     command: >-
-      report ${work}/tracks ${work}/features ${work}/model ${work}/model-participant
-      ${work}/evaluation ${work}/comparison --out ${out}
+      report ${work}/vr/model-random ${work}/vr/model-participant ${work}/vr/model-crossing
+      ${work}/vr/model-random-causal ${work}/vr/model-participant-causal
+      ${work}/vr/model-crossing-causal ${work}/dut/tracks ${work}/dut/features
+      ${work}/dut/evaluation ${work}/dut/breakdown ${work}/sim/tracks ${work}/sim/features
+      ${work}/sim/model ${work}/sim/evaluation ${work}/comparison --out ${out}
     out: ${work}/report
-    deps: ["${work}/tracks", "${work}/features", "${work}/model", "${work}/model-participant",
-           "${work}/evaluation", "${work}/comparison"]
+    deps: ["${work}/vr/model-random", "${work}/vr/model-participant", "${work}/vr/model-crossing",
+           "${work}/vr/model-random-causal", "${work}/vr/model-participant-causal",
+           "${work}/vr/model-crossing-causal", "${work}/dut/tracks", "${work}/dut/features",
+           "${work}/dut/evaluation", "${work}/dut/breakdown", "${work}/sim/tracks",
+           "${work}/sim/features", "${work}/sim/model", "${work}/sim/evaluation",
+           "${work}/comparison"]

@@ -68,7 +68,8 @@ class InputFile:
 
 
 def collect(results: list[Path], exclude: Path | None = None) -> list[ResultDir]:
-    """Every folder under ``results`` holding known result files, in a stable order.
+    """Every folder under ``results`` holding known result files: in the order the folders
+    are given, and sorted by path inside each given folder.
 
     A RESULTS argument may be a stage's output folder, a folder of such folders (the
     pipeline's work folder) or a single result file. ``exclude`` (the report's own output
@@ -93,7 +94,7 @@ def collect(results: list[Path], exclude: Path | None = None) -> list[ResultDir]
             for name in sorted(filenames):
                 if name in KNOWN_FILES:
                     _add(found, d, d / name)
-    return sorted(found.values(), key=lambda rd: str(rd.path))
+    return list(found.values())
 
 
 def _add(found: dict[Path, ResultDir], folder: Path, file: Path) -> None:

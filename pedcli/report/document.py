@@ -175,6 +175,8 @@ def classifier_section(dirs: list[ResultDir]) -> Section:
     found = [d for d in dirs if d.has("classifier_metrics.json")]
     if not found:
         sec.blocks.append(_not_produced("Table III", "classifier_metrics.json"))
+    if len(found) > 1:
+        sec.blocks.append(_table_iii_overview(found))
     for d in found:
         result = d.result(ClassifierMetrics)
         models = result.models
@@ -220,6 +222,33 @@ def classifier_section(dirs: list[ResultDir]) -> Section:
             caption="Calibration of each model's probability of accepting a gap on the test "
                     "data (the paper shows none).", protocol=proto))
     return sec
+
+
+OVERVIEW_MODELS = ("svm", "logreg", "cpd")
+
+
+def _table_iii_overview(found: list[ResultDir]) -> Table:
+    """One row per classifier folder, in the order given to ``report``: data, protocol, wait
+    column and the F1 (mean ± sd) of the paper's three models."""
+    rows, rules = [], set()
+    for d in found:
+        result = d.result(ClassifierMetrics)
+        proto = result.protocol if isinstance(result.protocol, dict) else {}
+        if proto.get("rule"):
+            rules.add(str(proto["rule"]))
+        wait = str(proto.get("wait_time_s", "–"))
+        rows.append([d.label, str(proto.get("input", "–")), str(proto.get("description", "–")),
+                     wait, *(_mean_sd(result.models.get(m, {}), "f1") for m in OVERVIEW_MODELS),
+                     _mean_sd(result.models.get("svm", {}), "accuracy")])
+    return Table(
+        title="Table III at a glance (F1, mean ± sd over the test parts)",
+        columns=["folder", "gaps", "protocol", "wait time",
+                 *(f"{m} F1" for m in OVERVIEW_MODELS), "svm accuracy"],
+        rows=rows, protocol="each row's protocol as written in its classifier_metrics.json",
+        note=(f"SVM labels: {'; '.join(sorted(rules))}. " if rules else "")
+        + f"paper: svm {fmt(paper.TABLE_III.get('svm', {}).get('f1'))}, logreg "
+        f"{fmt(paper.TABLE_III.get('logreg', {}).get('f1'))}, cpd "
+        f"{fmt(paper.TABLE_III.get('cpd', {}).get('f1'))} ({paper.TABLE_III_PROTOCOL}).")
 
 
 def _mean_sd(vals: dict[str, Any], key: str) -> Cell:

@@ -201,8 +201,13 @@ def test_shipped_pipelines_parse(tmp_path: Path) -> None:
     (tmp_path / "sample_logs").mkdir()  # stand-ins for the inputs of a fresh clone
     (tmp_path / "sample_logs" / "s.mcap").write_bytes(b"x")
     (tmp_path / "gaps.csv").write_text("x\n")
+    (tmp_path / "dut").mkdir()
+    (tmp_path / "dut" / "clip.csv").write_text("x\n")
     for f in files:
-        sets = ["gaps=gaps.csv"] if "gaps: null" in f.read_text() else []
+        text = f.read_text()
+        sets = ["gaps=gaps.csv"] if "gaps: null" in text else []
+        # the main job's real data (../shared/data in a checkout) replaced by stand-ins
+        sets += ["vavi=gaps.csv", "dut=dut"] if "\n  vavi:" in text else []
         p = load_pipeline(f, overrides=sets, root=tmp_path)
         assert "report" in p.stages
         assert list(p.stages)[-1] == "report"

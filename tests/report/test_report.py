@@ -215,3 +215,28 @@ def test_real_world_section_from_the_dut_breakdown(results: Path, tmp_path: Path
     # without the breakdown there is no real-world section (and nothing "not produced")
     build_report([results / "model"], tmp_path / "r2")
     assert "Real-world" not in (tmp_path / "r2" / "report.md").read_text()
+
+
+def test_table_iii_overview_lists_runs_in_the_order_given(results: Path, tmp_path: Path
+                                                          ) -> None:
+    """Several train folders: one overview row each, in command order (real data first when
+    given first), the wait column and the SVM rule written beside the F1."""
+    real = tmp_path / "vr" / "model-random-causal"
+    _json(real / "classifier_metrics.json", {
+        "protocol": {"description": "random 80/20, 10 seeds", "input": "vavi_gaps.csv",
+                     "wait_time_s": "causal (wait at the gap start)",
+                     "rule": "decision value >= t (inner CV)"},
+        "models": {m: {"accuracy": acc, "precision": 0.5, "recall": 0.5, "f1": f1, "n_test": 40,
+                       "f1_sd": 0.0432} for m, f1, acc in (("svm", 0.6543, 0.8711),
+                                                           ("logreg", 0.4812, 0.8),
+                                                           ("cpd", 0.3911, 0.7))}})
+    out = tmp_path / "report"
+    build_report([real, results], out)
+    md = (out / "report.md").read_text()
+    assert "Table III at a glance" in md
+    overview = md[md.index("Table III at a glance"):]
+    first, second = overview.index("model-random-causal"), overview.index("| model |")
+    assert first < second  # the folder given first comes first
+    assert "causal (wait at the gap start)" in overview
+    assert "0.654 ± 0.043" in overview and "0.563" in overview
+    assert "SVM labels: decision value >= t (inner CV)" in overview
