@@ -64,6 +64,7 @@ from pedcli.features.params import GapParams
 from pedcli.features.track import PedTrack
 
 FloatArray = npt.NDArray[np.float64]
+Columns = dict[str, npt.NDArray[Any]]  # one array of shape (k,) per column
 
 
 def trailing_heading(t_s: FloatArray, x_m: FloatArray, window_s: float) -> FloatArray:
@@ -207,8 +208,10 @@ def gap_features(
     track: PedTrack, veh: Vehicles, gaze: Gaze,
     t0: FloatArray, road_half_width_m: float, params: GapParams,
     passing_ids: npt.NDArray[np.object_] | None = None,
-) -> pd.DataFrame:
-    """Table II features of one pedestrian at the times ``t0`` (shape (k,)), causally.
+) -> Columns:
+    """Table II features of one pedestrian at the times ``t0`` (shape (k,)), causally: one
+    array of shape (k,) per column (plain arrays: this runs once per pedestrian and gap kind,
+    where building a DataFrame would cost more than the features).
 
     ``passing_ids`` (shape (k,)): the vehicle passing at each time, never the next one."""
     k = track.index_at(t0)
@@ -229,12 +232,13 @@ def gap_features(
     rows = np.arange(len(t0))
     av_d = np.where(has_next, dist[rows, j] if nv else np.nan, np.nan)
     av_v = np.where(has_next, vs[rows, j] if nv else np.nan, np.nan)
-    next_id = np.where(has_next, np.asarray(veh.ids, dtype=object)[j] if veh.ids else None, None)
+    next_id: npt.NDArray[np.object_] = np.asarray(np.where(
+        has_next, np.asarray(veh.ids, dtype=object)[j] if veh.ids else None, None))
     wait = np.where(label == WAIT, t0 - track.wait_start[kk], 0.0)
     speed, _ = window_mean(track.t, track.speed, t0, params.speed_window_s,
                            params.speed_max_hold_s)
     ratio = gaze.ratio(t0, params)
-    return pd.DataFrame({
+    return {
         "av_distance_m": av_d,
         "av_speed_mps": av_v,
         "wait_time_s": wait,
@@ -247,7 +251,7 @@ def gap_features(
         "ped_x_m": xp,
         "ped_y_m": yp,
         "_code": label,
-    })
+    }
 
 
 def evaluated_mask(codes: npt.ArrayLike, x_m: npt.ArrayLike, decision_zone_m: float
@@ -274,11 +278,11 @@ class Crossings:
     ids: npt.NDArray[np.int64]
     completed: npt.NDArray[np.bool_]
 
-    def outcome(self, eval_s: FloatArray, next_pass_s: FloatArray) -> pd.DataFrame:
-        """``accepted``, ``crossing_id`` and ``crossing_delay_s`` of gaps evaluated at
-        ``eval_s`` whose next passing is at ``next_pass_s`` (NaN: none), shapes (k,): the
-        next crossing starting at or after ``eval_s``; accepted when it is completed and
-        starts before the next passing."""
+    def outcome(self, eval_s: FloatArray, next_pass_s: FloatArray) -> Columns:
+        """``accepted``, ``crossing_id`` (float, NaN: none) and ``crossing_delay_s`` of gaps
+        evaluated at ``eval_s`` whose next passing is at ``next_pass_s`` (NaN: none), shapes
+        (k,): the next crossing starting at or after ``eval_s``; accepted when it is
+        completed and starts before the next passing."""
         n = len(self.starts_s)
         c = np.searchsorted(self.starts_s, eval_s, side="left")
         has_c = c < n
@@ -286,10 +290,10 @@ class Crossings:
         c_start = np.where(has_c, self.starts_s[cc] if n else np.nan, np.nan)
         c_done = has_c & (self.completed[cc] if n else False)
         accepted = c_done & ((c_start < next_pass_s) | np.isnan(next_pass_s))
-        ids = pd.array(np.where(has_c, self.ids[cc] if n else 0, 0), dtype="Int64")
-        ids[~has_c] = pd.NA
-        return pd.DataFrame({"accepted": accepted, "crossing_id": ids,
-                             "crossing_delay_s": np.where(accepted, c_start - eval_s, np.nan)})
+        ids = np.where(has_c, self.ids[cc] if n else 0, 0).astype(np.float64)
+        ids[~has_c] = np.nan
+        return {"accepted": accepted, "crossing_id": ids,
+                "crossing_delay_s": np.where(accepted, c_start - eval_s, np.nan)}
 
 
 @dataclass
@@ -319,30 +323,49 @@ def _take(values: npt.NDArray[Any], idx: npt.NDArray[np.int64], ok: npt.NDArray[
 
 def _gap_rows(track: PedTrack, veh: Vehicles, gaze: Gaze, params: GapParams, road: Road,
               crossings: Crossings, p: Passings, at: npt.NDArray[np.int64],
-              eval_s: FloatArray, kind: str) -> pd.DataFrame:
-    """Rows of the gaps opened by passing ``at`` (shape (k,); -1: before any passing seen),
-    evaluated at ``eval_s``; ``kind`` is their ``evaluated_at``. 9 parameters: the
+              eval_s: FloatArray, kind: str) -> Columns:
+    """Columns of the gaps opened by passing ``at`` (shape (k,); -1: before any passing
+    seen), evaluated at ``eval_s``; ``kind`` is their ``evaluated_at``. 10 parameters: the
     pedestrian's, the session's and the gaps' own inputs."""
     opened = at >= 0
     nxt = at + 1
     has_next = nxt < len(p.times)
     feats = gap_features(track, veh, gaze, eval_s, road.half_width_m, params,
                          p.vids[at] if kind == "gap_start" else None)
-    out = feats
-    out.insert(0, "pass_time_s", _take(p.instants, at, opened, np.nan))
-    out.insert(0, "gap_start_s", eval_s)
-    out.insert(0, "pedestrian_id", track.pedestrian_id)
     # outcomes from the moment the gap opened for the pedestrian (pass instant / entry)
     ref = p.instants[at] if kind == "gap_start" else eval_s
     res = crossings.outcome(ref, _take(p.instants, nxt, has_next, np.nan))
-    out["accepted"] = res["accepted"].to_numpy()
-    out["gap_end_s"] = _take(p.times, nxt, has_next, np.nan)
-    out["opening_vehicle_id"] = _take(p.vids, at, opened, None)
-    out["closing_vehicle_id"] = _take(p.vids, nxt, has_next, None)
-    out["crossing_id"] = res["crossing_id"].to_numpy()
-    out["crossing_delay_s"] = res["crossing_delay_s"].to_numpy()
-    out["evaluated_at"] = kind
-    return out
+    n = len(eval_s)
+    return {
+        "pedestrian_id": np.full(n, track.pedestrian_id, dtype=object),
+        "gap_start_s": np.asarray(eval_s, dtype=np.float64),
+        "pass_time_s": _take(p.instants, at, opened, np.nan),
+        **feats,
+        "accepted": res["accepted"],
+        "gap_end_s": _take(p.times, nxt, has_next, np.nan),
+        "opening_vehicle_id": _take(p.vids, at, opened, None),
+        "closing_vehicle_id": _take(p.vids, nxt, has_next, None),
+        "crossing_id": res["crossing_id"],
+        "crossing_delay_s": res["crossing_delay_s"],
+        "evaluated_at": np.full(n, kind, dtype=object),
+    }
+
+
+def _select(parts: list[tuple[Columns, npt.NDArray[np.bool_]]]) -> Columns:
+    """The rows ``mask`` of each part, concatenated column by column."""
+    return {c: np.concatenate([cols[c][mask] for cols, mask in parts]) for c in parts[0][0]}
+
+
+def _gaps_frame(cols: Columns) -> pd.DataFrame:
+    """One pedestrian's gap columns as a frame sorted by ``gap_start_s`` (stable), without
+    the internal ``_code``; ``crossing_id`` as nullable integers."""
+    order = np.argsort(cols["gap_start_s"], kind="stable")
+    data: dict[str, Any] = {c: v[order] for c, v in cols.items() if c != "_code"}
+    cid = data["crossing_id"]
+    ids = pd.array(np.where(np.isnan(cid), 0, cid).astype(np.int64), dtype="Int64")
+    ids[np.isnan(cid)] = pd.NA
+    data["crossing_id"] = ids
+    return pd.DataFrame(data)
 
 
 @dataclass
@@ -371,8 +394,7 @@ def pedestrian_gaps(track: PedTrack, veh: Vehicles, gaze: Gaze, road: Road,
     p = Passings(times, vids, instants)
     rows = _gap_rows(track, veh, gaze, params, road, crossings, p, np.arange(len(times)),
                      times, "gap_start")
-    at_start = evaluated_mask(rows["_code"].to_numpy(), rows["ped_x_m"].to_numpy(),
-                              road.decision_zone_m)
+    at_start = evaluated_mask(rows["_code"], rows["ped_x_m"], road.decision_zone_m)
     # the gap running at each zone entry (-1: none seen yet), once per gap, unless its
     # start was evaluated
     entries = zone_entries(track, road.decision_zone_m, params.max_stale_s)
@@ -382,11 +404,11 @@ def pedestrian_gaps(track: PedTrack, veh: Vehicles, gaze: Gaze, road: Road,
     entry_rows = _gap_rows(track, veh, gaze, params, road, crossings, p,
                            running[fresh][first], entries[fresh][first], "zone_entry")
     # no vehicle passed before and none approaching: no traffic, so no gap to evaluate
-    traffic = entry_rows["opening_vehicle_id"].notna() | entry_rows["av_distance_m"].notna()
-    out = pd.concat([rows[at_start], entry_rows[traffic]], ignore_index=True
-                    ).drop(columns=["_code"])
-    no_next = out["av_distance_m"].isna().to_numpy()
+    traffic = (pd.notna(entry_rows["opening_vehicle_id"])
+               | pd.notna(entry_rows["av_distance_m"]))
+    out = _select([(rows, at_start), (entry_rows, traffic)])
+    no_next = np.isnan(out["av_distance_m"].astype(np.float64))
     if params.require_next_vehicle:
-        out = out[~no_next]
-    out = out.sort_values("gap_start_s", kind="stable").reset_index(drop=True)
-    return out, GapCounts(len(times), int(no_next.sum()), int((~traffic).sum()))
+        out = _select([(out, ~no_next)])
+    return _gaps_frame(out), GapCounts(len(times), int(no_next.sum()),
+                                       int((~traffic).sum()))

@@ -362,7 +362,7 @@ def _current_gaps(ped: _Pedestrian, labels: _Labels, grid: np.ndarray,
     has = g >= 0
     gi = np.maximum(g, 0)
     f = gap_features(track, veh, ped.gaze, instants, ped.half_road, gp, vids)
-    evaluated = evaluated_mask(f["_code"].to_numpy(), f["ped_x_m"].to_numpy(), ped.zone)
+    evaluated = evaluated_mask(f["_code"], f["ped_x_m"], ped.zone)
     # no crossing between the gap start and the origin
     cross_idx = np.where(label == CROSS, np.arange(len(label)), -1)
     last_cross = np.maximum.accumulate(cross_idx) if len(cross_idx) else cross_idx
@@ -370,7 +370,7 @@ def _current_gaps(ped: _Pedestrian, labels: _Labels, grid: np.ndarray,
     lc = last_cross[np.maximum(j, 0)]
     crossed_since = (lc >= 0) & (tr.t_s[np.maximum(lc, 0)] >= times[gi])
     ok = has & evaluated[gi] & ((q0 == WAIT) | (q0 == APPROACH)) & ~crossed_since
-    vals = f[list(GAP_FEATURES)].to_numpy(np.float64)
+    vals = np.column_stack([f[c] for c in GAP_FEATURES]).astype(np.float64)
     feats[ok] = vals[gi[ok]]
     elapsed[ok] = grid[ok] - times[gi[ok]]
     return feats, elapsed
