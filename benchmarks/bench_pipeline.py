@@ -1,14 +1,17 @@
 """Time a pipeline cold, stage by stage, then again (all up to date).
 
-    python benchmarks/bench_pipeline.py [PIPELINE] [--fresh] [--set k=v ...] [--json FILE]
+    python benchmarks/bench_pipeline.py [PIPELINE] [--jobs N] [--fresh] [--set k=v ...]
+                                        [--json FILE]
 
 PIPELINE defaults to ``pipelines/paper.yaml`` (the main job). Unless ``--set work=DIR`` is
 given, the pipeline runs in a new temporary work folder (removed afterwards), so the first run
 is cold; ``--fresh`` deletes the given work folder first. Wall times are the process's, pedcli's
-start-up included; each stage's seconds come from the pipeline's own run record
-(``<work>/pipeline_run.json``), its share is of the first run's wall time, and what no stage
-accounts for is ``overhead_s``. The 1-minute load average is recorded before and after (the
-machine is shared: read every figure with it). The second run must leave every output
+start-up included; each stage's seconds, start and end come from the pipeline's own run
+record (``<work>/pipeline_run.json``), its share is of the first run's wall time; the critical
+path is the chain of dependent stages with the most seconds (the wall time no number of jobs
+can go below); with stages side by side, the stage seconds add up to more than the wall time.
+The 1-minute load average is recorded before and after (the machine is shared: read every
+figure with it). The second run must leave every output
 byte-identical. Writes ``benchmarks/results/bench_pipeline.json`` unless ``--json`` says
 otherwise; then run ``python benchmarks/write_readme.py``.
 """
@@ -49,26 +52,49 @@ def _run(args: list[str]) -> float:
     return time.perf_counter() - t0
 
 
-def _stages(work: Path, total_s: float) -> dict[str, dict]:
-    """Seconds, share of ``total_s`` and status of every stage of the last run, in run order."""
+def _stages(work: Path, total_s: float) -> tuple[int, dict[str, dict]]:
+    """The run's jobs, and the seconds, share of ``total_s``, start, end (s since the run
+    started) and status of every stage of the last run, in file order."""
     record = json.loads((work / "pipeline_run.json").read_text())
-    return {s["stage"]: {"s": round(s["time_s"], 3), "share": round(s["time_s"] / total_s, 4),
-                         "status": s["status"]} for s in record["stages"]}
+    return record["jobs"], {
+        s["stage"]: {"s": round(s["time_s"], 3), "share": round(s["time_s"] / total_s, 4),
+                     "start_s": s["start_s"], "end_s": s["end_s"], "status": s["status"]}
+        for s in record["stages"]}
 
 
-def _timed(pipeline: str, sets: list[str]) -> dict:
+def critical_path(upstream: dict[str, tuple[str, ...]], seconds: dict[str, float]
+                  ) -> tuple[list[str], float]:
+    """The chain of dependent stages with the largest sum of ``seconds`` and that sum.
+
+    ``upstream`` maps each stage, in an order where it follows its upstream stages, to them.
+    """
+    best: dict[str, tuple[float, list[str]]] = {}
+    for name, ups in upstream.items():
+        before = max((best[u] for u in ups if u in best), default=(0.0, []),
+                     key=lambda b: b[0])
+        best[name] = (before[0] + seconds.get(name, 0.0), [*before[1], name])
+    total, path = max(best.values(), default=(0.0, []), key=lambda b: b[0])
+    return path, total
+
+
+def _timed(pipeline: str, sets: list[str], jobs: int | None) -> dict:
     """Run cold then again; the figures of both runs and the stage table of the first."""
     spec = load_pipeline(pipeline, overrides=sets)
     extra = [x for s in sets for x in ("--set", s)]
+    if jobs is not None:
+        extra += ["--jobs", str(jobs)]
     load_before = os.getloadavg()[0]
     first = _run([pipeline, *extra])
     load_after = os.getloadavg()[0]
-    stages = _stages(spec.work, first)
+    jobs, stages = _stages(spec.work, first)
+    path, path_s = critical_path({n: st.upstream for n, st in spec.stages.items()},
+                                 {n: s["s"] for n, s in stages.items()})
     before = _digest(spec.work)
     second = _run([pipeline, *extra])
     return {"total_s": round(first, 2), "second_run_s": round(second, 3),
-            "first_run_s": round(first, 2),
-            "overhead_s": round(first - sum(s["s"] for s in stages.values()), 2),
+            "first_run_s": round(first, 2), "jobs": jobs,
+            "stage_sum_s": round(sum(s["s"] for s in stages.values()), 2),
+            "critical_path": path, "critical_path_s": round(path_s, 2),
             "stages": stages, "load1_before": load_before, "load1_after": load_after,
             "outputs_identical": before == _digest(spec.work), "files": len(before)}
 
@@ -77,9 +103,13 @@ def _print(res: dict) -> None:
     print(f"{res['pipeline']}: cold run {res['total_s']:.1f} s (load {res['load1_before']:.2f}"
           f" before, {res['load1_after']:.2f} after), second run {res['second_run_s']:.2f} s, "
           f"outputs byte-identical after it: {res['outputs_identical']} ({res['files']} files)")
+    print(f"  jobs {res['jobs']}; the stages' seconds add up to {res['stage_sum_s']:.1f} s")
+    print(f"  {'stage':<20} {'s':>7}    {'share':>5}    {'start':>7} {'end':>7}  status")
     for name, s in sorted(res["stages"].items(), key=lambda kv: -kv[1]["s"]):
-        print(f"  {name:<20} {s['s']:7.1f} s  {100 * s['share']:5.1f} %  {s['status']}")
-    print(f"  {'(start-up, scheduling)':<20} {res['overhead_s']:7.1f} s")
+        span = (f"{s['start_s']:7.1f} {s['end_s']:7.1f}" if s["start_s"] is not None
+                else f"{'-':>7} {'-':>7}")
+        print(f"  {name:<20} {s['s']:7.1f} s  {100 * s['share']:5.1f} %  {span}  {s['status']}")
+    print(f"  critical path {res['critical_path_s']:.1f} s: {' -> '.join(res['critical_path'])}")
 
 
 def main() -> None:
@@ -87,6 +117,7 @@ def main() -> None:
     ap.add_argument("pipeline", nargs="?", default="pipelines/paper.yaml")
     ap.add_argument("--fresh", action="store_true", help="delete the --set work folder first")
     ap.add_argument("--set", action="append", default=[])
+    ap.add_argument("--jobs", type=int, help="passed to pedcli run (default: the pipeline's)")
     ap.add_argument("--json", type=Path, default=DEFAULT_JSON, help="write the figures here")
     a = ap.parse_args()
     sets = list(a.set)
@@ -99,10 +130,11 @@ def main() -> None:
     try:
         res = {"pipeline": a.pipeline, "overrides": a.set,
                "date_utc": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M"),
-               "machine": f"{os.cpu_count()} cores", **_timed(a.pipeline, sets),
+               "machine": f"{os.cpu_count()} cores", **_timed(a.pipeline, sets, a.jobs),
                "protocol": "one cold `pedcli run` in a fresh work folder (wall time, process "
-                           "start-up included), then a second run that must do nothing; "
-                           "stage seconds from the run's pipeline_run.json"}
+                           "start-up included; jobs as the pipeline or --jobs says), then a "
+                           "second run that must do nothing; stage seconds, starts and ends "
+                           "from the run's pipeline_run.json"}
     finally:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)

@@ -32,6 +32,9 @@ def run_cmd(
                                    help="Override a variable (name=value) or a stage "
                                    "parameter (stage.param=value); repeatable."),
     quiet: bool = typer.Option(False, "--quiet", help="Hide the stages' own output."),
+    jobs: int | None = typer.Option(None, "--jobs", min=1, metavar="N",
+                                    help="Run up to N independent stages at once (default: "
+                                    "the pipeline's 'jobs:', else 1)."),
 ) -> None:
     """Run a pipeline: a stage reruns only when an input's content, a parameter, its command
     or the pedcli version changed; otherwise it is skipped as up to date."""
@@ -48,12 +51,12 @@ def run_cmd(
         return
     t0 = time.perf_counter()
     try:
-        rows = engine.run(spec, force=force, only=only, quiet=quiet)
+        rows = engine.run(spec, force=force, only=only, quiet=quiet, jobs=jobs)
     except engine.StageFailedError as exc:
         render_table(f"pipeline {spec.name}: failed", TABLE_COLUMNS, table_rows(exc.rows),
                      caption=caption)
-        engine.write_run_record(spec, exc.rows)
+        engine.write_run_record(spec, exc.rows, jobs)
         raise
-    engine.write_run_record(spec, rows)
+    engine.write_run_record(spec, rows, jobs)
     render_table(f"pipeline {spec.name}", TABLE_COLUMNS, table_rows(rows),
                  caption=f"{caption}; {time.perf_counter() - t0:.2f} s in all")

@@ -1,7 +1,7 @@
-"""Run a pipeline with doit: stages rerun only when their inputs, parameters, command or
-the pedcli version changed.
+"""Run a pipeline: stages rerun only when their inputs, parameters, command or the pedcli
+version changed; independent stages may run side by side.
 
-Each stage becomes one doit task:
+doit decides what is up to date. Each stage is one doit task:
 
 - ``file_dep``: the stage's dependency files; doit's MD5 checker decides whether their
   *content* changed (it looks at the modification time first and hashes only when it moved);
@@ -9,31 +9,31 @@ Each stage becomes one doit task:
 - ``uptodate``: ``doit.tools.config_changed`` over the command line (parameters included)
   and the pedcli version.
 
-doit links a stage to the stages whose outputs it reads and runs them in order. Its state
-file (``<work>/.pedcli-state.json``, doit's JSON dependency file) is written atomically after
-every successful stage, so an interrupted run keeps what finished and the next run resumes.
+graphlib orders the stages (``get_ready()``/``done()``): a stage is checked, and started if
+out of date, once every stage it reads from has finished, so the check sees the inputs the
+run produced. Up to ``jobs`` stages run at once. doit's state file
+(``<work>/.pedcli-state.json``, its JSON dependency file) is written atomically after every
+successful stage, so an interrupted run keeps what finished and the next run resumes.
 
-A stage runs ``python -m pedcli <command>`` as a subprocess; its own outputs are written
-atomically by the stage, so an interrupted or failed stage leaves the previous outputs intact.
+A stage runs ``python -m pedcli <command>`` as a subprocess
+(:mod:`pedcli.pipeline.stage_process`); its own outputs are written atomically by the stage,
+so an interrupted or failed stage leaves the previous outputs intact.
 """
 
 from __future__ import annotations
 
+import graphlib
 import json
 import os
-import signal
-import subprocess
+import queue
 import sys
+import threading
 import time
-from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from doit.cmd_base import TaskLoader2
 from doit.dependency import Dependency, JsonDB, MD5Checker
-from doit.doit_cmd import DoitMain
-from doit.exceptions import BaseFail, TaskFailed
 from doit.loader import generate_tasks
 from doit.task import Task
 from doit.tools import config_changed
@@ -42,6 +42,7 @@ from pedcli import __version__
 from pedcli.errors import PipelineError
 from pedcli.io.atomic import write_text_atomic
 from pedcli.pipeline.spec import Pipeline, Stage
+from pedcli.pipeline.stage_process import StageProcess, StageRun, stop_all
 from pedcli.pipeline.status import (
     FAILED,
     INTERRUPTED,
@@ -54,8 +55,6 @@ from pedcli.pipeline.status import (
 )
 
 DEFAULT_PROGRAM: tuple[str, ...] = (sys.executable, "-m", "pedcli")
-BACKEND_NAME = "pedcli-json"
-INTERRUPT_GRACE_S = 15.0
 
 
 class StageFailedError(PipelineError):
@@ -69,12 +68,9 @@ class StageFailedError(PipelineError):
 class StateDB(JsonDB):  # type: ignore[misc]
     """doit's JSON dependency file, written atomically, and after every successful stage.
 
-    doit saves a task's state key by key and writes the file once at the end of a run;
-    ``deps:`` is the last key it saves for a successful task, so writing then makes the
-    state survive a run that is killed later.
+    doit saves a task's state key by key; ``deps:`` is the last key it saves for a
+    successful task, so writing then makes the state survive a run that is killed later.
     """
-
-    desc = "pedcli: JSON state file, saved after each stage"
 
     def set(self, task_id: str, dependency: str, value: Any) -> None:
         super().set(task_id, dependency, value)
@@ -102,141 +98,6 @@ def _config(stage: Stage) -> dict[str, Any]:
     return {"argv": list(stage.argv), "pedcli": __version__}
 
 
-class _StageAction:
-    """The doit action of a stage: run its pedcli command as a subprocess."""
-
-    def __init__(self, pipeline: Pipeline, stage: Stage, program: Sequence[str], quiet: bool,
-                 log: dict[str, dict[str, Any]]) -> None:
-        self.pipeline = pipeline
-        self.stage = stage
-        self.program = list(program)
-        self.quiet = quiet
-        self.log = log
-
-    def __call__(self) -> TaskFailed | None:
-        stage = self.stage
-        entry = self.log.setdefault(stage.name, {})
-        entry["start"] = time.perf_counter()
-        if stage.out is not None:
-            stage.out.parent.mkdir(parents=True, exist_ok=True)
-        argv = [*self.program, *stage.argv]
-        # its own process group: a Ctrl-C reaches the stage only through us, exactly once
-        proc = subprocess.Popen(
-            argv, cwd=self.pipeline.root, stdin=subprocess.DEVNULL,
-            stdout=subprocess.DEVNULL if self.quiet else None, stderr=subprocess.PIPE,
-            text=True, errors="replace", process_group=0)
-        tail: deque[str] = deque(maxlen=50)
-        try:
-            assert proc.stderr is not None
-            for line in proc.stderr:
-                tail.append(line.rstrip("\n"))
-                if not self.quiet:
-                    sys.stderr.write(line)
-                    sys.stderr.flush()
-            rc = proc.wait()
-        except BaseException:
-            _stop(proc)
-            entry["end"] = time.perf_counter()
-            entry["interrupted"] = True
-            raise
-        entry["end"] = time.perf_counter()
-        entry["returncode"] = rc
-        if rc != 0:
-            entry["error"] = _error_line(list(tail), rc)
-            return TaskFailed(entry["error"])
-        missing = [p for p in stage.outputs if not p.exists()]
-        if missing:
-            rel = describe_outputs(missing, self.pipeline.root)
-            entry["error"] = f"finished but did not write the declared output(s) {', '.join(rel)}"
-            return TaskFailed(entry["error"])
-        return None
-
-
-def _stop(proc: subprocess.Popen[str]) -> None:
-    """Interrupt a running stage like Ctrl-C would, then kill it if it does not stop."""
-    if proc.poll() is not None:
-        return
-    try:
-        proc.send_signal(signal.SIGINT)
-        proc.wait(timeout=INTERRUPT_GRACE_S)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
-    except ProcessLookupError:
-        pass
-
-
-def _error_line(tail: list[str], rc: int) -> str:
-    """The stage's one-line error (``pedcli: error: ...``), or its last line of stderr."""
-    for line in reversed(tail):
-        if line.startswith("pedcli: "):
-            return f"exit {rc}: {line.removeprefix('pedcli: ').strip()}"
-    last = next((ln for ln in reversed(tail) if ln.strip()), "")
-    return f"exit {rc}" + (f": {last.strip()}" if last else " (no message)")
-
-
-class _Reporter:
-    """A silent doit reporter that records what happened to each task."""
-
-    def __init__(self) -> None:
-        self.events: dict[str, str] = {}
-        self.failures: dict[str, str] = {}
-        self.runtime_errors: list[str] = []
-
-    def initialize(self, tasks: Any, selected_tasks: Any) -> None:
-        pass
-
-    def get_status(self, task: Task) -> None:
-        pass
-
-    def execute_task(self, task: Task) -> None:
-        self.events[task.name] = "running"
-
-    def add_failure(self, task: Task, fail: BaseFail) -> None:
-        self.events[task.name] = FAILED
-        self.failures[task.name] = fail.get_msg().strip().splitlines()[-1] if fail.get_msg() \
-            else type(fail).__name__
-
-    def add_success(self, task: Task) -> None:
-        self.events[task.name] = RAN
-
-    def skip_uptodate(self, task: Task) -> None:
-        self.events[task.name] = UP_TO_DATE
-
-    def skip_ignore(self, task: Task) -> None:
-        self.events[task.name] = NOT_RUN
-
-    def cleanup_error(self, exception: Any) -> None:
-        self.runtime_errors.append(str(exception))
-
-    def runtime_error(self, msg: str) -> None:
-        self.runtime_errors.append(msg)
-
-    def teardown_task(self, task: Task) -> None:
-        pass
-
-    def complete_run(self) -> None:
-        pass
-
-
-class _Loader(TaskLoader2):  # type: ignore[misc]
-    """Hands doit the pipeline's stages as tasks, in pipeline order."""
-
-    def __init__(self, task_dicts: list[dict[str, Any]], doit_config: dict[str, Any]) -> None:
-        super().__init__()
-        self._dicts = task_dicts
-        self._config = doit_config
-
-    def setup(self, opt_values: Any) -> None:
-        pass
-
-    def load_doit_config(self) -> dict[str, Any]:
-        return dict(self._config)
-
-    def load_tasks(self, cmd: Any, pos_args: Any) -> list[Task]:
-        return _tasks(self._dicts)
-
-
 def _tasks(task_dicts: list[dict[str, Any]]) -> list[Task]:
     tasks: list[Task] = []
     for d in task_dicts:
@@ -246,10 +107,11 @@ def _tasks(task_dicts: list[dict[str, Any]]) -> list[Task]:
     return tasks
 
 
-def _task_dicts(pipeline: Pipeline, action: Callable[[Stage], Any] | None) -> list[dict[str, Any]]:
+def _task_dicts(pipeline: Pipeline) -> list[dict[str, Any]]:
+    """The stages as doit task dicts (no actions: doit only checks, the scheduler runs)."""
     return [{
         "basename": s.name,
-        "actions": [action(s)] if action is not None else [],
+        "actions": [],
         "file_dep": [str(p) for p in s.file_deps],
         "targets": [str(p) for p in s.outputs],
         "uptodate": [config_changed(_config(s))],
@@ -285,7 +147,7 @@ def plan(pipeline: Pipeline, force: bool = False, only: str | None = None) -> li
     """
     _check_state_file(pipeline)
     selected = _selection(pipeline, only)
-    tasks = {t.name: t for t in _tasks(_task_dicts(pipeline, None))}
+    tasks = {t.name: t for t in _tasks(_task_dicts(pipeline))}
     dep = Dependency(StateDB, str(pipeline.state_file), checker_cls=MD5Checker)
     rows: list[StageStatus] = []
     will_run: set[str] = set()
@@ -336,14 +198,153 @@ def _why(pipeline: Pipeline, stage: Stage, dep: Dependency, tasks: dict[str, Tas
 # --------------------------------------------------------------------------- run
 
 
+class _Scheduler:
+    """Runs the selected stages: up to ``jobs`` at a time, each once its upstream finished.
+
+    graphlib's ``get_ready()``/``done()`` say which stages may start; among the ready ones
+    the earliest in the file starts first. Every doit call (the up-to-date check, saving a
+    success to the state file) happens in this, the calling thread; a worker thread per
+    running stage only waits for its subprocess. After a failure nothing new starts and the
+    running stages finish (their successes are recorded).
+    """
+
+    def __init__(self, pipeline: Pipeline, selected: list[str], force: bool, quiet: bool,
+                 program: Sequence[str], jobs: int) -> None:
+        self.pipeline = pipeline
+        self.force = force
+        self.quiet = quiet
+        self.program = list(program)
+        self.jobs = jobs
+        self.order = {name: i for i, name in enumerate(selected)}
+        self.tasks = {t.name: t for t in _tasks(_task_dicts(pipeline))}
+        self.dep = Dependency(StateDB, str(pipeline.state_file), checker_cls=MD5Checker)
+        self.graph: graphlib.TopologicalSorter[str] = graphlib.TopologicalSorter(
+            {n: [u for u in pipeline.stages[n].upstream if u in self.order] for n in selected})
+        self.graph.prepare()
+        self.ready: list[str] = []
+        self.running: dict[str, StageProcess] = {}
+        self.finished: queue.Queue[StageRun] = queue.Queue()
+        self.status: dict[str, str] = {}
+        self.runs: dict[str, StageRun] = {}
+        self.first_failure: str | None = None
+        self.t0 = time.perf_counter()
+
+    def run(self) -> None:
+        """Run to the end; on KeyboardInterrupt stop every running stage, then re-raise."""
+        try:
+            self._fill()
+            while self.running:
+                self._finish(self._next_finished())
+                self._fill()
+        except KeyboardInterrupt:
+            stop_all(list(self.running.values()))
+            for name in self.running:
+                self.status[name] = INTERRUPTED
+            raise
+        self.dep.close()
+
+    def _next_finished(self) -> StageRun:
+        while True:  # a short timeout keeps the wait interruptible by Ctrl-C everywhere
+            try:
+                return self.finished.get(timeout=0.5)
+            except queue.Empty:
+                continue
+
+    def _fill(self) -> None:
+        """Start ready stages while slots are free (up-to-date ones are skipped at once)."""
+        while self.first_failure is None and len(self.running) < self.jobs:
+            self.ready = sorted({*self.ready, *self.graph.get_ready()}, key=self.order.__getitem__)
+            if not self.ready:
+                return
+            self._begin(self.ready.pop(0))
+
+    def _begin(self, name: str) -> None:
+        task = self.tasks[name]
+        res = self.dep.get_status(task, self.tasks)
+        if res.status == "error":
+            self._fail(name, f"ERROR: Task '{name}' checking dependencies: "
+                             f"{res.get_error_message()}")
+            return
+        if res.status == "up-to-date" and not self.force:
+            self.status[name] = UP_TO_DATE
+            self.graph.done(name)
+            return
+        task.init_options()
+        proc = StageProcess(self.pipeline.stages[name], self.program, self.pipeline.root,
+                            self.quiet, stream=self.jobs == 1)
+        self.running[name] = proc
+        self.status[name] = "running"
+        threading.Thread(target=lambda: self.finished.put(proc.wait()), daemon=True,
+                         name=f"stage-{name}").start()
+
+    def _finish(self, run: StageRun) -> None:
+        del self.running[run.name]
+        self.runs[run.name] = run
+        self._print(run)
+        if run.error:
+            self._fail(run.name, run.error)
+            return
+        task = self.tasks[run.name]
+        task.save_extra_values()
+        try:
+            self.dep.save_success(task)  # the state file is written here (StateDB)
+        except FileNotFoundError as exc:
+            self._fail(run.name, f"ERROR: Task '{run.name}' saving success: Dependent file "
+                                 f"'{exc.filename}' does not exist.")
+            return
+        self.status[run.name] = RAN
+        self.graph.done(run.name)
+
+    def _fail(self, name: str, error: str) -> None:
+        self.status[name] = FAILED
+        self.runs.setdefault(name, StageRun(name)).error = error
+        self.dep.remove_success(self.tasks[name])
+        if self.first_failure is None:
+            self.first_failure = name
+
+    def _print(self, run: StageRun) -> None:
+        """A stage's kept output, whole, once it finished (stages that ran side by side)."""
+        if not (run.stdout or run.stderr):
+            return
+        sys.stderr.write(f"--- stage {run.name}: {run.end - run.start:.1f} s ---\n")
+        sys.stderr.flush()
+        sys.stdout.write(run.stdout)
+        sys.stdout.flush()
+        sys.stderr.write(run.stderr)
+        sys.stderr.flush()
+
+    def rows(self, planned: dict[str, StageStatus]) -> list[StageStatus]:
+        """One row per selected stage, with start/end in s since the run started."""
+        rows = []
+        for name in self.order:
+            run = self.runs.get(name)
+            status = self.status.get(name, NOT_RUN)
+            row = StageStatus(stage=name, status=status, outputs=planned[name].outputs,
+                              command=self.pipeline.stages[name].command)
+            if run is not None and run.end:
+                row.time_s = run.end - run.start
+                row.start_s = round(run.start - self.t0, 3)
+                row.end_s = round(run.end - self.t0, 3)
+            if status == RAN:
+                row.reason = planned[name].reason or "inputs changed"
+            elif status == FAILED and run is not None:
+                row.error = run.error
+            elif status == NOT_RUN:
+                row.reason = "an earlier stage failed" if self.first_failure else ""
+            rows.append(row)
+        return rows
+
+
 def run(pipeline: Pipeline, force: bool = False, only: str | None = None, quiet: bool = False,
-        program: Sequence[str] = DEFAULT_PROGRAM) -> list[StageStatus]:
+        program: Sequence[str] = DEFAULT_PROGRAM, jobs: int | None = None) -> list[StageStatus]:
     """Run the stages that are out of date (all with ``force``; just ``only`` if given).
 
+    ``jobs``: how many stages may run at once (default: the pipeline's ``jobs:``, else 1).
     Returns one :class:`StageStatus` per selected stage. A failing stage raises
-    :class:`StageFailedError` naming the stage, with its one-line error; later stages do
-    not run. KeyboardInterrupt stops the running stage (its previous outputs stay), records
-    the finished ones in the state file and propagates.
+    :class:`StageFailedError` naming the (first) failed stage, with its one-line error; no
+    stage starts after it, those already running finish. KeyboardInterrupt stops the running
+    stages (their previous outputs stay), keeps the finished ones in the state file and
+    propagates.
     """
     planned = {r.stage: r for r in plan(pipeline, force=force, only=only)}
     if only is not None:
@@ -353,69 +354,19 @@ def run(pipeline: Pipeline, force: bool = False, only: str | None = None, quiet:
             first_missing = describe_outputs(missing, pipeline.root)[0]
             raise PipelineError(f"--only {only}: its input {first_missing} does not exist (run the "
                                 f"stages before it first: {ups})", pipeline.path)
-    selected = list(planned)
     pipeline.work.mkdir(parents=True, exist_ok=True)
-    log: dict[str, dict[str, Any]] = {}
-    reporter = _Reporter()
-    dicts = _task_dicts(pipeline, lambda s: _StageAction(pipeline, s, program, quiet, log))
-    doit_config = {
-        "dep_file": str(pipeline.state_file),
-        "backend": BACKEND_NAME,
-        "check_file_uptodate": "md5",
-        "verbosity": 2,
-        "reporter": reporter,
-    }
-    main = DoitMain(_Loader(dicts, doit_config), config_filenames=(),
-                    extra_config={"BACKEND": {BACKEND_NAME: f"{__name__}:StateDB"}})
-    args = ["run"]
-    if force:
-        args.append("--always-execute")
-    if only is not None:
-        args.append("--single")
-    args += selected
-    try:
-        code = main.run(args)
-    except KeyboardInterrupt:
-        for name, entry in log.items():
-            if entry.get("interrupted"):
-                reporter.events[name] = INTERRUPTED
-        raise
-    rows = _rows(pipeline, selected, planned, reporter, log)
-    failed = [r for r in rows if r.status == FAILED]
-    if failed:
-        first = failed[0]
+    scheduler = _Scheduler(pipeline, list(planned), force, quiet, program,
+                           jobs if jobs is not None else pipeline.jobs)
+    scheduler.run()
+    rows = scheduler.rows(planned)
+    if scheduler.first_failure is not None:
+        first = next(r for r in rows if r.stage == scheduler.first_failure)
         raise StageFailedError(f"stage '{first.stage}' failed: {first.error}", pipeline.path, rows)
-    if code != 0:
-        detail = "; ".join(reporter.runtime_errors) or f"doit exit code {code}"
-        raise StageFailedError(f"the pipeline did not run: {detail}", pipeline.path, rows)
     return rows
 
-
-def _rows(pipeline: Pipeline, selected: list[str], planned: dict[str, StageStatus],
-          reporter: _Reporter, log: dict[str, dict[str, Any]]) -> list[StageStatus]:
-    rows = []
-    for name in selected:
-        stage = pipeline.stages[name]
-        entry = log.get(name, {})
-        status = reporter.events.get(name, NOT_RUN)
-        if status == "running":
-            status = FAILED
-        row = StageStatus(stage=name, status=status, outputs=planned[name].outputs,
-                          command=stage.command)
-        if "start" in entry and "end" in entry:
-            row.time_s = entry["end"] - entry["start"]
-        if status == RAN:
-            row.reason = planned[name].reason or "inputs changed"
-        elif status == FAILED:
-            row.error = entry.get("error") or reporter.failures.get(name, "failed")
-        elif status == NOT_RUN:
-            row.reason = "an earlier stage failed" if reporter.failures else ""
-        rows.append(row)
-    return rows
-
-
-def write_run_record(pipeline: Pipeline, rows: list[StageStatus]) -> Path:
-    """Write ``<work>/pipeline_run.json``: the last run's rows, pedcli version and variables."""
+def write_run_record(pipeline: Pipeline, rows: list[StageStatus], jobs: int | None = None) -> Path:
+    """Write ``<work>/pipeline_run.json``: the last run's rows (each stage's start and end),
+    the stages allowed at once, the pedcli version and the variables."""
     target = pipeline.work / "pipeline_run.json"
     from pedcli.io.jsonio import write_json
 
@@ -423,6 +374,7 @@ def write_run_record(pipeline: Pipeline, rows: list[StageStatus]) -> Path:
         "pipeline": os.path.relpath(pipeline.path, pipeline.root),
         "pedcli": __version__,
         "variables": pipeline.variables,
+        "jobs": jobs if jobs is not None else pipeline.jobs,
         "stages": [r.to_dict() for r in rows],
     })
     return target

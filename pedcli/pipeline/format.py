@@ -54,12 +54,15 @@ SCHEMA: dict[str, Any] = {
     "$id": "https://pedcli.invalid/schemas/pipeline.schema.json",
     "title": "pedcli pipeline file (pedcli run)",
     "type": "object",
-    "x-problem": "expected a mapping with keys description, work, vars, stages; found {found}",
+    "x-problem": "expected a mapping with keys description, work, jobs, vars, stages; found "
+                 "{found}",
     "required": ["work", "stages"],
     "additionalProperties": False,
     "properties": {
         "description": {"type": "string", "x-problem": "must be text"},
         "work": _SCALAR,
+        "jobs": {"type": "integer", "minimum": 1,
+                 "x-problem": "must be a whole number of stages to run at once (1 or more)"},
         "vars": {"type": ["object", "null"], "x-problem": "must be a mapping of name: value",
                  "propertyNames": {"pattern": VAR_PATTERN,
                                    "x-problem": "{found} is not a valid variable name "

@@ -4,6 +4,7 @@ A pipeline file is YAML::
 
     description: what the pipeline does          # optional
     work: results/smoke                          # required: stage outputs and the state file
+    jobs: 2                                      # optional: stages run at once (default 1)
     vars:                                        # optional: ${name} variables
       logs: sample_logs
       seed: 7
@@ -88,6 +89,7 @@ class Pipeline:
     work: Path
     variables: dict[str, str]
     stages: dict[str, Stage] = field(default_factory=dict)
+    jobs: int = 1
 
     @property
     def state_file(self) -> Path:
@@ -237,7 +239,8 @@ def parse_pipeline(text: str, path: str | Path, overrides: Sequence[str] = (),
     stages = _link(drafts, root_dir, work, path)
     description = doc.get("description") or ""
     return Pipeline(path=path, name=path.stem, description=description, root=root_dir,
-                    work=work, variables=resolved_vars, stages=stages)
+                    work=work, variables=resolved_vars, stages=stages,
+                    jobs=int(doc.get("jobs", 1)))
 
 
 # --------------------------------------------------------------------------- helpers

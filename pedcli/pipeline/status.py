@@ -20,7 +20,9 @@ INTERRUPTED = "interrupted"
 class StageStatus:
     """One stage's row: what happened (or would happen), why, how long, what it wrote.
 
-    ``time_s`` is the wall time of the stage's command (0 when it did not run).
+    ``time_s`` is the wall time of the stage's command (0 when it did not run);
+    ``start_s``/``end_s`` when it started and ended, in s since the run started (None when
+    it did not run).
     """
 
     stage: str
@@ -30,6 +32,8 @@ class StageStatus:
     outputs: list[str] = field(default_factory=list)
     command: str = ""
     error: str = ""
+    start_s: float | None = None
+    end_s: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -5,7 +5,8 @@
 (pedcli.io.atomic.atomic_outputs), so an interrupted stage leaves the previous outputs.
 Every call is appended to $FAKE_PEDCLI_LOG (``start NAME pid`` / ``done NAME``).
 $FAKE_PEDCLI_SLEEP_<TAG>=S sleeps S seconds while writing; $FAKE_PEDCLI_FAIL=<TAG> fails
-that stage with pedcli's one-line error and exit code 2.
+that stage with pedcli's one-line error and exit code 2; $FAKE_PEDCLI_CHATTER=N prints N
+lines ``TAG i`` to stderr and to stdout, a few ms apart (to see whether outputs interleave).
 """
 
 from __future__ import annotations
@@ -47,6 +48,10 @@ def main() -> int:
         print(f"pedcli: error: {args.inputs[0] if args.inputs else '-'}: broken input",
               file=sys.stderr)
         return 2
+    for i in range(int(os.environ.get("FAKE_PEDCLI_CHATTER", "0"))):
+        print(f"{args.tag} {i}", file=sys.stderr, flush=True)
+        print(f"{args.tag} {i}", flush=True)
+        time.sleep(0.005)
     parts = [f"tag={args.tag}", f"params={args.param}", f"flag={args.flag}"]
     for inp in args.inputs:
         p = Path(inp)

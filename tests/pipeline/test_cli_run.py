@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -58,3 +60,23 @@ def test_dry_run_and_a_failing_stage(tmp_path: Path) -> None:
     assert out.stderr.strip().splitlines()[-1].startswith(
         "pedcli: error: p.yaml: stage 'v' failed: finished but did not write")
     assert "failed" in out.stdout  # the status table
+
+
+def test_jobs_option_runs_two_ingests_side_by_side(tmp_path: Path) -> None:
+    logs = REPO / "sample_logs"
+    stage = "    command: ingest {logs} --out ${{out}}\n    out: ${{work}}/{name}\n" \
+            "    deps: [{logs}]\n"
+    (tmp_path / "p.yaml").write_text("work: w\nstages:\n  a:\n" + stage.format(logs=logs, name="a")
+                                     + "  b:\n" + stage.format(logs=logs, name="b"))
+    out = pedcli("run", "p.yaml", "--jobs", "2", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    record = json.loads((tmp_path / "w" / "pipeline_run.json").read_text())
+    assert record["jobs"] == 2
+    a, b = record["stages"]
+    assert a["status"] == b["status"] == "ran"
+    assert b["start_s"] < a["end_s"] and a["start_s"] < b["end_s"]
+    assert sorted(re.findall(r"^--- stage (\w+): ", out.stderr, re.M)) == ["a", "b"]
+    for name in ("pedestrians.parquet", "ingest_report.json"):
+        assert (tmp_path / "w/a" / name).read_bytes() == (tmp_path / "w/b" / name).read_bytes()
+    bad = pedcli("run", "p.yaml", "--jobs", "0", cwd=tmp_path)
+    assert bad.returncode == 2 and "--jobs" in bad.stderr

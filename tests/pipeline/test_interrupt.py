@@ -18,11 +18,12 @@ from tests.pipeline.helpers import PROGRAM, snapshot
 
 REPO = Path(__file__).resolve().parents[2]
 DRIVER = """
-import sys
+import os, sys
 from pedcli.pipeline import engine, load_pipeline
 from tests.pipeline.helpers import PROGRAM
 try:
-    engine.run(load_pipeline("chain.yaml", overrides=sys.argv[1:]), program=PROGRAM, quiet=True)
+    engine.run(load_pipeline("chain.yaml", overrides=sys.argv[1:]), program=PROGRAM, quiet=True,
+               jobs=int(os.environ.get("DRIVER_JOBS", "1")))
 except KeyboardInterrupt:
     print("pedcli: interrupted", file=sys.stderr)
     sys.exit(130)
@@ -35,8 +36,8 @@ def _default_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def _start(project: Path, *overrides: str) -> subprocess.Popen[str]:
-    env = {**os.environ, "PYTHONPATH": str(REPO), "FAKE_PEDCLI_SLEEP_TRAIN": "60"}
+def _start(project: Path, *overrides: str, **env_extra: str) -> subprocess.Popen[str]:
+    env = {**os.environ, "PYTHONPATH": str(REPO), "FAKE_PEDCLI_SLEEP_TRAIN": "60", **env_extra}
     return subprocess.Popen([sys.executable, "-c", DRIVER, *overrides], cwd=project, env=env,
                             preexec_fn=_default_sigint,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -83,6 +84,28 @@ def test_sigint_during_a_stage_keeps_finished_stages_and_resumes(
     started = [ln.split()[1] for ln in log.read_text().splitlines() if ln.startswith("start")]
     assert started == ["train", "predict", "evaluate", "compare"]
     assert {k: v for k, v in snapshot(project / "w").items() if k in finished} == finished
+
+
+def test_sigint_with_two_stages_running_stops_both_and_resumes(
+        project: Path, load: Callable[..., Pipeline]) -> None:
+    log = project / "calls.log"
+    proc = _start(project, DRIVER_JOBS="2", FAKE_PEDCLI_SLEEP_COMPARE="60")
+    _wait_for(log, "sleeping train", proc)
+    _wait_for(log, "sleeping compare", proc)
+    finished = snapshot(project / "w")
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    _out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert time.monotonic() - t0 < 10  # both stopped at once, not one grace period each
+    assert log.read_text().count("interrupted") == 2  # each stage got its SIGINT
+    assert snapshot(project / "w") == finished
+    assert _no_partial_folders(project / "w")
+    log.unlink()
+    status = {r.stage: r.status for r in engine.run(load(), program=PROGRAM, quiet=True,
+                                                    jobs=2)}
+    assert status == {"ingest": UP_TO_DATE, "features": UP_TO_DATE, "train": RAN,
+                      "predict": RAN, "evaluate": RAN, "compare": RAN}
 
 
 def test_sigint_while_rerunning_keeps_the_previous_outputs(
