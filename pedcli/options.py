@@ -46,6 +46,7 @@ class Bounds:
 BOUNDS: dict[str, Bounds] = {
     "--seed": Bounds(0, 2**32 - 1),  # NumPy / scikit-learn seeds are 32-bit unsigned
     "--workers": Bounds(1, 1024),
+    "--jobs": Bounds(1, 1024),  # run: stages at once
     # train
     "--test-size": Bounds(0, 1, low_open=True, high_open=True),
     "--repeats": Bounds(1, 1000),

@@ -8,7 +8,7 @@ from pathlib import Path
 import typer
 
 from pedcli.cli.app import app
-from pedcli.cli.common import render_table
+from pedcli.cli.common import bounded, render_table
 
 
 def _command_names() -> list[str]:
@@ -32,7 +32,7 @@ def run_cmd(
                                    help="Override a variable (name=value) or a stage "
                                    "parameter (stage.param=value); repeatable."),
     quiet: bool = typer.Option(False, "--quiet", help="Hide the stages' own output."),
-    jobs: int | None = typer.Option(None, "--jobs", min=1, metavar="N",
+    jobs: int | None = typer.Option(None, "--jobs", metavar="N", callback=bounded("--jobs"),
                                     help="Run up to N independent stages at once (default: "
                                     "the pipeline's 'jobs:', else 1)."),
 ) -> None:

@@ -52,7 +52,7 @@ def test_every_numeric_option_has_bounds_and_is_checked() -> None:
 
 
 _ARGS = {"ingest": ["logs"], "features": ["tracks"], "train": ["gaps.csv"],
-         "predict": ["tracks"], "compare": ["features"], "simulate": []}
+         "predict": ["tracks"], "compare": ["features"], "simulate": [], "run": ["p.yaml"]}
 
 
 @pytest.mark.parametrize(("command", "name"), [(c, n) for c, n, _ in NUMERIC],
@@ -62,7 +62,8 @@ def test_non_finite_or_huge_option_is_one_line_exit_2(
         command: str, name: str, value: str, tmp_path: Path,
         capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "out"
-    argv = [command, *_ARGS[command], "--out", str(out), name, value, "--quiet"]
+    out_option = [] if command == "run" else ["--out", str(out)]  # run: its pipeline's work
+    argv = [command, *_ARGS[command], *out_option, name, value, "--quiet"]
     result = call(argv, capsys)
     lines = [ln for ln in result.err.splitlines() if ln.strip()]
     assert result.code == 2, result.err
