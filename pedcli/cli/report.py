@@ -17,6 +17,10 @@ def report_cmd(
     results: list[Path] = typer.Argument(..., help="Stage output folders (or a folder of "
                                          "them, e.g. results/paper) and result files."),
     out: Path = options.out("Folder for report.md, report.html, figures/."),
+    simulated: list[Path] = typer.Option(
+        [], "--simulated", metavar="PATH",
+        help="Results of a simulated study (a folder of them, or one): their tables and "
+             "figures are labelled as simulated, a check of the pipeline. Repeatable."),
     as_json: bool = options.as_json(),
     quiet: bool = options.quiet("Print nothing on success."),
 ) -> None:
@@ -24,7 +28,7 @@ def report_cmd(
     comparisons, Fig. 5a/5b/6, reliability diagram) with the paper's values beside ours."""
     from pedcli.report import build_report
 
-    summary = build_report(results, out)
+    summary = build_report(results, out, simulated=simulated)
     if as_json:
         emit_json("report", out, {
             "files": ["report.md", "report.html", "params.json"], "n_inputs": summary.n_inputs,

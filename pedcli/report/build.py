@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -29,14 +30,16 @@ class ReportSummary:
     missing: list[str] = field(default_factory=list)
 
 
-def build_report(results: list[Path], out: Path) -> ReportSummary:
-    """Read every known result file under ``results`` and write the report to ``out``.
+def build_report(results: list[Path], out: Path, simulated: Sequence[Path] = ()
+                 ) -> ReportSummary:
+    """Read every known result file under ``results`` and write the report to ``out``;
+    result folders inside a ``simulated`` path are labelled as simulated.
 
     Writes ``report.md`` with its figures in ``figures/``, ``report.html`` (one file, figures
     embedded) and ``params.json``; all atomically. Output bytes depend only on the inputs.
     """
     out = check_out(out, "report", roots=results)
-    dirs = collect([Path(r) for r in results], exclude=out)
+    dirs = collect([Path(r) for r in results], exclude=out, simulated=simulated)
     if not dirs:
         raise InputError("no pedcli result files here (expected the output folders of "
                          "train, evaluate, compare, ...)", ", ".join(map(str, results)))
@@ -64,6 +67,7 @@ def build_report(results: list[Path], out: Path) -> ReportSummary:
         write_json(stage / "params.json", {
             "command": "report", "pedcli": __version__,
             "results": [str(r) for r in results],
+            **({"simulated": [str(p) for p in simulated]} if simulated else {}),
             "inputs": {f.path: f.sha256 for f in inputs},
         })
     missing = [b.text for s in doc.sections for b in s.blocks

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
@@ -67,13 +68,18 @@ class InputFile:
     size_bytes: int
 
 
-def collect(results: list[Path], exclude: Path | None = None) -> list[ResultDir]:
+SIMULATED_NOTE = "simulated: a check of the pipeline, not evidence"
+
+
+def collect(results: list[Path], exclude: Path | None = None,
+            simulated: Sequence[Path] = ()) -> list[ResultDir]:
     """Every folder under ``results`` holding known result files: in the order the folders
     are given, and sorted by path inside each given folder.
 
     A RESULTS argument may be a stage's output folder, a folder of such folders (the
     pipeline's work folder) or a single result file. ``exclude`` (the report's own output
-    folder) and hidden folders are skipped.
+    folder) and hidden folders are skipped. Folders inside a ``simulated`` path carry
+    :data:`SIMULATED_NOTE` in their label, so every table and figure of theirs says so.
     """
     found: dict[Path, ResultDir] = {}
     excl = exclude.resolve() if exclude is not None else None
@@ -94,6 +100,11 @@ def collect(results: list[Path], exclude: Path | None = None) -> list[ResultDir]
             for name in sorted(filenames):
                 if name in KNOWN_FILES:
                     _add(found, d, d / name)
+    sims = [Path(p).resolve() for p in simulated]
+    for rd in found.values():
+        here = rd.path.resolve()
+        if any(here == p or p in here.parents for p in sims):
+            rd.label = f"{rd.label} ({SIMULATED_NOTE})"
     return list(found.values())
 
 

@@ -231,9 +231,13 @@ def test_table_iii_overview_lists_runs_in_the_order_given(results: Path, tmp_pat
                                                            ("logreg", 0.4812, 0.8),
                                                            ("cpd", 0.3911, 0.7))}})
     out = tmp_path / "report"
-    build_report([real, results], out)
+    build_report([real, results], out, simulated=[results])
     md = (out / "report.md").read_text()
     assert "Table III at a glance" in md
+    # the simulated study's tables and figures say so; the real run's do not
+    assert "Table III — model (simulated: a check of the pipeline, not evidence)" in md
+    assert "Fig. 6 — evaluation (simulated: a check of the pipeline, not evidence)" in md
+    assert "model-random-causal (simulated" not in md
     overview = md[md.index("Table III at a glance"):]
     first, second = overview.index("model-random-causal"), overview.index("| model |")
     assert first < second  # the folder given first comes first
