@@ -20,7 +20,51 @@ vars:
   horizon_s: 10
   dut_horizon_s: 5
   dt_s: 0.1
+# Up to two stages run at once (docs/pipelines.md); among the stages ready to run the earliest
+# in this file starts first, so the simulated study, the longest chain, comes first here.
+# The report shows the real data first.
+jobs: 2
 stages:
+  # ---------------------------------------------------------------- simulated: pipeline check
+  sim:
+    description: the VR study simulated, 30 participants x 3 driving behaviours, seeded
+    command: simulate --out ${out}
+    out: ${work}/sim/logs
+    params: {participants: "${participants}", seed: "${seed}", format: mcap}
+  sim-ingest:
+    command: ingest ${work}/sim/logs --out ${out}
+    out: ${work}/sim/tracks
+    deps: ["${work}/sim/logs"]
+  sim-features:
+    command: features ${work}/sim/tracks --out ${out}
+    out: ${work}/sim/features
+    deps: ["${work}/sim/tracks"]
+  sim-train:
+    description: Table III on the simulated gaps (a check of the pipeline, not evidence)
+    command: train ${work}/sim/features/gaps.parquet --out ${out}
+    out: ${work}/sim/model
+    deps: ["${work}/sim/features/gaps.parquet"]
+    params: {split: random, seed: "${seed}", test-size: 0.2, repeats: 5, no-ranking: true}
+  sim-predict:
+    # The automaton's gap model is pedcli's default one (trained on a different simulated
+    # study, seed 2021; pipelines/default-model.yaml), not sim-train's: that one saw 80 % of
+    # this study's gaps, so trajectory errors at those gaps would be optimistic.
+    command: predict ${work}/sim/tracks --out ${out}
+    out: ${work}/sim/predictions
+    deps: ["${work}/sim/tracks"]
+    params: {horizon-s: "${horizon_s}", dt-s: "${dt_s}", seed: "${seed}"}
+  sim-evaluate:
+    command: evaluate ${work}/sim/predictions --out ${out}
+    out: ${work}/sim/evaluation
+    deps: ["${work}/sim/predictions"]
+  compare:
+    description: >-
+      simulated AV study against the DUT clips' human-driven cars and the HDV references
+      (a demonstration of the like-for-like comparison: the AV side is simulated)
+    command: compare ${work}/sim/features --hdv ${work}/dut/features --out ${out}
+    out: ${work}/comparison
+    deps: ["${work}/sim/features", "${work}/dut/features"]
+    params: {seed: "${seed}"}
   # ---------------------------------------------------------------- real: VR gaps (Table III)
   vr-random:
     description: Table III and IV on the real VR gaps, the paper's random 80/20 split
@@ -94,46 +138,6 @@ stages:
       tuning-clips: dut-01,dut-02,dut-03,dut-04,dut-05
       quiet: true
     outputs: [dut_breakdown.json, dut_breakdown.csv, dut_breakdown.md]
-  # ---------------------------------------------------------------- simulated: pipeline check
-  sim:
-    description: the VR study simulated, 30 participants x 3 driving behaviours, seeded
-    command: simulate --out ${out}
-    out: ${work}/sim/logs
-    params: {participants: "${participants}", seed: "${seed}", format: mcap}
-  sim-ingest:
-    command: ingest ${work}/sim/logs --out ${out}
-    out: ${work}/sim/tracks
-    deps: ["${work}/sim/logs"]
-  sim-features:
-    command: features ${work}/sim/tracks --out ${out}
-    out: ${work}/sim/features
-    deps: ["${work}/sim/tracks"]
-  sim-train:
-    description: Table III on the simulated gaps (a check of the pipeline, not evidence)
-    command: train ${work}/sim/features/gaps.parquet --out ${out}
-    out: ${work}/sim/model
-    deps: ["${work}/sim/features/gaps.parquet"]
-    params: {split: random, seed: "${seed}", test-size: 0.2, repeats: 5, no-ranking: true}
-  sim-predict:
-    # The automaton's gap model is pedcli's default one (trained on a different simulated
-    # study, seed 2021; pipelines/default-model.yaml), not sim-train's: that one saw 80 % of
-    # this study's gaps, so trajectory errors at those gaps would be optimistic.
-    command: predict ${work}/sim/tracks --out ${out}
-    out: ${work}/sim/predictions
-    deps: ["${work}/sim/tracks"]
-    params: {horizon-s: "${horizon_s}", dt-s: "${dt_s}", seed: "${seed}"}
-  sim-evaluate:
-    command: evaluate ${work}/sim/predictions --out ${out}
-    out: ${work}/sim/evaluation
-    deps: ["${work}/sim/predictions"]
-  compare:
-    description: >-
-      simulated AV study against the DUT clips' human-driven cars and the HDV references
-      (a demonstration of the like-for-like comparison: the AV side is simulated)
-    command: compare ${work}/sim/features --hdv ${work}/dut/features --out ${out}
-    out: ${work}/comparison
-    deps: ["${work}/sim/features", "${work}/dut/features"]
-    params: {seed: "${seed}"}
   # ---------------------------------------------------------------- the report, real data first
   report:
     command: >-
