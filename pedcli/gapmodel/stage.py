@@ -42,7 +42,7 @@ from pedcli.gapmodel.protocols import (
     make_splits,
 )
 from pedcli.gapmodel.ranking import PAPER_FULL_F1, feature_ranking
-from pedcli.gapmodel.svm import SVC_GRID, THRESHOLD_RULE, threshold_proba
+from pedcli.gapmodel.svm import SVC_GRID, SVM_PREPROCESSING, THRESHOLD_RULE, threshold_proba
 from pedcli.gapmodel.tasks import evaluate
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
 from pedcli.io.jsonio import write_json
@@ -194,6 +194,7 @@ def _protocol_dict(protocol: Protocol, data: GapsData, splits: list[Any], names:
                      "training part, "
                      f"{inner}({INNER_FOLDS}, fewer on small parts); threshold from the "
                      "out-of-fold decision values of the same folds"),
+        "svm_preprocessing": SVM_PREPROCESSING,
         "calibration": f"CalibratedClassifierCV(method=sigmoid, cv={CALIBRATION_FOLDS}, "
                        "ensemble=False)",
         "svm_grid": grid,

@@ -8,20 +8,26 @@ sigmoid's 0.5 point lies far on the accepting side of ``f = 0`` for a minority c
 
 Fitting on one training part (:func:`fit_svm`):
 
+0. **Preprocessing** (:func:`fit_front`): median imputer, then ``PowerTransformer``
+   (Yeo-Johnson per feature, standardised to zero mean and unit variance), fitted once on the
+   training part and shared by the inner folds, the threshold and the saved pipeline (it never
+   sees a label or the test part). The power transform replaced the plain StandardScaler: the
+   released features are skewed (wait up to 136 s, mean 19; pedestrian speed mostly ~0 with a
+   tail to 2.9 m/s), and a cubic kernel on standardised but skewed features is dominated by a
+   few extreme rows. Chosen on participants p01-p07 against StandardScaler, signed log and
+   ``arcsinh`` (docs/gapmodel.md).
 1. **Tuning**: a grid search with F1, as ``GridSearchCV`` does it (every point of
-   ``ParameterGrid`` scored by its mean inner-fold F1, the first best kept), of the
-   uncalibrated pipeline (median imputer, StandardScaler, ``SVC(kernel="poly", degree=3,
-   coef0=1)``, labels = sign of ``f``) over :data:`SVC_GRID`: C 0.1-100, gamma incl.
-   ``"scale"``, class_weight None / balanced. ``coef0`` stays 1: on standardised data only
-   gamma/coef0 matters. Each point is one ``cross_val_predict`` over the inner folds, so the
-   points run as separate tasks under ``train --workers`` and the best point's out-of-fold
+   ``ParameterGrid`` scored by its mean inner-fold F1, the first best kept), of
+   ``SVC(kernel="poly", degree=3, coef0=1)`` (labels = sign of ``f``) over :data:`SVC_GRID`:
+   C 0.1-100 in decades, gamma ``"scale"``, 0.03, 0.1, class_weight None / balanced. ``coef0``
+   stays 1: on standardised data only gamma/coef0 matters. The best point's out-of-fold
    decision values are kept.
 2. **Threshold**: from those out-of-fold values of the chosen point, ``t`` maximises F1
    (ties: the ``t`` nearest 0).
    Chosen against ``t = 0`` on participants p01-p07 of the shared VR table (random 80/20,
    participant and crossing folds) and checked on p08-p10 (docs/gapmodel.md).
-3. **Platt**: the pipeline with ``CalibratedClassifierCV(SVC, method="sigmoid",
-   ensemble=False)``: the sigmoid fitted on cross-validated decision values, one SVC fitted on
+3. **Platt**: ``CalibratedClassifierCV(SVC, method="sigmoid", ensemble=False)`` on the
+   preprocessed rows: the sigmoid fitted on cross-validated decision values, one SVC fitted on
    the whole training part. ``threshold_proba = P(t)``: since the sigmoid increases with ``f``,
    ``f >= t`` exactly when ``P >= P(t)``, which is how the hybrid automaton decides.
 
@@ -39,23 +45,25 @@ import numpy as np
 import pandas as pd
 from sklearn.calibration import CalibratedClassifierCV
 from sklearn.impute import SimpleImputer
-from sklearn.metrics import f1_score, precision_recall_curve
-from sklearn.model_selection import ParameterGrid, StratifiedKFold, cross_val_predict
+from sklearn.metrics import precision_recall_curve
+from sklearn.model_selection import ParameterGrid, StratifiedKFold
 from sklearn.pipeline import Pipeline
-from sklearn.preprocessing import StandardScaler
+from sklearn.preprocessing import PowerTransformer
 from sklearn.svm import SVC
 
 from pedcli.errors import ModelError
 
-# Inner-CV grid (56 candidates), SVC parameter names.
+# Inner-CV grid (24 candidates), SVC parameter names.
 SVC_GRID: dict[str, list[Any]] = {
-    "C": [0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0],
-    "gamma": ["scale", 0.03, 0.1, 0.3],
+    "C": [0.1, 1.0, 10.0, 100.0],
+    "gamma": ["scale", 0.03, 0.1],
     "class_weight": [None, "balanced"],
 }
 # Used when a training part is too small to tune (a note says so).
 SVC_DEFAULT_PARAMS: dict[str, Any] = {"C": 10.0, "gamma": "scale", "class_weight": None}
 SVM_MAX_ITER = 200_000  # libsvm iterations; a cap so a bad grid point cannot hang a run
+SVM_PREPROCESSING = ("median imputer, PowerTransformer(yeo-johnson, standardize=True); fitted "
+                     "once per training part, shared by its inner folds")
 THRESHOLD_RULE = ("decision value f(x) >= t, t chosen per training part by inner CV "
                   "(maximum F1 of out-of-fold decision values; ties nearest 0)")
 
@@ -67,16 +75,13 @@ def make_svc(params: dict[str, Any] | None = None) -> SVC:
 
 
 def _front() -> list[tuple[str, Any]]:
-    return [("impute", SimpleImputer(strategy="median")), ("scale", StandardScaler())]
-
-
-def tuning_pipeline(params: dict[str, Any] | None = None) -> Pipeline:
-    """Imputer, scaler, uncalibrated SVC (``predict`` = sign of the decision value)."""
-    return Pipeline([*_front(), ("svc", make_svc(params))])
+    """Median imputer, then Yeo-Johnson per feature with zero mean and unit variance."""
+    return [("impute", SimpleImputer(strategy="median")),
+            ("scale", PowerTransformer(method="yeo-johnson", standardize=True))]
 
 
 def calibrated_pipeline(params: dict[str, Any] | None = None, calibration_cv: Any = 3) -> Pipeline:
-    """Imputer, scaler, SVC with Platt probabilities (``CalibratedClassifierCV``)."""
+    """Imputer, power transform, SVC with Platt probabilities (``CalibratedClassifierCV``)."""
     clf = CalibratedClassifierCV(make_svc(params), method="sigmoid", cv=calibration_cv,
                                  ensemble=False)
     return Pipeline([*_front(), ("clf", clf)])
@@ -147,20 +152,65 @@ def candidates(grid: dict[str, list[Any]] | None = None) -> list[dict[str, Any]]
 Folds = Sequence[tuple[np.ndarray, np.ndarray]]
 
 
-def score_candidate(X: pd.DataFrame, y: np.ndarray, folds: Folds,
+@dataclass(frozen=True)
+class InnerFold:
+    """One inner fold of a training part, as the SVC sees it.
+
+    ``Z_train`` (m, d) / ``Z_test`` (k, d): the fold's training and test rows after the
+    part's preprocessing (:func:`fit_front`); ``train`` / ``test`` their indices in the part.
+    """
+
+    train: np.ndarray
+    test: np.ndarray
+    y_train: np.ndarray
+    y_test: np.ndarray
+    Z_train: np.ndarray
+    Z_test: np.ndarray
+
+
+def fit_front(X: pd.DataFrame) -> Pipeline:
+    """The SVM's preprocessing (median imputer, Yeo-Johnson, standardised) fitted on ``X``.
+
+    Fitted once per training part (it never sees labels nor the test part) and shared by
+    every inner fold, grid point, the threshold and the saved pipeline: a Yeo-Johnson fit
+    costs ~40 ms (a 1-D optimisation per feature), more than the SVC fits it feeds.
+    """
+    return Pipeline(_front()).fit(X)
+
+
+def prepare_folds(Z: np.ndarray, y: np.ndarray, folds: Folds) -> list[InnerFold]:
+    """The inner folds of a training part whose preprocessed rows are ``Z`` (n, d)."""
+    return [InnerFold(np.asarray(tr), np.asarray(te), y[tr], y[te], Z[tr], Z[te])
+            for tr, te in folds]
+
+
+def f1_of(y: np.ndarray, pred: np.ndarray) -> float:
+    """F1 of boolean predictions, as ``f1_score(zero_division=0)`` computes it."""
+    tp = float(np.count_nonzero(y & pred))
+    denom = float(np.count_nonzero(y)) + float(np.count_nonzero(pred))
+    return 2.0 * tp / denom if denom > 0 else 0.0
+
+
+def score_candidate(folds: Sequence[InnerFold], n: int,
                     params: dict[str, Any]) -> tuple[float, np.ndarray | None]:
     """Mean inner-fold F1 of the sign of the decision value, and the out-of-fold values (n,).
 
-    ``folds`` partition the rows (the inner CV of one training part). A failed fit (e.g. a
-    class missing from a fold) scores NaN, as ``GridSearchCV(error_score=nan)`` would.
+    ``folds`` (:func:`prepare_folds`) partition the ``n`` rows of one training part: what
+    ``cross_val_predict(make_svc(params), Z, y, cv=folds, method="decision_function")``
+    gives, without its per-fit validation. A failed fit (e.g. a class missing from a fold)
+    scores NaN, as ``GridSearchCV(error_score=nan)`` would.
     """
-    try:
-        oof = cross_val_predict(tuning_pipeline(params), X, y, cv=list(folds),
-                                method="decision_function")
-    except ValueError:
-        return math.nan, None
-    f1 = [f1_score(y[te], oof[te] > 0, zero_division=0) for _, te in folds]
-    return float(np.mean(f1)), np.asarray(oof, dtype=np.float64)
+    oof = np.zeros(n, dtype=np.float64)
+    f1 = []
+    for fold in folds:
+        try:
+            svc = make_svc(params).fit(fold.Z_train, fold.y_train)
+        except ValueError:
+            return math.nan, None
+        f = np.asarray(svc.decision_function(fold.Z_test), dtype=np.float64)
+        oof[fold.test] = f
+        f1.append(f1_of(fold.y_test, f > 0))
+    return float(np.mean(f1)), oof
 
 
 def select(scores: Sequence[float]) -> int:
@@ -172,10 +222,17 @@ def select(scores: Sequence[float]) -> int:
 
 
 def fit_calibrated(X: pd.DataFrame, y: np.ndarray, params: dict[str, Any],
-                   calibration_folds: int, seed: int) -> Pipeline:
-    """The Platt-calibrated SVM with ``params`` fitted on (X, y) (seeded stratified folds)."""
+                   calibration_folds: int, seed: int, front: Pipeline | None = None) -> Pipeline:
+    """The Platt-calibrated SVM with ``params`` fitted on (X, y) (seeded stratified folds).
+
+    ``front``: the preprocessing already fitted on ``X`` (:func:`fit_front`), else fitted
+    here. The result is the :func:`calibrated_pipeline` shape: the fitted preprocessing steps,
+    then ``CalibratedClassifierCV`` fitted on the preprocessed rows.
+    """
+    front = front if front is not None else fit_front(X)
     cal_cv = StratifiedKFold(calibration_folds, shuffle=True, random_state=seed)
-    return calibrated_pipeline(params, cal_cv).fit(X, y)
+    clf = calibrated_pipeline(params, cal_cv)[-1].fit(front.transform(X), y)
+    return Pipeline([*front.steps, ("clf", clf)])
 
 
 def threshold_of(y: np.ndarray, oof: np.ndarray | None) -> float:
@@ -195,10 +252,12 @@ def fit_svm(X: pd.DataFrame, y: np.ndarray, folds: Folds | None, calibration_fol
     """
     chosen = dict(params) if params is not None else dict(SVC_DEFAULT_PARAMS)
     threshold = 0.0
+    front = fit_front(X)
     if folds is not None:
         cands = [chosen] if params is not None else candidates(grid)
-        results = [score_candidate(X, y, folds, c) for c in cands]
+        prepared = prepare_folds(front.transform(X), y, folds)
+        results = [score_candidate(prepared, len(y), c) for c in cands]
         best = select([r[0] for r in results])
         chosen, threshold = cands[best], threshold_of(y, results[best][1])
-    pipe = fit_calibrated(X, y, chosen, calibration_folds, seed)
+    pipe = fit_calibrated(X, y, chosen, calibration_folds, seed, front)
     return SVMFit(pipeline=pipe, params=chosen, threshold=threshold)

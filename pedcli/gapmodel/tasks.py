@@ -32,13 +32,15 @@ from pedcli.gapmodel.svm import (
     SVMFit,
     candidates,
     fit_calibrated,
+    fit_front,
+    prepare_folds,
     score_candidate,
     select,
     threshold_of,
 )
 from pedcli.parallel import TaskPool
 
-POINTS_PER_TASK = 7  # grid points scored by one task (56 points: 8 tasks per part)
+TASKS_PER_PART = 1  # tuning tasks per training part (one Yeo-Johnson fit each)
 PERMUTATION_REPEATS = 10
 
 
@@ -73,6 +75,7 @@ class FitTask:
     params: dict[str, Any] = field(default_factory=dict)
     threshold: float = 0.0
     permutation: bool = False
+    front: Any = None  # the SVM's preprocessing fitted on the part by its tuning, if tuned
 
 
 @dataclass(frozen=True)
@@ -110,10 +113,14 @@ def captured(job: tuple[Callable[[Any], Any], Any]) -> tuple[Any, Caught]:
                                              for w in caught]
 
 
-def run_tune(task: TuneTask) -> list[tuple[float, np.ndarray | None]]:
-    """(mean inner F1, out-of-fold decision values) of each grid point of the task."""
-    X, folds = task.part.frame(), task.part.folds or ()
-    return [score_candidate(X, task.part.y, folds, p) for p in task.points]
+def run_tune(task: TuneTask) -> tuple[list[tuple[float, np.ndarray | None]], Any]:
+    """(mean inner F1, out-of-fold decision values) of each grid point of the task, and the
+    part's fitted preprocessing (:func:`pedcli.gapmodel.svm.fit_front`)."""
+    part = task.part
+    X = part.frame()
+    front = fit_front(X)
+    folds = prepare_folds(front.transform(X), part.y, part.folds or ())
+    return [score_candidate(folds, len(part.y), p) for p in task.points], front
 
 
 def run_fit(task: FitTask) -> FitResult:
@@ -122,8 +129,8 @@ def run_fit(task: FitTask) -> FitResult:
     X = part.frame()
     svm: SVMFit | None = None
     if task.name == "svm":
-        svm = SVMFit(fit_calibrated(X, part.y, task.params, part.calibration_folds, part.seed),
-                     dict(task.params), task.threshold)
+        svm = SVMFit(fit_calibrated(X, part.y, task.params, part.calibration_folds, part.seed,
+                                    task.front), dict(task.params), task.threshold)
         est: Any = svm.pipeline
     else:
         est = make_model(task.name, seed=part.seed, feature_names=list(part.names)).fit(X, part.y)
@@ -144,11 +151,13 @@ def run_drop(task: DropTask) -> dict[str, float]:
     """Metrics of the SVM refitted without ``task.feature`` (tuned parameters, new threshold)."""
     part = task.part
     X = part.frame(drop=task.feature)
+    front = fit_front(X)
     threshold = 0.0
     if part.folds is not None:
-        threshold = threshold_of(part.y, score_candidate(X, part.y, part.folds, task.params)[1])
-    svm = SVMFit(fit_calibrated(X, part.y, task.params, part.calibration_folds, part.seed),
-                 dict(task.params), threshold)
+        folds = prepare_folds(front.transform(X), part.y, part.folds)
+        threshold = threshold_of(part.y, score_candidate(folds, len(part.y), task.params)[1])
+    svm = SVMFit(fit_calibrated(X, part.y, task.params, part.calibration_folds, part.seed,
+                                front), dict(task.params), threshold)
     Xte = part.frame(test=True, drop=task.feature)
     if part.y_test is None:
         raise ValueError("drop-column refits are made on evaluation parts only")
@@ -171,6 +180,7 @@ class Tuned:
     params: dict[str, Any]
     threshold: float
     notes: list[str]
+    front: Any = None  # the SVM's preprocessing fitted on the part (None: not tuned)
 
 
 def make_part(X: pd.DataFrame, y: np.ndarray, groups: np.ndarray | None, seed: int,
@@ -190,13 +200,16 @@ def make_part(X: pd.DataFrame, y: np.ndarray, groups: np.ndarray | None, seed: i
 def tune_parts(pool: TaskPool, parts: Sequence[tuple[Part, FitPlan]],
                grid: dict[str, list[Any]] | None, caught: Caught,
                on_done: Callable[[str], None] | None = None) -> list[Tuned]:
-    """Score every grid point of every part (chunks of :data:`POINTS_PER_TASK`); choose.
+    """Score every grid point of every part (:data:`TASKS_PER_PART` tasks each); choose.
 
-    Warnings of the tasks are appended to ``caught``.
+    A task takes every ``TASKS_PER_PART``-th point (the grid's costly high-C points are
+    spread over the tasks, so tasks cost about the same and two workers finish together);
+    the scores are put back in grid order before choosing. Warnings of the tasks are appended
+    to ``caught``.
     """
     points = candidates(grid)
-    chunks = [tuple(points[i:i + POINTS_PER_TASK])
-              for i in range(0, len(points), POINTS_PER_TASK)]
+    n_tasks = min(TASKS_PER_PART, len(points))
+    chunks = [tuple(points[j::n_tasks]) for j in range(n_tasks)]
     order = sorted(range(len(parts)), key=lambda k: -len(parts[k][0].y))  # biggest first
     futures: dict[int, list[Any]] = {}
     for k in order:
@@ -209,10 +222,11 @@ def tune_parts(pool: TaskPool, parts: Sequence[tuple[Part, FitPlan]],
         if k not in futures:
             out.append(Tuned(plan, dict(SVC_DEFAULT_PARAMS), 0.0, notes))
             continue
-        results = []
-        for f in futures[k]:
-            res, warned = f.result()
-            results.extend(res)
+        results: list[Any] = [None] * len(points)
+        front = None
+        for j, f in enumerate(futures[k]):
+            (res, front), warned = f.result()  # every task fits the same preprocessing
+            results[j::n_tasks] = res
             caught.extend(warned)
         if on_done is not None:
             on_done(f"tuned part {k + 1}")
@@ -222,7 +236,8 @@ def tune_parts(pool: TaskPool, parts: Sequence[tuple[Part, FitPlan]],
             notes.append(f"inner tuning failed ({exc}); default SVM settings, threshold 0")
             out.append(Tuned(plan, dict(SVC_DEFAULT_PARAMS), 0.0, notes))
             continue
-        out.append(Tuned(plan, points[best], threshold_of(part.y, results[best][1]), notes))
+        out.append(Tuned(plan, points[best], threshold_of(part.y, results[best][1]), notes,
+                         front))
     return out
 
 
@@ -257,7 +272,8 @@ def evaluate(pool: TaskPool, X: pd.DataFrame, y: np.ndarray, groups: np.ndarray 
               for i in range(n_eval) for n in names if n != "svm"}
     tuned = tune_parts(pool, parts, grid, caught)
     svm = [pool.submit(captured, (run_fit, FitTask(p, "svm", t.params, t.threshold,
-                                                   permutation=rank and i < n_eval)))
+                                                   permutation=rank and i < n_eval,
+                                                   front=t.front)))
            for i, ((p, _), t) in enumerate(zip(parts, tuned, strict=True))]
     feats = list(X.columns) if rank else []
     drops = {(i, f): pool.submit(captured, (run_drop, DropTask(parts[i][0], f, tuned[i].params)))

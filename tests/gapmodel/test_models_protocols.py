@@ -188,10 +188,10 @@ def test_inner_tuning_folds_never_split_a_participant(monkeypatch):
     overlaps: list[set[str]] = []
     real = svm.score_candidate
 
-    def spy(X, y, folds, params):
-        for tr, te in folds:
-            overlaps.append(set(g[tr]) & set(g[te]))
-        return real(X, y, folds, params)
+    def spy(folds, n, params):
+        for fold in folds:
+            overlaps.append(set(g[fold.train]) & set(g[fold.test]))
+        return real(folds, n, params)
 
     monkeypatch.setattr(svm, "score_candidate", spy)
     X, y, g = _xyg(160, participants=5)
@@ -210,6 +210,6 @@ def test_grid_search_chooses_as_gridsearchcv_does():
     grid = {"C": [0.3, 3.0, 30.0], "gamma": ["scale", 0.3], "class_weight": [None, "balanced"]}
     folds = list(StratifiedKFold(3, shuffle=True, random_state=4).split(X, y))
     fit = svm.fit_svm(X, y, folds, 3, seed=0, grid=grid)
-    ref = GridSearchCV(svm.tuning_pipeline(), {f"svc__{k}": v for k, v in grid.items()},
-                       scoring="f1", cv=folds).fit(X, y)
-    assert fit.params == {k.removeprefix("svc__"): v for k, v in ref.best_params_.items()}
+    Z = svm.fit_front(X).transform(X)  # the preprocessing is fitted once per training part
+    ref = GridSearchCV(svm.make_svc(), grid, scoring="f1", cv=folds).fit(Z, y)
+    assert fit.params == {**svm.SVC_DEFAULT_PARAMS, **ref.best_params_}
