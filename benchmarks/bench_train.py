@@ -2,7 +2,8 @@
 
     python benchmarks/bench_train.py [--rows 2500] [--participants 30] [--repeats 5]
                                      [--vavi-repeats 10] [--skip-vavi] [--out DIR]
-                                     [--workers N]
+                                     [--workers N] [--workers-participants 10]
+                                     [--workers-runs 3] [--skip-sized]
 
 1. **Size of the paper pipeline**: a gaps table of ``--rows`` gaps of ``--participants``
    participants (resampled with jitter from the shared VR table when it is present, else a
@@ -13,9 +14,13 @@
    ``vavi/vavi_gaps_p01-p10.csv``, 939 gaps of 10 participants): random 80/20 over
    ``--vavi-repeats`` seeds and participant 5-fold, all models, with the ranking.
 
-3. ``--workers N``: ``train`` on the VR table (random split, seed 0, no ranking) with
-   ``workers=1`` and ``workers=N``: wall times, their ratio, the load average before each
-   run, and whether ``classifier_metrics.json`` and ``gap_model.skops`` are byte-identical.
+3. ``--workers N``: a simulated study of ``--workers-participants`` (10) participants
+   (simulate, ingest, features), then ``pedcli train GAPS`` (default protocol: random 80/20,
+   seed 0, all models, the ranking) with ``--workers 1`` and ``--workers N``, each in a fresh
+   process, alternated ``--workers-runs`` times: wall times (median and best), their ratio
+   (``workers<N>_speedup``, of the medians), the load average before each run, and whether
+   the ``classifier_metrics.json`` models (and the whole file, and ``gap_model.skops``) are
+   identical.
 
 Results print as rich tables and are saved to ``benchmarks/results/bench_train.json``;
 the stage outputs stay in ``--out`` (default: a temporary folder).
@@ -24,8 +29,10 @@ the stage outputs stay in ``--out`` (default: a temporary folder).
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
+import subprocess
 import sys
 import tempfile
 import time
@@ -104,23 +111,56 @@ def show(name: str, run: dict[str, Any]) -> None:
                        r["paper_rank"]] for r in run["ranking"]])
 
 
-def workers_check(out: Path, workers: int) -> dict[str, Any]:
-    """``train`` on the VR table with 1 and ``workers`` processes: times and identity."""
-    runs: dict[str, Any] = {}
-    for w in (1, workers):
-        load = os.getloadavg()[0]
-        t0 = time.perf_counter()
-        train(VAVI, out / f"workers{w}", split="random", seed=0, rank_features=False,
-              workers=w)
-        runs[str(w)] = {"wall_s": time.perf_counter() - t0, "load_1min_before": load}
-    same = {f: (out / "workers1" / f).read_bytes() == (out / f"workers{workers}" / f).read_bytes()
+def _cli(args: list[str]) -> float:
+    """Run ``pedcli ARGS`` in a fresh process (start-up counted); wall seconds."""
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "pedcli", *args, "--quiet"], check=True,
+                   env={**os.environ, "OMP_NUM_THREADS": "1"})
+    return time.perf_counter() - t0
+
+
+def simulated_gaps(out: Path, participants: int, seed: int) -> Path:
+    """simulate -> ingest -> features of a study of ``participants``; its gaps.parquet."""
+    _cli(["simulate", "-n", str(participants), "--seed", str(seed), "--out", str(out / "logs")])
+    _cli(["ingest", str(out / "logs"), "--out", str(out / "tracks")])
+    _cli(["features", str(out / "tracks"), "--out", str(out / "features")])
+    return out / "features" / "gaps.parquet"
+
+
+def workers_check(out: Path, workers: int, participants: int, runs: int) -> dict[str, Any]:
+    """``pedcli train GAPS`` (default protocol, ranking included) on a simulated study with
+    ``--workers 1`` and ``--workers N``, alternated ``runs`` times: wall times (process start
+    and pool start-up included), their ratio, the load average before each run, and whether
+    ``classifier_metrics.json`` (its ``models``, and the whole file) and ``gap_model.skops``
+    are identical."""
+    gaps = simulated_gaps(out / "study", participants, seed=0)
+    times: dict[str, list[float]] = {"1": [], str(workers): []}
+    loads: list[float] = []
+    for _ in range(runs):
+        for w in (1, workers):
+            loads.append(os.getloadavg()[0])
+            times[str(w)].append(_cli(["train", str(gaps), "--out", str(out / f"workers{w}"),
+                                       "--workers", str(w)]))
+    one, many = out / "workers1", out / f"workers{workers}"
+    models = [json.loads((d / "classifier_metrics.json").read_text())["models"]
+              for d in (one, many)]
+    same = {f: (one / f).read_bytes() == (many / f).read_bytes()
             for f in ("classifier_metrics.json", "gap_model.skops")}
-    speedup = runs["1"]["wall_s"] / runs[str(workers)]["wall_s"]
-    print(f"train --workers {workers}: {speedup:.2f}x faster than 1 "
-          f"({runs['1']['wall_s']:.1f} s -> {runs[str(workers)]['wall_s']:.1f} s; load "
-          f"{runs['1']['load_1min_before']:.1f} / {runs[str(workers)]['load_1min_before']:.1f});"
-          f" identical outputs: {same}")
-    return {"runs": runs, "speedup": speedup, "identical": same}
+    same["classifier_metrics.json models"] = models[0] == models[1]
+    med = {k: float(np.median(v)) for k, v in times.items()}
+    speedup = med["1"] / med[str(workers)]
+    print(f"train --workers {workers} on a simulated {participants}-participant study: "
+          f"{speedup:.2f}x faster than 1 (median of {runs}: {med['1']:.1f} s -> "
+          f"{med[str(workers)]:.1f} s; best {min(times['1']):.1f} -> "
+          f"{min(times[str(workers)]):.1f} s; load before each run "
+          f"{', '.join(f'{x:.1f}' for x in loads)}); identical: {same}")
+    return {"protocol": f"pedcli train GAPS --workers 1 / {workers} (random 80/20, seed 0, "
+                        "all models, ranking); a fresh process per run, alternated",
+            "study": f"simulate -n {participants} --seed 0, ingest, features "
+                     f"({len(pd.read_parquet(gaps))} gaps)",
+            "wall_s": times, "median_s": med, "speedup_median": speedup,
+            "speedup_best": min(times["1"]) / min(times[str(workers)]),
+            "load_1min_before_runs": loads, "identical": same}
 
 
 def main() -> None:
@@ -133,7 +173,10 @@ def main() -> None:
     ap.add_argument("--skip-sized", action="store_true")
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--workers", type=int, default=0,
-                    help="also time train on the VR table with 1 and N workers")
+                    help="also time train on a simulated study with 1 and N workers")
+    ap.add_argument("--workers-participants", type=int, default=10)
+    ap.add_argument("--workers-runs", type=int, default=3,
+                    help="alternated runs per worker count (the median is reported)")
     ap.add_argument("--json", type=Path, default=None,
                     help="results file (default benchmarks/results/bench_train.json)")
     args = ap.parse_args()
@@ -159,8 +202,11 @@ def main() -> None:
                 key = f"vavi_{split}"
                 results[key] = timed_train(VAVI, out / key, split=split, seed=0, **kw)
                 show(f"VR table p01-p10, {split}", results[key])
-    if args.workers > 1 and VAVI.is_file():
-        results["workers"] = workers_check(out, args.workers)
+    if args.workers > 1:
+        results["workers"] = workers_check(out, args.workers, args.workers_participants,
+                                           args.workers_runs)
+        results[f"workers{args.workers}_speedup"] = results["workers"]["speedup_median"]
+        results["load_average_observed"] = results["workers"]["load_1min_before_runs"]
     dest = args.json or REPO / "benchmarks" / "results" / "bench_train.json"
     dest.parent.mkdir(parents=True, exist_ok=True)
     dest.write_text(dumps(results))
