@@ -263,17 +263,31 @@ def current_gap_posterior(p: np.ndarray, elapsed_s: np.ndarray, model: GapModel)
         return np.where(num + (1 - p) > 0, num / (num + (1 - p)), 0.0)
 
 
-def gap_features(names: list[str], x: np.ndarray, y: np.ndarray, veh_x: np.ndarray,
-                 veh_vx: np.ndarray, wait_time_s: np.ndarray, gaze_ratio: np.ndarray,
-                 ped_speed_mps: np.ndarray, half_road_m: np.ndarray) -> np.ndarray:
+@dataclass(frozen=True)
+class PedestrianAtGap:
+    """Predicted pedestrians at gap starts, (m,) each: position ``x_m``, ``y_m``; the wait so
+    far ``wait_time_s`` (0 when not waiting); ``gaze_ratio``; ``speed_mps`` (mean over the
+    last second); ``half_road_m`` of their road."""
+
+    x_m: np.ndarray
+    y_m: np.ndarray
+    wait_time_s: np.ndarray
+    gaze_ratio: np.ndarray
+    speed_mps: np.ndarray
+    half_road_m: np.ndarray
+
+
+def gap_features(names: list[str], ped: PedestrianAtGap, veh_x: np.ndarray,
+                 veh_vx: np.ndarray) -> np.ndarray:
     """Table II features at a gap start from predicted states, shape (m, len(names)).
 
-    ``x, y`` (m,) predicted pedestrian position; ``veh_x, veh_vx`` (m, V) predicted vehicles.
-    The next approaching vehicle is the nearest one that has not yet passed the pedestrian
-    (in its direction of travel): ``av_distance_m`` its longitudinal distance, ``av_speed_mps``
-    its speed (both NaN when none is known). ``curb_distance_m`` = ``|y| - half_road``
-    (positive on the sidewalk), ``cw_distance_m`` = ``|x|``.
+    ``veh_x, veh_vx`` (m, V) predicted vehicles. The next approaching vehicle is the nearest
+    one that has not yet passed the pedestrian (in its direction of travel):
+    ``av_distance_m`` its longitudinal distance, ``av_speed_mps`` its speed (both NaN when
+    none is known). ``curb_distance_m`` = ``|y| - half_road`` (positive on the sidewalk),
+    ``cw_distance_m`` = ``|x|``.
     """
+    x = ped.x_m
     direction = np.where(veh_vx < 0, -1.0, 1.0)
     ahead = (x[:, None] - veh_x) * direction
     ahead = np.where(np.isfinite(ahead) & (ahead > 0), ahead, np.inf)
@@ -285,11 +299,11 @@ def gap_features(names: list[str], x: np.ndarray, y: np.ndarray, veh_x: np.ndarr
     cols: dict[str, np.ndarray] = {
         "av_distance_m": av_dist,
         "av_speed_mps": av_speed,
-        "wait_time_s": wait_time_s,
-        "gaze_ratio": gaze_ratio,
-        "curb_distance_m": np.abs(y) - half_road_m,
+        "wait_time_s": ped.wait_time_s,
+        "gaze_ratio": ped.gaze_ratio,
+        "curb_distance_m": np.abs(ped.y_m) - ped.half_road_m,
         "cw_distance_m": np.abs(x),
-        "ped_speed_mps": ped_speed_mps,
+        "ped_speed_mps": ped.speed_mps,
     }
     unknown = [n for n in names if n not in cols]
     if unknown:
@@ -323,9 +337,6 @@ class _Futures:
     t_cross_now: np.ndarray  # delay after the origin when the current gap is accepted
     clear_s: np.ndarray  # time to be clear of the road from the kerb (clearance_time_s)
 
-    def take(self, idx: np.ndarray) -> _Futures:
-        return _Futures(**{k: v[idx] for k, v in vars(self).items()})
-
 
 @dataclass
 class _Events:
@@ -336,148 +347,298 @@ class _Events:
     features: list[np.ndarray]
 
 
-def _simulate(f: _Futures, batch: OriginBatch, names: list[str], params: HybridParams,
-              accept_step: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                      _Events]:
-    """Run the automaton over N steps for the futures ``f``.
+@dataclass
+class _Run:
+    """The mutable state of the M futures during a pass, and the recorded trajectories.
 
-    ``accept_step`` None: pass 1 (every gap rejected; evaluated gap starts recorded).
-    Otherwise the step at which each future accepts a gap (a large value for never), with no
-    gap detection. Returns x (N, M), y (N, M), state codes (N, M) and the events.
+    ``sp`` each future's current speed (m/s); ``scheduled`` the time (s after the origin) a
+    waiting future starts crossing (inf: none); ``n_pending`` how many are scheduled;
+    ``out_x``, ``out_y``, ``out_q`` (N, M) the state after each step.
     """
-    N, dt = params.n_steps, params.dt_s
-    M = len(f.q)
-    q = f.q.copy()
-    x, y, vx, vy = f.x.copy(), f.y.copy(), f.vx.copy(), f.vy.copy()
-    wait_from = f.wait_from.copy()
-    scheduled = np.full(M, np.inf)
-    n_pending = 0
-    w = max(1, round(1.0 / dt))
-    sp = np.hypot(vx, vy)
-    detect = accept_step is None
-    sp_hist = np.empty((N, M)) if detect else np.empty((0, M))
-    veh_x0 = batch.veh_x_m
-    veh_vx = np.nan_to_num(batch.veh_vx_mps, nan=0.0)
-    veh_dir = np.where(veh_vx < 0, -1.0, 1.0)
-    zone_o = batch.zone_m[:, None]
-    # futures of each origin, for the origins with a vehicle in the zone
-    order = np.argsort(f.origin, kind="stable")
-    first = np.searchsorted(f.origin[order], np.arange(len(batch) + 1))
-    out_x = np.empty((N, M))
-    out_y = np.empty((N, M))
-    out_q = np.empty((N, M), dtype=np.int8)
-    ev = _Events([], [], [])
-    acc_at = accept_step
-    if acc_at is not None:
-        now = acc_at == 0  # the current gap (started before the origin) accepted
-        scheduled[now] = f.t_cross_now[now]
-        n_pending += int(now.sum())
-    for k in range(1, N + 1):
+
+    q: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    vx: np.ndarray
+    vy: np.ndarray
+    sp: np.ndarray
+    wait_from: np.ndarray
+    scheduled: np.ndarray
+    out_x: np.ndarray
+    out_y: np.ndarray
+    out_q: np.ndarray
+    n_pending: int = 0
+
+    @classmethod
+    def start(cls, f: _Futures, n_steps: int) -> _Run:
+        M = len(f.q)
+        return cls(q=f.q.copy(), x=f.x.copy(), y=f.y.copy(), vx=f.vx.copy(), vy=f.vy.copy(),
+                   sp=np.hypot(f.vx, f.vy), wait_from=f.wait_from.copy(),
+                   scheduled=np.full(M, np.inf), out_x=np.empty((n_steps, M)),
+                   out_y=np.empty((n_steps, M)), out_q=np.empty((n_steps, M), dtype=np.int8))
+
+    def trajectories(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """x (N, M), y (N, M), state codes (N, M)."""
+        return self.out_x, self.out_y, self.out_q
+
+
+class _Pass(Protocol):
+    """What distinguishes the two passes: step 4 (gap starts) and the end of a step."""
+
+    def gap_step(self, s: _Run, k: int, x_prev: np.ndarray) -> None: ...
+
+    def end_step(self, s: _Run, k: int) -> None: ...
+
+
+def _arrive_at_kerb(s: _Run, f: _Futures, batch: OriginBatch, params: HybridParams,
+                    tau: float, x_prev: np.ndarray) -> None:
+    """Step 2: approach -> wait at the crosswalk line or the kerb (or on across the road)."""
+    at_line = (s.q == APPROACH) & (x_prev * s.x <= 0.0) & (s.vx != 0.0)
+    arrive = at_line | ((s.q == APPROACH) & (np.abs(s.y) <= f.half) & (s.y * s.vy < 0.0))
+    if not arrive.any():
+        return
+    s.x[at_line] = 0.0
+    ai = np.flatnonzero(arrive)
+    if params.kerb_conflict:
+        # no vehicle in conflict: walk on across the road at the own speed (an instantaneous
+        # wait); otherwise stop and wait for a gap. A crossing that is due (accepted gap,
+        # delay over) starts from the wait in step 5 (v_start).
+        veh_vx = np.nan_to_num(batch.veh_vx_mps, nan=0.0)
+        oi = f.origin[ai]
+        v_on = np.maximum(np.hypot(s.vx[ai], s.vy[ai]), params.min_v_start_mps)
+        ped = KerbArrival(s.x[ai], s.y[ai], v_on, f.direction[ai], f.clear_s[ai])
+        free = ~vehicle_in_conflict(ped, batch.veh_x_m[oi] + veh_vx[oi] * tau, veh_vx[oi],
+                                    batch.veh_y_m[oi], params)
+        free &= ~(s.scheduled[ai] <= tau + 1e-9)
+        go_i = ai[free]
+        ai = ai[~free]
+        if len(go_i):
+            v_on = np.maximum(np.hypot(s.vx[go_i], s.vy[go_i]), params.min_v_start_mps)
+            s.vx[go_i] = 0.0
+            s.vy[go_i] = f.direction[go_i] * v_on
+            s.sp[go_i] = v_on
+            s.q[go_i] = CROSS
+            s.scheduled[go_i] = np.inf
+    s.vx[ai] = 0.0
+    s.vy[ai] = 0.0
+    s.sp[ai] = 0.0
+    s.q[ai] = WAIT
+    s.wait_from[ai] = tau
+
+
+def _reach_far_kerb(s: _Run, f: _Futures, params: HybridParams) -> None:
+    """Step 3: cross -> walkaway at the far kerb (plus the sidewalk offset)."""
+    far = (s.q == CROSS) & (f.direction * s.y >= f.far_y)
+    if not far.any():
+        return
+    fi = np.flatnonzero(far)
+    if params.keep_heading:
+        # came across the sidewalk, not along it: leaves the same way (no reset)
+        keep = f.keep_heading[fi]
+        s.q[fi[keep]] = WALKAWAY
+        fi = fi[~keep]
+    xf = s.x[fi]
+    wd = np.where(np.abs(xf) > params.walk_dir_min_offset_m, np.sign(xf), f.walk_dir[fi])
+    s.vx[fi] = wd * f.sidewalk_speed[fi]
+    s.vy[fi] = 0.0
+    s.sp[fi] = np.abs(s.vx[fi])
+    s.q[fi] = WALKAWAY
+
+
+def _start_due_crossings(s: _Run, f: _Futures, tau: float) -> None:
+    """Step 5: wait -> cross when the scheduled time is reached (an approaching
+    pedestrian's wait at the kerb may be instantaneous)."""
+    if not s.n_pending:
+        return
+    go = (s.q == WAIT) & (s.scheduled <= tau + 1e-9)
+    if go.any():
+        s.vx[go] = 0.0
+        s.vy[go] = f.direction[go] * f.v_start[go]
+        s.sp[go] = f.v_start[go]
+        s.q[go] = CROSS
+        s.scheduled[go] = np.inf
+        s.n_pending -= int(go.sum())
+
+
+def _run(s: _Run, f: _Futures, batch: OriginBatch, params: HybridParams,
+         pass_: _Pass) -> None:
+    """Advance the futures ``f`` over N steps (steps 1-5 of the module docstring), step 4
+    and the end of each step as ``pass_`` says; the trajectories are recorded in ``s``."""
+    dt = params.dt_s
+    for k in range(1, params.n_steps + 1):
         tau = k * dt
-        # 1. move
-        x_prev = x.copy()
-        x += vx * dt
-        y += vy * dt
-        # 2. approach -> wait at the crosswalk line
-        at_line = (q == APPROACH) & (x_prev * x <= 0.0) & (vx != 0.0)
-        arrive = at_line | ((q == APPROACH) & (np.abs(y) <= f.half) & (y * vy < 0.0))
-        if arrive.any():
-            x[at_line] = 0.0
-            ai = np.flatnonzero(arrive)
-            if params.kerb_conflict:
-                # no vehicle in conflict: walk on across the road at the own speed (an
-                # instantaneous wait); otherwise stop and wait for a gap. A crossing that
-                # is due (accepted gap, delay over) starts from the wait below (v_start).
-                oi = f.origin[ai]
-                v_on = np.maximum(np.hypot(vx[ai], vy[ai]), params.min_v_start_mps)
-                ped = KerbArrival(x[ai], y[ai], v_on, f.direction[ai], f.clear_s[ai])
-                free = ~vehicle_in_conflict(ped, veh_x0[oi] + veh_vx[oi] * tau, veh_vx[oi],
-                                            batch.veh_y_m[oi], params)
-                free &= ~(scheduled[ai] <= tau + 1e-9)
-                go_i = ai[free]
-                ai = ai[~free]
-                if len(go_i):
-                    v_on = np.maximum(np.hypot(vx[go_i], vy[go_i]), params.min_v_start_mps)
-                    vx[go_i] = 0.0
-                    vy[go_i] = f.direction[go_i] * v_on
-                    sp[go_i] = v_on
-                    q[go_i] = CROSS
-                    scheduled[go_i] = np.inf
-            vx[ai] = 0.0
-            vy[ai] = 0.0
-            sp[ai] = 0.0
-            q[ai] = WAIT
-            wait_from[ai] = tau
-        # 3. cross -> walkaway at the far kerb
-        far = (q == CROSS) & (f.direction * y >= f.far_y)
-        if far.any():
-            fi = np.flatnonzero(far)
-            if params.keep_heading:
-                # came across the sidewalk, not along it: leaves the same way (no reset)
-                keep = f.keep_heading[fi]
-                q[fi[keep]] = WALKAWAY
-                fi = fi[~keep]
-            xf = x[fi]
-            wd = np.where(np.abs(xf) > params.walk_dir_min_offset_m, np.sign(xf), f.walk_dir[fi])
-            vx[fi] = wd * f.sidewalk_speed[fi]
-            vy[fi] = 0.0
-            sp[fi] = np.abs(vx[fi])
-            q[fi] = WALKAWAY
-        if detect:
-            # 4. gap starts on the predicted states where they can matter: only futures in
-            # the decision zone evaluate gaps, so only origins with a vehicle moving through
-            # the zone in this step need the test
-            v_now = veh_x0 + veh_vx * tau
-            v_prev = v_now - veh_vx * dt
-            near = ((np.maximum(v_now, v_prev) >= -zone_o)
-                    & (np.minimum(v_now, v_prev) <= zone_o)).any(axis=1)
-            no = np.flatnonzero(near)
-            if len(no):
-                ei = order[np.concatenate([np.arange(first[o], first[o + 1]) for o in no])] \
-                    if len(no) < 64 else order[np.isin(f.origin[order], no)]
-                ei = ei[(q[ei] <= WAIT) & (np.abs(x[ei]) < f.zone[ei])]
-                if len(ei):
-                    oi = f.origin[ei]
-                    vxo = veh_vx[oi]
-                    dirs = veh_dir[oi]
-                    x0v = veh_x0[oi]
-                    rel = (x0v + vxo * tau - x[ei, None]) * dirs
-                    rel_prev = (x0v + vxo * (tau - dt) - x_prev[ei, None]) * dirs
-                    start = ((rel_prev < 0) & (rel >= 0)).any(axis=1)
-                    if start.any():
-                        ci = ei[start]
-                        lo = max(0, k - w)
-                        hist = sp_hist[lo:k - 1, ci].sum(axis=0) + sp[ci]
-                        ped_speed = (hist + f.ped_speed0[ci] * (w - (k - lo))) / w
-                        ev.features.append(gap_features(
-                            names, x[ci], y[ci], x0v[start] + vxo[start] * tau,
-                            batch.veh_vx_mps[oi[start]],
-                            np.where(q[ci] == WAIT, tau - wait_from[ci], 0.0), f.gaze[ci],
-                            ped_speed, f.half[ci]))
-                        ev.future.append(ci)
-                        ev.step.append(np.full(len(ci), k))
-        else:
-            assert acc_at is not None
-            acc = acc_at == k
-            if acc.any():
-                scheduled[acc] = tau + f.t_cross[acc]
-                n_pending += int(acc.sum())
-        # 5. wait -> cross (an approaching pedestrian's wait at the kerb may be instantaneous)
-        if n_pending:
-            go = (q == WAIT) & (scheduled <= tau + 1e-9)
-            if go.any():
-                vx[go] = 0.0
-                vy[go] = f.direction[go] * f.v_start[go]
-                sp[go] = f.v_start[go]
-                q[go] = CROSS
-                scheduled[go] = np.inf
-                n_pending -= int(go.sum())
-        if detect:
-            sp_hist[k - 1] = sp
-        out_x[k - 1] = x
-        out_y[k - 1] = y
-        out_q[k - 1] = q
-    return out_x, out_y, out_q, ev
+        x_prev = s.x.copy()  # 1. move
+        s.x += s.vx * dt
+        s.y += s.vy * dt
+        _arrive_at_kerb(s, f, batch, params, tau, x_prev)
+        _reach_far_kerb(s, f, params)
+        pass_.gap_step(s, k, x_prev)
+        _start_due_crossings(s, f, tau)
+        pass_.end_step(s, k)
+        s.out_x[k - 1] = s.x
+        s.out_y[k - 1] = s.y
+        s.out_q[k - 1] = s.q
+
+
+class _RejectingPass:
+    """Pass 1: every gap rejected; the evaluated gap starts and their features recorded."""
+
+    def __init__(self, f: _Futures, batch: OriginBatch, names: list[str],
+                 params: HybridParams) -> None:
+        self.f, self.batch, self.names, self.dt = f, batch, names, params.dt_s
+        self.w = max(1, round(1.0 / params.dt_s))  # steps in the 1 s speed window
+        self.sp_hist = np.empty((params.n_steps, len(f.q)))
+        self.veh_vx = np.nan_to_num(batch.veh_vx_mps, nan=0.0)
+        self.veh_dir = np.where(self.veh_vx < 0, -1.0, 1.0)
+        # futures of each origin, for the origins with a vehicle in the zone
+        self.order = np.argsort(f.origin, kind="stable")
+        self.first = np.searchsorted(f.origin[self.order], np.arange(len(batch) + 1))
+        self.events = _Events([], [], [])
+
+    def gap_step(self, s: _Run, k: int, x_prev: np.ndarray) -> None:
+        """Step 4: gap starts on the predicted states where they can matter: only futures in
+        the decision zone evaluate gaps, so only origins with a vehicle moving through the
+        zone in this step need the test."""
+        f, batch, dt = self.f, self.batch, self.dt
+        tau = k * dt
+        veh_x0, veh_vx, zone_o = batch.veh_x_m, self.veh_vx, batch.zone_m[:, None]
+        v_now = veh_x0 + veh_vx * tau
+        v_prev = v_now - veh_vx * dt
+        near = ((np.maximum(v_now, v_prev) >= -zone_o)
+                & (np.minimum(v_now, v_prev) <= zone_o)).any(axis=1)
+        no = np.flatnonzero(near)
+        if not len(no):
+            return
+        order, first = self.order, self.first
+        ei = order[np.concatenate([np.arange(first[o], first[o + 1]) for o in no])] \
+            if len(no) < 64 else order[np.isin(f.origin[order], no)]
+        ei = ei[(s.q[ei] <= WAIT) & (np.abs(s.x[ei]) < f.zone[ei])]
+        if not len(ei):
+            return
+        oi = f.origin[ei]
+        vxo, dirs, x0v = veh_vx[oi], self.veh_dir[oi], veh_x0[oi]
+        rel = (x0v + vxo * tau - s.x[ei, None]) * dirs
+        rel_prev = (x0v + vxo * (tau - dt) - x_prev[ei, None]) * dirs
+        start = ((rel_prev < 0) & (rel >= 0)).any(axis=1)
+        if not start.any():
+            return
+        ci = ei[start]
+        w, lo = self.w, max(0, k - self.w)
+        hist = self.sp_hist[lo:k - 1, ci].sum(axis=0) + s.sp[ci]
+        ped = PedestrianAtGap(
+            x_m=s.x[ci], y_m=s.y[ci],
+            wait_time_s=np.where(s.q[ci] == WAIT, tau - s.wait_from[ci], 0.0),
+            gaze_ratio=f.gaze[ci], speed_mps=(hist + f.ped_speed0[ci] * (w - (k - lo))) / w,
+            half_road_m=f.half[ci])
+        self.events.features.append(gap_features(
+            self.names, ped, x0v[start] + vxo[start] * tau, batch.veh_vx_mps[oi[start]]))
+        self.events.future.append(ci)
+        self.events.step.append(np.full(len(ci), k))
+
+    def end_step(self, s: _Run, k: int) -> None:
+        self.sp_hist[k - 1] = s.sp
+
+
+class _AcceptingPass:
+    """Pass 2: each future accepts the gap of its step ``accept_step`` (0: the gap current
+    at the origin; a value beyond N: none); no gap detection."""
+
+    def __init__(self, f: _Futures, accept_step: np.ndarray, dt_s: float) -> None:
+        self.f, self.accept_step, self.dt = f, accept_step, dt_s
+
+    def gap_step(self, s: _Run, k: int, x_prev: np.ndarray) -> None:
+        acc = self.accept_step == k
+        if acc.any():
+            s.scheduled[acc] = k * self.dt + self.f.t_cross[acc]
+            s.n_pending += int(acc.sum())
+
+    def end_step(self, s: _Run, k: int) -> None:
+        pass
+
+
+def _simulate_rejecting(f: _Futures, batch: OriginBatch, names: list[str],
+                        params: HybridParams) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                       _Events]:
+    """Pass 1 over N steps: every gap rejected, each evaluated gap start recorded. Returns
+    x (N, M), y (N, M), state codes (N, M) and the events."""
+    s = _Run.start(f, params.n_steps)
+    pass_ = _RejectingPass(f, batch, names, params)
+    _run(s, f, batch, params, pass_)
+    return (*s.trajectories(), pass_.events)
+
+
+def _simulate_accepting(f: _Futures, batch: OriginBatch, params: HybridParams,
+                        accept_step: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pass 2 over N steps: each future accepts the gap starting at its ``accept_step``.
+    Returns x (N, M), y (N, M), state codes (N, M)."""
+    s = _Run.start(f, params.n_steps)
+    now = accept_step == 0  # the current gap (started before the origin) accepted
+    s.scheduled[now] = f.t_cross_now[now]
+    s.n_pending += int(now.sum())
+    _run(s, f, batch, params, _AcceptingPass(f, accept_step, params.dt_s))
+    return s.trajectories()
+
+
+def _origin_futures(batch: OriginBatch, model: GapModel, params: HybridParams,
+                    o: np.ndarray, sample: np.ndarray) -> _Futures:
+    """The futures ``sample`` (0: most likely) of the origins ``o``, ready to simulate."""
+    waiting0 = batch.q0 == WAIT
+    loc = model.t_cross_loc_s or 0.0
+    t_cross, v_start = crossing_draws(model, batch.key[o], sample, params)
+    stand = waiting0[o] & params.wait_zero_velocity
+    return _Futures(
+        q=batch.q0.astype(np.int8)[o], x=batch.state0[o, 0].copy(),
+        y=batch.state0[o, 1].copy(), vx=np.where(stand, 0.0, batch.state0[o, 2]),
+        vy=np.where(stand, 0.0, batch.state0[o, 3]), origin=o, half=batch.half_road_m[o],
+        far_y=batch.half_road_m[o] + batch.sidewalk_offset_m[o], zone=batch.zone_m[o],
+        direction=-batch.side[o], walk_dir=batch.walk_dir[o],
+        keep_heading=batch.leave_across[o], sidewalk_speed=batch.sidewalk_speed_mps[o],
+        wait_from=np.where(waiting0[o], -batch.wait_time_s[o], 0.0),
+        t_cross=t_cross, v_start=v_start, gaze=batch.gaze_ratio[o],
+        ped_speed0=batch.ped_speed_mps[o],
+        t_cross_now=np.maximum(loc - np.nan_to_num(batch.gap_elapsed_s[o]), 0.0)
+        + (t_cross - loc), clear_s=clearance_time_s(model, batch.half_road_m, params)[o])
+
+
+def _current_gaps(batch: OriginBatch, names: list[str], ev: _Events) -> np.ndarray:
+    """Put the gap current at each origin (started before it) first among the events, at
+    step 0; return those origins."""
+    cur = np.flatnonzero(np.isfinite(batch.gap_elapsed_s))
+    if len(cur):
+        col = {c: i for i, c in enumerate(GAP_FEATURES)}
+        feats = (batch.gap_features[:, [col[c] for c in names]]
+                 if names != list(GAP_FEATURES) else batch.gap_features)
+        ev.future.insert(0, cur)
+        ev.step.insert(0, np.zeros(len(cur), dtype=np.int64))
+        ev.features.insert(0, feats[cur])
+    return cur
+
+
+def _accept_steps(batch: OriginBatch, model: GapModel, params: HybridParams, ev: _Events,
+                  cur: np.ndarray) -> tuple[np.ndarray, int]:
+    """The step at which each of the n * (K+1) futures accepts its first gap (N + 1: none)
+    and the number of gap evaluations a step-by-step run makes, from one classifier call."""
+    S, N = params.n_samples + 1, params.n_steps
+    eo = np.concatenate(ev.future)  # origin of each evaluated gap start
+    step = np.concatenate(ev.step)
+    p = np.asarray(model.predict_accept_proba(np.vstack(ev.features)), dtype=np.float64)
+    if len(cur):
+        # the current gap: not crossed after `elapsed` s is evidence of a rejection
+        p[: len(cur)] = current_gap_posterior(p[: len(cur)], batch.gap_elapsed_s[cur], model)
+    samples = np.arange(S, dtype=np.uint64)
+    u = np.empty((len(eo), S))
+    # draw index 2 + step: one Bernoulli number per (origin, sample, step)
+    for kk in np.unique(step):
+        sel = np.flatnonzero(step == kk)
+        u[sel] = hash_uniform(np.repeat(batch.key[eo[sel]], S), np.tile(samples, len(sel)),
+                              2 + int(kk)).reshape(len(sel), S)
+    acc = u < p[:, None]
+    acc[:, 0] = model.accepts(p)  # the most likely future: the model's own rule
+    accept_step = np.full(len(batch) * S, N + 1, dtype=np.int64)
+    fut = eo[:, None] * S + np.arange(S)[None, :]
+    np.minimum.at(accept_step, fut[acc], np.broadcast_to(step[:, None], acc.shape)[acc])
+    # evaluations of a step-by-step run: up to and including the first acceptance
+    return accept_step, int(np.sum(step[:, None] <= accept_step[fut]))
 
 
 def predict_hybrid(batch: OriginBatch, model: GapModel, params: HybridParams) -> HybridResult:
@@ -490,86 +651,28 @@ def predict_hybrid(batch: OriginBatch, model: GapModel, params: HybridParams) ->
     classifier call per batch gives P(accept) at its gap starts; each future's decisions
     are drawn from those.
     """
-    n = len(batch)
-    S = params.n_samples + 1
-    N = params.n_steps
-    M = n * S
-    rep = np.repeat
-    q = batch.q0.astype(np.int8)
-    waiting0 = q == WAIT
+    n, S, N = len(batch), params.n_samples + 1, params.n_steps
     names = list(model.feature_names)
-    loc = model.t_cross_loc_s or 0.0
-    clear = clearance_time_s(model, batch.half_road_m, params)
-    if names != list(GAP_FEATURES):
-        col = {c: i for i, c in enumerate(GAP_FEATURES)}
-        cur_feats = batch.gap_features[:, [col[c] for c in names]]
-    else:
-        cur_feats = batch.gap_features
-
-    def futures(idx_origin: np.ndarray, sample: np.ndarray) -> _Futures:
-        o = idx_origin
-        key = batch.key[o]
-        t_cross, v_start = crossing_draws(model, key, sample, params)
-        return _Futures(
-            q=q[o], x=batch.state0[o, 0].copy(), y=batch.state0[o, 1].copy(),
-            vx=np.where(waiting0[o] & params.wait_zero_velocity, 0.0, batch.state0[o, 2]),
-            vy=np.where(waiting0[o] & params.wait_zero_velocity, 0.0, batch.state0[o, 3]),
-            origin=o, half=batch.half_road_m[o],
-            far_y=batch.half_road_m[o] + batch.sidewalk_offset_m[o], zone=batch.zone_m[o],
-            direction=-batch.side[o], walk_dir=batch.walk_dir[o],
-            keep_heading=batch.leave_across[o],
-            sidewalk_speed=batch.sidewalk_speed_mps[o],
-            wait_from=np.where(waiting0[o], -batch.wait_time_s[o], 0.0),
-            t_cross=t_cross, v_start=v_start, gaze=batch.gaze_ratio[o],
-            ped_speed0=batch.ped_speed_mps[o],
-            t_cross_now=np.maximum(loc - np.nan_to_num(batch.gap_elapsed_s[o]), 0.0)
-            + (t_cross - loc), clear_s=clear[o])
-
     # pass 1: one all-rejecting future per origin
-    base = futures(np.arange(n), np.zeros(n, dtype=np.uint64))
-    x1, y1, q1, ev = _simulate(base, batch, names, params, None)
-    # the current gap (started before the origin) is evaluated at step 0
-    cur = np.flatnonzero(np.isfinite(batch.gap_elapsed_s))
-    if len(cur):
-        ev.future.insert(0, cur)
-        ev.step.insert(0, np.zeros(len(cur), dtype=np.int64))
-        ev.features.insert(0, cur_feats[cur])
+    base = _origin_futures(batch, model, params, np.arange(n), np.zeros(n, dtype=np.uint64))
+    x1, y1, q1, ev = _simulate_rejecting(base, batch, names, params)
+    cur = _current_gaps(batch, names, ev)  # evaluated at step 0
     # every future starts as the origin's all-rejecting one; accepting futures overwrite it
     xy = np.empty((n, S, N, 2))
     xy[..., 0] = np.ascontiguousarray(x1.T)[:, None, :]
     xy[..., 1] = np.ascontiguousarray(y1.T)[:, None, :]
     state = np.empty((n, S, N), dtype=np.int8)
     state[...] = np.ascontiguousarray(q1.T)[:, None, :]
-    n_eval = n_acc = 0
-    if ev.future:
-        eo = np.concatenate(ev.future)  # origin of each evaluated gap start
-        step = np.concatenate(ev.step)
-        p = np.asarray(model.predict_accept_proba(np.vstack(ev.features)), dtype=np.float64)
-        if len(cur):
-            # the current gap: not crossed after `elapsed` s is evidence of a rejection
-            p[: len(cur)] = current_gap_posterior(p[: len(cur)], batch.gap_elapsed_s[cur],
-                                                  model)
-        samples = np.arange(S, dtype=np.uint64)
-        u = np.empty((len(eo), S))
-        # draw index 2 + step: one Bernoulli number per (origin, sample, step)
-        for kk in np.unique(step):
-            sel = np.flatnonzero(step == kk)
-            u[sel] = hash_uniform(rep(batch.key[eo[sel]], S), np.tile(samples, len(sel)),
-                                  2 + int(kk)).reshape(len(sel), S)
-        acc = u < p[:, None]
-        acc[:, 0] = model.accepts(p)  # the most likely future: the model's own rule
-        accept_step = np.full(M, N + 1, dtype=np.int64)
-        fut = eo[:, None] * S + np.arange(S)[None, :]
-        np.minimum.at(accept_step, fut[acc], np.broadcast_to(step[:, None], acc.shape)[acc])
-        # evaluations of a step-by-step run: up to and including the first acceptance
-        n_eval = int(np.sum(step[:, None] <= accept_step[fut]))
-        chosen = np.flatnonzero(accept_step <= N)
-        n_acc = len(chosen)
-        if n_acc:
-            f2 = futures(chosen // S, (chosen % S).astype(np.uint64))
-            x2, y2, q2, _ = _simulate(f2, batch, names, params, accept_step[chosen])
-            co, cs = chosen // S, chosen % S
-            xy[co, cs, :, 0] = x2.T
-            xy[co, cs, :, 1] = y2.T
-            state[co, cs] = q2.T
-    return HybridResult(xy_m=xy, state=state, n_gap_evaluations=n_eval, n_accepted=n_acc)
+    if not ev.future:
+        return HybridResult(xy_m=xy, state=state)
+    accept_step, n_eval = _accept_steps(batch, model, params, ev, cur)
+    chosen = np.flatnonzero(accept_step <= N)
+    if len(chosen):  # pass 2: the futures that accept a gap
+        co, cs = chosen // S, chosen % S
+        f2 = _origin_futures(batch, model, params, co, cs.astype(np.uint64))
+        x2, y2, q2 = _simulate_accepting(f2, batch, params, accept_step[chosen])
+        xy[co, cs, :, 0] = x2.T
+        xy[co, cs, :, 1] = y2.T
+        state[co, cs] = q2.T
+    return HybridResult(xy_m=xy, state=state, n_gap_evaluations=n_eval,
+                        n_accepted=len(chosen))
