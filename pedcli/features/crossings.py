@@ -36,6 +36,8 @@ Crossing rows are post-hoc summaries: they may use samples after the crossing st
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import numpy.typing as npt
 import pandas as pd
@@ -106,95 +108,134 @@ def _mean_walking_speed(track: PedTrack, lo: int, hi: int, min_speed: float,
     return float(np.sum(sp * w) / np.sum(w)) if np.sum(w) > 0 else float("nan")
 
 
+@dataclass(frozen=True)
+class _Runs:
+    """The label runs of a track: ``starts``/``ends`` sample ranges, ``of`` each sample's run."""
+
+    starts: npt.NDArray[np.intp]
+    ends: npt.NDArray[np.intp]
+    of: npt.NDArray[np.intp]
+
+    @classmethod
+    def of_track(cls, track: PedTrack) -> _Runs:
+        starts, ends = runs(track.label)
+        return cls(starts, ends, np.repeat(np.arange(len(starts)), ends - starts))
+
+
+def _crossing_start(track: PedTrack, r: _Runs, first: int) -> float:
+    """Start (s) of the crossing whose first sample is ``first``. From standing, refined on the
+    lateral position, where the steady y of the wait meets the crossing line (post hoc; the
+    guards' onset lags the motion by part of the velocity window); from walking, the onset."""
+    start_s = float(track.onset[first])
+    r_prev = int(r.of[first]) - 1
+    if r_prev >= 0 and track.label[r.starts[r_prev]] == WAIT:
+        on = start_s
+        lo = max(float(track.onset[r.starts[r_prev]]) + 0.1, on - 1.2)
+        k = _kink_time(track.t, track.y, (lo, on - 0.3), (on, on + 0.5), on - 0.6, on)
+        start_s = k if np.isfinite(k) else on
+    return start_s
+
+
+def _on_road(track: PedTrack, d_edge: FloatArray, i0: int, nxt: int
+             ) -> tuple[float, float, float]:
+    """Road entry and exit times (s; NaN when not seen on the road) of the crossing over
+    samples ``i0..nxt`` and the crossing speed between them (m/s; straight line)."""
+    t, n = track.t, len(track.t)
+    road = np.flatnonzero(d_edge[i0:nxt + 1] < 0.0) + i0
+    if len(road):
+        entry = _cross_edge(t, d_edge, int(road[0]))
+        exit_ = _cross_edge(t, d_edge, int(road[-1]) + 1) if road[-1] + 1 < n else np.nan
+    else:  # sampled too sparsely to see it on the road
+        entry = exit_ = float("nan")
+    if np.isfinite(entry) and np.isfinite(exit_) and exit_ > entry:
+        (ax, ay), (bx, by) = _interp_pos(track, entry), _interp_pos(track, exit_)
+        return entry, exit_, float(np.hypot(bx - ax, by - ay) / (exit_ - entry))
+    return entry, exit_, float("nan")
+
+
+def _start_speed(track: PedTrack, start_s: float, window_s: float) -> float:
+    """Mean speed (m/s, straight line) over the first ``window_s`` of the crossing."""
+    s_end = min(start_s + window_s, float(track.t[-1]))
+    if s_end > start_s:
+        (ax, ay), (bx, by) = _interp_pos(track, start_s), _interp_pos(track, s_end)
+        return float(np.hypot(bx - ax, by - ay) / (s_end - start_s))
+    return float("nan")
+
+
+def _around(track: PedTrack, r: _Runs, first: int, nxt: int, start_s: float,
+            params: FeatureParams) -> tuple[float, float, float]:
+    """The wait before the crossing (s; NaN when the track starts crossing) and the mean
+    sidewalk speeds (m/s) of the approach before it and the walk-away after it."""
+    g = params.gaps
+    r_before = int(r.of[first]) - 1
+    wait_time = 0.0
+    approach_run = r_before
+    if r_before >= 0 and track.label[r.starts[r_before]] == WAIT:
+        ws = track.wait_start[r.starts[r_before]]
+        wait_time = start_s - float(ws)
+        approach_run = r_before - 1
+        # skip the runs inside this wait (earlier waits merged into it, shuffles)
+        while approach_run >= 0 and track.onset[r.starts[approach_run]] >= ws:
+            approach_run -= 1
+    if r_before < 0:
+        wait_time = float("nan")
+    before = float("nan")
+    if approach_run >= 0 and track.label[r.starts[approach_run]] == APPROACH:
+        before = _mean_walking_speed(track, int(r.starts[approach_run]),
+                                     int(r.ends[approach_run]),
+                                     params.guards.move_speed_mps, g.speed_max_hold_s)
+    after = float("nan")
+    if nxt < len(track.t) and track.label[nxt] == WALKAWAY:
+        k = int(r.of[nxt])
+        after = _mean_walking_speed(track, int(r.starts[k]), int(r.ends[k]),
+                                    params.guards.move_speed_mps, g.speed_max_hold_s)
+    return wait_time, before, after
+
+
+def _accepted_gap(entry: float, veh: Vehicles, passing_times: FloatArray,
+                  passing_vids: npt.NDArray[np.object_], stop_speed_mps: float
+                  ) -> tuple[float, str | None, bool | None]:
+    """Yannis et al.: road entry to the next vehicle passing the pedestrian (s), that
+    vehicle's id and whether it went slower than ``stop_speed_mps`` in between."""
+    if not np.isfinite(entry):
+        return float("nan"), None, None
+    p = int(np.searchsorted(passing_times, entry, side="left"))
+    if p >= len(passing_times):
+        return float("nan"), None, None
+    gap_vid = str(passing_vids[p])
+    a, b = veh.bounds[veh.ids.index(gap_vid)]
+    vt, vs = veh.t[a:b], veh.speed[a:b]
+    between = (vt >= entry) & (vt <= passing_times[p])
+    return (float(passing_times[p] - entry), gap_vid,
+            bool((vs[between] < stop_speed_mps).any()))
+
+
 def pedestrian_crossings(
     track: PedTrack, veh: Vehicles, road_half_width_m: float, params: FeatureParams,
     passing_times: FloatArray, passing_vids: npt.NDArray[np.object_],
 ) -> tuple[pd.DataFrame, int]:
     """Completed crossings of one pedestrian (a DataFrame without the session columns,
     ``crossing_id`` numbered 1.. per pedestrian), and the number of incomplete ones."""
-    g = params.gaps
     t = track.t
     n = len(t)
     d_edge = np.abs(track.y) - road_half_width_m
-    starts, ends = runs(track.label)
-    run_of = np.repeat(np.arange(len(starts)), ends - starts)
+    r = _Runs.of_track(track)
     rows: list[dict[str, object]] = []
     incomplete = 0
     for first, last in crossing_segments(track, road_half_width_m):
-        start_s = float(track.onset[first])
         nxt = last + 1
         complete_log = nxt < n
         end_s = float(track.onset[nxt]) if complete_log else float(t[last])
-        # a crossing from standing: refine its start on the lateral position, where the
-        # steady y of the wait meets the crossing line (post hoc; the guards' onset lags the
-        # motion by part of the velocity window). From walking, the onset is kept.
-        r_prev = int(run_of[first]) - 1
-        if r_prev >= 0 and track.label[starts[r_prev]] == WAIT:
-            on = start_s
-            lo = max(float(track.onset[starts[r_prev]]) + 0.1, on - 1.2)
-            k = _kink_time(t, track.y, (lo, on - 0.3), (on, on + 0.5), on - 0.6, on)
-            start_s = k if np.isfinite(k) else on
+        start_s = _crossing_start(track, r, first)
         i0 = int(np.searchsorted(t, start_s, side="left"))
         y0, y1 = track.y[i0], track.y[min(nxt, n - 1)]
         if not complete_log or np.sign(y0) == np.sign(y1) or y0 == 0.0:
             incomplete += 1
             continue
-        seg = slice(i0, nxt + 1)
-        road = np.flatnonzero(d_edge[seg] < 0.0) + i0
-        if len(road):
-            entry = _cross_edge(t, d_edge, int(road[0]))
-            exit_ = _cross_edge(t, d_edge, int(road[-1]) + 1) if road[-1] + 1 < n else np.nan
-        else:  # sampled too sparsely to see it on the road
-            entry = exit_ = float("nan")
-        if np.isfinite(entry) and np.isfinite(exit_) and exit_ > entry:
-            (ax, ay), (bx, by) = _interp_pos(track, entry), _interp_pos(track, exit_)
-            cross_speed = float(np.hypot(bx - ax, by - ay) / (exit_ - entry))
-        else:
-            cross_speed = float("nan")
-        w = g.start_speed_window_s
-        s_end = min(start_s + w, float(t[-1]))
-        if s_end > start_s:
-            (ax, ay), (bx, by) = _interp_pos(track, start_s), _interp_pos(track, s_end)
-            v_start = float(np.hypot(bx - ax, by - ay) / (s_end - start_s))
-        else:
-            v_start = float("nan")
-        # the wait, approach and walk-away runs around it
-        r_first = int(run_of[first])
-        r_before = r_first - 1
-        wait_time = 0.0
-        approach_run = r_before
-        if r_before >= 0 and track.label[starts[r_before]] == WAIT:
-            ws = track.wait_start[starts[r_before]]
-            wait_time = start_s - float(ws)
-            approach_run = r_before - 1
-            # skip the runs inside this wait (earlier waits merged into it, shuffles)
-            while approach_run >= 0 and track.onset[starts[approach_run]] >= ws:
-                approach_run -= 1
-        if r_before < 0:
-            wait_time = float("nan")
-        before = float("nan")
-        if approach_run >= 0 and track.label[starts[approach_run]] == APPROACH:
-            before = _mean_walking_speed(track, int(starts[approach_run]),
-                                         int(ends[approach_run]),
-                                         params.guards.move_speed_mps, g.speed_max_hold_s)
-        after = float("nan")
-        if nxt < n and track.label[nxt] == WALKAWAY:
-            r = int(run_of[nxt])
-            after = _mean_walking_speed(track, int(starts[r]), int(ends[r]),
-                                        params.guards.move_speed_mps, g.speed_max_hold_s)
-        # Yannis et al.: road entry to the next vehicle passing the pedestrian
-        gap_s = float("nan")
-        gap_vid = None
-        stopped = None
-        if np.isfinite(entry):
-            p = int(np.searchsorted(passing_times, entry, side="left"))
-            if p < len(passing_times):
-                gap_s = float(passing_times[p] - entry)
-                gap_vid = str(passing_vids[p])
-                a, b = veh.bounds[veh.ids.index(gap_vid)]
-                vt, vs = veh.t[a:b], veh.speed[a:b]
-                between = (vt >= entry) & (vt <= passing_times[p])
-                stopped = bool((vs[between] < g.stop_speed_mps).any())
+        entry, exit_, cross_speed = _on_road(track, d_edge, i0, nxt)
+        wait_time, before, after = _around(track, r, first, nxt, start_s, params)
+        gap_s, gap_vid, stopped = _accepted_gap(entry, veh, passing_times, passing_vids,
+                                                params.gaps.stop_speed_mps)
         rows.append({
             "pedestrian_id": track.pedestrian_id,
             "crossing_id": len(rows) + 1,
@@ -204,7 +245,7 @@ def pedestrian_crossings(
             "sidewalk_speed_before_mps": before,
             "sidewalk_speed_after_mps": after,
             "crossing_speed_mps": cross_speed,
-            "start_speed_mps": v_start,
+            "start_speed_mps": _start_speed(track, start_s, params.gaps.start_speed_window_s),
             "accepted_gap_s": gap_s,
             "gap_vehicle_id": gap_vid,
             "vehicle_stopped": stopped,

@@ -321,20 +321,33 @@ def _take(values: npt.NDArray[Any], idx: npt.NDArray[np.int64], ok: npt.NDArray[
     return out
 
 
-def _gap_rows(track: PedTrack, veh: Vehicles, gaze: Gaze, params: GapParams, road: Road,
-              crossings: Crossings, p: Passings, at: npt.NDArray[np.int64],
-              eval_s: FloatArray, kind: str) -> Columns:
+@dataclass(frozen=True)
+class _Pedestrian:
+    """What the gaps of one pedestrian are computed from: the track, the session's vehicles,
+    gaze and road, the parameters, the pedestrian's crossings and the vehicles passing it."""
+
+    track: PedTrack
+    veh: Vehicles
+    gaze: Gaze
+    params: GapParams
+    road: Road
+    crossings: Crossings
+    passings: Passings
+
+
+def _gap_rows(ped: _Pedestrian, at: npt.NDArray[np.int64], eval_s: FloatArray,
+              kind: str) -> Columns:
     """Columns of the gaps opened by passing ``at`` (shape (k,); -1: before any passing
-    seen), evaluated at ``eval_s``; ``kind`` is their ``evaluated_at``. 10 parameters: the
-    pedestrian's, the session's and the gaps' own inputs."""
+    seen), evaluated at ``eval_s``; ``kind`` is their ``evaluated_at``."""
+    track, p = ped.track, ped.passings
     opened = at >= 0
     nxt = at + 1
     has_next = nxt < len(p.times)
-    feats = gap_features(track, veh, gaze, eval_s, road.half_width_m, params,
+    feats = gap_features(track, ped.veh, ped.gaze, eval_s, ped.road.half_width_m, ped.params,
                          p.vids[at] if kind == "gap_start" else None)
     # outcomes from the moment the gap opened for the pedestrian (pass instant / entry)
     ref = p.instants[at] if kind == "gap_start" else eval_s
-    res = crossings.outcome(ref, _take(p.instants, nxt, has_next, np.nan))
+    res = ped.crossings.outcome(ref, _take(p.instants, nxt, has_next, np.nan))
     n = len(eval_s)
     return {
         "pedestrian_id": np.full(n, track.pedestrian_id, dtype=object),
@@ -391,9 +404,9 @@ def pedestrian_gaps(track: PedTrack, veh: Vehicles, gaze: Gaze, road: Road,
     it is counted, not written.
     """
     times, vids, instants = passing_events(track, veh, params.max_stale_s)
-    p = Passings(times, vids, instants)
-    rows = _gap_rows(track, veh, gaze, params, road, crossings, p, np.arange(len(times)),
-                     times, "gap_start")
+    ped = _Pedestrian(track, veh, gaze, params, road, crossings,
+                      Passings(times, vids, instants))
+    rows = _gap_rows(ped, np.arange(len(times)), times, "gap_start")
     at_start = evaluated_mask(rows["_code"], rows["ped_x_m"], road.decision_zone_m)
     # the gap running at each zone entry (-1: none seen yet), once per gap, unless its
     # start was evaluated
@@ -401,8 +414,7 @@ def pedestrian_gaps(track: PedTrack, veh: Vehicles, gaze: Gaze, road: Road,
     running = np.searchsorted(instants, entries, side="right") - 1
     fresh = (running < 0) | ~np.r_[at_start, False][running]
     first = np.unique(running[fresh], return_index=True)[1]
-    entry_rows = _gap_rows(track, veh, gaze, params, road, crossings, p,
-                           running[fresh][first], entries[fresh][first], "zone_entry")
+    entry_rows = _gap_rows(ped, running[fresh][first], entries[fresh][first], "zone_entry")
     # no vehicle passed before and none approaching: no traffic, so no gap to evaluate
     traffic = (pd.notna(entry_rows["opening_vehicle_id"])
                | pd.notna(entry_rows["av_distance_m"]))
