@@ -121,15 +121,16 @@ def compare_cmd(
 ) -> None:
     """Compare accepted gaps, P(accept | gap) and walking speeds with references and an HDV
     study."""
-    from pedcli.compare import run_compare
+    from pedcli.compare import CompareConfig, run_compare
     with progress_bar(quiet) as prog:
         task = prog.add_task("bootstrap", total=(3 + (hdv is not None)) * bootstrap)
 
         def on_progress(done: int, total: int) -> None:
             prog.update(task, completed=done, total=total)
 
-        result = run_compare(features, out, reference, hdv=hdv, seed=seed, bootstrap=bootstrap,
-                             bin_width_s=bin_width, max_gap_s=max_gap, progress=on_progress)
+        config = CompareConfig(references=reference, hdv=hdv, seed=seed, bootstrap=bootstrap,
+                               bin_width_s=bin_width, max_gap_s=max_gap)
+        result = run_compare(features, out, config, progress=on_progress)
     s = result.summary
     if as_json:
         emit_json("compare", out, {**s, "files": [p.name for p in result.files]})

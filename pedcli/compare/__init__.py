@@ -1,10 +1,11 @@
 """Crossing behaviour against human-driven-vehicle references (paper section V-C, Fig. 5).
 
-``run_compare`` is the ``pedcli compare`` stage; ``compare_study`` the same on tables in
-memory (:class:`Study`). Reference curves are YAML data files
-(:mod:`pedcli.compare.references`).
+``run_compare`` is the ``pedcli compare`` stage (its options: :class:`CompareConfig`);
+``compare_study`` the same on tables in memory (:class:`Study`). Reference curves are YAML
+data files (:mod:`pedcli.compare.references`).
 """
 
+from pedcli.compare.config import CompareConfig
 from pedcli.compare.distributions import Binning
 from pedcli.compare.references import (
     AcceptanceCurveReference,
@@ -19,6 +20,7 @@ from pedcli.compare.stage import Comparison, Study, compare_study, load_study, r
 __all__ = [
     "AcceptanceCurveReference",
     "Binning",
+    "CompareConfig",
     "Comparison",
     "GapCdfReference",
     "SpeedReference",

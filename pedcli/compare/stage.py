@@ -30,6 +30,7 @@ import pandas as pd
 from pedcli.compare import acceptance as acc
 from pedcli.compare import distributions as dist
 from pedcli.compare import plots
+from pedcli.compare.config import CompareConfig
 from pedcli.compare.paper import WALKING_SPEED_NOTE, origin_label, paper_kl_record
 from pedcli.compare.references import (
     AcceptanceCurveReference,
@@ -497,32 +498,26 @@ def load_study(features: str | Path, tables: Sequence[TableSpec] = (CROSSINGS, G
                  actions=frames.get("actions"), origin=_origin(folder), inputs=inputs)
 
 
-def run_compare(features: str | Path, out: str | Path,
-                references: Sequence[str | Path] | None = None, *,
-                hdv: str | Path | None = None, seed: int = 0,
-                bootstrap: int = 1000, bin_width_s: float = dist.DEFAULT_BIN_WIDTH_S,
-                max_gap_s: float = dist.DEFAULT_MAX_GAP_S,
-                epsilon: float = dist.DEFAULT_EPSILON,
-                progress: ProgressFn | None = None) -> Comparison:
+def run_compare(features: str | Path, out: str | Path, config: CompareConfig | None = None,
+                *, progress: ProgressFn | None = None, **options: Any) -> Comparison:
     """``pedcli compare``: read FEATURES (and HDV_FEATURES), compare, write outputs atomically.
 
-    ``references`` are shipped names or YAML paths (default: every shipped reference);
-    ``hdv`` the features folder of the human-driven-vehicle study (its crossings.parquet).
-    Takes 9 parameters: the stage's options, each recorded in params.json.
+    ``config`` holds the options (checked here, once); ``options`` are its fields as keyword
+    arguments instead (``run_compare(f, o, seed=3, hdv=other)``): ``references`` shipped
+    names or YAML paths (default: every shipped reference), ``hdv`` the features folder of
+    the human-driven-vehicle study (its crossings.parquet), the bootstrap and the KL bins.
     """
-    check_out(out, "compare", inputs=[features, *(r for r in references or ()
+    if config is not None and options:
+        raise TypeError("run_compare: give a CompareConfig or its fields, not both")
+    cfg = (config if config is not None else CompareConfig(**options)).check()
+    check_out(out, "compare", inputs=[features, *(r for r in cfg.references or ()
                                                    if Path(r).exists())])
-    binning = dist.Binning(bin_width_s, max_gap_s, epsilon)
-    refs = load_references(references)
+    refs = load_references(cfg.references)
     study = load_study(features)
-    other = None if hdv is None else load_study(hdv, (CROSSINGS,))
-    result = compare_study(study, refs, hdv=other, seed=seed, bootstrap=bootstrap,
-                           binning=binning, progress=progress)
-    result.summary["parameters"] = {"seed": seed, "bootstrap": bootstrap,
-                                    "bin_width_s": bin_width_s, "max_gap_s": max_gap_s,
-                                    "epsilon": epsilon, "hdv": None if hdv is None else
-                                    Path(hdv).name,
-                                    "references": [r.name for r in refs]}
+    other = None if cfg.hdv is None else load_study(cfg.hdv, (CROSSINGS,))
+    result = compare_study(study, refs, hdv=other, seed=cfg.seed, bootstrap=cfg.bootstrap,
+                           binning=cfg.binning, progress=progress)
+    result.summary["parameters"] = cfg.parameters([r.name for r in refs])
     with atomic_outputs(out, "compare") as staging:
         write_comparison(result, staging)
     result.files = [Path(out) / name for name in OUTPUT_FILES]

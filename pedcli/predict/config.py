@@ -49,18 +49,15 @@ class PredictConfig:
                             ("--samples", self.samples), ("--seed", self.seed),
                             ("--workers", self.workers)):
             check_option(name, value)  # finite and in range (pedcli.options.BOUNDS)
-        dt, horizon, stride, history = self.dt_s, self.horizon_s, self.stride_s, self.history_s
-        if dt <= 0 or horizon < dt or stride <= 0 or history < 0 or self.samples < 0:
-            raise ParameterError("need dt-s > 0, horizon-s >= dt-s, stride-s > 0, history-s >= "
-                                 f"0 and samples >= 0; got dt {dt}, horizon {horizon}, "
-                                 f"stride {stride}, history {history}, samples {self.samples}")
+        # what the ranges cannot say: the horizon is a whole number of steps, at least one
+        dt, horizon = self.dt_s, self.horizon_s
+        if horizon < dt:
+            raise ParameterError(f"--horizon-s {horizon} must be at least --dt-s {dt}")
         if abs(horizon / dt - round(horizon / dt)) > 1e-6:
             raise ParameterError(f"--horizon-s {horizon} is not a whole number of --dt-s {dt}")
         if self.tracking.implementation not in IMPLEMENTATIONS:
             raise ParameterError(f"--tracker {self.tracking.implementation!r}: expected one of "
                                  f"{', '.join(IMPLEMENTATIONS)}")
-        if self.workers < 1:
-            raise ParameterError(f"--workers must be at least 1, found {self.workers}")
         return replace(self, models=models)
 
     @property
