@@ -230,6 +230,96 @@ def _clip_geometry(files: ClipFiles, ped: pd.DataFrame, moving_xy: pd.DataFrame,
     return found.geometry, found.source
 
 
+@dataclass(frozen=True)
+class _VehicleKinds:
+    """Each vehicle sample's kind (boolean Series over the vehicle CSV's rows): ``parked``,
+    ``cross`` (on the cross street: never through the crosswalk), else passing; ``passing``
+    the ids of the vehicles through the crosswalk; which kinds are written as well."""
+
+    vid: pd.Series
+    parked: pd.Series
+    cross: pd.Series
+    passing: list[str]
+    keep_parked: bool
+    keep_cross_street: bool
+
+    @property
+    def keep(self) -> pd.Series:
+        """The samples written to vehicles.csv."""
+        keep = ~self.parked & ~self.cross
+        if self.keep_parked:
+            keep |= self.parked
+        if self.keep_cross_street:
+            keep |= self.cross
+        return keep
+
+
+def _session_log(files: ClipFiles, ped: pd.DataFrame, veh: pd.DataFrame, kinds: _VehicleKinds,
+                 geom: ClipGeometry) -> SessionLog:
+    """The clip as a CSV session of the log contract (speeds below 0 written as 0)."""
+    keep = kinds.keep
+    written = veh[keep]
+    pedestrians = pd.DataFrame({
+        "t_s": ped["frame"] / FPS,
+        "pedestrian_id": "ped-" + ped["id"].astype(str),
+        "x": ped["x_est"], "y": ped["y_est"],
+    })
+    vehicles = pd.DataFrame({
+        "t_s": written["frame"] / FPS,
+        "vehicle_id": kinds.vid[keep],
+        "x": written["x_est"], "y": written["y_est"],
+        "speed_mps": written["vel_est"].clip(lower=0.0),
+    }).reset_index(drop=True)
+    ox, oy = geom.origin_xy_m
+    scene = Scene(
+        session_id=files.session_id, participant_id=files.session_id, condition=CONDITION,
+        origin_x_m=ox, origin_y_m=oy, road_heading_rad=geom.road_heading_rad,
+        crosswalk_width_m=geom.crosswalk_width_m, lanes=LANES,
+        lane_width_m=geom.lane_width_m, one_way=False, decision_zone_m=DECISION_ZONE_M,
+    )
+    return SessionLog(scene=scene, pedestrians=pedestrians, vehicles=vehicles, gaze=None)
+
+
+def _clip_report(files: ClipFiles, ped: pd.DataFrame, veh: pd.DataFrame, kinds: _VehicleKinds,
+                 geom: ClipGeometry, source: dict[str, Any], check: dict[str, Any]
+                 ) -> dict[str, Any]:
+    """The clip's entry in convert_report.json (before rounding)."""
+    written = veh[kinds.keep]
+    passing_speed = veh[~kinds.parked & ~kinds.cross]["vel_est"]
+
+    def listed(mask: pd.Series, kept: bool) -> list[dict[str, Any]]:
+        return [{"vehicle_id": f"veh-{i}", "x_m": float(g["x_est"].mean()),
+                 "y_m": float(g["y_est"].mean()), "samples": len(g),
+                 "median_speed_mps": float(g["vel_est"].median()), "written": kept}
+                for i, g in veh[mask].groupby("id", sort=True)]
+
+    return {
+        "clip": files.clip,
+        "session_id": files.session_id,
+        "source_files": {k: str(getattr(files, k)) for k in
+                         ("ped_csv", "veh_csv", "ratio_txt", "background_png")},
+        "fps": FPS,
+        "frames": [int(min(ped["frame"].min(), veh["frame"].min() if len(veh) else 10**9)),
+                   int(max(ped["frame"].max(), veh["frame"].max() if len(veh) else 0))],
+        "duration_s": float((ped["frame"].max() - ped["frame"].min()) / FPS),
+        "pedestrians": int(ped["id"].nunique()),
+        "pedestrian_samples": len(ped),
+        "vehicles_written": int(written["id"].nunique()),
+        "vehicle_samples_written": len(written),
+        "crosswalk_vehicles": sorted(kinds.passing),
+        "crosswalk_vehicle_speed_mps": {
+            "median": float(passing_speed.median()) if len(passing_speed) else math.nan,
+            "max": float(passing_speed.max()) if len(passing_speed) else math.nan,
+        },
+        "parked_vehicles": listed(kinds.parked, kinds.keep_parked),
+        "cross_street_vehicles": listed(kinds.cross, kinds.keep_cross_street),
+        "negative_speeds_set_to_zero": int((written["vel_est"] < 0).sum()),
+        "geometry": geom.to_dict(),
+        "geometry_source": source,
+        "geometry_check": check,
+    }
+
+
 def convert_clip(files: ClipFiles, keep_parked: bool = False,
                  keep_cross_street: bool = False,
                  override: dict[str, Any] | None = None) -> ClipResult:
@@ -251,73 +341,15 @@ def convert_clip(files: ClipFiles, keep_parked: bool = False,
     geom, source = _clip_geometry(files, ped, moving_xy, px_per_m, override)
     direction, passing = traffic_direction(geom, moving_xy)
     geom = replace(geom, direction=direction)
-    is_cross = ~is_parked & ~vid.isin(list(passing))
-    keep = ~is_parked & ~is_cross
-    if keep_parked:
-        keep |= is_parked
-    if keep_cross_street:
-        keep |= is_cross
-    written = veh[keep]
-    negative = int((written["vel_est"] < 0).sum())
-
-    pedestrians = pd.DataFrame({
-        "t_s": ped["frame"] / FPS,
-        "pedestrian_id": "ped-" + ped["id"].astype(str),
-        "x": ped["x_est"], "y": ped["y_est"],
-    })
-    vehicles = pd.DataFrame({
-        "t_s": written["frame"] / FPS,
-        "vehicle_id": vid[keep],
-        "x": written["x_est"], "y": written["y_est"],
-        "speed_mps": written["vel_est"].clip(lower=0.0),
-    }).reset_index(drop=True)
-    ox, oy = geom.origin_xy_m
-    scene = Scene(
-        session_id=files.session_id, participant_id=files.session_id, condition=CONDITION,
-        origin_x_m=ox, origin_y_m=oy, road_heading_rad=geom.road_heading_rad,
-        crosswalk_width_m=geom.crosswalk_width_m, lanes=LANES,
-        lane_width_m=geom.lane_width_m, one_way=False, decision_zone_m=DECISION_ZONE_M,
-    )
-    log = SessionLog(scene=scene, pedestrians=pedestrians, vehicles=vehicles, gaze=None)
-
+    kinds = _VehicleKinds(vid, is_parked, ~is_parked & ~vid.isin(list(passing)), list(passing),
+                          keep_parked, keep_cross_street)
+    log = _session_log(files, ped, veh, kinds, geom)
     to_xy = {"id": "pedestrian_id", "x_est": "x", "y_est": "y"}
     check = check_clip(geom, ped.rename(columns=to_xy), moving_xy)
-    passing_speed = veh[~is_parked & ~is_cross]["vel_est"]
-
-    def listed(mask: pd.Series, kept: bool) -> list[dict[str, Any]]:
-        return [{"vehicle_id": f"veh-{i}", "x_m": float(g["x_est"].mean()),
-                 "y_m": float(g["y_est"].mean()), "samples": len(g),
-                 "median_speed_mps": float(g["vel_est"].median()), "written": kept}
-                for i, g in veh[mask].groupby("id", sort=True)]
-
-    report = {
-        "clip": files.clip,
-        "session_id": files.session_id,
-        "source_files": {k: str(getattr(files, k)) for k in
-                         ("ped_csv", "veh_csv", "ratio_txt", "background_png")},
-        "fps": FPS,
-        "frames": [int(min(ped["frame"].min(), veh["frame"].min() if len(veh) else 10**9)),
-                   int(max(ped["frame"].max(), veh["frame"].max() if len(veh) else 0))],
-        "duration_s": float((ped["frame"].max() - ped["frame"].min()) / FPS),
-        "pedestrians": int(ped["id"].nunique()),
-        "pedestrian_samples": len(ped),
-        "vehicles_written": int(written["id"].nunique()),
-        "vehicle_samples_written": len(written),
-        "crosswalk_vehicles": sorted(passing),
-        "crosswalk_vehicle_speed_mps": {
-            "median": float(passing_speed.median()) if len(passing_speed) else math.nan,
-            "max": float(passing_speed.max()) if len(passing_speed) else math.nan,
-        },
-        "parked_vehicles": listed(is_parked, keep_parked),
-        "cross_street_vehicles": listed(is_cross, keep_cross_street),
-        "negative_speeds_set_to_zero": negative,
-        "geometry": geom.to_dict(),
-        "geometry_source": source,
-        "geometry_check": check,
-    }
+    report = _clip_report(files, ped, veh, kinds, geom, source, check)
     left_out = pd.DataFrame({"vehicle_id": vid, "x": veh["x_est"], "y": veh["y_est"],
                              "kind": np.where(is_parked, "parked", "cross_street")})
-    return ClipResult(files, log, geom, left_out[is_parked | is_cross].reset_index(drop=True),
+    return ClipResult(files, log, geom, left_out[is_parked | kinds.cross].reset_index(drop=True),
                       _round(report))
 
 
