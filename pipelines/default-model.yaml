@@ -20,19 +20,14 @@ stages:
       participants: ${participants}
       seed: ${seed}
       format: mcap
-    outputs: [params.json]
   ingest:
     command: ingest ${work}/logs --out ${out}
     out: ${work}/tracks
     deps: ["${work}/logs"]
-    outputs: [pedestrians.parquet, vehicles.parquet, gaze.parquet, sessions.parquet,
-              ingest_report.json]
   features:
     command: features ${work}/tracks --out ${out}
     out: ${work}/features
     deps: ["${work}/tracks"]
-    outputs: [actions.parquet, gaps.parquet, crossings.parquet, features_report.json,
-              params.json]
   train:
     command: train ${work}/features/gaps.parquet --out ${out}
     out: ${work}/model
@@ -44,4 +39,3 @@ stages:
       models: svm
       no-ranking: true
       workers: ${workers}
-    outputs: [classifier_metrics.json, classifier_metrics.csv, gap_model.skops, params.json]

@@ -26,59 +26,17 @@ stages:
     deps: ["${dut}"]
     params:
       overlays: true
-    outputs:
-      - convert_report.json
-      - dut-01/scene.json
-      - dut-01/pedestrian.csv
-      - dut-01/vehicles.csv
-      - dut-02/scene.json
-      - dut-02/pedestrian.csv
-      - dut-02/vehicles.csv
-      - dut-03/scene.json
-      - dut-03/pedestrian.csv
-      - dut-03/vehicles.csv
-      - dut-04/scene.json
-      - dut-04/pedestrian.csv
-      - dut-04/vehicles.csv
-      - dut-05/scene.json
-      - dut-05/pedestrian.csv
-      - dut-05/vehicles.csv
-      - dut-06/scene.json
-      - dut-06/pedestrian.csv
-      - dut-06/vehicles.csv
-      - dut-07/scene.json
-      - dut-07/pedestrian.csv
-      - dut-07/vehicles.csv
-      - dut-08/scene.json
-      - dut-08/pedestrian.csv
-      - dut-08/vehicles.csv
-      - dut-09/scene.json
-      - dut-09/pedestrian.csv
-      - dut-09/vehicles.csv
-      - dut-10/scene.json
-      - dut-10/pedestrian.csv
-      - dut-10/vehicles.csv
-      - overlays/dut-01.png
-      - overlays/dut-02.png
-      - overlays/dut-03.png
-      - overlays/dut-04.png
-      - overlays/dut-05.png
-      - overlays/dut-06.png
-      - overlays/dut-07.png
-      - overlays/dut-08.png
-      - overlays/dut-09.png
-      - overlays/dut-10.png
+    # the clips' sessions are found in the folder (their number is the data's); ingest
+    # reads the folder, the report stands for the conversion
+    outputs: [convert_report.json]
   ingest:
     command: ingest ${work}/logs --out ${out}
     out: ${work}/tracks
     deps: ["${work}/logs"]
-    outputs: [pedestrians.parquet, vehicles.parquet, gaze.parquet, sessions.parquet,
-              ingest_report.json]
   features:
     command: features ${work}/tracks --out ${out}
     out: ${work}/features
     deps: ["${work}/tracks"]
-    outputs: [actions.parquet, gaps.parquet, crossings.parquet, features_report.json]
   train:
     description: the gap-acceptance model of the hybrid automaton, on the VR gaps
     command: train ${gaps} --out ${out}
@@ -89,7 +47,6 @@ stages:
       seed: ${seed}
       models: svm          # the hybrid automaton needs the SVM only
       no-ranking: true     # Table IV is not needed here (pipelines/gaps-table.yaml has it)
-    outputs: [gap_model.skops, classifier_metrics.json, params.json]
   predict:
     command: predict ${work}/tracks --model ${work}/model --out ${out}
     out: ${work}/predictions
@@ -98,14 +55,10 @@ stages:
       horizon-s: ${horizon_s}
       dt-s: ${dt_s}
       seed: ${seed}
-    outputs: [predictions.parquet, params.json]
   evaluate:
     command: evaluate ${work}/predictions --out ${out}
     out: ${work}/evaluation
     deps: ["${work}/predictions"]
-    outputs: [trajectory_metrics.json, trajectory_metrics.csv,
-              trajectory_metrics_by_state.json, trajectory_metrics_by_state.csv,
-              error_vs_horizon.png, error_by_state.png, params.json]
   breakdown:
     description: hybrid vs CV by horizon, origin state and predicted transition; the goal check
     command: convert dut-breakdown ${work} --out ${out}
@@ -126,4 +79,3 @@ stages:
     out: ${work}/report
     deps: ["${work}/tracks", "${work}/features", "${work}/model", "${work}/evaluation",
            "${work}/breakdown"]
-    outputs: [report.md, report.html, params.json]

@@ -23,9 +23,6 @@ stages:
       test-size: 0.2
       repeats: ${repeats}
       workers: ${workers}
-    outputs: &train_outputs [classifier_metrics.json, classifier_metrics.csv,
-                             feature_ranking.csv, feature_ranking.json,
-                             reliability_diagram.png, gap_model.skops, params.json]
   train-participant:
     command: train ${gaps} --out ${out}
     out: ${work}/model-participant
@@ -34,7 +31,6 @@ stages:
       split: participant
       seed: ${seed}
       workers: ${workers}
-    outputs: *train_outputs
   train-crossing:
     command: train ${gaps} --out ${out}
     out: ${work}/model-crossing
@@ -43,9 +39,7 @@ stages:
       split: crossing
       seed: ${seed}
       workers: ${workers}
-    outputs: *train_outputs
   report:
     command: report ${work}/model ${work}/model-participant ${work}/model-crossing --out ${out}
     out: ${work}/report
     deps: ["${work}/model", "${work}/model-participant", "${work}/model-crossing"]
-    outputs: [report.md, report.html, params.json]
