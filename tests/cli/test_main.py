@@ -2,19 +2,18 @@ import subprocess
 import sys
 
 from tests.conftest import REPO
+from tests.helpers import run_process
 
 
 def test_python_m_pedcli_version():
-    out = subprocess.run([sys.executable, "-m", "pedcli", "--version"], cwd=REPO,
-                         capture_output=True, text=True, check=True)
-    assert out.stdout.startswith("pedcli ")
+    out = run_process("--version")
+    assert out.returncode == 0 and out.stdout.startswith(b"pedcli ")
 
 
 def test_unknown_command_exits_2():
-    out = subprocess.run([sys.executable, "-m", "pedcli", "no-such-command"], cwd=REPO,
-                         capture_output=True, text=True)
+    out = run_process("no-such-command")
     assert out.returncode == 2
-    assert "Traceback" not in out.stderr
+    assert b"Traceback" not in out.stderr
 
 
 def test_cli_start_up_does_not_import_the_heavy_libraries():

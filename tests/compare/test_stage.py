@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -22,7 +20,7 @@ from tests.compare.scripted import (
     scripted_crossings,
 )
 from tests.compare.test_references import FIXTURE
-from tests.conftest import REPO
+from tests.helpers import run_process
 
 
 def write_study(folder, crossings, gaps=None, seed=0):
@@ -275,7 +273,5 @@ def test_cli_defaults_match_the_library():
 
 def test_cli_subprocess_smoke(tmp_path):
     """One real process: python -m pedcli compare exits 2 on a missing folder."""
-    r = subprocess.run([sys.executable, "-m", "pedcli", "compare", str(tmp_path / "none"),
-                        "--out", str(tmp_path / "o")], cwd=REPO, capture_output=True,
-                       text=True)
-    assert r.returncode == 2 and r.stderr.startswith("pedcli: error:")
+    r = run_process("compare", tmp_path / "none", "--out", tmp_path / "o")
+    assert r.returncode == 2 and r.stderr.startswith(b"pedcli: error:")

@@ -10,9 +10,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from typer.testing import CliRunner
 
-from pedcli.cli import app, main
 from pedcli.convert.dut import FPS, SITE_FILE, convert_dut, find_clips, read_track_csv
 from pedcli.errors import InputError, SchemaError
 from pedcli.frames import world_to_crosswalk
@@ -144,12 +142,10 @@ def test_failed_conversion_leaves_previous_outputs(tmp_path: Path) -> None:
     assert not (out / "dut-02").exists()
 
 
-def test_cli_bad_input_is_one_line_exit_2(tmp_path: Path,
-                                          capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(SystemExit) as exc:
-        main(["convert", "dut", str(tmp_path / "nope"), "--out", str(tmp_path / "o")])
-    assert exc.value.code == 2
-    err = capsys.readouterr().err
+def test_cli_bad_input_is_one_line_exit_2(tmp_path: Path, cli) -> None:
+    res = cli("convert", "dut", tmp_path / "nope", "--out", tmp_path / "o")
+    assert res.code == 2
+    err = res.err
     assert err.strip().count("\n") == 0 and "nope: no such folder" in err
     assert "Traceback" not in err
 
@@ -165,14 +161,13 @@ def _one_clip(shared_data: Path, tmp_path: Path, nn: str = "02") -> Path:
     return src
 
 
-def test_shared_clip_converts_with_the_site_geometry(shared_data: Path,
-                                                     tmp_path: Path) -> None:
+def test_shared_clip_converts_with_the_site_geometry(shared_data: Path, tmp_path: Path,
+                                                     cli) -> None:
     src = _one_clip(shared_data, tmp_path)
     out = tmp_path / "logs"
-    cli = CliRunner().invoke(app, ["convert", "dut", str(src), "--out", str(out),
-                                   "--overlays"])
-    assert cli.exit_code == 0, cli.output
-    assert "dut-02" in cli.output
+    res = cli("convert", "dut", src, "--out", out, "--overlays")
+    assert res.code == 0, res.err
+    assert "dut-02" in res.out
     scene = load_scene_json(out / "dut-02" / "scene.json")
     site = json.loads(SITE_FILE.read_text())["clips"]["dut-02"]["geometry"]
     assert [scene.origin_x_m, scene.origin_y_m] == pytest.approx(site["origin_xy_m"], abs=1e-3)

@@ -15,9 +15,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from scipy.ndimage import gaussian_filter
-from typer.testing import CliRunner
 
-from pedcli.cli import app
 from pedcli.convert.combine import find_geometry
 from pedcli.convert.dut import (
     PED_COLUMNS,
@@ -163,7 +161,7 @@ def test_geometry_file_replaces_the_measurement(tmp_path: Path) -> None:
         assert str(geo) in str(exc.value) and "\n" not in str(exc.value)
 
 
-def test_skip_bad_clips_leaves_them_out_and_lists_them(tmp_path: Path) -> None:
+def test_skip_bad_clips_leaves_them_out_and_lists_them(tmp_path: Path, cli) -> None:
     write_clip(tmp_path / "dut", "07")
     bad = write_clip(tmp_path / "dut", "08")
     import matplotlib.image as mpimg
@@ -177,12 +175,11 @@ def test_skip_bad_clips_leaves_them_out_and_lists_them(tmp_path: Path) -> None:
         convert_dut(tmp_path / "dut", tmp_path / "out")
     assert not (tmp_path / "out").exists()
     (tmp_path / "dut" / "intersection_09_traj_ped_filtered.csv").write_text("id\n")
-    res = CliRunner().invoke(app, ["convert", "dut", str(tmp_path / "dut"), "--out",
-                                   str(tmp_path / "out"), "--skip-bad-clips"])
-    assert res.exit_code == 0, res.output
+    res = cli("convert", "dut", tmp_path / "dut", "--out", tmp_path / "out", "--skip-bad-clips")
+    assert res.code == 0, res.err
     rep = json.loads((tmp_path / "out" / "convert_report.json").read_text())
     assert [c["session_id"] for c in rep["clips"]] == ["dut-07"]
     assert [s["session_id"] for s in rep["skipped_clips"]] == ["dut-08", "dut-09"]
     assert "kerbs were not found" in rep["skipped_clips"][0]["reason"]
-    assert "skipped dut-08" in res.output
+    assert "skipped dut-08" in res.out + res.err
     assert not (tmp_path / "out" / "dut-08").exists()

@@ -8,8 +8,6 @@ session at a gap start leaves that gap's features unchanged.
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +19,7 @@ from pedcli.features.stage import extract
 from pedcli.features.truth import match_gaps
 from pedcli.io.parquet import read_table
 from pedcli.tables import GAZE, PEDESTRIANS, SESSIONS, TRUTH_ACTIONS, TRUTH_GAPS, VEHICLES
-from tests.conftest import REPO
+from tests.helpers import run_process
 
 # The hand-fixture tolerances of issue 4, except two speeds: the simulator's truth av_speed is
 # the vehicle's speed at the end of its 50 ms step (braking at up to 8 m/s^2 moves it by up to
@@ -42,9 +40,8 @@ pytestmark = pytest.mark.skipif(not _has_simulate(),
 
 
 def _pedcli(*args: str) -> None:
-    out = subprocess.run([sys.executable, "-m", "pedcli", *args], cwd=REPO,
-                         capture_output=True, text=True)
-    assert out.returncode == 0, out.stderr
+    out = run_process(*args)  # a module-scoped fixture: no capsys for the in-process runner
+    assert out.returncode == 0, out.stderr.decode()
 
 
 @pytest.fixture(scope="module")

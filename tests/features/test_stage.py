@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pandas as pd
@@ -17,7 +15,6 @@ from pedcli.features.stage import run_features
 from pedcli.io.outdir import MANIFEST
 from pedcli.io.parquet import read_table, write_table
 from pedcli.tables import ACTIONS_TABLE, CROSSINGS, GAPS, GAZE, PEDESTRIANS, SESSIONS, VEHICLES
-from tests.conftest import REPO
 from tests.features.scripted import base_scene
 
 SPECS = {"pedestrians": PEDESTRIANS, "vehicles": VEHICLES, "gaze": GAZE, "sessions": SESSIONS}
@@ -96,15 +93,12 @@ def test_unknown_session_is_an_error(tmp_path: Path) -> None:
         run_features(tracks, tmp_path / "out")
 
 
-def test_cli_runs_and_fails_cleanly(tracks: Path, tmp_path: Path) -> None:
+def test_cli_runs_and_fails_cleanly(tracks: Path, tmp_path: Path, cli) -> None:
     out = tmp_path / "cli"
-    ok = subprocess.run([sys.executable, "-m", "pedcli", "features", str(tracks), "--out",
-                         str(out)], cwd=REPO, capture_output=True, text=True)
-    assert ok.returncode == 0, ok.stderr
-    assert "counts per session" in ok.stdout and "s1" in ok.stdout
+    ok = cli("features", tracks, "--out", out)
+    assert ok.code == 0, ok.err
+    assert "counts per session" in ok.out and "s1" in ok.out
     assert (out / "gaps.parquet").exists()
-    bad = subprocess.run([sys.executable, "-m", "pedcli", "features", str(tmp_path / "nope"),
-                          "--out", str(out), "--quiet"], cwd=REPO, capture_output=True,
-                         text=True)
-    assert bad.returncode == 2 and "Traceback" not in bad.stderr
-    assert "nope" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+    bad = cli("features", tmp_path / "nope", "--out", out, "--quiet")
+    assert bad.code == 2 and "Traceback" not in bad.err
+    assert "nope" in bad.err and len(bad.err.strip().splitlines()) == 1

@@ -8,7 +8,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pedcli.cli import main
 from pedcli.errors import InputError, ParameterError
 from pedcli.io.parquet import read_table
 from pedcli.predict.stage import run_predict
@@ -93,12 +92,10 @@ def test_bad_parameters_and_inputs(tmp_path, study):
         run_predict(tmp_path, tmp_path / "o", models=("cv",), horizon_s=1.05, dt_s=0.1)
 
 
-def test_cli_error_is_one_line_exit_2(tmp_path, capsys):
-    with pytest.raises(SystemExit) as e:
-        main(["predict", str(tmp_path / "missing"), "--out", str(tmp_path / "o"),
-              "--models", "cv"])
-    assert e.value.code == 2
-    err = capsys.readouterr().err.strip().splitlines()
+def test_cli_error_is_one_line_exit_2(tmp_path, cli):
+    res = cli("predict", tmp_path / "missing", "--out", tmp_path / "o", "--models", "cv")
+    assert res.code == 2
+    err = res.err.strip().splitlines()
     assert len(err) == 1 and "missing" in err[0]
 
 

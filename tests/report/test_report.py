@@ -5,10 +5,7 @@ from __future__ import annotations
 
 import io
 import json
-import os
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import matplotlib
@@ -19,8 +16,6 @@ import pytest
 
 from pedcli.errors import InputError, SchemaError
 from pedcli.report import build_report
-
-REPO = Path(__file__).resolve().parents[2]
 
 
 def _png(path: Path, label: str) -> None:
@@ -173,18 +168,13 @@ def test_bad_inputs(results: Path, tmp_path: Path) -> None:
         build_report([results], tmp_path / "o")
 
 
-def test_cli_report(results: Path, tmp_path: Path) -> None:
-    env = {**os.environ, "PYTHONPATH": str(REPO), "COLUMNS": "200"}
-    out = subprocess.run([sys.executable, "-m", "pedcli", "report", str(results / "model"),
-                          str(results / "evaluation"), "--out", str(tmp_path / "r")],
-                         capture_output=True, text=True, env=env, timeout=120)
-    assert out.returncode == 0, out.stderr
-    assert "report.html" in out.stdout and (tmp_path / "r" / "report.html").exists()
-    out = subprocess.run([sys.executable, "-m", "pedcli", "report", str(tmp_path / "nope"),
-                          "--out", str(tmp_path / "r2")], capture_output=True, text=True,
-                         env=env, timeout=120)
-    assert out.returncode == 2
-    assert out.stderr.strip().splitlines() == [
+def test_cli_report(results: Path, tmp_path: Path, cli) -> None:
+    res = cli("report", results / "model", results / "evaluation", "--out", tmp_path / "r")
+    assert res.code == 0, res.err
+    assert "report.html" in res.out and (tmp_path / "r" / "report.html").exists()
+    res = cli("report", tmp_path / "nope", "--out", tmp_path / "r2")
+    assert res.code == 2
+    assert res.err.strip().splitlines() == [
         f"pedcli: error: {tmp_path / 'nope'}: no such results file or folder"]
 
 
