@@ -14,7 +14,7 @@ import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import jsonschema
 
@@ -110,6 +110,8 @@ SCHEMA: dict[str, Any] = {
 @dataclass
 class ComparisonResult:
     """comparison.json, one field per top-level key (:data:`SCHEMA`; docs/references.md)."""
+
+    FILE: ClassVar[str] = "comparison.json"
 
     acceptance_curve: dict[str, Any]
     acceptance_curve_protocol: str

@@ -9,11 +9,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
+from pedcli.compare.result import ComparisonResult
 from pedcli.errors import InputError
 from pedcli.provenance import file_sha256
 from pedcli.results import ResultFile
 
-R = TypeVar("R", bound=ResultFile)
+R = TypeVar("R", bound=ResultFile | ComparisonResult)
 
 # every file the report knows how to show, by stage
 KNOWN_FILES = (
@@ -35,7 +36,8 @@ class ResultDir:
     label: str
     files: dict[str, Path] = field(default_factory=dict)
     _json: dict[str, Any] = field(default_factory=dict, repr=False)
-    _results: dict[str, ResultFile] = field(default_factory=dict, repr=False)
+    _results: dict[str, ResultFile | ComparisonResult] = field(default_factory=dict,
+                                                               repr=False)
 
     def has(self, name: str) -> bool:
         return name in self.files

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pedcli.compare.result import ComparisonResult
 from pedcli.provenance import library_versions
 from pedcli.report import paper_values as paper
 from pedcli.report.collect import InputFile, ResultDir
@@ -519,130 +520,130 @@ def _with_ci(v: Any, ci: Any) -> Cell:
     return s
 
 
+def _gap_reference_blocks(label: str, c: ComparisonResult) -> list[Block]:
+    """Accepted gaps against each accepted-gap reference, with the paper's KL beside the
+    like-for-like ones (or the text saying nothing is like for like)."""
+    refs = sorted({*c.kl_divergence, *c.ks, *c.wasserstein_s})
+    pk = c.paper_kl
+    beside = pk["beside"]
+    rows = [[ref, _with_ci(c.kl_divergence.get(ref), c.kl_divergence_ci95.get(ref)),
+             _with_ci(c.ks.get(ref), c.ks_ci95.get(ref)), fmt(c.ks_pvalue.get(ref)),
+             _with_ci(c.wasserstein_s.get(ref), c.wasserstein_s_ci95.get(ref)),
+             fmt(paper.KL_DIVERGENCE) if ref in beside else "–"] for ref in refs]
+    proto = "; ".join(x for x in (
+        c.protocol, f"KL direction: {c.kl_direction}" if c.kl_direction else "",
+        protocol_text(c.binning)) if x)
+    notes = [n.rstrip(". ") + "." for n in (c.ks_note, c.wasserstein_note) if n]
+    differs = [str(x) for x in pk["what_differs"] or [] if x]
+    paper_note = (f"The paper reports KL = {paper.KL_DIVERGENCE} between its VR study and "
+                  f"{paper.KL_REFERENCE}; it publishes no KS or Wasserstein values. "
+                  + (f"Beside it, like for like, with what differs: {'; '.join(differs)}."
+                     if beside else str(pk["note"] or "Nothing of ours is like for like "
+                                        "with it here.")))
+    if not refs:
+        return [Text(f"*{paper_note}*")]
+    return [Table(title=f"Accepted gaps against each accepted-gap reference — {label}",
+                  columns=["reference", "KL divergence [95% CI]", "KS statistic [95% CI]",
+                           "KS p-value", "Wasserstein (s) [95% CI]", "paper KL"],
+                  rows=rows, protocol=proto, note=" ".join([*notes, paper_note]))]
+
+
+def _hdv_blocks(label: str, c: ComparisonResult) -> list[Block]:
+    """This study's accepted gaps against the HDV study's (none without one)."""
+    hdv = c.hdv_study
+    if not hdv:
+        return []
+    sens = [float(r["kl_divergence"]) for r in hdv["kl_sensitivity"]
+            if isinstance(r.get("kl_divergence"), int | float)]
+    return [Table(
+        title=f"Accepted gaps: this study (P) against the HDV study (Q) — {label}",
+        columns=["metric", "value [95% CI]"],
+        rows=[[name, _with_ci(hdv[key], hdv[f"{key}_ci95"])] for name, key in (
+            ("KL(P||Q) (nats)", "kl_divergence"),
+            ("KL(Q||P) (nats)", "kl_divergence_reverse"),
+            ("KS statistic", "ks_statistic"), ("Wasserstein-1 (s)", "wasserstein_s"))]
+        + [["gaps [P, Q]", fmt(hdv["n_gaps"])]],
+        protocol="; ".join(x for x in (str(hdv.get("kl_direction") or ""),
+                                       protocol_text(c.binning)) if x),
+        note="Same code and gap measure for both studies; vehicles that stopped for the "
+             "pedestrian left out and counted (hdv_study.gap_sample)."
+             + (f" KL(P||Q) over bin widths 0.25-2 s and epsilon 1e-9-1e-3: "
+                f"{fmt(min(sens))} to {fmt(max(sens))} nats." if sens else ""))]
+
+
+def _acceptance_curve_blocks(label: str, c: ComparisonResult) -> list[Block]:
+    """The study's P(accept | gap) against each logit reference."""
+    curves = c.acceptance_curve
+    st = curves["study"]
+    beyond = "" if st.get("p50_within_gap_size_range", True) else \
+        " (p50 beyond the study's gaps: extrapolated)"
+    rows = [["this study (logit fit)" + beyond,
+             _with_ci(st["p50_gap_s"], st.get("p50_gap_s_ci95")), "–"]]
+    rows += [[name, fmt(e["p50_gap_s"]), _with_ci(e.get("max_abs_dp"), e.get("max_abs_dp_ci95"))]
+             for name, e in sorted(curves.items()) if name != "study"]
+    return [Table(title=f"P(accept | gap size): this study against logit references — {label}",
+                  columns=["curve", "p50 gap (s) [95% CI]", "max |dP| [95% CI]"], rows=rows,
+                  protocol=c.acceptance_curve_protocol)]
+
+
+def _walking_speed_blocks(label: str, c: ComparisonResult) -> list[Block]:
+    """Sidewalk and crossing speeds beside the paper's, and the tests and references."""
+    speed, sci = c.walking_speed_mps, c.walking_speed_ci95
+    pv = paper.WALKING_SPEED_MPS
+    blocks: list[Block] = [Table(
+        title=f"Walking speed (m/s) — {label}",
+        columns=["where", "ours (mean) [95% CI]", "ours (sd)", "paper VR", "paper real world"],
+        rows=[["sidewalk", _with_ci(speed["sidewalk"], sci["sidewalk"]),
+               fmt(speed["sidewalk_sd"]), fmt(pv["vr_sidewalk"]), fmt(pv["real_sidewalk"])],
+              ["crossing", _with_ci(speed["crossing"], sci["crossing"]),
+               fmt(speed["crossing_sd"]), fmt(pv["vr_crossing"]), fmt(pv["real_crossing"])]],
+        protocol=f"{fmt(speed['n_crossings'])} crossings of "
+                 f"{fmt(speed['n_participants'])} participants"
+                 + (f"; {c.walking_speed_definition}" if c.walking_speed_definition else ""),
+        note="paper: section V-C (VR study; real world after its reference [33]).")]
+    for value, title in (
+            (c.walking_speed_test, "Crossing faster than sidewalk? (paired test over "
+             "participants)"),
+            (c.walking_speed_reference_note, "Real-world sidewalk speed: the paper's text and "
+             "the authors' plot"),
+            (c.walking_speed_references, "Walking speed against each reference"),
+            (c.walking_speed_by_condition, "Walking speed by condition")):
+        if value:
+            blocks.append(_kv_table(f"{title} — {label}", value))
+    return blocks
+
+
+def _reference_provenance(label: str, c: ComparisonResult) -> list[Block]:
+    """The provenance of each reference curve."""
+    if not c.references:
+        return []
+    wanted = ["name", "kind", "citation", "obtained", "measure", "units", "file", "sha256"]
+    cols = [k for k in wanted if any(k in r for r in c.references)]
+    return [Table(title=f"Reference curves (provenance; the rest is in comparison.json) — "
+                        f"{label}",
+                  columns=cols, rows=[[fmt(r.get(k)) for k in cols] for r in c.references])]
+
+
+def _comparison_blocks(label: str, c: ComparisonResult) -> list[Block]:
+    """Every table of one comparison.json."""
+    extra = {k: v for k, v in c.to_dict().items() if k not in _COMPARISON_SHOWN}
+    return [*_gap_reference_blocks(label, c), *_hdv_blocks(label, c),
+            *_acceptance_curve_blocks(label, c),
+            _kv_table(f"Accepted-gap sample — {label}", c.gap_sample),
+            *_walking_speed_blocks(label, c),
+            *([_kv_table(f"Further comparison results — {label}", extra)] if extra else []),
+            *_reference_provenance(label, c)]
+
+
 def comparison_section(dirs: list[ResultDir]) -> Section:
+    """Crossing behaviour against the references and the HDV study (comparison.json) and
+    the compare stage's figures."""
     sec = Section("Crossing behaviour vs human-driven vehicles (Fig. 5, KL divergence)")
-    found = [d for d in dirs if d.has("comparison.json")]
+    found = [d for d in dirs if d.has(ComparisonResult.FILE)]
     if not found:
         sec.blocks.append(_not_produced("Comparison with HDV references", "comparison.json"))
     for d in found:
-        data = d.json("comparison.json")
-        if not isinstance(data, dict):
-            sec.blocks.append(Text(f"*{d.files['comparison.json']}: not a JSON object.*"))
-            continue
-        kl = _dict(data.get("kl_divergence"))
-        ks = _dict(data.get("ks"))
-        ws = _dict(data.get("wasserstein_s"))
-        refs = sorted({*kl, *ks, *ws})
-        kl_ci, ks_ci = _dict(data.get("kl_divergence_ci95")), _dict(data.get("ks_ci95"))
-        ws_ci, ks_p = _dict(data.get("wasserstein_s_ci95")), _dict(data.get("ks_pvalue"))
-        pk = _dict(data.get("paper_kl"))
-        beside = _dict(pk.get("beside"))
-        rows = []
-        for ref in refs:
-            rows.append([ref, _with_ci(kl.get(ref), kl_ci.get(ref)),
-                         _with_ci(ks.get(ref), ks_ci.get(ref)), fmt(ks_p.get(ref)),
-                         _with_ci(ws.get(ref), ws_ci.get(ref)),
-                         fmt(paper.KL_DIVERGENCE) if ref in beside else "–"])
-        proto = "; ".join(x for x in (
-            data.get("protocol") if isinstance(data.get("protocol"), str) else "",
-            f"KL direction: {data['kl_direction']}" if data.get("kl_direction") else "",
-            protocol_text(data.get("binning"))) if x)
-        notes = [str(data[k]).rstrip(". ") + "." for k in ("ks_note", "wasserstein_note")
-                 if data.get(k)]
-        differs = [str(x) for x in pk.get("what_differs") or [] if x]
-        paper_note = (f"The paper reports KL = {paper.KL_DIVERGENCE} between its VR study and "
-                      f"{paper.KL_REFERENCE}; it publishes no KS or Wasserstein values. "
-                      + (f"Beside it, like for like, with what differs: {'; '.join(differs)}."
-                         if beside else str(pk.get("note") or "Nothing of ours is like for "
-                                            "like with it here.")))
-        if refs:
-            sec.blocks.append(Table(
-                title=f"Accepted gaps against each accepted-gap reference — {d.label}",
-                columns=["reference", "KL divergence [95% CI]", "KS statistic [95% CI]",
-                         "KS p-value", "Wasserstein (s) [95% CI]", "paper KL"],
-                rows=rows, protocol=proto, note=" ".join([*notes, paper_note])))
-        else:
-            sec.blocks.append(Text(f"*{paper_note}*"))
-        hdv = _dict(data.get("hdv_study"))
-        if hdv:
-            sens = [float(r["kl_divergence"]) for r in hdv.get("kl_sensitivity") or []
-                    if isinstance(r, dict) and isinstance(r.get("kl_divergence"), int | float)]
-            sec.blocks.append(Table(
-                title=f"Accepted gaps: this study (P) against the HDV study (Q) — {d.label}",
-                columns=["metric", "value [95% CI]"],
-                rows=[[name, _with_ci(hdv.get(key), hdv.get(f"{key}_ci95"))] for name, key in (
-                    ("KL(P||Q) (nats)", "kl_divergence"),
-                    ("KL(Q||P) (nats)", "kl_divergence_reverse"),
-                    ("KS statistic", "ks_statistic"), ("Wasserstein-1 (s)", "wasserstein_s"))]
-                + [["gaps [P, Q]", fmt(hdv.get("n_gaps"))]],
-                protocol="; ".join(x for x in (str(hdv.get("kl_direction") or ""),
-                                               protocol_text(data.get("binning"))) if x),
-                note="Same code and gap measure for both studies; vehicles that stopped for "
-                     "the pedestrian left out and counted (hdv_study.gap_sample)."
-                     + (f" KL(P||Q) over bin widths 0.25-2 s and epsilon 1e-9-1e-3: "
-                        f"{fmt(min(sens))} to {fmt(max(sens))} nats." if sens else "")))
-        curves = _dict(data.get("acceptance_curve"))
-        if curves:
-            st = _dict(curves.get("study"))
-            beyond = "" if st.get("p50_within_gap_size_range", True) else \
-                " (p50 beyond the study's gaps: extrapolated)"
-            c_rows = [["this study (logit fit)" + beyond, _with_ci(
-                st.get("p50_gap_s"), st.get("p50_gap_s_ci95")), "–"]]
-            c_rows += [[name, fmt(e.get("p50_gap_s")), _with_ci(e.get("max_abs_dp"),
-                                                                 e.get("max_abs_dp_ci95"))]
-                       for name, e in sorted(curves.items())
-                       if name != "study" and isinstance(e, dict)]
-            sec.blocks.append(Table(
-                title=f"P(accept | gap size): this study against logit references — {d.label}",
-                columns=["curve", "p50 gap (s) [95% CI]", "max |dP| [95% CI]"], rows=c_rows,
-                protocol=str(data.get("acceptance_curve_protocol") or "")))
-        if isinstance(data.get("gap_sample"), dict):
-            sec.blocks.append(_kv_table(f"Accepted-gap sample — {d.label}", data["gap_sample"]))
-        speed = data.get("walking_speed_mps") or {}
-        if isinstance(speed, dict) and speed:
-            pv = paper.WALKING_SPEED_MPS
-            sci = _dict(data.get("walking_speed_ci95"))
-            sec.blocks.append(Table(
-                title=f"Walking speed (m/s) — {d.label}",
-                columns=["where", "ours (mean) [95% CI]", "ours (sd)", "paper VR",
-                         "paper real world"],
-                rows=[["sidewalk", _with_ci(speed.get("sidewalk"), sci.get("sidewalk")),
-                       fmt(speed.get("sidewalk_sd")), fmt(pv["vr_sidewalk"]),
-                       fmt(pv["real_sidewalk"])],
-                      ["crossing", _with_ci(speed.get("crossing"), sci.get("crossing")),
-                       fmt(speed.get("crossing_sd")), fmt(pv["vr_crossing"]),
-                       fmt(pv["real_crossing"])]],
-                protocol=f"{fmt(speed.get('n_crossings'))} crossings of "
-                         f"{fmt(speed.get('n_participants'))} participants"
-                         + (f"; {data['walking_speed_definition']}"
-                            if data.get("walking_speed_definition") else ""),
-                note="paper: section V-C (VR study; real world after its reference [33])."))
-            for key, title in (("walking_speed_test", "Crossing faster than sidewalk? "
-                                "(paired test over participants)"),
-                               ("walking_speed_reference_note", "Real-world sidewalk speed: "
-                                "the paper's text and the authors' plot"),
-                               ("walking_speed_references", "Walking speed against each "
-                                "reference"),
-                               ("walking_speed_by_condition", "Walking speed by condition")):
-                if data.get(key):
-                    sec.blocks.append(_kv_table(f"{title} — {d.label}", data[key]))
-        else:
-            sec.blocks.append(_not_produced("Walking speeds", "walking_speed_mps in "
-                                            "comparison.json"))
-        extra = {k: v for k, v in data.items() if k not in _COMPARISON_SHOWN}
-        if extra:
-            sec.blocks.append(_kv_table(f"Further comparison results — {d.label}", extra))
-        refs_meta = data.get("references")
-        if isinstance(refs_meta, list) and refs_meta:
-            meta_rows = [r if isinstance(r, dict) else {"reference": r} for r in refs_meta]
-            wanted = ["name", "kind", "citation", "obtained", "measure", "units", "file",
-                      "sha256"]
-            cols = [c for c in wanted if any(c in r for r in meta_rows)] or \
-                _columns(meta_rows, [])
-            sec.blocks.append(Table(title=f"Reference curves (provenance; the rest is in "
-                                          f"comparison.json) — {d.label}",
-                                    columns=cols,
-                                    rows=[[fmt(r.get(c)) for c in cols] for r in meta_rows]))
+        sec.blocks += _comparison_blocks(d.label, d.result(ComparisonResult))
     for name, title, caption in (
             ("gap_cdf.png", "Fig. 5a", "Cumulative distribution of accepted gaps, ours "
              "against the HDV study and each accepted-gap reference (the paper's Fig. 5a)."),
@@ -654,9 +655,8 @@ def comparison_section(dirs: list[ResultDir]) -> Section:
         if not figs:
             sec.blocks.append(_not_produced(title, name))
         for d in figs:
-            proto = protocol_text(d.json("comparison.json").get("binning")) \
-                if d.has("comparison.json") and isinstance(d.json("comparison.json"), dict) \
-                and name == "gap_cdf.png" else ""
+            proto = protocol_text(d.result(ComparisonResult).binning) \
+                if d.has(ComparisonResult.FILE) and name == "gap_cdf.png" else ""
             sec.blocks.append(Figure(title=f"{title} — {d.label}", path=d.files[name],
                                      caption=caption, protocol=proto))
     return sec

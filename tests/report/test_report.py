@@ -33,6 +33,43 @@ def _json(path: Path, obj: object) -> None:
     path.write_text(json.dumps(obj))
 
 
+def _comparison() -> dict[str, object]:
+    """A comparison.json following its schema, with the values the report must show."""
+    curve = {"gap_s": [0.0, 10.0], "p_accept": [0.01, 0.99]}
+    return {
+        "kl_divergence": {"brewer2006": 0.2345, "yannis2013-digitised": 0.1919},
+        "kl_divergence_ci95": {}, "ks": {"brewer2006": 0.1112},
+        "ks_ci95": {"brewer2006": [0.05, 0.2]}, "ks_pvalue": {}, "ks_note": "",
+        "wasserstein_s": {"brewer2006": 0.4321}, "wasserstein_s_ci95": {},
+        "wasserstein_note": "",
+        "walking_speed_mps": {"sidewalk": 1.5111, "crossing": 1.6999, "sidewalk_sd": 0.1222,
+                              "crossing_sd": 0.1333, "n_crossings": 18, "n_participants": 1},
+        "walking_speed_ci95": {"sidewalk": None, "crossing": None},
+        "walking_speed_test": {"ttest_rel": None, "wilcoxon": None, "data_origin": "simulated",
+                               "label": "built in"},
+        "walking_speed_by_condition": {}, "walking_speed_counts": {},
+        "walking_speed_definition": "", "walking_speed_reference_note": {},
+        "walking_speed_references": {},
+        "references": [{"name": "brewer2006", "kind": "acceptance_curve",
+                        "citation": "Brewer et al. 2006, TRR 1982", "file": "brewer2006.yaml",
+                        "sha256": "0" * 64}],
+        "paper_kl": {"value_nats": 0.17, "against": "Yannis et al. (2013)",
+                     "beside": {"yannis2013-digitised": 0.1919}, "what_differs": ["bins"],
+                     "note": None},
+        "acceptance_curve": {"study": {"p50_gap_s": 4.4321, "p50_gap_s_ci95": [4.1, 4.8],
+                                       "curve": curve},
+                             "brewer2006": {"p50_gap_s": 6.5885, "max_abs_dp": 0.6543,
+                                            "curve": curve}},
+        "acceptance_curve_protocol": "",
+        "binning": {"edges_s": [0, 1, 2], "bin_width_s": 1.0, "max_gap_s": 2.0, "n_bins": 2,
+                    "smoothing": "add 1e-6", "direction": "KL(P||Q)"},
+        "bootstrap": {"replicates": 0, "seed": 0, "unit": "participant"},
+        "data_origin": "simulated", "hdv_study": None, "inputs": {}, "kl_direction": "",
+        "gap_sample": {"n_crossings": 18, "n_used": 17, "excluded_vehicle_stopped": 1},
+        "parameters": {}, "protocol": "", "versions": {},
+    }
+
+
 @pytest.fixture
 def results(tmp_path: Path) -> Path:
     w = tmp_path / "w"
@@ -68,18 +105,7 @@ def results(tmp_path: Path) -> Path:
                                              "horizon_s": 1, "ade_m": 0.3131, "n": 12}]})
     for name in ("error_vs_horizon.png", "error_by_state.png"):
         _png(w / "evaluation" / name, name)
-    _json(w / "comparison/comparison.json", {
-        "kl_divergence": {"brewer2006": 0.2345, "yannis2013-digitised": 0.1919},
-        "ks": {"brewer2006": 0.1112}, "ks_ci95": {"brewer2006": [0.05, 0.2]},
-        "wasserstein_s": {"brewer2006": 0.4321},
-        "walking_speed_mps": {"sidewalk": 1.5111, "crossing": 1.6999, "sidewalk_sd": 0.1222,
-                              "crossing_sd": 0.1333, "n_crossings": 18, "n_participants": 1},
-        "references": [{"name": "brewer2006", "citation": "Brewer et al. 2006, TRR 1982"}],
-        "paper_kl": {"value_nats": 0.17, "beside": {"yannis2013-digitised": 0.1919},
-                     "what_differs": ["bins"], "note": None},
-        "acceptance_curve": {"study": {"p50_gap_s": 4.4321, "p50_gap_s_ci95": [4.1, 4.8]},
-                             "brewer2006": {"p50_gap_s": 6.5885, "max_abs_dp": 0.6543}},
-        "binning": {"edges_s": [0, 1, 2], "smoothing": "add 1e-6", "direction": "KL(P||Q)"}})
+    _json(w / "comparison/comparison.json", _comparison())
     for name in ("gap_cdf.png", "acceptance_curve.png", "walking_speed.png"):
         _png(w / "comparison" / name, name)
     return w
@@ -163,6 +189,12 @@ def test_bad_inputs(results: Path, tmp_path: Path) -> None:
                                           "is a required property"):
         build_report([results], tmp_path / "o")
     (results / "model/classifier_metrics.json").unlink()
+    doc = _comparison()
+    del doc["ks"]  # a key the report reads, not guessed at: the file is refused by name
+    _json(results / "comparison/comparison.json", doc)
+    with pytest.raises(InputError, match=r"comparison\.json: not a comparison result .*'ks'"):
+        build_report([results], tmp_path / "o")
+    _json(results / "comparison/comparison.json", _comparison())
     (results / "comparison/gap_cdf.png").write_text("not a png")
     with pytest.raises(InputError, match=r"gap_cdf\.png: not a PNG"):
         build_report([results], tmp_path / "o")
