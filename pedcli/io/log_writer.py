@@ -16,18 +16,17 @@ from typing import Any
 import numpy as np
 import orjson
 import pandas as pd
-from mcap.writer import CompressionType, Writer
 
 from pedcli import __version__
 from pedcli.io import log_schemas as ls
 from pedcli.io.atomic import atomic_outputs, atomic_path, write_bytes_atomic
+from pedcli.io.mcap_bulk import Options, Topic, write_mcap
 from pedcli.scene import Scene
 
 DEFAULT_T0_NS = 1_700_000_000_000_000_000  # session time zero as a log_time (ns)
 DEFAULT_CHUNK_SIZE = 1 << 20  # bytes of uncompressed messages per MCAP chunk
 
-_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
-                "none": CompressionType.NONE, "": CompressionType.NONE}
+_COMPRESSION = {"zstd": "zstd", "lz4": "lz4", "none": "", "": ""}  # option -> chunk field
 
 # CSV file of each stream and its columns (docs/design.md "CSV sessions").
 CSV_FILES = {
@@ -183,35 +182,18 @@ def write_mcap_session(log: SessionLog, path: str | Path, *, compression: str = 
     all_c = np.concatenate(chans) if chans else np.zeros(0, np.int64)
     order = np.argsort(all_t, kind="stable")
 
+    topics = [ls.SCENE] + [p[1] for p in present]
+    channel = np.concatenate(([1], all_c[order]))  # /scene first, at session time zero
+    log_time = np.concatenate(([t0_ns], all_t[order]))
+    messages = [orjson.dumps(log.scene.to_dict()),
+                *np.asarray(payloads, dtype=object)[order].tolist()]
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        if summary:
-            writer = Writer(fh, chunk_size=chunk_size, compression=_COMPRESSION[compression])
-        else:
-            from mcap.writer import IndexType
-
-            writer = Writer(fh, chunk_size=chunk_size, compression=_COMPRESSION[compression],
-                            index_types=IndexType.NONE, repeat_channels=False,
-                            repeat_schemas=False, use_statistics=False,
-                            use_summary_offsets=False)
-        writer.start(profile="", library=f"pedcli {__version__}")
-        topics = [ls.SCENE] + [p[1] for p in present]
-        for topic in topics:
-            sid = writer.register_schema(name=ls.schema_name(topic),
-                                         encoding=ls.SCHEMA_ENCODING,
-                                         data=ls.schema_text(topic).encode("utf-8"))
-            writer.register_channel(topic=topic, message_encoding=ls.MESSAGE_ENCODING,
-                                    schema_id=sid)  # channel id i + 1
-        writer.add_message(channel_id=1, log_time=t0_ns, publish_time=t0_ns,
-                           data=orjson.dumps(log.scene.to_dict()), sequence=0)
-        add = writer.add_message
-        seq = [0] * (len(topics) + 1)
-        t_list = all_t[order].tolist()
-        c_list = all_c[order].tolist()
-        for j, t, c in zip(order.tolist(), t_list, c_list, strict=True):
-            s = seq[c]
-            seq[c] = s + 1
-            add(channel_id=c, log_time=t, data=payloads[j], publish_time=t, sequence=s)
-        writer.finish()
+        write_mcap(fh, [Topic(t, ls.schema_name(t), ls.SCHEMA_ENCODING,
+                              ls.schema_text(t).encode("utf-8"), ls.MESSAGE_ENCODING)
+                        for t in topics],
+                   channel, log_time, messages,
+                   Options(f"pedcli {__version__}", chunk_size, _COMPRESSION[compression],
+                           summary))
 
 
 # --- CSV session folders ---------------------------------------------------------------------
