@@ -26,11 +26,23 @@ def _one(spec: SessionSpec) -> tuple[pd.DataFrame, dict[str, Any], dict[str, lis
     return g, res.summary, segment_speeds(res)
 
 
+def _moving(sel: np.ndarray, x: np.ndarray, y: np.ndarray, stop_m: float = 0.05) -> np.ndarray:
+    """``sel`` (sample indices of a segment) up to where the pedestrian stops: samples
+    within ``stop_m`` of the segment's last position at its end (the pause at the ball box
+    before the next approach) are not walking."""
+    if len(sel) == 0:
+        return sel
+    near = np.hypot(x[sel] - x[sel[-1]], y[sel] - y[sel[-1]]) < stop_m
+    far = np.flatnonzero(~near)
+    return sel[:far[-1] + 2] if len(far) else sel[:1]
+
+
 def segment_speeds(res: SessionResult, edge_samples: int = 5) -> dict[str, list[float]]:
     """Mean speed (m/s) of every truth segment, from the logged tracker positions.
 
     A segment's speed is the distance between the mean of its first and of its last
-    ``edge_samples`` positions over the time between them (tracker noise averages out).
+    ``edge_samples`` positions over the time between them (tracker noise averages out),
+    up to where the pedestrian stops (:func:`_moving`).
     Returns {"sidewalk": [...], "crossing": [...]} (approach + walk away, cross).
     """
     log = res.log
@@ -47,7 +59,7 @@ def segment_speeds(res: SessionResult, edge_samples: int = 5) -> dict[str, list[
     for t0, t1, a in zip(times.tolist(), ends, acts, strict=True):
         if a == "wait":
             continue
-        sel = np.flatnonzero((t >= t0) & (t < t1))
+        sel = _moving(np.flatnonzero((t >= t0) & (t < t1)), x, y)
         if len(sel) < 2 * edge_samples + 2:
             continue
         a_i, b_i = sel[:edge_samples], sel[-edge_samples:]

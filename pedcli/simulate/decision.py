@@ -29,63 +29,32 @@ import numpy as np
 
 from pedcli.errors import ParameterError
 from pedcli.simulate.fit_decision import covariates
+from pedcli.simulate.params_schema import problem
 
 PARAMS_RESOURCE = "simulator_params.json"
 
 
+def _no_constant(name: str) -> None:
+    raise ValueError(f"{name} is not a number JSON allows")
+
+
 def load_params(path: str | Path | None = None) -> dict[str, Any]:
-    """The simulator parameter file (the packaged one when ``path`` is None)."""
+    """The simulator parameter file (the packaged one when ``path`` is None), checked
+    against :data:`pedcli.simulate.params_schema.SCHEMA` (types and ranges): a bad value
+    raises ParameterError naming the file and the key."""
     try:
         if path is None:
             text = resources.files("pedcli").joinpath("data", PARAMS_RESOURCE).read_text("utf-8")
         else:
             text = Path(path).read_text(encoding="utf-8")
-        params = json.loads(text)
-    except (OSError, ValueError) as exc:  # ValueError: not UTF-8, not JSON
-        raise ParameterError(f"cannot read simulator parameters: {exc}", path) from exc
-    if not isinstance(params, dict):
-        raise ParameterError("simulator parameters: expected a JSON object, found "
-                             f"{type(params).__name__}", path)
-    for key in ("decision", "pedestrian", "sensors", "task"):
-        if key not in params or not isinstance(params[key], dict):
-            raise ParameterError(f"simulator parameters: missing block {key!r} (an object)",
-                                 path)
-    if path is not None:
-        _check_like(params, load_params(None), "", path)
-    return params
-
-
-def _check_like(value: Any, default: Any, where: str, path: str | Path) -> None:
-    """``value`` has the structure of the packaged ``default``: the same keys (``_doc``
-    notes aside), lists of the same length, finite numbers where it has numbers, text
-    where it has text. Raises ParameterError naming the key."""
-    def fail(expected: str) -> None:
-        raise ParameterError(f"simulator parameters: {where.rstrip('.') or 'the file'} must "
-                             f"be {expected}, found {json.dumps(value)[:40]}", path)
-
-    if isinstance(default, dict):
-        if not isinstance(value, dict):
-            fail("an object")
-        for key, sub in default.items():
-            if key.startswith("_"):
-                continue
-            if key not in value:
-                raise ParameterError(f"simulator parameters: missing {where}{key}", path)
-            _check_like(value[key], sub, f"{where}{key}.", path)
-    elif isinstance(default, list):
-        if not isinstance(value, list) or len(value) != len(default):
-            fail(f"a list of {len(default)}")
-        for i, (v, d) in enumerate(zip(value, default, strict=True)):
-            _check_like(v, d, f"{where.rstrip('.')}[{i}].", path)
-    elif isinstance(default, bool):
-        if not isinstance(value, bool):
-            fail("true or false")
-    elif isinstance(default, int | float):
-        if isinstance(value, bool) or not isinstance(value, int | float) \
-                or not math.isfinite(value):
-            fail("a finite number")
-    elif isinstance(default, str) and not isinstance(value, str):
-        fail("text")
+        params = json.loads(text, parse_constant=_no_constant)
+    except (OSError, ValueError) as exc:  # ValueError: not UTF-8, not JSON, NaN / Infinity
+        raise ParameterError(f"cannot read simulator parameters: {exc}",
+                             path or PARAMS_RESOURCE) from exc
+    found = problem(params)
+    if found is not None:
+        raise ParameterError(f"simulator parameters: {found}", path or PARAMS_RESOURCE)
+    return dict(params)
 
 
 @dataclass(frozen=True)

@@ -26,9 +26,10 @@ maximise the sum over participants. Nothing here looks at a classifier's score.
 The crossing delay (gap start to crossing start of gaps accepted while waiting) is fitted as
 a shifted exponential (maximum likelihood: shift = minimum, scale = mean - minimum).
 
-Run ``python -m pedcli.simulate.fit_decision GAPS.csv [--out PARAMS.json]`` to refit; it
-rewrites only the ``decision.fit`` and ``decision.delay_fit`` blocks of the parameter file,
-keeping the documented calibration values and assumptions.
+Run ``python -m pedcli.simulate.fit_decision GAPS.csv [--out PARAMS.json] [--holdout ...]``
+to refit; it rewrites the ``decision.fit``, ``heldout_scale`` and ``delay_fit`` blocks and the
+closed-form behaviour values of :mod:`pedcli.simulate.fit_behaviour`, keeping the
+assumptions; then ``python -m pedcli.simulate.fit_moments`` fits the simulated moments.
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ from scipy import optimize, special
 
 from pedcli.errors import InputError
 from pedcli.features.wait import causal_wait_time
+from pedcli.simulate.fit_behaviour import fit_behaviour, set_path
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -242,7 +244,7 @@ def fit_decision(df: pd.DataFrame) -> dict[str, Any]:
 def refit_params(gaps_csv: str | Path, params_path: str | Path,
                  holdout: tuple[str, ...] = ()) -> dict[str, Any]:
     """Refit and rewrite the ``decision.fit`` / ``heldout_scale`` / ``delay_fit`` blocks of a
-    params file."""
+    params file and the closed-form behaviour fits (:mod:`pedcli.simulate.fit_behaviour`)."""
     p = Path(params_path)
     params = json.loads(p.read_text(encoding="utf-8")) if p.exists() else {}
     gaps = load_gaps(gaps_csv)
@@ -254,6 +256,8 @@ def refit_params(gaps_csv: str | Path, params_path: str | Path,
     dec["heldout_scale"] = fitted["heldout_scale"]
     if "delay_fit" in fitted:
         dec["delay_fit"] = fitted["delay_fit"]
+    for path, value in fit_behaviour(gaps[~gaps["participant_id"].isin(holdout)]).items():
+        set_path(params, path, value)
     p.write_text(json.dumps(params, indent=2, sort_keys=False) + "\n", encoding="utf-8")
     return params
 

@@ -80,12 +80,13 @@ def gaze_frame(rng: np.random.Generator, gaze: GazeProcess, t_end: float, rate_h
 
 def truth_frames(pid: str, events: list[tuple[float, str]],
                  gaps: list[dict[str, Any]]) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
-    """``/truth/action`` and ``/truth/gap`` tables, and all gap records (with the state and
-    the latent decision)."""
+    """``/truth/action`` and ``/truth/gap`` tables (the gaps evaluated at their start), and
+    all gap records (with the state, the latent decision and ``evaluated_at``)."""
     actions = pd.DataFrame({"t_s": [round(e[0], 6) for e in events],
                             "pedestrian_id": pid, "action": [e[1] for e in events]})
-    gdf = pd.DataFrame(gaps, columns=[*GAP_COLUMNS, "state", "crossing", "decided"])
-    truth_gaps = gdf[GAP_COLUMNS].copy()
+    gdf = pd.DataFrame(gaps, columns=[*GAP_COLUMNS, "state", "crossing", "decided",
+                                      "evaluated_at"])
+    truth_gaps = gdf.loc[gdf["evaluated_at"] == "gap_start", GAP_COLUMNS].reset_index(drop=True)
     truth_gaps.insert(0, "pedestrian_id", pid)
     for c in GAP_COLUMNS:
         if c not in ("accepted", "vehicle_id"):
@@ -112,7 +113,8 @@ def build_log(run: SessionRun) -> tuple[SessionLog, dict[str, Any]]:
     summary = {
         "session_id": scene.session_id, "participant_id": pid, "condition": spec.condition,
         "duration_s": t_end, "crossings": len(w.crossings),
-        "gaps": len(w.gaps), "accepted": int(truth_gaps["accepted"].sum()),
+        "gaps": len(truth_gaps), "accepted": int(truth_gaps["accepted"].sum()),
+        "gaps_at_zone_entry": len(gdf) - len(truth_gaps),
         "vehicles": len(run.recorder.veh_names), "conflicts": stats.conflicts,
         "queue_clamps": stats.queue_clamps, "blocked_spawns": stats.blocked_spawns,
         "tracker_rate_hz": tr_rate, "eye_rate_hz": eye_rate, "vehicle_rate_hz": veh_rate,

@@ -11,7 +11,8 @@ Truth definitions (DESIGN.md "Gaps and features"):
 - a **gap starts** when a vehicle's front x passes the pedestrian's x (x_vehicle - x_ped
   goes from < 0 to >= 0); the gap ends at the next such pass of any vehicle;
 - it is **evaluated** when at its start the pedestrian is in ``wait`` or in ``approach`` with
-  |x| < the scene's decision zone (``task.decision_zone_m``); it is **accepted** when the
+  |x| < the scene's decision zone (``task.decision_zone_m``), from ``pedestrian.turn_s``
+  after the approach began (turning round at the ball box); it is **accepted** when the
   pedestrian's ``cross`` starts before it ends; a waiting pedestrian decides on it shortly
   before it opens (:meth:`SessionRun._anticipate`), everyone else at its start;
 - its features are those at the gap start: ``av_distance_m``/``av_speed_mps`` of the next
@@ -19,13 +20,15 @@ Truth definitions (DESIGN.md "Gaps and features"):
   pedestrian's x (longitudinal distance, m; speed, m/s); ``wait_time_s`` since the
   current wait began (0 while approaching); ``gaze_ratio`` = share of the previous 1 s
   fixating a vehicle; ``curb_distance_m`` = |y| - road half width (negative on the road);
-  ``cw_distance_m`` = |x| (distance to the crosswalk centre line); ``ped_speed_mps`` = mean
+  ``cw_distance_m`` = hypot(x, curb distance) (the distance to the crosswalk's kerb point,
+  as pedcli's features and the released VR table measure it); ``ped_speed_mps`` = mean
   speed over the previous 1 s. ``vehicle_id`` is that next approaching vehicle.
 - ``/truth/action`` messages are events: the action holds from the message's time on.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -127,7 +130,8 @@ class SessionRun:
             spec.seed, spec.participant, spec.condition)
         self.traits = ped.draw_traits(r_traits, params, self.model.intercept_sd)
         self.behaviour = BEHAVIOURS[spec.condition]
-        self.geo = replace(GEOMETRY, decision_zone_m=float(task["decision_zone_m"]))
+        self.geo = replace(GEOMETRY, decision_zone_m=float(task["decision_zone_m"]),
+                           ball_distance_m=float(task["ball_distance_m"]))
         self.fleet = Fleet(self.behaviour, self.geo)
         self.gaze = GazeProcess(r_gaze, self.traits.gaze_vehicle_share, params["sensors"]["gaze"])
         self.walker = Walker(self.traits, params["pedestrian"], self.rng, self.geo, n_cross,
@@ -152,7 +156,10 @@ class SessionRun:
             if self.t >= 0:
                 if not self.recorder.started:
                     self.recorder.record(self.t, w.position(), self.fleet.vehicles)
+                k = w.k
                 w.transition(self.t, self.fleet.vehicles)
+                if w.k != k and w.state == "approach":
+                    self._zone_entry()
             if w.t_end is not None and self.t >= w.t_end:
                 return self
             if self.t > max_t:
@@ -193,13 +200,30 @@ class SessionRun:
             "wait_time_s": (t_gap - w.wait_start) if w.state == "wait" else 0.0,
             "gaze_ratio": self.gaze.vehicle_ratio(t_now),
             "curb_distance_m": abs(yp) - self.geo.half_width_m,
-            "cw_distance_m": abs(xp),
+            "cw_distance_m": math.hypot(xp, abs(yp) - self.geo.half_width_m),
             "ped_speed_mps": w.mean_speed(t_now),
         }
 
+    def _zone_entry(self) -> None:
+        """A new approach starting inside the decision zone (at the ball box): the gap then
+        running is evaluated at that instant, as pedcli's features evaluate it
+        (``evaluated_at = "zone_entry"``). Kept with the internal gap records, not in
+        ``/truth/gap`` (whose gaps are evaluated at their start); nobody decides on it."""
+        w = self.walker
+        xp, yp = w.position()
+        up = [v for v in self.fleet.vehicles if v.x < xp]
+        if abs(xp) >= self.geo.decision_zone_m or not up:
+            return
+        nxt = max(up, key=lambda v: v.x)
+        feats = self._features(xp, yp, self.t, self.t, (nxt.x, nxt))
+        w.gaps.append({"gap_start_s": self.t, "vehicle_id": nxt.vid, "p_accept": 0.0,
+                       "accepted": False, "decided": False, "state": w.state,
+                       "crossing": w.k, "evaluated_at": "zone_entry", **feats})
+
     def _anticipate(self, t: float) -> None:
         """A waiting pedestrian decides on the coming gap ``lead_s`` before it opens (when
-        the vehicle about to pass is that close); accepting, they creep up to the kerb."""
+        the vehicle about to pass is that close); accepting, they may creep up to the kerb
+        (``waiting.creep_prob``)."""
         w = self.walker
         if w.state != "wait" or w.pending is not None or w.sway is None:
             return
@@ -217,7 +241,7 @@ class SessionRun:
         accept = float(self.rng.random()) < p
         w.anticipated = (up[0].vid, accept, p)
         w.draw_lead()
-        if accept:
+        if accept and float(self.rng.random()) < float(w.pp["waiting"]["creep_prob"]):
             w.sway.creep()
 
     def _gap_start(self, step: Step, t_pass: float, passing: Vehicle) -> None:
@@ -226,7 +250,7 @@ class SessionRun:
         f = step.fraction(t_pass)
         xp, yp = step.ped_at(f)
         w.open_gap = None
-        if not w.evaluates(xp):
+        if not w.evaluates(xp, t_pass):
             return
         nxt = next_vehicle(step, f, xp, passing)
         if nxt is None:
@@ -241,7 +265,7 @@ class SessionRun:
             accept = w.pending is None and float(self.rng.random()) < p
         w.gaps.append({"gap_start_s": t_pass, "vehicle_id": w_next.vid, "p_accept": p,
                        "accepted": False, "decided": accept, "state": w.state,
-                       "crossing": w.k, **feats})
+                       "crossing": w.k, "evaluated_at": "gap_start", **feats})
         w.open_gap = len(w.gaps) - 1
         if accept:
             t_safe = safe_start_time(step, f, (xp, yp), passing, self.behaviour,

@@ -2,7 +2,8 @@
 transition (approach -> wait -> cross -> walk away -> next approach).
 
 The walker holds the truth it produces: ``events`` (``/truth/action``), ``crossings`` and
-``gaps`` (``/truth/gap`` rows, written by :mod:`pedcli.simulate.session`).
+``gaps`` (the evaluated gaps, written by :mod:`pedcli.simulate.session`; those evaluated at
+their start are the ``/truth/gap`` rows).
 """
 
 from __future__ import annotations
@@ -67,6 +68,7 @@ class Walker:
     pending: float | None = None  # planned crossing start after an accepted decision
     open_gap: int | None = None
     t_end: float | None = None
+    pause_until: float | None = None  # end of the stop at the ball box
     events: list[tuple[float, str]] = field(default_factory=lambda: [(0.0, "approach")])
     gaps: list[dict[str, Any]] = field(default_factory=list)
     crossings: list[dict[str, Any]] = field(default_factory=list)
@@ -118,7 +120,11 @@ class Walker:
         elif self.state == "cross" and self.leg.done:
             self._start_walkaway(t)
         elif self.state == "walkaway" and self.leg.done:
-            self._finish_round(t)
+            if self.pause_until is None:  # at the ball box: pick up a ball
+                self.pause_until = t + float(self.rng.uniform(*self.pp["ball_pause_range_s"]))
+            if t >= self.pause_until - EPS_S:
+                self.pause_until = None
+                self._finish_round(t)
 
     def _crossing_due(self, t: float) -> bool:
         return self.pending is not None and t >= self.pending - EPS_S
@@ -191,6 +197,11 @@ class Walker:
 
     @property
     def gaze_action(self) -> str:
+        """The state the gaze process looks by: ``wait_decided`` while waiting with the
+        coming gap (or the crossing) decided on."""
+        if self.state == "wait" and (self.pending is not None or (
+                self.anticipated is not None and self.anticipated[1])):
+            return "wait_decided"
         return self.state if self.state != "done" else "walkaway"
 
     def record_speed(self, t: float, window_s: float = 1.0) -> None:
@@ -205,10 +216,13 @@ class Walker:
         speeds = [s for tt, s in self.speed_hist if tt <= t + EPS_S]
         return float(np.mean(speeds)) if speeds else 0.0
 
-    def evaluates(self, xp: float) -> bool:
-        """Is a gap starting now evaluated (waiting, or approaching inside the zone)?"""
-        return self.state == "wait" or (self.state == "approach"
-                                        and abs(xp) < self.geo.decision_zone_m)
+    def evaluates(self, xp: float, t: float) -> bool:
+        """Is a gap starting at ``t`` evaluated (waiting, or approaching inside the zone and
+        past the turn at the ball box, ``turn_s`` after the approach began)?"""
+        if self.state == "wait":
+            return True
+        return (self.state == "approach" and abs(xp) < self.geo.decision_zone_m
+                and t >= self.events[-1][0] + float(self.pp["turn_s"]) - EPS_S)
 
     def plan_crossing(self, t_pass: float, delay_s: float) -> None:
         """Accepted at ``t_pass``: cross ``delay_s`` later (on reaching the kerb without

@@ -94,9 +94,6 @@ def test_features_agree_with_latent_inputs(
     m = pd.merge_asof(gaps, truth, on="gap_start_s", by=["session_id", "pedestrian_id"],
                       direction="nearest", tolerance=0.1, suffixes=("", "_truth"))
     assert m["av_speed_mps_truth"].notna().all()
-    # the simulator's latent crosswalk distance is |x|; the feature is the distance to the
-    # crosswalk's kerb point (docs/features.md)
-    m["cw_distance_m_truth"] = np.hypot(m["cw_distance_m_truth"], m["curb_distance_m_truth"])
     for col, tol in FEATURE_TOL.items():
         err = (m[col] - m[f"{col}_truth"]).abs()
         assert err.max() <= tol, (col, err.max())

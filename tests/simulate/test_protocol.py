@@ -176,7 +176,9 @@ def test_gaps_evaluated_only_in_wait_or_decision_zone(small_study):
         act = action_at(res, g["gap_start_s"].to_numpy())
         assert set(act) <= {"wait", "approach"}
         appr = act == "approach"
-        assert (g.loc[appr, "cw_distance_m"] < res.log.scene.decision_zone_m).all()
+        # cw_distance_m is the distance to the crosswalk's kerb point: hypot(x, curb)
+        along = np.sqrt(g["cw_distance_m"] ** 2 - g["curb_distance_m"] ** 2)
+        assert (along[appr] < res.log.scene.decision_zone_m + 1e-6).all()
         assert (g.loc[appr, "wait_time_s"] == 0).all()
 
 
@@ -185,7 +187,8 @@ def test_waiting_pedestrians_sway_and_step_slowly(small_study):
     import pandas as pd
 
     g = pd.concat([r.log.truth_gaps for r in small_study.values()])
-    v = g.loc[g["wait_time_s"] > 1.01, "ped_speed_mps"].to_numpy()
+    # rejected gaps: an accepting pedestrian may already be setting off (a rolling start)
+    v = g.loc[(g["wait_time_s"] > 1.01) & ~g["accepted"], "ped_speed_mps"].to_numpy()
     assert len(v) > 20
     assert (v > 0).all()
     assert 0.005 < np.median(v) < 0.1

@@ -1,0 +1,132 @@
+"""Fit the simulator's behaviour parameters to a real VR gaps table (closed-form fits).
+
+Each parameter is read off the real table's gaps at their start (the fitted participants
+only; the caller leaves the held-out ones out):
+
+- ``task.ball_distance_m``: where an approach starts. The released table evaluates the gap
+  running when an approach starts at the approach start (the authors' ``GapFromSpeed.m``
+  clips gap starts to it); those rows are the first gap of each crossing after a session's
+  first one, and where the pedestrian has barely set off (speed below
+  :data:`SETTING_OFF_MPS`) their distance along the kerb is the ball box's. Median.
+- ``pedestrian.wait_x_lognormal_m``: the wait point's distance along the kerb from the
+  crosswalk, lognormal (maximum likelihood: median = exp(mean log x), log-sd = sd log x)
+  over the gaps met while waiting (causal wait > 0).
+
+- ``pedestrian.waiting.creep_prob`` and ``creep_speed_range_mps``: a pedestrian who has
+  decided on the coming gap may set off towards the kerb before it opens (a rolling start).
+  The movers are the accepted waiting gaps faster than the 90th percentile of the rejected
+  waiting gaps (standing still); ``creep_prob`` is their share, the speed range their 10th
+  to 90th percentile, the latter capped at :data:`CREEP_MAX_MPS`: pedcli's labels count a
+  pedestrian faster than their standing threshold as leaving wait (the released table's
+  labels do not), and the simulator's truth must stay what pedcli can measure.
+- ``pedestrian.gaze_vehicle_share_beta`` and ``sensors.gaze.vehicle_share_factor``: method
+  of moments on ``gaze_ratio`` (the share of the last second looking at vehicles). The
+  personal share while waiting is Beta with mean m = the mean over rejected waiting gaps and
+  concentration :data:`GAZE_CONCENTRATION`; each other state's factor is its mean over m:
+  ``wait_decided`` (waiting, the coming gap decided on) from the accepted waiting gaps,
+  ``approach`` from the approach gaps after the approach start, ``walkaway`` from the
+  approach starts (the last second before one is spent at the ball box).
+
+The distance along the kerb of a row is sqrt(cw^2 - curb^2): the table's ``cw_distance_m``
+is the distance to the crosswalk's kerb point (``pedcli.features.geometry.cw_distance``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from pedcli.features.guards import GuardThresholds
+from pedcli.features.wait import causal_wait_time
+
+#: Below this speed (m/s) a pedestrian at the approach start has not yet set off.
+SETTING_OFF_MPS = 0.5
+#: Fastest rolling start while still waiting (m/s): the labels' standing threshold.
+CREEP_MAX_MPS = GuardThresholds().wait_speed_mps
+#: a + b of the Beta distribution of the personal vehicle share while waiting (assumption).
+GAZE_CONCENTRATION = 10.0
+#: Smallest distance along the kerb used in the log (m): the table rounds to centimetres.
+MIN_ALONG_M = 0.01
+
+
+def along_kerb_m(df: pd.DataFrame) -> pd.Series:
+    """Distance (m) along the kerb from the crosswalk centre line, per row."""
+    cw, curb = df["cw_distance_m"], df["curb_distance_m"]
+    return pd.Series(np.sqrt(np.maximum(cw * cw - curb * curb, 0.0)), index=df.index)
+
+
+def approach_starts(df: pd.DataFrame) -> pd.DataFrame:
+    """Rows evaluated at an approach start: the first gap of a crossing after the session's
+    first crossing, met while approaching (causal wait 0)."""
+    wait = causal_wait_time(df)
+    first = ~df.duplicated(["session_id", "crossing_id"])
+    later = df["crossing_id"] > df.groupby("session_id")["crossing_id"].transform("min")
+    return df[first & later & (wait == 0)]
+
+
+def fit_ball_distance(df: pd.DataFrame) -> float:
+    """Median distance along the kerb (m) of the approach starts not yet under way."""
+    starts = approach_starts(df)
+    still = starts[starts["ped_speed_mps"] < SETTING_OFF_MPS]
+    if still.empty:
+        raise ValueError("no approach starts below the setting-off speed in the table")
+    return float(np.median(along_kerb_m(still)))
+
+
+def fit_wait_x(df: pd.DataFrame) -> tuple[float, float]:
+    """Lognormal (median m, log-sd) of the distance along the kerb of the waiting gaps."""
+    waiting = df[causal_wait_time(df) > 0]
+    if len(waiting) < 2:
+        raise ValueError("fewer than two gaps met while waiting in the table")
+    logx = np.log(np.maximum(along_kerb_m(waiting).to_numpy(dtype=np.float64), MIN_ALONG_M))
+    return float(np.exp(logx.mean())), float(logx.std(ddof=1))
+
+
+def fit_creep(df: pd.DataFrame) -> dict[str, float | list[float]]:
+    """Share of rolling starts among the accepted waiting gaps and their speed range."""
+    waiting = df[causal_wait_time(df) > 0]
+    still = float(waiting.loc[~waiting["accepted"], "ped_speed_mps"].quantile(0.9))
+    acc = waiting.loc[waiting["accepted"], "ped_speed_mps"]
+    movers = acc[acc > still]
+    if len(movers) < 2:
+        raise ValueError("fewer than two rolling starts in the table")
+    return {"pedestrian.waiting.creep_prob": float(len(movers) / len(acc)),
+            "pedestrian.waiting.creep_speed_range_mps": [
+                float(movers.quantile(0.1)), min(float(movers.quantile(0.9)), CREEP_MAX_MPS)]}
+
+
+def fit_gaze(df: pd.DataFrame) -> dict[str, float | list[float]]:
+    """Beta parameters of the waiting vehicle share and the state factors (see module)."""
+    wait = causal_wait_time(df) > 0
+    starts = df.index.isin(approach_starts(df).index)
+    gaze = df["gaze_ratio"]
+    groups = {"wait": wait & ~df["accepted"], "wait_decided": wait & df["accepted"],
+              "approach": ~wait & ~starts, "walkaway": pd.Series(starts, index=df.index)}
+    means = {k: float(gaze[m].mean()) for k, m in groups.items()}
+    if any(not np.isfinite(v) for v in means.values()) or means["wait"] <= 0:
+        raise ValueError("gaze: a state without gaps in the table")
+    m = means["wait"]
+    out: dict[str, float | list[float]] = {
+        "pedestrian.gaze_vehicle_share_beta": [GAZE_CONCENTRATION * m,
+                                               GAZE_CONCENTRATION * (1.0 - m)]}
+    for k in ("wait_decided", "approach", "walkaway"):
+        out[f"sensors.gaze.vehicle_share_factor.{k}"] = means[k] / m
+    return out
+
+
+def fit_behaviour(df: pd.DataFrame) -> dict[str, float | list[float]]:
+    """The closed-form behaviour fits of a gaps table, by parameter path."""
+    median, sigma = fit_wait_x(df)
+    return {"task.ball_distance_m": fit_ball_distance(df),
+            "pedestrian.wait_x_lognormal_m": [median, sigma], **fit_creep(df), **fit_gaze(df)}
+
+
+def set_path(params: dict[str, Any], path: str, value: Any) -> None:
+    """Set ``params[a][b]...`` for the dotted ``path`` (the blocks must exist)."""
+    *blocks, key = path.split(".")
+    node = params
+    for b in blocks:
+        node = node[b]
+    node[key] = value

@@ -1,0 +1,127 @@
+"""Fit the simulator parameters that only a simulation can relate to the real gaps table.
+
+Method of simulated moments, in this order, each on a simulated study of
+:data:`FIT_PARTICIPANTS` participants x the three conditions, seed :data:`FIT_SEED`, with
+common random numbers across the values tried (root found by Brent's method):
+
+1. ``pedestrian.waiting.sway_speed_sd_mps`` (the sway while waiting): the median speed of
+   the rejected gaps met while waiting equals the real table's (its fitted participants);
+2. ``decision.calibration.offset``: the latent model (:mod:`pedcli.simulate.decision`) is
+   fitted to real gaps but decides on simulated ones, which are not the real ones in every
+   respect; its offset (a base rate on the logit scale) is the parameter that moves the
+   accepted share. The share of the evaluated gaps (at their start and at zone entry, as
+   pedcli's features evaluate them) that are accepted equals the real table's.
+
+Nothing here looks at a classifier's score. ``python -m pedcli.simulate.fit_moments
+GAPS.csv --holdout p08,p09,p10 [--out PARAMS.json] [--workers N]`` rewrites the two values
+and records each fit in ``decision.moment_fit``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy import optimize
+
+from pedcli.features.wait import causal_wait_time
+from pedcli.parallel import map_tasks
+from pedcli.simulate.decision import load_params
+from pedcli.simulate.fit_behaviour import set_path
+from pedcli.simulate.fit_decision import default_params_path, load_gaps
+from pedcli.simulate.session import SessionRun
+from pedcli.simulate.study import study_specs
+
+FIT_PARTICIPANTS = 30
+FIT_SEED = 1
+SWAY_PATH = "pedestrian.waiting.sway_speed_sd_mps"
+OFFSET_PATH = "decision.calibration.offset"
+#: search interval and tolerance of each fitted value
+BRACKETS = {SWAY_PATH: (0.0005, 0.05, 2e-4), OFFSET_PATH: (-4.0, 2.0, 0.01)}
+
+
+def _session_gaps(task: tuple[Any, dict[str, Any]]) -> list[dict[str, Any]]:
+    """The evaluated gap records of one simulated session."""
+    spec, params = task
+    return SessionRun(spec, params).run().walker.gaps
+
+
+def simulated_gaps(params: dict[str, Any], workers: int = 1) -> pd.DataFrame:
+    """Every evaluated gap of the fitting study under ``params``."""
+    tasks = [(s, params) for s in study_specs(FIT_PARTICIPANTS, FIT_SEED)]
+    return pd.DataFrame([g for gaps in map_tasks(_session_gaps, tasks, workers=workers)
+                         for g in gaps])
+
+
+def waiting_speed(gaps: pd.DataFrame) -> float:
+    """Median ``ped_speed_mps`` of the rejected gaps met while waiting (simulated records)."""
+    sel = (gaps["wait_time_s"] > 0) & ~gaps["accepted"].astype(bool)
+    return float(gaps.loc[sel, "ped_speed_mps"].median())
+
+
+def accepted_share(gaps: pd.DataFrame) -> float:
+    return float(gaps["accepted"].astype(bool).mean())
+
+
+def fit_one(params: dict[str, Any], path: str, moment: Callable[[pd.DataFrame], float],
+            target: float, workers: int = 1) -> dict[str, Any]:
+    """The value of ``path`` at which ``moment`` of the simulated gaps equals ``target``."""
+    def gap(value: float) -> float:
+        p = copy.deepcopy(params)
+        set_path(p, path, value)
+        return moment(simulated_gaps(p, workers)) - target
+
+    lo, hi, tol = BRACKETS[path]
+    value = float(optimize.brentq(gap, lo, hi, xtol=tol))
+    return {"parameter": path, "value": value, "target": target,
+            "simulated": gap(value) + target, "participants": FIT_PARTICIPANTS,
+            "seed": FIT_SEED}
+
+
+def real_moments(real: pd.DataFrame) -> dict[str, float]:
+    """The targets: median speed of the rejected waiting gaps, accepted share."""
+    waiting = (causal_wait_time(real) > 0) & ~real["accepted"]
+    return {SWAY_PATH: float(np.median(real.loc[waiting, "ped_speed_mps"])),
+            OFFSET_PATH: float(real["accepted"].mean())}
+
+
+def fit_moments(params: dict[str, Any], real: pd.DataFrame, workers: int = 1
+                ) -> list[dict[str, Any]]:
+    """Fit the sway, then the offset (see module); updates ``params`` in place."""
+    targets = real_moments(real)
+    fits = []
+    for path, moment in ((SWAY_PATH, waiting_speed), (OFFSET_PATH, accepted_share)):
+        fit = fit_one(params, path, moment, targets[path], workers)
+        set_path(params, path, fit["value"])
+        fits.append(fit)
+    return fits
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("gaps_csv", help="a gaps table, e.g. vavi_gaps_p01-p10.csv")
+    ap.add_argument("--out", default=str(default_params_path()),
+                    help="parameter file to update (default: the packaged one)")
+    ap.add_argument("--holdout", default="", help="comma list of participants left out")
+    ap.add_argument("--workers", type=int, default=1)
+    args = ap.parse_args(argv)
+    holdout = [p for p in args.holdout.split(",") if p]
+    gaps = load_gaps(args.gaps_csv)
+    out = Path(args.out)
+    params = load_params(out)
+    fits = fit_moments(params, gaps[~gaps["participant_id"].isin(holdout)], args.workers)
+    params["decision"]["moment_fit"] = {
+        "protocol": "method of simulated moments (pedcli.simulate.fit_moments)",
+        "source": Path(args.gaps_csv).name, "held_out_participants": holdout, "fits": fits}
+    out.write_text(json.dumps(params, indent=2) + "\n", encoding="utf-8")
+    print(json.dumps(fits, indent=2))
+
+
+if __name__ == "__main__":
+    main()
