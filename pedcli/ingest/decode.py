@@ -1,8 +1,11 @@
 """Batched decoding of JSON message payloads into Arrow columns, checked against the contract.
 
 The fast path hands a whole batch (newline-joined payloads) to ``pyarrow.json`` with the
-topic's explicit Arrow schema: no Python object per message or field. When that fails
-(a payload that is not a JSON object, a value of the wrong type, NaN literals), the batch is
+topic's explicit Arrow schema: no Python object per message or field. ``pyarrow.json`` reads
+a stream of JSON values (a newline is only whitespace to it), so the batch goes that way only
+when each payload is one JSON object on its own (:func:`one_object_each`): then every row is
+the message in its place. When that test or the decoding fails (a payload that is not one
+JSON object, a value of the wrong type, NaN literals, braces inside strings), the batch is
 decoded again message by message to name the first offending record, or to turn
 ``NaN``/``Infinity`` literals into missing values that the stream repairs count.
 """
@@ -58,6 +61,40 @@ TOPIC_FIELDS: dict[str, TopicFields] = {
 }
 
 
+def one_object_each(text: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> bool:
+    """Whether every payload ``text[starts[k]:ends[k]]`` (uint8; payloads apart from each
+    other, only JSON whitespace around them) is one JSON object with no other brace.
+
+    Each payload must start with ``{`` and end with ``}``, and the text must hold as many of
+    each as there are payloads. Then, if the text decodes, its rows are the payloads in order:
+    a payload's first ``}`` would otherwise be inside a string, and a string cannot run on
+    into the next payload (the newline between them is a control character, which JSON
+    refuses in strings), so a payload can neither hold two objects nor share one with its
+    neighbour. Payloads whose strings hold braces fail the test (and are decoded another way).
+    """
+    n = len(starts)
+    if n == 0 or (ends - starts < 2).any():
+        return False
+    if not ((text[starts] == 0x7B).all() and (text[ends - 1] == 0x7D).all()):
+        return False
+    return bool(np.count_nonzero(text == 0x7B) == n and np.count_nonzero(text == 0x7D) == n)
+
+
+def _read_json(text: bytes | memoryview, schema: pa.Schema, rows: int) -> pa.Table | None:
+    """``text`` decoded with ``schema`` (other fields ignored), or None if it does not
+    decode into ``rows`` rows."""
+    try:
+        table = pj.read_json(
+            pa.py_buffer(text),
+            read_options=pj.ReadOptions(use_threads=False,
+                                        block_size=max(1 << 20, 2 * len(text))),
+            parse_options=pj.ParseOptions(explicit_schema=schema,
+                                          unexpected_field_behavior="ignore"))
+    except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError):
+        return None
+    return table if table.num_rows == rows else None
+
+
 def decode_batch(topic: str, data: bytes, bounds: np.ndarray, first_number: int,
                  path: str | Path) -> pa.Table:
     """Decode the JSON payloads of ``topic`` into a table of its fields (missing -> null).
@@ -70,18 +107,9 @@ def decode_batch(topic: str, data: bytes, bounds: np.ndarray, first_number: int,
     """
     spec = TOPIC_FIELDS[topic]
     table: pa.Table | None = None
-    if len(bounds):
-        try:
-            table = pj.read_json(
-                pa.py_buffer(data),
-                read_options=pj.ReadOptions(use_threads=False,
-                                            block_size=max(1 << 20, 2 * len(data))),
-                parse_options=pj.ParseOptions(explicit_schema=spec.schema,
-                                              unexpected_field_behavior="ignore"))
-            if table.num_rows != len(bounds):
-                table = None
-        except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError):
-            table = None
+    if len(bounds) and one_object_each(np.frombuffer(data, np.uint8), bounds[:, 0],
+                                       bounds[:, 1]):
+        table = _read_json(data, spec.schema, len(bounds))
     if table is None:
         payloads = [data[a:b] for a, b in np.asarray(bounds).tolist()]
         table = _decode_slow(topic, spec, payloads, first_number, path, f"{topic} message")

@@ -104,18 +104,24 @@ class StreamWriter:
             return
         self.counts.read += n
         table = table.select(self._value_schema.names)
-        ok = None
-        for name in self.finite_cols:
-            col = table.column(name)
-            good = pc.is_finite(col).fill_null(False)
-            ok = good if ok is None else pc.and_(ok, good)
-        if ok is not None and not pc.all(ok).as_py():
-            table = table.filter(ok)
-            self.counts.nonfinite += n - table.num_rows
-        table = self._drop_implausible(table)
-        if table.num_rows == 0:
-            return
-        t = table.column(self.time_col).to_numpy()
+        # the masks in NumPy, one filter: a missing value counts as not finite
+        values = {name: _floats(table.column(name)) for name in self.finite_cols}
+        keep = np.ones(n, dtype=bool)
+        for v in values.values():
+            keep &= np.isfinite(v)
+        self.counts.nonfinite += n - int(np.count_nonzero(keep))
+        implausible = np.zeros(n, dtype=bool)
+        for name, limit in self.limits.items():  # limited columns are finite columns
+            implausible |= keep & (np.abs(values[name]) > limit)
+        self.counts.implausible += int(np.count_nonzero(implausible))
+        keep &= ~implausible
+        t = values[self.time_col] if self.time_col in values else _floats(
+            table.column(self.time_col))
+        if not keep.all():
+            table = table.filter(pa.array(keep))
+            t = t[keep]
+            if table.num_rows == 0:
+                return
         self._count_unsorted(table, t)
         if t.min() <= self._flushed_max:
             late = t <= self._flushed_max
@@ -126,17 +132,6 @@ class StreamWriter:
                 return
         pending = table if self._pending is None else pa.concat_tables([self._pending, table])
         self._pending = self._flush(pending, float(t.min()))
-
-    def _drop_implausible(self, table: pa.Table) -> pa.Table:
-        ok = None
-        for name, limit in self.limits.items():
-            good = pc.less_equal(pc.abs(table.column(name)), limit).fill_null(True)
-            ok = good if ok is None else pc.and_(ok, good)
-        if ok is None or pc.all(ok).as_py():
-            return table
-        kept = table.filter(ok)
-        self.counts.implausible += table.num_rows - kept.num_rows
-        return kept
 
     def _count_unsorted(self, table: pa.Table, t: np.ndarray) -> None:
         if self.id_col is None:
@@ -168,20 +163,29 @@ class StreamWriter:
 
     # --- output ----------------------------------------------------------------------------
     def _sort_dedupe(self, table: pa.Table) -> pa.Table:
-        keys = [(self.time_col, "ascending")]
+        """Rows sorted by (time, id), stably (a sorted table is kept as it is), and of
+        repeated (time, id) rows the first kept; ids compare as Arrow and Python compare
+        strings (by code point)."""
+        n = table.num_rows
+        t = _floats(table.column(self.time_col))
+        rank = np.zeros(n, dtype=np.int64)
         if self.id_col is not None:
-            keys.append((self.id_col, "ascending"))
-        table = table.take(pc.sort_indices(table, sort_keys=keys))
-        if table.num_rows < 2:
+            enc = pc.dictionary_encode(table.column(self.id_col)).combine_chunks()
+            names = enc.dictionary.to_pylist()
+            ranks = np.empty(len(names), dtype=np.int64)
+            ranks[sorted(range(len(names)), key=names.__getitem__)] = np.arange(len(names))
+            rank = ranks[enc.indices.to_numpy(zero_copy_only=False)]
+        if n > 1:
+            dt = np.diff(t)
+            if ((dt < 0) | ((dt == 0) & (np.diff(rank) < 0))).any():
+                order = np.lexsort((rank, t))  # stable: equal keys keep file order
+                table, t, rank = table.take(pa.array(order)), t[order], rank[order]
+        if n < 2:
             return table
-        t = table.column(self.time_col)
-        same = pc.equal(t.slice(1), t.slice(0, table.num_rows - 1))
-        if self.id_col is not None:
-            ids = table.column(self.id_col)
-            same = pc.and_(same, pc.equal(ids.slice(1), ids.slice(0, table.num_rows - 1)))
-        if pc.any(same).as_py():
-            keep = np.concatenate([[True], ~same.to_numpy(zero_copy_only=False)])
-            self.counts.duplicates += int(np.count_nonzero(~keep))
+        same = (t[1:] == t[:-1]) & (rank[1:] == rank[:-1])
+        if same.any():
+            keep = np.concatenate([[True], ~same])
+            self.counts.duplicates += int(np.count_nonzero(same))
             table = table.filter(pa.array(keep))
         return table
 
@@ -200,7 +204,7 @@ class StreamWriter:
         n = table.num_rows
         sid = pa.DictionaryArray.from_arrays(pa.array(np.zeros(n, dtype=np.int32)),
                                              pa.array([self.session_id])).cast(pa.string())
-        arrays = [sid] + [table.column(f.name).cast(f.type) for f in self._value_schema]
+        arrays = [sid] + [_typed(table.column(f.name), f.type) for f in self._value_schema]
         out = pa.Table.from_arrays(arrays, schema=self.spec.schema)
         if self._writer is None:
             self.part_path.parent.mkdir(parents=True, exist_ok=True)
@@ -247,6 +251,15 @@ class StreamWriter:
         merged = self._sort_dedupe(everything)
         self.part_path.unlink()
         self._write(merged)
+
+
+def _floats(col: pa.ChunkedArray | pa.Array) -> np.ndarray:
+    """A numeric column as float64 values, a missing value as NaN."""
+    return np.asarray(col.to_numpy(zero_copy_only=False), dtype=np.float64)
+
+
+def _typed(col: pa.ChunkedArray, typ: pa.DataType) -> pa.ChunkedArray:
+    return col if col.type == typ else col.cast(typ)
 
 
 def merge_parts(writer: StreamWriter, parts: list[str]) -> StreamCounts:

@@ -196,6 +196,36 @@ def test_mcap_message_violates_schema(run_cli, tmp_path: Path, out: Path) -> Non
     _out_untouched(out)
 
 
+@pytest.mark.parametrize(("first", "second", "number"), [
+    (b'{"pedestrian_id":"a","x":1,"y":2}{"pedestrian_id":"b","x":3,"y":4}', b"", "1"),
+    (b'{"pedestrian_id":"a","x":1,"y":2} {"pedestrian_id":"b","x":3,"y":4}', b"  ", "1"),
+    (b'{"pedestrian_id":"a","x":', b'1,"y":2}', "1"),
+])
+def test_payloads_that_would_decode_together_are_errors(  # type: ignore[no-untyped-def]
+        run_cli, tmp_path: Path, out: Path, first: bytes, second: bytes, number: str) -> None:
+    # joined, these payloads read as rows of another message's payload: each one alone is
+    # not one JSON object, and the error names the first such message
+    scene = json.dumps(scripted.scene("s").to_dict()).encode()
+    good = b'{"pedestrian_id":"a","x":0,"y":0}'
+    _raw_mcap(tmp_path / "v.mcap", [("/scene", scene), ("/pedestrian/state", first),
+                                   ("/pedestrian/state", second), ("/pedestrian/state", good)])
+    _one_line_error(run_cli("ingest", tmp_path / "v.mcap", "--out", out), "v.mcap",
+                    f"/pedestrian/state message {number}", "not valid JSON")
+    _out_untouched(out)
+
+
+def test_braces_inside_strings_are_read_as_they_are(  # type: ignore[no-untyped-def]
+        run_cli, tmp_path: Path) -> None:
+    scene = json.dumps(scripted.scene("s").to_dict()).encode()
+    _raw_mcap(tmp_path / "v.mcap", [("/scene", scene),
+                                   ("/pedestrian/state", b'{"pedestrian_id":"{a}","x":1,"y":2}'),
+                                   ("/pedestrian/state", b'{"pedestrian_id":"b}","x":3,"y":4}')])
+    ans = run_cli("ingest", tmp_path / "v.mcap", "--out", tmp_path / "o")
+    assert ans.code == 0, ans.err
+    ped = read_table(tmp_path / "o" / "pedestrians.parquet", PEDESTRIANS)
+    assert sorted(ped["pedestrian_id"]) == ["b}", "{a}"]
+
+
 def test_duplicate_session_ids(run_cli, tmp_path: Path, out: Path) -> None:  # type: ignore[no-untyped-def]
     shutil.copy(FIXTURES / "rotated.mcap", tmp_path / "copy.mcap")
     ans = run_cli("ingest", FIXTURES / "rotated.mcap", tmp_path / "copy.mcap", "--out", out)
