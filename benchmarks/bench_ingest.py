@@ -4,10 +4,18 @@
         [--study-participants 10] [--study-logs DIR]
 
 First, on a simulated study (``--study-participants`` participants x 3 conditions, written by
-``pedcli.simulate``; or the MCAP files of ``--study-logs``): ``pedcli.ingest.ingest`` against
-the floor, reading every chunk record and decompressing it (mcap's ``Chunk.read`` and
-``get_chunk_data_stream``, nothing decoded), and against the bare loop below: wall and CPU
-time, both ratios, in one run. Then:
+``pedcli.simulate``; or the MCAP files of ``--study-logs``), in one run, wall and CPU time of
+``pedcli.ingest.ingest`` against two floors and the bare loop below, each ratio labelled:
+
+- the strict floor: every chunk record read and decompressed (mcap's ``Chunk.read`` and
+  ``get_chunk_data_stream`` at the chunk index's offsets), nothing else;
+- the record-reader floor: every record of the file read with mcap's own ``StreamReader``
+  (``emit_chunks=True``) and every chunk decompressed. Its message-index records are parsed
+  entry by entry in Python, about 9x the strict floor: the "reading the chunk records and
+  decompressing them" of 1.35 s that issue #22 measured on a study of this size must have
+  been this (the strict floor of that study is about 0.14 s).
+
+Then:
 
 Measures, on synthetic sessions written with :mod:`pedcli.io.log_writer` (1 pedestrian at
 60 Hz, 4 vehicles at 60 Hz, gaze at 120 Hz: 420 messages per second of session):
@@ -53,7 +61,7 @@ sys.path.insert(0, str(REPO))
 from mcap.data_stream import ReadDataStream  # noqa: E402
 from mcap.reader import SeekingReader, make_reader  # noqa: E402
 from mcap.records import Chunk  # noqa: E402
-from mcap.stream_reader import get_chunk_data_stream  # noqa: E402
+from mcap.stream_reader import StreamReader, get_chunk_data_stream  # noqa: E402
 
 from pedcli.ingest import ingest  # noqa: E402
 from pedcli.io.log_writer import SessionLog, write_csv_session, write_mcap_session  # noqa: E402
@@ -121,19 +129,38 @@ def read_decompress(files: list[Path]) -> int:
     return n
 
 
+def read_records_decompress(files: list[Path]) -> int:
+    """The record-reader floor: every record read by mcap's StreamReader (its message
+    indexes parsed entry by entry), every chunk decompressed (bytes out); nothing decoded."""
+    n = 0
+    for f in files:
+        with open(f, "rb") as fh:
+            for record in StreamReader(fh, emit_chunks=True).records:
+                if isinstance(record, Chunk):
+                    n += get_chunk_data_stream(record)[1]
+    return n
+
+
+def _ratio(a: tuple[float, float], b: tuple[float, float]) -> dict[str, float]:
+    return {"wall": a[0] / b[0], "cpu": a[1] / b[1]}
+
+
 def study_vs_floor(files: list[Path], work: Path, repeat: int) -> dict[str, object]:
-    """ingest against the read+decompress floor and the bare loop, on the same files."""
+    """ingest against both floors and the bare loop, on the same files, in one run."""
     floor = best_wall_cpu(lambda: read_decompress(files), repeat)
+    records = best_wall_cpu(lambda: read_records_decompress(files), repeat)
     bare = best_wall_cpu(lambda: bare_loop(files), repeat)
     run = best_wall_cpu(lambda: ingest(files, work / "out_study"), repeat)
     return {
         "files": len(files), "mcap_bytes": sum(f.stat().st_size for f in files),
         "decompressed_bytes": read_decompress(files), "messages": bare_loop(files),
         "floor_s": {"wall": floor[0], "cpu": floor[1]},
+        "record_reader_floor_s": {"wall": records[0], "cpu": records[1]},
         "bare_loop_s": {"wall": bare[0], "cpu": bare[1]},
         "ingest_s": {"wall": run[0], "cpu": run[1]},
-        "ingest_to_floor_ratio": {"wall": run[0] / floor[0], "cpu": run[1] / floor[1]},
-        "ingest_to_bare_ratio": {"wall": run[0] / bare[0], "cpu": run[1] / bare[1]},
+        "ingest_to_floor_ratio": _ratio(run, floor),
+        "ingest_to_record_reader_floor_ratio": _ratio(run, records),
+        "ingest_to_bare_ratio": _ratio(run, bare),
     }
 
 
@@ -193,7 +220,7 @@ def decode_alternatives(path: Path, repeat: int) -> dict[str, float]:
             "json.loads per message + pa.array": n / best(with_json, repeat)}
 
 
-def main() -> None:
+def _arguments() -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=300.0, help="length of a normal session")
     ap.add_argument("--sessions", type=int, default=4)
@@ -204,79 +231,100 @@ def main() -> None:
                     help="participants of the simulated study (0: skip that part)")
     ap.add_argument("--study-logs", type=Path, default=None,
                     help="MCAP files of an existing study instead of simulating one")
-    args = ap.parse_args()
+    return ap.parse_args()
 
-    load_start = list(os.getloadavg())
-    work = Path(tempfile.mkdtemp(prefix="bench_ingest_"))
-    try:
-        study = None
-        if args.study_logs is not None or args.study_participants > 0:
-            files = (sorted(args.study_logs.glob("*.mcap")) if args.study_logs is not None
-                     else simulated_study(args.study_participants, work / "study"))
-            study = study_vs_floor(files, work, args.repeat)
-            study["participants"] = (None if args.study_logs is not None
-                                     else args.study_participants)
-        mcaps, csvs = [], []
-        for i in range(args.sessions):
-            log = make_session(f"p{i:02d}-bench", args.seconds, seed=i)
-            mcaps.append(work / "mcap" / f"p{i:02d}.mcap")
-            mcaps[-1].parent.mkdir(parents=True, exist_ok=True)
-            write_mcap_session(log, mcaps[-1])
-            csvs.append(work / "csv" / f"p{i:02d}")
-            write_csv_session(log, csvs[-1])
-        n_msgs = bare_loop(mcaps)
-        t_bare = best(lambda: bare_loop(mcaps), args.repeat)
-        t_ingest = best(lambda: ingest(mcaps, work / "out_mcap"), args.repeat)
-        cli = [sys.executable, "-m", "pedcli", "ingest", *map(str, mcaps), "--out",
-               str(work / "out_cli"), "--quiet"]
-        env = dict(os.environ, PYTHONPATH=str(REPO))
-        t_cli = best(lambda: subprocess.run(cli, check=True, env=env), args.repeat)
-        version = [sys.executable, "-m", "pedcli", "--version"]
-        t_startup = best(lambda: subprocess.run(version, check=True, env=env,
-                                                capture_output=True), args.repeat)
-        n_rows = n_msgs - args.sessions  # CSV rows: every sample, no scene message
-        t_csv = best(lambda: ingest(csvs, work / "out_csv"), args.repeat)
-        t_w1 = best(lambda: ingest(mcaps, work / "out_w1", workers=1), args.repeat)
-        t_w2 = best(lambda: ingest(mcaps, work / "out_w2", workers=2), args.repeat)
-        decode = decode_alternatives(mcaps[0], args.repeat)
 
-        long_log = make_session("p99-long", args.seconds * args.long_factor, seed=99)
-        long_path = work / "long" / "p99.mcap"
-        long_path.parent.mkdir(parents=True)
-        write_mcap_session(long_log, long_path)
-        del long_log
-        rss_normal = peak_rss_mb([mcaps[0]], work / "rss_normal")
-        rss_long = peak_rss_mb([long_path], work / "rss_long")
-        t_long = best(lambda: ingest([long_path], work / "out_long"), 1)
-        long_msgs = int(args.seconds * args.long_factor * MSGS_PER_S) + 1
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
+def study_part(args: argparse.Namespace, work: Path) -> dict[str, object] | None:
+    """The simulated (or given) study against the floors, or None when skipped."""
+    if args.study_logs is None and args.study_participants <= 0:
+        return None
+    files = (sorted(args.study_logs.glob("*.mcap")) if args.study_logs is not None
+             else simulated_study(args.study_participants, work / "study"))
+    study = study_vs_floor(files, work, args.repeat)
+    study["participants"] = None if args.study_logs is not None else args.study_participants
+    return study
 
-    results = {
+
+def synthetic_part(args: argparse.Namespace, work: Path) -> dict[str, float]:
+    """Times (s) and counts on the synthetic sessions (module docstring, items 1-6)."""
+    mcaps, csvs = [], []
+    for i in range(args.sessions):
+        log = make_session(f"p{i:02d}-bench", args.seconds, seed=i)
+        mcaps.append(work / "mcap" / f"p{i:02d}.mcap")
+        mcaps[-1].parent.mkdir(parents=True, exist_ok=True)
+        write_mcap_session(log, mcaps[-1])
+        csvs.append(work / "csv" / f"p{i:02d}")
+        write_csv_session(log, csvs[-1])
+    m: dict[str, float] = {"messages": bare_loop(mcaps)}
+    m["bare"] = best(lambda: bare_loop(mcaps), args.repeat)
+    m["ingest"] = best(lambda: ingest(mcaps, work / "out_mcap"), args.repeat)
+    cli = [sys.executable, "-m", "pedcli", "ingest", *map(str, mcaps), "--out",
+           str(work / "out_cli"), "--quiet"]
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    m["cli"] = best(lambda: subprocess.run(cli, check=True, env=env), args.repeat)
+    version = [sys.executable, "-m", "pedcli", "--version"]
+    m["startup"] = best(lambda: subprocess.run(version, check=True, env=env,
+                                               capture_output=True), args.repeat)
+    m["csv"] = best(lambda: ingest(csvs, work / "out_csv"), args.repeat)
+    m["w1"] = best(lambda: ingest(mcaps, work / "out_w1", workers=1), args.repeat)
+    m["w2"] = best(lambda: ingest(mcaps, work / "out_w2", workers=2), args.repeat)
+    m["decode"] = decode_alternatives(mcaps[0], args.repeat)  # type: ignore[assignment]
+    long_log = make_session("p99-long", args.seconds * args.long_factor, seed=99)
+    long_path = work / "long" / "p99.mcap"
+    long_path.parent.mkdir(parents=True)
+    write_mcap_session(long_log, long_path)
+    del long_log
+    m["rss_normal"] = peak_rss_mb([mcaps[0]], work / "rss_normal")
+    m["rss_long"] = peak_rss_mb([long_path], work / "rss_long")
+    m["long"] = best(lambda: ingest([long_path], work / "out_long"), 1)
+    return m
+
+
+def results_of(args: argparse.Namespace, load_start: list[float], study: dict | None,  # type: ignore[type-arg]
+               m: dict[str, float]) -> dict[str, object]:
+    """The content of ``bench_ingest.json``."""
+    n_msgs = int(m["messages"])
+    long_msgs = int(args.seconds * args.long_factor * MSGS_PER_S) + 1
+    return {
         "machine": {"platform": platform.platform(), "python": platform.python_version(),
                     "cpus": os.cpu_count(), "note": "shared machine; best of repeats",
                     "load_average_start": load_start,
                     "load_average_end": list(os.getloadavg())},
         "study": study,
         # the goal's figure: wall time on the simulated study, as the other ratios
-        "ingest_to_floor_time_ratio": (study["ingest_to_floor_ratio"]["wall"]  # type: ignore[index]
+        "ingest_to_floor_time_ratio": (study["ingest_to_floor_ratio"]["wall"]
                                        if study is not None else None),
+        "ingest_to_record_reader_floor_time_ratio": (
+            study["ingest_to_record_reader_floor_ratio"]["wall"] if study is not None
+            else None),
         "workload": {"sessions": args.sessions, "session_seconds": args.seconds,
                      "messages": n_msgs, "messages_per_session_second": MSGS_PER_S},
-        "bare_loop_msgs_per_s": n_msgs / t_bare,
-        "ingest_msgs_per_s": n_msgs / t_ingest,
-        "ingest_to_bare_time_ratio": t_ingest / t_bare,
-        "cli_msgs_per_s_incl_startup": n_msgs / t_cli,
-        "cli_to_bare_time_ratio": t_cli / t_bare,
-        "cli_startup_s": t_startup,
-        "cli_minus_startup_to_bare_time_ratio": (t_cli - t_startup) / t_bare,
-        "csv_rows_per_s": n_rows / t_csv,
-        "workers2_speedup": t_w1 / t_w2,
-        "decode_msgs_per_s": decode,
-        "peak_rss_mb": {"normal_session": rss_normal,
-                        f"{args.long_factor}x_longer_session": rss_long},
-        "long_session": {"messages": long_msgs, "ingest_msgs_per_s": long_msgs / t_long},
+        "bare_loop_msgs_per_s": n_msgs / m["bare"],
+        "ingest_msgs_per_s": n_msgs / m["ingest"],
+        "ingest_to_bare_time_ratio": m["ingest"] / m["bare"],
+        "cli_msgs_per_s_incl_startup": n_msgs / m["cli"],
+        "cli_to_bare_time_ratio": m["cli"] / m["bare"],
+        "cli_startup_s": m["startup"],
+        "cli_minus_startup_to_bare_time_ratio": (m["cli"] - m["startup"]) / m["bare"],
+        "csv_rows_per_s": (n_msgs - args.sessions) / m["csv"],  # CSV: no scene message
+        "workers2_speedup": m["w1"] / m["w2"],
+        "decode_msgs_per_s": m["decode"],
+        "peak_rss_mb": {"normal_session": m["rss_normal"],
+                        f"{args.long_factor}x_longer_session": m["rss_long"]},
+        "long_session": {"messages": long_msgs, "ingest_msgs_per_s": long_msgs / m["long"]},
     }
+
+
+def main() -> None:
+    args = _arguments()
+    load_start = list(os.getloadavg())
+    work = Path(tempfile.mkdtemp(prefix="bench_ingest_"))
+    try:
+        study = study_part(args, work)
+        measured = synthetic_part(args, work)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    results = results_of(args, load_start, study, measured)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "bench_ingest.json").write_text(json.dumps(results, indent=2) + "\n")
     _print(results, args)
@@ -298,16 +346,18 @@ def _print(r: dict, args: argparse.Namespace) -> None:  # type: ignore[type-arg]
     if st is not None:
         t.add_row(f"study: {st['files']} MCAP files, {st['mcap_bytes'] / 1e6:.0f} MB, "
                   f"{st['messages']:,} messages", "")
-        for key, label in (("floor_s", "read + decompress chunks (floor)"),
+        for key, label in (("floor_s", "strict floor: chunk records read + decompressed"),
+                           ("record_reader_floor_s", "record-reader floor: mcap StreamReader "
+                                                     "over every record + decompress"),
                            ("bare_loop_s", "bare loop"), ("ingest_s", "pedcli ingest")):
             t.add_row(f"  {label}: wall / CPU (s)",
                       f"{st[key]['wall']:.2f} / {st[key]['cpu']:.2f}")
-        t.add_row("  ratio ingest / floor: wall / CPU",
-                  f"{st['ingest_to_floor_ratio']['wall']:.2f} / "
-                  f"{st['ingest_to_floor_ratio']['cpu']:.2f}")
-        t.add_row("  ratio ingest / bare loop: wall / CPU",
-                  f"{st['ingest_to_bare_ratio']['wall']:.2f} / "
-                  f"{st['ingest_to_bare_ratio']['cpu']:.2f}")
+        for key, label in (("ingest_to_floor_ratio", "ingest / strict floor"),
+                           ("ingest_to_record_reader_floor_ratio",
+                            "ingest / record-reader floor (the issue's 1.35 s kind)"),
+                           ("ingest_to_bare_ratio", "ingest / bare loop")):
+            t.add_row(f"  ratio {label}: wall / CPU",
+                      f"{st[key]['wall']:.2f} / {st[key]['cpu']:.2f}")
     t.add_row("bare loop: mcap iter_messages + json.loads (msg/s)",
               f"{r['bare_loop_msgs_per_s']:,.0f}")
     t.add_row("pedcli ingest, library call incl. Parquet (msg/s)", f"{r['ingest_msgs_per_s']:,.0f}")

@@ -341,8 +341,8 @@ def _check_unique_ids(results: list[SessionResult]) -> None:
         first[sid] = r.source_path
 
 
-def build_report(inputs: Sequence[str | Path], strict: bool,
-                 results: list[SessionResult], topics: str | None = None) -> dict[str, Any]:
+def ingest_report(inputs: Sequence[str | Path], strict: bool,
+                  results: list[SessionResult], topics: str | None = None) -> dict[str, Any]:
     """The content of ``ingest_report.json`` (deterministic: no times, no worker counts)."""
     sessions = [r.report() for r in results]
     totals: dict[str, dict[str, int]] = {}
@@ -431,8 +431,8 @@ def ingest(inputs: Sequence[str | Path], out: str | Path, *, strict: bool = Fals
             for job in jobs:
                 _append_parts(*job)
         write_table(_sessions_frame(results), SESSIONS, stage / "sessions.parquet")
-        report = build_report(inputs, strict, results,
-                              str(topics) if topics is not None else None)
+        report = ingest_report(inputs, strict, results,
+                               str(topics) if topics is not None else None)
         write_json(stage / REPORT_NAME, report)
         shutil.rmtree(parts_root, ignore_errors=True)
     return IngestResult(out_dir, report, list(report["warnings"]))
