@@ -46,7 +46,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from pedcli.cli.common import render_table  # noqa: E402
-from pedcli.gapmodel.stage import train  # noqa: E402
+from pedcli.gapmodel.stage import TrainConfig, train  # noqa: E402
 from pedcli.io.jsonio import dumps  # noqa: E402
 from pedcli.tables import GAP_FEATURES  # noqa: E402
 
@@ -86,7 +86,7 @@ def sized_table(rows: int, participants: int, seed: int = 0) -> pd.DataFrame:
 
 def timed_train(gaps: Path, out: Path, **kw: Any) -> dict[str, Any]:
     t0 = time.perf_counter()
-    res = train(gaps, out, **kw)
+    res = train(TrainConfig(gaps, out, **kw))
     wall = time.perf_counter() - t0
     return {
         "wall_s": wall, "params": kw, "protocol": res.protocol["description"],

@@ -45,6 +45,19 @@ def binary_metrics(y_true: np.ndarray, pred: np.ndarray, proba: np.ndarray) -> d
     }
 
 
+def label_metrics(y_true: np.ndarray, pred: np.ndarray) -> dict[str, float]:
+    """:func:`binary_metrics` of labels alone: Brier and ROC AUC NaN (no probabilities)."""
+    y = np.asarray(y_true, dtype=bool)
+    pred = np.asarray(pred, dtype=bool)
+    return {
+        "accuracy": float(accuracy_score(y, pred)),
+        "precision": float(precision_score(y, pred, zero_division=0)),
+        "recall": float(recall_score(y, pred, zero_division=0)),
+        "f1": float(f1_score(y, pred, zero_division=0)),
+        "brier": math.nan, "roc_auc": math.nan, "n_test": int(y.size),
+    }
+
+
 def aggregate(rows: Sequence[dict[str, float]]) -> dict[str, float]:
     """Mean of each metric over evaluations; with more than one, ``<metric>_sd`` (ddof=1).
 

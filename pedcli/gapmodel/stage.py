@@ -27,6 +27,7 @@ import pandas as pd
 from threadpoolctl import threadpool_limits
 
 from pedcli import __version__
+from pedcli.errors import ParameterError
 from pedcli.gapmodel.bundle import GapModelBundle, save_bundle
 from pedcli.gapmodel.calibration import plot_reliability
 from pedcli.gapmodel.cpd import CPD_BINS
@@ -43,7 +44,7 @@ from pedcli.gapmodel.protocols import (
 )
 from pedcli.gapmodel.ranking import PAPER_FULL_F1, feature_ranking
 from pedcli.gapmodel.svm import SVC_GRID, SVM_PREPROCESSING, THRESHOLD_RULE, threshold_proba
-from pedcli.gapmodel.tasks import evaluate
+from pedcli.gapmodel.tasks import Evaluation, EvaluationJob, evaluate
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
 from pedcli.io.jsonio import write_json
 from pedcli.io.outdir import check_out
@@ -68,41 +69,96 @@ class TrainResult:
     files: list[str] = field(default_factory=list)
 
 
-def train(
-    gaps: str | Path, out_dir: str | Path, *, split: str = "random", seed: int = 0,
-    test_size: float = 0.2, repeats: int = 1, folds: int = 5,
-    models: str | list[str] | None = None, features: list[str] | None = None,
-    rank_features: bool = True, on_step: OnStep | None = None,
-    svm_grid: dict[str, list[Any]] | None = None, causal_wait: bool = False,
-    workers: int = 1, dask_address: str | None = None,
-) -> TrainResult:
-    """Evaluate ``models`` on the gaps table ``gaps`` under the protocol; write ``out_dir``.
+@dataclass(frozen=True)
+class TrainConfig:
+    """What ``train`` is asked to do (the CLI's options by name), checked by :meth:`check`.
 
-    The SVM is always evaluated (it is the saved model and the ranked one) and added to
-    ``models`` with a note if left out. ``svm_grid`` replaces the SVM's tuning grid
-    (:data:`pedcli.gapmodel.svm.SVC_GRID`, SVC parameter names); ``causal_wait`` uses the
-    wait at the gap start instead of the released table's (see :func:`load_gaps`).
-    ``workers`` / ``dask_address`` run the tuning, fits and refits as tasks on that many
-    processes or a Dask scheduler (:mod:`pedcli.gapmodel.tasks`): the same outputs as 1.
+    ``gaps``: a gaps table (CSV or Parquet, or a folder holding ``gaps.parquet``); ``out_dir``
+    the output folder. ``models``: comma list or list (None: all); the SVM is always
+    evaluated (the saved and ranked model). ``features``: the feature columns (None: Table
+    II). ``svm_grid`` replaces :data:`pedcli.gapmodel.svm.SVC_GRID` (SVC parameter names);
+    ``causal_wait`` uses the wait at the gap start instead of the released table's (see
+    :func:`load_gaps`); ``workers`` / ``dask_address`` run the tasks on that many processes
+    or a Dask scheduler (:mod:`pedcli.gapmodel.tasks`): the same outputs as 1.
     """
-    # (9 parameters: the CLI's options, passed through by name)
-    grid = svm_grid if svm_grid is not None else SVC_GRID
-    protocol = Protocol(split=split, seed=seed, test_size=test_size, repeats=repeats,
-                        folds=folds)
-    protocol.check()
-    check_out(out_dir, "train", inputs=[gaps])
-    names = parse_models(models)
+
+    gaps: str | Path
+    out_dir: str | Path
+    split: str = "random"
+    seed: int = 0
+    test_size: float = 0.2
+    repeats: int = 1
+    folds: int = 5
+    models: str | list[str] | None = None
+    features: list[str] | None = None
+    rank_features: bool = True
+    svm_grid: dict[str, list[Any]] | None = None
+    causal_wait: bool = False
+    workers: int = 1
+    dask_address: str | None = None
+
+    @property
+    def protocol(self) -> Protocol:
+        return Protocol(split=self.split, seed=self.seed, test_size=self.test_size,
+                        repeats=self.repeats, folds=self.folds)
+
+    @property
+    def grid(self) -> dict[str, list[Any]]:
+        return self.svm_grid if self.svm_grid is not None else SVC_GRID
+
+    def check(self) -> list[str]:
+        """Raise ``ParameterError`` on a bad option; the model names to evaluate (svm first
+        if it was left out)."""
+        self.protocol.check()
+        if self.workers < 1:
+            raise ParameterError(f"--workers must be at least 1, found {self.workers}")
+        names = parse_models(self.models)
+        return names if "svm" in names else ["svm", *names]
+
+
+def train(config: TrainConfig, on_step: OnStep | None = None) -> TrainResult:
+    """Evaluate the models of ``config`` on its gaps table under its protocol; write
+    ``config.out_dir``. ``on_step(done, total, description)`` reports progress."""
+    names = config.check()
+    protocol, grid = config.protocol, config.grid
+    check_out(config.out_dir, "train", inputs=[config.gaps])
     notes: list[str] = []
-    if "svm" not in names:
-        names = ["svm", *names]
+    if "svm" not in parse_models(config.models):
         notes.append("svm added to --models: the saved model and the feature ranking use it")
-    data = load_gaps(gaps, features, causal_wait=causal_wait)
+    data = load_gaps(config.gaps, config.features, causal_wait=config.causal_wait)
     notes.extend(_data_notes(data))
     groups = data.split_groups(protocol.split)
     splits = make_splits(data.y, groups, protocol)
-    n_feat = len(data.feature_names)
-    do_rank = rank_features and n_feat >= 2
-    total = len(splits) * len(names) + (len(splits) * n_feat if do_rank else 0) + 1
+    do_rank = config.rank_features and len(data.feature_names) >= 2
+    step = _progress(on_step, len(splits) * len(names)
+                     + (len(splits) * len(data.feature_names) if do_rank else 0) + 1)
+    # Single-threaded BLAS/OpenMP: the fits are many and small, and thread pools spinning on a
+    # busy machine made them 20-40x slower (scipy's L-BFGS in Platt scaling, boosting).
+    with threadpool_limits(limits=1), warnings.catch_warnings(record=True) as caught, \
+            TaskPool(config.workers, config.dask_address) as pool:
+        warnings.simplefilter("always")
+        job = EvaluationJob(data.features, data.y, groups, tuple(splits), tuple(names), grid,
+                            protocol.seed, do_rank)
+        ev = evaluate(pool, job, step, while_waiting=_import_writers if pool.parallel else None)
+    notes.extend(ev.notes)
+    notes.extend(_summarise_warnings(
+        [(w.category.__name__, str(w.message)) for w in caught] + ev.caught))
+    ranking: list[dict[str, Any]] = []
+    if do_rank and ev.permutation is not None:
+        ranking = feature_ranking(data.feature_names, ev.metrics["svm"], ev.drops,
+                                  ev.permutation)
+    metrics = {n: aggregate(ev.metrics[n]) for n in names}
+    proto = _protocol_dict(protocol, data, splits, names, ev.svm_fits, ev.final, grid)
+    bundle = _make_bundle(ev.final, data, proto, notes)
+    files = _write_outputs(Path(config.out_dir), proto, metrics, ev, ranking, bundle,
+                           _params(config, data, names, notes))
+    return TrainResult(out_dir=Path(config.out_dir), protocol=proto, metrics=metrics,
+                       ranking=ranking, svm_params=dict(ev.final.params), bundle=bundle,
+                       warnings=_dedupe(notes), files=files)
+
+
+def _progress(on_step: OnStep | None, total: int) -> Callable[[str], None]:
+    """A ``step(description)`` counting up to ``total`` and reporting to ``on_step``."""
     done = 0
 
     def step(desc: str) -> None:
@@ -110,44 +166,37 @@ def train(
         done += 1
         if on_step is not None:
             on_step(done, total, desc)
+    return step
 
-    # Single-threaded BLAS/OpenMP: the fits are many and small, and thread pools spinning on a
-    # busy machine made them 20-40x slower (scipy's L-BFGS in Platt scaling, boosting).
-    with threadpool_limits(limits=1), warnings.catch_warnings(record=True) as caught, \
-            TaskPool(workers, dask_address) as pool:
-        warnings.simplefilter("always")
-        ev = evaluate(pool, data.features, data.y, groups, splits, names, grid, seed, do_rank,
-                      step)
-    notes.extend(ev.notes)
-    notes.extend(_summarise_warnings(
-        [(w.category.__name__, str(w.message)) for w in caught] + ev.caught))
-    per_model, pooled, svm_fits, final = ev.metrics, ev.pooled, ev.svm_fits, ev.final
-    ranking: list[dict[str, Any]] = []
-    if do_rank and ev.permutation is not None:
-        ranking = feature_ranking(data.feature_names, per_model["svm"], ev.drops,
-                                  ev.permutation)
 
-    metrics = {n: aggregate(per_model[n]) for n in names}
-    proto = _protocol_dict(protocol, data, splits, names, svm_fits, final, grid)
-    bundle = _make_bundle(final, data, proto, notes)
-    out = Path(out_dir)
+def _import_writers() -> None:
+    """Import the output writers' libraries (matplotlib, skops: ~2 s) while worker processes
+    compute, instead of after them."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot
+    import skops.io  # noqa: F401
+
+
+def _write_outputs(out: Path, proto: dict[str, Any], metrics: dict[str, dict[str, float]],
+                   ev: Evaluation, ranking: list[dict[str, Any]], bundle: GapModelBundle,
+                   params: dict[str, Any]) -> list[str]:
+    """Write every output file into ``out`` atomically; the names written."""
     files: list[str] = []
     with atomic_outputs(out, "train") as stage:
-        files += _write_metrics(stage, proto, metrics, per_model)
+        files += _write_metrics(stage, proto, metrics, ev.metrics)
         if ranking:
             files += _write_ranking(stage, proto, ranking, metrics["svm"])
         plot_reliability(
-            {n: (np.concatenate(pooled[n][0]), np.concatenate(pooled[n][1])) for n in names},
-            stage / "reliability_diagram.png", caption=_caption(proto))
+            {n: (np.concatenate(ev.pooled[n][0]), np.concatenate(ev.pooled[n][1]))
+             for n in metrics}, stage / "reliability_diagram.png", caption=_caption(proto))
         files.append("reliability_diagram.png")
         save_bundle(bundle, stage / "gap_model.skops")
         files.append("gap_model.skops")
-        write_json(stage / "params.json", _params(gaps, data, protocol, names, rank_features,
-                                                  causal_wait, notes))
+        write_json(stage / "params.json", params)
         files.append("params.json")
-    return TrainResult(out_dir=out, protocol=proto, metrics=metrics, ranking=ranking,
-                       svm_params=dict(final.params), bundle=bundle,
-                       warnings=_dedupe(notes), files=files)
+    return files
 
 
 def _data_notes(data: GapsData) -> list[str]:
@@ -352,16 +401,18 @@ def _write_ranking(stage: Path, proto: dict[str, Any], ranking: list[dict[str, A
     return ["feature_ranking.json", "feature_ranking.csv"]
 
 
-def _params(gaps: str | Path, data: GapsData, protocol: Protocol, names: list[str],
-            rank: bool, causal_wait: bool, notes: list[str]) -> dict[str, Any]:
+def _params(config: TrainConfig, data: GapsData, names: list[str],
+            notes: list[str]) -> dict[str, Any]:
+    protocol = config.protocol
     return {
         "stage": "train",
         "input": str(data.path),
         "input_sha256": file_sha256(data.path),
         "split": protocol.split, "seed": protocol.seed, "test_size": protocol.test_size,
         "repeats": protocol.repeats, "folds": protocol.folds,
-        "models": names, "features": list(data.feature_names), "rank_features": rank,
-        "causal_wait": causal_wait,
+        "models": names, "features": list(data.feature_names),
+        "rank_features": config.rank_features,
+        "causal_wait": config.causal_wait,
         "versions": library_versions(),
         "notes": _dedupe(notes),
     }

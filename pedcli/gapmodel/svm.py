@@ -191,26 +191,65 @@ def f1_of(y: np.ndarray, pred: np.ndarray) -> float:
     return 2.0 * tp / denom if denom > 0 else 0.0
 
 
-def score_candidate(folds: Sequence[InnerFold], n: int,
-                    params: dict[str, Any]) -> tuple[float, np.ndarray | None]:
-    """Mean inner-fold F1 of the sign of the decision value, and the out-of-fold values (n,).
+def _cubic_kernel(fold: InnerFold, gamma: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The SVC's kernel ``(g <z, z'> + 1)^3`` of a fold: (train x train), (test x train).
 
-    ``folds`` (:func:`prepare_folds`) partition the ``n`` rows of one training part: what
-    ``cross_val_predict(make_svc(params), Z, y, cv=folds, method="decision_function")``
-    gives, without its per-fit validation. A failed fit (e.g. a class missing from a fold)
-    scores NaN, as ``GridSearchCV(error_score=nan)`` would.
+    ``gamma="scale"`` is ``1 / (d * Z_train.var())`` of the fold, as ``SVC`` computes it.
     """
+    Z = fold.Z_train
+    if gamma == "scale":
+        var = float(Z.var())
+        gamma = 1.0 / (Z.shape[1] * var) if var != 0 else 1.0
+    g = float(gamma)
+    return (g * (Z @ Z.T) + 1.0) ** 3, (g * (fold.Z_test @ Z.T) + 1.0) ** 3
+
+
+def _score(folds: Sequence[InnerFold], kernels: Sequence[tuple[np.ndarray, np.ndarray]],
+           n: int, params: dict[str, Any]) -> tuple[float, np.ndarray | None]:
     oof = np.zeros(n, dtype=np.float64)
     f1 = []
-    for fold in folds:
+    kw = {k: v for k, v in {**SVC_DEFAULT_PARAMS, **params}.items() if k != "gamma"}
+    for fold, (K_train, K_test) in zip(folds, kernels, strict=True):
         try:
-            svc = make_svc(params).fit(fold.Z_train, fold.y_train)
+            svc = SVC(kernel="precomputed", max_iter=SVM_MAX_ITER, **kw).fit(K_train,
+                                                                               fold.y_train)
         except ValueError:
             return math.nan, None
-        f = np.asarray(svc.decision_function(fold.Z_test), dtype=np.float64)
+        f = K_test[:, svc.support_] @ svc.dual_coef_[0] + svc.intercept_[0]
         oof[fold.test] = f
         f1.append(f1_of(fold.y_test, f > 0))
     return float(np.mean(f1)), oof
+
+
+def score_points(folds: Sequence[InnerFold], n: int,
+                 points: Sequence[dict[str, Any]]) -> list[tuple[float, np.ndarray | None]]:
+    """Mean inner-fold F1 of the sign of the decision value, and the out-of-fold decision
+    values (n,), of each grid point (SVC names) over the inner ``folds`` of one training part
+    of ``n`` rows (:func:`prepare_folds`; they partition the rows).
+
+    What ``cross_val_predict(make_svc(p), Z, y, cv=folds, method="decision_function")``
+    gives for each point ``p``, to rounding (1e-10): the cubic kernel of each fold is
+    computed once per gamma and shared by every C and class_weight (``SVC(kernel=
+    "precomputed")``; libsvm then looks kernel values up instead of computing them, and the
+    decision values are one product with the support vectors' kernel columns). A failed fit
+    (e.g. a class missing from a fold) scores NaN, as ``GridSearchCV(error_score=nan)`` would.
+    """
+    out: list[tuple[float, np.ndarray | None]] = [(math.nan, None)] * len(points)
+    by_gamma: dict[str, list[int]] = {}
+    for i, p in enumerate(points):
+        by_gamma.setdefault(repr({**SVC_DEFAULT_PARAMS, **p}["gamma"]), []).append(i)
+    for idx in by_gamma.values():  # one gamma's kernels in memory at a time
+        gamma = {**SVC_DEFAULT_PARAMS, **points[idx[0]]}["gamma"]
+        kernels = [_cubic_kernel(f, gamma) for f in folds]
+        for i in idx:
+            out[i] = _score(folds, kernels, n, points[i])
+    return out
+
+
+def score_candidate(folds: Sequence[InnerFold], n: int,
+                    params: dict[str, Any]) -> tuple[float, np.ndarray | None]:
+    """:func:`score_points` of one grid point."""
+    return score_points(folds, n, [params])[0]
 
 
 def select(scores: Sequence[float]) -> int:
@@ -256,7 +295,7 @@ def fit_svm(X: pd.DataFrame, y: np.ndarray, folds: Folds | None, calibration_fol
     if folds is not None:
         cands = [chosen] if params is not None else candidates(grid)
         prepared = prepare_folds(front.transform(X), y, folds)
-        results = [score_candidate(prepared, len(y), c) for c in cands]
+        results = score_points(prepared, len(y), cands)
         best = select([r[0] for r in results])
         chosen, threshold = cands[best], threshold_of(y, results[best][1])
     pipe = fit_calibrated(X, y, chosen, calibration_folds, seed, front)

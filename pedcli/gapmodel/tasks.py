@@ -22,19 +22,21 @@ from typing import Any
 import numpy as np
 import pandas as pd
 from sklearn.inspection import permutation_importance
-from sklearn.metrics import f1_score
 
-from pedcli.gapmodel.metrics import binary_metrics
+from pedcli.gapmodel.metrics import binary_metrics, label_metrics
 from pedcli.gapmodel.models import make_model
 from pedcli.gapmodel.protocols import FitPlan, FittedModel, fit_plan, inner_folds
 from pedcli.gapmodel.svm import (
     SVC_DEFAULT_PARAMS,
     SVMFit,
     candidates,
+    f1_of,
     fit_calibrated,
     fit_front,
+    make_svc,
     prepare_folds,
     score_candidate,
+    score_points,
     select,
     threshold_of,
 )
@@ -120,7 +122,7 @@ def run_tune(task: TuneTask) -> tuple[list[tuple[float, np.ndarray | None]], Any
     X = part.frame()
     front = fit_front(X)
     folds = prepare_folds(front.transform(X), part.y, part.folds or ())
-    return [score_candidate(folds, len(part.y), p) for p in task.points], front
+    return score_points(folds, len(part.y), task.points), front
 
 
 def run_fit(task: FitTask) -> FitResult:
@@ -140,36 +142,51 @@ def run_fit(task: FitTask) -> FitResult:
     Xte = part.frame(test=True)
     p = fm.proba(Xte)
     perm = None
-    if task.permutation:
-        res = permutation_importance(est, Xte, part.y_test, scoring=_rule_f1(fm),
-                                     n_repeats=PERMUTATION_REPEATS, random_state=part.seed)
-        perm = np.asarray(res.importances_mean, dtype=np.float64)
+    if task.permutation and svm is not None:
+        perm = _permutation_f1_drops(svm, Xte, part.y_test, part.seed)
     return FitResult(est, svm, binary_metrics(part.y_test, fm.predict(Xte), p), p, perm)
 
 
+def _permutation_f1_drops(svm: SVMFit, X_test: pd.DataFrame, y_test: np.ndarray,
+                          seed: int) -> np.ndarray:
+    """Mean F1 loss (d,) of the SVM's rule when each feature is shuffled in the test part.
+
+    The preprocessing (median imputer, Yeo-Johnson) acts on each feature alone, so shuffling a
+    column of the raw rows and shuffling it in the preprocessed rows give the same rows: the
+    shuffles run on the preprocessed rows against the bare SVC (the same F1 values as through
+    the whole pipeline, without re-transforming the rows for every shuffle).
+    """
+    front, svc = svm.pipeline[:-1], svm.pipeline[-1].calibrated_classifiers_[0].estimator
+
+    def score(est: Any, Z: np.ndarray, y: np.ndarray) -> float:
+        return f1_of(np.asarray(y, dtype=bool), est.decision_function(Z) >= svm.threshold)
+
+    res = permutation_importance(svc, front.transform(X_test), y_test, scoring=score,
+                                 n_repeats=PERMUTATION_REPEATS, random_state=seed)
+    return np.asarray(res.importances_mean, dtype=np.float64)
+
+
 def run_drop(task: DropTask) -> dict[str, float]:
-    """Metrics of the SVM refitted without ``task.feature`` (tuned parameters, new threshold)."""
+    """Label metrics of the SVM refitted without ``task.feature`` (tuned parameters, new
+    threshold) on the test part.
+
+    The ranking reads accuracy, precision, recall and F1 only, so no Platt sigmoid is fitted:
+    the labels ``f >= t`` come from the SVC fitted on the whole training part, the one the
+    calibrated pipeline would hold (``ensemble=False``); Brier and ROC AUC are NaN.
+    """
     part = task.part
+    if part.X_test is None or part.y_test is None:
+        raise ValueError("drop-column refits are made on evaluation parts only")
     X = part.frame(drop=task.feature)
     front = fit_front(X)
+    Z = front.transform(X)
     threshold = 0.0
     if part.folds is not None:
-        folds = prepare_folds(front.transform(X), part.y, part.folds)
+        folds = prepare_folds(Z, part.y, part.folds)
         threshold = threshold_of(part.y, score_candidate(folds, len(part.y), task.params)[1])
-    svm = SVMFit(fit_calibrated(X, part.y, task.params, part.calibration_folds, part.seed,
-                                front), dict(task.params), threshold)
-    Xte = part.frame(test=True, drop=task.feature)
-    if part.y_test is None:
-        raise ValueError("drop-column refits are made on evaluation parts only")
-    proba = FittedModel("svm", svm.pipeline, svm.params, FitPlan(0, 0, False), svm).proba(Xte)
-    return binary_metrics(part.y_test, svm.predict(Xte), proba)
-
-
-def _rule_f1(fm: FittedModel) -> Callable[[Any, pd.DataFrame, np.ndarray], float]:
-    """A scorer (estimator, X, y) -> F1 of ``fm``'s own decision rule."""
-    def score(_est: Any, Xp: pd.DataFrame, yp: np.ndarray) -> float:
-        return float(f1_score(yp, fm.predict(Xp), zero_division=0))
-    return score
+    svc = make_svc(task.params).fit(Z, part.y)
+    decision = svc.decision_function(front.transform(part.frame(test=True, drop=task.feature)))
+    return label_metrics(part.y_test, decision >= threshold)
 
 
 @dataclass
@@ -197,25 +214,21 @@ def make_part(X: pd.DataFrame, y: np.ndarray, groups: np.ndarray | None, seed: i
     return part, plan
 
 
-def tune_parts(pool: TaskPool, parts: Sequence[tuple[Part, FitPlan]],
-               grid: dict[str, list[Any]] | None, caught: Caught,
-               on_done: Callable[[str], None] | None = None) -> list[Tuned]:
-    """Score every grid point of every part (:data:`TASKS_PER_PART` tasks each); choose.
-
-    A task takes every ``TASKS_PER_PART``-th point (the grid's costly high-C points are
-    spread over the tasks, so tasks cost about the same and two workers finish together);
-    the scores are put back in grid order before choosing. Warnings of the tasks are appended
-    to ``caught``.
-    """
-    points = candidates(grid)
+def submit_tuning(pool: TaskPool, parts: Sequence[tuple[Part, FitPlan]],
+                  points: Sequence[dict[str, Any]]) -> dict[int, list[Any]]:
+    """Submit the tuning tasks of every part that tunes (biggest parts first); part index ->
+    futures of its :data:`TASKS_PER_PART` tasks (a task takes every n-th grid point)."""
     n_tasks = min(TASKS_PER_PART, len(points))
     chunks = [tuple(points[j::n_tasks]) for j in range(n_tasks)]
-    order = sorted(range(len(parts)), key=lambda k: -len(parts[k][0].y))  # biggest first
-    futures: dict[int, list[Any]] = {}
-    for k in order:
-        part, plan = parts[k]
-        if part.folds is not None:
-            futures[k] = [pool.submit(captured, (run_tune, TuneTask(part, c))) for c in chunks]
+    order = sorted(range(len(parts)), key=lambda k: -len(parts[k][0].y))
+    return {k: [pool.submit(captured, (run_tune, TuneTask(parts[k][0], c))) for c in chunks]
+            for k in order if parts[k][0].folds is not None}
+
+
+def collect_tuning(parts: Sequence[tuple[Part, FitPlan]], points: Sequence[dict[str, Any]],
+                   futures: dict[int, list[Any]], caught: Caught) -> list[Tuned]:
+    """Choose each part's point (first best mean inner F1) and threshold from its tasks'
+    scores, put back in grid order. Warnings of the tasks are appended to ``caught``."""
     out = []
     for k, (part, plan) in enumerate(parts):
         notes = list(plan.notes)
@@ -226,10 +239,8 @@ def tune_parts(pool: TaskPool, parts: Sequence[tuple[Part, FitPlan]],
         front = None
         for j, f in enumerate(futures[k]):
             (res, front), warned = f.result()  # every task fits the same preprocessing
-            results[j::n_tasks] = res
+            results[j::len(futures[k])] = res
             caught.extend(warned)
-        if on_done is not None:
-            on_done(f"tuned part {k + 1}")
         try:
             best = select([r[0] for r in results])
         except ValueError as exc:  # every inner fit failed (e.g. a class missing in a fold)
@@ -239,6 +250,23 @@ def tune_parts(pool: TaskPool, parts: Sequence[tuple[Part, FitPlan]],
         out.append(Tuned(plan, points[best], threshold_of(part.y, results[best][1]), notes,
                          front))
     return out
+
+
+@dataclass(frozen=True)
+class EvaluationJob:
+    """The data and protocol ``evaluate`` runs: feature rows ``X`` (n, d) by name, labels
+    ``y`` (n,), split ``groups`` (n,) or None, the protocol's ``splits``
+    (:class:`pedcli.gapmodel.protocols.Split`), the model ``names``, the SVM ``grid``, the
+    ``seed`` of the final model (tuned and fitted on every row) and whether to ``rank``."""
+
+    X: pd.DataFrame
+    y: np.ndarray
+    groups: np.ndarray | None
+    splits: tuple[Any, ...]
+    names: tuple[str, ...]
+    grid: dict[str, list[Any]] | None
+    seed: int
+    rank: bool
 
 
 @dataclass
@@ -255,27 +283,29 @@ class Evaluation:
     caught: Caught
 
 
-def evaluate(pool: TaskPool, X: pd.DataFrame, y: np.ndarray, groups: np.ndarray | None,
-             splits: Sequence[Any], names: Sequence[str], grid: dict[str, list[Any]] | None,
-             seed: int, rank: bool, step: Callable[[str], None]) -> Evaluation:
-    """Run the protocol's tasks on ``pool``: tune every part once, fit, score, rank.
+def evaluate(pool: TaskPool, job: EvaluationJob, step: Callable[[str], None],
+             while_waiting: Callable[[], None] | None = None) -> Evaluation:
+    """Run the job's tasks on ``pool``: tune every part once, fit, score, rank.
 
-    ``splits`` (:class:`pedcli.gapmodel.protocols.Split`) give the evaluations; the final SVM
-    is tuned and fitted on every row with ``seed``; ``step(description)`` reports progress.
-    (10 parameters: the data, the protocol and the engine, all needed at once.)
+    ``step(description)`` reports progress; ``while_waiting()`` runs in this process once
+    the first tasks are submitted (work that can overlap the workers').
     """
-    parts = [make_part(X, y, groups, s.seed, s.train, s.test) for s in splits]
-    parts.append(make_part(X, y, groups, seed, np.arange(len(y)), None))
-    n_eval = len(splits)
+    parts = [make_part(job.X, job.y, job.groups, s.seed, s.train, s.test) for s in job.splits]
+    parts.append(make_part(job.X, job.y, job.groups, job.seed, np.arange(len(job.y)), None))
+    n_eval = len(job.splits)
     caught: Caught = []
     others = {(i, n): pool.submit(captured, (run_fit, FitTask(parts[i][0], n)))
-              for i in range(n_eval) for n in names if n != "svm"}
-    tuned = tune_parts(pool, parts, grid, caught)
+              for i in range(n_eval) for n in job.names if n != "svm"}
+    points = candidates(job.grid)
+    futures = submit_tuning(pool, parts, points)
+    if while_waiting is not None:
+        while_waiting()
+    tuned = collect_tuning(parts, points, futures, caught)
     svm = [pool.submit(captured, (run_fit, FitTask(p, "svm", t.params, t.threshold,
-                                                   permutation=rank and i < n_eval,
+                                                   permutation=job.rank and i < n_eval,
                                                    front=t.front)))
            for i, ((p, _), t) in enumerate(zip(parts, tuned, strict=True))]
-    feats = list(X.columns) if rank else []
+    feats = list(job.X.columns) if job.rank else []
     drops = {(i, f): pool.submit(captured, (run_drop, DropTask(parts[i][0], f, tuned[i].params)))
              for f in feats for i in range(n_eval)}
 
@@ -284,25 +314,9 @@ def evaluate(pool: TaskPool, X: pd.DataFrame, y: np.ndarray, groups: np.ndarray 
         caught.extend(warned)
         return value
 
-    metrics: dict[str, list[dict[str, float]]] = {n: [] for n in names}
-    pooled: dict[str, tuple[list[np.ndarray], list[np.ndarray]]] = {n: ([], []) for n in names}
-    svm_fits: list[FittedModel] = []
-    perm = np.zeros((n_eval, len(feats)))
-    for i in range(n_eval):
-        y_test = parts[i][0].y_test
-        if y_test is None:
-            raise ValueError("an evaluation part without test rows")
-        for n in names:
-            res: FitResult = result(svm[i] if n == "svm" else others[(i, n)])
-            metrics[n].append(res.metrics or {})
-            pooled[n][0].append(y_test)
-            pooled[n][1].append(res.proba if res.proba is not None else np.zeros(0))
-            if n == "svm":
-                svm_fits.append(FittedModel("svm", res.estimator, tuned[i].params,
-                                            tuned[i].plan, svm=res.svm))
-                if res.permutation is not None:
-                    perm[i] = res.permutation
-            step(f"evaluation {i + 1} {n}")
+    metrics, pooled, svm_fits, perm = _collect_fits(
+        parts[:n_eval], tuned, job.names,
+        {**others, **{(i, "svm"): f for i, f in enumerate(svm[:n_eval])}}, result, step)
     by_feature: dict[str, list[dict[str, float]]] = {f: [] for f in feats}
     for (_, f), fut in drops.items():
         by_feature[f].append(result(fut))
@@ -312,5 +326,34 @@ def evaluate(pool: TaskPool, X: pd.DataFrame, y: np.ndarray, groups: np.ndarray 
     final = FittedModel("svm", fin.estimator, tuned[-1].params, tuned[-1].plan, svm=fin.svm)
     notes = [n for t in tuned[:n_eval] for n in t.notes]
     notes += [f"final model: {n}" for n in tuned[-1].notes]
-    return Evaluation(metrics, pooled, svm_fits, final, perm if rank else None, by_feature,
+    return Evaluation(metrics, pooled, svm_fits, final, perm if job.rank else None, by_feature,
                       notes, caught)
+
+
+def _collect_fits(parts: Sequence[tuple[Part, FitPlan]], tuned: Sequence[Tuned],
+                  names: Sequence[str], futures: dict[tuple[int, str], Any],
+                  result: Callable[[Any], Any], step: Callable[[str], None],
+                  ) -> tuple[dict[str, list[dict[str, float]]],
+                             dict[str, tuple[list[np.ndarray], list[np.ndarray]]],
+                             list[FittedModel], np.ndarray]:
+    """Metrics per model, pooled (labels, test probabilities) per model, the SVM fits and the
+    permutation F1 drops (evaluations, features) of every evaluation part."""
+    metrics: dict[str, list[dict[str, float]]] = {n: [] for n in names}
+    pooled: dict[str, tuple[list[np.ndarray], list[np.ndarray]]] = {n: ([], []) for n in names}
+    svm_fits: list[FittedModel] = []
+    perm = np.zeros((len(parts), len(parts[0][0].names) if parts else 0))
+    for i, (part, _) in enumerate(parts):
+        if part.y_test is None:
+            raise ValueError("an evaluation part without test rows")
+        for n in names:
+            res: FitResult = result(futures[(i, n)])
+            metrics[n].append(res.metrics or {})
+            pooled[n][0].append(part.y_test)
+            pooled[n][1].append(res.proba if res.proba is not None else np.zeros(0))
+            if n == "svm":
+                svm_fits.append(FittedModel("svm", res.estimator, tuned[i].params,
+                                            tuned[i].plan, svm=res.svm))
+                if res.permutation is not None:
+                    perm[i] = res.permutation
+            step(f"evaluation {i + 1} {n}")
+    return metrics, pooled, svm_fits, perm

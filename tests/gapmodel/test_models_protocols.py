@@ -186,18 +186,38 @@ def test_inner_tuning_folds_never_split_a_participant(monkeypatch):
     from pedcli.gapmodel import protocols, svm
 
     overlaps: list[set[str]] = []
-    real = svm.score_candidate
+    real = svm.score_points
 
-    def spy(folds, n, params):
+    def spy(folds, n, points):
         for fold in folds:
             overlaps.append(set(g[fold.train]) & set(g[fold.test]))
-        return real(folds, n, params)
+        return real(folds, n, points)
 
-    monkeypatch.setattr(svm, "score_candidate", spy)
+    monkeypatch.setattr(svm, "score_points", spy)
     X, y, g = _xyg(160, participants=5)
     fm = protocols.fit_model("svm", X, y, g, seed=0, grid={"C": [1.0, 10.0], "gamma": [0.1]})
-    assert len(overlaps) == 2 * 3 and all(not o for o in overlaps)
+    assert len(overlaps) == 3 and all(not o for o in overlaps)
     assert fm.params["C"] in (1.0, 10.0)
+
+
+def test_precomputed_scoring_equals_cross_val_predict_of_the_svc():
+    """score_points (one kernel per fold and gamma) gives the decision values of the SVC."""
+    from sklearn.metrics import f1_score
+    from sklearn.model_selection import StratifiedKFold, cross_val_predict
+
+    from pedcli.gapmodel import svm
+
+    X, y, _ = _xyg(160)
+    Z = svm.fit_front(X).transform(X)
+    folds = list(StratifiedKFold(3, shuffle=True, random_state=1).split(Z, y))
+    points = svm.candidates({"C": [0.1, 10.0], "gamma": ["scale", 0.3],
+                             "class_weight": [None, "balanced"]})
+    got = svm.score_points(svm.prepare_folds(Z, y, folds), len(y), points)
+    for p, (f1, oof) in zip(points, got, strict=True):
+        ref = cross_val_predict(svm.make_svc(p), Z, y, cv=folds, method="decision_function")
+        np.testing.assert_allclose(oof, ref, rtol=0, atol=1e-7)
+        want = np.mean([f1_score(y[te], ref[te] > 0, zero_division=0) for _, te in folds])
+        assert f1 == pytest.approx(want)
 
 
 def test_grid_search_chooses_as_gridsearchcv_does():

@@ -12,7 +12,7 @@ import pytest
 
 from pedcli.errors import InputError
 from pedcli.gapmodel.bundle import load_bundle
-from pedcli.gapmodel.stage import train
+from pedcli.gapmodel.stage import TrainConfig, TrainResult, train
 from pedcli.tables import GAP_FEATURES
 from tests.gapmodel.conftest import VAVI, synthetic_gaps
 
@@ -24,12 +24,17 @@ KEYS = {"accuracy", "precision", "recall", "f1", "brier", "roc_auc", "n_test"}
 SMALL_GRID = {"C": [1.0, 10.0], "gamma": [0.1]}
 
 
+def fit(gaps, out, **options) -> TrainResult:
+    """``train`` with a :class:`TrainConfig` of these options."""
+    return train(TrainConfig(gaps, out, **options))
+
+
 def test_random_protocol_outputs(gaps_csv, tmp_path):
     out = tmp_path / "model"
-    res = train(gaps_csv, out, split="random", seed=1, repeats=2, models="svm,logreg,cpd",
+    res = fit(gaps_csv, out, split="random", seed=1, repeats=2, models="svm,logreg,cpd",
                 svm_grid=SMALL_GRID)
     # same inputs and seed: byte-identical outputs
-    train(gaps_csv, tmp_path / "again", split="random", seed=1, repeats=2,
+    fit(gaps_csv, tmp_path / "again", split="random", seed=1, repeats=2,
           models="svm,logreg,cpd", svm_grid=SMALL_GRID)
     for name in OUTPUTS:
         assert (out / name).read_bytes() == (tmp_path / "again" / name).read_bytes(), name
@@ -71,7 +76,7 @@ def test_random_protocol_outputs(gaps_csv, tmp_path):
 
 def test_participant_protocol(gaps_csv, tmp_path):
     out = tmp_path / "model"
-    res = train(gaps_csv, out, split="participant", folds=4, models="svm,gb",
+    res = fit(gaps_csv, out, split="participant", folds=4, models="svm,gb",
                 rank_features=False, svm_grid=SMALL_GRID)
     p = res.protocol
     assert p["split"] == "participant" and p["grouped_by"] == "participant_id"
@@ -89,7 +94,7 @@ def test_crossing_protocol_groups_participant_session_crossing(tmp_path):
     df = synthetic_gaps(160, participants=4)
     df["crossing_id"] = np.arange(160) // 8 % 5 + 1  # 5 crossings per participant
     df.to_csv(tmp_path / "g.csv", index=False)
-    res = train(tmp_path / "g.csv", tmp_path / "m", split="crossing", models="svm,cpd",
+    res = fit(tmp_path / "g.csv", tmp_path / "m", split="crossing", models="svm,cpd",
                 rank_features=False, svm_grid=SMALL_GRID)
     p = res.protocol
     assert p["split"] == "crossing" and p["n_evaluations"] == 5
@@ -97,14 +102,14 @@ def test_crossing_protocol_groups_participant_session_crossing(tmp_path):
     assert res.metrics["svm"]["f1"] > 0.6
     df.drop(columns="crossing_id").to_csv(tmp_path / "g.csv", index=False)
     with pytest.raises(InputError, match="--split crossing needs a crossing_id"):
-        train(tmp_path / "g.csv", tmp_path / "m2", split="crossing")
+        fit(tmp_path / "g.csv", tmp_path / "m2", split="crossing")
 
 
 def test_duplicated_rows_are_reported_and_never_straddle_a_split(tmp_path):
     df = synthetic_gaps(120)
     df = pd.concat([df, df.iloc[:30]], ignore_index=True)
     df.to_csv(tmp_path / "g.csv", index=False)
-    res = train(tmp_path / "g.csv", tmp_path / "m", models="svm", repeats=2,
+    res = fit(tmp_path / "g.csv", tmp_path / "m", models="svm", repeats=2,
                 rank_features=False, svm_grid=SMALL_GRID)
     assert any("30 of 150 gaps repeat an earlier row" in w for w in res.warnings)
     assert res.protocol["n_duplicated_rows"] == 30
@@ -115,7 +120,7 @@ def test_feature_predict_cannot_compute_is_named(tmp_path):
     df = synthetic_gaps(120)
     df["expected_gap_s"] = df["av_distance_m"] / df["av_speed_mps"]
     df.to_csv(tmp_path / "g.csv", index=False)
-    res = train(tmp_path / "g.csv", tmp_path / "m", models="svm", rank_features=False,
+    res = fit(tmp_path / "g.csv", tmp_path / "m", models="svm", rank_features=False,
                 features=["expected_gap_s", "cw_distance_m"], svm_grid=SMALL_GRID)
     assert any("expected_gap_s are not Table II features" in w for w in res.warnings)
     from pedcli.errors import ModelError
@@ -129,12 +134,12 @@ def test_tiny_table_one_participant_trains_with_notes(tmp_path):
     df = synthetic_gaps(30, participants=1, seed=3, accept_share=8 / 30)
     assert df["accepted"].sum() == 8
     df.to_csv(tmp_path / "tiny.csv", index=False)
-    res = train(tmp_path / "tiny.csv", tmp_path / "m", split="random", seed=0)
+    res = fit(tmp_path / "tiny.csv", tmp_path / "m", split="random", seed=0)
     assert (tmp_path / "m" / "gap_model.skops").is_file()
     assert any("small" in w for w in res.warnings)
     assert res.metrics["svm"]["n_test"] == 6
     with pytest.raises(InputError, match="at least 2 participants"):
-        train(tmp_path / "tiny.csv", tmp_path / "m2", split="participant")
+        fit(tmp_path / "tiny.csv", tmp_path / "m2", split="participant")
     assert not (tmp_path / "m2").exists() or not any((tmp_path / "m2").iterdir())
 
 
@@ -147,7 +152,7 @@ def test_t_cross_and_v_start_are_fitted(tmp_path):
     pq.write_table(pa.Table.from_pandas(df, preserve_index=False), tmp_path / "gaps.parquet")
     speeds = rng.normal(1.4, 0.25, int(acc.sum()))
     pq.write_table(pa.table({"start_speed_mps": speeds}), tmp_path / "crossings.parquet")
-    res = train(tmp_path / "gaps.parquet", tmp_path / "m", models="svm", rank_features=False,
+    res = fit(tmp_path / "gaps.parquet", tmp_path / "m", models="svm", rank_features=False,
                 svm_grid=SMALL_GRID)
     b = load_bundle(tmp_path / "m" / "gap_model.skops")
     assert b.t_cross_rate_per_s == pytest.approx(1.0 / delays[acc].mean())
@@ -163,7 +168,7 @@ def test_nan_gaze_in_training_is_imputed_and_reported(tmp_path):
     df = synthetic_gaps(120)
     df.loc[df.index[::4], "gaze_ratio"] = np.nan
     df.to_csv(tmp_path / "g.csv", index=False)
-    res = train(tmp_path / "g.csv", tmp_path / "m", models="svm", rank_features=False,
+    res = fit(tmp_path / "g.csv", tmp_path / "m", models="svm", rank_features=False,
                 svm_grid=SMALL_GRID)
     assert any("30 of 120 gaps have no gaze_ratio" in w for w in res.warnings)
     b = load_bundle(tmp_path / "m" / "gap_model.skops")
@@ -176,14 +181,14 @@ def test_failed_run_keeps_previous_outputs(gaps_csv, tmp_path):
     out.mkdir()
     (out / "classifier_metrics.json").write_text("old")
     with pytest.raises(InputError):
-        train(tmp_path / "missing.csv", out)
+        fit(tmp_path / "missing.csv", out)
     assert (out / "classifier_metrics.json").read_text() == "old"
 
 
 def test_vavi_random_split(shared_data, tmp_path):
     # 12 of the 56 grid points (every dimension varied) keep the suite short
     grid = {"C": [1.0, 10.0, 100.0], "gamma": ["scale", 0.03], "class_weight": [None, "balanced"]}
-    res = train(shared_data / VAVI, tmp_path / "m", split="random", seed=0,
+    res = fit(shared_data / VAVI, tmp_path / "m", split="random", seed=0,
                 models="svm,logreg,cpd", rank_features=False, svm_grid=grid)
     svm, lr, cpd = res.metrics["svm"], res.metrics["logreg"], res.metrics["cpd"]
     assert svm["n_test"] == 188
@@ -193,7 +198,7 @@ def test_vavi_random_split(shared_data, tmp_path):
 
 
 def test_vavi_causal_wait(shared_data, tmp_path):
-    res = train(shared_data / VAVI, tmp_path / "m", split="random", seed=0, models="svm",
+    res = fit(shared_data / VAVI, tmp_path / "m", split="random", seed=0, models="svm",
                 rank_features=False, causal_wait=True, svm_grid=SMALL_GRID)
     assert res.protocol["wait_time_s"].startswith("causal")
     summary = res.bundle.training_summary["features"]["wait_time_s"]
@@ -201,14 +206,14 @@ def test_vavi_causal_wait(shared_data, tmp_path):
     assert summary["mean"] < released.mean()  # the wait stops at the gap start
     synthetic_gaps(40).to_csv(tmp_path / "g.csv", index=False)
     with pytest.raises(InputError, match=r"--causal-wait: .*actual_gap_s"):
-        train(tmp_path / "g.csv", tmp_path / "m2", causal_wait=True)
+        fit(tmp_path / "g.csv", tmp_path / "m2", causal_wait=True)
 
 
 def test_workers_give_the_outputs_of_one_worker(gaps_csv, tmp_path):
     kw = {"split": "random", "seed": 2, "repeats": 2, "models": "svm,logreg,cpd",
           "svm_grid": {"C": [1.0, 10.0], "gamma": [0.1, "scale"]}}
-    one = train(gaps_csv, tmp_path / "one", **kw)
-    two = train(gaps_csv, tmp_path / "two", workers=2, **kw)
+    one = fit(gaps_csv, tmp_path / "one", **kw)
+    two = fit(gaps_csv, tmp_path / "two", workers=2, **kw)
     for name in ["classifier_metrics.json", "classifier_metrics.csv", "feature_ranking.json",
                  "gap_model.skops"]:
         assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes()
