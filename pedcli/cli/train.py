@@ -9,28 +9,27 @@ from typing import Any
 import typer
 from rich.table import Table
 
+from pedcli.cli import options
 from pedcli.cli.app import app
-from pedcli.cli.common import bounded, console, progress_bar, render_table, warn
-from pedcli.cli.jsonout import JSON_HELP, emit_json
+from pedcli.cli.common import console, progress_bar, render_table, warn
+from pedcli.cli.jsonout import emit_json
 
 
 @app.command("train")
 def train_cmd(
     gaps: Path = typer.Argument(..., help="gaps.parquet (or its folder), or a gaps-table CSV."),
-    out: Path = typer.Option(..., "--out", help="Output folder (model, metrics, ranking)."),
+    out: Path = options.out("Output folder (model, metrics, ranking)."),
     split: str = typer.Option("random", "--split",
                               help="random (the paper's stratified split), participant "
                                    "(k-fold grouped by participant_id) or crossing (k-fold "
                                    "grouped by participant, session and crossing_id: the "
                                    "authors' protocol)."),
-    seed: int = typer.Option(0, "--seed", callback=bounded("--seed"),
-                             help="Seed of every random step."),
-    test_size: float = typer.Option(0.2, "--test-size", callback=bounded("--test-size"),
-                                    help="Test share of --split random."),
-    repeats: int = typer.Option(1, "--repeats", callback=bounded("--repeats"),
-                                help="Repeat the split with seeds seed..seed+R-1; mean ± sd."),
-    folds: int = typer.Option(5, "--folds", callback=bounded("--folds"),
-                              help="Folds of --split participant and --split crossing."),
+    seed: int = options.seed(),
+    test_size: float = options.ranged(0.2, "--test-size", "Test share of --split random."),
+    repeats: int = options.ranged(1, "--repeats",
+                                  "Repeat the split with seeds seed..seed+R-1; mean ± sd."),
+    folds: int = options.ranged(5, "--folds",
+                                "Folds of --split participant and --split crossing."),
     models: str = typer.Option("svm,logreg,cpd,cpd_nb,gb", "--models",
                                help="Comma list of svm, logreg, cpd, cpd_nb, gb."),
     features: str = typer.Option("", "--features",
@@ -41,28 +40,27 @@ def train_cmd(
         False, "--causal-wait",
         help="Use the wait at the gap start instead of the released VR table's wait_time_s "
              "(accumulated to the gap's end); needs its crossing_id and actual_gap_s."),
-    workers: int = typer.Option(1, "--workers", callback=bounded("--workers"),
-                                help="Worker processes (grid points, fits and ranking refits "
-                                     "as tasks; the same outputs as 1)."),
-    dask: str | None = typer.Option(None, "--dask", help="Address of a running Dask scheduler "
-                                    "(tcp://host:port) to run the tasks on instead."),
-    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
-    quiet: bool = typer.Option(False, "--quiet", help="No progress bar, warnings or tables."),
+    workers: int = options.workers("Worker processes (grid points, fits and ranking refits "
+                                   "as tasks; the same outputs as 1)."),
+    dask: str | None = options.dask(),
+    as_json: bool = options.as_json(),
+    quiet: bool = options.quiet("No progress bar, warnings or tables."),
 ) -> None:
     """Evaluate the cubic SVM and its baselines on a gaps table; save the SVM as gap_model.skops."""
-    from pedcli.gapmodel.stage import metrics_rows, train
+    from pedcli.gapmodel.stage import TrainConfig, train  # lazy: keeps CLI start-up fast
 
-    feats = [f.strip() for f in features.split(",") if f.strip()] or None
+    config = TrainConfig(
+        gaps, out, split=split, seed=seed, test_size=test_size, repeats=repeats, folds=folds,
+        models=models, features=[f.strip() for f in features.split(",") if f.strip()] or None,
+        rank_features=not no_ranking, causal_wait=causal_wait, workers=workers,
+        dask_address=dask)
     with progress_bar(quiet) as prog:
         task = prog.add_task("train", total=None)
 
         def on_step(done: int, total: int, desc: str) -> None:
             prog.update(task, completed=done, total=total, description=desc)
 
-        result = train(gaps, out, split=split, seed=seed, test_size=test_size, repeats=repeats,
-                       folds=folds, models=models, features=feats,
-                       rank_features=not no_ranking, on_step=on_step,
-                       causal_wait=causal_wait, workers=workers, dask_address=dask)
+        result = train(config, on_step=on_step)
     for note in result.warnings:
         warn(note, quiet)
     if as_json:
@@ -70,9 +68,14 @@ def train_cmd(
             "protocol": result.protocol, "metrics": result.metrics, "ranking": result.ranking,
             "svm_params": result.svm_params, "files": result.files,
             "warnings": result.warnings})
-        return
-    if quiet:
-        return
+    elif not quiet:
+        _render(result, out)
+
+
+def _render(result: Any, out: Path) -> None:
+    """Tables III and IV and the saved model's line (``result``: a ``TrainResult``)."""
+    from pedcli.gapmodel.stage import metrics_rows
+
     proto = result.protocol
     n_eval = proto["n_evaluations"]
     caption = (f"Protocol: {proto['description']}; {proto['n_rows']} gaps "
@@ -88,24 +91,27 @@ def train_cmd(
                  ["model", "accuracy", "precision", "recall", "F1", "n_test"], rows,
                  caption=caption)
     if result.ranking:
-        rrows = [[str(r["rank"]), r["feature"], f"{r['f1']:.2f}", _num(r["paper_f1_without"]),
-                  f"{r['f1_drop']:+.3f}", f"{r['perm_f1_drop']:+.3f}",
-                  str(r["paper_rank"] or "–")] for r in result.ranking]
-        table = Table(title="Table IV: SVM feature ranking (drop-column)",
-                      caption="F1 w/o: the SVM refitted without the feature; F1 drop: "
-                              "all-feature F1 minus F1 w/o; perm.: F1 drop when the feature "
-                              "is shuffled in the test part; accuracy, precision, recall and "
-                              f"sds in {out / 'feature_ranking.csv'}. {caption}",
-                      caption_justify="left")
-        for col in ("rank", "feature removed", "F1 w/o", "paper", "F1 drop", "perm.",
-                    "paper rank"):
-            table.add_column(col, justify="left" if col == "feature removed" else "right")
-        for row in rrows:
-            table.add_row(*row)
-        console.print(table)
+        _render_ranking(result.ranking, out, caption)
     svm = ", ".join(f"{k}={v}" for k, v in sorted(result.svm_params.items()))
     console.print(f"saved {result.out_dir / 'gap_model.skops'} (SVM {svm}); "
                   f"outputs: {', '.join(result.files)}", highlight=False, soft_wrap=True)
+
+
+def _render_ranking(ranking: list[dict[str, Any]], out: Path, caption: str) -> None:
+    table = Table(title="Table IV: SVM feature ranking (drop-column)",
+                  caption="F1 w/o: the SVM refitted without the feature; F1 drop: "
+                          "all-feature F1 minus F1 w/o; perm.: F1 drop when the feature "
+                          "is shuffled in the test part; accuracy, precision, recall and "
+                          f"sds in {out / 'feature_ranking.csv'}. {caption}",
+                  caption_justify="left")
+    for col in ("rank", "feature removed", "F1 w/o", "paper", "F1 drop", "perm.",
+                "paper rank"):
+        table.add_column(col, justify="left" if col == "feature removed" else "right")
+    for r in ranking:
+        table.add_row(str(r["rank"]), r["feature"], f"{r['f1']:.2f}",
+                      _num(r["paper_f1_without"]), f"{r['f1_drop']:+.3f}",
+                      f"{r['perm_f1_drop']:+.3f}", str(r["paper_rank"] or "–"))
+    console.print(table)
 
 
 def _with_paper(row: dict[str, Any], key: str, sd: bool = False) -> str:

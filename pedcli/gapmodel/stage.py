@@ -42,7 +42,7 @@ from pedcli.gapmodel.protocols import (
     Protocol,
     make_splits,
 )
-from pedcli.gapmodel.ranking import PAPER_FULL_F1, feature_ranking
+from pedcli.gapmodel.ranking import feature_ranking, paper_tables
 from pedcli.gapmodel.svm import SVC_GRID, SVM_PREPROCESSING, THRESHOLD_RULE, threshold_proba
 from pedcli.gapmodel.tasks import Evaluation, EvaluationJob, evaluate
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
@@ -388,7 +388,7 @@ def _write_ranking(stage: Path, proto: dict[str, Any], ranking: list[dict[str, A
                    "permutation: F1 loss when the feature is shuffled in the test part "
                    "(all-feature SVM)"),
         "svm_all_features": {k: svm[k] for k in ("accuracy", "precision", "recall", "f1")},
-        "paper_full_f1": PAPER_FULL_F1,
+        "paper_full_f1": paper_tables()[0]["svm"]["f1"],
         "features": ranking,
     })
     df = pd.DataFrame(ranking)

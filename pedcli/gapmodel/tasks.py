@@ -42,7 +42,10 @@ from pedcli.gapmodel.svm import (
 )
 from pedcli.parallel import TaskPool
 
-TASKS_PER_PART = 1  # tuning tasks per training part (one Yeo-Johnson fit each)
+# Tuning tasks per training part: one (each task fits the part's Yeo-Johnson once), two when
+# a pool has fewer than two parts per worker to tune, so that its workers start together.
+TASKS_PER_PART = 1
+TASKS_PER_PART_FEW = 2
 PERMUTATION_REPEATS = 10
 
 
@@ -217,8 +220,11 @@ def make_part(X: pd.DataFrame, y: np.ndarray, groups: np.ndarray | None, seed: i
 def submit_tuning(pool: TaskPool, parts: Sequence[tuple[Part, FitPlan]],
                   points: Sequence[dict[str, Any]]) -> dict[int, list[Any]]:
     """Submit the tuning tasks of every part that tunes (biggest parts first); part index ->
-    futures of its :data:`TASKS_PER_PART` tasks (a task takes every n-th grid point)."""
-    n_tasks = min(TASKS_PER_PART, len(points))
+    futures of its tasks (:data:`TASKS_PER_PART`; a task takes every n-th grid point, so the
+    split does not change any result)."""
+    tuned = sum(p.folds is not None for p, _ in parts)
+    few = pool.parallel and tuned < 2 * max(pool.workers, 2)
+    n_tasks = min(TASKS_PER_PART_FEW if few else TASKS_PER_PART, len(points))
     chunks = [tuple(points[j::n_tasks]) for j in range(n_tasks)]
     order = sorted(range(len(parts)), key=lambda k: -len(parts[k][0].y))
     return {k: [pool.submit(captured, (run_tune, TuneTask(parts[k][0], c))) for c in chunks]
