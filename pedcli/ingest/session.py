@@ -121,6 +121,9 @@ class SessionResult:
 # --- building stream tables -----------------------------------------------------------------
 
 def _f64(col: pa.ChunkedArray | pa.Array) -> np.ndarray:
+    """A column as float64 values, a missing value as NaN (numbers converted by NumPy)."""
+    if pa.types.is_floating(col.type) or pa.types.is_integer(col.type):
+        return np.asarray(col.to_numpy(zero_copy_only=False), dtype=np.float64)
     return np.asarray(pc.fill_null(col.cast(pa.float64()), np.nan).to_numpy(zero_copy_only=False),
                       dtype=np.float64)
 

@@ -95,6 +95,7 @@ class StreamWriter:
         self._first_key: tuple[Any, ...] | None = None
         self._last_key: tuple[Any, ...] | None = None
         self._writer: pa.ipc.RecordBatchStreamWriter | None = None
+        self._sid = pa.array([], pa.string())
 
     # --- input -----------------------------------------------------------------------------
     def add(self, table: pa.Table) -> None:
@@ -202,8 +203,11 @@ class StreamWriter:
 
     def _write(self, table: pa.Table) -> None:
         n = table.num_rows
-        sid = pa.DictionaryArray.from_arrays(pa.array(np.zeros(n, dtype=np.int32)),
-                                             pa.array([self.session_id])).cast(pa.string())
+        if len(self._sid) < n:  # the session id column, sliced from one made long enough
+            self._sid = pa.DictionaryArray.from_arrays(
+                pa.array(np.zeros(max(n, 2 * len(self._sid)), dtype=np.int32)),
+                pa.array([self.session_id])).cast(pa.string())
+        sid = self._sid.slice(0, n)
         arrays = [sid] + [_typed(table.column(f.name), f.type) for f in self._value_schema]
         out = pa.Table.from_arrays(arrays, schema=self.spec.schema)
         if self._writer is None:

@@ -259,16 +259,13 @@ class McapBatchReader:
         lens = (ic.ends[order] - ic.starts[order]).astype(np.int32)
         out = np.cumsum(lens + 1, dtype=np.int64) - (lens + 1)  # payload starts, gathered
         total = int(out[-1] + lens[-1] + 1)
-        # source byte of every gathered byte, as a running sum: +1 within a payload (and its
-        # separator slot), a jump to the next payload's start at each payload's first byte
-        jump = np.ones(total, dtype=np.int32)
-        jump[0] = starts[0]
-        jump[out[1:]] = starts[1:] - (starts[:-1] + lens[:-1])
-        src = np.cumsum(jump, dtype=np.int32)
-        # a separator slot may point just past the chunk (clipped), then becomes a newline
-        buf = np.take(np.frombuffer(ic.data, np.uint8), src[:-1], mode="clip")
-        buf[(out + lens)[:-1]] = 0x0A
-        gathered = buf.tobytes() + b"\n"
+        src = np.repeat((starts - out).astype(np.int32), lens + 1)
+        src += np.arange(total, dtype=np.int32)  # the source byte of every gathered byte
+        sep = out + lens  # the separator after each payload: a newline
+        src[sep] = 0
+        buf = np.frombuffer(ic.data, np.uint8)[src]
+        buf[sep] = 0x0A
+        gathered = buf.tobytes()
         cids = ic.channel_ids[order]
         cuts = np.flatnonzero(np.diff(cids)) + 1
         pieces: list[tuple[int, int, int, int]] = []  # first offset, channel, rows [lo, hi)
