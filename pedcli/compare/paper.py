@@ -28,15 +28,18 @@ WALKING_SPEED_NOTE = {
 }
 
 
-def _is_yannis(ref: GapCdfReference) -> bool:
-    return "yannis" in ref.citation.lower() and "accepted" in ref.measure.lower()
+def _like_the_papers_curve(ref: GapCdfReference) -> bool:
+    """A reference of kind gap_cdf whose citation is Yannis et al. and whose measure is the
+    accepted gap: the curve the paper's 0.17 was computed against (its name is the user's)."""
+    return (ref.kind == "gap_cdf" and "yannis" in ref.citation.lower()
+            and "accepted" in ref.measure.lower())
 
 
 def paper_kl_record(refs: Sequence[GapCdfReference], kl: dict[str, float],
                     binning: dist.Binning, origin: str, counts: dict[str, int]
                     ) -> dict[str, Any]:
     """comparison.json ``paper_kl``: the paper's 0.17, the like-for-like values, what differs."""
-    beside = [r for r in refs if _is_yannis(r)]
+    beside = [r for r in refs if _like_the_papers_curve(r)]
     differs = [
         f"bins: ours {binning.n_bins} bins of {binning.width_s:g} s on [0, "
         f"{binning.max_s:g}] s with epsilon {binning.epsilon:g}; the paper publishes neither "

@@ -34,6 +34,7 @@ from pedcli.errors import InputError
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
 from pedcli.io.jsonio import write_json
 from pedcli.io.outdir import check_out
+from pedcli.results import TrajectoryMetrics, TrajectoryMetricsByState
 
 KEY = ["session_id", "pedestrian_id", "origin_s"]
 
@@ -235,18 +236,18 @@ def evaluation_comparison(evaluation: Path) -> dict[str, Any]:
     out: dict[str, Any] = {}
     m, s = evaluation / "trajectory_metrics.json", evaluation / "trajectory_metrics_by_state.json"
     if m.is_file():
-        data = json.loads(m.read_text(encoding="utf-8"))
-        out["evaluation_protocol"] = data.get("protocol", {})
+        metrics = TrajectoryMetrics.load(m)
+        out["evaluation_protocol"] = metrics.protocol
         params = evaluation / "params.json"
         if params.is_file():
             out["evaluation_protocol"] = {
                 **out["evaluation_protocol"],
                 "scoring": json.loads(params.read_text(encoding="utf-8")).get("scoring")}
-        out["by_horizon"] = model_comparison(data.get("rows", []))
+        out["by_horizon"] = model_comparison(metrics.rows)
         out["goal"] = goal_check(out["by_horizon"])
     if s.is_file():
-        out["by_state"] = model_comparison(
-            json.loads(s.read_text(encoding="utf-8")).get("rows", []), ("origin_state",))
+        out["by_state"] = model_comparison(TrajectoryMetricsByState.load(s).rows,
+                                           ("origin_state",))
     return out
 
 
