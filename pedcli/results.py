@@ -44,8 +44,10 @@ class ResultFile:
     extra: dict[str, Any] = field(default_factory=dict, kw_only=True)
 
     def to_json(self) -> dict[str, Any]:
-        """The file's content: the declared fields, then the extra keys."""
-        data = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "extra"}
+        """The file's content: the declared fields (an optional one, default None, only when
+        set), then the extra keys."""
+        data = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "extra"
+                and not (f.default is None and getattr(self, f.name) is None)}
         return {**self.extra, **data}
 
     def save(self, folder: str | Path) -> Path:
@@ -165,8 +167,49 @@ class FeatureRanking(ResultFile):
     features: list[dict[str, Any]]
 
 
+_OBJECT = {"type": "object"}
+_VS_CV_ROWS = {"type": "array", "items": {"type": "object", "required": ["horizon_s", "n"]}}
+_GOAL = {"type": "object", "required": ["metric", "at_s", "no_worse_at", "better_beyond", "met"],
+         "properties": {"better_beyond": {"type": "object",
+                                          "additionalProperties": {"type": "boolean"}}}}
+
+
+@dataclass
+class DutBreakdown(ResultFile):
+    """``dut_breakdown.json`` (convert dut-breakdown): the hybrid against constant velocity on
+    real clips. Always the ``protocol``, the errors ``by_transition`` of the predicted
+    sequence, how often the ``gap_model`` fired and the ``observed`` behaviour; with
+    evaluate's outputs the ``evaluation_protocol``, the errors ``by_horizon`` and
+    ``by_state`` (metres; ``*_diff_*`` hybrid minus CV) and the ``goal`` check; with tuning
+    clips the same on the ``held_out`` clips alone and on the ``tuning`` clips. An absent
+    block is ``None`` here and left out of the file."""
+
+    FILE: ClassVar[str] = "dut_breakdown.json"
+    SCHEMA: ClassVar[dict[str, Any]] = _schema(
+        "dut_breakdown", "pedcli hybrid vs constant velocity on real clips",
+        {"protocol": _OBJECT, "by_transition": {"type": "array", "items": _OBJECT},
+         "gap_model": _OBJECT, "observed": _OBJECT, "evaluation_protocol": _OBJECT,
+         "by_horizon": _VS_CV_ROWS, "by_state": _VS_CV_ROWS, "goal": _GOAL,
+         "held_out": {"type": "object", "required": ["sessions", "tuning_sessions",
+                                                     "by_horizon", "goal"],
+                      "properties": {"by_horizon": _VS_CV_ROWS, "goal": _GOAL}},
+         "tuning": {"type": "object", "required": ["sessions", "by_horizon"]}},
+        ["protocol", "by_transition", "gap_model", "observed"])
+
+    protocol: dict[str, Any]
+    by_transition: list[dict[str, Any]]
+    gap_model: dict[str, Any]
+    observed: dict[str, Any]
+    evaluation_protocol: dict[str, Any] | None = None
+    by_horizon: list[dict[str, Any]] | None = None
+    by_state: list[dict[str, Any]] | None = None
+    goal: dict[str, Any] | None = None
+    held_out: dict[str, Any] | None = None
+    tuning: dict[str, Any] | None = None
+
+
 RESULT_TYPES: tuple[type[ResultFile], ...] = (
-    TrajectoryMetrics, TrajectoryMetricsByState, ClassifierMetrics, FeatureRanking)
+    TrajectoryMetrics, TrajectoryMetricsByState, ClassifierMetrics, FeatureRanking, DutBreakdown)
 
 
 def schema_file_name(cls: type[ResultFile]) -> str:

@@ -60,3 +60,17 @@ def test_bad_file_names_file_and_key(tmp_path: Path, cls: type[ResultFile], cont
     with pytest.raises(SchemaError, match=match) as info:
         cls.load(path)
     assert cls.FILE in str(info.value)
+
+
+def test_an_absent_optional_block_is_left_out_of_the_file(tmp_path: Path) -> None:
+    from pedcli.results import DutBreakdown
+
+    b = DutBreakdown(protocol={"horizon_s": 5.0}, by_transition=[], gap_model={},
+                     observed={"pedestrians": 3}, goal={"metric": "ADE", "at_s": 3.0,
+                                                        "no_worse_at": True,
+                                                        "better_beyond": {"4": False},
+                                                        "met": False})
+    data = json.loads(b.save(tmp_path).read_text())
+    assert "held_out" not in data and "by_horizon" not in data and data["goal"]["met"] is False
+    back = DutBreakdown.load(tmp_path / DutBreakdown.FILE)
+    assert back.held_out is None and back.goal == b.goal and back.observed == {"pedestrians": 3}

@@ -32,9 +32,8 @@ import pandas as pd
 
 from pedcli.errors import InputError
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
-from pedcli.io.jsonio import write_json
 from pedcli.io.outdir import check_out
-from pedcli.results import TrajectoryMetrics, TrajectoryMetricsByState
+from pedcli.results import DutBreakdown, TrajectoryMetrics, TrajectoryMetricsByState
 
 KEY = ["session_id", "pedestrian_id", "origin_s"]
 
@@ -318,7 +317,7 @@ def write_breakdown(results: str | Path, out: str | Path,
     ev = Path(results) / "evaluation"
     tables = evaluation_tables(ev) if (ev / "trajectory_metrics.csv").is_file() else ""
     with atomic_outputs(out, "convert dut-breakdown") as stage:
-        write_json(stage / "dut_breakdown.json", b)
+        DutBreakdown(**b).save(stage)
         write_text_atomic(stage / "dut_breakdown.csv",
                           pd.DataFrame(b["by_transition"]).to_csv(index=False,
                                                                   lineterminator="\n"))

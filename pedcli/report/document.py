@@ -19,6 +19,7 @@ from pedcli.report import paper_values as paper
 from pedcli.report.collect import InputFile, ResultDir
 from pedcli.results import (
     ClassifierMetrics,
+    DutBreakdown,
     FeatureRanking,
     TrajectoryMetrics,
     TrajectoryMetricsByState,
@@ -388,25 +389,21 @@ def _rw_cells(r: dict[str, Any]) -> list[Cell]:
 
 def realworld_section(dirs: list[ResultDir]) -> Section | None:
     """Hybrid vs constant velocity on real recordings (``dut_breakdown.json``); None without."""
-    found = [d for d in dirs if d.has("dut_breakdown.json")]
+    found = [d for d in dirs if d.has(DutBreakdown.FILE)]
     if not found:
         return None
     sec = Section("Real-world validation: DUT drone clips, hybrid vs constant velocity")
     for d in found:
-        b = d.json("dut_breakdown.json")
-        if not isinstance(b, dict):
-            sec.blocks.append(Text(f"*{d.files['dut_breakdown.json']}: not a JSON object.*"))
-            continue
-        sec.blocks += _realworld_blocks(d, b)
+        sec.blocks += _realworld_blocks(d, d.result(DutBreakdown))
     return sec
 
 
-def _realworld_blocks(d: ResultDir, b: dict[str, Any]) -> list[Block]:
+def _realworld_blocks(d: ResultDir, b: DutBreakdown) -> list[Block]:
     """The real-world blocks of one ``dut_breakdown.json``: errors by horizon, the goal, the
     held-out clips, then :func:`_realworld_details`."""
     blocks: list[Block] = []
-    obs = _dict(b.get("observed"))
-    ep = _dict(b.get("evaluation_protocol"))
+    obs = b.observed
+    ep = b.evaluation_protocol or {}
     proto = "; ".join(x for x in (
         protocol_text({k: v for k, v in ep.items() if k != "scoring"}),
         str(ep["scoring"]) if ep.get("scoring") else "") if x)
@@ -418,62 +415,62 @@ def _realworld_blocks(d: ResultDir, b: dict[str, Any]) -> list[Block]:
         "pedestrian tracked and predicted on its own from positions up to the origin only. "
         "Errors in metres in the crosswalk frame; difference = hybrid − constant velocity "
         "(negative: the hybrid is better)."))
-    by_h = [r for r in b.get("by_horizon", []) if isinstance(r, dict)]
+    by_h = b.by_horizon or []
     if by_h:
         blocks.append(Table(
             title=f"Real world: errors by horizon — {d.label}",
             columns=["horizon_s", *_RW_COLS],
-            rows=[[_compact(r.get("horizon_s")), *_rw_cells(r)] for r in by_h],
+            rows=[[_compact(r["horizon_s"]), *_rw_cells(r)] for r in by_h],
             protocol=proto,
             note="Most likely future of the hybrid model (sample 0) and the "
                  "constant-velocity baseline from the same filter state."))
     else:
         blocks.append(_not_produced("Real-world errors by horizon",
                                         "by_horizon in dut_breakdown.json"))
-    goal = _dict(b.get("goal"))
+    goal = b.goal
     if goal:
         beyond = ", ".join(f"{h} s: {'yes' if ok else 'no'}"
-                           for h, ok in _dict(goal.get("better_beyond")).items())
+                           for h, ok in goal["better_beyond"].items())
         blocks.append(Text(
             f"**Goal** (on real data the hybrid is no worse than constant velocity "
-            f"at {_compact(goal.get('at_s'))} s and better beyond; "
-            f"{goal.get('metric', 'ADE')}): **{'met' if goal.get('met') else 'not met'}** "
-            f"— no worse at {_compact(goal.get('at_s'))} s: "
-            f"{'yes' if goal.get('no_worse_at') else 'no'}; better at {beyond or '–'}."))
-    held = _dict(b.get("held_out"))
-    held_rows = [r for r in held.get("by_horizon", []) if isinstance(r, dict)]
+            f"at {_compact(goal['at_s'])} s and better beyond; "
+            f"{goal['metric']}): **{'met' if goal['met'] else 'not met'}** "
+            f"— no worse at {_compact(goal['at_s'])} s: "
+            f"{'yes' if goal['no_worse_at'] else 'no'}; better at {beyond or '–'}."))
+    held = b.held_out or {}
+    held_rows = held.get("by_horizon") or []
     if held_rows:
-        hg = _dict(held.get("goal"))
+        hg = held["goal"]
         blocks.append(Table(
             title=f"Real world, held-out clips only: errors by horizon — {d.label}",
             columns=["horizon_s", *_RW_COLS],
-            rows=[[_compact(r.get("horizon_s")), *_rw_cells(r)] for r in held_rows],
-            protocol=f"clips {', '.join(map(str, held.get('sessions', [])))}; a parameter "
+            rows=[[_compact(r["horizon_s"]), *_rw_cells(r)] for r in held_rows],
+            protocol=f"clips {', '.join(map(str, held['sessions']))}; a parameter "
                      f"of the automaton was chosen on "
-                     f"{', '.join(map(str, held.get('tuning_sessions', [])))}; otherwise "
+                     f"{', '.join(map(str, held['tuning_sessions']))}; otherwise "
                      "as above",
-            note=f"Goal on the held-out clips: {'met' if hg.get('met') else 'not met'} "
-                 f"(no worse at {_compact(hg.get('at_s'))} s: "
-                 f"{'yes' if hg.get('no_worse_at') else 'no'}; better at "
+            note=f"Goal on the held-out clips: {'met' if hg['met'] else 'not met'} "
+                 f"(no worse at {_compact(hg['at_s'])} s: "
+                 f"{'yes' if hg['no_worse_at'] else 'no'}; better at "
                  + ", ".join(f"{h} s: {'yes' if ok else 'no'}"
-                             for h, ok in _dict(hg.get("better_beyond")).items()) + ")."))
+                             for h, ok in hg["better_beyond"].items()) + ")."))
     return [*blocks, *_realworld_details(d, b, proto)]
 
 
-def _realworld_details(d: ResultDir, b: dict[str, Any], proto: str) -> list[Block]:
+def _realworld_details(d: ResultDir, b: DutBreakdown, proto: str) -> list[Block]:
     """Errors by origin state and by predicted transition, gap-model firing, observations."""
-    obs = _dict(b.get("observed"))
+    obs = b.observed
     blocks: list[Block] = []
-    by_s = [r for r in b.get("by_state", []) if isinstance(r, dict)]
+    by_s = b.by_state or []
     if by_s:
         blocks.append(Table(
             title=f"Real world: errors by the discrete state at the origin — {d.label}",
             columns=["origin_state", "horizon_s", *_RW_COLS],
             rows=[[str(r.get("origin_state")), _compact(r.get("horizon_s")), *_rw_cells(r)]
                   for r in by_s], protocol=proto))
-    trans = [r for r in b.get("by_transition", []) if isinstance(r, dict)]
+    trans = b.by_transition
     if trans:
-        tp = _dict(b.get("protocol"))
+        tp = b.protocol
         cols = ["origin_state", "sequence", "origins", "ade3_cv_m", "ade3_hybrid_m",
                 "ade_cv_m", "ade_hybrid_m", "fde_cv_m", "fde_hybrid_m", "ade_diff_sum_m",
                 "share_of_ade_difference"]
@@ -489,9 +486,9 @@ def _realworld_details(d: ResultDir, b: dict[str, Any], proto: str) -> list[Bloc
                  "leaves the origin state the hybrid predicts exactly what constant "
                  "velocity predicts. share: of the net difference over all origins (gains "
                  "and losses of the groups partly cancel)."))
-    if b.get("gap_model"):
+    if b.gap_model:
         blocks.append(_kv_table(f"Real world: how often the gap model fired — "
-                                    f"{d.label}", b["gap_model"],
+                                    f"{d.label}", b.gap_model,
                                     protocol="gap evaluations and accepting futures over "
                                              "all origins and all K + 1 futures"))
     if obs:
@@ -507,10 +504,6 @@ _COMPARISON_SHOWN = (
     "ks_note", "wasserstein_note", "protocol", "gap_sample", "walking_speed_ci95",
     "walking_speed_definition", "walking_speed_test", "walking_speed_references",
     "walking_speed_by_condition", "walking_speed_reference_note", "versions", "inputs")
-
-
-def _dict(v: Any) -> dict[str, Any]:
-    return v if isinstance(v, dict) else {}
 
 
 def _with_ci(v: Any, ci: Any) -> Cell:

@@ -218,6 +218,7 @@ def test_real_world_section_from_the_dut_breakdown(results: Path, tmp_path: Path
             for h, a in zip((3.0, 4.0, 5.0), hs, strict=True)]
     by_h = model_comparison(rows)
     _json(results / "breakdown/dut_breakdown.json", {
+        "protocol": {"horizon_s": 5.0}, "by_transition": [],
         "by_horizon": by_h, "goal": goal_check(by_h),
         "evaluation_protocol": {"dt_s": 0.1, "n_origins": 9, "scoring": "sample 0"},
         "by_state": model_comparison([{**r, "origin_state": "approach"} for r in rows],
@@ -237,6 +238,10 @@ def test_real_world_section_from_the_dut_breakdown(results: Path, tmp_path: Path
     # without the breakdown there is no real-world section (and nothing "not produced")
     build_report([results / "model"], tmp_path / "r2")
     assert "Real-world" not in (tmp_path / "r2" / "report.md").read_text()
+    # a breakdown without its required blocks is refused by name, not shown half
+    _json(results / "breakdown/dut_breakdown.json", {"by_horizon": by_h})
+    with pytest.raises(SchemaError, match=r"dut_breakdown\.json: the top level: 'protocol'"):
+        build_report([results], tmp_path / "r3")
 
 
 def test_table_iii_overview_lists_runs_in_the_order_given(results: Path, tmp_path: Path
