@@ -50,6 +50,7 @@ from pedcli.io.jsonio import write_json
 from pedcli.io.outdir import check_out
 from pedcli.parallel import TaskPool
 from pedcli.provenance import file_sha256, library_versions
+from pedcli.results import ClassifierMetrics, FeatureRanking
 from pedcli.tables import GAP_FEATURES
 
 OnStep = Callable[[int, int, str], None]  # (done, total, description)
@@ -340,11 +341,10 @@ def metrics_rows(metrics: dict[str, dict[str, float]]) -> list[dict[str, Any]]:
 
 def _write_metrics(stage: Path, proto: dict[str, Any], metrics: dict[str, dict[str, float]],
                    per_model: dict[str, list[dict[str, float]]]) -> list[str]:
-    write_json(stage / "classifier_metrics.json", {
-        "protocol": proto, "models": metrics,
+    ClassifierMetrics(protocol=proto, models=metrics, extra={
         "per_evaluation": per_model,
         "paper_table_iii": {**PAPER_TABLE_III, "protocol": "30 participants, random 80/20"},
-    })
+    }).save(stage)
     rows = metrics_rows(metrics)
     df = pd.DataFrame(rows)
     df.insert(0, "protocol", proto["description"])
@@ -381,16 +381,14 @@ def _markdown_table_iii(rows: list[dict[str, Any]], proto: dict[str, Any]) -> st
 
 def _write_ranking(stage: Path, proto: dict[str, Any], ranking: list[dict[str, Any]],
                    svm: dict[str, float]) -> list[str]:
-    write_json(stage / "feature_ranking.json", {
-        "protocol": proto,
+    FeatureRanking(protocol=proto, features=ranking, extra={
         "method": ("drop-column: SVM refitted without the feature on each training part "
                    "(hyperparameters as tuned with all features), F1 loss on the test part; "
                    "permutation: F1 loss when the feature is shuffled in the test part "
                    "(all-feature SVM)"),
         "svm_all_features": {k: svm[k] for k in ("accuracy", "precision", "recall", "f1")},
         "paper_full_f1": paper_tables()[0]["svm"]["f1"],
-        "features": ranking,
-    })
+    }).save(stage)
     df = pd.DataFrame(ranking)
     cols = ["rank", "feature", "accuracy", "precision", "recall", "f1", "f1_drop",
             "f1_drop_sd", "perm_f1_drop", "perm_f1_drop_sd", "perm_rank", "paper_f1_without",

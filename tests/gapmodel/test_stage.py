@@ -13,6 +13,7 @@ import pytest
 from pedcli.errors import InputError
 from pedcli.gapmodel.bundle import load_bundle
 from pedcli.gapmodel.stage import TrainConfig, TrainResult, train
+from pedcli.results import ClassifierMetrics, FeatureRanking
 from pedcli.tables import GAP_FEATURES
 from tests.gapmodel.conftest import VAVI, synthetic_gaps
 
@@ -41,6 +42,12 @@ def test_random_protocol_outputs(gaps_csv, tmp_path):
     for name in OUTPUTS:
         assert (out / name).is_file(), name
     m = json.loads((out / "classifier_metrics.json").read_text())
+    # written through the typed result files, and their schemas accept them
+    typed = ClassifierMetrics.load(out / "classifier_metrics.json")
+    assert typed.models == m["models"] and set(typed.extra) == {"per_evaluation",
+                                                                "paper_table_iii"}
+    assert [r["feature"] for r in FeatureRanking.load(out / "feature_ranking.json").features] \
+        == list(pd.read_csv(out / "feature_ranking.csv")["feature"])
     assert m["protocol"]["split"] == "random" and m["protocol"]["test_size"] == 0.2
     assert m["protocol"]["n_evaluations"] == 2
     assert set(m["models"]) == {"svm", "logreg", "cpd"}
