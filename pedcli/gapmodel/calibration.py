@@ -9,7 +9,6 @@ calibration. Bottom panel: how many gaps fall into each bin, per model.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from pathlib import Path
 
 import numpy as np
 
@@ -34,16 +33,17 @@ def reliability_table(y: np.ndarray, proba: np.ndarray,
     return rows
 
 
-def plot_reliability(pooled: Mapping[str, tuple[np.ndarray, np.ndarray]], path: str | Path,
-                     caption: str) -> None:
-    """Write the reliability diagram PNG of ``pooled[model] = (y_true, proba)`` to ``path``."""
+def render_reliability(pooled: Mapping[str, tuple[np.ndarray, np.ndarray]],
+                       caption: str) -> bytes:
+    """The reliability diagram of ``pooled[model] = (y_true, proba)`` as PNG bytes."""
+    import io
+
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from pedcli.gapmodel.models import MODEL_LABELS
-    from pedcli.io.atomic import atomic_path
 
     fig, (ax, axh) = plt.subplots(2, 1, figsize=(6.4, 7.2), sharex=True,
                                   gridspec_kw={"height_ratios": [3, 1.2]})
@@ -71,6 +71,7 @@ def plot_reliability(pooled: Mapping[str, tuple[np.ndarray, np.ndarray]], path: 
     axh.grid(alpha=0.3)
     fig.text(0.01, 0.005, caption, fontsize=7, ha="left", va="bottom", wrap=True)
     fig.tight_layout(rect=(0, 0.04, 1, 1))
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110, metadata={"Software": None})
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
     plt.close(fig)
+    return buf.getvalue()

@@ -24,17 +24,11 @@ from typing import Any
 import numpy as np
 
 from pedcli.gapmodel.metrics import aggregate
+from pedcli.report.paper_values import TABLE_III, TABLE_IV
 
-
-def paper_tables() -> tuple[dict[str, dict[str, float]], dict[str, dict[str, float]]]:
-    """The paper's Tables III and IV, defined once (pure data) in pedcli.report.paper_values.
-
-    Imported when needed: importing ``pedcli.report`` loads the whole report (matplotlib,
-    jsonschema), which ``train`` would otherwise pay at start-up.
-    """
-    from pedcli.report.paper_values import TABLE_III, TABLE_IV
-
-    return TABLE_III, TABLE_IV
+# The paper's Tables III and IV, defined once (pure data) in pedcli.report.paper_values.
+PAPER_TABLE_IV: dict[str, dict[str, float]] = TABLE_IV
+PAPER_FULL_F1 = TABLE_III["svm"]["f1"]
 
 
 def feature_ranking(
@@ -46,13 +40,12 @@ def feature_ranking(
     ``base_rows[i]``: the all-feature SVM's metrics on evaluation i; ``drops[f][i]``: the
     metrics without feature f; ``perm`` (evaluations, features): permutation F1 drops.
     """
-    table_iv = paper_tables()[1]
     rows: list[dict[str, Any]] = []
     for j, name in enumerate(feature_names):
         per_split = drops[name]
         agg = aggregate(per_split)
         loss = np.array([b["f1"] - r["f1"] for b, r in zip(base_rows, per_split, strict=True)])
-        paper = table_iv.get(name, {})
+        paper = PAPER_TABLE_IV.get(name, {})
         row: dict[str, Any] = {
             "feature": name,
             "accuracy": agg["accuracy"], "precision": agg["precision"],
@@ -67,7 +60,7 @@ def feature_ranking(
     rows.sort(key=lambda r: (-r["f1_drop"], r["feature"]))
     perm_order = sorted(rows, key=lambda r: (-r["perm_f1_drop"], r["feature"]))
     perm_rank = {r["feature"]: i + 1 for i, r in enumerate(perm_order)}
-    paper_order = sorted(table_iv, key=lambda f: table_iv[f]["f1"])
+    paper_order = sorted(PAPER_TABLE_IV, key=lambda f: PAPER_TABLE_IV[f]["f1"])
     for i, r in enumerate(rows):
         r["rank"] = i + 1
         r["perm_rank"] = perm_rank[r["feature"]]

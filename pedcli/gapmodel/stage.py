@@ -29,7 +29,7 @@ from threadpoolctl import threadpool_limits
 from pedcli import __version__
 from pedcli.errors import ParameterError
 from pedcli.gapmodel.bundle import GapModelBundle, save_bundle
-from pedcli.gapmodel.calibration import plot_reliability
+from pedcli.gapmodel.calibration import render_reliability
 from pedcli.gapmodel.cpd import CPD_BINS
 from pedcli.gapmodel.dataset import GapsData, feature_summary, load_gaps
 from pedcli.gapmodel.metrics import METRICS, aggregate
@@ -42,10 +42,10 @@ from pedcli.gapmodel.protocols import (
     Protocol,
     make_splits,
 )
-from pedcli.gapmodel.ranking import feature_ranking, paper_tables
+from pedcli.gapmodel.ranking import PAPER_FULL_F1, feature_ranking
 from pedcli.gapmodel.svm import SVC_GRID, SVM_PREPROCESSING, THRESHOLD_RULE, threshold_proba
 from pedcli.gapmodel.tasks import Evaluation, EvaluationJob, evaluate
-from pedcli.io.atomic import atomic_outputs, write_text_atomic
+from pedcli.io.atomic import atomic_outputs, write_bytes_atomic, write_text_atomic
 from pedcli.io.jsonio import write_json
 from pedcli.io.outdir import check_out
 from pedcli.parallel import TaskPool
@@ -140,7 +140,15 @@ def train(config: TrainConfig, on_step: OnStep | None = None) -> TrainResult:
         warnings.simplefilter("always")
         job = EvaluationJob(data.features, data.y, groups, tuple(splits), tuple(names), grid,
                             protocol.seed, do_rank)
-        ev = evaluate(pool, job, step, while_waiting=_import_writers if pool.parallel else None)
+        figure: list[bytes] = []  # rendered while the workers run the ranking's refits
+        caption = _caption({"description": protocol.describe(), "n_rows": data.n_rows,
+                            "n_accepted": data.n_accepted,
+                            "n_participants": len(data.participants),
+                            "rule": MODEL_RULES["svm"], "n_evaluations": len(splits)})
+        ev = evaluate(pool, job, step, while_waiting=_import_writers if pool.parallel else None,
+                      on_evaluated=lambda pooled: figure.append(render_reliability(
+                          {n: (np.concatenate(y), np.concatenate(p))
+                           for n, (y, p) in pooled.items()}, caption)))
     notes.extend(ev.notes)
     notes.extend(_summarise_warnings(
         [(w.category.__name__, str(w.message)) for w in caught] + ev.caught))
@@ -152,7 +160,7 @@ def train(config: TrainConfig, on_step: OnStep | None = None) -> TrainResult:
     proto = _protocol_dict(protocol, data, splits, names, ev.svm_fits, ev.final, grid)
     bundle = _make_bundle(ev.final, data, proto, notes)
     files = _write_outputs(Path(config.out_dir), proto, metrics, ev, ranking, bundle,
-                           _params(config, data, names, notes))
+                           _params(config, data, names, notes), figure[0])
     return TrainResult(out_dir=Path(config.out_dir), protocol=proto, metrics=metrics,
                        ranking=ranking, svm_params=dict(ev.final.params), bundle=bundle,
                        warnings=_dedupe(notes), files=files)
@@ -182,16 +190,15 @@ def _import_writers() -> None:
 
 def _write_outputs(out: Path, proto: dict[str, Any], metrics: dict[str, dict[str, float]],
                    ev: Evaluation, ranking: list[dict[str, Any]], bundle: GapModelBundle,
-                   params: dict[str, Any]) -> list[str]:
-    """Write every output file into ``out`` atomically; the names written."""
+                   params: dict[str, Any], figure: bytes) -> list[str]:
+    """Write every output file into ``out`` atomically (``figure``: the reliability diagram's
+    PNG bytes); the names written. (8 parameters: the stage's results, each its own file.)"""
     files: list[str] = []
     with atomic_outputs(out, "train") as stage:
         files += _write_metrics(stage, proto, metrics, ev.metrics)
         if ranking:
             files += _write_ranking(stage, proto, ranking, metrics["svm"])
-        plot_reliability(
-            {n: (np.concatenate(ev.pooled[n][0]), np.concatenate(ev.pooled[n][1]))
-             for n in metrics}, stage / "reliability_diagram.png", caption=_caption(proto))
+        write_bytes_atomic(stage / "reliability_diagram.png", figure)
         files.append("reliability_diagram.png")
         save_bundle(bundle, stage / "gap_model.skops")
         files.append("gap_model.skops")
@@ -387,7 +394,7 @@ def _write_ranking(stage: Path, proto: dict[str, Any], ranking: list[dict[str, A
                    "permutation: F1 loss when the feature is shuffled in the test part "
                    "(all-feature SVM)"),
         "svm_all_features": {k: svm[k] for k in ("accuracy", "precision", "recall", "f1")},
-        "paper_full_f1": paper_tables()[0]["svm"]["f1"],
+        "paper_full_f1": PAPER_FULL_F1,
     }).save(stage)
     df = pd.DataFrame(ranking)
     cols = ["rank", "feature", "accuracy", "precision", "recall", "f1", "f1_drop",

@@ -289,12 +289,17 @@ class Evaluation:
     caught: Caught
 
 
+Pooled = dict[str, tuple[list[np.ndarray], list[np.ndarray]]]  # model -> (labels, P) per part
+
+
 def evaluate(pool: TaskPool, job: EvaluationJob, step: Callable[[str], None],
-             while_waiting: Callable[[], None] | None = None) -> Evaluation:
+             while_waiting: Callable[[], None] | None = None,
+             on_evaluated: Callable[[Pooled], None] | None = None) -> Evaluation:
     """Run the job's tasks on ``pool``: tune every part once, fit, score, rank.
 
-    ``step(description)`` reports progress; ``while_waiting()`` runs in this process once
-    the first tasks are submitted (work that can overlap the workers').
+    ``step(description)`` reports progress. Work that can overlap the workers' runs in this
+    process: ``while_waiting()`` once the tuning is submitted, ``on_evaluated(pooled)`` once
+    every model of every evaluation is scored (the ranking's refits may still run).
     """
     parts = [make_part(job.X, job.y, job.groups, s.seed, s.train, s.test) for s in job.splits]
     parts.append(make_part(job.X, job.y, job.groups, job.seed, np.arange(len(job.y)), None))
@@ -323,6 +328,8 @@ def evaluate(pool: TaskPool, job: EvaluationJob, step: Callable[[str], None],
     metrics, pooled, svm_fits, perm = _collect_fits(
         parts[:n_eval], tuned, job.names,
         {**others, **{(i, "svm"): f for i, f in enumerate(svm[:n_eval])}}, result, step)
+    if on_evaluated is not None:
+        on_evaluated(pooled)
     by_feature: dict[str, list[dict[str, float]]] = {f: [] for f in feats}
     for (_, f), fut in drops.items():
         by_feature[f].append(result(fut))
