@@ -9,6 +9,7 @@ import json
 import math
 import os
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -43,13 +44,21 @@ def _expect_pedcli_error_or_ok(fn, path: Path) -> object:  # type: ignore[no-unt
         return None
 
 
+def _read_written(name: str, content: str | bytes, reader: Callable[[Path], object]) -> object:
+    """Write ``content`` into a file ``name`` of a new folder and read it with ``reader``."""
+    with tempfile.TemporaryDirectory() as d:
+        p = Path(d) / name
+        if isinstance(content, bytes):
+            p.write_bytes(content)
+        else:
+            p.write_text(content)
+        return _expect_pedcli_error_or_ok(reader, p)
+
+
 @_SETTINGS
 @given(data=st.binary(max_size=2000))
 def test_parquet_reader_on_random_bytes(data: bytes) -> None:
-    with tempfile.TemporaryDirectory() as d:
-        p = Path(d) / "pedestrians.parquet"
-        p.write_bytes(data)
-        _expect_pedcli_error_or_ok(lambda q: read_table(q, PEDESTRIANS), p)
+    _read_written("pedestrians.parquet", data, lambda q: read_table(q, PEDESTRIANS))
 
 
 @_SETTINGS
@@ -72,10 +81,7 @@ def test_parquet_reader_on_hostile_positions(xs: list[float]) -> None:
 def test_scene_json_reader_on_random_json(doc: object) -> None:
     from pedcli.scene import load_scene_json
 
-    with tempfile.TemporaryDirectory() as d:
-        p = Path(d) / "scene.json"
-        p.write_text(json.dumps(doc))
-        _expect_pedcli_error_or_ok(load_scene_json, p)
+    _read_written("scene.json", json.dumps(doc), load_scene_json)
 
 
 @_SETTINGS
@@ -83,10 +89,7 @@ def test_scene_json_reader_on_random_json(doc: object) -> None:
 def test_simulator_params_reader_on_random_json(doc: object) -> None:
     from pedcli.simulate.decision import load_params
 
-    with tempfile.TemporaryDirectory() as d:
-        p = Path(d) / "params.json"
-        p.write_text(json.dumps(doc))
-        _expect_pedcli_error_or_ok(load_params, p)
+    _read_written("params.json", json.dumps(doc), load_params)
 
 
 @_SETTINGS
@@ -96,10 +99,7 @@ def test_simulator_params_reader_on_one_bad_block(key: str, value: object) -> No
 
     params = load_params(None)
     params[key] = {k: value for k in params[key]}
-    with tempfile.TemporaryDirectory() as d:
-        p = Path(d) / "params.json"
-        p.write_text(json.dumps(params))
-        _expect_pedcli_error_or_ok(load_params, p)
+    _read_written("params.json", json.dumps(params), load_params)
 
 
 @_SETTINGS
@@ -107,10 +107,7 @@ def test_simulator_params_reader_on_one_bad_block(key: str, value: object) -> No
 def test_reference_reader_on_random_yaml(doc: object) -> None:
     from pedcli.compare.references import load_reference
 
-    with tempfile.TemporaryDirectory() as d:
-        p = Path(d) / "ref.yaml"
-        p.write_text(json.dumps(doc))  # JSON is YAML
-        _expect_pedcli_error_or_ok(load_reference, p)
+    _read_written("ref.yaml", json.dumps(doc), load_reference)  # JSON is YAML
 
 
 @_SETTINGS
@@ -118,10 +115,7 @@ def test_reference_reader_on_random_yaml(doc: object) -> None:
 def test_gaps_table_reader_on_random_text(text: str) -> None:
     from pedcli.gapmodel.dataset import load_gaps
 
-    with tempfile.TemporaryDirectory() as d:
-        p = Path(d) / "gaps.csv"
-        p.write_text(text)
-        _expect_pedcli_error_or_ok(load_gaps, p)
+    _read_written("gaps.csv", text, load_gaps)
 
 
 # the out check: random trees of files, folders and symlinks
