@@ -14,6 +14,7 @@ their data and seeds, so the results do not depend on the engine: ``--workers N`
 from __future__ import annotations
 
 import pickle
+import threading
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -298,7 +299,8 @@ def evaluate(pool: TaskPool, job: EvaluationJob, step: Callable[[str], None],
     """Run the job's tasks on ``pool``: tune every part once, fit, score, rank.
 
     ``step(description)`` reports progress. Work that can overlap the workers' runs in this
-    process: ``while_waiting()`` once the tuning is submitted, ``on_evaluated(pooled)`` once
+    process: ``while_waiting()`` in a thread from the tuning's submission on (joined before
+    ``on_evaluated``), ``on_evaluated(pooled)`` once
     every model of every evaluation is scored (the ranking's refits may still run).
     """
     parts = [make_part(job.X, job.y, job.groups, s.seed, s.train, s.test) for s in job.splits]
@@ -309,8 +311,10 @@ def evaluate(pool: TaskPool, job: EvaluationJob, step: Callable[[str], None],
               for i in range(n_eval) for n in job.names if n != "svm"}
     points = candidates(job.grid)
     futures = submit_tuning(pool, parts, points)
-    if while_waiting is not None:
-        while_waiting()
+    # in a thread: the main thread goes on collecting results and submitting the next tasks
+    background = threading.Thread(target=while_waiting) if while_waiting else None
+    if background is not None:
+        background.start()
     tuned = collect_tuning(parts, points, futures, caught)
     svm = [pool.submit(captured, (run_fit, FitTask(p, "svm", t.params, t.threshold,
                                                    permutation=job.rank and i < n_eval,
@@ -328,6 +332,8 @@ def evaluate(pool: TaskPool, job: EvaluationJob, step: Callable[[str], None],
     metrics, pooled, svm_fits, perm = _collect_fits(
         parts[:n_eval], tuned, job.names,
         {**others, **{(i, "svm"): f for i, f in enumerate(svm[:n_eval])}}, result, step)
+    if background is not None:
+        background.join()
     if on_evaluated is not None:
         on_evaluated(pooled)
     by_feature: dict[str, list[dict[str, float]]] = {f: [] for f in feats}
