@@ -40,7 +40,17 @@ class Run:
 
 REAL_VR = "real: the paper's VR gap table, participants p01-p10 (939 gaps, 180 accepted)"
 MAIN = "pedcli run pipelines/paper.yaml"
-SIM = "simulated: pedcli simulate, 30 participants, seed 2020"
+
+def _sim_data() -> str:
+    """What the main job simulates, read from pipelines/paper.yaml's variables."""
+    import yaml
+
+    v = yaml.safe_load((REPO / "pipelines" / "paper.yaml").read_text(encoding="utf-8"))["vars"]
+    return (f"simulated: pedcli simulate, {v['participants']} participants, seed {v['seed']} "
+            "(a check of the pipeline)")
+
+
+SIM = _sim_data()
 
 
 def _vr(name: str, folder: str, split: str, causal: bool) -> Run:
