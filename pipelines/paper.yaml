@@ -7,14 +7,16 @@ description: >-
   Real data: Table III on the VR gap table under the paper's random 80/20 split (10 seeds),
   split by participant and by crossing, with the released wait column and its causal
   correction; trajectory prediction (hybrid automaton vs constant velocity) on the DUT clips.
-  Simulated 30-participant study as a pipeline check: ingest, features, Table III, prediction,
+  Simulated study (10 participants) as a pipeline check: ingest, features, Table III, prediction,
   evaluation; its AV gaps against the DUT clips' human-driven cars and the HDV references.
   One report.
 work: results/paper
 vars:
   vavi: ../shared/data/vavi/vavi_gaps_p01-p10.csv
   dut: ../shared/data/dut
-  participants: 30
+  # the simulated study checks every stage; 10 participants keep the main job under 100 s on
+  # 2 cores (the simulator's realism is measured on 30: python -m pedcli.simulate.realism)
+  participants: 10
   seed: 2020
   repeats: 10
   horizon_s: 10
@@ -27,7 +29,7 @@ jobs: 2
 stages:
   # ---------------------------------------------------------------- simulated: pipeline check
   sim:
-    description: the VR study simulated, 30 participants x 3 driving behaviours, seeded
+    description: the VR study simulated, 3 driving behaviours per participant, seeded
     command: simulate --out ${out}
     out: ${work}/sim/logs
     params: {participants: "${participants}", seed: "${seed}", format: mcap}
