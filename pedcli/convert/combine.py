@@ -34,6 +34,7 @@ from pedcli.convert.geometry import (
     ROAD_WIDTH_BOUNDS_M,
     ClipGeometry,
     FloatArray,
+    axis_crossings_x,
     measure_kerbs,
 )
 from pedcli.convert.stripes import Band, candidate_bands, row_profile
@@ -73,14 +74,8 @@ def crossing_points(geom: ClipGeometry, pedestrians: pd.DataFrame) -> FloatArray
 
     ``pedestrians``: ``pedestrian_id, x, y`` in the dataset frame.
     """
-    origin, heading = geom.origin_xy_m, geom.road_heading_rad
-    xs: list[float] = []
-    for _, g in pedestrians.groupby("pedestrian_id", sort=False):
-        x, y = world_to_crosswalk(g["x"].to_numpy(), g["y"].to_numpy(), origin, heading)
-        i = np.flatnonzero((y[:-1] >= 0) != (y[1:] >= 0))  # a sample on the line counts
-        f = y[i] / (y[i] - y[i + 1])
-        xs.extend((x[i] + f * (x[i + 1] - x[i])).tolist())
-    return np.asarray(xs, dtype=np.float64)
+    return axis_crossings_x(pedestrians, "pedestrian_id", geom.origin_xy_m,
+                            geom.road_heading_rad)
 
 
 def vehicle_axis_rad(geom: ClipGeometry, vehicles: pd.DataFrame) -> float | None:

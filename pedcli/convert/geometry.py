@@ -359,3 +359,18 @@ def check_clip(geom: ClipGeometry, pedestrians: pd.DataFrame,
                    direction_at_crosswalk=directions,
                    against_heading=sorted(k for k, v in directions.items() if v < 0))
     return {"crossing_points": crossing, "on_road": on_road, "vehicles_at_crosswalk": veh}
+
+
+def axis_crossings_x(tracks: pd.DataFrame, id_column: str, origin_xy_m: tuple[float, float],
+                     road_heading_rad: float) -> npt.NDArray[np.float64]:
+    """Along-road x (m, crosswalk frame of ``origin_xy_m`` / ``road_heading_rad``) where each
+    track of ``tracks`` (``id_column``, ``x``, ``y`` in the dataset frame) crosses the road's
+    centre line, linearly interpolated between the two samples; shape (k,)."""
+    xs: list[float] = []
+    for _, g in tracks.groupby(id_column, sort=False):
+        x, y = world_to_crosswalk(g["x"].to_numpy(), g["y"].to_numpy(), origin_xy_m,
+                                  road_heading_rad)
+        i = np.flatnonzero((y[:-1] >= 0) != (y[1:] >= 0))  # a sample on the line counts
+        f = y[i] / (y[i] - y[i + 1])
+        xs.extend((x[i] + f * (x[i + 1] - x[i])).tolist())
+    return np.asarray(xs, dtype=np.float64)

@@ -30,8 +30,8 @@ import numpy as np
 import pandas as pd
 import yaml
 
+from pedcli.convert.geometry import axis_crossings_x
 from pedcli.errors import InputError, SceneError, SchemaError
-from pedcli.frames import world_to_crosswalk
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
 from pedcli.io.log_writer import SessionLog, write_csv_session
@@ -284,13 +284,8 @@ def road_from_vehicles(vehicles: pd.DataFrame) -> tuple[tuple[float, float], flo
 def _crossing_centre(peds: pd.DataFrame, point: tuple[float, float], heading: float,
                      ) -> float | None:
     """Median along-road position (m from ``point``) where pedestrians cross the road axis."""
-    xs: list[float] = []
-    for _, g in peds.groupby("id", sort=False):
-        x, y = world_to_crosswalk(g["x"].to_numpy(), g["y"].to_numpy(), point, heading)
-        i = np.flatnonzero((y[:-1] >= 0) != (y[1:] >= 0))  # a sample on the line counts
-        f = y[i] / (y[i] - y[i + 1])
-        xs.extend((x[i] + f * (x[i + 1] - x[i])).tolist())
-    return float(np.median(xs)) if xs else None
+    xs = axis_crossings_x(peds, "id", point, heading)
+    return float(np.median(xs)) if len(xs) else None
 
 
 def build_scene(cfg: dict[str, Any], agents: Agents, ids: tuple[str, str, str],
