@@ -28,7 +28,6 @@ stages:
       overlays: true
     # the clips' sessions are found in the folder (their number is the data's); ingest
     # reads the folder, the report stands for the conversion
-    outputs: [convert_report.json]
   ingest:
     command: ingest ${work}/logs --out ${out}
     out: ${work}/tracks
@@ -70,7 +69,6 @@ stages:
       # hybrid.py, HybridParams): the comparison is also given on clips 06-10 alone
       tuning-clips: dut-01,dut-02,dut-03,dut-04,dut-05
       quiet: true
-    outputs: [dut_breakdown.json, dut_breakdown.csv, dut_breakdown.md]
   report:
     description: with the real-world section (from the breakdown)
     command: >-

@@ -109,7 +109,6 @@ stages:
     command: convert dut ${dut} --out ${out}
     out: ${work}/dut/logs
     deps: ["${dut}"]
-    outputs: [convert_report.json]   # one session folder per clip, listed in this file
   dut-ingest:
     command: ingest ${work}/dut/logs --out ${out}
     out: ${work}/dut/tracks
@@ -139,7 +138,6 @@ stages:
       # hybrid.py, HybridParams): the comparison is also given on clips 06-10 alone
       tuning-clips: dut-01,dut-02,dut-03,dut-04,dut-05
       quiet: true
-    outputs: [dut_breakdown.json, dut_breakdown.csv, dut_breakdown.md]
   # ---------------------------------------------------------------- the report, real data first
   report:
     command: >-

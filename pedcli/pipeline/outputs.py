@@ -26,6 +26,11 @@ COMMAND_OUTPUTS: dict[str, tuple[str, ...]] = {
     "compare": ("comparison.json", "comparison.csv", "walking_speed.csv", "gap_cdf.png",
                 "walking_speed.png", "params.json"),
     "report": ("report.md", "report.html", "params.json"),
+    # sub-commands: keyed by "command sub-command"; convert's session folders are named after
+    # its inputs and listed in convert_report.json, so only that file is known
+    "convert dut": ("convert_report.json",),
+    "convert tracks": ("convert_report.json",),
+    "convert dut-breakdown": ("dut_breakdown.json", "dut_breakdown.csv", "dut_breakdown.md"),
 }
 
 # written only without the option
@@ -34,9 +39,12 @@ _UNLESS = {("train", "--no-ranking"): ("feature_ranking.csv", "feature_ranking.j
 
 def command_outputs(argv: Sequence[str]) -> tuple[str, ...] | None:
     """The files ``pedcli ARGV`` writes into its out folder, or None when not known."""
-    if not argv or argv[0] not in COMMAND_OUTPUTS:
+    if not argv:
         return None
-    files = COMMAND_OUTPUTS[argv[0]]
+    key = " ".join(argv[:2]) if " ".join(argv[:2]) in COMMAND_OUTPUTS else argv[0]
+    if key not in COMMAND_OUTPUTS:
+        return None
+    files = COMMAND_OUTPUTS[key]
     for (command, option), skipped in _UNLESS.items():
         if argv[0] == command and option in argv:
             files = tuple(f for f in files if f not in skipped)

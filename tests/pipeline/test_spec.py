@@ -229,15 +229,22 @@ stages:
     command: train ${work}/tracks/gaps.parquet --out ${out}
     out: w/model
     params: {no-ranking: true}
-  other: {command: 'convert dut logs --out ${out}', out: w/c}
+  dut: {command: 'convert dut logs --out ${out}', out: w/c}
+  parts: {command: 'convert dut-breakdown w --out ${out}', out: w/b}
+  tracks: {command: 'convert tracks logs --out ${out}', out: w/t}
+  other: {command: version}
 """
     with pytest.raises(PipelineError, match=r"stages\.other: missing required key 'outputs'"):
         parse(text)
-    p = parse(text.replace("w/c}", "w/c, outputs: [convert_report.json]}"))
+    p = parse(text.replace("version}", "version, outputs: [v.txt]}"))
     assert root / "w/tracks/sessions.parquet" in p.stages["ingest"].outputs
     train = {o.name for o in p.stages["train"].outputs}
     assert "gap_model.skops" in train and "feature_ranking.json" not in train
-    assert p.stages["other"].outputs == (root / "w/c/convert_report.json",)
+    assert p.stages["dut"].outputs == (root / "w/c/convert_report.json",)
+    assert {o.name for o in p.stages["parts"].outputs} == {
+        "dut_breakdown.json", "dut_breakdown.csv", "dut_breakdown.md"}
+    assert p.stages["tracks"].outputs == (root / "w/t/convert_report.json",)
+    assert p.stages["other"].outputs == (root / "v.txt",)
 
 
 def test_schema_file_equals_generated() -> None:
