@@ -45,7 +45,7 @@ def render_reliability(pooled: Mapping[str, tuple[np.ndarray, np.ndarray]],
 
     from pedcli.gapmodel.models import MODEL_LABELS
 
-    fig, (ax, axh) = plt.subplots(2, 1, figsize=(6.4, 7.2), sharex=True,
+    fig, (ax, axh) = plt.subplots(2, 1, figsize=(6.4, 8.4), sharex=True,
                                   gridspec_kw={"height_ratios": [3, 1.2]})
     ax.plot([0, 1], [0, 1], color="0.6", linestyle="--", linewidth=1, label="perfect calibration")
     edges = np.linspace(0.0, 1.0, N_BINS + 1)
@@ -63,14 +63,16 @@ def render_reliability(pooled: Mapping[str, tuple[np.ndarray, np.ndarray]],
     ax.set_ylim(0, 1)
     ax.set_ylabel("observed share of accepted gaps")
     ax.set_title("Reliability of P(gap accepted), held-out gaps")
-    ax.legend(loc="upper left", fontsize=8)
     ax.grid(alpha=0.3)
     axh.set_yscale("symlog", linthresh=10)
     axh.set_xlabel("predicted probability of accepting the gap")
     axh.set_ylabel("gaps per bin")
     axh.grid(alpha=0.3)
+    # the legend and the caption sit below the panels, clear of the curves
+    fig.tight_layout(rect=(0, 0.2, 1, 1))
+    fig.legend(*ax.get_legend_handles_labels(), loc="upper left", fontsize=7.5,
+               bbox_to_anchor=(0.01, 0.185), frameon=False)
     fig.text(0.01, 0.005, caption, fontsize=7, ha="left", va="bottom", wrap=True)
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
     plt.close(fig)
