@@ -208,8 +208,50 @@ class DutBreakdown(ResultFile):
     tuning: dict[str, Any] | None = None
 
 
+_COUNT = {"type": "integer", "minimum": 0}
+_SESSION_COUNTS = {"type": "object", "required": [
+    "session_id", "participant_id", "condition", "pedestrians", "pedestrian_samples",
+    "crossings", "gaps_evaluated", "gaps_accepted", "gaze_missing"],
+    "properties": {"session_id": {"type": "string"}, "participant_id": {"type": "string"},
+                   "condition": {"type": "string"}, "gaze_missing": {"type": "boolean"},
+                   "action_samples": {"type": "object", "additionalProperties": _COUNT}},
+    "additionalProperties": {"anyOf": [_COUNT, {"type": ["string", "boolean", "object"]}]}}
+
+
+@dataclass
+class FeaturesReport(ResultFile):
+    """``features_report.json`` (features): what was counted per session (``sessions``, one
+    object each: ids, condition, counts of samples, pedestrians, crossings and evaluated /
+    accepted gaps, ``gaze_missing``), the ``totals`` of every count, the
+    ``sessions_without_gaze``, the ``protocol`` in words and, for simulated sessions, the
+    ``truth_check`` (agreement with the simulator's truth; null for recorded data)."""
+
+    FILE: ClassVar[str] = "features_report.json"
+    SCHEMA: ClassVar[dict[str, Any]] = _schema(
+        "features_report", "pedcli features report (counts per session)",
+        {"protocol": {"type": "object", "additionalProperties": {"type": "string"}},
+         "sessions": {"type": "array", "items": _SESSION_COUNTS},
+         "totals": {"type": "object", "additionalProperties": _COUNT},
+         "sessions_without_gaze": {"type": "array", "items": {"type": "string"}},
+         "truth_check": {"type": ["object", "null"]}},
+        ["protocol", "sessions", "totals", "sessions_without_gaze", "truth_check"])
+
+    protocol: dict[str, str]
+    sessions: list[dict[str, Any]]
+    totals: dict[str, int]
+    sessions_without_gaze: list[str]
+    truth_check: dict[str, Any] | None  # written as null when absent (no default)
+
+    def origin(self) -> str:
+        """"simulated" when the sessions carried simulator truth, else "recorded"."""
+        truth = self.truth_check or {}
+        gaps, labels = truth.get("gaps") or {}, truth.get("labels") or {}
+        return "simulated" if (gaps.get("truth") or labels.get("samples")) else "recorded"
+
+
 RESULT_TYPES: tuple[type[ResultFile], ...] = (
-    TrajectoryMetrics, TrajectoryMetricsByState, ClassifierMetrics, FeatureRanking, DutBreakdown)
+    TrajectoryMetrics, TrajectoryMetricsByState, ClassifierMetrics, FeatureRanking, DutBreakdown,
+    FeaturesReport)
 
 
 def schema_file_name(cls: type[ResultFile]) -> str:

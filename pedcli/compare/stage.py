@@ -17,7 +17,6 @@ size) uses the evaluated gaps (:mod:`pedcli.compare.acceptance`).
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -58,6 +57,7 @@ from pedcli.io.jsonio import write_json
 from pedcli.io.outdir import check_out
 from pedcli.io.parquet import find_table, read_table
 from pedcli.provenance import file_sha256, library_versions
+from pedcli.results import FeaturesReport
 from pedcli.tables import ACTIONS_TABLE, CROSSINGS, GAPS, TableSpec, validate
 
 ProgressFn = Callable[[int, int], None]
@@ -468,18 +468,8 @@ def write_comparison(result: Comparison, folder: Path) -> list[Path]:
 
 def _origin(folder: Path) -> str:
     """"simulated" when the features report saw simulator truth, else "recorded"."""
-    path = folder / "features_report.json"
-    if not path.is_file():
-        return "unknown"
-    try:
-        report = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(f"cannot read the features report: {exc}", path) from exc
-    truth = report.get("truth_check") if isinstance(report, dict) else None
-    if not isinstance(truth, dict):
-        return "unknown"
-    gaps, labels = truth.get("gaps") or {}, truth.get("labels") or {}
-    return "simulated" if (gaps.get("truth") or labels.get("samples")) else "recorded"
+    path = folder / FeaturesReport.FILE
+    return FeaturesReport.load(path).origin() if path.is_file() else "unknown"
 
 
 def load_study(features: str | Path, tables: Sequence[TableSpec] = (CROSSINGS, GAPS,

@@ -57,6 +57,7 @@ from pedcli.io.parquet import (
 from pedcli.parallel import TaskPool
 from pedcli.plausible import check_plausible
 from pedcli.provenance import file_sha256, library_versions
+from pedcli.results import FeaturesReport
 from pedcli.tables import (
     ACTIONS,
     ACTIONS_TABLE,
@@ -508,7 +509,7 @@ def run_features(tracks_dir: str | Path, out_dir: str | Path,
         else:
             for job in jobs:
                 _write_output(*job)
-        write_json(stage / "features_report.json", report)
+        FeaturesReport(**report).save(stage)
         write_json(stage / "params.json", {
             "stage": "features",
             "params": params.to_dict(),

@@ -21,6 +21,7 @@ from pedcli.results import (
     ClassifierMetrics,
     DutBreakdown,
     FeatureRanking,
+    FeaturesReport,
     TrajectoryMetrics,
     TrajectoryMetricsByState,
 )
@@ -671,15 +672,40 @@ def _kv_table(title: str, obj: Any, limit: int = 60, protocol: str = "") -> Tabl
     return Table(title=title, columns=["key", "value"], rows=rows, note=note, protocol=protocol)
 
 
+# features_report.json's per-session counts shown in the report, in this order
+_SESSION_COLUMNS = (("condition", "condition"), ("pedestrians", "pedestrians"),
+                    ("pedestrian_samples", "samples"), ("crossings", "crossings"),
+                    ("gaps_evaluated", "gaps evaluated"),
+                    ("gaps_evaluated_at_zone_entry", "at zone entry"),
+                    ("gaps_accepted", "accepted"), ("gaze_missing", "no gaze"))
+
+
+def _features_table(d: ResultDir) -> Table:
+    """The features report of ``d``: one row per session and a total row."""
+    report = d.result(FeaturesReport)
+    rows = [[s["session_id"], *(fmt(s.get(k)) for k, _ in _SESSION_COLUMNS)]
+            for s in report.sessions]
+    rows.append(["total", "", *(fmt(report.totals.get(k)) for k, _ in _SESSION_COLUMNS[1:-1]),
+                 str(len(report.sessions_without_gaze))])
+    origin = report.origin()
+    note = (f"{len(report.sessions)} session(s), {origin} data; every count per session in "
+            f"{d.files[FeaturesReport.FILE]}.")
+    return Table(title=f"Features report — {d.label}",
+                 columns=["session", *(label for _, label in _SESSION_COLUMNS)], rows=rows,
+                 note=note, protocol="; ".join(f"{k}: {v}" for k, v in report.protocol.items()))
+
+
 def data_section(dirs: list[ResultDir]) -> Section:
     sec = Section("Data")
-    for name, what in (("ingest_report.json", "Ingest report"),
-                       ("features_report.json", "Features report")):
-        found = [d for d in dirs if d.has(name)]
-        if not found:
-            sec.blocks.append(_not_produced(what, name))
-        for d in found:
-            sec.blocks.append(_kv_table(f"{what} — {d.label}", d.json(name)))
+    found = [d for d in dirs if d.has("ingest_report.json")]
+    if not found:
+        sec.blocks.append(_not_produced("Ingest report", "ingest_report.json"))
+    for d in found:
+        sec.blocks.append(_kv_table(f"Ingest report — {d.label}", d.json("ingest_report.json")))
+    found = [d for d in dirs if d.has(FeaturesReport.FILE)]
+    if not found:
+        sec.blocks.append(_not_produced("Features report", FeaturesReport.FILE))
+    sec.blocks.extend(_features_table(d) for d in found)
     return sec
 
 

@@ -75,7 +75,14 @@ def results(tmp_path: Path) -> Path:
     w = tmp_path / "w"
     _json(w / "tracks/ingest_report.json", {"n_sessions": 3, "repaired": {"duplicates": 4}})
     _json(w / "tracks/params.json", {"command": "ingest", "inputs": ["sample_logs"]})
-    _json(w / "features/features_report.json", {"n_gaps": 123})
+    _json(w / "features/features_report.json", {
+        "protocol": {"evaluated": "in wait"}, "sessions_without_gaze": [], "truth_check": None,
+        "sessions": [{"session_id": "p01-normal", "participant_id": "p01",
+                      "condition": "normal", "pedestrians": 1, "pedestrian_samples": 900,
+                      "crossings": 4, "gaps_evaluated": 123, "gaps_accepted": 4,
+                      "gaze_missing": False}],
+        "totals": {"pedestrians": 1, "pedestrian_samples": 900, "crossings": 4,
+                   "gaps_evaluated": 123, "gaps_accepted": 4}})
     _json(w / "model/classifier_metrics.json", {
         "protocol": {"description": "random 80/20", "split": "random", "test_size": 0.2,
                      "seed": 7, "repeats": 5},
@@ -133,6 +140,10 @@ def test_every_table_and_figure_with_paper_values(results: Path, tmp_path: Path)
         assert published in md, published
     # protocols next to the metrics
     assert "split: random" in md and "dt_s: 0.1;" in md and "KL(P||Q)" in md
+    # the features report: one row per session, then the totals
+    assert "| p01-normal | normal | 1 | 900 | 4 | 123 | – | 4 | no |" in md
+    assert "| total |  | 1 | 900 | 4 | 123 | – | 4 | 0 |" in md
+    assert "1 session(s), recorded data" in md
     # figures: files beside the Markdown, embedded in the HTML
     links = re.findall(r"!\[[^]]*\]\(([^)]+)\)", md)
     assert len(links) == 6 and all((out / link).is_file() for link in links)
