@@ -11,12 +11,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import pandas as pd
 import pyarrow as pa
 
 from pedcli.errors import SchemaError
 from pedcli.plausible import check_plausible
+
+if TYPE_CHECKING:  # only annotations: ingest writes its tables without importing pandas
+    import pandas as pd
 
 ACTIONS = ("approach", "wait", "cross", "walkaway")
 GAZE_TARGET_KINDS = ("vehicle", "road", "sidewalk", "other", "none")
@@ -285,6 +288,12 @@ def validate_arrow(df: pd.DataFrame, spec: TableSpec, path: str | Path | None = 
         table = to_arrow(df, spec)
     except (pa.ArrowInvalid, pa.ArrowTypeError, pa.ArrowNotImplementedError) as exc:
         raise SchemaError(f"{spec.name} table: {exc}", path) from exc
+    return check_arrow(table, spec, path)
+
+
+def check_arrow(table: pa.Table, spec: TableSpec, path: str | Path | None = None) -> pa.Table:
+    """Check an Arrow table already in ``spec``'s schema: no null in a non-nullable column,
+    every value within its plausibility limit; return it. Raises :class:`SchemaError`."""
     for field in spec.schema:
         nulls = table.column(field.name).null_count
         if not field.nullable and nulls:

@@ -22,15 +22,13 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from pedcli import __version__
 from pedcli.errors import InputError, ParameterError, PedcliError
-from pedcli.ingest.mapped import ingest_mapped
 from pedcli.ingest.session import (
     STREAMS,
     McapRead,
@@ -41,7 +39,6 @@ from pedcli.ingest.session import (
     mcap_result,
     read_mcap_range,
 )
-from pedcli.ingest.topicmap import TopicMap, load_topic_map
 from pedcli.io import log_schemas as ls
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
@@ -51,7 +48,10 @@ from pedcli.io.parquet import dictionary_columns, parquet_writer, write_table
 from pedcli.parallel import map_tasks
 from pedcli.provenance import library_versions
 from pedcli.scene import Scene, parse_scene
-from pedcli.tables import SESSIONS, TableSpec
+from pedcli.tables import SESSIONS, TableSpec, check_arrow
+
+if TYPE_CHECKING:  # --topics only: imported when a topic map is given
+    from pedcli.ingest.topicmap import TopicMap
 
 ROW_GROUP_ROWS = 65_536
 RANGES_PER_WORKER = 8  # chunk ranges per worker for a long MCAP file (load balance)
@@ -184,6 +184,8 @@ def _run_source(index: int, src: Source, parts_root: str, strict: bool,
     if src.format == "csv":
         return ingest_csv(index, src.path, src.display, parts, strict=strict)
     if topic_map is not None:
+        from pedcli.ingest.mapped import ingest_mapped
+
         return ingest_mapped(index, src.path, src.display, parts, topic_map, strict=strict)
     if src.display == STDIN_NAME:
         return ingest_mcap(index, sys.stdin.buffer, src.display, parts, strict=strict)
@@ -312,23 +314,28 @@ def _append_sessions(spec: TableSpec, sessions: list[list[str]],
             emit(rows)
 
 
-def _sessions_frame(results: list[SessionResult]) -> pd.DataFrame:
-    rows = []
-    for r in results:
-        s = r.scene
-        rows.append({
-            "session_id": s.session_id, "participant_id": s.participant_id,
-            "condition": s.condition, "source_path": r.source_path,
-            "source_format": r.source_format, "origin_x_m": s.origin_x_m,
-            "origin_y_m": s.origin_y_m, "road_heading_rad": s.road_heading_rad,
-            "crosswalk_width_m": s.crosswalk_width_m, "lanes": s.lanes,
-            "lane_width_m": s.lane_width_m, "one_way": s.one_way,
-            "decision_zone_m": s.decision_zone_m,
-        })
-    frame = pd.DataFrame(rows, columns=SESSIONS.columns)
-    # nullable int64: a column of ints and None would become float64 (ns need 63 bits)
-    frame["start_time_ns"] = pd.array([r.start_time_ns for r in results], dtype="Int64")
-    return frame
+def _sessions_table(results: list[SessionResult], path: Path) -> pa.Table:
+    """The sessions table (one row per session, input order), checked against its spec
+    (errors name ``path``, the file it is written to)."""
+    scenes = [r.scene for r in results]
+    columns: dict[str, list[Any]] = {
+        "session_id": [s.session_id for s in scenes],
+        "participant_id": [s.participant_id for s in scenes],
+        "condition": [s.condition for s in scenes],
+        "source_path": [r.source_path for r in results],
+        "source_format": [r.source_format for r in results],
+        "origin_x_m": [s.origin_x_m for s in scenes],
+        "origin_y_m": [s.origin_y_m for s in scenes],
+        "road_heading_rad": [s.road_heading_rad for s in scenes],
+        "crosswalk_width_m": [s.crosswalk_width_m for s in scenes],
+        "lanes": [s.lanes for s in scenes], "lane_width_m": [s.lane_width_m for s in scenes],
+        "one_way": [s.one_way for s in scenes],
+        "decision_zone_m": [s.decision_zone_m for s in scenes],
+        "start_time_ns": [r.start_time_ns for r in results],  # int64 ns, null when unknown
+    }
+    table = pa.Table.from_arrays([pa.array(columns[f.name], type=f.type)
+                                  for f in SESSIONS.schema], schema=SESSIONS.schema)
+    return check_arrow(table, SESSIONS, path)
 
 
 def _check_unique_ids(results: list[SessionResult]) -> None:
@@ -393,7 +400,11 @@ def ingest(inputs: Sequence[str | Path], out: str | Path, *, strict: bool = Fals
     (ROS 2, ...); CSV sessions are read as always.
     """
     check_out(out, "ingest", inputs=[i for i in inputs if str(i) != STDIN_NAME])
-    topic_map = load_topic_map(topics) if topics is not None else None
+    topic_map: TopicMap | None = None
+    if topics is not None:
+        from pedcli.ingest.topicmap import load_topic_map
+
+        topic_map = load_topic_map(topics)
     sources = discover(inputs)
     if (workers > 1 or dask_address or topic_map) and any(
             s.display == STDIN_NAME for s in sources):
@@ -430,7 +441,8 @@ def ingest(inputs: Sequence[str | Path], out: str | Path, *, strict: bool = Fals
         else:
             for job in jobs:
                 _append_parts(*job)
-        write_table(_sessions_frame(results), SESSIONS, stage / "sessions.parquet")
+        sessions_path = stage / "sessions.parquet"
+        write_table(_sessions_table(results, sessions_path), SESSIONS, sessions_path)
         report = ingest_report(inputs, strict, results,
                                str(topics) if topics is not None else None)
         write_json(stage / REPORT_NAME, report)

@@ -23,7 +23,6 @@ from pedcli.ingest.decode import TOPIC_FIELDS, check_fields, decode_batch
 from pedcli.ingest.streams import StreamBounds, StreamCounts, StreamWriter, merge_parts
 from pedcli.io import log_schemas as ls
 from pedcli.io.csv_reader import iter_csv_batches
-from pedcli.io.log_writer import CSV_FILES
 from pedcli.io.mcap_reader import ChannelBatch, McapBatchReader, ReadStats
 from pedcli.plausible import LIMITS, describe
 from pedcli.scene import Scene, load_scene_json, parse_scene
@@ -427,6 +426,8 @@ def _mcap_scene(batch: ChannelBatch, display: str) -> Scene:
 def ingest_csv(index: int, folder: Path, display: str, parts_dir: Path,
                strict: bool = False, block_bytes: int = 4 << 20) -> SessionResult:
     """Read one CSV session folder into part files under ``parts_dir``."""
+    from pedcli.io.log_writer import CSV_FILES  # the writer's modules (pandas): CSV only
+
     scene = load_scene_json(folder / "scene.json")
     writers = _writers(scene, parts_dir)
     result = SessionResult(index, display, "csv", scene, {}, {}, reader={"mode": "csv"})

@@ -6,9 +6,8 @@ import json
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
@@ -16,6 +15,9 @@ from pedcli import __version__
 from pedcli.errors import InputError, SchemaError
 from pedcli.io.atomic import atomic_path
 from pedcli.tables import FRAME, TableSpec, column_doc, column_unit, validate, validate_arrow
+
+if TYPE_CHECKING:  # pandas is imported where a DataFrame is read (ingest never does)
+    import pandas as pd
 
 # Keys of the key-value metadata of every Parquet file pedcli writes.
 META_VERSION, META_TABLE, META_FRAME = "pedcli_version", "pedcli_table", "frame"
@@ -97,6 +99,8 @@ def read_table(path: str | Path, spec: TableSpec,
         raise InputError(f"no such file; expected the {spec.name} table", p)
     try:
         if p.suffix.lower() == ".csv":
+            import pandas as pd
+
             df = pd.read_csv(p)
             if filters:
                 for col, op, val in filters:
