@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
+import pyarrow as pa
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import InvalidMagic
 from mcap.exceptions import McapError as _LibMcapError
@@ -79,6 +80,33 @@ def _joined(payloads: list[bytes] | list[memoryview]) -> tuple[bytes, np.ndarray
     lens = np.fromiter(map(len, payloads), dtype=np.int64, count=len(payloads))
     starts = np.cumsum(lens + 1) - (lens + 1)
     return b"\n".join(payloads), np.stack([starts, starts + lens], axis=1)
+
+
+def _gather(data: bytes, starts: np.ndarray, ends: np.ndarray, order: np.ndarray
+            ) -> tuple[bytes, np.ndarray]:
+    """The payloads ``data[starts[k]:ends[k]]`` (in file order, apart from each other) taken
+    in ``order``, each followed by a newline, and where each one starts (int64, shape
+    (n + 1,), the last: the total length).
+
+    The newlines are written over a copy of ``data`` (at ``ends``: the next record's first
+    byte), which is then viewed as an Arrow binary array of alternating values, payload +
+    newline and the bytes up to the next payload; Arrow's ``take`` of the payload values
+    copies them out in one pass (int32 offsets: a chunk is at most 1 GiB).
+    """
+    n, size = len(starts), len(data)
+    text = np.empty(size + 1, np.uint8)
+    text[:size] = np.frombuffer(data, np.uint8)
+    text[ends] = 0x0A
+    offsets = np.empty(2 * n + 2, np.int32)
+    offsets[0], offsets[-1] = 0, size + 1
+    offsets[1:-1:2] = starts
+    offsets[2:-1:2] = ends + 1
+    values = pa.BinaryArray.from_buffers(pa.binary(), 2 * n + 1,
+                                         [None, pa.py_buffer(offsets), pa.py_buffer(text)])
+    taken = values.take(pa.array(2 * order + 1))
+    out = np.frombuffer(taken.buffers()[1], np.int32, n + 1, taken.offset * 4).astype(np.int64)
+    body = taken.buffers()[2]
+    return body[int(out[0]):int(out[-1])].to_pybytes(), out - out[0]
 
 
 @dataclass
@@ -244,7 +272,7 @@ class McapBatchReader:
         """Every channel's messages of an indexed chunk as batches, by first message.
 
         The payloads of all channels are gathered at once, grouped by channel and each
-        followed by a newline (one NumPy gather over the chunk's bytes); a batch is a slice.
+        followed by a newline (one Arrow ``take``, :func:`_gather`); a batch is a slice.
         """
         for _, rec in ic.records:
             if isinstance(rec, Schema):
@@ -254,18 +282,9 @@ class McapBatchReader:
         if n == 0:
             return
         order = np.argsort(ic.channel_ids, kind="stable")  # by channel, file order within
-        # int32 positions: a chunk is at most MAX_CHUNK_BYTES (1 GiB) long
-        starts = ic.starts[order].astype(np.int32)
-        lens = (ic.ends[order] - ic.starts[order]).astype(np.int32)
-        out = np.cumsum(lens + 1, dtype=np.int64) - (lens + 1)  # payload starts, gathered
-        total = int(out[-1] + lens[-1] + 1)
-        src = np.repeat((starts - out).astype(np.int32), lens + 1)
-        src += np.arange(total, dtype=np.int32)  # the source byte of every gathered byte
-        sep = out + lens  # the separator after each payload: a newline
-        src[sep] = 0
-        buf = np.frombuffer(ic.data, np.uint8)[src]
-        buf[sep] = 0x0A
-        gathered = buf.tobytes()
+        gathered, out = _gather(ic.data, ic.starts, ic.ends, order)
+        starts = ic.starts[order]
+        lens = out[1:] - out[:-1] - 1
         cids = ic.channel_ids[order]
         cuts = np.flatnonzero(np.diff(cids)) + 1
         pieces: list[tuple[int, int, int, int]] = []  # first offset, channel, rows [lo, hi)
@@ -277,7 +296,7 @@ class McapBatchReader:
             base = int(out[lo])
             bounds = np.stack([out[lo:hi] - base, out[lo:hi] - base + lens[lo:hi]], axis=1)
             yield self._make_batch(cid, ic.log_time_ns[order[lo:hi]],
-                                   gathered[base:int(out[hi - 1] + lens[hi - 1])], bounds)
+                                   gathered[base:int(out[hi]) - 1], bounds)
 
     def _read_sequential(self, stream: IO[bytes], limit: int) -> Iterator[ChannelBatch]:
         reader = StreamReader(stream, skip_magic=True, emit_chunks=True,
