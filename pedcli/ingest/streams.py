@@ -9,10 +9,13 @@ counts every repair:
 - samples earlier than a previous sample of the same entity are put in order (``unsorted``);
 - repeated ``(entity, time)`` samples keep the first one read (``duplicates``).
 
-Output rows are sorted by ``(time, entity id)`` and written to an Arrow IPC part file in
-flushes, so memory holds about one batch: rows earlier than the newest batch's first time are
-final and written. A sample that arrives after later ones were written ("late") switches the
-stream to a final merge that re-reads its part (memory then grows with that one stream).
+Batches are gathered until they hold ``buffer_rows`` rows (one session's stream of a
+normal study is a single buffer: the repairs below run once per stream instead of once per
+chunk) and then repaired together. Output rows are sorted by ``(time, entity id)`` and
+written to an Arrow IPC part file in flushes, so memory holds about one buffer: rows earlier
+than the newest buffer's first time are final and written. A sample that arrives after
+later ones were written ("late") switches the stream to a final merge that re-reads its
+part (memory then grows with that one stream).
 
 A session read as several chunk ranges (one writer per range, see
 :func:`pedcli.ingest.session.combine_ranges`) is put together from each writer's
@@ -69,15 +72,21 @@ class StreamBounds:
     entity_max: dict[Any, float] = field(default_factory=dict)
 
 
+BUFFER_ROWS = 65_536  # rows gathered before they are repaired (about 4 MB per stream)
+
+
 class StreamWriter:
     """Repair, sort and write one stream of one session to ``part_path`` (Arrow IPC).
 
     ``limits`` maps columns to the largest plausible absolute value (rows beyond: dropped).
+    ``buffer_rows``: rows gathered before they are repaired; the output and the counts do not
+    depend on it (module docstring). 8 parameters: the stream's definition.
     """
 
     def __init__(self, spec: TableSpec, session_id: str, time_col: str, id_col: str | None,
                  finite_cols: tuple[str, ...], part_path: Path,
-                 limits: dict[str, float] | None = None) -> None:
+                 limits: dict[str, float] | None = None,
+                 buffer_rows: int = BUFFER_ROWS) -> None:
         self.spec = spec
         self.session_id = session_id
         self.time_col = time_col
@@ -96,15 +105,29 @@ class StreamWriter:
         self._last_key: tuple[Any, ...] | None = None
         self._writer: pa.ipc.RecordBatchStreamWriter | None = None
         self._sid = pa.array([], pa.string())
+        self._buffer_rows = max(1, int(buffer_rows))
+        self._buffered: list[pa.Table] = []
+        self._buffered_n = 0
 
     # --- input -----------------------------------------------------------------------------
     def add(self, table: pa.Table) -> None:
         """Add rows (columns of the table spec except ``session_id``) in file order."""
-        n = table.num_rows
-        if n == 0:
+        if table.num_rows == 0:
             return
-        self.counts.read += n
-        table = table.select(self._value_schema.names)
+        self.counts.read += table.num_rows
+        self._buffered.append(table.select(self._value_schema.names))
+        self._buffered_n += table.num_rows
+        if self._buffered_n >= self._buffer_rows:
+            self._take_buffered()
+
+    def _take_buffered(self) -> None:
+        """Repair the gathered rows as one table and flush what is final."""
+        if not self._buffered:
+            return
+        table = (self._buffered[0] if len(self._buffered) == 1
+                 else pa.concat_tables(self._buffered))
+        self._buffered, self._buffered_n = [], 0
+        n = table.num_rows
         # the masks in NumPy, one filter: a missing value counts as not finite
         values = {name: _floats(table.column(name)) for name in self.finite_cols}
         keep = np.ones(n, dtype=bool)
@@ -231,6 +254,7 @@ class StreamWriter:
 
     def close(self) -> StreamCounts:
         """Write the remaining rows (merging late samples if any); return the counts."""
+        self._take_buffered()
         if self._pending is not None:
             self._flush(self._pending, math.inf)
             self._pending = None

@@ -18,8 +18,10 @@ def _table(t: list[float], ids: list[str], x: list[float]) -> pa.Table:
                      "x_m": pa.array(x, pa.float64()), "y_m": pa.array(x, pa.float64())})
 
 
-def _run(rows: list[tuple[float, str, float]], batch: int, part: Path) -> tuple[pa.Table, object]:
-    w = StreamWriter(PEDESTRIANS, "s", "t_s", "pedestrian_id", ("t_s", "x_m", "y_m"), part)
+def _run(rows: list[tuple[float, str, float]], batch: int, part: Path,
+         buffer_rows: int = 1) -> tuple[pa.Table, object]:
+    w = StreamWriter(PEDESTRIANS, "s", "t_s", "pedestrian_id", ("t_s", "x_m", "y_m"), part,
+                     buffer_rows=buffer_rows)
     for i in range(0, len(rows), batch):
         chunk = rows[i:i + batch]
         w.add(_table([r[0] for r in chunk], [r[1] for r in chunk], [r[2] for r in chunk]))
@@ -54,10 +56,10 @@ _rows = st.lists(st.tuples(_times, st.sampled_from(["a", "b", "c"]),
 
 
 @settings(max_examples=60, deadline=None)
-@given(rows=_rows, batch=st.integers(1, 17))
-def test_stream_matches_reference(tmp_path_factory, rows, batch) -> None:  # type: ignore[no-untyped-def]
+@given(rows=_rows, batch=st.integers(1, 17), buffer_rows=st.sampled_from([1, 7, 65_536]))
+def test_stream_matches_reference(tmp_path_factory, rows, batch, buffer_rows) -> None:  # type: ignore[no-untyped-def]
     part = tmp_path_factory.mktemp("s") / "p.arrows"
-    table, counts = _run(rows, batch, part)
+    table, counts = _run(rows, batch, part, buffer_rows)
     kept, nonfinite, dups, unsorted = _reference(rows)
     got = list(zip(table.column("t_s").to_pylist(), table.column("pedestrian_id").to_pylist(),
                    table.column("x_m").to_pylist(), strict=True))
@@ -72,7 +74,20 @@ def test_stream_matches_reference(tmp_path_factory, rows, batch) -> None:  # typ
 
 def test_late_sample_after_flush(tmp_path: Path) -> None:
     rows = [(float(t), "a", float(t)) for t in range(10)] + [(3.0, "a", 99.0), (2.5, "a", 7.0)]
-    table, counts = _run(rows, 4, tmp_path / "p.arrows")
+    table, counts = _run(rows, 4, tmp_path / "p.arrows")  # one repair per batch: late rows
     assert table.column("t_s").to_pylist() == [0, 1, 2, 2.5, 3, 4, 5, 6, 7, 8, 9]
     assert table.column("x_m").to_pylist()[4] == 3.0  # first of the duplicate kept
     assert counts.duplicates == 1 and counts.unsorted == 2  # type: ignore[attr-defined]
+
+
+def test_buffered_rows_give_the_same_part(tmp_path: Path) -> None:
+    rng = np.random.default_rng(4)
+    rows = [(float(t), str(i), float(x)) for t, i, x in zip(
+        rng.integers(0, 40, 300), rng.choice(["a", "b", "c"], 300), rng.normal(size=300),
+        strict=True)]
+    ref, ref_counts = _run(rows, 9, tmp_path / "a.arrows", buffer_rows=1)
+    got, got_counts = _run(rows, 9, tmp_path / "b.arrows", buffer_rows=50)
+    whole, whole_counts = _run(rows, 9, tmp_path / "c.arrows", buffer_rows=10_000)
+    assert ref_counts.duplicates > 0 and ref_counts.unsorted > 0  # type: ignore[attr-defined]
+    assert got.equals(ref) and whole.equals(ref)
+    assert got_counts == ref_counts and whole_counts == ref_counts
