@@ -61,9 +61,9 @@ TOPIC_FIELDS: dict[str, TopicFields] = {
 }
 
 
-def one_object_each(text: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> bool:
-    """Whether every payload ``text[starts[k]:ends[k]]`` (uint8; payloads apart from each
-    other, only JSON whitespace around them) is one JSON object with no other brace.
+def one_object_each(data: bytes, starts: np.ndarray, ends: np.ndarray) -> bool:
+    """Whether every payload ``data[starts[k]:ends[k]]`` (payloads apart from each other,
+    only JSON whitespace around them) is one JSON object with no other brace.
 
     Each payload must start with ``{`` and end with ``}``, and the text must hold as many of
     each as there are payloads. Then, if the text decodes, its rows are the payloads in order:
@@ -75,9 +75,10 @@ def one_object_each(text: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> b
     n = len(starts)
     if n == 0 or (ends - starts < 2).any():
         return False
+    text = np.frombuffer(data, np.uint8)
     if not ((text[starts] == 0x7B).all() and (text[ends - 1] == 0x7D).all()):
         return False
-    return bool(np.count_nonzero(text == 0x7B) == n and np.count_nonzero(text == 0x7D) == n)
+    return data.count(b"{") == n and data.count(b"}") == n
 
 
 def _read_json(text: bytes | memoryview, schema: pa.Schema, rows: int) -> pa.Table | None:
@@ -107,7 +108,7 @@ def decode_batch(topic: str, data: bytes, bounds: np.ndarray, first_number: int,
     """
     spec = TOPIC_FIELDS[topic]
     table: pa.Table | None = None
-    if len(bounds) and one_object_each(np.frombuffer(data, np.uint8), bounds[:, 0],
+    if len(bounds) and one_object_each(data, bounds[:, 0],
                                        bounds[:, 1]):
         table = _read_json(data, spec.schema, len(bounds))
     if table is None:

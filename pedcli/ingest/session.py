@@ -23,7 +23,7 @@ from pedcli.ingest.decode import TOPIC_FIELDS, check_fields, decode_batch
 from pedcli.ingest.streams import StreamBounds, StreamCounts, StreamWriter, merge_parts
 from pedcli.io import log_schemas as ls
 from pedcli.io.csv_reader import iter_csv_batches
-from pedcli.io.mcap_reader import ChannelBatch, McapBatchReader, ReadStats
+from pedcli.io.mcap_reader import ChannelBatch, McapBatchReader, ReadStats, join_batches
 from pedcli.plausible import LIMITS, describe
 from pedcli.scene import Scene, load_scene_json, parse_scene
 from pedcli.tables import (
@@ -225,6 +225,69 @@ class McapRead:
     t0_ns: int | None = None  # log_time of the /scene message: session time zero
 
 
+WINDOW_MESSAGES = 65_536  # messages of consecutive batches decoded together (per topic)
+
+
+class _Decoder:
+    """Decodes an MCAP session's batches into its stream writers, a window at a time.
+
+    Consecutive batches (up to ``WINDOW_MESSAGES`` messages) are joined per topic and decoded
+    with one call each (a normal session is one window). When a window holds an error, it is
+    decoded again batch by batch, in file order, so that the error raised is the one a
+    batch-by-batch read meets first; nothing of a window reaches the writers before all of
+    it decoded.
+    """
+
+    def __init__(self, display: str, scene: Scene, t0_ns: int,
+                 writers: dict[str, StreamWriter]) -> None:
+        self.display, self.scene, self.t0_ns, self.writers = display, scene, t0_ns, writers
+        self.window: list[ChannelBatch] = []
+        self.messages = 0
+
+    def add(self, batch: ChannelBatch) -> None:
+        self.window.append(batch)
+        self.messages += len(batch)
+        if self.messages >= WINDOW_MESSAGES:
+            self.flush()
+
+    def flush(self) -> None:
+        """Decode the window's batches into the writers (raises the first error)."""
+        batches, self.window, self.messages = self.window, [], 0
+        if len(batches) > 1:
+            tables = self._joined(batches)
+            if tables is not None:
+                for name, table in tables:
+                    self.writers[name].add(table)
+                return
+        for batch in batches:
+            sd, table = self._table(batch)
+            self.writers[sd.name].add(table)
+
+    def _joined(self, batches: list[ChannelBatch]) -> list[tuple[str, pa.Table]] | None:
+        """Each topic's batches joined and decoded; None if any of them raises."""
+        by_topic: dict[str, list[ChannelBatch]] = {}
+        for b in batches:
+            by_topic.setdefault(b.topic, []).append(b)
+        try:
+            return [(sd.name, table) for sd, table in
+                    (self._table(join_batches(group)) for group in by_topic.values())]
+        except PedcliError:
+            return None
+
+    def _table(self, batch: ChannelBatch) -> tuple[StreamDef, pa.Table]:
+        """One batch as its stream's rows; raises the batch's first error."""
+        sd = BY_TOPIC[batch.topic]
+        if batch.message_encoding != ls.MESSAGE_ENCODING:
+            raise McapError(f"topic {batch.topic}: message encoding "
+                            f"{batch.message_encoding!r}; expected 'json'", self.display)
+        fields = decode_batch(batch.topic, batch.data, batch.bounds, batch.first_number,
+                              self.display)
+        t_s = ((batch.log_time_ns - self.t0_ns).astype(np.float64) / 1e9
+               if sd.time_col == "t_s" else None)
+        return sd, stream_table(sd, fields, t_s, self.scene, batch.first_number,
+                                f"{batch.topic} message", self.display)
+
+
 def read_mcap(path: Path | IO[bytes], display: str, parts_dir: Path,
               batch_messages: int = 8_192, scene_hint: tuple[Scene, int] | None = None,
               chunk_range: tuple[int, int] | None = None) -> McapRead:
@@ -241,41 +304,36 @@ def read_mcap(path: Path | IO[bytes], display: str, parts_dir: Path,
     writers: dict[str, StreamWriter] = {}
     ignored: dict[str, int] = {}
     scene_messages = 0
+    decoder: _Decoder | None = None
     if scene_hint is not None:
         scene, t0 = scene_hint
         writers = _writers(scene, parts_dir)
-
-    def process(batch: ChannelBatch, scene: Scene) -> None:
-        sd = BY_TOPIC[batch.topic]
-        if batch.message_encoding != ls.MESSAGE_ENCODING:
-            raise McapError(f"topic {batch.topic}: message encoding "
-                            f"{batch.message_encoding!r}; expected 'json'", display)
-        fields = decode_batch(batch.topic, batch.data, batch.bounds, batch.first_number, display)
-        t_s = ((batch.log_time_ns - t0).astype(np.float64) / 1e9
-               if sd.time_col == "t_s" else None)
-        table = stream_table(sd, fields, t_s, scene, batch.first_number,
-                             f"{batch.topic} message", display)
-        writers[sd.name].add(table)
-
-    for batch in reader.batches():
-        if batch.topic == ls.SCENE:
-            scene_messages += len(batch)
-            if scene is not None:
-                continue
-            scene = _mcap_scene(batch, display)
-            t0 = int(batch.log_time_ns[0])
-            writers = _writers(scene, parts_dir)
-            for b in held:
-                process(b, scene)
-            held = []
-            continue
-        if batch.topic not in TOPIC_FIELDS:
-            ignored[batch.topic] = ignored.get(batch.topic, 0) + len(batch)
-            continue
-        if scene is None:
-            held.append(batch)
-        else:
-            process(batch, scene)
+        decoder = _Decoder(display, scene, t0, writers)
+    try:
+        for batch in reader.batches():
+            if batch.topic == ls.SCENE:
+                scene_messages += len(batch)
+                if scene is not None:
+                    continue
+                scene = _mcap_scene(batch, display)
+                t0 = int(batch.log_time_ns[0])
+                writers = _writers(scene, parts_dir)
+                decoder = _Decoder(display, scene, t0, writers)
+                for b in held:
+                    decoder.add(b)
+                held = []
+            elif batch.topic not in TOPIC_FIELDS:
+                ignored[batch.topic] = ignored.get(batch.topic, 0) + len(batch)
+            elif decoder is None:
+                held.append(batch)
+            else:
+                decoder.add(batch)
+    except PedcliError:
+        if decoder is not None:
+            decoder.flush()  # an error of the batches read before comes first
+        raise
+    if decoder is not None:
+        decoder.flush()
     if scene is None:
         if reader.stats.damaged:
             raise McapError("no /scene message could be read (file truncated or corrupt: "

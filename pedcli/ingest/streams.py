@@ -10,7 +10,7 @@ counts every repair:
 - repeated ``(entity, time)`` samples keep the first one read (``duplicates``).
 
 Batches are gathered until they hold ``buffer_rows`` rows (one session's stream of a
-normal study is a single buffer: the repairs below run once per stream instead of once per
+normal study is a single buffer: the repairs run once per stream instead of once per
 chunk) and then repaired together. Output rows are sorted by ``(time, entity id)`` and
 written to an Arrow IPC part file in flushes, so memory holds about one buffer: rows earlier
 than the newest buffer's first time are final and written. A sample that arrives after

@@ -75,6 +75,20 @@ class ChannelBatch:
         return [self.data[a:b] for a, b in self.bounds.tolist()]
 
 
+def join_batches(batches: list[ChannelBatch]) -> ChannelBatch:
+    """Consecutive batches of one channel (file order) as one batch."""
+    if len(batches) == 1:
+        return batches[0]
+    first = batches[0]
+    lens = np.array([len(b.data) + 1 for b in batches], dtype=np.int64)
+    shift = np.repeat(np.cumsum(lens) - lens, [len(b) for b in batches])
+    return ChannelBatch(first.topic, first.message_encoding, first.schema_name,
+                        np.concatenate([b.log_time_ns for b in batches]),
+                        b"\n".join(b.data for b in batches),
+                        np.concatenate([b.bounds for b in batches]) + shift[:, None],
+                        first.first_number)
+
+
 def _joined(payloads: list[bytes] | list[memoryview]) -> tuple[bytes, np.ndarray]:
     """Payloads joined by newlines and each one's [start, end) in the result."""
     lens = np.fromiter(map(len, payloads), dtype=np.int64, count=len(payloads))
