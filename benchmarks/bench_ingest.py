@@ -5,7 +5,10 @@
 
 First, on a simulated study (``--study-participants`` participants x 3 conditions, written by
 ``pedcli.simulate``; or the MCAP files of ``--study-logs``), in one run, wall and CPU time of
-``pedcli.ingest.ingest`` against two floors and the bare loop below, each ratio labelled:
+the ``pedcli ingest`` command (a fresh process with default options: start-up and imports
+included, as a user or a check runs it) and of the library call ``pedcli.ingest.ingest``
+against two floors and the bare loop below, each ratio labelled (medians of ``--repeat``
+rounds that alternate floor, record-reader floor, command and library call):
 
 - the strict floor: every chunk record read and decompressed (mcap's ``Chunk.read`` and
   ``get_chunk_data_stream`` at the chunk index's offsets), nothing else;
@@ -31,16 +34,19 @@ Measures, on synthetic sessions written with :mod:`pedcli.io.log_writer` (1 pede
 5. peak RSS of a subprocess ingesting one normal session and one 10 times longer;
 6. ``--workers 2`` against ``--workers 1`` on the multi-session study.
 
-Best of ``--repeat`` runs for every timing (the machine is shared). Results are printed as a
-rich table and saved to ``benchmarks/results/bench_ingest.json``.
+Best of ``--repeat`` runs for the other timings (the machine is shared). Results are printed
+as a rich table and saved to ``benchmarks/results/bench_ingest.json`` (``--study-only``: the
+study part printed, nothing saved).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
+import resource
 import shutil
 import subprocess
 import sys
@@ -48,6 +54,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import orjson
@@ -104,17 +111,6 @@ def best(fn: Callable[[], object], repeat: int) -> float:
     return min(times)
 
 
-def best_wall_cpu(fn: Callable[[], object], repeat: int) -> tuple[float, float]:
-    """Best wall time and best CPU time (process_time) of ``repeat`` runs, in s."""
-    walls, cpus = [], []
-    for _ in range(repeat):
-        w, c = time.perf_counter(), time.process_time()
-        fn()
-        walls.append(time.perf_counter() - w)
-        cpus.append(time.process_time() - c)
-    return min(walls), min(cpus)
-
-
 def read_decompress(files: list[Path]) -> int:
     """The floor: every chunk record read and decompressed (bytes out); nothing decoded."""
     n = 0
@@ -127,6 +123,13 @@ def read_decompress(files: list[Path]) -> int:
                 _, size = get_chunk_data_stream(Chunk.read(ReadDataStream(fh)))
                 n += size
     return n
+
+
+def _summary(path: Path) -> Any:
+    with open(path, "rb") as fh:
+        summary = SeekingReader(fh).get_summary()
+    assert summary is not None and summary.statistics is not None
+    return summary
 
 
 def read_records_decompress(files: list[Path]) -> int:
@@ -145,22 +148,62 @@ def _ratio(a: tuple[float, float], b: tuple[float, float]) -> dict[str, float]:
     return {"wall": a[0] / b[0], "cpu": a[1] / b[1]}
 
 
-def study_vs_floor(files: list[Path], work: Path, repeat: int) -> dict[str, object]:
-    """ingest against both floors and the bare loop, on the same files, in one run."""
-    floor = best_wall_cpu(lambda: read_decompress(files), repeat)
-    records = best_wall_cpu(lambda: read_records_decompress(files), repeat)
-    bare = best_wall_cpu(lambda: bare_loop(files), repeat)
-    run = best_wall_cpu(lambda: ingest(files, work / "out_study"), repeat)
+def cli_ingest(files: list[Path], out: Path) -> tuple[float, float]:
+    """Wall and CPU time (s, the child's user + system) of ``pedcli ingest FILES --out OUT``
+    in a fresh process with default options, as a user (or a check) runs it."""
+    cmd = [sys.executable, "-m", "pedcli", "ingest", *map(str, files), "--out", str(out)]
+    env = dict(os.environ, PYTHONPATH=str(REPO), OMP_NUM_THREADS="1")
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, env=env, stdout=subprocess.DEVNULL,
+                   stderr=subprocess.DEVNULL)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def _timed(fn: Callable[[], object]) -> tuple[float, float]:
+    w, c = time.perf_counter(), time.process_time()
+    fn()
+    return time.perf_counter() - w, time.process_time() - c
+
+
+def _median(runs: list[tuple[float, float]]) -> dict[str, float]:
+    return {"wall": float(np.median([r[0] for r in runs])),
+            "cpu": float(np.median([r[1] for r in runs]))}
+
+
+def study_vs_floor(files: list[Path], work: Path, repeat: int,
+                   with_bare: bool = True) -> dict[str, object]:
+    """``pedcli ingest`` (a fresh process, default options) against both floors, on the same
+    files, in one run: ``repeat`` rounds alternating floor, record-reader floor, the command
+    and the library call; medians. The bare loop (~30 s) runs once (``with_bare``)."""
+    runs: dict[str, list[tuple[float, float]]] = {k: [] for k in ("floor", "records", "cli",
+                                                                  "library")}
+    for r in range(repeat):
+        runs["floor"].append(_timed(lambda: read_decompress(files)))
+        runs["records"].append(_timed(lambda: read_records_decompress(files)))
+        runs["cli"].append(cli_ingest(files, work / f"out_cli_{r}"))
+        lib_out = work / f"out_lib_{r}"
+        runs["library"].append(_timed(lambda: ingest(files, lib_out)))  # noqa: B023 (called now)
+        for out in (work / f"out_cli_{r}", work / f"out_lib_{r}"):
+            shutil.rmtree(out, ignore_errors=True)
+    bare = _timed(lambda: bare_loop(files)) if with_bare else (math.nan, math.nan)
+    m = {k: _median(v) for k, v in runs.items()}
+    pairs = {k: (v["wall"], v["cpu"]) for k, v in m.items()}
     return {
         "files": len(files), "mcap_bytes": sum(f.stat().st_size for f in files),
-        "decompressed_bytes": read_decompress(files), "messages": bare_loop(files),
-        "floor_s": {"wall": floor[0], "cpu": floor[1]},
-        "record_reader_floor_s": {"wall": records[0], "cpu": records[1]},
+        "decompressed_bytes": read_decompress(files),
+        "messages": sum(int(s.statistics.message_count) for s in map(_summary, files)),
+        "rounds": repeat,
+        "floor_s": m["floor"], "record_reader_floor_s": m["records"],
         "bare_loop_s": {"wall": bare[0], "cpu": bare[1]},
-        "ingest_s": {"wall": run[0], "cpu": run[1]},
-        "ingest_to_floor_ratio": _ratio(run, floor),
-        "ingest_to_record_reader_floor_ratio": _ratio(run, records),
-        "ingest_to_bare_ratio": _ratio(run, bare),
+        "cli_ingest_s": m["cli"], "library_ingest_s": m["library"],
+        "ingest_to_floor_ratio": _ratio(pairs["cli"], pairs["floor"]),
+        "ingest_to_record_reader_floor_ratio": _ratio(pairs["cli"], pairs["records"]),
+        "library_to_record_reader_floor_ratio": _ratio(pairs["library"], pairs["records"]),
+        "ingest_to_bare_ratio": _ratio(pairs["cli"], bare),
+        "runs_wall_s": {k: [round(x[0], 3) for x in v] for k, v in runs.items()},
     }
 
 
@@ -231,6 +274,8 @@ def _arguments() -> argparse.Namespace:
                     help="participants of the simulated study (0: skip that part)")
     ap.add_argument("--study-logs", type=Path, default=None,
                     help="MCAP files of an existing study instead of simulating one")
+    ap.add_argument("--study-only", action="store_true",
+                    help="measure the study part only; print it, save nothing")
     return ap.parse_args()
 
 
@@ -240,7 +285,7 @@ def study_part(args: argparse.Namespace, work: Path) -> dict[str, object] | None
         return None
     files = (sorted(args.study_logs.glob("*.mcap")) if args.study_logs is not None
              else simulated_study(args.study_participants, work / "study"))
-    study = study_vs_floor(files, work, args.repeat)
+    study = study_vs_floor(files, work, args.repeat, with_bare=not args.study_only)
     study["participants"] = None if args.study_logs is not None else args.study_participants
     return study
 
@@ -287,11 +332,13 @@ def results_of(args: argparse.Namespace, load_start: list[float], study: dict | 
     long_msgs = int(args.seconds * args.long_factor * MSGS_PER_S) + 1
     return {
         "machine": {"platform": platform.platform(), "python": platform.python_version(),
-                    "cpus": os.cpu_count(), "note": "shared machine; best of repeats",
+                    "cpus": os.cpu_count(),
+                    "note": "shared machine; study: medians of alternated rounds, "
+                            "the rest: best of repeats",
                     "load_average_start": load_start,
                     "load_average_end": list(os.getloadavg())},
         "study": study,
-        # the goal's figure: wall time on the simulated study, as the other ratios
+        # the goal's figure: the command's wall time on the simulated study (medians)
         "ingest_to_floor_time_ratio": (study["ingest_to_floor_ratio"]["wall"]
                                        if study is not None else None),
         "ingest_to_record_reader_floor_time_ratio": (
@@ -321,6 +368,10 @@ def main() -> None:
     work = Path(tempfile.mkdtemp(prefix="bench_ingest_"))
     try:
         study = study_part(args, work)
+        if args.study_only:
+            print(json.dumps({"load_average_start": load_start, "study": study,
+                              "load_average_end": list(os.getloadavg())}, indent=2))
+            return
         measured = synthetic_part(args, work)
     finally:
         shutil.rmtree(work, ignore_errors=True)
@@ -336,7 +387,8 @@ def _print(r: dict, args: argparse.Namespace) -> None:  # type: ignore[type-arg]
 
     t = Table(title="ingest benchmark", caption=(
         f"{r['workload']['sessions']} MCAP sessions x {args.seconds:.0f} s "
-        f"({r['workload']['messages']} messages); best of {args.repeat}; 1-min load "
+        f"({r['workload']['messages']} messages); study: medians of {args.repeat} alternated "
+        f"rounds, the rest: best of {args.repeat}; 1-min load "
         f"{r['machine']['load_average_start'][0]:.1f} at start, "
         f"{r['machine']['load_average_end'][0]:.1f} at end; "
         f"ratio = pedcli ingest time / bare loop time (goal <= 1.0)"), caption_justify="left")
@@ -349,13 +401,17 @@ def _print(r: dict, args: argparse.Namespace) -> None:  # type: ignore[type-arg]
         for key, label in (("floor_s", "strict floor: chunk records read + decompressed"),
                            ("record_reader_floor_s", "record-reader floor: mcap StreamReader "
                                                      "over every record + decompress"),
-                           ("bare_loop_s", "bare loop"), ("ingest_s", "pedcli ingest")):
+                           ("bare_loop_s", "bare loop"),
+                           ("cli_ingest_s", "pedcli ingest (fresh process, default options)"),
+                           ("library_ingest_s", "library call pedcli.ingest.ingest")):
             t.add_row(f"  {label}: wall / CPU (s)",
                       f"{st[key]['wall']:.2f} / {st[key]['cpu']:.2f}")
-        for key, label in (("ingest_to_floor_ratio", "ingest / strict floor"),
+        for key, label in (("ingest_to_floor_ratio", "pedcli ingest / strict floor"),
                            ("ingest_to_record_reader_floor_ratio",
-                            "ingest / record-reader floor (the issue's 1.35 s kind)"),
-                           ("ingest_to_bare_ratio", "ingest / bare loop")):
+                            "pedcli ingest / record-reader floor (the issue's 1.35 s kind)"),
+                           ("library_to_record_reader_floor_ratio",
+                            "library call / record-reader floor"),
+                           ("ingest_to_bare_ratio", "pedcli ingest / bare loop")):
             t.add_row(f"  ratio {label}: wall / CPU",
                       f"{st[key]['wall']:.2f} / {st[key]['cpu']:.2f}")
     t.add_row("bare loop: mcap iter_messages + json.loads (msg/s)",
