@@ -6,10 +6,16 @@ A stage opens a :class:`TaskPool` and gives it top-level (picklable) task functi
 flight) or ``submit`` (one future). Results never depend on the engine, so outputs do not
 depend on ``workers`` or on the cluster. :func:`map_tasks` is ``TaskPool(...).map`` in one
 call. Dask workers read the files a task names: they need the same file system.
+
+Worker processes start with the platform's default method: forked on Linux, so they inherit
+every module the stage imported before its first task and import nothing themselves. A
+:class:`SideProcess` is one more process for a stage's own serial steps (a figure, a model
+file), started before the stage imports its libraries.
 """
 
 from __future__ import annotations
 
+import importlib
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -31,8 +37,7 @@ def map_tasks(
 ) -> list[R]:
     """``func`` applied to every item, results in the order of ``items`` (see
     :meth:`TaskPool.map`); one process per item at most."""
-    with TaskPool(min(workers, max(len(items), 1)) if workers >= 1 else workers,
-                  dask_address) as pool:
+    with TaskPool(min(workers, max(len(items), 1)), dask_address) as pool:
         return pool.map(func, items, on_done=on_done, costs=costs)
 
 
@@ -75,6 +80,52 @@ class _Ready:
         return self._value
 
 
+def _init_side(imports: Sequence[str]) -> None:
+    _init_worker()
+    for name in imports:
+        importlib.import_module(name)
+
+
+class SideProcess:
+    """One extra process for the serial steps of a stage run with worker processes (e.g.
+    rendering a figure, serialising a model), given to its :class:`TaskPool` (``side=``).
+
+    Started at construction, before the stage imports its own libraries, it imports the
+    modules ``imports`` (in order: what those steps need, e.g. matplotlib) beside the
+    stage's start-up, on the core the workers do not use yet; the steps then run there while
+    the workers compute. Use it as a context manager: on exit the process ends (stopped at
+    once if the stage failed).
+    """
+
+    def __init__(self, imports: Sequence[str] = ()) -> None:
+        import multiprocessing
+
+        self._pool = multiprocessing.Pool(1, initializer=_init_side, initargs=(tuple(imports),))
+
+    def submit(self, func: Callable[..., R], *args: Any) -> _Pending:
+        return _Pending(self._pool.apply_async(func, args))
+
+    def __enter__(self) -> SideProcess:
+        return self
+
+    def __exit__(self, exc_type: object, *exc: object) -> None:
+        if exc_type is None:
+            self._pool.close()
+        else:
+            self._pool.terminate()
+        self._pool.join()
+
+
+class _Pending:
+    """A side step's result (the future interface: ``result()``)."""
+
+    def __init__(self, async_result: Any) -> None:
+        self._async = async_result
+
+    def result(self) -> Any:
+        return self._async.get()
+
+
 class TaskPool:
     """The executor of a stage: in-process (``workers=1``), a process pool (``workers`` > 1)
     or a Dask client (``dask_address``, ``tcp://host:port``).
@@ -83,28 +134,22 @@ class TaskPool:
     (``.result()``; in-process tasks run at submission), so a stage can submit work, do
     something else while the workers run (e.g. load a model), then collect. Exceptions
     raised by a task (e.g. ``PedcliError``) propagate unchanged from ``result``, ``map``
-    and ``imap``.
+    and ``imap``. ``submit_side`` runs a step on the ``side`` process if there is one.
     """
 
-    def __init__(self, workers: int = 1, dask_address: str | None = None) -> None:
+    def __init__(self, workers: int = 1, dask_address: str | None = None,
+                 side: SideProcess | None = None) -> None:
         if workers < 1:
             raise ParameterError(f"--workers must be at least 1, found {workers}")
         self.workers = workers
         self.dask_address = dask_address
+        self.side = side
         self._pool: ProcessPoolExecutor | None = None
         self._client: Any = None
 
     @property
     def parallel(self) -> bool:
         return self.workers > 1 or self.dask_address is not None
-
-    @property
-    def local_processes(self) -> bool:
-        """Worker processes forked from this one (they inherit its module state)."""
-        import multiprocessing
-
-        return (self.workers > 1 and self.dask_address is None
-                and multiprocessing.get_start_method() == "fork")
 
     def __enter__(self) -> TaskPool:
         if self.dask_address:
@@ -127,6 +172,19 @@ class TaskPool:
         if self._pool is not None:
             return self._pool.submit(func, item)
         return _Ready(func(item))
+
+    def submit_side(self, func: Callable[..., R], *args: Any) -> Any:
+        """``func(*args)`` on the side process if the pool has one, else here and now (a
+        future-like object either way)."""
+        if self.side is not None:
+            return self.side.submit(func, *args)
+        return _Ready(func(*args))
+
+    def as_completed(self, futures: Sequence[Any]) -> Iterator[Any]:
+        """The ``futures`` of this pool as they finish (in-process ones: in their order)."""
+        if self._client is None and self._pool is None:
+            return iter(futures)
+        return self._as_completed(list(futures))
 
     def map(self, func: Callable[[T], R], items: Sequence[T],
             on_done: Callable[[int], None] | None = None,

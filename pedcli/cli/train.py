@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Any
 
@@ -13,6 +14,10 @@ from pedcli.cli import options
 from pedcli.cli.app import app
 from pedcli.cli.common import console, progress_bar, render_table, warn
 from pedcli.cli.jsonout import emit_json
+from pedcli.parallel import SideProcess
+
+# What train's side steps import (the reliability diagram, gap_model.skops), in order of need.
+SIDE_IMPORTS = ("matplotlib.pyplot", "pedcli.gapmodel.calibration", "skops.io")
 
 
 @app.command("train")
@@ -47,20 +52,23 @@ def train_cmd(
     quiet: bool = options.quiet("No progress bar, warnings or tables."),
 ) -> None:
     """Evaluate the cubic SVM and its baselines on a gaps table; save the SVM as gap_model.skops."""
-    from pedcli.gapmodel.stage import TrainConfig, train  # lazy: keeps CLI start-up fast
+    # with worker processes, a side process imports the figure's and the model file's
+    # libraries now, beside this one's import of the stage (pedcli.parallel.SideProcess)
+    with SideProcess(SIDE_IMPORTS) if workers > 1 and dask is None else nullcontext() as side:
+        from pedcli.gapmodel.stage import TrainConfig, train  # lazy: keeps CLI start-up fast
 
-    config = TrainConfig(
-        gaps, out, split=split, seed=seed, test_size=test_size, repeats=repeats, folds=folds,
-        models=models, features=[f.strip() for f in features.split(",") if f.strip()] or None,
-        rank_features=not no_ranking, causal_wait=causal_wait, workers=workers,
-        dask_address=dask)
-    with progress_bar(quiet) as prog:
-        task = prog.add_task("train", total=None)
+        config = TrainConfig(
+            gaps, out, split=split, seed=seed, test_size=test_size, repeats=repeats, folds=folds,
+            models=models, features=[f.strip() for f in features.split(",") if f.strip()] or None,
+            rank_features=not no_ranking, causal_wait=causal_wait, workers=workers,
+            dask_address=dask)
+        with progress_bar(quiet) as prog:
+            task = prog.add_task("train", total=None)
 
-        def on_step(done: int, total: int, desc: str) -> None:
-            prog.update(task, completed=done, total=total, description=desc)
+            def on_step(done: int, total: int, desc: str) -> None:
+                prog.update(task, completed=done, total=total, description=desc)
 
-        result = train(config, on_step=on_step)
+            result = train(config, on_step=on_step, side=side)
     for note in result.warnings:
         warn(note, quiet)
     if as_json:

@@ -27,7 +27,6 @@ import pandas as pd
 from threadpoolctl import threadpool_limits
 
 from pedcli import __version__
-from pedcli.errors import ParameterError
 from pedcli.gapmodel.bundle import GapModelBundle, save_bundle
 from pedcli.gapmodel.calibration import render_reliability
 from pedcli.gapmodel.cpd import CPD_BINS
@@ -48,7 +47,7 @@ from pedcli.gapmodel.tasks import Evaluation, EvaluationJob, evaluate
 from pedcli.io.atomic import atomic_outputs, write_bytes_atomic, write_text_atomic
 from pedcli.io.jsonio import write_json
 from pedcli.io.outdir import check_out
-from pedcli.parallel import TaskPool
+from pedcli.parallel import SideProcess, TaskPool
 from pedcli.provenance import file_sha256, library_versions
 from pedcli.results import ClassifierMetrics, FeatureRanking
 from pedcli.tables import GAP_FEATURES
@@ -110,16 +109,19 @@ class TrainConfig:
     def check(self) -> list[str]:
         """Raise ``ParameterError`` on a bad option; the model names to evaluate (svm first
         if it was left out)."""
-        self.protocol.check()
-        if self.workers < 1:
-            raise ParameterError(f"--workers must be at least 1, found {self.workers}")
+        self.protocol.check()  # workers: checked by the stage's TaskPool
         names = parse_models(self.models)
         return names if "svm" in names else ["svm", *names]
 
 
-def train(config: TrainConfig, on_step: OnStep | None = None) -> TrainResult:
+def train(config: TrainConfig, on_step: OnStep | None = None,
+          side: SideProcess | None = None) -> TrainResult:
     """Evaluate the models of ``config`` on its gaps table under its protocol; write
-    ``config.out_dir``. ``on_step(done, total, description)`` reports progress."""
+    ``config.out_dir``. ``on_step(done, total, description)`` reports progress. ``side``:
+    a process started before this module was imported, which renders the reliability
+    diagram and writes ``gap_model.skops`` while the workers compute (it needs matplotlib,
+    :mod:`pedcli.gapmodel.calibration` and skops); without it these steps run in this
+    process. The bytes are the same."""
     names = config.check()
     protocol, grid = config.protocol, config.grid
     check_out(config.out_dir, "train", inputs=[config.gaps])
@@ -136,19 +138,20 @@ def train(config: TrainConfig, on_step: OnStep | None = None) -> TrainResult:
     # Single-threaded BLAS/OpenMP: the fits are many and small, and thread pools spinning on a
     # busy machine made them 20-40x slower (scipy's L-BFGS in Platt scaling, boosting).
     with threadpool_limits(limits=1), warnings.catch_warnings(record=True) as caught, \
-            TaskPool(config.workers, config.dask_address) as pool:
+            TaskPool(config.workers, config.dask_address, side=side) as pool:
         warnings.simplefilter("always")
         job = EvaluationJob(data.features, data.y, groups, tuple(splits), tuple(names), grid,
                             protocol.seed, do_rank)
-        figure: list[bytes] = []  # rendered while the workers run the ranking's refits
+        figure: list[Any] = []  # rendered while the workers run the ranking's refits
         caption = _caption({"description": protocol.describe(), "n_rows": data.n_rows,
                             "n_accepted": data.n_accepted,
                             "n_participants": len(data.participants),
                             "rule": MODEL_RULES["svm"], "n_evaluations": len(splits)})
-        ev = evaluate(pool, job, step, while_waiting=_import_writers if pool.parallel else None,
-                      on_evaluated=lambda pooled: figure.append(render_reliability(
-                          {n: (np.concatenate(y), np.concatenate(p))
-                           for n, (y, p) in pooled.items()}, caption)))
+        ev = evaluate(pool, job, step,
+                      while_waiting=_import_writers if pool.parallel and not side else None,
+                      on_evaluated=lambda pooled: figure.append(pool.submit_side(
+                          render_reliability, {n: (np.concatenate(y), np.concatenate(p))
+                                               for n, (y, p) in pooled.items()}, caption)))
     notes.extend(ev.notes)
     notes.extend(_summarise_warnings(
         [(w.category.__name__, str(w.message)) for w in caught] + ev.caught))
@@ -159,8 +162,9 @@ def train(config: TrainConfig, on_step: OnStep | None = None) -> TrainResult:
     metrics = {n: aggregate(ev.metrics[n]) for n in names}
     proto = _protocol_dict(protocol, data, splits, names, ev.svm_fits, ev.final, grid)
     bundle = _make_bundle(ev.final, data, proto, notes)
-    files = _write_outputs(Path(config.out_dir), proto, metrics, ev, ranking, bundle,
-                           _params(config, data, names, notes), figure[0])
+    files = _write_outputs(Path(config.out_dir), proto, metrics, ev, ranking,
+                           _params(config, data, names, notes), figure[0],
+                           lambda path: pool.submit_side(save_bundle, bundle, path))
     return TrainResult(out_dir=Path(config.out_dir), protocol=proto, metrics=metrics,
                        ranking=ranking, svm_params=dict(ev.final.params), bundle=bundle,
                        warnings=_dedupe(notes), files=files)
@@ -180,7 +184,7 @@ def _progress(on_step: OnStep | None, total: int) -> Callable[[str], None]:
 
 def _import_writers() -> None:
     """Import the output writers' libraries (matplotlib, skops: ~2 s) while worker processes
-    compute, instead of after them."""
+    compute, instead of after them (a pool without a side process: on Dask)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -189,21 +193,21 @@ def _import_writers() -> None:
 
 
 def _write_outputs(out: Path, proto: dict[str, Any], metrics: dict[str, dict[str, float]],
-                   ev: Evaluation, ranking: list[dict[str, Any]], bundle: GapModelBundle,
-                   params: dict[str, Any], figure: bytes) -> list[str]:
-    """Write every output file into ``out`` atomically (``figure``: the reliability diagram's
-    PNG bytes); the names written. (8 parameters: the stage's results, each its own file.)"""
+                   ev: Evaluation, ranking: list[dict[str, Any]], params: dict[str, Any],
+                   figure: Any, save_model: Callable[[Path], Any]) -> list[str]:
+    """Write every output file into ``out`` atomically; the names written. ``figure``: the
+    future of the reliability diagram's PNG bytes; ``save_model(path)`` starts writing the
+    model file (a future). (8 parameters: the stage's results, each its own file.)"""
     files: list[str] = []
     with atomic_outputs(out, "train") as stage:
+        saved = save_model(stage / "gap_model.skops")
         files += _write_metrics(stage, proto, metrics, ev.metrics)
         if ranking:
             files += _write_ranking(stage, proto, ranking, metrics["svm"])
-        write_bytes_atomic(stage / "reliability_diagram.png", figure)
-        files.append("reliability_diagram.png")
-        save_bundle(bundle, stage / "gap_model.skops")
-        files.append("gap_model.skops")
         write_json(stage / "params.json", params)
-        files.append("params.json")
+        write_bytes_atomic(stage / "reliability_diagram.png", figure.result())
+        saved.result()
+        files += ["reliability_diagram.png", "gap_model.skops", "params.json"]
     return files
 
 

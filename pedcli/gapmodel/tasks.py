@@ -16,8 +16,9 @@ from __future__ import annotations
 import pickle
 import threading
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
+from itertools import chain
 from typing import Any
 
 import numpy as np
@@ -232,31 +233,38 @@ def submit_tuning(pool: TaskPool, parts: Sequence[tuple[Part, FitPlan]],
             for k in order if parts[k][0].folds is not None}
 
 
-def collect_tuning(parts: Sequence[tuple[Part, FitPlan]], points: Sequence[dict[str, Any]],
-                   futures: dict[int, list[Any]], caught: Caught) -> list[Tuned]:
-    """Choose each part's point (first best mean inner F1) and threshold from its tasks'
-    scores, put back in grid order. Warnings of the tasks are appended to ``caught``."""
-    out = []
-    for k, (part, plan) in enumerate(parts):
-        notes = list(plan.notes)
-        if k not in futures:
-            out.append(Tuned(plan, dict(SVC_DEFAULT_PARAMS), 0.0, notes))
-            continue
-        results: list[Any] = [None] * len(points)
-        front = None
-        for j, f in enumerate(futures[k]):
-            (res, front), warned = f.result()  # every task fits the same preprocessing
-            results[j::len(futures[k])] = res
-            caught.extend(warned)
-        try:
-            best = select([r[0] for r in results])
-        except ValueError as exc:  # every inner fit failed (e.g. a class missing in a fold)
-            notes.append(f"inner tuning failed ({exc}); default SVM settings, threshold 0")
-            out.append(Tuned(plan, dict(SVC_DEFAULT_PARAMS), 0.0, notes))
-            continue
-        out.append(Tuned(plan, points[best], threshold_of(part.y, results[best][1]), notes,
-                         front))
-    return out
+def tuned_in_turn(pool: TaskPool, futures: dict[int, list[Any]]) -> Iterator[int]:
+    """The indices of the parts of ``futures`` (:func:`submit_tuning`) as the last of each
+    part's tuning tasks finishes."""
+    left = {k: len(fs) for k, fs in futures.items()}
+    owner = {f: k for k, fs in futures.items() for f in fs}
+    for fut in pool.as_completed(list(owner)):
+        k = owner[fut]
+        left[k] -= 1
+        if not left[k]:
+            yield k
+
+
+def tuning_result(part: Part, plan: FitPlan, points: Sequence[dict[str, Any]],
+                  futures: Sequence[Any] | None, caught: Caught) -> Tuned:
+    """The part's point (first best mean inner F1) and threshold from the scores of its
+    finished tuning ``futures`` (None: the part is not tuned), put back in grid order.
+    Warnings of the tasks are appended to ``caught``."""
+    notes = list(plan.notes)
+    if futures is None:
+        return Tuned(plan, dict(SVC_DEFAULT_PARAMS), 0.0, notes)
+    results: list[Any] = [None] * len(points)
+    front = None
+    for j, f in enumerate(futures):
+        (res, front), warned = f.result()  # every task fits the same preprocessing
+        results[j::len(futures)] = res
+        caught.extend(warned)
+    try:
+        best = select([r[0] for r in results])
+    except ValueError as exc:  # every inner fit failed (e.g. a class missing in a fold)
+        notes.append(f"inner tuning failed ({exc}); default SVM settings, threshold 0")
+        return Tuned(plan, dict(SVC_DEFAULT_PARAMS), 0.0, notes)
+    return Tuned(plan, points[best], threshold_of(part.y, results[best][1]), notes, front)
 
 
 @dataclass(frozen=True)
@@ -298,53 +306,64 @@ def evaluate(pool: TaskPool, job: EvaluationJob, step: Callable[[str], None],
              on_evaluated: Callable[[Pooled], None] | None = None) -> Evaluation:
     """Run the job's tasks on ``pool``: tune every part once, fit, score, rank.
 
-    ``step(description)`` reports progress. Work that can overlap the workers' runs in this
-    process: ``while_waiting()`` in a thread from the tuning's submission on (joined before
-    ``on_evaluated``), ``on_evaluated(pooled)`` once
-    every model of every evaluation is scored (the ranking's refits may still run).
+    The tuning (the longest chain) is submitted first, biggest parts first, then the other
+    models; each part's SVM fit and drop-column refits are submitted as soon as its tuning
+    is done, so no worker waits for the other parts' tuning. ``step(description)`` reports
+    progress. Work that can overlap the workers' runs in this process: ``while_waiting()``
+    in a thread from the tuning's submission on (joined before ``on_evaluated``),
+    ``on_evaluated(pooled)`` once every model of every evaluation is scored (the ranking's
+    refits may still run).
     """
     parts = [make_part(job.X, job.y, job.groups, s.seed, s.train, s.test) for s in job.splits]
     parts.append(make_part(job.X, job.y, job.groups, job.seed, np.arange(len(job.y)), None))
     n_eval = len(job.splits)
     caught: Caught = []
-    others = {(i, n): pool.submit(captured, (run_fit, FitTask(parts[i][0], n)))
-              for i in range(n_eval) for n in job.names if n != "svm"}
     points = candidates(job.grid)
     futures = submit_tuning(pool, parts, points)
+    others = {(i, n): pool.submit(captured, (run_fit, FitTask(parts[i][0], n)))
+              for i in range(n_eval) for n in job.names if n != "svm"}
     # in a thread: the main thread goes on collecting results and submitting the next tasks
     background = threading.Thread(target=while_waiting) if while_waiting else None
     if background is not None:
         background.start()
-    tuned = collect_tuning(parts, points, futures, caught)
-    svm = [pool.submit(captured, (run_fit, FitTask(p, "svm", t.params, t.threshold,
-                                                   permutation=job.rank and i < n_eval,
-                                                   front=t.front)))
-           for i, ((p, _), t) in enumerate(zip(parts, tuned, strict=True))]
     feats = list(job.X.columns) if job.rank else []
-    drops = {(i, f): pool.submit(captured, (run_drop, DropTask(parts[i][0], f, tuned[i].params)))
-             for f in feats for i in range(n_eval)}
+    tuned: dict[int, Tuned] = {}
+    svm: dict[int, Any] = {}
+    drops: dict[tuple[int, str], Any] = {}
+    untuned = [k for k in range(len(parts)) if k not in futures]
+    for k in chain(untuned, tuned_in_turn(pool, futures)):
+        part, plan = parts[k]
+        t = tuned[k] = tuning_result(part, plan, points, futures.get(k), caught)
+        svm[k] = pool.submit(captured, (run_fit, FitTask(part, "svm", t.params, t.threshold,
+                                                         permutation=job.rank and k < n_eval,
+                                                         front=t.front)))
+        for f in feats if k < n_eval else []:
+            drops[(k, f)] = pool.submit(captured, (run_drop, DropTask(part, f, t.params)))
 
     def result(fut: Any) -> Any:
         value, warned = fut.result()
         caught.extend(warned)
         return value
 
+    tuned_list = [tuned[k] for k in range(len(parts))]
     metrics, pooled, svm_fits, perm = _collect_fits(
-        parts[:n_eval], tuned, job.names,
-        {**others, **{(i, "svm"): f for i, f in enumerate(svm[:n_eval])}}, result, step)
+        parts[:n_eval], tuned_list, job.names,
+        {**others, **{(i, "svm"): svm[i] for i in range(n_eval)}}, result, step)
     if background is not None:
         background.join()
     if on_evaluated is not None:
         on_evaluated(pooled)
     by_feature: dict[str, list[dict[str, float]]] = {f: [] for f in feats}
-    for (_, f), fut in drops.items():
-        by_feature[f].append(result(fut))
-        step(f"drop {f}")
-    fin: FitResult = result(svm[-1])
+    for f in feats:
+        for i in range(n_eval):
+            by_feature[f].append(result(drops[(i, f)]))
+            step(f"drop {f}")
+    fin: FitResult = result(svm[len(parts) - 1])
     step("final SVM on all gaps")
-    final = FittedModel("svm", fin.estimator, tuned[-1].params, tuned[-1].plan, svm=fin.svm)
-    notes = [n for t in tuned[:n_eval] for n in t.notes]
-    notes += [f"final model: {n}" for n in tuned[-1].notes]
+    final = FittedModel("svm", fin.estimator, tuned_list[-1].params, tuned_list[-1].plan,
+                        svm=fin.svm)
+    notes = [n for t in tuned_list[:n_eval] for n in t.notes]
+    notes += [f"final model: {n}" for n in tuned_list[-1].notes]
     return Evaluation(metrics, pooled, svm_fits, final, perm if job.rank else None, by_feature,
                       notes, caught)
 
