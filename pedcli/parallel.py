@@ -157,6 +157,9 @@ class TaskPool:
         elif self.workers > 1:
             self._pool = ProcessPoolExecutor(max_workers=self.workers,
                                              initializer=_init_worker)
+            # a process pool starts its processes at the first task: now, so that they start
+            # while the stage prepares its tasks
+            self._pool.submit(int)
         return self
 
     def __exit__(self, *exc: object) -> None:

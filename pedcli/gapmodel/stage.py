@@ -123,8 +123,15 @@ def train(config: TrainConfig, on_step: OnStep | None = None,
     :mod:`pedcli.gapmodel.calibration` and skops); without it these steps run in this
     process. The bytes are the same."""
     names = config.check()
-    protocol, grid = config.protocol, config.grid
     check_out(config.out_dir, "train", inputs=[config.gaps])
+    # worker processes start now, while this process reads the table and makes the splits
+    with TaskPool(config.workers, config.dask_address, side=side) as pool:
+        return _train(config, names, pool, on_step)
+
+
+def _train(config: TrainConfig, names: list[str], pool: TaskPool,
+           on_step: OnStep | None) -> TrainResult:
+    protocol, grid = config.protocol, config.grid
     notes: list[str] = []
     if "svm" not in parse_models(config.models):
         notes.append("svm added to --models: the saved model and the feature ranking use it")
@@ -137,8 +144,7 @@ def train(config: TrainConfig, on_step: OnStep | None = None,
                      + (len(splits) * len(data.feature_names) if do_rank else 0) + 1)
     # Single-threaded BLAS/OpenMP: the fits are many and small, and thread pools spinning on a
     # busy machine made them 20-40x slower (scipy's L-BFGS in Platt scaling, boosting).
-    with threadpool_limits(limits=1), warnings.catch_warnings(record=True) as caught, \
-            TaskPool(config.workers, config.dask_address, side=side) as pool:
+    with threadpool_limits(limits=1), warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         job = EvaluationJob(data.features, data.y, groups, tuple(splits), tuple(names), grid,
                             protocol.seed, do_rank)
@@ -148,7 +154,7 @@ def train(config: TrainConfig, on_step: OnStep | None = None,
                             "n_participants": len(data.participants),
                             "rule": MODEL_RULES["svm"], "n_evaluations": len(splits)})
         ev = evaluate(pool, job, step,
-                      while_waiting=_import_writers if pool.parallel and not side else None,
+                      while_waiting=_import_writers if pool.parallel and not pool.side else None,
                       on_evaluated=lambda pooled: figure.append(pool.submit_side(
                           render_reliability, {n: (np.concatenate(y), np.concatenate(p))
                                                for n, (y, p) in pooled.items()}, caption)))
