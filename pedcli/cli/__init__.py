@@ -7,6 +7,7 @@ library (:class:`pedcli.errors.PedcliError`) end as one line on stderr and exit 
 
 from __future__ import annotations
 
+import re
 import sys
 import traceback
 import warnings
@@ -65,7 +66,7 @@ def _dispatch(args: list[str]) -> None:
     except PedcliError as exc:
         if STATE["debug"]:
             traceback.print_exc()
-        print(f"pedcli: error: {exc}", file=sys.stderr)
+        print(f"pedcli: error: {_one_line(str(exc))}", file=sys.stderr)
         sys.exit(exc.exit_code)
     except (typer.Abort, KeyboardInterrupt):
         print("pedcli: interrupted", file=sys.stderr)
@@ -78,7 +79,7 @@ def _dispatch(args: list[str]) -> None:
         if STATE["debug"]:
             traceback.print_exc()
         where = f"{exc.filename}: " if exc.filename else ""
-        print(f"pedcli: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        print(f"pedcli: error: {_one_line(f'{where}{exc.strerror or exc}')}", file=sys.stderr)
         sys.exit(2)
     except Exception as exc:
         if hasattr(exc, "show") and hasattr(exc, "exit_code"):  # click usage/parameter errors
@@ -86,9 +87,15 @@ def _dispatch(args: list[str]) -> None:
         # an internal bug: still one line unless --debug
         if STATE["debug"]:
             traceback.print_exc()
-        print(f"pedcli: internal error: {type(exc).__name__}: {exc} "
+        print(f"pedcli: internal error: {type(exc).__name__}: {_one_line(str(exc))} "
               "(rerun with --debug for the traceback)", file=sys.stderr)
         sys.exit(70)
+
+
+def _one_line(text: str) -> str:
+    """``text`` on one line: a message quoted from a library (a CSV parser's, say) may hold
+    line breaks; they become single spaces."""
+    return re.sub(r"\s*[\r\n]+\s*", " ", text).strip()
 
 
 def _usage_error(exc: Any) -> None:

@@ -17,13 +17,16 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 from rich.table import Table
+from rich.text import Text
 
 from pedcli.cli.progress import PlainProgress
 from pedcli.options import check_option
 
-console = Console()  # results (stdout)
+# No console markup: printed text holds paths, ids and messages from the data, and "[x]" in
+# them must be shown as it is, not read as a style (or refused as a bad tag).
+console = Console(markup=False)  # results (stdout)
 _NUMBER = re.compile(r"^[+\-]?(\d|\.\d)[\d.,eE+\-±% ]*$|^–$")
-err_console = Console(stderr=True)  # progress, warnings, errors
+err_console = Console(stderr=True, markup=False)  # progress, warnings, errors
 
 
 def bounded(name: str) -> Any:
@@ -59,7 +62,9 @@ def progress_bar(quiet: bool) -> Any:
 def warn(message: str, quiet: bool = False) -> None:
     """One warning line on stderr."""
     if not quiet:
-        err_console.print(f"[yellow]warning:[/yellow] {message}", highlight=False, soft_wrap=True)
+        line = " ".join(message.splitlines())
+        err_console.print(Text.assemble(("warning:", "yellow"), " ", line), highlight=False,
+                          soft_wrap=True)
 
 
 def render_table(title: str, columns: Sequence[str], rows: Iterable[Sequence[Any]],

@@ -23,3 +23,34 @@ def test_cli_start_up_does_not_import_the_heavy_libraries():
     out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == ""
+
+
+def test_brackets_in_paths_are_printed_as_they_are(tmp_path, capsys):
+    """Console text is not rich markup: "[/x]" in a folder name is shown, never refused as a
+    bad style tag (that was an internal error after the outputs were written)."""
+    from tests.helpers import run_cli
+
+    out = tmp_path / "run[/x]" / "[bold]sim"
+    done = run_cli(capsys, "simulate", "-n", "1", "--conditions", "normal", "--crossings", "1",
+                   "--out", out)
+    assert done.code == 0, done.err
+    assert f"wrote 1 sessions to {out}" in " ".join(done.out.split())
+
+
+def test_a_quoted_message_with_line_breaks_stays_one_line(tmp_path, capsys):
+    """pandas' tokenizer error ends in a line break; the error is still one stderr line."""
+    from tests.helpers import run_cli
+
+    bad = tmp_path / "gaps.csv"
+    bad.write_bytes(bytes(range(256)) * 10)
+    done = run_cli(capsys, "train", bad, "--out", tmp_path / "model")
+    assert done.code == 2
+    assert len(done.err.splitlines()) == 1 and done.err.startswith("pedcli: error: ")
+    assert not (tmp_path / "model").exists()
+
+
+def test_warnings_show_brackets_and_stay_one_line(capsys):
+    from pedcli.cli.common import warn
+
+    warn("rows [2, 5] of x[/y].csv\nrepaired")
+    assert capsys.readouterr().err.strip() == "warning: rows [2, 5] of x[/y].csv repaired"
