@@ -49,6 +49,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from pedcli.convert.cells import number_column
 from pedcli.convert.combine import find_geometry, override_geometry, read_overrides
 from pedcli.convert.geometry import (
     LANES,
@@ -64,6 +65,7 @@ from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
 from pedcli.io.log_writer import SessionLog, write_csv_session
 from pedcli.io.outdir import check_out
+from pedcli.plausible import LIMITS
 from pedcli.scene import Scene
 
 FPS = 23.98
@@ -138,6 +140,11 @@ def find_clips(src: str | Path,
     return clips
 
 
+# positions (m) and speeds (m/s) of the trajectory files: beyond these no crosswalk scene
+_LIMITS = {**{c: (LIMITS["x_m"], "m") for c in ("x_est", "y_est")},
+           **{c: (LIMITS["speed_mps"], "m/s") for c in ("vx_est", "vy_est", "vel_est")}}
+
+
 def read_track_csv(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:
     """Read a DUT trajectory CSV, checking columns, numbers and (id, frame) uniqueness.
 
@@ -156,21 +163,16 @@ def read_track_csv(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:
                           f"{','.join(columns)}, found {','.join(map(str, raw.columns))}", path)
     out = {}
     for col in columns:
-        num = pd.to_numeric(raw[col].str.strip(), errors="coerce")
-        bad = ~np.isfinite(num.to_numpy(dtype=np.float64, na_value=np.nan))
-        if bad.any():
-            i = int(np.argmax(bad))
-            raise SchemaError(f"line {i + 2}, column {col}: expected a finite number, found "
-                              f"{raw[col].iloc[i]!r} ({int(bad.sum())} such cell(s))", path)
+        limit, unit = _LIMITS.get(col, (None, ""))
+        vals = number_column(raw, col, path, limit, unit)
         if col in ("id", "frame"):
-            vals = num.to_numpy(dtype=np.float64)
             if np.any(vals != np.round(vals)):
                 i = int(np.argmax(vals != np.round(vals)))
                 raise SchemaError(f"line {i + 2}, column {col}: expected an integer, found "
                                   f"{raw[col].iloc[i]!r}", path)
             out[col] = vals.astype(np.int64)
         else:
-            out[col] = num.to_numpy(dtype=np.float64)
+            out[col] = vals
     df = pd.DataFrame(out)
     if (df["frame"] < 0).any():
         i = int(np.argmax(df["frame"].to_numpy() < 0))

@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
+from pedcli.convert.cells import number_column
 from pedcli.convert.geometry import axis_crossings_x
 from pedcli.errors import InputError, SceneError, SchemaError
 from pedcli.io.atomic import atomic_outputs
@@ -130,17 +131,6 @@ class Agents:
     negative_speeds: int = 0
 
 
-def _number_column(raw: pd.DataFrame, col: str, path: Path) -> np.ndarray:
-    num = pd.to_numeric(raw[col].str.strip(), errors="coerce").to_numpy(np.float64,
-                                                                        na_value=np.nan)
-    bad = ~np.isfinite(num)
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise SchemaError(f"line {i + 2}, column {col}: expected a finite number, found "
-                          f"{raw[col].iloc[i]!r} ({int(bad.sum())} such cell(s))", path)
-    return num
-
-
 def _read_file(path: Path, cols: dict[str, str], need: list[str]) -> pd.DataFrame:
     try:
         raw = pd.read_csv(path, dtype=str, keep_default_na=False)
@@ -176,15 +166,15 @@ def _source_rows(spec: dict[str, Any], src: dict[str, Any], root: Path,
     out: list[tuple[str, pd.DataFrame]] = []
     for f in files:
         raw = _read_file(f, cols, need)
-        t = (_number_column(raw, cols["time"], f) if "time" in cols
-             else _number_column(raw, cols["frame"], f) / float(fps or 1.0))
+        t = (number_column(raw, cols["time"], f) if "time" in cols
+             else number_column(raw, cols["frame"], f) / float(fps or 1.0))
         ids = (np.full(len(raw), f.stem, dtype=object) if src.get("id_from") == "file"
                else raw[cols["id"]].str.strip().to_numpy(dtype=object))
         df = pd.DataFrame({"t_s": t, "id": ids,
-                           "x": _number_column(raw, cols["x"], f) * scale,
-                           "y": _number_column(raw, cols["y"], f) * scale})
+                           "x": number_column(raw, cols["x"], f) * scale,
+                           "y": number_column(raw, cols["y"], f) * scale})
         if "speed" in cols:
-            df["speed"] = _number_column(raw, cols["speed"], f) * scale
+            df["speed"] = number_column(raw, cols["speed"], f) * scale
         kinds = _kinds(src["agent"], raw, cols, f)
         excluded = {str(v) for v in src.get("exclude_ids", [])}
         kinds = np.where(df["id"].astype(str).isin(excluded), "ignore", kinds)

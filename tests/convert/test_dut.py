@@ -118,6 +118,9 @@ def test_missing_and_incomplete_input_names_the_file(tmp_path: Path) -> None:
     ("id,frame,label,x_est,y_est\n0,1,ped,2.0,nan\n", "line 2, column y_est"),
     ("id,frame,label,x_est,y_est\n0,1.5,ped,2.0,3.0\n", "expected an integer"),
     ("id,frame,label,x_est,y_est\n0,1,ped,2.0,3.0\n0,1,ped,2.1,3.0\n", "appears twice"),
+    # a position no crosswalk scene holds: blamed on the trajectory file, not the ratio
+    ("id,frame,label,x_est,y_est\n0,1,ped,2.0,3.0\n0,2,ped,1e300,3.0\n",
+     r"line 3, column x_est: 1e\+300 m is beyond what a crosswalk scene holds"),
 ])
 def test_malformed_csv_is_an_error_naming_file_and_line(tmp_path: Path, text: str,
                                                         match: str) -> None:

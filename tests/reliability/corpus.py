@@ -648,3 +648,30 @@ _add("convert", "incomplete DUT clip (binary garbage)", lambda t, v: (
     ["convert", "dut", str(t / "dut")],
     _garbage(t / "dut" / "intersection_01_traj_ped_filtered.csv").with_name(
         "intersection_01_traj_veh_filtered.csv")))
+_add("convert", "DUT clip with a position of 1e300 m", lambda t, v: (
+    ["convert", "dut", str(t / "dut")], _dut_clip_with(t / "dut", "x_est", "1e300")))
+
+
+def _dut_clip_with(folder: Path, column: str, value: str) -> Path:
+    """A synthetic DUT clip whose pedestrian file holds ``value`` in one ``column`` cell."""
+    from tests.convert import synthetic
+
+    ped = synthetic.write_clip(folder, "01")["ped"]
+    lines = ped.read_text().splitlines()
+    header = lines[0].split(",")
+    cells = lines[2].split(",")
+    cells[header.index(column)] = value
+    lines[2] = ",".join(cells)
+    return _text(ped, "\n".join(lines) + "\n")
+
+
+# train
+_add("train", "gaps.csv of every byte value (the CSV parser's message ends in a line break)",
+     lambda t, v: (["train", str(p := t / "gaps.csv"), "--no-ranking"],
+                   _bytes(p, bytes(range(256)) * 10)))
+
+
+def _bytes(path: Path, data: bytes) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(data)
+    return path
