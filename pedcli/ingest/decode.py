@@ -63,14 +63,15 @@ TOPIC_FIELDS: dict[str, TopicFields] = {
 
 def one_object_each(data: bytes, starts: np.ndarray, ends: np.ndarray) -> bool:
     """Whether every payload ``data[starts[k]:ends[k]]`` (payloads apart from each other,
-    only JSON whitespace around them) is one JSON object with no other brace.
+    only JSON whitespace around them) is one JSON object with no other opening brace.
 
-    Each payload must start with ``{`` and end with ``}``, and the text must hold as many of
-    each as there are payloads. Then, if the text decodes, its rows are the payloads in order:
-    a payload's first ``}`` would otherwise be inside a string, and a string cannot run on
-    into the next payload (the newline between them is a control character, which JSON
-    refuses in strings), so a payload can neither hold two objects nor share one with its
-    neighbour. Payloads whose strings hold braces fail the test (and are decoded another way).
+    Each payload must start with ``{`` and end with ``}``, and the text must hold no other
+    ``{``. Then, if the text decodes, its rows are the payloads in order: a second object in
+    a payload would need a second ``{``; a payload's last ``}`` closes its object (an object
+    left open would need that ``}`` inside a string, and a string cannot run on into the next
+    payload: the newline between them is a control character, which JSON refuses in
+    strings), so no object spans two payloads. Payloads whose strings hold ``{`` fail the
+    test (and are decoded another way).
     """
     n = len(starts)
     if n == 0 or (ends - starts < 2).any():
@@ -78,7 +79,7 @@ def one_object_each(data: bytes, starts: np.ndarray, ends: np.ndarray) -> bool:
     text = np.frombuffer(data, np.uint8)
     if not ((text[starts] == 0x7B).all() and (text[ends - 1] == 0x7D).all()):
         return False
-    return data.count(b"{") == n and data.count(b"}") == n
+    return data.count(b"{") == n
 
 
 def _read_json(text: bytes | memoryview, schema: pa.Schema, rows: int) -> pa.Table | None:

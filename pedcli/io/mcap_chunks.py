@@ -24,12 +24,15 @@ from mcap.exceptions import UnsupportedCompressionError
 from mcap.opcode import Opcode
 from mcap.records import Channel, Chunk, Schema
 from mcap.stream_reader import CRCValidationError
+from numpy.lib.stride_tricks import sliding_window_view
 
 # opcode, record length, channel id, sequence, log time, publish time
 MESSAGE_HEADER = 1 + 8 + 2 + 4 + 8 + 8
 # A chunk may not claim to decompress to more than this (a damaged size would allocate it).
 MAX_CHUNK_BYTES = 1 << 30  # 1 GiB
 _INDEX_ENTRY = np.dtype([("log_time", "<u8"), ("offset", "<u8")])
+_MESSAGE_HEADER = np.dtype([("op", "u1"), ("len", "<u8"), ("channel", "<u2"), ("seq", "<u4"),
+                            ("log", "<u8"), ("pub", "<u8")])  # packed: MESSAGE_HEADER bytes
 
 
 class _CodecError(LibMcapError):
@@ -99,10 +102,6 @@ def _read_index(block: bytes, block_offset: int, offsets: dict[int, int]
     return np.concatenate(cids), np.concatenate(times), np.concatenate(offs)
 
 
-def _u64(a: np.ndarray, at: np.ndarray) -> np.ndarray:
-    return np.ascontiguousarray(a[at[:, None] + np.arange(8)]).view("<u8").ravel()
-
-
 def _gap_records(data: bytes, lo: int, hi: int, out: list[tuple[int, Channel | Schema]]
                  ) -> bool:
     """Parse the non-message records filling data[lo:hi] into ``out``; False if they do not."""
@@ -141,18 +140,19 @@ def index_chunk(data: bytes, index_block: bytes, block_offset: int,
     order = np.argsort(offs, kind="stable")
     o = offs[order].astype(np.int64)
     cids, times = cids[order], times[order]
-    a = np.frombuffer(data, np.uint8)
     if n:
-        if not (a[o] == Opcode.MESSAGE).all():
+        # every indexed record's fixed header at once: rows of a sliding view, then fields
+        windows = sliding_window_view(np.frombuffer(data, np.uint8), MESSAGE_HEADER)
+        head = windows[o].view(_MESSAGE_HEADER).ravel()
+        if not (head["op"] == Opcode.MESSAGE).all():
             return None
-        length = _u64(a, o + 1)
+        length = head["len"]
         if (length < MESSAGE_HEADER - 9).any() or (length > size).any():
             return None
         ends = o + 9 + length.astype(np.int64)
         if ends[-1] > size or (ends[:-1] > o[1:]).any():
             return None
-        channel = a[o + 9].astype(np.int64) | (a[o + 10].astype(np.int64) << 8)
-        if (channel != cids).any() or (_u64(a, o + 15) != times).any():
+        if (head["channel"] != cids).any() or (head["log"] != times).any():
             return None
     else:
         ends = o
