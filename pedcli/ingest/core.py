@@ -171,7 +171,7 @@ class _Split:
 
 def _run_task(task: _SessionTask | _RangeTask) -> SessionResult | McapRead:
     if isinstance(task, _RangeTask):
-        parts = Path(task.parts_root) / f"{task.index:06d}" / f"r{task.part:03d}"
+        parts = Path(task.parts_root) / f"{task.index:06d}.r{task.part:03d}"
         return read_mcap_range(task.src.path, task.src.display, parts, task.scene, task.t0_ns,
                                task.chunk_range)
     return _run_source(task.index, task.src, task.parts_root, task.strict,

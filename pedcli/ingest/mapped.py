@@ -231,11 +231,12 @@ def _scene(tmap: TopicMap, path: Path, display: str) -> tuple[Scene, int | None]
     return parse_scene(obj, side), start
 
 
-def ingest_mapped(index: int, path: Path, display: str, parts_dir: Path, tmap: TopicMap,
+def ingest_mapped(index: int, path: Path, display: str, part_prefix: Path, tmap: TopicMap,
                   strict: bool = False) -> SessionResult:
-    """Read one MCAP session through ``tmap`` into part files under ``parts_dir``."""
+    """Read one MCAP session through ``tmap`` into part files (``part_prefix``: see
+    :func:`pedcli.ingest.session.part_file`)."""
     scene, t0 = _scene(tmap, path, display)
-    writers = _writers(scene, parts_dir)
+    writers = _writers(scene, part_prefix)
     state = _Session(tmap, display, scene, t0, writers)
     for schema, channel, message in _messages(path, display, None):
         if channel.topic != tmap.scene_topic:

@@ -167,9 +167,15 @@ def stream_table(sd: StreamDef, fields: pa.Table, t_s: np.ndarray | None, scene:
     return pa.table(cols)
 
 
-def _writers(scene: Scene, parts_dir: Path) -> dict[str, StreamWriter]:
+def part_file(part_prefix: Path, name: str) -> Path:
+    """A session's part file ``<part_prefix>.<name>.arrows``: the part files of every
+    session share one folder (removing one folder per session costs ~3 ms each)."""
+    return part_prefix.with_name(f"{part_prefix.name}.{name}.arrows")
+
+
+def _writers(scene: Scene, part_prefix: Path) -> dict[str, StreamWriter]:
     return {sd.name: StreamWriter(sd.spec, scene.session_id, sd.time_col, sd.id_col,
-                                  sd.finite_cols, parts_dir / f"{sd.name}.arrows",
+                                  sd.finite_cols, part_file(part_prefix, sd.name),
                                   _limits(sd))
             for sd in STREAMS}
 
@@ -288,7 +294,7 @@ class _Decoder:
                                 f"{batch.topic} message", self.display)
 
 
-def read_mcap(path: Path | IO[bytes], display: str, parts_dir: Path,
+def read_mcap(path: Path | IO[bytes], display: str, part_prefix: Path,
               batch_messages: int = 8_192, scene_hint: tuple[Scene, int] | None = None,
               chunk_range: tuple[int, int] | None = None) -> McapRead:
     """Read an MCAP session (or, with ``chunk_range``, those chunks of it) into part files.
@@ -307,7 +313,7 @@ def read_mcap(path: Path | IO[bytes], display: str, parts_dir: Path,
     decoder: _Decoder | None = None
     if scene_hint is not None:
         scene, t0 = scene_hint
-        writers = _writers(scene, parts_dir)
+        writers = _writers(scene, part_prefix)
         decoder = _Decoder(display, scene, t0, writers)
     try:
         for batch in reader.batches():
@@ -317,7 +323,7 @@ def read_mcap(path: Path | IO[bytes], display: str, parts_dir: Path,
                     continue
                 scene = _mcap_scene(batch, display)
                 t0 = int(batch.log_time_ns[0])
-                writers = _writers(scene, parts_dir)
+                writers = _writers(scene, part_prefix)
                 decoder = _Decoder(display, scene, t0, writers)
                 for b in held:
                     decoder.add(b)
@@ -346,10 +352,10 @@ def read_mcap(path: Path | IO[bytes], display: str, parts_dir: Path,
                     reader.stats, ignored, scene_messages, t0_ns=t0)
 
 
-def ingest_mcap(index: int, path: Path | IO[bytes], display: str, parts_dir: Path,
+def ingest_mcap(index: int, path: Path | IO[bytes], display: str, part_prefix: Path,
                 strict: bool = False, batch_messages: int = 8_192) -> SessionResult:
     """Read one MCAP session (a file, or a binary stream such as a pipe) into part files."""
-    return mcap_result(index, display, read_mcap(path, display, parts_dir, batch_messages),
+    return mcap_result(index, display, read_mcap(path, display, part_prefix, batch_messages),
                        strict)
 
 
@@ -390,7 +396,7 @@ def mcap_result(index: int, display: str, rd: McapRead, strict: bool) -> Session
 
 # --- one MCAP session read as chunk ranges ---------------------------------------------------
 
-def read_mcap_range(path: Path, display: str, parts_dir: Path, scene: Scene, t0_ns: int,
+def read_mcap_range(path: Path, display: str, part_prefix: Path, scene: Scene, t0_ns: int,
                     chunk_range: tuple[int, int]) -> McapRead:
     """One chunk range of an indexed MCAP session (a task of a parallel ingest).
 
@@ -398,22 +404,23 @@ def read_mcap_range(path: Path, display: str, parts_dir: Path, scene: Scene, t0_
     session can be read again sequentially and fail exactly as it would have.
     """
     try:
-        return read_mcap(path, display, parts_dir, scene_hint=(scene, t0_ns),
+        return read_mcap(path, display, part_prefix, scene_hint=(scene, t0_ns),
                          chunk_range=chunk_range)
     except PedcliError as exc:
         return McapRead(scene, {}, {}, {}, ReadStats(), {}, 0, error=exc)
 
 
 def combine_ranges(display: str, scene: Scene, reads: list[McapRead], expected: int | None,
-                   parts_dir: Path) -> McapRead | None:
+                   part_prefix: Path) -> McapRead | None:
     """Join the chunk ranges of one session (in file order) into what one reader would give.
 
     Parts are appended when each range's rows come after the previous ranges' rows
     (``(time, id)`` strictly greater); a stream whose ranges overlap is merged again into one
-    part under ``parts_dir`` (sorted, first duplicate kept). Repair counts are summed; a
-    sample earlier than the same entity's latest sample in a previous range would be counted
-    differently, so then, and when a range failed or met undefined channels, ``None`` is
-    returned: the caller reads the file sequentially (same output, warnings and errors).
+    part (:func:`part_file` of ``part_prefix``; sorted, first duplicate kept). Repair counts
+    are summed; a sample earlier than the same entity's latest sample in a previous range
+    would be counted differently, so then, and when a range failed or met undefined
+    channels, ``None`` is returned: the caller reads the file sequentially (same output,
+    warnings and errors).
     """
     if any(r.error is not None for r in reads):
         return None
@@ -447,7 +454,7 @@ def combine_ranges(display: str, scene: Scene, reads: list[McapRead], expected: 
         files = [p for r in reads for p in r.parts.get(sd.name, [])]
         if not ordered:
             w = StreamWriter(sd.spec, scene.session_id, sd.time_col, sd.id_col,
-                             sd.finite_cols, parts_dir / f"{sd.name}.merged.arrows",
+                             sd.finite_cols, part_file(part_prefix, f"{sd.name}.merged"),
                              _limits(sd))
             m = merge_parts(w, files)
             c.kept = m.kept
@@ -481,13 +488,13 @@ def _mcap_scene(batch: ChannelBatch, display: str) -> Scene:
 
 # --- CSV ------------------------------------------------------------------------------------
 
-def ingest_csv(index: int, folder: Path, display: str, parts_dir: Path,
+def ingest_csv(index: int, folder: Path, display: str, part_prefix: Path,
                strict: bool = False, block_bytes: int = 4 << 20) -> SessionResult:
-    """Read one CSV session folder into part files under ``parts_dir``."""
+    """Read one CSV session folder into part files (:func:`part_file` of ``part_prefix``)."""
     from pedcli.io.log_writer import CSV_FILES  # the writer's modules (pandas): CSV only
 
     scene = load_scene_json(folder / "scene.json")
-    writers = _writers(scene, parts_dir)
+    writers = _writers(scene, part_prefix)
     result = SessionResult(index, display, "csv", scene, {}, {}, reader={"mode": "csv"})
     for sd in STREAMS:
         file = folder / CSV_FILES[sd.name]
