@@ -213,9 +213,12 @@ class StreamWriter:
             table = table.filter(pa.array(keep))
         return table
 
-    def _flush(self, pending: pa.Table, watermark: float) -> pa.Table | None:
-        """Write rows with time < ``watermark``; return the rest (sorted)."""
-        pending = self._sort_dedupe(pending)
+    def _flush(self, pending: pa.Table, watermark: float,
+               is_sorted: bool = False) -> pa.Table | None:
+        """Write rows with time < ``watermark``; return the rest (sorted). ``is_sorted``:
+        ``pending`` is already sorted and de-duplicated (a rest returned before)."""
+        if not is_sorted:
+            pending = self._sort_dedupe(pending)
         t = pending.column(self.time_col).to_numpy()
         k = int(np.searchsorted(t, watermark, side="left"))
         if k:
@@ -256,7 +259,7 @@ class StreamWriter:
         """Write the remaining rows (merging late samples if any); return the counts."""
         self._take_buffered()
         if self._pending is not None:
-            self._flush(self._pending, math.inf)
+            self._flush(self._pending, math.inf, is_sorted=True)
             self._pending = None
         if self._late:
             self._merge_late()

@@ -71,7 +71,8 @@ class IndexedChunk:
 
     ``channel_ids``, ``log_time_ns``, ``starts``, ``ends``: shape (n,), int64; the payload of
     message i is ``data[starts[i]:ends[i]]``. ``records``: the channel and schema records
-    found between the messages, with their offsets.
+    found between the messages, with their offsets. ``channels``: the ids in
+    ``channel_ids``.
     """
 
     data: bytes
@@ -80,6 +81,7 @@ class IndexedChunk:
     starts: np.ndarray
     ends: np.ndarray
     records: list[tuple[int, Channel | Schema]]
+    channels: frozenset[int]
 
 
 def _read_index(block: bytes, block_offset: int, offsets: dict[int, int]
@@ -94,6 +96,8 @@ def _read_index(block: bytes, block_offset: int, offsets: dict[int, int]
         if channel != cid or size % 16 or p + 9 + length > len(block) or 6 + size > length:
             return None
         entries = np.frombuffer(block, _INDEX_ENTRY, size // 16, p + 15)
+        if len(entries) == 0:
+            continue
         cids.append(np.full(len(entries), cid, dtype=np.int64))
         times.append(entries["log_time"])
         offs.append(entries["offset"])
@@ -134,6 +138,8 @@ def index_chunk(data: bytes, index_block: bytes, block_offset: int,
     if idx is None:
         return None
     cids, times, offs = idx
+    channels = frozenset(np.unique(cids[np.r_[0, np.flatnonzero(np.diff(cids)) + 1]]).tolist()
+                         if len(cids) else ())  # cids: one run per channel
     n, size = len(offs), len(data)
     if n and int(offs.max()) > size - MESSAGE_HEADER:
         return None
@@ -162,4 +168,5 @@ def index_chunk(data: bytes, index_block: bytes, block_offset: int,
     for lo, hi in zip(gaps_lo[has_gap].tolist(), gaps_hi[has_gap].tolist(), strict=True):
         if not _gap_records(data, lo, hi, records):
             return None
-    return IndexedChunk(data, cids, times.astype(np.int64), o + MESSAGE_HEADER, ends, records)
+    return IndexedChunk(data, cids, times.astype(np.int64), o + MESSAGE_HEADER, ends, records,
+                        channels)

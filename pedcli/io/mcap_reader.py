@@ -280,7 +280,7 @@ class McapBatchReader:
         if any(isinstance(r, Channel) and self._channels.get(r.id) != r
                for _, r in indexed.records):
             return False
-        return set(np.unique(indexed.channel_ids).tolist()) <= set(self._channels)
+        return all(c in self._channels for c in indexed.channels)
 
     def _take_indexed(self, ic: Any) -> Iterator[ChannelBatch]:
         """Every channel's messages of an indexed chunk as batches, by first message.
