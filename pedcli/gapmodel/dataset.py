@@ -7,7 +7,9 @@ named in ``features``).
 Missing feature values (NaN) are allowed and counted: the model pipelines impute them with the
 training median (see :mod:`pedcli.gapmodel.models`). A feature with no value at all, an
 infinite value or one beyond +-1e6 (no crosswalk scene has a distance, speed or wait that
-large: a unit or export error), a non-numeric feature column, labels other than booleans or
+large: a unit or export error), a value outside the feature's definitional range (a gaze
+ratio outside [0, 1]; a negative distance to the AV or the crosswalk, wait or pedestrian
+speed), a non-numeric feature column, labels other than booleans or
 0/1, a single class or too few rows are errors naming the file and the column.
 
 Duplicated rows (identical in every column) are counted and reported; the copies of one gap
@@ -37,6 +39,13 @@ from pedcli.tables import CROSSINGS, GAP_FEATURES, GAPS, GAPS_REQUIRED_INPUT, va
 MIN_ROWS = 10  # below this no split is meaningful
 MIN_PER_CLASS = 3  # accepted and rejected gaps each
 FEATURE_LIMIT = 1e6  # |value| beyond this in any feature column is refused
+# The range a feature has by its definition (docs/features.md): a share in [0, 1], distances,
+# a wait and a mean speed magnitude never below 0. A value outside is an export or unit
+# error (a percentage for the ratio, a signed coordinate for a distance), refused, not fitted.
+FEATURE_DOMAINS: dict[str, tuple[float, float]] = {
+    "gaze_ratio": (0.0, 1.0), "wait_time_s": (0.0, math.inf), "av_distance_m": (0.0, math.inf),
+    "cw_distance_m": (0.0, math.inf), "ped_speed_mps": (0.0, math.inf)}
+_DOMAIN_TOLERANCE = 1e-9  # rounding of a computed share or distance
 # accepted gaps' delay from the gap start to the crossing start, first found wins
 DELAY_COLUMNS = ("crossing_delay_s", "on_road_offset_s")
 
@@ -157,6 +166,7 @@ def load_gaps(path: str | Path, features: list[str] | None = None,
             raise SchemaError(
                 f"gaps table: feature {c} is {col[huge][0]:.3g} in row(s) {rows}; expected "
                 f"|value| <= {FEATURE_LIMIT:.0e} (a unit or export error?)", p)
+        _check_domain(c, col, p)
         if n_nan == len(col):
             raise SchemaError(
                 f"gaps table: feature {c} has no values at all; leave it out with --features", p)
@@ -207,6 +217,19 @@ def _duplicates(df: pd.DataFrame) -> tuple[np.ndarray | None, int]:
         return None, 0
     ids = df.groupby(list(df.columns), sort=False, dropna=False).ngroup()
     return ids.to_numpy(dtype=np.int64), int(dup.sum())
+
+
+def _check_domain(name: str, col: np.ndarray, path: Path) -> None:
+    """SchemaError naming ``path`` when feature ``name`` leaves its definitional range
+    (:data:`FEATURE_DOMAINS`; NaN, a missing value, passes)."""
+    lo, hi = FEATURE_DOMAINS.get(name, (-math.inf, math.inf))
+    with np.errstate(invalid="ignore"):
+        out = (col < lo - _DOMAIN_TOLERANCE) | (col > hi + _DOMAIN_TOLERANCE)
+    if out.any():
+        rows = np.flatnonzero(out)[:5].tolist()
+        raise SchemaError(
+            f"gaps table: feature {name} is {col[out][0]:g} in row(s) {rows}; by its "
+            f"definition it lies in [{lo:g}, {hi:g}]", path)
 
 
 def _labels(col: pd.Series, p: Path) -> pd.Series:

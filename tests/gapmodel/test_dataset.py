@@ -85,6 +85,31 @@ def test_labels_as_01_and_text(tmp_path):
         load_gaps(tmp_path / "g.csv")
 
 
+@pytest.mark.parametrize(("column", "value", "match"), [
+    ("gaze_ratio", 7.0,
+     r"gaze_ratio is 7 in row\(s\) \[2\]; by its definition it lies in \[0, 1\]"),
+    ("gaze_ratio", -0.5, r"gaze_ratio is -0.5"),
+    ("av_distance_m", -3.0, r"av_distance_m is -3 .*\[0, inf\]"),
+    ("wait_time_s", -1.0, "wait_time_s is -1"),
+    ("ped_speed_mps", -0.2, "ped_speed_mps is -0.2"),
+    ("cw_distance_m", -0.1, "cw_distance_m is -0.1"),
+])
+def test_values_outside_a_features_definition_are_refused(tmp_path, column, value, match):
+    df = synthetic_gaps(40)
+    df.loc[2, column] = value
+    df.to_csv(tmp_path / "g.csv", index=False)
+    with pytest.raises(SchemaError, match=match):
+        load_gaps(tmp_path / "g.csv")
+
+
+def test_signed_features_and_the_domain_edges_are_kept(tmp_path):
+    df = synthetic_gaps(40)
+    df.loc[2, "curb_distance_m"] = -0.5  # signed: on the road side of the kerb
+    df.loc[3, ["gaze_ratio", "wait_time_s", "ped_speed_mps"]] = [1.0, 0.0, 0.0]
+    df.to_csv(tmp_path / "g.csv", index=False)
+    assert load_gaps(tmp_path / "g.csv").X.shape == (40, 7)
+
+
 def test_nan_features_are_counted_empty_or_infinite_ones_refused(tmp_path):
     df = synthetic_gaps(40)
     df.loc[[1, 5, 7], "gaze_ratio"] = np.nan

@@ -268,6 +268,14 @@ def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
     return ["train", str(p), "--no-ranking"], p
 
 
+@case("train", "gaps.csv with a gaze ratio of 7 (a share lies in [0, 1])")
+def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
+    rows = _gap_rows(40, lambda i: i % 2 == 0)
+    rows[3] = rows[3].replace(",0.5,0.3,", ",7,0.3,", 1)
+    p = _text(tmp / "gaps.csv", "\n".join([_GAP_HEADER, *rows]) + "\n")
+    return ["train", str(p), "--no-ranking"], p
+
+
 @case("train", "gaps.csv with a bad label")
 def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
     rows = _gap_rows(40, lambda i: i % 2 == 0)
