@@ -155,20 +155,6 @@ class GapModelBundle:
         counts = np.isnan(arr).sum(axis=0)
         return {n: int(c) for n, c in zip(self.feature_names, counts, strict=True) if c}
 
-    def sample_t_cross_s(self, rng: np.random.Generator, size: int | None = None) -> Any:
-        """Draw crossing-start delays (s) from the fitted exponential (0 when not fitted)."""
-        if self.t_cross_rate_per_s is None or self.t_cross_rate_per_s <= 0:
-            return np.zeros(size) if size is not None else 0.0
-        loc = self.t_cross_loc_s or 0.0
-        return loc + rng.exponential(1.0 / self.t_cross_rate_per_s, size)
-
-    def sample_v_start_mps(self, rng: np.random.Generator, size: int | None = None) -> Any:
-        """Draw crossing-start speeds (m/s) from the fitted Gaussian (truncated at 0)."""
-        if self.v_start_mean_mps is None:
-            raise ModelError("this gap model has no fitted v_start distribution")
-        sd = self.v_start_sd_mps or 0.0
-        return np.maximum(rng.normal(self.v_start_mean_mps, sd, size), 0.0)
-
 
 def _positive_index(classes: list[Any]) -> int:
     for i, c in enumerate(classes):
