@@ -56,10 +56,6 @@ class Geometry:
         """Lane 1 is the right-hand lane (y < 0), lane 2 the left-hand one (y > 0)."""
         return (lane - 1.5) * self.lane_width_m
 
-    def lane_of_y(self, y: float) -> int:
-        """The lane a point on the road is in (1 for y < 0, 2 otherwise)."""
-        return 1 if y < 0 else 2
-
 
 GEOMETRY = Geometry()
 
