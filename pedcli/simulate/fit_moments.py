@@ -4,8 +4,13 @@ Method of simulated moments, in this order, each on a simulated study of
 :data:`FIT_PARTICIPANTS` participants x the three conditions, seed :data:`FIT_SEED`, with
 common random numbers across the values tried (root found by Brent's method):
 
-1. ``pedestrian.waiting.sway_speed_sd_mps`` (the sway while waiting): the median speed of
-   the rejected gaps met while waiting equals the real table's (its fitted participants);
+1. ``pedestrian.waiting.sway_speed_sd_mps`` (the sway while waiting): the share of the
+   rejected gaps met while waiting whose pedestrian speed reads below
+   :data:`STILL_MPS` (standing still at the position log's resolution) equals the real
+   table's (its fitted participants). The simulated speed is the one pedcli measures: the
+   feature's window mean (:mod:`pedcli.features.gaps`) of the causal speed estimate
+   (:mod:`pedcli.features.kinematics`) from the session's simulated position-tracker
+   samples (rate, jitter, drops, noise, resolution), not the true speed;
 2. ``decision.calibration.offset``: the latent model (:mod:`pedcli.simulate.decision`) is
    fitted to real gaps but decides on simulated ones, which are not the real ones in every
    respect; its offset (a base rate on the logit scale) is the parameter that moves the
@@ -30,11 +35,14 @@ import numpy as np
 import pandas as pd
 from scipy import optimize
 
+from pedcli.features.kinematics import causal_fit, window_mean
+from pedcli.features.params import FeatureParams
 from pedcli.features.wait import causal_wait_time
 from pedcli.parallel import map_tasks
 from pedcli.simulate.decision import load_params
 from pedcli.simulate.fit_behaviour import set_path
 from pedcli.simulate.fit_decision import default_params_path, load_gaps
+from pedcli.simulate.logbuild import tracker_samples
 from pedcli.simulate.session import SessionRun
 from pedcli.simulate.study import study_specs
 
@@ -42,14 +50,31 @@ FIT_PARTICIPANTS = 30
 FIT_SEED = 1
 SWAY_PATH = "pedestrian.waiting.sway_speed_sd_mps"
 OFFSET_PATH = "decision.calibration.offset"
+#: a pedestrian speed below this (m/s) is standing still: the real table's values are
+#: multiples of 0.002 m/s (positions rounded to 1 cm, then filtered), most of them exactly 0
+STILL_MPS = 0.005
 #: search interval and tolerance of each fitted value
 BRACKETS = {SWAY_PATH: (0.0005, 0.05, 2e-4), OFFSET_PATH: (-4.0, 2.0, 0.01)}
 
 
 def _session_gaps(task: tuple[Any, dict[str, Any]]) -> list[dict[str, Any]]:
-    """The evaluated gap records of one simulated session."""
+    """The evaluated gap records of one simulated session, each with
+    ``measured_speed_mps``: the pedestrian speed pedcli's features would read at its start
+    from the session's position-tracker samples."""
     spec, params = task
-    return SessionRun(spec, params).run().walker.gaps
+    run = SessionRun(spec, params).run()
+    gaps = run.walker.gaps
+    if not gaps:
+        return gaps
+    samples = tracker_samples(run)[2]
+    fp = FeatureParams()
+    t = samples["t_s"].to_numpy(dtype=np.float64)
+    vx, vy, _, _ = causal_fit(t, samples["x"].to_numpy(dtype=np.float64),
+                              samples["y"].to_numpy(dtype=np.float64), fp.velocity)
+    starts = np.asarray([g["gap_start_s"] for g in gaps], dtype=np.float64)
+    speed, _ = window_mean(t, np.hypot(vx, vy), starts, fp.gaps.speed_window_s,
+                           fp.gaps.speed_max_hold_s)
+    return [{**g, "measured_speed_mps": float(v)} for g, v in zip(gaps, speed, strict=True)]
 
 
 def simulated_gaps(params: dict[str, Any], workers: int = 1) -> pd.DataFrame:
@@ -59,10 +84,11 @@ def simulated_gaps(params: dict[str, Any], workers: int = 1) -> pd.DataFrame:
                          for g in gaps])
 
 
-def waiting_speed(gaps: pd.DataFrame) -> float:
-    """Median ``ped_speed_mps`` of the rejected gaps met while waiting (simulated records)."""
+def still_share(gaps: pd.DataFrame) -> float:
+    """Share of the rejected gaps met while waiting whose measured pedestrian speed
+    (``measured_speed_mps``) is below :data:`STILL_MPS`."""
     sel = (gaps["wait_time_s"] > 0) & ~gaps["accepted"].astype(bool)
-    return float(gaps.loc[sel, "ped_speed_mps"].median())
+    return float((gaps.loc[sel, "measured_speed_mps"] < STILL_MPS).mean())
 
 
 def accepted_share(gaps: pd.DataFrame) -> float:
@@ -85,9 +111,9 @@ def fit_one(params: dict[str, Any], path: str, moment: Callable[[pd.DataFrame], 
 
 
 def real_moments(real: pd.DataFrame) -> dict[str, float]:
-    """The targets: median speed of the rejected waiting gaps, accepted share."""
+    """The targets: share of the rejected waiting gaps standing still, accepted share."""
     waiting = (causal_wait_time(real) > 0) & ~real["accepted"]
-    return {SWAY_PATH: float(np.median(real.loc[waiting, "ped_speed_mps"])),
+    return {SWAY_PATH: float((real.loc[waiting, "ped_speed_mps"] < STILL_MPS).mean()),
             OFFSET_PATH: float(real["accepted"].mean())}
 
 
@@ -96,7 +122,7 @@ def fit_moments(params: dict[str, Any], real: pd.DataFrame, workers: int = 1
     """Fit the sway, then the offset (see module); updates ``params`` in place."""
     targets = real_moments(real)
     fits = []
-    for path, moment in ((SWAY_PATH, waiting_speed), (OFFSET_PATH, accepted_share)):
+    for path, moment in ((SWAY_PATH, still_share), (OFFSET_PATH, accepted_share)):
         fit = fit_one(params, path, moment, targets[path], workers)
         set_path(params, path, fit["value"])
         fits.append(fit)

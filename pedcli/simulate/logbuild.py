@@ -27,12 +27,16 @@ GAP_COLUMNS = ["gap_start_s", "accepted", "vehicle_id", "p_accept", "av_distance
 
 def tracker_frame(rng: np.random.Generator, rec: Recorder, pid: str, t_end: float,
                   rate_hz: float, sens: dict[str, Any]) -> pd.DataFrame:
-    """Position-tracker samples (world frame): jittered times, dropped samples, noise."""
+    """Position-tracker samples (world frame): jittered times, dropped samples, noise, and
+    positions logged at the tracker's resolution (``tracker_resolution_m``; 0: none)."""
     tp = sample_times(rng, t_end, rate_hz, sens["tracker_jitter_sd_s"], sens["tracker_drop_prob"])
     rt, rx, ry = rec.pedestrian()
     px = np.interp(tp, rt, rx) + rng.normal(0.0, sens["tracker_noise_sd_m"], len(tp))
     py = np.interp(tp, rt, ry) + rng.normal(0.0, sens["tracker_noise_sd_m"], len(tp))
     wx, wy = to_world(px, py)
+    res = float(sens["tracker_resolution_m"])
+    if res > 0:
+        wx, wy = np.round(wx / res) * res, np.round(wy / res) * res
     return pd.DataFrame({"t_s": np.round(tp, 6), "pedestrian_id": pid,
                          "x": np.round(wx, 4), "y": np.round(wy, 4)})
 
@@ -95,15 +99,23 @@ def truth_frames(pid: str, events: list[tuple[float, str]],
     return actions, truth_gaps, gdf
 
 
+def tracker_samples(run: SessionRun) -> tuple[float, float, pd.DataFrame]:
+    """The session's tracker and eye-tracker rates (Hz) and its position-tracker samples:
+    the first draws of the session's sensor generator."""
+    spec, sens, rng = run.spec, run.params["sensors"], run.sensor_rng
+    tr_rate = spec.tracker_rate_hz or float(rng.uniform(*sens["tracker_rate_hz_range"]))
+    eye_rate = spec.eye_rate_hz or float(rng.uniform(*sens["eye_rate_hz_range"]))
+    frame = tracker_frame(rng, run.recorder, spec.participant_id, run.t_end, tr_rate, sens)
+    return tr_rate, eye_rate, frame
+
+
 def build_log(run: SessionRun) -> tuple[SessionLog, dict[str, Any]]:
     """The session's log (world frame) and its summary, from a finished run."""
     spec, sens, rng = run.spec, run.params["sensors"], run.sensor_rng
     pid, t_end, w = spec.participant_id, run.t_end, run.walker
     scene = make_scene(pid, spec.condition, run.geo)
-    tr_rate = spec.tracker_rate_hz or float(rng.uniform(*sens["tracker_rate_hz_range"]))
-    eye_rate = spec.eye_rate_hz or float(rng.uniform(*sens["eye_rate_hz_range"]))
+    tr_rate, eye_rate, pedestrians = tracker_samples(run)
     veh_rate = spec.vehicle_rate_hz or float(sens["vehicle_rate_hz"])
-    pedestrians = tracker_frame(rng, run.recorder, pid, t_end, tr_rate, sens)
     vehicles = vehicle_frame(rng, run.recorder, t_end, veh_rate, sens, run.geo)
     gaze_df = gaze_frame(rng, run.gaze, t_end, eye_rate, sens)
     actions, truth_gaps, gdf = truth_frames(pid, w.events, w.gaps)

@@ -86,7 +86,8 @@ PEDESTRIAN = obj({
     "far_offset_range_m": pair(0, 4), "accel_mps2": num(0.05, 20),
     "hurry_max_mps": num(0.1, 10), "hurry_horizon_s": num(0, 60), "hurry_min_time_s": num(0.01, 60),
     "hurry_min_vehicle_speed_mps": num(0, 40), "arrival_min_speed_mps": num(0.01, 5),
-    "decel_mps2": num(0.05, 20), "ball_pause_range_s": pair(0, 60), "turn_s": num(0, 10),
+    "decel_mps2": num(0.05, 20), "approach_decel_mps2": num(0.05, 20),
+    "ball_pause_range_s": pair(0, 60), "turn_s": num(0, 10),
     "gaze_vehicle_share_beta": pair(1e-3, 1e4, ordered=False), "waiting": WAITING,
     "cross_accel_range_mps2": pair(0.05, 20),
 })
@@ -102,6 +103,7 @@ GAZE = obj({
 
 SENSORS = obj({
     "tracker_rate_hz_range": pair(1, 1000), "tracker_noise_sd_m": num(0, 1),
+    "tracker_resolution_m": num(0, 0.1),
     "tracker_jitter_sd_s": num(0, 0.1), "tracker_drop_prob": num(0, 0.9),
     "eye_rate_hz_range": pair(1, 1000), "eye_jitter_sd_s": num(0, 0.1),
     "eye_drop_prob": num(0, 0.9), "vehicle_rate_hz": num(1, 1000),

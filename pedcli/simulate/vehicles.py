@@ -15,8 +15,11 @@ reaction distance, and otherwise drives at full speed:
   counted as conflicts.
 
 Queueing: a vehicle never drives faster than Gipps' safe speed behind the vehicle ahead in
-its lane (reaction time 0.6 s, both braking 3 m/s^2, standstill gap 2 m, car length 4.5 m),
-braking up to max(maximum acceleration, 6 m/s^2) for that; a final clamp keeps it at least
+its lane (reaction time 0.2 s: automated vehicles; both braking at max(maximum
+acceleration, 6 m/s^2); standstill gap 2 m, car length 4.5 m), braking up to that for it.
+A follower thus keeps its own Table I reaction until it comes close: the real table's next
+vehicle at a waiting pedestrian's gap start follows the slowed one about 3 s behind on the
+same profile, 12-16 m back at 4.6-7 m/s. A final clamp keeps it at least
 0.5 m behind its leader, so vehicles queue behind a stopped vehicle and never pass through
 it (clamps are counted).
 """
@@ -31,8 +34,7 @@ from pedcli.simulate.scenario import GEOMETRY, Geometry
 FULL_SPEED_MPS = 15.6
 CAR_LENGTH_M = 4.5
 STANDSTILL_GAP_M = 2.0
-GIPPS_TAU_S = 0.6
-GIPPS_BRAKE_MPS2 = 3.0
+GIPPS_TAU_S = 0.2
 FOLLOW_BRAKE_MIN_MPS2 = 6.0
 STOP_PROFILE_FRACTION = 0.8
 
@@ -158,7 +160,7 @@ class Fleet:
             a = min(max((v_target - v) / dt, -amax), amax)
             if leader is not None:
                 gap = leader.x - CAR_LENGTH_M - x
-                bb = GIPPS_BRAKE_MPS2
+                bb = follow_brake
                 arg = (bb * GIPPS_TAU_S) ** 2 + bb * (2.0 * (gap - STANDSTILL_GAP_M)
                                                      - v * GIPPS_TAU_S) + leader.v ** 2
                 v_safe = max(0.0, -bb * GIPPS_TAU_S + math.sqrt(arg)) if arg > 0 else 0.0

@@ -105,7 +105,8 @@ class Walker:
                                            *pp["wait_offset_clip_m"]))
         self.leg = ped.approach_leg(start, self.side, self.direction, self.traits,
                                     self._side_speed(), (x_wait, self.wait_offset_m),
-                                    self.accel, self.geo)
+                                    (self.accel[0], float(self.pp["approach_decel_mps2"])),
+                                    self.geo)
 
     # --- transitions at time t ---------------------------------------------------------------
 

@@ -24,8 +24,27 @@ def test_fit_one_finds_the_value_whose_moment_is_the_target(monkeypatch):
 
 
 def test_moments_of_gap_records():
-    gaps = pd.DataFrame({"wait_time_s": [0.0, 2.0, 3.0, 4.0],
-                         "accepted": [False, False, False, True],
-                         "ped_speed_mps": [1.5, 0.01, 0.03, 0.2]})
-    assert fm.waiting_speed(gaps) == pytest.approx(0.02)
-    assert fm.accepted_share(gaps) == 0.25
+    # still share: rejected waiting gaps only, by the measured (not the true) speed
+    gaps = pd.DataFrame({"wait_time_s": [0.0, 2.0, 3.0, 4.0, 5.0],
+                         "accepted": [False, False, False, False, True],
+                         "ped_speed_mps": [0.0, 0.01, 0.0, 0.03, 0.0],
+                         "measured_speed_mps": [0.0, 0.0, 0.02, 0.004, 0.0]})
+    assert fm.still_share(gaps) == pytest.approx(2 / 3)
+    assert fm.accepted_share(gaps) == 0.2
+
+
+def test_session_records_carry_the_speed_pedcli_measures():
+    # a standing pedestrian logged at 1 cm reads exactly 0; the truth never does
+    from pedcli.simulate.study import study_specs
+
+    params = load_params()
+    spec = study_specs(1, 3)[0]
+    gaps = pd.DataFrame(fm._session_gaps((spec, params)))
+    waiting = gaps[(gaps["wait_time_s"] > 1.0) & ~gaps["accepted"].astype(bool)]
+    assert len(waiting) > 0
+    assert (waiting["ped_speed_mps"] > 0).all()
+    assert (waiting["measured_speed_mps"] >= 0).all()
+    assert (gaps["measured_speed_mps"] == 0).any()
+    moving = gaps[gaps["ped_speed_mps"] > 1.0]
+    assert (moving["measured_speed_mps"] - moving["ped_speed_mps"]).abs().median() < 0.2
+

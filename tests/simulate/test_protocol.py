@@ -183,15 +183,17 @@ def test_gaps_evaluated_only_in_wait_or_decision_zone(small_study):
 
 
 def test_waiting_pedestrians_sway_and_step_slowly(small_study):
-    """Nobody stands exactly still: waiting speeds at gap starts are small but not zero."""
+    """Nobody stands exactly still: true waiting speeds at gap starts are small but not zero
+    (the sway's speed, Rayleigh-distributed with median about 1.18 x its per-axis sd)."""
     import pandas as pd
 
+    sway = load_params()["pedestrian"]["waiting"]["sway_speed_sd_mps"]
     g = pd.concat([r.log.truth_gaps for r in small_study.values()])
     # rejected gaps: an accepting pedestrian may already be setting off (a rolling start)
     v = g.loc[(g["wait_time_s"] > 1.01) & ~g["accepted"], "ped_speed_mps"].to_numpy()
     assert len(v) > 20
     assert (v > 0).all()
-    assert 0.005 < np.median(v) < 0.1
+    assert 0.5 * sway < np.median(v) < 0.1
     assert np.quantile(v, 0.99) < 0.6  # sway and small steps, no walking
 
 
@@ -223,20 +225,28 @@ def test_sensor_rates_jitter_drops_and_noise(small_study):
         assert (dt > 1.5 * period).sum() > 0  # dropped samples
         gdt = np.diff(res.log.gaze["t_s"].to_numpy())
         assert np.median(gdt) == pytest.approx(1.0 / s["eye_rate_hz"], rel=0.05)
-    # tracker noise: consecutive positions while waiting differ by about sqrt(2) x its sd
-    # (the sway moves well under a millimetre between two samples)
-    noise = load_params()["sensors"]["tracker_noise_sd_m"]
+    # tracker resolution: logged positions (world frame) lie on its grid; while waiting most
+    # consecutive positions repeat (the sway and the sub-millimetre noise stay within a cell
+    # between two samples), and the others differ by about one cell
+    sens = load_params()["sensors"]
+    res_m = sens["tracker_resolution_m"]
+    assert sens["tracker_noise_sd_m"] < 0.1 * res_m
     res = small_study[(1, "normal")]
-    tp, xp, _yp = _ped(res)
+    p = res.log.pedestrians
+    for col in ("x", "y"):
+        cells = p[col].to_numpy() / res_m
+        assert np.abs(cells - np.round(cells)).max() < 1e-6
+    tp, _xp, _yp = _ped(res)
     act = action_at(res, tp)
     ev = res.log.truth_actions
-    waits = ev.index[ev["action"] == "wait"]
-    i = waits[0]
+    i = ev.index[ev["action"] == "wait"][0]
     t0, t1 = ev["t_s"][i] + 0.5, ev["t_s"][i + 1] - 0.1
-    sel = (tp > t0) & (tp < t1) & (act == "wait")
-    assert sel.sum() > 10
-    step_sd = np.diff(xp[sel]).std() / np.sqrt(2.0)
-    assert 0.7 * noise < step_sd < 1.5 * noise
+    sel = ((tp > t0) & (tp < t1) & (act == "wait")).nonzero()[0]
+    assert len(sel) > 10
+    wx, wy = p["x"].to_numpy()[sel], p["y"].to_numpy()[sel]
+    moved = np.hypot(np.diff(wx), np.diff(wy))
+    assert (moved == 0).mean() > 0.5
+    assert moved.max() < 2.5 * res_m
 
 
 def test_gaze_looks_at_vehicles_more_while_waiting(small_study):
