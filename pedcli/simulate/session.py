@@ -247,6 +247,7 @@ class SessionRun:
     def _gap_start(self, step: Step, t_pass: float, passing: Vehicle) -> None:
         """A vehicle passed at ``t_pass``: record the gap when evaluated, and decide it."""
         w = self.walker
+        w.vehicle_passed(t_pass)
         f = step.fraction(t_pass)
         xp, yp = step.ped_at(f)
         w.open_gap = None

@@ -69,6 +69,7 @@ class Walker:
     open_gap: int | None = None
     t_end: float | None = None
     pause_until: float | None = None  # end of the stop at the ball box
+    set_off_s: float | None = None  # the vehicle pass after the stop: the next approach starts
     events: list[tuple[float, str]] = field(default_factory=lambda: [(0.0, "approach")])
     gaps: list[dict[str, Any]] = field(default_factory=list)
     crossings: list[dict[str, Any]] = field(default_factory=list)
@@ -123,9 +124,17 @@ class Walker:
         elif self.state == "walkaway" and self.leg.done:
             if self.pause_until is None:  # at the ball box: pick up a ball
                 self.pause_until = t + float(self.rng.uniform(*self.pp["ball_pause_range_s"]))
-            if t >= self.pause_until - EPS_S:
-                self.pause_until = None
+            waited_out = t >= self.pause_until + float(self.pp["set_off_max_wait_s"]) - EPS_S
+            if waited_out or (self.set_off_s is not None and t >= self.set_off_s - EPS_S):
+                self.pause_until = self.set_off_s = None
                 self._finish_round(t)
+
+    def vehicle_passed(self, t_pass: float) -> None:
+        """A vehicle passed the pedestrian at ``t_pass``: at the ball box, with the ball picked
+        up, the pedestrian sets off then (the next approach starts at a vehicle pass)."""
+        if (self.state == "walkaway" and self.leg.done and self.pause_until is not None
+                and self.set_off_s is None and t_pass >= self.pause_until - EPS_S):
+            self.set_off_s = t_pass
 
     def _crossing_due(self, t: float) -> bool:
         return self.pending is not None and t >= self.pending - EPS_S
