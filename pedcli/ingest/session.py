@@ -232,13 +232,15 @@ class McapRead:
 
 
 WINDOW_MESSAGES = 65_536  # messages of consecutive batches decoded together (per topic)
+WINDOW_BYTES = 1 << 24  # and at most about this many payload bytes (16 MiB)
 
 
 class _Decoder:
     """Decodes an MCAP session's batches into its stream writers, a window at a time.
 
-    Consecutive batches (up to ``WINDOW_MESSAGES`` messages) are joined per topic and decoded
-    with one call each (a normal session is one window). When a window holds an error, it is
+    Consecutive batches (up to ``WINDOW_MESSAGES`` messages or ``WINDOW_BYTES`` payload
+    bytes) are joined per topic and decoded with one call each (a normal session is one
+    window). When a window holds an error, it is
     decoded again batch by batch, in file order, so that the error raised is the one a
     batch-by-batch read meets first; nothing of a window reaches the writers before all of
     it decoded.
@@ -249,16 +251,18 @@ class _Decoder:
         self.display, self.scene, self.t0_ns, self.writers = display, scene, t0_ns, writers
         self.window: list[ChannelBatch] = []
         self.messages = 0
+        self.bytes = 0
 
     def add(self, batch: ChannelBatch) -> None:
         self.window.append(batch)
         self.messages += len(batch)
-        if self.messages >= WINDOW_MESSAGES:
+        self.bytes += len(batch.data)
+        if self.messages >= WINDOW_MESSAGES or self.bytes >= WINDOW_BYTES:
             self.flush()
 
     def flush(self) -> None:
         """Decode the window's batches into the writers (raises the first error)."""
-        batches, self.window, self.messages = self.window, [], 0
+        batches, self.window, self.messages, self.bytes = self.window, [], 0, 0
         if len(batches) > 1:
             tables = self._joined(batches)
             if tables is not None:

@@ -75,10 +75,10 @@ def test_windows_match_batch_by_batch(tmp_path_factory: pytest.TempPathFactory,
     path.write_bytes(_mcap(bad))
     windowed = _outcome(path, folder / "a")  # one window: the whole file
     outcomes = {}
-    for window in (1, 37):  # 1: every batch decoded on its own
-        with pytest.MonkeyPatch.context() as mp:
-            mp.setattr(session, "WINDOW_MESSAGES", window)
-            outcomes[window] = _outcome(path, folder / f"w{window}")
-    assert windowed == outcomes[1] == outcomes[37]
+    for name, limit in (("WINDOW_MESSAGES", 1), ("WINDOW_MESSAGES", 37), ("WINDOW_BYTES", 900)):
+        with pytest.MonkeyPatch.context() as mp:  # 1 message: every batch decoded on its own
+            mp.setattr(session, name, limit)
+            outcomes[limit] = _outcome(path, folder / f"w{limit}")
+    assert windowed == outcomes[1] == outcomes[37] == outcomes[900]
     if bad:
         assert isinstance(windowed, str) and "s.mcap" in windowed
