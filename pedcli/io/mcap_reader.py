@@ -76,7 +76,8 @@ class ChannelBatch:
 
 
 def join_batches(batches: list[ChannelBatch]) -> ChannelBatch:
-    """Consecutive batches of one channel (file order) as one batch."""
+    """Batches of one topic, consecutive in its numbering (file order), as one batch (the
+    first one's channel, encoding and schema name)."""
     if len(batches) == 1:
         return batches[0]
     first = batches[0]
