@@ -249,9 +249,59 @@ class FeaturesReport(ResultFile):
         return "simulated" if (gaps.get("truth") or labels.get("samples")) else "recorded"
 
 
+_STRINGS = {"type": "array", "items": {"type": "string"}}
+_STREAM_COUNTS = {"type": "object", "required": ["read", "kept", "repaired", "rejected"],
+                  "properties": {"read": _COUNT, "kept": _COUNT, "rejected": _COUNT,
+                                 "repaired": {"type": "object", "additionalProperties": _COUNT}}}
+_INGEST_SESSION = {"type": "object", "required": [
+    "session_id", "participant_id", "condition", "source_path", "source_format", "reader",
+    "streams", "repaired_records", "rejected_records", "ignored", "warnings"],
+    "properties": {"session_id": {"type": "string"}, "participant_id": {"type": "string"},
+                   "condition": {"type": "string"}, "source_path": {"type": "string"},
+                   "source_format": {"enum": ["mcap", "csv"]}, "reader": {"type": "object"},
+                   "streams": {"type": "object", "additionalProperties": _STREAM_COUNTS},
+                   "repaired_records": _COUNT, "rejected_records": _COUNT,
+                   "ignored": {"type": "object"}, "warnings": _STRINGS}}
+
+
+@dataclass
+class IngestReport(ResultFile):
+    """``ingest_report.json`` (ingest): the ``sessions`` read (one object each: ids, source,
+    how it was read, per-stream counts of records read, kept, repaired and rejected, what was
+    ignored, its warnings), the ``totals`` per stream, all ``warnings``, the ``parameters``
+    of the run, the coordinate ``frame`` in words and the library ``versions``. No times nor
+    worker counts: equal inputs give equal bytes."""
+
+    FILE: ClassVar[str] = "ingest_report.json"
+    SCHEMA: ClassVar[dict[str, Any]] = _schema(
+        "ingest_report", "pedcli ingest report (sessions read, counts, warnings)",
+        {"stage": {"const": "ingest"}, "pedcli_version": {"type": "string"},
+         "versions": {"type": "object", "additionalProperties": {"type": "string"}},
+         "parameters": {"type": "object", "required": ["inputs", "strict"]},
+         "frame": {"type": "string"}, "session_count": _COUNT,
+         "sessions": {"type": "array", "items": _INGEST_SESSION},
+         "totals": {"type": "object", "additionalProperties": {
+             "type": "object", "additionalProperties": _COUNT}},
+         "repaired_records": _COUNT, "rejected_records": _COUNT, "warnings": _STRINGS},
+        ["stage", "pedcli_version", "versions", "parameters", "frame", "session_count",
+         "sessions", "totals", "repaired_records", "rejected_records", "warnings"])
+
+    stage: str
+    pedcli_version: str
+    versions: dict[str, str]
+    parameters: dict[str, Any]
+    frame: str
+    session_count: int
+    sessions: list[dict[str, Any]]
+    totals: dict[str, dict[str, int]]
+    repaired_records: int
+    rejected_records: int
+    warnings: list[str]
+
+
 RESULT_TYPES: tuple[type[ResultFile], ...] = (
     TrajectoryMetrics, TrajectoryMetricsByState, ClassifierMetrics, FeatureRanking, DutBreakdown,
-    FeaturesReport)
+    FeaturesReport, IngestReport)
 
 
 def schema_file_name(cls: type[ResultFile]) -> str:

@@ -54,7 +54,7 @@ def ingest_command(
         sessions = [{**{k: s[k] for k in keys},
                      "kept": {name: c["kept"] for name, c in s["streams"].items()}}
                     for s in result.sessions]
-        emit_json("ingest", out, {"sessions": sessions, "totals": result.report["totals"],
+        emit_json("ingest", out, {"sessions": sessions, "totals": result.report.totals,
                                   "warnings": result.warnings})
         return
     if quiet:

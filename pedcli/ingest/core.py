@@ -41,12 +41,12 @@ from pedcli.ingest.session import (
 )
 from pedcli.io import log_schemas as ls
 from pedcli.io.atomic import atomic_outputs
-from pedcli.io.jsonio import write_json
 from pedcli.io.mcap_reader import ChunkPlan, plan_chunk_ranges
 from pedcli.io.outdir import check_out
 from pedcli.io.parquet import dictionary_columns, parquet_writer, write_table
 from pedcli.parallel import map_tasks
 from pedcli.provenance import library_versions
+from pedcli.results import IngestReport
 from pedcli.scene import Scene, parse_scene
 from pedcli.tables import SESSIONS, TableSpec, check_arrow
 
@@ -57,7 +57,7 @@ ROW_GROUP_ROWS = 65_536
 RANGES_PER_WORKER = 8  # chunk ranges per worker for a long MCAP file (load balance)
 STDIN = "-"  # an MCAP session read from standard input (a pipe: read sequentially)
 STDIN_NAME = "<stdin>"
-REPORT_NAME = "ingest_report.json"
+REPORT_NAME = IngestReport.FILE
 
 
 @dataclass(frozen=True)
@@ -74,12 +74,12 @@ class IngestResult:
     """What :func:`ingest` wrote: the report (as written) and where."""
 
     out: Path
-    report: dict[str, Any]
+    report: IngestReport
     warnings: list[str] = field(default_factory=list)
 
     @property
     def sessions(self) -> list[dict[str, Any]]:
-        return list(self.report["sessions"])
+        return list(self.report.sessions)
 
 
 # --- finding sessions -----------------------------------------------------------------------
@@ -349,8 +349,8 @@ def _check_unique_ids(results: list[SessionResult]) -> None:
 
 
 def ingest_report(inputs: Sequence[str | Path], strict: bool,
-                  results: list[SessionResult], topics: str | None = None) -> dict[str, Any]:
-    """The content of ``ingest_report.json`` (deterministic: no times, no worker counts)."""
+                  results: list[SessionResult], topics: str | None = None) -> IngestReport:
+    """``ingest_report.json`` (deterministic: no times, no worker counts)."""
     sessions = [r.report() for r in results]
     totals: dict[str, dict[str, int]] = {}
     for sd in STREAMS:
@@ -367,22 +367,17 @@ def ingest_report(inputs: Sequence[str | Path], strict: bool,
             t["unsorted_reordered"] += c.unsorted
             t["implausible_dropped"] += c.implausible
         totals[sd.name] = t
-    return {
-        "stage": "ingest",
-        "pedcli_version": __version__,
-        "versions": library_versions(),
-        "parameters": {"inputs": [str(i) for i in inputs], "strict": strict,
-                       **({"topics": topics} if topics is not None else {})},
-        "frame": "crosswalk (DESIGN.md): x along the road in the direction of travel, y across "
-                 "it, origin at the crosswalk centre on the road centre line; metres; t_s is "
-                 "session time in seconds (zero at the /scene message in MCAP)",
-        "session_count": len(sessions),
-        "sessions": sessions,
-        "totals": totals,
-        "repaired_records": sum(s["repaired_records"] for s in sessions),
-        "rejected_records": sum(s["rejected_records"] for s in sessions),
-        "warnings": [w for r in results for w in r.warnings],
-    }
+    return IngestReport(
+        stage="ingest", pedcli_version=__version__, versions=library_versions(),
+        parameters={"inputs": [str(i) for i in inputs], "strict": strict,
+                    **({"topics": topics} if topics is not None else {})},
+        frame="crosswalk (DESIGN.md): x along the road in the direction of travel, y across "
+              "it, origin at the crosswalk centre on the road centre line; metres; t_s is "
+              "session time in seconds (zero at the /scene message in MCAP)",
+        session_count=len(sessions), sessions=sessions, totals=totals,
+        repaired_records=sum(s["repaired_records"] for s in sessions),
+        rejected_records=sum(s["rejected_records"] for s in sessions),
+        warnings=[w for r in results for w in r.warnings])
 
 
 def ingest(inputs: Sequence[str | Path], out: str | Path, *, strict: bool = False,
@@ -445,6 +440,6 @@ def ingest(inputs: Sequence[str | Path], out: str | Path, *, strict: bool = Fals
         write_table(_sessions_table(results, sessions_path), SESSIONS, sessions_path)
         report = ingest_report(inputs, strict, results,
                                str(topics) if topics is not None else None)
-        write_json(stage / REPORT_NAME, report)
+        report.save(stage)
         shutil.rmtree(parts_root, ignore_errors=True)
-    return IngestResult(out_dir, report, list(report["warnings"]))
+    return IngestResult(out_dir, report, list(report.warnings))

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
+from pedcli.results import IngestReport
 from tests.conftest import SAMPLE_LOGS
 
 
@@ -14,7 +14,8 @@ def test_sample_logs_small_and_ingest(run_cli, tmp_path: Path) -> None:  # type:
     assert any(SAMPLE_LOGS.rglob("*.mcap")) and any(SAMPLE_LOGS.rglob("scene.json"))
     ans = run_cli("ingest", SAMPLE_LOGS, "--out", tmp_path / "tracks", "--quiet")
     assert ans.code == 0, ans.err
-    report = json.loads((tmp_path / "tracks" / "ingest_report.json").read_text())
-    formats = {s["source_format"] for s in report["sessions"]}
-    assert formats == {"mcap", "csv"}
-    assert all(s["streams"]["pedestrians"]["kept"] > 0 for s in report["sessions"])
+    report = IngestReport.load(tmp_path / "tracks" / "ingest_report.json")  # its schema
+    formats = {s["source_format"] for s in report.sessions}
+    assert formats == {"mcap", "csv"} and report.session_count == len(report.sessions)
+    assert all(s["streams"]["pedestrians"]["kept"] > 0 for s in report.sessions)
+    assert report.extra == {}  # every key of the file is declared

@@ -51,12 +51,12 @@ def test_ros2_bag_becomes_the_contract_tables(bag, tmp_path: Path) -> None:
     assert veh["lane"].isna().all() and tracks["gaze"].empty
     # vehicle travels along world +y = the road heading: crosswalk x grows
     assert np.all(np.diff(veh["x_m"]) > 0)
-    rep = res.report["sessions"][0]
+    rep = res.report.sessions[0]
     assert rep["reader"]["mode"] == "topic map"
     assert rep["reader"]["mapped_messages"] == {"/av/odom": 40, "/ped/pose": 120}
     assert rep["ignored"]["topics"] == {"/rosout_like": 1}
     assert any("/rosout_like" in w for w in res.warnings)
-    assert res.report["parameters"]["topics"] == str(tmap)
+    assert res.report.parameters["topics"] == str(tmap)
 
 
 def test_features_run_on_the_mapped_tracks(bag, tmp_path: Path) -> None:
