@@ -1,0 +1,44 @@
+"""tools/svm_rule_study.py: its ``pooled`` rule is what ``pedcli train`` scores."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pedcli.gapmodel.dataset import load_gaps
+from pedcli.gapmodel.protocols import Protocol, make_splits
+
+TOOL = Path(__file__).resolve().parents[2] / "tools" / "svm_rule_study.py"
+
+
+def _tool():
+    spec = importlib.util.spec_from_file_location("svm_rule_study", TOOL)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_pooled_rule_is_trains_svm_f1_by_crossing(tmp_path, shared_data, cli):
+    table = pd.read_csv(shared_data / "vavi" / "vavi_gaps_p01-p10.csv")
+    sub = tmp_path / "gaps.csv"
+    table[table["participant_id"].isin(["p01", "p02", "p05"])].to_csv(sub, index=False)
+    out = tmp_path / "model"
+    res = cli("train", sub, "--out", out, "--split", "crossing", "--seed", "3", "--models", "svm",
+              "--no-ranking")
+    assert res.code == 0, res.err
+    trained = json.loads((out / "classifier_metrics.json").read_text())["models"]["svm"]["f1"]
+
+    tool = _tool()
+    data = load_gaps(sub)
+    rows = [tool.part_f1(data.X, data.y, data.crossings, s.seed, s.train, s.test,
+                         data.feature_names)
+            for s in make_splits(data.y, data.crossings, Protocol(split="crossing", seed=3))]
+    assert len(rows) == 5 and set(rows[0]) == set(tool.RULES)
+    assert np.mean([r["pooled"] for r in rows]) == pytest.approx(trained, abs=1e-9)
+    assert all(0.0 <= r[n] <= 1.0 for r in rows for n in tool.RULES)
