@@ -2,7 +2,7 @@
 
 At every evaluated gap start the pedestrian accepts with probability
 
-    p = expit(offset + k * (b0 + b . z(features)) + u_i)
+    p = expit(offset + k * (b0 + b . z(features, condition)) + u_i)
 
 where ``b0, b`` are the random-intercept logistic regression fitted to the real VR gaps on
 the causal wait time (:mod:`pedcli.simulate.fit_decision`, covariates
@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from pedcli.errors import ParameterError
-from pedcli.simulate.fit_decision import covariates
+from pedcli.simulate.fit_decision import N_GAP_COVARIATES, condition_columns, covariates
 from pedcli.simulate.params_schema import problem
 
 PARAMS_RESOURCE = "simulator_params.json"
@@ -71,15 +71,19 @@ class LatentModel:
     impatience_per_s: float = 0.0
 
     @classmethod
-    def from_params(cls, params: dict[str, Any]) -> LatentModel:
+    def from_params(cls, params: dict[str, Any], condition: str = "aggressive") -> LatentModel:
+        """The model of one session in driving ``condition``: its condition covariates are
+        constant, so their effect is folded into the intercept."""
         dec = params["decision"]
         fit = dec["fit"]
         cal = dec["calibration"]
         k = float(dec["heldout_scale"]["scale"])
         delay = dec["delay_fit"]
+        coefs = [float(c) for c in fit["coefficients"]]
+        session_eta = float(np.dot(coefs[N_GAP_COVARIATES:], condition_columns([condition])[0]))
         return cls(
-            intercept=float(cal["offset"]) + k * float(fit["intercept"]),
-            coefficients=tuple(k * float(c) for c in fit["coefficients"]),
+            intercept=float(cal["offset"]) + k * (float(fit["intercept"]) + session_eta),
+            coefficients=tuple(k * c for c in coefs[:N_GAP_COVARIATES]),
             intercept_sd=float(dec["heldout_scale"]["sigma_u"]),
             delay_shift_s=float(delay["shift_s"]),
             delay_mean_excess_s=float(delay["mean_excess_s"]),

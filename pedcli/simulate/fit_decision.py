@@ -5,7 +5,9 @@ Model (per evaluated gap j of participant i)::
     logit P(accept) = b0 + u_i + sum_k b_k z_k(features_ij),   u_i ~ N(0, sigma_u^2)
 
 with the covariates ``z`` of :data:`COVARIATES` (the expected time gap
-``av_distance_m / av_speed_mps`` first). The fit is a random-intercept logistic regression
+``av_distance_m / av_speed_mps`` first; the last two are the session's driving condition,
+:func:`condition_columns`: with them the held-out likelihood below is -203.0 against -209.4
+without, on p01-p07). The fit is a random-intercept logistic regression
 estimated by the Laplace approximation of the marginal likelihood: for a given
 ``sigma_u`` the fixed effects and the intercepts are the joint posterior mode (penalised
 likelihood, L-BFGS); ``sigma_u`` maximises the Laplace-approximate marginal likelihood
@@ -60,10 +62,21 @@ COVARIATES: tuple[tuple[str, str], ...] = (
     ("cw_distance_m", "longitudinal distance to the crosswalk (m)"),
     ("ped_speed_mps", "mean pedestrian speed over the previous 1 s"),
     ("gaze_ratio", "share of the previous 1 s looking at vehicles"),
+    ("defensive", "1 in the defensive driving condition (the released table's scenario1)"),
+    ("normal", "1 in the normal driving condition (scenario2); aggressive is the base"),
 )
-REQUIRED = ("participant_id", "session_id", "crossing_id", "gap_start_s", "av_distance_m",
-            "av_speed_mps", "wait_time_s", "gaze_ratio", "curb_distance_m", "cw_distance_m",
-            "ped_speed_mps", "accepted", "actual_gap_s")
+#: The released table's scenarios as Table I's driving behaviours, read off its AV speeds at
+#: gap starts (p01-p10): scenario1 slows to 3.7 m/s (mean 9.7), scenario2 to 12.2 m/s,
+#: scenario3 never (15.6-15.9 m/s): defensive, normal, aggressive. The simulator's own names
+#: map to themselves.
+CONDITION_OF_SCENARIO = {"scenario1": "defensive", "scenario2": "normal",
+                         "scenario3": "aggressive", "defensive": "defensive",
+                         "normal": "normal", "aggressive": "aggressive"}
+#: The covariates that are features of a gap (the rest describe its session).
+N_GAP_COVARIATES = 7
+REQUIRED = ("participant_id", "session_id", "condition", "crossing_id", "gap_start_s",
+            "av_distance_m", "av_speed_mps", "wait_time_s", "gaze_ratio", "curb_distance_m",
+            "cw_distance_m", "ped_speed_mps", "accepted", "actual_gap_s")
 EXPECTED_GAP_CAP_S = 20.0
 #: Wait-time cap of the covariate; among log(1 + w), w and min(w, cap) for cap in 5..20 s,
 #: min(w, 10 s) had the best Laplace marginal likelihood on the VR table (248.7 vs 254.0 for
@@ -91,6 +104,19 @@ def covariates(av_distance_m: npt.ArrayLike, av_speed_mps: npt.ArrayLike,
         np.asarray(ped_speed_mps, dtype=np.float64),
         np.asarray(gaze_ratio, dtype=np.float64),
     ])
+
+
+def condition_columns(condition: npt.ArrayLike) -> FloatArray:
+    """The condition covariates (n, 2): defensive and normal indicators of each row's
+    condition (a scenario name of the released table or a driving behaviour)."""
+    names = [CONDITION_OF_SCENARIO.get(str(c)) for c in np.asarray(condition, dtype=object)]
+    unknown = sorted({str(c) for c, n in zip(np.asarray(condition, dtype=object), names,
+                                               strict=True) if n is None})
+    if unknown:
+        raise InputError(f"gaps table: unknown condition(s) {', '.join(unknown)}; expected "
+                         f"{', '.join(CONDITION_OF_SCENARIO)}")
+    return np.column_stack([[n == "defensive" for n in names],
+                            [n == "normal" for n in names]]).astype(np.float64).reshape(-1, 2)
 
 
 def _joint_mode(Z: FloatArray, y: FloatArray, g: npt.NDArray[np.int64], n_groups: int,
@@ -219,9 +245,11 @@ def load_gaps(path: str | Path) -> pd.DataFrame:
 def fit_decision(df: pd.DataFrame) -> dict[str, Any]:
     """Fit the latent model (on the causal wait), its held-out scale and spread, and the
     crossing-delay distribution to a gaps table."""
-    Z = covariates(df["av_distance_m"], df["av_speed_mps"], causal_wait_time(df),
+    Z = np.column_stack([
+        covariates(df["av_distance_m"], df["av_speed_mps"], causal_wait_time(df),
                    df["curb_distance_m"], df["cw_distance_m"], df["ped_speed_mps"],
-                   df["gaze_ratio"])
+                   df["gaze_ratio"]),
+        condition_columns(df["condition"])])
     y = df["accepted"].to_numpy(dtype=np.float64)
     fit = fit_random_intercept_logit(Z, y, df["participant_id"])
     fit["covariates"] = [name for name, _ in COVARIATES]

@@ -18,7 +18,7 @@ from typing import Any
 import jsonschema
 
 SCHEMA_FILE = "simulator_params.schema.json"
-N_COVARIATES = 7  # pedcli.simulate.fit_decision.COVARIATES
+N_COVARIATES = 9  # pedcli.simulate.fit_decision.COVARIATES
 
 
 def num(lo: float, hi: float, integer: bool = False) -> dict[str, Any]:

@@ -125,7 +125,7 @@ class SessionRun:
         if n_cross < 1:
             raise ParameterError(f"crossings must be at least 1, found {n_cross}")
         self.spec, self.params = spec, params
-        self.model = LatentModel.from_params(params)
+        self.model = LatentModel.from_params(params, spec.condition)
         r_traits, r_traffic, self.rng, r_gaze, self.sensor_rng = session_rngs(
             spec.seed, spec.participant, spec.condition)
         self.traits = ped.draw_traits(r_traits, params, self.model.intercept_sd)

@@ -76,3 +76,25 @@ def test_p_accept_increases_with_expected_gap():
     p = [m.p_accept(0.0, 15.6 * t, 15.6, **base) for t in (2.0, 3.0, 4.0, 5.0, 6.0)]
     assert np.all(np.diff(p) > 0)
     assert p[-1] > p[0] + 0.4
+
+
+def test_condition_covariates_map_the_tables_scenarios():
+    from pedcli.errors import InputError
+    from pedcli.simulate.fit_decision import condition_columns
+
+    cols = condition_columns(["scenario1", "scenario2", "scenario3", "defensive", "normal",
+                              "aggressive"])
+    assert cols.tolist() == [[1, 0], [0, 1], [0, 0], [1, 0], [0, 1], [0, 0]]
+    with pytest.raises(InputError, match="scenario9"):
+        condition_columns(["scenario1", "scenario9"])
+
+
+def test_a_sessions_condition_moves_its_intercept_only():
+    params = load_params()
+    fit = params["decision"]["fit"]
+    k = params["decision"]["heldout_scale"]["scale"]
+    base = LatentModel.from_params(params, "aggressive")
+    for cond, j in (("defensive", 7), ("normal", 8)):
+        m = LatentModel.from_params(params, cond)
+        assert m.coefficients == base.coefficients
+        assert m.intercept - base.intercept == pytest.approx(k * fit["coefficients"][j])
