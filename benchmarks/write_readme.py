@@ -38,11 +38,11 @@ KNOWN: dict[str, tuple[str, str]] = {
 #: The goals the project set itself: (results stem, dotted key, what it is, goal as text).
 HEADLINES: tuple[tuple[str, str, str, str], ...] = (
     ("bench_ingest", "ingest_to_floor_time_ratio",
-     "ingest time / reading + decompressing the same chunks (strict floor: raw chunk "
-     "records)", "<= 2.0"),
+     "`pedcli ingest` (fresh process) time / reading + decompressing the same chunks "
+     "(strict floor: raw chunk records)", "<= 2.0"),
     ("bench_ingest", "ingest_to_record_reader_floor_time_ratio",
-     "ingest time / the same chunks read record by record with mcap's StreamReader + "
-     "decompressed (the floor the issue measured)", "<= 2.0"),
+     "`pedcli ingest` (fresh process) time / the same chunks read record by record with "
+     "mcap's StreamReader + decompressed (the floor the issue measured)", "<= 2.0"),
     ("bench_ingest", "ingest_to_bare_time_ratio",
      "ingest time / bare iter_messages + json.loads loop", "<= 1.0"),
     ("bench_predict", "hybrid_to_cv_cost_ratio", "hybrid cost / constant-velocity cost", "<= 3"),
