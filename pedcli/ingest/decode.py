@@ -3,9 +3,10 @@
 The fast path hands a whole batch (newline-joined payloads) to ``pyarrow.json`` with the
 topic's explicit Arrow schema: no Python object per message or field. ``pyarrow.json`` reads
 a stream of JSON values (a newline is only whitespace to it), so the batch goes that way only
-when each payload is one JSON object on its own (:func:`one_object_each`): then every row is
-the message in its place. When that test or the decoding fails (a payload that is not one
-JSON object, a value of the wrong type, NaN literals, braces inside strings), the batch is
+when each payload starts with ``{`` and ends with ``}`` (:func:`decodable_together`) and the
+text decodes into one row per payload: then every row is the message in its place. When that
+test or the decoding fails (a payload that is not one JSON object, a value of the wrong type,
+NaN literals), the batch is
 decoded again message by message to name the first offending record, or to turn
 ``NaN``/``Infinity`` literals into missing values that the stream repairs count.
 """
@@ -61,25 +62,25 @@ TOPIC_FIELDS: dict[str, TopicFields] = {
 }
 
 
-def one_object_each(data: bytes, starts: np.ndarray, ends: np.ndarray) -> bool:
-    """Whether every payload ``data[starts[k]:ends[k]]`` (payloads apart from each other,
-    only JSON whitespace around them) is one JSON object with no other opening brace.
+def decodable_together(data: bytes, starts: np.ndarray, ends: np.ndarray) -> bool:
+    """Whether the payloads ``data[starts[k]:ends[k]]`` (apart from each other, a newline
+    between neighbours) may be decoded as one text: each starts with ``{`` and ends with ``}``.
 
-    Each payload must start with ``{`` and end with ``}``, and the text must hold no other
-    ``{``. Then, if the text decodes, its rows are the payloads in order: a second object in
-    a payload would need a second ``{``; a payload's last ``}`` closes its object (an object
-    left open would need that ``}`` inside a string, and a string cannot run on into the next
-    payload: the newline between them is a control character, which JSON refuses in
-    strings), so no object spans two payloads. Payloads whose strings hold ``{`` fail the
-    test (and are decoded another way).
+    Then, if the text decodes into exactly as many rows as there are payloads, its rows are
+    the payloads in order (:func:`decode_batch` checks the count). No object spans two
+    payloads: a payload's last ``}`` closes its first object, since an object left open
+    would need that ``}`` inside a string (a string cannot run on into the next payload:
+    the newline is a control character, which JSON refuses in strings) or to close an inner
+    value, after which JSON needs ``,`` or a closing bracket, not the next payload's ``{``.
+    So each payload gives at least one row, and a payload holding two objects (or anything
+    but whitespace after its object) gives two or fails to decode: one row each means one
+    object each.
     """
     n = len(starts)
     if n == 0 or (ends - starts < 2).any():
         return False
     text = np.frombuffer(data, np.uint8)
-    if not ((text[starts] == 0x7B).all() and (text[ends - 1] == 0x7D).all()):
-        return False
-    return data.count(b"{") == n
+    return bool((text[starts] == 0x7B).all() and (text[ends - 1] == 0x7D).all())
 
 
 def _read_json(text: bytes | memoryview, schema: pa.Schema, rows: int) -> pa.Table | None:
@@ -109,7 +110,7 @@ def decode_batch(topic: str, data: bytes, bounds: np.ndarray, first_number: int,
     """
     spec = TOPIC_FIELDS[topic]
     table: pa.Table | None = None
-    if len(bounds) and one_object_each(data, bounds[:, 0],
+    if len(bounds) and decodable_together(data, bounds[:, 0],
                                        bounds[:, 1]):
         table = _read_json(data, spec.schema, len(bounds))
     if table is None:
