@@ -10,7 +10,7 @@ call. Dask workers read the files a task names: they need the same file system.
 Worker processes start with the platform's default method: forked on Linux, so they inherit
 every module the stage imported before its first task and import nothing themselves. A
 :class:`SideProcess` is one more process for a stage's own serial steps (a figure, a model
-file), started before the stage imports its libraries.
+file), started once the stage's modules are imported.
 """
 
 from __future__ import annotations
@@ -90,11 +90,13 @@ class SideProcess:
     """One extra process for the serial steps of a stage run with worker processes (e.g.
     rendering a figure, serialising a model), given to its :class:`TaskPool` (``side=``).
 
-    Started at construction, before the stage imports its own libraries, it imports the
-    modules ``imports`` (in order: what those steps need, e.g. matplotlib) beside the
-    stage's start-up, on the core the workers do not use yet; the steps then run there while
-    the workers compute. Use it as a context manager: on exit the process ends (stopped at
-    once if the stage failed).
+    Start it once the stage's own modules are imported (a forked process inherits them): it
+    then imports the modules ``imports`` (in order: what those steps need, e.g. matplotlib)
+    while the workers compute, and runs the steps there, so the stage's process neither
+    imports them nor holds its interpreter for them. Not before: on the 2-core machine two
+    processes importing at once take twice as long each (1.3 s -> 2.6 s for train's imports),
+    so an earlier start slowed the stage's own start-up. Use it as a context manager: on exit
+    the process ends (stopped at once if the stage failed).
     """
 
     def __init__(self, imports: Sequence[str] = ()) -> None:

@@ -17,7 +17,7 @@ from pedcli.cli.jsonout import emit_json
 from pedcli.parallel import SideProcess
 
 # What train's side steps import (the reliability diagram, gap_model.skops), in order of need.
-SIDE_IMPORTS = ("matplotlib.pyplot", "pedcli.gapmodel.calibration", "skops.io")
+SIDE_IMPORTS = ("matplotlib.pyplot", "skops.io")
 
 
 @app.command("train")
@@ -52,10 +52,11 @@ def train_cmd(
     quiet: bool = options.quiet("No progress bar, warnings or tables."),
 ) -> None:
     """Evaluate the cubic SVM and its baselines on a gaps table; save the SVM as gap_model.skops."""
-    # with worker processes, a side process imports the figure's and the model file's
-    # libraries now, beside this one's import of the stage (pedcli.parallel.SideProcess)
+    from pedcli.gapmodel.stage import TrainConfig, train  # lazy: keeps CLI start-up fast
+
+    # with worker processes, a side process (forked now: it inherits the stage's modules)
+    # imports the figure's and the model file's libraries while the workers compute
     with SideProcess(SIDE_IMPORTS) if workers > 1 and dask is None else nullcontext() as side:
-        from pedcli.gapmodel.stage import TrainConfig, train  # lazy: keeps CLI start-up fast
 
         config = TrainConfig(
             gaps, out, split=split, seed=seed, test_size=test_size, repeats=repeats, folds=folds,

@@ -118,10 +118,10 @@ def train(config: TrainConfig, on_step: OnStep | None = None,
           side: SideProcess | None = None) -> TrainResult:
     """Evaluate the models of ``config`` on its gaps table under its protocol; write
     ``config.out_dir``. ``on_step(done, total, description)`` reports progress. ``side``:
-    a process started before this module was imported, which renders the reliability
-    diagram and writes ``gap_model.skops`` while the workers compute (it needs matplotlib,
-    :mod:`pedcli.gapmodel.calibration` and skops); without it these steps run in this
-    process. The bytes are the same."""
+    a process (:class:`pedcli.parallel.SideProcess`) that renders the reliability diagram
+    and writes ``gap_model.skops`` while the workers compute (it needs matplotlib, skops and
+    this module's imports); without it these steps run in this process. The bytes are the
+    same."""
     names = config.check()
     check_out(config.out_dir, "train", inputs=[config.gaps])
     # worker processes start now, while this process reads the table and makes the splits
