@@ -7,6 +7,8 @@ library (:class:`pedcli.errors.PedcliError`) end as one line on stderr and exit 
 
 from __future__ import annotations
 
+import importlib
+import os
 import re
 import sys
 import traceback
@@ -15,22 +17,26 @@ from typing import Any
 
 import typer
 
-from pedcli.cli import compare as _compare  # noqa: F401
-from pedcli.cli import convert as _convert  # noqa: F401
-from pedcli.cli import evaluate as _evaluate  # noqa: F401
-from pedcli.cli import features as _features  # noqa: F401
-from pedcli.cli import ingest as _ingest  # noqa: F401
-from pedcli.cli import predict as _predict  # noqa: F401
-from pedcli.cli import report as _report  # noqa: F401
-from pedcli.cli import run as _run  # noqa: F401
-from pedcli.cli import simulate as _simulate  # noqa: F401
-from pedcli.cli import train as _train  # noqa: F401
-from pedcli.cli import version as _version  # noqa: F401
 from pedcli.cli.app import STATE, app
 from pedcli.cli.common import warn
 from pedcli.errors import PedcliError, PedcliWarning
 
-# Each command module registers itself with `app` on import (one line per command, above).
+# Each command module registers its command with `app` when imported. A run imports the module
+# of the command it names, nothing else (start-up time counts in every stage of a pipeline);
+# help, completion and anything unrecognised import them all, in this order.
+COMMAND_MODULES = ("compare", "convert", "evaluate", "features", "ingest", "predict", "report",
+                   "run", "simulate", "train", "version")
+
+
+def register_commands(args: list[str]) -> None:
+    """Import the command module ``args`` names (its first word that is not an option), or
+    every command module when there is none or the shell asks for completion."""
+    words = [a for a in args if not a.startswith("-")]
+    wanted = (words[:1] if words and words[0] in COMMAND_MODULES
+              and not any(k.endswith("_COMPLETE") for k in os.environ) else COMMAND_MODULES)
+    for name in wanted:
+        importlib.import_module(f"pedcli.cli.{name}")
+
 
 __all__ = ["app", "main"]
 
@@ -39,6 +45,7 @@ def main(argv: list[str] | None = None) -> None:
     """Console-script entry point with pedcli's error policy."""
     args = list(sys.argv[1:] if argv is None else argv)
     STATE["debug"] = "--debug" in args
+    register_commands(args)
     with warnings.catch_warnings():
         warnings.simplefilter("always", PedcliWarning)
         warnings.showwarning = _show_warning

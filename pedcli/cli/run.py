@@ -13,6 +13,9 @@ from pedcli.cli.common import bounded, render_table
 
 def _command_names() -> list[str]:
     """Every pedcli command a stage may name, command groups (e.g. ``convert``) included."""
+    from pedcli.cli import register_commands
+
+    register_commands([])
     commands = [c.name or (c.callback.__name__ if c.callback else "")
                 for c in app.registered_commands]
     return commands + [g.name for g in app.registered_groups if g.name]

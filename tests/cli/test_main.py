@@ -18,11 +18,29 @@ def test_unknown_command_exits_2():
 
 def test_cli_start_up_does_not_import_the_heavy_libraries():
     # Pipelines start one pedcli process per stage: the CLI must stay cheap to import.
-    code = ("import sys, pedcli.cli; heavy = [m for m in ('sklearn', 'scipy', 'matplotlib', "
-            "'filterpy', 'dask', 'skops', 'pandas') if m in sys.modules]; print(','.join(heavy))")
+    code = ("import sys; from pedcli.cli import register_commands; register_commands([]); "
+            "heavy = [m for m in ('sklearn', 'scipy', 'matplotlib', 'filterpy', 'dask', "
+            "'skops', 'pandas') if m in sys.modules]; print(','.join(heavy))")
     out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == ""
+
+
+def test_a_command_imports_only_its_own_module():
+    from pedcli.cli import COMMAND_MODULES
+
+    code = ("import sys; from pedcli.cli import register_commands; "
+            "register_commands(['--debug', 'ingest', 'logs', '--out', 'o']); "
+            "print(' '.join(m for m in sys.modules if m.startswith('pedcli.cli.')))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True,
+                         check=True)
+    loaded = {m.rsplit(".", 1)[1] for m in out.stdout.split()}
+    assert "ingest" in loaded and not loaded & (set(COMMAND_MODULES) - {"ingest"})
+    # help and unknown words see every command
+    done = run_process("--help")
+    assert done.returncode == 0 and all(c.encode() in done.stdout for c in COMMAND_MODULES)
+    done = run_process("ingets")
+    assert done.returncode == 2 and b"ingest" in done.stderr  # typer's "did you mean"
 
 
 def test_brackets_in_paths_are_printed_as_they_are(tmp_path, capsys):

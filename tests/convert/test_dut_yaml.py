@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from pedcli.cli import app
+from pedcli.cli import app, register_commands
 from pedcli.pipeline import engine
 from pedcli.pipeline.spec import load_pipeline
 from tests.conftest import REPO
@@ -23,6 +23,7 @@ def test_dut_pipeline_plans_every_stage(shared_data: Path, tmp_path: Path) -> No
     assert [r.stage for r in rows] == ["convert", "ingest", "features", "train", "predict",
                                       "evaluate", "breakdown", "report"]
     assert all(r.status == "would run" for r in rows)
+    register_commands([])  # every command (a run imports only its own)
     click_app = typer.main.get_command(app)
     convert = click_app.commands["convert"]  # type: ignore[attr-defined]
     assert "dut" in convert.commands and "dut-breakdown" in convert.commands

@@ -30,7 +30,9 @@ FEATURE_TOL = {"av_distance_m": 1.0, "av_speed_mps": 0.5, "wait_time_s": 0.5,
 
 
 def _has_simulate() -> bool:
-    import pedcli.cli  # noqa: F401  (registers the commands)
+    from pedcli.cli import register_commands
+
+    register_commands([])
 
     return any(c.name == "simulate" for c in app.registered_commands)
 

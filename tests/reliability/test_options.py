@@ -13,7 +13,7 @@ import typer.main
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pedcli.cli import app
+from pedcli.cli import app, register_commands
 from pedcli.errors import ParameterError
 from pedcli.options import BOUNDS, check_option
 from tests.reliability.conftest import call
@@ -37,6 +37,7 @@ def _numeric_options() -> list[tuple[str, str, Any]]:
             if type(p).__name__ == "TyperOption" and _is_number(p.type_descriptor.annotation):
                 found.append((path, max(p.opts, key=len), p))
 
+    register_commands([])  # every command (a run imports only its own)
     walk(typer.main.get_command(app), "")
     return found
 
