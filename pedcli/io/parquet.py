@@ -119,6 +119,9 @@ def find_table(folder: str | Path, spec: TableSpec) -> Path:
     p = Path(folder)
     if p.is_file():
         return p
+    if not p.exists():
+        raise InputError(f"no such file or folder; expected {spec.name}.parquet or the folder "
+                         "holding it (the output of an earlier stage)", p)
     candidate = p / f"{spec.name}.parquet"
     if not candidate.exists():
         raise InputError(f"no {spec.name}.parquet here; expected the output of an earlier stage", p)

@@ -74,6 +74,13 @@ class Document:
 # --------------------------------------------------------------------------- formatting
 
 
+def _count(v: Any) -> Cell:
+    """A count, or a mean count over test parts (187.8 gaps per fold): at most one decimal."""
+    if isinstance(v, float) and math.isfinite(v):
+        return f"{v:.0f}" if v == round(v) else f"{v:.1f}"
+    return fmt(v)
+
+
 def fmt(v: Any) -> Cell:
     """A cell: 3 decimals for floats, mean ± sd for a ``{mean, sd}`` summary, the value and
     its 95 % interval for a ``{value, ci95_low, ci95_high}`` one, – for missing."""
@@ -195,7 +202,7 @@ def classifier_section(dirs: list[ResultDir]) -> Section:
             row: list[str] = [str(paper.MODEL_NAMES.get(name, name))]
             for m in METRICS:
                 row += [_mean_sd(vals, m), fmt(paper.TABLE_III.get(name, {}).get(m))]
-            row += [_cell(vals, "brier"), _cell(vals, "roc_auc"), fmt(vals.get("n_test"))]
+            row += [_cell(vals, "brier"), _cell(vals, "roc_auc"), _count(vals.get("n_test"))]
             rows.append(row)
         protocol = result.protocol
         rule = protocol.get("rule") if isinstance(protocol, dict) else None

@@ -209,6 +209,9 @@ def test_bad_input_raises_pedcli_error(tmp_path):
                 "crossings.parquet")
     with pytest.raises(InputError, match=r"no gaps\.parquet"):
         run_compare(tmp_path / "f", tmp_path / "out", bootstrap=0)
+    with pytest.raises(InputError, match=r"nowhere: no such file or folder; expected "
+                       r"crossings\.parquet"):
+        load_study(tmp_path / "nowhere", (CROSSINGS,))
     (tmp_path / "f" / "features_report.json").write_text("{not json")
     with pytest.raises(InputError, match=r"features_report\.json.*not a readable JSON"):
         load_study(tmp_path / "f", (CROSSINGS,))

@@ -282,3 +282,9 @@ def test_table_iii_overview_lists_runs_in_the_order_given(results: Path, tmp_pat
     assert "causal (wait at the gap start)" in overview
     assert "0.654 ± 0.043" in overview and "0.563" in overview
     assert "SVM labels: decision value >= t (inner CV)" in overview
+
+
+def test_test_part_sizes_are_counts_not_three_decimal_floats() -> None:
+    from pedcli.report.document import _count
+
+    assert (_count(187.8), _count(188.0), _count(40), _count(None)) == ("187.8", "188", "40", "–")
