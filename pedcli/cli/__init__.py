@@ -33,7 +33,7 @@ def register_commands(args: list[str]) -> None:
     every command module when there is none or the shell asks for completion."""
     words = [a for a in args if not a.startswith("-")]
     wanted = (words[:1] if words and words[0] in COMMAND_MODULES
-              and not any(k.endswith("_COMPLETE") for k in os.environ) else COMMAND_MODULES)
+              and "_PEDCLI_COMPLETE" not in os.environ else COMMAND_MODULES)
     for name in wanted:
         importlib.import_module(f"pedcli.cli.{name}")
 

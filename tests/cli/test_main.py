@@ -16,26 +16,29 @@ def test_unknown_command_exits_2():
     assert b"Traceback" not in out.stderr
 
 
-def test_cli_start_up_does_not_import_the_heavy_libraries():
-    # Pipelines start one pedcli process per stage: the CLI must stay cheap to import.
-    code = ("import sys; from pedcli.cli import register_commands; register_commands([]); "
-            "heavy = [m for m in ('sklearn', 'scipy', 'matplotlib', 'filterpy', 'dask', "
-            "'skops', 'pandas') if m in sys.modules]; print(','.join(heavy))")
+def _loaded_after_registering(args: list[str], modules: str) -> set[str]:
+    """Which of ``modules`` (space-separated) a fresh interpreter has imported after
+    ``register_commands(args)``."""
+    code = ("import sys; from pedcli.cli import register_commands; "
+            f"register_commands({args!r}); "
+            f"print(' '.join(m for m in {modules.split()!r} if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True,
                          check=True)
-    assert out.stdout.strip() == ""
+    return set(out.stdout.split())
+
+
+def test_cli_start_up_does_not_import_the_heavy_libraries():
+    # Pipelines start one pedcli process per stage: the CLI must stay cheap to import.
+    heavy = _loaded_after_registering([], "sklearn scipy matplotlib filterpy dask skops pandas")
+    assert heavy == set()
 
 
 def test_a_command_imports_only_its_own_module():
     from pedcli.cli import COMMAND_MODULES
 
-    code = ("import sys; from pedcli.cli import register_commands; "
-            "register_commands(['--debug', 'ingest', 'logs', '--out', 'o']); "
-            "print(' '.join(m for m in sys.modules if m.startswith('pedcli.cli.')))")
-    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True,
-                         check=True)
-    loaded = {m.rsplit(".", 1)[1] for m in out.stdout.split()}
-    assert "ingest" in loaded and not loaded & (set(COMMAND_MODULES) - {"ingest"})
+    modules = " ".join(f"pedcli.cli.{m}" for m in COMMAND_MODULES)
+    loaded = _loaded_after_registering(["--debug", "ingest", "logs", "--out", "o"], modules)
+    assert loaded == {"pedcli.cli.ingest"}
     # help and unknown words see every command
     done = run_process("--help")
     assert done.returncode == 0 and all(c.encode() in done.stdout for c in COMMAND_MODULES)

@@ -227,6 +227,15 @@ def _gap_rows(n: int, accepted: Callable[[int], bool]) -> list[str]:
             f"{0.1 * (i % 4)},{accepted(i)}" for i in range(n)]
 
 
+def _train_on_row3(tmp: Path, cells: str) -> tuple[list[str], Path]:
+    """``train`` on a valid gaps.csv whose row 3 has ``cells`` in place of its gaze ratio
+    and kerb distance (",0.5,0.3,")."""
+    rows = _gap_rows(40, lambda i: i % 2 == 0)
+    rows[3] = rows[3].replace(",0.5,0.3,", cells, 1)
+    p = _text(tmp / "gaps.csv", "\n".join([_GAP_HEADER, *rows]) + "\n")
+    return ["train", str(p), "--no-ranking"], p
+
+
 @case("train", "missing gaps file")
 def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
     p = tmp / "gaps.csv"
@@ -254,26 +263,17 @@ def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
 
 @case("train", "gaps.csv with a non-numeric feature cell")
 def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
-    rows = _gap_rows(40, lambda i: i % 2 == 0)
-    rows[3] = rows[3].replace(",0.5,0.3,", ",0.5,kerb,", 1)
-    p = _text(tmp / "gaps.csv", "\n".join([_GAP_HEADER, *rows]) + "\n")
-    return ["train", str(p), "--no-ranking"], p
+    return _train_on_row3(tmp, ",0.5,kerb,")
 
 
 @case("train", "gaps.csv with an infinite feature")
 def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
-    rows = _gap_rows(40, lambda i: i % 2 == 0)
-    rows[3] = rows[3].replace(",0.5,0.3,", ",0.5,inf,", 1)
-    p = _text(tmp / "gaps.csv", "\n".join([_GAP_HEADER, *rows]) + "\n")
-    return ["train", str(p), "--no-ranking"], p
+    return _train_on_row3(tmp, ",0.5,inf,")
 
 
 @case("train", "gaps.csv with a gaze ratio of 7 (a share lies in [0, 1])")
 def _(tmp: Path, valid: dict[str, Path]) -> tuple[list[str], Path]:
-    rows = _gap_rows(40, lambda i: i % 2 == 0)
-    rows[3] = rows[3].replace(",0.5,0.3,", ",7,0.3,", 1)
-    p = _text(tmp / "gaps.csv", "\n".join([_GAP_HEADER, *rows]) + "\n")
-    return ["train", str(p), "--no-ranking"], p
+    return _train_on_row3(tmp, ",7,0.3,")
 
 
 @case("train", "gaps.csv with a bad label")
