@@ -19,7 +19,7 @@ import io
 import os
 import struct
 import zlib
-from collections.abc import Iterator
+from collections.abc import Generator, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -39,6 +39,8 @@ from pedcli.errors import McapError
 from pedcli.io.mcap_chunks import chunk_data, index_chunk
 
 DEFAULT_BATCH_MESSAGES = 8_192
+# The footer record: opcode, record length, summary start, summary offset start, summary CRC.
+_FOOTER_RECORD_BYTES = 1 + 8 + 8 + 8 + 4
 
 # What damaged bytes raise: the mcap package's own errors (its CRC error is a ValueError),
 # the codecs' (wrapped by chunk_data; text fields: UnicodeDecodeError), end-of-data errors,
@@ -217,12 +219,17 @@ class McapBatchReader:
             self._schemas.update(summary.schemas)
             for ch in summary.channels.values():
                 self._add_channel(ch)
+            assert size is not None  # a seekable stream's size is known
+            end = indexed_end(stream, start, size, limit)
             yield from self._read_indexed(stream, summary, start, limit)
+            self._note_trailing(end, size - end if end is not None else 0)
         else:
             self.stats.mode = "sequential"
             if seekable:
                 stream.seek(start + 8)  # after the magic, like a non-seekable stream
-            yield from self._read_sequential(stream, limit)
+            if (yield from self._read_sequential(stream, limit)):
+                end = stream.tell() - start if seekable else None
+                self._note_trailing(end, _bytes_left(stream, start, size, seekable))
         yield from self._flush_all()
         if self.chunk_range is not None:
             return
@@ -313,7 +320,9 @@ class McapBatchReader:
             yield self._make_batch(cid, ic.log_time_ns[order[lo:hi]],
                                    gathered[base:int(out[hi]) - 1], bounds)
 
-    def _read_sequential(self, stream: IO[bytes], limit: int) -> Iterator[ChannelBatch]:
+    def _read_sequential(self, stream: IO[bytes], limit: int
+                         ) -> Generator[ChannelBatch, None, bool]:
+        """Every record up to the footer; returns whether the end magic was reached."""
         reader = StreamReader(stream, skip_magic=True, emit_chunks=True,
                               record_size_limit=limit)
         records = reader.records
@@ -321,12 +330,12 @@ class McapBatchReader:
             try:
                 record = next(records)
             except StopIteration:
-                return
+                return True
             except _DAMAGE as exc:
                 self.stats.problems.append(
                     f"file ends in a truncated or corrupt record after {self.stats.messages} "
                     f"message(s) ({_why(exc)})")
-                return
+                return False
             if isinstance(record, Chunk):
                 try:
                     inner = breakup(chunk_data(record))
@@ -337,6 +346,13 @@ class McapBatchReader:
                 yield from self._take(inner)
             else:
                 yield from self._take([record])
+
+    def _note_trailing(self, end: int | None, left: int) -> None:
+        """Record ``left`` bytes after the MCAP's end magic (at byte ``end``) as not read."""
+        if left > 0 and self.chunk_range is None:
+            at = f" at byte {end}" if end is not None else ""
+            self.stats.problems.append(
+                f"{left} byte(s) after the MCAP end magic{at} not read (another file appended?)")
 
     def _take(self, records: list[Any]) -> Iterator[ChannelBatch]:
         bufs = self._bufs
@@ -418,9 +434,9 @@ def plan_chunk_ranges(path: str | Path, parts: int, topic: str) -> ChunkPlan | N
     the cut strictly earlier than all after it), so time-ordered streams need no merging
     across ranges; cuts are taken near the quantiles of the uncompressed bytes, or all of them
     when there are fewer than ``parts``. Returns ``None``
-    when the file cannot be split cleanly: no summary or chunk index, a single chunk, no cut
-    with separated times, or a damaged chunk before the first ``topic`` message (that file is
-    then read sequentially, with the usual repairs and warnings).
+    when the file cannot be split cleanly: no summary or chunk index, a single chunk, bytes
+    after its end, no cut with separated times, or a damaged chunk before the first ``topic``
+    message (that file is then read as one, with the usual repairs and warnings).
     """
     if parts < 2:
         return None
@@ -431,6 +447,8 @@ def plan_chunk_ranges(path: str | Path, parts: int, topic: str) -> ChunkPlan | N
             fh.seek(0)
             summary = SeekingReader(fh).get_summary()
             if summary is None or len(summary.chunk_indexes) < 2:
+                return None
+            if indexed_end(fh, 0, size, size) != size:  # read whole, so trailing data is told
                 return None
             chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
             channel_ids = {c.id for c in summary.channels.values() if c.topic == topic}
@@ -482,6 +500,36 @@ def _first_message(fh: IO[bytes], chunks: list[Any], channel_ids: set[int],
             if type(rec) is Message and rec.channel_id in channel_ids:
                 return int(rec.log_time), bytes(rec.data)
     return None
+
+
+def indexed_end(stream: IO[bytes], start: int, size: int, limit: int) -> int | None:
+    """Where (bytes from ``start``) the MCAP whose footer ends the file ends, read from the
+    footer's summary start through the summary records to a footer and the end magic.
+
+    It is ``size`` for a well-formed file; a file with a second copy appended ends earlier
+    (the last footer's offsets point into the first copy). ``None`` when it cannot be read.
+    """
+    try:
+        stream.seek(start + size - 8 - _FOOTER_RECORD_BYTES)
+        footer = stream.read(_FOOTER_RECORD_BYTES)
+        if len(footer) != _FOOTER_RECORD_BYTES or footer[0] != Opcode.FOOTER:
+            return None
+        stream.seek(start + int.from_bytes(footer[9:17], "little"))
+        for _ in StreamReader(stream, skip_magic=True, record_size_limit=limit).records:
+            pass
+        return stream.tell() - start
+    except _DAMAGE_OR_OS:
+        return None
+
+
+def _bytes_left(stream: IO[bytes], start: int, size: int | None, seekable: bool) -> int:
+    """Bytes of ``stream`` after its current position (read to the end if not seekable)."""
+    if seekable and size is not None:
+        return start + size - stream.tell()
+    left = 0
+    while block := stream.read(1 << 20):
+        left += len(block)
+    return left
 
 
 def breakup(data: bytes) -> list[Any]:

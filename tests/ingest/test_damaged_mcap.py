@@ -3,10 +3,13 @@ count, and an error under --strict."""
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
+from typing import Any
 
 from pedcli.io.log_writer import write_mcap_session
+from pedcli.io.mcap_reader import McapBatchReader
 from pedcli.io.parquet import read_table
 from pedcli.tables import PEDESTRIANS
 from tests.io.sessions import small_log
@@ -55,3 +58,41 @@ def test_bit_flipped_mcap_counts_lost_messages(run_cli, tmp_path: Path) -> None:
     assert report["sessions"][0]["rejected_records"] == reader["messages_lost"]
     assert "flip.mcap" in ans.err
     assert f"of {reader['messages_expected']} announced" in ans.err
+
+
+def test_mcap_with_a_copy_appended_warns_of_the_bytes_not_read(run_cli, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    full = _write(tmp_path)
+    assert run_cli("ingest", full, "--out", tmp_path / "one", "--quiet").code == 0
+    twice = tmp_path / "twice.mcap"
+    twice.write_bytes(full.read_bytes() * 2)
+    size = full.stat().st_size
+    one = read_table(tmp_path / "one" / "pedestrians.parquet", PEDESTRIANS)
+    for args in (("--workers", "1"), ("--workers", "2")):
+        out = tmp_path / f"twice{args[1]}"
+        ans = run_cli("ingest", twice, "--out", out, *args)
+        assert ans.code == 0, ans.err
+        assert f"{size} byte(s) after the MCAP end magic at byte {size} not read" in ans.err
+        assert read_table(out / "pedestrians.parquet", PEDESTRIANS).equals(one)
+    strict = run_cli("ingest", twice, "--out", tmp_path / "strict", "--strict")
+    assert strict.code == 2 and "twice.mcap" in strict.err and "after the MCAP end" in strict.err
+    assert not (tmp_path / "strict").exists()
+
+
+def test_mcap_stream_with_bytes_after_its_end_counts_them(tmp_path: Path) -> None:
+    class Pipe(io.RawIOBase):  # a stream that cannot seek, like standard input
+        def __init__(self, data: bytes) -> None:
+            self._inner = io.BytesIO(data)
+
+        def readable(self) -> bool:
+            return True
+
+        def readinto(self, b: Any) -> int:
+            return self._inner.readinto(b)
+
+    full = _write(tmp_path)
+    for tail, problems in ((b"", []), (b"junk", ["4 byte(s) after the MCAP end magic not read "
+                                                 "(another file appended?)"])):
+        reader = McapBatchReader(Pipe(full.read_bytes() + tail), name="<stdin>")
+        n = sum(len(b) for b in reader.batches())
+        assert reader.stats.mode == "sequential" and n == reader.stats.messages > 0
+        assert reader.stats.problems == problems
