@@ -39,6 +39,7 @@ from pedcli.ingest.session import (
     mcap_result,
     read_mcap_range,
 )
+from pedcli.io import arrays
 from pedcli.io import log_schemas as ls
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.mcap_reader import ChunkPlan, plan_chunk_ranges
@@ -333,7 +334,7 @@ def _sessions_table(results: list[SessionResult], path: Path) -> pa.Table:
         "decision_zone_m": [s.decision_zone_m for s in scenes],
         "start_time_ns": [r.start_time_ns for r in results],  # int64 ns, null when unknown
     }
-    table = pa.Table.from_arrays([pa.array(columns[f.name], type=f.type)
+    table = pa.Table.from_arrays([arrays.column(columns[f.name], f.type)
                                   for f in SESSIONS.schema], schema=SESSIONS.schema)
     return check_arrow(table, SESSIONS, path)
 

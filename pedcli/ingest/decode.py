@@ -25,6 +25,7 @@ import pyarrow.compute as pc
 import pyarrow.json as pj
 
 from pedcli.errors import SchemaError
+from pedcli.io import arrays
 from pedcli.io import log_schemas as ls
 from pedcli.tables import ACTIONS, GAZE_TARGET_KINDS
 
@@ -137,7 +138,7 @@ def check_fields(topic: str, table: pa.Table, first_number: int, path: str | Pat
                               "every record needs one", path)
     for name, allowed in spec.enums.items():
         col = table.column(name)
-        bad = pc.invert(pc.is_in(col, value_set=pa.array(allowed)))
+        bad = pc.invert(pc.is_in(col, value_set=arrays.strings(allowed)))
         bad = pc.and_kleene(bad, pc.is_valid(col))
         if pc.any(bad).as_py():
             i = _first_true(bad)

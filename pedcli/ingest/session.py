@@ -15,12 +15,12 @@ from typing import IO, Any
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.compute as pc
 
 from pedcli.errors import McapError, PedcliError, SceneError, SchemaError, StrictModeError
 from pedcli.frames import world_to_crosswalk
 from pedcli.ingest.decode import TOPIC_FIELDS, check_fields, decode_batch
 from pedcli.ingest.streams import StreamBounds, StreamCounts, StreamWriter, merge_parts
+from pedcli.io import arrays
 from pedcli.io import log_schemas as ls
 from pedcli.io.csv_reader import iter_csv_batches
 from pedcli.io.mcap_reader import ChannelBatch, McapBatchReader, ReadStats, join_batches
@@ -120,11 +120,11 @@ class SessionResult:
 # --- building stream tables -----------------------------------------------------------------
 
 def _f64(col: pa.ChunkedArray | pa.Array) -> np.ndarray:
-    """A column as float64 values, a missing value as NaN (numbers converted by NumPy)."""
+    """A column as float64 values, a missing value as NaN (numbers converted as NumPy
+    converts them, other types by Arrow's checked cast)."""
     if pa.types.is_floating(col.type) or pa.types.is_integer(col.type):
-        return np.asarray(col.to_numpy(zero_copy_only=False), dtype=np.float64)
-    return np.asarray(pc.fill_null(col.cast(pa.float64()), np.nan).to_numpy(zero_copy_only=False),
-                      dtype=np.float64)
+        return arrays.floats(col)
+    return arrays.floats(col.cast(pa.float64()))
 
 
 def _lane(col: pa.ChunkedArray | pa.Array, first: int, what: str,
@@ -136,7 +136,7 @@ def _lane(col: pa.ChunkedArray | pa.Array, first: int, what: str,
         i = int(np.flatnonzero(bad)[0])
         raise SchemaError(f"{what} {first + i}: lane must be an integer, found {v[i]!r}", path)
     out = np.where(finite, v, 0).astype(np.int32)
-    return pa.array(out, mask=~finite)
+    return arrays.numeric(out, valid=finite)
 
 
 def stream_table(sd: StreamDef, fields: pa.Table, t_s: np.ndarray | None, scene: Scene,
@@ -144,15 +144,15 @@ def stream_table(sd: StreamDef, fields: pa.Table, t_s: np.ndarray | None, scene:
     """Message/CSV fields (world frame) -> the stream's columns (crosswalk frame)."""
     cols: dict[str, Any] = {}
     if sd.time_col == "t_s":
-        cols["t_s"] = pa.array(t_s, type=pa.float64())
+        cols["t_s"] = arrays.numeric(np.asarray(t_s), pa.float64())
     if sd.name in ("pedestrians", "vehicles"):
         x, y = world_to_crosswalk(_f64(fields.column("x")), _f64(fields.column("y")),
                                   scene.origin_xy_m, scene.road_heading_rad)
         cols[sd.id_col or ""] = fields.column(sd.id_col or "")
-        cols["x_m"] = pa.array(x)
-        cols["y_m"] = pa.array(y)
+        cols["x_m"] = arrays.numeric(x)
+        cols["y_m"] = arrays.numeric(y)
         if sd.name == "vehicles":
-            cols["speed_mps"] = pa.array(_f64(fields.column("speed_mps")))
+            cols["speed_mps"] = arrays.numeric(_f64(fields.column("speed_mps")))
             lane = (fields.column("lane") if "lane" in fields.column_names
                     else pa.nulls(fields.num_rows, pa.float64()))
             cols["lane"] = _lane(lane, first, what, path)
@@ -164,7 +164,7 @@ def stream_table(sd: StreamDef, fields: pa.Table, t_s: np.ndarray | None, scene:
                 cols[f.name] = fields.column(f.name).cast(f.type)
             else:
                 cols[f.name] = pa.nulls(fields.num_rows, f.type)
-    return pa.table(cols)
+    return pa.Table.from_arrays(list(cols.values()), names=list(cols))
 
 
 def part_file(part_prefix: Path, name: str) -> Path:

@@ -34,6 +34,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 
+from pedcli.io import arrays
 from pedcli.tables import TableSpec
 
 
@@ -104,7 +105,7 @@ class StreamWriter:
         self._first_key: tuple[Any, ...] | None = None
         self._last_key: tuple[Any, ...] | None = None
         self._writer: pa.ipc.RecordBatchStreamWriter | None = None
-        self._sid = pa.array([], pa.string())
+        self._sid = arrays.strings([])
         self._buffer_rows = max(1, int(buffer_rows))
         self._buffered: list[pa.Table] = []
         self._buffered_n = 0
@@ -142,15 +143,15 @@ class StreamWriter:
         t = values[self.time_col] if self.time_col in values else _floats(
             table.column(self.time_col))
         if not keep.all():
-            table = table.filter(pa.array(keep))
+            table = table.filter(arrays.booleans(keep))
             t = t[keep]
             if table.num_rows == 0:
                 return
         self._count_unsorted(table, t)
         if t.min() <= self._flushed_max:
             late = t <= self._flushed_max
-            self._late.append(table.filter(pa.array(late)))
-            table = table.filter(pa.array(~late))
+            self._late.append(table.filter(arrays.booleans(late)))
+            table = table.filter(arrays.booleans(~late))
             t = t[~late]
             if table.num_rows == 0:
                 return
@@ -162,7 +163,7 @@ class StreamWriter:
             groups: list[tuple[Any, np.ndarray]] = [(None, t)]
         else:
             enc = pc.dictionary_encode(table.column(self.id_col)).combine_chunks()
-            codes = enc.indices.to_numpy(zero_copy_only=False)
+            codes = arrays.integers(enc.indices)
             names = enc.dictionary.to_pylist()
             if len(names) == 1:
                 groups = [(names[0], t)]
@@ -198,19 +199,19 @@ class StreamWriter:
             names = enc.dictionary.to_pylist()
             ranks = np.empty(len(names), dtype=np.int64)
             ranks[sorted(range(len(names)), key=names.__getitem__)] = np.arange(len(names))
-            rank = ranks[enc.indices.to_numpy(zero_copy_only=False)]
+            rank = ranks[arrays.integers(enc.indices)]
         if n > 1:
             dt = np.diff(t)
             if ((dt < 0) | ((dt == 0) & (np.diff(rank) < 0))).any():
                 order = np.lexsort((rank, t))  # stable: equal keys keep file order
-                table, t, rank = table.take(pa.array(order)), t[order], rank[order]
+                table, t, rank = table.take(arrays.numeric(order)), t[order], rank[order]
         if n < 2:
             return table
         same = (t[1:] == t[:-1]) & (rank[1:] == rank[:-1])
         if same.any():
             keep = np.concatenate([[True], ~same])
             self.counts.duplicates += int(np.count_nonzero(same))
-            table = table.filter(pa.array(keep))
+            table = table.filter(arrays.booleans(keep))
         return table
 
     def _flush(self, pending: pa.Table, watermark: float,
@@ -219,7 +220,7 @@ class StreamWriter:
         ``pending`` is already sorted and de-duplicated (a rest returned before)."""
         if not is_sorted:
             pending = self._sort_dedupe(pending)
-        t = pending.column(self.time_col).to_numpy()
+        t = arrays.floats(pending.column(self.time_col))
         k = int(np.searchsorted(t, watermark, side="left"))
         if k:
             self._write(pending.slice(0, k))
@@ -231,11 +232,11 @@ class StreamWriter:
         n = table.num_rows
         if len(self._sid) < n:  # the session id column, sliced from one made long enough
             self._sid = pa.DictionaryArray.from_arrays(
-                pa.array(np.zeros(max(n, 2 * len(self._sid)), dtype=np.int32)),
-                pa.array([self.session_id])).cast(pa.string())
+                arrays.numeric(np.zeros(max(n, 2 * len(self._sid)), dtype=np.int32)),
+                arrays.strings([self.session_id])).cast(pa.string())
         sid = self._sid.slice(0, n)
-        arrays = [sid] + [_typed(table.column(f.name), f.type) for f in self._value_schema]
-        out = pa.Table.from_arrays(arrays, schema=self.spec.schema)
+        columns = [sid] + [_typed(table.column(f.name), f.type) for f in self._value_schema]
+        out = pa.Table.from_arrays(columns, schema=self.spec.schema)
         if self._writer is None:
             self.part_path.parent.mkdir(parents=True, exist_ok=True)
             self._writer = pa.ipc.new_stream(str(self.part_path), self.spec.schema)
@@ -286,7 +287,7 @@ class StreamWriter:
 
 def _floats(col: pa.ChunkedArray | pa.Array) -> np.ndarray:
     """A numeric column as float64 values, a missing value as NaN."""
-    return np.asarray(col.to_numpy(zero_copy_only=False), dtype=np.float64)
+    return arrays.floats(col)
 
 
 def _typed(col: pa.ChunkedArray, typ: pa.DataType) -> pa.ChunkedArray:

@@ -36,6 +36,7 @@ from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk, 
 from mcap.summary import Summary
 
 from pedcli.errors import McapError
+from pedcli.io import arrays
 from pedcli.io.mcap_chunks import chunk_data, index_chunk
 
 DEFAULT_BATCH_MESSAGES = 8_192
@@ -120,7 +121,7 @@ def _gather(data: bytes, starts: np.ndarray, ends: np.ndarray, order: np.ndarray
     offsets[2:-1:2] = ends + 1
     values = pa.BinaryArray.from_buffers(pa.binary(), 2 * n + 1,
                                          [None, pa.py_buffer(offsets), pa.py_buffer(text)])
-    taken = values.take(pa.array(2 * order + 1))
+    taken = values.take(arrays.numeric(2 * order + 1))
     out = np.frombuffer(taken.buffers()[1], np.int32, n + 1, taken.offset * 4).astype(np.int64)
     body = taken.buffers()[2]
     return body[int(out[0]):int(out[-1])].to_pybytes(), out - out[0]
