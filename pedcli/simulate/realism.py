@@ -15,7 +15,10 @@ table) and compares:
   accepted gap's ``wait_time_s`` plus, when waiting, its ``crossing_delay_s`` (the wait to
   the crossing start); real = ``wait_time_s`` of the accepted rows (the released table
   accumulates the wait to the crossing start);
-- F1 of the SVM and of logistic regression under the same ``pedcli train`` protocol.
+- F1 of the SVM and of logistic regression under the same ``pedcli train`` protocol, and on
+  the real table with ``--causal-wait`` too (the released ``wait_time_s`` of a rejected gap
+  runs to the gap's end, which leaks the gap's length; pedcli's features, and so the
+  simulated table, measure the wait at the gap start).
 
 The simulated results are a check of the pipeline, not a reproduction of the paper.
 """
@@ -61,9 +64,11 @@ def run_pipeline(participants: int, seed: int, work: Path, workers: int) -> Path
     return work / "features"
 
 
-def train_f1(gaps: Path, out: Path) -> dict[str, float]:
-    """F1 of svm and logreg from ``pedcli train`` (:data:`TRAIN_ARGS`) on a gaps table."""
-    _pedcli("train", str(gaps), "--out", str(out), *TRAIN_ARGS)
+def train_f1(gaps: Path, out: Path, causal_wait: bool = False) -> dict[str, float]:
+    """F1 of svm and logreg from ``pedcli train`` (:data:`TRAIN_ARGS`, plus
+    ``--causal-wait`` when asked) on a gaps table."""
+    _pedcli("train", str(gaps), "--out", str(out), *TRAIN_ARGS,
+            *(["--causal-wait"] if causal_wait else []))
     metrics = json.loads((out / "classifier_metrics.json").read_text(encoding="utf-8"))
     return {name: float(metrics["models"][name]["f1"]) for name in ("svm", "logreg")}
 
@@ -129,10 +134,13 @@ def markdown(result: dict[str, Any]) -> str:
     for key in ("gaps", "accepted_share", "wait_median_s", "wait_mean_s"):
         vals = [sims[key], *[reals[k][key] for k in reals]]
         lines.append(f"| {key} | " + " | ".join(_fmt(v) for v in vals) + " |")
-    f1s, f1r = result["f1_simulated"], result["f1_real"]
+    f1s, f1r, f1c = result["f1_simulated"], result["f1_real"], result["f1_real_causal"]
     for m in ("svm", "logreg"):
         lines.append(f"| F1 {m} (train --split random --seed 0) | {f1s[m]:.3f} | "
                      f"{f1r[m]:.3f} |" + " |" * (len(reals) - 1))
+    for m in ("svm", "logreg"):
+        lines.append(f"| F1 {m}, real with --causal-wait | | {f1c[m]:.3f} |"
+                     + " |" * (len(reals) - 1))
     return "\n".join(lines) + "\n"
 
 
@@ -151,17 +159,20 @@ def _fmt(v: float) -> str:
 def realism(participants: int, seed: int, real_csv: Path, work: Path, workers: int = 1,
             holdout: list[str] | None = None, reuse_real: bool = False) -> dict[str, Any]:
     """Run the pipeline on a simulated study and compare it with ``real_csv`` (see module).
-    ``reuse_real``: read the real table's F1 from an earlier run's ``work/train_real``."""
+    ``reuse_real``: read the real table's F1 from an earlier run's ``work/train_real`` and
+    ``work/train_real_causal``."""
     features_dir = run_pipeline(participants, seed, work, workers)
     result = {"participants": participants, "seed": seed, "real": str(real_csv),
               "holdout": holdout or [], **compare(features_dir, real_csv, holdout or [])}
     result["f1_simulated"] = train_f1(features_dir / "gaps.parquet", work / "train_sim")
-    real_out = work / "train_real"
-    if reuse_real and (real_out / "classifier_metrics.json").exists():
-        metrics = json.loads((real_out / "classifier_metrics.json").read_text(encoding="utf-8"))
-        result["f1_real"] = {m: float(metrics["models"][m]["f1"]) for m in ("svm", "logreg")}
-    else:
-        result["f1_real"] = train_f1(real_csv, real_out)
+    for key, folder, causal in (("f1_real", "train_real", False),
+                                ("f1_real_causal", "train_real_causal", True)):
+        real_out = work / folder
+        if reuse_real and (real_out / "classifier_metrics.json").exists():
+            metrics = json.loads((real_out / "classifier_metrics.json").read_text("utf-8"))
+            result[key] = {m: float(metrics["models"][m]["f1"]) for m in ("svm", "logreg")}
+        else:
+            result[key] = train_f1(real_csv, real_out, causal)
     ks_all = pd.DataFrame(result["ks"]["all"])
     result["max_ks_all"] = float(ks_all["ks"].max())
     return result

@@ -35,8 +35,10 @@ def test_summary_and_markdown():
     result = {"ks": {"all": ks_table(sim, real).to_dict(orient="records")},
               "simulated": s, "real": {"all": summary(real, np.array([1.0]))},
               "f1_simulated": {"svm": 0.6, "logreg": 0.5},
-              "f1_real": {"svm": 0.62, "logreg": 0.45}}
+              "f1_real": {"svm": 0.62, "logreg": 0.45},
+              "f1_real_causal": {"svm": 0.58, "logreg": 0.44}}
     md = markdown(result)
     assert "| av_distance_m | accepted |" in md
     assert "| F1 svm (train --split random --seed 0) | 0.600 | 0.620 |" in md
+    assert "| F1 svm, real with --causal-wait | | 0.580 |" in md
     assert "| accepted_share | 0.250 |" in md
