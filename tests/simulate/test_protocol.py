@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from pedcli.simulate.decision import load_params
-from pedcli.simulate.study import SessionResult
-from tests.simulate.conftest import action_at, crosswalk_frame
+from pedcli.simulate.study import SessionResult, SessionSpec, simulate_session
+from tests.simulate.conftest import SEED, action_at, crosswalk_frame
 
 FULL, FULL_SD = load_params()["task"]["full_speed_mps"]  # each vehicle's full speed ~ N(.,.)
 SLOWEST_FULL = FULL - 5 * FULL_SD
@@ -89,6 +89,10 @@ def test_defensive_slows_near_waiting_pedestrian_aggressive_does_not(small_study
     dfn, nrm, agg = ([v for p in (1, 2) for v in _speeds_near_waiting_ped(
         small_study[(p, cond)], dist)] for cond, dist in
         (("defensive", 50.0), ("normal", 30.0), ("aggressive", 50.0)))
+    # aggressive vehicles pass 50 m in 3.2 s: few waits span a whole approach, so the
+    # aggressive sessions of participants 3-6 are pooled too (0.3 s each)
+    agg += [v for p in range(3, 7) for v in _speeds_near_waiting_ped(
+        simulate_session(SessionSpec(p, "aggressive", SEED)), 50.0)]
     assert dfn and nrm and agg
     assert max(dfn) <= 4.0 + 0.3  # slow speed 4 m/s (Table I)
     assert max(nrm) <= 7.0 + 0.5  # slow speed 7 m/s
@@ -116,8 +120,11 @@ def test_defensive_reaction_starts_within_50_m(small_study):
 
 def test_stop_for_pedestrian_in_lane_keeps_stopped_distance(small_study):
     stopped = 0
-    for p in (1, 2):  # defensive vehicles stop 3 m short of a pedestrian on the road
-        res = small_study[(p, "defensive")]
+    # defensive vehicles stop 3 m short of a pedestrian on the road (participants 3-6 pooled:
+    # a crossing in front of a vehicle close enough to stop is not in every session)
+    sessions = [small_study[(p, "defensive")] for p in (1, 2)]
+    sessions += [simulate_session(SessionSpec(p, "defensive", SEED)) for p in range(3, 7)]
+    for res in sessions:
         tp, xp, yp = _ped(res)
         for t, x, v, _lane in _vehicle_tracks(res).values():
             xpi = np.interp(t, tp, xp)
@@ -239,7 +246,8 @@ def test_sensor_rates_jitter_drops_and_noise(small_study):
     tp, _xp, _yp = _ped(res)
     act = action_at(res, tp)
     ev = res.log.truth_actions
-    i = ev.index[ev["action"] == "wait"][0]
+    waits = ev.index[ev["action"] == "wait"]
+    i = max(waits, key=lambda j: ev["t_s"][j + 1] - ev["t_s"][j])  # the session's longest
     t0, t1 = ev["t_s"][i] + 0.5, ev["t_s"][i + 1] - 0.1
     sel = ((tp > t0) & (tp < t1) & (act == "wait")).nonzero()[0]
     assert len(sel) > 10
