@@ -10,6 +10,12 @@ from typing import Any
 
 from pedcli.errors import SceneError
 
+# Upper ends of a scene's sizes: far beyond any real road, they stop a typo or a unit error
+# (a width in millimetres, 10**30 lanes) from reaching the stages as a road no data fits.
+MAX_LANES = 100
+MAX_WIDTH_M = 1000.0  # lane_width_m and crosswalk.width_m
+MAX_DECISION_ZONE_M = 1e5
+
 
 @dataclass(frozen=True)
 class Scene:
@@ -100,12 +106,22 @@ def parse_scene(obj: Any, source: str | Path | None = None) -> Scene:
         raise SceneError(f"scene: decision_zone_m must be a finite number, found {dz!r}", source)
     if lanes_raw < 1:
         raise SceneError(f"scene: road.lanes must be at least 1, found {lanes_raw}", source)
+    if lanes_raw > MAX_LANES:
+        raise SceneError(f"scene: road.lanes must be at most {MAX_LANES}, found {lanes_raw}",
+                         source)
     if lane_width <= 0:
         raise SceneError(f"scene: road.lane_width_m must be positive, found {lane_width}", source)
     if width <= 0:
         raise SceneError(f"scene: crosswalk.width_m must be positive, found {width}", source)
+    for key, val in (("road.lane_width_m", lane_width), ("crosswalk.width_m", width)):
+        if val > MAX_WIDTH_M:
+            raise SceneError(f"scene: {key} must be at most {MAX_WIDTH_M:g} m, found {val:g}",
+                             source)
     if dz < 0:
         raise SceneError(f"scene: decision_zone_m must not be negative, found {dz}", source)
+    if dz > MAX_DECISION_ZONE_M:
+        raise SceneError(f"scene: decision_zone_m must be at most {MAX_DECISION_ZONE_M:g} m, "
+                         f"found {dz:g}", source)
     return Scene(
         session_id=obj["session_id"], participant_id=obj["participant_id"],
         condition=obj["condition"], origin_x_m=float(origin[0]), origin_y_m=float(origin[1]),
@@ -126,4 +142,6 @@ def load_scene_json(path: str | Path) -> Scene:
     except json.JSONDecodeError as exc:
         raise SceneError(f"not valid JSON (line {exc.lineno}, column {exc.colno}): {exc.msg}",
                          p) from exc
+    except RecursionError as exc:
+        raise SceneError("not a scene: JSON nested too deeply to read", p) from exc
     return parse_scene(obj, p)

@@ -36,6 +36,7 @@ from pedcli.errors import InputError, PedcliError, SchemaError
 from pedcli.features.crossings import number_in_session, pedestrian_crossings
 from pedcli.features.gaps import Crossings, Gaze, Road, Vehicles, passing_events, pedestrian_gaps
 from pedcli.features.guards import code_names
+from pedcli.features.inputs import check_samples, check_sessions, session_counts
 from pedcli.features.params import FeatureParams
 from pedcli.features.track import build_track
 from pedcli.features.truth import (
@@ -318,7 +319,9 @@ def _load_rows(rows: SessionRows | None, spec: TableSpec, sid: str) -> pd.DataFr
                               filters=[("session_id", "==", sid)])
     except (OSError, pa.ArrowException) as exc:
         raise SchemaError(f"cannot read the {spec.name} table: {exc}", path) from exc
-    return _check_columns(table, spec, path, f" in session {sid!r}").to_pandas()
+    df = _check_columns(table, spec, path, f" in session {sid!r}").to_pandas()
+    check_samples(df, spec.name, path)
+    return df
 
 
 def process_file_task(task: FileTask) -> SessionTables:
@@ -347,25 +350,6 @@ def process_file_task(task: FileTask) -> SessionTables:
     return SessionTables(tables, out.report, labels, pairs)
 
 
-def _session_counts(path: Path, spec: TableSpec, known: set[str]) -> dict[str, int]:
-    """Rows per session of one input table; checks ``session_id`` (no nulls, every id in
-    the sessions table), so that no row is left out by the per-session reads."""
-    try:
-        sid = pq.read_table(path, columns=["session_id"]).column("session_id")
-    except (OSError, pa.ArrowException) as exc:
-        raise SchemaError(f"cannot read the {spec.name} table: {exc}", path) from exc
-    if sid.null_count:
-        raise SchemaError(f"{spec.name} table: column session_id has {sid.null_count} empty "
-                          "value(s); expected none", path)
-    counts = pc.value_counts(sid.cast(pa.string())).to_pylist()
-    out = {str(c["values"]): int(c["counts"]) for c in counts}
-    unknown = sorted(set(out) - known)
-    if unknown:
-        raise SchemaError(f"{spec.name} table: session_id {unknown[0]!r} is not in the sessions "
-                          "table", path)
-    return out
-
-
 def _read_truth(tracks: Path, paths: dict[str, Path]) -> dict[str, pd.DataFrame]:
     """The simulator truth tables present in ``tracks`` (small: read whole), adding their
     paths to ``paths``."""
@@ -384,11 +368,11 @@ def plan_tasks(tracks: Path, params: FeatureParams
     and the truth tables. Checks every table's schema and session ids first."""
     paths = _input_paths(tracks)
     sess = read_table(paths["sessions"], SESSIONS)
-    _check_sessions(sess, paths["sessions"])
+    check_sessions(sess, paths["sessions"])
     known = set(sess["session_id"])
     columns = {name: tuple(_used_columns(paths[name], spec))
                for name, spec in _INPUT_SPECS.items()}
-    counts = {name: _session_counts(paths[name], spec, known)
+    counts = {name: session_counts(paths[name], spec, known)
               for name, spec in _INPUT_SPECS.items()}
     truth = _read_truth(tracks, paths)
     by_truth = {name: dict(tuple(df.groupby("session_id", sort=True)))
@@ -401,17 +385,6 @@ def plan_tasks(tracks: Path, params: FeatureParams
         t = {name: by_truth[name].get(sid, truth[name].iloc[0:0]) for name in truth}
         tasks.append(FileTask({str(k): v for k, v in row.items()}, rows, t, params))
     return tasks, paths, truth
-
-
-def _check_sessions(sess: pd.DataFrame, path: Path) -> None:
-    dup = sess["session_id"][sess["session_id"].duplicated()]
-    if len(dup):
-        raise SchemaError(f"sessions table: session_id {dup.iloc[0]!r} appears twice", path)
-    bad = sess[(sess["lanes"] < 1) | ~(sess["lane_width_m"] > 0) | ~(sess["decision_zone_m"] >= 0)]
-    if len(bad):
-        raise SchemaError(f"sessions table: session {bad['session_id'].iloc[0]!r} has an "
-                          "impossible road (lanes >= 1, lane_width_m > 0, decision_zone_m >= 0)",
-                          path)
 
 
 def _run_tasks(tasks: list[FileTask], truth: dict[str, pd.DataFrame], pool: TaskPool,

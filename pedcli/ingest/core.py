@@ -225,7 +225,7 @@ def plan_splits(sources: Sequence[Source], workers: int) -> dict[int, _Split]:
             continue
         try:
             scene = parse_scene(json.loads(plan.first_payload), src.display)
-        except (ValueError, PedcliError):
+        except (ValueError, RecursionError, PedcliError):
             continue  # the sequential read reports it
         splits[i] = _Split(plan, scene)
     return splits

@@ -211,7 +211,7 @@ def _scene(tmap: TopicMap, path: Path, display: str) -> tuple[Scene, int | None]
         for _schema, _channel, message in _messages(path, display, [tmap.scene_topic]):
             try:
                 obj = json.loads(message.data)
-            except (UnicodeDecodeError, ValueError) as exc:
+            except (UnicodeDecodeError, ValueError, RecursionError) as exc:
                 raise SceneError(f"{tmap.scene_topic} message: not valid JSON ({exc})",
                                  display) from exc
             return parse_scene(obj, display), int(message.log_time)
@@ -223,7 +223,7 @@ def _scene(tmap: TopicMap, path: Path, display: str) -> tuple[Scene, int | None]
                          display)
     try:
         obj = json.loads(side.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
         raise SceneError(f"not a readable JSON scene: {exc}", side) from exc
     start = obj.get("start_time_ns") if isinstance(obj, dict) else None
     if start is not None and (isinstance(start, bool) or not isinstance(start, int)):

@@ -485,7 +485,7 @@ def combine_ranges(display: str, scene: Scene, reads: list[McapRead], expected: 
 def _mcap_scene(batch: ChannelBatch, display: str) -> Scene:
     try:
         obj = json.loads(batch.payloads[0])
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
         raise SceneError(f"/scene message: not valid JSON ({exc})", display) from exc
     return parse_scene(obj, display)
 

@@ -22,10 +22,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import pyarrow as pa
-import pyarrow.compute as pc
-import pyarrow.parquet as pq
 
-from pedcli.errors import InputError, ModelError, SchemaError
+from pedcli.errors import InputError, ModelError
+from pedcli.features.inputs import check_samples, check_sessions, session_counts
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
 from pedcli.io.outdir import check_out
@@ -122,13 +121,17 @@ def _read_group(tracks: Path, sessions: pd.DataFrame) -> list[SessionInput]:
     """Read only these sessions' rows of the ingest tables (Parquet row-group filters)."""
     ids = [str(s) for s in sessions["session_id"]]
     filt = [("session_id", "in", ids)]
-    peds = read_table(find_table(tracks, PEDESTRIANS), PEDESTRIANS, filters=filt)
+    ppath = find_table(tracks, PEDESTRIANS)
+    peds = read_table(ppath, PEDESTRIANS, filters=filt)
+    check_samples(peds, PEDESTRIANS.name, ppath)
     vpath = tracks / "vehicles.parquet"
     vehicles = read_table(vpath, VEHICLES, filters=filt) if vpath.exists() else pd.DataFrame(
         columns=VEHICLES.columns)
+    check_samples(vehicles, VEHICLES.name, vpath)
     gpath = tracks / "gaze.parquet"
     gaze = read_table(gpath, GAZE, filters=filt) if gpath.exists() else pd.DataFrame(
         columns=GAZE.columns)
+    check_samples(gaze, GAZE.name, gpath)
     return _session_inputs(peds, vehicles, gaze, sessions)
 
 
@@ -146,13 +149,6 @@ def _session_inputs(peds: pd.DataFrame, vehicles: pd.DataFrame, gaze: pd.DataFra
         inputs.append(SessionInput(by_p[sid], by_v.get(sid, vehicles.iloc[0:0]),
                                    by_g.get(sid, gaze.iloc[0:0]), row))
     return inputs
-
-
-def _check_known(ped_sessions: set[str], sess: pd.DataFrame) -> None:
-    unknown = sorted(str(s) for s in ped_sessions - set(sess["session_id"]))
-    if unknown:
-        raise InputError(f"pedestrians of session(s) {', '.join(map(str, unknown[:5]))} "
-                         "have no row in sessions.parquet")
 
 
 def session_groups(n_sessions: int, workers: int, parallel: bool) -> list[slice]:
@@ -292,15 +288,15 @@ def plan_groups(tracks: Path, op: OriginParams, tp: TrackingParams, seed: int,
     reads its own sessions' rows. ``context=False`` (constant velocity only) skips the
     hybrid model's origin context."""
     ppath = find_table(tracks, PEDESTRIANS)
-    sessions = read_table(find_table(tracks, SESSIONS), SESSIONS)
+    spath = find_table(tracks, SESSIONS)
+    sessions = read_table(spath, SESSIONS)
+    check_sessions(sessions, spath)
     sess = sessions.sort_values("session_id", kind="stable").reset_index(drop=True)
-    try:
-        ids = pq.read_table(ppath, columns=["session_id"]).column(0)
-    except (OSError, KeyError, pa.ArrowException) as exc:
-        raise SchemaError(f"cannot read the session_id column of the pedestrians table: "
-                          f"{exc}", ppath) from exc
-    present = {str(s) for s in pc.unique(ids).to_pylist()}
-    _check_known(present, sess)
+    known = set(sess["session_id"].astype(str))
+    present = set(session_counts(ppath, PEDESTRIANS, known))
+    for spec in (VEHICLES, GAZE):
+        if (tracks / f"{spec.name}.parquet").exists():
+            session_counts(tracks / f"{spec.name}.parquet", spec, known)
     sess = sess[sess["session_id"].astype(str).isin(present)].reset_index(drop=True)
     return [_GroupTask(tracks, sess.iloc[g], op, tp, seed, context)
             for g in session_groups(len(sess), pool.workers, pool.parallel)]

@@ -683,3 +683,58 @@ def _bytes(path: Path, data: bytes) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_bytes(data)
     return path
+
+
+# ---------------------------------------------------------------- round 3: tables that parse
+# but say something no recording says (found by mutating the sample tracks: each of these
+# ended in exit 0 with silently wrong numbers, or in an internal error)
+def _edit_rows(path: Path, edit: Callable[[pa.Table], pa.Table]) -> Path:
+    pq.write_table(edit(pq.read_table(path)), path)
+    return path
+
+
+def _set_cells(path: Path, column: str, rows: range | list[int], value: object) -> Path:
+    df = pq.read_table(path).to_pandas()
+    df.loc[list(rows), column] = value
+    pq.write_table(pa.Table.from_pandas(df, preserve_index=False), path)
+    return path
+
+
+for _stage in ("features", "predict"):
+    # counted twice: features found other crossings and gaps (exit 0)
+    _tracks_case(_stage, "pedestrians.parquet with every sample twice", lambda t: _edit_rows(
+        t / "pedestrians.parquet", lambda tab: pa.concat_tables([tab, tab])))
+    _tracks_case(_stage, "vehicles.parquet with every sample twice", lambda t: _edit_rows(
+        t / "vehicles.parquet", lambda tab: pa.concat_tables([tab, tab])))
+    # predict: a session twice doubled its origins (exit 0); features refused it already
+    _tracks_case(_stage, "sessions.parquet listing a session twice", lambda t: _edit_rows(
+        t / "sessions.parquet", lambda tab: pa.concat_tables([tab, tab.slice(0, 1)])))
+    # a road no data fits: features read it (exit 0), predict ended in an internal error
+    _tracks_case(_stage, "sessions.parquet with a lane width of 1e300 m", lambda t: _set_cells(
+        t / "sessions.parquet", "lane_width_m", [0], 1e300))
+    _tracks_case(_stage, "sessions.parquet with a negative crosswalk width", lambda t: _set_cells(
+        t / "sessions.parquet", "crosswalk_width_m", [0], -3.0))
+    _tracks_case(_stage, "sessions.parquet with an infinite origin", lambda t: _set_cells(
+        t / "sessions.parquet", "origin_x_m", [0], float("inf")))
+    # predict read 0 lanes (exit 0); features refused it already
+    _tracks_case(_stage, "sessions.parquet with 0 lanes", lambda t: _set_cells(
+        t / "sessions.parquet", "lanes", [0], 0))
+    # gaze kinds outside the log contract were counted as 'not a vehicle' (exit 0)
+    _tracks_case(_stage, "gaze.parquet with an unknown target kind", lambda t: _set_cells(
+        t / "gaze.parquet", "target_kind", range(0, 50), "alien"))
+    # predict read only the sessions of sessions.parquet: the other rows vanished (exit 0)
+    _tracks_case(_stage, "vehicles.parquet of a session sessions.parquet lacks",
+                 lambda t: _set_cells(t / "vehicles.parquet", "session_id", range(0, 50),
+                                      "ghost"))
+    _tracks_case(_stage, "pedestrians.parquet of a session sessions.parquet lacks",
+                 lambda t: _set_cells(t / "pedestrians.parquet", "session_id", range(0, 50),
+                                      "ghost"))
+
+# ingest: scenes that parse as JSON but overflowed (internal errors)
+case("ingest", "impossible scene road.lanes=10**30")(_scene_change("road.lanes", 10**30))
+case("ingest", "impossible scene road.lane_width_m=1e9")(_scene_change("road.lane_width_m", 1e9))
+case("ingest", "impossible scene crosswalk.width_m=1e300")(
+    _scene_change("crosswalk.width_m", 1e300))
+_add("ingest", "scene.json nested 100000 lists deep", lambda t, v: (
+    ["ingest", str(s := _csv_session(t, v))],
+    _text(s / "scene.json", "[" * 100000 + "]" * 100000)))
