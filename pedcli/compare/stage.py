@@ -56,6 +56,7 @@ from pedcli.io.atomic import atomic_outputs, write_text_atomic
 from pedcli.io.jsonio import write_json
 from pedcli.io.outdir import check_out
 from pedcli.io.parquet import find_table, read_table
+from pedcli.plausible import LIMITS
 from pedcli.provenance import file_sha256, library_versions
 from pedcli.results import FeaturesReport
 from pedcli.tables import ACTIONS_TABLE, CROSSINGS, GAPS, TableSpec, validate
@@ -132,7 +133,36 @@ def check_crossings(crossings: pd.DataFrame, path: str | Path | None = None) -> 
                 f"crossings table: column {col} has {int(bad.sum())} negative or infinite "
                 f"value(s), first {vals[i]} at session {df['session_id'].iloc[i]} crossing "
                 f"{df['crossing_id'].iloc[i]}; expected a finite value >= 0 or empty", path)
+        limit = LIMITS["speed_mps"] if col.endswith("_mps") else LIMITS["t_s"]
+        beyond = vals > limit
+        if beyond.any():
+            i = int(np.flatnonzero(beyond)[0])
+            raise InputError(
+                f"crossings table: column {col} has {int(beyond.sum())} value(s) no crosswalk "
+                f"scene holds, first {vals[i]:g} at session {df['session_id'].iloc[i]} "
+                f"crossing {df['crossing_id'].iloc[i]}; expected at most {limit:g}", path)
     return df
+
+
+# one row per key in each features table compare reads: a copy would count a crossing, a
+# gap or a sample twice in every distribution (gaps: two vehicles may open gaps at one
+# instant, so only a row repeated in every column is a copy)
+_ROW_KEYS = {"crossings": ("session_id", "pedestrian_id", "crossing_id"),
+             "actions": ("session_id", "pedestrian_id", "t_s")}
+
+
+def check_unique_rows(df: pd.DataFrame, name: str, path: str | Path | None = None) -> None:
+    """Raise :class:`InputError` when two rows of the ``name`` table share their key."""
+    keys = [k for k in _ROW_KEYS.get(name, tuple(df.columns)) if k in df.columns]
+    if not keys or df.empty:
+        return
+    dup = df.duplicated(keys)
+    if dup.any():
+        same = ", ".join(keys) if name in _ROW_KEYS else "values in every column"
+        first = df.loc[dup.idxmax(), keys[:3]]
+        where = ", ".join(f"{k} {first[k]}" for k in keys[:3])
+        raise InputError(f"{name} table: {int(dup.sum())} duplicated row(s) (same {same}), "
+                         f"first {where}; expected each once", path)
 
 
 def select_accepted_gaps(crossings: pd.DataFrame) -> GapSample:
@@ -482,6 +512,7 @@ def load_study(features: str | Path, tables: Sequence[TableSpec] = (CROSSINGS, G
     for spec in tables:
         path = given if spec is CROSSINGS and given.is_file() else find_table(folder, spec)
         df = read_table(path, spec)
+        check_unique_rows(df, spec.name, path)
         frames[spec.name] = check_crossings(df, path) if spec is CROSSINGS else df
         inputs[spec.name] = {"file": path.name, "sha256": file_sha256(path)}
     return Study(crossings=frames["crossings"], gaps=frames.get("gaps"),

@@ -27,6 +27,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from pedcli.errors import InputError, SchemaError
+from pedcli.plausible import LIMITS
 from pedcli.tables import ACTIONS, PREDICTIONS
 
 METRIC_KEYS = ("ade_m", "fde_m", "rmse_m", "min_ade_m", "min_fde_m")
@@ -112,10 +113,40 @@ def load_futures(path: str | Path) -> Futures:
     return futures_from_table(tab, p)
 
 
+# the numeric columns scored, and the limit of each (m, s; pedcli.plausible)
+_CHECKED = {"origin_s": LIMITS["t_s"], "horizon_s": LIMITS["t_s"], "x_m": LIMITS["x_m"],
+            "y_m": LIMITS["y_m"], "true_x_m": LIMITS["x_m"], "true_y_m": LIMITS["y_m"]}
+
+
+def _check_values(tab: pa.Table, path: str | Path | None) -> None:
+    """Every position and time finite and within what a scene holds (a missing truth is
+    null, never NaN), every origin state one of the automaton's: a NaN prediction would drop
+    its origin from the scores, 1e300 m would make them infinite, an unknown state would
+    vanish from the by-state table."""
+    for name, limit in _CHECKED.items():
+        col = tab.column(name)
+        if not pa.types.is_floating(col.type) and not pa.types.is_integer(col.type):
+            raise SchemaError(f"predictions table: column {name} is not numeric ({col.type})",
+                              path)
+        bad = pc.invert(pc.less_equal(pc.abs(col.cast(pa.float64())), limit))
+        n = pc.sum(bad.cast(pa.int64())).as_py() or 0  # nulls count as fine (no truth)
+        if n:
+            row = pc.index(pc.fill_null(bad, False), True).as_py()
+            raise SchemaError(f"predictions table: column {name} has {n} value(s) that are "
+                              f"NaN, infinite or beyond {limit:g} (row {row}: "
+                              f"{col[row].as_py()!r}; metres and seconds)", path)
+    states = pc.unique(tab.column("origin_state")).to_pylist()
+    unknown = sorted(str(s) for s in states if s not in ACTIONS)
+    if unknown:
+        raise SchemaError(f"predictions table: origin_state {unknown[0]!r} is not one of "
+                          f"{', '.join(ACTIONS)}", path)
+
+
 def futures_from_table(tab: pa.Table, path: str | Path | None = None) -> Futures:
     """Arrange a PREDICTIONS table (Arrow) as futures x steps."""
     if tab.num_rows == 0:
         raise InputError("the predictions table is empty: nothing to evaluate", path)
+    _check_values(tab, path)
     sess, _ = _codes(tab.column("session_id"))
     ped, _ = _codes(tab.column("pedestrian_id"))
     model, model_names = _codes(tab.column("model"))

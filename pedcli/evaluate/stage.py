@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 
 import pandas as pd
 
+from pedcli.errors import InputError, PedcliWarning
 from pedcli.evaluate.metrics import METRIC_KEYS, Evaluation, evaluate_futures, load_futures
 from pedcli.evaluate.plots import plot_error_by_state, plot_error_vs_horizon
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
@@ -19,14 +21,21 @@ ROW_COLUMNS = ["model", "horizon_s", *METRIC_KEYS, "n"]
 
 
 def _history_from_params(pred_path: Path) -> float | None:
+    """The observed history of ``predict``'s params.json beside the predictions (None when
+    absent or written by another stage); a params.json that is not JSON is an error."""
     params = (pred_path if pred_path.is_dir() else pred_path.parent) / "params.json"
-    if not params.exists():
+    if not params.is_file():
         return None
     try:
-        value = json.loads(params.read_text())["protocol"]["history_s"]
-    except (ValueError, KeyError, TypeError):
+        obj = json.loads(params.read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError) as exc:
+        raise InputError(f"not a readable params.json of `pedcli predict`: {exc}",
+                         params) from exc
+    try:
+        value = obj["protocol"]["history_s"]
+        return float(value) if value is not None else None
+    except (KeyError, TypeError, ValueError):
         return None
-    return float(value) if value is not None else None
 
 
 def run_evaluate(predictions: str | Path, out_dir: str | Path,
@@ -40,6 +49,10 @@ def run_evaluate(predictions: str | Path, out_dir: str | Path,
     fut = load_futures(pred)
     pred_file = pred / "predictions.parquet" if pred.is_dir() else pred
     ev = evaluate_futures(fut, _history_from_params(pred), max_horizon_s)
+    if ev.protocol["n_origins"] == 0:
+        warnings.warn(PedcliWarning(
+            f"{pred_file}: no origin has ground truth at every step up to "
+            f"{ev.protocol['horizons_s'][-1]:g} s: every metric is empty"), stacklevel=2)
     with atomic_outputs(out_dir, "evaluate") as stage:
         TrajectoryMetrics(protocol=ev.protocol, rows=ev.rows).save(stage)
         write_text_atomic(stage / "trajectory_metrics.csv",

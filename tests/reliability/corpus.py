@@ -738,3 +738,62 @@ case("ingest", "impossible scene crosswalk.width_m=1e300")(
 _add("ingest", "scene.json nested 100000 lists deep", lambda t, v: (
     ["ingest", str(s := _csv_session(t, v))],
     _text(s / "scene.json", "[" * 100000 + "]" * 100000)))
+
+
+# evaluate: predictions that parse but cannot be scored (before: a NaN future dropped its
+# origin from every metric, 1e300 m made them infinite with NumPy warnings, an unknown origin
+# state vanished from the by-state table; all exit 0); a params.json that is not JSON was
+# read as "no history"
+def _predictions(tmp: Path, edit: Callable[[dict[str, list[object]]], None] | None = None
+                 ) -> Path:
+    """A small valid predictions.parquet (2 origins x cv x 10 steps of 0.1 s), edited."""
+    from pedcli.tables import PREDICTIONS
+
+    rows: dict[str, list[object]] = {c: [] for c in PREDICTIONS.columns}
+    for origin in (1.0, 2.0):
+        for k in range(1, 11):
+            for col, val in (("session_id", "s1"), ("pedestrian_id", "p1"), ("origin_s", origin),
+                             ("model", "cv"), ("sample", 0), ("horizon_s", k / 10),
+                             ("x_m", 0.1 * k), ("y_m", 1.0), ("state", "approach"),
+                             ("origin_state", "approach"), ("true_x_m", 0.12 * k),
+                             ("true_y_m", 1.0)):
+                rows[col].append(val)
+    if edit is not None:
+        edit(rows)
+    folder = tmp / "predictions"
+    folder.mkdir(parents=True)
+    pq.write_table(pa.Table.from_pydict(rows, schema=PREDICTIONS.schema),
+                   folder / "predictions.parquet")
+    return folder / "predictions.parquet"
+
+
+def _cell(column: str, value: object) -> Callable[[dict[str, list[object]]], None]:
+    def edit(rows: dict[str, list[object]]) -> None:
+        rows[column][3] = value
+    return edit
+
+
+_add("evaluate", "predictions with a NaN position", lambda t, v: (
+    ["evaluate", str(p := _predictions(t, _cell("x_m", float("nan"))))], p))
+_add("evaluate", "predictions with a position of 1e300 m", lambda t, v: (
+    ["evaluate", str(p := _predictions(t, _cell("y_m", 1e300)))], p))
+_add("evaluate", "predictions with an infinite true position", lambda t, v: (
+    ["evaluate", str(p := _predictions(t, _cell("true_x_m", float("inf"))))], p))
+_add("evaluate", "predictions with an unknown origin state", lambda t, v: (
+    ["evaluate", str(p := _predictions(t, lambda rows: rows["origin_state"].__setitem__(
+        slice(None), ["dance"] * len(rows["origin_state"]))))], p))
+_add("evaluate", "params.json beside the predictions is not JSON", lambda t, v: (
+    ["evaluate", str(_predictions(t).parent)],
+    _text(t / "predictions" / "params.json", "{oops")))
+
+# compare: a features table with copies (counted twice in the CDFs, exit 0) or a walking speed
+# of 1e300 m/s (only negative and infinite values were refused)
+_add("compare", "crossings.parquet with every crossing twice", lambda t, v: (
+    ["compare", str(f := _copy_dir(v["features"], t / "features")), "--bootstrap", "0"],
+    _edit_rows(f / "crossings.parquet", lambda tab: pa.concat_tables([tab, tab]))))
+_add("compare", "gaps.parquet with every gap twice", lambda t, v: (
+    ["compare", str(f := _copy_dir(v["features"], t / "features")), "--bootstrap", "0"],
+    _edit_rows(f / "gaps.parquet", lambda tab: pa.concat_tables([tab, tab]))))
+_add("compare", "crossings with a walking speed of 1e300 m/s", lambda t, v: (
+    ["compare", str(f := _copy_dir(v["features"], t / "features")), "--bootstrap", "0"],
+    _edit_table(f / "crossings.parquet", "crossing_speed_mps", 0, 1e300)))
