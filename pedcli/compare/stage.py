@@ -159,7 +159,7 @@ def check_unique_rows(df: pd.DataFrame, name: str, path: str | Path | None = Non
     dup = df.duplicated(keys)
     if dup.any():
         same = ", ".join(keys) if name in _ROW_KEYS else "values in every column"
-        first = df.loc[dup.idxmax(), keys[:3]]
+        first = df.iloc[int(np.flatnonzero(dup.to_numpy())[0])]
         where = ", ".join(f"{k} {first[k]}" for k in keys[:3])
         raise InputError(f"{name} table: {int(dup.sum())} duplicated row(s) (same {same}), "
                          f"first {where}; expected each once", path)

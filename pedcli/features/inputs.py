@@ -12,6 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.compute as pc
@@ -42,7 +43,7 @@ def check_sessions(sess: pd.DataFrame, path: Path | str) -> None:
                               path) from exc
 
 
-def _scene_object(row: dict[str, Any]) -> dict[str, Any]:
+def _scene_object(row: dict[Any, Any]) -> dict[str, Any]:
     """A sessions row as the scene object of the log contract (plain Python values)."""
     return {
         "session_id": str(row["session_id"]), "participant_id": str(row["participant_id"]),
@@ -64,7 +65,7 @@ def check_samples(df: pd.DataFrame, name: str, path: Path | str) -> None:
         dup = df.duplicated(list(keys))
         n = int(dup.sum())
         if n:
-            first = df.loc[dup.idxmax(), list(keys)]
+            first = df.iloc[int(np.flatnonzero(dup.to_numpy())[0])]
             where = ", ".join(f"{k} {_plain(first[k])!r}" for k in keys)
             raise SchemaError(f"{name} table: {n} duplicated sample(s) (same "
                               f"{', '.join(keys)}), first {where}; expected one sample per "
@@ -74,7 +75,7 @@ def check_samples(df: pd.DataFrame, name: str, path: Path | str) -> None:
         if bad.any():
             raise SchemaError(f"gaze table: column target_kind has {int(bad.sum())} value(s) "
                               f"outside {', '.join(GAZE_TARGET_KINDS)} (first "
-                              f"{df.loc[bad.idxmax(), 'target_kind']!r})", path)
+                              f"{df['target_kind'].to_numpy()[bad.to_numpy()][0]!r})", path)
 
 
 def _plain(value: Any) -> Any:
