@@ -42,3 +42,29 @@ def test_pooled_rule_is_trains_svm_f1_by_crossing(tmp_path, shared_data, cli):
     assert len(rows) == 5 and set(rows[0]) == set(tool.RULES)
     assert np.mean([r["pooled"] for r in rows]) == pytest.approx(trained, abs=1e-9)
     assert all(0.0 <= r[n] <= 1.0 for r in rows for n in tool.RULES)
+
+
+def test_derived_inputs_read_only_the_seven_columns():
+    tool = _tool()
+    X = pd.DataFrame({"av_distance_m": [30.0, 12.0, 5.0], "av_speed_mps": [15.0, 4.0, 0.0],
+                      "ped_speed_mps": [0.0, 1.2, 0.5]})
+    tta = tool.time_to_arrival(X)
+    assert tta.tolist() == pytest.approx([2.0, 3.0, 5.0 / tool.MIN_AV_SPEED_MPS])
+    assert list(tool.INPUTS["seven"](X).columns) == list(X.columns)
+    assert tool.INPUTS["tta"](X)["tta_s"].tolist() == pytest.approx(tta.tolist())
+    assert tool.INPUTS["log_tta"](X)["log_tta"].tolist() == pytest.approx(np.log(tta).tolist())
+    swapped = tool.INPUTS["tta_for_distance"](X)
+    assert "av_distance_m" not in swapped and "tta_s" in swapped
+    assert list(X.columns) == ["av_distance_m", "av_speed_mps", "ped_speed_mps"]  # not edited
+
+
+def test_train_fraction_keeps_whole_crossings():
+    tool = _tool()
+    crossings = np.repeat(np.array(["a", "b", "c", "d"]), [3, 2, 4, 1])
+    train = np.array([0, 1, 2, 3, 4, 5, 6, 7, 8])  # crossing "d" (row 9) is the test part
+    kept = tool.keep_crossings(train, crossings, 2 / 3, np.random.default_rng(0))
+    keys = set(crossings[kept].tolist())
+    assert len(keys) == 2 and keys <= {"a", "b", "c"}
+    for k in keys:  # every row of a kept crossing, none of the others
+        assert set(kept.tolist()) >= set(np.flatnonzero(crossings == k).tolist())
+    assert set(kept.tolist()) <= set(train.tolist())
