@@ -20,7 +20,9 @@
    process, alternated ``--workers-runs`` times: wall times (median and best), their ratio
    (``workers<N>_speedup``, of the medians), the load average before each run, and whether
    the ``classifier_metrics.json`` models (and the whole file, and ``gap_model.skops``) are
-   identical.
+   identical. With N = 2 also what bounds the speed-up (``serial_floor``): train's start-up
+   in a fresh process, alone and two at once, and one SVM tuning alone and two at once; from
+   them the most any scheduling of the tasks could give on this machine.
 
 Results print as rich tables and are saved to ``benchmarks/results/bench_train.json``;
 the stage outputs stay in ``--out`` (default: a temporary folder).
@@ -127,6 +129,78 @@ def simulated_gaps(out: Path, participants: int, seed: int) -> Path:
     return out / "features" / "gaps.parquet"
 
 
+# A fresh interpreter doing train's start-up: the CLI and the stage's imports (before them no
+# task exists, so no worker count shortens them).
+STARTUP_CODE = "import pedcli.cli.train, pedcli.gapmodel.stage"
+# A fresh interpreter tuning the SVM on the whole table (24 grid points x inner folds, as one
+# tuning task of train), started on "go" from stdin, printing its wall and CPU seconds.
+TUNE_CODE = """
+import json, sys, time
+import numpy as np
+from threadpoolctl import threadpool_limits
+from pedcli.gapmodel.dataset import load_gaps
+from pedcli.gapmodel.svm import candidates
+from pedcli.gapmodel.tasks import TuneTask, make_part, run_tune
+threadpool_limits(1)
+data = load_gaps(sys.argv[1], None)
+part, _ = make_part(data.features, data.y, None, 0, np.arange(len(data.y)), None)
+print("ready", flush=True)
+sys.stdin.readline()
+t, c = time.perf_counter(), time.process_time()
+run_tune(TuneTask(part, tuple(candidates(None))))
+print(json.dumps([time.perf_counter() - t, time.process_time() - c]), flush=True)
+"""
+
+
+def _at_once(code: str, n: int, *args: str) -> list[float]:
+    """Wall seconds of ``n`` fresh interpreters running ``code`` at the same time: with a
+    "ready" handshake (``TUNE_CODE``) each times its own work; otherwise the whole process."""
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(REPO)}
+    if "ready" not in code:
+        t0 = time.perf_counter()
+        procs = [subprocess.Popen([sys.executable, "-c", code, *args], env=env)
+                 for _ in range(n)]
+        ends = []
+        for p in procs:
+            p.wait()
+            ends.append(time.perf_counter() - t0)
+        return ends
+    children = [subprocess.Popen([sys.executable, "-c", code, *args], env=env, text=True,
+                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                 stderr=subprocess.DEVNULL) for _ in range(n)]
+    for c in children:
+        assert c.stdout is not None and c.stdout.readline().strip() == "ready"
+    for c in children:
+        assert c.stdin is not None
+        c.stdin.write("go\n")
+        c.stdin.flush()
+    return [float(json.loads(c.communicate()[0])[0]) for c in children]
+
+
+def serial_floor(gaps: Path, one_worker_s: float, runs: int) -> dict[str, Any]:
+    """What bounds ``train --workers 2`` on this machine, measured in fresh processes
+    (medians of ``runs``): train's start-up (``STARTUP_CODE``), alone and two at once; one
+    SVM tuning (``TUNE_CODE``) alone and two at once (two cores that do not run two tasks
+    in the time of one slow each other's tasks by ``tune_slowdown``). With the start-up S
+    serial and the rest of a one-worker run (``one_worker_s`` - S) at best halved but slowed
+    by ``tune_slowdown``, two workers take at least ``bound_s``: ``speedup_bound`` is the
+    most any scheduling can give, and ``startup_s_for_1.7x`` the start-up 1.7x would need."""
+    startup = [_at_once(STARTUP_CODE, 1)[0] for _ in range(runs)]
+    startup2 = [max(_at_once(STARTUP_CODE, 2)) for _ in range(runs)]
+    tune = [_at_once(TUNE_CODE, 1, str(gaps))[0] for _ in range(runs)]
+    tune2 = [max(_at_once(TUNE_CODE, 2, str(gaps))) for _ in range(runs)]
+    S = float(np.median(startup))
+    slow = float(np.median(tune2) / np.median(tune))
+    bound = S + (one_worker_s - S) / 2 * slow
+    need = (one_worker_s / 1.7 - one_worker_s * slow / 2) / (1 - slow / 2) if slow < 2 else None
+    return {"startup_s": S, "startup_two_at_once_s": float(np.median(startup2)),
+            "tune_alone_s": float(np.median(tune)),
+            "tune_two_at_once_s": float(np.median(tune2)), "tune_slowdown": slow,
+            "one_worker_s": one_worker_s, "bound_s": bound,
+            "speedup_bound": one_worker_s / bound, "startup_s_for_1.7x": need,
+            "load_1min_after": os.getloadavg()[0]}
+
+
 def workers_check(out: Path, workers: int, participants: int, runs: int) -> dict[str, Any]:
     """``pedcli train GAPS`` (default protocol, ranking included) on a simulated study with
     ``--workers 1`` and ``--workers N``, alternated ``runs`` times: wall times (process start
@@ -160,7 +234,8 @@ def workers_check(out: Path, workers: int, participants: int, runs: int) -> dict
                      f"({len(pd.read_parquet(gaps))} gaps)",
             "wall_s": times, "median_s": med, "speedup_median": speedup,
             "speedup_best": min(times["1"]) / min(times[str(workers)]),
-            "load_1min_before_runs": loads, "identical": same}
+            "load_1min_before_runs": loads, "identical": same,
+            "serial_floor": serial_floor(gaps, med["1"], runs) if workers == 2 else None}
 
 
 def main() -> None:
