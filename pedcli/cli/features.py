@@ -56,6 +56,9 @@ def features_cmd(
         caption="passings: vehicles reaching a pedestrian's x; gaps: those evaluated (in wait, "
         "or approaching inside the decision zone), features from samples at or before the gap "
         f"start; accepted: crossed before the next passing. Written to {result.out_dir}")
+    if tot.get("pedestrians_single_sample", 0):
+        warn(f"{tot['pedestrians_single_sample']} pedestrian(s) seen in a single sample (no "
+             "velocity): labelled, but no gap or crossing is evaluated for them")
     if rep["sessions_without_gaze"]:
         warn(f"{len(rep['sessions_without_gaze'])} session(s) without gaze (gaze_ratio NaN): "
              + ", ".join(rep["sessions_without_gaze"][:10]))

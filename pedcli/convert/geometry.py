@@ -146,7 +146,7 @@ def read_px_per_m(path: str | Path) -> float:
     p = Path(path)
     if not p.is_file():
         raise InputError("missing pixel-to-metre ratio file", p)
-    text = p.read_text(encoding="utf-8", errors="replace").strip()
+    text = p.read_text(encoding="utf-8-sig", errors="replace").strip()
     try:
         ratio = float(text)
     except ValueError:

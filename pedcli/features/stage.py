@@ -120,7 +120,7 @@ def process_session(task: SessionTask) -> SessionOutput:
     gaze = Gaze.from_frame(task.gaze, p.gaps.gaze_min_confidence)
     road = Road(half, zone)
     actions, gaps, crossings = [], [], []
-    n_pass = n_incomplete = n_no_next = n_no_traffic = 0
+    n_pass = n_incomplete = n_no_next = n_no_traffic = n_single = 0
     peds = task.pedestrians
     for pid in sorted(pd.unique(peds["pedestrian_id"]).tolist()):
         rows = peds[peds["pedestrian_id"] == pid]
@@ -128,6 +128,10 @@ def process_session(task: SessionTask) -> SessionOutput:
         actions.append(pd.DataFrame({
             "pedestrian_id": pid, "t_s": tr.t, "x_m": tr.x, "y_m": tr.y,
             "vx_mps": tr.vx, "vy_mps": tr.vy, "action": code_names(tr.label)}))
+        if len(tr.t) < 2:
+            # one sample has no velocity: its speed, wait and crossing would be made up
+            n_single += 1
+            continue
         _, vids, instants = passing_events(tr, veh, p.gaps.max_stale_s)
         order = np.argsort(instants, kind="stable")
         cr, inc = pedestrian_crossings(tr, veh, half, p, instants[order], vids[order])
@@ -152,6 +156,7 @@ def process_session(task: SessionTask) -> SessionOutput:
     report = {
         **ids,
         "pedestrians": int(peds["pedestrian_id"].nunique()),
+        "pedestrians_single_sample": n_single,
         "pedestrian_samples": len(peds),
         "vehicles": len(veh.ids),
         "vehicle_samples": len(task.vehicles),

@@ -128,3 +128,12 @@ def test_site_file_matches_the_measurement_of_every_shared_clip(shared_data: Pat
         assert abs(g.road_heading_rad - math.pi / 2) < math.radians(2), sid
         heading = replace(g, direction=stored["direction"]).road_heading_rad
         assert heading == pytest.approx(stored["road_heading_rad"], abs=1e-3)
+
+
+@pytest.mark.parametrize("raw", [b"\xef\xbb\xbf28.25\n", b"28.25\r\n", b"  28.25  \n\n", b"28.25"],
+                         ids=["utf-8 BOM", "CRLF", "spaces and blank lines", "no line break"])
+def test_ratio_file_written_by_other_tools_is_read(tmp_path: Path, raw: bytes) -> None:
+    # a BOM (Windows editors) was "expected one number, found '\ufeff28.25'"
+    ratio = tmp_path / "intersection_11_ratio_pixel2meter.txt"
+    ratio.write_bytes(raw)
+    assert read_px_per_m(ratio) == 28.25

@@ -98,3 +98,19 @@ def test_two_pedestrians_at_the_same_place_get_the_same_features() -> None:
     assert len(a) == len(b) >= 2
     pd.testing.assert_frame_equal(a[[*FEATURES, "accepted", "gap_start_s"]],
                                   b[[*FEATURES, "accepted", "gap_start_s"]])
+
+
+def test_pedestrians_seen_in_a_single_sample_get_no_gaps_and_are_counted() -> None:
+    # a crowd of one-frame detections at the kerb while cars pass: before, each such
+    # pedestrian was labelled waiting with speed 0.0 m/s and got evaluated gaps
+    tables = _scene(np.array([0, 10, 40]), np.array([-0.5, -0.5, -0.5]),
+                    np.array([3.8, 3.8, 3.8]), 40.0, [15.0, 25.0, 35.0])
+    single = pd.DataFrame({"session_id": "s1", "pedestrian_id": [f"once{k}" for k in range(5)],
+                           "t_s": [14.9, 14.95, 24.9, 24.95, 34.9], "x_m": -0.4, "y_m": 3.8})
+    tables["pedestrians"] = pd.concat([tables["pedestrians"], single], ignore_index=True)
+    out, report = extract(tables)
+    gaps = out["gaps"]
+    assert len(gaps) > 0 and set(gaps["pedestrian_id"]) == {"ped1"}
+    assert set(single["pedestrian_id"]) <= set(out["actions"]["pedestrian_id"])
+    assert report["totals"]["pedestrians_single_sample"] == 5
+    assert report["sessions"][0]["pedestrians_single_sample"] == 5
