@@ -63,7 +63,7 @@ class ResultFile:
         p = Path(path)
         try:
             data = json.loads(p.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, ValueError) as exc:
+        except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
             raise InputError(f"not a readable JSON result file: {exc}", p) from exc
         check(cls, data, p)
         names = {f.name for f in fields(cls)} - {"extra"}

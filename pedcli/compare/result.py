@@ -165,7 +165,7 @@ class ComparisonResult:
         p = Path(path)
         try:
             data = json.loads(p.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
             raise InputError(f"cannot read comparison.json: {exc}", p) from exc
         _validate(data, p)
         return cls(**data)

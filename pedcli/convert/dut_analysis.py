@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 
 from pedcli.errors import InputError
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
@@ -41,7 +42,35 @@ KEY = ["session_id", "pedestrian_id", "origin_s"]
 def _read(path: Path) -> pd.DataFrame:
     if not path.is_file():
         raise InputError("missing; run pipelines/dut.yaml first", path)
-    return pd.read_parquet(path)
+    try:
+        return pd.read_parquet(path)
+    except (OSError, ValueError, pa.ArrowException) as exc:
+        raise InputError(f"not a readable Parquet table: {exc}", path) from exc
+
+
+def _report_clips(rep: dict[str, Any], path: Path) -> list[dict[str, Any]]:
+    """The clips of convert_report.json, each with the two entries the breakdown reads."""
+    clips = rep.get("clips", [])
+    ok = isinstance(clips, list) and all(
+        isinstance(c, dict) and isinstance(c.get("crosswalk_vehicles"), list)
+        and isinstance(c.get("crosswalk_vehicle_speed_mps"), dict)
+        and "median" in c["crosswalk_vehicle_speed_mps"] for c in clips)
+    if not ok:
+        raise InputError("clips: expected a list of clip entries with crosswalk_vehicles and "
+                         "crosswalk_vehicle_speed_mps.median (the report of `pedcli convert "
+                         "dut`)", path)
+    return clips
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    """A JSON object file of an earlier stage (InputError naming it when unreadable)."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError) as exc:
+        raise InputError(f"not a readable JSON file: {exc}", path) from exc
+    if not isinstance(data, dict):
+        raise InputError(f"expected a JSON object, found {type(data).__name__}", path)
+    return data
 
 
 def transition_table(pred: pd.DataFrame, horizon_s: float,
@@ -93,8 +122,9 @@ def observed_behaviour(features: Path, convert_report: Path) -> dict[str, Any]:
     crossings = _read(features / "crossings.parquet")
     gaps = _read(features / "gaps.parquet")
     actions = _read(features / "actions.parquet")
-    rep = json.loads(convert_report.read_text()) if convert_report.is_file() else {}
-    speeds = [c["crosswalk_vehicle_speed_mps"]["median"] for c in rep.get("clips", [])]
+    rep = _read_json(convert_report) if convert_report.is_file() else {}
+    clips = _report_clips(rep, convert_report)
+    speeds = [c["crosswalk_vehicle_speed_mps"]["median"] for c in clips]
     wait = crossings["wait_time_s"].dropna()
     return {
         "pedestrians": int(actions.groupby(["session_id", "pedestrian_id"]).ngroups),
@@ -109,7 +139,7 @@ def observed_behaviour(features: Path, convert_report: Path) -> dict[str, Any]:
         "gaps_evaluated": len(gaps),
         "gaps_accepted": int(gaps["accepted"].sum()),
         "gaps_with_a_next_approaching_vehicle": int(gaps["av_distance_m"].notna().sum()),
-        "crosswalk_cars": sum(len(c["crosswalk_vehicles"]) for c in rep.get("clips", [])),
+        "crosswalk_cars": sum(len(c["crosswalk_vehicles"]) for c in clips),
         "crosswalk_car_median_speed_mps_by_clip": speeds,
     }
 
@@ -198,7 +228,7 @@ def breakdown(results: str | Path, tuning_sessions: list[str] | None = None) -> 
     pred_dir = root / "predictions"
     pred = _read(pred_dir / "predictions.parquet")
     params_path = pred_dir / "params.json"
-    params = json.loads(params_path.read_text()) if params_path.is_file() else {}
+    params = _read_json(params_path) if params_path.is_file() else {}
     horizon = float(params.get("protocol", {}).get("horizon_s", pred["horizon_s"].max()))
     tab, n = transition_table(pred, horizon)
     split: dict[str, Any] = {}
@@ -241,7 +271,7 @@ def evaluation_comparison(evaluation: Path) -> dict[str, Any]:
         if params.is_file():
             out["evaluation_protocol"] = {
                 **out["evaluation_protocol"],
-                "scoring": json.loads(params.read_text(encoding="utf-8")).get("scoring")}
+                "scoring": _read_json(params).get("scoring")}
         out["by_horizon"] = model_comparison(metrics.rows)
         out["goal"] = goal_check(out["by_horizon"])
     if s.is_file():

@@ -107,7 +107,7 @@ def read_manifest(folder: str | Path) -> dict[str, object] | None:
     path = Path(folder) / MANIFEST
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):
         return None
     if not isinstance(data, dict) or not isinstance(data.get("stage"), str) \
             or not isinstance(data.get("files"), list):

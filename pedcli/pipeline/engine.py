@@ -88,7 +88,7 @@ def _check_state_file(pipeline: Pipeline) -> None:
         return
     try:
         json.loads(state.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
         raise PipelineError(f"the pipeline state file is unreadable ({exc}); delete it to "
                             "rerun every stage", state) from exc
 

@@ -56,7 +56,7 @@ class ResultDir:
             p = self.files[name]
             try:
                 self._json[name] = json.loads(p.read_text(encoding="utf-8"))
-            except (OSError, UnicodeDecodeError, ValueError) as exc:
+            except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
                 raise InputError(f"not a readable JSON result file: {exc}", p) from exc
         return self._json[name]
 

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
 
-from pedcli.convert.dut_analysis import transition_table
+from pedcli.convert.dut_analysis import observed_behaviour, transition_table
+from pedcli.errors import InputError
 
 
 def _origin(pid: str, states: list[str], hybrid_x: np.ndarray, cv_x: np.ndarray,
@@ -73,3 +76,31 @@ def test_clip_group_comparison_uses_only_the_given_clips() -> None:
     assert [r["horizon_s"] for r in rows] == [3.0, 5.0]
     assert rows[1]["n"] == 1 and rows[1]["ade_hybrid_m"] == pytest.approx(0.0)
     assert rows[1]["ade_cv_m"] == pytest.approx(2.0) and rows[1]["rmse_cv_m"] == pytest.approx(2.0)
+
+
+@pytest.mark.parametrize(("text", "problem"), [
+    ("{oops", "not a readable JSON file"),
+    ("[" * 50000 + "]" * 50000, "not a readable JSON file"),  # was a RecursionError
+    ("[1, 2]", "expected a JSON object"),
+    ('{"clips": [1, 2]}', "clips: expected a list of clip entries"),  # was a TypeError
+])
+def test_unreadable_convert_report_names_the_file(tmp_path: Path, text: str,
+                                                  problem: str) -> None:
+    features = tmp_path / "features"
+    features.mkdir()
+    for name in ("crossings", "gaps", "actions"):
+        pd.DataFrame({"wait_time_s": [0.5]}).to_parquet(features / f"{name}.parquet")
+    report = tmp_path / "convert_report.json"
+    report.write_text(text)
+    with pytest.raises(InputError, match=problem) as err:
+        observed_behaviour(features, report)
+    assert err.value.path == str(report)
+
+
+def test_unreadable_features_table_names_the_file(tmp_path: Path) -> None:
+    features = tmp_path / "features"
+    features.mkdir()
+    (features / "crossings.parquet").write_bytes(b"PAR1 and then nothing")
+    with pytest.raises(InputError, match="not a readable Parquet table") as err:
+        observed_behaviour(features, tmp_path / "convert_report.json")
+    assert err.value.path == str(features / "crossings.parquet")

@@ -797,3 +797,8 @@ _add("compare", "gaps.parquet with every gap twice", lambda t, v: (
 _add("compare", "crossings with a walking speed of 1e300 m/s", lambda t, v: (
     ["compare", str(f := _copy_dir(v["features"], t / "features")), "--bootstrap", "0"],
     _edit_table(f / "crossings.parquet", "crossing_speed_mps", 0, 1e300)))
+
+# report: a result file nested deeper than Python's JSON reader recurses (an internal
+# RecursionError before)
+_add("report", "result file nested 50000 lists deep", lambda t, v: (
+    ["report", str(p := _text(t / "trajectory_metrics.json", "[" * 50000 + "]" * 50000))], p))
