@@ -36,7 +36,8 @@ from pedcli.errors import InputError, SceneError, SchemaError
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
 from pedcli.io.log_writer import SessionLog, write_csv_session
-from pedcli.scene import Scene
+from pedcli.plausible import LIMITS
+from pedcli.scene import Scene, parse_scene
 
 SCHEMA_RESOURCE = "convert_tracks_spec.schema.json"
 DEFAULT_CONDITION = "unknown"
@@ -151,6 +152,10 @@ def _source_rows(spec: dict[str, Any], src: dict[str, Any], root: Path,
     cols = _columns(spec, src)
     fps = src.get("fps", spec.get("fps"))
     scale = float(src.get("unit_scale", spec.get("unit_scale", 1.0)))
+    for name, value in (("fps", fps), ("unit_scale", scale)):
+        # YAML's .nan and .inf pass the schema's "greater than 0"
+        if value is not None and not math.isfinite(float(value)):
+            raise InputError(f"{key}: {name} must be a finite number, found {value}", spec_path)
     patterns = [src["files"]] if isinstance(src["files"], str) else src["files"]
     files: list[Path] = []
     for pat in patterns:
@@ -313,7 +318,29 @@ def build_scene(cfg: dict[str, Any], agents: Agents, ids: tuple[str, str, str],
                   crosswalk_width_m=float(cfg["crosswalk_width_m"]), lanes=lanes,
                   lane_width_m=lane_width, one_way=bool(cfg.get("one_way", True)),
                   decision_zone_m=float(cfg.get("decision_zone_m", 3.0)))
-    return scene, how
+    try:  # the checks ingest applies to every scene: a NaN width, 10**21 lanes
+        return parse_scene(scene.to_dict()), how
+    except SceneError as exc:
+        raise SceneError(f"{key}: {exc.message}", spec_path) from exc
+
+
+def _check_near(agents: Agents, scene: Scene, key: str, spec_path: Path) -> None:
+    """Every sample within pedcli.plausible's distance of the crosswalk centre: a wrong
+    unit_scale (1e300, millimetres read as kilometres) would write samples ingest drops."""
+    limit = LIMITS["x_m"]
+    for kind, df in (("pedestrian", agents.pedestrians), ("vehicle", agents.vehicles)):
+        if df.empty:
+            continue
+        d = np.hypot(df["x"].to_numpy(float) - scene.origin_x_m,
+                     df["y"].to_numpy(float) - scene.origin_y_m)
+        far = ~(d <= limit)
+        if far.any():
+            i = int(np.argmax(far))
+            raise SchemaError(f"{key}: {int(far.sum())} {kind} sample(s) lie more than "
+                              f"{limit:g} m from the crosswalk centre (first {kind} "
+                              f"{df['id'].iloc[i]} at ({df['x'].iloc[i]:g}, "
+                              f"{df['y'].iloc[i]:g}) m): check unit_scale and the scene",
+                              spec_path)
 
 
 def convert_tracks(spec_path: str | Path, out: str | Path) -> dict[str, Any]:
@@ -339,6 +366,7 @@ def convert_tracks(spec_path: str | Path, out: str | Path) -> dict[str, Any]:
             ids = (sid, sess.get("participant_id", sid),
                    sess.get("condition", spec.get("condition", DEFAULT_CONDITION)))
             scene, how = build_scene(_scene_config(spec, sess), agents, ids, f"{key}.scene", p)
+            _check_near(agents, scene, key, p)
             log = SessionLog(scene=scene, pedestrians=pd.DataFrame({
                 "t_s": agents.pedestrians["t_s"], "pedestrian_id": agents.pedestrians["id"],
                 "x": agents.pedestrians["x"], "y": agents.pedestrians["y"]}),

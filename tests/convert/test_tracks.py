@@ -125,6 +125,13 @@ def test_scene_without_kerbs_road_from_the_vehicles_path(tmp_path):
     (lambda s: s.update(colums={}), "unknown key(s) 'colums'"),
     (lambda s: s["sessions"][0]["sources"][0].update(files="nothing*.csv"),
      "sessions[0].sources[0].files"),
+    # found by fuzzing: 10**21 lanes was an internal TypeError, a NaN lane width and a
+    # unit_scale of 1e300 (positions of 1e300 m) were written as sessions (exit 0)
+    (lambda s: s["scene"].update(lanes=10**21), "sessions[0].scene: scene: road.lanes"),
+    (lambda s: s["scene"].update(lane_width_m=math.nan),
+     "sessions[0].scene: scene: road.lane_width_m must be a finite number"),
+    (lambda s: s.update(unit_scale=1e300), "sessions[0]: 1 pedestrian sample(s) lie more"),
+    (lambda s: s.update(unit_scale=math.inf), "unit_scale must be a finite number"),
 ])
 def test_bad_spec_is_one_line_naming_the_key(tmp_path, change, key):
     pd.DataFrame({"t": [0.0, 0.1], "id": [1, 1], "x": [0.0, 0.1], "y": [0.0, 0.0]}).to_csv(
