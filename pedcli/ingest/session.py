@@ -16,7 +16,14 @@ from typing import IO, Any
 import numpy as np
 import pyarrow as pa
 
-from pedcli.errors import McapError, PedcliError, SceneError, SchemaError, StrictModeError
+from pedcli.errors import (
+    InputError,
+    McapError,
+    PedcliError,
+    SceneError,
+    SchemaError,
+    StrictModeError,
+)
 from pedcli.frames import world_to_crosswalk
 from pedcli.ingest.decode import TOPIC_FIELDS, check_fields, decode_batch
 from pedcli.ingest.streams import StreamBounds, StreamCounts, StreamWriter, merge_parts
@@ -503,6 +510,9 @@ def ingest_csv(index: int, folder: Path, display: str, part_prefix: Path,
     for sd in STREAMS:
         file = folder / CSV_FILES[sd.name]
         shown = f"{display.rstrip('/')}/{CSV_FILES[sd.name]}"
+        if file.is_symlink() and not file.exists():
+            # present but unreadable: a broken link is not an absent optional stream
+            raise InputError("broken symbolic link (its target does not exist)", shown)
         if not file.exists():
             if not sd.optional:
                 raise SchemaError(f"no {CSV_FILES[sd.name]}; every CSV session needs one "

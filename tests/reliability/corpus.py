@@ -802,3 +802,14 @@ _add("compare", "crossings with a walking speed of 1e300 m/s", lambda t, v: (
 # RecursionError before)
 _add("report", "result file nested 50000 lists deep", lambda t, v: (
     ["report", str(p := _text(t / "trajectory_metrics.json", "[" * 50000 + "]" * 50000))], p))
+
+# ingest: a broken link where an optional stream's file belongs was read as "no gaze" /
+# "no vehicles" (exit 0, the stream silently absent)
+for _name in ("vehicles.csv", "gaze.csv"):
+    _add("ingest", f"{_name} is a dangling symlink", lambda t, v, n=_name: (
+        ["ingest", str(s := _csv_session(t, v))], _dangling_replacing(s / n)))
+
+
+def _dangling_replacing(path: Path) -> Path:
+    path.unlink()
+    return _dangling(path)
