@@ -27,6 +27,13 @@ only; the caller leaves the held-out ones out):
   ``approach`` from the approach gaps after the approach start, ``walkaway`` from the
   approach starts (the last second before one is spent at the ball box).
 
+- ``task.spawn_gap_probs``: how often each spawn gap (3 s, 5 s) follows a vehicle. The
+  paper gives the two values, not their odds. The first gap of every crossing is met on the
+  sidewalk, where no vehicle reacts, at a vehicle pass (the participants set off from the
+  ball box as a vehicle passes), before any decision: its next vehicle is one spawn gap
+  behind at full speed, spawn gap x the fitted full speed (within
+  :data:`SPACING_TOLERANCE_M`). The share of each spacing among those rows.
+
 The distance along the kerb of a row is sqrt(cw^2 - curb^2): the table's ``cw_distance_m``
 is the distance to the crosswalk's kerb point (``pedcli.features.geometry.cw_distance``).
 """
@@ -49,6 +56,9 @@ CREEP_MAX_MPS = GuardThresholds().wait_speed_mps
 GAZE_CONCENTRATION = 10.0
 #: Smallest distance along the kerb used in the log (m): the table rounds to centimetres.
 MIN_ALONG_M = 0.01
+#: A first gap's next vehicle is at a spawn spacing when within this of spawn gap x full
+#: speed (m); the real table's first gaps cluster at 44-50 and 74-81 m.
+SPACING_TOLERANCE_M = 3.5
 
 
 def along_kerb_m(df: pd.DataFrame) -> pd.Series:
@@ -116,11 +126,30 @@ def fit_gaze(df: pd.DataFrame) -> dict[str, float | list[float]]:
     return out
 
 
-def fit_behaviour(df: pd.DataFrame) -> dict[str, float | list[float]]:
-    """The closed-form behaviour fits of a gaps table, by parameter path."""
+def fit_spawn_probs(df: pd.DataFrame, spawn_gaps_s: list[float],
+                    full_speed_mps: float) -> list[float]:
+    """Share of each spawn gap among the first gaps of the crossings (see module)."""
+    first = df.sort_values(["session_id", "crossing_id", "gap_start_s"]).drop_duplicates(
+        ["session_id", "crossing_id"])
+    d = first["av_distance_m"].to_numpy(dtype=np.float64)
+    counts = np.asarray([(np.abs(d - g * full_speed_mps) <= SPACING_TOLERANCE_M).sum()
+                         for g in spawn_gaps_s], dtype=np.float64)
+    if counts.sum() < 1:
+        raise ValueError("no first gap of a crossing at a spawn spacing in the table")
+    return [float(c) for c in counts / counts.sum()]
+
+
+def fit_behaviour(df: pd.DataFrame, spawn_gaps_s: list[float] | None = None,
+                  full_speed_mps: float = 15.6) -> dict[str, float | list[float]]:
+    """The closed-form behaviour fits of a gaps table, by parameter path (the spawn gap
+    odds for ``spawn_gaps_s`` at ``full_speed_mps`` when given)."""
     median, sigma = fit_wait_x(df)
-    return {"task.ball_distance_m": fit_ball_distance(df),
-            "pedestrian.wait_x_lognormal_m": [median, sigma], **fit_creep(df), **fit_gaze(df)}
+    out: dict[str, float | list[float]] = {
+        "task.ball_distance_m": fit_ball_distance(df),
+        "pedestrian.wait_x_lognormal_m": [median, sigma], **fit_creep(df), **fit_gaze(df)}
+    if spawn_gaps_s is not None:
+        out["task.spawn_gap_probs"] = fit_spawn_probs(df, spawn_gaps_s, full_speed_mps)
+    return out
 
 
 def set_path(params: dict[str, Any], path: str, value: Any) -> None:

@@ -284,7 +284,11 @@ def refit_params(gaps_csv: str | Path, params_path: str | Path,
     dec["heldout_scale"] = fitted["heldout_scale"]
     if "delay_fit" in fitted:
         dec["delay_fit"] = fitted["delay_fit"]
-    for path, value in fit_behaviour(gaps[~gaps["participant_id"].isin(holdout)]).items():
+    task = params.get("task", {})
+    spawn = ([float(g) for g in task["spawn_gaps_s"]], float(task["full_speed_mps"][0])) \
+        if "spawn_gaps_s" in task and "full_speed_mps" in task else (None, 15.6)
+    for path, value in fit_behaviour(gaps[~gaps["participant_id"].isin(holdout)],
+                                     *spawn).items():
         set_path(params, path, value)
     p.write_text(json.dumps(params, indent=2, sort_keys=False) + "\n", encoding="utf-8")
     return params

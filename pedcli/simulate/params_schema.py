@@ -113,6 +113,7 @@ SENSORS = obj({
 TASK = obj({
     "crossings": num(1, 1000, integer=True),
     "spawn_gaps_s": {"type": "array", "items": num(0.5, 600), "minItems": 1},
+    "spawn_gap_probs": {"type": "array", "items": num(0, 1), "minItems": 1},
     "dt_s": num(0.001, 0.5), "warmup_s": num(0, 600), "end_pause_s": num(0, 600),
     "max_session_s": num(1, 1e6), "decision_zone_m": num(0, 100),
     "ball_distance_m": num(1, 100), "full_speed_mps": pair(0, 60, ordered=False),
@@ -154,11 +155,20 @@ def _ordered_problems(doc: Any, schema: dict[str, Any], where: str) -> str | Non
     return None
 
 
+def _spawn_problem(task: dict[str, Any]) -> str | None:
+    """``task.spawn_gap_probs``: one probability per spawn gap, summing to 1."""
+    probs = task["spawn_gap_probs"]
+    if len(probs) != len(task["spawn_gaps_s"]) or abs(sum(probs) - 1.0) > 1e-6:
+        return (f"task.spawn_gap_probs must be one probability per task.spawn_gaps_s entry "
+                f"({len(task['spawn_gaps_s'])}) summing to 1, found {json.dumps(probs)[:40]}")
+    return None
+
+
 def problem(doc: Any) -> str | None:
     """The first violation of :data:`SCHEMA` in ``doc`` as text naming the key, or None."""
     errors = sorted(_VALIDATOR.iter_errors(doc), key=lambda e: list(map(str, e.absolute_path)))
     if not errors:
-        return _ordered_problems(doc, SCHEMA, "")
+        return _ordered_problems(doc, SCHEMA, "") or _spawn_problem(doc["task"])
     err = errors[0]
     where = ".".join(str(p) for p in err.absolute_path) or "the file"
     if err.validator == "required":

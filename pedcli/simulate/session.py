@@ -28,6 +28,7 @@ Truth definitions (DESIGN.md "Gaps and features"):
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -85,13 +86,14 @@ class SessionResult:
 
 @dataclass
 class Traffic:
-    """The spawn process: one vehicle every 3 s or 5 s (equally likely), random lane, each
-    with its own full speed N(mean, sd) (``task.full_speed_mps``: the VR engine's speeds
-    scatter around their set value)."""
+    """The spawn process: one vehicle every 3 s or 5 s (``task.spawn_gap_probs``), random
+    lane, each with its own full speed N(mean, sd) (``task.full_speed_mps``: the VR engine's
+    speeds scatter around their set value)."""
 
     fleet: Fleet
     rng: np.random.Generator
     spawn_gaps_s: list[float]
+    spawn_gap_cdf: list[float]  # cumulative probabilities of spawn_gaps_s
     next_spawn: float
     full_speed: tuple[float, float]  # mean, sd (m/s)
     spawn_times: list[float] = field(default_factory=list)
@@ -101,8 +103,8 @@ class Traffic:
             v_full = self.full_speed[0] + self.full_speed[1] * float(self.rng.normal())
             self.fleet.spawn(self.next_spawn, int(self.rng.integers(1, 3)), v_full)
             self.spawn_times.append(self.next_spawn)
-            gaps = self.spawn_gaps_s
-            self.next_spawn += gaps[int(self.rng.integers(0, len(gaps)))]
+            i = bisect.bisect_right(self.spawn_gap_cdf, float(self.rng.random()))
+            self.next_spawn += self.spawn_gaps_s[min(i, len(self.spawn_gaps_s) - 1)]
 
 
 def session_rngs(seed: int, participant: int, condition: str) -> tuple[np.random.Generator, ...]:
@@ -139,9 +141,11 @@ class SessionRun:
         self.recorder = Recorder()
         self.dt = float(task["dt_s"])
         self.t = -float(task["warmup_s"])
+        cdf = np.cumsum(np.asarray(task["spawn_gap_probs"], dtype=np.float64))
         self.traffic = Traffic(self.fleet, r_traffic, [float(s) for s in task["spawn_gaps_s"]],
-                               self.t, (float(task["full_speed_mps"][0]),
-                                        float(task["full_speed_mps"][1])))
+                               [float(c) for c in cdf / cdf[-1]], self.t,
+                               (float(task["full_speed_mps"][0]),
+                                float(task["full_speed_mps"][1])))
 
     @property
     def t_end(self) -> float:

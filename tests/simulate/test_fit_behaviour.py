@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from pedcli.simulate.decision import load_params
-from pedcli.simulate.fit_behaviour import fit_behaviour, fit_wait_x
+from pedcli.simulate.fit_behaviour import fit_behaviour, fit_spawn_probs, fit_wait_x
 from pedcli.simulate.fit_decision import load_gaps
 
 
@@ -37,10 +37,24 @@ def test_packaged_behaviour_values_are_the_fits_of_p01_p07(shared_data):
     gaps = load_gaps(shared_data / "vavi" / "vavi_gaps_p01-p10.csv")
     params = load_params()
     held = params["decision"]["fit"]["held_out_participants"]
-    fitted = fit_behaviour(gaps[~gaps["participant_id"].isin(held)])
-    assert len(fitted) >= 8
+    task = params["task"]
+    fitted = fit_behaviour(gaps[~gaps["participant_id"].isin(held)], task["spawn_gaps_s"],
+                           task["full_speed_mps"][0])
+    assert len(fitted) >= 9 and "task.spawn_gap_probs" in fitted
     for path, value in fitted.items():
         assert _get(params, path) == pytest.approx(value, rel=1e-6), path
     # the fit moves with the data: the held-out participants give other values
     other = fit_behaviour(gaps[gaps["participant_id"].isin(held)])
     assert other["pedestrian.wait_x_lognormal_m"] != fitted["pedestrian.wait_x_lognormal_m"]
+
+
+def test_spawn_probs_count_the_first_gaps_at_each_spawn_spacing():
+    # first gaps of 7 crossings: 3 at the 3 s spacing, 2 at 5 s, 2 elsewhere (not counted);
+    # later gaps of a crossing are never counted
+    first = [47.0, 45.0, 49.5, 78.0, 60.0, 20.0, 46.0, 46.0]
+    rows = [{"session_id": "s", "crossing_id": i, "gap_start_s": 10.0 * i, "av_distance_m": d}
+            for i, d in enumerate(first[:6])]
+    rows += [{"session_id": "s", "crossing_id": 0, "gap_start_s": 3.0, "av_distance_m": 78.0},
+             {"session_id": "t", "crossing_id": 0, "gap_start_s": 1.0, "av_distance_m": 79.0}]
+    probs = fit_spawn_probs(pd.DataFrame(rows), [3.0, 5.0], 15.6)
+    assert probs == pytest.approx([3 / 5, 2 / 5])

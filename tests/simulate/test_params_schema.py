@@ -38,6 +38,9 @@ def test_the_packaged_parameters_pass_and_the_schema_file_is_current():
     (lambda p: p["pedestrian"]["waiting"].update(creep_length_range_m=[1.0, 0.2]),
      "waiting.creep_length_range_m", "[1.0, 0.2]"),
     (lambda p: p["task"].update(spawn_gaps_s=[]), "task.spawn_gaps_s", "[]"),
+    (lambda p: p["task"].update(spawn_gap_probs=[1.0]), "task.spawn_gap_probs", "[1.0]"),
+    (lambda p: p["task"].update(spawn_gap_probs=[0.5, 0.6]), "task.spawn_gap_probs",
+     "[0.5, 0.6]"),
     (lambda p: p["decision"]["fit"].update(coefficients=[1.0]), "decision.fit.coefficients",
      "[1.0]"),
 ])

@@ -7,10 +7,12 @@ import pytest
 
 from pedcli.simulate.decision import load_params
 from pedcli.simulate.study import SessionResult, SessionSpec, simulate_session
+from pedcli.simulate.vehicles import BEHAVIOURS
 from tests.simulate.conftest import SEED, action_at, crosswalk_frame
 
 FULL, FULL_SD = load_params()["task"]["full_speed_mps"]  # each vehicle's full speed ~ N(.,.)
 SLOWEST_FULL = FULL - 5 * FULL_SD
+DEFENSIVE_AMAX = BEHAVIOURS["defensive"].max_accel_mps2  # stops follow v <= sqrt(1.6 a d)
 
 
 def _vehicle_tracks(res: SessionResult) -> dict[str, tuple[np.ndarray, ...]]:
@@ -131,12 +133,22 @@ def test_stop_for_pedestrian_in_lane_keeps_stopped_distance(small_study):
             ypi = np.interp(t, tp, yp)
             on_road = np.abs(ypi) < 3.5
             sel = on_road & (v < 0.05) & (xpi - x > 0) & (xpi - x < 30)
-            if sel.any():
-                stopped += 1
-                # the first vehicle of a queue comes to rest about 3 m from the pedestrian
-                # (afterwards a pedestrian crossing diagonally may walk towards it)
-                first = np.flatnonzero(sel)[0]
-                assert xpi[first] - x[first] > 3.0 - 0.5
+            if not sel.any():
+                continue
+            first = np.flatnonzero(sel)[0]
+            # where it was when the pedestrian stepped onto the road: a vehicle (slowed to
+            # 4 m/s for a waiting pedestrian) that was already closer than its stopping
+            # distance plus the 3 m cannot keep them (it stops as soon as it can)
+            entry = first
+            while entry > 0 and on_road[entry - 1]:
+                entry -= 1
+            room = v[entry] ** 2 / (1.6 * DEFENSIVE_AMAX) + 3.0
+            if xpi[entry] - x[entry] < room:
+                continue
+            stopped += 1
+            # the first vehicle of a queue comes to rest about 3 m from the pedestrian
+            # (afterwards a pedestrian crossing diagonally may walk towards it)
+            assert xpi[first] - x[first] > 3.0 - 0.5
     assert stopped >= 1
 
 
