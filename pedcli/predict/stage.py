@@ -10,6 +10,7 @@ are computed in batches of origins (vectorised across origins and samples).
 from __future__ import annotations
 
 import functools
+import warnings
 from collections import deque
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -23,7 +24,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from pedcli.errors import InputError, ModelError
+from pedcli.errors import InputError, ModelError, PedcliWarning
 from pedcli.features.inputs import check_samples, check_sessions, session_counts
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
@@ -380,6 +381,10 @@ def run_predict(tracks: str | Path, out_dir: str | Path, config: PredictConfig |
         batch, report, per_session = _collect(
             tasks, futures, op, (lambda i: progress("track", i + 1, n_sess)) if progress
             else None)
+        if not sum(per_session.values()):
+            warnings.warn(PedcliWarning(
+                f"{tracks}: no origin to predict from: no track holds {op.history_s:g} s of "
+                f"history before an origin (origins every {op.stride_s:g} s)"), stacklevel=2)
         return _predict_and_write(_Origins(batch, report, per_session), pool, out_dir,
                                   cfg, model, params, progress)
 

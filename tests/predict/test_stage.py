@@ -172,3 +172,13 @@ def test_session_groups_cover_every_session_once():
     with pytest.raises(ParameterError, match="tracker"):
         run_predict("nowhere", "out", tracking=TrackingParams(implementation="kalmanish"),
                     models=("cv",))
+
+
+def test_no_origin_at_all_is_warned(tmp_path, study):
+    # tracks shorter than the stride between origins: an empty predictions table, said so
+    from pedcli.errors import PedcliWarning
+
+    with pytest.warns(PedcliWarning, match="no origin to predict from"):
+        s, p, _ = _run(tmp_path, study, "none", models=("cv",), gap_model=None,
+                       stride_s=3600.0)
+    assert s.n_origins == 0 and len(p) == 0
