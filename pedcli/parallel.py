@@ -10,7 +10,7 @@ call. Dask workers read the files a task names: they need the same file system.
 Worker processes start with the platform's default method: forked on Linux, so they inherit
 every module the stage imported before its first task and import nothing themselves. A
 :class:`SideProcess` is one more process for a stage's own serial steps (a figure, a model
-file), forked once the modules it shares with the stage are imported.
+file), started once the stage's modules are imported.
 """
 
 from __future__ import annotations
@@ -90,19 +90,19 @@ class SideProcess:
     """One extra process for the serial steps of a stage run with worker processes (e.g.
     rendering a figure, serialising a model), given to its :class:`TaskPool` (``side=``).
 
-    The modules ``shared`` (what both processes need) are imported here first, so that the
-    forked process inherits them; it then imports the modules ``imports`` (in order: what
-    those steps need, e.g. matplotlib) on another core while the stage imports the rest of
-    its own and computes, and runs the steps there, so the stage's process neither imports
-    them nor holds its interpreter for them. Use it as a context manager: on exit the
-    process ends (stopped at once if the stage failed).
+    Start it once the stage's own modules are imported (a forked process inherits them): it
+    then imports the modules ``imports`` (in order: what those steps need, e.g. matplotlib)
+    while the workers compute, and runs the steps there, so the stage's process neither
+    imports them nor holds its interpreter for them. Not before: forked earlier it imports
+    the stage's libraries (pandas, scikit-learn) a second time, and two processes importing
+    at once slow each other (train's start-up: 1.9 s alone, 3.8 s each for two at once at
+    load 1.5-2; ~1.15x on a quiet machine). Use it as a context manager: on exit the process
+    ends (stopped at once if the stage failed).
     """
 
-    def __init__(self, imports: Sequence[str] = (), shared: Sequence[str] = ()) -> None:
+    def __init__(self, imports: Sequence[str] = ()) -> None:
         import multiprocessing
 
-        for name in shared:
-            importlib.import_module(name)
         self._pool = multiprocessing.Pool(1, initializer=_init_side, initargs=(tuple(imports),))
 
     def submit(self, func: Callable[..., R], *args: Any) -> _Pending:

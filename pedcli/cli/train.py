@@ -16,11 +16,8 @@ from pedcli.cli.common import console, progress_bar, render_table, warn
 from pedcli.cli.jsonout import emit_json
 from pedcli.parallel import SideProcess
 
-# What train's side steps import (the reliability diagram, gap_model.skops), in order of need,
-# and what they share with the stage (imported before the side process forks: it inherits them).
-SIDE_IMPORTS = ("pedcli.gapmodel.calibration", "pedcli.gapmodel.models", "matplotlib.pyplot",
-                "pedcli.gapmodel.bundle", "skops.io")
-SIDE_SHARES = ("pandas", "sklearn.base")
+# What train's side steps import (the reliability diagram, gap_model.skops), in order of need.
+SIDE_IMPORTS = ("matplotlib.pyplot", "skops.io")
 
 
 @app.command("train")
@@ -55,11 +52,11 @@ def train_cmd(
     quiet: bool = options.quiet("No progress bar, warnings or tables."),
 ) -> None:
     """Evaluate the cubic SVM and its baselines on a gaps table; save the SVM as gap_model.skops."""
-    # with worker processes, a side process imports the figure's and the model file's
-    # libraries on the other core while this process imports the rest of the stage's
-    with (SideProcess(SIDE_IMPORTS, shared=SIDE_SHARES) if workers > 1 and dask is None
-          else nullcontext()) as side:
-        from pedcli.gapmodel.stage import TrainConfig, train  # lazy: keeps CLI start-up fast
+    from pedcli.gapmodel.stage import TrainConfig, train  # lazy: keeps CLI start-up fast
+
+    # with worker processes, a side process (forked now: it inherits the stage's modules)
+    # imports the figure's and the model file's libraries while the workers compute
+    with SideProcess(SIDE_IMPORTS) if workers > 1 and dask is None else nullcontext() as side:
 
         config = TrainConfig(
             gaps, out, split=split, seed=seed, test_size=test_size, repeats=repeats, folds=folds,

@@ -35,9 +35,3 @@ def test_a_failing_stage_stops_the_side_process() -> None:
     with pytest.raises(ProcessLookupError):
         os.kill(pid, 0)
 
-
-def test_shared_modules_are_imported_before_the_fork() -> None:
-    sys.modules.pop("wave", None)
-    with SideProcess(shared=["wave"]) as side:
-        assert "wave" in sys.modules  # here, so the forked process inherits it
-        assert side.submit(_has_module, "wave").result()
