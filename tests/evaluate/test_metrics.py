@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pandas as pd
 import pyarrow as pa
+import pyarrow.parquet as pq
 import pytest
 
 from pedcli.evaluate.metrics import _codes
@@ -124,3 +125,21 @@ def test_codes_number_values_in_order_of_first_appearance():
     for col in (plain, unordered, ordered):
         codes, values = _codes(col)
         assert codes.tolist() == [0, 1, 0, 2] and values == ["b", "a", "c"]
+
+
+def test_nothing_scored_is_warned_and_nan_predictions_are_refused(tmp_path):
+    from pedcli.errors import PedcliWarning, SchemaError
+
+    rows = _futures(0.0, "cv", 0, [1, 2, 3, 4], truth_until=1.0)  # the track ends early
+    path = tmp_path / "pred" / "predictions.parquet"
+    write_table(_table(rows), PREDICTIONS, path)
+    with pytest.warns(PedcliWarning, match="no origin has ground truth"):
+        ev = run_evaluate(path.parent, tmp_path / "ev")
+    assert ev.protocol["n_origins"] == 0
+    # a NaN prediction used to drop its origin from every metric without a word
+    rows = _futures(0.0, "cv", 0, [1, np.nan, 3, 4])
+    df = _table(rows)  # written as NaN, not null (pandas would make it null)
+    pq.write_table(pa.Table.from_pydict({c: df[c].tolist() for c in df.columns},
+                                        schema=PREDICTIONS.schema), path)
+    with pytest.raises(SchemaError, match=r"column x_m has 1 value\(s\) that are NaN"):
+        run_evaluate(path.parent, tmp_path / "ev2")
