@@ -216,6 +216,8 @@ def load_reference_file(path: str | Path, display: str | None = None) -> AnyRefe
     p = Path(path)
     try:
         raw = yaml.safe_load(p.read_text(encoding="utf-8"))
+    except RecursionError:
+        raise InputError("not valid YAML: nested too deeply", p) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"cannot read the reference file: {exc}", p) from exc
     except yaml.YAMLError as exc:

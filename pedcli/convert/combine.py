@@ -246,6 +246,8 @@ def read_overrides(path: str | Path) -> dict[str, dict[str, Any]]:
         raise InputError("no such geometry file", p)
     try:
         data = yaml.safe_load(p.read_text(encoding="utf-8")) or {}
+    except RecursionError:
+        raise InputError("not a readable YAML file: nested too deeply", p) from None
     except (yaml.YAMLError, UnicodeDecodeError) as exc:
         raise InputError(f"not a readable YAML file: {str(exc).splitlines()[0]}", p) from None
     err = jsonschema.exceptions.best_match(

@@ -67,6 +67,8 @@ def load_spec(path: str | Path) -> dict[str, Any]:
         raise InputError("no such spec file", p)
     try:
         spec = yaml.safe_load(p.read_text(encoding="utf-8"))
+    except RecursionError:
+        raise InputError("not a readable YAML spec: nested too deeply", p) from None
     except (yaml.YAMLError, UnicodeDecodeError) as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}: " if mark is not None else ""

@@ -191,6 +191,8 @@ def load_topic_map(path: str | Path) -> TopicMap:
         raise InputError("no such topic map file; expected a YAML file (see docs/design.md)", p)
     try:
         raw = yaml.safe_load(p.read_text(encoding="utf-8"))
+    except RecursionError:
+        raise InputError("not a readable YAML topic map: nested too deeply", p) from None
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
         raise InputError(f"not a readable YAML topic map: {exc}".splitlines()[0], p) from exc
     validator = jsonschema.Draft202012Validator(SCHEMA)

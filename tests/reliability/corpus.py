@@ -813,3 +813,17 @@ for _name in ("vehicles.csv", "gaze.csv"):
 def _dangling_replacing(path: Path) -> Path:
     path.unlink()
     return _dangling(path)
+
+# YAML nested 5000 lists deep: an internal RecursionError in every YAML reader but the
+# pipeline's
+_DEEP_YAML = "[" * 5000 + "]" * 5000
+_add("ingest", "topic map nested 5000 lists deep", lambda t, v: (
+    ["ingest", str(v["mcap"]), "--topics", str(p := _text(t / "map.yaml", _DEEP_YAML))], p))
+_add("convert", "convert tracks spec nested 5000 lists deep", lambda t, v: (
+    ["convert", "tracks", str(p := _text(t / "spec.yaml", _DEEP_YAML))], p))
+_add("compare", "reference file nested 5000 lists deep", lambda t, v: (
+    ["compare", str(v["features"]), "--reference", str(p := _text(t / "ref.yaml", _DEEP_YAML)),
+     "--bootstrap", "0"], p))
+_add("convert", "DUT --geometry file nested 5000 lists deep", lambda t, v: (
+    ["convert", "dut", str(_dut_clip_with(t / "dut", "x_est", "5.0").parent), "--geometry",
+     str(p := _text(t / "geometry.yaml", _DEEP_YAML))], p))
