@@ -102,11 +102,21 @@ def collect(results: list[Path], exclude: Path | None = None,
             for name in sorted(filenames):
                 if name in KNOWN_FILES:
                     _add(found, d, d / name)
-    sims = [Path(p).resolve() for p in simulated]
+    sims = [(q.parent if q.is_file() else q) for q in (Path(p).resolve() for p in simulated)]
+    used: set[Path] = set()
     for rd in found.values():
         here = rd.path.resolve()
-        if any(here == p or p in here.parents for p in sims):
+        marks = {p for p in sims if here == p or p in here.parents}
+        if marks:
             rd.label = f"{rd.label} ({SIMULATED_NOTE})"
+            used |= marks
+    for given, p in zip(simulated, sims, strict=True):
+        # a typo here would present simulated results as real ones
+        if not Path(given).exists():
+            raise InputError("--simulated: no such results file or folder", given)
+        if p not in used:
+            raise InputError("--simulated: none of the result folders read lies in it; give "
+                             "it among the RESULTS as well", given)
     return list(found.values())
 
 

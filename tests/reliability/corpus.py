@@ -827,3 +827,11 @@ _add("compare", "reference file nested 5000 lists deep", lambda t, v: (
 _add("convert", "DUT --geometry file nested 5000 lists deep", lambda t, v: (
     ["convert", "dut", str(_dut_clip_with(t / "dut", "x_est", "5.0").parent), "--geometry",
      str(p := _text(t / "geometry.yaml", _DEEP_YAML))], p))
+
+# report: a --simulated path that does not exist, or that holds none of the results read, was
+# ignored: the simulated results were then presented as real ones (exit 0)
+_add("report", "--simulated path that does not exist", lambda t, v: (
+    ["report", str(v["features"]), "--simulated", str(p := t / "sim-typo")], p))
+_add("report", "--simulated path outside the results", lambda t, v: (
+    ["report", str(v["features"]), "--simulated", str(p := _copy_dir(v["features"],
+                                                                      t / "sim"))], p))
