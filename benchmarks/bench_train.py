@@ -48,6 +48,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from pedcli.cli.common import render_table  # noqa: E402
+from pedcli.gapmodel.dataset import FEATURE_DOMAINS  # noqa: E402
 from pedcli.gapmodel.stage import TrainConfig, train  # noqa: E402
 from pedcli.io.jsonio import dumps  # noqa: E402
 from pedcli.tables import GAP_FEATURES  # noqa: E402
@@ -63,8 +64,8 @@ def sized_table(rows: int, participants: int, seed: int = 0) -> pd.DataFrame:
         src = pd.read_csv(VAVI)
         out = src.sample(rows, replace=True, random_state=seed).reset_index(drop=True)
         for c in GAP_FEATURES:
-            out[c] = out[c] + rng.normal(0.0, 0.05 * src[c].std(), rows)
-        out["gaze_ratio"] = out["gaze_ratio"].clip(0, 1)
+            lo, hi = FEATURE_DOMAINS.get(c, (-np.inf, np.inf))  # jitter stays in the definition
+            out[c] = (out[c] + rng.normal(0.0, 0.05 * src[c].std(), rows)).clip(lo, hi)
     else:
         av_speed = rng.uniform(5.0, 15.6, rows)
         av_distance = rng.uniform(5.0, 70.0, rows)
