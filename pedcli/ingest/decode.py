@@ -125,25 +125,47 @@ def decode_batch(topic: str, data: bytes, bounds: np.ndarray, first_number: int,
 
 def check_fields(topic: str, table: pa.Table, first_number: int, path: str | Path,
                  what: str) -> None:
-    """Required ids present, enums respected; raise :class:`SchemaError` at the first miss.
+    """Required ids present, enums respected; raise :class:`SchemaError` at the first record
+    that misses one (within a record, a missing id before an enum).
 
     Messages read ``"<what> <first_number + i>: ..."`` (``what`` e.g. ``"line"``).
     """
     spec = TOPIC_FIELDS[topic]
-    for name in (*spec.required_strings, *spec.required_bools):
+    found: list[tuple[int, int, str]] = []  # (record, check order, problem)
+    for order, name in enumerate((*spec.required_strings, *spec.required_bools)):
         col = table.column(name)
         if col.null_count:
-            i = _first_true(pc.is_null(col))
-            raise SchemaError(f"{what} {first_number + i}: missing {name}; "
-                              "every record needs one", path)
-    for name, allowed in spec.enums.items():
+            found.append((_first_true(pc.is_null(col)), order, _missing(name)))
+    required = len(spec.required_strings) + len(spec.required_bools)
+    for order, (name, allowed) in enumerate(spec.enums.items(), start=required):
         col = table.column(name)
         bad = pc.invert(pc.is_in(col, value_set=arrays.strings(allowed)))
         bad = pc.and_kleene(bad, pc.is_valid(col))
         if pc.any(bad).as_py():
             i = _first_true(bad)
-            raise SchemaError(f"{what} {first_number + i}: {name} is "
-                              f"{col[i].as_py()!r}; expected one of {', '.join(allowed)}", path)
+            found.append((i, order, _not_allowed(name, col[i].as_py(), allowed)))
+    if found:
+        i, _, problem = min(found)
+        raise SchemaError(f"{what} {first_number + i}: {problem}", path)
+
+
+def _row_problem(spec: TopicFields, row: dict[str, Any]) -> str | None:
+    """What :func:`check_fields` would say of this one record, or None."""
+    for name in (*spec.required_strings, *spec.required_bools):
+        if row[name] is None:
+            return _missing(name)
+    for name, allowed in spec.enums.items():
+        if row[name] is not None and row[name] not in allowed:
+            return _not_allowed(name, row[name], allowed)
+    return None
+
+
+def _missing(name: str) -> str:
+    return f"missing {name}; every record needs one"
+
+
+def _not_allowed(name: str, value: Any, allowed: tuple[str, ...]) -> str:
+    return f"{name} is {value!r}; expected one of {', '.join(allowed)}"
 
 
 def _first_true(mask: pa.ChunkedArray | pa.Array) -> int:
@@ -162,9 +184,13 @@ def _decode_slow(topic: str, spec: TopicFields, payloads: list[bytes], first_num
         if not isinstance(obj, dict):
             raise SchemaError(f"{where}: expected a JSON object, found "
                               f"{type(obj).__name__}", path)
-        for f in spec.schema:
-            v = obj.get(f.name)
-            cols[f.name].append(_check_value(v, f.type, where, f.name, path))
+        row = {f.name: _check_value(obj.get(f.name), f.type, where, f.name, path)
+               for f in spec.schema}
+        problem = _row_problem(spec, row)
+        if problem is not None:  # before any later record's problem, as alone
+            raise SchemaError(f"{where}: {problem}", path)
+        for name, v in row.items():
+            cols[name].append(v)
     return pa.table({f.name: pa.array(cols[f.name], type=f.type) for f in spec.schema})
 
 

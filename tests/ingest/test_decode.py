@@ -52,3 +52,24 @@ def test_joined_payloads_decode_as_each_alone(payloads: list[bytes]) -> None:
                 min_size=1, max_size=4))
 def test_any_payloads_decode_as_each_alone(payloads: list[bytes]) -> None:
     assert _outcome(payloads) == _one_by_one(payloads)
+
+
+@pytest.mark.parametrize("topic, payloads", [
+    (TOPIC, [b"{}", b"{"]),  # a missing id before a later payload that is not JSON
+    (TOPIC, [b"{}", b'{"pedestrian_id":"p","x":"one"}']),  # ... before a later wrong type
+    ("/truth/action", [b'{"pedestrian_id":"p","action":"fly"}', b'{"action":"wait"}']),
+    ("/truth/action", [b'{"action":"wait"}', b'{"pedestrian_id":"p","action":"fly"}']),
+])
+def test_the_first_bad_record_is_named_whatever_comes_after(topic: str,
+                                                             payloads: list[bytes]) -> None:
+    alone = []
+    for k, p in enumerate(payloads):
+        data, bounds = _joined([p])
+        try:
+            decode_batch(topic, data, bounds, k + 1, "f.mcap")
+        except SchemaError as exc:
+            alone.append(str(exc))
+    data, bounds = _joined(payloads)
+    with pytest.raises(SchemaError) as got:
+        decode_batch(topic, data, bounds, 1, "f.mcap")
+    assert str(got.value) == alone[0] and "message 1:" in alone[0]
