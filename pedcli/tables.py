@@ -318,11 +318,14 @@ def to_arrow(df: pd.DataFrame, spec: TableSpec) -> pa.Table:
     arrays = []
     fields = []
     for field in spec.schema:
-        if field.name in df.columns:
-            arr = pa.array(df[field.name], from_pandas=True)
-        else:
-            arr = pa.nulls(len(df))
-        arrays.append(arr.cast(field.type) if arr.type != field.type else arr)
+        try:
+            if field.name in df.columns:
+                arr = pa.array(df[field.name], from_pandas=True)
+            else:
+                arr = pa.nulls(len(df))
+            arrays.append(arr.cast(field.type) if arr.type != field.type else arr)
+        except (pa.ArrowInvalid, pa.ArrowTypeError, pa.ArrowNotImplementedError) as exc:
+            raise type(exc)(f"column {field.name}: {exc}") from exc  # say which column
         fields.append(field)
     for name in extra:
         arr = pa.array(df[name], from_pandas=True)

@@ -39,6 +39,16 @@ def test_missing_feature_column_names_it(tmp_path):
     assert data.X.shape == (40, 2)
 
 
+def test_a_value_of_the_wrong_type_names_its_column(tmp_path):
+    df = synthetic_gaps(40)
+    df["gap_start_s"] = df["gap_start_s"].astype(object)
+    df.loc[3, "gap_start_s"] = "abc"
+    df.to_csv(tmp_path / "g.csv", index=False)
+    with pytest.raises(SchemaError, match=r"column gap_start_s: .*'abc'") as info:
+        load_gaps(tmp_path / "g.csv")
+    assert "g.csv" in str(info.value)
+
+
 def test_missing_label_column(tmp_path):
     synthetic_gaps(40).drop(columns=["accepted"]).to_csv(tmp_path / "g.csv", index=False)
     with pytest.raises(SchemaError, match="accepted"):
