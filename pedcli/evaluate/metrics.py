@@ -142,6 +142,25 @@ def _check_values(tab: pa.Table, path: str | Path | None) -> None:
                           f"{', '.join(ACTIONS)}", path)
 
 
+def _check_repeats(keys: list[np.ndarray], tab: pa.Table, order: np.ndarray | None,
+                   path: str | Path | None) -> None:
+    """Refuse two rows with the same future (session, pedestrian, origin, model, sample) and
+    horizon; ``keys`` are those columns (codes or values) in sorted row order."""
+    same = np.ones(len(keys[0]) - 1, dtype=bool)
+    for k in keys:
+        same &= k[1:] == k[:-1]
+    if same.any():
+        i = int(np.argmax(same)) + 1
+        row = int(order[i]) if order is not None else i
+        r = {c: tab.column(c)[row].as_py() for c in
+             ("session_id", "pedestrian_id", "origin_s", "model", "sample", "horizon_s")}
+        raise SchemaError(
+            f"predictions table: {int(same.sum())} row(s) repeat another row (row {row}: "
+            f"session {r['session_id']}, pedestrian {r['pedestrian_id']}, origin "
+            f"{r['origin_s']} s, model {r['model']}, sample {r['sample']}, horizon "
+            f"{r['horizon_s']} s)", path)
+
+
 def futures_from_table(tab: pa.Table, path: str | Path | None = None) -> Futures:
     """Arrange a PREDICTIONS table (Arrow) as futures x steps."""
     if tab.num_rows == 0:
@@ -160,6 +179,12 @@ def futures_from_table(tab: pa.Table, path: str | Path | None = None) -> Futures
         return a if order is None else a[order]
 
     hz_s = np.round(sort(hz), 6)
+    if (sample < 0).any():
+        raise SchemaError(f"predictions table: sample is {int(sample.min())} in row "
+                          f"{int(np.argmax(sample < 0))}; expected 0 (the most likely future) "
+                          "or a positive sample number", path)
+    _check_repeats([sort(k) for k in (sess, ped, origin, model, sample)] + [hz_s],
+                   tab, order, path)
     horizons = np.unique(hz_s)
     N = len(horizons)
     if len(hz) % N:

@@ -143,3 +143,24 @@ def test_nothing_scored_is_warned_and_nan_predictions_are_refused(tmp_path):
                                         schema=PREDICTIONS.schema), path)
     with pytest.raises(SchemaError, match=r"column x_m has 1 value\(s\) that are NaN"):
         run_evaluate(path.parent, tmp_path / "ev2")
+
+
+def test_repeated_rows_and_negative_samples_are_named(tmp_path, preds):
+    from pedcli.errors import SchemaError
+
+    table = pd.read_parquet(preds)
+    cases = {"repeat": pd.concat([table, table.iloc[[5]]], ignore_index=True),
+             "negative": table.assign(sample=table["sample"].where(table.index != 7, -1))}
+    for name, bad in cases.items():
+        path = tmp_path / name / "predictions.parquet"
+        write_table(bad, PREDICTIONS, path)
+        (path.parent / "params.json").write_bytes((preds.parent / "params.json").read_bytes())
+        with pytest.raises(SchemaError) as info:
+            run_evaluate(path, tmp_path / f"{name}_ev")
+        msg = str(info.value)
+        assert "predictions.parquet" in msg and "same horizons" not in msg
+        if name == "repeat":
+            assert "1 row(s) repeat another row" in msg
+            assert "model hybrid, sample 0, horizon 1.0 s" in msg
+        else:
+            assert "sample is -1 in row" in msg
