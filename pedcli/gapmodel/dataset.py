@@ -137,9 +137,12 @@ def load_gaps(path: str | Path, features: list[str] | None = None,
         [*(c for c in GAPS_REQUIRED_INPUT if c not in GAP_FEATURES), *feats]))
     missing = [c for c in needed if c not in raw.columns]
     if missing:
+        padded = [str(c) for c in raw.columns if str(c).strip() in missing]
+        hint = (f" (the header has {', '.join(map(repr, padded[:3]))}: spaces around the "
+                "names?)" if padded else "")
         raise SchemaError(
             f"gaps table: missing column(s) {', '.join(missing)}; expected at least "
-            f"{', '.join(needed)}", p)
+            f"{', '.join(needed)}{hint}", p)
     raw = raw.copy()
     raw["accepted"] = _labels(raw["accepted"], p)
     if causal_wait:

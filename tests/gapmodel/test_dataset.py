@@ -49,6 +49,13 @@ def test_a_value_of_the_wrong_type_names_its_column(tmp_path):
     assert "g.csv" in str(info.value)
 
 
+def test_a_header_with_spaces_around_the_names_says_so(tmp_path):
+    df = synthetic_gaps(40)
+    (tmp_path / "g.csv").write_text(df.to_csv(index=False).replace(",", ", "))
+    with pytest.raises(SchemaError, match=r"missing column.*' participant_id'.*spaces around"):
+        load_gaps(tmp_path / "g.csv")
+
+
 def test_missing_label_column(tmp_path):
     synthetic_gaps(40).drop(columns=["accepted"]).to_csv(tmp_path / "g.csv", index=False)
     with pytest.raises(SchemaError, match="accepted"):
