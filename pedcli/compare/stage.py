@@ -126,22 +126,24 @@ def check_crossings(crossings: pd.DataFrame, path: str | Path | None = None) -> 
     for col in ("accepted_gap_s", *SIDEWALK_COLUMNS, "crossing_speed_mps", "start_speed_mps",
                 "wait_time_s"):
         vals = df[col].to_numpy(dtype=float)
-        bad = np.isinf(vals) | (vals < 0)
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise InputError(
-                f"crossings table: column {col} has {int(bad.sum())} negative or infinite "
-                f"value(s), first {vals[i]} at session {df['session_id'].iloc[i]} crossing "
-                f"{df['crossing_id'].iloc[i]}; expected a finite value >= 0 or empty", path)
         limit = LIMITS["speed_mps"] if col.endswith("_mps") else LIMITS["t_s"]
-        beyond = vals > limit
-        if beyond.any():
-            i = int(np.flatnonzero(beyond)[0])
-            raise InputError(
-                f"crossings table: column {col} has {int(beyond.sum())} value(s) no crosswalk "
-                f"scene holds, first {vals[i]:g} at session {df['session_id'].iloc[i]} "
-                f"crossing {df['crossing_id'].iloc[i]}; expected at most {limit:g}", path)
+        _refuse_first(df, col, vals, np.isinf(vals) | (vals < 0), "negative or infinite "
+                      "value(s)", "a finite value >= 0 or empty", path)
+        _refuse_first(df, col, vals, vals > limit, "value(s) no crosswalk scene holds",
+                      f"at most {limit:g}", path)
     return df
+
+
+def _refuse_first(df: pd.DataFrame, col: str, vals: np.ndarray, bad: np.ndarray, what: str,
+                  expected: str, path: str | Path | None) -> None:
+    """Raise :class:`InputError` naming how many ``vals`` of ``col`` are ``bad`` and the
+    first one's crossing; nothing when none is."""
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise InputError(
+            f"crossings table: column {col} has {int(bad.sum())} {what}, first {vals[i]:g} at "
+            f"session {df['session_id'].iloc[i]} crossing {df['crossing_id'].iloc[i]}; "
+            f"expected {expected}", path)
 
 
 # one row per key in each features table compare reads: a copy would count a crossing, a

@@ -39,16 +39,6 @@ def test_missing_feature_column_names_it(tmp_path):
     assert data.X.shape == (40, 2)
 
 
-def test_a_value_of_the_wrong_type_names_its_column(tmp_path):
-    df = synthetic_gaps(40)
-    df["gap_start_s"] = df["gap_start_s"].astype(object)
-    df.loc[3, "gap_start_s"] = "abc"
-    df.to_csv(tmp_path / "g.csv", index=False)
-    with pytest.raises(SchemaError, match=r"column gap_start_s: .*'abc'") as info:
-        load_gaps(tmp_path / "g.csv")
-    assert "g.csv" in str(info.value)
-
-
 def test_a_header_with_spaces_around_the_names_says_so(tmp_path):
     df = synthetic_gaps(40)
     (tmp_path / "g.csv").write_text(df.to_csv(index=False).replace(",", ", "))
@@ -181,12 +171,17 @@ def test_vavi_table_loads(shared_data):
     assert data.start_speeds_mps is None
 
 
-@pytest.mark.parametrize("value", [1e300, -1e7])
-def test_absurd_feature_values_are_refused_naming_the_column(tmp_path, value):
+@pytest.mark.parametrize("column, value, match", [
+    ("av_distance_m", 1e300, r"av_distance_m is .* in row\(s\) \[4\]"),
+    ("av_distance_m", -1e7, r"av_distance_m is .* in row\(s\) \[4\]"),
+    ("gap_start_s", "abc", r"column gap_start_s: .*'abc'"),  # a text where a number belongs
+])
+def test_a_bad_value_is_refused_naming_its_column(tmp_path, column, value, match):
     df = synthetic_gaps(40)
-    df.loc[4, "av_distance_m"] = value
+    df[column] = df[column].astype(object)
+    df.loc[4, column] = value
     df.to_csv(tmp_path / "g.csv", index=False)
-    with pytest.raises(SchemaError, match=r"av_distance_m is .* in row\(s\) \[4\]") as info:
+    with pytest.raises(SchemaError, match=match) as info:
         load_gaps(tmp_path / "g.csv")
     assert "g.csv" in str(info.value)
 
