@@ -21,6 +21,10 @@ def report_cmd(
         [], "--simulated", metavar="PATH",
         help="Results of a simulated study (a folder of them, or one): their tables and "
              "figures are labelled as simulated, a check of the pipeline. Repeatable."),
+    real: list[Path] = typer.Option(
+        [], "--real", metavar="PATH",
+        help="Results of recorded (real) data, a folder of them or one: labelled as real. "
+             "Refused where their own files say simulated. Repeatable."),
     as_json: bool = options.as_json(),
     quiet: bool = options.quiet("Print nothing on success."),
 ) -> None:
@@ -28,7 +32,7 @@ def report_cmd(
     comparisons, Fig. 5a/5b/6, reliability diagram) with the paper's values beside ours."""
     from pedcli.report import build_report
 
-    summary = build_report(results, out, simulated=simulated)
+    summary = build_report(results, out, simulated=simulated, real=real)
     if as_json:
         emit_json("report", out, {
             "files": ["report.md", "report.html", "params.json"], "n_inputs": summary.n_inputs,

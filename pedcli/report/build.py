@@ -12,7 +12,7 @@ from pedcli.errors import InputError
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
 from pedcli.io.outdir import check_out
-from pedcli.report.collect import collect, input_files
+from pedcli.report.collect import collect, input_files, unique_names
 from pedcli.report.document import Figure, Table, Text, build_document
 from pedcli.report.render import to_html, to_markdown
 
@@ -30,16 +30,17 @@ class ReportSummary:
     missing: list[str] = field(default_factory=list)
 
 
-def build_report(results: list[Path], out: Path, simulated: Sequence[Path] = ()
-                 ) -> ReportSummary:
+def build_report(results: list[Path], out: Path, simulated: Sequence[Path] = (),
+                 real: Sequence[Path] = ()) -> ReportSummary:
     """Read every known result file under ``results`` and write the report to ``out``;
-    result folders inside a ``simulated`` path are labelled as simulated.
+    result folders inside a ``simulated`` path are labelled as simulated, those inside a
+    ``real`` path as real (recorded) data.
 
     Writes ``report.md`` with its figures in ``figures/``, ``report.html`` (one file, figures
     embedded) and ``params.json``; all atomically. Output bytes depend only on the inputs.
     """
     out = check_out(out, "report", roots=results)
-    dirs = collect([Path(r) for r in results], exclude=out, simulated=simulated)
+    dirs = collect([Path(r) for r in results], exclude=out, simulated=simulated, real=real)
     if not dirs:
         raise InputError("no pedcli result files here (expected the output folders of "
                          "train, evaluate, compare, ...)", ", ".join(map(str, results)))
@@ -47,17 +48,12 @@ def build_report(results: list[Path], out: Path, simulated: Sequence[Path] = ()
     doc = build_document(dirs, inputs, __version__)
     figures = [b for s in doc.sections for b in s.blocks if isinstance(b, Figure)]
     images: dict[str, bytes] = {}
-    names: dict[str, str] = {}
     for f in figures:
         data = f.path.read_bytes()
         if not data.startswith(PNG_SIGNATURE):
             raise InputError("not a PNG image", f.path)
         images[str(f.path)] = data
-        base = re.sub(r"[^A-Za-z0-9_.-]+", "_", f"{f.path.parent.name}-{f.path.name}")
-        name, k = base, 2
-        while name in names.values():
-            name, k = f"{k}-{base}", k + 1
-        names[str(f.path)] = f"figures/{name}"
+    names = figure_names([f.path for f in figures])
     with atomic_outputs(out, "report") as stage:
         (stage / "figures").mkdir()
         for src, rel in names.items():
@@ -68,6 +64,7 @@ def build_report(results: list[Path], out: Path, simulated: Sequence[Path] = ()
             "command": "report", "pedcli": __version__,
             "results": [str(r) for r in results],
             **({"simulated": [str(p) for p in simulated]} if simulated else {}),
+            **({"real": [str(p) for p in real]} if real else {}),
             "inputs": {f.path: f.sha256 for f in inputs},
         })
     missing = [b.text for s in doc.sections for b in s.blocks
@@ -75,3 +72,21 @@ def build_report(results: list[Path], out: Path, simulated: Sequence[Path] = ()
     n_tables = sum(isinstance(b, Table) for s in doc.sections for b in s.blocks)
     return ReportSummary(out=out, n_inputs=len(inputs), n_tables=n_tables,
                          n_figures=len(figures), missing=missing)
+
+
+def figure_names(paths: list[Path]) -> dict[str, str]:
+    """``figures/<name>`` for each figure: its folder and file name, and as much more of its
+    path as tells it from the others (``dut/evaluation`` and ``sim/evaluation`` both hold an
+    ``error_vs_horizon.png``)."""
+    unique = unique_names(list(dict.fromkeys(paths)))
+    names: dict[str, str] = {}
+    for p in unique:
+        parts = unique[p].split("/")
+        if len(parts) == 1 and p.parent.name:  # the folder is named when the file is alone
+            parts = [p.parent.name, *parts]
+        base = re.sub(r"[^A-Za-z0-9_.-]+", "_", "-".join(parts))
+        name, k = base, 2
+        while f"figures/{name}" in names.values():
+            name, k = f"{k}-{base}", k + 1
+        names[str(p)] = f"figures/{name}"
+    return names

@@ -12,7 +12,7 @@ from typing import Any, TypeVar
 from pedcli.compare.result import ComparisonResult
 from pedcli.errors import InputError
 from pedcli.provenance import file_sha256
-from pedcli.results import ResultFile
+from pedcli.results import FeaturesReport, IngestReport, ResultFile
 
 R = TypeVar("R", bound=ResultFile | ComparisonResult)
 
@@ -27,17 +27,32 @@ KNOWN_FILES = (
     "dut_breakdown.json", "params.json",
 )
 
+SIMULATED_NOTE = "simulated: a check of the pipeline, not evidence"
+REAL_NOTE = "real: recorded data"
+
 
 @dataclass
 class ResultDir:
-    """One stage output folder and the known result files found in it."""
+    """One stage output folder and the known result files found in it.
+
+    ``name`` is the folder's name, or as much of its path as tells it from the other folders
+    read (``dut/evaluation``, ``sim/evaluation``); ``origin`` is "simulated", "recorded" or
+    "" (nothing says).
+    """
 
     path: Path
-    label: str
+    name: str
     files: dict[str, Path] = field(default_factory=dict)
+    origin: str = ""
     _json: dict[str, Any] = field(default_factory=dict, repr=False)
     _results: dict[str, ResultFile | ComparisonResult] = field(default_factory=dict,
                                                                repr=False)
+
+    @property
+    def label(self) -> str:
+        """The name every table and figure of this folder carries, with its data's origin."""
+        note = {"simulated": SIMULATED_NOTE, "recorded": REAL_NOTE}.get(self.origin)
+        return f"{self.name} ({note})" if note else self.name
 
     def has(self, name: str) -> bool:
         return name in self.files
@@ -70,18 +85,18 @@ class InputFile:
     size_bytes: int
 
 
-SIMULATED_NOTE = "simulated: a check of the pipeline, not evidence"
-
-
 def collect(results: list[Path], exclude: Path | None = None,
-            simulated: Sequence[Path] = ()) -> list[ResultDir]:
+            simulated: Sequence[Path] = (), real: Sequence[Path] = ()) -> list[ResultDir]:
     """Every folder under ``results`` holding known result files: in the order the folders
     are given, and sorted by path inside each given folder.
 
     A RESULTS argument may be a stage's output folder, a folder of such folders (the
     pipeline's work folder) or a single result file. ``exclude`` (the report's own output
-    folder) and hidden folders are skipped. Folders inside a ``simulated`` path carry
-    :data:`SIMULATED_NOTE` in their label, so every table and figure of theirs says so.
+    folder) and hidden folders are skipped. Folders inside a ``simulated`` path are
+    simulated; so is a folder whose own files say so (simulator truth in its ingest or
+    features report, a comparison of simulated data). Folders inside a ``real`` path, or
+    whose files say their data were recorded, are real. Its :attr:`ResultDir.label` says
+    which, and so every table and figure of it does.
     """
     found: dict[Path, ResultDir] = {}
     excl = exclude.resolve() if exclude is not None else None
@@ -102,28 +117,79 @@ def collect(results: list[Path], exclude: Path | None = None,
             for name in sorted(filenames):
                 if name in KNOWN_FILES:
                     _add(found, d, d / name)
-    sims = [(q.parent if q.is_file() else q) for q in (Path(p).resolve() for p in simulated)]
-    used: set[Path] = set()
+    names = unique_names([rd.path for rd in found.values()])
     for rd in found.values():
-        here = rd.path.resolve()
-        marks = {p for p in sims if here == p or p in here.parents}
-        if marks:
-            rd.label = f"{rd.label} ({SIMULATED_NOTE})"
-            used |= marks
-    for given, p in zip(simulated, sims, strict=True):
-        # a typo here would present simulated results as real ones
-        if not Path(given).exists():
-            raise InputError("--simulated: no such results file or folder", given)
-        if p not in used:
-            raise InputError("--simulated: none of the result folders read lies in it; give "
-                             "it among the RESULTS as well", given)
+        rd.name = names[rd.path]
+        rd.origin = _origin(rd)
+    _mark(list(found.values()), real, "recorded")
+    _mark(list(found.values()), simulated, "simulated")
     return list(found.values())
+
+
+def unique_names(paths: Sequence[Path]) -> dict[Path, str]:
+    """Each path's last part, or as many of its last parts as tell it from the others:
+    ``a/x/f``, ``b/x/f``, ``c/y/g`` -> ``a/x/f``, ``b/x/f``, ``g``."""
+    parts = {p: p.resolve().parts for p in paths}
+    depth = dict.fromkeys(paths, 1)
+    while True:
+        names = {p: "/".join(parts[p][-depth[p]:]) for p in paths}
+        seen: dict[str, list[Path]] = {}
+        for p, n in names.items():
+            seen.setdefault(n, []).append(p)
+        clash = [p for group in seen.values() if len(group) > 1 for p in group
+                 if depth[p] < len(parts[p])]
+        if not clash:
+            return names
+        for p in clash:
+            depth[p] += 1
+
+
+def _origin(rd: ResultDir) -> str:
+    """What the folder's own files say of its data: "simulated", "recorded" or ""."""
+    if rd.has(FeaturesReport.FILE):
+        return rd.result(FeaturesReport).origin()
+    if rd.has(IngestReport.FILE):
+        totals = rd.result(IngestReport).totals
+        truth = sum(totals.get(s, {}).get("kept", 0) for s in ("truth_gaps", "truth_actions"))
+        return "simulated" if truth else "recorded"
+    if rd.has(ComparisonResult.FILE):
+        origin = rd.result(ComparisonResult).data_origin
+        return origin if origin in ("simulated", "recorded") else ""
+    return ""
+
+
+def _mark(dirs: list[ResultDir], given: Sequence[Path], origin: str) -> None:
+    """Folders inside a path of ``given`` (``--simulated`` or ``--real``) get ``origin``.
+
+    A simulated mark stands whatever the files say; a real one is refused on a folder whose
+    files say its data are simulated. A path that does not exist or holds none of the
+    folders read is refused: a typo there would present simulated results as real ones.
+    """
+    option = "--simulated" if origin == "simulated" else "--real"
+    marks = [(q.parent if q.is_file() else q) for q in (Path(p).resolve() for p in given)]
+    used: set[Path] = set()
+    for rd in dirs:
+        here = rd.path.resolve()
+        inside = {p for p in marks if here == p or p in here.parents}
+        if not inside:
+            continue
+        if origin == "recorded" and rd.origin == "simulated":
+            raise InputError(f"{option}: its results say they are simulated (simulator truth "
+                             "or a simulated comparison)", rd.path)
+        rd.origin = origin
+        used |= inside
+    for path, p in zip(given, marks, strict=True):
+        if not Path(path).exists():
+            raise InputError(f"{option}: no such results file or folder", path)
+        if p not in used:
+            raise InputError(f"{option}: none of the result folders read lies in it; give "
+                             "it among the RESULTS as well", path)
 
 
 def _add(found: dict[Path, ResultDir], folder: Path, file: Path) -> None:
     key = folder.resolve()
     if key not in found:
-        found[key] = ResultDir(path=folder, label=folder.name or str(folder))
+        found[key] = ResultDir(path=folder, name=folder.name or str(folder))
     found[key].files[file.name] = file
 
 

@@ -22,6 +22,7 @@ from pedcli.results import (
     DutBreakdown,
     FeatureRanking,
     FeaturesReport,
+    IngestReport,
     TrajectoryMetrics,
     TrajectoryMetricsByState,
 )
@@ -322,21 +323,28 @@ def _pivot(rows: list[dict[str, Any]], keys: list[str]) -> tuple[list[str], list
     return cols, out
 
 
+def _metrics_tables(dirs: list[ResultDir], cls: type[TrajectoryMetrics], keys: list[str],
+                    title: str, note: str) -> list[Block]:
+    """One pivoted table of ``cls`` (models side by side) per folder holding it."""
+    found = [d for d in dirs if d.has(cls.FILE)]
+    if not found:
+        return [_not_produced(f"Trajectory metrics {title}", cls.FILE)]
+    blocks: list[Block] = []
+    for d in found:
+        result = d.result(cls)
+        cols, rows = _pivot(result.rows, keys)
+        blocks.append(Table(title=f"Trajectory errors {title} — {d.label}", columns=cols,
+                            rows=rows, protocol=protocol_text(result.protocol), note=note))
+    return blocks
+
+
 def trajectory_section(dirs: list[ResultDir]) -> Section:
     sec = Section("Trajectory prediction (Fig. 6)")
-    found = [d for d in dirs if d.has("trajectory_metrics.json")]
-    if not found:
-        sec.blocks.append(_not_produced("Trajectory metrics by horizon",
-                                        "trajectory_metrics.json"))
-    for d in found:
-        result = d.result(TrajectoryMetrics)
-        cols, rows = _pivot(result.rows, [])
-        sec.blocks.append(Table(
-            title=f"Trajectory errors by horizon — {d.label}", columns=cols, rows=rows,
-            protocol=protocol_text(result.protocol),
-            note="The paper gives these errors as a figure only (Fig. 6): no published "
-                 "numbers to compare. ADE/FDE/RMSE (m) of the most likely future, "
-                 "minADE/minFDE (m) over the sampled futures; n = prediction origins."))
+    sec.blocks += _metrics_tables(
+        dirs, TrajectoryMetrics, [], "by horizon",
+        "The paper gives these errors as a figure only (Fig. 6): no published numbers to "
+        "compare. ADE/FDE/RMSE (m) of the most likely future, minADE/minFDE (m) over the "
+        "sampled futures; n = prediction origins.")
     figs = [d for d in dirs if d.has("error_vs_horizon.png")]
     if not figs:
         sec.blocks.append(_not_produced("Fig. 6", "error_vs_horizon.png"))
@@ -345,17 +353,9 @@ def trajectory_section(dirs: list[ResultDir]) -> Section:
             title=f"Fig. 6 — {d.label}", path=d.files["error_vs_horizon.png"],
             caption="ADE, FDE and RMSE against the prediction horizon, hybrid model vs "
                     "constant velocity (the paper's Fig. 6).", protocol=_protocol_of(d)))
-    by_state = [d for d in dirs if d.has("trajectory_metrics_by_state.json")]
-    if not by_state:
-        sec.blocks.append(_not_produced("Trajectory metrics by state",
-                                        "trajectory_metrics_by_state.json"))
-    for d in by_state:
-        by = d.result(TrajectoryMetricsByState)
-        cols, rows = _pivot(by.rows, ["origin_state"])
-        sec.blocks.append(Table(
-            title=f"Trajectory errors by the discrete state at the origin — {d.label}",
-            columns=cols, rows=rows, protocol=protocol_text(by.protocol),
-            note="Beyond the paper (which reports no breakdown by state)."))
+    sec.blocks += _metrics_tables(
+        dirs, TrajectoryMetricsByState, ["origin_state"], "by the discrete state at the origin",
+        "Beyond the paper (which reports no breakdown by state).")
     for d in [d for d in dirs if d.has("error_by_state.png")]:
         sec.blocks.append(Figure(
             title=f"Errors by state — {d.label}", path=d.files["error_by_state.png"],
@@ -702,13 +702,43 @@ def _features_table(d: ResultDir) -> Table:
                  note=note, protocol="; ".join(f"{k}: {v}" for k, v in report.protocol.items()))
 
 
+INGEST_STREAMS = ("pedestrians", "vehicles", "gaze")  # samples kept, one column each
+
+
+def _ingest_table(d: ResultDir) -> Table:
+    """The ingest report of ``d``: samples kept per stream, repaired and rejected records and
+    warnings, one row per session and a total row."""
+    report = d.result(IngestReport)
+
+    def kept(streams: dict[str, Any], name: str) -> Cell:
+        return fmt(streams.get(name, {}).get("kept"))
+
+    rows = [[s["session_id"], s["source_format"], *(kept(s["streams"], n) for n in INGEST_STREAMS),
+             fmt(s["repaired_records"]), fmt(s["rejected_records"]), str(len(s["warnings"]))]
+            for s in report.sessions]
+    rows.append(["total", "", *(kept(report.totals, n) for n in INGEST_STREAMS),
+                 fmt(report.repaired_records), fmt(report.rejected_records),
+                 str(len(report.warnings))])
+    params = report.parameters
+    warned = "; ".join(report.warnings[:3]) + (
+        f" (and {len(report.warnings) - 3} more)" if len(report.warnings) > 3 else "")
+    return Table(
+        title=f"Ingest report — {d.label}",
+        columns=["session", "format", *(f"{n} kept" for n in INGEST_STREAMS), "repaired",
+                 "rejected", "warnings"], rows=rows,
+        protocol=f"inputs: {_compact(params['inputs'])}; strict: {fmt(params['strict'])}; "
+                 f"frame: {report.frame}",
+        note=f"{report.session_count} session(s), pedcli {report.pedcli_version}; samples "
+             f"kept per stream; every count per stream in {d.files[IngestReport.FILE]}."
+             + (f" Warnings: {warned}" if warned else ""))
+
+
 def data_section(dirs: list[ResultDir]) -> Section:
     sec = Section("Data")
-    found = [d for d in dirs if d.has("ingest_report.json")]
+    found = [d for d in dirs if d.has(IngestReport.FILE)]
     if not found:
-        sec.blocks.append(_not_produced("Ingest report", "ingest_report.json"))
-    for d in found:
-        sec.blocks.append(_kv_table(f"Ingest report — {d.label}", d.json("ingest_report.json")))
+        sec.blocks.append(_not_produced("Ingest report", IngestReport.FILE))
+    sec.blocks.extend(_ingest_table(d) for d in found)
     found = [d for d in dirs if d.has(FeaturesReport.FILE)]
     if not found:
         sec.blocks.append(_not_produced("Features report", FeaturesReport.FILE))
@@ -739,6 +769,10 @@ def build_document(dirs: list[ResultDir], inputs: list[InputFile], version: str)
         f"Written by pedcli {version} from {len(inputs)} result files in {len(dirs)} folders. "
         "Every number below is read from those files; values marked *paper* are the "
         f"published ones ({paper.CITATION}), shown beside ours where the paper gives them.",
+        "Each table and figure names its folder and its data: *real* (recorded: said by the "
+        "folder's own files or given with --real) or *simulated* (a check of the pipeline, "
+        "not evidence: simulator truth in the files or given with --simulated); a folder "
+        "with neither label was not said to be either.",
     ]
     realworld = realworld_section(dirs)  # only for reports on real recordings
     return Document(title="pedcli report", intro=intro, sections=[

@@ -33,7 +33,7 @@ table{border-collapse:collapse;font-size:.88em}
 th,td{border:1px solid #ccc;padding:3px 7px;text-align:left;vertical-align:top;
 overflow-wrap:normal}
 th{background:#eee}
-.num{text-align:right;font-variant-numeric:tabular-nums}
+.num{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}
 .paper{background:#f3f7ff;color:#345}
 .protocol{font-size:.85em;color:#555;margin:.2em 0 .1em}
 .note{font-size:.85em;color:#555}

@@ -15,7 +15,7 @@ from pedcli.report import build_report
 from pedcli.report.document import Table
 from pedcli.report.render import display_rows
 from tests.report import browser
-from tests.report.test_report import _json, _png
+from tests.report.test_report import _ingest_report, _json, _png
 
 LONG = "p01-aggressive-session-with-a-rather-long-name-and-no-break-at-all-0123456789abcdef"
 
@@ -24,11 +24,10 @@ LONG = "p01-aggressive-session-with-a-rather-long-name-and-no-break-at-all-01234
 def page(tmp_path: Path) -> Path:
     """A report with wide tables, long unbroken words and figures."""
     w = tmp_path / "work" / LONG
-    _json(w / "tracks/ingest_report.json", {
-        "sessions": [{"session_id": f"{LONG}-{k}", "kept": 414 + k, "share": 0.25}
-                     for k in range(30)], "totals": {"read": 414400.0, "kept": 414400}})
+    _json(w / "tracks/ingest_report.json", _ingest_report([f"{LONG}-{k}" for k in range(30)]))
     _json(w / "tracks/params.json", {"command": "ingest", "inputs": [str(w / "logs")],
-                                     "max_gap_s": 20.0, "bin_width_s": 0.5})
+                                     "max_gap_s": 20.0, "bin_width_s": 0.5,
+                                     "totals": {"read": 414400.0, "kept": 414400}})
     _json(w / "model/classifier_metrics.json", {
         "protocol": {"split": "random", "description": LONG, "seed": 7},
         "models": {m: {"accuracy": 0.8123, "precision": 0.61, "recall": 0.52, "f1": 0.56,

@@ -70,10 +70,32 @@ def _comparison() -> dict[str, object]:
     }
 
 
+def _ingest_report(session_ids: list[str], truth: int = 0) -> dict[str, object]:
+    """An ingest_report.json following its schema: 414 pedestrian samples per session kept,
+    ``truth`` simulator truth gaps (0: recorded data)."""
+    def counts(n: int) -> dict[str, int]:
+        return {"pedestrians": 414 * n, "vehicles": 50 * n, "gaze": 0, "truth_gaps": truth * n}
+
+    def streams(n: int) -> dict[str, object]:
+        return {k: {"read": v, "kept": v, "rejected": 0, "repaired": {"duplicates_removed": 0}}
+                for k, v in counts(n).items()}
+    sessions = [{"session_id": s, "participant_id": "p01", "condition": "normal",
+                 "source_path": f"logs/{s}", "source_format": "csv", "reader": {"mode": "csv"},
+                 "streams": streams(1), "repaired_records": 4, "rejected_records": 0,
+                 "ignored": {}, "warnings": []} for s in session_ids]
+    return {"stage": "ingest", "pedcli_version": "0.1.0", "versions": {},
+            "parameters": {"inputs": ["logs"], "strict": False}, "frame": "crosswalk",
+            "session_count": len(sessions), "sessions": sessions,
+            "totals": {k: {"read": v, "kept": v, "duplicates_removed": 0}
+                       for k, v in counts(len(sessions)).items()},
+            "repaired_records": 4 * len(sessions), "rejected_records": 0,
+            "warnings": ["logs/x: 4 duplicates removed"]}
+
+
 @pytest.fixture
 def results(tmp_path: Path) -> Path:
     w = tmp_path / "w"
-    _json(w / "tracks/ingest_report.json", {"n_sessions": 3, "repaired": {"duplicates": 4}})
+    _json(w / "tracks/ingest_report.json", _ingest_report(["p01-normal", "p01-aggressive"]))
     _json(w / "tracks/params.json", {"command": "ingest", "inputs": ["sample_logs"]})
     _json(w / "features/features_report.json", {
         "protocol": {"evaluated": "in wait"}, "sessions_without_gaze": [], "truth_check": None,
@@ -288,3 +310,79 @@ def test_test_part_sizes_are_counts_not_three_decimal_floats() -> None:
     from pedcli.report.document import _count
 
     assert (_count(187.8), _count(188.0), _count(40), _count(None)) == ("187.8", "188", "40", "–")
+
+
+def test_same_named_folders_keep_their_own_figures_and_names(results: Path, tmp_path: Path
+                                                             ) -> None:
+    """Two studies' evaluation folders: each table and figure names its own folder by as
+    much of its path as tells them apart, and each figure file beside report.md is its own
+    (not the other study's under the same name)."""
+    real, sim = tmp_path / "dut" / "evaluation", tmp_path / "sim" / "evaluation"
+    for folder, label in ((real, "real figure"), (sim, "simulated figure")):
+        _json(folder / "trajectory_metrics.json",
+              json.loads((results / "evaluation/trajectory_metrics.json").read_text()))
+        for name in ("error_vs_horizon.png", "error_by_state.png"):
+            _png(folder / name, f"{label} {name}")
+    out = tmp_path / "report"
+    build_report([real, sim], out, simulated=[sim])
+    md = (out / "report.md").read_text()
+    assert "### Trajectory errors by horizon — dut/evaluation\n" in md
+    assert "### Fig. 6 — sim/evaluation (simulated: a check of the pipeline, not evidence)" in md
+    links = re.findall(r"!\[[^]]*\]\(([^)]+)\)", md)
+    assert len(links) == len(set(links)) == 4
+    for link in links:
+        source = (real if "dut-" in link else sim) / link.split("evaluation-")[1]
+        assert (out / link).read_bytes() == source.read_bytes(), link
+
+
+def test_the_files_own_word_on_simulated_or_recorded_data(results: Path, tmp_path: Path
+                                                          ) -> None:
+    """Without --simulated, a folder whose files carry simulator truth (ingest, features) or
+    a comparison of simulated data is labelled simulated; recorded data are labelled real;
+    a model folder, whose files do not say, carries no label."""
+    _json(results / "tracks/ingest_report.json", _ingest_report(["p01-normal"], truth=3))
+    features = json.loads((results / "features/features_report.json").read_text())
+    features["truth_check"] = {"gaps": {"truth": 3}, "labels": {"samples": 900}}
+    _json(results / "features/features_report.json", features)
+    _json(tmp_path / "dut/tracks/ingest_report.json", _ingest_report(["dut-01"]))
+    out = tmp_path / "report"
+    build_report([tmp_path / "dut", results], out)
+    md = (out / "report.md").read_text()
+    sim = "(simulated: a check of the pipeline, not evidence)"
+    assert f"### Ingest report — w/tracks {sim}" in md
+    assert "### Ingest report — dut/tracks (real: recorded data)" in md
+    assert f"### Features report — features {sim}" in md
+    assert f"### Fig. 5a — comparison {sim}" in md  # comparison.json: data_origin simulated
+    assert "### Table III — model (" in md and "model (real" not in md
+    assert "model (simulated" not in md
+
+
+def test_an_ingest_report_of_another_shape_is_refused_by_name(results: Path, tmp_path: Path,
+                                                               cli) -> None:
+    _json(results / "tracks/ingest_report.json", {"n_sessions": 3, "repaired": {"x": 4}})
+    with pytest.raises(SchemaError, match=r"ingest_report\.json: the top level: 'stage' is a "
+                                          "required property"):
+        build_report([results], tmp_path / "o")
+    res = cli("report", results, "--out", tmp_path / "o")
+    assert res.code == 2 and not (tmp_path / "o").exists()
+    lines = res.err.strip().splitlines()
+    assert len(lines) == 1 and "ingest_report.json: the top level: 'stage'" in lines[0]
+    assert "Traceback" not in res.err
+
+
+def test_real_results_are_labelled_real_and_never_simulated_ones(results: Path, tmp_path: Path,
+                                                                cli) -> None:
+    """--real labels a folder whose files do not say (a model) as real; a folder whose files
+    say simulated is refused under --real, in one line naming it."""
+    out = tmp_path / "report"
+    build_report([results / "model", results / "evaluation"], out, real=[results / "model"])
+    md = (out / "report.md").read_text()
+    assert "### Table III — model (real: recorded data)" in md
+    assert "### Fig. 6 — evaluation\n" in md  # not given as real, nothing says: no label
+    res = cli("report", results, "--real", results, "--out", tmp_path / "r2")
+    assert res.code == 2 and not (tmp_path / "r2").exists()
+    assert res.err.strip().splitlines() == [
+        f"pedcli: error: {results / 'comparison'}: --real: its results say they are simulated "
+        "(simulator truth or a simulated comparison)"]
+    res = cli("report", results / "model", "--real", tmp_path / "typo", "--out", tmp_path / "r3")
+    assert res.code == 2 and "--real: no such results file or folder" in res.err
