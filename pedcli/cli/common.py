@@ -74,19 +74,27 @@ def render_table(title: str, columns: Sequence[str], rows: Iterable[Sequence[Any
     Nothing is cut at the console's width (80 columns off a terminal): values keep a line of
     their own while every column's widest value fits (headers wrap, see
     :func:`column_widths`); past that cells fold instead of ending in "…". Text columns are
-    left-aligned, numbers right-aligned.
+    left-aligned, numbers right-aligned. The caption goes under the table, as wide as the
+    table, or as the console where the table is narrow.
     """
     cells = [[_fmt(v) for v in row] for row in rows]
     names = [str(c) for c in columns]
     numeric = [bool(col) and all(_NUMBER.match(c) for c in col)
                for col in ([r[j] for r in cells if j < len(r)] for j in range(len(names)))]
     widths = column_widths(names, cells, console.width)
-    table = Table(title=title, caption=caption, caption_justify="left")
+    table = Table(title=title, caption_justify="left")
     for j, name in enumerate(names):
         table.add_column(name, justify="right" if numeric[j] else "left", overflow="fold",
                          width=widths[j] if widths else None)
     for row in cells:
         table.add_row(*row)
+    narrow = console.measure(table).maximum < console.width * 3 // 4
+    if caption and narrow and len(caption) > console.measure(table).maximum:
+        # a narrow table would squeeze its caption into a column of a few words a line
+        console.print(table)
+        console.print(Text(caption, style="table.caption"))
+        return
+    table.caption = caption
     console.print(table)
 
 

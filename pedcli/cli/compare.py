@@ -119,8 +119,7 @@ def compare_cmd(
     as_json: bool = options.as_json(),
     quiet: bool = options.quiet("No progress bar, warnings or tables."),
 ) -> None:
-    """Compare accepted gaps, P(accept | gap) and walking speeds with references and an HDV
-    study."""
+    """Accepted gaps, P(accept | gap) and walking speeds against references and an HDV study."""
     from pedcli.compare import CompareConfig, run_compare
     with progress_bar(quiet) as prog:
         task = prog.add_task("bootstrap", total=(3 + (hdv is not None)) * bootstrap)

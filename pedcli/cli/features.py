@@ -24,8 +24,9 @@ def features_cmd(
     as_json: bool = options.as_json(),
     quiet: bool = options.quiet("No progress bar, no table."),
 ) -> None:
-    """Label actions (guards g1..g4), extract the evaluated gaps with their Table II features
-    and the crossings (accepted gap per Yannis et al.)."""
+    """Label actions, extract the evaluated gaps with their Table II features, and crossings.
+
+    Actions by the guards g1..g4; a crossing's accepted gap as Yannis et al. define it."""
     with progress_bar(quiet) as prog:
         task = prog.add_task("features", total=None)
         from pedcli.features.stage import run_features  # lazy: keeps CLI start-up fast

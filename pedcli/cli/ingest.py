@@ -34,8 +34,9 @@ def ingest_command(
     as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar, warnings or table."),
 ) -> None:
-    """Read MCAP / CSV session logs into pedestrians, vehicles, gaze and sessions tables
-    (crosswalk frame, session time) plus ingest_report.json."""
+    """Read MCAP / CSV session logs into track tables (crosswalk frame, session time).
+
+    Writes pedestrians, vehicles, gaze and sessions Parquet tables and ingest_report.json."""
     from pedcli.ingest import ingest
 
     with progress_bar(quiet) as prog:

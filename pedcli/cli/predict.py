@@ -20,11 +20,11 @@ def predict_cmd(
     model: Path | None = typer.Option(
         None, "--model", help="Gap model folder (gap_model.skops) or file; default: the "
         "model shipped with pedcli."),
-    horizon_s: float = options.ranged(10.0, "--horizon-s", "Prediction horizon [s]."),
-    dt_s: float = options.ranged(0.1, "--dt-s", "Prediction time step [s]."),
-    stride_s: float = options.ranged(1.0, "--stride-s", "Time between origins [s]."),
+    horizon_s: float = options.ranged(10.0, "--horizon-s", "Prediction horizon (s)."),
+    dt_s: float = options.ranged(0.1, "--dt-s", "Prediction time step (s)."),
+    stride_s: float = options.ranged(1.0, "--stride-s", "Time between origins (s)."),
     history_s: float = options.ranged(1.0, "--history-s",
-                                      "Tracked history needed before the first origin [s]."),
+                                      "Tracked history needed before the first origin (s)."),
     samples: int = options.ranged(5, "--samples", "Sampled futures K per origin."),
     models: str = typer.Option("hybrid,cv", "--models", help="Comma-separated: hybrid, cv."),
     seed: int = options.seed("Seed of the sampled futures."),

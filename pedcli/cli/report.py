@@ -28,8 +28,9 @@ def report_cmd(
     as_json: bool = options.as_json(),
     quiet: bool = options.quiet("Print nothing on success."),
 ) -> None:
-    """Collect every table and figure of the results (Tables III and IV, trajectory metrics,
-    comparisons, Fig. 5a/5b/6, reliability diagram) with the paper's values beside ours."""
+    """Collect every table and figure of the results, with the paper's values beside ours.
+
+    Tables III and IV, trajectory metrics, comparisons, Fig. 5a/5b/6, reliability diagrams."""
     from pedcli.report import build_report
 
     summary = build_report(results, out, simulated=simulated, real=real)

@@ -39,27 +39,29 @@ def run_cmd(
                                     help="Run up to N independent stages at once (default: "
                                     "the pipeline's 'jobs:', else 1)."),
 ) -> None:
-    """Run a pipeline: a stage reruns only when an input's content, a parameter, its command
-    or the pedcli version changed; otherwise it is skipped as up to date."""
+    """Run a pipeline (YAML): a stage reruns only when something it depends on has changed.
+
+    Something: an input's content, a parameter, its command or the pedcli version."""
     from pedcli.pipeline import engine
     from pedcli.pipeline.spec import load_pipeline
-    from pedcli.pipeline.status import TABLE_COLUMNS, table_rows
+    from pedcli.pipeline.status import TABLE_COLUMNS, describe_outputs, table_rows
 
     spec = load_pipeline(pipeline, overrides=set_, commands=_command_names())
-    caption = f"state file {spec.state_file}"
+    work, state = describe_outputs([spec.work, spec.state_file], spec.root)
+    caption = f"outputs under {work}/; state file {state}"
     if dry_run:
         rows = engine.plan(spec, force=force, only=only)
         render_table(f"pipeline {spec.name}: dry run (nothing executed)", TABLE_COLUMNS,
-                     table_rows(rows), caption=caption)
+                     table_rows(rows, work), caption=caption)
         return
     t0 = time.perf_counter()
     try:
         rows = engine.run(spec, force=force, only=only, quiet=quiet, jobs=jobs)
     except engine.StageFailedError as exc:
-        render_table(f"pipeline {spec.name}: failed", TABLE_COLUMNS, table_rows(exc.rows),
+        render_table(f"pipeline {spec.name}: failed", TABLE_COLUMNS, table_rows(exc.rows, work),
                      caption=caption)
         engine.write_run_record(spec, exc.rows, jobs)
         raise
     engine.write_run_record(spec, rows, jobs)
-    render_table(f"pipeline {spec.name}", TABLE_COLUMNS, table_rows(rows),
+    render_table(f"pipeline {spec.name}", TABLE_COLUMNS, table_rows(rows, work),
                  caption=f"{caption}; {time.perf_counter() - t0:.2f} s in all")

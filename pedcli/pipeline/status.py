@@ -61,10 +61,17 @@ def summarize_outputs(outputs: list[str]) -> str:
     return f"{common}/ ({len(outputs)} files)" if common else f"{len(outputs)} files"
 
 
-def table_rows(rows: list[StageStatus]) -> list[tuple[str, str, str, str, str]]:
-    """Rows for :func:`pedcli.cli.common.render_table`: stage, status, time, outputs, reason."""
+def table_rows(rows: list[StageStatus], under: str = ""
+               ) -> list[tuple[str, str, str, str, str]]:
+    """Rows for :func:`pedcli.cli.common.render_table`: stage, status, time, outputs, reason;
+    outputs inside the folder ``under`` (the pipeline's work folder, as
+    :func:`describe_outputs` writes it) are shown relative to it."""
+    def short(outputs: list[str]) -> list[str]:
+        prefix = under.rstrip("/") + "/"
+        return [o[len(prefix):] if under and o.startswith(prefix) else o for o in outputs]
+
     return [(r.stage, r.status, f"{r.time_s:.2f}" if r.status in (RAN, FAILED, INTERRUPTED)
-             else "–", summarize_outputs(r.outputs), r.error or r.reason) for r in rows]
+             else "–", summarize_outputs(short(r.outputs)), r.error or r.reason) for r in rows]
 
 
 TABLE_COLUMNS = ("stage", "status", "time_s", "outputs", "why")

@@ -28,7 +28,8 @@ def test_readme_walkthrough(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> 
     (tmp_path / "sample_logs").symlink_to(REPO / "sample_logs")
     monkeypatch.chdir(tmp_path)
     commands = _walkthrough()
-    assert [c[0] for c in commands] == ["ingest", "features", "train", "predict", "evaluate"]
+    assert [c[0] for c in commands] == ["ingest", "features", "train", "predict", "evaluate",
+                                        "report"]
     for args in commands:
         try:
             main([*args, "--quiet"])
@@ -37,5 +38,9 @@ def test_readme_walkthrough(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> 
     out = tmp_path / "out"
     for f in ("tracks/pedestrians.parquet", "features/gaps.parquet", "model/gap_model.skops",
               "model/classifier_metrics.json", "predictions/predictions.parquet",
-              "evaluation/trajectory_metrics.json", "evaluation/error_vs_horizon.png"):
+              "evaluation/trajectory_metrics.json", "evaluation/error_vs_horizon.png",
+              "report/report.html", "report/report.md"):
         assert (out / f).is_file(), f
+    report = (out / "report" / "report.md").read_text(encoding="utf-8")
+    assert "### Fig. 6 — evaluation (simulated: a check of the pipeline, not evidence)" in report
+    assert "(real" not in report  # the sample logs are simulated: nothing says real
