@@ -73,7 +73,7 @@ stages:
     description: with the real-world section (from the breakdown)
     command: >-
       report ${work}/tracks ${work}/features ${work}/model ${work}/evaluation
-      ${work}/breakdown --out ${out}
+      ${work}/breakdown --real ${work} --out ${out}
     out: ${work}/report
     deps: ["${work}/tracks", "${work}/features", "${work}/model", "${work}/evaluation",
            "${work}/breakdown"]

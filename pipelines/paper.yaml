@@ -145,8 +145,8 @@ stages:
       ${work}/vr/model-random-causal ${work}/vr/model-participant-causal
       ${work}/vr/model-crossing-causal ${work}/dut/tracks ${work}/dut/features
       ${work}/dut/evaluation ${work}/dut/breakdown ${work}/sim/tracks ${work}/sim/features
-      ${work}/sim/model ${work}/sim/evaluation ${work}/comparison --simulated ${work}/sim
-      --out ${out}
+      ${work}/sim/model ${work}/sim/evaluation ${work}/comparison --real ${work}/vr
+      --real ${work}/dut --simulated ${work}/sim --out ${out}
     out: ${work}/report
     deps: ["${work}/vr/model-random", "${work}/vr/model-participant", "${work}/vr/model-crossing",
            "${work}/vr/model-random-causal", "${work}/vr/model-participant-causal",

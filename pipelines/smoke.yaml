@@ -41,7 +41,7 @@ stages:
   report:
     command: >-
       report ${work}/tracks ${work}/features ${work}/model ${work}/evaluation
-      ${work}/comparison --out ${out}
+      ${work}/comparison --simulated ${work} --out ${out}
     out: ${work}/report
     deps: ["${work}/tracks", "${work}/features", "${work}/model", "${work}/evaluation",
            "${work}/comparison"]
