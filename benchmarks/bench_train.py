@@ -133,7 +133,7 @@ def simulated_gaps(out: Path, participants: int, seed: int) -> Path:
 # A fresh interpreter doing train's start-up: the CLI and the stage's imports (before them no
 # task exists, so no worker count shortens them).
 STARTUP_CODE = "import pedcli.cli.train, pedcli.gapmodel.stage"
-# A fresh interpreter tuning the SVM on the whole table (24 grid points x inner folds, as one
+# A fresh interpreter tuning the SVM on the whole table (48 grid points x inner folds, as one
 # tuning task of train), started on "go" from stdin, printing its wall and CPU seconds.
 TUNE_CODE = """
 import json, sys, time

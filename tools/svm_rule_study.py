@@ -3,7 +3,7 @@
     python tools/svm_rule_study.py ../shared/data/vavi/vavi_gaps_p01-p10.csv \
         --participants p01,p02,p03,p04,p05,p06,p07 --seeds 10 [--causal-wait] \
         [--inputs seven,tta,log_tta,tta_for_distance] [--train-fraction 0.5] \
-        [--variants fold_average,bag_crossings,mid_weights,bag_mid_weights,matlab_default] \
+        [--variants fold_average,bag_crossings,two_weights,bag_two_weights,matlab_default] \
         [--splits crossing]
 
 For every split of pedcli's protocols (random 80/20, participant and crossing 5-fold; seeds 0
@@ -45,7 +45,6 @@ from sklearn.svm import SVC
 from pedcli.gapmodel.dataset import load_gaps
 from pedcli.gapmodel.protocols import Protocol, fit_plan, inner_folds, make_splits
 from pedcli.gapmodel.svm import (
-    SVC_GRID,
     SVM_MAX_ITER,
     best_f1_threshold,
     candidates,
@@ -99,7 +98,7 @@ class TunedPart:
     ``Z`` (n, d) / ``Z_test`` (k, d): rows after the part's preprocessing; ``X`` / ``X_test``
     the derived input frames before it; ``units`` (n,) the crossing of each training row
     (bagging draws whole crossings; None: rows); ``points`` the scored grid, ``scored`` its
-    (mean inner F1, out-of-fold decision values), ``best`` the kept grid's choice.
+    (mean inner F1, out-of-fold decision values), ``best`` its choice.
     """
 
     X: pd.DataFrame
@@ -124,10 +123,8 @@ class TunedPart:
 
 
 BAGS = 15  # SVCs averaged by ``bag_crossings``
-# ``mid_weights``: the kept grid with the accepted class weighted 2 and 3 beside None/balanced
-MID_WEIGHT_GRID: dict[str, list[Any]] = {**SVC_GRID,
-                                         "class_weight": [None, {True: 2.0}, {True: 3.0},
-                                                          "balanced"]}
+# ``two_weights``: the grid before the intermediate weights (accepted class x1 or balanced)
+TWO_WEIGHTS = (None, "balanced")
 
 
 def _fold_average(tp: TunedPart) -> tuple[np.ndarray, float]:
@@ -138,6 +135,14 @@ def _fold_average(tp: TunedPart) -> tuple[np.ndarray, float]:
     return np.mean(f, axis=0), threshold_of(tp.y, tp.oof)
 
 
+def bootstrap_weights(units: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Row weights (n,) of one bootstrap draw of whole ``units`` (n,): as many draws (with
+    replacement) as there are units; each row weighs its unit's number of draws."""
+    keys, inverse = np.unique(units, return_inverse=True)
+    counts = np.bincount(rng.integers(0, keys.size, keys.size), minlength=keys.size)
+    return counts[inverse].astype(np.float64)
+
+
 def _bag_crossings(tp: TunedPart, point: int | None = None) -> tuple[np.ndarray, float]:
     """Mean decision value of :data:`BAGS` SVCs (grid point ``point``, default the kept
     choice), each fitted on a bootstrap draw of whole crossings (a crossing drawn k times
@@ -145,12 +150,10 @@ def _bag_crossings(tp: TunedPart, point: int | None = None) -> tuple[np.ndarray,
     params = tp.points[tp.best if point is None else point]
     rng = np.random.default_rng(tp.seed)
     units = tp.units if tp.units is not None else np.arange(tp.y.size)
-    keys, inverse = np.unique(units, return_inverse=True)
     f_test = np.zeros(tp.Z_test.shape[0])
     oob_sum, oob_n = np.zeros(tp.y.size), np.zeros(tp.y.size)
     for _ in range(BAGS):
-        weight = np.bincount(rng.integers(0, keys.size, keys.size),
-                             minlength=keys.size)[inverse].astype(np.float64)
+        weight = bootstrap_weights(units, rng)
         inb = weight > 0
         svc = make_svc(params).fit(tp.Z[inb], tp.y[inb], sample_weight=weight[inb])
         f_test += svc.decision_function(tp.Z_test) / BAGS
@@ -160,9 +163,15 @@ def _bag_crossings(tp: TunedPart, point: int | None = None) -> tuple[np.ndarray,
     return f_test, best_f1_threshold(tp.y[seen], oob_sum[seen] / oob_n[seen])
 
 
-def _mid_weights(tp: TunedPart) -> tuple[np.ndarray, float]:
-    """The SVC of the best point of :data:`MID_WEIGHT_GRID` (first best), its ``t``."""
-    best = select([s for s, _ in tp.scored])
+def _two_weights_best(tp: TunedPart) -> int:
+    """The first best point among those weighting the accepted class 1 or balanced."""
+    return select([s if p["class_weight"] in TWO_WEIGHTS else np.nan
+                   for p, (s, _) in zip(tp.points, tp.scored, strict=True)])
+
+
+def _two_weights(tp: TunedPart) -> tuple[np.ndarray, float]:
+    """The SVC of the grid without the intermediate class weights (first best), its ``t``."""
+    best = _two_weights_best(tp)
     svc = make_svc(tp.points[best]).fit(tp.Z, tp.y)
     return svc.decision_function(tp.Z_test), threshold_of(tp.y, tp.scored[best][1])
 
@@ -180,17 +189,16 @@ def _matlab_default(tp: TunedPart) -> tuple[np.ndarray, float]:
 VARIANTS: dict[str, Callable[[TunedPart], tuple[np.ndarray, float]]] = {
     "fold_average": _fold_average,
     "bag_crossings": _bag_crossings,
-    "mid_weights": _mid_weights,
-    "bag_mid_weights": lambda tp: _bag_crossings(tp, select([s for s, _ in tp.scored])),
+    "two_weights": _two_weights,
+    "bag_two_weights": lambda tp: _bag_crossings(tp, _two_weights_best(tp)),
     "matlab_default": _matlab_default,
 }
 
 
 def tune_part(X: np.ndarray, y: np.ndarray, groups: np.ndarray | None, seed: int,
               train: np.ndarray, test: np.ndarray, names: list[str], inputs: str = "seven",
-              crossings: np.ndarray | None = None, wide_grid: bool = False) -> TunedPart:
-    """Tune the SVM on rows ``train`` as ``train`` does; ``wide_grid`` also scores the points
-    of :data:`MID_WEIGHT_GRID` (the kept choice stays the kept grid's first best)."""
+              crossings: np.ndarray | None = None) -> TunedPart:
+    """Tune the SVM on rows ``train`` as ``train`` does (its grid, folds and selection)."""
     derive = INPUTS[inputs]
     Xtr = derive(pd.DataFrame(X[train], columns=names))
     Xte = derive(pd.DataFrame(X[test], columns=names))
@@ -200,10 +208,9 @@ def tune_part(X: np.ndarray, y: np.ndarray, groups: np.ndarray | None, seed: int
         raise SystemExit(f"training part of seed {seed} is too small to tune")
     front = fit_front(Xtr)
     Z = front.transform(Xtr)
-    kept = candidates()
-    points = candidates(MID_WEIGHT_GRID) if wide_grid else kept
+    points = candidates()
     scored = score_points(prepare_folds(Z, ytr, folds), len(ytr), points)
-    best = select([s if p in kept else np.nan for p, (s, _) in zip(points, scored, strict=True)])
+    best = select([s for s, _ in scored])
     return TunedPart(Xtr, Xte, Z, front.transform(Xte), ytr, folds,
                      crossings[train] if crossings is not None else None, points, scored,
                      best, seed)
@@ -215,8 +222,7 @@ def part_labels(X: np.ndarray, y: np.ndarray, groups: np.ndarray | None, seed: i
                 crossings: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Test-part labels (k,) bool of each rule and each of ``variants`` for one training
     part (rows ``train``); ``crossings`` (n,) the units ``bag_crossings`` draws."""
-    tp = tune_part(X, y, groups, seed, train, test, names, inputs, crossings,
-                   wide_grid=any(v.endswith("mid_weights") for v in variants))
+    tp = tune_part(X, y, groups, seed, train, test, names, inputs, crossings)
     f = make_svc(tp.points[tp.best]).fit(tp.Z, tp.y).decision_function(tp.Z_test)
     labels = {name: f >= rule(tp.y, tp.oof, tp.folds) for name, rule in RULES.items()}
     for name in variants:

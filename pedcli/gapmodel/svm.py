@@ -19,9 +19,10 @@ Fitting on one training part (:func:`fit_svm`):
 1. **Tuning**: a grid search with F1, as ``GridSearchCV`` does it (every point of
    ``ParameterGrid`` scored by its mean inner-fold F1, the first best kept), of
    ``SVC(kernel="poly", degree=3, coef0=1)`` (labels = sign of ``f``) over :data:`SVC_GRID`:
-   C 0.1-100 in decades, gamma ``"scale"``, 0.03, 0.1, class_weight None / balanced. ``coef0``
-   stays 1: on standardised data only gamma/coef0 matters. The best point's out-of-fold
-   decision values are kept.
+   C 0.1-100 in decades, gamma ``"scale"``, 0.03, 0.1, class_weight None, accepted x2, x3,
+   balanced (the intermediate weights chosen on p01-p07: +0.014 F1 by crossing, level at
+   random). ``coef0`` stays 1: on standardised data only gamma/coef0 matters. The best
+   point's out-of-fold decision values are kept.
 2. **Threshold**: from those out-of-fold values of the chosen point, ``t`` maximises F1
    (ties: the ``t`` nearest 0).
    Chosen against ``t = 0`` on participants p01-p07 of the shared VR table (random 80/20,
@@ -53,11 +54,12 @@ from sklearn.svm import SVC
 
 from pedcli.errors import ModelError
 
-# Inner-CV grid (24 candidates), SVC parameter names.
+# Inner-CV grid (48 candidates), SVC parameter names. The accepted class weighs 1, 2, 3 or
+# "balanced" (n / (2 n_class) per class: about 4.2 times the rejected class on the VR gaps).
 SVC_GRID: dict[str, list[Any]] = {
     "C": [0.1, 1.0, 10.0, 100.0],
     "gamma": ["scale", 0.03, 0.1],
-    "class_weight": [None, "balanced"],
+    "class_weight": [None, {True: 2.0}, {True: 3.0}, "balanced"],
 }
 # Used when a training part is too small to tune (a note says so).
 SVC_DEFAULT_PARAMS: dict[str, Any] = {"C": 10.0, "gamma": "scale", "class_weight": None}

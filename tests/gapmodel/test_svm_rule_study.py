@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +21,7 @@ def _tool():
     spec = importlib.util.spec_from_file_location("svm_rule_study", TOOL)
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # its dataclasses look their module up there
     spec.loader.exec_module(mod)
     return mod
 
@@ -68,3 +70,41 @@ def test_train_fraction_keeps_whole_crossings():
     for k in keys:  # every row of a kept crossing, none of the others
         assert set(kept.tolist()) >= set(np.flatnonzero(crossings == k).tolist())
     assert set(kept.tolist()) <= set(train.tolist())
+
+
+def test_variants_label_every_test_gap_and_keep_the_kept_rule(shared_data):
+    table = pd.read_csv(shared_data / "vavi" / "vavi_gaps_p01-p10.csv")
+    tool = _tool()
+    keep = table["participant_id"].isin(["p01", "p02", "p05"]).to_numpy()
+    data = load_gaps(shared_data / "vavi" / "vavi_gaps_p01-p10.csv")
+    X, y, crossings = data.X[keep], data.y[keep], data.crossings[keep]
+    s = make_splits(y, crossings, Protocol(split="crossing", seed=3))[0]
+    args = (X, y, crossings, s.seed, s.train, s.test, data.feature_names)
+    alone = tool.part_labels(*args)
+    every = tool.part_labels(*args, variants=tuple(tool.VARIANTS), crossings=crossings)
+    assert set(every) == set(tool.RULES) | set(tool.VARIANTS)
+    assert all(v.dtype == bool and v.shape == (s.test.size,) for v in every.values())
+    for name in tool.RULES:  # the variants leave the kept SVM's labels alone
+        assert np.array_equal(every[name], alone[name])
+    assert all(every[v].any() for v in ("fold_average", "bag_crossings", "two_weights"))
+
+    tp = tool.tune_part(*args, crossings=crossings)
+    two = tp.points[tool._two_weights_best(tp)]
+    assert two["class_weight"] in tool.TWO_WEIGHTS
+    scores = [sc for p, (sc, _) in zip(tp.points, tp.scored, strict=True)
+              if p["class_weight"] in tool.TWO_WEIGHTS]
+    assert tp.scored[tool._two_weights_best(tp)][0] == max(scores)
+
+
+def test_bootstrap_weights_draw_whole_units():
+    tool = _tool()
+    units = np.repeat(np.array(["a", "b", "c", "d", "e"]), [3, 2, 4, 1, 2])
+    rng = np.random.default_rng(0)
+    drawn = set()
+    for _ in range(20):
+        w = tool.bootstrap_weights(units, rng)
+        per_unit = {u: set(w[units == u].tolist()) for u in np.unique(units)}
+        assert all(len(v) == 1 for v in per_unit.values())  # one weight per unit
+        assert sum(next(iter(v)) for v in per_unit.values()) == 5  # five draws
+        drawn |= {u for u, v in per_unit.items() if next(iter(v)) > 0}
+    assert drawn == {"a", "b", "c", "d", "e"}
