@@ -142,6 +142,9 @@ def load_pipeline(path: str | Path, overrides: Sequence[str] = (), root: str | P
     pedcli command names a stage may run (None: not checked).
     """
     p = Path(path)
+    if p.is_dir():
+        raise PipelineError("a folder, not a pipeline file (a YAML file such as "
+                            "pipelines/smoke.yaml)", p)
     if not p.is_file():
         raise PipelineError("no such pipeline file", p)
     try:

@@ -188,6 +188,9 @@ def test_escapes_and_list_commands(root: Path) -> None:
 def test_load_pipeline_file_errors(root: Path) -> None:
     with pytest.raises(PipelineError, match="no such pipeline file"):
         load_pipeline(root / "none.yaml")
+    (root / "pipelines").mkdir()
+    with pytest.raises(PipelineError, match="pipelines: a folder, not a pipeline file"):
+        load_pipeline(root / "pipelines")
     (root / "bin.yaml").write_bytes(b"\xff\xfe\x00bad")
     with pytest.raises(PipelineError, match="cannot read"):
         load_pipeline(root / "bin.yaml")
