@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -107,6 +108,20 @@ def tracks_cmd(
     console.print(f"wrote {len(rows)} sessions and convert_report.json to {out}")
 
 
+BREAKDOWN_COLUMNS = ["horizon_s", "ade_cv", "ade_hybrid", "ade_diff_%", "fde_cv", "fde_hybrid",
+                     "rmse_cv", "rmse_hybrid", "n"]
+
+
+def _breakdown_rows(by_horizon: list[dict[str, Any]]) -> list[list[Any]]:
+    """The printed rows of a breakdown's ``by_horizon`` block (errors in m)."""
+    def pct(v: float) -> str:  # "0.0", not "-0.0", for a difference that rounds to none
+        return f"{v:+.1f}" if round(v, 1) != 0 else "0.0"
+
+    return [[f"{r['horizon_s']:g}", r["ade_cv_m"], r["ade_hybrid_m"], pct(r["ade_diff_pct"]),
+             r["fde_cv_m"], r["fde_hybrid_m"], r["rmse_cv_m"], r["rmse_hybrid_m"], r["n"]]
+            for r in by_horizon]
+
+
 @convert_app.command("dut-breakdown")
 def dut_breakdown_cmd(
     results: Path = typer.Argument(..., help="The work folder of pipelines/dut.yaml (logs/, "
@@ -128,15 +143,11 @@ def dut_breakdown_cmd(
         return
     if quiet:
         return
-    rows = [[f"{r['horizon_s']:g}", r["ade_cv_m"], r["ade_hybrid_m"], f"{r['ade_diff_pct']:+.1f}",
-             r["fde_cv_m"], r["fde_hybrid_m"], r["rmse_cv_m"], r["rmse_hybrid_m"], r["n"]]
-            for r in b.get("by_horizon", [])]
     p = b.get("evaluation_protocol", {})
     g = b.get("gap_model", {})
     render_table(
-        "DUT real-world clips: hybrid vs constant velocity",
-        ["horizon_s", "ade_cv", "ade_hybrid", "ade_diff_%", "fde_cv", "fde_hybrid", "rmse_cv",
-         "rmse_hybrid", "n"], rows,
+        "DUT real-world clips: hybrid vs constant velocity", BREAKDOWN_COLUMNS,
+        _breakdown_rows(b.get("by_horizon", [])),
         caption=f"Protocol: dt {p.get('dt_s')} s, history >= {p.get('history_s')} s, "
                 f"{p.get('n_origins')} origins with the whole horizon measured, most likely "
                 f"future; metres. Gap model asked {g.get('gap_evaluations')} times in "
@@ -144,12 +155,8 @@ def dut_breakdown_cmd(
     held = b.get("held_out")
     if held:
         render_table(
-            "DUT held-out clips: hybrid vs constant velocity",
-            ["horizon_s", "ade_cv", "ade_hybrid", "ade_diff_%", "fde_cv", "fde_hybrid",
-             "rmse_cv", "rmse_hybrid", "n"],
-            [[f"{r['horizon_s']:g}", r["ade_cv_m"], r["ade_hybrid_m"],
-              f"{r['ade_diff_pct']:+.1f}", r["fde_cv_m"], r["fde_hybrid_m"], r["rmse_cv_m"],
-              r["rmse_hybrid_m"], r["n"]] for r in held["by_horizon"]],
+            "DUT held-out clips: hybrid vs constant velocity", BREAKDOWN_COLUMNS,
+            _breakdown_rows(held["by_horizon"]),
             caption=f"Clips {', '.join(held['sessions'])} only (parameters were chosen on "
                     f"{', '.join(held['tuning_sessions'])}); same protocol as above.")
     console.print(f"goal (no worse at 3 s, better beyond): "
