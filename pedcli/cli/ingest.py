@@ -6,9 +6,10 @@ from pathlib import Path
 
 import typer
 
+from pedcli.cli import options
 from pedcli.cli.app import app
-from pedcli.cli.common import bounded, progress_bar, render_table, warn
-from pedcli.cli.jsonout import JSON_HELP, emit_json
+from pedcli.cli.common import progress_bar, render_table, warn
+from pedcli.cli.jsonout import emit_json
 
 
 @app.command("ingest")
@@ -16,23 +17,20 @@ def ingest_command(
     inputs: list[Path] = typer.Argument(
         ..., help="MCAP files, CSV session folders, or folders containing them (recursive); "
                   "- reads one MCAP session from standard input."),
-    out: Path = typer.Option(..., "--out", help="Output folder for the track tables."),
+    out: Path = options.out("Output folder for the track tables."),
     strict: bool = typer.Option(False, "--strict",
                                 help="Treat repairs and recovered damage as errors."),
-    workers: int = typer.Option(1, "--workers",
-                                callback=bounded("--workers"),
-                                help="Processes reading sessions in parallel (a "
-                                "long MCAP file is split into chunk ranges)."),
-    dask: str | None = typer.Option(None, "--dask", metavar="ADDRESS",
-                                    help="Run the per-session tasks on a Dask scheduler "
-                                         "(tcp://host:port)."),
+    workers: int = options.workers("Processes reading sessions in parallel (a long MCAP file "
+                                   "is split into chunk ranges)."),
+    dask: str | None = options.dask("Run the per-session tasks on a Dask scheduler "
+                                    "(tcp://host:port)."),
     topics: Path | None = typer.Option(
         None, "--topics", metavar="MAP.yaml",
         help="Topic map for MCAP logs of other systems (ROS 2 CDR, protobuf, JSON): which "
              "topics and fields are the log contract's streams, the scene from a side file "
              "(docs/design.md)."),
-    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
-    quiet: bool = typer.Option(False, "--quiet", help="No progress bar, warnings or table."),
+    as_json: bool = options.as_json(),
+    quiet: bool = options.quiet("No progress bar, warnings or table."),
 ) -> None:
     """Read MCAP / CSV session logs into track tables (crosswalk frame, session time).
 

@@ -40,7 +40,7 @@ def workers(help: str = "Worker processes.") -> Any:
 
 def dask(help: str = DASK_HELP) -> Any:
     """``--dask ADDRESS`` (default: no Dask)."""
-    return typer.Option(None, "--dask", help=help)
+    return typer.Option(None, "--dask", metavar="ADDRESS", help=help)
 
 
 def as_json() -> Any:
