@@ -564,8 +564,9 @@ def _hdv_blocks(label: str, c: ComparisonResult) -> list[Block]:
             ("KL(Q||P) (nats)", "kl_divergence_reverse"),
             ("KS statistic", "ks_statistic"), ("Wasserstein-1 (s)", "wasserstein_s"))]
         + [["gaps [P, Q]", fmt(hdv["n_gaps"])]],
-        protocol="; ".join(x for x in (str(hdv.get("kl_direction") or ""),
-                                       protocol_text(c.binning)) if x),
+        protocol="; ".join(x for x in (
+            f"P: {c.data_origin} data, Q: {hdv.get('hdv_data_origin') or 'unknown'} data",
+            str(hdv.get("kl_direction") or ""), protocol_text(c.binning)) if x),
         note="Same code and gap measure for both studies; vehicles that stopped for the "
              "pedestrian left out and counted (hdv_study.gap_sample)."
              + (f" KL(P||Q) over bin widths 0.25-2 s and epsilon 1e-9-1e-3: "

@@ -386,3 +386,21 @@ def test_real_results_are_labelled_real_and_never_simulated_ones(results: Path, 
         "(simulator truth or a simulated comparison)"]
     res = cli("report", results / "model", "--real", tmp_path / "typo", "--out", tmp_path / "r3")
     assert res.code == 2 and "--real: no such results file or folder" in res.err
+
+
+def test_the_hdv_comparison_names_the_origin_of_both_studies(results: Path, tmp_path: Path
+                                                             ) -> None:
+    doc = _comparison()
+    doc["hdv_study"] = {
+        "kl_divergence": 0.9, "kl_divergence_ci95": [0.5, 1.2], "kl_divergence_reverse": 0.8,
+        "kl_divergence_reverse_ci95": None, "ks_statistic": 0.4, "ks_statistic_ci95": None,
+        "wasserstein_s": 2.5, "wasserstein_s_ci95": None, "n_gaps": [149, 89],
+        "kl_sensitivity": [], "hdv_data_origin": "recorded", "kl_direction": "KL(P||Q)",
+        "gap_sample": {"study": {}, "hdv_study": {}}}
+    _json(results / "comparison/comparison.json", doc)
+    out = tmp_path / "report"
+    build_report([results], out)
+    md = (out / "report.md").read_text()
+    hdv = md.split("### Accepted gaps: this study (P) against the HDV study (Q)")[1]
+    assert hdv.split("\n\n")[1].startswith("Protocol: P: simulated data, Q: recorded data;")
+    assert "| gaps [P, Q] | 149, 89 |" in hdv
