@@ -136,7 +136,7 @@ def load_scene_json(path: str | Path) -> Scene:
     if not p.exists():
         raise SceneError("no scene.json; every CSV session needs one", p)
     try:
-        obj = json.loads(p.read_text(encoding="utf-8"))
+        obj = json.loads(p.read_text(encoding="utf-8-sig"))  # a BOM some editors write
     except UnicodeDecodeError as exc:
         raise SceneError(f"scene.json is not UTF-8 text: {exc}", p) from exc
     except json.JSONDecodeError as exc:

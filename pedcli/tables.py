@@ -326,6 +326,8 @@ def to_arrow(df: pd.DataFrame, spec: TableSpec) -> pa.Table:
             arrays.append(arr.cast(field.type) if arr.type != field.type else arr)
         except (pa.ArrowInvalid, pa.ArrowTypeError, pa.ArrowNotImplementedError) as exc:
             raise type(exc)(f"column {field.name}: {exc}") from exc  # say which column
+        except OverflowError as exc:  # an integer cell of 10**400 in a CSV
+            raise pa.ArrowInvalid(f"column {field.name}: {exc}") from exc
         fields.append(field)
     for name in extra:
         arr = pa.array(df[name], from_pandas=True)

@@ -116,11 +116,16 @@ def compare_cmd(
     bin_width: float = options.ranged(DEFAULT_BIN_WIDTH_S, "--bin-width", "KL bin width (s)."),
     max_gap: float = options.ranged(DEFAULT_MAX_GAP_S, "--max-gap",
                                     "Upper edge of the KL bins (s); the last bin is open."),
+    simulated: bool = typer.Option(
+        False, "--simulated",
+        help="The study is simulated: say so in the figures and comparison.json even when "
+        "its features report saw no simulator truth (found by itself otherwise)."),
     as_json: bool = options.as_json(),
     quiet: bool = options.quiet("No progress bar, warnings or tables."),
 ) -> None:
     """Accepted gaps, P(accept | gap) and walking speeds against references and an HDV study."""
     from pedcli.compare import CompareConfig, run_compare
+    from pedcli.compare.plots import study_label
     with progress_bar(quiet) as prog:
         task = prog.add_task("bootstrap", total=(3 + (hdv is not None)) * bootstrap)
 
@@ -128,7 +133,7 @@ def compare_cmd(
             prog.update(task, completed=done, total=total)
 
         config = CompareConfig(references=reference, hdv=hdv, seed=seed, bootstrap=bootstrap,
-                               bin_width_s=bin_width, max_gap_s=max_gap)
+                               bin_width_s=bin_width, max_gap_s=max_gap, simulated=simulated)
         result = run_compare(features, out, config, progress=on_progress)
     s = result.summary
     if as_json:
@@ -150,7 +155,8 @@ def compare_cmd(
         _hdv_table(s)
     _curve_table(s)
     ws, ci = s["walking_speed_mps"], s["walking_speed_ci95"]
-    speed_rows = [["this study", _speed(ws["sidewalk"], ws["sidewalk_sd"], ci["sidewalk"]),
+    study = study_label(s["data_origin"])
+    speed_rows = [[study, _speed(ws["sidewalk"], ws["sidewalk_sd"], ci["sidewalk"]),
                    _speed(ws["crossing"], ws["crossing_sd"], ci["crossing"]),
                    str(ws["n_crossings"]), str(ws["n_participants"])]]
     for name, ref in s["walking_speed_references"].items():

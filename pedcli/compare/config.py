@@ -15,8 +15,9 @@ from pedcli.options import check_option
 class CompareConfig:
     """What ``pedcli compare`` was asked: the references (shipped names or YAML paths;
     ``None``: every shipped reference), the human-driven-vehicle study's features folder
-    (``hdv``), the bootstrap's seed and replicates, and the KL bins (seconds, smoothing
-    ``epsilon``).
+    (``hdv``), the bootstrap's seed and replicates, the KL bins (seconds, smoothing
+    ``epsilon``), and whether the study is ``simulated`` (labelled so in every output even
+    when its features report saw no simulator truth).
 
     :meth:`check` is the only validation (errors name the command-line option).
     """
@@ -28,6 +29,7 @@ class CompareConfig:
     bin_width_s: float = dist.DEFAULT_BIN_WIDTH_S
     max_gap_s: float = dist.DEFAULT_MAX_GAP_S
     epsilon: float = dist.DEFAULT_EPSILON
+    simulated: bool = False
 
     def check(self) -> CompareConfig:
         """This config; ParameterError if an option is out of range or the bins do not fit."""

@@ -29,6 +29,11 @@ _MEASURED = "#1f77b4"
 _HDV = "#ff7f0e"
 
 
+def study_label(origin: str) -> str:
+    """How the figures and tables name the compared study: simulated data says so."""
+    return "this study (simulated)" if origin == "simulated" else "this study"
+
+
 def _save(fig: Figure, path: Path) -> None:
     FigureCanvasAgg(fig)
     with atomic_path(path) as tmp:
@@ -43,8 +48,9 @@ def _step_ecdf(ax: Any, gaps_s: np.ndarray, x_max: float, colour: str, label: st
 
 
 def plot_gap_cdf(sample: GapSample, refs: Sequence[GapCdfReference], kl: dict[str, float],
-                 hdv: GapSample | None, path: Path) -> None:
-    """Cumulative probability of accepted gaps (s): this study's ECDF, the HDV study's, refs."""
+                 hdv: GapSample | None, path: Path, study: str = "this study") -> None:
+    """Cumulative probability of accepted gaps (s): this study's ECDF, the HDV study's, refs;
+    ``study`` names the study in the legend (:func:`study_label`)."""
     fig = Figure(figsize=(6.4, 5.0), layout="constrained")
     ax = fig.add_subplot()
     gaps_s = sample.values_s
@@ -59,9 +65,9 @@ def plot_gap_cdf(sample: GapSample, refs: Sequence[GapCdfReference], kl: dict[st
     n_part = sample.counts["n_participants"]
     if len(gaps_s):
         _step_ecdf(ax, gaps_s, x_max, _MEASURED,
-                   f"this study (n = {len(gaps_s)} gaps, {n_part} participants)")
+                   f"{study} (n = {len(gaps_s)} gaps, {n_part} participants)")
     else:
-        ax.plot([], [], color=_MEASURED, label="this study (no accepted gaps)")
+        ax.plot([], [], color=_MEASURED, label=f"{study} (no accepted gaps)")
     if hdv is not None and len(other):
         _step_ecdf(ax, other, x_max, _HDV, f"HDV study, same measure (n = {len(other)} gaps, "
                    f"{hdv.counts['n_participants']} participants)")
@@ -83,8 +89,9 @@ def plot_gap_cdf(sample: GapSample, refs: Sequence[GapCdfReference], kl: dict[st
 
 
 def plot_acceptance_curve(curves: dict[str, Any], refs: Sequence[AcceptanceCurveReference],
-                          path: Path) -> None:
-    """P(accept | gap size): the study's logit with its 95 % band, and each reference's."""
+                          path: Path, study_name: str = "this study") -> None:
+    """P(accept | gap size): the study's logit with its 95 % band, and each reference's;
+    ``study_name`` names the study (:func:`study_label`)."""
     fig = Figure(figsize=(6.4, 5.0), layout="constrained")
     ax = fig.add_subplot()
     study = curves["study"]
@@ -95,7 +102,7 @@ def plot_acceptance_curve(curves: dict[str, Any], refs: Sequence[AcceptanceCurve
     n = study["gaps"]
     p50 = study["p50_gap_s"]
     ax.plot(g, p, color=_MEASURED, lw=2, label=(
-        f"this study, logit fit ({n['n_used']} evaluated gaps, {n['n_accepted_used']} "
+        f"{study_name}, logit fit ({n['n_used']} evaluated gaps, {n['n_accepted_used']} "
         f"accepted); p50 = " + (f"{p50:.2f} s" if p50 is not None else "undefined")))
     if np.isfinite(lo).any():
         ax.fill_between(g, lo, hi, color=_MEASURED, alpha=0.2, lw=0,
@@ -114,20 +121,21 @@ def plot_acceptance_curve(curves: dict[str, Any], refs: Sequence[AcceptanceCurve
     ax.set_ylim(0.0, 1.02)
     ax.set_xlabel("gap size (s): next vehicle's distance / speed at the gap start")
     ax.set_ylabel("P(accept | gap size)")
-    ax.set_title("Gap acceptance curve: this study vs logit references", fontsize=10)
+    ax.set_title(f"Gap acceptance curve: {study_name} vs logit references", fontsize=10)
     ax.grid(alpha=0.3)
     fig.legend(loc="outside lower center", fontsize=8)
     _save(fig, path)
 
 
 def plot_walking_speed(measured: dict[str, Any], refs: Sequence[SpeedReference],
-                       test: dict[str, Any], path: Path) -> None:
-    """Mean walking speed (m/s) on the sidewalk and while crossing: study vs references."""
+                       test: dict[str, Any], path: Path, study: str = "this study") -> None:
+    """Mean walking speed (m/s) on the sidewalk and while crossing: study vs references;
+    ``study`` names the study (:func:`study_label`)."""
     fig = Figure(figsize=(6.4, 5.0), layout="constrained")
     ax = fig.add_subplot()
     groups = ("sidewalk", "crossing")
     series: list[tuple[str, list[float], list[float] | None, str]] = [
-        (f"this study (mean ± sd; {measured['n_crossings']} crossings, "
+        (f"{study} (mean ± sd; {measured['n_crossings']} crossings, "
          f"{measured['n_participants']} participants)",
          [measured["sidewalk"], measured["crossing"]],
          [measured["sidewalk_sd"], measured["crossing_sd"]], _MEASURED)]

@@ -481,12 +481,14 @@ def write_comparison(result: Comparison, folder: Path) -> list[Path]:
     write_text_atomic(folder / "walking_speed.csv", _csv(result.speed_table))
     write_text_atomic(folder / "walking_speed_participants.csv", _csv(result.participants))
     write_text_atomic(folder / "gap_bins.csv", _csv(result.gap_bins))
+    study = plots.study_label(result.summary["data_origin"])
     plots.plot_gap_cdf(result.gap_sample, result.gap_references, result.summary["kl_divergence"],
-                       result.hdv_sample, folder / "gap_cdf.png")
+                       result.hdv_sample, folder / "gap_cdf.png", study)
     plots.plot_acceptance_curve(result.summary["acceptance_curve"], result.curve_references,
-                                folder / "acceptance_curve.png")
+                                folder / "acceptance_curve.png", study)
     plots.plot_walking_speed(result.summary["walking_speed_mps"], result.speed_references,
-                             result.summary["walking_speed_test"], folder / "walking_speed.png")
+                             result.summary["walking_speed_test"], folder / "walking_speed.png",
+                             study)
     write_json(folder / "params.json", {
         "stage": "compare",
         "params": result.summary.get("parameters", {}),
@@ -537,6 +539,8 @@ def run_compare(features: str | Path, out: str | Path, config: CompareConfig | N
                                                    if Path(r).exists())])
     refs = load_references(cfg.references)
     study = load_study(features)
+    if cfg.simulated:  # the user knows better than the features report (truth stripped)
+        study.origin = "simulated"
     other = None if cfg.hdv is None else load_study(cfg.hdv, (CROSSINGS,))
     result = compare_study(study, refs, hdv=other, seed=cfg.seed, bootstrap=cfg.bootstrap,
                            binning=cfg.binning, progress=progress)

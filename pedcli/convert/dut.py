@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import math
 import re
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -60,7 +61,7 @@ from pedcli.convert.geometry import (
     read_px_per_m,
     traffic_direction,
 )
-from pedcli.errors import InputError, PedcliError, SceneError, SchemaError
+from pedcli.errors import InputError, PedcliError, PedcliWarning, SceneError, SchemaError
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
 from pedcli.io.log_writer import SessionLog, write_csv_session
@@ -348,11 +349,26 @@ def convert_clip(files: ClipFiles, keep_parked: bool = False,
     log = _session_log(files, ped, veh, kinds, geom)
     to_xy = {"id": "pedestrian_id", "x_est": "x", "y_est": "y"}
     check = check_clip(geom, ped.rename(columns=to_xy), moving_xy)
+    _warn_against_heading(files, check)
     report = _clip_report(files, ped, veh, kinds, geom, source, check)
     left_out = pd.DataFrame({"vehicle_id": vid, "x": veh["x_est"], "y": veh["y_est"],
                              "kind": np.where(is_parked, "parked", "cross_street")})
     return ClipResult(files, log, geom, left_out[is_parked | kinds.cross].reset_index(drop=True),
                       _round(report))
+
+
+def _warn_against_heading(files: ClipFiles, check: dict[str, Any]) -> None:
+    """One warning naming the vehicles file when cars pass the crosswalk against the clip's
+    direction of travel: the later stages take every car to drive along x (docs/dut.md),
+    so the gaps those cars open or close are not what they seem."""
+    against = check["vehicles_at_crosswalk"].get("against_heading") or []
+    if against:
+        shown = ", ".join(against[:5]) + (", ..." if len(against) > 5 else "")
+        warnings.warn(PedcliWarning(
+            f"{files.veh_csv}: {len(against)} car(s) pass the crosswalk against the clip's "
+            f"direction of travel ({shown}); gaps and predictions treat every car as driving "
+            "along it (convert_report.json: geometry_check.vehicles_at_crosswalk."
+            "against_heading)"), stacklevel=3)
 
 
 @dataclass

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +32,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from pedcli.errors import InputError
+from pedcli.errors import InputError, PedcliWarning
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
 from pedcli.io.outdir import check_out
 from pedcli.results import DutBreakdown, TrajectoryMetrics, TrajectoryMetricsByState
@@ -218,6 +219,18 @@ def goal_check(by_horizon: list[dict[str, Any]], at_s: float = 3.0) -> dict[str,
             "met": no_worse and bool(better) and all(better.values())}
 
 
+def _warn_absent_tuning(tuning: list[str], sessions: list[str], path: Path) -> None:
+    """A warning for tuning clips the predictions do not hold (a pipeline may name clips
+    01-05 on purpose: on other clips every one is then held out, which the warning says)."""
+    absent = [x for x in tuning if x not in set(sessions)]
+    if absent:
+        rest = ("no tuning clip is here: every clip is held out" if len(absent) == len(tuning)
+                else "those are ignored")
+        warnings.warn(PedcliWarning(
+            f"{path}: --tuning-clips {', '.join(absent)} not among the predicted clips "
+            f"({', '.join(sessions)}); {rest}"), stacklevel=3)
+
+
 def breakdown(results: str | Path, tuning_sessions: list[str] | None = None) -> dict[str, Any]:
     """The whole breakdown as a JSON-able dict (see the module docstring).
 
@@ -236,6 +249,7 @@ def breakdown(results: str | Path, tuning_sessions: list[str] | None = None) -> 
         allsess = sorted(str(x) for x in pred["session_id"].unique())
         held = [x for x in allsess if x not in set(tuning_sessions)]
         tuned = [x for x in allsess if x in set(tuning_sessions)]
+        _warn_absent_tuning(tuning_sessions, allsess, pred_dir / "predictions.parquet")
         by_h = clip_group_comparison(pred, horizon, held)
         split = {"held_out": {"sessions": held, "tuning_sessions": tuned, "by_horizon": by_h,
                               "goal": goal_check(by_h)},

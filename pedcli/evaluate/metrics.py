@@ -101,6 +101,10 @@ def load_futures(path: str | Path) -> Futures:
         schema = pq.read_schema(p)
     except (OSError, pa.ArrowException) as exc:
         raise SchemaError(f"cannot read the predictions table: {exc}", p) from exc
+    twice = sorted({c for c in schema.names if schema.names.count(c) > 1})
+    if twice:
+        raise SchemaError(f"predictions table: column(s) {', '.join(twice)} appear more than "
+                          "once", p)
     missing = [c for c in PREDICTIONS.columns if c not in schema.names]
     if missing:
         raise SchemaError(f"predictions table: missing column(s) {', '.join(missing)}", p)
@@ -122,7 +126,13 @@ def _check_values(tab: pa.Table, path: str | Path | None) -> None:
     """Every position and time finite and within what a scene holds (a missing truth is
     null, never NaN), every origin state one of the automaton's: a NaN prediction would drop
     its origin from the scores, 1e300 m would make them infinite, an unknown state would
-    vanish from the by-state table."""
+    vanish from the by-state table; a null key or sample would be cast to garbage."""
+    for field in PREDICTIONS.schema:
+        if not field.nullable and field.name in tab.column_names \
+                and tab.column(field.name).null_count:
+            raise SchemaError(f"predictions table: column {field.name} has "
+                              f"{tab.column(field.name).null_count} empty value(s); expected "
+                              "none", path)
     for name, limit in _CHECKED.items():
         col = tab.column(name)
         if not pa.types.is_floating(col.type) and not pa.types.is_integer(col.type):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import warnings
 from pathlib import Path
 
@@ -24,18 +25,26 @@ def _history_from_params(pred_path: Path) -> float | None:
     """The observed history of ``predict``'s params.json beside the predictions (None when
     absent or written by another stage); a params.json that is not JSON is an error."""
     params = (pred_path if pred_path.is_dir() else pred_path.parent) / "params.json"
-    if not params.is_file():
+    if not params.exists():
         return None
     try:
-        obj = json.loads(params.read_text(encoding="utf-8"))
+        obj = json.loads(params.read_text(encoding="utf-8-sig"))
     except (OSError, ValueError, RecursionError) as exc:
         raise InputError(f"not a readable params.json of `pedcli predict`: {exc}",
                          params) from exc
     try:
         value = obj["protocol"]["history_s"]
-        return float(value) if value is not None else None
+        history = float(value) if value is not None else None
     except (KeyError, TypeError, ValueError):
-        return None
+        history, value = None, "absent"
+    if history is not None and not (math.isfinite(history) and history >= 0):
+        history = None
+    if history is None and value is not None and isinstance(obj, dict) \
+            and isinstance(obj.get("protocol"), dict):  # predict's params.json
+        warnings.warn(PedcliWarning(
+            f"{params}: protocol.history_s is {value!r}, not a number of seconds: the "
+            "metrics give the observed history as unknown"), stacklevel=3)
+    return history
 
 
 def run_evaluate(predictions: str | Path, out_dir: str | Path,

@@ -11,6 +11,8 @@ the scene message's log_time when the scene comes from a topic; else the side fi
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import math
 from collections.abc import Callable, Iterator
@@ -26,6 +28,7 @@ from pedcli.ingest.decode import TOPIC_FIELDS, check_fields
 from pedcli.ingest.session import BY_TOPIC, SessionResult, _finish, _writers, stream_table
 from pedcli.ingest.streams import StreamWriter
 from pedcli.ingest.topicmap import STREAM_TOPICS, Path_, Rule, TopicMap, Value
+from pedcli.io.mcap_reader import _DAMAGE_OR_OS
 from pedcli.scene import Scene, parse_scene
 
 FLUSH_ROWS = 8_192
@@ -56,7 +59,10 @@ def _messages(path: Path, display: str, topics: list[str] | None) -> Iterator[An
             yield from make_reader(fh).iter_messages(topics=topics, log_time_order=False)
     except FileNotFoundError as exc:
         raise McapError("no such file; expected an MCAP file", display) from exc
-    except (LibMcapError, EOFError, ValueError, KeyError, OSError) as exc:
+    except (LibMcapError, ValueError, KeyError) as exc:
+        raise McapError(f"cannot read this MCAP file ({type(exc).__name__}: {exc})",
+                        display) from exc
+    except _DAMAGE_OR_OS as exc:  # e.g. a file shorter than the magic (struct.error)
         raise McapError(f"cannot read this MCAP file ({type(exc).__name__}: {exc})",
                         display) from exc
 
@@ -145,10 +151,13 @@ class _Session:
     def decoder(self, schema: Any, channel: Any) -> Decoder:
         dec = self.decoders.get(channel.id)
         if dec is None:
-            for factory in self.factories:
-                dec = factory.decoder_for(channel.message_encoding, schema)
-                if dec is not None:
-                    break
+            # the ROS 2 schema parser prints a line on stderr before raising: the error
+            # it raises is the one pedcli reports
+            with contextlib.redirect_stderr(io.StringIO()):
+                for factory in self.factories:
+                    dec = factory.decoder_for(channel.message_encoding, schema)
+                    if dec is not None:
+                        break
             if dec is None:
                 raise McapError(
                     f"topic {channel.topic}: message encoding {channel.message_encoding!r} "
@@ -165,6 +174,7 @@ class _Session:
         n = self.mapped.get(rule.topic, 0) + 1
         self.mapped[rule.topic] = n
         where = f"{rule.topic} message {n}"
+        mapping = f" (topic map {Path(self.tmap.source).name})"  # the bag and map disagree
         spec = TOPIC_FIELDS[STREAM_TOPICS[rule.stream]].schema
         try:
             msg = self.decoder(schema, channel)(message.data)
@@ -176,9 +186,9 @@ class _Session:
         except (AttributeError, KeyError, IndexError, TypeError) as exc:
             raise SchemaError(f"{where}: the topic map names a field the message does not "
                               f"have ({type(exc).__name__}: {exc}); constants are written "
-                              "{value: ...}", self.display) from exc
+                              "{value: ...}" + mapping, self.display) from exc
         except Exception as exc:  # the decoders' own errors, bad values
-            raise SchemaError(f"{where}: {exc}", self.display) from exc
+            raise SchemaError(f"{where}: {exc}{mapping}", self.display) from exc
         if self.t0_ns is None:
             self.t0_ns = t_ns
         buf = self.buffers[rule.stream]

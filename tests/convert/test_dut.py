@@ -194,3 +194,22 @@ def test_unknown_files_do_not_disturb(shared_data: Path, tmp_path: Path) -> None
     src = _one_clip(shared_data, tmp_path)
     shutil.copy(SITE_FILE, src / "notes.json")
     assert [c.clip for c in find_clips(src)] == ["intersection_02"]
+
+
+def test_cars_against_the_heading_are_warned(tmp_path: Path) -> None:
+    from pedcli.errors import PedcliWarning
+
+    src = tmp_path / "dut"
+    paths = syn.write_clip(src, "07")
+    veh = pd.read_csv(paths["veh"])
+    frames = np.arange(1, 121)
+    wrong_way = pd.DataFrame({"id": 3, "frame": frames, "label": "veh", "x_est": 11.0,
+                              "y_est": 22.0 - 2.0 * frames / 23.98, "psi_est": -np.pi / 2,
+                              "vel_est": 2.0})
+    pd.concat([veh, wrong_way]).to_csv(paths["veh"], index=False)
+    with pytest.warns(PedcliWarning, match=r"intersection_07_traj_veh_filtered.csv: 1 car\(s\) "
+                      r"pass the crosswalk against .*\(veh-3\)"):
+        convert_dut(src, tmp_path / "logs")
+    rep = json.loads((tmp_path / "logs" / "convert_report.json").read_text())
+    assert rep["clips"][0]["geometry_check"]["vehicles_at_crosswalk"]["against_heading"] == [
+        "veh-3"]

@@ -104,3 +104,18 @@ def test_unreadable_features_table_names_the_file(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="not a readable Parquet table") as err:
         observed_behaviour(features, tmp_path / "convert_report.json")
     assert err.value.path == str(features / "crossings.parquet")
+
+
+def test_tuning_clips_absent_from_the_predictions_are_warned(tmp_path: Path) -> None:
+    from pedcli.convert.dut_analysis import _warn_absent_tuning
+    from pedcli.errors import PedcliWarning
+
+    path = tmp_path / "predictions.parquet"
+    with pytest.warns(PedcliWarning, match=r"dut-01, dut-02 not among .*every clip is held"):
+        _warn_absent_tuning(["dut-01", "dut-02"], ["dut-11", "dut-12"], path)
+    with pytest.warns(PedcliWarning, match=r"--tuning-clips dut-02 not among.*ignored"):
+        _warn_absent_tuning(["dut-01", "dut-02"], ["dut-01", "dut-11"], path)
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _warn_absent_tuning(["dut-01"], ["dut-01", "dut-11"], path)
