@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import zipfile
 from fractions import Fraction
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -17,27 +18,28 @@ from sklearn.svm import SVC
 
 from pedcli.errors import ModelError
 from pedcli.gapmodel.bundle import GapModelBundle, load_bundle, save_bundle
+from pedcli.gapmodel.svm import SVC_GRID
 
 FEATURES = ["av_distance_m", "av_speed_mps", "gaze_ratio"]
 
 
-def _fitted_pipeline(seed: int = 0) -> Pipeline:
+def _fitted_pipeline(seed: int = 0, class_weight: Any = None) -> Pipeline:
     rng = np.random.default_rng(seed)
     X = pd.DataFrame(rng.normal(size=(120, 3)), columns=FEATURES)
     y = (X.iloc[:, 0] - 0.5 * X.iloc[:, 1] + rng.normal(scale=0.5, size=120)).to_numpy() > 0.3
     pipe = Pipeline([
         ("impute", SimpleImputer(strategy="median")),
         ("scale", StandardScaler()),
-        ("clf", CalibratedClassifierCV(SVC(kernel="poly", degree=3), method="sigmoid", cv=3,
-                                       ensemble=False)),
+        ("clf", CalibratedClassifierCV(SVC(kernel="poly", degree=3, class_weight=class_weight),
+                                       method="sigmoid", cv=3, ensemble=False)),
     ])
     return pipe.fit(X, y)
 
 
-def _bundle(threshold: float = 0.0) -> GapModelBundle:
+def _bundle(threshold: float = 0.0, class_weight: Any = None) -> GapModelBundle:
     from pedcli.gapmodel.svm import threshold_proba
 
-    pipe = _fitted_pipeline()
+    pipe = _fitted_pipeline(class_weight=class_weight)
     p_thr = threshold_proba(pipe, threshold)
     assert p_thr is not None  # the signal is strong: the sigmoid increases
     return GapModelBundle(
@@ -48,6 +50,18 @@ def _bundle(threshold: float = 0.0) -> GapModelBundle:
         accept_proba_threshold=p_thr, t_cross_rate_per_s=0.8,
         t_cross_loc_s=0.0, v_start_mean_mps=1.3, v_start_sd_mps=0.2,
         library_versions={"scikit-learn": "1.9"})
+
+
+@pytest.mark.parametrize("class_weight", SVC_GRID["class_weight"])
+def test_every_class_weight_of_the_grid_survives_the_round_trip(tmp_path, class_weight):
+    b = _bundle(class_weight=class_weight)
+    path = tmp_path / "gap_model.skops"
+    save_bundle(b, path)
+    loaded = load_bundle(path)  # only skops' defaults and pedcli's trusted types
+    svc = loaded.pipeline[-1].calibrated_classifiers_[0].estimator
+    assert svc.class_weight == class_weight
+    X = np.random.default_rng(1).normal(size=(20, 3))
+    np.testing.assert_allclose(loaded.predict_accept_proba(X), b.predict_accept_proba(X))
 
 
 def test_round_trip_gives_same_probabilities(tmp_path):
