@@ -46,5 +46,5 @@ def report_cmd(
             ("input files", summary.n_inputs), ("tables", summary.n_tables),
             ("figures", summary.n_figures), ("pieces not produced", len(summary.missing))]
     render_table("pedcli report", ["item", "value"], rows,
-                 caption="; ".join(m.strip("*").split("*")[0] for m in summary.missing)
+                 caption="; ".join(m.split(" (no ")[0] for m in summary.missing)
                  or "every table and figure is present")

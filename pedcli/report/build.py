@@ -21,7 +21,8 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 @dataclass
 class ReportSummary:
-    """What the report holds: counts of tables and figures, and the pieces not produced."""
+    """What the report holds: counts of tables and figures, and the pieces not produced (one
+    plain sentence each: "Table IV: not produced (no feature_ranking.json among ...)")."""
 
     out: Path
     n_inputs: int
@@ -67,7 +68,7 @@ def build_report(results: list[Path], out: Path, simulated: Sequence[Path] = (),
             **({"real": [str(p) for p in real]} if real else {}),
             "inputs": {f.path: f.sha256 for f in inputs},
         })
-    missing = [b.text for s in doc.sections for b in s.blocks
+    missing = [b.text.replace("*", "") for s in doc.sections for b in s.blocks
                if isinstance(b, Text) and "not produced" in b.text]
     n_tables = sum(isinstance(b, Table) for s in doc.sections for b in s.blocks)
     return ReportSummary(out=out, n_inputs=len(inputs), n_tables=n_tables,

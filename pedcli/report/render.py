@@ -43,6 +43,7 @@ details{margin-top:2em}summary{cursor:pointer}
 summary h2{display:inline;border:0;margin:0}
 .missing{color:#a33}
 code{font-size:.85em;word-break:break-all}
+.opt{white-space:nowrap}
 """
 
 _WHOLE = re.compile(r"^(-?\d+)\.0+$")
@@ -125,10 +126,12 @@ def to_markdown(doc: Document, figure_names: dict[str, str]) -> str:
 
 
 def _inline(text: str) -> str:
-    """Escape, then the two bits of Markdown the report's texts use: **bold** and *italic*."""
+    """Escape, then the two bits of Markdown the report's texts use: **bold** and *italic*;
+    an option (``--real``) is kept on one line."""
     t = html.escape(text)
     t = re.sub(r"\*\*(.+?)\*\*", r"<strong>\1</strong>", t)
-    return re.sub(r"\*(.+?)\*", r"<em>\1</em>", t)
+    t = re.sub(r"\*(.+?)\*", r"<em>\1</em>", t)
+    return re.sub(r"(?<![\w-])(--[a-z][a-z-]*)", r'<span class="opt">\1</span>', t)
 
 
 def _is_number(cell: str) -> bool:

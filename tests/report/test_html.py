@@ -89,3 +89,9 @@ def test_no_horizontal_overflow_in_a_real_browser(page: Path, width: int) -> Non
     assert m["details"] == 2
     if width == 390:
         assert m["scrolling_tables"] >= 3  # the wide tables scroll in their own box
+
+
+def test_options_in_running_text_stay_on_one_line(page: Path) -> None:
+    text = page.read_text()
+    assert '<span class="opt">--real</span>' in text
+    assert '<span class="opt">--simulated</span>' in text
