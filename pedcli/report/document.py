@@ -521,6 +521,12 @@ def _with_ci(v: Any, ci: Any) -> Cell:
     return s
 
 
+def _sentence(text: str) -> str:
+    """``text`` as a sentence: a capital first letter and a full stop."""
+    text = text.strip().rstrip(".")
+    return text[:1].upper() + text[1:] + "." if text else ""
+
+
 def _gap_reference_blocks(label: str, c: ComparisonResult) -> list[Block]:
     """Accepted gaps against each accepted-gap reference, with the paper's KL beside the
     like-for-like ones (or the text saying nothing is like for like)."""
@@ -536,11 +542,11 @@ def _gap_reference_blocks(label: str, c: ComparisonResult) -> list[Block]:
         protocol_text(c.binning)) if x)
     notes = [n.rstrip(". ") + "." for n in (c.ks_note, c.wasserstein_note) if n]
     differs = [str(x) for x in pk["what_differs"] or [] if x]
+    why_not = _sentence(str(pk["note"] or "nothing of ours is like for like with it here"))
     paper_note = (f"The paper reports KL = {paper.KL_DIVERGENCE} between its VR study and "
                   f"{paper.KL_REFERENCE}; it publishes no KS or Wasserstein values. "
                   + (f"Beside it, like for like, with what differs: {'; '.join(differs)}."
-                     if beside else str(pk["note"] or "Nothing of ours is like for like "
-                                        "with it here.")))
+                     if beside else why_not))
     if not refs:
         return [Text(f"*{paper_note}*")]
     return [Table(title=f"Accepted gaps against each accepted-gap reference — {label}",

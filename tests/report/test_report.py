@@ -404,3 +404,17 @@ def test_the_hdv_comparison_names_the_origin_of_both_studies(results: Path, tmp_
     hdv = md.split("### Accepted gaps: this study (P) against the HDV study (Q)")[1]
     assert hdv.split("\n\n")[1].startswith("Protocol: P: simulated data, Q: recorded data;")
     assert "| gaps [P, Q] | 149, 89 |" in hdv
+
+
+def test_the_reason_nothing_is_beside_the_papers_kl_reads_as_a_sentence(results: Path,
+                                                                        tmp_path: Path) -> None:
+    doc = _comparison()
+    doc["paper_kl"] = {"value_nats": 0.17, "against": "Yannis et al. (2013)", "beside": {},
+                       "what_differs": [],
+                       "note": "no digitised curve was given; logit references are curves"}
+    doc["kl_divergence"], doc["ks"], doc["wasserstein_s"] = {}, {}, {}
+    _json(results / "comparison/comparison.json", doc)
+    build_report([results], tmp_path / "r")
+    md = (tmp_path / "r" / "report.md").read_text()
+    assert ("no KS or Wasserstein values. No digitised curve was given; logit references are "
+            "curves.*") in md
