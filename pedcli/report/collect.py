@@ -121,8 +121,10 @@ def collect(results: list[Path], exclude: Path | None = None,
     for rd in found.values():
         rd.name = names[rd.path]
         rd.origin = _origin(rd)
-    _mark(list(found.values()), real, "recorded")
-    _mark(list(found.values()), simulated, "simulated")
+    as_real = _mark(list(found.values()), real, "recorded")
+    both = as_real & _mark(list(found.values()), simulated, "simulated")
+    if both:
+        raise InputError("given with both --real and --simulated", sorted(both)[0])
     return list(found.values())
 
 
@@ -158,8 +160,9 @@ def _origin(rd: ResultDir) -> str:
     return ""
 
 
-def _mark(dirs: list[ResultDir], given: Sequence[Path], origin: str) -> None:
-    """Folders inside a path of ``given`` (``--simulated`` or ``--real``) get ``origin``.
+def _mark(dirs: list[ResultDir], given: Sequence[Path], origin: str) -> set[Path]:
+    """Folders inside a path of ``given`` (``--simulated`` or ``--real``) get ``origin``;
+    returns those folders.
 
     A simulated mark stands whatever the files say; a real one is refused on a folder whose
     files say its data are simulated. A path that does not exist or holds none of the
@@ -168,6 +171,7 @@ def _mark(dirs: list[ResultDir], given: Sequence[Path], origin: str) -> None:
     option = "--simulated" if origin == "simulated" else "--real"
     marks = [(q.parent if q.is_file() else q) for q in (Path(p).resolve() for p in given)]
     used: set[Path] = set()
+    marked: set[Path] = set()
     for rd in dirs:
         here = rd.path.resolve()
         inside = {p for p in marks if here == p or p in here.parents}
@@ -178,12 +182,14 @@ def _mark(dirs: list[ResultDir], given: Sequence[Path], origin: str) -> None:
                              "or a simulated comparison)", rd.path)
         rd.origin = origin
         used |= inside
+        marked.add(rd.path)
     for path, p in zip(given, marks, strict=True):
         if not Path(path).exists():
             raise InputError(f"{option}: no such results file or folder", path)
         if p not in used:
             raise InputError(f"{option}: none of the result folders read lies in it; give "
                              "it among the RESULTS as well", path)
+    return marked
 
 
 def _add(found: dict[Path, ResultDir], folder: Path, file: Path) -> None:

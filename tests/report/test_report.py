@@ -386,6 +386,10 @@ def test_real_results_are_labelled_real_and_never_simulated_ones(results: Path, 
         "(simulator truth or a simulated comparison)"]
     res = cli("report", results / "model", "--real", tmp_path / "typo", "--out", tmp_path / "r3")
     assert res.code == 2 and "--real: no such results file or folder" in res.err
+    res = cli("report", results / "model", "--real", results / "model", "--simulated",
+              results, "--out", tmp_path / "r4")
+    assert res.code == 2 and res.err.strip().splitlines() == [
+        f"pedcli: error: {results / 'model'}: given with both --real and --simulated"]
 
 
 def test_the_hdv_comparison_names_the_origin_of_both_studies(results: Path, tmp_path: Path
