@@ -12,8 +12,9 @@ from pedcli.errors import InputError
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.jsonio import write_json
 from pedcli.io.outdir import check_out
+from pedcli.report.blocks import Figure, Table, Text
 from pedcli.report.collect import collect, input_files, unique_names
-from pedcli.report.document import Figure, Table, Text, build_document
+from pedcli.report.document import build_document
 from pedcli.report.render import to_html, to_markdown
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

@@ -16,7 +16,7 @@ import base64
 import html
 import re
 
-from pedcli.report.document import Document, Figure, Section, Table, Text
+from pedcli.report.blocks import Document, Figure, Section, Table, Text
 
 FOLDED_SECTIONS = ("Data", "Provenance")  # section titles starting so are folded in HTML
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from pedcli.report import build_report
-from pedcli.report.document import Table
+from pedcli.report.blocks import Table
 from pedcli.report.render import display_rows
 from tests.report import browser
 from tests.report.test_report import _ingest_report, _json, _png

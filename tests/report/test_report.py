@@ -307,9 +307,10 @@ def test_table_iii_overview_lists_runs_in_the_order_given(results: Path, tmp_pat
 
 
 def test_test_part_sizes_are_counts_not_three_decimal_floats() -> None:
-    from pedcli.report.document import _count
+    from pedcli.report.cells import count_cell
 
-    assert (_count(187.8), _count(188.0), _count(40), _count(None)) == ("187.8", "188", "40", "–")
+    assert (count_cell(187.8), count_cell(188.0), count_cell(40), count_cell(None)) == (
+        "187.8", "188", "40", "–")
 
 
 def test_same_named_folders_keep_their_own_figures_and_names(results: Path, tmp_path: Path
