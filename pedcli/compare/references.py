@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import re
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
@@ -28,7 +29,8 @@ import numpy as np
 import yaml
 from scipy import special, stats
 
-from pedcli.errors import InputError, ParameterError
+from pedcli.errors import InputError, ParameterError, PedcliWarning
+from pedcli.io.csv_reader import damage_note
 from pedcli.provenance import file_sha256
 
 FORMAT = "pedcli-reference/1"
@@ -214,6 +216,7 @@ def load_references(specs: Sequence[str | Path] | None = None) -> list[AnyRefere
 def load_reference_file(path: str | Path, display: str | None = None) -> AnyReference:
     """Read and validate one reference YAML file."""
     p = Path(path)
+    note = damage_note(p) if p.is_file() else None
     try:
         raw = yaml.safe_load(p.read_text(encoding="utf-8"))
     except RecursionError:
@@ -224,7 +227,10 @@ def load_reference_file(path: str | Path, display: str | None = None) -> AnyRefe
         hint = "" if p.suffix.lower() in (".yaml", ".yml") else (
             " (a reference curve is a YAML file, see docs/references.md)")
         raise InputError(f"not valid YAML{hint}: {' '.join(str(exc).split())}", p) from exc
-    return parse_reference(raw, p, display=display, sha256=file_sha256(p))
+    ref = parse_reference(raw, p, display=display, sha256=file_sha256(p))
+    if note:  # a file cut short may still parse: said once it is read
+        warnings.warn(PedcliWarning(f"{p}: {note}"), stacklevel=2)
+    return ref
 
 
 def parse_reference(raw: Any, path: str | Path, display: str | None = None,

@@ -63,6 +63,7 @@ from pedcli.convert.geometry import (
 )
 from pedcli.errors import InputError, PedcliError, PedcliWarning, SceneError, SchemaError
 from pedcli.io.atomic import atomic_outputs
+from pedcli.io.csv_reader import damage_note
 from pedcli.io.jsonio import write_json
 from pedcli.io.log_writer import SessionLog, write_csv_session
 from pedcli.io.outdir import check_out
@@ -150,8 +151,10 @@ def read_track_csv(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:
     """Read a DUT trajectory CSV, checking columns, numbers and (id, frame) uniqueness.
 
     Returns the ``columns`` as int64 (``id``, ``frame``) and float64 (the rest), sorted by
-    frame and id. Raises :class:`SchemaError` naming the file, line and column.
+    frame and id, with ``attrs["damage_note"]`` the warning for a file that looks cut short
+    (None). Raises :class:`SchemaError` naming the file, line and column.
     """
+    note = damage_note(path) if Path(path).is_file() else None
     try:
         raw = pd.read_csv(path, dtype=str, keep_default_na=False)
     except pd.errors.EmptyDataError:
@@ -184,7 +187,9 @@ def read_track_csv(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:
         i = int(np.argmax(dup.to_numpy()))
         raise SchemaError(f"line {i + 2}: id {df['id'].iloc[i]} appears twice in frame "
                           f"{df['frame'].iloc[i]} ({int(dup.sum())} duplicate row(s))", path)
-    return df.sort_values(["frame", "id"], kind="stable").reset_index(drop=True)
+    df = df.sort_values(["frame", "id"], kind="stable").reset_index(drop=True)
+    df.attrs["damage_note"] = None if note is None else f"{path}: {note}"
+    return df
 
 
 def _parked_ids(veh: pd.DataFrame) -> list[int]:
@@ -349,12 +354,17 @@ def convert_clip(files: ClipFiles, keep_parked: bool = False,
     log = _session_log(files, ped, veh, kinds, geom)
     to_xy = {"id": "pedestrian_id", "x_est": "x", "y_est": "y"}
     check = check_clip(geom, ped.rename(columns=to_xy), moving_xy)
-    _warn_against_heading(files, check)
     report = _clip_report(files, ped, veh, kinds, geom, source, check)
     left_out = pd.DataFrame({"vehicle_id": vid, "x": veh["x_est"], "y": veh["y_est"],
                              "kind": np.where(is_parked, "parked", "cross_street")})
-    return ClipResult(files, log, geom, left_out[is_parked | kinds.cross].reset_index(drop=True),
-                      _round(report))
+    result = ClipResult(files, log, geom,
+                        left_out[is_parked | kinds.cross].reset_index(drop=True), _round(report))
+    # said once the clip is converted (a refused clip gets its one error line only)
+    for note in (ped.attrs.get("damage_note"), veh.attrs.get("damage_note")):
+        if note:
+            warnings.warn(PedcliWarning(note), stacklevel=2)
+    _warn_against_heading(files, check)
+    return result
 
 
 def _warn_against_heading(files: ClipFiles, check: dict[str, Any]) -> None:

@@ -27,6 +27,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from pedcli.errors import InputError, SchemaError
+from pedcli.io.parquet import VERIFY
 from pedcli.plausible import LIMITS
 from pedcli.tables import ACTIONS, PREDICTIONS
 
@@ -111,7 +112,7 @@ def load_futures(path: str | Path) -> Futures:
     strings = [c for c in KEY_COLUMNS if pa.types.is_string(schema.field(c).type)]
     try:
         tab = pq.read_table(p, columns=[c for c in PREDICTIONS.columns if c != "state"],
-                            read_dictionary=strings)
+                            read_dictionary=strings, **VERIFY)
     except (OSError, pa.ArrowException) as exc:
         raise SchemaError(f"cannot read the predictions table: {exc}", p) from exc
     return futures_from_table(tab, p)
@@ -133,6 +134,11 @@ def _check_values(tab: pa.Table, path: str | Path | None) -> None:
             raise SchemaError(f"predictions table: column {field.name} has "
                               f"{tab.column(field.name).null_count} empty value(s); expected "
                               "none", path)
+    for name in ("session_id", "pedestrian_id", "model", "origin_state"):
+        typ = tab.column(name).type
+        typ = typ.value_type if pa.types.is_dictionary(typ) else typ
+        if not (pa.types.is_string(typ) or pa.types.is_large_string(typ)):
+            raise SchemaError(f"predictions table: column {name} is not text ({typ})", path)
     for name, limit in _CHECKED.items():
         col = tab.column(name)
         if not pa.types.is_floating(col.type) and not pa.types.is_integer(col.type):

@@ -19,6 +19,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from pedcli.errors import SceneError, SchemaError
+from pedcli.io.parquet import VERIFY
 from pedcli.scene import parse_scene
 from pedcli.tables import GAZE_TARGET_KINDS, TableSpec
 
@@ -87,7 +88,7 @@ def session_counts(path: Path, spec: TableSpec, known: set[str]) -> dict[str, in
     """Rows per session of one input table; checks ``session_id`` (no nulls, every id in
     the sessions table), so that no row is left out by the per-session reads."""
     try:
-        sid = pq.read_table(path, columns=["session_id"]).column("session_id")
+        sid = pq.read_table(path, columns=["session_id"], **VERIFY).column("session_id")
     except (OSError, KeyError, pa.ArrowException) as exc:
         raise SchemaError(f"cannot read the {spec.name} table: {exc}", path) from exc
     if sid.null_count:

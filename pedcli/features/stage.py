@@ -49,6 +49,7 @@ from pedcli.io.atomic import atomic_outputs, atomic_path
 from pedcli.io.jsonio import write_json
 from pedcli.io.outdir import check_out
 from pedcli.io.parquet import (
+    VERIFY,
     dictionary_columns,
     find_table,
     read_table,
@@ -321,7 +322,7 @@ def _load_rows(rows: SessionRows | None, spec: TableSpec, sid: str) -> pd.DataFr
     path = Path(rows.path)
     try:
         table = pq.read_table(path, columns=list(rows.columns),
-                              filters=[("session_id", "==", sid)])
+                              filters=[("session_id", "==", sid)], **VERIFY)
     except (OSError, pa.ArrowException) as exc:
         raise SchemaError(f"cannot read the {spec.name} table: {exc}", path) from exc
     df = _check_columns(table, spec, path, f" in session {sid!r}").to_pandas()

@@ -33,7 +33,7 @@ import pyarrow.parquet as pq
 
 from pedcli.errors import InputError, SchemaError
 from pedcli.features.wait import causal_wait_time
-from pedcli.io.parquet import find_table
+from pedcli.io.parquet import VERIFY, find_table
 from pedcli.tables import CROSSINGS, GAP_FEATURES, GAPS, GAPS_REQUIRED_INPUT, validate
 
 MIN_ROWS = 10  # below this no split is meaningful
@@ -111,7 +111,7 @@ def read_any_table(path: Path) -> pd.DataFrame:
     try:
         if path.suffix.lower() == ".csv":
             return pd.read_csv(path)
-        return pq.read_table(path).to_pandas()
+        return pq.read_table(path, **VERIFY).to_pandas()
     except (OSError, ValueError, pa.ArrowException, pd.errors.ParserError) as exc:
         raise SchemaError(f"cannot read the gaps table: {exc}", path) from exc
 
@@ -282,7 +282,7 @@ def _attach_crossing_start(data: GapsData) -> None:
     speeds: np.ndarray | None = None
     if crossings.is_file():
         try:
-            cdf = pq.read_table(crossings, columns=["start_speed_mps"]).to_pandas()
+            cdf = pq.read_table(crossings, columns=["start_speed_mps"], **VERIFY).to_pandas()
         except (OSError, ValueError, KeyError, pa.ArrowException) as exc:
             raise SchemaError(f"cannot read start_speed_mps: {exc}", crossings) from exc
         speeds = cdf["start_speed_mps"].to_numpy(dtype=np.float64, na_value=np.nan)

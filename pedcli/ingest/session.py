@@ -29,7 +29,7 @@ from pedcli.ingest.decode import TOPIC_FIELDS, check_fields, decode_batch
 from pedcli.ingest.streams import StreamBounds, StreamCounts, StreamWriter, merge_parts
 from pedcli.io import arrays
 from pedcli.io import log_schemas as ls
-from pedcli.io.csv_reader import iter_csv_batches
+from pedcli.io.csv_reader import damage_note, iter_csv_batches
 from pedcli.io.mcap_reader import ChannelBatch, McapBatchReader, ReadStats, join_batches
 from pedcli.plausible import LIMITS, describe
 from pedcli.scene import Scene, load_scene_json, parse_scene
@@ -137,13 +137,25 @@ def _f64(col: pa.ChunkedArray | pa.Array) -> np.ndarray:
 def _lane(col: pa.ChunkedArray | pa.Array, first: int, what: str,
           path: str | Path) -> pa.Array:
     v = _f64(col)
-    finite = np.isfinite(v)
-    bad = finite & ((v != np.round(v)) | (np.abs(v) >= 2**31))
+    finite = np.isfinite(v)  # NaN: no lane given; inf is no lane number
+    bad = np.isinf(v) | (finite & ((v != np.round(v)) | (np.abs(v) >= 2**31)))
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
-        raise SchemaError(f"{what} {first + i}: lane must be an integer, found {v[i]!r}", path)
+        raise SchemaError(f"{what} {first + i}: lane must be an integer, found "
+                          f"{float(v[i])!r}", path)
     out = np.where(finite, v, 0).astype(np.int32)
     return arrays.numeric(out, valid=finite)
+
+
+def _check_share(col: pa.ChunkedArray | pa.Array, name: str, first: int, what: str,
+                 path: str | Path) -> None:
+    """A share (e.g. the eye tracker's confidence) is missing (NaN, empty) or in [0, 1]."""
+    v = _f64(col)
+    bad = ~np.isnan(v) & ~((v >= 0.0) & (v <= 1.0))
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise SchemaError(f"{what} {first + i}: {name} must lie in [0, 1], found "
+                          f"{float(v[i])!r} ({int(bad.sum())} such value(s))", path)
 
 
 def stream_table(sd: StreamDef, fields: pa.Table, t_s: np.ndarray | None, scene: Scene,
@@ -164,6 +176,8 @@ def stream_table(sd: StreamDef, fields: pa.Table, t_s: np.ndarray | None, scene:
                     else pa.nulls(fields.num_rows, pa.float64()))
             cols["lane"] = _lane(lane, first, what, path)
     else:
+        if "confidence" in fields.column_names:
+            _check_share(fields.column("confidence"), "confidence", first, what, path)
         for f in sd.spec.schema:
             if f.name in ("session_id", "t_s"):
                 continue
@@ -520,6 +534,8 @@ def ingest_csv(index: int, folder: Path, display: str, part_prefix: Path,
             result.reader.setdefault("absent_files", []).append(CSV_FILES[sd.name])
             continue
         types, required = CSV_COLUMNS[sd.name]
+        if file.is_file() and (note := damage_note(file)):
+            result.warnings.append(f"{shown}: {note}")
         for table, first_line in iter_csv_batches(file, types, required, block_bytes):
             check_fields(sd.topic, table, first_line, shown, "line")
             t_s = _f64(table.column("t_s")) if "t_s" in table.column_names else None

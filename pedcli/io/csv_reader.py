@@ -44,6 +44,28 @@ def read_header(path: str | Path, expected: Sequence[str]) -> list[str]:
         raise InputError(f"line 1: not a CSV header line ({exc})", p) from exc
 
 
+def damage_note(path: str | Path, chunk_bytes: int = 1 << 20) -> str | None:
+    """Scan a text file for signs of damage. A NUL byte (a binary or overwritten file: it
+    would end up inside an id) raises :class:`SchemaError` naming its line; a last line
+    without its line end (a file cut short: its last row may have lost digits) is returned
+    as a note for a warning. None when neither is found."""
+    p = Path(path)
+    line, last = 1, b"\n"
+    with open(p, "rb") as fh:
+        while chunk := fh.read(chunk_bytes):
+            nul = chunk.find(b"\x00")
+            if nul >= 0:
+                at = line + chunk.count(b"\n", 0, nul)
+                raise SchemaError(f"line {at}: a NUL byte; expected text (a damaged or "
+                                  "binary file?)", p)
+            line += chunk.count(b"\n")
+            last = chunk[-1:]
+    if last not in (b"\n", b"\r"):
+        return (f"the last line ({line}) has no line end: the file may have been cut short "
+                "(its last line was read as it is)")
+    return None
+
+
 def iter_csv_batches(path: str | Path, types: Mapping[str, pa.DataType],
                      required: Sequence[str],
                      block_bytes: int = DEFAULT_BLOCK_BYTES) -> Iterator[tuple[pa.Table, int]]:

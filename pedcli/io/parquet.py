@@ -19,6 +19,8 @@ from pedcli.tables import FRAME, TableSpec, column_doc, column_unit, validate, v
 if TYPE_CHECKING:  # pandas is imported where a DataFrame is read (ingest never does)
     import pandas as pd
 
+# pq.read_table options of every reader: pages written with a CRC are checked against it
+VERIFY: dict[str, Any] = {"page_checksum_verification": True}
 # Keys of the key-value metadata of every Parquet file pedcli writes.
 META_VERSION, META_TABLE, META_FRAME = "pedcli_version", "pedcli_table", "frame"
 META_UNITS, META_COLUMNS = "units", "columns"
@@ -57,10 +59,11 @@ def read_metadata(path: str | Path) -> dict[str, Any]:
 def parquet_writer(path: str | Path, schema: pa.Schema, spec: TableSpec,
                    **options: Any) -> Iterator[pq.ParquetWriter]:
     """A :class:`pyarrow.parquet.ParquetWriter` (zstd, no Arrow schema nor pandas metadata:
-    equal tables give equal bytes) that stamps :func:`table_metadata` into the file as it
-    closes. ``options`` go to the writer (e.g. ``use_dictionary``)."""
+    equal tables give equal bytes; a CRC per page, so readers passing ``VERIFY`` refuse a
+    damaged page instead of reading changed numbers) that stamps :func:`table_metadata`
+    into the file as it closes. ``options`` go to the writer (e.g. ``use_dictionary``)."""
     writer = pq.ParquetWriter(str(path), schema, compression="zstd", store_schema=False,
-                              **options)
+                              write_page_checksum=True, **options)
     try:
         yield writer
         writer.add_key_value_metadata(table_metadata(spec))
@@ -108,7 +111,7 @@ def read_table(path: str | Path, spec: TableSpec,
                         raise ValueError(f"unsupported CSV filter {op!r}")
                     df = df[df[col].astype(str).isin([str(v) for v in val])]
         else:
-            df = pq.read_table(p, filters=filters).to_pandas()
+            df = pq.read_table(p, filters=filters, **VERIFY).to_pandas()
     except (OSError, ValueError, pa.ArrowException) as exc:
         raise SchemaError(f"cannot read the {spec.name} table: {exc}", p) from exc
     return validate(df, spec, p)

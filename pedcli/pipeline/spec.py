@@ -30,6 +30,7 @@ import math
 import os
 import re
 import shlex
+import warnings
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,8 +38,9 @@ from typing import Any
 
 import yaml
 
-from pedcli.errors import PipelineError
+from pedcli.errors import PedcliWarning, PipelineError
 from pedcli.io import outdir
+from pedcli.io.csv_reader import damage_note
 from pedcli.pipeline.format import NAME_PATTERN, VAR_PATTERN, check_document
 from pedcli.pipeline.outputs import COMMAND_OUTPUTS, command_outputs
 
@@ -151,7 +153,11 @@ def load_pipeline(path: str | Path, overrides: Sequence[str] = (), root: str | P
         text = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise PipelineError(f"cannot read the pipeline file: {exc}", p) from exc
-    return parse_pipeline(text, p, overrides=overrides, root=root, commands=commands)
+    note = damage_note(p)
+    pipeline = parse_pipeline(text, p, overrides=overrides, root=root, commands=commands)
+    if note:  # a file cut short may still parse (e.g. a shorter out path): said once read
+        warnings.warn(PedcliWarning(f"{p}: {note}"), stacklevel=2)
+    return pipeline
 
 
 def parse_overrides(overrides: Sequence[str], path: Path) -> dict[str, Scalar]:

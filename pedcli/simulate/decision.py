@@ -46,7 +46,7 @@ def load_params(path: str | Path | None = None) -> dict[str, Any]:
         if path is None:
             text = resources.files("pedcli").joinpath("data", PARAMS_RESOURCE).read_text("utf-8")
         else:
-            text = Path(path).read_text(encoding="utf-8")
+            text = Path(path).read_text(encoding="utf-8-sig")  # a BOM some editors write
         params = json.loads(text, parse_constant=_no_constant)
     except (OSError, ValueError) as exc:  # ValueError: not UTF-8, not JSON, NaN / Infinity
         raise ParameterError(f"cannot read simulator parameters: {exc}",

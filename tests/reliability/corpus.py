@@ -835,3 +835,51 @@ _add("report", "--simulated path that does not exist", lambda t, v: (
 _add("report", "--simulated path outside the results", lambda t, v: (
     ["report", str(v["features"]), "--simulated", str(p := _copy_dir(v["features"],
                                                                       t / "sim"))], p))
+
+# ---------------------------------------------------------------- round 4 (hostile.py found
+# these; each ended in exit 0 with changed numbers, or exit 70, before)
+
+
+def _flip_data_byte(path: Path) -> Path:
+    """One byte of the first data page flipped (zstd and Parquet still decode it)."""
+    raw = bytearray(path.read_bytes())
+    raw[int(len(raw) * 0.02)] ^= 0xFF
+    path.write_bytes(bytes(raw))
+    return path
+
+
+def _csv_cell(path: Path, column: str, value: str, row: int = 5) -> Path:
+    lines = path.read_text().splitlines()
+    k = lines[0].split(",").index(column)
+    cells = lines[row].split(",")
+    cells[k] = value
+    lines[row] = ",".join(cells)
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _ros2_map() -> str:
+    from tests.ingest.ros2_bag import TOPIC_MAP
+    return TOPIC_MAP
+
+
+for _stage in ("features", "predict"):
+    _tracks_case(_stage, "a byte flipped in a pedestrians.parquet data page",
+                 lambda t: _flip_data_byte(t / "pedestrians.parquet"))
+_add("ingest", "NUL byte inside pedestrian.csv", lambda t, v: (
+    ["ingest", str(s := _csv_session(t, v))],
+    _bytes(s / "pedestrian.csv", (v["csv_session"] / "pedestrian.csv").read_bytes()
+           .replace(b"p01", b"p\x0001", 3))))
+_add("ingest", "gaze confidence of inf (a share in [0, 1])", lambda t, v: (
+    ["ingest", str(s := _csv_session(t, v))], _csv_cell(s / "gaze.csv", "confidence", "inf")))
+_add("ingest", "vehicle lane of inf (was read as no lane)", lambda t, v: (
+    ["ingest", str(s := _csv_session(t, v))], _csv_cell(s / "vehicles.csv", "lane", "inf")))
+_add("ingest", "ROS 2 bag of one byte (was struct.error, exit 70)", lambda t, v: (
+    ["ingest", str(p := _bytes(t / "bag.mcap", b"\x89")), "--topics",
+     str(_text(t / "map.yaml", _ros2_map()))], p))
+_add("evaluate", "predictions column named twice (was KeyError, exit 70)", lambda t, v: (
+    ["evaluate", str(p := _predictions(t, None))],
+    _edit_rows(p, lambda tab: tab.append_column("model", tab.column("model")))))
+_add("evaluate", "null session_id in predictions (NumPy warnings before the error)",
+     lambda t, v: (["evaluate", str(p := _predictions(t, None))],
+                   _set_cells(p, "session_id", [3], None)))

@@ -116,3 +116,21 @@ def test_implausible_positions_never_reach_features(
         result = call(["features", str(tmp_path / "t"), "--out", str(tmp_path / "f"),
                        "--quiet"], capsys)
     assert result.code == 0 and result.err == "", result.err
+
+
+def test_csv_cut_short_is_read_with_a_warning_and_refused_under_strict(
+        tmp_path: Path, valid: dict[str, Path], capsys: pytest.CaptureFixture[str]) -> None:
+    """A CSV cut inside its last row (no line end after it) may still parse: its last value
+    may have lost digits. Read as it is with a warning naming the file; --strict refuses."""
+    session = tmp_path / "session"
+    shutil.copytree(valid["csv_session"], session)
+    ped = session / "pedestrian.csv"
+    ped.write_bytes(ped.read_bytes()[:-4])  # '...,-36.18\n' -> '...,-36.'
+    ok = call(["ingest", str(session), "--out", str(tmp_path / "out")], capsys)
+    assert ok.code == 0, ok.err
+    warned = [ln for ln in ok.err.splitlines() if ln.startswith("warning: ")]
+    assert any("pedestrian.csv" in ln and "cut short" in ln for ln in warned), ok.err
+    strict = call(["ingest", str(session), "--out", str(tmp_path / "strict"), "--strict"],
+                  capsys)
+    assert strict.code == 2 and "cut short" in strict.err, strict.err
+    assert not (tmp_path / "strict").exists()

@@ -1,0 +1,949 @@
+"""Hostile-input generator (reliability round 4): valid inputs of every command, mutated.
+
+``base(root)`` writes one valid input of every command under ``root`` (from the repo's
+sample logs, the shipped gap model and, for ``convert dut``, a DUT clip when
+``../shared/data`` is there). ``cases()`` lists every ``Case``: a command, the input file it
+damages (a path relative to the inputs) and a named mutation. ``run_case`` copies the
+inputs, applies the mutation, runs ``pedcli`` in-process and returns an ``Outcome``:
+exit code, stderr lines, whether a traceback or a stray line was printed, whether the
+inputs or anything outside ``--out`` changed, and the output folder's files.
+
+Mutations are generic (they know the file's format, not its meaning): truncation at many
+offsets, byte flips, empty files, a folder in the file's place, other text encodings
+(UTF-16, Latin-1, a BOM, CRLF), NUL bytes; for tables each column dropped, renamed,
+duplicated, set to NaN / inf / text / 1e308 / empty in one row, rows repeated, reversed,
+repeated time stamps, a header only; Parquet columns of the wrong type; JSON leaves of the
+wrong type, unknown and missing keys; MCAP schema and message encodings changed, an
+unknown chunk compression, JSON messages with fields of the wrong type; a ROS 2 bag whose
+topic map points at fields of the wrong type; pipelines with cycles, unknown keys and
+paths escaping their folder.
+
+``EXPECT`` says what each mutation may lead to (``refused``: one line, exit 2; ``warned``:
+exit 0 with a ``warning:`` line; ``same``: exit 0 with outputs identical to the valid
+input's; ``ok``: exit 0). Anything else -- a traceback, an exit code other than 0 or 2, a
+refusal that is not one line naming the file, output left after a refusal, a write outside
+``--out`` -- is a failure whatever the mutation.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import json
+import math
+import re
+import shutil
+import struct
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+REPO = Path(__file__).resolve().parents[2]
+SAMPLE_LOGS = REPO / "sample_logs"
+DUT_CLIP = REPO.parent / "shared" / "data" / "dut"
+DUT_NN = "02"  # the smallest shared clip (538 pedestrian rows): quick to convert
+
+# ---------------------------------------------------------------- valid inputs
+
+
+def _pipeline_text(root: Path) -> str:
+    """A two-stage pipeline (ingest, features) of ``root/logs/session`` in
+    ``root/pipeline/work``."""
+    return (f"description: a tiny pipeline\nwork: {root / 'pipeline' / 'work'}\n"
+            f"vars:\n  logs: {root / 'logs' / 'session'}\n"
+            "stages:\n"
+            "  ingest:\n    command: ingest ${logs} --out ${out}\n"
+            "    out: ${work}/tracks\n    deps: [\"${logs}\"]\n"
+            "  features:\n    command: features ${work}/tracks --out ${out}\n"
+            "    out: ${work}/features\n    deps: [\"${work}/tracks\"]\n")
+
+
+def base(root: Path) -> dict[str, Path]:
+    """Write the valid inputs under ``root``; return the folder of each command's input."""
+    from pedcli.cli import main
+
+    logs = root / "logs"
+    shutil.copytree(SAMPLE_LOGS / "csv" / "p01-normal", logs / "session")
+    shutil.copy(SAMPLE_LOGS / "mcap" / "p01-aggressive.mcap", logs / "run.mcap")
+    _ros2(logs / "ros2")
+    quiet = ["--quiet"]
+    with _silenced():
+        _main(main, ["ingest", str(logs / "session"), str(logs / "run.mcap"),
+                     "--out", str(root / "tracks"), *quiet])
+        _main(main, ["features", str(root / "tracks"), "--out", str(root / "features"),
+                     *quiet])
+        (root / "gaps").mkdir()
+        pq.read_table(root / "features" / "gaps.parquet").to_pandas().to_csv(
+            root / "gaps" / "gaps.csv", index=False)
+        shutil.copy(root / "features" / "gaps.parquet", root / "gaps" / "gaps.parquet")
+        (root / "model").mkdir()
+        shutil.copy(REPO / "pedcli" / "data" / "default_gap_model.skops",
+                    root / "model" / "gap_model.skops")
+        _main(main, ["predict", str(root / "tracks"), "--out", str(root / "predictions"),
+                     *PREDICT_OPTIONS, *quiet])
+        _main(main, ["evaluate", str(root / "predictions"), "--out",
+                     str(root / "results" / "evaluation"), *quiet])
+        _main(main, ["compare", str(root / "features"), "--out",
+                     str(root / "results" / "comparison"), "--bootstrap", "0", *quiet])
+    (root / "reference").mkdir()
+    shutil.copy(REPO / "pedcli" / "data" / "references" / "brewer2006.yaml",
+                root / "reference" / "ref.yaml")
+    (root / "pipeline").mkdir()
+    (root / "pipeline" / "pipe.yaml").write_text(_pipeline_text(root))
+    (root / "params").mkdir()
+    shutil.copy(REPO / "pedcli" / "data" / "simulator_params.json",
+                root / "params" / "params.json")
+    if (DUT_CLIP / f"intersection_{DUT_NN}_traj_ped_filtered.csv").exists():
+        (root / "dut").mkdir()
+        for p in DUT_CLIP.glob(f"intersection_{DUT_NN}_*"):
+            shutil.copy(p, root / "dut" / p.name)
+            (root / "dut" / p.name).chmod(0o644)
+    return {p.name: p for p in root.iterdir()}
+
+
+def _ros2(folder: Path) -> None:
+    from tests.ingest.ros2_bag import TOPIC_MAP, write_bag
+
+    folder.mkdir(parents=True)
+    write_bag(folder / "bag.mcap", seconds=2.0, ped_hz=10.0)
+    (folder / "topics.yaml").write_text(TOPIC_MAP)
+
+
+PROGRESS = re.compile(r"^[\w -]+: (done )?\d")
+PREDICT_OPTIONS = ["--horizon-s", "2", "--stride-s", "2", "--samples", "1"]
+
+# command -> (input folders the case needs, argv builder from the case's root)
+Argv = Callable[[Path], list[str]]
+COMMANDS: dict[str, tuple[tuple[str, ...], Argv]] = {
+    "ingest-csv": (("logs",), lambda r: ["ingest", str(r / "logs" / "session")]),
+    "ingest-mcap": (("logs",), lambda r: ["ingest", str(r / "logs" / "run.mcap")]),
+    "ingest-ros2": (("logs",), lambda r: ["ingest", str(r / "logs" / "ros2" / "bag.mcap"),
+                                          "--topics", str(r / "logs" / "ros2" / "topics.yaml")]),
+    "features": (("tracks",), lambda r: ["features", str(r / "tracks")]),
+    "train-csv": (("gaps",), lambda r: ["train", str(r / "gaps" / "gaps.csv"), "--models",
+                                        "logreg", "--no-ranking"]),
+    "train-parquet": (("gaps",), lambda r: ["train", str(r / "gaps" / "gaps.parquet"),
+                                            "--models", "logreg", "--no-ranking"]),
+    "predict": (("tracks", "model"), lambda r: ["predict", str(r / "tracks"), "--model",
+                                                str(r / "model"), *PREDICT_OPTIONS]),
+    "evaluate": (("predictions",), lambda r: ["evaluate", str(r / "predictions")]),
+    "compare": (("features",), lambda r: ["compare", str(r / "features"), "--bootstrap", "0"]),
+    "compare-reference": (("features", "reference"), lambda r: [
+        "compare", str(r / "features"), "--bootstrap", "0", "--reference",
+        str(r / "reference" / "ref.yaml")]),
+    "report": (("results",), lambda r: ["report", str(r / "results")]),
+    "convert-dut": (("dut",), lambda r: ["convert", "dut", str(r / "dut")]),
+    "run": (("pipeline", "logs"), lambda r: ["run", str(r / "pipeline" / "pipe.yaml")]),
+    "simulate": (("params",), lambda r: ["simulate", "-n", "1", "--conditions", "normal",
+                                         "--crossings", "1", "--params",
+                                         str(r / "params" / "params.json")]),
+}
+
+# ---------------------------------------------------------------- mutations
+
+Mutate = Callable[[Path], None]
+
+
+def _rewrite(fn: Callable[[bytes], bytes]) -> Mutate:
+    def apply(p: Path) -> None:
+        p.write_bytes(fn(p.read_bytes()))
+    return apply
+
+
+def _truncate(frac: float) -> Mutate:
+    return _rewrite(lambda b: b[:max(1, min(len(b) - 1, int(len(b) * frac)))])
+
+
+def _flip(frac: float) -> Mutate:
+    def fn(b: bytes) -> bytes:
+        i = min(len(b) - 1, int(len(b) * frac))
+        return b[:i] + bytes([b[i] ^ 0xFF]) + b[i + 1:]
+    return _rewrite(fn)
+
+
+def _to_folder(p: Path) -> None:
+    p.unlink()
+    p.mkdir()
+    (p / "inside.txt").write_text("a folder where a file belongs\n")
+
+
+def _garbage(b: bytes) -> bytes:
+    x, out = 12345, bytearray()
+    for _ in range(max(64, min(len(b), 4096))):
+        x = (1103515245 * x + 12345) % 2**31
+        out.append(x >> 16 & 0xFF)
+    return bytes(out)
+
+
+BYTES: dict[str, Mutate] = {
+    "empty": _rewrite(lambda b: b""),
+    "one byte": _rewrite(lambda b: b[:1]),
+    "folder instead": _to_folder,
+    "random bytes": _rewrite(_garbage),
+    "NUL inside": _rewrite(lambda b: b[:len(b) // 2] + b"\x00" + b[len(b) // 2:]),
+    **{f"truncated at {f:.0%}": _truncate(f) for f in (0.05, 0.3, 0.6, 0.9)},
+    "last byte cut": _rewrite(lambda b: b[:-1]),
+    **{f"byte flipped at {f:.0%}": _flip(f) for f in (0.02, 0.5, 0.97)},
+}
+
+
+def _text(fn: Callable[[str], str], encoding: str = "utf-8") -> Mutate:
+    def apply(p: Path) -> None:
+        p.write_bytes(fn(p.read_text(encoding="utf-8")).encode(encoding))
+    return apply
+
+
+def _latin1(text: str) -> str:
+    # an accented letter in the first line's first word (a name, a key): Latin-1 bytes
+    i = next((k for k, c in enumerate(text) if c.isalpha()), 0)
+    return text[:i] + "é" + text[i:]
+
+
+def _accent_in_data(text: str) -> str:
+    lines = text.split("\n")
+    if len(lines) > 1:
+        lines[1] = "é" + lines[1]
+    return "\n".join(lines)
+
+
+TEXT: dict[str, Mutate] = {
+    "utf-16": _text(lambda t: t, "utf-16"),
+    "utf-16-le without BOM": _text(lambda t: t, "utf-16-le"),
+    "latin-1 accent in a name": _text(_latin1, "latin-1"),
+    "latin-1 accent in the data": _text(_accent_in_data, "latin-1"),
+}
+# text a reader should take as it is (same output as the valid file)
+TEXT_SAME: dict[str, Mutate] = {
+    "utf-8 BOM": _text(lambda t: "\ufeff" + t),
+    "CRLF line ends": _text(lambda t: t.replace("\r\n", "\n").replace("\n", "\r\n")),
+}
+
+
+# ---- CSV tables
+def _csv_edit(fn: Callable[[list[str], list[list[str]]], tuple[list[str], list[list[str]]]]
+              ) -> Mutate:
+    def apply(p: Path) -> None:
+        rows = list(csv.reader(io.StringIO(p.read_text(encoding="utf-8"))))
+        header, body = fn(rows[0], rows[1:])
+        buf = io.StringIO()
+        csv.writer(buf, lineterminator="\n").writerows([header, *body])
+        p.write_text(buf.getvalue(), encoding="utf-8")
+    return apply
+
+
+def _cell(col: int, value: str, row: int | None = None) -> Mutate:
+    def fn(h: list[str], b: list[list[str]]) -> tuple[list[str], list[list[str]]]:
+        k = len(b) // 2 if row is None else row
+        b[k][col] = value
+        return h, b
+    return _csv_edit(fn)
+
+
+def _numeric(cells: list[str]) -> bool:
+    try:
+        [float(c) for c in cells if c != ""]
+    except ValueError:
+        return False
+    return any(c != "" for c in cells)
+
+
+BAD_CELLS = {"NaN": "nan", "inf": "inf", "text": "abc", "1e308": "1e308", "empty": "",
+             "-1e308": "-1e308", "10**400": "1" + "0" * 400}
+
+
+def csv_mutations(p: Path) -> dict[str, Mutate]:
+    """Column and row mutations of one CSV table (its columns read from ``p``)."""
+    rows = list(csv.reader(io.StringIO(p.read_text(encoding="utf-8"))))
+    header, body = rows[0], rows[1:]
+    out: dict[str, Mutate] = {}
+    for i, name in enumerate(header):
+        out[f"column {name} dropped"] = _csv_edit(
+            lambda h, b, i=i: ([c for k, c in enumerate(h) if k != i],
+                               [[c for k, c in enumerate(r) if k != i] for r in b]))
+        out[f"column {name} renamed"] = _csv_edit(
+            lambda h, b, i=i: ([c + "_renamed" if k == i else c for k, c in enumerate(h)], b))
+        out[f"column {name} twice"] = _csv_edit(
+            lambda h, b, i=i: ([*h, h[i]], [[*r, r[i]] for r in b]))
+        kinds = BAD_CELLS if _numeric([r[i] for r in body]) else {"empty": "", "NaN": "nan"}
+        for kind, value in kinds.items():
+            out[f"{kind} in column {name}"] = _cell(i, value)
+    out["every row twice"] = _csv_edit(lambda h, b: (h, [r for r in b for _ in (0, 1)]))
+    out["rows reversed"] = _csv_edit(lambda h, b: (h, b[::-1]))
+    out["header only"] = _csv_edit(lambda h, b: (h, []))
+    out["one row"] = _csv_edit(lambda h, b: (h, b[:1]))
+    out["semicolon separated"] = _text(lambda t: t.replace(",", ";"))
+    out["short row"] = _csv_edit(lambda h, b: (h, [*b[:3], b[3][:-1], *b[4:]]))
+    out["long row"] = _csv_edit(lambda h, b: (h, [*b[:3], [*b[3], "1"], *b[4:]]))
+    time_col = next((i for i, n in enumerate(header) if n in ("t_s", "frame")), None)
+    if time_col is not None:
+        out["time stamps repeated"] = _csv_edit(
+            lambda h, b: (h, [[*r[:time_col], b[k - k % 2][time_col], *r[time_col + 1:]]
+                              for k, r in enumerate(b)]))
+    return out
+
+
+def csv_same(p: Path) -> dict[str, Mutate]:
+    """Layout changes a CSV reader should not see: column order, an unknown column."""
+    return {"columns reversed": _csv_edit(lambda h, b: (h[::-1], [r[::-1] for r in b])),
+            "unknown column added": _csv_edit(
+                lambda h, b: ([*h, "comment"], [[*r, "x"] for r in b])),
+            **TEXT_SAME}
+
+
+# ---- Parquet tables
+def _pq_edit(fn: Callable[[pa.Table], pa.Table]) -> Mutate:
+    def apply(p: Path) -> None:
+        pq.write_table(fn(pq.read_table(p)), p)
+    return apply
+
+
+def _set(table: pa.Table, name: str, values: pa.Array) -> pa.Table:
+    i = table.schema.get_field_index(name)
+    return table.set_column(i, pa.field(name, values.type), values)
+
+
+def _one_cell(name: str, value: Any) -> Callable[[pa.Table], pa.Table]:
+    def fn(t: pa.Table) -> pa.Table:
+        col = t.column(name).to_pylist()
+        col[len(col) // 2] = value
+        try:
+            return _set(t, name, pa.array(col, type=t.schema.field(name).type))
+        except (pa.ArrowInvalid, pa.ArrowTypeError, OverflowError):
+            return _set(t, name, pa.array([str(v) for v in col]))
+    return fn
+
+
+def _retyped(name: str) -> Callable[[pa.Table], pa.Table]:
+    def fn(t: pa.Table) -> pa.Table:
+        typ = t.schema.field(name).type
+        col = t.column(name)
+        if pa.types.is_string(typ) or pa.types.is_large_string(typ):  # ids as numbers
+            codes = {v: k for k, v in enumerate(dict.fromkeys(col.to_pylist()))}
+            return _set(t, name, pa.array([codes[v] for v in col.to_pylist()], pa.int64()))
+        return _set(t, name, pa.array([str(v) for v in col.to_pylist()]))
+    return fn
+
+
+def parquet_mutations(p: Path) -> dict[str, Mutate]:
+    """Column and row mutations of one Parquet table."""
+    table = pq.read_table(p)
+    out: dict[str, Mutate] = {}
+    for name in table.column_names:
+        typ = table.schema.field(name).type
+        out[f"column {name} dropped"] = _pq_edit(lambda t, n=name: t.drop_columns([n]))
+        out[f"column {name} renamed"] = _pq_edit(
+            lambda t, n=name: t.rename_columns([c + "_renamed" if c == n else c
+                                                for c in t.column_names]))
+        out[f"column {name} twice"] = _pq_edit(
+            lambda t, n=name: t.append_column(n, t.column(n)))
+        out[f"column {name} of another type"] = _pq_edit(_retyped(name))
+        if table.num_rows:
+            out[f"null in column {name}"] = _pq_edit(_one_cell(name, None))
+        if pa.types.is_floating(typ) and table.num_rows:
+            for kind, value in (("NaN", math.nan), ("inf", math.inf), ("1e308", 1e308),
+                                ("-inf", -math.inf)):
+                out[f"{kind} in column {name}"] = _pq_edit(_one_cell(name, value))
+        if pa.types.is_integer(typ) and table.num_rows:
+            out[f"-2**63 in column {name}"] = _pq_edit(_one_cell(name, -2**63))
+    out["every row twice"] = _pq_edit(lambda t: pa.concat_tables([t, t]))
+    out["rows reversed"] = _pq_edit(lambda t: t.take(list(range(t.num_rows))[::-1]))
+    out["no rows"] = _pq_edit(lambda t: t.slice(0, 0))
+    out["one row"] = _pq_edit(lambda t: t.slice(0, 1))
+    out["CSV text instead"] = lambda q: q.write_text(
+        pq.read_table(q).to_pandas().head(20).to_csv(index=False))
+    return out
+
+
+def parquet_same(p: Path) -> dict[str, Mutate]:
+    """Storage changes a Parquet reader should not see."""
+    return {"columns reversed": _pq_edit(lambda t: t.select(t.column_names[::-1])),
+            "other compression and row groups": lambda q: pq.write_table(
+                pq.read_table(q), q, compression="gzip", row_group_size=7)}
+
+
+# ---- JSON documents
+def _json_edit(fn: Callable[[Any], Any]) -> Mutate:
+    def apply(p: Path) -> None:
+        p.write_text(json.dumps(fn(json.loads(p.read_text(encoding="utf-8")))))
+    return apply
+
+
+def _leaves(obj: Any, path: tuple[Any, ...] = ()) -> Iterator[tuple[tuple[Any, ...], Any]]:
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            yield from _leaves(v, (*path, k))
+    elif isinstance(obj, list) and obj and not all(isinstance(v, (int, float)) for v in obj):
+        for k, v in enumerate(obj[:3]):
+            yield from _leaves(v, (*path, k))
+    else:
+        yield path, obj
+
+
+def _at(path: tuple[Any, ...], value: Any) -> Callable[[Any], Any]:
+    def fn(doc: Any) -> Any:
+        node = doc
+        for k in path[:-1]:
+            node = node[k]
+        node[path[-1]] = value
+        return doc
+    return fn
+
+
+def _without(path: tuple[Any, ...]) -> Callable[[Any], Any]:
+    def fn(doc: Any) -> Any:
+        node = doc
+        for k in path[:-1]:
+            node = node[k]
+        del node[path[-1]]
+        return doc
+    return fn
+
+
+def _wrong_value(value: Any) -> list[tuple[str, Any]]:
+    if isinstance(value, bool):
+        return [("text", "yes"), ("number", 2)]
+    if isinstance(value, (int, float)):
+        return [("text", "abc"), ("null", None), ("list", [value, value]), ("1e308", 1e308),
+                ("negative", -abs(value) - 1), ("bool", True)]
+    if isinstance(value, str):
+        return [("number", 7), ("null", None), ("empty text", ""), ("dict", {"a": 1})]
+    if isinstance(value, list):
+        more = [("one more item", [*value, value[-1]])] if value else []
+        return [("text", "abc"), ("empty list", []), *more]
+    return [("text", "abc")]
+
+
+def json_mutations(p: Path, limit: int = 60) -> dict[str, Mutate]:
+    """Unknown and missing keys, a list or null for the document, and leaves of the wrong
+    type (up to ``limit`` mutations in all, spread evenly over the document's leaves)."""
+    doc = json.loads(p.read_text(encoding="utf-8"))
+    out: dict[str, Mutate] = {"a list instead": _json_edit(lambda d: [d]),
+                              "null document": _json_edit(lambda d: None)}
+    if isinstance(doc, dict):
+        out["unknown top-level key"] = _json_edit(lambda d: {**d, "colour": "blue"})
+        for k in doc:
+            out[f"key {k} missing"] = _json_edit(_without((k,)))
+    leaves = [(".".join(map(str, path)), kind, _at(path, bad))
+              for path, value in _leaves(doc) if path and not str(path[0]).startswith("_")
+              for kind, bad in _wrong_value(value)]
+    room = max(0, limit - len(out))
+    step = max(1.0, len(leaves) / room) if room else float("inf")
+    for k in range(min(room, len(leaves))):
+        name, kind, edit = leaves[int(k * step)]
+        out[f"{name} {kind}"] = _json_edit(edit)
+    return out
+
+
+# ---- MCAP (the contract's JSON messages)
+def _mcap_rewrite(edit_channel: Callable[[str, str, str], tuple[str, str]] | None = None,
+                  edit_payload: Callable[[str, dict[str, Any]], Any] | None = None,
+                  edit_time: Callable[[int, int], int] | None = None) -> Mutate:
+    """Read every message and write a new MCAP (mcap's Writer) with edits: a channel's
+    (schema encoding, message encoding), a message's payload, its log time."""
+    def apply(p: Path) -> None:
+        from mcap.reader import make_reader
+        from mcap.writer import Writer
+
+        with open(p, "rb") as fh:
+            reader = make_reader(fh)
+            msgs = [(s, c, m) for s, c, m in reader.iter_messages(log_time_order=False)]
+        buf = io.BytesIO()
+        w = Writer(buf)
+        w.start()
+        ids: dict[int, int] = {}
+        for k, (schema, chan, msg) in enumerate(msgs):
+            if chan.id not in ids:
+                s_enc, m_enc = schema.encoding, chan.message_encoding
+                if edit_channel:
+                    s_enc, m_enc = edit_channel(chan.topic, s_enc, m_enc)
+                sid = w.register_schema(schema.name, s_enc, schema.data)
+                ids[chan.id] = w.register_channel(chan.topic, m_enc, sid)
+            data = msg.data
+            if edit_payload:
+                new = edit_payload(chan.topic, json.loads(data))
+                data = new if isinstance(new, bytes) else json.dumps(new).encode()
+            t = edit_time(k, msg.log_time) if edit_time else msg.log_time
+            w.add_message(ids[chan.id], log_time=t, data=data, publish_time=t,
+                          sequence=msg.sequence)
+        w.finish()
+        p.write_bytes(buf.getvalue())
+    return apply
+
+
+PED = "/pedestrian/state"
+
+
+def _ped_field(field_name: str, value: Any, every: bool = False) -> Mutate:
+    count = [0]
+
+    def fn(topic: str, obj: dict[str, Any]) -> Any:
+        if topic == PED:
+            count[0] += 1
+            if every or count[0] == 50:
+                if isinstance(value, bytes):  # the whole payload
+                    return value
+                if value is _DELETE:
+                    obj.pop(field_name, None)
+                else:
+                    obj[field_name] = value
+        return obj
+    return _mcap_rewrite(edit_payload=fn)
+
+
+_DELETE = object()
+
+
+def _replace_once(old: bytes, new: bytes, count: int = -1) -> Mutate:
+    return _rewrite(lambda b: b.replace(old, new, count))
+
+
+def mcap_mutations(p: Path) -> dict[str, Mutate]:
+    """MCAP-level mutations of a contract log (JSON messages, zstd chunks)."""
+    first = json.loads(_first_message(p, PED))
+    out: dict[str, Mutate] = {
+        "pedestrian schema encoding protobuf": _mcap_rewrite(
+            edit_channel=lambda t, s, m: ("protobuf", m) if t == PED else (s, m)),
+        "pedestrian message encoding cdr": _mcap_rewrite(
+            edit_channel=lambda t, s, m: ("ros2msg", "cdr") if t == PED else (s, m)),
+        "every message encoding unknown": _mcap_rewrite(
+            edit_channel=lambda t, s, m: (s, "x-unknown")),
+        "scene schema encoding empty": _mcap_rewrite(
+            edit_channel=lambda t, s, m: ("", m) if t == "/scene" else (s, m)),
+        "unknown chunk compression": _replace_once(b"zstd", b"zzzz"),
+        "chunk compression lz4 named but zstd data": _replace_once(b"zstd", b"lz4\x00"),
+        "pedestrian message not JSON": _ped_field("", b"{not json"),
+        "pedestrian message a JSON list": _mcap_rewrite(
+            edit_payload=lambda t, o: [o] if t == PED else o),
+        "log times reversed": _mcap_rewrite(edit_time=lambda k, t: 2_000_000_000_000_000_000
+                                            - t),
+        "every log time the same": _mcap_rewrite(edit_time=lambda k, t: 1_700_000_000 * 10**9),
+        "log time 0 (1970)": _mcap_rewrite(edit_time=lambda k, t: 0 if k == 5 else t),
+        "scene message not an object": _mcap_rewrite(
+            edit_payload=lambda t, o: "scene" if t == "/scene" else o),
+        "scene message without crosswalk": _mcap_rewrite(
+            edit_payload=lambda t, o: {k: v for k, v in o.items() if k != "crosswalk"}
+            if t == "/scene" else o),
+    }
+    for name, value in first.items():
+        out[f"pedestrian field {name} missing in one message"] = _ped_field(name, _DELETE)
+        out[f"pedestrian field {name} missing in every message"] = _ped_field(
+            name, _DELETE, every=True)
+        for kind, bad in (("text", "abc"), ("null", None), ("list", [1.0, 2.0]),
+                          ("object", {"a": 1}), ("bool", True), ("10**400", 10**400),
+                          ("NaN", math.nan)):
+            if isinstance(value, str) and kind == "text":
+                continue
+            out[f"pedestrian field {name} {kind}"] = _ped_field(name, bad)
+    out["pedestrian extra field"] = _ped_field("colour", "blue", every=True)
+    return out
+
+
+def _first_message(p: Path, topic: str) -> bytes:
+    from mcap.reader import make_reader
+
+    with open(p, "rb") as fh:
+        for _, _chan, msg in make_reader(fh).iter_messages(topics=[topic]):
+            return bytes(msg.data)
+    raise LookupError(topic)
+
+
+# ---- ROS 2 bag and its topic map
+def ros2_map_mutations() -> dict[str, Mutate]:
+    """Topic maps pointing at fields of the wrong type or at nothing."""
+    def sub(old: str, new: str) -> Mutate:
+        return _text(lambda t: t.replace(old, new, 1))
+    return {
+        "x from a text field": sub("x: pose.position.x", "x: header.frame_id"),
+        "x from a message": sub("x: pose.position.x", "x: pose.position"),
+        "x from a missing field": sub("x: pose.position.x", "x: pose.position.q"),
+        "x from a list item past its end": sub("x: pose.pose.position.x",
+                                               "x: pose.covariance[99]"),
+        "speed from an array": sub("speed_mps: {norm: [twist.twist.linear.x, "
+                                   "twist.twist.linear.y]}", "speed_mps: pose.covariance"),
+        "time from a text field": sub("time: header.stamp", "time: header.frame_id"),
+        "time from a number in an unknown unit": sub(
+            "time: header.stamp", "time: {field: pose.position.x, unit: fortnight}"),
+        "id from a message": sub("vehicle_id: child_frame_id", "vehicle_id: pose"),
+        "unknown stream": sub("  vehicles:", "  bicycles:"),
+        "unknown topic": sub("topic: /ped/pose", "topic: /nowhere"),
+        "scene side file escaping": sub('file: "{stem}.scene.json"',
+                                        'file: "../../../../etc/passwd"'),
+        "map a list": _text(lambda t: "- " + t.replace("\n", "\n  ")),
+    }
+
+
+def ros2_bag_mutations() -> dict[str, Mutate]:
+    """The bag's CDR payloads and schema text damaged."""
+    return {
+        "schema text damaged": _replace_once(b"float64 x", b"flaot64 x", 1),
+        "payloads cut short": _mcap_raw_payloads(lambda d: d[:max(4, len(d) // 3)]),
+        "payloads flipped": _mcap_raw_payloads(lambda d: d[:4] + bytes(c ^ 0x5A
+                                                                      for c in d[4:])),
+        "unknown chunk compression": _replace_once(b"zstd", b"zzzz"),
+    }
+
+
+def _mcap_raw_payloads(fn: Callable[[bytes], bytes]) -> Mutate:
+    def apply(p: Path) -> None:
+        from mcap.reader import make_reader
+        from mcap.writer import Writer
+
+        with open(p, "rb") as fh:
+            msgs = list(make_reader(fh).iter_messages(log_time_order=False))
+        buf = io.BytesIO()
+        w = Writer(buf)
+        w.start()
+        ids: dict[int, int] = {}
+        for schema, chan, msg in msgs:
+            if chan.id not in ids:
+                sid = w.register_schema(schema.name, schema.encoding, schema.data)
+                ids[chan.id] = w.register_channel(chan.topic, chan.message_encoding, sid)
+            w.add_message(ids[chan.id], log_time=msg.log_time, data=fn(msg.data),
+                          publish_time=msg.publish_time, sequence=msg.sequence)
+        w.finish()
+        p.write_bytes(buf.getvalue())
+    return apply
+
+
+# ---- pipelines
+def pipeline_mutations() -> dict[str, Mutate]:
+    def sub(old: str, new: str) -> Mutate:
+        return _text(lambda t: t.replace(old, new, 1))
+    return {
+        "cycle": sub('deps: ["${logs}"]', 'deps: ["${work}/features"]'),
+        "unknown stage key": sub("    out: ${work}/tracks\n",
+                                 "    out: ${work}/tracks\n    colour: blue\n"),
+        "unknown top-level key": _text(lambda t: t + "colour: blue\n"),
+        "out escaping work": sub("out: ${work}/tracks", "out: ${work}/../../tracks"),
+        "out absolute elsewhere": sub("out: ${work}/tracks", "out: /tmp/pedcli-escaped"),
+        "command --out elsewhere": sub("--out ${out}", "--out ${work}/../x"),
+        "undefined variable": sub("${logs}", "${nowhere}"),
+        "variable referring to itself": sub("logs: ", "logs: ${logs}/"),
+        "stages a list": sub("stages:\n", "stages:\n  - x\nignored:\n"),
+        "command a number": sub("command: ingest ${logs} --out ${out}", "command: 7"),
+        "unknown command": sub("command: ingest", "command: frobnicate"),
+        "stage name twice (YAML)": _text(lambda t: t + "  ingest:\n    command: features x "
+                                         "--out ${out}\n    out: ${work}/o\n"),
+        "deps not a list": sub('deps: ["${logs}"]', "deps: 5"),
+        "dep missing": sub('deps: ["${logs}"]', 'deps: ["${logs}/nowhere.csv"]'),
+        "YAML alias bomb": _text(lambda t: "a: &a [x, x, x, x, x, x, x, x, x]\n"
+                                 + "".join(f"{c}: &{c} [{', '.join(['*' + p] * 9)}]\n"
+                                           for p, c in zip("abcdefgh", "bcdefghi",
+                                                           strict=True)) + t),
+        "tab indentation": _text(lambda t: t.replace("    ", "\t")),
+        "python object tag": _text(lambda t: t + "x: !!python/object/apply:os.system "
+                                   "['true']\n"),
+    }
+
+
+# ---- DUT clips
+def ratio_mutations() -> dict[str, Mutate]:
+    return {f"ratio {k}": _text(lambda t, v=v: v) for k, v in {
+        "zero": "0\n", "negative": "-28.1\n", "NaN": "nan\n", "inf": "inf\n",
+        "1e308": "1e308\n", "text": "pixels\n", "two numbers": "28.1 28.2\n",
+        "two lines": "28.1\n28.2\n", "comma decimal": "28,18\n", "tiny": "1e-300\n"}.items()}
+
+
+def png_mutations() -> dict[str, Mutate]:
+    def tiny(p: Path) -> None:
+        from PIL import Image
+        Image.new("RGB", (3, 3)).save(p)
+
+    def huge_header(p: Path) -> None:
+        b = bytearray(p.read_bytes())
+        b[16:24] = struct.pack(">II", 2**30, 2**30)  # IHDR width, height
+        p.write_bytes(bytes(b))
+    return {"image 3x3 pixels": tiny, "image header claiming 2^30 x 2^30": huge_header}
+
+
+# ---------------------------------------------------------------- cases
+@dataclass(frozen=True)
+class Case:
+    """One hostile input: ``command`` (a key of COMMANDS), the damaged ``target`` (path
+    relative to the inputs), the ``mutation`` name and what it may lead to (EXPECT)."""
+
+    command: str
+    target: str
+    mutation: str
+    family: str  # bytes, text, same, table, json, mcap, ros2, pipeline, dut
+
+    @property
+    def id(self) -> str:
+        return f"{self.command}:{self.target}:{self.mutation}"
+
+
+# family -> outcomes allowed ("same" always is: the damage did not change what was read)
+EXPECT: dict[str, set[str]] = {
+    "bytes": {"refused", "warned", "same"},  # damage: refused or recovered with a warning
+    "text": {"refused", "warned", "same"},   # other encodings: refused or read as they are
+    "same": {"same"},                        # layout a reader must not see
+    "table": {"refused", "warned", "ok", "same"},  # a value's meaning: refused, repaired
+    "json": {"refused", "warned", "ok", "same"},   # or valid (an unused column, a new value)
+    "mcap": {"refused", "warned", "ok", "same"},
+    "ros2": {"refused", "warned", "same"},
+    "pipeline": {"refused"},
+    "dut": {"refused", "warned", "ok", "same"},
+}
+
+
+def _files(root: Path, command: str) -> dict[str, str]:
+    """The files a command's cases damage: relative path -> format."""
+    c = {
+        "ingest-csv": {f"logs/session/{n}": "csv" for n in
+                       ("pedestrian.csv", "vehicles.csv", "gaze.csv")}
+        | {"logs/session/scene.json": "json"},
+        "ingest-mcap": {"logs/run.mcap": "mcap"},
+        "ingest-ros2": {"logs/ros2/bag.mcap": "ros2", "logs/ros2/topics.yaml": "ros2map"},
+        "features": {f"tracks/{n}": "parquet" for n in
+                     ("pedestrians.parquet", "vehicles.parquet", "gaze.parquet",
+                      "sessions.parquet")},
+        "train-csv": {"gaps/gaps.csv": "csv"},
+        "train-parquet": {"gaps/gaps.parquet": "parquet"},
+        "predict": {"tracks/pedestrians.parquet": "parquet",
+                    "tracks/vehicles.parquet": "parquet",
+                    "model/gap_model.skops": "binary"},
+        "evaluate": {"predictions/predictions.parquet": "parquet",
+                     "predictions/params.json": "json"},
+        "compare": {"features/crossings.parquet": "parquet",
+                    "features/gaps.parquet": "parquet"},
+        "compare-reference": {"reference/ref.yaml": "yaml"},
+        "report": {"results/evaluation/trajectory_metrics.json": "json",
+                   "results/comparison/comparison.json": "json"},
+        "convert-dut": {f"dut/intersection_{DUT_NN}_traj_ped_filtered.csv": "csv",
+                        f"dut/intersection_{DUT_NN}_traj_veh_filtered.csv": "csv",
+                        f"dut/intersection_{DUT_NN}_ratio_pixel2meter.txt": "ratio",
+                        f"dut/intersection_{DUT_NN}_background_GSOC.png": "png"},
+        "run": {"pipeline/pipe.yaml": "pipeline"},
+        "simulate": {"params/params.json": "json"},
+    }[command]
+    return {k: v for k, v in c.items() if (root / k).exists()}
+
+
+def mutations_of(path: Path, fmt: str) -> list[tuple[str, str, Mutate]]:
+    """(family, name, mutate) for a file of format ``fmt``."""
+    m: list[tuple[str, str, Mutate]] = [("bytes", n, f) for n, f in BYTES.items()]
+    text = fmt in {"csv", "json", "yaml", "pipeline", "ros2map", "ratio"}
+    if text:
+        m += [("text", n, f) for n, f in TEXT.items()]
+        m += [("same", n, f) for n, f in TEXT_SAME.items()]
+    family = "dut" if "intersection_" in path.name else "table"
+    if fmt == "csv":
+        m += [(family, n, f) for n, f in csv_mutations(path).items()]
+        m += [("same", n, f) for n, f in csv_same(path).items() if n not in TEXT_SAME]
+    elif fmt == "parquet":
+        m += [("table", n, f) for n, f in parquet_mutations(path).items()]
+        m += [("same", n, f) for n, f in parquet_same(path).items()]
+    elif fmt == "json":
+        m += [("json", n, f) for n, f in json_mutations(path).items()]
+    elif fmt == "mcap":
+        m += [("mcap", n, f) for n, f in mcap_mutations(path).items()]
+    elif fmt == "ros2":
+        m += [("ros2", n, f) for n, f in ros2_bag_mutations().items()]
+    elif fmt == "ros2map":
+        m += [("ros2", n, f) for n, f in ros2_map_mutations().items()]
+    elif fmt == "pipeline":
+        m += [("pipeline", n, f) for n, f in pipeline_mutations().items()]
+    elif fmt == "ratio":
+        m += [("dut", n, f) for n, f in ratio_mutations().items()]
+    elif fmt == "png":
+        m += [("dut", n, f) for n, f in png_mutations().items()]
+    return m
+
+
+def cases(root: Path) -> list[Case]:
+    """Every case for the valid inputs under ``root`` (see ``base``)."""
+    out = []
+    for command in COMMANDS:
+        for target, fmt in _files(root, command).items():
+            for family, name, _ in mutations_of(root / target, fmt):
+                out.append(Case(command, target, name, family))
+    return out
+
+
+def mutation(root: Path, case: Case) -> Mutate:
+    """The mutate function of ``case`` (looked up again: closures are not stored)."""
+    fmt = _files(root, case.command)[case.target]
+    for family, name, fn in mutations_of(root / case.target, fmt):
+        if name == case.mutation and family == case.family:
+            return fn
+    raise LookupError(case.id)
+
+
+# ---------------------------------------------------------------- running
+@dataclass
+class Outcome:
+    """What one run did."""
+
+    code: int
+    err_lines: list[str]
+    out_text: str
+    out_files: dict[str, bytes] = field(default_factory=dict)
+    outside_changed: list[str] = field(default_factory=list)
+
+    @property
+    def traceback(self) -> bool:
+        return "Traceback" in "\n".join(self.err_lines) + self.out_text
+
+    @property
+    def stray(self) -> list[str]:
+        """stderr lines that are neither pedcli's error line, a warning nor a progress
+        line (``ingest: done 1/1 (100%) in 0.1 s``)."""
+        return [ln for ln in self.err_lines
+                if not ln.startswith(("pedcli: error: ", "warning: "))
+                and not PROGRESS.match(ln)]
+
+    @property
+    def warned(self) -> bool:
+        return any(ln.startswith("warning: ") for ln in self.err_lines)
+
+
+@contextlib.contextmanager
+def _silenced() -> Iterator[None]:
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        yield
+
+
+def _main(main: Callable[[list[str]], Any], argv: list[str]) -> int:
+    try:
+        main(argv)
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    return 0
+
+
+def _tree(root: Path, skip: Path) -> dict[str, bytes]:
+    files: dict[str, bytes] = {}
+    for p in sorted(root.rglob("*")):
+        if p == skip or skip in p.parents:
+            continue
+        if p.is_symlink() or not p.is_file():
+            files[str(p.relative_to(root))] = b"<dir>" if p.is_dir() else b"<link>"
+        else:
+            files[str(p.relative_to(root))] = p.read_bytes()
+    return files
+
+
+def prepare(base_root: Path, case_root: Path, command: str) -> None:
+    """Copy the inputs ``command`` reads from ``base_root`` to ``case_root``."""
+    for name in COMMANDS[command][0]:
+        shutil.copytree(base_root / name, case_root / name, symlinks=True)
+    if command == "run":  # the pipeline names its folders: point them at this copy
+        (case_root / "pipeline" / "pipe.yaml").write_text(_pipeline_text(case_root))
+
+
+def run(case_root: Path, command: str, out: Path) -> Outcome:
+    """Run ``command`` on the inputs under ``case_root`` with ``--out out`` (none for
+    ``run``); the whole ``case_root`` is compared before and after."""
+    from pedcli.cli import main
+
+    before = _tree(case_root, out)
+    argv = COMMANDS[command][1](case_root)
+    if command != "run":
+        argv += ["--out", str(out)]
+    err, std = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(std), contextlib.redirect_stderr(err):
+        code = _main(main, argv)
+    after = _tree(case_root, out)
+    work = case_root / "pipeline" / "work"
+    changed = sorted(k for k in set(before) | set(after)
+                     if before.get(k) != after.get(k)
+                     and not (command == "run" and (case_root / k).is_relative_to(work)))
+    outs = _tree(out, out / "__none__") if out.exists() else {}
+    if command == "run" and work.exists():
+        outs = _tree(work, work / "__none__")
+    return Outcome(code, [ln for ln in err.getvalue().splitlines() if ln.strip()],
+                   std.getvalue(), outs, changed)
+
+
+def verdict(case: Case, outcome: Outcome, valid: Outcome | None,
+            named: tuple[str, ...]) -> tuple[str, list[str]]:
+    """(category, problems): the outcome's category (refused, warned, same, ok) and every
+    way it breaks the rules (empty: it keeps them)."""
+    problems = []
+    if outcome.code not in (0, 2):
+        problems.append(f"exit code {outcome.code}")
+    if outcome.traceback:
+        problems.append("traceback")
+    if outcome.stray:
+        problems.append(f"stray stderr line {outcome.stray[0][:160]!r}")
+    if outcome.outside_changed:
+        problems.append(f"changed outside --out: {outcome.outside_changed[:3]}")
+    if outcome.code == 2:
+        errors = [ln for ln in outcome.err_lines if ln.startswith("pedcli: error: ")]
+        if len(outcome.err_lines) != 1 or len(errors) != 1:
+            problems.append(f"{len(outcome.err_lines)} stderr lines")
+        elif not any(n in errors[0] for n in named):
+            problems.append(f"error does not name {named[0]}: {errors[0][:200]!r}")
+        if outcome.out_files:
+            problems.append("output left after a refusal")
+        return "refused", problems
+    if outcome.code != 0:
+        return "failed", problems
+    if outcome.out_files and not any(k.endswith(".pedcli-outputs.json")
+                                     for k in outcome.out_files):
+        problems.append("outputs without a manifest")
+    if any(".partial" in k for k in outcome.out_files):
+        problems.append("staging folder left")
+    if valid is not None and _comparable(outcome.out_files) == _comparable(valid.out_files):
+        return "same", problems
+    if valid is not None and not outcome.warned and not case.mutation.startswith(FEWER_ROWS):
+        problems += [f"silent drop: {k} has {n} row(s), {valid_n} from the valid input"
+                     for k, n, valid_n in _fewer_rows(outcome.out_files, valid.out_files)]
+    return ("warned" if outcome.warned else "ok"), problems
+
+
+# mutations that take rows away themselves: fewer output rows are what they ask for
+FEWER_ROWS = ("one row", "no rows", "header only", "truncated", "last byte cut", "one byte",
+              "empty", "short row", "CSV text instead")
+
+
+def _rows(raw: bytes) -> int | None:
+    try:
+        return int(pq.read_metadata(io.BytesIO(raw)).num_rows)
+    except (OSError, pa.ArrowException):
+        return None
+
+
+def _fewer_rows(files: dict[str, bytes], valid: dict[str, bytes]) -> list[tuple[str, int, int]]:
+    """Output tables with fewer rows than the valid input gave: something was dropped."""
+    out = []
+    for k, raw in valid.items():
+        if k.endswith(".parquet") and k in files:
+            n, valid_n = _rows(files[k]), _rows(raw)
+            if n is not None and valid_n is not None and n < valid_n:
+                out.append((k, n, valid_n))
+    return out
+
+
+def _comparable(files: dict[str, bytes]) -> dict[str, Any]:
+    """The outputs without what names the inputs' bytes (checksums, sizes): a layout change
+    changes those, not what was read."""
+    return {k: _without_checksums(v) if k.endswith(".json") else v
+            for k, v in files.items()
+            if not k.endswith(("_report.json", "pipeline_run.json", ".pedcli-state.json"))}
+
+
+def _without_checksums(raw: bytes) -> Any:
+    def strip(obj: Any) -> Any:
+        if isinstance(obj, dict):
+            return {k: strip(v) for k, v in obj.items()
+                    if "sha256" not in k and k not in ("bytes", "size_bytes", "mtime")}
+        if isinstance(obj, list):
+            return [strip(v) for v in obj]
+        return obj
+    try:
+        return strip(json.loads(raw))
+    except ValueError:
+        return raw
+
+
+def named_file(case: Case) -> tuple[str, ...]:
+    """The names one of which the error line must hold: the damaged file's; for the
+    sessions table, also what refers to it (a session the other tables name is unknown)."""
+    name = Path(case.target).name
+    return (name, "sessions table") if name == "sessions.parquet" else (name,)

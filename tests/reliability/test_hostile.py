@@ -1,0 +1,78 @@
+"""Round 4: the hostile-input generator (hostile.py) on every command.
+
+Each command's valid input is mutated in the ways the generator knows; every run must keep
+the rules: exit code 0 or 2, no traceback or stray stderr line, a refusal is one line naming
+the damaged file with no output left, nothing written outside ``--out``, no output table
+shorter than the valid input's without a warning, and the outcome is one its mutation
+allows (``hostile.EXPECT``: e.g. a truncated file is refused or recovered with a warning,
+never read silently; a BOM or reordered columns give the same outputs).
+
+Slow (tests/slow_tests.txt): each command runs an evenly spaced sample of its cases
+(about 2300 in all; the stages that draw figures fewer); ``PEDCLI_HOSTILE_ALL=1`` runs
+every case (about 40 minutes).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+
+from tests.reliability import hostile
+
+# cases per command (None: all of them)
+SAMPLE: dict[str, int | None] = {c: 24 for c in hostile.COMMANDS} | {
+    "compare": 10, "compare-reference": 8, "report": 12, "convert-dut": 16, "run": 12,
+    "evaluate": 16}
+if os.environ.get("PEDCLI_HOSTILE_ALL"):
+    SAMPLE = dict.fromkeys(SAMPLE)
+
+
+@pytest.fixture(scope="module")
+def inputs(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    root = tmp_path_factory.mktemp("hostile-base")
+    hostile.base(root)
+    return root
+
+
+def _sample(cases: list[hostile.Case], n: int | None) -> list[hostile.Case]:
+    if n is None or len(cases) <= n:
+        return cases
+    step = len(cases) / n
+    return [cases[int(k * step)] for k in range(n)]
+
+
+def _problems(inputs: Path, work: Path, command: str, n: int | None) -> list[str]:
+    """Every broken rule of the command's (sampled) cases, one line each."""
+    cases = _sample([c for c in hostile.cases(inputs) if c.command == command], n)
+    if not cases:
+        pytest.skip(f"no input for {command} (../shared/data absent?)")
+    case_root = work / "case"  # one path for all runs: outputs that name it compare equal
+
+    def fresh() -> Path:
+        shutil.rmtree(case_root, ignore_errors=True)
+        case_root.mkdir()
+        hostile.prepare(inputs, case_root, command)
+        return case_root
+
+    valid = hostile.run(fresh(), command, case_root / "out")
+    assert valid.code == 0, (command, valid.err_lines)
+    found = []
+    for case in cases:
+        root = fresh()
+        hostile.mutation(inputs, case)(root / case.target)
+        outcome = hostile.run(root, command, root / "out")
+        category, problems = hostile.verdict(case, outcome, valid, hostile.named_file(case))
+        if category not in hostile.EXPECT[case.family]:
+            allowed = " or ".join(sorted(hostile.EXPECT[case.family]))
+            problems.append(f"{category}, expected {allowed}")
+        found += [f"{case.id}: {p} | {' / '.join(outcome.err_lines)[:300]}" for p in problems]
+    return found
+
+
+@pytest.mark.parametrize("command", list(hostile.COMMANDS))
+def test_hostile_inputs(command: str, inputs: Path, tmp_path: Path) -> None:
+    problems = _problems(inputs, tmp_path, command, SAMPLE[command])
+    assert not problems, "\n".join(problems)
