@@ -27,6 +27,7 @@ KNOWN_FILES = (
     "dut_breakdown.json", "params.json",
 )
 
+REPORT_FILES = {"report.md", "report.html"}  # a report's own folder, skipped when searched
 SIMULATED_NOTE = "simulated: a check of the pipeline, not evidence"
 REAL_NOTE = "real: recorded data"
 
@@ -92,11 +93,12 @@ def collect(results: list[Path], exclude: Path | None = None,
 
     A RESULTS argument may be a stage's output folder, a folder of such folders (the
     pipeline's work folder) or a single result file. ``exclude`` (the report's own output
-    folder) and hidden folders are skipped. Folders inside a ``simulated`` path are
-    simulated; so is a folder whose own files say so (simulator truth in its ingest or
-    features report, a comparison of simulated data). Folders inside a ``real`` path, or
-    whose files say their data were recorded, are real. Its :attr:`ResultDir.label` says
-    which, and so every table and figure of it does.
+    folder), the folders of earlier reports and hidden folders are skipped.
+
+    Folders inside a ``simulated`` path are simulated; so is a folder whose own files say so
+    (simulator truth in its ingest or features report, a comparison of simulated data).
+    Folders inside a ``real`` path, or whose files say their data were recorded, are real.
+    Its :attr:`ResultDir.label` says which, and so every table and figure of it does.
     """
     found: dict[Path, ResultDir] = {}
     excl = exclude.resolve() if exclude is not None else None
@@ -114,6 +116,9 @@ def collect(results: list[Path], exclude: Path | None = None,
             d = Path(dirpath)
             dirnames[:] = sorted(n for n in dirnames if not n.startswith(".")
                                  and (excl is None or (d / n).resolve() != excl))
+            if set(filenames) >= REPORT_FILES:  # an earlier report: not a stage's results
+                dirnames[:] = []
+                continue
             for name in sorted(filenames):
                 if name in KNOWN_FILES:
                     _add(found, d, d / name)

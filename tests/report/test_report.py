@@ -201,10 +201,14 @@ def test_missing_pieces_are_said_and_no_numbers_invented(results: Path, tmp_path
         assert published not in md
 
 
-def test_the_report_folder_itself_is_not_read_back(results: Path) -> None:
+def test_the_report_folder_itself_is_not_read_back(results: Path, tmp_path: Path) -> None:
     build_report([results], results / "report")
     summary = build_report([results], results / "report")
     assert summary.n_inputs == 15
+    # nor is an earlier report elsewhere in the folder (its params.json is no stage's)
+    summary = build_report([results], tmp_path / "elsewhere")
+    assert summary.n_inputs == 15
+    assert "Parameters of report" not in (tmp_path / "elsewhere" / "report.md").read_text()
 
 
 def test_bad_inputs(results: Path, tmp_path: Path) -> None:
