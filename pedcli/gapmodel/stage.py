@@ -15,6 +15,7 @@ Outputs in ``out_dir`` (staged and moved in only when everything succeeded):
 from __future__ import annotations
 
 import math
+import re
 import warnings
 from collections import Counter
 from collections.abc import Callable
@@ -152,7 +153,8 @@ def _train(config: TrainConfig, names: list[str], pool: TaskPool,
         caption = _caption({"description": protocol.describe(), "n_rows": data.n_rows,
                             "n_accepted": data.n_accepted,
                             "n_participants": len(data.participants),
-                            "rule": MODEL_RULES["svm"], "n_evaluations": len(splits)})
+                            "rule": MODEL_RULES["svm"], "n_evaluations": len(splits),
+                            "wait_time_s": data.wait_column})
         ev = evaluate(pool, job, step,
                       while_waiting=_import_writers if pool.parallel and not pool.side else None,
                       on_evaluated=lambda pooled: figure.append(pool.submit_side(
@@ -160,7 +162,8 @@ def _train(config: TrainConfig, names: list[str], pool: TaskPool,
                                                for n, (y, p) in pooled.items()}, caption)))
     notes.extend(ev.notes)
     notes.extend(_summarise_warnings(
-        [(w.category.__name__, str(w.message)) for w in caught] + ev.caught))
+        [(w.category.__name__, str(w.message)) for w in caught] + ev.caught,
+        list(data.feature_names)))
     ranking: list[dict[str, Any]] = []
     if do_rank and ev.permutation is not None:
         ranking = feature_ranking(data.feature_names, ev.metrics["svm"], ev.drops,
@@ -334,6 +337,7 @@ def _make_bundle(final: FittedModel, data: GapsData, proto: dict[str, Any],
 def _caption(proto: dict[str, Any]) -> str:
     return (f"Protocol: {proto['description']}; {proto['n_rows']} gaps "
             f"({proto['n_accepted']} accepted), {proto['n_participants']} participant(s); "
+            f"wait: {proto['wait_time_s']}; "
             f"SVM: {proto['rule']}; mean over {proto['n_evaluations']} "
             f"evaluation(s){' ± sd' if proto['n_evaluations'] > 1 else ''}.")
 
@@ -433,14 +437,21 @@ def _params(config: TrainConfig, data: GapsData, names: list[str],
     }
 
 
-def _summarise_warnings(caught: list[tuple[str, str]]) -> list[str]:
-    """Library warnings (category, message) raised while fitting, counted once per pair."""
+_NARROW_BINS = re.compile(r"Bins whose width are too small .* in feature (\d+) are removed")
+
+
+def _summarise_warnings(caught: list[tuple[str, str]], feature_names: list[str]) -> list[str]:
+    """Library warnings (category, message) raised while fitting, counted once per pair;
+    ``feature_names`` name the columns scikit-learn numbers."""
     counts: Counter[str] = Counter()
     for category, message in caught:
         msg = message.strip().splitlines()[0][:160]
         if msg.startswith("Solver terminated early"):  # libsvm's cap, not unscaled data
             msg = (f"libsvm stopped at its iteration cap on some SVM grid points "
                    f"({msg.split('(')[1].split(')')[0]}; the features are standardised)")
+        elif (m := _NARROW_BINS.search(msg)) and int(m[1]) < len(feature_names):
+            msg = (f"cpd_nb: quantile bins of {feature_names[int(m[1])]} that coincide "
+                   "(many equal values, e.g. waits of 0 s) are merged into one")
         counts[f"{category}: {msg}"] += 1
     return [f"{k} (x{n})" if n > 1 else k for k, n in sorted(counts.items())]
 

@@ -372,7 +372,7 @@ def ingest_report(inputs: Sequence[str | Path], strict: bool,
         stage="ingest", pedcli_version=__version__, versions=library_versions(),
         parameters={"inputs": [str(i) for i in inputs], "strict": strict,
                     **({"topics": topics} if topics is not None else {})},
-        frame="crosswalk (DESIGN.md): x along the road in the direction of travel, y across "
+        frame="crosswalk (docs/design.md): x along the road in the direction of travel, y across "
               "it, origin at the crosswalk centre on the road centre line; metres; t_s is "
               "session time in seconds (zero at the /scene message in MCAP)",
         session_count=len(sessions), sessions=sessions, totals=totals,

@@ -225,3 +225,19 @@ def test_workers_give_the_outputs_of_one_worker(gaps_csv, tmp_path):
                  "gap_model.skops"]:
         assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes()
     assert one.warnings == two.warnings
+
+
+def test_the_wait_column_and_merged_bins_are_named(tmp_path):
+    """The Table III caption says which wait column was used; scikit-learn's numbered
+    'feature 2' warning about merged quantile bins names the column instead."""
+    gaps = synthetic_gaps(seed=3)
+    gaps.loc[gaps.index[: len(gaps) // 2], "wait_time_s"] = 0.0  # ties: quantile edges meet
+    path = tmp_path / "gaps.csv"
+    gaps.to_csv(path, index=False)
+    res = fit(path, tmp_path / "model", split="random", seed=0, models="cpd_nb,logreg")
+    md = (tmp_path / "model" / "classifier_metrics.md").read_text()
+    assert "wait: wait_time_s as given;" in md
+    notes = json.loads((tmp_path / "model" / "params.json").read_text())["notes"]
+    assert any("quantile bins of wait_time_s that coincide" in n for n in notes), notes
+    assert not any("in feature" in n for n in notes), notes
+    assert res.protocol["wait_time_s"] == "wait_time_s as given"
