@@ -2,14 +2,17 @@
 
 At every evaluated gap start the pedestrian accepts with probability
 
-    p = expit(offset + k * (b0 + b . z(features, condition)) + u_i)
+    p = expit(offset + k * (b0 + b . z(features, condition)) + s_c * u_i + v_is)
 
 where ``b0, b`` are the random-intercept logistic regression fitted to the real VR gaps on
 the causal wait time (:mod:`pedcli.simulate.fit_decision`, covariates
 :data:`~pedcli.simulate.fit_decision.COVARIATES`, the expected time gap av_distance/av_speed
-first), and the scale ``k`` and the participant intercept's sd (``u_i ~ N(0, s^2)``) are
-those of maximal held-out (leave-one-participant-out) likelihood (``decision.heldout_scale``).
-``offset`` (a base rate, ``decision.calibration``) moves the threshold; beyond
+first), and the scale ``k``, the participant intercept's sd in each driving condition ``s_c``
+(``u_i ~ N(0, 1)``, shared by the participant's sessions) and the sd of the session
+intercept (``v_is ~ N(0, s_v^2)``, drawn anew for each session) are those of maximal held-out
+(leave-one-participant-out) likelihood (``decision.heldout_scale``).
+``offset`` (a base rate, ``decision.calibration``, one for gaps met waiting and one for gaps
+met approaching) moves the threshold; beyond
 ``impatience_after_s`` of waiting the logit rises by ``impatience_per_s`` per second.
 
 Accepted gaps are crossed after a delay t_cross (shifted exponential fitted to the real
@@ -59,11 +62,17 @@ def load_params(path: str | Path | None = None) -> dict[str, Any]:
 
 @dataclass(frozen=True)
 class LatentModel:
-    """Fixed effects (logit scale, already multiplied by the scale k) and the intercept sd."""
+    """Fixed effects (logit scale, already multiplied by the scale k), the base-rate offsets
+    of gaps met waiting and approaching, the sd of the
+    participant intercept in this session's condition and the session intercept's sd (a
+    participant's acceptance also varies between their sessions)."""
 
     intercept: float
     coefficients: tuple[float, ...]
+    offset_waiting: float
+    offset_approaching: float
     intercept_sd: float
+    session_sd: float
     delay_shift_s: float
     delay_mean_excess_s: float
     delay_margin_s: float
@@ -82,9 +91,12 @@ class LatentModel:
         coefs = [float(c) for c in fit["coefficients"]]
         session_eta = float(np.dot(coefs[N_GAP_COVARIATES:], condition_columns([condition])[0]))
         return cls(
-            intercept=float(cal["offset"]) + k * (float(fit["intercept"]) + session_eta),
+            intercept=k * (float(fit["intercept"]) + session_eta),
+            offset_waiting=float(cal["offset"]["waiting"]),
+            offset_approaching=float(cal["offset"]["approaching"]),
             coefficients=tuple(k * c for c in coefs[:N_GAP_COVARIATES]),
-            intercept_sd=float(dec["heldout_scale"]["sigma_u"]),
+            intercept_sd=float(dec["heldout_scale"]["sigma_u"][condition]),
+            session_sd=float(dec["heldout_scale"]["sigma_session"]),
             delay_shift_s=float(delay["shift_s"]),
             delay_mean_excess_s=float(delay["mean_excess_s"]),
             delay_margin_s=float(cal["delay_margin_s"]),
@@ -98,7 +110,8 @@ class LatentModel:
         """Probability of accepting one gap (features in Table II units)."""
         z = covariates([av_distance_m], [av_speed_mps], [wait_time_s], [curb_distance_m],
                        [cw_distance_m], [ped_speed_mps], [gaze_ratio])[0]
-        eta = self.intercept + participant_intercept + float(np.dot(self.coefficients, z))
+        offset = self.offset_waiting if wait_time_s > 0 else self.offset_approaching
+        eta = offset + self.intercept + participant_intercept + float(np.dot(self.coefficients, z))
         eta += self.impatience_per_s * max(0.0, wait_time_s - self.impatience_after_s)
         return 1.0 / (1.0 + math.exp(-eta)) if eta > -700 else 0.0
 

@@ -50,6 +50,7 @@ from scipy import optimize, special
 from pedcli.errors import InputError
 from pedcli.features.wait import causal_wait_time
 from pedcli.simulate.fit_behaviour import fit_behaviour, set_path
+from pedcli.simulate.scenario import CONDITIONS
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -193,38 +194,95 @@ def _linear_predictor(fit: dict[str, Any], Z: FloatArray) -> FloatArray:
     return np.asarray(fit["intercept"] + Z @ np.asarray(fit["coefficients"]), dtype=np.float64)
 
 
-def heldout_scale(Z: FloatArray, y: FloatArray, groups: npt.ArrayLike,
-                  nodes: int = 41) -> dict[str, Any]:
-    """Scale k and spread s (logit) of maximal leave-one-participant-out likelihood.
+#: Variants of the random intercepts scored by :func:`heldout_scale`: (per-condition
+#: participant spread, session term). The last one is the model the simulator uses.
+SPREAD_VARIANTS = {"participant": (False, False), "participant_session": (False, True),
+                   "condition_participant_session": (True, True)}
 
-    ``Z`` (n, k) covariates, ``y`` (n,) 0/1, ``groups`` (n,) participants. Each left-out
-    participant's gaps are scored by log E_u[prod_j Bernoulli(y_j | expit(k eta_j + u))],
-    u ~ N(0, s^2), with eta from the fit on the other participants (Gauss-Hermite with
-    ``nodes`` nodes). Returns k, s, the held-out log likelihood and the number of folds.
-    """
-    g = np.asarray(groups).astype(str)
+
+def _heldout_ll(folds: list[tuple[FloatArray, FloatArray, npt.NDArray[np.int64],
+                                  npt.NDArray[np.int64]]],
+                k: float, s_u: FloatArray, s_v: float, nodes: int) -> float:
+    """Sum over the folds of log E_u[prod_sessions E_v[prod_j Bernoulli(y_j | expit(k eta_j +
+    s_u[c_j] u + v))]], u ~ N(0, 1) per participant, v ~ N(0, s_v^2) per session, ``s_u``
+    (3,) the participant spread in each of :data:`CONDITIONS` (Gauss-Hermite, ``nodes``
+    nodes each; ``s_v == 0``: no session term)."""
     x, wts = np.polynomial.hermite_e.hermegauss(nodes)
     logw = np.log(wts / wts.sum())
+    v_nodes, v_logw = (x, logw) if s_v > 0 else (np.zeros(1), np.zeros(1))
+    total = 0.0
+    for eta0, yt, sess, cond in folds:
+        eta = (k * eta0[:, None, None] + s_u[cond][:, None, None] * x[None, :, None]
+               + s_v * v_nodes[None, None, :])
+        ll = yt[:, None, None] * eta - np.logaddexp(0.0, eta)  # (gaps, u node, v node)
+        per_session = np.stack([ll[sess == j].sum(axis=0) for j in np.unique(sess)])
+        over_v = special.logsumexp(per_session + v_logw[None, None, :], axis=2)
+        total += float(special.logsumexp(over_v.sum(axis=0) + logw))
+    return total
+
+
+def _best_spreads(folds: list[tuple[FloatArray, FloatArray, npt.NDArray[np.int64],
+                                    npt.NDArray[np.int64]]],
+                  by_condition: bool, with_session: bool, nodes: int
+                  ) -> tuple[float, FloatArray, float, float]:
+    """(k, s_u (3,), s_v, held-out log likelihood) of maximal held-out likelihood for one
+    variant (Nelder-Mead on the logs, from two starts: the likelihood has local optima)."""
+    n_u = 3 if by_condition else 1
+
+    def unpack(theta: FloatArray) -> tuple[float, FloatArray, float]:
+        s_u = np.exp(theta[1:1 + n_u]) * np.ones(3)
+        return math.exp(theta[0]), s_u, math.exp(theta[-1]) if with_session else 0.0
+
+    def neg_ll(theta: FloatArray) -> float:
+        return -_heldout_ll(folds, *unpack(theta), nodes)
+
+    best: tuple[float, FloatArray] | None = None
+    for u0, v0 in ((0.0, -1.0), (-0.5, 0.0)):
+        start = np.array([0.0, *[u0 + (0.5 if i else 0.0) for i in range(n_u)],
+                          *([v0] if with_session else [])])
+        res = optimize.minimize(neg_ll, start, method="Nelder-Mead",
+                                options={"xatol": 1e-4, "fatol": 1e-6, "maxiter": 6000})
+        if best is None or res.fun < best[0]:
+            best = (float(res.fun), np.asarray(res.x, dtype=np.float64))
+    assert best is not None
+    k, s_u, s_v = unpack(best[1])
+    return k, s_u, s_v, -best[0]
+
+
+def heldout_scale(Z: FloatArray, y: FloatArray, groups: npt.ArrayLike,
+                  sessions: npt.ArrayLike | None = None,
+                  conditions: npt.ArrayLike | None = None, nodes: int = 41) -> dict[str, Any]:
+    """Scale k, participant spreads and session spread (logit) of maximal
+    leave-one-participant-out likelihood.
+
+    ``Z`` (n, k) covariates, ``y`` (n,) 0/1, ``groups`` (n,) participants, ``sessions`` (n,)
+    their sessions and ``conditions`` (n,) the sessions' driving conditions (either None:
+    one session per participant, one condition). Each left-out participant's gaps are scored
+    by their marginal likelihood under ``expit(k eta + s_c u + v)``, eta from the fit on the
+    other participants, u ~ N(0, 1) shared by the participant's sessions, s_c its spread in
+    condition c, v ~ N(0, s_v^2) per session (Gauss-Hermite, ``nodes`` nodes each). Every
+    variant of :data:`SPREAD_VARIANTS` that the data allow is scored
+    (``heldout_log_likelihood_by_variant``); the values returned are the richest one's.
+    """
+    g = np.asarray(groups).astype(str)
+    sess = np.unique(np.asarray(sessions if sessions is not None else g).astype(str),
+                     return_inverse=True)[1].astype(np.int64)
+    cond = (np.zeros(len(g), dtype=np.int64) if conditions is None else np.asarray(
+        [CONDITIONS.index(str(CONDITION_OF_SCENARIO.get(str(c), c))) for c in
+         np.asarray(conditions, dtype=object)], dtype=np.int64))
     folds = []
     for label in np.unique(g):
         tr, te = g != label, g == label
         fit = fit_random_intercept_logit(Z[tr], y[tr], g[tr])
-        folds.append((_linear_predictor(fit, Z[te]), y[te]))
-
-    def neg_ll(theta: FloatArray) -> float:
-        k, s = math.exp(theta[0]), math.exp(theta[1])
-        total = 0.0
-        for eta0, yt in folds:
-            eta = k * eta0[:, None] + s * x[None, :]
-            ll = (yt[:, None] * eta - np.logaddexp(0.0, eta)).sum(axis=0)
-            total += float(special.logsumexp(ll + logw))
-        return -total
-
-    res = optimize.minimize(neg_ll, np.zeros(2), method="Nelder-Mead",
-                            options={"xatol": 1e-4, "fatol": 1e-6})
-    return {"scale": float(math.exp(res.x[0])), "sigma_u": float(math.exp(res.x[1])),
-            "heldout_log_likelihood": float(-res.fun),
-            "heldout_log_likelihood_scale_1": float(-neg_ll(np.array([0.0, res.x[1]]))),
+        folds.append((_linear_predictor(fit, Z[te]), y[te], sess[te], cond[te]))
+    allowed = {name: v for name, v in SPREAD_VARIANTS.items()
+               if (sessions is not None or not v[1]) and (conditions is not None or not v[0])}
+    scored = {name: _best_spreads(folds, *v, nodes) for name, v in allowed.items()}
+    k, s_u, s_v, ll = scored[list(allowed)[-1]]
+    return {"scale": k, "sigma_u": {c: float(s) for c, s in zip(CONDITIONS, s_u, strict=True)},
+            "sigma_session": s_v, "heldout_log_likelihood": ll,
+            "heldout_log_likelihood_scale_1": _heldout_ll(folds, 1.0, s_u, s_v, nodes),
+            "heldout_log_likelihood_by_variant": {n: v[3] for n, v in scored.items()},
             "folds": len(folds), "protocol": "leave one participant out"}
 
 
@@ -257,7 +315,8 @@ def fit_decision(df: pd.DataFrame) -> dict[str, Any]:
     fit["n_accepted"] = int(y.sum())
     fit["n_participants"] = int(df["participant_id"].nunique())
     fit["wait"] = "causal: pedcli.features.wait.causal_wait_time"
-    out: dict[str, Any] = {"fit": fit, "heldout_scale": heldout_scale(Z, y, df["participant_id"])}
+    scale = heldout_scale(Z, y, df["participant_id"], df["session_id"], df["condition"])
+    out: dict[str, Any] = {"fit": fit, "heldout_scale": scale}
     if "gap_to_cross_start_s" in df.columns:
         acc = df[df["accepted"] & (df["wait_time_s"] > 0)]["gap_to_cross_start_s"].dropna()
         acc = acc[acc >= 0]
@@ -314,7 +373,9 @@ def main(argv: list[str] | None = None) -> None:
     for name, c in zip(fit["covariates"], fit["coefficients"], strict=True):
         print(f"  {name:20s} {c:+.4f}")
     scale = params["decision"]["heldout_scale"]
-    print(f"held-out scale k={scale['scale']:.3f} sigma_u={scale['sigma_u']:.3f}")
+    spreads = " ".join(f"{c}={v:.3f}" for c, v in scale["sigma_u"].items())
+    print(f"held-out scale k={scale['scale']:.3f} sigma_u {spreads} "
+          f"sigma_session={scale['sigma_session']:.3f}")
 
 
 if __name__ == "__main__":

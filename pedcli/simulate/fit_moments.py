@@ -11,11 +11,15 @@ common random numbers across the values tried (root found by Brent's method):
    feature's window mean (:mod:`pedcli.features.gaps`) of the causal speed estimate
    (:mod:`pedcli.features.kinematics`) from the session's simulated position-tracker
    samples (rate, jitter, drops, noise, resolution), not the true speed;
-2. ``decision.calibration.offset``: the latent model (:mod:`pedcli.simulate.decision`) is
-   fitted to real gaps but decides on simulated ones, which are not the real ones in every
-   respect; its offset (a base rate on the logit scale) is the parameter that moves the
-   accepted share. The share of the evaluated gaps (at their start and at zone entry, as
-   pedcli's features evaluate them) that are accepted equals the real table's.
+2. ``decision.calibration.offset.approaching`` and then ``.waiting``: the latent model
+   (:mod:`pedcli.simulate.decision`) is fitted to real gaps but decides on simulated ones,
+   which are not the real ones in every respect; its offsets (base rates on the logit scale,
+   one for the gaps met approaching, one for those met waiting) are the parameters that move
+   the accepted shares. The share of the evaluated gaps met approaching (wait 0: at their
+   start and at zone entry, as pedcli's features evaluate them) that are accepted equals the
+   real table's share of its gaps with causal wait 0, then the same for the gaps met waiting.
+   The waiting gaps do not change the approach gaps (a crossing's approach comes first), so
+   the approaching offset is fitted first, once.
 
 Nothing here looks at a classifier's score. ``python -m pedcli.simulate.fit_moments
 GAPS.csv --holdout p08,p09,p10 [--out PARAMS.json] [--workers N]`` rewrites the two values
@@ -49,22 +53,26 @@ from pedcli.simulate.study import study_specs
 FIT_PARTICIPANTS = 30
 FIT_SEED = 1
 SWAY_PATH = "pedestrian.waiting.sway_speed_sd_mps"
-OFFSET_PATH = "decision.calibration.offset"
+APPROACH_OFFSET_PATH = "decision.calibration.offset.approaching"
+WAIT_OFFSET_PATH = "decision.calibration.offset.waiting"
 #: a pedestrian speed below this (m/s) is standing still: the real table's values are
 #: multiples of 0.002 m/s (positions rounded to 1 cm, then filtered), most of them exactly 0
 STILL_MPS = 0.005
 #: search interval and tolerance of each fitted value
-BRACKETS = {SWAY_PATH: (0.0005, 0.05, 2e-4), OFFSET_PATH: (-4.0, 2.0, 0.01)}
+BRACKETS = {SWAY_PATH: (0.0005, 0.05, 2e-4), APPROACH_OFFSET_PATH: (-4.0, 4.0, 0.01),
+            WAIT_OFFSET_PATH: (-4.0, 4.0, 0.01)}
 
 
-def _session_gaps(task: tuple[Any, dict[str, Any]]) -> list[dict[str, Any]]:
-    """The evaluated gap records of one simulated session, each with
-    ``measured_speed_mps``: the pedestrian speed pedcli's features would read at its start
-    from the session's position-tracker samples."""
-    spec, params = task
+def _session_gaps(task: tuple[Any, dict[str, Any]] | tuple[Any, dict[str, Any], bool]
+                  ) -> list[dict[str, Any]]:
+    """The evaluated gap records of one simulated session (``task``: spec, params and
+    whether to measure), each with ``measured_speed_mps`` when measured: the pedestrian
+    speed pedcli's features would read at its start from the session's position-tracker
+    samples."""
+    spec, params, *measure = task
     run = SessionRun(spec, params).run()
     gaps = run.walker.gaps
-    if not gaps:
+    if not gaps or not (measure[0] if measure else True):
         return gaps
     samples = tracker_samples(run)[2]
     fp = FeatureParams()
@@ -77,9 +85,11 @@ def _session_gaps(task: tuple[Any, dict[str, Any]]) -> list[dict[str, Any]]:
     return [{**g, "measured_speed_mps": float(v)} for g, v in zip(gaps, speed, strict=True)]
 
 
-def simulated_gaps(params: dict[str, Any], workers: int = 1) -> pd.DataFrame:
-    """Every evaluated gap of the fitting study under ``params``."""
-    tasks = [(s, params) for s in study_specs(FIT_PARTICIPANTS, FIT_SEED)]
+def simulated_gaps(params: dict[str, Any], workers: int = 1,
+                   measure: bool = True) -> pd.DataFrame:
+    """Every evaluated gap of the fitting study under ``params`` (with the measured speed
+    when ``measure``)."""
+    tasks = [(s, params, measure) for s in study_specs(FIT_PARTICIPANTS, FIT_SEED)]
     return pd.DataFrame([g for gaps in map_tasks(_session_gaps, tasks, workers=workers)
                          for g in gaps])
 
@@ -95,13 +105,23 @@ def accepted_share(gaps: pd.DataFrame) -> float:
     return float(gaps["accepted"].astype(bool).mean())
 
 
+def approach_share(gaps: pd.DataFrame) -> float:
+    """Accepted share of the gaps met approaching (wait 0)."""
+    return accepted_share(gaps[gaps["wait_time_s"] <= 0])
+
+
+def waiting_share(gaps: pd.DataFrame) -> float:
+    """Accepted share of the gaps met waiting (wait > 0)."""
+    return accepted_share(gaps[gaps["wait_time_s"] > 0])
+
+
 def fit_one(params: dict[str, Any], path: str, moment: Callable[[pd.DataFrame], float],
             target: float, workers: int = 1) -> dict[str, Any]:
     """The value of ``path`` at which ``moment`` of the simulated gaps equals ``target``."""
     def gap(value: float) -> float:
         p = copy.deepcopy(params)
         set_path(p, path, value)
-        return moment(simulated_gaps(p, workers)) - target
+        return moment(simulated_gaps(p, workers, measure=path == SWAY_PATH)) - target
 
     lo, hi, tol = BRACKETS[path]
     value = float(optimize.brentq(gap, lo, hi, xtol=tol))
@@ -111,18 +131,22 @@ def fit_one(params: dict[str, Any], path: str, moment: Callable[[pd.DataFrame], 
 
 
 def real_moments(real: pd.DataFrame) -> dict[str, float]:
-    """The targets: share of the rejected waiting gaps standing still, accepted share."""
-    waiting = (causal_wait_time(real) > 0) & ~real["accepted"]
-    return {SWAY_PATH: float((real.loc[waiting, "ped_speed_mps"] < STILL_MPS).mean()),
-            OFFSET_PATH: float(real["accepted"].mean())}
+    """The targets: share of the rejected waiting gaps standing still, accepted shares of
+    the gaps met approaching and of those met waiting (causal wait)."""
+    wait = causal_wait_time(real) > 0
+    acc = real["accepted"].astype(bool)
+    return {SWAY_PATH: float((real.loc[wait & ~acc, "ped_speed_mps"] < STILL_MPS).mean()),
+            APPROACH_OFFSET_PATH: float(acc[~wait].mean()),
+            WAIT_OFFSET_PATH: float(acc[wait].mean())}
 
 
 def fit_moments(params: dict[str, Any], real: pd.DataFrame, workers: int = 1
                 ) -> list[dict[str, Any]]:
-    """Fit the sway, then the offset (see module); updates ``params`` in place."""
+    """Fit the sway, then the offsets (see module); updates ``params`` in place."""
     targets = real_moments(real)
     fits = []
-    for path, moment in ((SWAY_PATH, still_share), (OFFSET_PATH, accepted_share)):
+    for path, moment in ((SWAY_PATH, still_share), (APPROACH_OFFSET_PATH, approach_share),
+                         (WAIT_OFFSET_PATH, waiting_share)):
         fit = fit_one(params, path, moment, targets[path], workers)
         set_path(params, path, fit["value"])
         fits.append(fit)

@@ -17,6 +17,8 @@ from typing import Any
 
 import jsonschema
 
+from pedcli.simulate.scenario import CONDITIONS
+
 SCHEMA_FILE = "simulator_params.schema.json"
 N_COVARIATES = 9  # pedcli.simulate.fit_decision.COVARIATES
 
@@ -59,9 +61,12 @@ DECISION = obj({
                                  "minItems": N_COVARIATES, "maxItems": N_COVARIATES},
                 "sigma_u": num(0, 10)}, extra=True),
     "delay_fit": obj({"shift_s": num(0, 30), "mean_excess_s": num(0, 60)}, extra=True),
-    "calibration": obj({"offset": num(-20, 20), "delay_margin_s": num(0, 10),
+    "calibration": obj({"offset": obj({"waiting": num(-20, 20), "approaching": num(-20, 20)}),
+                        "delay_margin_s": num(0, 10),
                         "impatience_after_s": num(0, 1e4), "impatience_per_s": num(0, 10)}),
-    "heldout_scale": obj({"scale": num(0, 20), "sigma_u": num(0, 10)}, extra=True),
+    "heldout_scale": obj({"scale": num(0, 20),
+                          "sigma_u": obj({c: num(0, 10) for c in CONDITIONS}),
+                          "sigma_session": num(0, 10)}, extra=True),
     "moment_fit": {"type": "object"},
 }, optional=("moment_fit",))
 

@@ -38,12 +38,12 @@ class Traits:
     walk_offset_m: float  # distance from the kerb while walking along the sidewalk
     wait_offset_m: float  # mean distance from the kerb while waiting
     gaze_vehicle_share: float  # share of fixations on vehicles while waiting
-    intercept: float  # random intercept of the latent decision model (logit scale)
+    intercept_z: float  # participant intercept of the latent decision model, N(0, 1)
 
 
-def draw_traits(rng: np.random.Generator, params: dict[str, Any],
-                intercept_sd: float) -> Traits:
-    """Draw a participant's traits from the population parameters ``params['pedestrian']``."""
+def draw_traits(rng: np.random.Generator, params: dict[str, Any]) -> Traits:
+    """Draw a participant's traits from the population parameters ``params['pedestrian']``
+    (the decision intercept standardised: each condition scales it by its own spread)."""
     p = params["pedestrian"]
     side = float(np.clip(rng.normal(p["sidewalk_speed_mean_mps"],
                                     p["sidewalk_speed_between_sd_mps"]),
@@ -58,7 +58,7 @@ def draw_traits(rng: np.random.Generator, params: dict[str, Any],
         wait_offset_m=float(np.clip(rng.normal(*p["wait_offset_between_m"]),
                                     *p["wait_offset_clip_m"])),
         gaze_vehicle_share=float(rng.beta(*p["gaze_vehicle_share_beta"])),
-        intercept=float(rng.normal(0.0, intercept_sd)),
+        intercept_z=float(rng.normal()),
     )
 
 

@@ -109,10 +109,10 @@ class Traffic:
 
 def session_rngs(seed: int, participant: int, condition: str) -> tuple[np.random.Generator, ...]:
     """Independent generators: participant traits (shared by the participant's sessions),
-    and per session: traffic, pedestrian/decisions, gaze, sensors."""
+    and per session: traffic, pedestrian/decisions, gaze, sensors, the session intercept."""
     traits = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(participant, 0)))
     ss = np.random.SeedSequence(seed, spawn_key=(participant, 1 + CONDITION_INDEX[condition]))
-    return (traits, *[np.random.default_rng(s) for s in ss.spawn(4)])
+    return (traits, *[np.random.default_rng(s) for s in ss.spawn(5)])
 
 
 class SessionRun:
@@ -128,9 +128,13 @@ class SessionRun:
             raise ParameterError(f"crossings must be at least 1, found {n_cross}")
         self.spec, self.params = spec, params
         self.model = LatentModel.from_params(params, spec.condition)
-        r_traits, r_traffic, self.rng, r_gaze, self.sensor_rng = session_rngs(
+        r_traits, r_traffic, self.rng, r_gaze, self.sensor_rng, r_session = session_rngs(
             spec.seed, spec.participant, spec.condition)
-        self.traits = ped.draw_traits(r_traits, params, self.model.intercept_sd)
+        self.traits = ped.draw_traits(r_traits, params)
+        # the session's intercept: the participant's, at this condition's spread, plus the
+        # session's own deviation
+        self.intercept = self.model.intercept_sd * self.traits.intercept_z + float(
+            r_session.normal(0.0, self.model.session_sd))
         self.behaviour = BEHAVIOURS[spec.condition]
         self.geo = replace(GEOMETRY, decision_zone_m=float(task["decision_zone_m"]),
                            ball_distance_m=float(task["ball_distance_m"]))
@@ -241,7 +245,7 @@ class SessionRun:
         if tau > w.lead_s:
             return
         feats = self._features(xp, yp, t + tau, t, (up[1].x + up[1].v * tau, up[1]))
-        p = self.model.p_accept(self.traits.intercept, **feats)
+        p = self.model.p_accept(self.intercept, **feats)
         accept = float(self.rng.random()) < p
         w.anticipated = (up[0].vid, accept, p)
         w.draw_lead()
@@ -266,7 +270,7 @@ class SessionRun:
         if early is not None:  # decided before the gap opened
             p, accept = early[2], w.pending is None and early[1]
         else:
-            p = self.model.p_accept(self.traits.intercept, **feats)
+            p = self.model.p_accept(self.intercept, **feats)
             accept = w.pending is None and float(self.rng.random()) < p
         w.gaps.append({"gap_start_s": t_pass, "vehicle_id": w_next.vid, "p_accept": p,
                        "accepted": False, "decided": accept, "state": w.state,

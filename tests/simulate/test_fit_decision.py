@@ -42,9 +42,35 @@ def test_heldout_scale_finds_the_scale_and_spread_of_the_data():
     Z, y, g = _simulated_choices(1.0, 1.0, 1)
     fit = heldout_scale(Z, y, g)
     assert fit["scale"] == pytest.approx(1.0, abs=0.15)
-    assert fit["sigma_u"] == pytest.approx(1.0, abs=0.45)
+    # without sessions and conditions: one participant spread, no session term
+    assert set(fit["sigma_u"].values()) == {fit["sigma_u"]["defensive"]}
+    assert fit["sigma_u"]["defensive"] == pytest.approx(1.0, abs=0.45)
+    assert fit["sigma_session"] == 0.0
+    assert list(fit["heldout_log_likelihood_by_variant"]) == ["participant"]
     assert fit["heldout_log_likelihood"] >= fit["heldout_log_likelihood_scale_1"]
     assert fit["folds"] == 15
+
+
+def test_heldout_scale_finds_a_session_spread_and_per_condition_spreads():
+    # participants in three sessions (one per condition), spread 0.3 / 1.5 / 1.5 by
+    # condition, and a session intercept of sd 1.0 on top
+    rng = np.random.default_rng(3)
+    groups, n_per = 16, 60
+    g = np.repeat(np.arange(groups), n_per)
+    cond_i = np.tile(np.repeat(np.arange(3), n_per // 3), groups)
+    sess = g * 3 + cond_i
+    Z = rng.normal(size=(len(g), 1))
+    u = rng.normal(size=groups)[g] * np.array([0.3, 1.5, 1.5])[cond_i]
+    v = rng.normal(0, 1.0, groups * 3)[sess]
+    eta = -0.5 + 1.0 * Z[:, 0] + u + v
+    y = (rng.random(len(g)) < 1 / (1 + np.exp(-eta))).astype(float)
+    cond = np.array(["defensive", "normal", "aggressive"])[cond_i]
+    fit = heldout_scale(Z, y, g, sess, cond, nodes=15)
+    lls = fit["heldout_log_likelihood_by_variant"]
+    assert lls["participant_session"] > lls["participant"]
+    assert fit["sigma_session"] == pytest.approx(1.0, abs=0.4)
+    assert fit["sigma_u"]["defensive"] < fit["sigma_u"]["normal"]
+    assert fit["sigma_u"]["defensive"] < fit["sigma_u"]["aggressive"]
 
 
 @pytest.mark.shared_data

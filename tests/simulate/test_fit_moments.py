@@ -11,14 +11,14 @@ from pedcli.simulate.decision import load_params
 
 def test_fit_one_finds_the_value_whose_moment_is_the_target(monkeypatch):
     # a stand-in study whose accepted share rises with the offset like a logistic curve
-    def fake(params: dict, workers: int = 1) -> pd.DataFrame:
-        off = params["decision"]["calibration"]["offset"]
+    def fake(params: dict, workers: int = 1, measure: bool = True) -> pd.DataFrame:
+        off = params["decision"]["calibration"]["offset"]["waiting"]
         n = 1000
         k = round(n / (1.0 + 2.718281828 ** -(off + 1.0)))
         return pd.DataFrame({"accepted": [True] * k + [False] * (n - k)})
 
     monkeypatch.setattr(fm, "simulated_gaps", fake)
-    fit = fm.fit_one(load_params(), fm.OFFSET_PATH, fm.accepted_share, 0.25)
+    fit = fm.fit_one(load_params(), fm.WAIT_OFFSET_PATH, fm.accepted_share, 0.25)
     assert fit["value"] == pytest.approx(-1.0 - 1.0986, abs=0.02)  # logit(0.25) - 1
     assert fit["simulated"] == pytest.approx(0.25, abs=0.002)
 
@@ -31,6 +31,7 @@ def test_moments_of_gap_records():
                          "measured_speed_mps": [0.0, 0.0, 0.02, 0.004, 0.0]})
     assert fm.still_share(gaps) == pytest.approx(2 / 3)
     assert fm.accepted_share(gaps) == 0.2
+    assert fm.waiting_share(gaps) == 0.25 and fm.approach_share(gaps) == 0.0
 
 
 def test_session_records_carry_the_speed_pedcli_measures():

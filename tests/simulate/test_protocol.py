@@ -86,15 +86,28 @@ def _speeds_near_waiting_ped(res: SessionResult, dist_m: float) -> list[float]:
     return out
 
 
+def _more_sessions(condition: str) -> list[SessionResult]:
+    """The ``condition`` sessions of participants 3-12 (seed SEED): pooled where the small
+    study's two participants may not wait long enough (0.3 s each)."""
+    return [simulate_session(SessionSpec(p, condition, SEED)) for p in range(3, 13)]
+
+
+def _longest_wait_s(res: SessionResult) -> float:
+    ev = res.log.truth_actions
+    t = ev["t_s"].to_numpy()
+    return max([t[j + 1] - t[j] for j in range(len(ev) - 1) if ev["action"].iloc[j] == "wait"],
+               default=0.0)
+
+
 def test_defensive_slows_near_waiting_pedestrian_aggressive_does_not(small_study):
     # pooled over both participants: a participant may not wait long enough in a condition
     dfn, nrm, agg = ([v for p in (1, 2) for v in _speeds_near_waiting_ped(
         small_study[(p, cond)], dist)] for cond, dist in
         (("defensive", 50.0), ("normal", 30.0), ("aggressive", 50.0)))
-    # aggressive vehicles pass 50 m in 3.2 s: few waits span a whole approach, so the
-    # aggressive sessions of participants 3-6 are pooled too (0.3 s each)
-    agg += [v for p in range(3, 7) for v in _speeds_near_waiting_ped(
-        simulate_session(SessionSpec(p, "aggressive", SEED)), 50.0)]
+    # aggressive vehicles pass 50 m in 3.2 s and normal ones 30 m in about 3 s: few waits
+    # span a whole approach, so more participants' sessions are pooled too
+    agg += [v for r in _more_sessions("aggressive") for v in _speeds_near_waiting_ped(r, 50.0)]
+    nrm += [v for r in _more_sessions("normal") for v in _speeds_near_waiting_ped(r, 30.0)]
     assert dfn and nrm and agg
     assert max(dfn) <= 4.0 + 0.3  # slow speed 4 m/s (Table I)
     assert max(nrm) <= 7.0 + 0.5  # slow speed 7 m/s
@@ -207,7 +220,7 @@ def test_waiting_pedestrians_sway_and_step_slowly(small_study):
     import pandas as pd
 
     sway = load_params()["pedestrian"]["waiting"]["sway_speed_sd_mps"]
-    g = pd.concat([r.log.truth_gaps for r in small_study.values()])
+    g = pd.concat([r.log.truth_gaps for r in [*small_study.values(), *_more_sessions("normal")]])
     # rejected gaps: an accepting pedestrian may already be setting off (a rolling start)
     v = g.loc[(g["wait_time_s"] > 1.01) & ~g["accepted"], "ped_speed_mps"].to_numpy()
     assert len(v) > 20
@@ -250,7 +263,7 @@ def test_sensor_rates_jitter_drops_and_noise(small_study):
     sens = load_params()["sensors"]
     res_m = sens["tracker_resolution_m"]
     assert sens["tracker_noise_sd_m"] < 0.1 * res_m
-    res = small_study[(1, "normal")]
+    res = max(small_study.values(), key=_longest_wait_s)  # the small study's longest wait
     p = res.log.pedestrians
     for col in ("x", "y"):
         cells = p[col].to_numpy() / res_m
@@ -259,7 +272,7 @@ def test_sensor_rates_jitter_drops_and_noise(small_study):
     act = action_at(res, tp)
     ev = res.log.truth_actions
     waits = ev.index[ev["action"] == "wait"]
-    i = max(waits, key=lambda j: ev["t_s"][j + 1] - ev["t_s"][j])  # the session's longest
+    i = max(waits, key=lambda j: ev["t_s"][j + 1] - ev["t_s"][j])
     t0, t1 = ev["t_s"][i] + 0.5, ev["t_s"][i + 1] - 0.1
     sel = ((tp > t0) & (tp < t1) & (act == "wait")).nonzero()[0]
     assert len(sel) > 10
