@@ -289,7 +289,8 @@ def test_gaze_looks_at_vehicles_more_while_waiting(small_study):
         act = action_at(res, gz["t_s"].to_numpy())
         veh = (gz["target_kind"] == "vehicle").to_numpy()
         for a in share:
-            share[a].append(veh[act == a].mean())
+            if (act == a).any():  # a session may never wait (every gap accepted walking up)
+                share[a].append(veh[act == a].mean())
         assert set(gz["target_kind"]) <= {"vehicle", "road", "sidewalk", "other", "none"}
         ids = gz.loc[gz["target_kind"] == "vehicle", "target_id"]
         assert ids.notna().all() and set(ids) <= set(res.log.vehicles["vehicle_id"])
