@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 
 from pedcli.compare import acceptance as acc
 from pedcli.compare import distributions as dist
@@ -132,6 +133,25 @@ def check_crossings(crossings: pd.DataFrame, path: str | Path | None = None) -> 
         _refuse_first(df, col, vals, vals > limit, "value(s) no crosswalk scene holds",
                       f"at most {limit:g}", path)
     return df
+
+
+def check_finite(df: pd.DataFrame, spec: TableSpec, path: str | Path | None = None) -> None:
+    """Every float column of a features table is empty (NaN: not measured) or a finite value
+    a scene holds (metres, seconds, m/s by its name): features never writes inf, and an inf
+    distance would pass as "no approaching vehicle", an inf time shift a crossing."""
+    for f in spec.schema:
+        if not pa.types.is_floating(f.type) or f.name not in df.columns:
+            continue
+        unit = "speed_mps" if f.name.endswith("_mps") else (
+            "x_m" if f.name.endswith("_m") else "t_s")
+        vals = df[f.name].to_numpy(dtype=float)
+        bad = np.isinf(vals) | (np.abs(vals) > LIMITS[unit])
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise InputError(
+                f"{spec.name} table: column {f.name} has {int(bad.sum())} infinite or "
+                f"implausible value(s), first {vals[i]:g} in row {i}; expected a finite value "
+                f"with |value| <= {LIMITS[unit]:g} or empty", path)
 
 
 def _refuse_first(df: pd.DataFrame, col: str, vals: np.ndarray, bad: np.ndarray, what: str,
@@ -518,6 +538,7 @@ def load_study(features: str | Path, tables: Sequence[TableSpec] = (CROSSINGS, G
         df = read_table(path, spec)
         check_unique_rows(df, spec.name, path)
         frames[spec.name] = check_crossings(df, path) if spec is CROSSINGS else df
+        check_finite(frames[spec.name], spec, path)
         inputs[spec.name] = {"file": path.name, "sha256": file_sha256(path)}
     return Study(crossings=frames["crossings"], gaps=frames.get("gaps"),
                  actions=frames.get("actions"), origin=_origin(folder), inputs=inputs)

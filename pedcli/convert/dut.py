@@ -170,10 +170,12 @@ def read_track_csv(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:
         limit, unit = _LIMITS.get(col, (None, ""))
         vals = number_column(raw, col, path, limit, unit)
         if col in ("id", "frame"):
-            if np.any(vals != np.round(vals)):
-                i = int(np.argmax(vals != np.round(vals)))
-                raise SchemaError(f"line {i + 2}, column {col}: expected an integer, found "
-                                  f"{raw[col].iloc[i]!r}", path)
+            # 2**53: beyond it a float no longer holds every integer (1e308 overflowed int64)
+            bad = (vals != np.round(vals)) | (np.abs(vals) >= 2.0**53)
+            if np.any(bad):
+                i = int(np.argmax(bad))
+                raise SchemaError(f"line {i + 2}, column {col}: expected an integer below "
+                                  f"2^53, found {raw[col].iloc[i]!r}", path)
             out[col] = vals.astype(np.int64)
         else:
             out[col] = vals
@@ -235,6 +237,9 @@ def _clip_geometry(files: ClipFiles, ped: pd.DataFrame, moving_xy: pd.DataFrame,
         raise SceneError(f"clip {files.clip}: the geometry measurement failed "
                          f"({type(exc).__name__}: {exc}); give the clip's geometry with "
                          "--geometry", files.background_png) from exc
+    except SceneError as exc:  # every length measured depends on the ratio: name it too
+        raise SceneError(f"{exc.message} (at {px_per_m:g} px/m from "
+                         f"{files.ratio_txt.name})", exc.path) from exc
     return found.geometry, found.source
 
 

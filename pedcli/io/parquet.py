@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -12,7 +13,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from pedcli import __version__
-from pedcli.errors import InputError, SchemaError
+from pedcli.errors import InputError, PedcliWarning, SchemaError
 from pedcli.io.atomic import atomic_path
 from pedcli.tables import FRAME, TableSpec, column_doc, column_unit, validate, validate_arrow
 
@@ -112,9 +113,20 @@ def read_table(path: str | Path, spec: TableSpec,
                     df = df[df[col].astype(str).isin([str(v) for v in val])]
         else:
             df = pq.read_table(p, filters=filters, **VERIFY).to_pandas()
+            _warn_absent_optional(df, spec, p)
     except (OSError, ValueError, pa.ArrowException) as exc:
         raise SchemaError(f"cannot read the {spec.name} table: {exc}", p) from exc
     return validate(df, spec, p)
+
+
+def _warn_absent_optional(df: pd.DataFrame, spec: TableSpec, path: Path) -> None:
+    """A warning for optional columns a Parquet table does not have at all (pedcli writes
+    every column; read as empty, they would leave rows out of what uses them silently)."""
+    absent = [c for c in spec.columns if c not in df.columns and c not in spec.required]
+    if absent:
+        warnings.warn(PedcliWarning(
+            f"{path}: {spec.name} table without column(s) {', '.join(absent)}: read as "
+            "empty (not measured)"), stacklevel=3)
 
 
 def find_table(folder: str | Path, spec: TableSpec) -> Path:

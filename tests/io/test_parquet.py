@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -49,3 +50,49 @@ def test_written_file_carries_the_metadata_and_same_bytes(tmp_path) -> None:
 def test_metadata_of_a_foreign_file_is_empty(tmp_path) -> None:
     pq.write_table(pa.table({"a": [1]}), tmp_path / "x.parquet")
     assert read_metadata(tmp_path / "x.parquet") == {}
+
+
+def _peds() -> pd.DataFrame:
+    t = np.sort(np.random.default_rng(0).uniform(0.0, 50.0, 50))  # incompressible values
+    return pd.DataFrame({"session_id": ["s"] * 50, "pedestrian_id": ["p"] * 50,
+                         "t_s": t, "x_m": 1.0, "y_m": 2.0})
+
+
+def test_a_flipped_byte_in_a_data_page_is_refused_not_read(tmp_path) -> None:
+    """A bit flipped among the stored values still decodes (zstd, Parquet) to other times;
+    the page's CRC, written and checked by pedcli, refuses it."""
+    from pedcli.errors import SchemaError
+    from pedcli.io.parquet import read_table
+
+    path = tmp_path / "pedestrians.parquet"
+    write_table(_peds(), PEDESTRIANS, path)
+    good = path.read_bytes()
+    col = pq.ParquetFile(path).metadata.row_group(0).column(2)  # t_s
+    for offset in range(col.data_page_offset, col.data_page_offset + col.total_compressed_size):
+        raw = bytearray(good)
+        raw[offset] ^= 0x01
+        path.write_bytes(bytes(raw))
+        try:
+            times = pq.read_table(path).column("t_s").to_pylist()  # no CRC check
+        except (OSError, pa.ArrowException):
+            continue
+        if times != _peds()["t_s"].tolist():
+            break  # a flip an unchecked reader takes for other times
+    else:
+        pytest.fail("no silent flip found")
+    with pytest.raises(SchemaError, match="CRC checksum verification failed"):
+        read_table(path, PEDESTRIANS)
+
+
+def test_optional_column_absent_from_a_parquet_table_is_warned(tmp_path) -> None:
+    from pedcli.errors import PedcliWarning
+    from pedcli.io.parquet import read_table
+    from pedcli.tables import VEHICLES
+
+    path = tmp_path / "vehicles.parquet"
+    pq.write_table(pa.table({"session_id": ["s"], "vehicle_id": ["v"], "t_s": [0.0],
+                             "x_m": [1.0], "y_m": [2.0], "speed_mps": [3.0]}), path)
+    with pytest.warns(PedcliWarning, match=r"vehicles.parquet: vehicles table without "
+                      r"column\(s\) lane: read as empty"):
+        df = read_table(path, VEHICLES)
+    assert df["lane"].isna().all()

@@ -883,3 +883,9 @@ _add("evaluate", "predictions column named twice (was KeyError, exit 70)", lambd
 _add("evaluate", "null session_id in predictions (NumPy warnings before the error)",
      lambda t, v: (["evaluate", str(p := _predictions(t, None))],
                    _set_cells(p, "session_id", [3], None)))
+_add("compare", "gaps.parquet with an infinite vehicle distance (was 'no vehicle')", lambda t, v: (
+    ["compare", str(f := _copy_dir(v["features"], t / "features")), "--bootstrap", "0"],
+    _edit_table(f / "gaps.parquet", "av_distance_m", 0, float("inf"))))
+_add("convert", "DUT pedestrian id of 1e308 (overflowed int64 with a NumPy warning)",
+     lambda t, v: (["convert", "dut", str((p := _dut_clip_with(t / "dut", "id", "1e308")).parent)],
+                   p))
