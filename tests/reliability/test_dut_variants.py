@@ -26,7 +26,7 @@ def test_dut_like_clips_convert_ingest_and_give_features(
     write_variants(shared_data / "dut", src)
     originals = tmp_path / "originals"
     originals.mkdir()
-    for nn, (from_nn, _, _) in VARIANTS.items():
+    for from_nn, _, _ in VARIANTS.values():
         for p in (shared_data / "dut").glob(f"intersection_{from_nn}_*"):
             (originals / p.name).symlink_to(p)
     for folder, out in ((src, "logs"), (originals, "orig")):
