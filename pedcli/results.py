@@ -62,7 +62,7 @@ class ResultFile:
         the file and the key if it does not follow the schema)."""
         p = Path(path)
         try:
-            data = json.loads(p.read_text(encoding="utf-8"))
+            data = json.loads(p.read_text(encoding="utf-8-sig"))  # a BOM an editor wrote
         except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
             raise InputError(f"not a readable JSON result file: {exc}", p) from exc
         check(cls, data, p)

@@ -164,7 +164,7 @@ class ComparisonResult:
         """Read and validate a comparison.json; InputError naming the file and the field."""
         p = Path(path)
         try:
-            data = json.loads(p.read_text(encoding="utf-8"))
+            data = json.loads(p.read_text(encoding="utf-8-sig"))  # a BOM an editor wrote
         except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
             raise InputError(f"cannot read comparison.json: {exc}", p) from exc
         _validate(data, p)

@@ -119,6 +119,9 @@ def collect(results: list[Path], exclude: Path | None = None,
             if set(filenames) >= REPORT_FILES:  # an earlier report: not a stage's results
                 dirnames[:] = []
                 continue
+            for name in dirnames:  # e.g. trajectory_metrics.json/: its section would vanish
+                if name in KNOWN_FILES:
+                    raise InputError("a folder where a result file belongs", d / name)
             for name in sorted(filenames):
                 if name in KNOWN_FILES:
                     _add(found, d, d / name)

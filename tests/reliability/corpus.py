@@ -889,3 +889,6 @@ _add("compare", "gaps.parquet with an infinite vehicle distance (was 'no vehicle
 _add("convert", "DUT pedestrian id of 1e308 (overflowed int64 with a NumPy warning)",
      lambda t, v: (["convert", "dut", str((p := _dut_clip_with(t / "dut", "id", "1e308")).parent)],
                    p))
+_add("report", "a folder named trajectory_metrics.json (its section vanished)", lambda t, v: (
+    ["report", str(r := t / "results")],
+    _folder(r / "evaluation" / "trajectory_metrics.json")))

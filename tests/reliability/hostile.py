@@ -923,16 +923,26 @@ def _fewer_rows(files: dict[str, bytes], valid: dict[str, bytes]) -> list[tuple[
 def _comparable(files: dict[str, bytes]) -> dict[str, Any]:
     """The outputs without what names the inputs' bytes (checksums, sizes): a layout change
     changes those, not what was read."""
-    return {k: _without_checksums(v) if k.endswith(".json") else v
+    return {k: _without_checksums(v) if k.endswith(".json") else
+            _without_digest_lines(v) if k.endswith((".md", ".html")) else v
             for k, v in files.items()
             if not k.endswith(("_report.json", "pipeline_run.json", ".pedcli-state.json"))}
+
+
+def _without_digest_lines(raw: bytes) -> bytes:
+    """A report's text without the lines naming an input's SHA-256 (and its size)."""
+    return b"\n".join(ln for ln in raw.split(b"\n") if not _DIGEST.search(ln))
+
+
+_DIGEST = re.compile(rb"\b[0-9a-f]{64}\b")
 
 
 def _without_checksums(raw: bytes) -> Any:
     def strip(obj: Any) -> Any:
         if isinstance(obj, dict):
             return {k: strip(v) for k, v in obj.items()
-                    if "sha256" not in k and k not in ("bytes", "size_bytes", "mtime")}
+                    if "sha256" not in k and k not in ("bytes", "size_bytes", "mtime")
+                    and not (isinstance(v, str) and _DIGEST.fullmatch(v.encode()))}
         if isinstance(obj, list):
             return [strip(v) for v in obj]
         return obj
