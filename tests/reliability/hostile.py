@@ -78,9 +78,7 @@ def base(root: Path) -> dict[str, Path]:
         _main(main, ["features", str(root / "tracks"), "--out", str(root / "features"),
                      *quiet])
         (root / "gaps").mkdir()
-        pq.read_table(root / "features" / "gaps.parquet").to_pandas().to_csv(
-            root / "gaps" / "gaps.csv", index=False)
-        shutil.copy(root / "features" / "gaps.parquet", root / "gaps" / "gaps.parquet")
+        _gaps_table(root / "features" / "gaps.parquet", root / "gaps")
         (root / "model").mkdir()
         shutil.copy(REPO / "pedcli" / "data" / "default_gap_model.skops",
                     root / "model" / "gap_model.skops")
@@ -104,6 +102,18 @@ def base(root: Path) -> dict[str, Path]:
             shutil.copy(p, root / "dut" / p.name)
             (root / "dut" / p.name).chmod(0o644)
     return {p.name: p for p in root.iterdir()}
+
+
+def _gaps_table(features_gaps: Path, folder: Path) -> None:
+    """gaps.csv and gaps.parquet for train: the sample logs' gaps and a copy of them as a
+    second participant (train needs 10 gaps and both classes; the sample logs hold ~10)."""
+    import pandas as pd
+
+    one = pq.read_table(features_gaps).to_pandas()
+    two = one.assign(session_id=one["session_id"] + "-copy", participant_id="p02")
+    both = pd.concat([one, two], ignore_index=True)
+    both.to_csv(folder / "gaps.csv", index=False)
+    both.to_parquet(folder / "gaps.parquet", index=False)
 
 
 def _ros2(folder: Path) -> None:
