@@ -67,7 +67,7 @@ def simulate_cmd(
                             "wait median s", "wait mean s", "conflicts"],
         [[t["sessions"], t["crossings"], t["gaps"], t["accepted"], t["accepted_share"],
           t["wait_median_s"], t["wait_mean_s"], t["conflicts"]]],
-        caption=f"seed {seed}; truth gaps (DESIGN.md definitions); waits = kerb arrival to "
+        caption=f"seed {seed}; truth gaps (docs/design.md definitions); waits = kerb arrival to "
         "crossing start per crossing; conflicts = vehicle passing the pedestrian in its lane",
     )
     console.print(f"wrote {t['sessions']} sessions to {out}")

@@ -1,6 +1,6 @@
 """Geometry of the simulated study: the road, crosswalk, kerbs, ball positions, world frame.
 
-Everything inside the simulator runs in the crosswalk frame of DESIGN.md (x along the road in
+Everything inside the simulator runs in the crosswalk frame of docs/design.md (x along the road in
 the direction of travel, y across, origin at the crosswalk centre on the road centre line,
 metres). Only the logs are written in the world frame, which is offset and rotated from it
 (:data:`WORLD_ORIGIN_XY_M`, :data:`WORLD_ROAD_HEADING_RAD`), as a VR scene's frame would be.

@@ -6,7 +6,7 @@ found between steps (:mod:`pedcli.simulate.gapstart`) and decided by the latent 
 :class:`~pedcli.simulate.recorder.Recorder` keeps the true states for the sensors
 (:mod:`pedcli.simulate.logbuild`).
 
-Truth definitions (DESIGN.md "Gaps and features"):
+Truth definitions (docs/design.md "Gaps and features"):
 
 - a **gap starts** when a vehicle's front x passes the pedestrian's x (x_vehicle - x_ped
   goes from < 0 to >= 0); the gap ends at the next such pass of any vehicle;
