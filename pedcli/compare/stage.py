@@ -124,14 +124,18 @@ def check_crossings(crossings: pd.DataFrame, path: str | Path | None = None) -> 
     df = validate(crossings, CROSSINGS, path)
     if df.empty:
         raise InputError("crossings table has no rows; expected at least one crossing", path)
+
+    def at(i: int) -> str:
+        return f"at session {df['session_id'].iloc[i]} crossing {df['crossing_id'].iloc[i]}"
+
     for col in ("accepted_gap_s", *SIDEWALK_COLUMNS, "crossing_speed_mps", "start_speed_mps",
                 "wait_time_s"):
         vals = df[col].to_numpy(dtype=float)
         limit = LIMITS["speed_mps"] if col.endswith("_mps") else LIMITS["t_s"]
-        _refuse_first(df, col, vals, np.isinf(vals) | (vals < 0), "negative or infinite "
-                      "value(s)", "a finite value >= 0 or empty", path)
-        _refuse_first(df, col, vals, vals > limit, "value(s) no crosswalk scene holds",
-                      f"at most {limit:g}", path)
+        _refuse_first("crossings", col, vals, np.isinf(vals) | (vals < 0),
+                      "negative or infinite value(s)", "a finite value >= 0 or empty", at, path)
+        _refuse_first("crossings", col, vals, vals > limit, "value(s) no crosswalk scene holds",
+                      f"at most {limit:g}", at, path)
     return df
 
 
@@ -145,25 +149,22 @@ def check_finite(df: pd.DataFrame, spec: TableSpec, path: str | Path | None = No
         unit = "speed_mps" if f.name.endswith("_mps") else (
             "x_m" if f.name.endswith("_m") else "t_s")
         vals = df[f.name].to_numpy(dtype=float)
-        bad = np.isinf(vals) | (np.abs(vals) > LIMITS[unit])
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise InputError(
-                f"{spec.name} table: column {f.name} has {int(bad.sum())} infinite or "
-                f"implausible value(s), first {vals[i]:g} in row {i}; expected a finite value "
-                f"with |value| <= {LIMITS[unit]:g} or empty", path)
+        _refuse_first(spec.name, f.name, vals, np.isinf(vals) | (np.abs(vals) > LIMITS[unit]),
+                      "infinite or implausible value(s)",
+                      f"a finite value with |value| <= {LIMITS[unit]:g} or empty",
+                      lambda i: f"in row {i}", path)
 
 
-def _refuse_first(df: pd.DataFrame, col: str, vals: np.ndarray, bad: np.ndarray, what: str,
-                  expected: str, path: str | Path | None) -> None:
-    """Raise :class:`InputError` naming how many ``vals`` of ``col`` are ``bad`` and the
-    first one's crossing; nothing when none is."""
+def _refuse_first(table: str, col: str, vals: np.ndarray, bad: np.ndarray, what: str,
+                  expected: str, where: Callable[[int], str],
+                  path: str | Path | None) -> None:
+    """Raise :class:`InputError` naming how many ``vals`` of ``col`` are ``bad`` and where
+    the first one is (``where(row)``); nothing when none is."""
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
         raise InputError(
-            f"crossings table: column {col} has {int(bad.sum())} {what}, first {vals[i]:g} at "
-            f"session {df['session_id'].iloc[i]} crossing {df['crossing_id'].iloc[i]}; "
-            f"expected {expected}", path)
+            f"{table} table: column {col} has {int(bad.sum())} {what}, first {vals[i]:g} "
+            f"{where(i)}; expected {expected}", path)
 
 
 # one row per key in each features table compare reads: a copy would count a crossing, a

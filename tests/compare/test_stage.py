@@ -5,11 +5,12 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy import stats
 
 from pedcli.compare import Study, compare_study, load_references, load_study, run_compare
-from pedcli.compare.stage import OUTPUT_FILES, check_crossings
+from pedcli.compare.stage import OUTPUT_FILES, check_crossings, check_finite
 from pedcli.errors import InputError
 from pedcli.io.parquet import write_table
 from pedcli.tables import ACTIONS_TABLE, CROSSINGS, GAPS
@@ -278,3 +279,17 @@ def test_cli_subprocess_smoke(tmp_path):
     """One real process: python -m pedcli compare exits 2 on a missing folder."""
     r = run_process("compare", tmp_path / "none", "--out", tmp_path / "o")
     assert r.returncode == 2 and r.stderr.startswith(b"pedcli: error:")
+
+
+def test_an_infinite_or_implausible_feature_is_named_with_its_row():
+    """check_finite names the table, the column, how many values and the first one's row;
+    an empty cell (not measured) passes."""
+    ok = pd.DataFrame({"av_distance_m": [10.0, np.nan], "wait_time_s": [0.0, 3.0]})
+    check_finite(ok, GAPS, "gaps.parquet")
+    bad = ok.assign(av_distance_m=[12.0, np.inf], wait_time_s=[1e308, 1e308])
+    with pytest.raises(InputError) as err:
+        check_finite(bad, GAPS, "gaps.parquet")
+    msg = str(err.value)
+    assert "gaps table: column av_distance_m has 1 infinite or implausible value(s), " \
+           "first inf in row 1; expected a finite value with |value| <=" in msg, msg
+    assert "gaps.parquet" in msg
