@@ -44,6 +44,8 @@ from pedcli.simulate.fit_decision import load_gaps
 KS_FEATURES = ("av_distance_m", "av_speed_mps", "gaze_ratio", "curb_distance_m",
                "cw_distance_m", "ped_speed_mps")
 TRAIN_ARGS = ("--split", "random", "--seed", "0", "--models", "svm,logreg", "--no-ranking")
+#: The acceptance bounds of issue #16: largest KS, accepted share, SVM F1 difference.
+MAX_KS, SHARE_TOLERANCE, F1_TOLERANCE = 0.15, 0.03, 0.05
 
 
 def _pedcli(*args: str) -> None:
@@ -118,6 +120,43 @@ def compare(features_dir: Path, real_csv: Path, holdout: list[str]) -> dict[str,
     return out
 
 
+def acceptance(result: dict[str, Any]) -> list[dict[str, Any]]:
+    """The four acceptance points, each against every real part the result holds (the F1
+    points against the whole table only: the train runs are on it): ``point``, ``part``,
+    ``simulated``, ``real``, ``bound`` and ``holds``."""
+    rows: list[dict[str, Any]] = []
+    share = result["simulated"]["accepted_share"]
+    for part, ks in result["ks"].items():
+        worst = max(ks, key=lambda r: r["ks"])
+        rows.append({"point": f"largest KS <= {MAX_KS}", "part": part,
+                     "simulated": worst["ks"], "real": None,
+                     "bound": f"{worst['feature']} {worst['gaps']}",
+                     "holds": bool(worst["ks"] <= MAX_KS)})
+        real_share = result["real"][part]["accepted_share"]
+        rows.append({"point": f"accepted share within +-{SHARE_TOLERANCE}", "part": part,
+                     "simulated": share, "real": real_share, "bound": "",
+                     "holds": bool(abs(share - real_share) <= SHARE_TOLERANCE)})
+    f1s, f1r = result["f1_simulated"], result["f1_real"]
+    rows.append({"point": f"|F1 svm sim - real| <= {F1_TOLERANCE}", "part": "all",
+                 "simulated": f1s["svm"], "real": f1r["svm"], "bound": "",
+                 "holds": bool(abs(f1s["svm"] - f1r["svm"]) <= F1_TOLERANCE)})
+    gap_sim, gap_real = f1s["svm"] - f1s["logreg"], f1r["svm"] - f1r["logreg"]
+    rows.append({"point": "svm - logreg F1, sim >= real", "part": "all",
+                 "simulated": gap_sim, "real": gap_real, "bound": "",
+                 "holds": bool(gap_sim >= gap_real)})
+    return rows
+
+
+def _acceptance_md(rows: list[dict[str, Any]]) -> list[str]:
+    """The acceptance rows as Markdown table lines."""
+    def num(v: float | None) -> str:
+        return "" if v is None else f"{v:.3f}"
+    return ["| acceptance point | real part | simulated | real | worst cell | holds |",
+            "|---|---|---|---|---|---|",
+            *[f"| {r['point']} | {r['part']} | {num(r['simulated'])} | {num(r['real'])} | "
+              f"{r['bound']} | {'yes' if r['holds'] else 'no'} |" for r in rows]]
+
+
 def markdown(result: dict[str, Any]) -> str:
     """The realism table (Markdown) of a :func:`realism` result."""
     ks = {k: pd.DataFrame(v) for k, v in result["ks"].items()}
@@ -141,6 +180,8 @@ def markdown(result: dict[str, Any]) -> str:
     for m in ("svm", "logreg"):
         lines.append(f"| F1 {m}, real with --causal-wait | | {f1c[m]:.3f} |"
                      + " |" * (len(reals) - 1))
+    if "acceptance" in result:
+        lines += ["", *_acceptance_md(result["acceptance"])]
     return "\n".join(lines) + "\n"
 
 
@@ -175,6 +216,7 @@ def realism(participants: int, seed: int, real_csv: Path, work: Path, workers: i
             result[key] = train_f1(real_csv, real_out, causal)
     ks_all = pd.DataFrame(result["ks"]["all"])
     result["max_ks_all"] = float(ks_all["ks"].max())
+    result["acceptance"] = acceptance(result)
     return result
 
 

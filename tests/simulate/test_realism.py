@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pedcli.simulate.realism import KS_FEATURES, ks_table, markdown, summary
+from pedcli.simulate.realism import KS_FEATURES, acceptance, ks_table, markdown, summary
 
 
 def _gaps(rng: np.random.Generator, n: int, shift: float) -> pd.DataFrame:
@@ -42,3 +42,27 @@ def test_summary_and_markdown():
     assert "| F1 svm (train --split random --seed 0) | 0.600 | 0.620 |" in md
     assert "| F1 svm, real with --causal-wait | | 0.580 |" in md
     assert "| accepted_share | 0.250 |" in md
+
+
+def test_acceptance_points_hold_or_fail_by_their_bounds():
+    rng = np.random.default_rng(2)
+    sim, real = _gaps(rng, 400, 0.0), _gaps(rng, 400, 0.0)
+    far = _gaps(rng, 400, 3.0)
+    result = {"ks": {"all": ks_table(sim, real).to_dict(orient="records"),
+                     "held_out": ks_table(sim, far).to_dict(orient="records")},
+              "simulated": summary(sim, np.array([1.0])),
+              "real": {"all": {**summary(real, np.array([1.0])), "accepted_share": 0.27},
+                       "held_out": {**summary(far, np.array([1.0])), "accepted_share": 0.20}},
+              "f1_simulated": {"svm": 0.70, "logreg": 0.40},
+              "f1_real": {"svm": 0.77, "logreg": 0.42}}
+    rows = {(r["point"].split()[0], r["part"]): r for r in acceptance(result)}
+    assert rows[("largest", "all")]["holds"] and not rows[("largest", "held_out")]["holds"]
+    assert rows[("largest", "held_out")]["simulated"] > 0.8
+    assert rows[("accepted", "all")]["holds"]          # 0.25 vs 0.27
+    assert not rows[("accepted", "held_out")]["holds"]  # 0.25 vs 0.20
+    assert not rows[("|F1", "all")]["holds"]           # 0.70 vs 0.77
+    assert not rows[("svm", "all")]["holds"]           # 0.30 below the real 0.35
+    assert rows[("svm", "all")]["simulated"] == pytest.approx(0.30)
+    md = markdown({**result, "acceptance": acceptance(result),
+                   "f1_real_causal": {"svm": 0.68, "logreg": 0.42}})
+    assert "| svm - logreg F1, sim >= real | all | 0.300 | 0.350 |  | no |" in md
