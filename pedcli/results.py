@@ -51,9 +51,12 @@ class ResultFile:
         return {**self.extra, **data}
 
     def save(self, folder: str | Path) -> Path:
-        """Write ``FILE`` into ``folder`` (sorted keys, NaN as null); return its path."""
+        """Check against ``SCHEMA`` (as :meth:`load` does) and write ``FILE`` into ``folder``
+        (sorted keys, NaN as null); return its path."""
         path = Path(folder) / self.FILE
-        write_json(path, self.to_json())
+        data = self.to_json()
+        check(type(self), json.loads(dumps(data)), path)
+        write_json(path, data)
         return path
 
     @classmethod
@@ -84,6 +87,13 @@ def check(cls: type[ResultFile], data: Any, path: Path) -> None:
                           path)
 
 
+_FILE_HASH = {"type": "object", "required": ["file", "sha256"],
+              "properties": {"file": {"type": "string"}, "sha256": {"type": "string"}}}
+# what evaluate scored: the predictions file and the gap model predict used (null: none,
+# e.g. constant velocity only, or a predictions folder without predict's params.json)
+_EVALUATED = {"type": "object", "required": ["predictions", "gap_model"],
+              "properties": {"predictions": _FILE_HASH,
+                             "gap_model": {"anyOf": [_FILE_HASH, {"type": "null"}]}}}
 _TRAJECTORY_ROW = {"type": "object", "required": ["model", "horizon_s", "n"], "properties": {
     "model": {"type": "string"}, "horizon_s": {"type": "number"}, "n": {"type": "integer"},
     **{k: _NUMBER for k in ("ade_m", "fde_m", "rmse_m", "min_ade_m", "min_fde_m")}}}
@@ -97,11 +107,13 @@ class TrajectoryMetrics(ResultFile):
     FILE: ClassVar[str] = "trajectory_metrics.json"
     SCHEMA: ClassVar[dict[str, Any]] = _schema(
         "trajectory_metrics", "pedcli trajectory metrics by horizon",
-        {"protocol": _PROTOCOL, "rows": {"type": "array", "items": _TRAJECTORY_ROW}},
+        {"protocol": _PROTOCOL, "rows": {"type": "array", "items": _TRAJECTORY_ROW},
+         "inputs": _EVALUATED},
         ["protocol", "rows"])
 
     protocol: dict[str, Any]
     rows: list[dict[str, Any]]
+    inputs: dict[str, Any] | None = None  # {"predictions", "gap_model"}: file and sha256
 
 
 @dataclass
@@ -115,7 +127,8 @@ class TrajectoryMetricsByState(TrajectoryMetrics):
         {"protocol": _PROTOCOL, "rows": {"type": "array", "items": {
             **_TRAJECTORY_ROW, "required": ["origin_state", "model", "horizon_s", "n"],
             "properties": {**_TRAJECTORY_ROW["properties"],  # type: ignore[dict-item]
-                           "origin_state": {"type": "string"}}}}},
+                           "origin_state": {"type": "string"}}}},
+         "inputs": _EVALUATED},
         ["protocol", "rows"])
 
 
@@ -188,7 +201,9 @@ class DutBreakdown(ResultFile):
     SCHEMA: ClassVar[dict[str, Any]] = _schema(
         "dut_breakdown", "pedcli hybrid vs constant velocity on real clips",
         {"protocol": _OBJECT, "by_transition": {"type": "array", "items": _OBJECT},
-         "gap_model": _OBJECT, "observed": _OBJECT, "evaluation_protocol": _OBJECT,
+         "gap_model": {"type": "object", "properties": {  # file, sha256: as predict read it
+             "file": {"type": ["string", "null"]}, "sha256": {"type": ["string", "null"]}}},
+         "observed": _OBJECT, "evaluation_protocol": _OBJECT,
          "by_horizon": _VS_CV_ROWS, "by_state": _VS_CV_ROWS, "goal": _GOAL,
          "held_out": {"type": "object", "required": ["sessions", "tuning_sessions",
                                                      "by_horizon", "goal"],

@@ -49,6 +49,11 @@ _HDV = {
         "gap_sample": {"type": "object", "required": ["study", "hdv_study"]},
     },
 }
+_FILE_HASH = {"type": "object", "required": ["file", "sha256"],
+              "properties": {"file": _STR, "sha256": _STR}}
+_SOURCE = {"type": ["object", "null"], "required": ["folder", "tables"],
+           "properties": {"folder": _STR,
+                          "tables": {"type": "object", "additionalProperties": _FILE_HASH}}}
 _PROPERTIES: dict[str, dict[str, Any]] = {
     "acceptance_curve": {"type": "object", "required": ["study"],
                          "additionalProperties": _CURVE_ENTRY},
@@ -56,6 +61,8 @@ _PROPERTIES: dict[str, dict[str, Any]] = {
     "binning": {"type": "object", "required": ["edges_s", "bin_width_s", "max_gap_s",
                                                "n_bins", "smoothing"]},
     "bootstrap": {"type": "object", "required": ["replicates", "seed", "unit"]},
+    "compared": {"type": ["object", "null"], "required": ["study", "hdv_study"],
+                 "properties": {"study": _SOURCE, "hdv_study": _SOURCE}},
     "data_origin": {"enum": ["simulated", "recorded", "unknown"]},
     "gap_sample": {"type": "object", "required": ["n_crossings", "n_used",
                                                   "excluded_vehicle_stopped"]},
@@ -92,6 +99,8 @@ _PROPERTIES: dict[str, dict[str, Any]] = {
     "wasserstein_note": _STR,
     "wasserstein_s": _BY_REF, "wasserstein_s_ci95": _CI_BY_REF,
 }
+# keys a comparison.json written by an older pedcli lacks (loaded as None)
+OPTIONAL = ("compared",)
 SCHEMA: dict[str, Any] = {
     "$schema": _DRAFT,
     "$id": f"https://pedcli.invalid/schemas/{SCHEMA_NAME}.schema.json",
@@ -102,7 +111,7 @@ SCHEMA: dict[str, Any] = {
                    "speeds in m/s, KL in nats; null where a value is undefined.",
     "type": "object",
     "properties": _PROPERTIES,
-    "required": sorted(_PROPERTIES),
+    "required": sorted(set(_PROPERTIES) - set(OPTIONAL)),
     "additionalProperties": False,
 }
 
@@ -144,6 +153,9 @@ class ComparisonResult:
     wasserstein_note: str
     wasserstein_s: dict[str, float | None]
     wasserstein_s_ci95: dict[str, list[float] | None]
+    # the folders and files compared ({"study", "hdv_study"}: {"folder", "tables": {name:
+    # {"file", "sha256"}}}, absolute paths; hdv_study null without --hdv); None: older file
+    compared: dict[str, Any] | None = None
 
     @classmethod
     def from_summary(cls, summary: dict[str, Any]) -> ComparisonResult:

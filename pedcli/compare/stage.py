@@ -18,6 +18,7 @@ size) uses the evaluated gaps (:mod:`pedcli.compare.acceptance`).
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -217,6 +218,9 @@ class Study:
     actions: pd.DataFrame | None = None
     origin: str = "unknown"  # "simulated" (the logs held simulator truth), "recorded"
     inputs: dict[str, Any] = field(default_factory=dict)
+    # where the tables came from: {"folder": absolute path, "tables": {name: {"file":
+    # absolute path, "sha256"}}} (comparison.json's "compared"); {} for tables in memory
+    source: dict[str, Any] = field(default_factory=dict)
 
 
 def compare_study(study: Study, references: Sequence[AnyReference], *,
@@ -264,6 +268,8 @@ def compare_study(study: Study, references: Sequence[AnyReference], *,
         "protocol": _protocol(binning, bootstrap, seed),
         "data_origin": study.origin,
         "inputs": study.inputs,
+        "compared": {"study": study.source or None,
+                     "hdv_study": None if hdv is None else hdv.source or None},
         "versions": library_versions(),
     }
     return Comparison(summary=summary, comparison_table=pd.concat(
@@ -516,6 +522,7 @@ def write_comparison(result: Comparison, folder: Path) -> list[Path]:
         "inputs": {**result.summary.get("inputs", {}),
                    **{f"reference:{r['name']}": {"file": r["file"], "sha256": r["sha256"]}
                       for r in result.summary["references"]}},
+        "compared": result.summary.get("compared"),
         "versions": result.summary["versions"],
     })
     return [folder / name for name in OUTPUT_FILES]
@@ -534,6 +541,7 @@ def load_study(features: str | Path, tables: Sequence[TableSpec] = (CROSSINGS, G
     folder = given.parent if given.is_file() else given
     frames: dict[str, pd.DataFrame] = {}
     inputs: dict[str, Any] = {}
+    files: dict[str, Any] = {}
     for spec in tables:
         path = given if spec is CROSSINGS and given.is_file() else find_table(folder, spec)
         df = read_table(path, spec)
@@ -541,8 +549,10 @@ def load_study(features: str | Path, tables: Sequence[TableSpec] = (CROSSINGS, G
         frames[spec.name] = check_crossings(df, path) if spec is CROSSINGS else df
         check_finite(frames[spec.name], spec, path)
         inputs[spec.name] = {"file": path.name, "sha256": file_sha256(path)}
+        files[spec.name] = {"file": os.path.abspath(path), "sha256": inputs[spec.name]["sha256"]}
     return Study(crossings=frames["crossings"], gaps=frames.get("gaps"),
-                 actions=frames.get("actions"), origin=_origin(folder), inputs=inputs)
+                 actions=frames.get("actions"), origin=_origin(folder), inputs=inputs,
+                 source={"folder": os.path.abspath(folder), "tables": files})
 
 
 def run_compare(features: str | Path, out: str | Path, config: CompareConfig | None = None,

@@ -13,8 +13,10 @@ by horizon and by origin state, for docs/dut.md):
   filter, same origins), and the group's share of the total ADE difference (positive: the
   hybrid is worse). Groups whose future never leaves the origin state predict exactly what CV
   predicts (difference 0): the hybrid can only gain or lose through its transitions.
-- **gap model**: how often the gap model was asked (gap evaluations in all K + 1 futures of
-  all origins, from the predict stage's ``params.json``) and how often it accepted.
+- **gap model**: which model file predict used (``file``, ``sha256``, as the predict
+  stage's ``params.json`` names it; null without one), how often it was asked (gap
+  evaluations in all K + 1 futures of all origins, from the same file) and how often it
+  accepted.
 - **observed behaviour** (features stage): crossings and how long people waited before them,
   evaluated gaps and how many were accepted, how many had a next approaching vehicle at all,
   and the speed of the cars that drive through the crosswalk (convert report).
@@ -264,7 +266,8 @@ def breakdown(results: str | Path, tuning_sessions: list[str] | None = None) -> 
                      "ade_diff": "hybrid minus constant velocity, summed over the origins "
                                  "of a group (m); share: of the sum over all origins"},
         "by_transition": tab.to_dict(orient="records"),
-        "gap_model": {"gap_evaluations": summary.get("n_gap_evaluations"),
+        "gap_model": {**_model_file(params),
+                      "gap_evaluations": summary.get("n_gap_evaluations"),
                       "accepted_futures": summary.get("n_accepted_futures"),
                       "futures": n_futures, "origins": summary.get("n_origins"),
                       "origins_by_state": summary.get("origins_by_state")},
@@ -272,6 +275,14 @@ def breakdown(results: str | Path, tuning_sessions: list[str] | None = None) -> 
         **evaluation_comparison(root / "evaluation"),
         **split,
     }
+
+
+def _model_file(params: dict[str, Any]) -> dict[str, Any]:
+    """The gap model predict used, as its params.json names it: ``file``, ``sha256``
+    (None for a run without one, or text pedcli did not write)."""
+    name, sha = params.get("model_file"), params.get("model_sha256")
+    ok = isinstance(name, str) and isinstance(sha, str)
+    return {"file": name if ok else None, "sha256": sha if ok else None}
 
 
 def evaluation_comparison(evaluation: Path) -> dict[str, Any]:

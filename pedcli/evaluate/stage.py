@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import warnings
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -21,17 +23,24 @@ from pedcli.results import TrajectoryMetrics, TrajectoryMetricsByState
 ROW_COLUMNS = ["model", "horizon_s", *METRIC_KEYS, "n"]
 
 
-def _history_from_params(pred_path: Path) -> float | None:
-    """The observed history of ``predict``'s params.json beside the predictions (None when
-    absent or written by another stage); a params.json that is not JSON is an error."""
+def _predict_params(pred_path: Path) -> tuple[Path, Any]:
+    """``params.json`` beside the predictions and its content (None when absent); a
+    params.json that is not JSON is an error."""
     params = (pred_path if pred_path.is_dir() else pred_path.parent) / "params.json"
     if not params.exists():
-        return None
+        return params, None
     try:
-        obj = json.loads(params.read_text(encoding="utf-8-sig"))
+        return params, json.loads(params.read_text(encoding="utf-8-sig"))
     except (OSError, ValueError, RecursionError) as exc:
         raise InputError(f"not a readable params.json of `pedcli predict`: {exc}",
                          params) from exc
+
+
+def _history_from_params(params: Path, obj: Any) -> float | None:
+    """The observed history of ``predict``'s params.json ``obj`` (None when absent or
+    written by another stage)."""
+    if obj is None:
+        return None
     try:
         value = obj["protocol"]["history_s"]
         history = float(value) if value is not None else None
@@ -47,6 +56,24 @@ def _history_from_params(pred_path: Path) -> float | None:
     return history
 
 
+def _gap_model_from_params(params: Path, obj: Any) -> dict[str, str] | None:
+    """The gap model predict used, as its params.json names it (``model_file``,
+    ``model_sha256``): ``{"file", "sha256"}``; None when predict used none (constant
+    velocity only) or the params are absent or another stage's. Text of another type is a
+    warning, not a guess."""
+    if not isinstance(obj, dict) or "model_file" not in obj:
+        return None
+    name, sha = obj.get("model_file"), obj.get("model_sha256")
+    if name is None and sha is None:
+        return None
+    if not (isinstance(name, str) and isinstance(sha, str)):
+        warnings.warn(PedcliWarning(
+            f"{params}: model_file / model_sha256 are {name!r} / {sha!r}, not text: the "
+            "metrics name no gap model"), stacklevel=3)
+        return None
+    return {"file": name, "sha256": sha}
+
+
 def run_evaluate(predictions: str | Path, out_dir: str | Path,
                  max_horizon_s: float = 10.0) -> Evaluation:
     """Score ``predictions`` (file or folder) and write the metric tables and figures.
@@ -57,17 +84,22 @@ def run_evaluate(predictions: str | Path, out_dir: str | Path,
     check_out(out_dir, "evaluate", inputs=[pred])
     fut = load_futures(pred)
     pred_file = pred / "predictions.parquet" if pred.is_dir() else pred
-    ev = evaluate_futures(fut, _history_from_params(pred), max_horizon_s)
+    params_path, params = _predict_params(pred)
+    ev = evaluate_futures(fut, _history_from_params(params_path, params), max_horizon_s)
+    pred_sha = file_sha256(pred_file)
+    inputs = {"predictions": {"file": os.path.abspath(pred_file), "sha256": pred_sha},
+              "gap_model": _gap_model_from_params(params_path, params)}
     if ev.protocol["n_origins"] == 0:
         warnings.warn(PedcliWarning(
             f"{pred_file}: no origin has ground truth at every step up to "
             f"{ev.protocol['horizons_s'][-1]:g} s: every metric is empty"), stacklevel=2)
     with atomic_outputs(out_dir, "evaluate") as stage:
-        TrajectoryMetrics(protocol=ev.protocol, rows=ev.rows).save(stage)
+        TrajectoryMetrics(protocol=ev.protocol, rows=ev.rows, inputs=inputs).save(stage)
         write_text_atomic(stage / "trajectory_metrics.csv",
                           pd.DataFrame(ev.rows, columns=ROW_COLUMNS).to_csv(
                               index=False, float_format="%.6g", lineterminator="\n"))
-        TrajectoryMetricsByState(protocol=ev.protocol, rows=ev.rows_by_state).save(stage)
+        TrajectoryMetricsByState(protocol=ev.protocol, rows=ev.rows_by_state,
+                                 inputs=inputs).save(stage)
         write_text_atomic(stage / "trajectory_metrics_by_state.csv",
                           pd.DataFrame(ev.rows_by_state,
                                        columns=["origin_state", *ROW_COLUMNS]).to_csv(
@@ -75,7 +107,8 @@ def run_evaluate(predictions: str | Path, out_dir: str | Path,
         plot_error_vs_horizon(ev.rows, ev.protocol, stage / "error_vs_horizon.png")
         plot_error_by_state(ev.rows_by_state, ev.protocol, stage / "error_by_state.png")
         write_json(stage / "params.json", {
-            "predictions": pred_file.name, "predictions_sha256": file_sha256(pred_file),
+            "predictions": pred_file.name, "predictions_sha256": pred_sha,
+            "gap_model": inputs["gap_model"],
             "max_horizon_s": max_horizon_s, "protocol": ev.protocol,
             "scoring": "origins with ground truth at every step up to the largest horizon; "
                        "ADE/FDE/RMSE of sample 0 (most likely future); minADE/minFDE over "

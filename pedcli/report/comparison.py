@@ -23,7 +23,8 @@ _COMPARISON_SHOWN = (
     "kl_divergence_ci95", "ks_ci95", "wasserstein_s_ci95", "ks_pvalue", "kl_direction",
     "ks_note", "wasserstein_note", "protocol", "gap_sample", "walking_speed_ci95",
     "walking_speed_definition", "walking_speed_test", "walking_speed_references",
-    "walking_speed_by_condition", "walking_speed_reference_note", "versions", "inputs")
+    "walking_speed_by_condition", "walking_speed_reference_note", "versions", "inputs",
+    "compared")
 
 
 def _gap_reference_blocks(label: str, c: ComparisonResult) -> list[Block]:

@@ -119,3 +119,22 @@ def test_tuning_clips_absent_from_the_predictions_are_warned(tmp_path: Path) -> 
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         _warn_absent_tuning(["dut-01"], ["dut-01", "dut-11"], path)
+
+
+def test_the_breakdown_names_the_gap_model_predict_used(tmp_path: Path) -> None:
+    from pedcli.convert.dut_analysis import _model_file
+    from pedcli.errors import SchemaError
+    from pedcli.results import DutBreakdown
+
+    sha = "cd" * 32
+    assert _model_file({"model_file": "gap_model.skops", "model_sha256": sha}) == {
+        "file": "gap_model.skops", "sha256": sha}
+    for params in ({}, {"model_file": None, "model_sha256": None},
+                   {"model_file": 3, "model_sha256": sha}):
+        assert _model_file(params) == {"file": None, "sha256": None}
+    block = {"protocol": {}, "by_transition": [], "observed": {}}
+    DutBreakdown(**block, gap_model={"file": "m.skops", "sha256": sha}).save(tmp_path)
+    assert DutBreakdown.load(tmp_path / DutBreakdown.FILE).gap_model["sha256"] == sha
+    with pytest.raises(SchemaError, match=r"gap_model\.file"):  # checked before writing
+        DutBreakdown(**block, gap_model={"file": 3}).save(tmp_path / "x")
+    assert not (tmp_path / "x").exists()

@@ -56,7 +56,7 @@ def preds(tmp_path):
 def test_metrics_match_hand_calculation(tmp_path, preds):
     ev = run_evaluate(preds, tmp_path / "ev")
     data = json.loads((tmp_path / "ev" / "trajectory_metrics.json").read_text())
-    assert set(data) == {"protocol", "rows"}
+    assert set(data) == {"protocol", "rows", "inputs"}
     assert data["protocol"] == {"dt_s": 0.5, "horizons_s": [1.0, 2.0], "n_origins": 2,
                                 "history_s": 2.0}
     rows = {(r["model"], r["horizon_s"]): r for r in data["rows"]}
@@ -109,10 +109,62 @@ def test_rows_in_any_order_give_the_same_files(tmp_path, preds):
     write_table(table, PREDICTIONS, shuffled)
     (shuffled.parent / "params.json").write_bytes((preds.parent / "params.json").read_bytes())
     run_evaluate(shuffled, tmp_path / "shuffled_ev")
-    for name in ("trajectory_metrics.json", "trajectory_metrics.csv",
-                 "trajectory_metrics_by_state.json", "trajectory_metrics_by_state.csv"):
+    for name in ("trajectory_metrics.csv", "trajectory_metrics_by_state.csv"):
         assert ((tmp_path / "ordered" / name).read_bytes()
                 == (tmp_path / "shuffled_ev" / name).read_bytes()), name
+    for name in ("trajectory_metrics.json", "trajectory_metrics_by_state.json"):
+        a, b = (json.loads((tmp_path / d / name).read_text()) for d in ("ordered", "shuffled_ev"))
+        # the same metrics; the inputs name each run's own predictions file
+        assert a.pop("inputs")["predictions"] != b.pop("inputs")["predictions"]
+        assert a == b, name
+
+
+def test_results_name_the_predictions_and_the_gap_model_predict_used(tmp_path, preds):
+    from pedcli.provenance import file_sha256
+    from pedcli.results import TrajectoryMetrics, TrajectoryMetricsByState
+
+    model = {"file": "gap_model.skops", "sha256": "ab" * 32}
+    (preds.parent / "params.json").write_text(json.dumps({
+        "protocol": {"history_s": 2.0}, "model_file": model["file"],
+        "model_sha256": model["sha256"]}))
+    run_evaluate(preds.parent, tmp_path / "ev")
+    want = {"predictions": {"file": str(preds), "sha256": file_sha256(preds)},
+            "gap_model": model}
+    for cls in (TrajectoryMetrics, TrajectoryMetricsByState):
+        assert cls.load(tmp_path / "ev" / cls.FILE).inputs == want
+    params = json.loads((tmp_path / "ev" / "params.json").read_text())
+    assert params["gap_model"] == model and params["predictions"] == "predictions.parquet"
+    # constant velocity only: predict names no model, nor do the metrics
+    (preds.parent / "params.json").write_text(json.dumps({
+        "protocol": {"history_s": 2.0}, "model_file": None, "model_sha256": None}))
+    run_evaluate(preds.parent, tmp_path / "ev_cv")
+    data = json.loads((tmp_path / "ev_cv" / "trajectory_metrics.json").read_text())
+    assert data["inputs"]["gap_model"] is None
+    # a model named by a number is warned about, not carried on
+    (preds.parent / "params.json").write_text(json.dumps({
+        "protocol": {"history_s": 2.0}, "model_file": 7, "model_sha256": "x"}))
+    from pedcli.errors import PedcliWarning
+
+    with pytest.warns(PedcliWarning, match="model_file / model_sha256 are 7"):
+        run_evaluate(preds.parent, tmp_path / "ev_bad")
+
+
+def test_a_metrics_file_without_inputs_still_loads_and_a_bad_one_is_named(tmp_path, preds):
+    from pedcli.errors import SchemaError
+    from pedcli.results import TrajectoryMetrics
+
+    run_evaluate(preds, tmp_path / "ev")
+    path = tmp_path / "ev" / "trajectory_metrics.json"
+    data = json.loads(path.read_text())
+    data.pop("inputs")
+    path.write_text(json.dumps(data))
+    assert TrajectoryMetrics.load(path).inputs is None
+    data["inputs"] = {"predictions": {"file": 1, "sha256": "x"}, "gap_model": None}
+    path.write_text(json.dumps(data))
+    with pytest.raises(SchemaError, match=r"inputs\.predictions\.file"):
+        TrajectoryMetrics.load(path)
+    with pytest.raises(SchemaError, match=r"trajectory_metrics\.json"):
+        TrajectoryMetrics(protocol={}, rows=[], inputs=data["inputs"]).save(tmp_path)
 
 
 def test_codes_number_values_in_order_of_first_appearance():

@@ -32,6 +32,7 @@ import csv
 import io
 import json
 import math
+import os
 import re
 import shutil
 import struct
@@ -931,8 +932,9 @@ def _fewer_rows(files: dict[str, bytes], valid: dict[str, bytes]) -> list[tuple[
 
 
 def _comparable(files: dict[str, bytes]) -> dict[str, Any]:
-    """The outputs without what names the inputs' bytes (checksums, sizes): a layout change
-    changes those, not what was read."""
+    """The outputs without what names the inputs' bytes or places (checksums, sizes,
+    absolute paths: each case has its own folder): a layout change changes those, not what
+    was read."""
     return {k: _without_checksums(v) if k.endswith(".json") else
             _without_digest_lines(v) if k.endswith((".md", ".html")) else v
             for k, v in files.items()
@@ -952,7 +954,8 @@ def _without_checksums(raw: bytes) -> Any:
         if isinstance(obj, dict):
             return {k: strip(v) for k, v in obj.items()
                     if "sha256" not in k and k not in ("bytes", "size_bytes", "mtime")
-                    and not (isinstance(v, str) and _DIGEST.fullmatch(v.encode()))}
+                    and not (isinstance(v, str) and (_DIGEST.fullmatch(v.encode())
+                                                     or os.path.isabs(v)))}
         if isinstance(obj, list):
             return [strip(v) for v in obj]
         return obj
