@@ -34,6 +34,12 @@ def study_label(origin: str) -> str:
     return "this study (simulated)" if origin == "simulated" else "this study"
 
 
+def counted(n: int, unit: str) -> str:
+    """``10 participants`` / ``1 session``: ``unit`` is what a participant id stands for
+    (:func:`pedcli.compare.stage.participant_unit`)."""
+    return f"{n} {unit}" + ("" if n == 1 else "s")
+
+
 def _save(fig: Figure, path: Path) -> None:
     FigureCanvasAgg(fig)
     with atomic_path(path) as tmp:
@@ -65,12 +71,12 @@ def plot_gap_cdf(sample: GapSample, refs: Sequence[GapCdfReference], kl: dict[st
     n_part = sample.counts["n_participants"]
     if len(gaps_s):
         _step_ecdf(ax, gaps_s, x_max, _MEASURED,
-                   f"{study} (n = {len(gaps_s)} gaps, {n_part} participants)")
+                   f"{study} (n = {len(gaps_s)} gaps, {counted(n_part, sample.unit)})")
     else:
         ax.plot([], [], color=_MEASURED, label=f"{study} (no accepted gaps)")
     if hdv is not None and len(other):
         _step_ecdf(ax, other, x_max, _HDV, f"HDV study, same measure (n = {len(other)} gaps, "
-                   f"{hdv.counts['n_participants']} participants)")
+                   f"{counted(hdv.counts['n_participants'], hdv.unit)})")
     grid = np.linspace(0.0, x_max, 600)
     for i, r in enumerate(refs):
         val = kl.get(r.name, math.nan)
@@ -89,9 +95,11 @@ def plot_gap_cdf(sample: GapSample, refs: Sequence[GapCdfReference], kl: dict[st
 
 
 def plot_acceptance_curve(curves: dict[str, Any], refs: Sequence[AcceptanceCurveReference],
-                          path: Path, study_name: str = "this study") -> None:
+                          path: Path, study_name: str = "this study",
+                          unit: str = "participant") -> None:
     """P(accept | gap size): the study's logit with its 95 % band, and each reference's;
-    ``study_name`` names the study (:func:`study_label`)."""
+    ``study_name`` names the study (:func:`study_label`), ``unit`` what the bootstrap
+    resamples (:func:`counted`)."""
     fig = Figure(figsize=(6.4, 5.0), layout="constrained")
     ax = fig.add_subplot()
     study = curves["study"]
@@ -106,7 +114,7 @@ def plot_acceptance_curve(curves: dict[str, Any], refs: Sequence[AcceptanceCurve
         f"accepted); p50 = " + (f"{p50:.2f} s" if p50 is not None else "undefined")))
     if np.isfinite(lo).any():
         ax.fill_between(g, lo, hi, color=_MEASURED, alpha=0.2, lw=0,
-                        label="95% participant-bootstrap band")
+                        label=f"95% {unit}-bootstrap band")
     rng = study["gap_size_range_s"]
     if rng:
         ax.axvspan(rng[0], rng[1], color="0.9", zorder=0, label="range of the study's gaps")
@@ -128,15 +136,17 @@ def plot_acceptance_curve(curves: dict[str, Any], refs: Sequence[AcceptanceCurve
 
 
 def plot_walking_speed(measured: dict[str, Any], refs: Sequence[SpeedReference],
-                       test: dict[str, Any], path: Path, study: str = "this study") -> None:
+                       test: dict[str, Any], path: Path, study: str = "this study",
+                       unit: str = "participant") -> None:
     """Mean walking speed (m/s) on the sidewalk and while crossing: study vs references;
-    ``study`` names the study (:func:`study_label`)."""
+    ``study`` names the study (:func:`study_label`), ``unit`` what its participant ids are
+    (:func:`counted`)."""
     fig = Figure(figsize=(6.4, 5.0), layout="constrained")
     ax = fig.add_subplot()
     groups = ("sidewalk", "crossing")
     series: list[tuple[str, list[float], list[float] | None, str]] = [
         (f"{study} (mean ± sd; {measured['n_crossings']} crossings, "
-         f"{measured['n_participants']} participants)",
+         f"{counted(measured['n_participants'], unit)})",
          [measured["sidewalk"], measured["crossing"]],
          [measured["sidewalk_sd"], measured["crossing_sd"]], _MEASURED)]
     for i, r in enumerate(refs):

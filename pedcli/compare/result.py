@@ -54,6 +54,7 @@ _FILE_HASH = {"type": "object", "required": ["file", "sha256"],
 _SOURCE = {"type": ["object", "null"], "required": ["folder", "tables"],
            "properties": {"folder": _STR,
                           "tables": {"type": "object", "additionalProperties": _FILE_HASH}}}
+_UNIT = {"enum": ["participant", "session", None]}
 _PROPERTIES: dict[str, dict[str, Any]] = {
     "acceptance_curve": {"type": "object", "required": ["study"],
                          "additionalProperties": _CURVE_ENTRY},
@@ -75,6 +76,8 @@ _PROPERTIES: dict[str, dict[str, Any]] = {
                                                 "what_differs", "note"],
                  "properties": {"beside": _BY_REF}},
     "parameters": _OBJ,
+    "participant_unit": {"type": ["object", "null"], "required": ["study", "hdv_study"],
+                         "properties": {"study": _UNIT, "hdv_study": _UNIT}},
     "protocol": _STR,
     "references": {"type": "array", "items": {"type": "object",
                                               "required": ["name", "kind", "file", "sha256"]}},
@@ -100,7 +103,7 @@ _PROPERTIES: dict[str, dict[str, Any]] = {
     "wasserstein_s": _BY_REF, "wasserstein_s_ci95": _CI_BY_REF,
 }
 # keys a comparison.json written by an older pedcli lacks (loaded as None)
-OPTIONAL = ("compared",)
+OPTIONAL = ("compared", "participant_unit")
 SCHEMA: dict[str, Any] = {
     "$schema": _DRAFT,
     "$id": f"https://pedcli.invalid/schemas/{SCHEMA_NAME}.schema.json",
@@ -156,6 +159,10 @@ class ComparisonResult:
     # the folders and files compared ({"study", "hdv_study"}: {"folder", "tables": {name:
     # {"file", "sha256"}}}, absolute paths; hdv_study null without --hdv); None: older file
     compared: dict[str, Any] | None = None
+    # what a participant_id stands for, per study: "participant" (a person, in one or more
+    # sessions) or "session" (each session its own id: clips of anonymous pedestrians, e.g.
+    # DUT); hdv_study null without --hdv; None: older file
+    participant_unit: dict[str, Any] | None = None
 
     @classmethod
     def from_summary(cls, summary: dict[str, Any]) -> ComparisonResult:

@@ -92,6 +92,7 @@ class GapSample:
 
     gaps: pd.DataFrame  # participant_id, accepted_gap_s (s)
     counts: dict[str, int]
+    unit: str = "participant"  # what a participant_id stands for (:func:`participant_unit`)
 
     @property
     def values_s(self) -> np.ndarray:
@@ -189,6 +190,17 @@ def check_unique_rows(df: pd.DataFrame, name: str, path: str | Path | None = Non
                          f"first {where}; expected each once", path)
 
 
+def participant_unit(crossings: pd.DataFrame) -> str:
+    """What the ``participant_id`` of a crossings table stands for: ``"session"`` when every
+    session is its own participant id (clips of anonymous pedestrians: DUT, ``convert
+    tracks``), else ``"participant"`` (a person, in one or more sessions). Figures and the
+    report count what it is: "10 sessions" for ten clips, not "10 participants"."""
+    if crossings.empty:
+        return "participant"
+    same = crossings["participant_id"].astype(str) == crossings["session_id"].astype(str)
+    return "session" if bool(same.all()) else "participant"
+
+
 def select_accepted_gaps(crossings: pd.DataFrame) -> GapSample:
     """Apply the gap policy (module docstring) to a validated crossings table."""
     gap = crossings["accepted_gap_s"].to_numpy(dtype=float)
@@ -206,7 +218,7 @@ def select_accepted_gaps(crossings: pd.DataFrame) -> GapSample:
     }
     gaps = crossings.loc[use, ["participant_id", "accepted_gap_s"]].reset_index(drop=True)
     counts["n_participants"] = int(gaps["participant_id"].nunique())
-    return GapSample(gaps=gaps, counts=counts)
+    return GapSample(gaps=gaps, counts=counts, unit=participant_unit(crossings))
 
 
 @dataclass
@@ -268,6 +280,9 @@ def compare_study(study: Study, references: Sequence[AnyReference], *,
         "protocol": _protocol(binning, bootstrap, seed),
         "data_origin": study.origin,
         "inputs": study.inputs,
+        "participant_unit": {"study": sample.unit,
+                             "hdv_study": None if hdv is None else participant_unit(
+                                 hdv.crossings)},
         "compared": {"study": study.source or None,
                      "hdv_study": None if hdv is None else hdv.source or None},
         "versions": library_versions(),
@@ -509,13 +524,14 @@ def write_comparison(result: Comparison, folder: Path) -> list[Path]:
     write_text_atomic(folder / "walking_speed_participants.csv", _csv(result.participants))
     write_text_atomic(folder / "gap_bins.csv", _csv(result.gap_bins))
     study = plots.study_label(result.summary["data_origin"])
+    unit = result.gap_sample.unit
     plots.plot_gap_cdf(result.gap_sample, result.gap_references, result.summary["kl_divergence"],
                        result.hdv_sample, folder / "gap_cdf.png", study)
     plots.plot_acceptance_curve(result.summary["acceptance_curve"], result.curve_references,
-                                folder / "acceptance_curve.png", study)
+                                folder / "acceptance_curve.png", study, unit)
     plots.plot_walking_speed(result.summary["walking_speed_mps"], result.speed_references,
                              result.summary["walking_speed_test"], folder / "walking_speed.png",
-                             study)
+                             study, unit)
     write_json(folder / "params.json", {
         "stage": "compare",
         "params": result.summary.get("parameters", {}),

@@ -49,6 +49,7 @@ class Futures:
     horizons_s: np.ndarray
     origin_state: np.ndarray
     n_origins: int
+    sessions: tuple[str, ...] = ()  # the predictions' sessions, sorted
 
 
 KEY_COLUMNS = ("session_id", "pedestrian_id", "model", "origin_state")
@@ -182,7 +183,7 @@ def futures_from_table(tab: pa.Table, path: str | Path | None = None) -> Futures
     if tab.num_rows == 0:
         raise InputError("the predictions table is empty: nothing to evaluate", path)
     _check_values(tab, path)
-    sess, _ = _codes(tab.column("session_id"))
+    sess, session_names = _codes(tab.column("session_id"))
     ped, _ = _codes(tab.column("pedestrian_id"))
     model, model_names = _codes(tab.column("model"))
     ostate, ostate_names = _codes(tab.column("origin_state"))
@@ -224,7 +225,7 @@ def futures_from_table(tab: pa.Table, path: str | Path | None = None) -> Futures
     ost[oidx] = np.asarray(ostate_names, dtype=object)[ostate[first]]
     return Futures(origin=oidx, model=np.asarray(model_names, dtype=object)[model[first]],
                    sample=sample[first], dist_m=dist, horizons_s=horizons, origin_state=ost,
-                   n_origins=n_o)
+                   n_origins=n_o, sessions=tuple(sorted(map(str, session_names))))
 
 
 def eval_horizons(horizons_s: np.ndarray, max_s: float = 10.0) -> list[float]:
@@ -279,6 +280,7 @@ class Evaluation:
     rows: list[dict]
     rows_by_state: list[dict]
     n_origins_partial: int
+    sessions: tuple[str, ...] = ()  # the predictions' sessions, sorted (figure titles)
 
 
 def evaluate_futures(fut: Futures, history_s: float | None = None,
@@ -299,4 +301,4 @@ def evaluate_futures(fut: Futures, history_s: float | None = None,
     for s in states:
         for r in _rows(fut, horizons, keep & (fut.origin_state == s)):
             by_state.append({"origin_state": s, **r})
-    return Evaluation(protocol, rows, by_state, int((~keep).sum()))
+    return Evaluation(protocol, rows, by_state, int((~keep).sum()), fut.sessions)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
@@ -27,8 +28,25 @@ def _caption(protocol: dict) -> str:
             f"the full horizon" + (f", history >= {hist} s" if hist is not None else ""))
 
 
-def plot_error_vs_horizon(rows: list[dict], protocol: dict, path: Path) -> None:
-    """ADE, FDE and RMSE (m) against horizon (s), one line per model; minADE/minFDE dashed."""
+def data_source(sessions: Sequence[str]) -> str:
+    """The data a figure shows, by the predictions' sessions: ``10 sessions dut-01 …
+    dut-10`` (a few are listed; empty when unknown)."""
+    names = sorted(sessions)
+    if not names:
+        return ""
+    listed = ", ".join(names) if len(names) <= 3 else f"{names[0]} … {names[-1]}"
+    return f"{len(names)} session{'s' if len(names) != 1 else ''} {listed}"
+
+
+def _title(what: str, protocol: dict, sessions: Sequence[str]) -> str:
+    source = data_source(sessions)
+    return f"{what}{f' on {source}' if source else ''} ({_caption(protocol)})"
+
+
+def plot_error_vs_horizon(rows: list[dict], protocol: dict, path: Path,
+                          sessions: Sequence[str] = ()) -> None:
+    """ADE, FDE and RMSE (m) against horizon (s), one line per model; minADE/minFDE dashed;
+    the title names the data (``sessions``, :func:`data_source`)."""
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.8), sharex=True)
     models = sorted({r["model"] for r in rows}, key=lambda m: (m != "hybrid", m))
     for ax, key, title in zip(axes, ("ade_m", "fde_m", "rmse_m"), ("ADE", "FDE", "RMSE"),
@@ -47,13 +65,15 @@ def plot_error_vs_horizon(rows: list[dict], protocol: dict, path: Path) -> None:
         ax.set_ylabel(f"{title} [m]")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
-    fig.suptitle(f"Trajectory prediction error ({_caption(protocol)})", fontsize=10)
+    fig.suptitle(_title("Trajectory prediction error", protocol, sessions), fontsize=10)
     fig.tight_layout()
     _save(fig, path)
 
 
-def plot_error_by_state(rows_by_state: list[dict], protocol: dict, path: Path) -> None:
-    """ADE (solid) and FDE (dotted) against horizon for each discrete state at the origin."""
+def plot_error_by_state(rows_by_state: list[dict], protocol: dict, path: Path,
+                        sessions: Sequence[str] = ()) -> None:
+    """ADE (solid) and FDE (dotted) against horizon for each discrete state at the origin;
+    the title names the data (``sessions``, :func:`data_source`)."""
     states = list(dict.fromkeys(r["origin_state"] for r in rows_by_state))
     fig, axes = plt.subplots(1, max(1, len(states)), figsize=(3.4 * max(1, len(states)), 3.6),
                              sharey=True, squeeze=False)
@@ -73,6 +93,7 @@ def plot_error_by_state(rows_by_state: list[dict], protocol: dict, path: Path) -
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("error [m]")
     axes[0][0].legend(fontsize=7)
-    fig.suptitle(f"Error by discrete state at the origin ({_caption(protocol)})", fontsize=10)
+    fig.suptitle(_title("Error by discrete state at the origin", protocol, sessions),
+                 fontsize=10)
     fig.tight_layout()
     _save(fig, path)

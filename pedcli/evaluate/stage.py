@@ -104,8 +104,9 @@ def run_evaluate(predictions: str | Path, out_dir: str | Path,
                           pd.DataFrame(ev.rows_by_state,
                                        columns=["origin_state", *ROW_COLUMNS]).to_csv(
                               index=False, float_format="%.6g", lineterminator="\n"))
-        plot_error_vs_horizon(ev.rows, ev.protocol, stage / "error_vs_horizon.png")
-        plot_error_by_state(ev.rows_by_state, ev.protocol, stage / "error_by_state.png")
+        plot_error_vs_horizon(ev.rows, ev.protocol, stage / "error_vs_horizon.png", ev.sessions)
+        plot_error_by_state(ev.rows_by_state, ev.protocol, stage / "error_by_state.png",
+                            ev.sessions)
         write_json(stage / "params.json", {
             "predictions": pred_file.name, "predictions_sha256": pred_sha,
             "gap_model": inputs["gap_model"],

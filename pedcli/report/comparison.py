@@ -24,7 +24,7 @@ _COMPARISON_SHOWN = (
     "ks_note", "wasserstein_note", "protocol", "gap_sample", "walking_speed_ci95",
     "walking_speed_definition", "walking_speed_test", "walking_speed_references",
     "walking_speed_by_condition", "walking_speed_reference_note", "versions", "inputs",
-    "compared")
+    "compared", "participant_unit")
 
 
 def _gap_reference_blocks(label: str, c: ComparisonResult) -> list[Block]:
@@ -94,6 +94,11 @@ def _acceptance_curve_blocks(label: str, c: ComparisonResult) -> list[Block]:
                   protocol=c.acceptance_curve_protocol)]
 
 
+def _unit(c: ComparisonResult) -> str:
+    """What the study's participant ids are ("participant", or "session" for clips)."""
+    return str((c.participant_unit or {}).get("study") or "participant")
+
+
 def _walking_speed_blocks(label: str, c: ComparisonResult) -> list[Block]:
     """Sidewalk and crossing speeds beside the paper's, and the tests and references."""
     speed, sci = c.walking_speed_mps, c.walking_speed_ci95
@@ -106,7 +111,7 @@ def _walking_speed_blocks(label: str, c: ComparisonResult) -> list[Block]:
               ["crossing", with_ci(speed["crossing"], sci["crossing"]),
                fmt(speed["crossing_sd"]), fmt(pv["vr_crossing"]), fmt(pv["real_crossing"])]],
         protocol=f"{fmt(speed['n_crossings'])} crossings of "
-                 f"{fmt(speed['n_participants'])} participants"
+                 f"{fmt(speed['n_participants'])} {_unit(c)}s"
                  + (f"; {c.walking_speed_definition}" if c.walking_speed_definition else ""),
         note="paper: section V-C (VR study; real world after its reference [33]).")]
     for value, title in (

@@ -41,3 +41,33 @@ def test_figures_and_result_say_simulated_when_told(features: Path, tmp_path: Pa
         assert all(("this study (simulated)" in t) == simulated for t in said), (name, said)
     origin = ComparisonResult.load(tmp_path / "out" / "comparison.json").data_origin
     assert origin == ("simulated" if simulated else "unknown")
+
+
+def test_clips_are_counted_as_sessions_not_participants(tmp_path: Path,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """DUT clips (and other top-view recordings) give each session its own participant id:
+    the figures count sessions; a study of people in several sessions counts participants."""
+    from pedcli.compare.stage import participant_unit
+    from tests.compare.scripted import scripted_crossings
+    from tests.compare.test_stage import write_study
+
+    people = scripted_crossings(n_participants=3, per_participant=4)
+    clips = people.assign(session_id=lambda d: "dut-" + d["participant_id"],
+                          participant_id=lambda d: "dut-" + d["participant_id"])
+    assert participant_unit(people) == "participant" and participant_unit(clips) == "session"
+    study = write_study(tmp_path / "people", people)
+    dut = write_study(tmp_path / "dut", clips)
+    seen = _legends(monkeypatch)
+    run_compare(study, tmp_path / "out", bootstrap=5, hdv=dut)
+    gap = "\n".join(seen["gap_cdf.png"])
+    assert "this study (n = 12 gaps, 3 participants)" in gap
+    assert "HDV study, same measure (n = 12 gaps, 3 sessions)" in gap
+    assert "3 participants)" in "\n".join(seen["walking_speed.png"])
+    assert "95% participant-bootstrap band" in seen["acceptance_curve.png"]
+    unit = ComparisonResult.load(tmp_path / "out" / "comparison.json").participant_unit
+    assert unit == {"study": "participant", "hdv_study": "session"}
+    seen.clear()
+    run_compare(dut, tmp_path / "out_dut", bootstrap=5)
+    assert "this study (n = 12 gaps, 3 sessions)" in "\n".join(seen["gap_cdf.png"])
+    assert "12 crossings, 3 sessions)" in "\n".join(seen["walking_speed.png"])
+    assert "95% session-bootstrap band" in seen["acceptance_curve.png"]

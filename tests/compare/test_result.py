@@ -23,7 +23,7 @@ def test_schema_file_is_generated_from_the_code():
 def test_dataclass_fields_are_the_schema_properties():
     fields = {f.name for f in dataclasses.fields(ComparisonResult)}
     assert fields == set(SCHEMA["properties"]) == set(SCHEMA["required"]) | set(OPTIONAL)
-    assert OPTIONAL == ("compared",)
+    assert OPTIONAL == ("compared", "participant_unit")
 
 
 def test_comparison_names_the_folders_and_files_compared(tmp_path):

@@ -216,3 +216,21 @@ def test_repeated_rows_and_negative_samples_are_named(tmp_path, preds):
             assert "model hybrid, sample 0, horizon 1.0 s" in msg
         else:
             assert "sample is -1 in row" in msg
+
+
+def test_figure_titles_name_the_data(tmp_path, preds, monkeypatch):
+    """The figures say which data they show (the predictions' sessions), not only the dt."""
+    from pedcli.evaluate import plots
+
+    titles = {}
+
+    def save(fig, path):
+        titles[path.name] = fig._suptitle.get_text()
+    monkeypatch.setattr(plots, "_save", save)
+    run_evaluate(preds, tmp_path / "ev")
+    assert titles["error_vs_horizon.png"].startswith("Trajectory prediction error on 1 session s (")
+    assert titles["error_by_state.png"].startswith("Error by discrete state at the origin on "
+                                                   "1 session s (")
+    clips = [f"dut-{k:02d}" for k in range(1, 11)]
+    assert plots.data_source(clips) == "10 sessions dut-01 … dut-10"
+    assert plots.data_source(["b", "a"]) == "2 sessions a, b" and plots.data_source([]) == ""
