@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
-from dataclasses import dataclass
+from collections.abc import Collection
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +17,16 @@ from pedcli.errors import SceneError
 MAX_LANES = 100
 MAX_WIDTH_M = 1000.0  # lane_width_m and crosswalk.width_m
 MAX_DECISION_ZONE_M = 1e5
+
+# The keys of the log contract's scene object (docs/design.md "Scene"), by object; other
+# keys are allowed by its JSON Schema but pedcli does not read them (warned: a typo such as
+# "decision_zone" would otherwise leave the default in place without a word).
+SCENE_KEYS = ("session_id", "participant_id", "condition", "crosswalk", "road",
+              "decision_zone_m")
+CROSSWALK_KEYS = ("origin_xy", "road_heading_rad", "width_m")
+ROAD_KEYS = ("lanes", "lane_width_m", "one_way")
+# optional keys and the default a scene without them takes
+DEFAULTS = {"decision_zone_m": (3.0, "3 m"), "road.one_way": (True, "true (a one-way road)")}
 
 
 @dataclass(frozen=True)
@@ -32,6 +44,9 @@ class Scene:
     lane_width_m: float
     one_way: bool = True
     decision_zone_m: float = 3.0
+    # what parse_scene noticed and read anyway (unknown keys, defaults taken): the readers
+    # warn with these, naming the file (not part of the scene: not compared, not written)
+    notes: tuple[str, ...] = field(default=(), compare=False, repr=False)
 
     @property
     def origin_xy_m(self) -> tuple[float, float]:
@@ -68,11 +83,37 @@ def _num(obj: dict[str, Any], key: str, where: str, source: str | Path | None) -
     return float(val)
 
 
-def parse_scene(obj: Any, source: str | Path | None = None) -> Scene:
+def scene_notes(obj: dict[str, Any], extra_keys: Collection[str] = ()) -> tuple[str, ...]:
+    """What a valid scene object says that pedcli does not read, one line each: keys the
+    log contract does not have (``extra_keys`` are known to the caller, e.g. a side file's
+    ``start_time_ns``), and optional keys absent, with the default taken."""
+    notes = []
+    for where, given, known in (("", obj, (*SCENE_KEYS, *extra_keys)),
+                                ("crosswalk.", obj["crosswalk"], CROSSWALK_KEYS),
+                                ("road.", obj["road"], ROAD_KEYS)):
+        for key in given:
+            if key in known:
+                continue
+            near = difflib.get_close_matches(str(key), [str(k) for k in known], n=1)
+            hint = f"; did you mean {where}{near[0]}?" if near else ""
+            notes.append(f"scene: unknown key {where}{key} ignored (the scene's "
+                         f"{where.rstrip('.') or 'top-level'} keys are {', '.join(known)})"
+                         f"{hint}")
+    for key, (_value, text) in DEFAULTS.items():
+        parent, _, name = key.rpartition(".")
+        if name not in (obj[parent] if parent else obj):
+            notes.append(f"scene: no {key}; the default {text} is used")
+    return tuple(notes)
+
+
+def parse_scene(obj: Any, source: str | Path | None = None,
+                extra_keys: Collection[str] = ()) -> Scene:
     """Validate a decoded scene object and return a :class:`Scene`.
 
     Raises :class:`SceneError` naming ``source`` for missing fields and impossible
-    geometry (no lanes, non-positive widths, a negative decision zone).
+    geometry (no lanes, non-positive widths, a negative decision zone). Unknown keys (other
+    than ``extra_keys``) and absent optional ones are read (the log contract allows more
+    keys) and listed in the scene's ``notes`` (:func:`scene_notes`) for the reader to warn.
     """
     if not isinstance(obj, dict):
         raise SceneError(f"scene: expected a JSON object, found {type(obj).__name__}", source)
@@ -98,10 +139,10 @@ def parse_scene(obj: Any, source: str | Path | None = None) -> Scene:
     if isinstance(lanes_raw, bool) or not isinstance(lanes_raw, int):
         raise SceneError(f"scene: road.lanes must be an integer, found {lanes_raw!r}", source)
     lane_width = _num(road, "lane_width_m", "road.", source)
-    one_way = road.get("one_way", True)
+    one_way = road.get("one_way", DEFAULTS["road.one_way"][0])
     if not isinstance(one_way, bool):
         raise SceneError(f"scene: road.one_way must be true or false, found {one_way!r}", source)
-    dz = obj.get("decision_zone_m", 3.0)
+    dz = obj.get("decision_zone_m", DEFAULTS["decision_zone_m"][0])
     if isinstance(dz, bool) or not isinstance(dz, (int, float)) or not math.isfinite(dz):
         raise SceneError(f"scene: decision_zone_m must be a finite number, found {dz!r}", source)
     if lanes_raw < 1:
@@ -127,6 +168,7 @@ def parse_scene(obj: Any, source: str | Path | None = None) -> Scene:
         condition=obj["condition"], origin_x_m=float(origin[0]), origin_y_m=float(origin[1]),
         road_heading_rad=heading, crosswalk_width_m=width, lanes=lanes_raw,
         lane_width_m=lane_width, one_way=one_way, decision_zone_m=float(dz),
+        notes=scene_notes(obj, extra_keys),
     )
 
 

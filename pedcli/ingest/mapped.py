@@ -16,7 +16,7 @@ import io
 import json
 import math
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -224,7 +224,9 @@ def _scene(tmap: TopicMap, path: Path, display: str) -> tuple[Scene, int | None]
             except (UnicodeDecodeError, ValueError, RecursionError) as exc:
                 raise SceneError(f"{tmap.scene_topic} message: not valid JSON ({exc})",
                                  display) from exc
-            return parse_scene(obj, display), int(message.log_time)
+            scene = parse_scene(obj, display)
+            return replace(scene, notes=tuple(f"{display}: {tmap.scene_topic} message: {n}"
+                                              for n in scene.notes)), int(message.log_time)
         raise SceneError(f"no {tmap.scene_topic} message (the scene topic of the topic map "
                          f"{tmap.source})", display)
     side = tmap.scene_path(path)
@@ -238,7 +240,8 @@ def _scene(tmap: TopicMap, path: Path, display: str) -> tuple[Scene, int | None]
     start = obj.get("start_time_ns") if isinstance(obj, dict) else None
     if start is not None and (isinstance(start, bool) or not isinstance(start, int)):
         raise SceneError(f"scene: start_time_ns must be an integer (ns), found {start!r}", side)
-    return parse_scene(obj, side), start
+    scene = parse_scene(obj, side, extra_keys=("start_time_ns",))
+    return replace(scene, notes=tuple(f"{side}: {n}" for n in scene.notes)), start
 
 
 def ingest_mapped(index: int, path: Path, display: str, part_prefix: Path, tmap: TopicMap,
@@ -257,6 +260,7 @@ def ingest_mapped(index: int, path: Path, display: str, part_prefix: Path, tmap:
         "mode": "topic map", "topic_map": tmap.source,
         "mapped_messages": dict(sorted(state.mapped.items()))},
         ignored={"topics": dict(sorted(state.ignored.items()))}, start_time_ns=state.t0_ns)
+    result.warnings += list(scene.notes)
     for topic in sorted(tmap.topics - set(state.mapped)):
         result.warnings.append(f"{display}: no message on topic {topic} (named in the topic "
                                f"map {tmap.source})")

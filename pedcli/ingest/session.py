@@ -231,8 +231,9 @@ def _repair_warnings(result: SessionResult, strict: bool) -> None:
         if c.unsorted:
             result.warnings.append(f"{path}: {name}: put {c.unsorted} out-of-order sample(s) "
                                    "back in time order")
-    if strict and result.warnings:
-        raise StrictModeError(result.warnings[0].split(": ", 1)[1] + " (--strict)", path)
+    if strict and result.warnings:  # named by the file the warning names (e.g. scene.json)
+        where, _, what = result.warnings[0].partition(": ")
+        raise StrictModeError(what + " (--strict)", where or path)
 
 
 # --- MCAP -----------------------------------------------------------------------------------
@@ -396,6 +397,7 @@ def mcap_result(index: int, display: str, rd: McapRead, strict: bool) -> Session
         "orphan_messages": st.orphan_messages}, ignored={
         "topics": dict(sorted(rd.ignored.items())), "extra_scene_messages": extra_scenes},
         start_time_ns=rd.t0_ns)
+    result.warnings += [f"{display}: /scene message: {n}" for n in rd.scene.notes]
     if st.damaged:
         announced = f" of {st.expected} announced" if st.expected is not None else ""
         result.warnings.append(
@@ -521,6 +523,7 @@ def ingest_csv(index: int, folder: Path, display: str, part_prefix: Path,
     scene = load_scene_json(folder / "scene.json")
     writers = _writers(scene, part_prefix)
     result = SessionResult(index, display, "csv", scene, {}, {}, reader={"mode": "csv"})
+    result.warnings += [f"{display.rstrip('/')}/scene.json: {n}" for n in scene.notes]
     for sd in STREAMS:
         file = folder / CSV_FILES[sd.name]
         shown = f"{display.rstrip('/')}/{CSV_FILES[sd.name]}"
