@@ -80,3 +80,30 @@ def test_jobs_option_runs_two_ingests_side_by_side(tmp_path: Path) -> None:
         assert (tmp_path / "w/a" / name).read_bytes() == (tmp_path / "w/b" / name).read_bytes()
     bad = pedcli("run", "p.yaml", "--jobs", "0", cwd=tmp_path)
     assert bad.returncode == 2 and "--jobs" in bad.stderr
+
+
+@pytest.mark.parametrize(("param", "match"), [
+    ("workers: abc", "stages.a: Invalid value for '--workers': Input should be a valid "
+                     "integer"),
+    ("workers: 0", "stages.a: --workers must be in [1, 1024], found 0"),
+    ("colour: red", "stages.a: No such option: --colour"),
+])
+def test_a_stage_parameter_the_command_refuses_is_refused_by_dry_run_and_run(
+        tmp_path: Path, param: str, match: str) -> None:
+    """--dry-run parses each stage's command line as the stage will; the run refuses it
+    before its first stage (it used to run the stages before it, then fail)."""
+    logs = REPO / "sample_logs"
+    (tmp_path / "p.yaml").write_text(
+        f"work: w\nstages:\n  i:\n    command: ingest {logs} --out ${{out}}\n"
+        f"    out: ${{work}}/tracks\n    deps: [{logs}]\n"
+        "  a:\n    command: features ${work}/tracks --out ${out}\n    out: ${work}/features\n"
+        f"    deps: ['${{work}}/tracks']\n    params: {{{param}}}\n")
+    for extra in (["--dry-run"], []):
+        out = pedcli("run", "p.yaml", *extra, cwd=tmp_path)
+        lines = out.stderr.strip().splitlines()
+        assert out.returncode == 2 and len(lines) == 1, out.stderr
+        assert lines[0].startswith("pedcli: error: p.yaml: ") and match in lines[0], lines
+        assert not (tmp_path / "w").exists()  # no stage ran
+    if param.startswith("workers"):  # the same stage with a value it takes
+        ok = pedcli("run", "p.yaml", "--dry-run", "--set", "a.workers=2", cwd=tmp_path)
+        assert ok.returncode == 0, ok.stderr
