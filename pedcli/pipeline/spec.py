@@ -233,6 +233,10 @@ def parse_pipeline(text: str, path: str | Path, overrides: Sequence[str] = (),
     problem = outdir.folder_problem(work)
     if problem:
         raise PipelineError(f"work: {work_str!r} {problem}", path)
+    # the user named the folder (--set work=..., or --set of a variable work is made of)
+    named = "work" in sets or bool(resolver.used & set(sets))
+    if not named:
+        _check_work_at_home(work, work_str, root_dir, path)
     resolver.builtins = {"work": work_str, "pipeline_dir": str(path.parent)}
     resolved_vars = {n: resolver.value(n) for n in variables}
 
@@ -270,6 +274,22 @@ def _load_yaml(text: str, path: Path) -> Any:
         raise PipelineError(f"not valid YAML: {type(exc).__name__}: {exc}", path) from exc
 
 
+def _check_work_at_home(work: Path, work_str: str, root: Path, path: Path) -> None:
+    """A pipeline file's own ``work`` must lie (resolved) inside the folder ``pedcli run``
+    is started in or the pipeline file's folder: a file that points its outputs elsewhere
+    (``work: /etc/x``, ``work: ../../x``) writes only where the user names that folder
+    (``--set work=...``)."""
+    home = Path(os.path.abspath(path.parent))
+    if outdir.is_within(work, root) or outdir.is_within(work, home):
+        return
+    where = (f"the folder pedcli run is started in and the pipeline's own folder ({root})"
+             if outdir.resolved(root) == outdir.resolved(home) else
+             f"the folder pedcli run is started in ({root}) and the pipeline's own folder "
+             f"({home})")
+    raise PipelineError(f"work: {work_str!r} ({outdir.resolved(work)}) lies outside {where}; "
+                        f"to write there, name it: --set work={shlex.quote(work_str)}", path)
+
+
 def _scalar(value: Any, key: str, path: Path) -> Scalar:
     if isinstance(value, bool | int | float | str):
         if isinstance(value, float) and not math.isfinite(value):
@@ -297,8 +317,10 @@ class _Resolver:
         self.path = path
         self.builtins: dict[str, str] = {}
         self._cache: dict[str, str] = {}
+        self.used: set[str] = set()  # variables substituted so far (nested ones included)
 
     def value(self, name: str, stack: tuple[str, ...] = ()) -> str:
+        self.used.add(name)
         if name in self._cache:
             return self._cache[name]
         if name in stack:

@@ -3,6 +3,7 @@ symlink out), and a work folder that is a file, or lies under one, is refused be
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -70,3 +71,50 @@ def test_escaping_pipeline_runs_nothing(tmp_path: Path, capsys: pytest.CaptureFi
     lines = result.err.strip().splitlines()
     assert len(lines) == 1 and "stages.s.out" in lines[0] and "p.yaml" in lines[0]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.yaml"]
+
+
+@pytest.mark.parametrize("work", ["../elsewhere", "{tmp}/elsewhere", "sub/../../elsewhere"])
+def test_a_pipeline_file_pointing_work_outside_its_tree_is_refused(tmp_path: Path,
+                                                                  work: str) -> None:
+    """work must lie inside the folder pedcli run starts in or the pipeline file's folder,
+    unless the user names it (--set work=..., or --set of a variable work is made of)."""
+    root = tmp_path / "proj"
+    (root / "pipes").mkdir(parents=True)
+    pipe = root / "pipes" / "p.yaml"
+    work = work.format(tmp=tmp_path)
+    text = f"work: {work}\nstages:\n  s: {{command: version, outputs: [o]}}\n"
+    with pytest.raises(PipelineError, match=r"work: .* lies outside the folder pedcli run is "
+                                            r"started in .*--set work=") as info:
+        parse_pipeline(text, pipe, root=root)
+    assert str(info.value).startswith(f"{pipe}: work: ") and "\n" not in str(info.value)
+    named = parse_pipeline(text, pipe, root=root, overrides=[f"work={work}"])
+    assert named.work == Path(os.path.normpath(root / work))
+    via_var = ("vars: {base: results}\nwork: ${base}/w\n"
+               "stages:\n  s: {command: version, outputs: [o]}\n")
+    parse_pipeline(via_var, pipe, root=root)  # inside the folder pedcli run starts in
+    assert parse_pipeline(via_var, pipe, root=root, overrides=[f"base={tmp_path}/x"]).work \
+        == tmp_path / "x" / "w"
+    beside = f"work: {root / 'pipes' / 'w'}\nstages:\n  s: {{command: version, outputs: [o]}}\n"
+    parse_pipeline(beside, pipe, root=tmp_path / "elsewhere")  # in the pipeline's folder
+
+
+def test_a_symlink_taking_work_out_of_the_tree_is_refused(tmp_path: Path) -> None:
+    root = tmp_path / "proj"
+    root.mkdir()
+    (tmp_path / "outside").mkdir()
+    (root / "w").symlink_to(tmp_path / "outside")
+    with pytest.raises(PipelineError, match="lies outside"):
+        parse_pipeline("work: w\nstages:\n  s: {command: version, outputs: [o]}\n",
+                       root / "p.yaml", root=root)
+
+
+def test_run_with_work_outside_writes_nothing(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    (tmp_path / "proj").mkdir()
+    monkeypatch.chdir(tmp_path / "proj")
+    (tmp_path / "proj" / "p.yaml").write_text(
+        "work: ../out\nstages:\n  s:\n    command: simulate -n 1 --out ${out}\n"
+        "    out: ${work}/sim\n")
+    result = call(["run", "p.yaml", "--quiet"], capsys)
+    assert result.code == 2 and len(result.err.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["proj"]
