@@ -3,11 +3,18 @@
 Each parameter is read off the real table's gaps at their start (the fitted participants
 only; the caller leaves the held-out ones out):
 
-- ``task.ball_distance_m``: where an approach starts. The released table evaluates the gap
-  running when an approach starts at the approach start (the authors' ``GapFromSpeed.m``
-  clips gap starts to it); those rows are the first gap of each crossing after a session's
-  first one, and where the pedestrian has barely set off (speed below
-  :data:`SETTING_OFF_MPS`) their distance along the kerb is the ball box's. Median.
+- ``task.ball_distance_m``: where an approach starts. The first gap of each crossing after a
+  session's first one is the first vehicle pass after the set-off (its next vehicle is a
+  full spawn gap behind in 104 of the 105 p01-p07 crossings); where the pedestrian has barely
+  set off by then (speed below :data:`SETTING_OFF_MPS`) its distance along the kerb is the
+  ball box's. Median.
+- ``pedestrian.approach_drift_m``: over how long a stretch before the wait point an
+  approaching pedestrian moves in from their walking line to their waiting distance from the
+  kerb. The kerb distance of the approach rows (causal wait 0, the session's first crossing
+  left out: it starts elsewhere) is modelled as c_wait + (c_box - c_wait) min(a / L, 1) at a
+  distance a along the kerb, with c_box the mean kerb distance of the approach starts not yet
+  under way (the ball box) and c_wait that of the gaps met while waiting; L is the least-squares
+  value on a :data:`DRIFT_GRID_M` grid.
 - ``pedestrian.wait_x_lognormal_m``: the wait point's distance along the kerb from the
   crosswalk, lognormal (maximum likelihood: median = exp(mean log x), log-sd = sd log x)
   over the gaps met while waiting (causal wait > 0).
@@ -29,8 +36,8 @@ only; the caller leaves the held-out ones out):
 
 - ``task.spawn_gap_probs``: how often each spawn gap (3 s, 5 s) follows a vehicle. The
   paper gives the two values, not their odds. The first gap of every crossing is met on the
-  sidewalk, where no vehicle reacts, at a vehicle pass (the participants set off from the
-  ball box as a vehicle passes), before any decision: its next vehicle is one spawn gap
+  sidewalk, where no vehicle reacts, at a vehicle pass (the first after the set-off from the
+  ball box), before any decision: its next vehicle is one spawn gap
   behind at full speed, spawn gap x the fitted full speed (within
   :data:`SPACING_TOLERANCE_M`). The share of each spacing among those rows.
 
@@ -56,6 +63,8 @@ CREEP_MAX_MPS = GuardThresholds().wait_speed_mps
 GAZE_CONCENTRATION = 10.0
 #: Smallest distance along the kerb used in the log (m): the table rounds to centimetres.
 MIN_ALONG_M = 0.01
+#: Candidate drift lengths (m) for :func:`fit_approach_drift`: 0.5 m to 12 m in 0.05 m steps.
+DRIFT_GRID_M = np.round(np.arange(0.5, 12.0001, 0.05), 2)
 #: A first gap's next vehicle is at a spawn spacing when within this of spawn gap x full
 #: speed (m); the real table's first gaps cluster at 44-50 and 74-81 m.
 SPACING_TOLERANCE_M = 3.5
@@ -83,6 +92,24 @@ def fit_ball_distance(df: pd.DataFrame) -> float:
     if still.empty:
         raise ValueError("no approach starts below the setting-off speed in the table")
     return float(np.median(along_kerb_m(still)))
+
+
+def fit_approach_drift(df: pd.DataFrame) -> float:
+    """Least-squares drift length (m) of the approach rows' kerb distance (see module)."""
+    wait = causal_wait_time(df)
+    first = df["crossing_id"] == df.groupby("session_id")["crossing_id"].transform("min")
+    rows = df[(wait == 0) & ~first]
+    starts = approach_starts(df)
+    box = starts[starts["ped_speed_mps"] < SETTING_OFF_MPS]["curb_distance_m"]
+    waiting = df.loc[wait > 0, "curb_distance_m"]
+    if rows.empty or box.empty or waiting.empty:
+        raise ValueError("approach drift: no approach, ball box or waiting gaps in the table")
+    c_box, c_wait = float(box.mean()), float(waiting.mean())
+    a = along_kerb_m(rows).to_numpy(dtype=np.float64)
+    curb = rows["curb_distance_m"].to_numpy(dtype=np.float64)
+    pred = c_wait + (c_box - c_wait) * np.minimum(a[None, :] / DRIFT_GRID_M[:, None], 1.0)
+    sse = ((curb[None, :] - pred) ** 2).sum(axis=1)
+    return float(DRIFT_GRID_M[int(np.argmin(sse))])
 
 
 def fit_wait_x(df: pd.DataFrame) -> tuple[float, float]:
@@ -146,6 +173,7 @@ def fit_behaviour(df: pd.DataFrame, spawn_gaps_s: list[float] | None = None,
     median, sigma = fit_wait_x(df)
     out: dict[str, float | list[float]] = {
         "task.ball_distance_m": fit_ball_distance(df),
+        "pedestrian.approach_drift_m": fit_approach_drift(df),
         "pedestrian.wait_x_lognormal_m": [median, sigma], **fit_creep(df), **fit_gaze(df)}
     if spawn_gaps_s is not None:
         out["task.spawn_gap_probs"] = fit_spawn_probs(df, spawn_gaps_s, full_speed_mps)

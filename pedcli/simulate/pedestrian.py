@@ -4,7 +4,7 @@ The ball task (paper, section III): three round trips between two ball boxes on 
 sidewalks, i.e. six crossings per condition. Each crossing is
 
 1. ``approach``: walk along the sidewalk from a ball box towards the crosswalk, drifting to
-   the kerb over the last 3.5 m, and stop at the wait point at the kerb;
+   the kerb over the last ``approach_drift_m`` before the wait point, and stop there;
 2. ``wait``: stand until a gap is accepted and the crossing delay has passed (zero duration
    when the gap was accepted while approaching and the delay is over on arrival);
 3. ``cross``: walk across the road (slightly diagonally towards the destination) to just
@@ -157,15 +157,18 @@ class Leg:
 
 def approach_leg(start: tuple[float, float], side: int, direction: int, traits: Traits,
                  target_mean_mps: float, wait: tuple[float, float],
-                 profile: tuple[float, float], geometry: Geometry = GEOMETRY) -> Leg:
+                 profile: tuple[float, float], geometry: Geometry = GEOMETRY,
+                 drift_m: float = 3.5) -> Leg:
     """Approach from ``start`` on sidewalk ``side`` (-1: y<0, +1: y>0) moving along
     ``direction`` (+1: +x) to the wait point ``wait`` = (x, distance from the kerb), with
-    ``profile`` = (acceleration, deceleration) (m/s^2)."""
+    ``profile`` = (acceleration, deceleration) (m/s^2), moving in from the walking line to
+    the waiting distance over the last ``drift_m`` along the kerb (straight from ``start``
+    when the approach is shorter)."""
     x_wait, wait_offset_m = wait
     h = geometry.half_width_m
     y_walk = side * (h + traits.walk_offset_m)
     y_wait = side * (h + wait_offset_m)
-    x_bend = x_wait - direction * 3.5
+    x_bend = x_wait - direction * drift_m
     pts = [start, (x_bend, y_walk), (x_wait, y_wait)]
     if (x_bend - start[0]) * direction <= 0:
         pts = [start, (x_wait, y_wait)]

@@ -107,7 +107,7 @@ class Walker:
         self.leg = ped.approach_leg(start, self.side, self.direction, self.traits,
                                     self._side_speed(), (x_wait, self.wait_offset_m),
                                     (self.accel[0], float(self.pp["approach_decel_mps2"])),
-                                    self.geo)
+                                    self.geo, float(pp["approach_drift_m"]))
 
     # --- transitions at time t ---------------------------------------------------------------
 
@@ -131,7 +131,8 @@ class Walker:
 
     def vehicle_passed(self, t_pass: float) -> None:
         """A vehicle passed the pedestrian at ``t_pass``: at the ball box, with the ball picked
-        up, the pedestrian sets off then (the next approach starts at a vehicle pass)."""
+        up, a pedestrian who waits for a pass (``set_off_max_wait_s`` > 0) sets off then. The
+        packaged value is 0: the set-off does not wait for traffic (docs/simulator.md)."""
         if (self.state == "walkaway" and self.leg.done and self.pause_until is not None
                 and self.set_off_s is None and t_pass >= self.pause_until - EPS_S):
             self.set_off_s = t_pass

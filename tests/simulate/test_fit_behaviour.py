@@ -58,3 +58,32 @@ def test_spawn_probs_count_the_first_gaps_at_each_spawn_spacing():
              {"session_id": "t", "crossing_id": 0, "gap_start_s": 1.0, "av_distance_m": 79.0}]
     probs = fit_spawn_probs(pd.DataFrame(rows), [3.0, 5.0], 15.6)
     assert probs == pytest.approx([3 / 5, 2 / 5])
+
+
+def test_approach_drift_recovers_a_known_stretch():
+    """Approach rows whose kerb distance falls linearly over the last 5 m before the wait
+    point (from the ball box's 1.8 m to the waiting 0.6 m): the fit finds 5 m."""
+    from pedcli.simulate.fit_behaviour import fit_approach_drift
+
+    rng = np.random.default_rng(1)
+    rows = []
+    for c in range(1, 41):  # crossing 1 is the session's first: left out of the fit
+        t = 100.0 * c
+        rows.append({"crossing_id": c, "gap_start_s": t, "wait_time_s": 0.0,
+                     "ped_speed_mps": 0.1, "cw_distance_m": np.hypot(10.3, 1.8),
+                     "curb_distance_m": 1.8})
+        for k, a in enumerate(rng.uniform(0.1, 10.0, 3)):
+            curb = 0.6 + 1.2 * min(a / 5.0, 1.0) + rng.normal(0, 0.05)
+            rows.append({"crossing_id": c, "gap_start_s": t + 3.0 * (k + 1), "wait_time_s": 0.0,
+                         "ped_speed_mps": 1.5, "cw_distance_m": np.hypot(a, curb),
+                         "curb_distance_m": curb})
+        rows.append({"crossing_id": c, "gap_start_s": t + 12.0, "wait_time_s": 8.0,
+                     "ped_speed_mps": 0.0, "cw_distance_m": np.hypot(0.2, 0.6),
+                     "curb_distance_m": 0.6})
+    df = pd.DataFrame(rows).assign(session_id="s", participant_id="p01", actual_gap_s=3.0,
+                                   accepted=False)
+    assert fit_approach_drift(df) == pytest.approx(5.0, abs=0.16)
+    # the session's first crossing, elsewhere, would not move it
+    first = (df["crossing_id"] == 1) & (df["wait_time_s"] == 0)
+    df.loc[first, "curb_distance_m"] = 5.2
+    assert fit_approach_drift(df) == pytest.approx(5.0, abs=0.16)

@@ -303,3 +303,61 @@ def test_world_frame_is_not_the_crosswalk_frame(small_study):
     assert sc.origin_xy_m != (0.0, 0.0) and sc.road_heading_rad % (np.pi / 2) != 0
     _, _, y = _ped(res)
     assert np.abs(y).min() > 0 and np.abs(y).max() < 3.5 + 4.0  # on sidewalks and road
+
+
+def _last_pass_before(tracks: dict[str, tuple[np.ndarray, ...]], t0: float, tp: np.ndarray,
+                      xp: np.ndarray) -> float:
+    """Time (s) of the last vehicle pass of the pedestrian's x before ``t0`` (-inf: none)."""
+    last = -np.inf
+    for t, x, _v, _l in tracks.values():
+        m = t < t0
+        if m.sum() < 2:
+            continue
+        d = x[m] - np.interp(t[m], tp, xp)
+        k = np.flatnonzero((d[:-1] < 0) & (d[1:] >= 0))
+        if len(k):
+            last = max(last, float(t[m][k[-1] + 1]))
+    return last
+
+
+def test_set_off_from_the_ball_box_is_not_timed_to_a_vehicle_pass(small_study):
+    """After the pause at the ball box the pedestrian sets off whenever the pause is over
+    (the real first gap of a crossing is the first pass after the set-off, met under way):
+    the approach starts fall anywhere in the pass cycle, not just after a pass."""
+    since = []
+    for res in small_study.values():
+        tp, xp, _ = _ped(res)
+        tracks = _vehicle_tracks(res)
+        ev = res.log.truth_actions
+        for t0 in ev.loc[ev["action"] == "approach", "t_s"].to_numpy()[1:]:
+            since.append(t0 - _last_pass_before(tracks, t0, tp, xp))
+    since_a = np.asarray(since)
+    assert len(since_a) == 30 and np.isfinite(since_a).all()
+    # a pass-timed set-off would put them all within a step (0.1 s, at 10 Hz) of a pass
+    assert (since_a > 0.5).mean() > 0.6
+    assert np.median(since_a) > 0.8
+
+
+def test_approach_drifts_to_the_kerb_over_the_fitted_stretch():
+    """The approach moves in from the walking line to the waiting distance over the last
+    ``approach_drift_m`` before the wait point, straight (a linear kerb distance there)."""
+    from pedcli.simulate import pedestrian as ped
+
+    traits = ped.Traits(1.4, 1.2, 2.0, 0.6, 0.7, 0.0)
+    drift = float(load_params()["pedestrian"]["approach_drift_m"])
+    leg = ped.approach_leg((-10.4, -5.5), -1, 1, traits, 1.4, (-0.2, 0.6), (1.8, 0.6),
+                           drift_m=drift)
+    assert leg.px[1] == pytest.approx(-0.2 - drift)
+    xs, curbs = [], []
+    while not leg.done:
+        leg.step(0.05)
+        x, y = leg.position()
+        xs.append(x)
+        curbs.append(abs(y) - 3.5)
+    x_a, c_a = np.asarray(xs), np.asarray(curbs)
+    far = x_a < -0.2 - drift
+    assert np.allclose(c_a[far], 2.0)
+    inside = ~far
+    expect = 0.6 + (2.0 - 0.6) * (-0.2 - x_a[inside]) / drift
+    assert np.allclose(c_a[inside], expect, atol=1e-6)
+    assert c_a[-1] == pytest.approx(0.6)
