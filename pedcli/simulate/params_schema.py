@@ -93,7 +93,8 @@ PEDESTRIAN = obj({
     "hurry_min_vehicle_speed_mps": num(0, 40), "arrival_min_speed_mps": num(0.01, 5),
     "decel_mps2": num(0.05, 20), "approach_decel_mps2": num(0.05, 20),
     "approach_drift_m": num(0.1, 50),
-    "ball_pause_range_s": pair(0, 60), "set_off_max_wait_s": num(0, 600), "turn_s": num(0, 10),
+    "ball_pause_range_s": pair(0, 60), "set_off_max_wait_s": num(0, 600),
+    "set_off_clear_s": pair(0, 10), "turn_s": num(0, 10),
     "gaze_vehicle_share_beta": pair(1e-3, 1e4, ordered=False), "waiting": WAITING,
     "cross_accel_range_mps2": pair(0.05, 20),
 })

@@ -125,7 +125,8 @@ class Walker:
             if self.pause_until is None:  # at the ball box: pick up a ball
                 self.pause_until = t + float(self.rng.uniform(*self.pp["ball_pause_range_s"]))
             waited_out = t >= self.pause_until + float(self.pp["set_off_max_wait_s"]) - EPS_S
-            if waited_out or (self.set_off_s is not None and t >= self.set_off_s - EPS_S):
+            due = waited_out or (self.set_off_s is not None and t >= self.set_off_s - EPS_S)
+            if due and not self._pass_while_turning(vehicles):
                 self.pause_until = self.set_off_s = None
                 self._finish_round(t)
 
@@ -136,6 +137,17 @@ class Walker:
         if (self.state == "walkaway" and self.leg.done and self.pause_until is not None
                 and self.set_off_s is None and t_pass >= self.pause_until - EPS_S):
             self.set_off_s = t_pass
+
+    def _pass_while_turning(self, vehicles: list[Vehicle]) -> bool:
+        """Would a vehicle pass the pedestrian's x ``set_off_clear_s`` after a set-off now?
+        Then the set-off waits (a step at a time) until it has passed: a gap opening while
+        pedcli's labels are still catching up with the set-off (0.36-0.42 s after it) is one
+        the truth (``turn_s``) and the features could not agree on evaluating at its start.
+        Sidewalk traffic does not react to the pedestrian, so the pass time is its distance
+        over its speed."""
+        lo, hi = (float(v) for v in self.pp["set_off_clear_s"])
+        xp = self.position()[0]
+        return any(w.x < xp and w.v > 0 and lo <= (xp - w.x) / w.v <= hi for w in vehicles)
 
     def _crossing_due(self, t: float) -> bool:
         return self.pending is not None and t >= self.pending - EPS_S

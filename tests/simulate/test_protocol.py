@@ -324,14 +324,18 @@ def test_set_off_from_the_ball_box_is_not_timed_to_a_vehicle_pass(small_study):
     """After the pause at the ball box the pedestrian sets off whenever the pause is over
     (the real first gap of a crossing is the first pass after the set-off, met under way):
     the approach starts fall anywhere in the pass cycle, not just after a pass."""
-    since = []
+    since, until = [], []
     for res in small_study.values():
         tp, xp, _ = _ped(res)
         tracks = _vehicle_tracks(res)
         ev = res.log.truth_actions
         for t0 in ev.loc[ev["action"] == "approach", "t_s"].to_numpy()[1:]:
             since.append(t0 - _last_pass_before(tracks, t0, tp, xp))
-    since_a = np.asarray(since)
+            until.append(_last_pass_before(tracks, t0 + 1.0, tp, xp) - t0)
+    since_a, until_a = np.asarray(since), np.asarray(until)
+    # no vehicle passes while pedcli's labels catch up with the set-off (set_off_clear_s)
+    lo, hi = load_params()["pedestrian"]["set_off_clear_s"]
+    assert not ((until_a > lo + 0.1) & (until_a < hi - 0.1)).any()
     assert len(since_a) == 30 and np.isfinite(since_a).all()
     # a pass-timed set-off would put them all within a step (0.1 s, at 10 Hz) of a pass
     assert (since_a > 0.5).mean() > 0.6
