@@ -4,10 +4,12 @@ Model (per evaluated gap j of participant i)::
 
     logit P(accept) = b0 + u_i + sum_k b_k z_k(features_ij),   u_i ~ N(0, sigma_u^2)
 
-with the covariates ``z`` of :data:`COVARIATES` (the expected time gap
-``av_distance_m / av_speed_mps`` first; the last two are the session's driving condition,
+with the covariates ``z`` of :data:`COVARIATES` (the log of the expected time gap
+``av_distance_m / av_speed_mps`` first; then the gap's features, with slopes of their own
+for the pedestrian speed, crosswalk and kerb distance of the gaps met waiting, the
+``waiting_x_*`` columns; the last two are the session's driving condition,
 :func:`condition_columns`: with them the held-out likelihood below is -203.0 against -209.4
-without, on p01-p07). The fit is a random-intercept logistic regression
+without, on p01-p07, one participant spread). The fit is a random-intercept logistic regression
 estimated by the Laplace approximation of the marginal likelihood: for a given
 ``sigma_u`` the fixed effects and the intercepts are the joint posterior mode (penalised
 likelihood, L-BFGS); ``sigma_u`` maximises the Laplace-approximate marginal likelihood
@@ -56,13 +58,18 @@ FloatArray = npt.NDArray[np.float64]
 
 #: Covariates of the latent model, as (name, description); computed by :func:`covariates`.
 COVARIATES: tuple[tuple[str, str], ...] = (
-    ("expected_gap_s", "av_distance_m / av_speed_mps, capped at 20 s"),
+    ("log_expected_gap_s", "log of av_distance_m / av_speed_mps (s), clipped to [0.5, 20] s"),
     ("waiting", "1 when wait_time_s > 0 (waiting), 0 while approaching"),
     ("wait_time_capped_s", "min(wait_time_s, 10 s)"),
     ("curb_distance_m", "lateral distance to the road edge (m)"),
     ("cw_distance_m", "longitudinal distance to the crosswalk (m)"),
     ("ped_speed_mps", "mean pedestrian speed over the previous 1 s"),
     ("gaze_ratio", "share of the previous 1 s looking at vehicles"),
+    ("waiting_x_ped_speed_mps", "ped_speed_mps of a gap met waiting, 0 approaching"),
+    ("waiting_x_cw_distance_m", "cw_distance_m of a gap met waiting (at most 2.4 m), 0 "
+     "approaching"),
+    ("waiting_x_curb_distance_m", "curb_distance_m of a gap met waiting (at most 2.4 m), 0 "
+     "approaching"),
     ("defensive", "1 in the defensive driving condition (the released table's scenario1)"),
     ("normal", "1 in the normal driving condition (scenario2); aggressive is the base"),
 )
@@ -74,11 +81,19 @@ CONDITION_OF_SCENARIO = {"scenario1": "defensive", "scenario2": "normal",
                          "scenario3": "aggressive", "defensive": "defensive",
                          "normal": "normal", "aggressive": "aggressive"}
 #: The covariates that are features of a gap (the rest describe its session).
-N_GAP_COVARIATES = 7
+N_GAP_COVARIATES = 10
 REQUIRED = ("participant_id", "session_id", "condition", "crossing_id", "gap_start_s",
             "av_distance_m", "av_speed_mps", "wait_time_s", "gaze_ratio", "curb_distance_m",
             "cw_distance_m", "ped_speed_mps", "accepted", "actual_gap_s")
 EXPECTED_GAP_CAP_S = 20.0
+#: Floor of the expected gap before its log (the VR table's shortest is 1.61 s, p01-p10).
+EXPECTED_GAP_FLOOR_S = 0.5
+#: Upper bound of the crosswalk and kerb distance of a gap met waiting, as the model sees
+#: them: the waiting gaps of the VR table's fitted participants reach 2.39 m and 2.35 m
+#: (p01-p07; the held-out p08-p10 2.42 m and 2.33 m), and their slopes of their own
+#: (+3.36 /m and -3.99 /m) are not extrapolated beyond (a simulated pedestrian waiting
+#: 3 m from the crosswalk would otherwise accept nearly every gap). No fitted gap is clipped.
+WAITING_DISTANCE_CAP_M = 2.4
 #: Wait-time cap of the covariate; among log(1 + w), w and min(w, cap) for cap in 5..20 s,
 #: min(w, 10 s) had the best Laplace marginal likelihood on the VR table (248.7 vs 254.0 for
 #: log1p and 267.2 for linear). It also keeps the model from making a long wait ever longer.
@@ -94,16 +109,25 @@ def covariates(av_distance_m: npt.ArrayLike, av_speed_mps: npt.ArrayLike,
     v = np.asarray(av_speed_mps, dtype=np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
         eg = np.where(v > 0.05, d / np.maximum(v, 0.05), EXPECTED_GAP_CAP_S)
-    eg = np.clip(eg, 0.0, EXPECTED_GAP_CAP_S)
+    eg = np.log(np.clip(eg, EXPECTED_GAP_FLOOR_S, EXPECTED_GAP_CAP_S))
     w = np.maximum(np.asarray(wait_time_s, dtype=np.float64), 0.0)
+    waiting = (w > 0).astype(np.float64)
+    curb = np.asarray(curb_distance_m, dtype=np.float64)
+    cw = np.asarray(cw_distance_m, dtype=np.float64)
+    curb = np.where(waiting > 0, np.minimum(curb, WAITING_DISTANCE_CAP_M), curb)
+    cw = np.where(waiting > 0, np.minimum(cw, WAITING_DISTANCE_CAP_M), cw)
+    speed = np.asarray(ped_speed_mps, dtype=np.float64)
     return np.column_stack([
         eg,
-        (w > 0).astype(np.float64),
+        waiting,
         np.minimum(w, WAIT_CAP_S),
-        np.asarray(curb_distance_m, dtype=np.float64),
-        np.asarray(cw_distance_m, dtype=np.float64),
-        np.asarray(ped_speed_mps, dtype=np.float64),
+        curb,
+        cw,
+        speed,
         np.asarray(gaze_ratio, dtype=np.float64),
+        waiting * speed,
+        waiting * cw,
+        waiting * curb,
     ])
 
 

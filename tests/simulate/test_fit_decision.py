@@ -7,6 +7,9 @@ import pytest
 
 from pedcli.simulate.decision import LatentModel, load_params
 from pedcli.simulate.fit_decision import (
+    COVARIATES,
+    N_GAP_COVARIATES,
+    covariates,
     fit_decision,
     fit_random_intercept_logit,
     heldout_scale,
@@ -91,7 +94,7 @@ def test_packaged_fit_matches_a_refit_of_the_vr_table(shared_data):
         packaged["neg_log_marginal_likelihood"], abs=1e-3)
     assert fitted["coefficients"] == pytest.approx(packaged["coefficients"], abs=2e-3)
     assert fitted["sigma_u"] == pytest.approx(packaged["sigma_u"], abs=0.02)
-    assert fitted["covariates"][0] == "expected_gap_s"
+    assert fitted["covariates"] == [name for name, _ in COVARIATES] == packaged["covariates"]
     assert fitted["coefficients"][0] > 0.5  # longer expected gaps are accepted more
 
 
@@ -120,7 +123,64 @@ def test_a_sessions_condition_moves_its_intercept_only():
     fit = params["decision"]["fit"]
     k = params["decision"]["heldout_scale"]["scale"]
     base = LatentModel.from_params(params, "aggressive")
-    for cond, j in (("defensive", 7), ("normal", 8)):
+    assert fit["covariates"][N_GAP_COVARIATES:] == ["defensive", "normal"]
+    for cond, j in (("defensive", N_GAP_COVARIATES), ("normal", N_GAP_COVARIATES + 1)):
         m = LatentModel.from_params(params, cond)
         assert m.coefficients == base.coefficients
         assert m.intercept - base.intercept == pytest.approx(k * fit["coefficients"][j])
+
+
+def test_gaps_met_waiting_have_slopes_of_their_own():
+    # the waiting_x_* columns are the feature for a gap met waiting and 0 approaching
+    z = covariates([40.0, 40.0], [15.6, 15.6], [0.0, 3.0], [0.8, 0.8], [1.5, 1.5],
+                   [0.2, 0.2], [0.5, 0.5])
+    names = [name for name, _ in COVARIATES]
+    for feat in ("ped_speed_mps", "cw_distance_m", "curb_distance_m"):
+        j, jw = names.index(feat), names.index(f"waiting_x_{feat}")
+        assert z[0, jw] == 0.0 and z[1, jw] == z[1, j] == z[0, j]
+    assert z.shape == (2, N_GAP_COVARIATES)
+
+
+def test_the_packaged_models_waiting_slopes_are_their_own():
+    # in the simulator's model a waiting pedestrian's logit moves with the crosswalk distance
+    # by k (b_cw + b_waiting_x_cw), an approaching one's by k b_cw; fitted on p01-p07 the two
+    # differ in sign (the real decisions are not monotone in the features)
+    params = load_params()
+    fit, k = params["decision"]["fit"], params["decision"]["heldout_scale"]["scale"]
+    names, b = fit["covariates"], fit["coefficients"]
+    m = LatentModel.from_params(params)
+
+    def logit_step(wait: float, feat: str, step: float) -> float:
+        feats = {"wait_time_s": wait, "curb_distance_m": 0.5, "cw_distance_m": 0.5,
+                 "ped_speed_mps": 0.05, "gaze_ratio": 0.6}
+        lo = m.p_accept(0.0, 62.4, 15.6, **feats)
+        hi = m.p_accept(0.0, 62.4, 15.6, **{**feats, feat: feats[feat] + step})
+        return float(np.log(hi / (1 - hi)) - np.log(lo / (1 - lo)))
+
+    for feat, step in (("cw_distance_m", 1.0), ("curb_distance_m", 0.5),
+                       ("ped_speed_mps", 0.2)):
+        own, shared = b[names.index(f"waiting_x_{feat}")], b[names.index(feat)]
+        assert logit_step(0.0, feat, step) == pytest.approx(k * shared * step, abs=1e-6)
+        assert logit_step(3.0, feat, step) == pytest.approx(k * (shared + own) * step,
+                                                             abs=1e-6)
+    cw, cw_w = b[names.index("cw_distance_m")], b[names.index("waiting_x_cw_distance_m")]
+    assert cw < 0 < cw + cw_w
+
+
+def test_waiting_distances_are_not_extrapolated_beyond_the_fitted_range():
+    # a gap met waiting farther than the VR table's waiting gaps reach (2.4 m) is seen at
+    # 2.4 m; a gap met approaching keeps its distance (the approach reaches 11 m)
+    from pedcli.simulate.fit_decision import WAITING_DISTANCE_CAP_M
+
+    names = [name for name, _ in COVARIATES]
+    far = covariates([40.0] * 4, [15.6] * 4, [3.0, 3.0, 0.0, 0.0], [3.0, 2.4, 3.0, 2.4],
+                     [3.2, 2.4, 3.2, 2.4], [0.0] * 4, [0.5] * 4)
+    assert WAITING_DISTANCE_CAP_M == 2.4
+    for feat in ("cw_distance_m", "curb_distance_m"):
+        for col in (names.index(feat), names.index(f"waiting_x_{feat}")):
+            assert far[0, col] == far[1, col] == 2.4
+        assert far[2, names.index(feat)] > far[3, names.index(feat)]
+    m = LatentModel.from_params(load_params())
+    feats = {"wait_time_s": 3.0, "ped_speed_mps": 0.0, "gaze_ratio": 0.5}
+    assert m.p_accept(0.0, 40.0, 15.6, curb_distance_m=0.8, cw_distance_m=3.2, **feats) == \
+        m.p_accept(0.0, 40.0, 15.6, curb_distance_m=0.8, cw_distance_m=2.4, **feats)
