@@ -2,9 +2,28 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import typer
+from typer.core import TyperOption
 
 from pedcli import __version__
+
+
+def _flag_without_type(display: Any) -> Any:
+    """typer (0.2x) prints ``<bool>`` beside every flag in ``--help``; a flag takes no
+    value, so its type column stays empty (click's own help never showed one)."""
+    def display_type_rich(self: TyperOption, ctx: Any) -> str | None:
+        if self.is_flag and not self.count and self.metavar is None:
+            return None
+        return display(self, ctx)  # type: ignore[no-any-return]
+    return display_type_rich
+
+
+if not getattr(TyperOption.display_type_rich, "_pedcli", False):
+    TyperOption.display_type_rich = _flag_without_type(  # type: ignore[method-assign]
+        TyperOption.display_type_rich)
+    TyperOption.display_type_rich._pedcli = True  # type: ignore[attr-defined]
 
 app = typer.Typer(
     name="pedcli",

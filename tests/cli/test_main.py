@@ -75,3 +75,22 @@ def test_warnings_show_brackets_and_stay_one_line(capsys):
 
     warn("rows [2, 5] of x[/y].csv\nrepaired")
     assert capsys.readouterr().err.strip() == "warning: rows [2, 5] of x[/y].csv repaired"
+
+
+def test_help_shows_no_type_beside_flags(capsys):
+    """A flag takes no value: typer printed `<bool>` beside each one (`--force <bool>`);
+    options that take a value keep theirs."""
+    from pedcli.cli import COMMAND_MODULES, main
+
+    def help_text(*words: str) -> str:
+        try:
+            main([*words, "--help"])
+        except SystemExit as exc:
+            assert exc.code in (0, None)
+        return capsys.readouterr().out
+
+    for command in [*COMMAND_MODULES, "convert dut"]:
+        text = help_text(*command.split())
+        assert "--help" in text and "<bool>" not in text, command
+    text = help_text("ingest")
+    assert "--strict" in text and "<int>" in text  # --workers still names its type
