@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import warnings
 from collections.abc import Iterator
@@ -25,6 +26,55 @@ VERIFY: dict[str, Any] = {"page_checksum_verification": True}
 # Keys of the key-value metadata of every Parquet file pedcli writes.
 META_VERSION, META_TABLE, META_FRAME = "pedcli_version", "pedcli_table", "frame"
 META_UNITS, META_COLUMNS = "units", "columns"
+# SHA-256 of the other key-value entries (metadata_digest): the page CRCs cover the pages,
+# not the footer, where a flipped byte in the units or column texts still decodes
+META_DIGEST = "pedcli_metadata_sha256"
+
+
+def metadata_digest(meta: dict[str, str], columns: list[str]) -> str:
+    """The SHA-256 (hex) pedcli stamps as ``META_DIGEST``: of the other key-value entries
+    and the column names, as sorted JSON."""
+    body = json.dumps({"columns": columns,
+                       "metadata": {k: meta[k] for k in sorted(meta) if k != META_DIGEST}},
+                      ensure_ascii=False, separators=(",", ":"))
+    return hashlib.sha256(body.encode("utf-8")).hexdigest()
+
+
+def _near_digest_key(key: bytes) -> bool:
+    """``key`` is ``META_DIGEST`` damaged: one byte changed, or its length (the checksum's
+    own name flipped)."""
+    want = META_DIGEST.encode()
+    if key != want and key.startswith(want[:15]):
+        return True  # its length changed: the name runs into its value or stops short
+    return len(key) == len(want) and sum(a != b for a, b in zip(key, want, strict=True)) == 1
+
+
+def check_footer(path: str | Path, footer: pq.FileMetaData | None = None) -> None:
+    """InputError when a Parquet file pedcli wrote has key-value metadata or column names
+    that no longer match their checksum (a damaged footer: a flipped byte in the units, the
+    column texts, a column's name). Files without the checksum (other tools, older pedcli)
+    pass. ``footer``: the file's metadata when already read."""
+    p = Path(path)
+    if footer is None:
+        try:
+            footer = pq.read_metadata(p)
+        except (OSError, pa.ArrowException) as exc:
+            raise InputError(f"cannot read the Parquet metadata: {' '.join(str(exc).split())}",
+                             p) from exc
+    raw = footer.metadata or {}
+    key = META_DIGEST.encode()
+    damaged = key not in raw and any(_near_digest_key(k) for k in raw)
+    if key in raw:
+        try:
+            meta = {k.decode("utf-8"): v.decode("utf-8") for k, v in raw.items()
+                    if not k.startswith(b"ARROW:")}
+            damaged = metadata_digest(meta, list(footer.schema.names)) != meta[META_DIGEST]
+        except UnicodeDecodeError:
+            damaged = True
+    if damaged:
+        raise InputError("the Parquet footer does not match its checksum "
+                         f"({META_DIGEST}): the file is damaged (a flipped byte?) or its "
+                         "metadata were edited; write it again", p)
 
 
 def table_metadata(spec: TableSpec) -> dict[str, str]:
@@ -39,12 +89,15 @@ def table_metadata(spec: TableSpec) -> dict[str, str]:
 
 def read_metadata(path: str | Path) -> dict[str, Any]:
     """The pedcli metadata of a Parquet file (units and columns decoded from JSON); ``{}``
-    for a file pedcli did not write."""
+    for a file pedcli did not write. A damaged footer is an InputError (:func:`check_footer`)."""
     p = Path(path)
     try:
-        raw = pq.read_metadata(p).metadata or {}
+        footer = pq.read_metadata(p)
     except (OSError, pa.ArrowException) as exc:
-        raise InputError(f"cannot read the Parquet metadata: {exc}", p) from exc
+        raise InputError(f"cannot read the Parquet metadata: {' '.join(str(exc).split())}",
+                         p) from exc
+    check_footer(p, footer)
+    raw = footer.metadata or {}
     meta: dict[str, Any] = {k.decode("utf-8", "replace"): v.decode("utf-8", "replace")
                             for k, v in raw.items() if not k.startswith(b"ARROW:")}
     for key in (META_UNITS, META_COLUMNS):
@@ -62,12 +115,15 @@ def parquet_writer(path: str | Path, schema: pa.Schema, spec: TableSpec,
     """A :class:`pyarrow.parquet.ParquetWriter` (zstd, no Arrow schema nor pandas metadata:
     equal tables give equal bytes; a CRC per page, so readers passing ``VERIFY`` refuse a
     damaged page instead of reading changed numbers) that stamps :func:`table_metadata`
-    into the file as it closes. ``options`` go to the writer (e.g. ``use_dictionary``)."""
+    and their checksum with the column names (``META_DIGEST``, :func:`check_footer`) into
+    the file as it closes. ``options`` go to the writer (e.g. ``use_dictionary``)."""
     writer = pq.ParquetWriter(str(path), schema, compression="zstd", store_schema=False,
                               write_page_checksum=True, **options)
     try:
         yield writer
-        writer.add_key_value_metadata(table_metadata(spec))
+        meta = table_metadata(spec)
+        writer.add_key_value_metadata({**meta, META_DIGEST: metadata_digest(meta,
+                                                                           schema.names)})
     finally:
         writer.close()
 
@@ -112,11 +168,46 @@ def read_table(path: str | Path, spec: TableSpec,
                         raise ValueError(f"unsupported CSV filter {op!r}")
                     df = df[df[col].astype(str).isin([str(v) for v in val])]
         else:
-            df = pq.read_table(p, filters=filters, **VERIFY).to_pandas()
+            table = read_filtered(p, filters) if filters else pq.read_table(p, **VERIFY)
+            check_footer(p)  # what decoded: are its units, texts and names the written ones?
+            df = table.to_pandas()
             _warn_absent_optional(df, spec, p)
     except (OSError, ValueError, pa.ArrowException) as exc:
-        raise SchemaError(f"cannot read the {spec.name} table: {exc}", p) from exc
+        raise SchemaError(f"cannot read the {spec.name} table: {' '.join(str(exc).split())}",
+                          p) from exc
     return validate(df, spec, p)
+
+
+def read_filtered(path: str | Path, filters: list[tuple[str, str, Any]]) -> pa.Table:
+    """The rows of a Parquet file matching ``filters`` (``==`` / ``in`` on columns, all of
+    them), row group by row group, without trusting the footer's statistics: a flipped byte
+    in a min / max made pyarrow's row-group pruning skip a whole session without a word.
+    Each row group's filter columns are read (CRC-checked) and only groups holding a match
+    are read whole. Other operators go to pyarrow's own filtering."""
+    if any(op not in ("==", "in") for _col, op, _val in filters):
+        return pq.read_table(path, filters=filters, **VERIFY)
+    import pyarrow.compute as pc
+
+    pf = pq.ParquetFile(path, **VERIFY)
+    cols = list(dict.fromkeys(col for col, _op, _val in filters))
+    absent = [c for c in cols if c not in pf.schema_arrow.names]
+    if absent:
+        raise SchemaError(f"missing column(s) {', '.join(absent)} (rows are selected by "
+                          "them)", path)
+    parts = []
+    for rg in range(pf.num_row_groups):
+        keys = pf.read_row_group(rg, columns=cols)
+        mask = None
+        for col, op, val in filters:
+            values = pa.array(val if op == "in" else [val])
+            hit = pc.is_in(keys.column(col), value_set=values.cast(keys.schema.field(
+                col).type) if values.type != keys.schema.field(col).type else values)
+            mask = hit if mask is None else pc.and_(mask, hit)
+        if mask is not None and pc.any(mask).as_py():
+            parts.append(pf.read_row_group(rg).filter(mask))
+    if not parts:
+        return pf.schema_arrow.empty_table()
+    return pa.concat_tables(parts)
 
 
 def _warn_absent_optional(df: pd.DataFrame, spec: TableSpec, path: Path) -> None:

@@ -96,3 +96,65 @@ def test_optional_column_absent_from_a_parquet_table_is_warned(tmp_path) -> None
                       r"column\(s\) lane: read as empty"):
         df = read_table(path, VEHICLES)
     assert df["lane"].isna().all()
+
+
+def _two_sessions(path) -> pd.DataFrame:
+    """Two sessions in two row groups (as ingest writes a study)."""
+    from pedcli.io.parquet import parquet_writer
+    from pedcli.tables import validate_arrow
+
+    df = pd.concat([_peds().assign(session_id=s) for s in ("s1", "s2")], ignore_index=True)
+    table = validate_arrow(df, PEDESTRIANS, path).replace_schema_metadata(None)
+    with parquet_writer(path, table.schema, PEDESTRIANS) as writer:
+        for s in ("s1", "s2"):
+            writer.write_table(table.filter(pa.compute.equal(table["session_id"], s)))
+    return df
+
+
+def _footer_flips(good: bytes):
+    """Every file with one bit of its footer flipped, with the flipped offset."""
+    import struct
+
+    size = struct.unpack("<I", good[-8:-4])[0]
+    for offset in range(len(good) - 8 - size, len(good) - 8):
+        raw = bytearray(good)
+        raw[offset] ^= 0x01
+        yield offset, bytes(raw)
+
+
+def test_a_flipped_byte_in_the_footer_never_gives_other_rows_or_metadata(tmp_path) -> None:
+    """The page CRCs do not cover the footer: a flip in the units or column texts gave
+    other metadata, one in a column name an absent column. pedcli checks them against
+    pedcli_metadata_sha256: every flip is refused (one InputError naming the file) or
+    reads the same rows and metadata."""
+    from pedcli.errors import PedcliError
+    from pedcli.io.parquet import META_DIGEST, read_table
+
+    path = tmp_path / "pedestrians.parquet"
+    df = _two_sessions(path)
+    good = path.read_bytes()
+    want = read_table(path, PEDESTRIANS)
+    meta = read_metadata(path)
+    assert META_DIGEST in meta and len(want) == 100
+    unchecked_meta = refused = 0
+    for offset, raw in _footer_flips(good):
+        path.write_bytes(raw)
+        try:  # what an unchecked reader gets (not the statistics: pyarrow aborts or
+            # hangs on some of these footers when it reads them, e.g. to prune row groups)
+            other = pq.read_metadata(path).metadata != pq.read_metadata(
+                pa.BufferReader(good)).metadata
+        except (OSError, pa.ArrowException):
+            other = False
+        unchecked_meta += other
+        try:
+            got = read_table(path, PEDESTRIANS)
+            got_meta = read_metadata(path)
+        except PedcliError as exc:
+            assert str(path) in str(exc) and "\n" not in str(exc)
+            refused += 1
+            continue
+        assert got.equals(want), offset
+        # or none at all (the key-value list itself lost: read as another tool's file)
+        assert got_meta in (meta, {}), offset
+    assert unchecked_meta and refused  # the flips this test is about
+    assert len(df) == 100
