@@ -137,7 +137,7 @@ def acceptance(result: dict[str, Any]) -> list[dict[str, Any]]:
                      "simulated": share, "real": real_share, "bound": "",
                      "holds": bool(abs(share - real_share) <= SHARE_TOLERANCE)})
     f1s, f1r = result["f1_simulated"], result["f1_real"]
-    rows.append({"point": f"|F1 svm sim - real| <= {F1_TOLERANCE}", "part": "all",
+    rows.append({"point": f"F1 svm, sim - real within +-{F1_TOLERANCE}", "part": "all",
                  "simulated": f1s["svm"], "real": f1r["svm"], "bound": "",
                  "holds": bool(abs(f1s["svm"] - f1r["svm"]) <= F1_TOLERANCE)})
     gap_sim, gap_real = f1s["svm"] - f1s["logreg"], f1r["svm"] - f1r["logreg"]

@@ -60,7 +60,7 @@ def test_acceptance_points_hold_or_fail_by_their_bounds():
     assert rows[("largest", "held_out")]["simulated"] > 0.8
     assert rows[("accepted", "all")]["holds"]          # 0.25 vs 0.27
     assert not rows[("accepted", "held_out")]["holds"]  # 0.25 vs 0.20
-    assert not rows[("|F1", "all")]["holds"]           # 0.70 vs 0.77
+    assert not rows[("F1", "all")]["holds"]           # 0.70 vs 0.77
     assert not rows[("svm", "all")]["holds"]           # 0.30 below the real 0.35
     assert rows[("svm", "all")]["simulated"] == pytest.approx(0.30)
     md = markdown({**result, "acceptance": acceptance(result),
