@@ -284,7 +284,8 @@ def extract(tables: dict[str, pd.DataFrame], params: FeatureParams | None = None
 class SessionRows:
     """Where one session's rows of one input table are: the rows of this Parquet file whose
     ``session_id`` is the session's (read with ``filters=``, row groups skipped by their
-    statistics), these columns."""
+    statistics), these columns; ``n_rows`` counted from the whole ``session_id`` column, so a
+    read that skipped a row group is caught."""
 
     path: str
     columns: tuple[str, ...]
@@ -325,6 +326,10 @@ def _load_rows(rows: SessionRows | None, spec: TableSpec, sid: str) -> pd.DataFr
                               filters=[("session_id", "==", sid)], **VERIFY)
     except (OSError, pa.ArrowException) as exc:
         raise SchemaError(f"cannot read the {spec.name} table: {exc}", path) from exc
+    if table.num_rows != rows.n_rows:  # row groups skipped by damaged footer statistics
+        raise SchemaError(f"{spec.name} table: the read of session {sid!r} gave "
+                          f"{table.num_rows} row(s) of the {rows.n_rows} its session_id column "
+                          "holds (damaged row-group statistics in the footer?)", path)
     df = _check_columns(table, spec, path, f" in session {sid!r}").to_pandas()
     check_samples(df, spec.name, path)
     return df

@@ -96,3 +96,21 @@ def test_bad_value_names_file_and_session(tracks: Path, tmp_path: Path) -> None:
             run_features(tracks, tmp_path / f"out{w}", workers=w)
         assert "pedestrians.parquet" in str(e.value)
         assert not (tmp_path / f"out{w}").exists()
+
+
+def test_a_read_that_skips_rows_is_an_error_not_a_shorter_session(
+        tracks: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # A flipped byte in a row group's min / max makes pyarrow's filtered read skip that row
+    # group; stand-in: the filtered read returns all but the first row.
+    real_read = pq.read_table
+
+    def short_read(*args: object, **kwargs: object) -> pa.Table:
+        table = real_read(*args, **kwargs)  # type: ignore[arg-type]
+        return table.slice(1) if kwargs.get("filters") else table
+
+    monkeypatch.setattr(stage.pq, "read_table", short_read)
+    with pytest.raises(SchemaError, match=r"the read of session 's0' gave \d+ row\(s\) of the "
+                                          r"\d+ its session_id column holds") as e:
+        run_features(tracks, tmp_path / "out")
+    assert "pedestrians.parquet" in str(e.value)
+    assert not (tmp_path / "out").exists()
