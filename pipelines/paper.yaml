@@ -14,7 +14,7 @@ work: results/paper
 vars:
   vavi: ../shared/data/vavi/vavi_gaps_p01-p10.csv
   dut: ../shared/data/dut
-  # the simulated study checks every stage; 10 participants keep the main job near 2 min on
+  # the simulated study checks every stage; 10 participants keep the main job at 2-3 min on
   # 2 cores (the simulator's realism is measured on 30: python -m pedcli.simulate.realism)
   participants: 10
   seed: 2020
