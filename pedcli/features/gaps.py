@@ -18,8 +18,11 @@ docs/design.md "Gaps and features"):
   label at the gap-start sample is wait, or approach with |x| < the scene's
   ``decision_zone_m``. The features are those at the gap-start sample.
 - **Evaluated at zone entry** (``evaluated_at = "zone_entry"``): a gap whose start was not
-  evaluated, running when the pedestrian is seen entering those states (:func:`zone_entries`),
-  is evaluated at the entry sample, once, with the features of that instant; its
+  evaluated, running when the pedestrian is seen entering those states from outside the
+  zone or, before its first crossing, arriving (:func:`zone_entries`: the previous sample
+  was in neither state, and outside |x| < ``decision_zone_m`` or before any cross label;
+  after a crossing, turning, setting off or changing state inside the zone is no entry), is
+  evaluated at the entry sample, once, with the features of that instant; its
   ``gap_start_s`` is the entry time and ``pass_time_s`` the instant its opening vehicle passed
   (NaN, with no ``opening_vehicle_id``, when none was seen).
 - When no vehicle is approaching (sparse real traffic) the gap is kept with NaN
@@ -58,7 +61,7 @@ import numpy.typing as npt
 import pandas as pd
 
 from pedcli.features.geometry import curb_distance, cw_distance
-from pedcli.features.guards import APPROACH, WAIT, code_names
+from pedcli.features.guards import APPROACH, CROSS, WAIT, code_names
 from pedcli.features.kinematics import window_mean
 from pedcli.features.params import GapParams
 from pedcli.features.track import PedTrack
@@ -262,11 +265,17 @@ def evaluated_mask(codes: npt.ArrayLike, x_m: npt.ArrayLike, decision_zone_m: fl
 
 
 def zone_entries(track: PedTrack, decision_zone_m: float, max_stale_s: float) -> FloatArray:
-    """Times (s) at which the pedestrian is seen entering the evaluated states: the first
-    sample in wait or in approach inside the zone (smoothed x) after a sample, at most
-    ``max_stale_s`` earlier, that was neither. A track that starts inside has no entry."""
+    """Times (s) at which the pedestrian is seen coming into the evaluated states: a sample
+    in wait or in approach inside the zone (smoothed x) whose previous sample, at most
+    ``max_stale_s`` earlier, was neither, and was outside the zone (|x| >= D) or before the
+    pedestrian's first crossing (no cross label yet: a pedestrian arriving, whose track
+    begins walking towards the road). After a crossing, turning, setting off or changing
+    state inside the zone (the walk back from the ball box, a step back from the road to
+    wait) is no entry. A track that starts in those states has no entry."""
     ev = evaluated_mask(track.label, track.xf, decision_zone_m)
-    seen = np.r_[False, ~ev[:-1] & (np.diff(track.t) <= max_stale_s)]
+    arriving = np.cumsum(track.label == CROSS) == 0
+    came_in = ~ev & ((np.abs(track.xf) >= decision_zone_m) | arriving)
+    seen = np.r_[False, came_in[:-1] & (np.diff(track.t) <= max_stale_s)]
     return track.t[ev & seen]
 
 

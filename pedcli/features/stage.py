@@ -442,7 +442,8 @@ def _report(sessions: list[dict[str, Any]]) -> dict[str, Any]:
             "gap_start": "vehicle sample at which its x first reaches the pedestrian's x",
             "evaluated": "pedestrian in wait, or in approach with |x| < decision_zone_m",
             "zone_entry": "a gap whose start was not evaluated is evaluated at the first entry "
-                          "into those states while it runs (evaluated_at = zone_entry)",
+                          "into those states while it runs (evaluated_at = zone_entry): from "
+                          "outside the zone, or before the pedestrian's first crossing",
             "features": "Table II at the evaluation instant from samples at or before it "
                         "(docs/features.md)",
         },

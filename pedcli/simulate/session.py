@@ -213,20 +213,12 @@ class SessionRun:
         }
 
     def _zone_entry(self) -> None:
-        """A new approach starting inside the decision zone (at the ball box): the gap then
-        running is evaluated at that instant, as pedcli's features evaluate it
-        (``evaluated_at = "zone_entry"``). Kept with the internal gap records, not in
-        ``/truth/gap`` (whose gaps are evaluated at their start); nobody decides on it."""
-        w = self.walker
-        xp, yp = w.position()
-        up = [v for v in self.fleet.vehicles if v.x < xp]
-        if abs(xp) >= self.geo.decision_zone_m or not up:
-            return
-        nxt = max(up, key=lambda v: v.x)
-        feats = self._features(xp, yp, self.t, self.t, (nxt.x, nxt))
-        w.gaps.append({"gap_start_s": self.t, "vehicle_id": nxt.vid, "p_accept": 0.0,
-                       "accepted": False, "decided": False, "state": w.state,
-                       "crossing": w.k, "evaluated_at": "zone_entry", **feats})
+        """A new approach starting (the set-off at the ball box): pedcli's features evaluate
+        the gap then running only when the pedestrian enters the decision zone from outside
+        (``evaluated_at = "zone_entry"``), not when it sets off or turns where it stands, so
+        a set-off is no entry and nothing is recorded (before, a set-off inside the zone
+        was). The simulated pedestrian starts every approach at the ball box, inside the
+        zone in the VR task (10.36 m, zone 11 m): it never enters from outside."""
 
     def _anticipate(self, t: float) -> None:
         """A waiting pedestrian decides on the coming gap ``lead_s`` before it opens (when
