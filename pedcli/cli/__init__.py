@@ -13,6 +13,7 @@ import re
 import sys
 import traceback
 import warnings
+from collections.abc import Iterable
 from typing import Any
 
 import typer
@@ -105,9 +106,30 @@ def _one_line(text: str) -> str:
     return re.sub(r"\s*[\r\n]+\s*", " ", text).strip()
 
 
+def closest_options(name: str, possibilities: Iterable[str]) -> list[str]:
+    """The options worth suggesting for an unknown ``name`` (click offers every option
+    difflib finds close: ``--model`` got ``--help, --models``, ``--quite`` ``--out,
+    --quiet``, ``--boot`` ``--bootstrap, --out``): the options that start with ``name`` or
+    that it starts with (past ``--``), else the closest ones (within 0.1 of the best match);
+    ``--help`` only for a name like it."""
+    import difflib
+
+    opts = [p for p in dict.fromkeys(possibilities)
+            if p != "--help" or name.lstrip("-").startswith("h")]
+    bare = name.lstrip("-")
+    prefix = [p for p in opts if bare and (p.lstrip("-").startswith(bare)
+                                           or bare.startswith(p.lstrip("-")))]
+    ratio = {p: difflib.SequenceMatcher(None, name, p).ratio() for p in opts}
+    best = max(ratio.values(), default=0.0)
+    close = [p for p in opts if ratio[p] >= best - 0.1]
+    return prefix or close
+
+
 def _usage_error(exc: Any) -> None:
     """A click usage error as one line (``pedcli CMD --help`` has the usage); help is shown
     as is when no arguments were given."""
+    if getattr(exc, "possibilities", None) and getattr(exc, "option_name", None):
+        exc.possibilities = closest_options(exc.option_name, exc.possibilities)
     message = exc.format_message() if hasattr(exc, "format_message") else str(exc)
     ctx = getattr(exc, "ctx", None)
     if not message or type(exc).__name__ == "NoArgsIsHelpError":

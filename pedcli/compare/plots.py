@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import textwrap
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -34,6 +34,16 @@ def study_label(origin: str) -> str:
     return "this study (simulated)" if origin == "simulated" else "this study"
 
 
+def other_study_label(sessions: Iterable[Any], origin: str) -> str:
+    """How the figures name the ``--hdv`` study: by its data, not only the option (DUT clips
+    read "HDV study (recorded: dut-01 … dut-10)", a simulated one says so)."""
+    names = sorted({str(s) for s in sessions})
+    listed = ", ".join(names) if len(names) <= 3 else f"{names[0]} … {names[-1]}"
+    kind = origin if origin in ("simulated", "recorded") else ""
+    what = "; ".join(x for x in (kind, listed) if x)
+    return f"HDV study ({what})" if what else "HDV study"
+
+
 def counted(n: int, unit: str) -> str:
     """``10 participants`` / ``1 session``: ``unit`` is what a participant id stands for
     (:func:`pedcli.compare.stage.participant_unit`)."""
@@ -54,9 +64,11 @@ def _step_ecdf(ax: Any, gaps_s: np.ndarray, x_max: float, colour: str, label: st
 
 
 def plot_gap_cdf(sample: GapSample, refs: Sequence[GapCdfReference], kl: dict[str, float],
-                 hdv: GapSample | None, path: Path, study: str = "this study") -> None:
+                 hdv: GapSample | None, path: Path, study: str = "this study",
+                 hdv_name: str = "HDV study") -> None:
     """Cumulative probability of accepted gaps (s): this study's ECDF, the HDV study's, refs;
-    ``study`` names the study in the legend (:func:`study_label`)."""
+    ``study`` names the study in the legend (:func:`study_label`), ``hdv_name`` the other one
+    (:func:`other_study_label`)."""
     fig = Figure(figsize=(6.4, 5.0), layout="constrained")
     ax = fig.add_subplot()
     gaps_s = sample.values_s
@@ -75,7 +87,7 @@ def plot_gap_cdf(sample: GapSample, refs: Sequence[GapCdfReference], kl: dict[st
     else:
         ax.plot([], [], color=_MEASURED, label=f"{study} (no accepted gaps)")
     if hdv is not None and len(other):
-        _step_ecdf(ax, other, x_max, _HDV, f"HDV study, same measure (n = {len(other)} gaps, "
+        _step_ecdf(ax, other, x_max, _HDV, f"{hdv_name}, same measure (n = {len(other)} gaps, "
                    f"{counted(hdv.counts['n_participants'], hdv.unit)})")
     grid = np.linspace(0.0, x_max, 600)
     for i, r in enumerate(refs):

@@ -277,7 +277,7 @@ def compare_study(study: Study, references: Sequence[AnyReference], *,
         "references": [r.provenance() for r in references],
         "binning": binning.describe(),
         "bootstrap": _bootstrap_record(bootstrap, seed, sample, study.crossings),
-        "protocol": _protocol(binning, bootstrap, seed),
+        "protocol": _protocol(binning, bootstrap, seed, sample.unit),
         "data_origin": study.origin,
         "inputs": study.inputs,
         "participant_unit": {"study": sample.unit,
@@ -297,12 +297,13 @@ def compare_study(study: Study, references: Sequence[AnyReference], *,
 
 def _bootstrap_record(bootstrap: int, seed: int, sample: GapSample,
                       crossings: pd.DataFrame) -> dict[str, Any]:
+    unit = sample.unit  # "session" for clips whose every session is its own participant id
     return {
-        "replicates": bootstrap, "seed": seed, "unit": "participant",
-        "method": "percentile bootstrap over participants (scipy.stats.bootstrap, "
-                  "method='percentile'): participants resampled with replacement, each "
-                  "bringing all its crossings (hdv_study: the participants of each study "
-                  "resampled independently)",
+        "replicates": bootstrap, "seed": seed, "unit": unit,
+        "method": f"percentile bootstrap over {unit}s (scipy.stats.bootstrap, "
+                  f"method='percentile'): {unit}s resampled with replacement, each "
+                  f"bringing all its crossings (hdv_study: the {unit}s of each study "
+                  "resampled independently; a clip's session is its own participant id)",
         "confidence_level": 0.95,
         "n_participants": {
             "accepted_gap": sample.counts["n_participants"],
@@ -311,7 +312,8 @@ def _bootstrap_record(bootstrap: int, seed: int, sample: GapSample,
     }
 
 
-def _protocol(binning: dist.Binning, bootstrap: int, seed: int) -> str:
+def _protocol(binning: dist.Binning, bootstrap: int, seed: int,
+              unit: str = "participant") -> str:
     return (
         "Section V-C of Jayaraman et al. (2020), like for like: accepted gaps (Yannis et al.'s "
         "measure, crossings.parquet accepted_gap_s, s) against each gap_cdf reference (an "
@@ -320,7 +322,7 @@ def _protocol(binning: dist.Binning, bootstrap: int, seed: int) -> str:
         f"to {binning.max_s:g} s, KS and Wasserstein-1; P(accept | gap size) fitted to the "
         "evaluated gaps against each acceptance_curve reference, curve against curve "
         "(acceptance_curve); walking speeds measured as the authors did against each "
-        "walking_speed reference; 95% intervals from a participant bootstrap with "
+        f"walking_speed reference; 95% intervals from a {unit} bootstrap with "
         f"{bootstrap} replicates, seed {seed}")
 
 
@@ -331,6 +333,7 @@ def _hdv_metrics(sample: GapSample, hdv: Study, binning: dist.Binning, seed: int
     out["gap_sample"] = {"study": sample.counts, "hdv_study": other.counts}
     out["kl_direction"] = HDV_KL_DIRECTION
     out["hdv_data_origin"] = hdv.origin
+    out["hdv_label"] = plots.other_study_label(hdv.crossings["session_id"], hdv.origin)
     out["hdv_inputs"] = hdv.inputs
     return out
 
@@ -526,7 +529,8 @@ def write_comparison(result: Comparison, folder: Path) -> list[Path]:
     study = plots.study_label(result.summary["data_origin"])
     unit = result.gap_sample.unit
     plots.plot_gap_cdf(result.gap_sample, result.gap_references, result.summary["kl_divergence"],
-                       result.hdv_sample, folder / "gap_cdf.png", study)
+                       result.hdv_sample, folder / "gap_cdf.png", study,
+                       (result.summary.get("hdv_study") or {}).get("hdv_label") or "HDV study")
     plots.plot_acceptance_curve(result.summary["acceptance_curve"], result.curve_references,
                                 folder / "acceptance_curve.png", study, unit)
     plots.plot_walking_speed(result.summary["walking_speed_mps"], result.speed_references,

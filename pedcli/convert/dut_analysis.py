@@ -37,6 +37,7 @@ import pyarrow as pa
 from pedcli.errors import InputError, PedcliWarning
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
 from pedcli.io.outdir import check_out
+from pedcli.io.parquet_footer import verify_parquet
 from pedcli.results import DutBreakdown, TrajectoryMetrics, TrajectoryMetricsByState
 
 KEY = ["session_id", "pedestrian_id", "origin_s"]
@@ -45,6 +46,7 @@ KEY = ["session_id", "pedestrian_id", "origin_s"]
 def _read(path: Path) -> pd.DataFrame:
     if not path.is_file():
         raise InputError("missing; run pipelines/dut.yaml first", path)
+    verify_parquet(path)  # a damaged footer can abort or hang pyarrow
     try:
         return pd.read_parquet(path)
     except (OSError, ValueError, pa.ArrowException) as exc:

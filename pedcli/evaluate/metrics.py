@@ -28,6 +28,7 @@ import pyarrow.parquet as pq
 
 from pedcli.errors import InputError, SchemaError
 from pedcli.io.parquet import VERIFY
+from pedcli.io.parquet_footer import verify_parquet
 from pedcli.plausible import LIMITS
 from pedcli.tables import ACTIONS, PREDICTIONS
 
@@ -99,6 +100,7 @@ def load_futures(path: str | Path) -> Futures:
         p = p / "predictions.parquet"
     if not p.exists():
         raise InputError("no such file; expected predictions.parquet from `pedcli predict`", p)
+    verify_parquet(p, "predictions")  # a damaged footer can abort or hang pyarrow
     try:
         schema = pq.read_schema(p)
     except (OSError, pa.ArrowException) as exc:

@@ -38,15 +38,18 @@ def data_source(sessions: Sequence[str]) -> str:
     return f"{len(names)} session{'s' if len(names) != 1 else ''} {listed}"
 
 
-def _title(what: str, protocol: dict, sessions: Sequence[str]) -> str:
+def _title(what: str, protocol: dict, sessions: Sequence[str], origin: str = "") -> str:
     source = data_source(sessions)
-    return f"{what}{f' on {source}' if source else ''} ({_caption(protocol)})"
+    kind = f"{origin} data" if origin in ("simulated", "recorded") else ""
+    on = ", ".join(x for x in (kind, source) if x)
+    return f"{what}{f' on {on}' if on else ''} ({_caption(protocol)})"
 
 
 def plot_error_vs_horizon(rows: list[dict], protocol: dict, path: Path,
-                          sessions: Sequence[str] = ()) -> None:
+                          sessions: Sequence[str] = (), origin: str = "") -> None:
     """ADE, FDE and RMSE (m) against horizon (s), one line per model; minADE/minFDE dashed;
-    the title names the data (``sessions``, :func:`data_source`)."""
+    the title names the data (``sessions``, :func:`data_source`; ``origin``: "simulated" or
+    "recorded" when known)."""
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.8), sharex=True)
     models = sorted({r["model"] for r in rows}, key=lambda m: (m != "hybrid", m))
     for ax, key, title in zip(axes, ("ade_m", "fde_m", "rmse_m"), ("ADE", "FDE", "RMSE"),
@@ -65,13 +68,13 @@ def plot_error_vs_horizon(rows: list[dict], protocol: dict, path: Path,
         ax.set_ylabel(f"{title} [m]")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
-    fig.suptitle(_title("Trajectory prediction error", protocol, sessions), fontsize=10)
+    fig.suptitle(_title("Trajectory prediction error", protocol, sessions, origin), fontsize=10)
     fig.tight_layout()
     _save(fig, path)
 
 
 def plot_error_by_state(rows_by_state: list[dict], protocol: dict, path: Path,
-                        sessions: Sequence[str] = ()) -> None:
+                        sessions: Sequence[str] = (), origin: str = "") -> None:
     """ADE (solid) and FDE (dotted) against horizon for each discrete state at the origin;
     the title names the data (``sessions``, :func:`data_source`)."""
     states = list(dict.fromkeys(r["origin_state"] for r in rows_by_state))
@@ -93,7 +96,8 @@ def plot_error_by_state(rows_by_state: list[dict], protocol: dict, path: Path,
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("error [m]")
     axes[0][0].legend(fontsize=7)
-    fig.suptitle(_title("Error by discrete state at the origin", protocol, sessions),
+    fig.suptitle(_title("Error by discrete state at the origin", protocol, sessions,
+                        origin),
                  fontsize=10)
     fig.tight_layout()
     _save(fig, path)

@@ -74,6 +74,18 @@ def _gap_model_from_params(params: Path, obj: Any) -> dict[str, str] | None:
     return {"file": name, "sha256": sha}
 
 
+def _data_origin(obj: Any) -> str:
+    """"simulated" or "recorded" when predict's params.json says what its tracks were
+    (``data_origin``, or ``tracks.data_origin``); "" when it does not (the figure titles then
+    name the sessions only)."""
+    if not isinstance(obj, dict):
+        return ""
+    tracks = obj.get("tracks")
+    origin = obj.get("data_origin") or (tracks.get("data_origin")
+                                         if isinstance(tracks, dict) else None)
+    return origin if origin in ("simulated", "recorded") else ""
+
+
 def run_evaluate(predictions: str | Path, out_dir: str | Path,
                  max_horizon_s: float = 10.0) -> Evaluation:
     """Score ``predictions`` (file or folder) and write the metric tables and figures.
@@ -104,9 +116,11 @@ def run_evaluate(predictions: str | Path, out_dir: str | Path,
                           pd.DataFrame(ev.rows_by_state,
                                        columns=["origin_state", *ROW_COLUMNS]).to_csv(
                               index=False, float_format="%.6g", lineterminator="\n"))
-        plot_error_vs_horizon(ev.rows, ev.protocol, stage / "error_vs_horizon.png", ev.sessions)
+        origin = _data_origin(params)
+        plot_error_vs_horizon(ev.rows, ev.protocol, stage / "error_vs_horizon.png", ev.sessions,
+                              origin)
         plot_error_by_state(ev.rows_by_state, ev.protocol, stage / "error_by_state.png",
-                            ev.sessions)
+                            ev.sessions, origin)
         write_json(stage / "params.json", {
             "predictions": pred_file.name, "predictions_sha256": pred_sha,
             "gap_model": inputs["gap_model"],

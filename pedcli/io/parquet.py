@@ -16,6 +16,7 @@ import pyarrow.parquet as pq
 from pedcli import __version__
 from pedcli.errors import InputError, PedcliWarning, SchemaError
 from pedcli.io.atomic import atomic_path
+from pedcli.io.parquet_footer import verify_parquet
 from pedcli.tables import FRAME, TableSpec, column_doc, column_unit, validate, validate_arrow
 
 if TYPE_CHECKING:  # pandas is imported where a DataFrame is read (ingest never does)
@@ -56,6 +57,7 @@ def check_footer(path: str | Path, footer: pq.FileMetaData | None = None) -> Non
     pass. ``footer``: the file's metadata when already read."""
     p = Path(path)
     if footer is None:
+        verify_parquet(p)
         try:
             footer = pq.read_metadata(p)
         except (OSError, pa.ArrowException) as exc:
@@ -91,6 +93,7 @@ def read_metadata(path: str | Path) -> dict[str, Any]:
     """The pedcli metadata of a Parquet file (units and columns decoded from JSON); ``{}``
     for a file pedcli did not write. A damaged footer is an InputError (:func:`check_footer`)."""
     p = Path(path)
+    verify_parquet(p)
     try:
         footer = pq.read_metadata(p)
     except (OSError, pa.ArrowException) as exc:
@@ -168,6 +171,7 @@ def read_table(path: str | Path, spec: TableSpec,
                         raise ValueError(f"unsupported CSV filter {op!r}")
                     df = df[df[col].astype(str).isin([str(v) for v in val])]
         else:
+            verify_parquet(p, spec.name)  # a damaged footer can abort or hang pyarrow
             table = read_filtered(p, filters) if filters else pq.read_table(p, **VERIFY)
             check_footer(p)  # what decoded: are its units, texts and names the written ones?
             df = table.to_pandas()
@@ -184,6 +188,7 @@ def read_filtered(path: str | Path, filters: list[tuple[str, str, Any]]) -> pa.T
     in a min / max made pyarrow's row-group pruning skip a whole session without a word.
     Each row group's filter columns are read (CRC-checked) and only groups holding a match
     are read whole. Other operators go to pyarrow's own filtering."""
+    verify_parquet(path)
     if any(op not in ("==", "in") for _col, op, _val in filters):
         return pq.read_table(path, filters=filters, **VERIFY)
     import pyarrow.compute as pc
@@ -221,9 +226,12 @@ def _warn_absent_optional(df: pd.DataFrame, spec: TableSpec, path: Path) -> None
 
 
 def find_table(folder: str | Path, spec: TableSpec) -> Path:
-    """The path of ``<spec.name>.parquet`` in ``folder`` (or ``folder`` itself if it is a file)."""
+    """The path of ``<spec.name>.parquet`` in ``folder`` (or ``folder`` itself if it is a file),
+    its footer checked (:func:`pedcli.io.parquet_footer.verify_parquet`): a damaged one is
+    refused before pyarrow, which can abort or hang on it, reads it."""
     p = Path(folder)
     if p.is_file():
+        verify_parquet(p, spec.name)  # checked here: every stage finds its tables so
         return p
     if not p.exists():
         raise InputError(f"no such file or folder; expected {spec.name}.parquet or the folder "
@@ -231,6 +239,7 @@ def find_table(folder: str | Path, spec: TableSpec) -> Path:
     candidate = p / f"{spec.name}.parquet"
     if not candidate.exists():
         raise InputError(f"no {spec.name}.parquet here; expected the output of an earlier stage", p)
+    verify_parquet(candidate, spec.name)
     return candidate
 
 

@@ -225,6 +225,8 @@ def parse_pipeline(text: str, path: str | Path, overrides: Sequence[str] = (),
         if name not in variables:
             raise PipelineError(f"vars.{name}: no value; give one with --set {name}=VALUE", path)
     resolver = _Resolver(variables, path)
+    # ${pipeline_dir} may place work beside the pipeline file; ${work} is defined after it
+    resolver.builtins = {"pipeline_dir": str(path.parent)}
     work_raw = _scalar(doc["work"], "work", path)
     work_str = resolver.sub(str(work_raw), "work")
     if not work_str.strip():
@@ -348,6 +350,9 @@ class _Resolver:
             if name == "out":
                 raise PipelineError(f"{key}: ${{out}} is only defined in a stage that has "
                                     "'out'", self.path)
+            if name == "work":  # work itself, or a variable work is made of
+                raise PipelineError(f"{key}: ${{work}} cannot be used in work itself (nor in "
+                                    "a variable work is made of)", self.path)
             known = ", ".join(sorted({*self.variables, *self.builtins})) or "none"
             raise PipelineError(f"{key}: unknown variable ${{{name}}} (known: {known})",
                                 self.path)

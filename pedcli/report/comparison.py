@@ -63,7 +63,8 @@ def _hdv_blocks(label: str, c: ComparisonResult) -> list[Block]:
     sens = [float(r["kl_divergence"]) for r in hdv["kl_sensitivity"]
             if isinstance(r.get("kl_divergence"), int | float)]
     return [Table(
-        title=f"Accepted gaps: this study (P) against the HDV study (Q) — {label}",
+        title=f"Accepted gaps: this study (P) against the "
+              f"{hdv.get('hdv_label') or 'HDV study'} (Q) — {label}",
         columns=["metric", "value [95% CI]"],
         rows=[[name, with_ci(hdv[key], hdv[f"{key}_ci95"])] for name, key in (
             ("KL(P||Q) (nats)", "kl_divergence"),

@@ -94,3 +94,28 @@ def test_help_shows_no_type_beside_flags(capsys):
         assert "--help" in text and "<bool>" not in text, command
     text = help_text("ingest")
     assert "--strict" in text and "<int>" in text  # --workers still names its type
+
+
+def test_an_unknown_option_gets_the_options_it_is_like(capsys):
+    """click offered every option difflib found close (`--model`: `--help, --models`;
+    `--quite`: `--out, --quiet`; `--boot`: `--bootstrap, --out`); now the options the name
+    starts or that start with it, else the closest ones, `--help` only for a name like it."""
+    import pytest
+
+    from pedcli.cli import closest_options, main
+
+    def said(*argv: str) -> str:
+        with pytest.raises(SystemExit) as info:
+            main(list(argv))
+        assert info.value.code == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1
+        return err[0]
+
+    assert "(Possible options: --models)" in said("train", "x", "--model", "svm")
+    assert "--quiet" in said("ingest", "x", "--quite") and "--out" not in said(
+        "ingest", "x", "--quite")
+    assert "(Possible options: --bootstrap)" in said("compare", "x", "--boot", "3")
+    assert "Possible options" not in said("ingest", "x", "--zzz")
+    assert closest_options("--hlp", ["--help", "--out"]) == ["--help"]
+    assert closest_options("--o", ["--out", "--json", "--help"]) == ["--out"]

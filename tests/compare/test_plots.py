@@ -61,7 +61,10 @@ def test_clips_are_counted_as_sessions_not_participants(tmp_path: Path,
     run_compare(study, tmp_path / "out", bootstrap=5, hdv=dut)
     gap = "\n".join(seen["gap_cdf.png"])
     assert "this study (n = 12 gaps, 3 participants)" in gap
-    assert "HDV study, same measure (n = 12 gaps, 3 sessions)" in gap
+    # the other study named by its data (round 6: "HDV study" for DUT clips said nothing)
+    names = sorted(clips["session_id"].unique())
+    assert f"HDV study ({names[0]}, {names[1]}, {names[2]}), same measure (n = 12 gaps, " \
+        "3 sessions)" in gap, gap
     assert "3 participants)" in "\n".join(seen["walking_speed.png"])
     assert "95% participant-bootstrap band" in seen["acceptance_curve.png"]
     unit = ComparisonResult.load(tmp_path / "out" / "comparison.json").participant_unit
@@ -71,3 +74,7 @@ def test_clips_are_counted_as_sessions_not_participants(tmp_path: Path,
     assert "this study (n = 12 gaps, 3 sessions)" in "\n".join(seen["gap_cdf.png"])
     assert "12 crossings, 3 sessions)" in "\n".join(seen["walking_speed.png"])
     assert "95% session-bootstrap band" in seen["acceptance_curve.png"]
+    boot = ComparisonResult.load(tmp_path / "out_dut" / "comparison.json").bootstrap
+    assert boot["unit"] == "session" and "over sessions" in boot["method"]
+    people_boot = ComparisonResult.load(tmp_path / "out" / "comparison.json").bootstrap
+    assert people_boot["unit"] == "participant"

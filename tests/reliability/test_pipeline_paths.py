@@ -118,3 +118,19 @@ def test_run_with_work_outside_writes_nothing(tmp_path: Path, capsys: pytest.Cap
     result = call(["run", "p.yaml", "--quiet"], capsys)
     assert result.code == 2 and len(result.err.strip().splitlines()) == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["proj"]
+
+
+def test_work_beside_the_pipeline_file_with_pipeline_dir(tmp_path: Path) -> None:
+    """``work: ${pipeline_dir}/w`` places work beside the pipeline file, wherever run starts
+    (round 6: was "unknown variable ${pipeline_dir}"); ``${work}`` in work is refused."""
+    home = tmp_path / "project" / "pipelines"
+    home.mkdir(parents=True)
+    (tmp_path / "elsewhere").mkdir()
+    text = ("work: ${pipeline_dir}/w\nstages:\n  s:\n    command: 'simulate --out ${out}'\n"
+            "    out: '${work}/s'\n    outputs: [o]\n")
+    pipe = parse_pipeline(text, home / "p.yaml", root=tmp_path / "elsewhere")
+    assert pipe.work == home / "w"
+    assert pipe.stages["s"].out == home / "w" / "s"
+    with pytest.raises(PipelineError, match=r"\$\{work\} cannot be used in work itself"):
+        parse_pipeline(text.replace("${pipeline_dir}/w", "${work}/w"), home / "p.yaml",
+                       root=tmp_path / "elsewhere")
