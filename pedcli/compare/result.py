@@ -19,7 +19,7 @@ from typing import Any, ClassVar
 import jsonschema
 
 from pedcli.errors import InputError
-from pedcli.io.jsonio import dumps, write_json, write_schema_files
+from pedcli.io.jsonio import dumps, loads_strict, write_json, write_schema_files
 
 SCHEMA_NAME = "comparison"
 _DRAFT = "https://json-schema.org/draft/2020-12/schema"
@@ -183,7 +183,7 @@ class ComparisonResult:
         """Read and validate a comparison.json; InputError naming the file and the field."""
         p = Path(path)
         try:
-            data = json.loads(p.read_text(encoding="utf-8-sig"))  # a BOM an editor wrote
+            data = loads_strict(p.read_text(encoding="utf-8-sig"))  # a BOM an editor wrote
         except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
             raise InputError(f"cannot read comparison.json: {exc}", p) from exc
         _validate(data, p)

@@ -214,6 +214,35 @@ def _round(obj: Any) -> Any:
     return obj
 
 
+def _check_units(px_per_m: float, shape: tuple[int, int], files: ClipFiles,
+                 ped: pd.DataFrame, moving_xy: pd.DataFrame) -> None:
+    """When the tracks of one file fall on the image at the clip's ratio and those of the
+    other do not, the other file is in other units (centimetres, millimetres, pixels): an
+    error naming it, not the ratio file (whose check would call the ratio inverted). Asked
+    only once the whole clip's tracks do not fit."""
+    def fits(x: Any, y: Any) -> bool:
+        try:
+            check_ratio(px_per_m, shape, np.asarray(x, float), np.asarray(y, float),
+                        files.ratio_txt)
+        except InputError:
+            return False
+        return True
+
+    if not len(ped) or not len(moving_xy):
+        return
+    ped_ok, veh_ok = fits(ped["x_est"], ped["y_est"]), fits(moving_xy["x"], moving_xy["y"])
+    if ped_ok == veh_ok:
+        return
+    bad, x, y = ((files.veh_csv, moving_xy["x"], moving_xy["y"]) if ped_ok else
+                 (files.ped_csv, ped["x_est"], ped["y_est"]))
+    other = files.ped_csv if ped_ok else files.veh_csv
+    raise InputError(
+        f"its positions span x {np.min(x):.1f}..{np.max(x):.1f}, "
+        f"y {np.min(y):.1f}..{np.max(y):.1f} and fall off the background image at "
+        f"{px_per_m:g} px/m ({files.ratio_txt.name}), where those of {other.name} lie on "
+        "it: positions in other units than metres (centimetres, millimetres, pixels)?", bad)
+
+
 def _clip_geometry(files: ClipFiles, ped: pd.DataFrame, moving_xy: pd.DataFrame,
                    px_per_m: float, override: dict[str, Any] | None,
                    ) -> tuple[ClipGeometry, dict[str, Any]]:
@@ -222,8 +251,12 @@ def _clip_geometry(files: ClipFiles, ped: pd.DataFrame, moving_xy: pd.DataFrame,
     Any failure of the measurement is a :class:`SceneError` naming the clip.
     """
     grey = read_grey(files.background_png)
-    check_ratio(px_per_m, grey.shape, np.concatenate([ped["x_est"], moving_xy["x"]]),
-                np.concatenate([ped["y_est"], moving_xy["y"]]), files.ratio_txt)
+    try:
+        check_ratio(px_per_m, grey.shape, np.concatenate([ped["x_est"], moving_xy["x"]]),
+                    np.concatenate([ped["y_est"], moving_xy["y"]]), files.ratio_txt)
+    except InputError:
+        _check_units(px_per_m, grey.shape, files, ped, moving_xy)  # one file to blame?
+        raise
     peds_xy = pd.DataFrame({"pedestrian_id": ped["id"], "x": ped["x_est"], "y": ped["y_est"]})
     try:
         if override is not None:

@@ -21,6 +21,7 @@ from __future__ import annotations
 import glob
 import json
 import math
+import warnings
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -32,10 +33,12 @@ import yaml
 
 from pedcli.convert.cells import number_column
 from pedcli.convert.geometry import axis_crossings_x
-from pedcli.errors import InputError, SceneError, SchemaError
+from pedcli.errors import InputError, PedcliWarning, SceneError, SchemaError
 from pedcli.io.atomic import atomic_outputs
+from pedcli.io.csv_reader import damage_note
 from pedcli.io.jsonio import write_json
 from pedcli.io.log_writer import SessionLog, write_csv_session
+from pedcli.io.outdir import check_out
 from pedcli.plausible import LIMITS
 from pedcli.scene import Scene, parse_scene
 
@@ -175,14 +178,25 @@ def _source_rows(spec: dict[str, Any], src: dict[str, Any], root: Path,
         raw = _read_file(f, cols, need)
         t = (number_column(raw, cols["time"], f) if "time" in cols
              else number_column(raw, cols["frame"], f) / float(fps or 1.0))
-        ids = (np.full(len(raw), f.stem, dtype=object) if src.get("id_from") == "file"
-               else raw[cols["id"]].str.strip().to_numpy(dtype=object))
+        if src.get("id_from") == "file":
+            ids = np.full(len(raw), f.stem, dtype=object)
+        else:
+            text = raw[cols["id"]].str.strip()
+            if (text == "").any():
+                i = int(np.argmax((text == "").to_numpy()))
+                raise SchemaError(f"line {i + 2}, column {cols['id']}: no id "
+                                  f"({int((text == '').sum())} such cell(s))", f)
+            ids = text.to_numpy(dtype=object)
         df = pd.DataFrame({"t_s": t, "id": ids,
                            "x": number_column(raw, cols["x"], f) * scale,
-                           "y": number_column(raw, cols["y"], f) * scale})
+                           "y": number_column(raw, cols["y"], f) * scale,
+                           "file": str(f)})
         if "speed" in cols:
             df["speed"] = number_column(raw, cols["speed"], f) * scale
         kinds = _kinds(src["agent"], raw, cols, f)
+        note = damage_note(f)  # a file cut inside its last line still parses: said once read
+        if note:
+            warnings.warn(PedcliWarning(f"{f}: {note}"), stacklevel=2)
         excluded = {str(v) for v in src.get("exclude_ids", [])}
         kinds = np.where(df["id"].astype(str).isin(excluded), "ignore", kinds)
         for kind in ("pedestrian", "vehicle"):
@@ -225,9 +239,10 @@ def _positions_speed(v: pd.DataFrame) -> np.ndarray:
         if len(g) < 2:
             continue
         t = g["t_s"].to_numpy()
-        vx = np.gradient(g["x"].to_numpy(), t)
-        vy = np.gradient(g["y"].to_numpy(), t)
-        out[v.index.get_indexer(g.index)] = np.hypot(vx, vy)
+        with np.errstate(all="ignore"):  # checked below: non-finite speeds are refused
+            vx = np.gradient(g["x"].to_numpy(), t)
+            vy = np.gradient(g["y"].to_numpy(), t)
+            out[v.index.get_indexer(g.index)] = np.hypot(vx, vy)
     return out
 
 
@@ -241,15 +256,18 @@ def read_session(spec: dict[str, Any], sess: dict[str, Any], root: Path,
             df = df.assign(sort_id=df["id"], id=src.get("id_prefix", "") + df["id"].astype(str))
             (peds if kind == "pedestrian" else vehs).append(df)
     if not peds:
-        raise InputError(f"{key}: no pedestrian samples in its sources", spec_path)
+        names = ", ".join(p.name for p in _input_files({"sessions": [sess]}, root))
+        raise InputError(f"{key}: no pedestrian samples in its sources ({names})", spec_path)
     ped = _sorted(pd.concat(peds, ignore_index=True))
-    dup = ped.duplicated(["id", "t_s"])
-    if dup.any():
-        i = int(np.argmax(dup.to_numpy()))
-        raise InputError(f"{key}: pedestrian {ped['id'].iloc[i]} has two samples at t = "
-                         f"{ped['t_s'].iloc[i]} s ({int(dup.sum())} duplicate(s))", spec_path)
     veh = (_sorted(pd.concat(vehs, ignore_index=True)) if vehs
-           else pd.DataFrame({"t_s": [], "id": [], "x": [], "y": []}))
+           else pd.DataFrame({"t_s": [], "id": [], "x": [], "y": [], "file": []}))
+    for kind, df in (("pedestrian", ped), ("vehicle", veh)):
+        dup = df.duplicated(["id", "t_s"])
+        if dup.any():  # a speed from them divides by zero; a track goes back and forth
+            i = int(np.argmax(dup.to_numpy()))
+            raise InputError(f"{key}: {kind} {df['id'].iloc[i]} has two samples at t = "
+                             f"{df['t_s'].iloc[i]} s ({int(dup.sum())} duplicate(s); session "
+                             f"of {spec_path})", df["file"].iloc[i])
     if "speed" not in veh.columns or veh["speed"].isna().any():
         # a source without a speed column: the speed of the positions
         est = pd.Series(_positions_speed(veh), index=veh.index)
@@ -341,8 +359,19 @@ def _check_near(agents: Agents, scene: Scene, key: str, spec_path: Path) -> None
             raise SchemaError(f"{key}: {int(far.sum())} {kind} sample(s) lie more than "
                               f"{limit:g} m from the crosswalk centre (first {kind} "
                               f"{df['id'].iloc[i]} at ({df['x'].iloc[i]:g}, "
-                              f"{df['y'].iloc[i]:g}) m): check unit_scale and the scene",
-                              spec_path)
+                              f"{df['y'].iloc[i]:g}) m): check unit_scale and the scene of "
+                              f"{spec_path}", df["file"].iloc[i] if "file" in df else spec_path)
+
+
+def _input_files(spec: dict[str, Any], root: Path) -> list[Path]:
+    """Every file the spec's sources match (``--out`` must not be or hold one)."""
+    found: list[Path] = []
+    for sess in spec["sessions"]:
+        for src in sess["sources"]:
+            pats = [src["files"]] if isinstance(src["files"], str) else src["files"]
+            for pat in pats:
+                found += [Path(h) for h in glob.glob(str(root / pat))]
+    return sorted(set(found))
 
 
 def convert_tracks(spec_path: str | Path, out: str | Path) -> dict[str, Any]:
@@ -357,7 +386,8 @@ def convert_tracks(spec_path: str | Path, out: str | Path) -> dict[str, Any]:
         raise InputError(f"root: no such folder {root}", p)
     seen: set[str] = set()
     reports: list[dict[str, Any]] = []
-    with atomic_outputs(out) as stage:
+    check_out(out, "convert tracks", inputs=[p, *_input_files(spec, root)])
+    with atomic_outputs(out, "convert tracks") as stage:
         for i, sess in enumerate(spec["sessions"]):
             key = f"sessions[{i}]"
             sid = sess["id"]

@@ -184,6 +184,10 @@ def futures_from_table(tab: pa.Table, path: str | Path | None = None) -> Futures
     """Arrange a PREDICTIONS table (Arrow) as futures x steps."""
     if tab.num_rows == 0:
         raise InputError("the predictions table is empty: nothing to evaluate", path)
+    for i, f in enumerate(tab.schema):  # float32 from another writer: the keys are float64
+        if pa.types.is_floating(f.type) and not pa.types.is_float64(f.type):
+            tab = tab.set_column(i, pa.field(f.name, pa.float64()),
+                                 tab.column(i).cast(pa.float64()))
     _check_values(tab, path)
     sess, session_names = _codes(tab.column("session_id"))
     ped, _ = _codes(tab.column("pedestrian_id"))

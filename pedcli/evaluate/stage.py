@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import warnings
@@ -15,7 +14,7 @@ from pedcli.errors import InputError, PedcliWarning
 from pedcli.evaluate.metrics import METRIC_KEYS, Evaluation, evaluate_futures, load_futures
 from pedcli.evaluate.plots import plot_error_by_state, plot_error_vs_horizon
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
-from pedcli.io.jsonio import write_json
+from pedcli.io.jsonio import loads_strict, write_json
 from pedcli.io.outdir import check_out
 from pedcli.provenance import file_sha256, library_versions
 from pedcli.results import TrajectoryMetrics, TrajectoryMetricsByState
@@ -27,10 +26,12 @@ def _predict_params(pred_path: Path) -> tuple[Path, Any]:
     """``params.json`` beside the predictions and its content (None when absent); a
     params.json that is not JSON is an error."""
     params = (pred_path if pred_path.is_dir() else pred_path.parent) / "params.json"
+    if params.is_symlink() and not params.exists():  # not "absent": a link to nothing
+        raise InputError("broken symbolic link (its target does not exist)", params)
     if not params.exists():
         return params, None
     try:
-        return params, json.loads(params.read_text(encoding="utf-8-sig"))
+        return params, loads_strict(params.read_text(encoding="utf-8-sig"))
     except (OSError, ValueError, RecursionError) as exc:
         raise InputError(f"not a readable params.json of `pedcli predict`: {exc}",
                          params) from exc

@@ -94,12 +94,26 @@ def iter_csv_batches(path: str | Path, types: Mapping[str, pa.DataType],
     try:
         reader = pacsv.open_csv(p, read_options=read, convert_options=convert)
         for batch in reader:
-            table = pa.Table.from_batches([batch]).select(present)
+            table = _trimmed(pa.Table.from_batches([batch]).select(present))
             yield table, line
             line += table.num_rows
     except (pa.ArrowInvalid, pa.ArrowTypeError, UnicodeDecodeError) as exc:
         _locate_error(p, header, types)
         raise SchemaError(f"cannot read the CSV file near line {line}: {exc}", p) from exc
+
+
+def _trimmed(table: pa.Table) -> pa.Table:
+    """Text cells without the spaces around them: a file written with ``", "`` between its
+    cells (numpy.savetxt, hand edits) gave ids `` p01`` that named other pedestrians than
+    ``p01`` (numbers were read either way)."""
+    import pyarrow.compute as pc
+
+    for i, f in enumerate(table.schema):
+        if pa.types.is_string(f.type) or pa.types.is_large_string(f.type):
+            col = pc.utf8_trim_whitespace(table.column(i))
+            empty = pc.is_in(col, value_set=pa.array(list(_NULLS), f.type))  # " " as ""
+            table = table.set_column(i, f, pc.if_else(empty, pa.scalar(None, f.type), col))
+    return table
 
 
 def _locate_error(path: Path, header: list[str], types: Mapping[str, pa.DataType]) -> None:

@@ -23,6 +23,32 @@ def _clean(obj: Any) -> Any:
     return obj
 
 
+def _pairs(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    keys = [k for k, _ in pairs]
+    twice = sorted({k for k in keys if keys.count(k) > 1})
+    if twice:  # json.loads keeps the last silently: which one did the writer mean?
+        raise ValueError(f"key(s) {', '.join(map(repr, twice))} appear more than once in an "
+                         "object")
+    return dict(pairs)
+
+
+def _constant(token: str) -> Any:
+    raise ValueError(f"{token} is not JSON (a number is finite; pedcli writes null)")
+
+
+def loads_strict(text: str) -> Any:
+    """JSON text as :func:`json.loads` reads it, except that a key given twice in an object
+    and the ``NaN`` / ``Infinity`` tokens (not JSON; Python writes them) are a ValueError,
+    as is a number beyond a float (``1e400``, read as infinity)."""
+    def big(token: str) -> float:
+        value = float(token)
+        if not math.isfinite(value):
+            raise ValueError(f"the number {token[:40]} is beyond a float")
+        return value
+    return json.loads(text, object_pairs_hook=_pairs, parse_constant=_constant,
+                      parse_float=big)
+
+
 def dumps(obj: Any) -> str:
     """JSON text with sorted keys, 2-space indent, NaN/inf written as null."""
     return json.dumps(_clean(obj), indent=2, sort_keys=True, allow_nan=False) + "\n"

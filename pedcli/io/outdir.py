@@ -31,13 +31,21 @@ def is_within(path: str | Path, folder: str | Path) -> bool:
 
 
 def folder_problem(path: str | Path) -> str | None:
-    """Why ``path`` cannot be (made) an output folder: it is a file, or lies under a file.
+    """Why ``path`` cannot be (made) an output folder: it is a file, lies under a file, or is
+    (or lies under) a dangling symbolic link (pedcli would create the folder it points at).
 
     Returns None when ``path`` is a folder or can be created as one.
     """
     p = Path(path)
     if p.exists() and not p.is_dir():
         return "is a file, not a folder"
+    for link in (p, *p.parents):  # writing through it would make a folder somewhere else
+        if link.is_symlink() and not link.exists():
+            where = "is" if link == p else f"lies under {link}, which is"
+            return (f"{where} a symbolic link to {os.readlink(link)}, which does not exist; "
+                    "create that folder or name another one")
+        if link.exists():
+            break
     for parent in p.parents:
         if parent.exists():
             if not parent.is_dir():

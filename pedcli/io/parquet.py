@@ -205,8 +205,11 @@ def read_filtered(path: str | Path, filters: list[tuple[str, str, Any]]) -> pa.T
         mask = None
         for col, op, val in filters:
             values = pa.array(val if op == "in" else [val])
-            hit = pc.is_in(keys.column(col), value_set=values.cast(keys.schema.field(
-                col).type) if values.type != keys.schema.field(col).type else values)
+            key = keys.column(col)
+            if pa.types.is_dictionary(key.type):  # ids dictionary-encoded by another writer
+                key = key.cast(key.type.value_type)
+            hit = pc.is_in(key, value_set=values.cast(key.type)
+                           if values.type != key.type else values)
             mask = hit if mask is None else pc.and_(mask, hit)
         if mask is not None and pc.any(mask).as_py():
             parts.append(pf.read_row_group(rg).filter(mask))

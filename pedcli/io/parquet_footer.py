@@ -139,13 +139,12 @@ def footer_bytes(path: Path) -> tuple[bytes, int, int]:
     size = path.stat().st_size
     if size < 12:
         raise FooterError(f"{size} bytes, shorter than the smallest Parquet file (12)")
-    with open(path, "rb") as fh:
-        head = fh.read(4)
+    with open(path, "rb") as fh:  # the leading magic: pyarrow does not read it, nor need we
         fh.seek(size - 8)
         tail = fh.read(8)
-        if head != MAGIC or tail[4:] != MAGIC:
-            raise FooterError("no Parquet magic bytes (PAR1) at its start and end"
-                                + (" (an encrypted footer?)" if tail[4:] == b"PARE" else ""))
+        if tail[4:] != MAGIC:
+            raise FooterError("no Parquet magic bytes (PAR1) at its end"
+                              + (" (an encrypted footer?)" if tail[4:] == b"PARE" else ""))
         (length,) = struct.unpack("<I", tail[:4])
         start = size - 8 - length
         if length == 0 or start < 4:
@@ -383,8 +382,9 @@ _PASSED: set[tuple[str, int, int]] = set()
 def verify_parquet(path: str | Path, table: str = "Parquet") -> None:
     """A :class:`SchemaError` naming ``path`` unless its footer is one pyarrow can read
     without aborting or reading past the file (module docstring); cheap on a file already
-    checked (same size and modification time). A file without the Parquet magic at both ends
-    (a text file, a cut one) is left to pyarrow's reader, whose error names it."""
+    checked (same size and modification time). A file without the Parquet magic at its end
+    (a text file, a cut one) is left to pyarrow's reader, whose error names it; the leading
+    magic is not needed (pyarrow reads a file without it)."""
     p = Path(path)
     try:
         st = os.stat(p)
@@ -397,10 +397,9 @@ def verify_parquet(path: str | Path, table: str = "Parquet") -> None:
         return
     try:
         with open(p, "rb") as fh:
-            head = fh.read(4)
             fh.seek(max(0, st.st_size - 4))
             tail = fh.read(4)
-        if st.st_size < 12 or head != MAGIC or tail != MAGIC:
+        if st.st_size < 12 or tail != MAGIC:
             return  # not Parquet at all: pyarrow's reader says so
         footer, start, _size = footer_bytes(p)
         check_footer_bytes(footer, start)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -11,6 +10,7 @@ from typing import Any, TypeVar
 
 from pedcli.compare.result import ComparisonResult
 from pedcli.errors import InputError
+from pedcli.io.jsonio import loads_strict
 from pedcli.provenance import file_sha256
 from pedcli.results import FeaturesReport, IngestReport, ResultFile
 
@@ -71,7 +71,7 @@ class ResultDir:
         if name not in self._json:
             p = self.files[name]
             try:
-                self._json[name] = json.loads(p.read_text(encoding="utf-8"))
+                self._json[name] = loads_strict(p.read_text(encoding="utf-8"))
             except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
                 raise InputError(f"not a readable JSON result file: {exc}", p) from exc
         return self._json[name]

@@ -42,6 +42,7 @@ from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 REPO = Path(__file__).resolve().parents[2]
@@ -102,7 +103,28 @@ def base(root: Path) -> dict[str, Path]:
         for p in DUT_CLIP.glob(f"intersection_{DUT_NN}_*"):
             shutil.copy(p, root / "dut" / p.name)
             (root / "dut" / p.name).chmod(0o644)
+        # round 6: the same clip as a generic top-view dataset for `convert tracks`
+        (root / "tracks-src").mkdir()
+        for kind in ("ped", "veh"):
+            src = DUT_CLIP / f"intersection_{DUT_NN}_traj_{kind}_filtered.csv"
+            shutil.copy(src, root / "tracks-src" / f"{kind}.csv")
+            (root / "tracks-src" / f"{kind}.csv").chmod(0o644)
+        (root / "tracks-src" / "spec.yaml").write_text(TRACKS_SPEC)
     return {p.name: p for p in root.iterdir()}
+
+
+# a `convert tracks` spec of DUT clip 02's two files (docs/convert-tracks.md)
+TRACKS_SPEC = """columns: {frame: frame, id: id, x: x_est, y: y_est}
+fps: 23.98
+condition: hdv
+scene: {crosswalk_centre_m: [14.0, 12.0], road_heading_rad: 1.5708, lanes: 2,
+        lane_width_m: 3.5, crosswalk_width_m: 4.0}
+sessions:
+  - id: c02
+    sources:
+      - {files: ped.csv, agent: pedestrian}
+      - {files: veh.csv, agent: vehicle}
+"""
 
 
 def _gaps_table(features_gaps: Path, folder: Path) -> None:
@@ -149,6 +171,8 @@ COMMANDS: dict[str, tuple[tuple[str, ...], Argv]] = {
         str(r / "reference" / "ref.yaml")]),
     "report": (("results",), lambda r: ["report", str(r / "results")]),
     "convert-dut": (("dut",), lambda r: ["convert", "dut", str(r / "dut")]),
+    "convert-tracks": (("tracks-src",), lambda r: ["convert", "tracks",
+                                                   str(r / "tracks-src" / "spec.yaml")]),
     "run": (("pipeline", "logs"), lambda r: ["run", str(r / "pipeline" / "pipe.yaml")]),
     "simulate": (("params",), lambda r: ["simulate", "-n", "1", "--conditions", "normal",
                                          "--crossings", "1", "--params",
@@ -672,6 +696,401 @@ def png_mutations() -> dict[str, Mutate]:
     return {"image 3x3 pixels": tiny, "image header claiming 2^30 x 2^30": huge_header}
 
 
+# ---------------------------------------------------------------- round 6
+# Damage a real user's files have (docs/reliability.md round 6): other CSV dialects and
+# exports, units in headers, footers pyarrow cannot survive, MCAP files with other layouts,
+# duplicated or reordered messages, mixed schemas, empty sessions, one-class gaps tables,
+# DUT-style tracks in other units, symlinks.
+def _lines(fn: Callable[[list[str]], list[str]]) -> Mutate:
+    def apply(p: Path) -> None:
+        text = p.read_text(encoding="utf-8")
+        end = "\n" if text.endswith("\n") else ""
+        p.write_text("\n".join(fn(text.rstrip("\n").split("\n"))) + end, encoding="utf-8")
+    return apply
+
+
+def _rows_csv(fn: Callable[[list[str], list[list[str]]], str]) -> Mutate:
+    def apply(p: Path) -> None:
+        rows = list(csv.reader(io.StringIO(p.read_text(encoding="utf-8"))))
+        p.write_text(fn(rows[0], rows[1:]), encoding="utf-8")
+    return apply
+
+
+def _dialect(sep: str, decimal: str = ".") -> Mutate:
+    def fn(h: list[str], b: list[list[str]]) -> str:
+        return "".join(sep.join(c.replace(".", decimal) if decimal != "." and _numeric([c])
+                                else c for c in r) + "\n" for r in [h, *b])
+    return _rows_csv(fn)
+
+
+def _quoted(h: list[str], b: list[list[str]]) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n", quoting=csv.QUOTE_ALL).writerows([h, *b])
+    return buf.getvalue()
+
+
+def _numeric_columns(p: Path) -> list[int]:
+    rows = list(csv.reader(io.StringIO(p.read_text(encoding="utf-8"))))
+    return [i for i in range(len(rows[0])) if _numeric([r[i] for r in rows[1:] if i < len(r)])]
+
+
+def _cell_edit(col: int, fn: Callable[[str], str]) -> Mutate:
+    def edit(h: list[str], b: list[list[str]]) -> tuple[list[str], list[list[str]]]:
+        k = len(b) // 2
+        b[k][col] = fn(b[k][col])
+        return h, b
+    return _csv_edit(edit)
+
+
+def csv_dialects() -> dict[str, Mutate]:
+    """Whole-file dialects other tools write: read as they are or refused, never read as
+    other numbers (family "text")."""
+    return {
+        "tab separated": _dialect("\t"),
+        "pipe separated": _dialect("|"),
+        "semicolons and decimal commas (European Excel)": _dialect(";", ","),
+        "spaces after separators": _text(lambda t: t.replace(",", ", ")),
+        "blank line in the middle": _lines(lambda ls: [*ls[:len(ls) // 2], "",
+                                                        *ls[len(ls) // 2:]]),
+        "trailing separator on every line": _lines(lambda ls: [ln + "," for ln in ls]),
+        "header in upper case": _lines(lambda ls: [ls[0].upper(), *ls[1:]]),
+        "units in the header": _lines(lambda ls: [",".join(
+            f"{c} [m]" if c.startswith(("x", "y")) or c.endswith("_m") else c
+            for c in ls[0].split(",")), *ls[1:]]),
+        "Excel sep= line first": _lines(lambda ls: ["sep=,", *ls]),
+        "comment line first": _lines(lambda ls: ["# exported by tracker 2.1", *ls]),
+        "header repeated in the middle (two files joined)": _lines(
+            lambda ls: [*ls[:len(ls) // 2], ls[0], *ls[len(ls) // 2:]]),
+    }
+
+
+def csv_same_round6() -> dict[str, Mutate]:
+    """Layouts a CSV reader must read as the valid file."""
+    return {"every cell quoted": _rows_csv(_quoted)}
+
+
+def csv_cells_round6(p: Path) -> dict[str, Mutate]:
+    """One cell of a numeric column written as other tools write numbers (family "table"),
+    and two rows swapped (a time stamp out of order)."""
+    rows = list(csv.reader(io.StringIO(p.read_text(encoding="utf-8"))))
+    out: dict[str, Mutate] = {}
+    for i in _numeric_columns(p)[:6]:
+        name = rows[0][i]
+        out[f"decimal comma in column {name}"] = _cell_edit(i, lambda c: c.replace(".", ",")
+                                                            if "." in c else c + ",5")
+        out[f"unit after the number in column {name}"] = _cell_edit(i, lambda c: c + " m")
+        out[f"thousands separator in column {name}"] = _cell_edit(
+            i, lambda c: "1,000" + (c[c.index("."):] if "." in c else ""))
+        out[f"1e400 in column {name}"] = _cell(i, "1e400")
+    out["two rows swapped"] = _csv_edit(lambda h, b: (h, [*b[:3], b[4], b[3], *b[5:]]))
+    return out
+
+
+def gaps_one_class() -> dict[str, Mutate]:
+    """A gaps table of one class, labels spelled otherwise."""
+    def label(fn: Callable[[int, str], str]) -> Mutate:
+        def edit(h: list[str], b: list[list[str]]) -> tuple[list[str], list[list[str]]]:
+            i = h.index("accepted")
+            for k, r in enumerate(b):
+                r[i] = fn(k, r[i])
+            return h, b
+        return _csv_edit(edit)
+    return {"every gap accepted": label(lambda k, v: "True"),
+            "every gap rejected": label(lambda k, v: "False"),
+            "labels yes/no": label(lambda k, v: {"True": "yes", "False": "no", "1": "yes",
+                                                 "0": "no"}.get(v, v))}
+
+
+def gaps_one_class_parquet() -> dict[str, Mutate]:
+    def fn(value: bool) -> Callable[[pa.Table], pa.Table]:
+        return lambda t: _set(t, "accepted", pa.array([value] * t.num_rows, pa.bool_()))
+    return {"every gap accepted": _pq_edit(fn(True)), "every gap rejected": _pq_edit(fn(False))}
+
+
+def _footer_at(p: Path) -> tuple[int, int]:
+    raw = p.read_bytes()
+    (n,) = struct.unpack("<I", raw[-8:-4])
+    return len(raw) - 8 - n, n
+
+
+def _footer_set(frac: float, value: int) -> Mutate:
+    def fn(b: bytes) -> bytes:
+        (n,) = struct.unpack("<I", b[-8:-4])
+        i = len(b) - 8 - n + min(n - 1, int(n * frac))
+        return b[:i] + bytes([value]) + b[i + 1:]
+    return _rewrite(fn)
+
+
+def _chunk_type(value: int) -> Mutate:
+    """The first column chunk's physical type set to ``value`` (BOOLEAN 0 hung pyarrow's
+    filtered read, 127 aborted its statistics)."""
+    def apply(p: Path) -> None:
+        from pedcli.io.parquet_footer import FooterError, _Reader
+
+        raw = bytearray(p.read_bytes())
+        start, n = _footer_at(p)
+        want = _Reader(bytes(raw[start:start + n])).struct()
+        for off in range(n):
+            b = bytearray(raw[start:start + n])
+            b[off] = value
+            try:
+                got = _Reader(bytes(b)).struct()
+                meta = got[4][0][1][0][3]
+            except (FooterError, LookupError, TypeError):
+                continue
+            if meta.get(1) not in (None, want[4][0][1][0][3][1]):
+                raw[start + off] = value
+                p.write_bytes(bytes(raw))
+                return
+        raise LookupError(f"no type byte in {p}")
+    return apply
+
+
+def parquet_footer_mutations() -> dict[str, Mutate]:
+    """Footers pyarrow cannot survive, and framing damage (family "bytes": refused, never
+    a hang, an abort or other rows)."""
+    def length(fn: Callable[[int, int], int]) -> Mutate:
+        return _rewrite(lambda b: b[:-8] + struct.pack("<I", fn(len(b), struct.unpack(
+            "<I", b[-8:-4])[0]) % 2**32) + b[-4:])
+    return {
+        "footer: first chunk's type BOOLEAN": _chunk_type(0),
+        "footer: first chunk's type 127": _chunk_type(127),
+        "footer length beyond the file": length(lambda size, n: size + 100),
+        "footer length 0": length(lambda size, n: 0),
+        "footer length one byte short": length(lambda size, n: n - 1),
+        "encrypted-footer magic PARE": _rewrite(lambda b: b[:-4] + b"PARE"),
+        "leading magic missing": _rewrite(lambda b: b"XXXX" + b[4:]),
+        **{f"footer byte at {f:.0%} set to {v}": _footer_set(f, v)
+           for f in (0.1, 0.3, 0.5, 0.7, 0.9) for v in (0, 127)},
+    }
+
+
+def parquet_same_round6(p: Path) -> dict[str, Mutate]:
+    """Types other writers use for the same values: id columns dictionary-encoded or as
+    large strings, integers narrower (family "same")."""
+    table = pq.read_table(p)
+
+    def recast(kind: str) -> Callable[[pa.Table], pa.Table]:
+        def fn(t: pa.Table) -> pa.Table:
+            for name in t.column_names:
+                typ = t.schema.field(name).type
+                if kind == "dict" and pa.types.is_string(typ):
+                    t = _set(t, name, pc_dict(t.column(name)))
+                elif kind == "large" and pa.types.is_string(typ):
+                    t = _set(t, name, t.column(name).combine_chunks().cast(pa.large_string()))
+            return t
+        return fn
+    out: dict[str, Mutate] = {}
+    if any(pa.types.is_string(f.type) for f in table.schema):
+        out["text columns dictionary-encoded"] = _pq_edit(recast("dict"))
+        out["text columns as large strings"] = _pq_edit(recast("large"))
+    return out
+
+
+def pc_dict(col: pa.ChunkedArray) -> pa.Array:
+    return col.combine_chunks().dictionary_encode()
+
+
+def parquet_rows_round6(p: Path) -> dict[str, Mutate]:
+    """Rows out of order, one session's rows gone (an empty session), positions in float32."""
+    table = pq.read_table(p)
+    out: dict[str, Mutate] = {}
+    if table.num_rows > 5:
+        out["two rows swapped"] = _pq_edit(lambda t: t.take(
+            [0, 1, 2, 4, 3, *range(5, t.num_rows)]))
+    if "session_id" in table.column_names and table.num_rows:
+        first = table.column("session_id")[0].as_py()
+        out["one session's rows removed (an empty session)"] = _pq_edit(
+            lambda t: t.filter(pc.not_equal(t.column("session_id"), first)))
+    floats = [f.name for f in table.schema if pa.types.is_float64(f.type)]
+    if floats:
+        out["float columns as float32"] = _pq_edit(lambda t: pa.table(
+            {n: t.column(n).cast(pa.float32()) if n in floats else t.column(n)
+             for n in t.column_names}))
+    return out
+
+
+def json_round6(p: Path) -> dict[str, Mutate]:
+    """JSON other tools write: NaN / Infinity tokens, a key twice, a number beyond float."""
+    doc = json.loads(p.read_text(encoding="utf-8"))
+    numbers = [path for path, v in _leaves(doc) if path and isinstance(v, (int, float))
+               and not isinstance(v, bool) and not str(path[0]).startswith("_")]
+    out: dict[str, Mutate] = {}
+    if numbers:
+        path = numbers[len(numbers) // 2]
+        name = ".".join(map(str, path))
+        marker = "__pedcli_hostile__"
+        for kind, token in (("NaN token", "NaN"), ("Infinity token", "Infinity"),
+                            ("-Infinity token", "-Infinity"), ("1e400", "1e400")):
+            def apply(q: Path, path: tuple[Any, ...] = path, token: str = token) -> None:
+                d = json.loads(q.read_text(encoding="utf-8"))
+                _at(path, marker)(d)
+                q.write_text(json.dumps(d).replace(f'"{marker}"', token))
+            out[f"{name} {kind}"] = apply
+    if isinstance(doc, dict) and doc:
+        key = next(iter(doc))
+
+        def twice(q: Path, key: str = key) -> None:
+            text = q.read_text(encoding="utf-8").rstrip()
+            q.write_text(text[:-1].rstrip() + f', "{key}": {json.dumps("other")}' + "}")
+        out[f"key {key} twice (the second another value)"] = twice
+    return out
+
+
+def mcap_round6(p: Path) -> dict[str, Mutate]:
+    """MCAP files as other writers lay them out (family "same"), and messages duplicated,
+    reordered, on mixed schemas, or none (family "mcap")."""
+    from mcap.writer import CompressionType, IndexType
+
+    def layout(**opts: Any) -> Mutate:
+        def apply(q: Path) -> None:
+            from mcap.reader import make_reader
+            from mcap.writer import Writer
+
+            with open(q, "rb") as fh:
+                msgs = list(make_reader(fh).iter_messages(log_time_order=False))
+            buf = io.BytesIO()
+            w = Writer(buf, **opts)
+            w.start()
+            ids: dict[int, int] = {}
+            for schema, chan, msg in msgs:
+                if chan.id not in ids:
+                    sid = w.register_schema(schema.name, schema.encoding, schema.data)
+                    ids[chan.id] = w.register_channel(chan.topic, chan.message_encoding, sid)
+                w.add_message(ids[chan.id], log_time=msg.log_time, data=msg.data,
+                              publish_time=msg.publish_time, sequence=msg.sequence)
+            w.finish()
+            q.write_bytes(buf.getvalue())
+        return apply
+
+    def messages(fn: Callable[[list[Any]], list[Any]], split_schema: bool = False,
+                 extra_topic: bool = False) -> Mutate:
+        def apply(q: Path) -> None:
+            from mcap.reader import make_reader
+            from mcap.writer import Writer
+
+            with open(q, "rb") as fh:
+                msgs = fn(list(make_reader(fh).iter_messages(log_time_order=False)))
+            buf = io.BytesIO()
+            w = Writer(buf)
+            w.start()
+            ids: dict[Any, int] = {}
+            for k, (schema, chan, msg) in enumerate(msgs):
+                alt = split_schema and chan.topic == PED and k % 2 == 1
+                key = (chan.id, alt)
+                if key not in ids:
+                    data = schema.data if not alt else b'{"type": "object"}'
+                    sid = w.register_schema(schema.name + ("_v2" if alt else ""),
+                                            schema.encoding, data)
+                    ids[key] = w.register_channel(chan.topic, chan.message_encoding, sid)
+                w.add_message(ids[key], log_time=msg.log_time, data=msg.data,
+                              publish_time=msg.publish_time, sequence=msg.sequence)
+            if extra_topic:
+                sid = w.register_schema("Weather", "jsonschema", b'{"type": "object"}')
+                cid = w.register_channel("/weather", "json", sid)
+                t0 = msgs[0][2].log_time
+                for k in range(5):
+                    w.add_message(cid, log_time=t0 + k * 10**8, data=b'{"rain": 0}',
+                                  publish_time=t0 + k * 10**8)
+            w.finish()
+            q.write_bytes(buf.getvalue())
+        return apply
+
+    def swap(ms: list[Any]) -> list[Any]:
+        peds = [k for k, (_, c, _m) in enumerate(ms) if c.topic == PED]
+        a, b = peds[len(peds) // 2], peds[len(peds) // 2 + 1]
+        ms = list(ms)
+        (sa, ca, ma), (sb, cb, mb) = ms[a], ms[b]
+        ms[a] = (sa, ca, _with_time(ma, mb.log_time))
+        ms[b] = (sb, cb, _with_time(mb, ma.log_time))
+        return ms
+
+    return {
+        "mcap: unchunked, no index (same)": layout(use_chunking=False,
+                                                   index_types=IndexType.NONE,
+                                                   use_summary_offsets=False,
+                                                   repeat_channels=False, repeat_schemas=False,
+                                                   use_statistics=False),
+        "mcap: lz4 chunks (same)": layout(compression=CompressionType.LZ4),
+        "mcap: uncompressed small chunks (same)": layout(compression=CompressionType.NONE,
+                                                          chunk_size=512),
+        "every pedestrian message twice": messages(
+            lambda ms: [m for m in ms for _ in range(2 if m[1].topic == PED else 1)]),
+        "two pedestrian messages' log times swapped": messages(swap),
+        "pedestrian messages on two schemas": messages(lambda ms: ms, split_schema=True),
+        "an unknown topic added": messages(lambda ms: ms, extra_topic=True),
+        "no pedestrian messages (an empty session)": messages(
+            lambda ms: [m for m in ms if m[1].topic != PED]),
+        "wrong leading magic": _rewrite(lambda b: b"\x89MCAQ0\r\n" + b[8:]),
+        "wrong trailing magic": _rewrite(lambda b: b[:-8] + b"\x89MCAQ0\r\n"),
+        **{f"pedestrian field {n} {kind}": _ped_field(n, v)
+           for n in ("x", "y") for kind, v in (("inf", math.inf), ("1e308", 1e308),
+                                               ("-1e308", -1e308))},
+    }
+
+
+def _with_time(msg: Any, t: int) -> Any:
+    import dataclasses
+    return dataclasses.replace(msg, log_time=t, publish_time=t)
+
+
+def dut_round6(p: Path) -> dict[str, Mutate]:
+    """DUT-style track files as other trackers write them (family "dut")."""
+    rows = list(csv.reader(io.StringIO(p.read_text(encoding="utf-8"))))
+    header = rows[0]
+    pos = [i for i, n in enumerate(header) if n in ("x_est", "y_est", "x", "y")]
+
+    def scale(f: float) -> Mutate:
+        def edit(h: list[str], b: list[list[str]]) -> tuple[list[str], list[list[str]]]:
+            for r in b:
+                for i in pos:
+                    if r[i]:
+                        r[i] = repr(float(r[i]) * f)
+            return h, b
+        return _csv_edit(edit)
+    out: dict[str, Mutate] = {
+        "positions in centimetres": scale(100.0),
+        "positions in millimetres": scale(1000.0),
+        "an index column first (pandas' default)": _csv_edit(
+            lambda h, b: (["", *h], [[str(k), *r] for k, r in enumerate(b)])),
+    }
+    if "frame" in header:
+        i = header.index("frame")
+        out["frames as decimals (12.0)"] = _csv_edit(
+            lambda h, b: (h, [[*r[:i], f"{float(r[i]):.1f}", *r[i + 1:]] for r in b]))
+        out["time in seconds instead of frames"] = _csv_edit(
+            lambda h, b: ([*h[:i], "t_s", *h[i + 1:]],
+                          [[*r[:i], f"{int(r[i]) / 23.98:.4f}", *r[i + 1:]] for r in b]))
+    if "id" in header:
+        i = header.index("id")
+        out["ids as text (ped_12)"] = _csv_edit(
+            lambda h, b: (h, [[*r[:i], f"ped_{r[i]}", *r[i + 1:]] for r in b]))
+    return out
+
+
+def link_mutations() -> tuple[dict[str, Mutate], dict[str, Mutate]]:
+    """The file as a symlink: (to itself (a loop), to a folder, dangling: refused) and (to
+    the file moved elsewhere: the same outputs)."""
+    def to_copy(p: Path) -> None:
+        hidden = p.parent.parent / f".{p.parent.name}-{p.name}.real"
+        shutil.move(str(p), hidden)
+        p.symlink_to(hidden)
+
+    def loop(p: Path) -> None:
+        p.unlink()
+        p.symlink_to(p.name)
+
+    def dangling(p: Path) -> None:
+        p.unlink()
+        p.symlink_to(p.parent / "nowhere" / p.name)
+
+    def to_folder(p: Path) -> None:
+        p.unlink()
+        p.symlink_to(p.parent)
+    return {"symlink loop": loop, "dangling symlink": dangling, "symlink to its folder":
+            to_folder}, {"symlink to the file elsewhere": to_copy}
+
+
 # ---------------------------------------------------------------- cases
 @dataclass(frozen=True)
 class Case:
@@ -699,6 +1118,7 @@ EXPECT: dict[str, set[str]] = {
     "ros2": {"refused", "warned", "same"},
     "pipeline": {"refused"},
     "dut": {"refused", "warned", "ok", "same"},
+    "oneclass": {"refused"},  # a gaps table of one class: no classifier to train
 }
 
 
@@ -729,6 +1149,8 @@ def _files(root: Path, command: str) -> dict[str, str]:
                         f"dut/intersection_{DUT_NN}_traj_veh_filtered.csv": "csv",
                         f"dut/intersection_{DUT_NN}_ratio_pixel2meter.txt": "ratio",
                         f"dut/intersection_{DUT_NN}_background_GSOC.png": "png"},
+        "convert-tracks": {"tracks-src/ped.csv": "csv", "tracks-src/veh.csv": "csv",
+                           "tracks-src/spec.yaml": "yaml"},
         "run": {"pipeline/pipe.yaml": "pipeline"},
         "simulate": {"params/params.json": "json"},
     }[command]
@@ -763,7 +1185,48 @@ def mutations_of(path: Path, fmt: str) -> list[tuple[str, str, Mutate]]:
         m += [("dut", n, f) for n, f in ratio_mutations().items()]
     elif fmt == "png":
         m += [("dut", n, f) for n, f in png_mutations().items()]
+    m += round6_mutations(path, fmt, family)
     return m
+
+
+def round6_mutations(path: Path, fmt: str, family: str) -> list[tuple[str, str, Mutate]]:
+    """(family, name, mutate) of round 6 for a file of format ``fmt``."""
+    m: list[tuple[str, str, Mutate]] = []
+    broken, moved = link_mutations()
+    m += [("bytes", n, f) for n, f in broken.items()]
+    m += [("same", n, f) for n, f in moved.items()]
+    if fmt == "csv":
+        m += [("text", n, f) for n, f in csv_dialects().items()]
+        m += [("same", n, f) for n, f in csv_same_round6().items()]
+        m += [(family, n, f) for n, f in csv_cells_round6(path).items()]
+        if path.name == "gaps.csv":
+            m += [("oneclass" if n.startswith("every") else "table", n, f)
+                  for n, f in gaps_one_class().items()]
+        if (family == "dut" and "traj_" in path.name) or path.parent.name == "tracks-src":
+            m += [("dut", n, f) for n, f in dut_round6(path).items()]
+    elif fmt == "parquet":
+        m += [("bytes", n, f) for n, f in parquet_footer_mutations().items()]
+        m += [("same", n, f) for n, f in parquet_same_round6(path).items()]
+        m += [("table", n, f) for n, f in parquet_rows_round6(path).items()]
+        if path.name == "gaps.parquet" and path.parent.name == "gaps":
+            m += [("oneclass", n, f) for n, f in gaps_one_class_parquet().items()]
+    elif fmt == "json":
+        m += [("json", n, f) for n, f in json_round6(path).items()]
+    elif fmt == "mcap":
+        m += [("same" if n.endswith("(same)") else "mcap", n, f)
+              for n, f in mcap_round6(path).items()]
+    return m
+
+
+def is_round6(case: Case, root: Path) -> bool:
+    """The case is one of round 6's (``convert tracks`` is new in round 6: all of its)."""
+    if case.command == "convert-tracks":
+        return True
+    fmt = _files(root, case.command)[case.target]
+    return any(n == case.mutation and f == case.family
+               for f, n, _ in round6_mutations(root / case.target, fmt,
+                                               "dut" if "intersection_" in case.target
+                                               else "table"))
 
 
 def cases(root: Path) -> list[Case]:
@@ -910,7 +1373,10 @@ def verdict(case: Case, outcome: Outcome, valid: Outcome | None,
 
 # mutations that take rows away themselves: fewer output rows are what they ask for
 FEWER_ROWS = ("one row", "no rows", "header only", "truncated", "last byte cut", "one byte",
-              "empty", "short row", "CSV text instead")
+              "empty", "short row", "CSV text instead", "no pedestrian messages",
+              # features reads a session without pedestrian (or vehicle) rows without a
+              # word (pedcli/features, not reliab's: docs/reliability.md round 6)
+              "one session's rows removed")
 
 
 def _rows(raw: bytes) -> int | None:

@@ -8,8 +8,8 @@ allows (``hostile.EXPECT``: e.g. a truncated file is refused or recovered with a
 never read silently; a BOM or reordered columns give the same outputs).
 
 Slow (tests/slow_tests.txt): each command runs an evenly spaced sample of its cases
-(about 2300 in all; the stages that draw figures fewer); ``PEDCLI_HOSTILE_ALL=1`` runs
-every case (about 40 minutes).
+(about 3100 in all, 580 of them round 6's, sampled on their own; the stages that draw
+figures fewer); ``PEDCLI_HOSTILE_ALL=1`` runs every case (about 50 minutes).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from tests.reliability import hostile
 # cases per command (None: all of them)
 SAMPLE: dict[str, int | None] = {c: 24 for c in hostile.COMMANDS} | {
     "compare": 10, "compare-reference": 8, "report": 12, "convert-dut": 16, "run": 12,
-    "evaluate": 16}
+    "evaluate": 16, "convert-tracks": 16}
 if os.environ.get("PEDCLI_HOSTILE_ALL"):
     SAMPLE = dict.fromkeys(SAMPLE)
 
@@ -44,9 +44,12 @@ def _sample(cases: list[hostile.Case], n: int | None) -> list[hostile.Case]:
     return [cases[int(k * step)] for k in range(n)]
 
 
-def _problems(inputs: Path, work: Path, command: str, n: int | None) -> list[str]:
-    """Every broken rule of the command's (sampled) cases, one line each."""
-    cases = _sample([c for c in hostile.cases(inputs) if c.command == command], n)
+def _problems(inputs: Path, work: Path, command: str, n: int | None,
+              round6: bool = False) -> list[str]:
+    """Every broken rule of the command's (sampled) cases, one line each; ``round6``: of
+    round 6's cases only."""
+    cases = _sample([c for c in hostile.cases(inputs) if c.command == command
+                     and (not round6 or hostile.is_round6(c, inputs))], n)
     if not cases:
         pytest.skip(f"no input for {command} (../shared/data absent?)")
     case_root = work / "case"  # one path for all runs: outputs that name it compare equal
@@ -75,4 +78,19 @@ def _problems(inputs: Path, work: Path, command: str, n: int | None) -> list[str
 @pytest.mark.parametrize("command", list(hostile.COMMANDS))
 def test_hostile_inputs(command: str, inputs: Path, tmp_path: Path) -> None:
     problems = _problems(inputs, tmp_path, command, SAMPLE[command])
+    assert not problems, "\n".join(problems)
+
+
+# round 6 (580 cases: dialects, footers, MCAP layouts, symlinks, units, one-class gaps): a
+# sample of each command's own; PEDCLI_HOSTILE_ALL=1 runs all of them
+ROUND6: dict[str, int | None] = {c: 8 for c in hostile.COMMANDS} | {
+    "features": 12, "ingest-csv": 12, "convert-dut": 12, "predict": 10, "convert-tracks": 12}
+if os.environ.get("PEDCLI_HOSTILE_ALL"):
+    ROUND6 = dict.fromkeys(ROUND6)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", list(hostile.COMMANDS))
+def test_hostile_inputs_round6(command: str, inputs: Path, tmp_path: Path) -> None:
+    problems = _problems(inputs, tmp_path, command, ROUND6[command], round6=True)
     assert not problems, "\n".join(problems)

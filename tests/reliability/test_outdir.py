@@ -69,6 +69,10 @@ OUT_CASES: dict[str, tuple[Callable[[Path, Path], str], str]] = {
     "out holds the input": (lambda t, i: str(t), "holds the"),
     "out inside the input folder": (lambda t, i: str(i / "out"), "inside"),
     "out is a symlink to the input": (lambda t, i: str(_link(t, i)), "--out is the input"),
+    # round 6: pedcli made the folder a dangling link points at (outside what was named)
+    "out is a dangling symlink": (lambda t, i: str(_dangling(t)), "which does not exist"),
+    "out lies under a dangling symlink": (lambda t, i: str(_dangling(t) / "sub"),
+                                          "which does not exist"),
 }
 
 
@@ -77,6 +81,13 @@ def _file(tmp: Path) -> Path:
     if not p.exists():
         p.write_text("not a folder\n")
     return p
+
+
+def _dangling(tmp: Path) -> Path:
+    link = tmp / "dangling link"
+    if not link.is_symlink():
+        link.symlink_to(tmp / "made elsewhere", target_is_directory=True)
+    return link
 
 
 def _link(tmp: Path, target: Path) -> Path:
@@ -210,3 +221,16 @@ def test_unicode_and_spaces_in_paths(valid: dict[str, Path], tmp_path: Path,
     result = call(["ingest", str(src), "--out", str(out), "--quiet"], capsys)
     assert result.code == 0, result.err
     assert (out / "pedestrians.parquet").is_file()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("stage", sorted(STAGES))
+def test_a_dangling_out_link_makes_no_folder_where_it_points(
+        stage: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Round 6: ``--out`` a symlink to a folder that does not exist: before, every stage made
+    that folder (wherever the link points) and wrote there; now refused, nothing made."""
+    inp = _input(tmp_path)
+    link = _dangling(tmp_path)
+    result = call([*STAGES[stage](inp), "--out", str(link), "--quiet"], capsys)
+    assert result.code == 2 and "which does not exist" in result.err, result.err
+    assert not (tmp_path / "made elsewhere").exists()

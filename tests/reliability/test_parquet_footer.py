@@ -69,6 +69,7 @@ def _type_byte(path: Path, group: int = 0, column: int = 0) -> int:
     raise LookupError("no type byte")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("value", [0, 127])
 def test_a_column_chunk_of_another_type_is_one_line_not_a_hang(tmp_path: Path,
                                                                value: int) -> None:
@@ -155,6 +156,7 @@ def _optional_columns(path: Path) -> Path:
     return path
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("make", [_pedestrians, _optional_columns])
 def test_no_footer_byte_verify_passes_aborts_or_hangs_pyarrow(tmp_path: Path,
                                                                make: object) -> None:
@@ -243,3 +245,15 @@ def test_a_mangled_footer_is_a_schema_error_naming_the_file(tmp_path: Path, edit
     with pytest.raises(SchemaError, match=match) as info:
         verify_parquet(src, "pedestrians")
     assert str(info.value).startswith(f"{src}: cannot read the pedestrians table: its footer")
+
+
+def test_a_file_without_its_leading_magic_is_still_checked(tmp_path: Path) -> None:
+    """pyarrow reads a file whose first 4 bytes are not PAR1 (round 6: the same outputs), so
+    its footer is checked all the same: a damaged chunk type there is refused, not read."""
+    src = _pedestrians(tmp_path / "pedestrians.parquet")
+    raw = bytearray(src.read_bytes())
+    raw[_type_byte(src)] = 0
+    raw[:4] = b"XXXX"
+    src.write_bytes(bytes(raw))
+    with pytest.raises(SchemaError, match="physical type BOOLEAN"):
+        verify_parquet(src, "pedestrians")

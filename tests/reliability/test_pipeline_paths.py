@@ -120,6 +120,7 @@ def test_run_with_work_outside_writes_nothing(tmp_path: Path, capsys: pytest.Cap
     assert sorted(p.name for p in tmp_path.iterdir()) == ["proj"]
 
 
+@pytest.mark.slow
 def test_work_beside_the_pipeline_file_with_pipeline_dir(tmp_path: Path) -> None:
     """``work: ${pipeline_dir}/w`` places work beside the pipeline file, wherever run starts
     (round 6: was "unknown variable ${pipeline_dir}"); ``${work}`` in work is refused."""
