@@ -19,7 +19,7 @@ from typing import Any, ClassVar, TypeVar
 
 from pedcli.errors import InputError, SchemaError
 from pedcli.io import jsonio
-from pedcli.io.jsonio import dumps, write_json
+from pedcli.io.jsonio import dumps, loads_strict, write_json
 
 R = TypeVar("R", bound="ResultFile")
 
@@ -65,7 +65,7 @@ class ResultFile:
         the file and the key if it does not follow the schema)."""
         p = Path(path)
         try:
-            data = json.loads(p.read_text(encoding="utf-8-sig"))  # a BOM an editor wrote
+            data = loads_strict(p.read_text(encoding="utf-8-sig"))  # a BOM an editor wrote
         except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
             raise InputError(f"not a readable JSON result file: {exc}", p) from exc
         check(cls, data, p)

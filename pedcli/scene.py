@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from pedcli.errors import SceneError
+from pedcli.io.jsonio import loads_strict
 
 # Upper ends of a scene's sizes: far beyond any real road, they stop a typo or a unit error
 # (a width in millimetres, 10**30 lanes) from reaching the stages as a road no data fits.
@@ -178,12 +179,14 @@ def load_scene_json(path: str | Path) -> Scene:
     if not p.exists():
         raise SceneError("no scene.json; every CSV session needs one", p)
     try:
-        obj = json.loads(p.read_text(encoding="utf-8-sig"))  # a BOM some editors write
+        obj = loads_strict(p.read_text(encoding="utf-8-sig"))  # a BOM some editors write
     except UnicodeDecodeError as exc:
         raise SceneError(f"scene.json is not UTF-8 text: {exc}", p) from exc
     except json.JSONDecodeError as exc:
         raise SceneError(f"not valid JSON (line {exc.lineno}, column {exc.colno}): {exc.msg}",
                          p) from exc
+    except ValueError as exc:  # a key given twice, NaN or Infinity (loads_strict)
+        raise SceneError(f"not a scene: {exc}", p) from exc
     except RecursionError as exc:
         raise SceneError("not a scene: JSON nested too deeply to read", p) from exc
     return parse_scene(obj, p)

@@ -62,6 +62,18 @@ def test_bad_file_names_file_and_key(tmp_path: Path, cls: type[ResultFile], cont
     assert cls.FILE in str(info.value)
 
 
+@pytest.mark.parametrize("text", ['{"protocol": {}, "protocol": {}, "rows": []}',
+                                  '{"protocol": {"x": Infinity}, "rows": []}'])
+def test_a_key_twice_or_a_non_finite_number_is_refused(tmp_path: Path, text: str) -> None:
+    from pedcli.errors import InputError
+
+    path = tmp_path / TrajectoryMetrics.FILE
+    path.write_text(text)
+    with pytest.raises(InputError, match="not a readable JSON result file") as info:
+        TrajectoryMetrics.load(path)
+    assert TrajectoryMetrics.FILE in str(info.value)
+
+
 def test_an_absent_optional_block_is_left_out_of_the_file(tmp_path: Path) -> None:
     from pedcli.results import DutBreakdown
 

@@ -39,6 +39,18 @@ def test_scene_json_not_json(tmp_path):
     assert str(p) in str(info.value)
 
 
+@pytest.mark.parametrize(("text", "fragment"), [
+    ('{"lane_width_m": 3.5, "lane_width_m": 4.0}', "more than once"),
+    ('{"lane_width_m": NaN}', "NaN is not JSON"),
+])
+def test_scene_json_with_a_key_twice_or_nan_is_refused(tmp_path, text, fragment):
+    p = tmp_path / "scene.json"
+    p.write_text(text)
+    with pytest.raises(SceneError, match=fragment) as info:
+        load_scene_json(p)
+    assert str(p) in str(info.value)
+
+
 def test_a_complete_scene_has_no_notes():
     assert parse_scene(GOOD).notes == ()
 

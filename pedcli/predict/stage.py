@@ -44,7 +44,16 @@ from pedcli.predict.origins import (
 from pedcli.predict.states import STATE_NAMES
 from pedcli.predict.tracking import TrackingParams, TrackReport
 from pedcli.provenance import file_sha256, library_versions
-from pedcli.tables import GAP_FEATURES, GAZE, PEDESTRIANS, PREDICTIONS, SESSIONS, VEHICLES
+from pedcli.tables import (
+    GAP_FEATURES,
+    GAZE,
+    PEDESTRIANS,
+    PREDICTIONS,
+    SESSIONS,
+    TRUTH_ACTIONS,
+    TRUTH_GAPS,
+    VEHICLES,
+)
 
 CHUNK_ORIGINS = 2048
 MAX_GROUP_SESSIONS = 64
@@ -368,7 +377,8 @@ def run_predict(tracks: str | Path, out_dir: str | Path, config: PredictConfig |
         model_path = resolve_model_path(cfg.model)
         model_hash = file_sha256(model_path)
         model = ModelFile(str(model_path), model_hash)
-    params = {**cfg.params(model_path, model_hash), "library_versions": library_versions()}
+    params = {**cfg.params(model_path, model_hash), "data_origin": tracks_origin(tracks),
+              "library_versions": library_versions()}
     op = cfg.origins
     # one BLAS thread here too (workers already have one): the matrices are small, and
     # idle BLAS threads spinning on the other core only cost CPU
@@ -387,6 +397,16 @@ def run_predict(tracks: str | Path, out_dir: str | Path, config: PredictConfig |
                 f"history before an origin (origins every {op.stride_s:g} s)"), stacklevel=2)
         return _predict_and_write(_Origins(batch, report, per_session), pool, out_dir,
                                   cfg, model, params, progress)
+
+
+def tracks_origin(tracks: Path) -> str:
+    """"simulated" when the tracks hold simulator truth rows (``truth_actions`` or
+    ``truth_gaps``, which ingest keeps from simulated logs), else "recorded"."""
+    for spec in (TRUTH_ACTIONS, TRUTH_GAPS):
+        path = tracks / f"{spec.name}.parquet"
+        if path.is_file() and len(read_table(path, spec)):
+            return "simulated"
+    return "recorded"
 
 
 @dataclass

@@ -9,9 +9,9 @@ import pandas as pd
 import pytest
 
 from pedcli.errors import InputError, ParameterError
-from pedcli.io.parquet import read_table
-from pedcli.predict.stage import run_predict
-from pedcli.tables import PREDICTIONS
+from pedcli.io.parquet import read_table, write_table
+from pedcli.predict.stage import run_predict, tracks_origin
+from pedcli.tables import PREDICTIONS, TRUTH_ACTIONS
 from tests.predict.synth import make_study, stand_in_model, write_tracks
 
 
@@ -48,6 +48,16 @@ def test_predictions_table_and_params(tmp_path, study):
     assert params["protocol"] == {"dt_s": 0.1, "horizon_s": 5.0, "stride_s": 2.0,
                                   "history_s": 1.0, "samples": 3, "seed": 0,
                                   "models": ["hybrid", "cv"]}
+    assert params["data_origin"] == "recorded"  # no simulator truth among the tracks
+
+
+def test_tracks_with_simulator_truth_are_simulated(tmp_path):
+    truth = pd.DataFrame({"session_id": ["s"], "pedestrian_id": ["p"], "t_s": [0.0],
+                          "action": ["wait"]})
+    write_table(truth.iloc[:0], TRUTH_ACTIONS, tmp_path / "truth_actions.parquet")
+    assert tracks_origin(tmp_path) == "recorded"  # an empty truth table is no truth
+    write_table(truth, TRUTH_ACTIONS, tmp_path / "truth_actions.parquet")
+    assert tracks_origin(tmp_path) == "simulated"
 
 
 def test_no_leakage_truncated_track_gives_the_same_predictions(tmp_path, study):
