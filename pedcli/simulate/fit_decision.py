@@ -6,8 +6,10 @@ Model (per evaluated gap j of participant i)::
 
 with the covariates ``z`` of :data:`COVARIATES` (the log of the expected time gap
 ``av_distance_m / av_speed_mps`` first; then the gap's features, with slopes of their own
-for the pedestrian speed, crosswalk and kerb distance of the gaps met waiting, the
-``waiting_x_*`` columns; the last two are the session's driving condition,
+for the pedestrian speed, crosswalk and kerb distance and the log expected gap of the gaps
+met waiting, the ``waiting_x_*`` columns (the gaze ratio is not a covariate: its slope was
++0.02 and the held-out likelihood is higher without it); the last two are the session's
+driving condition,
 :func:`condition_columns`: with them the held-out likelihood below is -203.0 against -209.4
 without, on p01-p07, one participant spread). The fit is a random-intercept logistic regression
 estimated by the Laplace approximation of the marginal likelihood: for a given
@@ -64,12 +66,12 @@ COVARIATES: tuple[tuple[str, str], ...] = (
     ("curb_distance_m", "lateral distance to the road edge (m)"),
     ("cw_distance_m", "longitudinal distance to the crosswalk (m)"),
     ("ped_speed_mps", "mean pedestrian speed over the previous 1 s"),
-    ("gaze_ratio", "share of the previous 1 s looking at vehicles"),
     ("waiting_x_ped_speed_mps", "ped_speed_mps of a gap met waiting, 0 approaching"),
     ("waiting_x_cw_distance_m", "cw_distance_m of a gap met waiting (at most 2.4 m), 0 "
      "approaching"),
     ("waiting_x_curb_distance_m", "curb_distance_m of a gap met waiting (at most 2.4 m), 0 "
      "approaching"),
+    ("waiting_x_log_expected_gap_s", "log_expected_gap_s of a gap met waiting, 0 approaching"),
     ("defensive", "1 in the defensive driving condition (the released table's scenario1)"),
     ("normal", "1 in the normal driving condition (scenario2); aggressive is the base"),
 )
@@ -104,7 +106,8 @@ def covariates(av_distance_m: npt.ArrayLike, av_speed_mps: npt.ArrayLike,
                wait_time_s: npt.ArrayLike, curb_distance_m: npt.ArrayLike,
                cw_distance_m: npt.ArrayLike, ped_speed_mps: npt.ArrayLike,
                gaze_ratio: npt.ArrayLike) -> FloatArray:
-    """The covariate matrix (n, len(COVARIATES)) from the Table II features (arrays (n,))."""
+    """The gap covariates (n, :data:`N_GAP_COVARIATES`) from the Table II features (arrays
+    (n,)); ``gaze_ratio`` is taken with the others and not used (see :data:`COVARIATES`)."""
     d = np.asarray(av_distance_m, dtype=np.float64)
     v = np.asarray(av_speed_mps, dtype=np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -124,10 +127,10 @@ def covariates(av_distance_m: npt.ArrayLike, av_speed_mps: npt.ArrayLike,
         curb,
         cw,
         speed,
-        np.asarray(gaze_ratio, dtype=np.float64),
         waiting * speed,
         waiting * cw,
         waiting * curb,
+        waiting * eg,
     ])
 
 

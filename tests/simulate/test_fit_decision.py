@@ -135,10 +135,22 @@ def test_gaps_met_waiting_have_slopes_of_their_own():
     z = covariates([40.0, 40.0], [15.6, 15.6], [0.0, 3.0], [0.8, 0.8], [1.5, 1.5],
                    [0.2, 0.2], [0.5, 0.5])
     names = [name for name, _ in COVARIATES]
-    for feat in ("ped_speed_mps", "cw_distance_m", "curb_distance_m"):
+    for feat in ("ped_speed_mps", "cw_distance_m", "curb_distance_m", "log_expected_gap_s"):
         j, jw = names.index(feat), names.index(f"waiting_x_{feat}")
         assert z[0, jw] == 0.0 and z[1, jw] == z[1, j] == z[0, j]
+    assert z[0, names.index("log_expected_gap_s")] == pytest.approx(np.log(40.0 / 15.6))
     assert z.shape == (2, N_GAP_COVARIATES)
+
+
+def test_gaze_does_not_enter_the_decision():
+    # the gaze slope fitted on p01-p07 was +0.02; the held-out likelihood is higher without
+    # the covariate (-174.1 against -175.7), so a simulated decision does not depend on it
+    assert "gaze_ratio" not in [name for name, _ in COVARIATES]
+    m = LatentModel.from_params(load_params())
+    feats = {"wait_time_s": 3.0, "curb_distance_m": 0.4, "cw_distance_m": 0.5,
+             "ped_speed_mps": 0.0}
+    assert m.p_accept(0.0, 50.0, 15.6, gaze_ratio=0.0, **feats) == \
+        m.p_accept(0.0, 50.0, 15.6, gaze_ratio=1.0, **feats)
 
 
 def test_the_packaged_models_waiting_slopes_are_their_own():
@@ -165,6 +177,17 @@ def test_the_packaged_models_waiting_slopes_are_their_own():
                                                              abs=1e-6)
     cw, cw_w = b[names.index("cw_distance_m")], b[names.index("waiting_x_cw_distance_m")]
     assert cw < 0 < cw + cw_w
+    # the expected gap: a waiting pedestrian's logit moves by k (b_eg + b_waiting_x_eg) per
+    # unit of its log, an approaching one's by k b_eg; fitted, the waiting one is steeper
+    eg, eg_w = b[names.index("log_expected_gap_s")], b[names.index("waiting_x_log_expected_gap_s")]
+    feats = {"curb_distance_m": 0.5, "cw_distance_m": 0.5, "ped_speed_mps": 0.05,
+             "gaze_ratio": 0.6}
+    for wait, slope in ((0.0, eg), (3.0, eg + eg_w)):
+        lo = m.p_accept(0.0, 62.4, 15.6, wait_time_s=wait, **feats)
+        hi = m.p_accept(0.0, 62.4 * np.e, 15.6, wait_time_s=wait, **feats)
+        step = float(np.log(hi / (1 - hi)) - np.log(lo / (1 - lo)))
+        assert step == pytest.approx(k * slope, abs=1e-6)
+    assert 0 < eg < eg + eg_w
 
 
 def test_waiting_distances_are_not_extrapolated_beyond_the_fitted_range():
