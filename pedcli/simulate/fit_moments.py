@@ -15,9 +15,11 @@ common random numbers across the values tried (root found by Brent's method):
    (:mod:`pedcli.simulate.decision`) is fitted to real gaps but decides on simulated ones,
    which are not the real ones in every respect; its offsets (base rates on the logit scale,
    one for the gaps met approaching, one for those met waiting) are the parameters that move
-   the accepted shares. The share of the evaluated gaps met approaching (wait 0: at their
-   start and at zone entry, as pedcli's features evaluate them) that are accepted equals the
-   real table's share of its gaps with causal wait 0, then the same for the gaps met waiting.
+   the accepted shares. The share of the evaluated gaps met approaching (wait 0; the
+   simulator's gap records, evaluated as pedcli's features evaluate them: at their start,
+   and since the zone-entry rule of session 9 never at the set-off from the ball box, which
+   is no entry into the zone) that are accepted equals the real table's share of its gaps
+   with causal wait 0, then the same for the gaps met waiting.
    The waiting gaps do not change the approach gaps (a crossing's approach comes first), so
    the approaching offset is fitted first, once.
 
