@@ -220,7 +220,8 @@ def test_waiting_pedestrians_sway_and_step_slowly(small_study):
     import pandas as pd
 
     sway = load_params()["pedestrian"]["waiting"]["sway_speed_sd_mps"]
-    g = pd.concat([r.log.truth_gaps for r in [*small_study.values(), *_more_sessions("normal")]])
+    more = [*_more_sessions("normal"), *_more_sessions("defensive")]  # enough long waits
+    g = pd.concat([r.log.truth_gaps for r in [*small_study.values(), *more]])
     # rejected gaps: an accepting pedestrian may already be setting off (a rolling start)
     v = g.loc[(g["wait_time_s"] > 1.01) & ~g["accepted"], "ped_speed_mps"].to_numpy()
     assert len(v) > 20
