@@ -42,7 +42,8 @@ def _title(what: str, protocol: dict, sessions: Sequence[str], origin: str = "")
     source = data_source(sessions)
     kind = f"{origin} data" if origin in ("simulated", "recorded") else ""
     on = ", ".join(x for x in (kind, source) if x)
-    return f"{what}{f' on {on}' if on else ''} ({_caption(protocol)})"
+    # the protocol on a line of its own: on one line a long session list ran off the figure
+    return f"{what}{f' on {on}' if on else ''}\n({_caption(protocol)})"
 
 
 def plot_error_vs_horizon(rows: list[dict], protocol: dict, path: Path,

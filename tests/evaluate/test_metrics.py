@@ -228,17 +228,18 @@ def test_figure_titles_name_the_data(tmp_path, preds, monkeypatch):
         titles[path.name] = fig._suptitle.get_text()
     monkeypatch.setattr(plots, "_save", save)
     run_evaluate(preds, tmp_path / "ev")
-    assert titles["error_vs_horizon.png"].startswith("Trajectory prediction error on 1 session s (")
+    assert titles["error_vs_horizon.png"].startswith(
+        "Trajectory prediction error on 1 session s\n(")
     assert titles["error_by_state.png"].startswith("Error by discrete state at the origin on "
-                                                   "1 session s (")
+                                                   "1 session s\n(")
     # predict's params.json saying what its tracks were: the titles say it too (round 6)
     params = preds.parent / "params.json"
     for origin in ("recorded", "simulated"):
         params.write_text(json.dumps({"protocol": {"history_s": 2.0}, "data_origin": origin}))
         run_evaluate(preds, tmp_path / f"ev-{origin}")
         assert titles["error_vs_horizon.png"].startswith(
-            f"Trajectory prediction error on {origin} data, 1 session s ("), titles
-        assert f"on {origin} data, 1 session s (" in titles["error_by_state.png"]
+            f"Trajectory prediction error on {origin} data, 1 session s\n("), titles
+        assert f"on {origin} data, 1 session s\n(" in titles["error_by_state.png"]
     clips = [f"dut-{k:02d}" for k in range(1, 11)]
     assert plots.data_source(clips) == "10 sessions dut-01 … dut-10"
     assert plots.data_source(["b", "a"]) == "2 sessions a, b" and plots.data_source([]) == ""
