@@ -15,6 +15,9 @@ table) and compares:
   accepted gap's ``wait_time_s`` plus, when waiting, its ``crossing_delay_s`` (the wait to
   the crossing start); real = ``wait_time_s`` of the accepted rows (the released table
   accumulates the wait to the crossing start);
+- real against real: the largest KS between disjoint groups of real participants (the
+  held-out size and half against the rest, every split), the spread two real samples of
+  those sizes have, against which a simulated-vs-real KS is read;
 - F1 of the SVM and of logistic regression under the same ``pedcli train`` protocol, and on
   the real table with ``--causal-wait`` too (the released ``wait_time_s`` of a rejected gap
   runs to the gap's end, which leaks the gap's length; pedcli's features, and so the
@@ -26,6 +29,7 @@ The simulated results are a check of the pipeline, not a reproduction of the pap
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import subprocess
 import sys
@@ -97,6 +101,26 @@ def summary(gaps: pd.DataFrame, waits: np.ndarray) -> dict[str, float]:
             "wait_mean_s": float(np.mean(waits)) if len(waits) else float("nan")}
 
 
+def real_vs_real(real: pd.DataFrame, group_size: int,
+                 max_splits: int = 500) -> dict[str, float]:
+    """The largest KS (over :data:`KS_FEATURES` x class) between disjoint groups of real
+    participants: every way (up to ``max_splits``, in lexicographic order) of taking
+    ``group_size`` participants against the rest. The spread two real samples of those
+    sizes already have, to read a simulated-vs-real KS against."""
+    ids = sorted(real["participant_id"].unique())
+    if not 0 < group_size < len(ids):
+        raise InputError(f"real vs real: {group_size} of {len(ids)} participants")
+    worst = []
+    for held in itertools.islice(itertools.combinations(ids, group_size), max_splits):
+        mask = real["participant_id"].isin(held)
+        worst.append(float(ks_table(real[mask], real[~mask])["ks"].max()))
+    w = np.asarray(worst)
+    return {"group_size": group_size, "participants": len(ids), "splits": len(w),
+            "largest_ks_min": float(w.min()), "largest_ks_p10": float(np.quantile(w, 0.1)),
+            "largest_ks_median": float(np.median(w)),
+            "share_within_bound": float(np.mean(w <= MAX_KS))}
+
+
 def compare(features_dir: Path, real_csv: Path, holdout: list[str]) -> dict[str, Any]:
     """KS tables and summaries of the simulated features against the real table (all rows,
     held-out participants, fitted participants)."""
@@ -117,6 +141,12 @@ def compare(features_dir: Path, real_csv: Path, holdout: list[str]) -> dict[str,
         acc_waits = df.loc[df["accepted"], "wait_time_s"].to_numpy(dtype=np.float64)
         out["real"][name] = summary(df, acc_waits)
         out["ks"][name] = ks_table(sim, df).to_dict(orient="records")
+    n_ids = real["participant_id"].nunique()
+    sizes = sorted({len(holdout) or n_ids // 2, n_ids // 2} - {0, n_ids})
+    out["real_vs_real"] = [real_vs_real(real, k) for k in sizes]
+    if holdout:
+        held = real["participant_id"].isin(holdout)
+        out["real_vs_real_holdout"] = float(ks_table(real[held], real[~held])["ks"].max())
     return out
 
 
@@ -180,9 +210,27 @@ def markdown(result: dict[str, Any]) -> str:
     for m in ("svm", "logreg"):
         lines.append(f"| F1 {m}, real with --causal-wait | | {f1c[m]:.3f} |"
                      + " |" * (len(reals) - 1))
+    lines += _real_vs_real_md(result)
     if "acceptance" in result:
         lines += ["", *_acceptance_md(result["acceptance"])]
     return "\n".join(lines) + "\n"
+
+
+def _real_vs_real_md(result: dict[str, Any]) -> list[str]:
+    """Real against real: the largest KS between disjoint groups of real participants."""
+    rows = result.get("real_vs_real", [])
+    if not rows:
+        return []
+    lines = ["", "| real vs real: largest KS, k participants vs the rest | splits | min | "
+                 f"10 % | median | share <= {MAX_KS} |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| k = {r['group_size']} of {r['participants']} | {r['splits']} | "
+                     f"{r['largest_ks_min']:.3f} | {r['largest_ks_p10']:.3f} | "
+                     f"{r['largest_ks_median']:.3f} | {r['share_within_bound']:.3f} |")
+    if "real_vs_real_holdout" in result:
+        lines.append(f"| held-out participants vs the rest | 1 | "
+                     f"{result['real_vs_real_holdout']:.3f} | | | |")
+    return lines
 
 
 def _md_rows(df: pd.DataFrame) -> list[str]:

@@ -6,7 +6,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pedcli.simulate.realism import KS_FEATURES, acceptance, ks_table, markdown, summary
+from pedcli.errors import InputError
+from pedcli.simulate.realism import (
+    KS_FEATURES,
+    acceptance,
+    ks_table,
+    markdown,
+    real_vs_real,
+    summary,
+)
 
 
 def _gaps(rng: np.random.Generator, n: int, shift: float) -> pd.DataFrame:
@@ -66,3 +74,25 @@ def test_acceptance_points_hold_or_fail_by_their_bounds():
     md = markdown({**result, "acceptance": acceptance(result),
                    "f1_real_causal": {"svm": 0.68, "logreg": 0.42}})
     assert "| svm - logreg F1, sim >= real | all | 0.300 | 0.350 |  | no |" in md
+
+
+def _participants(rng: np.random.Generator, n_ids: int, per_id: int,
+                  shifts: dict[int, float]) -> pd.DataFrame:
+    frames = []
+    for i in range(n_ids):
+        df = _gaps(rng, per_id, shifts.get(i, 0.0))
+        df["participant_id"] = f"p{i:02d}"
+        frames.append(df)
+    return pd.concat(frames, ignore_index=True)
+
+
+def test_real_vs_real_counts_every_split_and_sees_a_different_participant():
+    rng = np.random.default_rng(3)
+    alike = real_vs_real(_participants(rng, 6, 400, {}), 2)
+    assert alike["splits"] == 15 and alike["participants"] == 6
+    assert alike["largest_ks_median"] < 0.15 and alike["share_within_bound"] > 0.5
+    odd = real_vs_real(_participants(rng, 6, 400, {0: 2.0}), 2)
+    assert odd["largest_ks_min"] > alike["largest_ks_median"]
+    assert odd["largest_ks_min"] <= odd["largest_ks_p10"] <= odd["largest_ks_median"]
+    with pytest.raises(InputError):
+        real_vs_real(_participants(rng, 3, 10, {}), 3)
