@@ -3,8 +3,17 @@
 Per pedestrian track (sorted by time), causally:
 
 1. velocities from :func:`pedcli.features.kinematics.causal_velocity` (trailing window);
-2. standing / moving with a Schmitt trigger: standing once |v| < ``wait_speed_mps``, moving
-   again once |v| > ``move_speed_mps`` (the guard's hysteresis, :mod:`pedcli.features.guards`);
+2. standing / moving with a Schmitt trigger on the speed *at the sample's time*
+   (:func:`speed_now`): standing once it is below ``wait_speed_mps``, moving again once it is
+   above ``move_speed_mps`` (the guard's hysteresis, :mod:`pedcli.features.guards`). The
+   straight line of step 1 gives its window's mean velocity, i.e. the velocity about half a
+   window (0.125 s) *before* the sample while the pedestrian speeds up or slows down; a
+   quadratic over the same samples gives the velocity at the sample itself (exactly, under a
+   constant acceleration), bounded by twice the line's speed against its larger noise. A
+   set-off from standing is then seen when its speed passes ``move_speed_mps``, not half a
+   window later (a slow set-off, 0.9 m/s^2, reaches 0.35 m/s 0.39 s after it starts; the
+   line's speed did 0.52 s after). Direction (approach, walk away, cross) stays with the
+   straight line's velocity;
 3. the guard rules of :func:`pedcli.features.guards.classify`; inside the crosswalk deadband
    approach / walk away follows the last state outside it (cross counting as walk away);
    standing beyond ``wait_zone_m`` keeps the previous state;
@@ -35,6 +44,7 @@ from pedcli.features.guards import (
     GuardThresholds,
     classify,
 )
+from pedcli.features.kinematics import VelocityParams, window_starts
 
 FloatArray = npt.NDArray[np.float64]
 CodeArray = npt.NDArray[np.int8]
@@ -58,12 +68,79 @@ def schmitt_stationary(speed_mps: FloatArray, low: float, high: float) -> npt.ND
     return state.ffill().fillna(first).to_numpy() > 0.5
 
 
+#: A trailing window's quadratic is fitted only when its times span at least this share of
+#: the window (s / s): over a shorter span (the first samples of a track, just after a
+#: dropout) the curvature is not determined and the straight line's speed is used.
+MIN_QUADRATIC_SPAN = 0.5
+#: The speed at the sample is taken as at most this multiple of the straight line's speed
+#: (the window's mean speed). Under a constant acceleration from rest it is at most twice the
+#: window's mean speed once the window lies within the motion (t / (t - W/2) <= 2 for t >= W),
+#: so the bound leaves a set-off's speed as it is; it keeps the quadratic's larger noise (its
+#: slope at the window's end has 16 times the straight line's variance under white position
+#: noise) from lifting a standing pedestrian's speed by more than the straight line's own.
+MAX_LINE_MULTIPLE = 2.0
+
+
+def speed_now(
+    t_s: FloatArray, x_m: FloatArray, y_m: FloatArray, line_speed_mps: FloatArray,
+    params: VelocityParams = VelocityParams(),
+) -> FloatArray:
+    """Speed (m/s) at each sample's own time, causally: the slope at t_i of the least-squares
+    quadratic of position against time over sample i's trailing velocity window
+    (:func:`pedcli.features.kinematics.window_starts`: the samples the straight-line velocity
+    uses), at most :data:`MAX_LINE_MULTIPLE` times ``line_speed_mps`` (the straight line's
+    speed over that window). Under a constant acceleration over the window it is the
+    instantaneous speed, where the straight line's slope is the velocity at the window's
+    mean time. ``line_speed_mps`` itself where the window holds fewer than three samples or
+    spans less than :data:`MIN_QUADRATIC_SPAN` of ``window_s``."""
+    t = np.asarray(t_s, dtype=np.float64)
+    x = np.asarray(x_m, dtype=np.float64)
+    y = np.asarray(y_m, dtype=np.float64)
+    line = np.asarray(line_speed_mps, dtype=np.float64)
+    n = len(t)
+    if n == 0:
+        return np.zeros(0)
+    idx = np.arange(n)
+    start = window_starts(t, params)
+    count = idx - start + 1
+    scale = params.window_s
+    m = np.zeros((n, 5))  # sums of u^k, u = (t_j - t_i) / window, k = 0..4
+    rx = np.zeros((n, 3))  # sums of u^k (x_j - x_i), k = 0..2
+    ry = np.zeros((n, 3))
+    for k in range(int(count.max())):
+        use = count > k
+        j = np.where(use, idx - k, idx)
+        w = use.astype(np.float64)
+        u = (t[j] - t) / scale
+        dx = x[j] - x
+        dy = y[j] - y
+        pw = w.copy()
+        for p in range(5):
+            m[:, p] += pw
+            if p < 3:
+                rx[:, p] += pw * dx
+                ry[:, p] += pw * dy
+            pw = pw * u
+    span = (t - t[start]) / scale
+    a = np.stack([m[:, 0:3], m[:, 1:4], m[:, 2:5]], axis=1)
+    det = np.linalg.det(a)
+    ok = (count >= 3) & (span >= MIN_QUADRATIC_SPAN) & (np.abs(det) > 1e-12 * m[:, 0] ** 3)
+    out = line.copy()
+    if ok.any():
+        sol_x = np.linalg.solve(a[ok], rx[ok][:, :, None])[:, 1, 0]
+        sol_y = np.linalg.solve(a[ok], ry[ok][:, :, None])[:, 1, 0]
+        out[ok] = np.hypot(sol_x, sol_y) / scale
+    return np.minimum(out, MAX_LINE_MULTIPLE * line)
+
+
 def raw_labels(
     x_m: FloatArray, y_m: FloatArray, vx_mps: FloatArray, vy_mps: FloatArray,
     road_half_width_m: float, thresholds: GuardThresholds,
+    speed_mps: FloatArray | None = None,
 ) -> CodeArray:
-    """Guard codes per sample (steps 2-3 above), before the minimum duration."""
-    speed = np.hypot(vx_mps, vy_mps)
+    """Guard codes per sample (steps 2-3 above), before the minimum duration; ``speed_mps``
+    is the speed the standing / moving trigger reads (:func:`speed_now`; default |v|)."""
+    speed = np.hypot(vx_mps, vy_mps) if speed_mps is None else np.asarray(speed_mps)
     still = schmitt_stationary(speed, thresholds.wait_speed_mps, thresholds.move_speed_mps)
     plain = classify(x_m, y_m, vx_mps, vy_mps, still, road_half_width_m, thresholds)
     # direction inside the deadband: the last moving state outside it (cross -> walk away)
@@ -122,9 +199,14 @@ def min_duration_filter(
 def label_track(
     t_s: FloatArray, x_m: FloatArray, y_m: FloatArray, vx_mps: FloatArray, vy_mps: FloatArray,
     road_half_width_m: float, thresholds: GuardThresholds, params: LabelParams,
+    velocity: VelocityParams = VelocityParams(),
 ) -> tuple[CodeArray, FloatArray]:
-    """Causal action codes and run onsets (s) for one track sorted by time."""
-    raw = raw_labels(np.asarray(x_m), np.asarray(y_m), np.asarray(vx_mps), np.asarray(vy_mps),
-                     road_half_width_m, thresholds)
+    """Causal action codes and run onsets (s) for one track sorted by time; ``velocity``: the
+    trailing window of the velocities given (for :func:`speed_now`)."""
+    vx, vy = np.asarray(vx_mps), np.asarray(vy_mps)
+    speed = speed_now(np.asarray(t_s), np.asarray(x_m), np.asarray(y_m), np.hypot(vx, vy),
+                      velocity)
+    raw = raw_labels(np.asarray(x_m), np.asarray(y_m), vx, vy, road_half_width_m, thresholds,
+                     speed_mps=speed)
     return min_duration_filter(np.asarray(t_s), raw, params.min_duration_s)
 
