@@ -41,6 +41,16 @@ only; the caller leaves the held-out ones out):
   behind at full speed, spawn gap x the fitted full speed (within
   :data:`SPACING_TOLERANCE_M`). The share of each spacing among those rows.
 
+- ``pedestrian.approach_accel_mps2`` (a), ``approach_decel_mps2`` (b) and
+  ``approach_kerb_speed_mps`` (v_k): how an approaching pedestrian speeds up from the ball
+  box and slows down to the wait point. The approach rows (causal wait 0, after a session's
+  first crossing) at a distance a along the kerb; the released speed is the authors' centred
+  1 s estimate, which equals the instantaneous speed under a constant acceleration; least
+  squares of it against min(sqrt(2 a (a_box - a)), v_c, max(v_k, sqrt(2 b (a - a_w)))) with
+  a_box the fitted ball box distance and a_w the median wait point (``wait_x_lognormal_m``);
+  the cruise speed v_c is fitted too but not used: the simulator solves each leg's cruise
+  from its mean speed (:func:`fit_approach_profile`).
+
 The distance along the kerb of a row is sqrt(cw^2 - curb^2): the table's ``cw_distance_m``
 is the distance to the crosswalk's kerb point (``pedcli.features.geometry.cw_distance``).
 """
@@ -51,6 +61,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from scipy.optimize import least_squares
 
 from pedcli.features.guards import GuardThresholds
 from pedcli.features.wait import causal_wait_time
@@ -68,6 +79,9 @@ DRIFT_GRID_M = np.round(np.arange(0.5, 12.0001, 0.05), 2)
 #: A first gap's next vehicle is at a spawn spacing when within this of spawn gap x full
 #: speed (m); the real table's first gaps cluster at 44-50 and 74-81 m.
 SPACING_TOLERANCE_M = 3.5
+#: Approach rows up to this far beyond the ball box along the kerb (m) enter the approach
+#: profile fit (the table's positions scatter around the box).
+APPROACH_BEYOND_BOX_M = 0.5
 
 
 def along_kerb_m(df: pd.DataFrame) -> pd.Series:
@@ -153,6 +167,51 @@ def fit_gaze(df: pd.DataFrame) -> dict[str, float | list[float]]:
     return out
 
 
+def approach_profile_speed(a: np.ndarray, accel: float, decel: float, kerb_speed: float,
+                           cruise: float, ball_m: float, wait_point_m: float) -> np.ndarray:
+    """Speed (m/s) at distance ``a`` along the kerb on the approach profile: from rest at the
+    ball box (``ball_m``) up at ``accel`` to ``cruise``, then down at ``decel`` to
+    ``kerb_speed`` at the wait point (``wait_point_m``)."""
+    up = np.sqrt(2.0 * accel * np.maximum(ball_m - a, 0.0))
+    down = np.maximum(kerb_speed, np.sqrt(2.0 * decel * np.maximum(a - wait_point_m, 0.0)))
+    return np.minimum(np.minimum(up, down), cruise)
+
+
+def fit_approach_profile(df: pd.DataFrame, ball_m: float, wait_point_m: float
+                         ) -> dict[str, float]:
+    """Start acceleration, arrival deceleration and kerb speed of the approach, least squares
+    (see module); also the cruise speed and the profile's mean speed (not parameters: the
+    simulator solves each leg's cruise speed from its mean speed)."""
+    wait = causal_wait_time(df)
+    first = df["crossing_id"] == df.groupby("session_id")["crossing_id"].transform("min")
+    rows = df[(wait == 0) & ~first]
+    a = along_kerb_m(rows).to_numpy(dtype=np.float64)
+    keep = a < ball_m + APPROACH_BEYOND_BOX_M
+    a, v = a[keep], rows["ped_speed_mps"].to_numpy(dtype=np.float64)[keep]
+    if len(a) < 8:
+        raise ValueError("approach profile: fewer than eight approach rows in the table")
+
+    def resid(p: np.ndarray) -> np.ndarray:
+        return approach_profile_speed(a, p[0], p[1], p[2], p[3], ball_m, wait_point_m) - v
+
+    best = None
+    for x0 in ([1.0, 1.0, 0.5, 2.0], [0.3, 0.8, 0.3, 2.2], [2.0, 2.0, 0.8, 1.8],
+               [0.5, 3.0, 0.5, 2.1]):  # the kinks make the cost multimodal
+        fit = least_squares(resid, x0, bounds=([0.02, 0.05, 0.0, 0.5], [10.0, 10.0, 2.0, 3.5]))
+        if best is None or fit.cost < best.cost:
+            best = fit
+    assert best is not None
+    accel, decel, kerb, cruise = (float(x) for x in best.x)
+    grid = np.linspace(ball_m, wait_point_m, 20001)
+    speed = np.maximum(approach_profile_speed(grid, accel, decel, kerb, cruise, ball_m,
+                                              wait_point_m), 1e-3)
+    seconds = float(np.sum(np.abs(np.diff(grid)) / (0.5 * (speed[1:] + speed[:-1]))))
+    return {"approach_accel_mps2": accel, "approach_decel_mps2": decel,
+            "approach_kerb_speed_mps": kerb, "cruise_mps": cruise,
+            "mean_speed_mps": (ball_m - wait_point_m) / seconds,
+            "rms_mps": float(np.sqrt(np.mean(best.fun ** 2))), "n": float(len(a))}
+
+
 def fit_spawn_probs(df: pd.DataFrame, spawn_gaps_s: list[float],
                     full_speed_mps: float) -> list[float]:
     """Share of each spawn gap among the first gaps of the crossings (see module)."""
@@ -167,14 +226,17 @@ def fit_spawn_probs(df: pd.DataFrame, spawn_gaps_s: list[float],
 
 
 def fit_behaviour(df: pd.DataFrame, spawn_gaps_s: list[float] | None = None,
-                  full_speed_mps: float = 15.6) -> dict[str, float | list[float]]:
+                  full_speed_mps: float = 15.6) -> dict[str, Any]:
     """The closed-form behaviour fits of a gaps table, by parameter path (the spawn gap
     odds for ``spawn_gaps_s`` at ``full_speed_mps`` when given)."""
     median, sigma = fit_wait_x(df)
-    out: dict[str, float | list[float]] = {
+    fit = fit_approach_profile(df, fit_ball_distance(df), median)
+    out: dict[str, Any] = {
         "task.ball_distance_m": fit_ball_distance(df),
         "pedestrian.approach_drift_m": fit_approach_drift(df),
-        "pedestrian.wait_x_lognormal_m": [median, sigma], **fit_creep(df), **fit_gaze(df)}
+        "pedestrian.wait_x_lognormal_m": [median, sigma], **fit_creep(df), **fit_gaze(df),
+        **{f"pedestrian.{k}": round(fit[k], 3) for k in (
+            "approach_accel_mps2", "approach_decel_mps2", "approach_kerb_speed_mps")}}
     if spawn_gaps_s is not None:
         out["task.spawn_gap_probs"] = fit_spawn_probs(df, spawn_gaps_s, full_speed_mps)
     return out

@@ -92,6 +92,7 @@ PEDESTRIAN = obj({
     "hurry_max_mps": num(0.1, 10), "hurry_horizon_s": num(0, 60), "hurry_min_time_s": num(0.01, 60),
     "hurry_min_vehicle_speed_mps": num(0, 40), "arrival_min_speed_mps": num(0.01, 5),
     "decel_mps2": num(0.05, 20), "approach_decel_mps2": num(0.05, 20),
+    "approach_kerb_speed_mps": num(0, 3), "approach_accel_mps2": num(0.02, 20),
     "approach_drift_m": num(0.1, 50),
     "ball_pause_range_s": pair(0, 60), "set_off_max_wait_s": num(0, 600),
     "set_off_clear_s": pair(0, 10), "turn_s": num(0, 10),

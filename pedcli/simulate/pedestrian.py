@@ -63,21 +63,32 @@ def draw_traits(rng: np.random.Generator, params: dict[str, Any]) -> Traits:
 
 
 def cruise_for_mean(length_m: float, mean_mps: float, v0: float, stop: bool,
-                    accel: float, decel: float) -> float:
+                    accel: float, decel: float, creep: tuple[float, float] | None = None
+                    ) -> float:
     """Cruise speed whose trapezoidal profile over ``length_m`` has mean speed ``mean_mps``.
 
     The profile starts at ``v0``, accelerates at ``accel`` (or brakes at ``decel``) to the
-    cruise speed, and, when ``stop``, brakes at ``decel`` to rest at the end. Falls back to
-    ``mean_mps`` when the leg is too short for the profile.
+    cruise speed, and, when ``stop``, brakes at ``decel`` to rest at the end (with ``creep``
+    = (speed, final deceleration): brakes at ``decel`` down to that speed, keeps it and stops
+    at the final deceleration, see :meth:`Leg.step`). Falls back to ``mean_mps`` when the leg
+    is too short for the profile.
     """
     target_t = length_m / mean_mps
+
+    def stop_time(vc: float) -> float:
+        if creep is None:
+            return vc / decel
+        vk, ds = min(creep[0], vc), creep[1]
+        # brake vc -> vk at decel, creep at vk from vk^2/(2 decel) to vk^2/(2 ds) before the
+        # end, stop at ds: the same distance vc^2/(2 decel) as without the creep
+        return (vc - 0.5 * vk) / decel + 0.5 * vk / ds
 
     def duration(vc: float) -> float:
         if vc >= v0:
             t1, d1 = (vc - v0) / accel, (vc * vc - v0 * v0) / (2 * accel)
         else:
             t1, d1 = (v0 - vc) / decel, (v0 * v0 - vc * vc) / (2 * decel)
-        t3, d3 = (vc / decel, vc * vc / (2 * decel)) if stop else (0.0, 0.0)
+        t3, d3 = (stop_time(vc), vc * vc / (2 * decel)) if stop else (0.0, 0.0)
         d2 = length_m - d1 - d3
         if d2 >= 0:
             return t1 + d2 / vc + t3
@@ -105,7 +116,8 @@ class Leg:
     """A polyline walked with a trapezoidal speed profile (crosswalk frame, m, m/s)."""
 
     def __init__(self, kind: str, points: list[tuple[float, float]], v0: float,
-                 mean_speed_mps: float, stop_at_end: bool, accel: float, decel: float) -> None:
+                 mean_speed_mps: float, stop_at_end: bool, accel: float, decel: float,
+                 creep: tuple[float, float] | None = None) -> None:
         self.kind = kind
         self.px = [p[0] for p in points]
         self.py = [p[1] for p in points]
@@ -115,9 +127,13 @@ class Leg:
                                                       self.py[i] - self.py[i - 1]))
         self.length = self.cum[-1]
         self.accel, self.decel = accel, decel
+        # (speed, final deceleration) of the slow last stretch of a stop; None: no creep
+        if creep is not None and (creep[0] <= 0 or creep[1] <= decel):
+            creep = None
+        self.creep = creep
         self.stop_at_end = stop_at_end
         self.v_cruise = cruise_for_mean(self.length, mean_speed_mps, v0, stop_at_end,
-                                        accel, decel)
+                                        accel, decel, creep)
         self.s = 0.0
         self.v = v0
         self.done = False
@@ -139,12 +155,20 @@ class Leg:
         """Advance the walker by ``dt`` seconds along the leg."""
         v_des = self.v_cruise
         rem = self.remaining()
+        brake = self.decel
         if self.stop_at_end:
-            v_des = min(v_des, math.sqrt(2.0 * self.decel * max(rem, 0.0)))
+            v_stop = math.sqrt(2.0 * self.decel * max(rem, 0.0))
+            if self.creep is not None:
+                # keep the creep speed until the final deceleration's stopping distance
+                vk, ds = self.creep
+                v_stop = max(v_stop, min(vk, math.sqrt(2.0 * ds * max(rem, 0.0))))
+                if v_stop < vk:
+                    brake = ds
+            v_des = min(v_des, v_stop)
         if v_des >= self.v:
             v_new = min(v_des, self.v + self.accel * dt)
         else:
-            v_new = max(v_des, self.v - self.decel * dt)
+            v_new = max(v_des, self.v - brake * dt)
         ds = 0.5 * (self.v + v_new) * dt
         if self.stop_at_end and ds >= rem - 1e-3 and v_new < 0.05:
             ds, v_new = rem, 0.0
@@ -158,12 +182,13 @@ class Leg:
 def approach_leg(start: tuple[float, float], side: int, direction: int, traits: Traits,
                  target_mean_mps: float, wait: tuple[float, float],
                  profile: tuple[float, float], geometry: Geometry = GEOMETRY,
-                 drift_m: float = 3.5) -> Leg:
+                 drift_m: float = 3.5, creep: tuple[float, float] | None = None) -> Leg:
     """Approach from ``start`` on sidewalk ``side`` (-1: y<0, +1: y>0) moving along
     ``direction`` (+1: +x) to the wait point ``wait`` = (x, distance from the kerb), with
     ``profile`` = (acceleration, deceleration) (m/s^2), moving in from the walking line to
     the waiting distance over the last ``drift_m`` along the kerb (straight from ``start``
-    when the approach is shorter)."""
+    when the approach is shorter); ``creep`` = (speed, final deceleration): the arrival
+    brakes at the deceleration down to that speed and stops at the final one."""
     x_wait, wait_offset_m = wait
     h = geometry.half_width_m
     y_walk = side * (h + traits.walk_offset_m)
@@ -172,7 +197,7 @@ def approach_leg(start: tuple[float, float], side: int, direction: int, traits: 
     pts = [start, (x_bend, y_walk), (x_wait, y_wait)]
     if (x_bend - start[0]) * direction <= 0:
         pts = [start, (x_wait, y_wait)]
-    return Leg("approach", pts, 0.0, target_mean_mps, True, *profile)
+    return Leg("approach", pts, 0.0, target_mean_mps, True, *profile, creep=creep)
 
 
 def cross_leg(start: tuple[float, float], side: int, drift_m: float, far_offset_m: float,

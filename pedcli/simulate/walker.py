@@ -106,8 +106,11 @@ class Walker:
                                            *pp["wait_offset_clip_m"]))
         self.leg = ped.approach_leg(start, self.side, self.direction, self.traits,
                                     self._side_speed(), (x_wait, self.wait_offset_m),
-                                    (self.accel[0], float(self.pp["approach_decel_mps2"])),
-                                    self.geo, float(pp["approach_drift_m"]))
+                                    (float(pp["approach_accel_mps2"]),
+                                     float(pp["approach_decel_mps2"])),
+                                    self.geo, float(pp["approach_drift_m"]),
+                                    (float(pp["approach_kerb_speed_mps"]),
+                                     float(pp["decel_mps2"])))
 
     # --- transitions at time t ---------------------------------------------------------------
 

@@ -87,3 +87,30 @@ def test_approach_drift_recovers_a_known_stretch():
     first = (df["crossing_id"] == 1) & (df["wait_time_s"] == 0)
     df.loc[first, "curb_distance_m"] = 5.2
     assert fit_approach_drift(df) == pytest.approx(5.0, abs=0.16)
+
+
+def test_approach_profile_recovers_a_known_profile():
+    """Approach rows on min(sqrt(2 a (box - x)), v_c, max(v_k, sqrt(2 b (x - x_w)))) (plus
+    noise): the fit finds a, b and v_k; waiting rows and the session's first crossing are
+    left out."""
+    from pedcli.simulate.fit_behaviour import approach_profile_speed, fit_approach_profile
+
+    rng = np.random.default_rng(4)
+    rows = []
+    for c in range(1, 401):
+        x = float(rng.uniform(0.0, 10.4))
+        v = float(approach_profile_speed(np.array([x]), 0.8, 1.2, 0.6, 1.9, 10.4, 0.2)[0])
+        rows.append({"session_id": "s", "participant_id": "p01", "crossing_id": c,
+                     "gap_start_s": 100.0 * c, "wait_time_s": 0.0, "actual_gap_s": 3.0,
+                     "accepted": False, "ped_speed_mps": v + rng.normal(0, 0.05),
+                     "curb_distance_m": 0.8, "cw_distance_m": float(np.hypot(x, 0.8))})
+    rows.append({"session_id": "s", "participant_id": "p01", "crossing_id": 0,
+                 "gap_start_s": 0.0, "wait_time_s": 0.0, "actual_gap_s": 3.0,
+                 "accepted": False, "ped_speed_mps": 9.0, "curb_distance_m": 0.8,
+                 "cw_distance_m": 1.0})  # the session's first crossing: left out
+    fit = fit_approach_profile(pd.DataFrame(rows), 10.4, 0.2)
+    assert fit["approach_accel_mps2"] == pytest.approx(0.8, rel=0.05)
+    assert fit["approach_decel_mps2"] == pytest.approx(1.2, rel=0.08)
+    assert fit["approach_kerb_speed_mps"] == pytest.approx(0.6, abs=0.05)
+    assert fit["cruise_mps"] == pytest.approx(1.9, abs=0.05)
+    assert fit["n"] == 400

@@ -366,3 +366,45 @@ def test_approach_drifts_to_the_kerb_over_the_fitted_stretch():
     expect = 0.6 + (2.0 - 0.6) * (-0.2 - x_a[inside]) / drift
     assert np.allclose(c_a[inside], expect, atol=1e-6)
     assert c_a[-1] == pytest.approx(0.6)
+
+
+def test_approach_follows_the_fitted_speed_profile():
+    """The approach speeds up at ``approach_accel_mps2``, brakes at ``approach_decel_mps2``
+    to ``approach_kerb_speed_mps``, keeps it until the final deceleration's stopping
+    distance, stops at the wait point, and its mean speed is still the leg's target; the
+    walker's approach legs are built with these values."""
+    from pedcli.simulate import pedestrian as ped
+    from pedcli.simulate.scenario import GEOMETRY
+    from pedcli.simulate.walker import Walker
+
+    pp = load_params()["pedestrian"]
+    a_up, b, vk, ds = (float(pp[k]) for k in ("approach_accel_mps2", "approach_decel_mps2",
+                                              "approach_kerb_speed_mps",
+                                              "decel_mps2"))
+    traits = ped.Traits(1.4, 1.2, 1.5, 0.6, 0.7, 0.0)
+    leg = ped.approach_leg((-10.4, -5.0), -1, 1, traits, 1.4, (-0.2, 0.6), (a_up, b),
+                           drift_m=7.35, creep=(vk, ds))
+    t, rows = 0.0, []
+    while not leg.done:
+        leg.step(0.01)
+        t += 0.01
+        rows.append((leg.remaining(), leg.v))
+    rem, v = np.asarray(rows).T
+    assert leg.length / t == pytest.approx(1.4, rel=0.02)
+    assert v[49] == pytest.approx(a_up * 0.5, rel=1e-6)  # speeding up from rest
+    walker = Walker(ped.Traits(1.4, 1.2, 1.5, 0.6, 0.7, 0.0), load_params()["pedestrian"],
+                    np.random.default_rng(0), GEOMETRY, 2, 0.5)
+    assert (walker.leg.accel, walker.leg.decel, walker.leg.creep) == (a_up, b, (vk, ds))
+    after_peak = np.arange(v.size) > int(np.argmax(v))
+    braking = after_peak & (rem > vk * vk / (2 * b) + 0.05) & (v < v.max() - 0.05)
+    assert braking.sum() > 20
+    assert np.allclose(v[braking], np.sqrt(2 * b * rem[braking]), atol=0.05)
+    creeping = (rem < vk * vk / (2 * b) - 0.02) & (rem > vk * vk / (2 * ds) + 0.02)
+    assert creeping.any() and np.allclose(v[creeping], vk, atol=0.02)
+    assert v[-1] == 0.0 and rem[-1] == pytest.approx(0.0, abs=1e-6)
+    # without the creep the same leg brakes all the way at b (the slow last stretch is new)
+    plain = ped.approach_leg((-10.4, -5.0), -1, 1, traits, 1.4, (-0.2, 0.6), (a_up, b),
+                             drift_m=7.35)
+    while plain.remaining() > 0.15:
+        plain.step(0.01)
+    assert plain.v < 0.75 * vk  # the creep leg is at min(vk, sqrt(2 ds 0.15)) there
