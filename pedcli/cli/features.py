@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -35,8 +36,10 @@ def features_cmd(
             on_start=lambda n: prog.update(task, total=n),
             on_done=lambda _i: prog.advance(task))
     rep = result.report
+    _warnings(rep, quiet)
     if as_json:
-        keys = ("sessions", "totals", "sessions_without_gaze", "truth_check")
+        keys = ("sessions", "totals", "sessions_without_gaze", "sessions_without_pedestrians",
+                "sessions_without_vehicles", "truth_check")
         emit_json("features", result.out_dir,
                   {**{k: rep[k] for k in keys}, "files": result.files})
         return
@@ -57,12 +60,6 @@ def features_cmd(
         caption="passings: vehicles reaching a pedestrian's x; gaps: those evaluated (in wait, "
         "or approaching inside the decision zone), features from samples at or before the gap "
         f"start; accepted: crossed before the next passing. Written to {result.out_dir}")
-    if tot.get("pedestrians_single_sample", 0):
-        warn(f"{tot['pedestrians_single_sample']} pedestrian(s) seen in a single sample (no "
-             "velocity): labelled, but no gap or crossing is evaluated for them")
-    if rep["sessions_without_gaze"]:
-        warn(f"{len(rep['sessions_without_gaze'])} session(s) without gaze (gaze_ratio NaN): "
-             + ", ".join(rep["sessions_without_gaze"][:10]))
     tc = rep.get("truth_check")
     if tc:
         lab, gp = tc.get("labels"), tc.get("gaps")
@@ -73,3 +70,25 @@ def features_cmd(
             console.print(f"truth: {gp['matched']} of {gp['truth']} truth gaps matched within "
                           f"{gp['tolerance_s']} s ({gp['extracted']} extracted), accepted "
                           f"agrees on {gp['accepted_agree']}")
+
+
+def _listed(ids: list[str]) -> str:
+    return ", ".join(ids[:10]) + (f" and {len(ids) - 10} more" if len(ids) > 10 else "")
+
+
+def _warnings(rep: dict[str, Any], quiet: bool) -> None:
+    """One line for each thing the counts say was not measured."""
+    tot = rep["totals"]
+    if tot.get("pedestrians_single_sample", 0):
+        warn(f"{tot['pedestrians_single_sample']} pedestrian(s) seen in a single sample (no "
+             "velocity): labelled, but no gap or crossing is evaluated for them", quiet)
+    if rep["sessions_without_gaze"]:
+        warn(f"{len(rep['sessions_without_gaze'])} session(s) without gaze (gaze_ratio NaN): "
+             + _listed(rep["sessions_without_gaze"]), quiet)
+    for key, what, why in (
+            ("sessions_without_pedestrians", "pedestrian", "no crossing or gap"),
+            ("sessions_without_vehicles", "vehicle", "no gap")):
+        ids = rep.get(key) or []
+        if ids:
+            warn(f"{len(ids)} session(s) of sessions.parquet without {what} rows ({why} can "
+                 f"be evaluated; {key} in features_report.json): {_listed(ids)}", quiet)

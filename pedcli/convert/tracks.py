@@ -38,6 +38,13 @@ from pedcli.io.atomic import atomic_outputs
 from pedcli.io.csv_reader import damage_note
 from pedcli.io.jsonio import write_json
 from pedcli.io.log_writer import SessionLog, write_csv_session
+from pedcli.io.motion import (
+    SPEED_RATIO,
+    UNIT_HINT,
+    moving_speeds,
+    speed_column_ratio,
+    unit_problem,
+)
 from pedcli.io.outdir import check_out
 from pedcli.plausible import LIMITS
 from pedcli.scene import Scene, parse_scene
@@ -135,6 +142,7 @@ class Agents:
     pedestrians: pd.DataFrame
     vehicles: pd.DataFrame
     negative_speeds: int = 0
+    time_offset_s: float = 0.0
 
 
 def _read_file(path: Path, cols: dict[str, str], need: list[str]) -> pd.DataFrame:
@@ -268,13 +276,77 @@ def read_session(spec: dict[str, Any], sess: dict[str, Any], root: Path,
             raise InputError(f"{key}: {kind} {df['id'].iloc[i]} has two samples at t = "
                              f"{df['t_s'].iloc[i]} s ({int(dup.sum())} duplicate(s); session "
                              f"of {spec_path})", df["file"].iloc[i])
+    offset = _time_offset(ped, veh, key, spec_path)
+    if offset:
+        ped["t_s"] -= offset
+        veh["t_s"] -= offset
+    est = pd.Series(_positions_speed(veh), index=veh.index)
+    veh["speed_given"] = veh["speed"] if "speed" in veh.columns else np.nan
+    veh["speed_positions"] = est
     if "speed" not in veh.columns or veh["speed"].isna().any():
         # a source without a speed column: the speed of the positions
-        est = pd.Series(_positions_speed(veh), index=veh.index)
         veh["speed"] = veh["speed"].fillna(est) if "speed" in veh.columns else est
     negative = int((veh["speed"] < 0).sum())
     veh["speed"] = veh["speed"].clip(lower=0.0)
-    return Agents(ped, veh, negative)
+    return Agents(ped, veh, negative, offset)
+
+
+def _time_offset(ped: pd.DataFrame, veh: pd.DataFrame, key: str, spec_path: Path) -> float:
+    """The whole seconds to take off a session's times that lie beyond pedcli's session
+    times (``|t| <= LIMITS["t_s"]``: e.g. Unix time stamps) but span less: the session then
+    starts at its first sample, with a warning; 0 otherwise."""
+    t = np.concatenate([ped["t_s"].to_numpy(np.float64), veh["t_s"].to_numpy(np.float64)])
+    limit = LIMITS["t_s"]
+    if not len(t) or float(np.max(np.abs(t))) <= limit:
+        return 0.0
+    lo, hi = float(t.min()), float(t.max())
+    first = ped["file"].iloc[int(np.argmin(ped["t_s"].to_numpy()))]
+    if hi - lo > limit:
+        raise SchemaError(f"{key}: times span {lo:.6g} .. {hi:.6g} s, more than a session "
+                          f"holds ({limit:g} s): times in other units than seconds? (session "
+                          f"of {spec_path})", first)
+    offset = float(math.floor(lo))
+    when = ""
+    for scale, unit in ((1.0, ""), (1e3, " in milliseconds"), (1e6, " in microseconds")):
+        if 1e8 < lo / scale < 4.2e9:  # a plausible Unix time stamp: say which date
+            import datetime as dt
+            day = dt.datetime.fromtimestamp(lo / scale, dt.UTC)
+            when = f" (Unix time{unit}: {day:%Y-%m-%d %H:%M} UTC?)"
+            break
+    warnings.warn(PedcliWarning(
+        f"{first}: {key}: times start at {lo:.6f} s{when}, beyond pedcli's session times "
+        f"(|t| <= {limit:g} s): written as seconds since {offset:.0f} "
+        "(time_offset_s in convert_report.json)"), stacklevel=2)
+    return offset
+
+
+def _check_units(agents: Agents, key: str, spec_path: Path) -> None:
+    """Per track file: people moving faster than anyone runs (error) or slower than anyone
+    walks (warning), vehicles beyond any road speed, a speed column that is not the speed
+    of the positions (pedcli.io.motion)."""
+    hint = f"{UNIT_HINT} (check unit_scale and fps of {spec_path})"
+    veh = agents.vehicles
+    for kind, df in (("pedestrian", agents.pedestrians), ("vehicle", veh)):
+        for f, part in df.groupby("file", sort=True):
+            found = unit_problem(kind, moving_speeds(
+                part["t_s"].to_numpy(), part["id"].to_numpy(dtype=object),
+                part["x"].to_numpy(), part["y"].to_numpy()))
+            if found is None:
+                continue
+            level, what = found
+            if level == "error":
+                raise SchemaError(f"{key}: {what}: {hint}", str(f))
+            warnings.warn(PedcliWarning(f"{f}: {key}: {what}: {hint}"), stacklevel=2)
+    if "speed_given" in veh.columns:
+        given = veh["speed_given"].notna()
+        for f, part in veh[given].groupby("file", sort=True):
+            ratio = speed_column_ratio(part["speed_given"].to_numpy(),
+                                       part["speed_positions"].to_numpy())
+            if ratio is not None and not 1 / SPEED_RATIO <= ratio <= SPEED_RATIO:
+                raise SchemaError(f"{key}: the speed column is {ratio:.3g} times the speed of "
+                                  "the positions (median over moving samples; km/h read as "
+                                  f"m/s give 3.6, mph 2.24): speed in other units than "
+                                  f"position units per second? (session of {spec_path})", str(f))
 
 
 def road_from_vehicles(vehicles: pd.DataFrame) -> tuple[tuple[float, float], float]:
@@ -399,6 +471,7 @@ def convert_tracks(spec_path: str | Path, out: str | Path) -> dict[str, Any]:
                    sess.get("condition", spec.get("condition", DEFAULT_CONDITION)))
             scene, how = build_scene(_scene_config(spec, sess), agents, ids, f"{key}.scene", p)
             _check_near(agents, scene, key, p)
+            _check_units(agents, key, p)
             log = SessionLog(scene=scene, pedestrians=pd.DataFrame({
                 "t_s": agents.pedestrians["t_s"], "pedestrian_id": agents.pedestrians["id"],
                 "x": agents.pedestrians["x"], "y": agents.pedestrians["y"]}),
@@ -414,6 +487,7 @@ def convert_tracks(spec_path: str | Path, out: str | Path) -> dict[str, Any]:
                 "vehicles": int(agents.vehicles["id"].nunique()),
                 "vehicle_samples": len(agents.vehicles),
                 "negative_speeds_set_to_zero": agents.negative_speeds,
+                "time_offset_s": agents.time_offset_s,
             })
         report = {"spec": str(p), "root": str(root), "converter": "pedcli convert tracks",
                   "sessions": reports}

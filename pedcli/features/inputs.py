@@ -19,6 +19,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from pedcli.errors import SceneError, SchemaError
+from pedcli.io.motion import track_problems
 from pedcli.io.parquet import VERIFY
 from pedcli.scene import parse_scene
 from pedcli.tables import GAZE_TARGET_KINDS, TableSpec
@@ -71,12 +72,36 @@ def check_samples(df: pd.DataFrame, name: str, path: Path | str) -> None:
             raise SchemaError(f"{name} table: {n} duplicated sample(s) (same "
                               f"{', '.join(keys)}), first {where}; expected one sample per "
                               "id and time", path)
+    if name in _MOVERS and len(df):
+        _check_units(df, name, path)
     if name == "gaze" and "target_kind" in df.columns and len(df):
         bad = ~df["target_kind"].isin(GAZE_TARGET_KINDS)
         if bad.any():
             raise SchemaError(f"gaze table: column target_kind has {int(bad.sum())} value(s) "
                               f"outside {', '.join(GAZE_TARGET_KINDS)} (first "
                               f"{df['target_kind'].to_numpy()[bad.to_numpy()][0]!r})", path)
+
+
+_MOVERS = {"pedestrians": ("pedestrian", "pedestrian_id"), "vehicles": ("vehicle", "vehicle_id")}
+
+
+def _check_units(df: pd.DataFrame, name: str, path: Path | str) -> None:
+    """People faster than anyone runs, vehicles beyond any road speed, a speed column that
+    is not the speed of the positions (pedcli.io.motion): positions or times in other
+    units, refused. (Too slow is ingest's warning; it is not repeated here.)"""
+    kind, id_col = _MOVERS[name]
+    if not {id_col, "t_s", "x_m"} <= set(df.columns):
+        return
+    ids = df[id_col].astype(str).to_numpy(dtype=object)
+    if "session_id" in df.columns:  # one track per session and id
+        ids = (df["session_id"].astype(str) + "\x00").to_numpy(dtype=object) + ids
+    y = df["y_m"].to_numpy(np.float64) if "y_m" in df.columns else np.zeros(len(df))
+    speed = (df["speed_mps"].to_numpy(np.float64)
+             if kind == "vehicle" and "speed_mps" in df.columns else None)
+    for level, what in track_problems(kind, df["t_s"].to_numpy(np.float64), ids,
+                                      df["x_m"].to_numpy(np.float64), y, speed):
+        if level == "error":
+            raise SchemaError(f"{name} table: {what}", path)
 
 
 def _plain(value: Any) -> Any:

@@ -19,6 +19,7 @@ Outputs do not depend on the number of workers (results are gathered in session 
 
 from __future__ import annotations
 
+import dataclasses
 import tempfile
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -450,6 +451,12 @@ def _report(sessions: list[dict[str, Any]]) -> dict[str, Any]:
         "sessions": sessions,
         "totals": {k: int(sum(s[k] for s in sessions)) for k in keys},
         "sessions_without_gaze": [s["session_id"] for s in sessions if s["gaze_missing"]],
+        # listed in sessions.parquet without rows in pedestrians / vehicles.parquet: no
+        # crossing or gap can come from them (said, not left to be noticed by their absence)
+        "sessions_without_pedestrians": [s["session_id"] for s in sessions
+                                         if not s["pedestrian_samples"]],
+        "sessions_without_vehicles": [s["session_id"] for s in sessions
+                                      if not s["vehicle_samples"]],
         "truth_check": None,
     }
 
@@ -494,7 +501,9 @@ def run_features(tracks_dir: str | Path, out_dir: str | Path,
         else:
             for job in jobs:
                 _write_output(*job)
-        FeaturesReport(**report).save(stage)
+        declared = {f.name for f in dataclasses.fields(FeaturesReport)} - {"extra"}
+        FeaturesReport(**{k: v for k, v in report.items() if k in declared},
+                       extra={k: v for k, v in report.items() if k not in declared}).save(stage)
         write_json(stage / "params.json", {
             "stage": "features",
             "params": params.to_dict(),

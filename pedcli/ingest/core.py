@@ -39,6 +39,7 @@ from pedcli.ingest.session import (
     mcap_result,
     read_mcap_range,
 )
+from pedcli.ingest.units import check_units
 from pedcli.io import arrays
 from pedcli.io import log_schemas as ls
 from pedcli.io.atomic import atomic_outputs
@@ -429,6 +430,8 @@ def ingest(inputs: Sequence[str | Path], out: str | Path, *, strict: bool = Fals
                             on_done=progress, costs=[_task_cost(t, splits) for t in tasks])
         results = _gather(sources, tasks, outputs, splits, parts_root, strict)
         _check_unique_ids(results)
+        for r in results:  # people faster than anyone runs: positions in centimetres?
+            check_units(r, strict)
         jobs = [(sd.spec, [r.parts[sd.name] for r in results if sd.name in r.parts],
                  stage / f"{sd.spec.name}.parquet") for sd in STREAMS]
         if workers > 1:  # one thread per table: Parquet encoding releases the GIL

@@ -95,18 +95,61 @@ def atomic_outputs(out_dir: str | Path, stage: str | None = None) -> Iterator[Pa
         written = sorted(src.relative_to(staging).as_posix() for src in staging.rglob("*")
                          if not src.is_dir())
         out.mkdir(parents=True, exist_ok=True)
-        if stage is not None:  # first: a crash below leaves every pedcli file listed
-            _write_manifest(staging, out, stage, sorted({*previous, *written}))
-        for rel in written:
-            dest = out / rel
-            dest.parent.mkdir(parents=True, exist_ok=True)
-            os.replace(staging / rel, dest)
+        _check_destinations(out, written, out_dir)
+        _move_in(staging, out, written, stage, previous)
         if stage is not None:
             _remove_stale(out, previous - set(written))
             _write_manifest(staging, out, stage, written)
             _warn_kept(out, stage, written)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+
+
+def _check_destinations(out: Path, written: list[str], out_dir: str | Path) -> None:
+    """Refuse, before anything is moved, a run whose file would land on a folder (or under
+    a file) in ``out``: the move would fail half-way. (check_out refuses it before any work
+    when the previous run wrote the same files; this catches a new file.)"""
+    blocked = outdir.blocked_destination(out, written)
+    if blocked:
+        raise ParameterError(f"--out {blocked}", out_dir)
+
+
+def _move_in(staging: Path, out: Path, written: list[str], stage: str | None,
+             previous: set[str]) -> None:
+    """Move the staged files into ``out`` (the manifest first lists old and new files, so
+    a crash leaves every pedcli file listed). When a move fails (a disk error, a file
+    system that refuses), the files already moved are put back: ``out`` is as it was."""
+    backup = staging / ".pedcli-previous"  # removed with the staging folder
+    moved: list[tuple[Path, bool]] = []
+    try:
+        for rel in ([outdir.MANIFEST] if stage is not None else []) + written:
+            dest = out / rel
+            had = dest.exists() or dest.is_symlink()
+            if had:
+                keep = backup / rel
+                keep.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(dest, keep)
+            moved.append((Path(rel), had))
+            if rel == outdir.MANIFEST and stage is not None:
+                _write_manifest(staging, out, stage, sorted({*previous, *written}))
+            else:
+                dest.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(staging / rel, dest)
+    except BaseException:
+        for back, had in reversed(moved):
+            with contextlib.suppress(OSError):
+                if had:
+                    os.replace(backup / back, out / back)
+                else:
+                    (out / back).unlink(missing_ok=True)
+                    for parent in (out / back).parents:  # the folders this run made
+                        if parent == out:
+                            break
+                        with contextlib.suppress(OSError):  # not empty: kept
+                            parent.rmdir()
+        raise
+    finally:
+        shutil.rmtree(backup, ignore_errors=True)
 
 
 def _write_manifest(staging: Path, out: Path, stage: str, files: list[str]) -> None:

@@ -31,9 +31,10 @@ from mcap.exceptions import InvalidMagic
 from mcap.exceptions import McapError as _LibMcapError
 from mcap.opcode import Opcode
 from mcap.reader import SeekingReader
-from mcap.records import Channel, Chunk, Message, Schema
+from mcap.records import Channel, Chunk, Footer, Message, Schema
 from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk, read_magic
 from mcap.summary import Summary
+from mcap.writer import MCAP0_MAGIC
 
 from pedcli.errors import McapError
 from pedcli.io import arrays
@@ -224,6 +225,8 @@ class McapBatchReader:
             end = indexed_end(stream, start, size, limit)
             yield from self._read_indexed(stream, summary, start, limit)
             self._note_trailing(end, size - end if end is not None else 0)
+            if end is None:  # the summary was read, but not through to the end magic
+                self._note_end_magic(stream, start, size)
         else:
             self.stats.mode = "sequential"
             if seekable:
@@ -327,11 +330,20 @@ class McapBatchReader:
         reader = StreamReader(stream, skip_magic=True, emit_chunks=True,
                               record_size_limit=limit)
         records = reader.records
+        record: Any = None
         while True:
             try:
                 record = next(records)
             except StopIteration:
                 return True
+            except InvalidMagic as exc:
+                if isinstance(record, Footer):  # every record read; the last 8 bytes wrong
+                    self.stats.problems.append(_end_magic_problem(None))
+                    return True
+                self.stats.problems.append(
+                    f"file ends in a truncated or corrupt record after {self.stats.messages} "
+                    f"message(s) ({_why(exc)})")
+                return False
             except _DAMAGE as exc:
                 self.stats.problems.append(
                     f"file ends in a truncated or corrupt record after {self.stats.messages} "
@@ -347,6 +359,16 @@ class McapBatchReader:
                 yield from self._take(inner)
             else:
                 yield from self._take([record])
+
+    def _note_end_magic(self, stream: IO[bytes], start: int, size: int) -> None:
+        """Record a file whose last 8 bytes are not the MCAP magic (mcap's stream reader
+        refuses it after its last record; its seeking reader does not look)."""
+        if size < 16 or self.chunk_range is not None:
+            return
+        stream.seek(start + size - 8)
+        tail = stream.read(8)
+        if tail != MCAP0_MAGIC:
+            self.stats.problems.append(_end_magic_problem(tail))
 
     def _note_trailing(self, end: int | None, left: int) -> None:
         """Record ``left`` bytes after the MCAP's end magic (at byte ``end``) as not read."""
@@ -538,6 +560,13 @@ def breakup(data: bytes) -> list[Any]:
     return breakup_chunk(Chunk(compression="", data=data, message_start_time=0,
                                message_end_time=0, uncompressed_crc=0,
                                uncompressed_size=len(data)))
+
+
+def _end_magic_problem(tail: bytes | None) -> str:
+    what = (f"its last 8 bytes ({tail.hex(' ')})" if tail is not None
+            else "the 8 bytes after its footer")
+    return (f"{what} are not the MCAP end magic: every record before them was read, but "
+            "the file may be damaged")
 
 
 def _seekable(stream: IO[bytes]) -> bool:

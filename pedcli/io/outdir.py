@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -36,7 +37,13 @@ def folder_problem(path: str | Path) -> str | None:
 
     Returns None when ``path`` is a folder or can be created as one.
     """
-    p = Path(path)
+    try:
+        return _folder_problem(Path(path))
+    except OSError as exc:  # e.g. a name longer than the file system takes (ENAMETOOLONG)
+        return f"cannot be a folder name here ({exc.strerror or exc})"
+
+
+def _folder_problem(p: Path) -> str | None:
     if p.exists() and not p.is_dir():
         return "is a file, not a folder"
     for link in (p, *p.parents):  # writing through it would make a folder somewhere else
@@ -75,9 +82,30 @@ def check_out(out: str | Path, stage: str, inputs: Sequence[str | Path] = (),
         if owner is not None:
             raise ParameterError(f"--out lies inside {parent}, the output folder of "
                                  f"`pedcli {owner['stage']}`; choose a folder outside it", out_p)
-    previous_outputs(out_p, stage)
+    previous = previous_outputs(out_p, stage)
+    blocked = blocked_destination(out_p, sorted(previous))
+    if blocked:
+        raise ParameterError(f"--out {blocked}", out_p)
     _check_writable(out_p)
     return out_p
+
+
+def blocked_destination(out: Path, files: Sequence[str]) -> str | None:
+    """Why files (relative POSIX paths) and the manifest cannot be moved into ``out``: a
+    folder stands where one of them goes, or a file where one of their folders goes (a
+    move would fail half-way). None when nothing is in the way."""
+    for rel in [*files, MANIFEST]:
+        dest = out / rel
+        if dest.is_dir() and not dest.is_symlink():
+            return (f"holds a folder {rel!r} where this run writes a file; remove it or "
+                    "name another --out")
+        for parent in dest.parents:
+            if parent == out:
+                break
+            if parent.exists() and not parent.is_dir():
+                return (f"holds a file {parent.relative_to(out).as_posix()!r} where this run "
+                        "writes a folder; remove it or name another --out")
+    return None
 
 
 def _check_inputs(out: Path, inputs: Sequence[str | Path], roots: Sequence[str | Path]) -> None:
@@ -108,6 +136,13 @@ def _check_writable(out: Path) -> None:
     for folder in folders:
         if not os.access(folder, os.W_OK | os.X_OK):
             raise ParameterError(f"--out: cannot write in {folder} (permission denied)", out)
+        # permissions do not tell everything (root, a read-only or virtual file system such
+        # as /proc): make a folder there and remove it
+        try:
+            os.rmdir(tempfile.mkdtemp(prefix=".pedcli-probe.", dir=folder))
+        except OSError as exc:
+            raise ParameterError(f"--out: cannot write in {folder} "
+                                 f"({exc.strerror or exc})", out) from exc
 
 
 def read_manifest(folder: str | Path) -> dict[str, object] | None:

@@ -31,9 +31,10 @@ def _read(out: Path, sid: str):
 
 
 def test_frames_with_fps_and_labels_in_one_file_per_clip(tmp_path):
-    # one file per clip, both kinds by a label column, positions in centimetres
+    # one file per clip, both kinds by a label column, positions in centimetres (a person
+    # walking at 1.3 m/s: 5 cm and 2 cm a frame)
     frames = np.arange(0, 50)
-    rows = [{"f": f, "oid": 7, "kind": "person", "px": 100.0 * f, "py": -500.0 + 20 * f}
+    rows = [{"f": f, "oid": 7, "kind": "person", "px": 5.0 * f, "py": -500.0 + 2 * f}
             for f in frames]
     rows += [{"f": f, "oid": 3, "kind": "car", "px": -4000.0 + 250 * f, "py": 175.0}
              for f in frames]
@@ -48,8 +49,8 @@ def test_frames_with_fps_and_labels_in_one_file_per_clip(tmp_path):
     ped, veh, scene = _read(tmp_path / "out", "c1")
     assert ped["pedestrian_id"].unique().tolist() == [7]
     np.testing.assert_allclose(ped["t_s"], frames / 25)
-    np.testing.assert_allclose(ped["x"], frames * 1.0)
-    np.testing.assert_allclose(ped["y"], -5.0 + 0.2 * frames)
+    np.testing.assert_allclose(ped["x"], frames * 0.05)
+    np.testing.assert_allclose(ped["y"], -5.0 + 0.02 * frames)
     # no speed column: from positions, 2.5 m per frame at 25 fps
     np.testing.assert_allclose(veh["speed_mps"], 62.5)
     assert scene["condition"] == "hdv" and scene["road"]["lanes"] == 2

@@ -96,3 +96,35 @@ def test_mcap_stream_with_bytes_after_its_end_counts_them(tmp_path: Path) -> Non
         n = sum(len(b) for b in reader.batches())
         assert reader.stats.mode == "sequential" and n == reader.stats.messages > 0
         assert reader.stats.problems == problems
+
+
+def test_wrong_end_magic_is_warned_whatever_the_layout(run_cli, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """The last 8 bytes are not the MCAP magic: mcap's stream reader refuses such a file
+    after its last record, its seeking reader never looks. pedcli reads every record and
+    warns, for an indexed file (one reader or --workers 2), one without a summary, and a
+    pipe alike; --strict refuses it."""
+    indexed = _write(tmp_path)
+    plain = tmp_path / "plain.mcap"
+    write_mcap_session(small_log(300), plain, summary=False)
+    assert run_cli("ingest", indexed, "--out", tmp_path / "ok", "--quiet").code == 0
+    valid = read_table(tmp_path / "ok" / "pedestrians.parquet", PEDESTRIANS)
+    for src in (indexed, plain):
+        bad = tmp_path / f"bad-{src.name}"
+        bad.write_bytes(src.read_bytes()[:-8] + b"\x89MCAQ0\r\n")
+        for args in (("--workers", "1"), ("--workers", "2")):
+            out = tmp_path / f"out-{src.stem}{args[1]}"
+            ans = run_cli("ingest", bad, "--out", out, *args)
+            assert ans.code == 0, ans.err
+            assert bad.name in ans.err and "not the MCAP end magic" in ans.err, ans.err
+            assert read_table(out / "pedestrians.parquet", PEDESTRIANS).equals(valid)
+        strict = run_cli("ingest", bad, "--out", tmp_path / f"strict-{src.stem}", "--strict")
+        assert strict.code == 2 and "not the MCAP end magic" in strict.err
+        assert len(strict.err.strip().splitlines()) == 1
+        assert not (tmp_path / f"strict-{src.stem}").exists()
+        reader = McapBatchReader(io.BytesIO(bad.read_bytes()), name="bad")
+        assert sum(len(b) for b in reader.batches()) == reader.stats.messages > 0
+        assert any("not the MCAP end magic" in p for p in reader.stats.problems)
+    for good in (indexed, plain):  # a valid file: no problem
+        reader = McapBatchReader(good)
+        list(reader.batches())
+        assert reader.stats.problems == []

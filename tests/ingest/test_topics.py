@@ -80,12 +80,12 @@ def test_json_log_of_another_lab_with_a_scene_topic(tmp_path: Path) -> None:
         scene_ch = w.register_channel("/lab/scene", "json", sid)
         ped_ch = w.register_channel("/lab/people", "json", sid)
         gaze_ch = w.register_channel("/lab/eyes", "json", sid)
-        w.add_message(ped_ch, 900, json.dumps({"who": 7, "p": [0.0, 0.0]}).encode(), 900)
+        w.add_message(ped_ch, 900, json.dumps({"who": 7, "p": [10.0, 5.0]}).encode(), 900)
         w.add_message(scene_ch, 1_000, json.dumps(SCENE).encode(), 1_000)
         for k in range(5):
             t = 1_000 + k * 100_000_000
             w.add_message(ped_ch, t, json.dumps(
-                {"who": 7, "p": [10.0 + k, 5.0], "t_ms": t // 1_000_000}).encode(), t)
+                {"who": 7, "p": [10.0 + 0.1 * k, 5.0], "t_ms": t // 1_000_000}).encode(), t)
             w.add_message(gaze_ch, t, json.dumps({"code": k % 2, "obj": None}).encode(), t)
         w.finish()
     tmap = tmp_path / "lab.yaml"
@@ -108,7 +108,7 @@ streams:
     assert ped["pedestrian_id"].unique().tolist() == ["7"]  # integer ids become strings
     np.testing.assert_allclose(ped["t_s"], [-1e-7, 0, 0.1, 0.2, 0.3, 0.4], atol=1e-12)
     # heading pi/2: world +x is crosswalk -y
-    np.testing.assert_allclose(ped["y_m"].iloc[1:], -np.arange(5.0), atol=1e-9)
+    np.testing.assert_allclose(ped["y_m"].iloc[1:], -0.1 * np.arange(5.0), atol=1e-9)
     assert tracks["gaze"]["target_kind"].tolist() == ["road", "vehicle"] * 2 + ["road"]
 
 

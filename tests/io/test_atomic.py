@@ -63,3 +63,70 @@ def test_staging_left_by_a_killed_process_is_removed_by_the_next_stage(tmp_path)
         (st / "a.txt").write_text("a")
     assert not left[0].exists() and alive.exists() and other.exists()
     assert (out / "a.txt").read_text() == "a"
+
+
+def _snapshot(root):
+    return {p.relative_to(root).as_posix(): (p.read_bytes() if p.is_file() else b"<dir>")
+            for p in sorted(root.rglob("*"))}
+
+
+def _two_runs(out, fail=None):
+    """A stage writing a.txt, sub/b.txt, c.txt; ``fail`` runs before the move."""
+    with atomic_outputs(out, "features") as stage:
+        (stage / "sub").mkdir()
+        for rel in ("a.txt", "sub/b.txt", "c.txt"):
+            (stage / rel).write_text(f"second {rel}")
+        if fail:
+            fail()
+
+
+def test_a_folder_where_an_output_goes_is_refused_before_anything_moves(tmp_path):
+    """A folder in --out named like one of the run's files (or a file named like its
+    sub-folder): the move would fail half-way, with some files new and some old. Refused
+    before any move, naming the entry; --out as it was."""
+    from pedcli.errors import ParameterError
+
+    for blocker in ("c.txt", "sub"):
+        out = tmp_path / blocker.replace(".", "-")
+        with atomic_outputs(out, "features") as stage:
+            (stage / "a.txt").write_text("first")
+        if blocker == "sub":
+            (out / "sub").write_text("a file where a folder goes")
+        else:
+            (out / blocker).mkdir()
+            (out / blocker / "x").write_text("user's")
+        before = _snapshot(out)
+        with pytest.raises(ParameterError, match=f"'{blocker}'"):
+            _two_runs(out)
+        assert _snapshot(out) == before
+        assert not [p for p in tmp_path.iterdir() if ".partial" in p.name]
+
+
+def test_a_move_that_fails_half_way_puts_the_previous_files_back(tmp_path, monkeypatch):
+    """A rename refused by the file system after some files were moved (EIO, a quota):
+    every file already moved is put back, the manifest too; the error propagates."""
+    import pedcli.io.atomic as atomic
+
+    out = tmp_path / "out"
+    with atomic_outputs(out, "features") as stage:
+        (stage / "a.txt").write_text("first a")
+        (stage / "c.txt").write_text("first c")
+    before = _snapshot(out)
+    real = os.replace
+    calls = []
+
+    def flaky(src, dst):
+        calls.append(str(dst))
+        if str(dst).endswith("sub/b.txt"):
+            raise OSError(5, "Input/output error")
+        return real(src, dst)
+
+    monkeypatch.setattr(atomic.os, "replace", flaky)
+    with pytest.raises(OSError, match="Input/output"):
+        _two_runs(out)
+    monkeypatch.setattr(atomic.os, "replace", real)
+    assert any(c.endswith("a.txt") and "partial" not in c for c in calls)  # a.txt was moved
+    assert _snapshot(out) == before
+    assert not [p for p in tmp_path.iterdir() if ".partial" in p.name]
+    _two_runs(out)  # and a run that can move completes
+    assert (out / "sub" / "b.txt").read_text() == "second sub/b.txt"

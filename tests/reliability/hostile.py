@@ -1119,6 +1119,9 @@ EXPECT: dict[str, set[str]] = {
     "pipeline": {"refused"},
     "dut": {"refused", "warned", "ok", "same"},
     "oneclass": {"refused"},  # a gaps table of one class: no classifier to train
+    # round 7 (hostile7.py)
+    "out": {"refused"},  # --out where nothing can be written: refused before any work
+    "units": {"refused", "warned"},  # positions / times in other units: told by physics
 }
 
 
@@ -1186,6 +1189,8 @@ def mutations_of(path: Path, fmt: str) -> list[tuple[str, str, Mutate]]:
     elif fmt == "png":
         m += [("dut", n, f) for n, f in png_mutations().items()]
     m += round6_mutations(path, fmt, family)
+    from tests.reliability import hostile7
+    m += hostile7.round7_mutations(path, fmt)
     return m
 
 
@@ -1220,6 +1225,8 @@ def round6_mutations(path: Path, fmt: str, family: str) -> list[tuple[str, str, 
 
 def is_round6(case: Case, root: Path) -> bool:
     """The case is one of round 6's (``convert tracks`` is new in round 6: all of its)."""
+    if case.target == OUT or is_round7(case, root):
+        return False
     if case.command == "convert-tracks":
         return True
     fmt = _files(root, case.command)[case.target]
@@ -1229,18 +1236,40 @@ def is_round6(case: Case, root: Path) -> bool:
                                                else "table"))
 
 
+def is_round7(case: Case, root: Path) -> bool:
+    """The case is one of round 7's (tests/reliability/hostile7.py)."""
+    from tests.reliability import hostile7
+
+    if case.target == OUT:
+        return True
+    fmt = _files(root, case.command)[case.target]
+    return any(n == case.mutation and f == case.family
+               for f, n, _ in hostile7.round7_mutations(root / case.target, fmt))
+
+
 def cases(root: Path) -> list[Case]:
-    """Every case for the valid inputs under ``root`` (see ``base``)."""
+    """Every case for the valid inputs under ``root`` (see ``base``); round 7 adds, per
+    command, the ``--out`` places that cannot be written (target :data:`OUT`)."""
+    from tests.reliability import hostile7
+
     out = []
     for command in COMMANDS:
         for target, fmt in _files(root, command).items():
             for family, name, _ in mutations_of(root / target, fmt):
                 out.append(Case(command, target, name, family))
+        if _files(root, command):
+            out += [Case(command, OUT, name, "out") for name in hostile7.OUT_PLACES
+                    if command != "run" or name in hostile7.RUN_OUT_PLACES]
     return out
+
+
+OUT = "--out"  # the target of round 7's cases that damage where the outputs go
 
 
 def mutation(root: Path, case: Case) -> Mutate:
     """The mutate function of ``case`` (looked up again: closures are not stored)."""
+    if case.target == OUT:
+        return lambda p: None  # the place is made by hostile7.out_path
     fmt = _files(root, case.command)[case.target]
     for family, name, fn in mutations_of(root / case.target, fmt):
         if name == case.mutation and family == case.family:
@@ -1327,17 +1356,51 @@ def run(case_root: Path, command: str, out: Path) -> Outcome:
     changed = sorted(k for k in set(before) | set(after)
                      if before.get(k) != after.get(k)
                      and not (command == "run" and (case_root / k).is_relative_to(work)))
-    outs = _tree(out, out / "__none__") if out.exists() else {}
+    outs = _tree(out, out / "__none__") if _exists(out) and not _system(out) else {}
     if command == "run" and work.exists():
         outs = _tree(work, work / "__none__")
     return Outcome(code, [ln for ln in err.getvalue().splitlines() if ln.strip()],
                    std.getvalue(), outs, changed)
 
 
+def check_case(inputs: Path, root: Path, case: Case, valid: Outcome
+               ) -> tuple[str, list[str], Outcome]:
+    """Damage a fresh copy of the inputs at ``root`` as ``case`` says, run its command and
+    judge the outcome: (category, problems, outcome); a category its family does not allow
+    is a problem too."""
+    from tests.reliability import hostile7
+
+    mutation(inputs, case)(root / case.target)
+    out, previous, named = root / "out", None, named_file(case)
+    if case.target == OUT:
+        out, named = hostile7.out_path(case, root, valid)
+        if _exists(out) and out.is_dir() and not out.is_symlink() and not _system(out):
+            previous = _tree(out, out / "__none__")
+    outcome = run(root, case.command, out)
+    category, problems = verdict(case, outcome, valid, named, previous)
+    if category not in EXPECT[case.family]:
+        problems.append(f"{category}, expected {' or '.join(sorted(EXPECT[case.family]))}")
+    return category, problems, outcome
+
+
+def _exists(p: Path) -> bool:
+    try:
+        return p.exists()
+    except OSError:  # a name too long for the file system
+        return False
+
+
+def _system(p: Path) -> bool:
+    """``p`` resolves into /proc, /sys or /dev (never listed: endless, and not ours)."""
+    return Path(os.path.realpath(p)).parts[1:2] in (("proc",), ("sys",), ("dev",))
+
+
 def verdict(case: Case, outcome: Outcome, valid: Outcome | None,
-            named: tuple[str, ...]) -> tuple[str, list[str]]:
+            named: tuple[str, ...], previous: dict[str, bytes] | None = None
+            ) -> tuple[str, list[str]]:
     """(category, problems): the outcome's category (refused, warned, same, ok) and every
-    way it breaks the rules (empty: it keeps them)."""
+    way it breaks the rules (empty: it keeps them). ``previous``: the ``--out`` folder's
+    files before the run (a refusal must leave them as they were; else it leaves none)."""
     problems = []
     if outcome.code not in (0, 2):
         problems.append(f"exit code {outcome.code}")
@@ -1353,7 +1416,10 @@ def verdict(case: Case, outcome: Outcome, valid: Outcome | None,
             problems.append(f"{len(outcome.err_lines)} stderr lines")
         elif not any(n in errors[0] for n in named):
             problems.append(f"error does not name {named[0]}: {errors[0][:200]!r}")
-        if outcome.out_files:
+        if previous is not None:
+            if outcome.out_files != previous:
+                problems.append("--out changed by a refusal")
+        elif outcome.out_files:
             problems.append("output left after a refusal")
         return "refused", problems
     if outcome.code != 0:
@@ -1373,10 +1439,7 @@ def verdict(case: Case, outcome: Outcome, valid: Outcome | None,
 
 # mutations that take rows away themselves: fewer output rows are what they ask for
 FEWER_ROWS = ("one row", "no rows", "header only", "truncated", "last byte cut", "one byte",
-              "empty", "short row", "CSV text instead", "no pedestrian messages",
-              # features reads a session without pedestrian (or vehicle) rows without a
-              # word (pedcli/features, not reliab's: docs/reliability.md round 6)
-              "one session's rows removed")
+              "empty", "short row", "CSV text instead", "no pedestrian messages")
 
 
 def _rows(raw: bytes) -> int | None:

@@ -45,11 +45,14 @@ def _sample(cases: list[hostile.Case], n: int | None) -> list[hostile.Case]:
 
 
 def _problems(inputs: Path, work: Path, command: str, n: int | None,
-              round6: bool = False) -> list[str]:
-    """Every broken rule of the command's (sampled) cases, one line each; ``round6``: of
-    round 6's cases only."""
+              rounds: tuple[int, ...] = (4, 6)) -> list[str]:
+    """Every broken rule of the command's (sampled) cases, one line each; ``rounds``: of
+    those rounds' cases only (4: the cases before round 6)."""
+    def round_of(c: hostile.Case) -> int:
+        return 7 if hostile.is_round7(c, inputs) else 6 if hostile.is_round6(c, inputs) else 4
+
     cases = _sample([c for c in hostile.cases(inputs) if c.command == command
-                     and (not round6 or hostile.is_round6(c, inputs))], n)
+                     and round_of(c) in rounds], n)
     if not cases:
         pytest.skip(f"no input for {command} (../shared/data absent?)")
     case_root = work / "case"  # one path for all runs: outputs that name it compare equal
@@ -64,13 +67,7 @@ def _problems(inputs: Path, work: Path, command: str, n: int | None,
     assert valid.code == 0, (command, valid.err_lines)
     found = []
     for case in cases:
-        root = fresh()
-        hostile.mutation(inputs, case)(root / case.target)
-        outcome = hostile.run(root, command, root / "out")
-        category, problems = hostile.verdict(case, outcome, valid, hostile.named_file(case))
-        if category not in hostile.EXPECT[case.family]:
-            allowed = " or ".join(sorted(hostile.EXPECT[case.family]))
-            problems.append(f"{category}, expected {allowed}")
+        _, problems, outcome = hostile.check_case(inputs, fresh(), case, valid)
         found += [f"{case.id}: {p} | {' / '.join(outcome.err_lines)[:300]}" for p in problems]
     return found
 
@@ -92,5 +89,19 @@ if os.environ.get("PEDCLI_HOSTILE_ALL"):
 @pytest.mark.slow
 @pytest.mark.parametrize("command", list(hostile.COMMANDS))
 def test_hostile_inputs_round6(command: str, inputs: Path, tmp_path: Path) -> None:
-    problems = _problems(inputs, tmp_path, command, ROUND6[command], round6=True)
+    problems = _problems(inputs, tmp_path, command, ROUND6[command], rounds=(6,))
+    assert not problems, "\n".join(problems)
+
+
+# round 7 (hostile7.py: --out places that cannot be written, and the classes listed there):
+# a sample of each command's own; PEDCLI_HOSTILE_ALL=1 runs all of them
+ROUND7: dict[str, int | None] = {c: 10 for c in hostile.COMMANDS}
+if os.environ.get("PEDCLI_HOSTILE_ALL"):
+    ROUND7 = dict.fromkeys(ROUND7)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", list(hostile.COMMANDS))
+def test_hostile_inputs_round7(command: str, inputs: Path, tmp_path: Path) -> None:
+    problems = _problems(inputs, tmp_path, command, ROUND7[command], rounds=(7,))
     assert not problems, "\n".join(problems)

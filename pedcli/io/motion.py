@@ -1,0 +1,165 @@
+"""Units told by physics: how fast the people and vehicles of a track table move.
+
+Positions in centimetres, millimetres or pixels read as metres, or times in milliseconds or
+frames read as seconds, stay inside :data:`pedcli.plausible.LIMITS` for a scene of a few tens
+of metres, but they make people move faster than anyone runs or slower than anyone walks. Each
+agent's *moving speed* is the 90th percentile of its speed over windows of at least
+:data:`WINDOW_S` (so tracker jitter between frames does not count; a waiting pedestrian's
+walk still does), or its whole track's when that is shorter. The bounds are physical, not
+fitted to any data set:
+
+- the median pedestrian moves faster than anyone runs (:data:`PERSON_MAX_MPS`, the 100 m
+  world record's peak is 12.4 m/s): an error;
+- the fastest tenth of the pedestrians moves slower than half the slowest walking pace
+  (:data:`SLOW_WALK_MPS` / 2; frail elderly people walk at about 0.5 m/s): a warning (a data
+  set of people standing still is possible, one of people crossing a road at that pace not);
+- the median vehicle moves faster than :data:`pedcli.plausible.LIMITS` ``speed_mps``: an error;
+- a vehicle speed column that is not the speed of the positions (the median ratio over
+  moving samples beyond :data:`SPEED_RATIO`): an error (km/h give 3.6, mph 2.24).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pedcli.plausible import LIMITS
+
+WINDOW_S = 1.0
+PERSON_MAX_MPS = 12.5
+SLOW_WALK_MPS = 0.5
+SPEED_RATIO = 2.0
+MOVING_MPS = 1.0  # a vehicle sample counts for the speed-column check when its positions move
+
+
+def moving_speeds(t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray,
+                  window_s: float = WINDOW_S) -> np.ndarray:
+    """Each agent's moving speed (distance units per time unit), in the order of its first
+    row; NaN for an agent whose samples all share one time."""
+    t = np.asarray(t, np.float64)
+    x = np.asarray(x, np.float64)
+    y = np.asarray(y, np.float64)
+    codes, first = _codes(_ids(ids))
+    order = np.lexsort((t, codes))
+    t, x, y, codes = t[order], x[order], y[order], codes[order]
+    cuts = np.flatnonzero(np.diff(codes)) + 1
+    out = np.full(len(first), np.nan)
+    for lo, hi in zip([0, *cuts.tolist()], [*cuts.tolist(), len(t)], strict=True):
+        tt, xx, yy = t[lo:hi], x[lo:hi], y[lo:hi]
+        if len(tt) < 2 or not tt[-1] > tt[0]:
+            continue
+        j = np.searchsorted(tt, tt + window_s, side="left")
+        ok = j < len(tt)
+        if ok.any():
+            i = np.flatnonzero(ok)
+            with np.errstate(all="ignore"):
+                v = np.hypot(xx[j[ok]] - xx[i], yy[j[ok]] - yy[i]) / (tt[j[ok]] - tt[i])
+            v = v[np.isfinite(v)]
+            speed = float(np.quantile(v, 0.9)) if len(v) else np.nan
+        else:  # shorter than one window: its whole span
+            with np.errstate(all="ignore"):
+                speed = float(np.hypot(xx[-1] - xx[0], yy[-1] - yy[0]) / (tt[-1] - tt[0]))
+        out[int(codes[lo])] = speed
+    return out
+
+
+def _ids(ids: np.ndarray) -> np.ndarray:
+    a = np.asarray(ids)
+    return a if np.issubdtype(a.dtype, np.integer) else np.asarray(ids, dtype=object)
+
+
+def _codes(ids: np.ndarray) -> tuple[np.ndarray, list[object]]:
+    """Agent codes 0.. in the order of first appearance, and the agents (integer ids, e.g.
+    Arrow dictionary indices, are taken as they are)."""
+    if np.issubdtype(ids.dtype, np.integer):
+        uniq, first, inverse = np.unique(ids, return_index=True, return_inverse=True)
+        rank = np.empty(len(uniq), np.int64)
+        rank[np.argsort(first, kind="stable")] = np.arange(len(uniq))
+        return rank[inverse], list(uniq[np.argsort(first, kind="stable")])
+    seen: dict[object, int] = {}
+    codes = np.empty(len(ids), np.int64)
+    for k, v in enumerate(ids):
+        codes[k] = seen.setdefault(v, len(seen))
+    return codes, list(seen)
+
+
+def unit_problem(kind: str, speeds: np.ndarray) -> tuple[str, str] | None:
+    """("error" | "warning", what the speeds say) when the moving speeds of ``kind``
+    ("pedestrian" or "vehicle") agents are not those of people or vehicles in metres and
+    seconds; None when they are (or nothing moves)."""
+    v = np.asarray(speeds, np.float64)
+    v = v[np.isfinite(v)]
+    if not len(v):
+        return None
+    if kind == "pedestrian":
+        median = float(np.median(v))
+        if median > PERSON_MAX_MPS:
+            return "error", (f"the median pedestrian moves at {median:.4g} m/s (each one's "
+                             f"90th-percentile speed over {WINDOW_S:g} s, {len(v)} "
+                             f"pedestrian(s)), faster than anyone runs ({PERSON_MAX_MPS:g} m/s)")
+        fast = float(np.quantile(v, 0.9))
+        if fast < SLOW_WALK_MPS / 2:
+            return "warning", (f"the fastest tenth of the pedestrians moves at {fast:.3g} m/s "
+                               f"(each one's 90th-percentile speed over {WINDOW_S:g} s, "
+                               f"{len(v)} pedestrian(s)), under half the slowest walking pace "
+                               f"({SLOW_WALK_MPS:g} m/s)")
+        return None
+    median = float(np.median(v))
+    if median > LIMITS["speed_mps"]:
+        return "error", (f"the median vehicle moves at {median:.4g} m/s (each one's "
+                         f"90th-percentile speed over {WINDOW_S:g} s, {len(v)} vehicle(s)), "
+                         f"faster than any road vehicle ({LIMITS['speed_mps']:g} m/s)")
+    return None
+
+
+def speed_column_ratio(given: np.ndarray, from_positions: np.ndarray) -> float | None:
+    """Median of given / position speed over the samples whose positions move (at least
+    :data:`MOVING_MPS`); None when fewer than 10 do."""
+    g = np.abs(np.asarray(given, np.float64))
+    p = np.asarray(from_positions, np.float64)
+    ok = np.isfinite(g) & np.isfinite(p) & (p >= MOVING_MPS)
+    if ok.sum() < 10:
+        return None
+    return float(np.median(g[ok] / p[ok]))
+
+
+UNIT_HINT = ("positions in other units than metres (centimetres, millimetres, pixels) or "
+             "times in other units than seconds (milliseconds, frames)?")
+
+
+def position_speeds(t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray
+                    ) -> np.ndarray:
+    """Each sample's speed from its agent's positions (central differences in time; NaN for
+    an agent of one sample or two samples at one time)."""
+    t = np.asarray(t, np.float64)
+    x = np.asarray(x, np.float64)
+    y = np.asarray(y, np.float64)
+    codes, _ = _codes(_ids(ids))
+    order = np.lexsort((t, codes))
+    out = np.full(len(t), np.nan)
+    tt, xx, yy, cc = t[order], x[order], y[order], codes[order]
+    cuts = np.flatnonzero(np.diff(cc)) + 1
+    for lo, hi in zip([0, *cuts.tolist()], [*cuts.tolist(), len(tt)], strict=True):
+        if hi - lo < 2 or not np.all(np.diff(tt[lo:hi]) > 0):
+            continue
+        with np.errstate(all="ignore"):
+            v = np.hypot(np.gradient(xx[lo:hi], tt[lo:hi]), np.gradient(yy[lo:hi], tt[lo:hi]))
+        out[order[lo:hi]] = v
+    return out
+
+
+def track_problems(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray,
+                   speed: np.ndarray | None = None) -> list[tuple[str, str]]:
+    """Every (level, message) :func:`unit_problem` and, for vehicles with a ``speed``
+    column, the speed-column check find in one session's samples of one kind (each message
+    ends in what it may mean)."""
+    found = []
+    p = unit_problem(kind, moving_speeds(t, ids, x, y))
+    if p is not None:
+        found.append((p[0], f"{p[1]}: {UNIT_HINT}"))
+    if speed is not None and kind == "vehicle" and len(t):
+        ratio = speed_column_ratio(speed, position_speeds(t, ids, x, y))
+        if ratio is not None and not 1 / SPEED_RATIO <= ratio <= SPEED_RATIO:
+            found.append(("error", f"the speed column is {ratio:.3g} times the speed of the "
+                          "positions (median over moving samples; km/h read as m/s give 3.6, "
+                          "mph 2.24): speeds in other units than m/s?"))
+    return found
