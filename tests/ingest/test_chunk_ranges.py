@@ -138,7 +138,7 @@ def _messy_mcap(path: Path) -> None:
         for pid in (("a", "b") if k % 2 else ("b", "a")):  # id order alternates
             msgs.append((ls.PEDESTRIAN_STATE, t, {"pedestrian_id": pid, "x": 110.0 + k * 0.01,
                                                   "y": -30.0 + (pid == "b")}))
-        msgs.append((ls.VEHICLE_STATE, t, {"vehicle_id": "v1", "x": 60.0 + k, "y": -31.0,
+        msgs.append((ls.VEHICLE_STATE, t, {"vehicle_id": "v1", "x": 60.0 + 0.33 * k, "y": -31.0,
                                            "speed_mps": 10.0, "lane": 1}))
         if k % 37 == 5:  # duplicated sample (same id and time)
             msgs.append((ls.PEDESTRIAN_STATE, t, {"pedestrian_id": "a", "x": 0.0, "y": 0.0}))
