@@ -7,8 +7,9 @@ At every evaluated gap start the pedestrian accepts with probability
 where ``b0, b`` are the random-intercept logistic regression fitted to the real VR gaps on
 the causal wait time (:mod:`pedcli.simulate.fit_decision`, covariates
 :data:`~pedcli.simulate.fit_decision.COVARIATES`, the log of the expected time gap
-av_distance/av_speed first; a gap met waiting has slopes of its own for the pedestrian
-speed, crosswalk and kerb distance and the log expected gap; the gaze ratio does not enter),
+av_distance/av_speed first; a gap met waiting has slopes of its own for the crosswalk and
+kerb distance and the log expected gap, and the pedestrian speed counts for it alone; the
+gaze ratio does not enter),
 and the scale ``k``, the participant intercept's sd
 in each driving condition ``s_c`` (``u_i ~ N(0, 1)``, shared by the participant's
 sessions) and the sd of the session intercept (``v_is ~ N(0, s_v^2)``, drawn anew for each

@@ -6,9 +6,11 @@ Model (per evaluated gap j of participant i)::
 
 with the covariates ``z`` of :data:`COVARIATES` (the log of the expected time gap
 ``av_distance_m / av_speed_mps`` first; then the gap's features, with slopes of their own
-for the pedestrian speed, crosswalk and kerb distance and the log expected gap of the gaps
-met waiting, the ``waiting_x_*`` columns (the gaze ratio is not a covariate: its slope was
-+0.02 and the held-out likelihood is higher without it); the last two are the session's
+for the crosswalk and kerb distance and the log expected gap of the gaps met waiting, the
+``waiting_x_*`` columns; the pedestrian speed enters for a gap met waiting only (its slope
+approaching was +0.008 per m/s and the held-out likelihood is higher without it, session
+10), and the gaze ratio not at all (its slope was +0.02 and the held-out likelihood is
+higher without it, session 9); the last two are the session's
 driving condition,
 :func:`condition_columns`: with them the held-out likelihood below is -203.0 against -209.4
 without, on p01-p07, one participant spread). The fit is a random-intercept logistic regression
@@ -65,8 +67,8 @@ COVARIATES: tuple[tuple[str, str], ...] = (
     ("wait_time_capped_s", "min(wait_time_s, 10 s)"),
     ("curb_distance_m", "lateral distance to the road edge (m)"),
     ("cw_distance_m", "longitudinal distance to the crosswalk (m)"),
-    ("ped_speed_mps", "mean pedestrian speed over the previous 1 s"),
-    ("waiting_x_ped_speed_mps", "ped_speed_mps of a gap met waiting, 0 approaching"),
+    ("waiting_x_ped_speed_mps", "ped_speed_mps (mean pedestrian speed over the previous 1 s) "
+     "of a gap met waiting, 0 approaching"),
     ("waiting_x_cw_distance_m", "cw_distance_m of a gap met waiting (at most 2.4 m), 0 "
      "approaching"),
     ("waiting_x_curb_distance_m", "curb_distance_m of a gap met waiting (at most 2.4 m), 0 "
@@ -83,7 +85,7 @@ CONDITION_OF_SCENARIO = {"scenario1": "defensive", "scenario2": "normal",
                          "scenario3": "aggressive", "defensive": "defensive",
                          "normal": "normal", "aggressive": "aggressive"}
 #: The covariates that are features of a gap (the rest describe its session).
-N_GAP_COVARIATES = 10
+N_GAP_COVARIATES = 9
 REQUIRED = ("participant_id", "session_id", "condition", "crossing_id", "gap_start_s",
             "av_distance_m", "av_speed_mps", "wait_time_s", "gaze_ratio", "curb_distance_m",
             "cw_distance_m", "ped_speed_mps", "accepted", "actual_gap_s")
@@ -107,7 +109,8 @@ def covariates(av_distance_m: npt.ArrayLike, av_speed_mps: npt.ArrayLike,
                cw_distance_m: npt.ArrayLike, ped_speed_mps: npt.ArrayLike,
                gaze_ratio: npt.ArrayLike) -> FloatArray:
     """The gap covariates (n, :data:`N_GAP_COVARIATES`) from the Table II features (arrays
-    (n,)); ``gaze_ratio`` is taken with the others and not used (see :data:`COVARIATES`)."""
+    (n,)); ``gaze_ratio`` is taken with the others and not used, ``ped_speed_mps`` is used
+    for the gaps met waiting only (see :data:`COVARIATES`)."""
     d = np.asarray(av_distance_m, dtype=np.float64)
     v = np.asarray(av_speed_mps, dtype=np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -126,7 +129,6 @@ def covariates(av_distance_m: npt.ArrayLike, av_speed_mps: npt.ArrayLike,
         np.minimum(w, WAIT_CAP_S),
         curb,
         cw,
-        speed,
         waiting * speed,
         waiting * cw,
         waiting * curb,

@@ -135,9 +135,12 @@ def test_gaps_met_waiting_have_slopes_of_their_own():
     z = covariates([40.0, 40.0], [15.6, 15.6], [0.0, 3.0], [0.8, 0.8], [1.5, 1.5],
                    [0.2, 0.2], [0.5, 0.5])
     names = [name for name, _ in COVARIATES]
-    for feat in ("ped_speed_mps", "cw_distance_m", "curb_distance_m", "log_expected_gap_s"):
+    for feat in ("cw_distance_m", "curb_distance_m", "log_expected_gap_s"):
         j, jw = names.index(feat), names.index(f"waiting_x_{feat}")
         assert z[0, jw] == 0.0 and z[1, jw] == z[1, j] == z[0, j]
+    # the pedestrian speed enters for a gap met waiting only
+    assert z[0, names.index("waiting_x_ped_speed_mps")] == 0.0
+    assert z[1, names.index("waiting_x_ped_speed_mps")] == 0.2
     assert z[0, names.index("log_expected_gap_s")] == pytest.approx(np.log(40.0 / 15.6))
     assert z.shape == (2, N_GAP_COVARIATES)
 
@@ -151,6 +154,19 @@ def test_gaze_does_not_enter_the_decision():
              "ped_speed_mps": 0.0}
     assert m.p_accept(0.0, 50.0, 15.6, gaze_ratio=0.0, **feats) == \
         m.p_accept(0.0, 50.0, 15.6, gaze_ratio=1.0, **feats)
+
+
+def test_an_approaching_pedestrians_decision_does_not_depend_on_their_speed():
+    # the approach speed slope fitted on p01-p07 was +0.008 per m/s; the held-out likelihood
+    # is higher without it (-172.56 against -174.10), so it is not a covariate; a waiting
+    # pedestrian's speed still counts
+    assert "ped_speed_mps" not in [name for name, _ in COVARIATES]
+    m = LatentModel.from_params(load_params())
+    feats = {"curb_distance_m": 1.0, "cw_distance_m": 2.0, "gaze_ratio": 0.6}
+    assert m.p_accept(0.0, 50.0, 15.6, wait_time_s=0.0, ped_speed_mps=0.2, **feats) == \
+        m.p_accept(0.0, 50.0, 15.6, wait_time_s=0.0, ped_speed_mps=2.0, **feats)
+    assert m.p_accept(0.0, 50.0, 15.6, wait_time_s=3.0, ped_speed_mps=0.2, **feats) > \
+        m.p_accept(0.0, 50.0, 15.6, wait_time_s=3.0, ped_speed_mps=0.0, **feats)
 
 
 def test_the_packaged_models_waiting_slopes_are_their_own():
@@ -171,7 +187,8 @@ def test_the_packaged_models_waiting_slopes_are_their_own():
 
     for feat, step in (("cw_distance_m", 1.0), ("curb_distance_m", 0.5),
                        ("ped_speed_mps", 0.2)):
-        own, shared = b[names.index(f"waiting_x_{feat}")], b[names.index(feat)]
+        own = b[names.index(f"waiting_x_{feat}")]
+        shared = b[names.index(feat)] if feat in names else 0.0  # speed: waiting only
         assert logit_step(0.0, feat, step) == pytest.approx(k * shared * step, abs=1e-6)
         assert logit_step(3.0, feat, step) == pytest.approx(k * (shared + own) * step,
                                                              abs=1e-6)
