@@ -9,7 +9,8 @@ Per pedestrian track (sorted by time), causally:
    straight line of step 1 gives its window's mean velocity, i.e. the velocity about half a
    window (0.125 s) *before* the sample while the pedestrian speeds up or slows down; a
    quadratic over the same samples gives the velocity at the sample itself (exactly, under a
-   constant acceleration), bounded by twice the line's speed against its larger noise. A
+   constant acceleration), where its curvature is significant against the window's noise
+   (else the line's speed) and bounded by twice the line's speed. A
    set-off from standing is then seen when its speed passes ``move_speed_mps``, not half a
    window later (a slow set-off, 0.9 m/s^2, reaches 0.35 m/s 0.39 s after it starts; the
    line's speed did 0.52 s after). Direction (approach, walk away, cross) stays with the
@@ -35,6 +36,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 import pandas as pd
+from scipy import stats
 
 from pedcli.features.guards import (
     APPROACH,
@@ -79,6 +81,12 @@ MIN_QUADRATIC_SPAN = 0.5
 #: slope at the window's end has 16 times the straight line's variance under white position
 #: noise) from lifting a standing pedestrian's speed by more than the straight line's own.
 MAX_LINE_MULTIPLE = 2.0
+#: The quadratic's speed is used only where its curvature is significant at this level (an F
+#: test of the quadratic term against the window's residual noise, both axes): on a noisy
+#: track of a standing pedestrian the quadratic's slope is mostly noise, and the straight
+#: line's speed is kept, so tracker noise that the straight line tolerates cannot make a
+#: standing pedestrian read as moving. A conventional 1 %, not fitted to any data.
+CURVATURE_LEVEL = 0.01
 
 
 def speed_now(
@@ -91,8 +99,9 @@ def speed_now(
     uses), at most :data:`MAX_LINE_MULTIPLE` times ``line_speed_mps`` (the straight line's
     speed over that window). Under a constant acceleration over the window it is the
     instantaneous speed, where the straight line's slope is the velocity at the window's
-    mean time. ``line_speed_mps`` itself where the window holds fewer than three samples or
-    spans less than :data:`MIN_QUADRATIC_SPAN` of ``window_s``."""
+    mean time. ``line_speed_mps`` itself where the window holds fewer than four samples,
+    spans less than :data:`MIN_QUADRATIC_SPAN` of ``window_s``, or its quadratic term is not
+    significant against the window's noise (:data:`CURVATURE_LEVEL`)."""
     t = np.asarray(t_s, dtype=np.float64)
     x = np.asarray(x_m, dtype=np.float64)
     y = np.asarray(y_m, dtype=np.float64)
@@ -107,6 +116,7 @@ def speed_now(
     m = np.zeros((n, 5))  # sums of u^k, u = (t_j - t_i) / window, k = 0..4
     rx = np.zeros((n, 3))  # sums of u^k (x_j - x_i), k = 0..2
     ry = np.zeros((n, 3))
+    ss = np.zeros(n)  # sums of (x_j - x_i)^2 + (y_j - y_i)^2, for the residuals
     for k in range(int(count.max())):
         use = count > k
         j = np.where(use, idx - k, idx)
@@ -114,6 +124,7 @@ def speed_now(
         u = (t[j] - t) / scale
         dx = x[j] - x
         dy = y[j] - y
+        ss += w * (dx * dx + dy * dy)
         pw = w.copy()
         for p in range(5):
             m[:, p] += pw
@@ -124,13 +135,32 @@ def speed_now(
     span = (t - t[start]) / scale
     a = np.stack([m[:, 0:3], m[:, 1:4], m[:, 2:5]], axis=1)
     det = np.linalg.det(a)
-    ok = (count >= 3) & (span >= MIN_QUADRATIC_SPAN) & (np.abs(det) > 1e-12 * m[:, 0] ** 3)
+    ok = (count >= 4) & (span >= MIN_QUADRATIC_SPAN) & (np.abs(det) > 1e-12 * m[:, 0] ** 3)
     out = line.copy()
+    if ok.any():
+        ok[ok] = _curved(a[ok], rx[ok], ry[ok], ss[ok], count[ok])
     if ok.any():
         sol_x = np.linalg.solve(a[ok], rx[ok][:, :, None])[:, 1, 0]
         sol_y = np.linalg.solve(a[ok], ry[ok][:, :, None])[:, 1, 0]
         out[ok] = np.hypot(sol_x, sol_y) / scale
     return np.minimum(out, MAX_LINE_MULTIPLE * line)
+
+
+def _curved(a: FloatArray, rx: FloatArray, ry: FloatArray, ss: FloatArray,
+            count: npt.NDArray[np.int64]) -> npt.NDArray[np.bool_]:
+    """Whether each window's quadratic term is significant (F test at
+    :data:`CURVATURE_LEVEL`, both axes, the noise estimated from the quadratic's residuals):
+    where it is not, the curvature is the position noise's and the straight line is kept.
+    Shapes: ``a`` (n, 3, 3) normal matrices, ``rx``/``ry`` (n, 3), ``ss``/``count`` (n,)."""
+    bx = np.linalg.solve(a, rx[:, :, None])[:, :, 0]
+    by = np.linalg.solve(a, ry[:, :, None])[:, :, 0]
+    rss = np.maximum(ss - np.einsum("ij,ij->i", bx, rx) - np.einsum("ij,ij->i", by, ry), 0.0)
+    dof = 2.0 * (count - 3)
+    inv22 = np.linalg.inv(a)[:, 2, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f_stat = (bx[:, 2] ** 2 + by[:, 2] ** 2) / (2.0 * inv22) / (rss / dof)
+    crit = stats.f.ppf(1.0 - CURVATURE_LEVEL, 2.0, dof)
+    return np.nan_to_num(f_stat, nan=0.0) > crit
 
 
 def raw_labels(

@@ -89,3 +89,25 @@ def test_standing_still_with_tracker_noise_stays_wait() -> None:
     assert (labels == WAIT).all()
     now = speed_now(t, x, y, np.hypot(vx, vy))
     assert now[10:].max() < TH.wait_speed_mps
+
+
+@pytest.mark.parametrize("noise_m", [0.02, 0.03])
+def test_centimetre_noise_on_a_standing_pedestrian_does_not_read_as_moving(noise_m: float
+                                                                           ) -> None:
+    """A pedestrian standing 60 s at the kerb under white position noise of 2-3 cm per axis at
+    30 Hz (a coarse real-world tracker): the quadratic's slope is mostly noise there, so the
+    speed at the sample must fall back to the straight line's, and the labels flicker no more
+    than the straight line's speed alone makes them (without the curvature test the 2 cm track
+    switched ~30 times a minute, the straight line ~1.5)."""
+    rng = np.random.default_rng(4)
+    t = np.arange(0.0, 60.0, 1 / 30)
+    x = -0.6 + rng.normal(0.0, noise_m, t.size)
+    y = -4.3 + rng.normal(0.0, noise_m, t.size)
+    vx, vy = causal_velocity(t, x, y)
+    line = np.hypot(vx, vy)
+    now = speed_now(t, x, y, line)
+    moving_line = float(np.mean(line > TH.move_speed_mps))
+    assert np.mean(now > TH.move_speed_mps) <= 1.5 * moving_line + 0.002
+    labels, _ = label_track(t, x, y, vx, vy, HALF, TH, LabelParams())
+    switches = int(np.sum(labels[1:] != labels[:-1]))
+    assert switches <= (6 if noise_m < 0.025 else 30)
