@@ -86,7 +86,8 @@ def build_track(
     x = np.asarray(x_m, dtype=np.float64)[order]
     y = np.asarray(y_m, dtype=np.float64)[order]
     vx, vy, xf, yf = causal_fit(t, x, y, params.velocity)
-    label, onset = label_track(t, x, y, vx, vy, road_half_width_m, params.guards, params.labels)
+    label, onset = label_track(t, x, y, vx, vy, road_half_width_m, params.guards, params.labels,
+                               params.velocity)
     return PedTrack(
         pedestrian_id=pedestrian_id, t=t, x=x, y=y, xf=xf, yf=yf, vx=vx, vy=vy,
         speed=np.hypot(vx, vy),

@@ -310,7 +310,8 @@ def _pedestrian_origins(ped: _Pedestrian, params: OriginParams, tracking: Tracki
     # to the filtered states, so that predictor and features agree on the discrete state
     fp = FEATURE_PARAMS
     speed = np.hypot(vxs, vys)
-    q_samples, onset = label_track(t, xs, ys, vxs, vys, half_road, fp.guards, fp.labels)
+    q_samples, onset = label_track(t, xs, ys, vxs, vys, half_road, fp.guards, fp.labels,
+                                   fp.velocity)
     labels = _Labels(q_samples, onset, wait_starts(q_samples, onset, fp.gaps.wait_merge_s))
     j = np.maximum(np.searchsorted(t, grid, side="right") - 1, 0)
     q0 = q_samples[j].astype(np.int8)
