@@ -39,7 +39,7 @@ def features_cmd(
     _warnings(rep, quiet)
     if as_json:
         keys = ("sessions", "totals", "sessions_without_gaze", "sessions_without_pedestrians",
-                "sessions_without_vehicles", "truth_check")
+                "sessions_without_vehicles", "unit_warnings", "truth_check")
         emit_json("features", result.out_dir,
                   {**{k: rep[k] for k in keys}, "files": result.files})
         return
@@ -85,6 +85,11 @@ def _warnings(rep: dict[str, Any], quiet: bool) -> None:
     if rep["sessions_without_gaze"]:
         warn(f"{len(rep['sessions_without_gaze'])} session(s) without gaze (gaze_ratio NaN): "
              + _listed(rep["sessions_without_gaze"]), quiet)
+    units = rep.get("unit_warnings") or {}
+    if units:
+        first = next(iter(units.values()))
+        warn(f"{len(units)} session(s) with speeds no person walks at (unit_warnings in "
+             f"features_report.json), first: {first}", quiet)
     for key, what, why in (
             ("sessions_without_pedestrians", "pedestrian", "no crossing or gap"),
             ("sessions_without_vehicles", "vehicle", "no gap")):

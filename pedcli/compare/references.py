@@ -31,6 +31,7 @@ from scipy import special, stats
 
 from pedcli.errors import InputError, ParameterError, PedcliWarning
 from pedcli.io.csv_reader import damage_note
+from pedcli.io.files import check_regular, read_text
 from pedcli.provenance import file_sha256
 
 FORMAT = "pedcli-reference/1"
@@ -216,9 +217,10 @@ def load_references(specs: Sequence[str | Path] | None = None) -> list[AnyRefere
 def load_reference_file(path: str | Path, display: str | None = None) -> AnyReference:
     """Read and validate one reference YAML file."""
     p = Path(path)
+    check_regular(p)
     note = damage_note(p) if p.is_file() else None
     try:
-        raw = yaml.safe_load(p.read_text(encoding="utf-8"))
+        raw = yaml.safe_load(read_text(p))
     except RecursionError:
         raise InputError("not valid YAML: nested too deeply", p) from None
     except (OSError, UnicodeDecodeError) as exc:

@@ -19,6 +19,7 @@ from typing import Any, ClassVar
 import jsonschema
 
 from pedcli.errors import InputError
+from pedcli.io.files import check_regular
 from pedcli.io.jsonio import dumps, loads_strict, write_json, write_schema_files
 
 SCHEMA_NAME = "comparison"
@@ -182,6 +183,7 @@ class ComparisonResult:
     def load(cls, path: str | Path) -> ComparisonResult:
         """Read and validate a comparison.json; InputError naming the file and the field."""
         p = Path(path)
+        check_regular(p)
         try:
             data = loads_strict(p.read_text(encoding="utf-8-sig"))  # a BOM an editor wrote
         except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:

@@ -40,6 +40,7 @@ from pedcli.convert.geometry import (
 from pedcli.convert.stripes import Band, candidate_bands, row_profile
 from pedcli.errors import InputError, SceneError
 from pedcli.frames import world_to_crosswalk
+from pedcli.io.files import check_regular, read_text
 
 MIN_CROSSINGS = 5
 CROSSING_MARGIN_M = 1.0
@@ -242,10 +243,11 @@ def read_overrides(path: str | Path) -> dict[str, dict[str, Any]]:
     import yaml
 
     p = Path(path)
+    check_regular(p)
     if not p.is_file():
         raise InputError("no such geometry file", p)
     try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8")) or {}
+        data = yaml.safe_load(read_text(p)) or {}
     except RecursionError:
         raise InputError("not a readable YAML file: nested too deeply", p) from None
     except (yaml.YAMLError, UnicodeDecodeError) as exc:

@@ -64,6 +64,7 @@ from pedcli.convert.geometry import (
 from pedcli.errors import InputError, PedcliError, PedcliWarning, SceneError, SchemaError
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.csv_reader import damage_note
+from pedcli.io.files import check_regular
 from pedcli.io.jsonio import write_json
 from pedcli.io.log_writer import SessionLog, write_csv_session
 from pedcli.io.outdir import check_out
@@ -154,6 +155,7 @@ def read_track_csv(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:
     frame and id, with ``attrs["damage_note"]`` the warning for a file that looks cut short
     (None). Raises :class:`SchemaError` naming the file, line and column.
     """
+    check_regular(path)
     note = damage_note(path) if Path(path).is_file() else None
     try:
         raw = pd.read_csv(path, dtype=str, keep_default_na=False)

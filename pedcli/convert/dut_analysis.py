@@ -36,6 +36,7 @@ import pyarrow as pa
 
 from pedcli.errors import InputError, PedcliWarning
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
+from pedcli.io.files import check_regular
 from pedcli.io.outdir import check_out
 from pedcli.io.parquet_footer import verify_parquet
 from pedcli.results import DutBreakdown, TrajectoryMetrics, TrajectoryMetricsByState
@@ -69,6 +70,7 @@ def _report_clips(rep: dict[str, Any], path: Path) -> list[dict[str, Any]]:
 
 def _read_json(path: Path) -> dict[str, Any]:
     """A JSON object file of an earlier stage (InputError naming it when unreadable)."""
+    check_regular(path)
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError, RecursionError) as exc:

@@ -55,6 +55,7 @@ from scipy.ndimage import uniform_filter1d
 
 from pedcli.errors import InputError
 from pedcli.frames import world_to_crosswalk
+from pedcli.io.files import check_regular
 
 # Plausible sizes of this site (the ten clips measure 12.7-12.9 m and 6.0-6.4 m).
 ROAD_WIDTH_BOUNDS_M = (11.0, 14.5)
@@ -144,6 +145,7 @@ FloatArray = npt.NDArray[np.float64]
 def read_px_per_m(path: str | Path) -> float:
     """Read ``intersection_NN_ratio_pixel2meter.txt`` (one positive number, pixels per metre)."""
     p = Path(path)
+    check_regular(p)
     if not p.is_file():
         raise InputError("missing pixel-to-metre ratio file", p)
     text = p.read_text(encoding="utf-8-sig", errors="replace").strip()

@@ -36,6 +36,7 @@ from pedcli.convert.geometry import axis_crossings_x
 from pedcli.errors import InputError, PedcliWarning, SceneError, SchemaError
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.csv_reader import damage_note
+from pedcli.io.files import check_regular, read_text
 from pedcli.io.jsonio import write_json
 from pedcli.io.log_writer import SessionLog, write_csv_session
 from pedcli.io.motion import (
@@ -73,10 +74,11 @@ def load_spec(path: str | Path) -> dict[str, Any]:
     import jsonschema
 
     p = Path(path)
+    check_regular(p)
     if not p.is_file():
         raise InputError("no such spec file", p)
     try:
-        spec = yaml.safe_load(p.read_text(encoding="utf-8"))
+        spec = yaml.safe_load(read_text(p))
     except RecursionError:
         raise InputError("not a readable YAML spec: nested too deeply", p) from None
     except (yaml.YAMLError, UnicodeDecodeError) as exc:
@@ -146,6 +148,7 @@ class Agents:
 
 
 def _read_file(path: Path, cols: dict[str, str], need: list[str]) -> pd.DataFrame:
+    check_regular(path)
     try:
         raw = pd.read_csv(path, dtype=str, keep_default_na=False)
     except pd.errors.EmptyDataError:

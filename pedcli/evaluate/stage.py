@@ -14,6 +14,7 @@ from pedcli.errors import InputError, PedcliWarning
 from pedcli.evaluate.metrics import METRIC_KEYS, Evaluation, evaluate_futures, load_futures
 from pedcli.evaluate.plots import plot_error_by_state, plot_error_vs_horizon
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
+from pedcli.io.files import check_regular
 from pedcli.io.jsonio import loads_strict, write_json
 from pedcli.io.outdir import check_out
 from pedcli.provenance import file_sha256, library_versions
@@ -30,6 +31,7 @@ def _predict_params(pred_path: Path) -> tuple[Path, Any]:
         raise InputError("broken symbolic link (its target does not exist)", params)
     if not params.exists():
         return params, None
+    check_regular(params)
     try:
         return params, loads_strict(params.read_text(encoding="utf-8-sig"))
     except (OSError, ValueError, RecursionError) as exc:

@@ -59,9 +59,11 @@ def _scene_object(row: dict[Any, Any]) -> dict[str, Any]:
     }
 
 
-def check_samples(df: pd.DataFrame, name: str, path: Path | str) -> None:
-    """No two samples of one id at one time (pedestrians, vehicles) and only the log
-    contract's gaze target kinds (gaze)."""
+def check_samples(df: pd.DataFrame, name: str, path: Path | str) -> list[str]:
+    """No two samples of one id at one time (pedestrians, vehicles), speeds people and
+    vehicles can have, and only the log contract's gaze target kinds (gaze). Returns what
+    is only worth a warning (people slower than anyone walks)."""
+    found: list[str] = []
     keys = SAMPLE_KEYS.get(name)
     if keys is not None and len(df) and all(k in df.columns for k in keys):
         dup = df.duplicated(list(keys))
@@ -73,35 +75,39 @@ def check_samples(df: pd.DataFrame, name: str, path: Path | str) -> None:
                               f"{', '.join(keys)}), first {where}; expected one sample per "
                               "id and time", path)
     if name in _MOVERS and len(df):
-        _check_units(df, name, path)
+        found += _check_units(df, name, path)
     if name == "gaze" and "target_kind" in df.columns and len(df):
         bad = ~df["target_kind"].isin(GAZE_TARGET_KINDS)
         if bad.any():
             raise SchemaError(f"gaze table: column target_kind has {int(bad.sum())} value(s) "
                               f"outside {', '.join(GAZE_TARGET_KINDS)} (first "
                               f"{df['target_kind'].to_numpy()[bad.to_numpy()][0]!r})", path)
+    return found
 
 
 _MOVERS = {"pedestrians": ("pedestrian", "pedestrian_id"), "vehicles": ("vehicle", "vehicle_id")}
 
 
-def _check_units(df: pd.DataFrame, name: str, path: Path | str) -> None:
+def _check_units(df: pd.DataFrame, name: str, path: Path | str) -> list[str]:
     """People faster than anyone runs, vehicles beyond any road speed, a speed column that
     is not the speed of the positions (pedcli.io.motion): positions or times in other
-    units, refused. (Too slow is ingest's warning; it is not repeated here.)"""
+    units, refused; people slower than anyone walks: returned, for a warning."""
     kind, id_col = _MOVERS[name]
     if not {id_col, "t_s", "x_m"} <= set(df.columns):
-        return
+        return []
     ids = df[id_col].astype(str).to_numpy(dtype=object)
     if "session_id" in df.columns:  # one track per session and id
         ids = (df["session_id"].astype(str) + "\x00").to_numpy(dtype=object) + ids
     y = df["y_m"].to_numpy(np.float64) if "y_m" in df.columns else np.zeros(len(df))
     speed = (df["speed_mps"].to_numpy(np.float64)
              if kind == "vehicle" and "speed_mps" in df.columns else None)
+    found = []
     for level, what in track_problems(kind, df["t_s"].to_numpy(np.float64), ids,
                                       df["x_m"].to_numpy(np.float64), y, speed):
         if level == "error":
             raise SchemaError(f"{name} table: {what}", path)
+        found.append(f"{path}: {name} table: {what}")
+    return found
 
 
 def _plain(value: Any) -> Any:
@@ -116,6 +122,10 @@ def session_counts(path: Path, spec: TableSpec, known: set[str]) -> dict[str, in
         sid = pq.read_table(path, columns=["session_id"], **VERIFY).column("session_id")
     except (OSError, KeyError, pa.ArrowException) as exc:
         raise SchemaError(f"cannot read the {spec.name} table: {exc}", path) from exc
+    kind = sid.type.value_type if pa.types.is_dictionary(sid.type) else sid.type
+    if not (pa.types.is_string(kind) or pa.types.is_large_string(kind)):
+        raise SchemaError(f"{spec.name} table: column session_id is {sid.type}; expected "
+                          "text", path)
     if sid.null_count:
         raise SchemaError(f"{spec.name} table: column session_id has {sid.null_count} empty "
                           "value(s); expected none", path)

@@ -318,7 +318,8 @@ _INPUT_SPECS = {"pedestrians": PEDESTRIANS, "vehicles": VEHICLES, "gaze": GAZE}
 _OUTPUT_SPECS = {"actions": ACTIONS_TABLE, "gaps": GAPS, "crossings": CROSSINGS}
 
 
-def _load_rows(rows: SessionRows | None, spec: TableSpec, sid: str) -> pd.DataFrame:
+def _load_rows(rows: SessionRows | None, spec: TableSpec, sid: str,
+               warned: list[str] | None = None) -> pd.DataFrame:
     if rows is None:
         return empty(spec)
     path = Path(rows.path)
@@ -332,7 +333,9 @@ def _load_rows(rows: SessionRows | None, spec: TableSpec, sid: str) -> pd.DataFr
                           f"{table.num_rows} row(s) of the {rows.n_rows} its session_id column "
                           "holds (damaged row-group statistics in the footer?)", path)
     df = _check_columns(table, spec, path, f" in session {sid!r}").to_pandas()
-    check_samples(df, spec.name, path)
+    found = check_samples(df, spec.name, path)
+    if warned is not None:
+        warned += found
     return df
 
 
@@ -343,8 +346,9 @@ def process_file_task(task: FileTask) -> SessionTables:
     the first session in session order, whatever the engine.
     """
     sid = str(task.session["session_id"])
+    warned: list[str] = []
     try:
-        frames = {name: _load_rows(task.rows.get(name), spec, sid)
+        frames = {name: _load_rows(task.rows.get(name), spec, sid, warned)
                   for name, spec in _INPUT_SPECS.items()}
         out = process_session(SessionTask(task.session, frames["pedestrians"],
                                           frames["vehicles"], frames["gaze"], task.params))
@@ -354,6 +358,8 @@ def process_file_task(task: FileTask) -> SessionTables:
                                               strict=True)}
     except PedcliError as exc:
         return SessionTables({}, {}, error=exc)
+    if warned:  # a string: the session counts' schema takes counts, text, flags
+        out.report["unit_warning"] = "; ".join(warned)
     labels = pairs = None
     if "truth_actions" in task.truth:
         labels = label_counts(out.actions, task.truth["truth_actions"])
@@ -457,6 +463,9 @@ def _report(sessions: list[dict[str, Any]]) -> dict[str, Any]:
                                          if not s["pedestrian_samples"]],
         "sessions_without_vehicles": [s["session_id"] for s in sessions
                                       if not s["vehicle_samples"]],
+        # speeds no person walks at (times in milliseconds?): said once per session
+        "unit_warnings": {s["session_id"]: s["unit_warning"] for s in sessions
+                          if s.get("unit_warning")},
         "truth_check": None,
     }
 

@@ -43,6 +43,7 @@ from pedcli.ingest.units import check_units
 from pedcli.io import arrays
 from pedcli.io import log_schemas as ls
 from pedcli.io.atomic import atomic_outputs
+from pedcli.io.files import check_regular
 from pedcli.io.mcap_reader import ChunkPlan, plan_chunk_ranges
 from pedcli.io.outdir import check_out
 from pedcli.io.parquet import dictionary_columns, parquet_writer, write_table
@@ -118,6 +119,7 @@ def discover(inputs: Sequence[str | Path]) -> list[Source]:
         if not p.exists():
             raise InputError("no such file or folder; expected an MCAP file or a CSV session "
                              "folder", p)
+        check_regular(p)  # a named pipe or a device: never a folder of sessions either
         if p.is_file():
             if p.suffix.lower() == ".csv" or p.name == "scene.json":
                 raise InputError("is a file of a CSV session; give the session's folder "

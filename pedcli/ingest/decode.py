@@ -215,4 +215,11 @@ def _check_value(v: Any, typ: pa.DataType, where: str, name: str, path: str | Pa
         return v
     if not isinstance(v, str):
         raise SchemaError(f"{where}: {name} must be a string, found {v!r}", path)
+    try:  # JSON may escape a lone UTF-16 surrogate (\ud800): no text, no Arrow string
+        v.encode("utf-8")
+    except UnicodeEncodeError:
+        raise SchemaError(f"{where}: {name} holds a lone surrogate escape (\\ud800-\\udfff), "
+                          f"not text: {v[:40]!r}", path) from None
+    if "\x00" in v:
+        raise SchemaError(f"{where}: {name} holds a NUL character (\\u0000): {v[:40]!r}", path)
     return v

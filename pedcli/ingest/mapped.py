@@ -28,6 +28,7 @@ from pedcli.ingest.decode import TOPIC_FIELDS, check_fields
 from pedcli.ingest.session import BY_TOPIC, SessionResult, _finish, _writers, stream_table
 from pedcli.ingest.streams import StreamWriter
 from pedcli.ingest.topicmap import STREAM_TOPICS, Path_, Rule, TopicMap, Value
+from pedcli.io.files import check_regular
 from pedcli.io.mcap_reader import _DAMAGE_OR_OS
 from pedcli.scene import Scene, parse_scene
 
@@ -54,6 +55,7 @@ def _messages(path: Path, display: str, topics: list[str] | None) -> Iterator[An
     from mcap.exceptions import McapError as LibMcapError
     from mcap.reader import make_reader
 
+    check_regular(path, display)
     try:
         with open(path, "rb") as fh:
             yield from make_reader(fh).iter_messages(topics=topics, log_time_order=False)
@@ -230,6 +232,7 @@ def _scene(tmap: TopicMap, path: Path, display: str) -> tuple[Scene, int | None]
         raise SceneError(f"no {tmap.scene_topic} message (the scene topic of the topic map "
                          f"{tmap.source})", display)
     side = tmap.scene_path(path)
+    check_regular(side)
     if not side.is_file():
         raise SceneError(f"no scene side file {side} (topic map {tmap.source}: scene.file)",
                          display)

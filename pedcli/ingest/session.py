@@ -30,6 +30,7 @@ from pedcli.ingest.streams import StreamBounds, StreamCounts, StreamWriter, merg
 from pedcli.io import arrays
 from pedcli.io import log_schemas as ls
 from pedcli.io.csv_reader import damage_note, iter_csv_batches
+from pedcli.io.files import check_regular
 from pedcli.io.mcap_reader import ChannelBatch, McapBatchReader, ReadStats, join_batches
 from pedcli.plausible import LIMITS, describe
 from pedcli.scene import Scene, load_scene_json, parse_scene
@@ -520,6 +521,8 @@ def ingest_csv(index: int, folder: Path, display: str, part_prefix: Path,
     """Read one CSV session folder into part files (:func:`part_file` of ``part_prefix``)."""
     from pedcli.io.log_writer import CSV_FILES  # the writer's modules (pandas): CSV only
 
+    for name in ("scene.json", *CSV_FILES.values()):  # a pipe blocks, /dev/zero never ends
+        check_regular(folder / name, f"{display.rstrip('/')}/{name}")
     scene = load_scene_json(folder / "scene.json")
     writers = _writers(scene, part_prefix)
     result = SessionResult(index, display, "csv", scene, {}, {}, reader={"mode": "csv"})

@@ -42,6 +42,7 @@ import yaml
 from pedcli.errors import InputError
 from pedcli.ingest.decode import TOPIC_FIELDS
 from pedcli.io import log_schemas as ls
+from pedcli.io.files import check_regular, read_text
 
 # stream name -> the contract topic whose fields it carries
 STREAM_TOPICS = {"pedestrians": ls.PEDESTRIAN_STATE, "vehicles": ls.VEHICLE_STATE,
@@ -187,10 +188,11 @@ def load_topic_map(path: str | Path) -> TopicMap:
     import jsonschema
 
     p = Path(path)
+    check_regular(p)
     if not p.is_file():
         raise InputError("no such topic map file; expected a YAML file (see docs/design.md)", p)
     try:
-        raw = yaml.safe_load(p.read_text(encoding="utf-8"))
+        raw = yaml.safe_load(read_text(p))
     except RecursionError:
         raise InputError("not a readable YAML topic map: nested too deeply", p) from None
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:

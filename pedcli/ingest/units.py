@@ -34,9 +34,46 @@ def _read_parts(files: list[str], columns: list[str]) -> pa.Table | None:
     return pa.concat_tables(tables) if tables else None
 
 
+def _span(files: list[str] | None) -> tuple[float, float] | None:
+    table = _read_parts(files, ["t_s"]) if files else None
+    if table is None or not table.num_rows:
+        return None
+    t = arrays.floats(table.column("t_s"))
+    return float(t.min()), float(t.max())
+
+
+def _clock_problem(result: SessionResult) -> list[tuple[str, str]]:
+    """Gaze on another clock or in another time unit than the pedestrians (ms): the time
+    spans barely overlap or differ tenfold. (stream, message) for a warning. (Vehicles may
+    pass long before and after a pedestrian; their times in ms are told by their speeds.)"""
+    ped = _span(result.parts.get("pedestrians"))
+    if ped is None or not ped[1] > ped[0]:
+        return []
+    found = []
+    for stream in ("gaze",):  # the participant's eye tracker: the pedestrians' time span
+        span = _span(result.parts.get(stream))
+        if span is None or not span[1] > span[0]:
+            continue
+        overlap = max(0.0, min(ped[1], span[1]) - max(ped[0], span[0]))
+        lengths = sorted((ped[1] - ped[0], span[1] - span[0]))
+        if overlap < 0.1 * lengths[0] or lengths[1] > 10 * lengths[0]:
+            found.append((stream, f"{stream}: its times span {span[0]:.6g} .. {span[1]:.6g} s, "
+                          f"the pedestrians' {ped[0]:.6g} .. {ped[1]:.6g} s: they overlap by "
+                          f"{overlap / lengths[0]:.1%} of the shorter, one is "
+                          f"{lengths[1] / lengths[0]:.3g} times the other (another clock, or "
+                          "times in other units than seconds?)"))
+    return found
+
+
 def check_units(result: SessionResult, strict: bool) -> None:
     """Raise :class:`SchemaError` (or, under ``strict``, :class:`StrictModeError` for a
     warning) naming the session's file; else add the warnings to ``result``."""
+    for stream, message in _clock_problem(result):
+        where = (str(Path(result.source_path) / f"{'gaze' if stream == 'gaze' else stream}.csv")
+                 if result.source_format == "csv" else result.source_path)
+        if strict:
+            raise StrictModeError(message + " (--strict)", where)
+        result.warnings.append(f"{where}: {message}")
     for stream, (kind, id_col, csv_name) in _KINDS.items():
         files = result.parts.get(stream)
         if not files:

@@ -17,6 +17,7 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 
 from pedcli.errors import InputError, SchemaError
+from pedcli.io.files import check_regular
 
 DEFAULT_BLOCK_BYTES = 4 << 20
 _NULLS = ["", "NA", "N/A", "NULL", "null"]  # not "none": a gaze target kind
@@ -30,6 +31,7 @@ def read_header(path: str | Path, expected: Sequence[str]) -> list[str]:
                          p)
     if p.is_dir():
         raise InputError("is a folder; expected a CSV file", p)
+    check_regular(p)
     with open(p, "rb") as fh:
         first = fh.readline(1 << 20)
     if not first.strip():
@@ -50,6 +52,7 @@ def damage_note(path: str | Path, chunk_bytes: int = 1 << 20) -> str | None:
     without its line end (a file cut short: its last row may have lost digits) is returned
     as a note for a warning. None when neither is found."""
     p = Path(path)
+    check_regular(p)
     line, last = 1, b"\n"
     with open(p, "rb") as fh:
         while chunk := fh.read(chunk_bytes):

@@ -23,7 +23,26 @@ def _clean(obj: Any) -> Any:
     return obj
 
 
+def _text(value: Any) -> None:
+    """A string escape JSON allows but no text holds: a lone UTF-16 surrogate (``\\ud800``)
+    cannot be written as UTF-8 (a Parquet id, a report), a NUL is no name or id."""
+    if isinstance(value, str):
+        if "\x00" in value:
+            raise ValueError(f"a NUL character (\\u0000) in the string {value[:40]!r}")
+        try:
+            value.encode("utf-8")
+        except UnicodeEncodeError:
+            raise ValueError(f"a lone surrogate escape (\\ud800-\\udfff) in the string "
+                             f"{value[:40]!r}: not text") from None
+    elif isinstance(value, list):
+        for v in value:
+            _text(v)
+
+
 def _pairs(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    for k, v in pairs:
+        _text(k)
+        _text(v)
     keys = [k for k, _ in pairs]
     twice = sorted({k for k in keys if keys.count(k) > 1})
     if twice:  # json.loads keeps the last silently: which one did the writer mean?
@@ -39,7 +58,8 @@ def _constant(token: str) -> Any:
 def loads_strict(text: str) -> Any:
     """JSON text as :func:`json.loads` reads it, except that a key given twice in an object
     and the ``NaN`` / ``Infinity`` tokens (not JSON; Python writes them) are a ValueError,
-    as is a number beyond a float (``1e400``, read as infinity)."""
+    as is a number beyond a float (``1e400``, read as infinity) and a string holding a lone
+    surrogate escape or a NUL (in an object; a bare string document is returned as it is)."""
     def big(token: str) -> float:
         value = float(token)
         if not math.isfinite(value):

@@ -38,6 +38,7 @@ from mcap.writer import MCAP0_MAGIC
 
 from pedcli.errors import McapError
 from pedcli.io import arrays
+from pedcli.io.files import check_regular
 from pedcli.io.mcap_chunks import chunk_data, index_chunk
 
 DEFAULT_BATCH_MESSAGES = 8_192
@@ -178,6 +179,7 @@ class McapBatchReader:
                 raise McapError("no such file; expected an MCAP file", path)
             if path.is_dir():
                 raise McapError("is a folder; expected an MCAP file", path)
+            check_regular(path, self.name)
             with open(path, "rb") as fh:
                 yield from self._read(fh, size=os.fstat(fh.fileno()).st_size)
         else:

@@ -112,14 +112,16 @@ def unit_problem(kind: str, speeds: np.ndarray) -> tuple[str, str] | None:
 
 
 def speed_column_ratio(given: np.ndarray, from_positions: np.ndarray) -> float | None:
-    """Median of given / position speed over the samples whose positions move (at least
-    :data:`MOVING_MPS`); None when fewer than 10 do."""
+    """Median of given / position speed over the samples moving (at least
+    :data:`MOVING_MPS`) by either; None when fewer than 10 do."""
     g = np.abs(np.asarray(given, np.float64))
     p = np.asarray(from_positions, np.float64)
-    ok = np.isfinite(g) & np.isfinite(p) & (p >= MOVING_MPS)
+    # moving by either measure: times in ms make the positions crawl, not the speed column
+    ok = np.isfinite(g) & np.isfinite(p) & ((p >= MOVING_MPS) | (g >= MOVING_MPS))
     if ok.sum() < 10:
         return None
-    return float(np.median(g[ok] / p[ok]))
+    with np.errstate(divide="ignore"):
+        return float(np.median(g[ok] / np.maximum(p[ok], 1e-9)))
 
 
 UNIT_HINT = ("positions in other units than metres (centimetres, millimetres, pixels) or "

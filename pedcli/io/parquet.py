@@ -16,6 +16,7 @@ import pyarrow.parquet as pq
 from pedcli import __version__
 from pedcli.errors import InputError, PedcliWarning, SchemaError
 from pedcli.io.atomic import atomic_path
+from pedcli.io.files import check_regular
 from pedcli.io.parquet_footer import verify_parquet
 from pedcli.tables import FRAME, TableSpec, column_doc, column_unit, validate, validate_arrow
 
@@ -50,17 +51,6 @@ def _near_digest_key(key: bytes) -> bool:
     return len(key) == len(want) and sum(a != b for a, b in zip(key, want, strict=True)) == 1
 
 
-def _read_footer(p: Path) -> pq.FileMetaData:
-    """The file's Parquet metadata, its footer verified first (:func:`verify_parquet`: a
-    footer that would hang or abort pyarrow is refused); InputError when unreadable."""
-    verify_parquet(p)
-    try:
-        return pq.read_metadata(p)
-    except (OSError, pa.ArrowException) as exc:
-        raise InputError(f"cannot read the Parquet metadata: {' '.join(str(exc).split())}",
-                         p) from exc
-
-
 def check_footer(path: str | Path, footer: pq.FileMetaData | None = None) -> None:
     """InputError when a Parquet file pedcli wrote has key-value metadata or column names
     that no longer match their checksum (a damaged footer: a flipped byte in the units, the
@@ -68,7 +58,12 @@ def check_footer(path: str | Path, footer: pq.FileMetaData | None = None) -> Non
     pass. ``footer``: the file's metadata when already read."""
     p = Path(path)
     if footer is None:
-        footer = _read_footer(p)
+        verify_parquet(p)
+        try:
+            footer = pq.read_metadata(p)
+        except (OSError, pa.ArrowException) as exc:
+            raise InputError(f"cannot read the Parquet metadata: {' '.join(str(exc).split())}",
+                             p) from exc
     raw = footer.metadata or {}
     key = META_DIGEST.encode()
     damaged = key not in raw and any(_near_digest_key(k) for k in raw)
@@ -99,7 +94,12 @@ def read_metadata(path: str | Path) -> dict[str, Any]:
     """The pedcli metadata of a Parquet file (units and columns decoded from JSON); ``{}``
     for a file pedcli did not write. A damaged footer is an InputError (:func:`check_footer`)."""
     p = Path(path)
-    footer = _read_footer(p)
+    verify_parquet(p)
+    try:
+        footer = pq.read_metadata(p)
+    except (OSError, pa.ArrowException) as exc:
+        raise InputError(f"cannot read the Parquet metadata: {' '.join(str(exc).split())}",
+                         p) from exc
     check_footer(p, footer)
     raw = footer.metadata or {}
     meta: dict[str, Any] = {k.decode("utf-8", "replace"): v.decode("utf-8", "replace")
@@ -161,6 +161,7 @@ def read_table(path: str | Path, spec: TableSpec,
     p = Path(path)
     if not p.exists():
         raise InputError(f"no such file; expected the {spec.name} table", p)
+    check_regular(p)
     try:
         if p.suffix.lower() == ".csv":
             import pandas as pd

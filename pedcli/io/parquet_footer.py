@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from pedcli.errors import SchemaError
+from pedcli.io.files import check_regular
 
 MAGIC = b"PAR1"
 _MAX_DEPTH = 48
@@ -390,6 +391,7 @@ def verify_parquet(path: str | Path, table: str = "Parquet") -> None:
         st = os.stat(p)
     except OSError:
         return  # the reader says what is wrong with a missing or unreadable path
+    check_regular(p)  # a named pipe would block pyarrow's open for ever
     if not p.is_file():
         return
     key = (str(p.resolve()), st.st_size, st.st_mtime_ns)

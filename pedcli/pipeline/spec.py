@@ -41,6 +41,7 @@ import yaml
 from pedcli.errors import PedcliWarning, PipelineError
 from pedcli.io import outdir
 from pedcli.io.csv_reader import damage_note
+from pedcli.io.files import check_regular, read_text
 from pedcli.pipeline.format import NAME_PATTERN, VAR_PATTERN, check_document
 from pedcli.pipeline.outputs import COMMAND_OUTPUTS, command_outputs
 
@@ -147,10 +148,11 @@ def load_pipeline(path: str | Path, overrides: Sequence[str] = (), root: str | P
     if p.is_dir():
         raise PipelineError("a folder, not a pipeline file (a YAML file such as "
                             "pipelines/smoke.yaml)", p)
+    check_regular(p)
     if not p.is_file():
         raise PipelineError("no such pipeline file", p)
     try:
-        text = p.read_text(encoding="utf-8")
+        text = read_text(p)
     except (OSError, UnicodeDecodeError) as exc:
         raise PipelineError(f"cannot read the pipeline file: {exc}", p) from exc
     note = damage_note(p)
@@ -375,9 +377,16 @@ class _Draft:
     description: str
 
 
+_STAGE_NAME = re.compile(r"(?!\.\.?$)[A-Za-z0-9._-]+")
+
+
 def _parse_stage(name: Any, body: Any, sets: dict[str, Scalar], resolver: _Resolver,
                  root: Path, path: Path, commands: Collection[str] | None) -> _Draft:
     where = f"stages.{name}"
+    if not isinstance(name, str) or not _STAGE_NAME.fullmatch(name):
+        # `no:` is YAML's false, `7:` a number; a slash or `..` would reach file names
+        raise PipelineError(f"{where}: a stage name must be text of letters, digits, '.', '_' "
+                            f"or '-' (found {name!r}; quote it in YAML)", path)
 
     local: dict[str, str] = {}
     out: Path | None = None

@@ -10,6 +10,7 @@ from typing import Any, TypeVar
 
 from pedcli.compare.result import ComparisonResult
 from pedcli.errors import InputError
+from pedcli.io.files import check_regular
 from pedcli.io.jsonio import loads_strict
 from pedcli.provenance import file_sha256
 from pedcli.results import FeaturesReport, IngestReport, ResultFile
@@ -70,6 +71,7 @@ class ResultDir:
         """The parsed JSON file ``name`` (InputError naming it if it is not JSON)."""
         if name not in self._json:
             p = self.files[name]
+            check_regular(p)
             try:
                 self._json[name] = loads_strict(p.read_text(encoding="utf-8"))
             except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:

@@ -1331,6 +1331,51 @@ def _tree(root: Path, skip: Path) -> dict[str, bytes]:
     return files
 
 
+class _Overrun(BaseException):
+    """A run that took longer than RUN_SECONDS (a read that blocks) or hit the memory bound
+    (a read that never ends): ended by the harness."""
+
+
+RUN_SECONDS = int(os.environ.get("PEDCLI_HOSTILE_SECONDS", "300"))  # the slowest valid run: ~20 s
+MEMORY_BYTES = 3 * 2**30  # address space a run may add (the valid runs add < 1 GB)
+
+
+@contextlib.contextmanager
+def _bounded() -> Iterator[None]:
+    """SIGALRM after RUN_SECONDS and an address-space limit (RLIMIT_AS) of the current size
+    plus MEMORY_BYTES around one run, so that a case reading a FIFO or /dev/zero fails
+    that case instead of hanging the suite or exhausting the machine."""
+    import resource
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def alarm(_signum: int, _frame: Any) -> None:
+        raise _Overrun(f"no answer in {RUN_SECONDS} s")
+    old_handler = signal.signal(signal.SIGALRM, alarm)
+    old_limit = resource.getrlimit(resource.RLIMIT_AS)
+    try:
+        with open("/proc/self/statm") as fh:
+            size = int(fh.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+        want = size + MEMORY_BYTES
+        if old_limit[1] == resource.RLIM_INFINITY or want < old_limit[1]:
+            resource.setrlimit(resource.RLIMIT_AS, (want, old_limit[1]))
+    except (OSError, ValueError):
+        pass
+    signal.alarm(RUN_SECONDS)
+    try:
+        yield
+    except MemoryError as exc:
+        raise _Overrun("memory bound reached (an endless read?)") from exc
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old_handler)
+        resource.setrlimit(resource.RLIMIT_AS, old_limit)
+
+
 def prepare(base_root: Path, case_root: Path, command: str) -> None:
     """Copy the inputs ``command`` reads from ``base_root`` to ``case_root``."""
     for name in COMMANDS[command][0]:
@@ -1349,8 +1394,12 @@ def run(case_root: Path, command: str, out: Path) -> Outcome:
     if command != "run":
         argv += ["--out", str(out)]
     err, std = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(std), contextlib.redirect_stderr(err):
-        code = _main(main, argv)
+    with contextlib.redirect_stdout(std), contextlib.redirect_stderr(err), _bounded():
+        try:
+            code = _main(main, argv)
+        except _Overrun as exc:  # a hang or an endless read: a failure, not the suite's
+            code = 99
+            print(f"hostile: {exc}", file=err)
     after = _tree(case_root, out)
     work = case_root / "pipeline" / "work"
     changed = sorted(k for k in set(before) | set(after)

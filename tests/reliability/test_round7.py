@@ -12,7 +12,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 import pytest
 
-from tests.reliability.conftest import call
+from tests.reliability.conftest import REPO, call
 
 
 @pytest.mark.parametrize("table", ["pedestrians", "vehicles"])
@@ -65,7 +65,7 @@ def _scaled_session(src: Path, dst: Path, **scale: float) -> Path:
     ({"x": 100.0, "y": 100.0, "speed_mps": 100.0}, "faster than anyone runs"),
     ({"x": 1000.0, "y": 1000.0, "speed_mps": 1000.0}, "faster than anyone runs"),
     ({"speed_mps": 3.6}, "the speed column is 3.6 times"),
-    ({"t_s": 1000.0}, "under half the slowest walking pace"),
+    ({"t_s": 1000.0}, "the speed column is 1e+03 times"),  # the positions crawl
 ], ids=["centimetres", "millimetres", "speeds in km/h", "times in milliseconds"])
 def test_ingest_tells_other_units_by_physics(scale: dict[str, float], answer: str,
                                              valid: dict[str, Path], tmp_path: Path,
@@ -73,7 +73,8 @@ def test_ingest_tells_other_units_by_physics(scale: dict[str, float], answer: st
     """A CSV session in centimetres or millimetres stays inside the 100 km limit and was
     read as metres; speeds in km/h and times in ms too. People faster than anyone runs and
     speeds that are not the positions' are refused naming the file; people slower than anyone
-    walks are warned (refused under --strict)."""
+    walks are warned (refused under --strict; the gaze stream in milliseconds, on its own, is
+    warned as times that do not overlap the pedestrians')."""
     session = _scaled_session(valid["csv_session"], tmp_path / "s", **scale)
     result = call(["ingest", str(session), "--out", str(tmp_path / "o")], capsys)
     lines = result.err.strip().splitlines()
@@ -175,3 +176,72 @@ def test_convert_tracks_tells_other_units_by_physics(
         assert ing.code == 0 and "dropped" not in ing.err, ing.err
         t = pq.read_table(tmp_path / "tr" / "pedestrians.parquet").column("t_s").to_pylist()
         assert len(t) == 200 and abs(t[0]) < 1e-6 and abs(t[-1] - 7.96) < 1e-6
+
+
+@pytest.mark.parametrize("special", ["fifo", "/dev/zero", "/dev/null"])
+@pytest.mark.parametrize("target", ["csv_session/scene.json", "csv_session/pedestrian.csv",
+                                    "tracks/pedestrians.parquet", "mcap"])
+def test_a_pipe_or_device_in_place_of_an_input_is_one_line(
+        special: str, target: str, valid: dict[str, Path], tmp_path: Path) -> None:
+    """A named pipe blocked the reader for ever (ingest of a session whose scene.json or
+    pedestrian.csv is a FIFO); /dev/zero filled the memory (MemoryError, exit 70). Now: one
+    line naming the file, exit 2, at once. Real processes, each with a time limit."""
+    import os
+    import subprocess
+    import sys
+
+    folder, _, name = target.partition("/")
+    if folder == "mcap":
+        src = tmp_path / "run.mcap"
+        argv = ["ingest", str(src)]
+        place = src
+    else:
+        src = tmp_path / folder
+        shutil.copytree(valid[folder], src)
+        argv = ["ingest" if folder == "csv_session" else "features", str(src)]
+        place = src / name
+        place.unlink()
+    if special == "fifo":
+        os.mkfifo(place)
+    else:
+        place.symlink_to(special)
+    done = subprocess.run([sys.executable, "-m", "pedcli", *argv, "--out", str(tmp_path / "o"),
+                           "--quiet"], capture_output=True, text=True, timeout=120,
+                          cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(REPO)})
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1, done.stderr
+    assert place.name in lines[0]
+    if special != "/dev/null":
+        assert "not a regular file" in lines[0]
+    assert not (tmp_path / "o").exists()
+
+
+def test_strict_json_refuses_lone_surrogates_and_nul() -> None:
+    """JSON may escape what no text holds: a lone UTF-16 surrogate (it cannot be written
+    back as UTF-8: a Parquet id, a report) or a NUL. scene.json, params.json and result
+    files read through loads_strict refuse both; valid escapes (an emoji's surrogate pair)
+    are read."""
+    from pedcli.io.jsonio import loads_strict
+
+    for text in ('{"session_id": "\\ud800x"}', '{"a": ["a\\u0000b"]}', '{"\\udfff": 1}'):
+        with pytest.raises(ValueError, match=r"surrogate|NUL"):
+            loads_strict(text)
+    assert loads_strict('{"id": "\\ud83d\\udeb6 p\\u00e9"}') == {"id": "🚶 pé"}
+
+
+def test_gaze_on_another_clock_is_warned(valid: dict[str, Path], tmp_path: Path,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    """gaze.csv in milliseconds (the other streams in seconds): its samples lay after the
+    session and every gaze ratio was left out, without a word. Now a warning naming it."""
+    import pandas as pd
+
+    session = tmp_path / "s"
+    shutil.copytree(valid["csv_session"], session)
+    g = pd.read_csv(session / "gaze.csv")
+    g["t_s"] = g["t_s"] * 1000.0
+    g.to_csv(session / "gaze.csv", index=False)
+    result = call(["ingest", str(session), "--out", str(tmp_path / "o")], capsys)
+    hits = [ln for ln in result.err.splitlines() if "overlap" in ln]
+    assert result.code == 0 and len(hits) == 1 and "gaze.csv" in hits[0], result.err
+    strict = call(["ingest", str(session), "--out", str(tmp_path / "st"), "--strict"], capsys)
+    assert strict.code == 2 and "overlap" in strict.err
