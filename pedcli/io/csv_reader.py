@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 
@@ -46,14 +47,20 @@ def read_header(path: str | Path, expected: Sequence[str]) -> list[str]:
         raise InputError(f"line 1: not a CSV header line ({exc})", p) from exc
 
 
+_BOM = b"\xef\xbb\xbf"
+# control characters no CSV of numbers and ids holds (tab, CR and LF are text), and a BOM
+_ODD = re.compile(rb"[\x01-\x08\x0b\x0c\x0e-\x1f\x7f]|\xef\xbb\xbf")
+
+
 def damage_note(path: str | Path, chunk_bytes: int = 1 << 20) -> str | None:
     """Scan a text file for signs of damage. A NUL byte (a binary or overwritten file: it
-    would end up inside an id) raises :class:`SchemaError` naming its line; a last line
+    would end up inside an id), another control character or a byte-order mark past the
+    start (two files joined) raises :class:`SchemaError` naming its line; a last line
     without its line end (a file cut short: its last row may have lost digits) is returned
     as a note for a warning. None when neither is found."""
     p = Path(path)
     check_regular(p)
-    line, last = 1, b"\n"
+    line, last, start = 1, b"\n", 0
     with open(p, "rb") as fh:
         while chunk := fh.read(chunk_bytes):
             nul = chunk.find(b"\x00")
@@ -61,8 +68,16 @@ def damage_note(path: str | Path, chunk_bytes: int = 1 << 20) -> str | None:
                 at = line + chunk.count(b"\n", 0, nul)
                 raise SchemaError(f"line {at}: a NUL byte; expected text (a damaged or "
                                   "binary file?)", p)
+            odd = _ODD.search(chunk, 3 if start == 0 and chunk.startswith(_BOM) else 0)
+            if odd is not None:
+                at = line + chunk.count(b"\n", 0, odd.start())
+                what = ("a byte-order mark (U+FEFF) inside the text (two files joined?)"
+                        if odd.group() == _BOM else
+                        f"a control character (0x{odd.group()[0]:02x}); expected text")
+                raise SchemaError(f"line {at}: {what}", p)
             line += chunk.count(b"\n")
             last = chunk[-1:]
+            start += len(chunk)
     if last not in (b"\n", b"\r"):
         return (f"the last line ({line}) has no line end: the file may have been cut short "
                 "(its last line was read as it is)")

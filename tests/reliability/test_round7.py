@@ -245,3 +245,21 @@ def test_gaze_on_another_clock_is_warned(valid: dict[str, Path], tmp_path: Path,
     assert result.code == 0 and len(hits) == 1 and "gaze.csv" in hits[0], result.err
     strict = call(["ingest", str(session), "--out", str(tmp_path / "st"), "--strict"], capsys)
     assert strict.code == 2 and "overlap" in strict.err
+
+
+def test_a_control_character_or_inner_bom_in_a_csv_is_refused(tmp_path: Path) -> None:
+    """gaze.csv with a byte-order mark in the middle (two files joined) or a form feed in a
+    cell: read, the mark or the control character inside a target id. Refused now, naming
+    the line, as a NUL byte is; a leading BOM, tabs and CR line ends stay text."""
+    from pedcli.errors import SchemaError
+    from pedcli.io.csv_reader import damage_note
+
+    p = tmp_path / "g.csv"
+    for raw, line in ((b"a,b\n1,\xef\xbb\xbf2\n", 2), (b"a,b\n1,2\n3,\x0c4\n", 3),
+                      (b"a,b\n1,\x0b2\n", 2)):
+        p.write_bytes(raw)
+        with pytest.raises(SchemaError, match=f"line {line}: a "):
+            damage_note(p)
+    for raw in (b"\xef\xbb\xbfa,b\n1,2\n", b"a\tb\r\n1\t2\r\n", "a,b\né,2\n".encode()):
+        p.write_bytes(raw)
+        assert damage_note(p) is None
