@@ -99,8 +99,10 @@ def _check_units(df: pd.DataFrame, name: str, path: Path | str) -> list[str]:
     if "session_id" in df.columns:  # one track per session and id
         ids = (df["session_id"].astype(str) + "\x00").to_numpy(dtype=object) + ids
     y = df["y_m"].to_numpy(np.float64) if "y_m" in df.columns else np.zeros(len(df))
+    # the speed column against the positions' speed needs both coordinates (features reads
+    # x_m only: a car turning across x reads slower; ingest checks it with x and y)
     speed = (df["speed_mps"].to_numpy(np.float64)
-             if kind == "vehicle" and "speed_mps" in df.columns else None)
+             if kind == "vehicle" and {"speed_mps", "y_m"} <= set(df.columns) else None)
     found = []
     for level, what in track_problems(kind, df["t_s"].to_numpy(np.float64), ids,
                                       df["x_m"].to_numpy(np.float64), y, speed):
