@@ -19,6 +19,7 @@ from typing import Any, ClassVar, TypeVar
 
 from pedcli.errors import InputError, SchemaError
 from pedcli.io import jsonio
+from pedcli.io.files import read_text
 from pedcli.io.jsonio import dumps, loads_strict, write_json
 
 R = TypeVar("R", bound="ResultFile")
@@ -65,7 +66,7 @@ class ResultFile:
         the file and the key if it does not follow the schema)."""
         p = Path(path)
         try:
-            data = loads_strict(p.read_text(encoding="utf-8-sig"))  # a BOM an editor wrote
+            data = loads_strict(read_text(p))  # not a pipe; a leading BOM dropped
         except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
             raise InputError(f"not a readable JSON result file: {exc}", p) from exc
         check(cls, data, p)

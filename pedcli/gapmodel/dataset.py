@@ -33,6 +33,7 @@ import pyarrow.parquet as pq
 
 from pedcli.errors import InputError, SchemaError
 from pedcli.features.wait import causal_wait_time
+from pedcli.io.files import check_regular
 from pedcli.io.parquet import VERIFY, find_table
 from pedcli.tables import CROSSINGS, GAP_FEATURES, GAPS, GAPS_REQUIRED_INPUT, validate
 
@@ -107,7 +108,8 @@ class GapsData:
 
 
 def read_any_table(path: Path) -> pd.DataFrame:
-    """A CSV or Parquet file as a DataFrame (no schema check)."""
+    """A CSV or Parquet file as a DataFrame (no schema check; a pipe or device refused)."""
+    check_regular(path)
     try:
         if path.suffix.lower() == ".csv":
             return pd.read_csv(path)

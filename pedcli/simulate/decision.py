@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from pedcli.errors import ParameterError
+from pedcli.io.files import read_text
 from pedcli.simulate.fit_decision import N_GAP_COVARIATES, condition_columns, covariates
 from pedcli.simulate.params_schema import problem
 
@@ -53,7 +54,7 @@ def load_params(path: str | Path | None = None) -> dict[str, Any]:
         if path is None:
             text = resources.files("pedcli").joinpath("data", PARAMS_RESOURCE).read_text("utf-8")
         else:
-            text = Path(path).read_text(encoding="utf-8-sig")  # a BOM some editors write
+            text = read_text(path)  # not a pipe or device; a leading BOM dropped
         params = json.loads(text, parse_constant=_no_constant)
     except (OSError, ValueError) as exc:  # ValueError: not UTF-8, not JSON, NaN / Infinity
         raise ParameterError(f"cannot read simulator parameters: {exc}",
