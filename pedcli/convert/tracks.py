@@ -285,7 +285,6 @@ def read_session(spec: dict[str, Any], sess: dict[str, Any], root: Path,
         veh["t_s"] -= offset
     est = pd.Series(_positions_speed(veh), index=veh.index)
     veh["speed_given"] = veh["speed"] if "speed" in veh.columns else np.nan
-    veh["speed_positions"] = est
     if "speed" not in veh.columns or veh["speed"].isna().any():
         # a source without a speed column: the speed of the positions
         veh["speed"] = veh["speed"].fillna(est) if "speed" in veh.columns else est
@@ -343,8 +342,10 @@ def _check_units(agents: Agents, key: str, spec_path: Path) -> None:
     if "speed_given" in veh.columns:
         given = veh["speed_given"].notna()
         for f, part in veh[given].groupby("file", sort=True):
-            ratio = speed_column_ratio(part["speed_given"].to_numpy(),
-                                       part["speed_positions"].to_numpy())
+            ratio = speed_column_ratio(part["t_s"].to_numpy(),
+                                       part["id"].to_numpy(dtype=object),
+                                       part["x"].to_numpy(), part["y"].to_numpy(),
+                                       part["speed_given"].to_numpy())
             if ratio is not None and not 1 / SPEED_RATIO <= ratio <= SPEED_RATIO:
                 raise SchemaError(f"{key}: the speed column is {ratio:.3g} times the speed of "
                                   "the positions (median over moving samples; km/h read as "

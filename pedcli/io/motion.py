@@ -111,42 +111,48 @@ def unit_problem(kind: str, speeds: np.ndarray) -> tuple[str, str] | None:
     return None
 
 
-def speed_column_ratio(given: np.ndarray, from_positions: np.ndarray) -> float | None:
-    """Median of given / position speed over the samples moving (at least
-    :data:`MOVING_MPS`) by either; None when fewer than 10 do."""
+def speed_column_ratio(t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray,
+                       given: np.ndarray, window_s: float = WINDOW_S) -> float | None:
+    """Median of the speed column against the speed of the positions over windows of
+    ``window_s`` (each sample to the first one ``window_s`` later, same agent: the mean of
+    |given| over the window against the distance over the window's time), over the windows
+    that move at least :data:`MOVING_MPS` by either measure (times in milliseconds make the
+    positions crawl, not the speed column); None when fewer than 10 do. Over a
+    second tracker noise of a few centimetres changes the positions' speed by a few
+    centimetres a second (a central difference between frames would double a slow car's
+    speed at 5 cm and 30 Hz)."""
+    t = np.asarray(t, np.float64)
+    x = np.asarray(x, np.float64)
+    y = np.asarray(y, np.float64)
     g = np.abs(np.asarray(given, np.float64))
-    p = np.asarray(from_positions, np.float64)
-    # moving by either measure: times in ms make the positions crawl, not the speed column
-    ok = np.isfinite(g) & np.isfinite(p) & ((p >= MOVING_MPS) | (g >= MOVING_MPS))
-    if ok.sum() < 10:
-        return None
-    with np.errstate(divide="ignore"):
-        return float(np.median(g[ok] / np.maximum(p[ok], 1e-9)))
+    codes, _ = _codes(_ids(ids))
+    order = np.lexsort((t, codes))
+    tt, xx, yy, gg, cc = t[order], x[order], y[order], g[order], codes[order]
+    cuts = np.flatnonzero(np.diff(cc)) + 1
+    ratios = []
+    for lo, hi in zip([0, *cuts.tolist()], [*cuts.tolist(), len(tt)], strict=True):
+        ta, xa, ya, ga = tt[lo:hi], xx[lo:hi], yy[lo:hi], gg[lo:hi]
+        j = np.searchsorted(ta, ta + window_s, side="left")
+        i = np.flatnonzero(j < len(ta))
+        if not len(i):
+            continue
+        j = j[i]
+        finite = np.isfinite(ga)
+        csum = np.concatenate([[0.0], np.cumsum(np.where(finite, ga, 0.0))])
+        cnt = np.concatenate([[0], np.cumsum(finite)])
+        with np.errstate(all="ignore"):
+            pos = np.hypot(xa[j] - xa[i], ya[j] - ya[i]) / (ta[j] - ta[i])
+            mean_given = (csum[j + 1] - csum[i]) / (cnt[j + 1] - cnt[i])
+            r = mean_given / np.maximum(pos, 1e-9)
+        ok = (np.isfinite(pos) & np.isfinite(mean_given)
+              & ((pos >= MOVING_MPS) | (mean_given >= MOVING_MPS)))
+        ratios.append(r[ok])
+    r_all = np.concatenate(ratios) if ratios else np.zeros(0)
+    return float(np.median(r_all)) if len(r_all) >= 10 else None
 
 
 UNIT_HINT = ("positions in other units than metres (centimetres, millimetres, pixels) or "
              "times in other units than seconds (milliseconds, frames)?")
-
-
-def position_speeds(t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray
-                    ) -> np.ndarray:
-    """Each sample's speed from its agent's positions (central differences in time; NaN for
-    an agent of one sample or two samples at one time)."""
-    t = np.asarray(t, np.float64)
-    x = np.asarray(x, np.float64)
-    y = np.asarray(y, np.float64)
-    codes, _ = _codes(_ids(ids))
-    order = np.lexsort((t, codes))
-    out = np.full(len(t), np.nan)
-    tt, xx, yy, cc = t[order], x[order], y[order], codes[order]
-    cuts = np.flatnonzero(np.diff(cc)) + 1
-    for lo, hi in zip([0, *cuts.tolist()], [*cuts.tolist(), len(tt)], strict=True):
-        if hi - lo < 2 or not np.all(np.diff(tt[lo:hi]) > 0):
-            continue
-        with np.errstate(all="ignore"):
-            v = np.hypot(np.gradient(xx[lo:hi], tt[lo:hi]), np.gradient(yy[lo:hi], tt[lo:hi]))
-        out[order[lo:hi]] = v
-    return out
 
 
 def track_problems(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray,
@@ -159,7 +165,7 @@ def track_problems(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: 
     if p is not None:
         found.append((p[0], f"{p[1]}: {UNIT_HINT}"))
     if speed is not None and kind == "vehicle" and len(t):
-        ratio = speed_column_ratio(speed, position_speeds(t, ids, x, y))
+        ratio = speed_column_ratio(t, ids, x, y, speed)
         if ratio is not None and not 1 / SPEED_RATIO <= ratio <= SPEED_RATIO:
             found.append(("error", f"the speed column is {ratio:.3g} times the speed of the "
                           "positions (median over moving samples; km/h read as m/s give 3.6, "
