@@ -99,8 +99,8 @@ def _check_units(df: pd.DataFrame, name: str, path: Path | str) -> list[str]:
     if "session_id" in df.columns:  # one track per session and id
         ids = (df["session_id"].astype(str) + "\x00").to_numpy(dtype=object) + ids
     y = df["y_m"].to_numpy(np.float64) if "y_m" in df.columns else np.zeros(len(df))
-    # the speed column against the positions' speed needs both coordinates (features reads
-    # x_m only: a car turning across x reads slower; ingest checks it with x and y)
+    # the speed column against the positions' speed needs both coordinates (a car turning
+    # across x reads slower on x alone); features reads y_m of the vehicles for this
     speed = (df["speed_mps"].to_numpy(np.float64)
              if kind == "vehicle" and {"speed_mps", "y_m"} <= set(df.columns) else None)
     found = []

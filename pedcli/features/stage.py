@@ -207,7 +207,7 @@ def _with_ids(parts: list[pd.DataFrame], ids: dict[str, Any], spec: TableSpec) -
 # the columns each input table is read for (the rest of the schema is checked, not loaded)
 _USED = {
     "pedestrians": ("session_id", "pedestrian_id", "t_s", "x_m", "y_m"),
-    "vehicles": ("session_id", "vehicle_id", "t_s", "x_m", "speed_mps"),
+    "vehicles": ("session_id", "vehicle_id", "t_s", "x_m", "y_m", "speed_mps"),  # y_m: units
     "gaze": ("session_id", "t_s", "target_kind", "confidence"),
 }
 
