@@ -937,6 +937,31 @@ def json_round6(p: Path) -> dict[str, Mutate]:
     return out
 
 
+def mcap_copy(q: Path, edit: Callable[[Any, list[Any]], None] | None = None,
+              **writer: Any) -> None:
+    """Rewrite the MCAP file ``q`` message by message with a Writer of ``writer`` options;
+    ``edit(writer, messages)`` may add to it before it is finished."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    with open(q, "rb") as fh:
+        msgs = list(make_reader(fh).iter_messages(log_time_order=False))
+    buf = io.BytesIO()
+    w = Writer(buf, **writer)
+    w.start()
+    ids: dict[int, int] = {}
+    for schema, chan, msg in msgs:
+        if chan.id not in ids:
+            sid = w.register_schema(schema.name, schema.encoding, schema.data)
+            ids[chan.id] = w.register_channel(chan.topic, chan.message_encoding, sid)
+        w.add_message(ids[chan.id], log_time=msg.log_time, data=msg.data,
+                      publish_time=msg.publish_time, sequence=msg.sequence)
+    if edit is not None:
+        edit(w, msgs)
+    w.finish()
+    q.write_bytes(buf.getvalue())
+
+
 def mcap_round6(p: Path) -> dict[str, Mutate]:
     """MCAP files as other writers lay them out (family "same"), and messages duplicated,
     reordered, on mixed schemas, or none (family "mcap")."""
@@ -944,23 +969,7 @@ def mcap_round6(p: Path) -> dict[str, Mutate]:
 
     def layout(**opts: Any) -> Mutate:
         def apply(q: Path) -> None:
-            from mcap.reader import make_reader
-            from mcap.writer import Writer
-
-            with open(q, "rb") as fh:
-                msgs = list(make_reader(fh).iter_messages(log_time_order=False))
-            buf = io.BytesIO()
-            w = Writer(buf, **opts)
-            w.start()
-            ids: dict[int, int] = {}
-            for schema, chan, msg in msgs:
-                if chan.id not in ids:
-                    sid = w.register_schema(schema.name, schema.encoding, schema.data)
-                    ids[chan.id] = w.register_channel(chan.topic, chan.message_encoding, sid)
-                w.add_message(ids[chan.id], log_time=msg.log_time, data=msg.data,
-                              publish_time=msg.publish_time, sequence=msg.sequence)
-            w.finish()
-            q.write_bytes(buf.getvalue())
+            mcap_copy(q, None, **opts)
         return apply
 
     def messages(fn: Callable[[list[Any]], list[Any]], split_schema: bool = False,

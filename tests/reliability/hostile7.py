@@ -535,28 +535,11 @@ def parquet7(p: Path) -> dict[str, tuple[str, Mutate]]:
 
 # ---------------------------------------------------------------- MCAP
 def mcap7(p: Path) -> dict[str, tuple[str, Mutate]]:
-    from tests.reliability.hostile import PED, _mcap_rewrite, _ped_field
+    from tests.reliability.hostile import PED, _mcap_rewrite, _ped_field, mcap_copy
 
     def rewrite_all(edit: Callable[[Any, list[Any]], None], **writer: Any) -> Mutate:
         def apply(q: Path) -> None:
-            from mcap.reader import make_reader
-            from mcap.writer import Writer
-
-            with open(q, "rb") as fh:
-                msgs = list(make_reader(fh).iter_messages(log_time_order=False))
-            buf = io.BytesIO()
-            w = Writer(buf, **writer)
-            w.start()
-            ids: dict[int, int] = {}
-            for schema, chan, msg in msgs:
-                if chan.id not in ids:
-                    sid = w.register_schema(schema.name, schema.encoding, schema.data)
-                    ids[chan.id] = w.register_channel(chan.topic, chan.message_encoding, sid)
-                w.add_message(ids[chan.id], log_time=msg.log_time, data=msg.data,
-                              publish_time=msg.publish_time, sequence=msg.sequence)
-            edit(w, msgs)
-            w.finish()
-            q.write_bytes(buf.getvalue())
+            mcap_copy(q, edit, **writer)
         return apply
 
     def extras(w: Any, msgs: list[Any]) -> None:
