@@ -90,6 +90,7 @@ class DropTask:
     part: Part
     feature: str
     params: dict[str, Any]
+    front: Any = None  # the SVM's preprocessing fitted on the whole part by its tuning
 
 
 @dataclass
@@ -182,16 +183,33 @@ def run_drop(task: DropTask) -> dict[str, float]:
     part = task.part
     if part.X_test is None or part.y_test is None:
         raise ValueError("drop-column refits are made on evaluation parts only")
-    X = part.frame(drop=task.feature)
-    front = fit_front(X)
-    Z = front.transform(X)
+    Z, Z_test = _dropped_rows(part, task.feature, task.front)
     threshold = 0.0
     if part.folds is not None:
         folds = prepare_folds(Z, part.y, part.folds)
         threshold = threshold_of(part.y, score_candidate(folds, len(part.y), task.params)[1])
     svc = make_svc(task.params).fit(Z, part.y)
-    decision = svc.decision_function(front.transform(part.frame(test=True, drop=task.feature)))
-    return label_metrics(part.y_test, decision >= threshold)
+    return label_metrics(part.y_test, svc.decision_function(Z_test) >= threshold)
+
+
+def _dropped_rows(part: Part, feature: str, front: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The part's training and test rows (n, d-1) preprocessed without ``feature``.
+
+    The imputer and the Yeo-Johnson transform fit each column alone, so the whole part's
+    preprocessing ``front`` with the feature's column removed is the preprocessing a refit
+    without it would give (the same lambdas, medians, means and scales): its output is
+    reused instead of refitting d-1 one-dimensional optimisations per dropped feature. A
+    refit is made when there is no ``front`` or it dropped a column (an all-missing one).
+    """
+    d = len(part.names)
+    if front is not None:
+        Z, Z_test = front.transform(part.frame()), front.transform(part.frame(test=True))
+        if Z.shape[1] == d:
+            j = part.names.index(feature)
+            return np.delete(Z, j, axis=1), np.delete(Z_test, j, axis=1)
+    X = part.frame(drop=feature)
+    front = fit_front(X)
+    return front.transform(X), front.transform(part.frame(test=True, drop=feature))
 
 
 @dataclass
@@ -338,7 +356,7 @@ def evaluate(pool: TaskPool, job: EvaluationJob, step: Callable[[str], None],
                                                          permutation=job.rank and k < n_eval,
                                                          front=t.front)))
         for f in feats if k < n_eval else []:
-            drops[(k, f)] = pool.submit(captured, (run_drop, DropTask(part, f, t.params)))
+            drops[(k, f)] = pool.submit(captured, (run_drop, DropTask(part, f, t.params, t.front)))
 
     def result(fut: Any) -> Any:
         value, warned = fut.result()
