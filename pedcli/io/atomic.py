@@ -6,9 +6,10 @@ A failed or interrupted stage leaves the previous outputs intact and nothing hal
 from __future__ import annotations
 
 import contextlib
-import glob
+import fcntl
 import json
 import os
+import re
 import shutil
 import tempfile
 import warnings
@@ -90,7 +91,9 @@ def atomic_outputs(out_dir: str | Path, stage: str | None = None) -> Iterator[Pa
     except OSError as exc:
         raise ParameterError(f"--out: cannot create the output folder ({exc.strerror})",
                              out_dir) from exc
+    lock = _hold(staging)
     try:
+        _refuse_concurrent_run(out, staging, out_dir)
         yield staging
         written = sorted(src.relative_to(staging).as_posix() for src in staging.rglob("*")
                          if not src.is_dir())
@@ -103,6 +106,67 @@ def atomic_outputs(out_dir: str | Path, stage: str | None = None) -> Iterator[Pa
             _warn_kept(out, stage, written)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+        if lock is not None:
+            os.close(lock)
+
+
+def _hold(staging: Path) -> int | None:
+    """An exclusive ``flock`` on the staging folder, held while the run lasts (released by
+    the kernel when the process ends, however it ends): another run writing the same
+    ``--out`` sees it. None where the file system has no locks."""
+    try:
+        fd = os.open(staging, os.O_RDONLY)
+    except OSError:
+        return None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        return None
+    return fd
+
+
+def _locked(folder: Path) -> bool:
+    """Whether a live process holds the staging folder's lock (see :func:`_hold`)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    except OSError:
+        return False
+    finally:
+        os.close(fd)
+    return False
+
+
+def _staging_folders(out: Path) -> Iterator[tuple[Path, int]]:
+    """The staging folders of ``out`` beside it, with the pid in their names (exactly
+    ``.NAME.PID.XXXXXXXX.partial``: not those of a sibling ``NAME.1``)."""
+    pattern = re.compile(rf"\.{re.escape(out.name)}\.(\d+)\.[a-z0-9_]{{8}}\.partial")
+    try:
+        entries = list(out.parent.iterdir())
+    except OSError:
+        return
+    for p in sorted(entries):
+        m = pattern.fullmatch(p.name)
+        if m is not None and p.is_dir() and not p.is_symlink():
+            yield p, int(m.group(1))
+
+
+def _refuse_concurrent_run(out: Path, staging: Path, out_dir: str | Path) -> None:
+    """Refuse a run while another one writes the same ``--out`` (its staging folder is
+    locked: the lock goes with its process, however it ends, so a killed run's folder does
+    not count): two runs moving files in at once would leave a mix of both. Two runs started
+    within the same moment may both be refused; neither writes."""
+    for p, pid in _staging_folders(out):
+        if p != staging and _locked(p):
+            raise ParameterError(
+                f"--out is being written by another pedcli run (pid {pid}; its staging "
+                f"folder {p.name}); wait for it to finish or name another folder", out_dir)
 
 
 def _check_destinations(out: Path, written: list[str], out_dir: str | Path) -> None:
@@ -163,6 +227,8 @@ def _remove_stale(out: Path, stale: set[str]) -> None:
     """Remove files an earlier run wrote and this one did not, then their emptied folders."""
     for rel in sorted(stale, reverse=True):
         path = out / rel
+        if not _plain_path(out, path):  # through a symlinked folder: not in ``out``
+            continue
         with contextlib.suppress(FileNotFoundError):
             path.unlink()
         for parent in path.parents:
@@ -170,6 +236,17 @@ def _remove_stale(out: Path, stale: set[str]) -> None:
                 break
             with contextlib.suppress(OSError):  # not empty: another output is in it
                 parent.rmdir()
+
+
+def _plain_path(out: Path, path: Path) -> bool:
+    """``path`` lies in ``out`` without passing through a symbolic link (check_out and
+    :func:`_check_destinations` refuse such links first; this guards a link made since)."""
+    parent = path.parent
+    while parent != out:
+        if parent.is_symlink() or out not in parent.parents:
+            return False
+        parent = parent.parent
+    return True
 
 
 def _warn_kept(out: Path, stage: str, written: list[str]) -> None:
@@ -194,12 +271,8 @@ def _pid_alive(pid: int) -> bool:
 def remove_stale_staging(out_dir: Path) -> list[Path]:
     """Remove staging folders of ``out_dir`` left by processes that no longer exist."""
     removed = []
-    prefix = f".{out_dir.name}."
-    for p in out_dir.parent.glob(f"{glob.escape(prefix)}*.partial"):
-        pid_part = p.name[len(prefix):].split(".", 1)[0]
-        if not p.is_dir() or not pid_part.isdigit():
-            continue
-        if int(pid_part) != os.getpid() and not _pid_alive(int(pid_part)):
+    for p, pid in list(_staging_folders(out_dir)):
+        if pid != os.getpid() and not _pid_alive(pid) and not _locked(p):
             shutil.rmtree(p, ignore_errors=True)
             removed.append(p)
     return removed

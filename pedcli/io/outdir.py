@@ -92,19 +92,28 @@ def check_out(out: str | Path, stage: str, inputs: Sequence[str | Path] = (),
 
 def blocked_destination(out: Path, files: Sequence[str]) -> str | None:
     """Why files (relative POSIX paths) and the manifest cannot be moved into ``out``: a
-    folder stands where one of them goes, or a file where one of their folders goes (a
-    move would fail half-way). None when nothing is in the way."""
+    folder stands where one of them goes, a file where one of their folders goes (a move
+    would fail half-way), or a symbolic link where one of their folders goes (the move, and
+    the removal of the previous run's files, would write and delete wherever it points).
+    None when nothing is in the way."""
     for rel in [*files, MANIFEST]:
         dest = out / rel
         if dest.is_dir() and not dest.is_symlink():
             return (f"holds a folder {rel!r} where this run writes a file; remove it or "
                     "name another --out")
-        for parent in dest.parents:
-            if parent == out:
-                break
+        for parent in reversed(dest.parents):
+            if parent == out or out not in parent.parents:
+                continue
+            where = parent.relative_to(out).as_posix()
+            if parent.is_symlink():
+                return (f"holds a symbolic link {where!r} (to {os.readlink(parent)}) where "
+                        "this run writes a folder: its files would be written and removed "
+                        "wherever it points; remove the link or name another --out")
             if parent.exists() and not parent.is_dir():
-                return (f"holds a file {parent.relative_to(out).as_posix()!r} where this run "
-                        "writes a folder; remove it or name another --out")
+                return (f"holds a file {where!r} where this run writes a folder; remove it "
+                        "or name another --out")
+            if not parent.exists():
+                break
     return None
 
 
@@ -170,7 +179,21 @@ def previous_outputs(out: Path, stage: str) -> set[str]:
         raise ParameterError(f"--out holds the outputs of `pedcli {manifest['stage']}`; "
                              f"`pedcli {stage}` would mix its outputs with them: choose "
                              "another folder", out)
-    return {str(f) for f in manifest["files"]}  # type: ignore[attr-defined]
+    files = {str(f) for f in manifest["files"]}  # type: ignore[attr-defined]
+    bad = next((f for f in sorted(files) if not _inside_name(f)), None)
+    if bad is not None:  # the next run would remove it: a file outside the folder
+        raise ParameterError(f"--out: its {MANIFEST} lists {bad!r}, which is not a file "
+                             "inside the folder (pedcli writes relative names without '..'); "
+                             "the manifest is damaged or not pedcli's: remove it", out)
+    return files
+
+
+def _inside_name(rel: str) -> bool:
+    """``rel`` is a name a manifest may list: relative, POSIX, no ``.`` / ``..`` / empty
+    part, no NUL (a file pedcli wrote inside the folder)."""
+    if not rel or "\0" in rel or rel.startswith("/"):
+        return False
+    return all(part not in ("", ".", "..") for part in rel.split("/"))
 
 
 def visible_files(folder: Path) -> list[str]:

@@ -203,6 +203,7 @@ def _mark(dirs: list[ResultDir], given: Sequence[Path], origin: str) -> set[Path
 
 
 def _add(found: dict[Path, ResultDir], folder: Path, file: Path) -> None:
+    check_regular(file)  # a pipe or device named like a result: hashed, read, embedded
     key = folder.resolve()
     if key not in found:
         found[key] = ResultDir(path=folder, name=folder.name or str(folder))
