@@ -26,13 +26,18 @@ only; the caller leaves the held-out ones out):
   to 90th percentile, the latter capped at :data:`CREEP_MAX_MPS`: pedcli's labels count a
   pedestrian faster than their standing threshold as leaving wait (the released table's
   labels do not), and the simulator's truth must stay what pedcli can measure.
-- ``pedestrian.gaze_vehicle_share_beta`` and ``sensors.gaze.vehicle_share_factor``: method
-  of moments on ``gaze_ratio`` (the share of the last second looking at vehicles). The
-  personal share while waiting is Beta with mean m = the mean over rejected waiting gaps and
-  concentration :data:`GAZE_CONCENTRATION`; each other state's factor is its mean over m:
-  ``wait_decided`` (waiting, the coming gap decided on) from the accepted waiting gaps,
-  ``approach`` from the approach gaps after the approach start, ``walkaway`` from the
-  approach starts (the last second before one is spent at the ball box).
+- ``pedestrian.gaze_vehicle_share_beta`` and ``sensors.gaze`` (``gaze_ratio``: the share of
+  the last second looking at vehicles): the personal share while waiting is Beta, its mean
+  and between-participant sd those of the rejected waiting gaps by participant (method of
+  moments, :func:`participant_moments`: the between variance is the variance of the
+  participants' means less their sampling variance; the mean weights each participant by
+  the inverse of both), not the mean over rows, which the participants with the most
+  rejected gaps decide; ``vehicle_share_factor.wait_decided`` (waiting, the coming gap
+  decided on) is the same estimate of the accepted waiting gaps over it. Approaching
+  (``vehicle_share_fixed``, approach and the pause at the ball box, ``walkaway``) the share
+  is the mean over the approach gaps and approach starts, the same for everyone (their
+  between-participant sd is about 0); ``before_first_pass_vehicle_share`` is the mean of
+  each session's first gap, met before any vehicle has passed the pedestrian.
 
 - ``task.spawn_gap_probs``: how often each spawn gap (3 s, 5 s) follows a vehicle. The
   paper gives the two values, not their odds. The first gap of every crossing is met on the
@@ -70,8 +75,9 @@ from pedcli.features.wait import causal_wait_time
 SETTING_OFF_MPS = 0.5
 #: Fastest rolling start while still waiting (m/s): the labels' standing threshold.
 CREEP_MAX_MPS = GuardThresholds().wait_speed_mps
-#: a + b of the Beta distribution of the personal vehicle share while waiting (assumption).
-GAZE_CONCENTRATION = 10.0
+#: Largest a + b of the Beta distribution of the personal vehicle share while waiting (the
+#: schema's bound): no between-participant spread left gives this concentration.
+GAZE_MAX_CONCENTRATION = 1e4
 #: Smallest distance along the kerb used in the log (m): the table rounds to centimetres.
 MIN_ALONG_M = 0.01
 #: Candidate drift lengths (m) for :func:`fit_approach_drift`: 0.5 m to 12 m in 0.05 m steps.
@@ -148,23 +154,47 @@ def fit_creep(df: pd.DataFrame) -> dict[str, float | list[float]]:
                 float(movers.quantile(0.1)), min(float(movers.quantile(0.9)), CREEP_MAX_MPS)]}
 
 
+def participant_moments(values: pd.Series, participants: pd.Series) -> tuple[float, float]:
+    """Mean and between-participant sd of a per-participant quantity observed with noise:
+    tau^2 = the variance of the participants' means less the mean of their sampling variance
+    (within variance / count; at least 0), mean = their means weighted by 1 / (tau^2 + that
+    sampling variance)."""
+    d = pd.DataFrame({"x": values.to_numpy(dtype=np.float64), "p": participants.to_numpy()})
+    grouped = d.groupby("p")["x"]
+    means, counts = grouped.mean(), grouped.count()
+    if len(means) < 2 or len(d) <= len(means):
+        raise ValueError("gaze: fewer than two participants with repeated gaps in a state")
+    within = float(((d["x"] - grouped.transform("mean")) ** 2).sum() / (len(d) - len(means)))
+    sampling = within / counts
+    tau2 = max(float(means.var(ddof=1) - sampling.mean()), 0.0)
+    w = 1.0 / (tau2 + sampling)
+    return float((w * means).sum() / w.sum()), tau2 ** 0.5
+
+
 def fit_gaze(df: pd.DataFrame) -> dict[str, float | list[float]]:
-    """Beta parameters of the waiting vehicle share and the state factors (see module)."""
+    """Beta parameters of the waiting vehicle share and the gaze states' shares (module)."""
     wait = causal_wait_time(df) > 0
-    starts = df.index.isin(approach_starts(df).index)
-    gaze = df["gaze_ratio"]
-    groups = {"wait": wait & ~df["accepted"], "wait_decided": wait & df["accepted"],
-              "approach": ~wait & ~starts, "walkaway": pd.Series(starts, index=df.index)}
-    means = {k: float(gaze[m].mean()) for k, m in groups.items()}
-    if any(not np.isfinite(v) for v in means.values()) or means["wait"] <= 0:
-        raise ValueError("gaze: a state without gaps in the table")
-    m = means["wait"]
-    out: dict[str, float | list[float]] = {
-        "pedestrian.gaze_vehicle_share_beta": [GAZE_CONCENTRATION * m,
-                                               GAZE_CONCENTRATION * (1.0 - m)]}
-    for k in ("wait_decided", "approach", "walkaway"):
-        out[f"sensors.gaze.vehicle_share_factor.{k}"] = means[k] / m
-    return out
+    first = df.index.isin(df.sort_values("gap_start_s", kind="stable")
+                          .drop_duplicates("session_id").index)
+    gaze, who = df["gaze_ratio"], df["participant_id"]
+    rejected, decided = wait & ~df["accepted"], wait & df["accepted"]
+    walking = ~wait & ~first
+    if not (walking.any() and first.any()):
+        raise ValueError("gaze: no approach gaps in the table")
+    m, tau = participant_moments(gaze[rejected], who[rejected])
+    m_decided, _ = participant_moments(gaze[decided], who[decided])
+    if not 0.0 < m < 1.0:
+        raise ValueError(f"gaze: the mean waiting share {m:.3f} is not inside (0, 1)")
+    kappa = min(m * (1.0 - m) / tau ** 2 - 1.0, GAZE_MAX_CONCENTRATION) if tau > 0 \
+        else GAZE_MAX_CONCENTRATION
+    share = float(gaze[walking].mean())
+    return {
+        "pedestrian.gaze_vehicle_share_beta": [kappa * m, kappa * (1.0 - m)],
+        "sensors.gaze.vehicle_share_factor.wait_decided": m_decided / m,
+        "sensors.gaze.vehicle_share_fixed.approach": share,
+        "sensors.gaze.vehicle_share_fixed.walkaway": share,
+        "sensors.gaze.before_first_pass_vehicle_share": float(gaze[first].mean()),
+    }
 
 
 def approach_profile_speed(a: np.ndarray, accel: float, decel: float, kerb_speed: float,

@@ -102,8 +102,13 @@ PEDESTRIAN = obj({
 
 GAZE = obj({
     "fixation_mean_s": num(0.01, 10), "fixation_shape": num(0.1, 100),
+    "fixation_mean_factor": obj({s: num(0.01, 100) for s in STATES}),
     "second_vehicle_prob": PROB,
-    "vehicle_share_factor": obj({s: num(0, 10) for s in STATES}),
+    # each state's vehicle share: the personal share x a factor, or fixed (one of the two,
+    # checked by :func:`problem`)
+    "vehicle_share_factor": obj({s: num(0, 10) for s in STATES}, optional=STATES),
+    "vehicle_share_fixed": obj({s: PROB for s in STATES}, optional=STATES),
+    "before_first_pass_vehicle_share": PROB,
     "other_targets": obj({s: weights(3) for s in STATES}),
     "confidence_range": pair(0, 1), "blink_rate_hz": num(0, 10),
     "blink_duration_s": pair(0, 2),
@@ -172,11 +177,24 @@ def _spawn_problem(task: dict[str, Any]) -> str | None:
     return None
 
 
+def _gaze_problem(gaze: dict[str, Any]) -> str | None:
+    """``sensors.gaze``: every state's vehicle share is given once, as a factor of the
+    personal share or fixed."""
+    factor, fixed = gaze["vehicle_share_factor"], gaze["vehicle_share_fixed"]
+    for state in STATES:
+        if (state in factor) == (state in fixed):
+            return (f"sensors.gaze: state {state} needs its vehicle share in exactly one of "
+                    f"vehicle_share_factor and vehicle_share_fixed, found "
+                    f"{'both' if state in factor else 'neither'}")
+    return None
+
+
 def problem(doc: Any) -> str | None:
     """The first violation of :data:`SCHEMA` in ``doc`` as text naming the key, or None."""
     errors = sorted(_VALIDATOR.iter_errors(doc), key=lambda e: list(map(str, e.absolute_path)))
     if not errors:
-        return _ordered_problems(doc, SCHEMA, "") or _spawn_problem(doc["task"])
+        return (_ordered_problems(doc, SCHEMA, "") or _spawn_problem(doc["task"])
+                or _gaze_problem(doc["sensors"]["gaze"]))
     err = errors[0]
     where = ".".join(str(p) for p in err.absolute_path) or "the file"
     if err.validator == "required":

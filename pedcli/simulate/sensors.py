@@ -2,10 +2,13 @@
 
 - **Gaze** is a sequence of fixations (gamma-distributed durations) whose target is drawn
   from state-dependent probabilities: while waiting the participant looks at the approaching
-  vehicles with their personal share; less while approaching and crossing, rarely while
-  walking away. A vehicle fixation is on the nearest approaching vehicle (or the next one).
-  The eye tracker samples the current fixation at its rate (60-120 Hz), with blinks
-  (``none``, low confidence), timestamp jitter and dropped samples.
+  vehicles with their personal share (times a factor once the coming gap is decided on);
+  while approaching and pausing at the ball box (``walkaway``) with a share of its own, the
+  same for everyone (``vehicle_share_fixed``), in longer fixations (``fixation_mean_factor``,
+  by state); before the session's first vehicle passes the pedestrian with
+  ``before_first_pass_vehicle_share``. A vehicle fixation is on the nearest approaching
+  vehicle (or the next one). The eye tracker samples the current fixation at its rate
+  (60-120 Hz), with blinks (``none``, low confidence), timestamp jitter and dropped samples.
 - **Position tracker** (pedestrian): 30-90 Hz, Gaussian centimetre noise per axis,
   timestamp jitter, dropped samples. Positions between simulation steps are interpolated
   linearly (the simulation step is 50 ms).
@@ -37,13 +40,28 @@ class GazeProcess:
     kinds: list[str] = field(default_factory=list)
     ids: list[str | None] = field(default_factory=list)
     next_t: float = 0.0
+    passed: bool = False  # has a vehicle passed the pedestrian yet (this session)?
+    nearest: str | None = None  # the nearest approaching vehicle at the last update
+
+    def p_vehicle(self, action: str) -> float:
+        """Probability that a fixation starting in ``action`` is on a vehicle."""
+        g = self.params
+        if not self.passed:
+            return float(g["before_first_pass_vehicle_share"])
+        fixed = g["vehicle_share_fixed"]
+        if action in fixed:
+            return float(fixed[action])
+        return min(0.98, self.vehicle_share * float(g["vehicle_share_factor"][action]))
 
     def update(self, t: float, action: str, approaching: list[str]) -> None:
-        """Start new fixations due by time ``t``. ``approaching``: vehicle ids, nearest first."""
+        """Start new fixations due by time ``t``. ``approaching``: vehicle ids, nearest first
+        (the nearest one of the last update missing from it: it has passed)."""
         g = self.params
+        if self.nearest is not None and self.nearest not in approaching:
+            self.passed = True
+        self.nearest = approaching[0] if approaching else None
         while self.next_t <= t:
-            factor = float(g["vehicle_share_factor"][action])
-            p_vehicle = min(0.98, self.vehicle_share * factor)
+            p_vehicle = self.p_vehicle(action)
             rest = g["other_targets"][action]  # weights of road, sidewalk, other
             u = self.rng.random()
             kind: str
@@ -56,8 +74,8 @@ class GazeProcess:
             else:
                 w = np.asarray(rest, dtype=np.float64)
                 kind = GAZE_KINDS[1 + int(self.rng.choice(3, p=w / w.sum()))]
-            dur = float(self.rng.gamma(g["fixation_shape"],
-                                       g["fixation_mean_s"] / g["fixation_shape"]))
+            mean = g["fixation_mean_s"] * float(g["fixation_mean_factor"][action])
+            dur = float(self.rng.gamma(g["fixation_shape"], mean / g["fixation_shape"]))
             self.starts.append(self.next_t)
             self.kinds.append(kind)
             self.ids.append(vid)

@@ -295,7 +295,11 @@ def test_gaze_looks_at_vehicles_more_while_waiting(small_study):
         assert set(gz["target_kind"]) <= {"vehicle", "road", "sidewalk", "other", "none"}
         ids = gz.loc[gz["target_kind"] == "vehicle", "target_id"]
         assert ids.notna().all() and set(ids) <= set(res.log.vehicles["vehicle_id"])
-    assert np.mean(share["wait"]) > np.mean(share["walkaway"]) + 0.2
+    # walking away the share is everyone's (sensors.gaze.vehicle_share_fixed), waiting it is
+    # the participant's (mean 0.69)
+    fixed = load_params()["sensors"]["gaze"]["vehicle_share_fixed"]["walkaway"]
+    assert np.mean(share["walkaway"]) == pytest.approx(fixed, abs=0.05)
+    assert np.mean(share["wait"]) > np.mean(share["walkaway"]) + 0.1
 
 
 def test_world_frame_is_not_the_crosswalk_frame(small_study):
