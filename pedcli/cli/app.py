@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 import typer
+import typer._adapters as typer_adapters
 from typer.core import TyperOption
 
 from pedcli import __version__
@@ -24,6 +25,24 @@ if not getattr(TyperOption.display_type_rich, "_pedcli", False):
     TyperOption.display_type_rich = _flag_without_type(  # type: ignore[method-assign]
         TyperOption.display_type_rich)
     TyperOption.display_type_rich._pedcli = True  # type: ignore[attr-defined]
+
+def _no_empty_path(coerce: Any) -> Any:
+    """An empty path argument (``--out ""``: a shell variable that was never set) is the
+    current folder to pathlib: pedcli wrote its outputs there, searched it for results, or
+    took it as an input folder. Every path option and argument refuses it instead (typer
+    turns each path through ``typer._adapters.coerce_cli_path``)."""
+    def coerce_cli_path(value: Any, parameter_info: Any, **kw: Any) -> Any:
+        if isinstance(value, str | bytes) and not value:
+            raise typer.BadParameter("an empty path (an unset shell variable?); name a file "
+                                     "or folder", ctx=kw.get("ctx"), param=kw.get("param"))
+        return coerce(value, parameter_info, **kw)
+    coerce_cli_path._pedcli = True  # type: ignore[attr-defined]
+    return coerce_cli_path
+
+
+_coerce = getattr(typer_adapters, "coerce_cli_path", None)
+if _coerce is not None and not getattr(_coerce, "_pedcli", False):
+    typer_adapters.coerce_cli_path = _no_empty_path(_coerce)
 
 app = typer.Typer(
     name="pedcli",

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from pedcli.compare import distributions as dist
+from pedcli.errors import ParameterError
 from pedcli.options import check_option
 
 
@@ -36,6 +37,9 @@ class CompareConfig:
         for name, value in (("--seed", self.seed), ("--bootstrap", self.bootstrap),
                             ("--bin-width", self.bin_width_s), ("--max-gap", self.max_gap_s)):
             check_option(name, value)  # finite and in range (pedcli.options.BOUNDS)
+        if any(not str(r).strip() for r in self.references or ()):
+            raise ParameterError("--reference: an empty name (an unset shell variable?); give "
+                                 "a shipped reference name or a YAML file")
         self.binning  # noqa: B018 (Binning checks the bins fit)
         return self
 

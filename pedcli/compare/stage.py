@@ -549,9 +549,12 @@ def write_comparison(result: Comparison, folder: Path) -> list[Path]:
 
 
 def _origin(folder: Path) -> str:
-    """"simulated" when the features report saw simulator truth, else "recorded"."""
+    """"simulated" when the features report saw simulator truth, else "recorded";
+    "unknown" without one. Anything in its place (a pipe, a device, a folder, a broken
+    link) is refused by the loader, not taken for an absent report (the study's label)."""
     path = folder / FeaturesReport.FILE
-    return FeaturesReport.load(path).origin() if path.is_file() else "unknown"
+    present = path.exists() or path.is_symlink()
+    return FeaturesReport.load(path).origin() if present else "unknown"
 
 
 def load_study(features: str | Path, tables: Sequence[TableSpec] = (CROSSINGS, GAPS,

@@ -9,7 +9,6 @@ import contextlib
 import fcntl
 import json
 import os
-import re
 import shutil
 import tempfile
 import warnings
@@ -126,47 +125,12 @@ def _hold(staging: Path) -> int | None:
     return fd
 
 
-def _locked(folder: Path) -> bool:
-    """Whether a live process holds the staging folder's lock (see :func:`_hold`)."""
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:
-        return False
-    try:
-        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-    except BlockingIOError:
-        return True
-    except OSError:
-        return False
-    finally:
-        os.close(fd)
-    return False
-
-
-def _staging_folders(out: Path) -> Iterator[tuple[Path, int]]:
-    """The staging folders of ``out`` beside it, with the pid in their names (exactly
-    ``.NAME.PID.XXXXXXXX.partial``: not those of a sibling ``NAME.1``)."""
-    pattern = re.compile(rf"\.{re.escape(out.name)}\.(\d+)\.[a-z0-9_]{{8}}\.partial")
-    try:
-        entries = list(out.parent.iterdir())
-    except OSError:
-        return
-    for p in sorted(entries):
-        m = pattern.fullmatch(p.name)
-        if m is not None and p.is_dir() and not p.is_symlink():
-            yield p, int(m.group(1))
-
-
 def _refuse_concurrent_run(out: Path, staging: Path, out_dir: str | Path) -> None:
-    """Refuse a run while another one writes the same ``--out`` (its staging folder is
-    locked: the lock goes with its process, however it ends, so a killed run's folder does
-    not count): two runs moving files in at once would leave a mix of both. Two runs started
-    within the same moment may both be refused; neither writes."""
-    for p, pid in _staging_folders(out):
-        if p != staging and _locked(p):
-            raise ParameterError(
-                f"--out is being written by another pedcli run (pid {pid}; its staging "
-                f"folder {p.name}); wait for it to finish or name another folder", out_dir)
+    """Refuse a run while another one writes the same ``--out`` (check_out asks first,
+    before any work; this catches a run that started since)."""
+    busy = outdir.busy_staging(out, skip=staging)
+    if busy:
+        raise ParameterError(f"--out {busy}", out_dir)
 
 
 def _check_destinations(out: Path, written: list[str], out_dir: str | Path) -> None:
@@ -271,8 +235,8 @@ def _pid_alive(pid: int) -> bool:
 def remove_stale_staging(out_dir: Path) -> list[Path]:
     """Remove staging folders of ``out_dir`` left by processes that no longer exist."""
     removed = []
-    for p, pid in list(_staging_folders(out_dir)):
-        if pid != os.getpid() and not _pid_alive(pid) and not _locked(p):
+    for p, pid in list(outdir.staging_folders(out_dir)):
+        if pid != os.getpid() and not _pid_alive(pid) and not outdir.locked(p):
             shutil.rmtree(p, ignore_errors=True)
             removed.append(p)
     return removed

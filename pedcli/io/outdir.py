@@ -9,10 +9,12 @@ the next run of the same stage replaces exactly those; another stage is refused.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
+import re
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from pedcli.errors import ParameterError
@@ -82,12 +84,59 @@ def check_out(out: str | Path, stage: str, inputs: Sequence[str | Path] = (),
         if owner is not None:
             raise ParameterError(f"--out lies inside {parent}, the output folder of "
                                  f"`pedcli {owner['stage']}`; choose a folder outside it", out_p)
+    busy = busy_staging(resolved(out_p))
+    if busy:
+        raise ParameterError(f"--out {busy}", out_p)
     previous = previous_outputs(out_p, stage)
     blocked = blocked_destination(out_p, sorted(previous))
     if blocked:
         raise ParameterError(f"--out {blocked}", out_p)
     _check_writable(out_p)
     return out_p
+
+
+def staging_folders(out: Path) -> Iterator[tuple[Path, int]]:
+    """The staging folders of ``out`` beside it (:func:`pedcli.io.atomic.atomic_outputs`),
+    with the pid in their names: exactly ``.NAME.PID.XXXXXXXX.partial``, not those of a
+    sibling ``NAME.1``."""
+    pattern = re.compile(rf"\.{re.escape(out.name)}\.(\d+)\.[a-z0-9_]{{8}}\.partial")
+    try:
+        entries = list(out.parent.iterdir())
+    except OSError:
+        return
+    for p in sorted(entries):
+        m = pattern.fullmatch(p.name)
+        if m is not None and p.is_dir() and not p.is_symlink():
+            yield p, int(m.group(1))
+
+
+def locked(folder: Path) -> bool:
+    """Whether a live process holds the staging folder's ``flock`` (atomic_outputs holds it
+    while its run lasts; the kernel drops it with the process, however it ends)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    except OSError:
+        return False
+    finally:
+        os.close(fd)
+    return False
+
+
+def busy_staging(out: Path, skip: Path | None = None) -> str | None:
+    """Why ``out`` cannot be written now: another run is writing it (its staging folder is
+    locked); two runs moving files in at once would leave a mix of both. None when free.
+    Two runs started within the same moment may both be refused; neither writes."""
+    for p, pid in staging_folders(out):
+        if p != skip and locked(p):
+            return (f"is being written by another pedcli run (pid {pid}; its staging folder "
+                    f"{p.name}); wait for it to finish or name another folder")
+    return None
 
 
 def blocked_destination(out: Path, files: Sequence[str]) -> str | None:

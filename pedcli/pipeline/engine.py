@@ -23,6 +23,7 @@ so an interrupted or failed stage leaves the previous outputs intact.
 from __future__ import annotations
 
 import graphlib
+import hashlib
 import json
 import os
 import queue
@@ -93,6 +94,69 @@ def _check_state_file(pipeline: Pipeline) -> None:
                             "rerun every stage", state) from exc
 
 
+class OutputsUnchanged:
+    """doit ``uptodate``: the stage's outputs are still the files its last run wrote.
+
+    doit reruns a stage whose output is missing, not one whose output was edited, cut or
+    replaced since (a make-style check): the stage showed as up to date and the stages
+    after it read the edited file. The size, modification time and MD5 of every output are
+    saved with the stage's success; an output whose size or time moved is hashed again and
+    the stage reruns when its content changed. A state file without the record (an earlier
+    pedcli) is not judged by it (None)."""
+
+    KEY = "_pedcli_outputs"
+
+    def __init__(self, outputs: Sequence[Path]) -> None:
+        self.outputs = [str(p) for p in outputs]
+        self.changed: list[str] = []
+
+    def configure_task(self, task: Task) -> None:
+        task.value_savers.append(lambda: {self.KEY: {p: _fingerprint(p) for p in self.outputs}})
+
+    def __call__(self, task: Task, values: dict[str, Any]) -> bool | None:
+        last = values.get(self.KEY)
+        if not isinstance(last, dict):
+            return None
+        self.changed = [p for p in self.outputs if not _same_file(p, last.get(p))]
+        return not self.changed
+
+    def __repr__(self) -> str:
+        return f"OutputsUnchanged({len(self.outputs)} files)"
+
+
+def _fingerprint(path: str) -> dict[str, Any] | None:
+    try:
+        st = os.stat(path)
+        return {"size": st.st_size, "mtime_ns": st.st_mtime_ns, "md5": _md5(path)}
+    except OSError:
+        return None
+
+
+def _md5(path: str) -> str:
+    digest = hashlib.md5(usedforsecurity=False)
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _same_file(path: str, last: Any) -> bool:
+    """``path`` holds what ``last`` (a fingerprint) recorded; a missing output is left to
+    doit's own check (it reruns the stage)."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return True
+    if not isinstance(last, dict):
+        return False
+    if st.st_size == last.get("size") and st.st_mtime_ns == last.get("mtime_ns"):
+        return True
+    try:
+        return st.st_size == last.get("size") and _md5(path) == last.get("md5")
+    except OSError:
+        return False
+
+
 def _config(stage: Stage) -> dict[str, Any]:
     """What, besides its input files, makes a stage's outputs what they are."""
     return {"argv": list(stage.argv), "pedcli": __version__}
@@ -114,7 +178,7 @@ def _task_dicts(pipeline: Pipeline) -> list[dict[str, Any]]:
         "actions": [],
         "file_dep": [str(p) for p in s.file_deps],
         "targets": [str(p) for p in s.outputs],
-        "uptodate": [config_changed(_config(s))],
+        "uptodate": [config_changed(_config(s)), OutputsUnchanged(s.outputs)],
         "verbosity": 2,
         "doc": s.description,
     } for s in pipeline.stages.values()]
@@ -190,6 +254,15 @@ def _why(pipeline: Pipeline, stage: Stage, dep: Dependency, tasks: dict[str, Tas
         elif key in ("added_file_dep", "removed_file_dep"):
             if value:
                 reasons.append(f"inputs {key.split('_')[0]}: {len(value)} file(s)")
+        elif key == "uptodate_false":
+            for utd, _args, _kwargs in value:
+                if isinstance(utd, OutputsUnchanged):
+                    files = describe_outputs([Path(v) for v in utd.changed], pipeline.root)
+                    reasons.append("output changed since the stage wrote it: "
+                                   + ", ".join(files[:3])
+                                   + (f" (+{len(files) - 3} more)" if len(files) > 3 else ""))
+                else:
+                    reasons.append(_REASONS[key])
         else:
             reasons.append(_REASONS.get(key, key.replace("_", " ")))
     return "; ".join(reasons) or "out of date"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,6 +19,31 @@ from pedcli.report.document import build_document
 from pedcli.report.render import to_html, to_markdown
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def png_problem(data: bytes) -> str | None:
+    """What is wrong with ``data`` as a PNG image, or None: the signature, then every chunk
+    (length, type, data, CRC-32) up to ``IEND``, which must end the file. A figure cut short
+    or with a damaged byte would be embedded as a broken image without a word."""
+    if not data.startswith(PNG_SIGNATURE):
+        return "not a PNG image"
+    at = len(PNG_SIGNATURE)
+    while True:
+        if at + 8 > len(data):
+            return "not a complete PNG image (it ends inside a chunk: cut short?)"
+        length = int.from_bytes(data[at:at + 4], "big")
+        kind = data[at + 4:at + 8]
+        end = at + 12 + length
+        if end > len(data):
+            return "not a complete PNG image (it ends inside a chunk: cut short?)"
+        if zlib.crc32(data[at + 4:end - 4]) != int.from_bytes(data[end - 4:end], "big"):
+            name = kind.decode("ascii", "replace")
+            return f"a damaged PNG image (its {name!r} chunk at byte {at} fails its CRC)"
+        if kind == b"IEND":
+            if end != len(data):
+                return f"a PNG image with {len(data) - end} byte(s) after its end"
+            return None
+        at = end
 
 
 @dataclass
@@ -52,8 +78,9 @@ def build_report(results: list[Path], out: Path, simulated: Sequence[Path] = (),
     images: dict[str, bytes] = {}
     for f in figures:
         data = f.path.read_bytes()
-        if not data.startswith(PNG_SIGNATURE):
-            raise InputError("not a PNG image", f.path)
+        problem = png_problem(data)
+        if problem:
+            raise InputError(problem, f.path)
         images[str(f.path)] = data
     names = figure_names([f.path for f in figures])
     with atomic_outputs(out, "report") as stage:

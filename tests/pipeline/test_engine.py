@@ -196,3 +196,41 @@ def test_state_file_records_what_ran(project: Path, load: Callable[..., Pipeline
     state = json.loads((project / "w" / ".pedcli-state.json").read_text())
     assert set(state) == set(ALL)
     assert str(project / "logs" / "s1.csv") in state["ingest"]["deps:"]
+
+
+@pytest.mark.parametrize("keep_time", [False, True], ids=["edited", "edited, time kept"])
+def test_an_output_edited_since_its_stage_ran_reruns_that_stage(
+        keep_time: bool, project: Path, load: Callable[..., Pipeline]) -> None:
+    """doit reran a stage whose output was missing, not one whose output had been edited or
+    cut since: ingest stayed "up to date" and the stages after it read the edited file (a
+    pipeline whose tracks lost half their rows gave features of half a session, exit 0, no
+    word; reliability round 8). Now the outputs' size, time and MD5 are saved with the
+    stage's success: the edited output's stage reruns (the plan shows the stages after it
+    as running too), and what it writes again is what those stages read last, so they stay
+    up to date."""
+    _run(load())
+    calls(project)
+    before = snapshot(project / "w")
+    target = project / "w" / "tracks" / "result.txt"
+    st = target.stat()
+    target.write_text(target.read_text(encoding="utf-8")[:5], encoding="utf-8")
+    if keep_time:
+        os.utime(target, ns=(st.st_atime_ns, st.st_mtime_ns))
+    rows = engine.plan(load())
+    assert rows[0].status == WOULD_RUN
+    assert rows[0].reason == "output changed since the stage wrote it: w/tracks/result.txt"
+    status = _run(load())
+    assert calls(project) == ["ingest"]
+    assert status == {"ingest": RAN} | dict.fromkeys(ALL[1:], UP_TO_DATE)
+    assert snapshot(project / "w") == before
+
+
+def test_an_output_touched_but_unchanged_reruns_nothing(
+        project: Path, load: Callable[..., Pipeline]) -> None:
+    """Only content counts: a new modification time with the same bytes is up to date."""
+    _run(load())
+    calls(project)
+    target = project / "w" / "features" / "result.txt"
+    os.utime(target, (time.time() + 60, time.time() + 60))
+    assert _run(load()) == dict.fromkeys(ALL, UP_TO_DATE)
+    assert calls(project) == []

@@ -1131,6 +1131,9 @@ EXPECT: dict[str, set[str]] = {
     # round 7 (hostile7.py)
     "out": {"refused"},  # --out where nothing can be written: refused before any work
     "units": {"refused", "warned"},  # positions / times in other units: told by physics
+    # round 8 (hostile8.py)
+    "outside": {"refused", "warned", "ok", "same"},  # judged by what changed outside --out
+    "rerun": {"same"},  # a pipeline rerun after its outputs were edited: a fresh run's
 }
 
 
@@ -1166,11 +1169,16 @@ def _files(root: Path, command: str) -> dict[str, str]:
         "run": {"pipeline/pipe.yaml": "pipeline"},
         "simulate": {"params/params.json": "json"},
     }[command]
+    from tests.reliability import hostile8
+    c |= hostile8.EXTRA_FILES.get(command, {})  # round 8: files no earlier round damaged
     return {k: v for k, v in c.items() if (root / k).exists()}
 
 
 def mutations_of(path: Path, fmt: str) -> list[tuple[str, str, Mutate]]:
     """(family, name, mutate) for a file of format ``fmt``."""
+    from tests.reliability import hostile8
+    if fmt.endswith("8"):  # a file no earlier round damaged: round 8's cases only
+        return hostile8.round8_mutations(path, fmt)
     m: list[tuple[str, str, Mutate]] = [("bytes", n, f) for n, f in BYTES.items()]
     text = fmt in {"csv", "json", "yaml", "pipeline", "ros2map", "ratio"}
     if text:
@@ -1200,6 +1208,7 @@ def mutations_of(path: Path, fmt: str) -> list[tuple[str, str, Mutate]]:
     m += round6_mutations(path, fmt, family)
     from tests.reliability import hostile7
     m += hostile7.round7_mutations(path, fmt)
+    m += hostile8.round8_mutations(path, fmt)
     return m
 
 
@@ -1234,7 +1243,7 @@ def round6_mutations(path: Path, fmt: str, family: str) -> list[tuple[str, str, 
 
 def is_round6(case: Case, root: Path) -> bool:
     """The case is one of round 6's (``convert tracks`` is new in round 6: all of its)."""
-    if case.target == OUT or is_round7(case, root):
+    if case.target == OUT or is_round7(case, root) or is_round8(case, root):
         return False
     if case.command == "convert-tracks":
         return True
@@ -1249,6 +1258,8 @@ def is_round7(case: Case, root: Path) -> bool:
     """The case is one of round 7's (tests/reliability/hostile7.py)."""
     from tests.reliability import hostile7
 
+    if is_round8(case, root):
+        return False
     if case.target == OUT:
         return True
     fmt = _files(root, case.command)[case.target]
@@ -1256,10 +1267,23 @@ def is_round7(case: Case, root: Path) -> bool:
                for f, n, _ in hostile7.round7_mutations(root / case.target, fmt))
 
 
+def is_round8(case: Case, root: Path) -> bool:
+    """The case is one of round 8's (tests/reliability/hostile8.py)."""
+    from tests.reliability import hostile8
+
+    if case.target == OUT:
+        return case.mutation in hostile8.OUT_PLACES
+    fmt = _files(root, case.command)[case.target]
+    if fmt.endswith("8"):
+        return True
+    return any(n == case.mutation and f == case.family
+               for f, n, _ in hostile8.round8_mutations(root / case.target, fmt))
+
+
 def cases(root: Path) -> list[Case]:
     """Every case for the valid inputs under ``root`` (see ``base``); round 7 adds, per
     command, the ``--out`` places that cannot be written (target :data:`OUT`)."""
-    from tests.reliability import hostile7
+    from tests.reliability import hostile7, hostile8
 
     out = []
     for command in COMMANDS:
@@ -1269,10 +1293,13 @@ def cases(root: Path) -> list[Case]:
         if _files(root, command):
             out += [Case(command, OUT, name, "out") for name in hostile7.OUT_PLACES
                     if command != "run" or name in hostile7.RUN_OUT_PLACES]
+            out += [Case(command, OUT, name, hostile8.OUT_FAMILY[name])
+                    for name in hostile8.out_places(command, command in SUB_FOLDERS)]
     return out
 
 
 OUT = "--out"  # the target of round 7's cases that damage where the outputs go
+SUB_FOLDERS = {"convert-dut", "convert-tracks", "report"}  # commands writing sub-folders
 
 
 def mutation(root: Path, case: Case) -> Mutate:
@@ -1426,15 +1453,19 @@ def check_case(inputs: Path, root: Path, case: Case, valid: Outcome
     """Damage a fresh copy of the inputs at ``root`` as ``case`` says, run its command and
     judge the outcome: (category, problems, outcome); a category its family does not allow
     is a problem too."""
-    from tests.reliability import hostile7
+    from tests.reliability import hostile7, hostile8
 
     mutation(inputs, case)(root / case.target)
     out, previous, named = root / "out", None, named_file(case)
     if case.target == OUT:
-        out, named = hostile7.out_path(case, root, valid)
+        make = hostile8.out_path if case.mutation in hostile8.OUT_PLACES else hostile7.out_path
+        out, named = make(case, root, valid)
         if _exists(out) and out.is_dir() and not out.is_symlink() and not _system(out):
             previous = _tree(out, out / "__none__")
-    outcome = run(root, case.command, out)
+    try:
+        outcome = run(root, case.command, out)
+    finally:
+        hostile8.release()
     category, problems = verdict(case, outcome, valid, named, previous)
     if category not in EXPECT[case.family]:
         problems.append(f"{category}, expected {' or '.join(sorted(EXPECT[case.family]))}")

@@ -49,6 +49,8 @@ def _problems(inputs: Path, work: Path, command: str, n: int | None,
     """Every broken rule of the command's (sampled) cases, one line each; ``rounds``: of
     those rounds' cases only (4: the cases before round 6)."""
     def round_of(c: hostile.Case) -> int:
+        if hostile.is_round8(c, inputs):
+            return 8
         return 7 if hostile.is_round7(c, inputs) else 6 if hostile.is_round6(c, inputs) else 4
 
     cases = _sample([c for c in hostile.cases(inputs) if c.command == command
@@ -104,4 +106,19 @@ if os.environ.get("PEDCLI_HOSTILE_ALL"):
 @pytest.mark.parametrize("command", list(hostile.COMMANDS))
 def test_hostile_inputs_round7(command: str, inputs: Path, tmp_path: Path) -> None:
     problems = _problems(inputs, tmp_path, command, ROUND7[command], rounds=(7,))
+    assert not problems, "\n".join(problems)
+
+
+# round 8 (hostile8.py: files no earlier round damaged, links and manifests in --out, another
+# run writing it, ids as path pieces, pipeline reruns, ROS 2 types, wide CSVs, whole columns
+# NaN): a sample of each command's own; PEDCLI_HOSTILE_ALL=1 runs all of them
+ROUND8: dict[str, int | None] = {c: 10 for c in hostile.COMMANDS}
+if os.environ.get("PEDCLI_HOSTILE_ALL"):
+    ROUND8 = dict.fromkeys(ROUND8)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", list(hostile.COMMANDS))
+def test_hostile_inputs_round8(command: str, inputs: Path, tmp_path: Path) -> None:
+    problems = _problems(inputs, tmp_path, command, ROUND8[command], rounds=(8,))
     assert not problems, "\n".join(problems)

@@ -183,3 +183,106 @@ def test_report_refuses_a_pipe_or_device_named_like_a_result(
     assert done.returncode == 2 and len(lines) == 1, done.stderr
     assert name in lines[0] and "not a regular file" in lines[0]
     assert not (tmp_path / "rep").exists()
+
+
+def test_a_run_into_an_out_being_written_is_refused_before_any_work(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """check_out (every stage, before its work) asks as well: train refused such an --out
+    only after training, its progress lines printed before the error (two stderr lines,
+    found by the round-8 generator)."""
+    import fcntl
+
+    out = tmp_path / "sim"
+    staging = tmp_path / f".sim.{os.getpid()}.abcd1234.partial"
+    staging.mkdir()
+    fd = os.open(staging, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with pytest.raises(ParameterError, match="being written by another pedcli run"):
+            check_out(out, "simulate")
+        result = call([*SIMULATE[:-1], "--out", str(out)], capsys)
+    finally:
+        os.close(fd)
+    lines = result.err.strip().splitlines()
+    assert result.code == 2 and len(lines) == 1, result.err
+    assert str(out) in lines[0] and staging.name in lines[0]
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("argv", [
+    ["ingest", "LOGS", "--out", ""], ["features", "", "--out", "OUT"],
+    ["report", "", "--out", "OUT"], ["simulate", "-n", "1", "--out", ""],
+    ["predict", "TRACKS", "--model", "", "--out", "OUT"],
+    ["compare", "FEATURES", "--reference", "", "--out", "OUT"],
+    ["run", ""]], ids=lambda a: " ".join(x or repr(x) for x in a))
+def test_an_empty_path_is_refused_not_taken_for_the_current_folder(
+        argv: list[str], valid: dict[str, Path], tmp_path: Path,
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    """An empty argument (a shell variable that was never set: ``--out "$OUT"``) is "." to
+    pathlib: ``simulate --out ''`` wrote its sessions and a manifest into the current folder
+    (which then counted as simulate's output folder), ``report ''`` searched it, ``features
+    ''`` read it. Now every path option and argument refuses it: one line, exit 2, nothing
+    written."""
+    here = tmp_path / "here"
+    here.mkdir()
+    (here / "notes.txt").write_text("the user's\n")
+    monkeypatch.chdir(here)
+    subs = {"LOGS": str(valid["csv_session"]), "TRACKS": str(valid["tracks"]),
+            "FEATURES": str(valid["features"]), "OUT": str(tmp_path / "out")}
+    result = call([subs.get(a, a) for a in argv], capsys)
+    lines = result.err.strip().splitlines()
+    assert result.code == 2 and len(lines) == 1, result.err
+    assert "empty" in lines[0]
+    assert sorted(p.name for p in here.iterdir()) == ["notes.txt"]
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("what", ["fifo", "folder", "/dev/zero"])
+def test_compare_refuses_a_features_report_that_is_not_a_file(
+        what: str, valid: dict[str, Path], tmp_path: Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """compare reads features_report.json beside the tables for the study's origin
+    (simulated or recorded: every figure's label). A pipe, a device or a folder in its place
+    was taken for an absent report: exit 0, the study labelled "unknown origin" (found by
+    the round-8 generator). Now refused, naming it."""
+    features = tmp_path / "features"
+    shutil.copytree(valid["features"], features)
+    place = features / "features_report.json"
+    place.unlink()
+    if what == "fifo":
+        os.mkfifo(place)
+    elif what == "folder":
+        place.mkdir()
+    else:
+        place.symlink_to(what)
+    result = call(["compare", str(features), "--bootstrap", "0", "--out",
+                   str(tmp_path / "c")], capsys)
+    lines = result.err.strip().splitlines()
+    assert result.code == 2 and len(lines) == 1, result.err
+    assert "features_report.json" in lines[0]
+    assert not (tmp_path / "c").exists()
+
+
+@pytest.mark.parametrize("damage", ["cut at 30 %", "cut at 90 %", "a byte flipped",
+                                    "bytes appended"])
+def test_report_refuses_a_damaged_figure(damage: str, comparison: Path, tmp_path: Path,
+                                         capsys: pytest.CaptureFixture[str]) -> None:
+    """report checked a figure's first 8 bytes only: gap_cdf.png cut at 30 % or 90 % was
+    embedded as a broken image in report.html and copied to figures/, exit 0, no word (found
+    by the round-8 generator). Now every chunk is walked (length, CRC-32, IEND at the end)."""
+    res = tmp_path / "results"
+    shutil.copytree(comparison, res / "comparison")
+    png = res / "comparison" / "gap_cdf.png"
+    data = png.read_bytes()
+    if damage.startswith("cut"):
+        data = data[:int(len(data) * int(damage.split()[2]) / 100)]
+    elif damage == "a byte flipped":
+        data = data[:len(data) // 2] + bytes([data[len(data) // 2] ^ 1]) + data[len(data) // 2 + 1:]
+    else:
+        data += b"junk"
+    png.write_bytes(data)
+    result = call(["report", str(res), "--out", str(tmp_path / "rep")], capsys)
+    lines = result.err.strip().splitlines()
+    assert result.code == 2 and len(lines) == 1, result.err
+    assert "gap_cdf.png" in lines[0] and "PNG" in lines[0]
+    assert not (tmp_path / "rep").exists()
