@@ -28,7 +28,6 @@ is the check every case has: nothing outside ``--out`` changes), ``rerun`` (same
 from __future__ import annotations
 
 import contextlib
-import csv
 import fcntl
 import io
 import json
@@ -42,6 +41,8 @@ from typing import TYPE_CHECKING, Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
+
+from tests.reliability.hostile7 import _csv_rows, _csv_write
 
 if TYPE_CHECKING:
     from tests.reliability.hostile import Case, Outcome
@@ -378,17 +379,6 @@ def ros2_types() -> dict[str, tuple[str, Mutate]]:
 
 
 # ---------------------------------------------------------------- wide CSVs, whole columns
-def _csv_rows(p: Path) -> tuple[list[str], list[list[str]]]:
-    rows = list(csv.reader(io.StringIO(p.read_text(encoding="utf-8"))))
-    return rows[0], rows[1:]
-
-
-def _csv_write(p: Path, header: list[str], body: list[list[str]]) -> None:
-    buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerows([header, *body])
-    p.write_text(buf.getvalue(), encoding="utf-8")
-
-
 def wide_csv() -> dict[str, tuple[str, Mutate]]:
     def extra(p: Path) -> None:
         h, b = _csv_rows(p)
