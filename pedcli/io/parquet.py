@@ -51,19 +51,23 @@ def _near_digest_key(key: bytes) -> bool:
     return len(key) == len(want) and sum(a != b for a, b in zip(key, want, strict=True)) == 1
 
 
+def _read_footer(p: Path) -> pq.FileMetaData:
+    """The footer of the Parquet file ``p`` (checked to be one first); InputError if unreadable."""
+    verify_parquet(p)
+    try:
+        return pq.read_metadata(p)
+    except (OSError, pa.ArrowException) as exc:
+        raise InputError(f"cannot read the Parquet metadata: {' '.join(str(exc).split())}",
+                         p) from exc
+
+
 def check_footer(path: str | Path, footer: pq.FileMetaData | None = None) -> None:
     """InputError when a Parquet file pedcli wrote has key-value metadata or column names
     that no longer match their checksum (a damaged footer: a flipped byte in the units, the
     column texts, a column's name). Files without the checksum (other tools, older pedcli)
     pass. ``footer``: the file's metadata when already read."""
     p = Path(path)
-    if footer is None:
-        verify_parquet(p)
-        try:
-            footer = pq.read_metadata(p)
-        except (OSError, pa.ArrowException) as exc:
-            raise InputError(f"cannot read the Parquet metadata: {' '.join(str(exc).split())}",
-                             p) from exc
+    footer = footer if footer is not None else _read_footer(p)
     raw = footer.metadata or {}
     key = META_DIGEST.encode()
     damaged = key not in raw and any(_near_digest_key(k) for k in raw)
@@ -94,12 +98,7 @@ def read_metadata(path: str | Path) -> dict[str, Any]:
     """The pedcli metadata of a Parquet file (units and columns decoded from JSON); ``{}``
     for a file pedcli did not write. A damaged footer is an InputError (:func:`check_footer`)."""
     p = Path(path)
-    verify_parquet(p)
-    try:
-        footer = pq.read_metadata(p)
-    except (OSError, pa.ArrowException) as exc:
-        raise InputError(f"cannot read the Parquet metadata: {' '.join(str(exc).split())}",
-                         p) from exc
+    footer = _read_footer(p)
     check_footer(p, footer)
     raw = footer.metadata or {}
     meta: dict[str, Any] = {k.decode("utf-8", "replace"): v.decode("utf-8", "replace")

@@ -233,6 +233,11 @@ def _text(fn: Callable[[str], str], encoding: str = "utf-8") -> Mutate:
     return apply
 
 
+def _sub(old: str, new: str) -> Mutate:
+    """A text mutation replacing the first ``old`` with ``new``."""
+    return _text(lambda t: t.replace(old, new, 1))
+
+
 def _latin1(text: str) -> str:
     # an accented letter in the first line's first word (a name, a key): Latin-1 bytes
     i = next((k for k, c in enumerate(text) if c.isalpha()), 0)
@@ -590,8 +595,7 @@ def _first_message(p: Path, topic: str) -> bytes:
 # ---- ROS 2 bag and its topic map
 def ros2_map_mutations() -> dict[str, Mutate]:
     """Topic maps pointing at fields of the wrong type or at nothing."""
-    def sub(old: str, new: str) -> Mutate:
-        return _text(lambda t: t.replace(old, new, 1))
+    sub = _sub
     return {
         "x from a text field": sub("x: pose.position.x", "x: header.frame_id"),
         "x from a message": sub("x: pose.position.x", "x: pose.position"),
@@ -625,30 +629,13 @@ def ros2_bag_mutations() -> dict[str, Mutate]:
 
 def _mcap_raw_payloads(fn: Callable[[bytes], bytes]) -> Mutate:
     def apply(p: Path) -> None:
-        from mcap.reader import make_reader
-        from mcap.writer import Writer
-
-        with open(p, "rb") as fh:
-            msgs = list(make_reader(fh).iter_messages(log_time_order=False))
-        buf = io.BytesIO()
-        w = Writer(buf)
-        w.start()
-        ids: dict[int, int] = {}
-        for schema, chan, msg in msgs:
-            if chan.id not in ids:
-                sid = w.register_schema(schema.name, schema.encoding, schema.data)
-                ids[chan.id] = w.register_channel(chan.topic, chan.message_encoding, sid)
-            w.add_message(ids[chan.id], log_time=msg.log_time, data=fn(msg.data),
-                          publish_time=msg.publish_time, sequence=msg.sequence)
-        w.finish()
-        p.write_bytes(buf.getvalue())
+        mcap_copy(p, payload=fn)
     return apply
 
 
 # ---- pipelines
 def pipeline_mutations() -> dict[str, Mutate]:
-    def sub(old: str, new: str) -> Mutate:
-        return _text(lambda t: t.replace(old, new, 1))
+    sub = _sub
     return {
         "cycle": sub('deps: ["${logs}"]', 'deps: ["${work}/features"]'),
         "unknown stage key": sub("    out: ${work}/tracks\n",
@@ -938,9 +925,10 @@ def json_round6(p: Path) -> dict[str, Mutate]:
 
 
 def mcap_copy(q: Path, edit: Callable[[Any, list[Any]], None] | None = None,
-              **writer: Any) -> None:
+              payload: Callable[[bytes], bytes] | None = None, **writer: Any) -> None:
     """Rewrite the MCAP file ``q`` message by message with a Writer of ``writer`` options;
-    ``edit(writer, messages)`` may add to it before it is finished."""
+    ``payload(data)`` replaces each message's data; ``edit(writer, messages)`` may add to it
+    before it is finished."""
     from mcap.reader import make_reader
     from mcap.writer import Writer
 
@@ -954,7 +942,8 @@ def mcap_copy(q: Path, edit: Callable[[Any, list[Any]], None] | None = None,
         if chan.id not in ids:
             sid = w.register_schema(schema.name, schema.encoding, schema.data)
             ids[chan.id] = w.register_channel(chan.topic, chan.message_encoding, sid)
-        w.add_message(ids[chan.id], log_time=msg.log_time, data=msg.data,
+        data = payload(msg.data) if payload is not None else msg.data
+        w.add_message(ids[chan.id], log_time=msg.log_time, data=data,
                       publish_time=msg.publish_time, sequence=msg.sequence)
     if edit is not None:
         edit(w, msgs)

@@ -390,8 +390,7 @@ YAML7: dict[str, Mutate] = {
 
 def pipeline7() -> dict[str, Mutate]:
     """Pipelines a runner must refuse (family "pipeline")."""
-    def sub(old: str, new: str) -> Mutate:
-        return _text(lambda t: t.replace(old, new, 1))
+    from tests.reliability.hostile import _sub as sub
     return {
         "a stage named with a slash and ..": sub("  features:\n", "  ../../x/features:\n"),
         "a stage named no (a YAML boolean)": sub("  features:\n", "  no:\n"),
