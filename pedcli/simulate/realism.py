@@ -21,7 +21,10 @@ table) and compares:
 - F1 of the SVM and of logistic regression under the same ``pedcli train`` protocol, and on
   the real table with ``--causal-wait`` too (the released ``wait_time_s`` of a rejected gap
   runs to the gap's end, which leaks the gap's length; pedcli's features, and so the
-  simulated table, measure the wait at the gap start).
+  simulated table, measure the wait at the gap start);
+- with ``--repeats N``, the same F1 figures over the random splits of seeds 0..N-1 (mean and
+  sd, and the mean and sd of the per-seed svm - logreg difference): the acceptance reads
+  seed 0 alone, one draw of a split whose sd between seeds is 0.03-0.08 F1 on 939 gaps.
 
 The simulated results are a check of the pipeline, not a reproduction of the paper.
 """
@@ -150,6 +153,27 @@ def compare(features_dir: Path, real_csv: Path, holdout: list[str]) -> dict[str,
     return out
 
 
+def train_f1_repeats(gaps: Path, out: Path, repeats: int,
+                     causal_wait: bool = False) -> dict[str, float]:
+    """Mean and sd over the random splits of seeds 0..repeats-1 of the svm and logreg F1 and
+    of their per-seed difference (keys ``svm``, ``svm_sd``, ``logreg``, ``logreg_sd``,
+    ``gap``, ``gap_sd``, ``repeats``)."""
+    _pedcli("train", str(gaps), "--out", str(out), *TRAIN_ARGS, "--repeats", str(repeats),
+            *(["--causal-wait"] if causal_wait else []))
+    metrics = json.loads((out / "classifier_metrics.json").read_text(encoding="utf-8"))
+    per = {m: np.array([e["f1"] for e in metrics["per_evaluation"][m]], dtype=np.float64)
+           for m in ("svm", "logreg")}
+    diff = per["svm"] - per["logreg"]
+    return {"svm": float(per["svm"].mean()), "svm_sd": _sd(per["svm"]),
+            "logreg": float(per["logreg"].mean()), "logreg_sd": _sd(per["logreg"]),
+            "gap": float(diff.mean()), "gap_sd": _sd(diff), "repeats": float(len(diff))}
+
+
+def _sd(a: np.ndarray) -> float:
+    """Sample sd (0 for one value)."""
+    return float(np.std(a, ddof=1)) if len(a) > 1 else 0.0
+
+
 def acceptance(result: dict[str, Any]) -> list[dict[str, Any]]:
     """The four acceptance points, each against every real part the result holds (the F1
     points against the whole table only: the train runs are on it): ``point``, ``part``,
@@ -210,10 +234,30 @@ def markdown(result: dict[str, Any]) -> str:
     for m in ("svm", "logreg"):
         lines.append(f"| F1 {m}, real with --causal-wait | | {f1c[m]:.3f} |"
                      + " |" * (len(reals) - 1))
+    lines += _repeats_md(result)
     lines += _real_vs_real_md(result)
     if "acceptance" in result:
         lines += ["", *_acceptance_md(result["acceptance"])]
     return "\n".join(lines) + "\n"
+
+
+def _repeats_md(result: dict[str, Any]) -> list[str]:
+    """F1 over seeds 0..N-1 (``--repeats``): mean ± sd per table; context for the seed-0
+    acceptance points, not one of them."""
+    rep = result.get("f1_repeats")
+    if not rep:
+        return []
+    n = int(rep["simulated"]["repeats"])
+    lines = ["", f"| train --split random, seeds 0-{n - 1} (mean ± sd) | svm F1 | logreg F1 | "
+                 "svm - logreg |", "|---|---|---|---|"]
+    names = {"simulated": "simulated", "real": "real (all)",
+             "real_causal": "real (all), --causal-wait"}
+    for key, label in names.items():
+        r = rep[key]
+        lines.append(f"| {label} | {r['svm']:.3f} ± {r['svm_sd']:.3f} | "
+                     f"{r['logreg']:.3f} ± {r['logreg_sd']:.3f} | "
+                     f"{r['gap']:.3f} ± {r['gap_sd']:.3f} |")
+    return lines
 
 
 def _real_vs_real_md(result: dict[str, Any]) -> list[str]:
@@ -246,10 +290,11 @@ def _fmt(v: float) -> str:
 
 
 def realism(participants: int, seed: int, real_csv: Path, work: Path, workers: int = 1,
-            holdout: list[str] | None = None, reuse_real: bool = False) -> dict[str, Any]:
+            holdout: list[str] | None = None, reuse_real: bool = False,
+            repeats: int = 1) -> dict[str, Any]:
     """Run the pipeline on a simulated study and compare it with ``real_csv`` (see module).
     ``reuse_real``: read the real table's F1 from an earlier run's ``work/train_real`` and
-    ``work/train_real_causal``."""
+    ``work/train_real_causal``. ``repeats`` > 1: also the F1 over seeds 0..repeats-1."""
     features_dir = run_pipeline(participants, seed, work, workers)
     result = {"participants": participants, "seed": seed, "real": str(real_csv),
               "holdout": holdout or [], **compare(features_dir, real_csv, holdout or [])}
@@ -262,6 +307,13 @@ def realism(participants: int, seed: int, real_csv: Path, work: Path, workers: i
             result[key] = {m: float(metrics["models"][m]["f1"]) for m in ("svm", "logreg")}
         else:
             result[key] = train_f1(real_csv, real_out, causal)
+    if repeats > 1:
+        gaps = features_dir / "gaps.parquet"
+        result["f1_repeats"] = {
+            "simulated": train_f1_repeats(gaps, work / "train_sim_repeats", repeats),
+            "real": train_f1_repeats(real_csv, work / "train_real_repeats", repeats),
+            "real_causal": train_f1_repeats(real_csv, work / "train_real_causal_repeats",
+                                            repeats, causal_wait=True)}
     ks_all = pd.DataFrame(result["ks"]["all"])
     result["max_ks_all"] = float(ks_all["ks"].max())
     result["acceptance"] = acceptance(result)
@@ -279,10 +331,12 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--markdown", type=Path, default=None, help="write the table here too")
     ap.add_argument("--reuse-real", action="store_true",
                     help="reuse the real table's F1 from an earlier run in --work")
+    ap.add_argument("--repeats", type=int, default=1,
+                    help="also train over seeds 0..N-1 (mean ± sd; context, not acceptance)")
     args = ap.parse_args(argv)
     holdout = [p for p in args.holdout.split(",") if p]
     result = realism(args.participants, args.seed, args.real, args.work, args.workers, holdout,
-                     args.reuse_real)
+                     args.reuse_real, args.repeats)
     (args.work / "realism.json").write_text(json.dumps(result, indent=2) + "\n",
                                             encoding="utf-8")
     md = markdown(result)

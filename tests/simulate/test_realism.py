@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
 
+import pedcli.simulate.realism as realism_mod
 from pedcli.errors import InputError
 from pedcli.simulate.realism import (
     KS_FEATURES,
@@ -96,3 +100,32 @@ def test_real_vs_real_counts_every_split_and_sees_a_different_participant():
     assert odd["largest_ks_min"] <= odd["largest_ks_p10"] <= odd["largest_ks_median"]
     with pytest.raises(InputError):
         real_vs_real(_participants(rng, 3, 10, {}), 3)
+
+
+def test_repeats_read_every_seed_and_render_beside_the_seed_0_points(monkeypatch, tmp_path):
+    svm, logreg = [0.70, 0.80, 0.60], [0.50, 0.40, 0.50]
+
+    def fake_pedcli(*args: str) -> None:
+        assert args[args.index("--repeats") + 1] == "3"
+        out = Path(args[args.index("--out") + 1])
+        out.mkdir(parents=True)
+        per = {"svm": [{"f1": f} for f in svm], "logreg": [{"f1": f} for f in logreg]}
+        (out / "classifier_metrics.json").write_text(json.dumps({"per_evaluation": per}))
+
+    monkeypatch.setattr(realism_mod, "_pedcli", fake_pedcli)
+    r = realism_mod.train_f1_repeats(tmp_path / "gaps.parquet", tmp_path / "t", 3)
+    assert r["svm"] == pytest.approx(0.70) and r["logreg"] == pytest.approx(0.4667, abs=1e-4)
+    assert r["gap"] == pytest.approx(0.2333, abs=1e-4)
+    assert r["gap_sd"] == pytest.approx(np.std([0.2, 0.4, 0.1], ddof=1))
+    rng = np.random.default_rng(4)
+    sim, real = _gaps(rng, 40, 0.0), _gaps(rng, 80, 0.0)
+    result = {"ks": {"all": ks_table(sim, real).to_dict(orient="records")},
+              "simulated": summary(sim, np.array([1.0])),
+              "real": {"all": summary(real, np.array([1.0]))},
+              "f1_simulated": {"svm": 0.6, "logreg": 0.5}, "f1_real": {"svm": 0.62, "logreg": 0.45},
+              "f1_real_causal": {"svm": 0.58, "logreg": 0.44},
+              "f1_repeats": {"simulated": r, "real": r, "real_causal": r}}
+    md = markdown(result)
+    assert "| train --split random, seeds 0-2 (mean ± sd) |" in md
+    assert "| real (all), --causal-wait | 0.700 ± 0.100 | 0.467 ± 0.058 | 0.233 ± 0.153 |" in md
+    assert "seeds 0-2" not in markdown({k: v for k, v in result.items() if k != "f1_repeats"})
