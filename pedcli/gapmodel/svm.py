@@ -38,6 +38,7 @@ The inner folds are stratified, or grouped (participant / crossing) as the outer
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -45,14 +46,22 @@ from typing import Any
 import numpy as np
 import pandas as pd
 from sklearn.calibration import CalibratedClassifierCV
+from sklearn.exceptions import ConvergenceWarning
 from sklearn.impute import SimpleImputer
 from sklearn.metrics import precision_recall_curve
 from sklearn.model_selection import ParameterGrid, StratifiedKFold
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import PowerTransformer
 from sklearn.svm import SVC
+from sklearn.utils import check_random_state
+from sklearn.utils.class_weight import compute_class_weight
 
 from pedcli.errors import ModelError
+
+try:  # the libsvm binding SVC.fit calls (private): without it, SVC.fit itself
+    from sklearn.svm import _libsvm
+except ImportError:  # pragma: no cover - scikit-learn moved it
+    _libsvm = None  # type: ignore[assignment]
 
 # Inner-CV grid (48 candidates), SVC parameter names. The accepted class weighs 1, 2, 3 or
 # "balanced" (n / (2 n_class) per class: about 4.2 times the rejected class on the VR gaps).
@@ -64,6 +73,9 @@ SVC_GRID: dict[str, list[Any]] = {
 # Used when a training part is too small to tune (a note says so).
 SVC_DEFAULT_PARAMS: dict[str, Any] = {"C": 10.0, "gamma": "scale", "class_weight": None}
 SVM_MAX_ITER = 200_000  # libsvm iterations; a cap so a bad grid point cannot hang a run
+# Inner-CV fits call libsvm as SVC.fit does, without its validation (fit_precomputed): the
+# same bits; False goes through SVC.fit (the tests compare both).
+DIRECT_LIBSVM = True
 SVM_PREPROCESSING = ("median imputer, PowerTransformer(yeo-johnson, standardize=True); fitted "
                      "once per training part, shared by its inner folds")
 THRESHOLD_RULE = ("decision value f(x) >= t, t chosen per training part by inner CV "
@@ -206,25 +218,81 @@ def _cubic_kernel(fold: InnerFold, gamma: Any) -> tuple[np.ndarray, np.ndarray]:
     return (g * (Z @ Z.T) + 1.0) ** 3, (g * (fold.Z_test @ Z.T) + 1.0) ** 3
 
 
+def _precomputed_svc(params: dict[str, Any]) -> SVC:
+    """The unfitted ``SVC(kernel="precomputed")`` of a grid point (its C and class_weight)."""
+    kw = {k: v for k, v in {**SVC_DEFAULT_PARAMS, **params}.items() if k != "gamma"}
+    return SVC(kernel="precomputed", max_iter=SVM_MAX_ITER, **kw)
+
+
+def fit_precomputed(svc: SVC, K: np.ndarray, y: np.ndarray, direct: bool = True,
+                    weights: dict[str, np.ndarray] | None = None,
+                    ) -> tuple[np.ndarray, np.ndarray, float]:
+    """Fit ``svc`` (kernel "precomputed", binary ``y`` (m,) bool) on the kernel ``K`` (m, m);
+    the support vectors' indices, their dual coefficients and the intercept, signed so that
+    the decision value of rows with kernel columns ``K_test`` (k, m) is
+    ``K_test[:, support] @ dual + intercept``.
+
+    ``direct``: call libsvm as ``SVC.fit`` calls it (the same arguments: class weights from
+    ``compute_class_weight``, the same draw of the global NumPy seed, the same warning when
+    libsvm stops at ``max_iter``) without ``SVC.fit``'s input validation, which cost ~2.5 ms
+    per fit against libsvm's ~10 ms on the VR table (48 x 3 fits per training part; a C = 0.1
+    fit takes under 1 ms). The kernel must be finite, C-contiguous float64
+    (:func:`_cubic_kernel`'s is; checked once per kernel by the caller). ``weights``: a memo
+    of ``compute_class_weight`` for these labels by ``repr(class_weight)`` (1.7 ms for
+    "balanced"; one fold's grid points share it). ``direct=False``: ``SVC.fit`` itself (the
+    tests compare both: the same bits). Raises ValueError where ``SVC.fit`` would (one
+    class, non-finite solution).
+    """
+    if not direct or _libsvm is None:
+        svc.fit(K, y)
+        return svc.support_, svc.dual_coef_[0], float(svc.intercept_[0])
+    classes, y_index = np.unique(y, return_inverse=True)
+    if len(classes) < 2:
+        raise ValueError(f"The number of classes has to be greater than one; got "
+                         f"{len(classes)} class")
+    memo = weights if weights is not None else {}
+    key = repr(svc.class_weight)
+    if key not in memo:
+        memo[key] = compute_class_weight(svc.class_weight, classes=classes, y=y)
+    seed = check_random_state(svc.random_state).randint(np.iinfo("i").max)
+    _libsvm.set_verbosity_wrap(svc.verbose)
+    support, _, _, dual, intercept, _, _, status, _ = _libsvm.fit(
+        K, np.asarray(y_index, dtype=np.float64, order="C"), svm_type=0,
+        sample_weight=np.empty(0, dtype=np.float64), class_weight=memo[key],
+        kernel="precomputed", C=svc.C, nu=svc.nu, probability=False, degree=svc.degree,
+        shrinking=svc.shrinking, tol=svc.tol, cache_size=svc.cache_size, coef0=svc.coef0,
+        gamma=0.0, epsilon=svc.epsilon, max_iter=svc.max_iter, random_seed=seed)
+    if status == 1:  # SVC._warn_from_fit_status
+        warnings.warn(f"Solver terminated early (max_iter={svc.max_iter}).  Consider "
+                      "pre-processing your data with StandardScaler or MinMaxScaler.",
+                      ConvergenceWarning, stacklevel=2)
+    if not (np.isfinite(intercept).all() and np.isfinite(dual).all()):
+        raise ValueError("The dual coefficients or intercepts are not finite.")
+    # SVC flips libsvm's signs for two classes (decision > 0: classes_[1])
+    return support, -dual[0], float(-intercept[0])
+
+
 def _score(folds: Sequence[InnerFold], kernels: Sequence[tuple[np.ndarray, np.ndarray]],
-           n: int, params: dict[str, Any]) -> tuple[float, np.ndarray | None]:
+           n: int, params: dict[str, Any], direct: bool = True,
+           weights: Sequence[dict[str, np.ndarray]] | None = None,
+           ) -> tuple[float, np.ndarray | None]:
     oof = np.zeros(n, dtype=np.float64)
     f1 = []
-    kw = {k: v for k, v in {**SVC_DEFAULT_PARAMS, **params}.items() if k != "gamma"}
-    for fold, (K_train, K_test) in zip(folds, kernels, strict=True):
+    for k, (fold, (K_train, K_test)) in enumerate(zip(folds, kernels, strict=True)):
         try:
-            svc = SVC(kernel="precomputed", max_iter=SVM_MAX_ITER, **kw).fit(K_train,
-                                                                               fold.y_train)
+            support, dual, intercept = fit_precomputed(
+                _precomputed_svc(params), K_train, fold.y_train, direct,
+                weights[k] if weights is not None else None)
         except ValueError:
             return math.nan, None
-        f = K_test[:, svc.support_] @ svc.dual_coef_[0] + svc.intercept_[0]
+        f = K_test[:, support] @ dual + intercept
         oof[fold.test] = f
         f1.append(f1_of(fold.y_test, f > 0))
     return float(np.mean(f1)), oof
 
 
-def score_points(folds: Sequence[InnerFold], n: int,
-                 points: Sequence[dict[str, Any]]) -> list[tuple[float, np.ndarray | None]]:
+def score_points(folds: Sequence[InnerFold], n: int, points: Sequence[dict[str, Any]],
+                 direct: bool | None = None) -> list[tuple[float, np.ndarray | None]]:
     """Mean inner-fold F1 of the sign of the decision value, and the out-of-fold decision
     values (n,), of each grid point (SVC names) over the inner ``folds`` of one training part
     of ``n`` rows (:func:`prepare_folds`; they partition the rows).
@@ -235,16 +303,23 @@ def score_points(folds: Sequence[InnerFold], n: int,
     "precomputed")``; libsvm then looks kernel values up instead of computing them, and the
     decision values are one product with the support vectors' kernel columns). A failed fit
     (e.g. a class missing from a fold) scores NaN, as ``GridSearchCV(error_score=nan)`` would.
+    ``direct``: libsvm without ``SVC.fit``'s validation (:func:`fit_precomputed`; the same
+    values, bit for bit); False: through ``SVC.fit``; None: :data:`DIRECT_LIBSVM`.
     """
+    direct = DIRECT_LIBSVM if direct is None else direct
     out: list[tuple[float, np.ndarray | None]] = [(math.nan, None)] * len(points)
     by_gamma: dict[str, list[int]] = {}
     for i, p in enumerate(points):
         by_gamma.setdefault(repr({**SVC_DEFAULT_PARAMS, **p}["gamma"]), []).append(i)
+    weights: list[dict[str, np.ndarray]] = [{} for _ in folds]  # class weights per fold
     for idx in by_gamma.values():  # one gamma's kernels in memory at a time
         gamma = {**SVC_DEFAULT_PARAMS, **points[idx[0]]}["gamma"]
         kernels = [_cubic_kernel(f, gamma) for f in folds]
+        # libsvm called directly only on kernels SVC.fit would pass on unchanged
+        ok = direct and all(K.dtype == np.float64 and K.flags.c_contiguous
+                            and np.isfinite(K).all() for K, _ in kernels)
         for i in idx:
-            out[i] = _score(folds, kernels, n, points[i])
+            out[i] = _score(folds, kernels, n, points[i], ok, weights)
     return out
 
 

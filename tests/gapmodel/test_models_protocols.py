@@ -220,6 +220,59 @@ def test_precomputed_scoring_equals_cross_val_predict_of_the_svc():
         assert f1 == pytest.approx(want)
 
 
+def _scored(points, folds, n, direct):
+    import warnings
+
+    from pedcli.gapmodel import svm
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        got = svm.score_points(folds, n, points, direct=direct)
+    return got, [(w.category.__name__, str(w.message)) for w in caught]
+
+
+def test_direct_libsvm_fits_give_the_bits_of_svc_fit(monkeypatch):
+    """The inner-CV fits without SVC.fit's validation (libsvm called as SVC.fit calls it)
+    give the same F1 and out-of-fold decision values, bit for bit, for every point of the
+    grid, the same warnings (libsvm's iteration cap) and NaN where SVC.fit fails."""
+    from sklearn.model_selection import StratifiedKFold
+
+    from pedcli.gapmodel import svm
+
+    X, y, _ = _xyg(160)
+    Z = svm.fit_front(X).transform(X)
+    folds = svm.prepare_folds(Z, y, list(StratifiedKFold(3, shuffle=True,
+                                                         random_state=1).split(Z, y)))
+    points = svm.candidates()
+    assert len(points) == 48
+    state = np.random.get_state()
+    plain, warned_plain = _scored(points, folds, len(y), direct=False)
+    after_plain = np.random.get_state()
+    np.random.set_state(state)
+    direct, warned_direct = _scored(points, folds, len(y), direct=True)
+    # the global NumPy seed SVC.fit draws from is drawn alike
+    assert np.array_equal(np.random.get_state()[1], after_plain[1])
+    assert warned_plain == warned_direct
+    for (f1_a, oof_a), (f1_b, oof_b) in zip(plain, direct, strict=True):
+        assert f1_a == f1_b and 0.0 <= f1_a <= 1.0
+        assert oof_a is not None and oof_b is not None and np.array_equal(oof_a, oof_b)
+    assert len({f for f, _ in direct}) > 5  # the points differ: a real comparison
+    # libsvm stopped at its cap: the same warning from both paths
+    monkeypatch.setattr(svm, "SVM_MAX_ITER", 3)
+    capped_plain, warned_plain = _scored(points[-4:], folds, len(y), direct=False)
+    capped_direct, warned_direct = _scored(points[-4:], folds, len(y), direct=True)
+    assert warned_plain and warned_plain == warned_direct
+    assert all("Solver terminated early (max_iter=3)" in m for _, m in warned_direct)
+    for (f1_a, oof_a), (f1_b, oof_b) in zip(capped_plain, capped_direct, strict=True):
+        assert f1_a == f1_b and np.array_equal(oof_a, oof_b)
+    # a fold with one class: SVC.fit raises, both score NaN
+    one = [svm.InnerFold(f.train, f.test, np.zeros_like(f.y_train), f.y_test, f.Z_train,
+                         f.Z_test) for f in folds]
+    for direct_ in (False, True):
+        (f1, oof), = svm.score_points(one, len(y), points[:1], direct=direct_)
+        assert np.isnan(f1) and oof is None
+
+
 def test_grid_search_chooses_as_gridsearchcv_does():
     """The per-point scoring (what train runs as tasks) picks GridSearchCV's point."""
     from sklearn.model_selection import GridSearchCV, StratifiedKFold

@@ -227,6 +227,22 @@ def test_workers_give_the_outputs_of_one_worker(gaps_csv, tmp_path):
     assert one.warnings == two.warnings
 
 
+def test_direct_libsvm_gives_the_outputs_of_svc_fit(gaps_csv, tmp_path, monkeypatch):
+    """train's outputs (metrics, ranking with its drop-column refits, the model file) are
+    byte-identical whether the inner-CV fits call libsvm directly or through SVC.fit."""
+    from pedcli.gapmodel import svm
+
+    kw = {"split": "random", "seed": 3, "repeats": 2, "models": "svm,logreg"}
+    fast = fit(gaps_csv, tmp_path / "direct", **kw)
+    monkeypatch.setattr(svm, "DIRECT_LIBSVM", False)
+    plain = fit(gaps_csv, tmp_path / "plain", **kw)
+    for name in ["classifier_metrics.json", "classifier_metrics.csv", "feature_ranking.json",
+                 "gap_model.skops", "params.json"]:
+        assert (tmp_path / "direct" / name).read_bytes() == \
+            (tmp_path / "plain" / name).read_bytes(), name
+    assert fast.warnings == plain.warnings and fast.ranking
+
+
 def test_the_wait_column_and_merged_bins_are_named(tmp_path):
     """The Table III caption says which wait column was used; scikit-learn's numbered
     'feature 2' warning about merged quantile bins names the column instead."""
