@@ -89,7 +89,7 @@ def truth_frames(pid: str, events: list[tuple[float, str]],
     actions = pd.DataFrame({"t_s": [round(e[0], 6) for e in events],
                             "pedestrian_id": pid, "action": [e[1] for e in events]})
     gdf = pd.DataFrame(gaps, columns=[*GAP_COLUMNS, "state", "crossing", "decided",
-                                      "evaluated_at"])
+                                      "evaluated_at", "aborted"])
     truth_gaps = gdf.loc[gdf["evaluated_at"] == "gap_start", GAP_COLUMNS].reset_index(drop=True)
     truth_gaps.insert(0, "pedestrian_id", pid)
     for c in GAP_COLUMNS:
@@ -133,6 +133,10 @@ def build_log(run: SessionRun) -> tuple[SessionLog, dict[str, Any]]:
         "wait_times_s": [c["wait_s"] for c in w.crossings],
         "latent_decisions_disagreeing": int((gdf["decided"] != gdf["accepted"]).sum())
         if len(gdf) else 0,
+        "aborts": len(w.aborts),
+        "aborts_detail": [{"crossing": a["crossing"], "start_s": round(a["start_s"], 6),
+                           "end_s": round(a["end_s"], 6), "depth_m": round(a["depth_m"], 6),
+                           "dwell_s": round(a["dwell_s"], 6)} for a in w.aborts],
         "spawn_times_s": run.traffic.spawn_times,
     }
     return log, summary

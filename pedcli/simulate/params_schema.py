@@ -78,6 +78,12 @@ WAITING = obj({
     "creep_length_range_m": pair(0, 3), "creep_speed_range_mps": pair(0, 3),
 })
 
+ABORT = obj({
+    "prob": PROB, "depth_range_m": pair(0, 6), "dwell_range_s": pair(0, 600),
+    "drift_range_m": pair(0, 3), "speed_mps": num(0.05, 5), "accel_mps2": num(0.05, 20),
+    "settle_s": num(0, 60),
+})
+
 PEDESTRIAN = obj({
     "sidewalk_speed_mean_mps": num(0.1, 4), "sidewalk_speed_between_sd_mps": num(0, 2),
     "sidewalk_speed_within_sd_mps": num(0, 2), "sidewalk_speed_between_clip_mps": pair(0.1, 5),
@@ -97,7 +103,7 @@ PEDESTRIAN = obj({
     "ball_pause_range_s": pair(0, 60), "set_off_max_wait_s": num(0, 600),
     "set_off_clear_s": pair(0, 10), "turn_s": num(0, 10),
     "gaze_vehicle_share_beta": pair(1e-3, 1e4, ordered=False), "waiting": WAITING,
-    "cross_accel_range_mps2": pair(0.05, 20),
+    "cross_accel_range_mps2": pair(0.05, 20), "abort": ABORT,
 })
 
 GAZE = obj({

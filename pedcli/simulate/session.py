@@ -109,10 +109,12 @@ class Traffic:
 
 def session_rngs(seed: int, participant: int, condition: str) -> tuple[np.random.Generator, ...]:
     """Independent generators: participant traits (shared by the participant's sessions),
-    and per session: traffic, pedestrian/decisions, gaze, sensors, the session intercept."""
+    and per session: traffic, pedestrian/decisions, gaze, sensors, the session intercept,
+    aborted attempts (the sixth child: the first five are those of a five-child spawn, so
+    sessions without an abort are what they were before aborts existed)."""
     traits = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(participant, 0)))
     ss = np.random.SeedSequence(seed, spawn_key=(participant, 1 + CONDITION_INDEX[condition]))
-    return (traits, *[np.random.default_rng(s) for s in ss.spawn(5)])
+    return (traits, *[np.random.default_rng(s) for s in ss.spawn(6)])
 
 
 class SessionRun:
@@ -128,8 +130,8 @@ class SessionRun:
             raise ParameterError(f"crossings must be at least 1, found {n_cross}")
         self.spec, self.params = spec, params
         self.model = LatentModel.from_params(params, spec.condition)
-        r_traits, r_traffic, self.rng, r_gaze, self.sensor_rng, r_session = session_rngs(
-            spec.seed, spec.participant, spec.condition)
+        (r_traits, r_traffic, self.rng, r_gaze, self.sensor_rng, r_session,
+         r_abort) = session_rngs(spec.seed, spec.participant, spec.condition)
         self.traits = ped.draw_traits(r_traits, params)
         # the session's intercept: the participant's, at this condition's spread, plus the
         # session's own deviation
@@ -141,7 +143,7 @@ class SessionRun:
         self.fleet = Fleet(self.behaviour, self.geo)
         self.gaze = GazeProcess(r_gaze, self.traits.gaze_vehicle_share, params["sensors"]["gaze"])
         self.walker = Walker(self.traits, params["pedestrian"], self.rng, self.geo, n_cross,
-                             float(task["end_pause_s"]))
+                             float(task["end_pause_s"]), abort_rng=r_abort)
         self.recorder = Recorder()
         self.dt = float(task["dt_s"])
         self.t = -float(task["warmup_s"])
@@ -225,7 +227,7 @@ class SessionRun:
         the vehicle about to pass is that close); accepting, they may creep up to the kerb
         (``waiting.creep_prob``)."""
         w = self.walker
-        if w.state != "wait" or w.pending is not None or w.sway is None:
+        if w.state != "wait" or w.pending is not None or w.sway is None or not w.decides(t):
             return
         xp, yp = w.position()
         moving = float(w.pp["hurry_min_vehicle_speed_mps"])  # slower: standing, not coming
@@ -260,12 +262,14 @@ class SessionRun:
         feats = self._features(xp, yp, t_pass, t_pass, nxt)
         early = w.anticipated if w.anticipated and w.anticipated[0] == passing.vid else None
         if early is not None:  # decided before the gap opened
-            p, accept = early[2], w.pending is None and early[1]
+            p, accept = early[2], w.pending is None and w.decides(t_pass) and early[1]
         else:
             p = self.model.p_accept(self.intercept, **feats)
-            accept = w.pending is None and float(self.rng.random()) < p
+            accept = (w.pending is None and w.decides(t_pass)
+                      and float(self.rng.random()) < p)
         w.gaps.append({"gap_start_s": t_pass, "vehicle_id": w_next.vid, "p_accept": p,
-                       "accepted": False, "decided": accept, "state": w.state,
+                       "accepted": False, "decided": accept, "aborted": False,
+                       "state": w.state,
                        "crossing": w.k, "evaluated_at": "gap_start", **feats})
         w.open_gap = len(w.gaps) - 1
         if accept:

@@ -107,7 +107,8 @@ def simulate_study(n_participants: int, seed: int, out_dir: str | Path, fmt: str
 
 
 def study_totals(sessions: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Totals over session summaries: sessions, crossings, gaps, accepted, waits, conflicts."""
+    """Totals over session summaries: sessions, crossings, gaps, accepted, waits, conflicts,
+    vehicles, aborted attempts."""
     waits = np.asarray([w for s in sessions for w in s["wait_times_s"]], dtype=np.float64)
     n_gaps = int(sum(s["gaps"] for s in sessions))
     n_acc = int(sum(s["accepted"] for s in sessions))
@@ -121,4 +122,5 @@ def study_totals(sessions: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "wait_max_s": float(np.max(waits)) if len(waits) else float("nan"),
         "conflicts": int(sum(s["conflicts"] for s in sessions)),
         "vehicles": int(sum(s["vehicles"] for s in sessions)),
+        "aborts": int(sum(s.get("aborts", 0) for s in sessions)),
     }

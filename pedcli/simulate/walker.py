@@ -74,6 +74,12 @@ class Walker:
     gaps: list[dict[str, Any]] = field(default_factory=list)
     crossings: list[dict[str, Any]] = field(default_factory=list)
     speed_hist: deque[tuple[float, float]] = field(default_factory=deque)
+    # aborted attempts (``pedestrian.abort``): their own generator, so that a session without
+    # one draws exactly what it drew before the abort existed
+    abort_rng: np.random.Generator | None = None
+    abort: dict[str, Any] | None = None  # the attempt under way: phase, home, times
+    aborts: list[dict[str, Any]] = field(default_factory=list)
+    settle_until: float = -math.inf  # no decision before (after an aborted attempt)
 
     def __post_init__(self) -> None:
         start = (-self.geo.ball_distance_m, -(self.geo.half_width_m + self.traits.walk_offset_m))
@@ -116,6 +122,9 @@ class Walker:
 
     def transition(self, t: float, vehicles: list[Vehicle]) -> None:
         """Apply the state changes due at ``t`` (at most one leg change)."""
+        if self.abort is not None:
+            self._abort_progress(t)
+            return
         if self.state == "approach" and self.leg.done:
             self._reach_kerb(t)
         if self.state == "wait" and self._crossing_due(t):
@@ -172,11 +181,80 @@ class Walker:
         """The decision lead for the next gap (s before it opens)."""
         self.lead_s = float(self.rng.uniform(*self.pp["waiting"]["decision_lead_range_s"]))
 
+    def decides(self, t: float) -> bool:
+        """Can a gap starting at ``t`` be accepted? Not while an aborted attempt is under way
+        (the pedestrian standing on the road has decided to go back), nor in the
+        ``abort.settle_s`` after it is back (standing again before deciding anew)."""
+        return self.abort is None and t >= self.settle_until - EPS_S
+
+    def _draw_abort(self, t: float, pos: tuple[float, float], v0: float, wait_s: float) -> bool:
+        """At a crossing start: is this attempt aborted (``pedestrian.abort.prob``, at most
+        once per crossing)? If so the pedestrian steps ``depth_range_m`` past the kerb onto
+        the road, stands there ``dwell_range_s`` and steps back to where it set off from."""
+        ab = self.pp["abort"]
+        if self.abort_rng is None or float(ab["prob"]) <= 0.0:
+            return False
+        if any(a["crossing"] == self.k for a in self.aborts):
+            return False
+        if float(self.abort_rng.random()) >= float(ab["prob"]):
+            return False
+        depth = float(self.abort_rng.uniform(*ab["depth_range_m"]))
+        dwell = float(self.abort_rng.uniform(*ab["dwell_range_s"]))
+        drift = self.direction * float(self.abort_rng.uniform(*ab["drift_range_m"]))
+        h = self.geo.half_width_m
+        out = (pos[0] + drift, self.side * (h - depth))
+        self.leg = ped.Leg("abort_out", [pos, out], v0, float(ab["speed_mps"]), True,
+                           float(ab["accel_mps2"]), self.accel[1])
+        self.abort = {"crossing": self.k, "start_s": t, "wait_s": wait_s, "gap": self.open_gap,
+                      "depth_m": depth, "dwell_s": dwell, "home": pos, "phase": "out"}
+        if self.open_gap is not None:  # the gap it set off in: rejected, as in the real table
+            self.gaps[self.open_gap]["aborted"] = True
+        return True
+
+    def _abort_progress(self, t: float) -> None:
+        """The aborted attempt's phases: out onto the road (``cross``), standing there
+        (``wait``), back to the set-off point (``cross``), then waiting again (``wait``)."""
+        a = self.abort
+        assert a is not None
+        ab = self.pp["abort"]
+        if a["phase"] == "out" and self.leg.done:
+            a["phase"], a["until"] = "dwell", t + a["dwell_s"]
+            self.state, self.wait_start = "wait", t
+            # swaying where it stands, no step further into the road
+            self.sway = Sway(self.rng, self.pp["waiting"], self.side, 0.0)
+            self.events.append((t, "wait"))
+        elif a["phase"] == "dwell" and t >= a["until"] - EPS_S:
+            a["phase"] = "back"
+            self.state = "cross"
+            self.leg = ped.Leg("abort_back", [self.position(), a["home"]], 0.0,
+                               float(ab["speed_mps"]), True, float(ab["accel_mps2"]),
+                               self.accel[1])
+            self.sway = None
+            self.events.append((t, "cross"))
+        elif a["phase"] == "back" and self.leg.done:
+            a["end_s"] = t
+            del a["phase"], a["until"]
+            self.aborts.append(a)
+            self.abort = None
+            self.state, self.wait_start = "wait", t
+            self.settle_until = t + float(ab["settle_s"])
+            waiting = self.pp["waiting"]
+            room = abs(a["home"][1]) - self.geo.half_width_m - float(waiting["kerb_min_m"])
+            self.sway = Sway(self.rng, waiting, self.side, max(room, 0.0))
+            self.draw_lead()
+            self.events.append((t, "wait"))
+
     def _start_crossing(self, t: float, vehicles: list[Vehicle]) -> None:
         pp = self.pp
         pos = self.position()
         v0 = self.leg.v if self.sway is None else self.sway.speed  # a rolling start
         wait_s = t - self.wait_start if self.events[-1][1] == "wait" else 0.0
+        if self._draw_abort(t, pos, v0, wait_s):
+            self.sway = None
+            self.anticipated = None
+            self.pending = None
+            self.events.append((t, "cross"))
+            return
         v_c = float(np.clip(self.rng.normal(self.traits.crossing_speed_mps,
                                             pp["crossing_speed_within_sd_mps"]),
                             *pp["crossing_speed_clip_mps"]))

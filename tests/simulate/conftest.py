@@ -31,3 +31,14 @@ def action_at(res: SessionResult, t: np.ndarray) -> np.ndarray:
     assert ev is not None
     idx = np.searchsorted(ev["t_s"].to_numpy(), t, side="right") - 1
     return np.asarray(ev["action"].to_numpy(dtype=object)[np.maximum(idx, 0)])
+
+
+def crossing_starts(res: SessionResult) -> np.ndarray:
+    """Start times of the completed crossings: ``cross`` messages followed by ``walkaway``
+    (an aborted attempt's ``cross`` is followed by ``wait``: docs/simulator.md, Truth)."""
+    ev = res.log.truth_actions
+    assert ev is not None
+    acts = ev["action"].tolist()
+    t = ev["t_s"].to_numpy()
+    return np.asarray([t[i] for i, a in enumerate(acts)
+                       if a == "cross" and i + 1 < len(acts) and acts[i + 1] == "walkaway"])

@@ -8,7 +8,7 @@ import pytest
 from pedcli.simulate.decision import load_params
 from pedcli.simulate.study import SessionResult, SessionSpec, simulate_session
 from pedcli.simulate.vehicles import BEHAVIOURS
-from tests.simulate.conftest import SEED, action_at, crosswalk_frame
+from tests.simulate.conftest import SEED, action_at, crossing_starts, crosswalk_frame
 
 FULL, FULL_SD = load_params()["task"]["full_speed_mps"]  # each vehicle's full speed ~ N(.,.)
 SLOWEST_FULL = FULL - 5 * FULL_SD
@@ -32,16 +32,28 @@ def _ped(res: SessionResult) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def test_six_crossings_in_order(small_study):
+    """approach -> (wait) -> cross -> walk away six times; an aborted attempt (the
+    pedestrian steps onto the road and back) is cross -> wait (standing on the road) ->
+    cross (stepping back) -> wait, before the crossing's completed cross."""
+    n_aborts = 0
     for res in small_study.values():
         acts = res.log.truth_actions["action"].tolist()
-        assert acts.count("cross") == 6
-        # every cross is preceded by approach (and maybe wait) and followed by walk away
-        for i, a in enumerate(acts):
+        assert len(crossing_starts(res)) == 6
+        i = 0
+        while i < len(acts):
+            a = acts[i]
             if a == "cross":
                 assert acts[i - 1] in ("approach", "wait")
+                if acts[i + 1] == "wait":  # an aborted attempt
+                    assert acts[i + 2:i + 4] == ["cross", "wait"]
+                    n_aborts += 1
+                    i += 4
+                    continue
                 assert acts[i + 1] == "walkaway"
             if a == "wait":
                 assert acts[i - 1] == "approach"
+            i += 1
+    assert n_aborts == sum(r.summary["aborts"] for r in small_study.values())
 
 
 def test_spawn_gaps_are_3_or_5_s(small_study):
@@ -191,8 +203,7 @@ def test_gap_starts_are_vehicle_passes(small_study):
 def test_every_crossing_has_one_accepted_gap(small_study):
     for res in small_study.values():
         g = res.log.truth_gaps
-        ev = res.log.truth_actions
-        cross_t = ev.loc[ev["action"] == "cross", "t_s"].to_numpy()
+        cross_t = crossing_starts(res)
         acc = g.loc[g["accepted"], "gap_start_s"].to_numpy()
         assert len(acc) == len(cross_t)
         starts = g["gap_start_s"].to_numpy()
