@@ -84,16 +84,22 @@ def test_spawn_speed_and_both_lanes(small_study):
 def _speeds_near_waiting_ped(res: SessionResult, dist_m: float) -> list[float]:
     """Minimum speed of each vehicle within ``dist_m`` upstream of the pedestrian, for the
     vehicles whose whole approach from ``dist_m`` until passing happened while the
-    pedestrian waited (so the vehicle had its full reaction distance to react)."""
-    tp, xp, _ = _ped(res)
+    pedestrian waited in Table I's wait area (so the vehicle had its full reaction distance
+    to react; a pedestrian waiting beyond |x| < 3 m is on the sidewalk for Table I)."""
+    from pedcli.simulate.vehicles import pedestrian_zone  # Table I's zones
+
+    tp, xp, yp = _ped(res)
     out = []
     for t, x, v, _lane in _vehicle_tracks(res).values():
         xpi = np.interp(t, tp, xp)
+        ypi = np.interp(t, tp, yp)
         act = action_at(res, t)
         d = xpi - x
         sel = (d > 0.0) & (d < dist_m)
-        if sel.sum() > 5 and (act[sel] == "wait").all() and d[sel].max() > dist_m - 2.0 \
-                and d[sel].min() < 1.0:
+        in_wait = all(pedestrian_zone(float(a), float(b)) == "wait"
+                      for a, b in zip(xpi[sel], ypi[sel], strict=True))
+        if sel.sum() > 5 and (act[sel] == "wait").all() and in_wait \
+                and d[sel].max() > dist_m - 2.0 and d[sel].min() < 1.0:
             out.append(float(v[sel].min()))
     return out
 
