@@ -74,6 +74,8 @@ COVARIATES: tuple[tuple[str, str], ...] = (
     ("waiting_x_curb_distance_m", "curb_distance_m of a gap met waiting (at most 2.4 m), 0 "
      "approaching"),
     ("waiting_x_log_expected_gap_s", "log_expected_gap_s of a gap met waiting, 0 approaching"),
+    ("waiting_x_av_speed_mps", "av_speed_mps (the next vehicle's speed, clipped to [3.5, 16] "
+     "m/s) of a gap met waiting, 0 approaching"),
     ("defensive", "1 in the defensive driving condition (the released table's scenario1)"),
     ("normal", "1 in the normal driving condition (scenario2); aggressive is the base"),
 )
@@ -85,7 +87,7 @@ CONDITION_OF_SCENARIO = {"scenario1": "defensive", "scenario2": "normal",
                          "scenario3": "aggressive", "defensive": "defensive",
                          "normal": "normal", "aggressive": "aggressive"}
 #: The covariates that are features of a gap (the rest describe its session).
-N_GAP_COVARIATES = 9
+N_GAP_COVARIATES = 10
 REQUIRED = ("participant_id", "session_id", "condition", "crossing_id", "gap_start_s",
             "av_distance_m", "av_speed_mps", "wait_time_s", "gaze_ratio", "curb_distance_m",
             "cw_distance_m", "ped_speed_mps", "accepted", "actual_gap_s")
@@ -98,6 +100,11 @@ EXPECTED_GAP_FLOOR_S = 0.5
 #: (+3.36 /m and -3.99 /m) are not extrapolated beyond (a simulated pedestrian waiting
 #: 3 m from the crosswalk would otherwise accept nearly every gap). No fitted gap is clipped.
 WAITING_DISTANCE_CAP_M = 2.4
+#: Range of the next vehicle's speed of a gap met waiting, as the model sees it: the VR
+#: table's waiting gaps have it at 3.91-15.87 m/s (p01-p07; p08-p10 3.67-15.91 m/s), so no
+#: fitted gap is clipped, and its slope of its own is not extrapolated beyond (a vehicle
+#: queued to a stop is seen at 3.5 m/s).
+WAITING_AV_SPEED_RANGE_MPS = (3.5, 16.0)
 #: Wait-time cap of the covariate; among log(1 + w), w and min(w, cap) for cap in 5..20 s,
 #: min(w, 10 s) had the best Laplace marginal likelihood on the VR table (248.7 vs 254.0 for
 #: log1p and 267.2 for linear). It also keeps the model from making a long wait ever longer.
@@ -133,6 +140,7 @@ def covariates(av_distance_m: npt.ArrayLike, av_speed_mps: npt.ArrayLike,
         waiting * cw,
         waiting * curb,
         waiting * eg,
+        waiting * np.clip(v, *WAITING_AV_SPEED_RANGE_MPS),
     ])
 
 

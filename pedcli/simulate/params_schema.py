@@ -20,7 +20,7 @@ import jsonschema
 from pedcli.simulate.scenario import CONDITIONS
 
 SCHEMA_FILE = "simulator_params.schema.json"
-N_COVARIATES = 11  # pedcli.simulate.fit_decision.COVARIATES
+N_COVARIATES = 12  # pedcli.simulate.fit_decision.COVARIATES
 
 
 def num(lo: float, hi: float, integer: bool = False) -> dict[str, Any]:

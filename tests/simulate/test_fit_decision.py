@@ -194,8 +194,9 @@ def test_the_packaged_models_waiting_slopes_are_their_own():
                                                              abs=1e-6)
     cw, cw_w = b[names.index("cw_distance_m")], b[names.index("waiting_x_cw_distance_m")]
     assert cw < 0 < cw + cw_w
-    # the expected gap: a waiting pedestrian's logit moves by k (b_eg + b_waiting_x_eg) per
-    # unit of its log, an approaching one's by k b_eg; fitted, the waiting one is steeper
+    # the expected gap: per unit of the log of the next vehicle's distance at the same speed
+    # a waiting pedestrian's logit moves by k (b_eg + b_waiting_x_eg), an approaching one's by
+    # k b_eg (the vehicle's speed enters a waiting decision on its own too: below)
     eg, eg_w = b[names.index("log_expected_gap_s")], b[names.index("waiting_x_log_expected_gap_s")]
     feats = {"curb_distance_m": 0.5, "cw_distance_m": 0.5, "ped_speed_mps": 0.05,
              "gaze_ratio": 0.6}
@@ -204,7 +205,7 @@ def test_the_packaged_models_waiting_slopes_are_their_own():
         hi = m.p_accept(0.0, 62.4 * np.e, 15.6, wait_time_s=wait, **feats)
         step = float(np.log(hi / (1 - hi)) - np.log(lo / (1 - lo)))
         assert step == pytest.approx(k * slope, abs=1e-6)
-    assert 0 < eg < eg + eg_w
+    assert eg > 0 and eg + eg_w > 0
 
 
 def test_waiting_distances_are_not_extrapolated_beyond_the_fitted_range():
@@ -224,3 +225,29 @@ def test_waiting_distances_are_not_extrapolated_beyond_the_fitted_range():
     feats = {"wait_time_s": 3.0, "ped_speed_mps": 0.0, "gaze_ratio": 0.5}
     assert m.p_accept(0.0, 40.0, 15.6, curb_distance_m=0.8, cw_distance_m=3.2, **feats) == \
         m.p_accept(0.0, 40.0, 15.6, curb_distance_m=0.8, cw_distance_m=2.4, **feats)
+
+
+def test_a_waiting_gaps_next_vehicle_speed_has_a_slope_of_its_own():
+    # waiting_x_av_speed_mps: the next vehicle's speed of a gap met waiting, seen within the
+    # VR table's waiting range (3.5-16 m/s), 0 approaching. At the same expected gap (2.6 s)
+    # a platoon follower held back at 13 m at 5 m/s is a worse gap to a waiting pedestrian
+    # than a vehicle at 40.6 m at 15.6 m/s (fitted on p01-p07: +0.39 per m/s); walking up the
+    # two are alike
+    from pedcli.simulate.fit_decision import WAITING_AV_SPEED_RANGE_MPS
+
+    names = [name for name, _ in COVARIATES]
+    j = names.index("waiting_x_av_speed_mps")
+    z = covariates([13.0, 13.0, 13.0, 13.0], [5.0, 5.0, 0.0, 18.0], [0.0, 3.0, 3.0, 3.0],
+                   [0.5] * 4, [0.5] * 4, [0.0] * 4, [0.5] * 4)
+    assert WAITING_AV_SPEED_RANGE_MPS == (3.5, 16.0)
+    assert z[0, j] == 0.0 and z[1, j] == 5.0 and z[2, j] == 3.5 and z[3, j] == 16.0
+    fit = load_params()["decision"]["fit"]
+    assert fit["coefficients"][fit["covariates"].index("waiting_x_av_speed_mps")] > 0
+    m = LatentModel.from_params(load_params(), "defensive")
+    feats = {"curb_distance_m": 0.3, "cw_distance_m": 0.5, "ped_speed_mps": 0.0,
+             "gaze_ratio": 0.5}
+    slow, fast = (13.0, 5.0), (13.0 * 15.6 / 5.0, 15.6)
+    assert m.p_accept(0.0, *slow, wait_time_s=3.0, **feats) < \
+        m.p_accept(0.0, *fast, wait_time_s=3.0, **feats)
+    assert m.p_accept(0.0, *slow, wait_time_s=0.0, **feats) == pytest.approx(
+        m.p_accept(0.0, *fast, wait_time_s=0.0, **feats), rel=1e-9)
