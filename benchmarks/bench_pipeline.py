@@ -11,7 +11,9 @@ record (``<work>/pipeline_run.json``), its share is of the first run's wall time
 path is the chain of dependent stages with the most seconds (the wall time no number of jobs
 can go below); with stages side by side, the stage seconds add up to more than the wall time.
 The 1-minute load average is recorded before and after (the machine is shared: read every
-figure with it). The second run must leave every output
+figure with it); ``first_run_cpu_s`` is the cold run's CPU time (user + system of every
+process it started, from the children's rusage), which other jobs on the cores inflate less
+than the wall time. The second run must leave every output
 byte-identical. Writes ``benchmarks/results/bench_pipeline.json`` unless ``--json`` says
 otherwise; then run ``python benchmarks/write_readme.py``.
 """
@@ -23,6 +25,7 @@ import datetime
 import hashlib
 import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -45,11 +48,18 @@ def _digest(folder: Path) -> dict[str, str]:
             and p.name != "pipeline_run.json"}
 
 
-def _run(args: list[str]) -> float:
-    t0 = time.perf_counter()
+def _children_cpu_s() -> float:
+    """User + system CPU seconds of this process's finished children (and theirs)."""
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
+def _run(args: list[str]) -> tuple[float, float]:
+    """Wall and CPU seconds (user + system of every process of the run) of a `pedcli run`."""
+    t0, cpu0 = time.perf_counter(), _children_cpu_s()
     subprocess.run([sys.executable, "-m", "pedcli", "run", *args, "--quiet"], check=True,
                    cwd=Path.cwd(), stdout=subprocess.DEVNULL)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, _children_cpu_s() - cpu0
 
 
 def _stages(work: Path, total_s: float) -> tuple[int, dict[str, dict]]:
@@ -84,15 +94,16 @@ def _timed(pipeline: str, sets: list[str], jobs: int | None) -> dict:
     if jobs is not None:
         extra += ["--jobs", str(jobs)]
     load_before = os.getloadavg()[0]
-    first = _run([pipeline, *extra])
+    first, first_cpu = _run([pipeline, *extra])
     load_after = os.getloadavg()[0]
     jobs, stages = _stages(spec.work, first)
     path, path_s = critical_path({n: st.upstream for n, st in spec.stages.items()},
                                  {n: s["s"] for n, s in stages.items()})
     before = _digest(spec.work)
-    second = _run([pipeline, *extra])
+    second, _ = _run([pipeline, *extra])
     return {"total_s": round(first, 2), "second_run_s": round(second, 3),
-            "first_run_s": round(first, 2), "jobs": jobs,
+            "first_run_s": round(first, 2), "first_run_cpu_s": round(first_cpu, 2),
+            "jobs": jobs,
             "stage_sum_s": round(sum(s["s"] for s in stages.values()), 2),
             "critical_path": path, "critical_path_s": round(path_s, 2),
             "stages": stages, "load1_before": load_before, "load1_after": load_after,
@@ -103,7 +114,8 @@ def _print(res: dict) -> None:
     print(f"{res['pipeline']}: cold run {res['total_s']:.1f} s (load {res['load1_before']:.2f}"
           f" before, {res['load1_after']:.2f} after), second run {res['second_run_s']:.2f} s, "
           f"outputs byte-identical after it: {res['outputs_identical']} ({res['files']} files)")
-    print(f"  jobs {res['jobs']}; the stages' seconds add up to {res['stage_sum_s']:.1f} s")
+    print(f"  jobs {res['jobs']}; the stages' seconds add up to {res['stage_sum_s']:.1f} s; "
+          f"CPU of the cold run (user + system, every process) {res['first_run_cpu_s']:.1f} s")
     print(f"  {'stage':<20} {'s':>7}    {'share':>5}    {'start':>7} {'end':>7}  status")
     for name, s in sorted(res["stages"].items(), key=lambda kv: -kv[1]["s"]):
         span = (f"{s['start_s']:7.1f} {s['end_s']:7.1f}" if s["start_s"] is not None
