@@ -1123,6 +1123,17 @@ EXPECT: dict[str, set[str]] = {
     # round 8 (hostile8.py)
     "outside": {"refused", "warned", "ok", "same"},  # judged by what changed outside --out
     "rerun": {"same"},  # a pipeline rerun after its outputs were edited: a fresh run's
+    # round 9 (hostile9.py)
+    "model_refuse": {"refused"},  # a gap model pedcli cannot use as it is
+    "model_same": {"same"},  # a difference that does not matter (another pedcli_version)
+    "model_tell": {"refused", "warned"},  # another scikit-learn: never read silently
+    "model_any": {"refused", "warned", "ok", "same"},  # another valid classifier
+    "replaced": {"refused", "warned", "same"},  # judged by hostile9.judge_replaced
+    "args": {"refused"},  # an argument given twice or empty
+    "names": {"same"},  # a path's name does not change what is read
+    "perm": {"refused"},  # cannot read an input or write --out
+    "stale": {"refused", "warned", "same", "ok"},  # judged by what it leaves
+    "ok": {"ok", "same"},  # a valid override
 }
 
 
@@ -1158,16 +1169,19 @@ def _files(root: Path, command: str) -> dict[str, str]:
         "run": {"pipeline/pipe.yaml": "pipeline"},
         "simulate": {"params/params.json": "json"},
     }[command]
-    from tests.reliability import hostile8
+    from tests.reliability import hostile8, hostile9
     c |= hostile8.EXTRA_FILES.get(command, {})  # round 8: files no earlier round damaged
+    c |= hostile9.EXTRA_FILES.get(command, {})  # round 9: the same, found again
     return {k: v for k, v in c.items() if (root / k).exists()}
 
 
 def mutations_of(path: Path, fmt: str) -> list[tuple[str, str, Mutate]]:
     """(family, name, mutate) for a file of format ``fmt``."""
-    from tests.reliability import hostile8
+    from tests.reliability import hostile8, hostile9
     if fmt.endswith("8"):  # a file no earlier round damaged: round 8's cases only
         return hostile8.round8_mutations(path, fmt)
+    if fmt.endswith("9"):  # the same in round 9
+        return hostile9.round9_mutations(path, fmt)
     m: list[tuple[str, str, Mutate]] = [("bytes", n, f) for n, f in BYTES.items()]
     text = fmt in {"csv", "json", "yaml", "pipeline", "ros2map", "ratio"}
     if text:
@@ -1198,6 +1212,7 @@ def mutations_of(path: Path, fmt: str) -> list[tuple[str, str, Mutate]]:
     from tests.reliability import hostile7
     m += hostile7.round7_mutations(path, fmt)
     m += hostile8.round8_mutations(path, fmt)
+    m += hostile9.round9_mutations(path, fmt)
     return m
 
 
@@ -1232,6 +1247,8 @@ def round6_mutations(path: Path, fmt: str, family: str) -> list[tuple[str, str, 
 
 def is_round6(case: Case, root: Path) -> bool:
     """The case is one of round 6's (``convert tracks`` is new in round 6: all of its)."""
+    if is_round9(case, root):
+        return False
     if case.target == OUT or is_round7(case, root) or is_round8(case, root):
         return False
     if case.command == "convert-tracks":
@@ -1247,7 +1264,7 @@ def is_round7(case: Case, root: Path) -> bool:
     """The case is one of round 7's (tests/reliability/hostile7.py)."""
     from tests.reliability import hostile7
 
-    if is_round8(case, root):
+    if is_round9(case, root) or is_round8(case, root):
         return False
     if case.target == OUT:
         return True
@@ -1260,6 +1277,8 @@ def is_round8(case: Case, root: Path) -> bool:
     """The case is one of round 8's (tests/reliability/hostile8.py)."""
     from tests.reliability import hostile8
 
+    if is_round9(case, root):
+        return False
     if case.target == OUT:
         return case.mutation in hostile8.OUT_PLACES
     fmt = _files(root, case.command)[case.target]
@@ -1269,10 +1288,25 @@ def is_round8(case: Case, root: Path) -> bool:
                for f, n, _ in hostile8.round8_mutations(root / case.target, fmt))
 
 
+def is_round9(case: Case, root: Path) -> bool:
+    """The case is one of round 9's (tests/reliability/hostile9.py)."""
+    from tests.reliability import hostile9
+
+    if case.target.startswith("@"):
+        return True
+    if case.target == OUT:
+        return False
+    fmt = _files(root, case.command)[case.target]
+    if fmt.endswith("9"):
+        return True
+    return any(n == case.mutation and f == case.family
+               for f, n, _ in hostile9.round9_mutations(root / case.target, fmt))
+
+
 def cases(root: Path) -> list[Case]:
     """Every case for the valid inputs under ``root`` (see ``base``); round 7 adds, per
     command, the ``--out`` places that cannot be written (target :data:`OUT`)."""
-    from tests.reliability import hostile7, hostile8
+    from tests.reliability import hostile7, hostile8, hostile9
 
     out = []
     for command in COMMANDS:
@@ -1284,6 +1318,8 @@ def cases(root: Path) -> list[Case]:
                     if command != "run" or name in hostile7.RUN_OUT_PLACES]
             out += [Case(command, OUT, name, hostile8.OUT_FAMILY[name])
                     for name in hostile8.out_places(command, command in SUB_FOLDERS)]
+            out += [Case(command, target, name, family)
+                    for target, name, family in hostile9.special_cases(command)]
     return out
 
 
@@ -1293,8 +1329,8 @@ SUB_FOLDERS = {"convert-dut", "convert-tracks", "report"}  # commands writing su
 
 def mutation(root: Path, case: Case) -> Mutate:
     """The mutate function of ``case`` (looked up again: closures are not stored)."""
-    if case.target == OUT:
-        return lambda p: None  # the place is made by hostile7.out_path
+    if case.target == OUT or case.target.startswith("@"):
+        return lambda p: None  # the place is made by hostile7.out_path (@: by hostile9)
     fmt = _files(root, case.command)[case.target]
     for family, name, fn in mutations_of(root / case.target, fmt):
         if name == case.mutation and family == case.family:
@@ -1442,8 +1478,10 @@ def check_case(inputs: Path, root: Path, case: Case, valid: Outcome
     """Damage a fresh copy of the inputs at ``root`` as ``case`` says, run its command and
     judge the outcome: (category, problems, outcome); a category its family does not allow
     is a problem too."""
-    from tests.reliability import hostile7, hostile8
+    from tests.reliability import hostile7, hostile8, hostile9
 
+    if case.target.startswith("@"):
+        return hostile9.check_special(inputs, root, case, valid)
     mutation(inputs, case)(root / case.target)
     out, previous, named = root / "out", None, named_file(case)
     if case.target == OUT:
@@ -1455,7 +1493,13 @@ def check_case(inputs: Path, root: Path, case: Case, valid: Outcome
         outcome = run(root, case.command, out)
     finally:
         hostile8.release()
-    category, problems = verdict(case, outcome, valid, named, previous)
+        hostile9.disarm()
+    if case.family == "replaced":
+        category, problems, outcome = hostile9.judge_replaced(inputs, root, case, outcome, valid)
+    else:
+        category, problems = verdict(case, outcome, valid, named, previous)
+    if case.family == "model_tell" and category == "same" and outcome.warned:
+        category = "warned"  # told, and the predictions are the same here
     if category not in EXPECT[case.family]:
         problems.append(f"{category}, expected {' or '.join(sorted(EXPECT[case.family]))}")
     return category, problems, outcome

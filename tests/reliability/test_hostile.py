@@ -49,6 +49,8 @@ def _problems(inputs: Path, work: Path, command: str, n: int | None,
     """Every broken rule of the command's (sampled) cases, one line each; ``rounds``: of
     those rounds' cases only (4: the cases before round 6)."""
     def round_of(c: hostile.Case) -> int:
+        if hostile.is_round9(c, inputs):
+            return 9
         if hostile.is_round8(c, inputs):
             return 8
         return 7 if hostile.is_round7(c, inputs) else 6 if hostile.is_round6(c, inputs) else 4
