@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import importlib
 import os
-import re
 import sys
 import traceback
 import warnings
@@ -74,7 +73,8 @@ def _dispatch(args: list[str]) -> None:
     except PedcliError as exc:
         if STATE["debug"]:
             traceback.print_exc()
-        print(f"pedcli: error: {_one_line(str(exc))}", file=sys.stderr)
+        text = f"{shown_path(exc.path)}: {exc.message}" if exc.path else str(exc)
+        print(f"pedcli: error: {_one_line(text)}", file=sys.stderr)
         sys.exit(exc.exit_code)
     except (typer.Abort, KeyboardInterrupt):
         print("pedcli: interrupted", file=sys.stderr)
@@ -86,7 +86,7 @@ def _dispatch(args: list[str]) -> None:
     except OSError as exc:  # the file system refused (permission, disk full, ...): not a bug
         if STATE["debug"]:
             traceback.print_exc()
-        where = f"{exc.filename}: " if exc.filename else ""
+        where = f"{shown_path(str(exc.filename))}: " if exc.filename else ""
         print(f"pedcli: error: {_one_line(f'{where}{exc.strerror or exc}')}", file=sys.stderr)
         sys.exit(2)
     except Exception as exc:
@@ -100,10 +100,26 @@ def _dispatch(args: list[str]) -> None:
         sys.exit(70)
 
 
+def shown_path(path: str) -> str:
+    """``path`` as an error line shows it: a line break, tab or other control character in a
+    file name escaped (``new\\nline``), so the line stays one line and names the file as it
+    is, not with a space where its line break was."""
+    return "".join(c if c.isprintable() or c == " " else repr(c)[1:-1] for c in path)
+
+
+MAX_LINE = 2000  # characters of an error line (a message may quote a 16 MB line of a file)
+
+
 def _one_line(text: str) -> str:
     """``text`` on one line: a message quoted from a library (a CSV parser's, say) may hold
-    line breaks; they become single spaces."""
-    return re.sub(r"\s*[\r\n]+\s*", " ", text).strip()
+    line breaks; they become single spaces. Linear in the text (a regular expression with
+    ``\\s*`` on both sides of the break took minutes on 16 MB of spaces), cut to
+    :data:`MAX_LINE` characters."""
+    parts = (p.strip() for p in text.replace("\r", "\n").split("\n"))
+    line = " ".join(p for p in parts if p)
+    if len(line) > MAX_LINE:
+        line = f"{line[:MAX_LINE]}... ({len(line)} characters in all)"
+    return line
 
 
 def closest_options(name: str, possibilities: Iterable[str]) -> list[str]:

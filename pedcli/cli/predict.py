@@ -48,7 +48,7 @@ def predict_cmd(
         from pedcli.predict.config import PredictConfig  # lazy: keeps CLI start-up fast
         from pedcli.predict.stage import run_predict
         from pedcli.predict.tracking import TrackingParams
-        config = PredictConfig(model=model, models=tuple(models.split(",")),
+        config = PredictConfig(model=model, models=model_names(models),
                                horizon_s=horizon_s, dt_s=dt_s, stride_s=stride_s,
                                history_s=history_s, samples=samples, seed=seed,
                                workers=workers, dask_address=dask,
@@ -67,3 +67,21 @@ def predict_cmd(
                  f"{s.n_accepted_futures}")
     render_table("tracking repairs", list(s.tracking), [list(s.tracking.values())])
     console.print(f"wrote {out / 'predictions.parquet'} and {out / 'params.json'}")
+
+
+def model_names(text: str) -> tuple[str, ...]:
+    """``--models`` as names: a name given twice or an empty one between commas is refused
+    (ParameterError), not quietly dropped; unknown names are PredictConfig's to refuse."""
+    from pedcli.errors import ParameterError
+    from pedcli.predict.config import MODELS
+
+    names = [m.strip() for m in text.split(",")]
+    choices = ", ".join(sorted(MODELS))
+    if text.strip() and "" in names:
+        raise ParameterError(f"--models {text!r}: an empty name between commas; expected a "
+                             f"comma-separated subset of {choices}")
+    twice = sorted({m for m in names if m and names.count(m) > 1})
+    if twice:
+        raise ParameterError(f"--models {text!r}: {', '.join(twice)} given more than once; "
+                             "name each model once")
+    return tuple(names)

@@ -31,7 +31,7 @@ from scipy import special, stats
 
 from pedcli.errors import InputError, ParameterError, PedcliWarning
 from pedcli.io.csv_reader import damage_note
-from pedcli.io.files import check_regular, read_text
+from pedcli.io.files import check_regular, check_unchanged, fingerprint, read_text
 from pedcli.provenance import file_sha256
 
 FORMAT = "pedcli-reference/1"
@@ -218,6 +218,7 @@ def load_reference_file(path: str | Path, display: str | None = None) -> AnyRefe
     """Read and validate one reference YAML file."""
     p = Path(path)
     check_regular(p)
+    read = fingerprint([p])  # the version read (checked once it is hashed)
     note = damage_note(p) if p.is_file() else None
     try:
         raw = yaml.safe_load(read_text(p))
@@ -230,6 +231,7 @@ def load_reference_file(path: str | Path, display: str | None = None) -> AnyRefe
             " (a reference curve is a YAML file, see docs/references.md)")
         raise InputError(f"not valid YAML{hint}: {' '.join(str(exc).split())}", p) from exc
     ref = parse_reference(raw, p, display=display, sha256=file_sha256(p))
+    check_unchanged(read)
     if note:  # a file cut short may still parse: said once it is read
         warnings.warn(PedcliWarning(f"{p}: {note}"), stacklevel=2)
     return ref

@@ -55,6 +55,7 @@ from pedcli.compare.track_speeds import METHOD as SPEED_METHOD
 from pedcli.compare.track_speeds import crossing_speeds
 from pedcli.errors import InputError
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
+from pedcli.io.files import check_unchanged, fingerprint
 from pedcli.io.jsonio import write_json
 from pedcli.io.outdir import check_out
 from pedcli.io.parquet import find_table, read_table
@@ -567,11 +568,13 @@ def load_study(features: str | Path, tables: Sequence[TableSpec] = (CROSSINGS, G
     files: dict[str, Any] = {}
     for spec in tables:
         path = given if spec is CROSSINGS and given.is_file() else find_table(folder, spec)
+        read = fingerprint([path])  # the version read
         df = read_table(path, spec)
         check_unique_rows(df, spec.name, path)
         frames[spec.name] = check_crossings(df, path) if spec is CROSSINGS else df
         check_finite(frames[spec.name], spec, path)
         inputs[spec.name] = {"file": path.name, "sha256": file_sha256(path)}
+        check_unchanged(read)  # the hash names the version the table came from
         files[spec.name] = {"file": os.path.abspath(path), "sha256": inputs[spec.name]["sha256"]}
     return Study(crossings=frames["crossings"], gaps=frames.get("gaps"),
                  actions=frames.get("actions"), origin=_origin(folder), inputs=inputs,

@@ -165,8 +165,11 @@ def read_track_csv(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:
         raise SchemaError(f"not a readable CSV file: {exc}", path) from exc
     missing = [c for c in columns if c not in raw.columns]
     if missing:
+        found = ",".join(map(str, raw.columns))
+        if len(found) > 200:  # a header run into the data (line breaks lost): not a list
+            found = f"{found[:200]}... ({len(raw.columns)} columns, {len(found)} characters)"
         raise SchemaError(f"missing column(s) {', '.join(missing)}; expected "
-                          f"{','.join(columns)}, found {','.join(map(str, raw.columns))}", path)
+                          f"{','.join(columns)}, found {found}", path)
     out = {}
     for col in columns:
         limit, unit = _LIMITS.get(col, (None, ""))

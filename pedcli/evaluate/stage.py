@@ -14,7 +14,7 @@ from pedcli.errors import InputError, PedcliWarning
 from pedcli.evaluate.metrics import METRIC_KEYS, Evaluation, evaluate_futures, load_futures
 from pedcli.evaluate.plots import plot_error_by_state, plot_error_vs_horizon
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
-from pedcli.io.files import check_regular
+from pedcli.io.files import check_regular, check_unchanged, fingerprint
 from pedcli.io.jsonio import loads_strict, write_json
 from pedcli.io.outdir import check_out
 from pedcli.provenance import file_sha256, library_versions
@@ -97,11 +97,13 @@ def run_evaluate(predictions: str | Path, out_dir: str | Path,
     """
     pred = Path(predictions)
     check_out(out_dir, "evaluate", inputs=[pred])
-    fut = load_futures(pred)
     pred_file = pred / "predictions.parquet" if pred.is_dir() else pred
+    read = fingerprint([pred_file, pred_file.parent / "params.json"])  # the versions read
+    fut = load_futures(pred)
     params_path, params = _predict_params(pred)
     ev = evaluate_futures(fut, _history_from_params(params_path, params), max_horizon_s)
     pred_sha = file_sha256(pred_file)
+    check_unchanged(read)  # the hash names the version the futures came from
     inputs = {"predictions": {"file": os.path.abspath(pred_file), "sha256": pred_sha},
               "gap_model": _gap_model_from_params(params_path, params)}
     if ev.protocol["n_origins"] == 0:

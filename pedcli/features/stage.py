@@ -47,6 +47,7 @@ from pedcli.features.truth import (
     truth_block,
 )
 from pedcli.io.atomic import atomic_outputs, atomic_path
+from pedcli.io.files import check_unchanged, fingerprint
 from pedcli.io.jsonio import write_json
 from pedcli.io.outdir import check_out
 from pedcli.io.parquet import (
@@ -495,6 +496,7 @@ def run_features(tracks_dir: str | Path, out_dir: str | Path,
     """
     params = (params or FeatureParams()).check()
     check_out(out_dir, "features", inputs=[Path(tracks_dir)])
+    read = fingerprint(sorted(Path(tracks_dir).glob("*.parquet")))  # the versions read
     tasks, paths, truth = plan_tasks(Path(tracks_dir), params)
     if on_start:
         on_start(len(tasks))
@@ -520,4 +522,5 @@ def run_features(tracks_dir: str | Path, out_dir: str | Path,
                        for name, p in sorted(paths.items())},
             "versions": library_versions(),
         })
+        check_unchanged(read)  # the hashes name the versions the tables came from
     return FeaturesResult(Path(out_dir), report, files)

@@ -37,6 +37,7 @@ import io
 import json
 import math
 import re
+import warnings
 import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
@@ -46,7 +47,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from pedcli.errors import ModelError
+from pedcli.errors import ModelError, PedcliWarning
 from pedcli.gapmodel.cubic import CubicSVMProba, compile_cubic, probe_rows
 from pedcli.io.atomic import write_bytes_atomic
 
@@ -63,6 +64,17 @@ TRUSTED_TYPES: list[str] = [
 ]
 
 _FIXED_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
+
+# A gap model's schema.json is ~0.2 MB, its arrays well under 1 MB: members beyond these
+# sizes (as the zip's directory states them, before anything is decompressed) are refused,
+# so that a small file cannot expand to gigabytes in memory (a zip bomb).
+MAX_SCHEMA_BYTES = 32 * 2**20
+MAX_UNPACKED_BYTES = 256 * 2**20
+
+# The crossing-start distributions: values a pedestrian can have (a mean speed above the
+# fastest run, 12.5 m/s as in pedcli.io.motion, or a delay of hours is no model of people).
+MAX_SPEED_MPS = 12.5
+MAX_DELAY_S = 600.0
 
 
 @dataclass
@@ -192,6 +204,7 @@ def load_bundle(path: str | Path, computable: Sequence[str] | None = None) -> Ga
     if not p.is_file():
         raise ModelError("no such model file; expected gap_model.skops from `pedcli train`", p)
     data = p.read_bytes()
+    _check_zip(data, p)
     try:
         untrusted = sio.get_untrusted_types(data=data)
     except Exception as exc:  # not a zip, no schema.json, bad JSON ...
@@ -201,17 +214,87 @@ def load_bundle(path: str | Path, computable: Sequence[str] | None = None) -> Ga
         raise ModelError(
             "refusing to load: the file contains types pedcli does not trust: "
             f"{', '.join(unexpected)}", p)
-    try:
-        payload = sio.loads(data, trusted=TRUSTED_TYPES)
-    except Exception as exc:
-        raise ModelError(f"cannot load the skops model ({type(exc).__name__}: {exc})", p) from exc
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            payload = sio.loads(data, trusted=TRUSTED_TYPES)
+        except Exception as exc:
+            raise ModelError(f"cannot load the skops model ({type(exc).__name__}: {exc})",
+                             p) from exc
+    pickled_by = sorted({str(getattr(w.message, "original_sklearn_version", None)
+                             or "of unknown version")
+                         for w in caught
+                         if type(w.message).__name__ == "InconsistentVersionWarning"})
     bundle = _from_payload(payload, p)
     missing = [f for f in bundle.feature_names if f not in (computable or bundle.feature_names)]
     if missing and computable is not None:
         raise ModelError(
             f"the gap model uses {', '.join(missing)}, which cannot be computed here (only "
             f"{', '.join(computable)}); retrain it with --features among those", p)
+    _check_probe(bundle, p)
+    _warn_other_sklearn(bundle, pickled_by, p)
     return bundle
+
+
+def _check_zip(data: bytes, p: Path) -> None:
+    """Refuse, before anything is decompressed, a zip whose members would unpack to more
+    than a gap model holds (a zip bomb), or that is not a zip at all."""
+    try:
+        infos = zipfile.ZipFile(io.BytesIO(data)).infolist()
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
+        raise ModelError(f"not a skops model file ({type(exc).__name__}: {exc})", p) from exc
+    schema = next((i.file_size for i in infos if i.filename == "schema.json"), 0)
+    total = sum(i.file_size for i in infos)
+    if schema > MAX_SCHEMA_BYTES or total > MAX_UNPACKED_BYTES:
+        raise ModelError(
+            f"not a gap model pedcli wrote: its members unpack to {total / 2**20:.0f} MB "
+            f"(schema.json {schema / 2**20:.0f} MB; a gap model is under 1 MB); refusing to "
+            "decompress it", p)
+
+
+def _check_probe(bundle: GapModelBundle, p: Path) -> None:
+    """The pipeline's Platt probabilities on rows like its training rows: finite, in [0, 1]
+    (a damaged array member loads, then fails or gives NaN at every prediction)."""
+    try:
+        rows = probe_rows(bundle.training_summary, bundle.feature_names)
+    except (TypeError, ValueError, AttributeError):
+        rows = np.zeros((4, len(bundle.feature_names)))
+    # complete rows: a pipeline without an imputer is a model too (NaN is the caller's care)
+    rows = np.where(np.isfinite(rows), rows, 0.0)
+    try:
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            proba = np.asarray(bundle.pipeline.predict_proba(bundle.frame(rows)),
+                               dtype=np.float64)
+    except Exception as exc:  # the pipeline's own arrays do not fit together
+        raise ModelError("gap model pipeline fails on rows like its training rows "
+                         f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]}); the "
+                         "file is damaged: retrain with `pedcli train`", p) from exc
+    if proba.ndim != 2 or not np.isfinite(proba).all() or (proba < 0).any() \
+            or (proba > 1).any():
+        raise ModelError("gap model pipeline gives probabilities that are NaN, infinite or "
+                         "outside [0, 1] on rows like its training rows; the file is damaged: "
+                         "retrain with `pedcli train`", p)
+
+
+def _warn_other_sklearn(bundle: GapModelBundle, pickled_by: list[str], p: Path) -> None:
+    """One warning naming the file when the model was written by another scikit-learn:
+    its estimators may predict differently here (scikit-learn says so itself, in a warning
+    of several lines per estimator)."""
+    import sklearn
+
+    here = sklearn.__version__
+    recorded = bundle.library_versions.get("scikit-learn")
+    # the bundle's record may name a release line ("1.9" for 1.9.1): the same line is no other
+    line = recorded is not None and here.split(".")[:len(recorded.split("."))] == \
+        recorded.split(".")
+    other = sorted({*(v for v in pickled_by if v != here),
+                    *([recorded] if recorded and not line else [])})
+    if other:
+        warnings.warn(PedcliWarning(
+            f"{p}: gap model written by scikit-learn {', '.join(other)}, this is {here}: its "
+            "predictions may differ from the ones it was trained to give; retrain with "
+            "`pedcli train`"), stacklevel=3)
 
 
 def _from_payload(payload: Any, p: Path) -> GapModelBundle:
@@ -231,9 +314,29 @@ def _from_payload(payload: Any, p: Path) -> GapModelBundle:
     pipe = kwargs["pipeline"]
     if not hasattr(pipe, "predict_proba") or not hasattr(pipe, "classes_"):
         raise ModelError("gap model pipeline is not a fitted classifier with predict_proba", p)
+    classes = list(getattr(pipe, "classes_", []))
+    if len(classes) != 2 or not all(isinstance(c, (bool, np.bool_, int, np.integer))
+                                    and c in (0, 1) for c in classes):
+        shown = ", ".join(repr(c.item() if isinstance(c, np.generic) else c) for c in classes)
+        raise ModelError(f"gap model pipeline classes are [{shown}]; a gap model has two, "
+                         "False/True (or 0/1): rejected and accepted", p)
     feats = kwargs["feature_names"]
     if not isinstance(feats, list) or not all(isinstance(s, str) for s in feats):
         raise ModelError("gap model feature_names is not a list of column names", p)
+    if len(set(feats)) != len(feats):
+        raise ModelError("gap model feature_names names a column twice", p)
+    for key in ("protocol", "training_summary"):
+        if not isinstance(kwargs[key], dict):
+            raise ModelError(f"gap model {key} is not a mapping (found "
+                             f"{type(kwargs[key]).__name__})", p)
+    if not isinstance(kwargs["pedcli_version"], str):
+        raise ModelError("gap model pedcli_version is not text (found "
+                         f"{type(kwargs['pedcli_version']).__name__})", p)
+    versions = kwargs.get("library_versions", {})
+    if not isinstance(versions, dict) or not all(isinstance(k, str) and isinstance(v, str)
+                                                 for k, v in versions.items()):
+        raise ModelError("gap model library_versions is not a mapping of library names to "
+                         "version texts", p)
     n_in = getattr(pipe, "n_features_in_", len(feats))
     if n_in != len(feats):
         raise ModelError(
@@ -247,15 +350,29 @@ def _from_payload(payload: Any, p: Path) -> GapModelBundle:
                          f"not its feature_names {', '.join(feats)}", p)
     for key in ("decision_threshold", "accept_proba_threshold"):
         v = kwargs[key]
-        if not (isinstance(v, (int, float)) and math.isfinite(v)):
+        if not _finite(v):
             raise ModelError(f"gap model {key} is not a finite number: {v!r}", p)
     if not 0.0 < kwargs["accept_proba_threshold"] < 1.0:
         raise ModelError("gap model accept_proba_threshold is not a probability in (0, 1)", p)
-    for key in ("t_cross_rate_per_s", "t_cross_loc_s", "v_start_mean_mps", "v_start_sd_mps"):
+    # the crossing-start distributions: t_cross = loc + Exp(rate), v_start ~ N(mean, sd)
+    limits = {"t_cross_rate_per_s": (1.0 / MAX_DELAY_S, math.inf, "a rate per second, > 0"),
+              "t_cross_loc_s": (0.0, MAX_DELAY_S, f"a delay in [0, {MAX_DELAY_S:g}] s"),
+              "v_start_mean_mps": (0.0, MAX_SPEED_MPS, f"a speed in [0, {MAX_SPEED_MPS}] m/s"),
+              "v_start_sd_mps": (0.0, MAX_SPEED_MPS, f"a spread in [0, {MAX_SPEED_MPS}] m/s")}
+    for key, (lo, hi, what) in limits.items():
         v = kwargs.get(key)
-        if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v)):
+        if v is None:
+            continue
+        if not _finite(v):
             raise ModelError(f"gap model {key} is not a finite number: {v!r}", p)
+        if not lo <= v <= hi:
+            raise ModelError(f"gap model {key} is {v!r}; expected {what}", p)
     return GapModelBundle(**kwargs)
+
+
+def _finite(v: Any) -> bool:
+    """A finite real number (not a bool: ``True`` is an int to Python, not a threshold)."""
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def _plain(obj: Any) -> Any:

@@ -11,6 +11,7 @@ import json
 import os
 import shutil
 import tempfile
+import time
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
@@ -90,12 +91,14 @@ def atomic_outputs(out_dir: str | Path, stage: str | None = None) -> Iterator[Pa
     except OSError as exc:
         raise ParameterError(f"--out: cannot create the output folder ({exc.strerror})",
                              out_dir) from exc
+    with contextlib.suppress(OSError):  # without it the run still has its lock (an older
+        (staging / outdir.STARTED).write_text(str(time.time_ns()), encoding="ascii")  # run's)
     lock = _hold(staging)
     try:
         _refuse_concurrent_run(out, staging, out_dir)
         yield staging
         written = sorted(src.relative_to(staging).as_posix() for src in staging.rglob("*")
-                         if not src.is_dir())
+                         if not src.is_dir() and src.name != outdir.STARTED)
         out.mkdir(parents=True, exist_ok=True)
         _check_destinations(out, written, out_dir)
         _move_in(staging, out, written, stage, previous)
@@ -232,11 +235,45 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
+STALE_AFTER_S = 60.0  # an unlocked staging folder untouched this long is no live run's
+
+
 def remove_stale_staging(out_dir: Path) -> list[Path]:
-    """Remove staging folders of ``out_dir`` left by processes that no longer exist."""
+    """Remove staging folders of ``out_dir`` left by runs that no longer exist.
+
+    A folder nobody holds locked is stale when its pid is gone, when the process now
+    holding that pid started after the folder last changed (the pid was reused), or, on a
+    file system with locks, when it has not changed for :data:`STALE_AFTER_S` (a live run
+    locks its folder right after making it; the pid check alone never removed the folder of
+    a dead run whose pid came back)."""
     removed = []
     for p, pid in list(outdir.staging_folders(out_dir)):
-        if pid != os.getpid() and not _pid_alive(pid) and not outdir.locked(p):
+        if pid == os.getpid():
+            continue
+        state = outdir.lock_state(p)
+        if state == "locked":
+            continue
+        try:
+            changed = p.stat().st_mtime
+        except OSError:
+            continue
+        stale = (not _pid_alive(pid) or _started_after(pid, changed)
+                 or (state == "free" and time.time() - changed > STALE_AFTER_S))
+        if stale:
             shutil.rmtree(p, ignore_errors=True)
             removed.append(p)
     return removed
+
+
+def _started_after(pid: int, when: float) -> bool:
+    """The process ``pid`` started after ``when`` (epoch s), by Linux's /proc (False where
+    that cannot be read): its pid was free when ``when`` was."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        ticks = int(fields[19])  # starttime, in clock ticks since boot (field 22)
+        boot = next(int(line.split()[1]) for line in Path("/proc/stat").read_text().splitlines()
+                    if line.startswith("btime "))
+        start = boot + ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError, StopIteration):
+        return False
+    return start > when + 1.0  # btime is whole seconds

@@ -4,12 +4,18 @@ A named pipe (FIFO) blocks the reader until someone writes to it, a device such 
 ``/dev/zero`` or ``/dev/urandom`` never ends (a text reader fills the memory), a socket
 cannot be opened: none is a recording. :func:`check_regular` refuses them with one line
 before a reader opens them; a missing path or a folder is left to the caller's own message.
+
+A file replaced or rewritten while a stage reads it (a copy still running, another program
+saving over it) would give outputs of one version recorded with the SHA-256 of the other:
+:func:`fingerprint` before the reads and :func:`check_unchanged` after the hashes refuse it.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import stat
+from collections.abc import Iterable
 from pathlib import Path
 
 from pedcli.errors import InputError
@@ -54,3 +60,30 @@ def read_text(path: str | Path, shown: str | Path | None = None) -> str:
         raise InputError(f"line {line}: a byte-order mark (U+FEFF) inside the text (two files "
                          "joined?)", shown or path)
     return body
+
+
+Fingerprint = dict[str, tuple[int, int, int, int]]
+
+
+def fingerprint(paths: Iterable[str | Path]) -> Fingerprint:
+    """What identifies each file's version (device, inode, size, mtime in ns), taken before
+    a stage reads it: :func:`check_unchanged` then tells a file replaced (renamed over) or
+    rewritten while the stage read it. Paths that cannot be looked at are left out."""
+    out: Fingerprint = {}
+    for p in paths:
+        with contextlib.suppress(OSError, ValueError):
+            st = os.stat(p)
+            out[str(p)] = (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
+    return out
+
+
+def check_unchanged(before: Fingerprint) -> None:
+    """Raise :class:`InputError` naming the first file whose version changed since
+    :func:`fingerprint` (another program writing it while this stage read it: the outputs
+    would mix two versions, or name the SHA-256 of one and hold the data of the other)."""
+    now = fingerprint(before)
+    for p, key in before.items():
+        if now.get(p) != key:
+            raise InputError("changed while this run read it (another program writing or "
+                             "replacing it?); its outputs would mix two versions of it: run "
+                             "again once it is complete", p)

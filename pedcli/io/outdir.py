@@ -113,29 +113,57 @@ def staging_folders(out: Path) -> Iterator[tuple[Path, int]]:
 def locked(folder: Path) -> bool:
     """Whether a live process holds the staging folder's ``flock`` (atomic_outputs holds it
     while its run lasts; the kernel drops it with the process, however it ends)."""
+    return lock_state(folder) == "locked"
+
+
+def lock_state(folder: Path) -> str:
+    """``"locked"`` (a live process holds the folder's ``flock``), ``"free"`` (nobody does,
+    and the file system has locks) or ``"unknown"`` (it cannot be told: no such folder, or
+    a file system without ``flock``)."""
     try:
         fd = os.open(folder, os.O_RDONLY)
     except OSError:
-        return False
+        return "unknown"
     try:
         fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
     except BlockingIOError:
-        return True
+        return "locked"
     except OSError:
-        return False
+        return "unknown"
     finally:
         os.close(fd)
-    return False
+    return "free"
+
+
+STARTED = ".pedcli-started"  # in a staging folder: when its run made it (ns), then locked it
+
+
+def started_ns(folder: Path) -> int | None:
+    """When the run owning a staging folder made it (its :data:`STARTED` file), or None."""
+    try:
+        return int((folder / STARTED).read_text(encoding="ascii").strip())
+    except (OSError, ValueError):
+        return None
 
 
 def busy_staging(out: Path, skip: Path | None = None) -> str | None:
     """Why ``out`` cannot be written now: another run is writing it (its staging folder is
     locked); two runs moving files in at once would leave a mix of both. None when free.
-    Two runs started within the same moment may both be refused; neither writes."""
+
+    ``skip``: this run's own staging folder (made and locked): only a run that made its
+    folder first counts, by the time in its :data:`STARTED` file (then by name), so of two
+    runs started at the same moment exactly one goes on; a locked folder without that file
+    (an older pedcli) always counts."""
+    mine = (started_ns(skip), skip.name) if skip is not None else None
     for p, pid in staging_folders(out):
-        if p != skip and locked(p):
-            return (f"is being written by another pedcli run (pid {pid}; its staging folder "
-                    f"{p.name}); wait for it to finish or name another folder")
+        if p == skip or not locked(p):
+            continue
+        theirs = started_ns(p)
+        if mine is not None and mine[0] is not None and theirs is not None \
+                and (theirs, p.name) > (mine[0], mine[1]):
+            continue  # it started after this run: it is the one that gives way
+        return (f"is being written by another pedcli run (pid {pid}; its staging folder "
+                f"{p.name}); wait for it to finish or name another folder")
     return None
 
 

@@ -4,7 +4,9 @@ Each stage runs ``python -m pedcli <command>`` in its own process group, so a Ct
 terminal reaches it only through ``pedcli run`` (exactly one SIGINT). Its stderr is read
 line by line: streamed as it comes (``stream=True``, one stage at a time) or kept and handed
 back whole when it finishes (stages running side by side), so two stages' output never
-interleave; stdout is streamed or kept the same way.
+interleave; stdout is streamed or kept the same way. A stage's own error line
+(``pedcli: error: ...``) is neither streamed nor kept: the run's error repeats it
+(``stage 'x' failed: ...``), so a failed stage ends ``pedcli run`` with one line, not two.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from pedcli.pipeline.status import describe_outputs
 
 INTERRUPT_GRACE_S = 15.0
 _TAIL_LINES = 50
+_ERROR_PREFIXES = ("pedcli: error: ", "pedcli: internal error: ")
 
 
 @dataclass
@@ -81,7 +84,7 @@ class StageProcess:
         assert proc.stderr is not None
         for line in proc.stderr:
             run.tail.append(line.rstrip("\n"))
-            if self.quiet:
+            if self.quiet or line.startswith(_ERROR_PREFIXES):  # in run.error instead
                 continue
             if self.stream:
                 sys.stderr.write(line)

@@ -88,6 +88,13 @@ class InputFile:
     size_bytes: int
 
 
+def _unreadable(exc: OSError) -> None:
+    """A folder of the results that cannot be listed: its results would be left out without
+    a word (os.walk skips it), so it is refused, naming it."""
+    raise InputError(f"cannot read this folder of the results ({exc.strerror or exc}); its "
+                     "results would be left out of the report", exc.filename or "?") from exc
+
+
 def collect(results: list[Path], exclude: Path | None = None,
             simulated: Sequence[Path] = (), real: Sequence[Path] = ()) -> list[ResultDir]:
     """Every folder under ``results`` holding known result files: in the order the folders
@@ -114,7 +121,7 @@ def collect(results: list[Path], exclude: Path | None = None,
                                  p)
             _add(found, p.parent, p)
             continue
-        for dirpath, dirnames, filenames in os.walk(p):
+        for dirpath, dirnames, filenames in os.walk(p, onerror=_unreadable):
             d = Path(dirpath)
             dirnames[:] = sorted(n for n in dirnames if not n.startswith(".")
                                  and (excl is None or (d / n).resolve() != excl))
