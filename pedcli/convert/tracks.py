@@ -304,9 +304,12 @@ def _time_offset(ped: pd.DataFrame, veh: pd.DataFrame, key: str, spec_path: Path
     lo, hi = float(t.min()), float(t.max())
     first = ped["file"].iloc[int(np.argmin(ped["t_s"].to_numpy()))]
     if hi - lo > limit:
+        # named: the file of the time farthest from the session's median (the odd one out)
+        files = np.concatenate([ped["file"].to_numpy(object), veh["file"].to_numpy(object)])
+        odd = files[int(np.argmax(np.abs(t - np.median(t))))]
         raise SchemaError(f"{key}: times span {lo:.6g} .. {hi:.6g} s, more than a session "
                           f"holds ({limit:g} s): times in other units than seconds? (session "
-                          f"of {spec_path})", first)
+                          f"of {spec_path})", odd)
     offset = float(math.floor(lo))
     when = ""
     for scale, unit in ((1.0, ""), (1e3, " in milliseconds"), (1e6, " in microseconds")):

@@ -772,8 +772,10 @@ def special_cases(command: str) -> list[tuple[str, str, str]]:
         out += [("@stage", f"a stage failing: {n}", "pipeline") for n in STAGE_FAIL]
         out += [("@set", n, "pipeline") for n in SETS_RUN]
         out += [("@paper", n, "ok" if "(ok)" in n else "pipeline") for n in SETS_PAPER]
+        # the harness writes the pipeline file: a line break or ${x} in its paths is YAML's
+        # or the pipeline's own syntax there (refused, naming the file), not a name
         out += [("@names", f"inputs under a name with {n}", "names") for n in NAMES
-                if n not in ("a newline",)]
+                if n not in ("a newline", "a dollar and braces")]
     return out
 
 
@@ -925,7 +927,7 @@ def _perm(root: Path, case: Case, valid: Outcome
 
     argv = hostile.COMMANDS[case.command][1](root)
     out = root / "out"
-    first = Path(argv[2] if argv[0] == "convert" else argv[1])
+    first = next(Path(a) for a in argv if a.startswith(str(root)))  # the first path argument
     target = first if first.is_file() else next(
         (q for q in sorted(first.rglob("*")) if q.is_file() and not q.name.startswith(".")),
         first)
