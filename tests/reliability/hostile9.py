@@ -836,6 +836,9 @@ def check_special(inputs: Path, root: Path, case: Case, valid: Outcome
         outcome, named, previous = _perm(root, case, valid)
     elif kind == "@stale":
         outcome = _stale(root, case.command, out)
+        # the dead run's folder, removed: the one change beside --out a run may make
+        outcome.outside_changed = [k for k in outcome.outside_changed
+                                   if not k.startswith(".out.1.abcd1234.partial")]
     elif kind == "@stage":
         rel, data = STAGE_FAIL[name.removeprefix("a stage failing: ")]
         (root / rel).write_bytes(data)
