@@ -759,6 +759,22 @@ SETS_PAPER = {"--set seed=abc": ["seed=abc"], "--set seed=1.5": ["seed=1.5"],
               "--set participants=true": ["participants=true"]}
 STALE = ("a dead run's staging folder whose pid is now a live process",)
 
+# cases that still break a rule after round 9, each left to the module's owner or documented
+# (docs/reliability.md, round 9): the sample test leaves them out
+OPEN = frozenset({
+    # pedcli/gapmodel/models.py parse_models de-duplicates --models (perf)
+    "train-csv:@args:--models logreg,logreg", "train-csv:@args:--models 'logreg, logreg'",
+    "train-csv:@args:--models logreg,,",
+    # pedcli/gapmodel/stage.py hashes the gaps table apart from reading it (perf)
+    "train-parquet:gaps/gaps.parquet:replaced by a shorter version at its second open "
+    "(renamed over)",
+    "train-parquet:gaps/gaps.parquet:rewritten in place at its second open (same inode)",
+    # cli/simulate.py: --format is free text, so `run --dry-run` cannot refuse csvx (lead)
+    "run:@paper:--set sim.format=csvx",
+    # a warning printed before a refusal: two lines (docs/reliability.md, Not covered)
+    "convert-tracks:tracks-src/ped.csv:a 16 MB line (the file without line breaks)",
+})
+
 
 def special_cases(command: str) -> list[tuple[str, str, str]]:
     """(target, mutation, family) of the cases of ``command`` that damage no file."""
@@ -874,9 +890,14 @@ def check_special(inputs: Path, root: Path, case: Case, valid: Outcome
 def _without_root(files: dict[str, bytes], root: Path) -> dict[str, Any]:
     """The outputs as :func:`hostile._comparable` has them, Parquet tables as rows with
     ``root`` in their texts replaced (a sessions table names its source files)."""
+    import html
+
     from tests.reliability import hostile
 
+    quoted = json.dumps(str(root))[1:-1].encode()  # as a JSON file has it (\t, \u00e9)
+    escaped = html.escape(str(root)).encode()  # as report.html has it (&#x27;, &quot;)
     out = hostile._comparable({k: v.replace(str(root).encode(), b"<root>")
+                               .replace(quoted, b"<root>").replace(escaped, b"<root>")
                                for k, v in files.items()})
     for k, raw in files.items():
         if k.endswith(".parquet"):
@@ -884,6 +905,13 @@ def _without_root(files: dict[str, bytes], root: Path) -> dict[str, Any]:
                 rows = pq.read_table(io.BytesIO(raw)).to_pylist()
                 out[k] = [{c: v.replace(str(root), "<root>") if isinstance(v, str) else v
                            for c, v in r.items()} for r in rows]
+        elif k.endswith(".skops"):  # a zip: its members (the model names its gaps table)
+            with contextlib.suppress(zipfile.BadZipFile, OSError):
+                z = zipfile.ZipFile(io.BytesIO(raw))
+                twice = json.dumps(quoted.decode())[1:-1].encode()  # a JSON text in JSON
+                out[k] = {n: z.read(n).replace(str(root).encode(), b"<root>")
+                          .replace(twice, b"<root>").replace(quoted, b"<root>")
+                          for n in z.namelist()}
     return out
 
 

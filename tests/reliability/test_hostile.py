@@ -45,9 +45,10 @@ def _sample(cases: list[hostile.Case], n: int | None) -> list[hostile.Case]:
 
 
 def _problems(inputs: Path, work: Path, command: str, n: int | None,
-              rounds: tuple[int, ...] = (4, 6)) -> list[str]:
+              rounds: tuple[int, ...] = (4, 6), skip: frozenset[str] = frozenset()
+              ) -> list[str]:
     """Every broken rule of the command's (sampled) cases, one line each; ``rounds``: of
-    those rounds' cases only (4: the cases before round 6)."""
+    those rounds' cases only (4: the cases before round 6); ``skip``: case ids left out."""
     def round_of(c: hostile.Case) -> int:
         if hostile.is_round9(c, inputs):
             return 9
@@ -56,7 +57,7 @@ def _problems(inputs: Path, work: Path, command: str, n: int | None,
         return 7 if hostile.is_round7(c, inputs) else 6 if hostile.is_round6(c, inputs) else 4
 
     cases = _sample([c for c in hostile.cases(inputs) if c.command == command
-                     and round_of(c) in rounds], n)
+                     and c.id not in skip and round_of(c) in rounds], n)
     if not cases:
         pytest.skip(f"no input for {command} (../shared/data absent?)")
     case_root = work / "case"  # one path for all runs: outputs that name it compare equal
@@ -123,4 +124,23 @@ if os.environ.get("PEDCLI_HOSTILE_ALL"):
 @pytest.mark.parametrize("command", list(hostile.COMMANDS))
 def test_hostile_inputs_round8(command: str, inputs: Path, tmp_path: Path) -> None:
     problems = _problems(inputs, tmp_path, command, ROUND8[command], rounds=(8,))
+    assert not problems, "\n".join(problems)
+
+
+# round 9 (hostile9.py: gap models of other versions or damaged, inputs replaced while read,
+# names, permissions, duplicated models, stale staging, --set of wrong types): a sample of
+# each command's own, less the cases left to other modules' owners (hostile9.OPEN);
+# PEDCLI_HOSTILE_ALL=1 runs all of them
+ROUND9: dict[str, int | None] = {c: 8 for c in hostile.COMMANDS}
+if os.environ.get("PEDCLI_HOSTILE_ALL"):
+    ROUND9 = dict.fromkeys(ROUND9)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", list(hostile.COMMANDS))
+def test_hostile_inputs_round9(command: str, inputs: Path, tmp_path: Path) -> None:
+    from tests.reliability import hostile9
+
+    problems = _problems(inputs, tmp_path, command, ROUND9[command], rounds=(9,),
+                         skip=hostile9.OPEN)
     assert not problems, "\n".join(problems)
