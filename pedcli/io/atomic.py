@@ -91,10 +91,11 @@ def atomic_outputs(out_dir: str | Path, stage: str | None = None) -> Iterator[Pa
     except OSError as exc:
         raise ParameterError(f"--out: cannot create the output folder ({exc.strerror})",
                              out_dir) from exc
-    with contextlib.suppress(OSError):  # without it the run still has its lock (an older
-        (staging / outdir.STARTED).write_text(str(time.time_ns()), encoding="ascii")  # run's)
-    lock = _hold(staging)
-    try:
+    lock = None
+    try:  # from here on the staging folder goes, however the block ends (Ctrl-C included)
+        with contextlib.suppress(OSError):  # without it the run still has its lock (as an
+            (staging / outdir.STARTED).write_text(str(time.time_ns()), encoding="ascii")
+        lock = _hold(staging)  # older pedcli's run)
         _refuse_concurrent_run(out, staging, out_dir)
         yield staging
         written = sorted(src.relative_to(staging).as_posix() for src in staging.rglob("*")
