@@ -240,8 +240,9 @@ def fit_precomputed(svc: SVC, K: np.ndarray, y: np.ndarray, direct: bool = True,
     (:func:`_cubic_kernel`'s is; checked once per kernel by the caller). ``weights``: a memo
     of ``compute_class_weight`` for these labels by ``repr(class_weight)`` (1.7 ms for
     "balanced"; one fold's grid points share it). ``direct=False``: ``SVC.fit`` itself (the
-    tests compare both: the same bits). Raises ValueError where ``SVC.fit`` would (one
-    class, non-finite solution).
+    tests compare both: the same bits). The binding is private: if it takes other arguments
+    or returns other values (another scikit-learn), ``SVC.fit`` does the fit. Raises
+    ValueError where ``SVC.fit`` would (one class, non-finite solution).
     """
     if not direct or _libsvm is None:
         svc.fit(K, y)
@@ -256,12 +257,18 @@ def fit_precomputed(svc: SVC, K: np.ndarray, y: np.ndarray, direct: bool = True,
         memo[key] = compute_class_weight(svc.class_weight, classes=classes, y=y)
     seed = check_random_state(svc.random_state).randint(np.iinfo("i").max)
     _libsvm.set_verbosity_wrap(svc.verbose)
-    support, _, _, dual, intercept, _, _, status, _ = _libsvm.fit(
-        K, np.asarray(y_index, dtype=np.float64, order="C"), svm_type=0,
-        sample_weight=np.empty(0, dtype=np.float64), class_weight=memo[key],
-        kernel="precomputed", C=svc.C, nu=svc.nu, probability=False, degree=svc.degree,
-        shrinking=svc.shrinking, tol=svc.tol, cache_size=svc.cache_size, coef0=svc.coef0,
-        gamma=0.0, epsilon=svc.epsilon, max_iter=svc.max_iter, random_seed=seed)
+    try:
+        out = _libsvm.fit(
+            K, np.asarray(y_index, dtype=np.float64, order="C"), svm_type=0,
+            sample_weight=np.empty(0, dtype=np.float64), class_weight=memo[key],
+            kernel="precomputed", C=svc.C, nu=svc.nu, probability=False, degree=svc.degree,
+            shrinking=svc.shrinking, tol=svc.tol, cache_size=svc.cache_size, coef0=svc.coef0,
+            gamma=0.0, epsilon=svc.epsilon, max_iter=svc.max_iter, random_seed=seed)
+    except TypeError:  # a scikit-learn whose private binding takes other arguments
+        out = None
+    if not isinstance(out, tuple) or len(out) != 9:  # ... or returns other values
+        return fit_precomputed(svc, K, y, direct=False)
+    support, _, _, dual, intercept, _, _, status, _ = out
     if status == 1:  # SVC._warn_from_fit_status
         warnings.warn(f"Solver terminated early (max_iter={svc.max_iter}).  Consider "
                       "pre-processing your data with StandardScaler or MinMaxScaler.",

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -286,3 +288,29 @@ def test_grid_search_chooses_as_gridsearchcv_does():
     Z = svm.fit_front(X).transform(X)  # the preprocessing is fitted once per training part
     ref = GridSearchCV(svm.make_svc(), grid, scoring="f1", cv=folds).fit(Z, y)
     assert fit.params == {**svm.SVC_DEFAULT_PARAMS, **ref.best_params_}
+
+
+def test_direct_libsvm_falls_back_to_svc_fit_when_the_private_binding_changes(monkeypatch):
+    """scikit-learn's libsvm binding is private: one that takes other arguments (TypeError)
+    or returns other values makes the fit go through SVC.fit, with the same results."""
+    from sklearn.model_selection import StratifiedKFold
+
+    from pedcli.gapmodel import svm
+
+    X, y, _ = _xyg(120)
+    Z = svm.fit_front(X).transform(X)
+    folds = svm.prepare_folds(Z, y, list(StratifiedKFold(3, shuffle=True,
+                                                         random_state=2).split(Z, y)))
+    points = svm.candidates()[:6]
+    plain, _ = _scored(points, folds, len(y), direct=False)
+
+    def takes_other_arguments(*args, **kwargs):
+        raise TypeError("fit() got an unexpected keyword argument 'svm_type'")
+
+    for fake in (takes_other_arguments, lambda *a, **k: (1, 2, 3)):
+        # a stand-in for pedcli's reference only: SVC.fit keeps the real binding
+        binding = SimpleNamespace(fit=fake, set_verbosity_wrap=lambda verbose: None)
+        monkeypatch.setattr(svm, "_libsvm", binding)
+        got, _ = _scored(points, folds, len(y), direct=True)
+        for (f1_a, oof_a), (f1_b, oof_b) in zip(plain, got, strict=True):
+            assert f1_a == f1_b and np.array_equal(oof_a, oof_b)
