@@ -119,10 +119,16 @@ def parse_models(text: str | list[str] | None) -> list[str]:
     if text is None:
         return list(MODEL_NAMES)
     items = text.split(",") if isinstance(text, str) else list(text)
-    names = [s.strip() for s in items if s.strip()]
+    names = [s.strip() for s in items]
+    if any(not n for n in names) and any(names):
+        raise ParameterError(f"--models: an empty name in {','.join(names)!r}")
+    names = [n for n in names if n]
     bad = [n for n in names if n not in MODEL_NAMES]
     if bad or not names:
         raise ParameterError(
             f"--models: unknown model(s) {', '.join(bad) or '(none given)'}; "
             f"choose from {', '.join(MODEL_NAMES)}")
-    return list(dict.fromkeys(names))
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ParameterError(f"--models: {', '.join(twice)} given twice")
+    return names

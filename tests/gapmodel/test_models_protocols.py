@@ -89,6 +89,13 @@ def test_parse_models():
     assert parse_models(None) == list(MODEL_NAMES)
     with pytest.raises(ParameterError, match=r"unknown model.*tree"):
         parse_models("svm,tree")
+    for twice in ("logreg,logreg", "logreg, logreg", ["svm", "cpd", "svm"]):
+        with pytest.raises(ParameterError, match="given twice"):
+            parse_models(twice)
+    with pytest.raises(ParameterError, match="an empty name"):
+        parse_models("logreg,,")
+    with pytest.raises(ParameterError, match="none given"):
+        parse_models("")
 
 
 def test_random_split_is_stratified_and_seeded():

@@ -762,9 +762,6 @@ STALE = ("a dead run's staging folder whose pid is now a live process",)
 # cases that still break a rule after round 9, each left to the module's owner or documented
 # (docs/reliability.md, round 9): the sample test leaves them out
 OPEN = frozenset({
-    # pedcli/gapmodel/models.py parse_models de-duplicates --models (perf)
-    "train-csv:@args:--models logreg,logreg", "train-csv:@args:--models 'logreg, logreg'",
-    "train-csv:@args:--models logreg,,",
     # pedcli/gapmodel/stage.py hashes the gaps table apart from reading it (perf)
     "train-parquet:gaps/gaps.parquet:replaced by a shorter version at its second open "
     "(renamed over)",
