@@ -33,7 +33,6 @@ folder of a dead run is left).
 from __future__ import annotations
 
 import contextlib
-import csv
 import ctypes
 import io
 import json
@@ -47,6 +46,8 @@ from typing import TYPE_CHECKING, Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
+
+from tests.reliability.hostile7 import _csv_rows, _csv_write
 
 if TYPE_CHECKING:
     from tests.reliability.hostile import Case, Outcome
@@ -118,10 +119,10 @@ def long_line9(fmt: str) -> dict[str, tuple[str, Mutate]]:
     big = 16 * 2**20
 
     def csv_cell(p: Path) -> None:
-        h, b = _rows(p)
+        h, b = _csv_rows(p)
         if b:
             b[len(b) // 2][-1] = "7" * big
-        _write(p, h, b)
+        _csv_write(p, h, b)
 
     def json_leaf(p: Path) -> None:
         doc = json.loads(p.read_text(encoding="utf-8"))
@@ -140,17 +141,6 @@ def long_line9(fmt: str) -> dict[str, tuple[str, Mutate]]:
 
 
 # ---------------------------------------------------------------- CSV / Parquet values
-def _rows(p: Path) -> tuple[list[str], list[list[str]]]:
-    rows = list(csv.reader(io.StringIO(p.read_text(encoding="utf-8"))))
-    return rows[0], rows[1:]
-
-
-def _write(p: Path, h: list[str], b: list[list[str]]) -> None:
-    buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerows([h, *b])
-    p.write_text(buf.getvalue(), encoding="utf-8")
-
-
 def _is_num(cells: list[str]) -> bool:
     try:
         [float(c) for c in cells if c != ""]
@@ -164,17 +154,17 @@ def _is_int(cells: list[str]) -> bool:
 
 
 def csv_values9(p: Path) -> dict[str, tuple[str, Mutate]]:
-    h, b = _rows(p)
+    h, b = _csv_rows(p)
     if not b:
         return {}
     cols = [i for i in range(len(h)) if _is_num([r[i] for r in b if i < len(r)])][:5]
 
     def cell(i: int, row: int, value: str) -> Mutate:
         def apply(q: Path) -> None:
-            hh, bb = _rows(q)
+            hh, bb = _csv_rows(q)
             if i < len(bb[row]):
                 bb[row][i] = value
-            _write(q, hh, bb)
+            _csv_write(q, hh, bb)
         return apply
     out: dict[str, tuple[str, Mutate]] = {}
     for i in cols:
@@ -195,8 +185,8 @@ def csv_values9(p: Path) -> dict[str, tuple[str, Mutate]]:
 def _time_edits_csv(t: int) -> dict[str, tuple[str, Mutate]]:
     def edit(fn: Callable[[list[list[str]]], list[list[str]]]) -> Mutate:
         def apply(q: Path) -> None:
-            hh, bb = _rows(q)
-            _write(q, hh, fn(bb))
+            hh, bb = _csv_rows(q)
+            _csv_write(q, hh, fn(bb))
         return apply
 
     def swap(b: list[list[str]]) -> list[list[str]]:
