@@ -46,12 +46,13 @@ from pedcli.gapmodel.ranking import PAPER_FULL_F1, feature_ranking
 from pedcli.gapmodel.svm import SVC_GRID, SVM_PREPROCESSING, THRESHOLD_RULE, threshold_proba
 from pedcli.gapmodel.tasks import Evaluation, EvaluationJob, evaluate
 from pedcli.io.atomic import atomic_outputs, write_bytes_atomic, write_text_atomic
+from pedcli.io.files import check_unchanged, fingerprint
 from pedcli.io.jsonio import write_json
 from pedcli.io.outdir import check_out
 from pedcli.parallel import SideProcess, TaskPool
 from pedcli.provenance import file_sha256, library_versions
 from pedcli.results import ClassifierMetrics, FeatureRanking
-from pedcli.tables import GAP_FEATURES
+from pedcli.tables import GAP_FEATURES, GAPS
 
 OnStep = Callable[[int, int, str], None]  # (done, total, description)
 
@@ -136,7 +137,12 @@ def _train(config: TrainConfig, names: list[str], pool: TaskPool,
     notes: list[str] = []
     if "svm" not in parse_models(config.models):
         notes.append("svm added to --models: the saved model and the feature ranking use it")
+    # the version read is the version hashed: fingerprinted before the read, hashed right
+    # after it (a table replaced later does not matter: the model is trained on this one)
+    read = fingerprint(_gaps_files(config.gaps))
     data = load_gaps(config.gaps, config.features, causal_wait=config.causal_wait)
+    sha256 = file_sha256(data.path)
+    check_unchanged(read)
     notes.extend(_data_notes(data))
     groups = data.split_groups(protocol.split)
     splits = make_splits(data.y, groups, protocol)
@@ -172,7 +178,7 @@ def _train(config: TrainConfig, names: list[str], pool: TaskPool,
     proto = _protocol_dict(protocol, data, splits, names, ev.svm_fits, ev.final, grid)
     bundle = _make_bundle(ev.final, data, proto, notes)
     files = _write_outputs(Path(config.out_dir), proto, metrics, ev, ranking,
-                           _params(config, data, names, notes), figure[0],
+                           _params(config, data, sha256, names, notes), figure[0],
                            lambda path: pool.submit_side(save_bundle, bundle, path))
     return TrainResult(out_dir=Path(config.out_dir), protocol=proto, metrics=metrics,
                        ranking=ranking, svm_params=dict(ev.final.params), bundle=bundle,
@@ -420,13 +426,20 @@ def _write_ranking(stage: Path, proto: dict[str, Any], ranking: list[dict[str, A
     return ["feature_ranking.json", "feature_ranking.csv"]
 
 
-def _params(config: TrainConfig, data: GapsData, names: list[str],
+def _gaps_files(gaps: str | Path) -> list[Path]:
+    """The file :func:`load_gaps` reads for ``gaps`` (a table, or a folder holding
+    gaps.parquet), to fingerprint before it reads it."""
+    p = Path(gaps)
+    return [p / f"{GAPS.name}.parquet"] if p.is_dir() else [p]
+
+
+def _params(config: TrainConfig, data: GapsData, sha256: str, names: list[str],
             notes: list[str]) -> dict[str, Any]:
     protocol = config.protocol
     return {
         "stage": "train",
         "input": str(data.path),
-        "input_sha256": file_sha256(data.path),
+        "input_sha256": sha256,
         "split": protocol.split, "seed": protocol.seed, "test_size": protocol.test_size,
         "repeats": protocol.repeats, "folds": protocol.folds,
         "models": names, "features": list(data.feature_names),

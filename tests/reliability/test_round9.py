@@ -209,12 +209,14 @@ def test_a_file_replaced_after_it_was_read_is_refused(tmp_path: Path) -> None:
         check_unchanged(read)
 
 
-@pytest.mark.parametrize("command", ["features", "evaluate", "compare"])
+@pytest.mark.parametrize("command", ["features", "evaluate", "compare", "train-parquet",
+                                     "train-csv"])
 def test_an_input_replaced_while_the_stage_reads_it_is_refused(
         command: str, tmp_path: Path, tmp_path_factory: pytest.TempPathFactory) -> None:
     """The features, evaluate and compare outputs held one version's data and the other's
     SHA-256 when the input was renamed over (or rewritten in place) after its first open
-    (measured: the round-9 cases on main 7e583ad)."""
+    (measured: the round-9 cases on main 7e583ad); train's too until session 13 (it hashed
+    the gaps table apart from reading it: round 9's open case, on main 7c95e2f)."""
     from tests.reliability import hostile
 
     inputs = _hostile_inputs(tmp_path_factory)
