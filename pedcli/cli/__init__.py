@@ -18,7 +18,7 @@ from typing import Any
 import typer
 
 from pedcli.cli.app import STATE, app
-from pedcli.cli.common import warn
+from pedcli.cli.common import deferred_warnings, take_warnings, warn
 from pedcli.errors import PedcliError, PedcliWarning
 
 # Each command module registers its command with `app` when imported. A run imports the module
@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> None:
     args = list(sys.argv[1:] if argv is None else argv)
     STATE["debug"] = "--debug" in args
     register_commands(args)
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), deferred_warnings():
         warnings.simplefilter("always", PedcliWarning)
         warnings.showwarning = _show_warning
         _dispatch(args)
@@ -74,7 +74,7 @@ def _dispatch(args: list[str]) -> None:
         if STATE["debug"]:
             traceback.print_exc()
         text = f"{shown_path(exc.path)}: {exc.message}" if exc.path else str(exc)
-        print(f"pedcli: error: {_one_line(text)}", file=sys.stderr)
+        print(f"pedcli: error: {_one_line(_with_warnings(text))}", file=sys.stderr)
         sys.exit(exc.exit_code)
     except (typer.Abort, KeyboardInterrupt):
         print("pedcli: interrupted", file=sys.stderr)
@@ -87,7 +87,8 @@ def _dispatch(args: list[str]) -> None:
         if STATE["debug"]:
             traceback.print_exc()
         where = f"{shown_path(str(exc.filename))}: " if exc.filename else ""
-        print(f"pedcli: error: {_one_line(f'{where}{exc.strerror or exc}')}", file=sys.stderr)
+        text = _with_warnings(f"{where}{exc.strerror or exc}")
+        print(f"pedcli: error: {_one_line(text)}", file=sys.stderr)
         sys.exit(2)
     except Exception as exc:
         if hasattr(exc, "show") and hasattr(exc, "exit_code"):  # click usage/parameter errors
@@ -98,6 +99,16 @@ def _dispatch(args: list[str]) -> None:
         print(f"pedcli: internal error: {type(exc).__name__}: {_one_line(str(exc))} "
               "(rerun with --debug for the traceback)", file=sys.stderr)
         sys.exit(70)
+
+
+def _with_warnings(text: str) -> str:
+    """An error line ``text`` with the warnings the command gave before it (kept by
+    :func:`pedcli.cli.common.deferred_warnings`): the refusal stays one line and the
+    warnings, often its cause (a file without line ends, then no samples), are not lost."""
+    before = take_warnings()
+    if not before:
+        return text
+    return f"{text} (warned before: {'; '.join(before)})"
 
 
 def shown_path(path: str) -> str:

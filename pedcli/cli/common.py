@@ -59,12 +59,41 @@ def progress_bar(quiet: bool) -> Any:
         yield prog
 
 
+_DEFERRED: list[list[str]] = []  # while a command runs: its warnings, printed when it ends
+
+
 def warn(message: str, quiet: bool = False) -> None:
-    """One warning line on stderr."""
+    """One warning line on stderr; while a command runs (:func:`deferred_warnings`) the line
+    is kept and printed when the command ends."""
     if not quiet:
         line = " ".join(message.splitlines())
+        if _DEFERRED:
+            _DEFERRED[-1].append(line)
+            return
         err_console.print(Text.assemble(("warning:", "yellow"), " ", line), highlight=False,
                           soft_wrap=True)
+
+
+@contextmanager
+def deferred_warnings() -> Any:
+    """Keep the ``warning:`` lines of a command until it ends, so that a refusal after a
+    warning (a file repaired, then refused) is one line: the command's error takes the
+    warnings (:func:`take_warnings`); those left are printed as ``warning:`` lines when the
+    block ends, whatever ends it."""
+    _DEFERRED.append([])
+    try:
+        yield
+    finally:
+        for line in _DEFERRED.pop():
+            warn(line)
+
+
+def take_warnings() -> list[str]:
+    """The warnings kept so far by :func:`deferred_warnings` (they will not be printed)."""
+    if not _DEFERRED:
+        return []
+    taken, _DEFERRED[-1][:] = list(_DEFERRED[-1]), []
+    return taken
 
 
 def render_table(title: str, columns: Sequence[str], rows: Iterable[Sequence[Any]],

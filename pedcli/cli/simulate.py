@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from enum import StrEnum
 from pathlib import Path
 
 import typer
@@ -10,6 +11,14 @@ from pedcli.cli.app import app
 from pedcli.cli.common import bounded, console, progress_bar, render_table
 from pedcli.cli.jsonout import JSON_HELP, emit_json
 from pedcli.simulate.scenario import CONDITIONS
+
+
+class LogFormat(StrEnum):
+    """``--format``: a choice, so a wrong value is refused while parsing (also by ``pedcli
+    run --dry-run``, which parses every stage's command line)."""
+
+    mcap = "mcap"
+    csv = "csv"
 
 
 @app.command("simulate")
@@ -21,8 +30,9 @@ def simulate_cmd(
                              callback=bounded("--seed"),
                              help="Study seed (same seed: byte-identical logs)."),
     out: Path = typer.Option(..., "--out", help="Output folder for the sessions."),
-    fmt: str = typer.Option("mcap", "--format", help="mcap (one file per session) or csv "
-                            "(one folder per session)."),
+    fmt: LogFormat = typer.Option(LogFormat.mcap, "--format",
+                                  help="mcap (one file per session) or csv "
+                                  "(one folder per session)."),
     conditions: list[str] = typer.Option(list(CONDITIONS), "--conditions",
                                          help="Driving behaviours to simulate (repeatable)."),
     crossings: int | None = typer.Option(None, "--crossings", callback=bounded("--crossings"),
@@ -53,7 +63,7 @@ def simulate_cmd(
     n = len(study_specs(participants, seed, conditions, **options))
     with progress_bar(quiet) as prog:
         task = prog.add_task("simulate", total=n)
-        record = simulate_study(participants, seed, out, fmt=fmt, conditions=conditions,
+        record = simulate_study(participants, seed, out, fmt=fmt.value, conditions=conditions,
                                 workers=workers, on_done=lambda _i: prog.advance(task),
                                 **options)
     if as_json:

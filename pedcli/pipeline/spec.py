@@ -41,7 +41,7 @@ import yaml
 from pedcli.errors import PedcliWarning, PipelineError
 from pedcli.io import outdir
 from pedcli.io.csv_reader import damage_note
-from pedcli.io.files import check_regular, read_text
+from pedcli.io.files import check_regular, read_text, special_file
 from pedcli.pipeline.format import NAME_PATTERN, VAR_PATTERN, check_document
 from pedcli.pipeline.outputs import COMMAND_OUTPUTS, command_outputs
 
@@ -550,6 +550,13 @@ def _link(drafts: list[_Draft], root: Path, work: Path, path: Path) -> dict[str,
                 if not found:
                     raise PipelineError(f"{key}: the folder {raw!r} holds no files", path)
                 fdeps += found
+            elif (what := special_file(dep)) is not None:
+                raise PipelineError(f"{key}: {raw!r} is {what}, not a file or folder; a "
+                                    "stage reads files (a pipe can block for ever, a device "
+                                    "may never end)", path)
+            elif os.path.islink(dep):
+                raise PipelineError(f"{key}: {raw!r} is a broken symbolic link (its target "
+                                    "does not exist) and no stage writes it", path)
             else:
                 raise PipelineError(f"{key}: {raw!r} does not exist and no stage writes it",
                                     path)

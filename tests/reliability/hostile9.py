@@ -751,16 +751,7 @@ STALE = ("a dead run's staging folder whose pid is now a live process",)
 
 # cases that still break a rule after round 9, each left to the module's owner or documented
 # (docs/reliability.md, round 9): the sample test leaves them out
-OPEN = frozenset({
-    # pedcli/gapmodel/stage.py hashes the gaps table apart from reading it (perf)
-    "train-parquet:gaps/gaps.parquet:replaced by a shorter version at its second open "
-    "(renamed over)",
-    "train-parquet:gaps/gaps.parquet:rewritten in place at its second open (same inode)",
-    # cli/simulate.py: --format is free text, so `run --dry-run` cannot refuse csvx (lead)
-    "run:@paper:--set sim.format=csvx",
-    # a warning printed before a refusal: two lines (docs/reliability.md, Not covered)
-    "convert-tracks:tracks-src/ped.csv:a 16 MB line (the file without line breaks)",
-})
+OPEN: frozenset[str] = frozenset()  # none since session 13 (main 7c95e2f had four)
 
 
 def special_cases(command: str) -> list[tuple[str, str, str]]:
