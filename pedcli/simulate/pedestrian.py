@@ -142,7 +142,10 @@ class Leg:
         return self.length - self.s
 
     def position(self) -> tuple[float, float]:
-        s = self.s
+        return self.position_at(self.s)
+
+    def position_at(self, s: float) -> tuple[float, float]:
+        """The point ``s`` metres along the leg (clamped to its ends)."""
         for i in range(1, len(self.cum)):
             if s <= self.cum[i] or i == len(self.cum) - 1:
                 seg = self.cum[i] - self.cum[i - 1]

@@ -111,10 +111,11 @@ def session_rngs(seed: int, participant: int, condition: str) -> tuple[np.random
     """Independent generators: participant traits (shared by the participant's sessions),
     and per session: traffic, pedestrian/decisions, gaze, sensors, the session intercept,
     aborted attempts (the sixth child: the first five are those of a five-child spawn, so
-    sessions without an abort are what they were before aborts existed)."""
+    sessions without an abort are what they were before aborts existed), the early
+    decisions of approaching pedestrians (the seventh)."""
     traits = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(participant, 0)))
     ss = np.random.SeedSequence(seed, spawn_key=(participant, 1 + CONDITION_INDEX[condition]))
-    return (traits, *[np.random.default_rng(s) for s in ss.spawn(6)])
+    return (traits, *[np.random.default_rng(s) for s in ss.spawn(7)])
 
 
 class SessionRun:
@@ -131,7 +132,7 @@ class SessionRun:
         self.spec, self.params = spec, params
         self.model = LatentModel.from_params(params, spec.condition)
         (r_traits, r_traffic, self.rng, r_gaze, self.sensor_rng, r_session,
-         r_abort) = session_rngs(spec.seed, spec.participant, spec.condition)
+         r_abort, self.steer_rng) = session_rngs(spec.seed, spec.participant, spec.condition)
         self.traits = ped.draw_traits(r_traits, params)
         # the session's intercept: the participant's, at this condition's spread, plus the
         # session's own deviation
@@ -225,14 +226,16 @@ class SessionRun:
     def _anticipate(self, t: float) -> None:
         """A waiting pedestrian decides on the coming gap ``lead_s`` before it opens (when
         the vehicle about to pass is that close); accepting, they may creep up to the kerb
-        (``waiting.creep_prob``)."""
+        (``waiting.creep_prob``). An approaching pedestrian still walking when that vehicle
+        passes decides the same way (:meth:`_anticipate_approach`)."""
         w = self.walker
+        if w.state == "approach" and w.pending is None and w.decides(t):
+            self._anticipate_approach(t)
+            return
         if w.state != "wait" or w.pending is not None or w.sway is None or not w.decides(t):
             return
         xp, yp = w.position()
-        moving = float(w.pp["hurry_min_vehicle_speed_mps"])  # slower: standing, not coming
-        up = sorted((v for v in self.fleet.vehicles if v.x < xp and v.v > moving),
-                    key=lambda v: xp - v.x)
+        up = self._coming(xp)
         if len(up) < 2 or (w.anticipated is not None and w.anticipated[0] == up[0].vid):
             return
         tau = (xp - up[0].x) / up[0].v
@@ -245,6 +248,43 @@ class SessionRun:
         w.draw_lead()
         if accept and float(self.rng.random()) < float(w.pp["waiting"]["creep_prob"]):
             w.sway.creep()
+
+    def _coming(self, xp: float) -> list[Vehicle]:
+        """The vehicles still to pass ``xp`` and moving, nearest first."""
+        moving = float(self.walker.pp["hurry_min_vehicle_speed_mps"])  # slower: standing
+        return sorted((v for v in self.fleet.vehicles if v.x < xp and v.v > moving),
+                      key=lambda v: xp - v.x)
+
+    def _anticipate_approach(self, t: float) -> None:
+        """An approaching pedestrian decides on the coming gap a lead (``waiting.
+        decision_lead_range_s``) before it opens, on the features at the point its walk
+        reaches by the pass, when it will still be walking then and the gap will be
+        evaluated; taking it, it heads for the kerb (``approach_steer_curb_m``,
+        :meth:`Walker.steer_to_kerb`). The lead and the decision draw from the session's
+        seventh generator."""
+        w = self.walker
+        xp, _ = w.position()
+        up = self._coming(xp)
+        if len(up) < 2 or (w.anticipated is not None and w.anticipated[0] == up[0].vid):
+            return
+        if w.approach_lead is None or w.approach_lead[0] != up[0].vid:
+            lead = float(self.steer_rng.uniform(*w.pp["waiting"]["decision_lead_range_s"]))
+            w.approach_lead = (up[0].vid, lead)
+        tau = (xp - up[0].x) / up[0].v
+        if tau > w.approach_lead[1]:
+            return
+        ahead = w.leg.v * tau
+        if ahead >= w.leg.remaining():
+            return  # at the wait point by then: decided there, as a waiting pedestrian
+        xq, yq = w.leg.position_at(w.leg.s + ahead)
+        if not w.evaluates(xq, t + tau):
+            return
+        feats = self._features(xq, yq, t + tau, t, (up[1].x + up[1].v * tau, up[1]))
+        p = self.model.p_accept(self.intercept, **feats)
+        accept = float(self.steer_rng.random()) < p
+        w.anticipated = (up[0].vid, accept, p)
+        if accept:
+            w.steer_to_kerb()
 
     def _gap_start(self, step: Step, t_pass: float, passing: Vehicle) -> None:
         """A vehicle passed at ``t_pass``: record the gap when evaluated, and decide it."""
@@ -263,6 +303,7 @@ class SessionRun:
         early = w.anticipated if w.anticipated and w.anticipated[0] == passing.vid else None
         if early is not None:  # decided before the gap opened
             p, accept = early[2], w.pending is None and w.decides(t_pass) and early[1]
+            w.anticipated = None if w.state == "approach" else w.anticipated
         else:
             p = self.model.p_accept(self.intercept, **feats)
             accept = (w.pending is None and w.decides(t_pass)

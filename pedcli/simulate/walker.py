@@ -64,6 +64,7 @@ class Walker:
     sway: Sway | None = None  # movement while waiting
     lead_s: float = 0.0  # how long before a gap opens a waiting pedestrian decides on it
     anticipated: tuple[str, bool, float] | None = None  # (vehicle id, accept, p) decided early
+    approach_lead: tuple[str, float] | None = None  # (vehicle id, lead s) while approaching
     wait_start: float = 0.0
     pending: float | None = None  # planned crossing start after an accepted decision
     open_gap: int | None = None
@@ -176,6 +177,25 @@ class Walker:
                              self.wait_offset_m - float(waiting["kerb_min_m"]))
             self.draw_lead()
             self.events.append((t, "wait"))
+
+    def steer_to_kerb(self) -> None:
+        """Having decided to take the coming gap while approaching: head straight from here
+        for the wait point's x at ``approach_steer_curb_m`` from the kerb (never further out
+        than the wait point), keeping the walk's speed and cruise speed. The heading stays
+        within ``approach_steer_max_slope`` (kerb distance per metre along the kerb) of the
+        kerb line: walking towards the road faster than along it next to the kerb is a
+        crossing start in pedcli's labels (``features.guards``), which the walker has not
+        made."""
+        leg = self.leg
+        h = self.geo.half_width_m
+        x, y = leg.position()
+        reach = abs(abs(y) - h) - float(self.pp["approach_steer_max_slope"]) * abs(leg.px[-1] - x)
+        curb = min(self.wait_offset_m, max(float(self.pp["approach_steer_curb_m"]), reach))
+        new = ped.Leg("approach", [leg.position(), (leg.px[-1], self.side * (h + curb))],
+                      leg.v, leg.v_cruise, leg.stop_at_end, leg.accel, leg.decel, leg.creep)
+        new.v_cruise = leg.v_cruise
+        self.leg = new
+        self.wait_offset_m = curb
 
     def draw_lead(self) -> None:
         """The decision lead for the next gap (s before it opens)."""

@@ -134,20 +134,21 @@ def test_defensive_slows_near_waiting_pedestrian_aggressive_does_not(small_study
 
 def test_defensive_reaction_starts_within_50_m(small_study):
     """A defensive vehicle is still at full speed beyond 50 m and brakes inside 50 m."""
-    res = small_study[(1, "defensive")]
-    tp, xp, _ = _ped(res)
     braked = 0
-    for t, x, v, _lane in _vehicle_tracks(res).values():
-        xpi = np.interp(t, tp, xp)
-        act = action_at(res, t)
-        d = xpi - x
-        far = (act == "wait") & (d > 52.0) & (d < 80.0)
-        # far upstream of a waiting pedestrian it drives at full speed unless queueing
-        if far.any() and v[far].min() < SLOWEST_FULL:
-            continue
-        near = (act == "wait") & (d > 0) & (d < 50.0)
-        if near.sum() > 5 and v[near].min() < 10.0:
-            braked += 1
+    # pooled over both participants: how long one participant waits is the draw's
+    for res in (small_study[(1, "defensive")], small_study[(2, "defensive")]):
+        tp, xp, _ = _ped(res)
+        for t, x, v, _lane in _vehicle_tracks(res).values():
+            xpi = np.interp(t, tp, xp)
+            act = action_at(res, t)
+            d = xpi - x
+            far = (act == "wait") & (d > 52.0) & (d < 80.0)
+            # far upstream of a waiting pedestrian it drives at full speed unless queueing
+            if far.any() and v[far].min() < SLOWEST_FULL:
+                continue
+            near = (act == "wait") & (d > 0) & (d < 50.0)
+            if near.sum() > 5 and v[near].min() < 10.0:
+                braked += 1
     assert braked >= 3
 
 
@@ -429,3 +430,79 @@ def test_approach_follows_the_fitted_speed_profile():
     while plain.remaining() > 0.15:
         plain.step(0.01)
     assert plain.v < 0.75 * vk  # the creep leg is at min(vk, sqrt(2 ds 0.15)) there
+
+
+def test_steer_to_kerb_heads_for_the_steer_distance_from_where_the_walker_is():
+    """Deciding to take the coming gap while approaching, the walker heads straight from its
+    position for the wait point's x at ``approach_steer_curb_m`` from the kerb, keeping its
+    speed and cruise speed; never further out than the wait point it had."""
+    from pedcli.simulate import pedestrian as ped
+    from pedcli.simulate.scenario import GEOMETRY
+    from pedcli.simulate.walker import Walker
+
+    pp = dict(load_params()["pedestrian"], approach_steer_curb_m=0.3)
+    walker = Walker(ped.Traits(1.4, 1.2, 2.0, 1.6, 0.7, 0.0), pp, np.random.default_rng(3),
+                    GEOMETRY, 2, 0.5)
+    walker.wait_offset_m = 1.2
+    for _ in range(100):
+        walker.leg.step(0.05)
+    before, v, cruise = walker.leg.position(), walker.leg.v, walker.leg.v_cruise
+    x_end = walker.leg.px[-1]
+    walker.steer_to_kerb()
+    leg = walker.leg
+    assert leg.position() == pytest.approx(before)
+    assert (leg.v, leg.v_cruise) == (v, cruise)
+    assert leg.px[-1] == x_end
+    assert abs(leg.py[-1]) - GEOMETRY.half_width_m == pytest.approx(0.3)
+    assert walker.wait_offset_m == pytest.approx(0.3)
+    walker.pp = dict(pp, approach_steer_curb_m=3.0)  # further out than the wait point: kept
+    walker.steer_to_kerb()
+    assert abs(walker.leg.py[-1]) - GEOMETRY.half_width_m == pytest.approx(0.3)
+
+
+def test_steer_to_kerb_turns_no_steeper_than_the_slope_limit():
+    """Near the wait point the steer stops short of ``approach_steer_curb_m``: the kerb
+    distance falls by at most ``approach_steer_max_slope`` per metre along the kerb (walking
+    towards the road faster than along it, next to the kerb, is a crossing in pedcli's
+    labels)."""
+    from pedcli.simulate import pedestrian as ped
+    from pedcli.simulate.scenario import GEOMETRY
+    from pedcli.simulate.walker import Walker
+
+    pp = dict(load_params()["pedestrian"], approach_steer_curb_m=0.1,
+              approach_steer_max_slope=0.5)
+    walker = Walker(ped.Traits(1.4, 1.2, 2.0, 1.6, 0.7, 0.0), pp, np.random.default_rng(3),
+                    GEOMETRY, 2, 0.5)
+    walker.wait_offset_m = 1.2
+    while walker.leg.remaining() > 1.0:
+        walker.leg.step(0.05)
+    x, y = walker.leg.position()
+    curb_now = abs(y) - GEOMETRY.half_width_m
+    along = abs(walker.leg.px[-1] - x)
+    walker.steer_to_kerb()
+    curb_end = abs(walker.leg.py[-1]) - GEOMETRY.half_width_m
+    assert curb_end == pytest.approx(max(0.1, curb_now - 0.5 * along))
+    assert curb_end > 0.1 and (curb_now - curb_end) <= 0.5 * along + 1e-9
+
+
+def test_approaching_pedestrians_who_take_the_gap_are_nearer_the_kerb():
+    """Approaching pedestrians decide on the coming gap before it opens and those who take it
+    head for the kerb, so the accepted approach gaps start nearer the kerb than without the
+    steer (the real table's walk-ons at the same distance along the kerb: docs/simulator.md,
+    Pedestrian)."""
+    base = load_params()
+
+    def walk_on_curbs(steer_m: float) -> np.ndarray:
+        params = {**base, "pedestrian": {**base["pedestrian"], "approach_steer_curb_m": steer_m}}
+        out = []
+        for p in (1, 2, 3):
+            for c in ("defensive", "normal", "aggressive"):
+                res = simulate_session(SessionSpec(p, c, SEED), params)
+                g = res.log.truth_gaps
+                acc = g[g["accepted"] & (g["wait_time_s"] == 0) & (g["cw_distance_m"] < 4.0)]
+                out.extend(acc["curb_distance_m"].tolist())
+        return np.asarray(out)
+
+    steered, plain = walk_on_curbs(0.1), walk_on_curbs(4.0)
+    assert len(steered) >= 5 and len(plain) >= 5
+    assert np.median(steered) < np.median(plain) - 0.15
