@@ -134,7 +134,7 @@ def dut_breakdown_cmd(
     quiet: bool = options.quiet("No summary table."),
 ) -> None:
     """Hybrid vs constant velocity on the DUT clips: by horizon, origin state, transition."""
-    from pedcli.convert.dut_analysis import write_breakdown
+    from pedcli.convert.dut_analysis import tuning_phrase, write_breakdown
 
     tuning = [c.strip() for c in tuning_clips.split(",") if c.strip()]
     b = write_breakdown(results, out, tuning or None)
@@ -157,8 +157,8 @@ def dut_breakdown_cmd(
         render_table(
             "DUT held-out clips: hybrid vs constant velocity", BREAKDOWN_COLUMNS,
             _breakdown_rows(held["by_horizon"]),
-            caption=f"Clips {', '.join(held['sessions'])} only (parameters were chosen on "
-                    f"{', '.join(held['tuning_sessions'])}); same protocol as above.")
+            caption=f"Clips {', '.join(held['sessions'])} only "
+                    f"({tuning_phrase(held['tuning_sessions'])}); same protocol as above.")
     console.print(f"goal (no worse at 3 s, better beyond): "
                   f"{'met' if b.get('goal', {}).get('met') else 'not met'} on all clips"
                   + (f", {'met' if held['goal']['met'] else 'not met'} on the held-out clips"

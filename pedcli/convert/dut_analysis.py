@@ -225,6 +225,15 @@ def goal_check(by_horizon: list[dict[str, Any]], at_s: float = 3.0) -> dict[str,
             "met": no_worse and bool(better) and all(better.values())}
 
 
+def tuning_phrase(tuned: list[str]) -> str:
+    """How a table of the held-out clips names the clips the automaton was tuned on: none of
+    them may be here (a pipeline naming clips 01-05 run on clips 11-17)."""
+    if not tuned:
+        return ("no clip here was used to choose the automaton's parameters (its tuning "
+                "clips are not among them)")
+    return f"a parameter of the automaton was chosen on {', '.join(map(str, tuned))}"
+
+
 def _warn_absent_tuning(tuning: list[str], sessions: list[str], path: Path) -> None:
     """A warning for tuning clips the predictions do not hold (a pipeline may name clips
     01-05 on purpose: on other clips every one is then held out, which the warning says)."""
@@ -356,8 +365,8 @@ def _held_out_markdown(b: dict[str, Any]) -> str:
     held = b.get("held_out")
     if not held:
         return ""
-    lines = ["", f"Held-out clips only ({', '.join(held['sessions'])}; a parameter was chosen "
-             f"on {', '.join(held['tuning_sessions'])}):", "",
+    lines = ["", f"Held-out clips only ({', '.join(held['sessions'])}; "
+             f"{tuning_phrase(held['tuning_sessions'])}):", "",
              "| horizon (s) | ADE CV | ADE hybrid | FDE CV | FDE hybrid | RMSE CV | RMSE hybrid "
              "| origins | hybrid - CV (ADE) |", "|" + "---|" * 9]
     for r in held["by_horizon"]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from pedcli.convert.dut_analysis import tuning_phrase
 from pedcli.report.blocks import Block, Cell, Figure, Section, Table, Text
 from pedcli.report.cells import (
     compact,
@@ -166,10 +167,8 @@ def _realworld_blocks(d: ResultDir, b: DutBreakdown) -> list[Block]:
             title=f"Real world, held-out clips only: errors by horizon — {d.label}",
             columns=["horizon_s", *_RW_COLS],
             rows=[[compact(r["horizon_s"]), *_rw_cells(r)] for r in held_rows],
-            protocol=f"clips {', '.join(map(str, held['sessions']))}; a parameter "
-                     f"of the automaton was chosen on "
-                     f"{', '.join(map(str, held['tuning_sessions']))}; otherwise "
-                     "as above",
+            protocol=f"clips {', '.join(map(str, held['sessions']))}; "
+                     f"{tuning_phrase(held['tuning_sessions'])}; otherwise as above",
             note=f"Goal on the held-out clips: {'met' if hg['met'] else 'not met'} "
                  f"(no worse at {compact(hg['at_s'])} s: "
                  f"{'yes' if hg['no_worse_at'] else 'no'}; better at "

@@ -1,9 +1,13 @@
-"""Session 13: round 9's open cases, each fixed and pinned here (docs/reliability.md, round 9
-and round 10). The train case (its gaps table replaced mid-run) is in
-``test_round9.py::test_an_input_replaced_while_the_stage_reads_it_is_refused``."""
+"""Session 13: round 9's open cases, each fixed and pinned here (the train case, its gaps
+table replaced mid-run, is in
+``test_round9.py::test_an_input_replaced_while_the_stage_reads_it_is_refused``), and round
+10: real data shaped like the data we do not have (``tests/reliability/realdata10.py``:
+more VR participants, other DUT clip numbers and counts, other ratio files), through the
+real-data paths and the pipelines (docs/reliability.md, round 10)."""
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -14,6 +18,7 @@ from pathlib import Path
 import pytest
 
 from tests.helpers import CliResult
+from tests.reliability import realdata10
 from tests.reliability.conftest import REPO, call
 
 PAPER = REPO / "pipelines" / "paper.yaml"
@@ -127,3 +132,87 @@ def test_every_commit_docs_reliability_cites_is_on_main() -> None:
         ["git", "merge-base", "--is-ancestor", h, "HEAD"], cwd=REPO,
         capture_output=True).returncode != 0]
     assert not off, f"commits cited in docs/reliability.md not in HEAD's history: {off}"
+
+
+# ------------------------------------------------------------------ round 10: unseen real data
+# (tests/reliability/realdata10.py; docs/reliability.md, round 10)
+
+_VR: dict[str, realdata10.VrCase] = {}
+
+
+def _vr_case(name: str, shared: Path, factory: pytest.TempPathFactory) -> realdata10.VrCase:
+    if name not in _VR:
+        _VR.update(realdata10.vr_cases(shared, factory.mktemp("vr10"), only=[name]))
+    return _VR[name]
+
+
+# quick: the case holding most of the others, and the refusal; the rest are slow (1-4 s each)
+_VR_QUICK = (realdata10.COMBINED, "three rows without a participant id")
+_DUT_QUICK = ("one clip", "ratio file: CRLF", "ratio file: two numbers",
+              "ratio file: metres per pixel")
+
+
+def _params(names: list[str], quick: tuple[str, ...]) -> list[object]:
+    return [pytest.param(n, marks=() if n in quick else pytest.mark.slow) for n in names]
+
+
+@pytest.mark.parametrize("name", _params(realdata10.VR_NAMES, _VR_QUICK))
+def test_vr_gap_tables_of_other_shapes_are_read_whole(
+        name: str, shared_data: Path, tmp_path_factory: pytest.TempPathFactory) -> None:
+    """36-40 participants, other id spellings, column orders, extra columns, a participant
+    with no accepted gap or one row, other labels and conditions, shuffled rows, Parquet:
+    every row read with its features, the wait made causal row by row as in the shared
+    table, every row in one participant / crossing fold (or a one-line refusal naming the
+    column)."""
+    case = _vr_case(name, shared_data, tmp_path_factory)
+    assert not realdata10.check_vr(case)
+
+
+@pytest.mark.parametrize("name", _params(realdata10.DUT_NAMES, _DUT_QUICK))
+def test_dut_folders_of_other_shapes_convert_whole(
+        name: str, shared_data: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+        ) -> None:
+    """Clips numbered 11-17, 001-010, 101-103, 1-9; 1, 3 or 14 clips; a clip twice or a
+    quarter as long, every third frame, frames from 0; ratio files in other shapes: every
+    clip a session, every sample written or listed as left out, through ingest and
+    features (or one line naming the ratio file)."""
+    case = realdata10.dut_cases(shared_data, tmp_path / "src", only=[name])[name]
+    assert not realdata10.check_dut(case, tmp_path / "work", lambda *a: call(list(a), capsys))
+
+
+def test_paper_pipeline_plans_on_other_real_data(
+        shared_data: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``pedcli run pipelines/paper.yaml --dry-run`` pointed at a 37-participant VR table and
+    DUT clips 11-17: every stage planned, none refused."""
+    vr = realdata10.vr_cases(shared_data, tmp_path / "vr", only=[realdata10.COMBINED])
+    dut = realdata10.dut_cases(shared_data, tmp_path / "dut", only=["clips numbered 11-17"])
+    done = call(["run", str(PAPER), "--dry-run", "--set", f"vavi={vr[realdata10.COMBINED].path}",
+                 "--set", f"dut={dut['clips numbered 11-17'].folder}", "--set",
+                 f"work={tmp_path / 'work'}"], capsys)
+    assert done.code == 0, done.err
+    assert "dut-convert" in done.out and "vr-participant" in done.out
+    assert not (tmp_path / "work" / "vr").exists()
+
+
+@pytest.mark.slow
+def test_dut_pipeline_runs_on_three_digit_clips_and_a_13_participant_table(
+        shared_data: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``pedcli run pipelines/dut.yaml`` on clips 101-103 and a gaps table of 13 participants
+    (one without an accepted gap, one with a single row): every stage runs, every clip is
+    predicted and held out (the pipeline's tuning clips 01-05 are not here: one warning),
+    the report names no tuning clip."""
+    vr = realdata10.vr_cases(shared_data, tmp_path / "vr", only=[realdata10.SMALL])
+    dut = realdata10.dut_cases(shared_data, tmp_path / "dut", only=["clips numbered 101-103"])
+    work = tmp_path / "work"
+    done = call(["run", str(REPO / "pipelines" / "dut.yaml"), "--quiet",
+                 "--set", f"gaps={vr[realdata10.SMALL].path}",
+                 "--set", f"dut={dut['clips numbered 101-103'].folder}",
+                 "--set", f"work={work}"], capsys)
+    assert done.code == 0, done.err
+    params = json.loads((work / "model" / "classifier_metrics.json").read_text())["protocol"]
+    assert (params["n_participants"], params["n_rows"]) == (
+        vr[realdata10.SMALL].participants, vr[realdata10.SMALL].rows)
+    breakdown = json.loads((work / "breakdown" / "dut_breakdown.json").read_text())
+    assert breakdown["held_out"]["sessions"] == ["dut-101", "dut-102", "dut-103"]
+    report = (work / "report" / "report.md").read_text()
+    assert "chosen on ;" not in report and "no clip here" in report
