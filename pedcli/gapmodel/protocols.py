@@ -66,12 +66,16 @@ class Protocol:
         if self.folds < 2:
             raise ParameterError(f"--folds must be >= 2; got {self.folds}")
 
-    def describe(self) -> str:
+    def describe(self, folds_made: int | None = None) -> str:
+        """One line for captions and protocol.json; ``folds_made``: the folds
+        :func:`make_splits` made (fewer than ``folds`` when the table has fewer groups)."""
         if self.split == "random":
             return (f"random stratified {1 - self.test_size:.0%}/{self.test_size:.0%} split, "
                     f"{self.repeats} seed(s) from {self.seed}")
         what = "participant" if self.split == "participant" else "crossing"
-        return (f"{what}-grouped {self.folds}-fold (no {what} in train and test), "
+        k = self.folds if folds_made is None else folds_made
+        fewer = f" (--folds {self.folds}; the table has {k} {what}s)" if k < self.folds else ""
+        return (f"{what}-grouped {k}-fold{fewer} (no {what} in train and test), "
                 f"{self.repeats} repeat(s), seed {self.seed}")
 
 
@@ -165,6 +169,12 @@ def make_splits(y: np.ndarray, groups: np.ndarray | None, protocol: Protocol) ->
                     f"its training part; too few {protocol.split}s with accepted gaps")
             splits.append(Split(r, f, s, np.sort(tr), np.sort(te)))
     return splits
+
+
+def folds_made(splits: list[Split]) -> int | None:
+    """How many folds each repeat of grouped ``splits`` has (None for random splits)."""
+    folds = {s.fold for s in splits if s.fold is not None}
+    return len(folds) if folds else None
 
 
 def _random_test_part(y: np.ndarray, groups: np.ndarray | None, test_size: float,

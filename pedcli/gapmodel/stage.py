@@ -40,6 +40,7 @@ from pedcli.gapmodel.protocols import (
     INNER_FOLDS,
     FittedModel,
     Protocol,
+    folds_made,
     make_splits,
 )
 from pedcli.gapmodel.ranking import PAPER_FULL_F1, feature_ranking
@@ -156,7 +157,8 @@ def _train(config: TrainConfig, names: list[str], pool: TaskPool,
         job = EvaluationJob(data.features, data.y, groups, tuple(splits), tuple(names), grid,
                             protocol.seed, do_rank)
         figure: list[Any] = []  # rendered while the workers run the ranking's refits
-        caption = _caption({"description": protocol.describe(), "n_rows": data.n_rows,
+        caption = _caption({"description": protocol.describe(folds_made(splits)),
+                            "n_rows": data.n_rows,
                             "n_accepted": data.n_accepted,
                             "n_participants": len(data.participants),
                             "rule": MODEL_RULES["svm"], "n_evaluations": len(splits),
@@ -249,7 +251,7 @@ def _protocol_dict(protocol: Protocol, data: GapsData, splits: list[Any], names:
              else "StratifiedKFold")
     d: dict[str, Any] = {
         "split": protocol.split,
-        "description": protocol.describe(),
+        "description": protocol.describe(folds_made(splits)),
         "seed": protocol.seed,
         "repeats": protocol.repeats,
         "n_evaluations": len(splits),

@@ -14,7 +14,14 @@ from sklearn.svm import SVC
 from pedcli.errors import InputError, ParameterError
 from pedcli.gapmodel.metrics import aggregate, binary_metrics
 from pedcli.gapmodel.models import MODEL_NAMES, make_model, parse_models
-from pedcli.gapmodel.protocols import Protocol, fit_model, fit_plan, make_splits, positive_proba
+from pedcli.gapmodel.protocols import (
+    Protocol,
+    fit_model,
+    fit_plan,
+    folds_made,
+    make_splits,
+    positive_proba,
+)
 from tests.gapmodel.conftest import synthetic_gaps
 
 FEATS = ["av_distance_m", "av_speed_mps", "wait_time_s", "gaze_ratio", "curb_distance_m",
@@ -119,6 +126,18 @@ def test_participant_split_keeps_participants_apart():
         assert not set(g[s.train]) & set(g[s.test])
         seen.extend(s.test)
     assert sorted(seen) == list(range(200))  # every gap tested exactly once
+
+
+def test_description_names_the_folds_made_not_the_folds_asked():
+    _, y, g = _xyg(200, participants=3)
+    protocol = Protocol("participant", seed=0, folds=5, repeats=2)
+    splits = make_splits(y, g, protocol)
+    assert len(splits) == 6 and folds_made(splits) == 3
+    text = protocol.describe(folds_made(splits))
+    assert text.startswith("participant-grouped 3-fold (--folds 5; the table has 3 participants)")
+    assert protocol.describe(5) == protocol.describe()
+    assert "5-fold" in protocol.describe()
+    assert folds_made(make_splits(y, None, Protocol("random", repeats=2))) is None
 
 
 def test_random_split_keeps_copies_of_a_gap_together():
