@@ -74,8 +74,8 @@ class Protocol:
                     f"{self.repeats} seed(s) from {self.seed}")
         what = "participant" if self.split == "participant" else "crossing"
         k = self.folds if folds_made is None else folds_made
-        fewer = f" (--folds {self.folds}; the table has {k} {what}s)" if k < self.folds else ""
-        return (f"{what}-grouped {k}-fold{fewer} (no {what} in train and test), "
+        fewer = f"; --folds {self.folds}, the table has {k} {what}s" if k < self.folds else ""
+        return (f"{what}-grouped {k}-fold (no {what} in train and test{fewer}), "
                 f"{self.repeats} repeat(s), seed {self.seed}")
 
 

@@ -134,7 +134,8 @@ def test_description_names_the_folds_made_not_the_folds_asked():
     splits = make_splits(y, g, protocol)
     assert len(splits) == 6 and folds_made(splits) == 3
     text = protocol.describe(folds_made(splits))
-    assert text.startswith("participant-grouped 3-fold (--folds 5; the table has 3 participants)")
+    assert text.startswith("participant-grouped 3-fold (no participant in train and test; "
+                           "--folds 5, the table has 3 participants)")
     assert protocol.describe(5) == protocol.describe()
     assert "5-fold" in protocol.describe()
     assert folds_made(make_splits(y, None, Protocol("random", repeats=2))) is None
