@@ -185,6 +185,8 @@ def _source_rows(spec: dict[str, Any], src: dict[str, Any], root: Path,
     if src.get("id_from", "column") == "column":
         need.append("id")
     out: list[tuple[str, pd.DataFrame]] = []
+    excluded = {str(v) for v in src.get("exclude_ids", [])}
+    seen_ids: set[str] = set()
     for f in files:
         raw = _read_file(f, cols, need)
         t = (number_column(raw, cols["time"], f) if "time" in cols
@@ -205,16 +207,56 @@ def _source_rows(spec: dict[str, Any], src: dict[str, Any], root: Path,
         if "speed" in cols:
             df["speed"] = number_column(raw, cols["speed"], f) * scale
         kinds = _kinds(src["agent"], raw, cols, f)
+        if isinstance(src["agent"], dict):
+            _one_kind_per_id(df["id"], kinds, raw[cols["label"]], cols["label"], f)
         note = damage_note(f)  # a file cut inside its last line still parses: said once read
         if note:
             warnings.warn(PedcliWarning(f"{f}: {note}"), stacklevel=2)
-        excluded = {str(v) for v in src.get("exclude_ids", [])}
+        seen_ids.update(df["id"].astype(str).unique().tolist())
         kinds = np.where(df["id"].astype(str).isin(excluded), "ignore", kinds)
         for kind in ("pedestrian", "vehicle"):
             part = df[kinds == kind]
             if len(part):
                 out.append((kind, part))
+    absent = sorted(excluded - seen_ids, key=_id_key)
+    if absent:  # a typo, or ids written otherwise ("3.0"): the agents meant would stay in
+        there = ", ".join(sorted(seen_ids, key=_id_key)[:8]) + (", ..." if len(seen_ids) > 8
+                                                                 else "")
+        names = ", ".join(f.name for f in files[:4]) + (", ..." if len(files) > 4 else "")
+        raise InputError(f"{key}.exclude_ids: {', '.join(absent)} "
+                         f"{'matches' if len(absent) == 1 else 'match'} no id of its files "
+                         f"({names}; ids there: {there}); the agents meant would be kept",
+                         spec_path)
     return out
+
+
+def _id_key(text: str) -> tuple[int, float, str]:
+    """Ids in order: numbers by value, then text."""
+    try:
+        return (0, float(text), text)
+    except ValueError:
+        return (1, 0.0, text)
+
+
+def _one_kind_per_id(ids: pd.Series, kinds: np.ndarray, labels: pd.Series, column: str,
+                     path: Path) -> None:
+    """An id whose rows carry labels of two kinds (a tracker's class flickering between
+    ``ped`` and ``bike``): split into two agents, or partly ignored, it would change the
+    data without a word, so it is refused naming both lines."""
+    frame = pd.DataFrame({"id": ids.astype(str).to_numpy(), "kind": kinds})
+    mixed = frame.groupby("id", sort=False)["kind"].nunique()
+    mixed = mixed[mixed > 1]
+    if mixed.empty:
+        return
+    first = str(mixed.index[0])
+    rows = np.flatnonzero((frame["id"] == first).to_numpy())
+    k0 = kinds[rows[0]]
+    other = rows[kinds[rows] != k0][0]
+    raise SchemaError(
+        f"line {other + 2}, column {column}: id {first} is labelled {labels.iloc[other].strip()!r} "
+        f"({kinds[other]}) here and {labels.iloc[rows[0]].strip()!r} ({k0}) on line "
+        f"{rows[0] + 2} ({len(mixed)} id(s) with labels of more than one kind); an agent has "
+        "one kind: give each of its rows the same label", path)
 
 
 def _kinds(agent: Any, raw: pd.DataFrame, cols: dict[str, str], path: Path) -> np.ndarray:
@@ -273,6 +315,7 @@ def read_session(spec: dict[str, Any], sess: dict[str, Any], root: Path,
     veh = (_sorted(pd.concat(vehs, ignore_index=True)) if vehs
            else pd.DataFrame({"t_s": [], "id": [], "x": [], "y": [], "file": []}))
     for kind, df in (("pedestrian", ped), ("vehicle", veh)):
+        _warn_ids_in_several_files(df, kind, key, spec_path)
         dup = df.duplicated(["id", "t_s"])
         if dup.any():  # a speed from them divides by zero; a track goes back and forth
             i = int(np.argmax(dup.to_numpy()))
@@ -291,6 +334,26 @@ def read_session(spec: dict[str, Any], sess: dict[str, Any], root: Path,
     negative = int((veh["speed"] < 0).sum())
     veh["speed"] = veh["speed"].clip(lower=0.0)
     return Agents(ped, veh, negative, offset)
+
+
+def _warn_ids_in_several_files(df: pd.DataFrame, kind: str, key: str,
+                               spec_path: Path) -> None:
+    """An id found in more than one file of a session is read as one agent: right for a
+    recording split into parts, wrong for files that each number their agents from 1 (one
+    file per scene or clip); said, since nothing else would tell."""
+    if df.empty:
+        return
+    files = df.groupby("id", sort=False)["file"].unique()
+    shared = files[files.map(len) > 1]
+    if shared.empty:
+        return
+    ids = sorted(map(str, shared.index), key=_id_key)
+    names = sorted({Path(f).name for fs in shared for f in fs})
+    warnings.warn(PedcliWarning(
+        f"{spec_path}: {key}: {kind} id(s) {', '.join(ids[:8])}{', ...' if len(ids) > 8 else ''}"
+        f" appear in more than one file ({', '.join(names[:4])}"
+        f"{', ...' if len(names) > 4 else ''}): each read as one {kind}; if the files number "
+        "their agents apart, give each file its own source with an id_prefix"), stacklevel=2)
 
 
 def _time_offset(ped: pd.DataFrame, veh: pd.DataFrame, key: str, spec_path: Path) -> float:
