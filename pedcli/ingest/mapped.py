@@ -25,7 +25,14 @@ import pyarrow as pa
 
 from pedcli.errors import McapError, SceneError, SchemaError
 from pedcli.ingest.decode import TOPIC_FIELDS, check_fields
-from pedcli.ingest.session import BY_TOPIC, SessionResult, _finish, _writers, stream_table
+from pedcli.ingest.session import (
+    BY_TOPIC,
+    SessionResult,
+    _finish,
+    _writers,
+    check_same_scene,
+    stream_table,
+)
 from pedcli.ingest.streams import StreamWriter
 from pedcli.ingest.topicmap import STREAM_TOPICS, Path_, Rule, TopicMap, Value
 from pedcli.io.files import check_regular
@@ -254,9 +261,15 @@ def ingest_mapped(index: int, path: Path, display: str, part_prefix: Path, tmap:
     scene, t0 = _scene(tmap, path, display)
     writers = _writers(scene, part_prefix)
     state = _Session(tmap, display, scene, t0, writers)
+    scenes = 0
     for schema, channel, message in _messages(path, display, None):
         if channel.topic != tmap.scene_topic:
             state.add(schema, channel, message)
+            continue
+        scenes += 1
+        if scenes > 1:  # the first is the scene read above
+            check_same_scene(message.data, scene, f"{channel.topic} message {scenes}",
+                             (message.log_time - (t0 if t0 is not None else 0)) / 1e9, display)
     for stream in STREAM_TOPICS:
         state.flush(stream)
     result = SessionResult(index, display, "mcap", scene, {}, {}, reader={
@@ -270,5 +283,8 @@ def ingest_mapped(index: int, path: Path, display: str, part_prefix: Path, tmap:
     for topic, n in sorted(state.ignored.items()):
         result.warnings.append(f"{display}: ignored {n} message(s) on topic {topic}, which the "
                                "topic map does not name")
+    if scenes > 1:
+        result.warnings.append(f"{display}: ignored {scenes - 1} {tmap.scene_topic} message(s) "
+                               "after the first (the same scene)")
     _finish(result, writers, strict)
     return result

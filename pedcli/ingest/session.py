@@ -347,6 +347,7 @@ def read_mcap(path: Path | IO[bytes], display: str, part_prefix: Path,
             if batch.topic == ls.SCENE:
                 scene_messages += len(batch)
                 if scene is not None:
+                    _same_scene(batch, scene, t0, display)
                     continue
                 scene = _mcap_scene(batch, display)
                 t0 = int(batch.log_time_ns[0])
@@ -504,6 +505,44 @@ def combine_ranges(display: str, scene: Scene, reads: list[McapRead], expected: 
             ignored[topic] = ignored.get(topic, 0) + n
     return McapRead(scene, counts, parts, {}, stats, ignored,
                     sum(r.scene_messages for r in reads), t0_ns=reads[0].t0_ns)
+
+
+def _flat(obj: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(obj, dict):
+        return {k: v for key, val in obj.items() for k, v in _flat(val, f"{prefix}{key}.").items()}
+    return {prefix.rstrip("."): obj}
+
+
+def _same_scene(batch: ChannelBatch, scene: Scene, t0_ns: int, display: str) -> None:
+    """Every later ``/scene`` message of a batch holds the session's scene
+    (:func:`check_same_scene`)."""
+    for k in range(len(batch)):
+        a, b = batch.bounds[k].tolist()
+        check_same_scene(batch.data[a:b], scene, f"{batch.topic} message {batch.first_number + k}",
+                         (int(batch.log_time_ns[k]) - t0_ns) / 1e9, display)
+
+
+def check_same_scene(payload: bytes, scene: Scene, what: str, at_s: float,
+                     display: str) -> None:
+    """A later scene message (a recorder re-publishing a latched topic) must hold the
+    session's scene: one that moves the crosswalk or renames the session would leave the
+    samples after it in the wrong frame, so it is refused, naming what changed (an
+    unreadable one too: nothing tells what it held)."""
+    try:
+        obj = json.loads(payload)
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        raise SceneError(f"{what}: not valid JSON ({exc})", display) from exc
+    try:
+        later = parse_scene(obj, display)
+    except PedcliError as exc:
+        raise SceneError(f"{what}: {exc.message}", display) from exc
+    if later != scene:
+        old, new = _flat(scene.to_dict()), _flat(later.to_dict())
+        changed = ", ".join(f"{key} {old[key]!r} -> {new[key]!r}" for key in old
+                            if old[key] != new[key])
+        raise SceneError(f"{what} (t = {at_s:.3f} s) is another scene than the first "
+                         f"({changed}); a session has one scene: split the log where the "
+                         "scene changes", display)
 
 
 def _mcap_scene(batch: ChannelBatch, display: str) -> Scene:

@@ -14,7 +14,7 @@ import pytest
 import yaml
 
 from tests.helpers import CliResult
-from tests.reliability.conftest import call
+from tests.reliability.conftest import REPO, call
 
 SCENE_02 = {"crosswalk_centre_m": [16.0467, 9.3846], "road_heading_rad": 1.6041,
             "crosswalk_width_m": 6.0672, "lanes": 2, "lane_width_m": 6.3268, "one_way": False}
@@ -127,3 +127,123 @@ def test_ids_numbered_apart_in_several_files_are_warned(
     done = call(["convert", "tracks", str(spec), "--out", str(tmp_path / "logs2")], capsys)
     assert done.code == 0 and "warning" not in done.err, done.err
     assert pd.read_csv(tmp_path / "logs2" / "s1" / "pedestrian.csv")["pedestrian_id"].nunique() == 8
+
+
+# --- MCAP logs as recorders write them ------------------------------------------------------
+
+SAMPLE_MCAP = REPO / "sample_logs" / "mcap" / "p01-aggressive.mcap"
+
+
+def _rewrite(path: Path, insert: dict[int, bytes] | None = None, chunk_size: int = 1 << 20
+             ) -> int:
+    """The sample MCAP session rewritten with the mcap package's writer, ``insert`` adding a
+    ``/scene`` message (payload) before message k at its log time; returns the messages."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    with open(SAMPLE_MCAP, "rb") as src:
+        msgs = [(sc, ch, m) for sc, ch, m in make_reader(src).iter_messages(log_time_order=False)]
+    scene_sc, scene_ch = next((sc, ch) for sc, ch, _ in msgs if ch.topic == "/scene")
+    with open(path, "wb") as fh:
+        w = Writer(fh, chunk_size=chunk_size)
+        w.start("", "round11")
+        schemas: dict[int, int] = {}
+        channels: dict[int, int] = {}
+
+        def channel(sc, ch) -> int:  # type: ignore[no-untyped-def]
+            if sc.id not in schemas:
+                schemas[sc.id] = w.register_schema(sc.name, sc.encoding, sc.data)
+            if ch.id not in channels:
+                channels[ch.id] = w.register_channel(ch.topic, ch.message_encoding,
+                                                     schemas[sc.id])
+            return channels[ch.id]
+
+        for k, (sc, ch, m) in enumerate(msgs):
+            if insert and k in insert:
+                w.add_message(channel(scene_sc, scene_ch), m.log_time, insert[k], m.log_time)
+            w.add_message(channel(sc, ch), m.log_time, m.data, m.publish_time)
+        w.finish()
+    return len(msgs)
+
+
+def _scene_payload(**change: object) -> bytes:
+    import json
+
+    from mcap.reader import make_reader
+
+    with open(SAMPLE_MCAP, "rb") as fh:
+        payload = next(m.data for _, ch, m in make_reader(fh).iter_messages(topics=["/scene"]))
+    obj = json.loads(payload)
+    for key, value in change.items():
+        obj["crosswalk"][key] = value
+    return json.dumps(obj).encode()
+
+
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_a_scene_message_that_moves_the_crosswalk_mid_log_is_refused(
+        workers: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A second ``/scene`` message half-way through the log whose crosswalk lies 5 m further
+    along the road. On main 7cca1ee exit 0, the second scene ignored with the warning any
+    repeated (latched) scene gets, every later sample in the first scene's frame. Now one
+    line naming the message, its time and what changed; a repeat of the same scene is still
+    read with that warning. Small chunks and ``--workers 2``: the chunk-range readers too."""
+    import json
+
+    x, y = json.loads(_scene_payload())["crosswalk"]["origin_xy"]
+    n = _rewrite(tmp_path / "moved.mcap", {3000: _scene_payload(origin_xy=[x + 5.0, y])},
+                 chunk_size=16_384)
+    assert n > 3000
+    out = tmp_path / "tracks"
+    line = _refused(call(["ingest", str(tmp_path / "moved.mcap"), "--out", str(out),
+                          "--workers", workers], capsys), out)
+    assert "moved.mcap: /scene message 2 (t = " in line
+    assert (f"is another scene than the first (crosswalk.origin_xy {[x, y]!r} -> "
+            f"{[x + 5.0, y]!r})") in line
+    _rewrite(tmp_path / "same.mcap", {3000: _scene_payload(), 4000: _scene_payload()},
+             chunk_size=16_384)
+    done = call(["ingest", str(tmp_path / "same.mcap"), "--out", str(out), "--workers",
+                 workers], capsys)
+    assert done.code == 0, done.err
+    assert "ignored 2 /scene message(s) after the first" in done.err
+
+
+def test_a_changed_scene_topic_message_under_a_topic_map_is_refused(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A lab's JSON log whose scene topic is published again with another road heading
+    (``--topics``: the scene from a topic). On main 7cca1ee exit 0 and not a word: every
+    scene message after the first was skipped uncounted. Now a changed one is refused
+    naming it; the same scene again is a warning counting the repeats."""
+    import json
+
+    from mcap.writer import Writer
+
+    scene = json.loads(_scene_payload())
+    tmap = tmp_path / "lab.yaml"
+    tmap.write_text("scene: {topic: /lab/scene}\nstreams:\n  pedestrians:\n"
+                    "    topic: /lab/people\n    fields: {pedestrian_id: who, x: 'p[0]', "
+                    "y: 'p[1]'}\n", encoding="utf-8")
+    for name, heading in (("turned", 0.8), ("same", scene["crosswalk"]["road_heading_rad"])):
+        path = tmp_path / f"{name}.mcap"
+        with open(path, "wb") as fh:
+            w = Writer(fh)
+            w.start()
+            sid = w.register_schema("", "", b"")
+            scene_ch = w.register_channel("/lab/scene", "json", sid)
+            ped_ch = w.register_channel("/lab/people", "json", sid)
+            later = {**scene, "crosswalk": {**scene["crosswalk"], "road_heading_rad": heading}}
+            for k in range(40):
+                t = 1_000 + k * 100_000_000
+                if k in (0, 20):
+                    w.add_message(scene_ch, t, json.dumps(scene if k == 0 else later).encode(), t)
+                w.add_message(ped_ch, t, json.dumps({"who": 7, "p": [112.0 + 0.12 * k, -36.0]})
+                              .encode(), t)
+            w.finish()
+        out = tmp_path / f"{name}-tracks"
+        done = call(["ingest", str(path), "--topics", str(tmap), "--out", str(out)], capsys)
+        if name == "turned":
+            line = _refused(done, out)
+            assert "turned.mcap: /lab/scene message 2 (t = 2.000 s) is another scene than the " \
+                   "first (crosswalk.road_heading_rad " in line and "-> 0.8)" in line
+        else:
+            assert done.code == 0, done.err
+            assert "ignored 1 /lab/scene message(s) after the first (the same scene)" in done.err
