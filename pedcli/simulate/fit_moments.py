@@ -1,31 +1,40 @@
 """Fit the simulator parameters that only a simulation can relate to the real gaps table.
 
-Method of simulated moments, in this order, each on a simulated study of
-:data:`FIT_PARTICIPANTS` participants x the three conditions, seed :data:`FIT_SEED`, with
-common random numbers across the values tried (root found by Brent's method):
+Method of simulated moments, with common random numbers across the values tried, in this
+order:
 
-1. ``pedestrian.waiting.sway_speed_sd_mps`` (the sway while waiting): the share of the
-   rejected gaps met while waiting whose pedestrian speed reads below
-   :data:`STILL_MPS` (standing still at the position log's resolution) equals the real
-   table's (its fitted participants). The simulated speed is the one pedcli measures: the
-   feature's window mean (:mod:`pedcli.features.gaps`) of the causal speed estimate
-   (:mod:`pedcli.features.kinematics`) from the session's simulated position-tracker
-   samples (rate, jitter, drops, noise, resolution), not the true speed;
-2. ``decision.calibration.offset.approaching`` and then ``.waiting``: the latent model
-   (:mod:`pedcli.simulate.decision`) is fitted to real gaps but decides on simulated ones,
-   which are not the real ones in every respect; its offsets (base rates on the logit scale,
-   one for the gaps met approaching, one for those met waiting) are the parameters that move
-   the accepted shares. The share of the evaluated gaps met approaching (wait 0; the
-   simulator's gap records, evaluated as pedcli's features evaluate them: at their start,
-   and since the zone-entry rule of session 9 never at the set-off from the ball box, which
-   is no entry into the zone) that are accepted equals the real table's share of its gaps
-   with causal wait 0, then the same for the gaps met waiting.
-   The waiting gaps do not change the approach gaps (a crossing's approach comes first), so
-   the approaching offset is fitted first, once.
+1. ``pedestrian.waiting.sway_speed_sd_mps`` (the sway while waiting), on a simulated study
+   of :data:`FIT_PARTICIPANTS` participants x the three conditions, seed :data:`FIT_SEED`
+   (root found by Brent's method): the share of the rejected gaps met while waiting whose
+   pedestrian speed reads below :data:`STILL_MPS` (standing still at the position log's
+   resolution) equals the real table's (its fitted participants). The simulated speed is
+   the one pedcli measures: the feature's window mean (:mod:`pedcli.features.gaps`) of the
+   causal speed estimate (:mod:`pedcli.features.kinematics`) from the session's simulated
+   position-tracker samples (rate, jitter, drops, noise, resolution), not the true speed;
+2. ``decision.calibration.offset.approaching`` and ``.waiting``, jointly, on a larger
+   study of :data:`OFFSET_FIT_PARTICIPANTS` participants, seed :data:`FIT_SEED` (its
+   first :data:`FIT_PARTICIPANTS` participants are the sway study's sessions): the latent
+   model (:mod:`pedcli.simulate.decision`) is fitted to real gaps but decides on simulated
+   ones, which are not the real ones in every respect; its offsets (base rates on the logit
+   scale, one for the gaps met approaching, one for those met waiting) are the parameters
+   that move the accepted shares. The share of the evaluated gaps met approaching (wait 0;
+   the simulator's gap records, evaluated as pedcli's features evaluate them: at their
+   start, and since the zone-entry rule of session 9 never at the set-off from the ball
+   box, which is no entry into the zone) that are accepted equals the real table's share of
+   its gaps with causal wait 0, and the share of those met waiting equals the real share of
+   its gaps with causal wait > 0. The two shares are not independent (a crossing's later
+   approaches start when its waits end, and who is left waiting depends on who took a gap
+   walking up), so both are solved together (:func:`fit_offsets`: Newton's method on the
+   two shares of one study, Jacobian by forward differences at the start, Broyden
+   updates, until the step is below :data:`OFFSET_TOL` logit in both). The larger study:
+   a 30-participant study's share is one draw of a heavy-tailed population (the long waits
+   of a few low-intercept participants), 0.23 +- 0.04 between seeds at fixed offsets
+   (docs/simulator.md, Decisions); fitting to it fitted the offsets to that draw.
 
 Nothing here looks at a classifier's score. ``python -m pedcli.simulate.fit_moments
-GAPS.csv --holdout p08,p09,p10 [--out PARAMS.json] [--workers N]`` rewrites the two values
-and records each fit in ``decision.moment_fit``.
+GAPS.csv --holdout p08,p09,p10 [--out PARAMS.json] [--workers N] [--offsets-only]``
+rewrites the values (with ``--offsets-only`` the two offsets alone, starting from the
+file's values) and records each fit in ``decision.moment_fit``.
 """
 
 from __future__ import annotations
@@ -33,6 +42,7 @@ from __future__ import annotations
 import argparse
 import copy
 import json
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -41,6 +51,7 @@ import numpy as np
 import pandas as pd
 from scipy import optimize
 
+from pedcli.errors import ParameterError
 from pedcli.features.kinematics import causal_fit, window_mean
 from pedcli.features.params import FeatureParams
 from pedcli.features.wait import causal_wait_time
@@ -53,6 +64,8 @@ from pedcli.simulate.session import SessionRun
 from pedcli.simulate.study import study_specs
 
 FIT_PARTICIPANTS = 30
+#: the offsets' fitting study (seed FIT_SEED; its first FIT_PARTICIPANTS are the sway's)
+OFFSET_FIT_PARTICIPANTS = 120
 FIT_SEED = 1
 SWAY_PATH = "pedestrian.waiting.sway_speed_sd_mps"
 APPROACH_OFFSET_PATH = "decision.calibration.offset.approaching"
@@ -63,6 +76,13 @@ STILL_MPS = 0.005
 #: search interval and tolerance of each fitted value
 BRACKETS = {SWAY_PATH: (0.0005, 0.05, 2e-4), APPROACH_OFFSET_PATH: (-4.0, 4.0, 0.01),
             WAIT_OFFSET_PATH: (-4.0, 4.0, 0.01)}
+OFFSET_PATHS = (APPROACH_OFFSET_PATH, WAIT_OFFSET_PATH)
+#: the joint offsets fit: tolerance (logit), forward-difference step, largest Newton step,
+#: most Newton steps
+OFFSET_TOL = 0.01
+OFFSET_FD_STEP = 0.25
+OFFSET_MAX_STEP = 1.0
+OFFSET_MAX_ITER = 10
 
 
 def _session_gaps(task: tuple[Any, dict[str, Any]] | tuple[Any, dict[str, Any], bool]
@@ -87,11 +107,11 @@ def _session_gaps(task: tuple[Any, dict[str, Any]] | tuple[Any, dict[str, Any], 
     return [{**g, "measured_speed_mps": float(v)} for g, v in zip(gaps, speed, strict=True)]
 
 
-def simulated_gaps(params: dict[str, Any], workers: int = 1,
-                   measure: bool = True) -> pd.DataFrame:
-    """Every evaluated gap of the fitting study under ``params`` (with the measured speed
-    when ``measure``)."""
-    tasks = [(s, params, measure) for s in study_specs(FIT_PARTICIPANTS, FIT_SEED)]
+def simulated_gaps(params: dict[str, Any], workers: int = 1, measure: bool = True,
+                   participants: int = FIT_PARTICIPANTS) -> pd.DataFrame:
+    """Every evaluated gap of the fitting study (``participants``, seed :data:`FIT_SEED`)
+    under ``params`` (with the measured speed when ``measure``)."""
+    tasks = [(s, params, measure) for s in study_specs(participants, FIT_SEED)]
     return pd.DataFrame([g for gaps in map_tasks(_session_gaps, tasks, workers=workers)
                          for g in gaps])
 
@@ -132,6 +152,70 @@ def fit_one(params: dict[str, Any], path: str, moment: Callable[[pd.DataFrame], 
             "seed": FIT_SEED}
 
 
+def offset_shares(gaps: pd.DataFrame) -> np.ndarray:
+    """The two moments of the offsets: accepted shares approaching, waiting."""
+    return np.array([approach_share(gaps), waiting_share(gaps)])
+
+
+def fit_offsets(params: dict[str, Any], targets: dict[str, float], workers: int = 1,
+                log: Callable[[str], None] | None = None) -> list[dict[str, Any]]:
+    """The two offsets at which the study of :data:`OFFSET_FIT_PARTICIPANTS` accepts the
+    ``targets`` shares approaching and waiting, solved together from ``params``' values:
+    Newton's method, the Jacobian by forward differences (:data:`OFFSET_FD_STEP`) at the
+    start and Broyden's updates after, steps capped at :data:`OFFSET_MAX_STEP`; done when
+    the next step is below :data:`OFFSET_TOL` in both (the values returned are the last
+    ones simulated). Raises :class:`ParameterError` when :data:`OFFSET_MAX_ITER` steps do
+    not get there."""
+    target = np.array([targets[p] for p in OFFSET_PATHS])
+    evaluations: list[tuple[list[float], list[float]]] = []
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        p = copy.deepcopy(params)
+        for path, v in zip(OFFSET_PATHS, x, strict=True):
+            set_path(p, path, float(v))
+        s = offset_shares(simulated_gaps(p, workers, measure=False,
+                                         participants=OFFSET_FIT_PARTICIPANTS))
+        evaluations.append(([float(v) for v in x], [float(v) for v in s]))
+        if log is not None:
+            log(f"offsets {x[0]:+.4f} / {x[1]:+.4f}: shares {s[0]:.4f} / {s[1]:.4f} "
+                f"(targets {target[0]:.4f} / {target[1]:.4f})")
+        return s - target
+
+    x = np.array([float(_get_path(params, p)) for p in OFFSET_PATHS])
+    f = residual(x)
+    jac = np.empty((2, 2))
+    for j in range(2):
+        xh = x.copy()
+        xh[j] += OFFSET_FD_STEP
+        jac[:, j] = (residual(xh) - f) / OFFSET_FD_STEP
+    for _ in range(OFFSET_MAX_ITER):
+        try:
+            step = -np.linalg.solve(jac, f)
+        except np.linalg.LinAlgError as exc:
+            raise ParameterError(f"offsets fit: singular Jacobian {jac.tolist()}") from exc
+        if np.all(np.abs(step) < OFFSET_TOL):
+            break
+        step = np.clip(step, -OFFSET_MAX_STEP, OFFSET_MAX_STEP)
+        f_new = residual(x + step)
+        jac = jac + np.outer(f_new - f - jac @ step, step) / float(step @ step)
+        x, f = x + step, f_new
+    else:
+        raise ParameterError(f"offsets fit: no convergence to {OFFSET_TOL} logit in "
+                             f"{OFFSET_MAX_ITER} steps (tried {evaluations})")
+    return [{"parameter": path, "value": float(v), "target": float(t),
+             "simulated": float(r + t), "participants": OFFSET_FIT_PARTICIPANTS,
+             "seed": FIT_SEED, "method": "joint Newton-Broyden on both shares",
+             "evaluations": len(evaluations)}
+            for path, v, t, r in zip(OFFSET_PATHS, x, target, f, strict=True)]
+
+
+def _get_path(params: dict[str, Any], path: str) -> Any:
+    node: Any = params
+    for key in path.split("."):
+        node = node[key]
+    return node
+
+
 def real_moments(real: pd.DataFrame) -> dict[str, float]:
     """The targets: share of the rejected waiting gaps standing still, accepted shares of
     the gaps met approaching and of those met waiting (causal wait)."""
@@ -142,15 +226,19 @@ def real_moments(real: pd.DataFrame) -> dict[str, float]:
             WAIT_OFFSET_PATH: float(acc[wait].mean())}
 
 
-def fit_moments(params: dict[str, Any], real: pd.DataFrame, workers: int = 1
+def fit_moments(params: dict[str, Any], real: pd.DataFrame, workers: int = 1,
+                offsets_only: bool = False, log: Callable[[str], None] | None = None
                 ) -> list[dict[str, Any]]:
-    """Fit the sway, then the offsets (see module); updates ``params`` in place."""
+    """Fit the sway (unless ``offsets_only``), then the two offsets together (see module);
+    updates ``params`` in place."""
     targets = real_moments(real)
     fits = []
-    for path, moment in ((SWAY_PATH, still_share), (APPROACH_OFFSET_PATH, approach_share),
-                         (WAIT_OFFSET_PATH, waiting_share)):
-        fit = fit_one(params, path, moment, targets[path], workers)
-        set_path(params, path, fit["value"])
+    if not offsets_only:
+        fit = fit_one(params, SWAY_PATH, still_share, targets[SWAY_PATH], workers)
+        set_path(params, SWAY_PATH, fit["value"])
+        fits.append(fit)
+    for fit in fit_offsets(params, targets, workers, log):
+        set_path(params, fit["parameter"], fit["value"])
         fits.append(fit)
     return fits
 
@@ -162,12 +250,20 @@ def main(argv: list[str] | None = None) -> None:
                     help="parameter file to update (default: the packaged one)")
     ap.add_argument("--holdout", default="", help="comma list of participants left out")
     ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--offsets-only", action="store_true",
+                    help="refit the two offsets only (the sway record is kept)")
     args = ap.parse_args(argv)
     holdout = [p for p in args.holdout.split(",") if p]
     gaps = load_gaps(args.gaps_csv)
     out = Path(args.out)
     params = load_params(out)
-    fits = fit_moments(params, gaps[~gaps["participant_id"].isin(holdout)], args.workers)
+    fits = fit_moments(params, gaps[~gaps["participant_id"].isin(holdout)], args.workers,
+                       args.offsets_only, log=lambda m: print(m, file=sys.stderr, flush=True))
+    if args.offsets_only:
+        fitted = {f["parameter"] for f in fits}
+        kept = [f for f in params["decision"].get("moment_fit", {}).get("fits", [])
+                if f["parameter"] not in fitted]
+        fits = kept + fits
     params["decision"]["moment_fit"] = {
         "protocol": "method of simulated moments (pedcli.simulate.fit_moments)",
         "source": Path(args.gaps_csv).name, "held_out_participants": holdout, "fits": fits}

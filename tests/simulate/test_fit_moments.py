@@ -2,16 +2,21 @@
 
 from __future__ import annotations
 
+import json
+
+import numpy as np
 import pandas as pd
 import pytest
 
+from pedcli.errors import ParameterError
 from pedcli.simulate import fit_moments as fm
 from pedcli.simulate.decision import load_params
 
 
 def test_fit_one_finds_the_value_whose_moment_is_the_target(monkeypatch):
     # a stand-in study whose accepted share rises with the offset like a logistic curve
-    def fake(params: dict, workers: int = 1, measure: bool = True) -> pd.DataFrame:
+    def fake(params: dict, workers: int = 1, measure: bool = True,
+             participants: int = fm.FIT_PARTICIPANTS) -> pd.DataFrame:
         off = params["decision"]["calibration"]["offset"]["waiting"]
         n = 1000
         k = round(n / (1.0 + 2.718281828 ** -(off + 1.0)))
@@ -21,6 +26,72 @@ def test_fit_one_finds_the_value_whose_moment_is_the_target(monkeypatch):
     fit = fm.fit_one(load_params(), fm.WAIT_OFFSET_PATH, fm.accepted_share, 0.25)
     assert fit["value"] == pytest.approx(-1.0 - 1.0986, abs=0.02)  # logit(0.25) - 1
     assert fit["simulated"] == pytest.approx(0.25, abs=0.002)
+
+
+def _coupled_study(calls: list[int] | None = None):
+    """A stand-in study whose two shares each depend on both offsets (as the simulator's
+    do: later approaches start when waits end)."""
+    def fake(params: dict, workers: int = 1, measure: bool = True,
+             participants: int = fm.FIT_PARTICIPANTS) -> pd.DataFrame:
+        if calls is not None:
+            calls.append(participants)
+        off = params["decision"]["calibration"]["offset"]
+        a, w = off["approaching"], off["waiting"]
+        pa = 1.0 / (1.0 + np.exp(-(a - 1.0 - 0.3 * w)))
+        pw = 1.0 / (1.0 + np.exp(-(w - 3.0 + 0.5 * a)))
+        n = 20000
+        ka, kw = round(n * pa), round(n * pw)
+        return pd.DataFrame({"wait_time_s": [0.0] * n + [1.0] * n,
+                             "accepted": [True] * ka + [False] * (n - ka)
+                             + [True] * kw + [False] * (n - kw)})
+    return fake
+
+
+def test_fit_offsets_solves_both_shares_together_on_the_larger_study(monkeypatch):
+    calls: list[int] = []
+    monkeypatch.setattr(fm, "simulated_gaps", _coupled_study(calls))
+    targets = {fm.APPROACH_OFFSET_PATH: 0.169, fm.WAIT_OFFSET_PATH: 0.207}
+    fits = fm.fit_offsets(load_params(), targets)
+    a, w = (f["value"] for f in fits)
+    # the joint root: logit(0.169) = a - 1 - 0.3 w, logit(0.207) = w - 3 + 0.5 a
+    la, lw = np.log(0.169 / 0.831), np.log(0.207 / 0.793)
+    w_true = (lw + 3.0 - 0.5 * (la + 1.0)) / (1.0 + 0.15)
+    a_true = la + 1.0 + 0.3 * w_true
+    assert a == pytest.approx(a_true, abs=0.02) and w == pytest.approx(w_true, abs=0.02)
+    assert [f["parameter"] for f in fits] == list(fm.OFFSET_PATHS)
+    assert fits[0]["simulated"] == pytest.approx(0.169, abs=0.002)
+    assert fits[1]["simulated"] == pytest.approx(0.207, abs=0.002)
+    # every study simulated is the offsets' larger one; one study gives both shares
+    assert set(calls) == {fm.OFFSET_FIT_PARTICIPANTS} and len(calls) == fits[0]["evaluations"]
+    assert all(f["participants"] == fm.OFFSET_FIT_PARTICIPANTS for f in fits)
+
+
+def test_fit_offsets_refuses_shares_the_offsets_do_not_move(monkeypatch):
+    def flat(params: dict, workers: int = 1, measure: bool = True,
+             participants: int = fm.FIT_PARTICIPANTS) -> pd.DataFrame:
+        return pd.DataFrame({"wait_time_s": [0.0, 1.0], "accepted": [True, False]})
+
+    monkeypatch.setattr(fm, "simulated_gaps", flat)
+    with pytest.raises(ParameterError, match="offsets fit"):
+        fm.fit_offsets(load_params(), {fm.APPROACH_OFFSET_PATH: 0.169,
+                                       fm.WAIT_OFFSET_PATH: 0.207})
+
+
+@pytest.mark.shared_data
+def test_offsets_only_command_keeps_the_sway_record(monkeypatch, tmp_path, shared_data):
+    monkeypatch.setattr(fm, "simulated_gaps", _coupled_study())
+    out = tmp_path / "params.json"
+    out.write_text(json.dumps(load_params()), encoding="utf-8")
+    real = shared_data / "vavi" / "vavi_gaps_p01-p10.csv"
+    fm.main([str(real), "--holdout", "p08,p09,p10", "--out", str(out), "--offsets-only"])
+    p = json.loads(out.read_text(encoding="utf-8"))
+    recs = {r["parameter"]: r for r in p["decision"]["moment_fit"]["fits"]}
+    assert set(recs) == {fm.SWAY_PATH, *fm.OFFSET_PATHS}
+    assert recs[fm.SWAY_PATH] == {r["parameter"]: r for r in load_params()["decision"][
+        "moment_fit"]["fits"]}[fm.SWAY_PATH]
+    for path in fm.OFFSET_PATHS:
+        assert p["decision"]["calibration"]["offset"][path.split(".")[-1]] == recs[path]["value"]
+        assert recs[path]["participants"] == fm.OFFSET_FIT_PARTICIPANTS
 
 
 def test_moments_of_gap_records():
