@@ -94,6 +94,19 @@ def test_offsets_only_command_keeps_the_sway_record(monkeypatch, tmp_path, share
         assert recs[path]["participants"] == fm.OFFSET_FIT_PARTICIPANTS
 
 
+def test_packaged_offsets_are_the_recorded_fit_of_the_protocol():
+    # the packaged offsets are what the protocol of this module fitted (study size, seed)
+    p = load_params()
+    recs = {r["parameter"]: r for r in p["decision"]["moment_fit"]["fits"]}
+    for path in fm.OFFSET_PATHS:
+        rec = recs[path]
+        assert p["decision"]["calibration"]["offset"][path.split(".")[-1]] == rec["value"]
+        assert rec["participants"] == fm.OFFSET_FIT_PARTICIPANTS
+        assert rec["seed"] == fm.FIT_SEED
+        assert abs(rec["simulated"] - rec["target"]) < 0.005
+    assert p["decision"]["moment_fit"]["held_out_participants"] == ["p08", "p09", "p10"]
+
+
 def test_moments_of_gap_records():
     # still share: rejected waiting gaps only, by the measured (not the true) speed
     gaps = pd.DataFrame({"wait_time_s": [0.0, 2.0, 3.0, 4.0, 5.0],
