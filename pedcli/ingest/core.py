@@ -43,7 +43,7 @@ from pedcli.ingest.units import check_units
 from pedcli.io import arrays
 from pedcli.io import log_schemas as ls
 from pedcli.io.atomic import atomic_outputs
-from pedcli.io.files import check_regular
+from pedcli.io.files import check_regular, walk
 from pedcli.io.mcap_reader import ChunkPlan, plan_chunk_ranges
 from pedcli.io.outdir import check_out
 from pedcli.io.parquet import dictionary_columns, parquet_writer, write_table
@@ -95,8 +95,9 @@ def is_csv_session(folder: Path) -> bool:
 def discover(inputs: Sequence[str | Path]) -> list[Source]:
     """The sessions named by ``inputs`` (MCAP files, CSV session folders, folders of them).
 
-    Folders are searched recursively in sorted order; a path given twice counts once.
-    Raises :class:`InputError` for a missing path or a folder with no session.
+    Folders are searched recursively in sorted order, folders reached through a symbolic
+    link included (each real folder once); a path given twice counts once. Raises
+    :class:`InputError` for a missing path or a folder with no session.
     """
     if not inputs:
         raise InputError("no input given; expected MCAP files or CSV session folders")
@@ -130,9 +131,8 @@ def discover(inputs: Sequence[str | Path]) -> list[Source]:
             add(p, "csv")
             continue
         before = len(found)
-        for sub in sorted(p.rglob("*")):
-            if any(part.startswith(".") for part in sub.relative_to(p).parts):
-                continue
+        dirs, files = walk(p)  # linked folders too, as a pipeline's dependencies
+        for sub in sorted([*dirs, *files]):
             if sub.is_file() and sub.suffix.lower() == ".mcap":
                 add(sub, "mcap")
             elif sub.is_dir() and is_csv_session(sub):

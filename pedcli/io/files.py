@@ -87,3 +87,27 @@ def check_unchanged(before: Fingerprint) -> None:
             raise InputError("changed while this run read it (another program writing or "
                              "replacing it?); its outputs would mix two versions of it: run "
                              "again once it is complete", p)
+
+
+def walk(folder: str | Path) -> tuple[list[Path], list[Path]]:
+    """The non-hidden folders and files below ``folder``, each list sorted (a name starting
+    with "." and everything below it are left out; a symbolic link to a folder counts as a
+    folder, any other entry as a file, as :func:`os.walk` splits them).
+
+    Folders reached through a symbolic link are searched as well, each real folder once (so
+    a link to an ancestor does not loop): a session linked into a logs folder is read by
+    ingest and is a dependency of a pipeline stage like any other (both use this walk).
+    """
+    dirs: list[Path] = []
+    files: list[Path] = []
+    seen: set[str] = set()
+    for dirpath, dirnames, filenames in os.walk(folder, followlinks=True):
+        real = os.path.realpath(dirpath)
+        if real in seen:
+            dirnames[:] = []
+            continue
+        seen.add(real)
+        dirnames[:] = sorted(n for n in dirnames if not n.startswith("."))
+        dirs += [Path(dirpath) / n for n in dirnames]
+        files += [Path(dirpath) / f for f in filenames if not f.startswith(".")]
+    return sorted(dirs), sorted(files)

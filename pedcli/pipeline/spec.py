@@ -41,7 +41,7 @@ import yaml
 from pedcli.errors import PedcliWarning, PipelineError
 from pedcli.io import outdir
 from pedcli.io.csv_reader import damage_note
-from pedcli.io.files import check_regular, read_text, special_file
+from pedcli.io.files import check_regular, read_text, special_file, walk
 from pedcli.pipeline.format import NAME_PATTERN, VAR_PATTERN, check_document
 from pedcli.pipeline.outputs import COMMAND_OUTPUTS, command_outputs
 
@@ -608,12 +608,10 @@ def _check_inside_work(d: _Draft, root: Path, work: Path, path: Path) -> None:
 
 
 def _files_in(folder: Path) -> list[Path]:
-    """Every non-hidden file below ``folder``, sorted (hidden folders skipped too)."""
-    found = []
-    for dirpath, dirnames, filenames in os.walk(folder):
-        dirnames[:] = sorted(n for n in dirnames if not n.startswith("."))
-        found += [Path(dirpath) / f for f in sorted(filenames) if not f.startswith(".")]
-    return found
+    """Every non-hidden file below ``folder``, sorted (hidden folders skipped too), folders
+    reached through a symbolic link included, as ``ingest`` finds them
+    (:func:`pedcli.io.files.walk`)."""
+    return walk(folder)[1]
 
 
 def _topological(drafts: list[_Draft], upstream: dict[str, list[str]], path: Path) -> list[str]:

@@ -247,3 +247,48 @@ def test_a_changed_scene_topic_message_under_a_topic_map_is_refused(
         else:
             assert done.code == 0, done.err
             assert "ignored 1 /lab/scene message(s) after the first (the same scene)" in done.err
+
+
+# --- what a search of a logs folder meets ----------------------------------------------------
+
+def test_a_folder_linked_into_the_logs_folder_is_read_and_is_a_dependency(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Sessions linked into a logs folder (``logs/more -> ../store/more``, a CSV session
+    ``logs/p01-normal -> ../store/p01-normal``, and a link back to the parent). On main
+    7cca1ee ingest left out the MCAP session of the linked folder without a word (its
+    search did not enter linked folders) and a pipeline did not count the linked session's
+    files among the stage's dependencies: after its ``pedestrian.csv`` was cut, ``pedcli run
+    --dry-run`` said "up to date" and the tracks kept the old rows. Now both follow linked
+    folders (each real folder once)."""
+    import shutil
+
+    import pyarrow.parquet as pq
+
+    store, logs = tmp_path / "store", tmp_path / "logs"
+    (store / "more").mkdir(parents=True)
+    logs.mkdir()
+    shutil.copy(SAMPLE_MCAP, logs / "p01-aggressive.mcap")
+    shutil.copy(REPO / "sample_logs" / "mcap" / "p01-defensive.mcap", store / "more")
+    shutil.copytree(REPO / "sample_logs" / "csv" / "p01-normal", store / "p01-normal")
+    (logs / "more").symlink_to("../store/more")
+    (logs / "p01-normal").symlink_to("../store/p01-normal")
+    (logs / "up").symlink_to("..")
+    pipe = tmp_path / "p.yaml"
+    pipe.write_text(f"work: {tmp_path / 'work'}\nvars:\n  logs: {logs}\nstages:\n  ingest:\n"
+                    "    command: ingest ${logs} --out ${out}\n    out: ${work}/tracks\n"
+                    "    deps: [\"${logs}\"]\n", encoding="utf-8")
+    done = call(["run", str(pipe), "--quiet"], capsys)
+    assert done.code == 0, done.err
+    tracks = tmp_path / "work" / "tracks"
+    sessions = pq.read_table(tracks / "sessions.parquet").column("session_id").to_pylist()
+    assert sorted(sessions) == ["p01-aggressive", "p01-defensive", "p01-normal"]
+    ped = store / "p01-normal" / "pedestrian.csv"
+    lines = ped.read_text().splitlines(keepends=True)
+    ped.write_text("".join(lines[:200]))
+    done = call(["run", str(pipe), "--dry-run"], capsys)
+    assert done.code == 0, done.err
+    assert "would run" in done.out and "up to date" not in done.out, done.out
+    done = call(["run", str(pipe), "--quiet"], capsys)
+    assert done.code == 0, done.err
+    rows = pq.read_table(tracks / "pedestrians.parquet").to_pandas()
+    assert (rows["session_id"] == "p01-normal").sum() == 199
