@@ -28,7 +28,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from pedcli import __version__
-from pedcli.errors import InputError, ParameterError, PedcliError
+from pedcli.errors import InputError, ParameterError, PedcliError, StrictModeError
 from pedcli.ingest.session import (
     STREAMS,
     McapRead,
@@ -92,12 +92,57 @@ def is_csv_session(folder: Path) -> bool:
     return (folder / "scene.json").is_file() or (folder / "pedestrian.csv").is_file()
 
 
+# Files of a searched folder holding recordings that are not read as they are: said, since
+# a session left out without a word makes a smaller study that looks whole.
+_PACKED = (".zst", ".zstd", ".gz", ".lz4", ".xz", ".bz2", ".zip")
+_OTHER_LOGS = {".db3": "a ROS 2 SQLite bag: convert it to MCAP with ros2 bag convert",
+               ".bag": "a ROS 1 bag: convert it to MCAP with mcap convert"}
+# pedcli.io.log_writer.CSV_FILES (not imported: it imports pandas; a test compares them)
+_CONTRACT_CSV = frozenset({"pedestrian.csv", "vehicles.csv", "gaze.csv", "truth_actions.csv",
+                           "truth_gaps.csv"})
+
+
+def _unread_reason(sub: Path) -> str | None:
+    """Why a file found while searching a folder holds data that is not read, or None."""
+    name = sub.name.lower()
+    if ".mcap." in name:
+        return ("a compressed MCAP file: decompress it" if name.endswith(_PACKED)
+                else "not named *.mcap (a recording not yet closed?)")
+    if sub.suffix.lower() in _OTHER_LOGS:
+        return _OTHER_LOGS[sub.suffix.lower()]
+    if sub.suffix.lower() == ".csv":
+        if not is_csv_session(sub.parent):
+            return "a CSV file outside a CSV session folder, which holds scene.json"
+        if sub.name not in _CONTRACT_CSV:
+            return "not a file of a CSV session, which reads " + ", ".join(sorted(_CONTRACT_CSV))
+    return None
+
+
+def unread_files(inputs: Sequence[str | Path]) -> list[str]:
+    """One warning per folder of ``inputs`` whose search met files that look like
+    recordings but are not read (compressed MCAP, ROS bags, CSV files no session reads),
+    naming up to five of them and why."""
+    found: list[str] = []
+    for raw in inputs:
+        p = Path(raw)
+        if str(raw) == STDIN or not p.is_dir() or is_csv_session(p):
+            continue
+        unread = [f"{sub.relative_to(p)} ({why})" for sub in walk(p)[1]
+                  if (why := _unread_reason(sub)) is not None]
+        if unread:
+            more = f"; and {len(unread) - 5} more" if len(unread) > 5 else ""
+            found.append(f"{p}: {len(unread)} file(s) found here hold data that is not read: "
+                         f"{'; '.join(unread[:5])}{more}")
+    return found
+
+
 def discover(inputs: Sequence[str | Path]) -> list[Source]:
     """The sessions named by ``inputs`` (MCAP files, CSV session folders, folders of them).
 
     Folders are searched recursively in sorted order, folders reached through a symbolic
     link included (each real folder once); a path given twice counts once. Raises
-    :class:`InputError` for a missing path or a folder with no session.
+    :class:`InputError` for a missing path or a folder with no session. What a search met
+    but does not read: :func:`unread_files`.
     """
     if not inputs:
         raise InputError("no input given; expected MCAP files or CSV session folders")
@@ -405,6 +450,10 @@ def ingest(inputs: Sequence[str | Path], out: str | Path, *, strict: bool = Fals
 
         topic_map = load_topic_map(topics)
     sources = discover(inputs)
+    unread = unread_files(inputs)
+    if strict and unread:
+        where, _, what = unread[0].partition(": ")
+        raise StrictModeError(what + " (--strict)", where)
     if (workers > 1 or dask_address or topic_map) and any(
             s.display == STDIN_NAME for s in sources):
         raise ParameterError("standard input (-) can only be read with --workers 1, without "
@@ -446,6 +495,7 @@ def ingest(inputs: Sequence[str | Path], out: str | Path, *, strict: bool = Fals
         write_table(_sessions_table(results, sessions_path), SESSIONS, sessions_path)
         report = ingest_report(inputs, strict, results,
                                str(topics) if topics is not None else None)
+        report.warnings[:0] = unread
         report.save(stage)
         shutil.rmtree(parts_root, ignore_errors=True)
     return IngestResult(out_dir, report, list(report.warnings))

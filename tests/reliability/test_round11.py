@@ -251,6 +251,50 @@ def test_a_changed_scene_topic_message_under_a_topic_map_is_refused(
 
 # --- what a search of a logs folder meets ----------------------------------------------------
 
+def test_recordings_ingest_does_not_read_are_warned(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A logs folder as a recorder and a lab leave it: one MCAP session, a second recorded
+    with file compression (``*.mcap.zstd``), a ROS 2 SQLite bag, a session folder whose gaze
+    file was saved as ``Gaze.csv``, a loose track CSV. On main 7cca1ee exit 0 with the first
+    session (and the CSV session without gaze), nothing said of the rest. Now one warning
+    naming each file and why (``ingest_report.json`` too); ``--strict`` refuses."""
+    import json
+    import shutil
+
+    logs = tmp_path / "logs"
+    (logs / "bag_p02").mkdir(parents=True)
+    shutil.copy(SAMPLE_MCAP, logs / "p01.mcap")
+    (logs / "bag_p02" / "bag_p02_0.mcap.zstd").write_bytes(b"\x28\xb5\x2f\xfd" + b"\0" * 64)
+    (logs / "p03.db3").write_bytes(b"SQLite format 3\0")
+    session = REPO / "sample_logs" / "csv" / "p01-normal"
+    shutil.copytree(session, logs / "p04-normal")
+    (logs / "p04-normal" / "gaze.csv").rename(logs / "p04-normal" / "Gaze.csv")
+    shutil.copy(session / "vehicles.csv", logs / "stray.csv")
+    out = tmp_path / "tracks"
+    done = call(["ingest", str(logs), "--out", str(out)], capsys)
+    assert done.code == 0, done.err
+    warned = [ln for ln in done.err.splitlines() if "not read" in ln]
+    assert len(warned) == 1, done.err
+    for part in ("4 file(s) found here hold data that is not read",
+                 "bag_p02/bag_p02_0.mcap.zstd (a compressed MCAP file",
+                 "p03.db3 (a ROS 2 SQLite bag", "p04-normal/Gaze.csv (not a file of a CSV "
+                 "session", "stray.csv (a CSV file outside a CSV session folder"):
+        assert part in warned[0], warned[0]
+    report = json.loads((out / "ingest_report.json").read_text())
+    assert any("hold data that is not read" in w for w in report["warnings"])
+    strict = tmp_path / "strict"
+    line = _refused(call(["ingest", str(logs), "--out", str(strict), "--strict"], capsys),
+                    strict)
+    assert "logs: 4 file(s) found here hold data that is not read" in line
+    # the contract's files: nothing to say
+    from pedcli.ingest.core import _CONTRACT_CSV
+    from pedcli.io.log_writer import CSV_FILES
+
+    assert set(CSV_FILES.values()) == _CONTRACT_CSV
+    done = call(["ingest", str(REPO / "sample_logs"), "--out", str(tmp_path / "t2")], capsys)
+    assert done.code == 0 and "not read" not in done.err, done.err
+
+
 def test_a_folder_linked_into_the_logs_folder_is_read_and_is_a_dependency(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """Sessions linked into a logs folder (``logs/more -> ../store/more``, a CSV session
