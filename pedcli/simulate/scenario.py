@@ -30,10 +30,16 @@ class Geometry:
     """Road and task layout in the crosswalk frame (metres).
 
     Paper: one-way road with two lanes (lane width 3.5 m is the issue's), sidewalks both
-    sides, unsignalised mid-block crosswalk. Assumptions: crosswalk 3 m wide, sidewalk 4 m
-    wide, the ball boxes 12 m from the crosswalk along the sidewalk (upstream on the y<0 side,
-    downstream on the y>0 side), vehicles spawn 150 m upstream (paper) and leave 80 m
-    downstream.
+    sides, unsignalised mid-block crosswalk. Assumptions: crosswalk 3 m wide, vehicles spawn
+    150 m upstream (paper) and leave 80 m downstream. Table I's wait area, where defensive
+    and normal vehicles slow, is the kerb strip ``wait_area_depth_m`` (2 m) deep along
+    |x| < ``wait_area_half_length_m`` (3 m).
+
+    ``sidewalk_width_m`` is not read by the simulation: how far from the kerb the pedestrian
+    walks and waits is the ``pedestrian`` block's (walking 1.0-2.4 m, waiting 0.05-2.0 m).
+    ``decision_zone_m`` and ``ball_distance_m`` are defaults only: a session takes them from
+    the ``task`` block of the parameter file (11 m; 10.36 m, the ball boxes upstream on the
+    y<0 side and downstream on the y>0 side), see docs/simulator.md, Scene.
     """
 
     lanes: int = 2
