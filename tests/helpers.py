@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -46,3 +47,27 @@ def run_process(*args: str | Path, cwd: Path = REPO, stdin: bytes | None = None,
     """``python -m pedcli ARGS`` as a child process (bytes out; ``.returncode``)."""
     return subprocess.run([sys.executable, "-m", "pedcli", *map(str, args)], cwd=cwd,
                           input=stdin, capture_output=True, timeout=timeout_s)
+
+
+def write_json_mcap(path: Path, messages: Iterable[tuple[str, int, object]],
+                    chunk_size: int = 1 << 20) -> Path:
+    """An MCAP file of schema-less JSON channels, as a lab's own recorder writes it: one
+    channel per topic (in the order topics first appear) and ``messages`` ``(topic,
+    log_time_ns, payload)`` in the order given, each payload JSON-encoded unless it is
+    bytes, its publish time its log time."""
+    import json
+
+    from mcap.writer import Writer
+
+    with open(path, "wb") as fh:
+        w = Writer(fh, chunk_size=chunk_size)
+        w.start()
+        sid = w.register_schema("", "", b"")
+        channels: dict[str, int] = {}
+        for topic, t, payload in messages:
+            if topic not in channels:
+                channels[topic] = w.register_channel(topic, "json", sid)
+            data = payload if isinstance(payload, bytes) else json.dumps(payload).encode()
+            w.add_message(channels[topic], t, data, t)
+        w.finish()
+    return path

@@ -17,6 +17,7 @@ from pedcli.frames import world_to_crosswalk
 from pedcli.ingest import ingest
 from pedcli.ingest.topicmap import load_topic_map
 from tests.conftest import REPO
+from tests.helpers import write_json_mcap
 from tests.ingest.ros2_bag import SCENE, T0_NS, TOPIC_MAP, write_bag
 
 
@@ -70,24 +71,14 @@ def test_features_run_on_the_mapped_tracks(bag, tmp_path: Path) -> None:
 
 
 def test_json_log_of_another_lab_with_a_scene_topic(tmp_path: Path) -> None:
-    from mcap.writer import Writer
-
-    path = tmp_path / "other.mcap"
-    with open(path, "wb") as fh:
-        w = Writer(fh)
-        w.start()
-        sid = w.register_schema("", "", b"")
-        scene_ch = w.register_channel("/lab/scene", "json", sid)
-        ped_ch = w.register_channel("/lab/people", "json", sid)
-        gaze_ch = w.register_channel("/lab/eyes", "json", sid)
-        w.add_message(ped_ch, 900, json.dumps({"who": 7, "p": [10.0, 5.0]}).encode(), 900)
-        w.add_message(scene_ch, 1_000, json.dumps(SCENE).encode(), 1_000)
-        for k in range(5):
-            t = 1_000 + k * 100_000_000
-            w.add_message(ped_ch, t, json.dumps(
-                {"who": 7, "p": [10.0 + 0.1 * k, 5.0], "t_ms": t // 1_000_000}).encode(), t)
-            w.add_message(gaze_ch, t, json.dumps({"code": k % 2, "obj": None}).encode(), t)
-        w.finish()
+    messages: list[tuple[str, int, object]] = [
+        ("/lab/people", 900, {"who": 7, "p": [10.0, 5.0]}), ("/lab/scene", 1_000, SCENE)]
+    for k in range(5):
+        t = 1_000 + k * 100_000_000
+        messages += [("/lab/people", t, {"who": 7, "p": [10.0 + 0.1 * k, 5.0],
+                                         "t_ms": t // 1_000_000}),
+                     ("/lab/eyes", t, {"code": k % 2, "obj": None})]
+    path = write_json_mcap(tmp_path / "other.mcap", messages)
     tmap = tmp_path / "lab.yaml"
     tmap.write_text("""
 scene: {topic: /lab/scene}

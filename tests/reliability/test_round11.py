@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from tests.helpers import CliResult
+from tests.helpers import CliResult, write_json_mcap
 from tests.reliability.conftest import REPO, call
 
 SCENE_02 = {"crosswalk_centre_m": [16.0467, 9.3846], "road_heading_rad": 1.6041,
@@ -215,29 +215,20 @@ def test_a_changed_scene_topic_message_under_a_topic_map_is_refused(
     naming it; the same scene again is a warning counting the repeats."""
     import json
 
-    from mcap.writer import Writer
-
     scene = json.loads(_scene_payload())
     tmap = tmp_path / "lab.yaml"
     tmap.write_text("scene: {topic: /lab/scene}\nstreams:\n  pedestrians:\n"
                     "    topic: /lab/people\n    fields: {pedestrian_id: who, x: 'p[0]', "
                     "y: 'p[1]'}\n", encoding="utf-8")
     for name, heading in (("turned", 0.8), ("same", scene["crosswalk"]["road_heading_rad"])):
-        path = tmp_path / f"{name}.mcap"
-        with open(path, "wb") as fh:
-            w = Writer(fh)
-            w.start()
-            sid = w.register_schema("", "", b"")
-            scene_ch = w.register_channel("/lab/scene", "json", sid)
-            ped_ch = w.register_channel("/lab/people", "json", sid)
-            later = {**scene, "crosswalk": {**scene["crosswalk"], "road_heading_rad": heading}}
-            for k in range(40):
-                t = 1_000 + k * 100_000_000
-                if k in (0, 20):
-                    w.add_message(scene_ch, t, json.dumps(scene if k == 0 else later).encode(), t)
-                w.add_message(ped_ch, t, json.dumps({"who": 7, "p": [112.0 + 0.12 * k, -36.0]})
-                              .encode(), t)
-            w.finish()
+        later = {**scene, "crosswalk": {**scene["crosswalk"], "road_heading_rad": heading}}
+        messages: list[tuple[str, int, object]] = []
+        for k in range(40):
+            t = 1_000 + k * 100_000_000
+            if k in (0, 20):
+                messages.append(("/lab/scene", t, scene if k == 0 else later))
+            messages.append(("/lab/people", t, {"who": 7, "p": [112.0 + 0.12 * k, -36.0]}))
+        path = write_json_mcap(tmp_path / f"{name}.mcap", messages)
         out = tmp_path / f"{name}-tracks"
         done = call(["ingest", str(path), "--topics", str(tmap), "--out", str(out)], capsys)
         if name == "turned":
