@@ -35,6 +35,7 @@ from pedcli.ingest.session import (
 )
 from pedcli.ingest.streams import StreamWriter
 from pedcli.ingest.topicmap import STREAM_TOPICS, Path_, Rule, TopicMap, Value
+from pedcli.io.clock import ClockWatch, step_message
 from pedcli.io.files import check_regular
 from pedcli.io.mcap_reader import _DAMAGE_OR_OS
 from pedcli.scene import Scene, parse_scene
@@ -57,23 +58,50 @@ def _factories() -> list[Any]:
     return [Ros2DecoderFactory(), ProtobufDecoderFactory(), JsonDecoderFactory()]
 
 
-def _messages(path: Path, display: str, topics: list[str] | None) -> Iterator[Any]:
-    """``(schema, channel, message)`` in file order; damage -> :class:`McapError`."""
+def _messages(path: Path, display: str, topics: list[str] | None,
+              damage: list[str] | None = None) -> Iterator[Any]:
+    """``(schema, channel, message)`` in file order; damage -> :class:`McapError`.
+
+    The seeking reader needs the summary at the end of the file. A bag whose recorder was
+    killed (no summary, the last chunk cut) is read again record by record: its complete
+    chunks' messages are yielded and ``damage`` gets one note of what was lost (the default
+    contract's reader recovers such files the same way); with ``damage`` None, or when not
+    one message can be read, it is refused as before."""
     from mcap.exceptions import McapError as LibMcapError
-    from mcap.reader import make_reader
+    from mcap.reader import NonSeekingReader, make_reader
 
     check_regular(path, display)
+    damaged: tuple[type[BaseException], ...] = (LibMcapError, ValueError, KeyError,
+                                                *_DAMAGE_OR_OS)
+    yielded = 0
     try:
         with open(path, "rb") as fh:
-            yield from make_reader(fh).iter_messages(topics=topics, log_time_order=False)
+            for item in make_reader(fh).iter_messages(topics=topics, log_time_order=False):
+                yielded += 1
+                yield item
+        return
     except FileNotFoundError as exc:
         raise McapError("no such file; expected an MCAP file", display) from exc
-    except (LibMcapError, ValueError, KeyError) as exc:
-        raise McapError(f"cannot read this MCAP file ({type(exc).__name__}: {exc})",
-                        display) from exc
-    except _DAMAGE_OR_OS as exc:  # e.g. a file shorter than the magic (struct.error)
-        raise McapError(f"cannot read this MCAP file ({type(exc).__name__}: {exc})",
-                        display) from exc
+    except damaged as exc:
+        error = McapError(f"cannot read this MCAP file ({type(exc).__name__}: {exc})", display)
+        if yielded or damage is None:
+            raise error from exc
+    recovered = 0
+    try:
+        with open(path, "rb") as fh:
+            for item in NonSeekingReader(fh).iter_messages(topics=topics,
+                                                           log_time_order=False):
+                recovered += 1
+                yield item
+    except damaged as exc2:
+        if not recovered:
+            raise error from exc2
+        damage.append(f"{display}: truncated or corrupt MCAP: recovered {recovered} complete "
+                      "message(s) (the file ends in a truncated or corrupt record after "
+                      f"them: {type(exc2).__name__}{f': {exc2}' if str(exc2) else ''})")
+        return
+    if not recovered:
+        raise error
 
 
 def _get(obj: Any, path: Path_) -> Any:
@@ -156,6 +184,9 @@ class _Session:
         self.ignored: dict[str, int] = {}
         self.decoders: dict[int, Decoder] = {}
         self.factories = _factories()
+        self.clock = ClockWatch()  # the streams' times in file order (pedcli.io.clock)
+        self._order: tuple[list[int], list[int]] = ([], [])
+        self._codes = {r.topic: k for k, r in enumerate(tmap.rules)}
 
     def decoder(self, schema: Any, channel: Any) -> Decoder:
         dec = self.decoders.get(channel.id)
@@ -200,11 +231,23 @@ class _Session:
             raise SchemaError(f"{where}: {exc}{mapping}", self.display) from exc
         if self.t0_ns is None:
             self.t0_ns = t_ns
+        self._order[0].append(self._codes[rule.topic])
+        self._order[1].append(t_ns)
+        if len(self._order[0]) >= FLUSH_ROWS:
+            self.flush_clock()
         buf = self.buffers[rule.stream]
         buf.rows.append(row)
         buf.times_ns.append(t_ns)
         if len(buf.rows) >= FLUSH_ROWS:
             self.flush(rule.stream)
+
+    def flush_clock(self) -> None:
+        keys, times = self._order
+        if keys:
+            self.clock.add(np.asarray(keys, np.int64),
+                           {k: name for name, k in self._codes.items()},
+                           np.asarray(times, np.int64))
+        self._order = ([], [])
 
     def flush(self, stream: str) -> None:
         buf = self.buffers[stream]
@@ -227,7 +270,7 @@ class _Session:
 def _scene(tmap: TopicMap, path: Path, display: str) -> tuple[Scene, int | None]:
     """The session's scene and, when known before reading, its time zero (ns)."""
     if tmap.scene_topic is not None:
-        for _schema, _channel, message in _messages(path, display, [tmap.scene_topic]):
+        for _schema, _channel, message in _messages(path, display, [tmap.scene_topic], []):
             try:
                 obj = json.loads(message.data)
             except (UnicodeDecodeError, ValueError, RecursionError) as exc:
@@ -262,7 +305,8 @@ def ingest_mapped(index: int, path: Path, display: str, part_prefix: Path, tmap:
     writers = _writers(scene, part_prefix)
     state = _Session(tmap, display, scene, t0, writers)
     scenes = 0
-    for schema, channel, message in _messages(path, display, None):
+    damage: list[str] = []
+    for schema, channel, message in _messages(path, display, None, damage):
         if channel.topic != tmap.scene_topic:
             state.add(schema, channel, message)
             continue
@@ -272,11 +316,17 @@ def ingest_mapped(index: int, path: Path, display: str, part_prefix: Path, tmap:
                              (message.log_time - (t0 if t0 is not None else 0)) / 1e9, display)
     for stream in STREAM_TOPICS:
         state.flush(stream)
+    state.flush_clock()
+    step = step_message(state.clock, [r.topic for r in tmap.rules], state.t0_ns or 0)
+    if step is not None:
+        raise SchemaError(f"{step} (streams of the topic map {Path(tmap.source).name})",
+                          display)
     result = SessionResult(index, display, "mcap", scene, {}, {}, reader={
         "mode": "topic map", "topic_map": tmap.source,
         "mapped_messages": dict(sorted(state.mapped.items()))},
         ignored={"topics": dict(sorted(state.ignored.items()))}, start_time_ns=state.t0_ns)
     result.warnings += list(scene.notes)
+    result.warnings += damage
     for topic in sorted(tmap.topics - set(state.mapped)):
         result.warnings.append(f"{display}: no message on topic {topic} (named in the topic "
                                f"map {tmap.source})")

@@ -29,6 +29,7 @@ from pedcli.ingest.decode import TOPIC_FIELDS, check_fields, decode_batch
 from pedcli.ingest.streams import StreamBounds, StreamCounts, StreamWriter, merge_parts
 from pedcli.io import arrays
 from pedcli.io import log_schemas as ls
+from pedcli.io.clock import ClockWatch, step_message
 from pedcli.io.csv_reader import damage_note, iter_csv_batches
 from pedcli.io.files import check_regular
 from pedcli.io.mcap_reader import ChannelBatch, McapBatchReader, ReadStats, join_batches
@@ -70,6 +71,9 @@ STREAMS: tuple[StreamDef, ...] = (
 )
 BY_TOPIC = {s.topic: s for s in STREAMS}
 BY_NAME = {s.name: s for s in STREAMS}
+# a step back in time this large, of one entity's samples in file order, is a clock set back
+# (a recorder's reordering moves samples by milliseconds)
+CLOCK_STEP_S = 1.0
 
 # CSV columns per stream: (types, required). Positions are read as world x, y.
 _F, _S, _B = pa.float64(), pa.string(), pa.bool_()
@@ -230,8 +234,10 @@ def _repair_warnings(result: SessionResult, strict: bool) -> None:
             result.warnings.append(f"{path}: {name}: removed {c.duplicates} duplicated "
                                    "sample(s) (same id and time; kept the first)")
         if c.unsorted:
+            step = (f" (the times step back by up to {c.back_step_s:.3f} s in the file: a "
+                    "clock set back?)" if c.back_step_s >= CLOCK_STEP_S else "")
             result.warnings.append(f"{path}: {name}: put {c.unsorted} out-of-order sample(s) "
-                                   "back in time order")
+                                   f"back in time order{step}")
     if strict and result.warnings:  # named by the file the warning names (e.g. scene.json)
         where, _, what = result.warnings[0].partition(": ")
         raise StrictModeError(what + " (--strict)", where or path)
@@ -399,6 +405,10 @@ def mcap_result(index: int, display: str, rd: McapRead, strict: bool) -> Session
         "orphan_messages": st.orphan_messages}, ignored={
         "topics": dict(sorted(rd.ignored.items())), "extra_scene_messages": extra_scenes},
         start_time_ns=rd.t0_ns)
+    assert rd.t0_ns is not None
+    step = step_message(st.clock, [sd.topic for sd in STREAMS], rd.t0_ns)
+    if step is not None:
+        raise SchemaError(step, display)
     result.warnings += [f"{display}: /scene message: {n}" for n in rd.scene.notes]
     if st.damaged:
         announced = f" of {st.expected} announced" if st.expected is not None else ""
@@ -418,6 +428,9 @@ def mcap_result(index: int, display: str, rd: McapRead, strict: bool) -> Session
         result.warnings.append(f"{display}: no {ls.PEDESTRIAN_STATE} messages; the session "
                                "has no pedestrian samples")
     result.counts = dict(rd.counts)
+    for sd in STREAMS:  # the step back in the file's order (not the reader's per channel)
+        if sd.name in result.counts:
+            result.counts[sd.name].back_step_s = st.clock.back.get(sd.topic, 0.0)
     result.parts = {k: list(v) for k, v in rd.parts.items()}
     _repair_warnings(result, strict)
     return result
@@ -469,6 +482,7 @@ def combine_ranges(display: str, scene: Scene, reads: list[McapRead], expected: 
             c.nonfinite += rc.nonfinite
             c.duplicates += rc.duplicates
             c.unsorted += rc.unsorted
+            c.back_step_s = max(c.back_step_s, rc.back_step_s)
             c.implausible += rc.implausible
             for key, first in b.entity_first.items():
                 if first < latest.get(key, -math.inf):
@@ -496,6 +510,7 @@ def combine_ranges(display: str, scene: Scene, reads: list[McapRead], expected: 
                       expected=expected,
                       skipped_chunks=sum(r.stats.skipped_chunks for r in reads),
                       orphan_messages=reads[0].stats.orphan_messages,
+                      clock=ClockWatch.joined(r.stats.clock for r in reads),
                       problems=[p for r in reads for p in r.stats.problems])
     if stats.expected is not None and stats.messages < stats.expected and not stats.problems:
         stats.problems.append(f"{stats.expected - stats.messages} announced message(s) missing")

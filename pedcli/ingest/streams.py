@@ -48,6 +48,10 @@ class StreamCounts:
     duplicates: int = 0
     unsorted: int = 0
     implausible: int = 0
+    # the largest step back in time of one entity from its sample read before (file order;
+    # an MCAP session's is its topic's, from pedcli.io.clock, which sees the file's order)
+    back_step_s: float = 0.0
+
 
     def as_dict(self) -> dict[str, Any]:
         return {"read": self.read, "kept": self.kept,
@@ -101,6 +105,7 @@ class StreamWriter:
         self._flushed_max = -math.inf
         self._late: list[pa.Table] = []
         self._last: dict[Any, float] = {}
+        self._prev: dict[Any, float] = {}  # the time of each entity's sample read last
         self._first: dict[Any, float] = {}
         self._first_key: tuple[Any, ...] | None = None
         self._last_key: tuple[Any, ...] | None = None
@@ -183,7 +188,15 @@ class StreamWriter:
             before[0] = prev
             if len(seg) > 1:
                 before[1:] = np.maximum(run[:-1], prev)
-            self.counts.unsorted += int(np.count_nonzero(seg < before))
+            back = seg < before
+            if back.any():
+                self.counts.unsorted += int(np.count_nonzero(back))
+                # the largest step back from the sample read just before (a reversed file
+                # steps back by one frame at a time, a clock set back once by much more)
+                prev_t = np.concatenate([[self._prev.get(key, -math.inf)], seg[:-1]])
+                self.counts.back_step_s = max(self.counts.back_step_s,
+                                              float(np.max(prev_t - seg)))
+            self._prev[key] = float(seg[-1])
             self._last[key] = max(prev, float(run[-1]))
 
     # --- output ----------------------------------------------------------------------------

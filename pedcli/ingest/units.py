@@ -18,9 +18,9 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from pedcli.errors import SchemaError, StrictModeError
-from pedcli.ingest.session import SessionResult
+from pedcli.ingest.session import CLOCK_STEP_S, SessionResult
 from pedcli.io import arrays
-from pedcli.io.motion import track_problems
+from pedcli.io.motion import UNIT_HINT, track_problems
 
 _KINDS = {"pedestrians": ("pedestrian", "pedestrian_id", "pedestrian.csv"),
           "vehicles": ("vehicle", "vehicle_id", "vehicles.csv")}
@@ -93,8 +93,16 @@ def check_units(result: SessionResult, strict: bool) -> None:
                                col("speed_mps") if kind == "vehicle" else None)
         where = (str(Path(result.source_path) / csv_name) if result.source_format == "csv"
                  else result.source_path)
+        back = result.counts[stream].back_step_s if stream in result.counts else 0.0
         for level, what in found:
             message = f"{stream}: {what}"
+            if level == "error" and back >= CLOCK_STEP_S:
+                # two stretches of one clock, interleaved once sorted: not other units
+                message = (f"{stream}: the times step back by {back:.3f} s in the file (the "
+                           "clock was set back?): read in time order, the samples before and "
+                           "after the step interleave, and "
+                           f"{what.removesuffix(': ' + UNIT_HINT)}; correct the times or "
+                           "split the log at the step")
             if level == "error":
                 raise SchemaError(message, where)
             if strict:

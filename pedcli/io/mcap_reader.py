@@ -38,6 +38,7 @@ from mcap.writer import MCAP0_MAGIC
 
 from pedcli.errors import McapError
 from pedcli.io import arrays
+from pedcli.io.clock import ClockWatch
 from pedcli.io.files import check_regular
 from pedcli.io.mcap_chunks import chunk_data, index_chunk
 
@@ -139,6 +140,7 @@ class ReadStats:
     skipped_chunks: int = 0
     orphan_messages: int = 0  # messages of a channel never defined
     problems: list[str] = field(default_factory=list)
+    clock: ClockWatch = field(default_factory=ClockWatch)  # topics' times in file order
 
     @property
     def damaged(self) -> bool:
@@ -309,6 +311,7 @@ class McapBatchReader:
         self.stats.messages += n
         if n == 0:
             return
+        self.stats.clock.add(ic.channel_ids, self._topics(), ic.log_time_ns)  # file order
         order = np.argsort(ic.channel_ids, kind="stable")  # by channel, file order within
         gathered, out = _gather(ic.data, ic.starts, ic.ends, order)
         starts = ic.starts[order]
@@ -383,6 +386,7 @@ class McapBatchReader:
         bufs = self._bufs
         limit = self.batch_messages
         n = 0
+        order: tuple[list[int], list[int]] = ([], [])  # channels and times in file order
         for rec in records:
             if type(rec) is Message:
                 buf = bufs.get(rec.channel_id)
@@ -392,6 +396,8 @@ class McapBatchReader:
                         continue
                     buf = bufs[rec.channel_id] = ([], [])
                 buf[0].append(rec.log_time)
+                order[0].append(rec.channel_id)
+                order[1].append(rec.log_time)
                 buf[1].append(rec.data)
                 n += 1
                 if len(buf[1]) >= limit or rec.channel_id in self._eager:
@@ -401,6 +407,12 @@ class McapBatchReader:
             elif isinstance(rec, Schema):
                 self._schemas[rec.id] = rec
         self.stats.messages += n
+        if order[0]:
+            self.stats.clock.add(np.asarray(order[0], np.int64), self._topics(),
+                                 np.asarray(order[1], np.uint64).astype(np.int64))
+
+    def _topics(self) -> dict[int, str]:
+        return {cid: ch.topic for cid, ch in self._channels.items()}
 
     def _add_channel(self, channel: Channel) -> None:
         self._channels[channel.id] = channel

@@ -16,6 +16,14 @@ fitted to any data set:
 - the median vehicle moves faster than :data:`pedcli.plausible.LIMITS` ``speed_mps``: an error;
 - a vehicle speed column that is not the speed of the positions (the median ratio over
   moving samples beyond :data:`SPEED_RATIO`): an error (km/h give 3.6, mph 2.24).
+
+A stream whose clock steps forward (one sensor's clock, or the log's) is told by its tracks
+too (:func:`time_jumps`): an agent that moves before and after a hole of at least
+:data:`JUMP_MIN_S` in its samples, but is found again where it was (within
+:data:`JUMP_STILL` of its speed times the hole's length), did not vanish: its times jumped.
+A real dropout (occlusion, a lost message) leaves the agent where it walked to; a hole of
+fewer than :data:`JUMP_MIN_STEPS` sample steps is not judged (a track sampled at 2 Hz whose
+walker stops just as two samples are lost).
 """
 
 from __future__ import annotations
@@ -29,6 +37,11 @@ PERSON_MAX_MPS = 12.5
 SLOW_WALK_MPS = 0.5
 SPEED_RATIO = 2.0
 MOVING_MPS = 1.0  # a vehicle sample counts for the speed-column check when its positions move
+JUMP_MIN_S = 1.0  # holes in an agent's samples this long or longer are looked at,
+JUMP_MIN_STEPS = 10  # ... when they are this many of the agent's median sample steps or more
+JUMP_STILL = 0.1  # ... and are a jump of the clock when it moved at most this share of
+#                   its speed before and after times the hole's length
+JUMP_MOVING_MPS = {"pedestrian": SLOW_WALK_MPS, "vehicle": 2.0}  # moving before and after
 
 
 def moving_speeds(t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray,
@@ -151,15 +164,68 @@ def speed_column_ratio(t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndar
     return float(np.median(r_all)) if len(r_all) >= 10 else None
 
 
+def time_jumps(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray
+               ) -> list[tuple[float, float, float, float, object]]:
+    """Holes in the agents' samples that are jumps of the clock: ``(t, hole_s, moved_m,
+    speed_mps, agent)`` for each hole of at least :data:`JUMP_MIN_S` across which an agent
+    moving at least :data:`JUMP_MOVING_MPS` over the :data:`WINDOW_S` before and after it
+    moved at most :data:`JUMP_STILL` of that speed times the hole (by time); holes shorter
+    than :data:`JUMP_MIN_STEPS` of the agent's median sample step are not judged."""
+    t = np.asarray(t, np.float64)
+    x = np.asarray(x, np.float64)
+    y = np.asarray(y, np.float64)
+    if len(t) < 4:
+        return []
+    codes, agents = _codes(_ids(ids))
+    order = np.lexsort((t, codes))
+    t, x, y, codes = t[order], x[order], y[order], codes[order]
+    with np.errstate(all="ignore"):
+        hole = (np.diff(t) >= JUMP_MIN_S) & (np.diff(codes) == 0)
+    found = []
+    cuts = np.concatenate([[0], np.flatnonzero(np.diff(codes)) + 1, [len(t)]])
+    for i in np.flatnonzero(hole).tolist():
+        a = int(np.searchsorted(cuts, i, side="right")) - 1
+        lo, hi = int(cuts[a]), int(cuts[a + 1])
+        j0 = lo + int(np.searchsorted(t[lo:i + 1], t[i] - WINDOW_S, side="left"))
+        j1 = lo + int(np.searchsorted(t[lo:hi], t[i + 1] + WINDOW_S, side="right")) - 1
+        dt = float(t[i + 1] - t[i])
+        if dt < JUMP_MIN_STEPS * float(np.median(np.diff(t[lo:hi]))):
+            continue
+        span_b, span_a = t[i] - t[j0], t[j1] - t[i + 1]
+        if not (span_b >= WINDOW_S / 2 and span_a >= WINDOW_S / 2):
+            continue
+        v = min(np.hypot(x[i] - x[j0], y[i] - y[j0]) / span_b,
+                np.hypot(x[j1] - x[i + 1], y[j1] - y[i + 1]) / span_a)
+        moved = float(np.hypot(x[i + 1] - x[i], y[i + 1] - y[i]))
+        if v >= JUMP_MOVING_MPS[kind] and moved <= JUMP_STILL * v * dt:
+            found.append((float(t[i]), dt, moved, float(v), agents[int(codes[i])]))
+    return sorted(found, key=lambda f: f[0])
+
+
+def jump_problem(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray
+                 ) -> str | None:
+    """What :func:`time_jumps` finds, as one message (None when nothing)."""
+    jumps = time_jumps(kind, t, ids, x, y)
+    if not jumps:
+        return None
+    at, hole, moved, speed, agent = jumps[0]
+    name = str(agent).replace("\x00", " ")
+    return (f"{len(jumps)} time jump(s) in the {kind}s' samples: {kind} {name} is not seen "
+            f"for {hole:.3f} s after t = {at:.3f} s and is then where it was ({moved:.2f} m "
+            f"on), though it moves at {speed:.3g} m/s before and after: its times jump, it "
+            "does not (the clock of this stream stepped forward?); correct the times or "
+            "split the log at the step")
+
+
 UNIT_HINT = ("positions in other units than metres (centimetres, millimetres, pixels) or "
              "times in other units than seconds (milliseconds, frames)?")
 
 
 def track_problems(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray,
                    speed: np.ndarray | None = None) -> list[tuple[str, str]]:
-    """Every (level, message) :func:`unit_problem` and, for vehicles with a ``speed``
-    column, the speed-column check find in one session's samples of one kind (each message
-    ends in what it may mean)."""
+    """Every (level, message) :func:`unit_problem`, for vehicles with a ``speed`` column the
+    speed-column check, and :func:`jump_problem` find in one session's samples of one kind
+    (each message ends in what it may mean)."""
     found = []
     p = unit_problem(kind, moving_speeds(t, ids, x, y))
     if p is not None:
@@ -170,4 +236,7 @@ def track_problems(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: 
             found.append(("error", f"the speed column is {ratio:.3g} times the speed of the "
                           "positions (median over moving samples; km/h read as m/s give 3.6, "
                           "mph 2.24): speeds in other units than m/s?"))
+    jump = jump_problem(kind, t, ids, x, y)
+    if jump is not None:
+        found.append(("error", jump))
     return found
