@@ -316,6 +316,7 @@ def read_session(spec: dict[str, Any], sess: dict[str, Any], root: Path,
            else pd.DataFrame({"t_s": [], "id": [], "x": [], "y": [], "file": []}))
     for kind, df in (("pedestrian", ped), ("vehicle", veh)):
         _warn_ids_in_several_files(df, kind, key, spec_path)
+        _warn_long_absences(df, kind, key, spec_path)
         dup = df.duplicated(["id", "t_s"])
         if dup.any():  # a speed from them divides by zero; a track goes back and forth
             i = int(np.argmax(dup.to_numpy()))
@@ -354,6 +355,38 @@ def _warn_ids_in_several_files(df: pd.DataFrame, kind: str, key: str,
         f" appear in more than one file ({', '.join(names[:4])}"
         f"{', ...' if len(names) > 4 else ''}): each read as one {kind}; if the files number "
         "their agents apart, give each file its own source with an id_prefix"), stacklevel=2)
+
+
+ABSENT_S = 5.0  # an id not seen this long inside one file may be a tracker's reused id
+
+
+def _warn_long_absences(df: pd.DataFrame, kind: str, key: str, spec_path: Path) -> None:
+    """An id of one file not seen for :data:`ABSENT_S` or longer, then seen again, is read
+    as one agent: right for a person the tracker lost behind a bus, wrong for a tracker
+    that gives a lost id to a new agent (16.7 s later, at a walking pace from where the
+    first one left: nothing in the file tells the two apart); said, so that it is checked."""
+    if len(df) < 2:
+        return
+    d = df.sort_values(["file", "id", "t_s"], kind="stable")
+    same = (d["file"].to_numpy() == np.roll(d["file"].to_numpy(), 1)) & (
+        d["id"].to_numpy() == np.roll(d["id"].to_numpy(), 1))
+    same[0] = False
+    t = d["t_s"].to_numpy(np.float64)
+    gap = np.where(same, t - np.roll(t, 1), 0.0)
+    long = np.flatnonzero(gap >= ABSENT_S)
+    if not len(long):
+        return
+    ids = list(dict.fromkeys(str(d["id"].iloc[i]) for i in long))
+    worst = int(long[np.argmax(gap[long])])
+    before, after = d.iloc[worst - 1], d.iloc[worst]
+    moved = float(np.hypot(after["x"] - before["x"], after["y"] - before["y"]))
+    warnings.warn(PedcliWarning(
+        f"{spec_path}: {key}: {kind} id(s) {', '.join(ids[:8])}{', ...' if len(ids) > 8 else ''}"
+        f" are not seen for {ABSENT_S:g} s or longer inside one file, then seen again "
+        f"({kind} {after['id']} of {Path(str(after['file'])).name}: not seen from t = "
+        f"{before['t_s']:.3f} s to {after['t_s']:.3f} s, then {moved:.1f} m away): each read "
+        f"as one {kind}; if the tracker gives a lost id to a new agent, give the later rows "
+        "other ids"), stacklevel=2)
 
 
 def _time_offset(ped: pd.DataFrame, veh: pd.DataFrame, key: str, spec_path: Path) -> float:
