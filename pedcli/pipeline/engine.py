@@ -3,8 +3,11 @@ version changed; independent stages may run side by side.
 
 doit decides what is up to date. Each stage is one doit task:
 
-- ``file_dep``: the stage's dependency files; doit's MD5 checker decides whether their
-  *content* changed (it looks at the modification time first and hashes only when it moved);
+- ``file_dep``: the stage's dependency files; :class:`MD5Checker` decides whether their
+  *content* changed (it hashes a file only when its size, modification time, inode change
+  time or inode moved: a file rewritten with its size and modification time kept, by
+  ``cp -p``, ``rsync -t`` or ``touch -r``, still has a new change time, which no program can
+  set);
 - ``targets``: the stage's declared outputs (a missing output reruns the stage);
 - ``uptodate``: ``doit.tools.config_changed`` over the command line (parameters included)
   and the pedcli version.
@@ -34,7 +37,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from doit.dependency import Dependency, JsonDB, MD5Checker
+from doit.dependency import Dependency, JsonDB, get_file_md5
+from doit.dependency import MD5Checker as _DoitMD5Checker
 from doit.loader import generate_tasks
 from doit.task import Task
 from doit.tools import config_changed
@@ -82,6 +86,45 @@ class StateDB(JsonDB):  # type: ignore[misc]
         write_text_atomic(self.name, self.codec.encode(self._db))
 
 
+def _same_stat(st: os.stat_result, state: Sequence[Any]) -> bool:
+    """``st`` has the size, modification time, change time and inode ``state`` recorded
+    (``[mtime, size, md5, ctime_ns, inode]``)."""
+    return (len(state) >= 5 and st.st_mtime == state[0] and st.st_size == state[1]
+            and st.st_ctime_ns == state[3] and st.st_ino == state[4])
+
+
+class MD5Checker(_DoitMD5Checker):  # type: ignore[misc]
+    """doit's MD5 checker, with the inode change time and the inode in the fast path.
+
+    doit's own checker takes a file whose modification time did not move as unchanged, so a
+    dependency rewritten with its size and modification time kept (``cp -p``, ``rsync -t``,
+    ``touch -r``, a tool restoring times) left its stage "up to date". The change time
+    (``st_ctime_ns``) moves with every write and every ``utime`` call and cannot be set by a
+    program; so a file is hashed again when any of size, modification time, change time or
+    inode moved (a ``chmod`` or a new hard link too: then it is hashed and found the same).
+    The state is ``[mtime, size, md5, ctime_ns, inode]``; a state of an earlier pedcli
+    (``[mtime, size, md5]``) is judged as doit judged it until the stage runs again (hashing
+    it on every run would cost every check of a large work folder). The class keeps doit's
+    name, so that doit does not rerun every stage for a changed checker.
+    """
+
+    def check_modified(self, file_path: str, file_stat: os.stat_result,
+                       state: Sequence[Any]) -> bool:
+        if len(state) < 5:
+            return bool(super().check_modified(file_path, file_stat, state[:3]))
+        if _same_stat(file_stat, state):
+            return False
+        if file_stat.st_size != state[1]:
+            return True
+        return bool(state[2] != get_file_md5(file_path))
+
+    def get_state(self, dep: str, current_state: Sequence[Any] | None) -> list[Any] | None:
+        st = os.stat(dep)
+        if current_state and _same_stat(st, current_state):
+            return None
+        return [st.st_mtime, st.st_size, get_file_md5(dep), st.st_ctime_ns, st.st_ino]
+
+
 def _check_state_file(pipeline: Pipeline) -> None:
     """Refuse a corrupt state file with a one-line error instead of doit's traceback."""
     state = pipeline.state_file
@@ -99,10 +142,11 @@ class OutputsUnchanged:
 
     doit reruns a stage whose output is missing, not one whose output was edited, cut or
     replaced since (a make-style check): the stage showed as up to date and the stages
-    after it read the edited file. The size, modification time and MD5 of every output are
-    saved with the stage's success; an output whose size or time moved is hashed again and
-    the stage reruns when its content changed. A state file without the record (an earlier
-    pedcli) is not judged by it (None)."""
+    after it read the edited file. The size, modification time, change time, inode and MD5
+    of every output are saved with the stage's success; an output whose size, times or inode
+    moved is hashed again and the stage reruns when its content changed (the change time
+    as in :class:`MD5Checker`; a record without it, of an earlier pedcli, is judged by size
+    and modification time). A state file without the record is not judged by it (None)."""
 
     KEY = "_pedcli_outputs"
 
@@ -127,7 +171,8 @@ class OutputsUnchanged:
 def _fingerprint(path: str) -> dict[str, Any] | None:
     try:
         st = os.stat(path)
-        return {"size": st.st_size, "mtime_ns": st.st_mtime_ns, "md5": _md5(path)}
+        return {"size": st.st_size, "mtime_ns": st.st_mtime_ns, "ctime_ns": st.st_ctime_ns,
+                "inode": st.st_ino, "md5": _md5(path)}
     except OSError:
         return None
 
@@ -149,7 +194,9 @@ def _same_file(path: str, last: Any) -> bool:
         return True
     if not isinstance(last, dict):
         return False
-    if st.st_size == last.get("size") and st.st_mtime_ns == last.get("mtime_ns"):
+    if st.st_size == last.get("size") and st.st_mtime_ns == last.get("mtime_ns") and (
+            "ctime_ns" not in last  # an earlier pedcli's record
+            or (st.st_ctime_ns == last["ctime_ns"] and st.st_ino == last.get("inode"))):
         return True
     try:
         return st.st_size == last.get("size") and _md5(path) == last.get("md5")
