@@ -38,62 +38,73 @@ class ClockWatch:
 
     # per pair of streams (a < b): (median of t(b) - t(a), t(a) of the block's first pair)
     blocks: dict[tuple[str, str], list[tuple[float, int]]] = field(default_factory=dict)
-    _pending: dict[tuple[str, str], tuple[list[float], list[int]]] = field(
-        default_factory=dict)
-    _last: tuple[str, int] | None = None
     # per stream: the largest step back in time between two of its messages in a row
     back: dict[str, float] = field(default_factory=dict)
-    _last_of: dict[str, int] = field(default_factory=dict)
+    _pending: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = field(
+        default_factory=dict)
+    _codes: dict[str, int] = field(default_factory=dict)  # stream -> code, as first seen
+    _last: tuple[int, int] | None = None  # (code, time) of the last message added
+    _last_of: dict[int, int] = field(default_factory=dict)  # code -> its last time
 
     def add(self, keys: np.ndarray, names: dict[int, str], times_ns: np.ndarray) -> None:
-        """Messages in file order: ``keys`` (int, e.g. channel ids) named by ``names`` (the
-        stream or topic; keys of one name are one stream), their times in ns."""
+        """Messages in file order: ``keys`` (small non-negative ints, e.g. channel ids)
+        named by ``names`` (the stream or topic; keys of one name are one stream), their
+        times in ns. All array operations: a message costs no Python step."""
         if not len(keys):
             return
-        streams = [names[int(k)] for k in np.unique(keys)]
-        codes = {s: i for i, s in enumerate(sorted(set(streams)))}
-        order = sorted(codes, key=codes.__getitem__)
-        lut = {int(k): codes[names[int(k)]] for k in np.unique(keys)}
-        c = np.fromiter((lut[int(k)] for k in keys), np.int64, len(keys))
+        keys = np.asarray(keys, np.int64)
+        lut = np.full(max(max(names, default=0), int(keys.max())) + 1, -1, np.int64)
+        for k_, name in names.items():
+            lut[k_] = self._codes.setdefault(name, len(self._codes))
+        c = lut[keys]
         t = np.asarray(times_ns, np.int64)
+        if (c < 0).any():  # a key without a name: not a stream (left out)
+            t, c = t[c >= 0], c[c >= 0]
+        if not len(c):
+            return
         if self._last is not None:
-            if self._last[0] not in codes:
-                codes[self._last[0]] = len(codes)
-                order.append(self._last[0])
-            c = np.concatenate([[codes[self._last[0]]], c])
+            c = np.concatenate([[self._last[0]], c])
             t = np.concatenate([[self._last[1]], t])
-        self._last = (order[int(c[-1])], int(t[-1]))
-        for code, name in enumerate(order):
+        self._last = (int(c[-1]), int(t[-1]))
+        streams = sorted(self._codes, key=self._codes.__getitem__)
+        for code in np.flatnonzero(np.bincount(c)).tolist():
             ts = t[c == code]
-            if name in self._last_of:  # (the carried message, if it is this stream's, twice)
-                ts = np.concatenate([[self._last_of[name]], ts])
+            if code in self._last_of:  # (the carried message, if it is this stream's, twice)
+                ts = np.concatenate([[self._last_of[code]], ts])
             if len(ts) > 1:
                 step = float(np.max(ts[:-1] - ts[1:])) / 1e9
-                if step > self.back.get(name, 0.0):
-                    self.back[name] = step
-            if len(ts):
-                self._last_of[name] = int(ts[-1])
+                if step > self.back.get(streams[code], 0.0):
+                    self.back[streams[code]] = step
+            self._last_of[code] = int(ts[-1])
         k = np.flatnonzero(c[1:] != c[:-1])
         if not len(k):
             return
         a, b = c[k], c[k + 1]
         d = (t[k + 1] - t[k]).astype(np.float64) / 1e9
-        for ca, cb in set(zip(a.tolist(), b.tolist(), strict=True)):
-            sel = (a == ca) & (b == cb)
-            na, nb = order[ca], order[cb]
-            key, sign = ((na, nb), 1.0) if na < nb else ((nb, na), -1.0)
-            diffs, at = self._pending.setdefault(key, ([], []))
-            diffs.extend((sign * d[sel]).tolist())
-            at.extend((t[k] if sign > 0 else t[k + 1])[sel].tolist())  # the time of a
-        for key, (diffs, at) in list(self._pending.items()):
-            if len(diffs) < BLOCK:
-                continue
-            # pairs of one key come from this call and earlier ones: order by time of arrival
+        # each pair as (the stream named first, the other), in file order: d = t(b) - t(a)
+        rank = np.empty(len(streams), np.int64)
+        rank[np.argsort(np.array(streams, dtype=object), kind="stable")] = np.arange(
+            len(streams))
+        first = rank[a] < rank[b]
+        lo, hi = np.where(first, a, b), np.where(first, b, a)
+        d = np.where(first, d, -d)
+        at_all = np.where(first, t[k], t[k + 1])  # the time of the message of a
+        width = len(streams)
+        pair = lo * width + hi
+        for pid in np.flatnonzero(np.bincount(pair)).tolist():
+            sel = pair == pid
+            pair_key = (streams[pid // width], streams[pid % width])
+            at = at_all[sel]
+            old = self._pending.get(pair_key)
+            diffs = d[sel]
+            if old is not None:
+                diffs, at = np.concatenate([old[0], diffs]), np.concatenate([old[1], at])
             n = len(diffs) // BLOCK * BLOCK
-            out = self.blocks.setdefault(key, [])
-            for lo in range(0, n, BLOCK):
-                out.append((float(np.median(diffs[lo:lo + BLOCK])), at[lo]))
-            self._pending[key] = (diffs[n:], at[n:])
+            if n:
+                medians = np.median(diffs[:n].reshape(-1, BLOCK), axis=1)
+                self.blocks.setdefault(pair_key, []).extend(
+                    zip(medians.tolist(), at[:n:BLOCK].tolist(), strict=True))
+            self._pending[pair_key] = (diffs[n:], at[n:])
 
     @staticmethod
     def joined(watches: Iterable[ClockWatch]) -> ClockWatch:
