@@ -102,6 +102,13 @@ _CONTRACT_CSV = frozenset({"pedestrian.csv", "vehicles.csv", "gaze.csv", "truth_
                            "truth_gaps.csv"})
 
 
+# archives a logs folder may hold (sessions packed for transfer): never opened
+_ARCHIVES = (".zip", ".tar", ".tgz", ".tar.gz", ".tar.xz", ".tar.bz2", ".tar.zst", ".7z",
+             ".rar")
+_BACKUPS = (".bak", ".orig", ".old", ".swp", "~")  # an editor's copies: not data
+_CONTRACT_STEMS = {name.split(".")[0]: name for name in (*_CONTRACT_CSV, "scene.json")}
+
+
 def _unread_reason(sub: Path) -> str | None:
     """Why a file found while searching a folder holds data that is not read, or None."""
     name = sub.name.lower()
@@ -110,11 +117,17 @@ def _unread_reason(sub: Path) -> str | None:
                 else "not named *.mcap (a recording not yet closed?)")
     if sub.suffix.lower() in _OTHER_LOGS:
         return _OTHER_LOGS[sub.suffix.lower()]
+    if name.endswith(_ARCHIVES):
+        return "an archive: ingest does not open archives; unpack it"
     if sub.suffix.lower() == ".csv":
         if not is_csv_session(sub.parent):
             return "a CSV file outside a CSV session folder, which holds scene.json"
         if sub.name not in _CONTRACT_CSV:
             return "not a file of a CSV session, which reads " + ", ".join(sorted(_CONTRACT_CSV))
+    elif is_csv_session(sub.parent) and not name.endswith(_BACKUPS) and (
+            (read := _CONTRACT_STEMS.get(name.split(".")[0])) is not None and sub.name != read):
+        # vehicles.xlsx, gaze.txt, pedestrian.csv.gz: a stream of the session, not read
+        return f"a CSV session reads {read}, not {sub.name}"
     return None
 
 
@@ -125,9 +138,12 @@ def unread_files(inputs: Sequence[str | Path]) -> list[str]:
     found: list[str] = []
     for raw in inputs:
         p = Path(raw)
-        if str(raw) == STDIN or not p.is_dir() or is_csv_session(p):
+        if str(raw) == STDIN or not p.is_dir():
             continue
-        unread = [f"{sub.relative_to(p)} ({why})" for sub in walk(p)[1]
+        # a CSV session given itself: its own files (its subfolders are not searched)
+        subs = ([q for q in sorted(p.iterdir()) if q.is_file()] if is_csv_session(p)
+                else walk(p)[1])
+        unread = [f"{sub.relative_to(p)} ({why})" for sub in subs
                   if (why := _unread_reason(sub)) is not None]
         if unread:
             more = f"; and {len(unread) - 5} more" if len(unread) > 5 else ""
