@@ -64,7 +64,7 @@ from pedcli.convert.geometry import (
 from pedcli.errors import InputError, PedcliError, PedcliWarning, SceneError, SchemaError
 from pedcli.io.atomic import atomic_outputs
 from pedcli.io.csv_reader import damage_note
-from pedcli.io.files import check_regular
+from pedcli.io.files import check_regular, walk
 from pedcli.io.jsonio import write_json
 from pedcli.io.log_writer import SessionLog, write_csv_session
 from pedcli.io.outdir import check_out
@@ -141,6 +141,43 @@ def find_clips(src: str | Path,
             continue
         clips.append(ClipFiles(name, *paths))
     return clips
+
+
+_CLIP_ANY_CASE = re.compile(_CLIP_RE.pattern, re.IGNORECASE)
+_ARCHIVES = (".zip", ".tar", ".tgz", ".tar.gz", ".tar.xz", ".tar.bz2", ".tar.zst", ".7z",
+             ".rar")
+
+
+def unread_clip_files(src: str | Path) -> str | None:
+    """One warning naming what in the DUT folder ``src`` looks like clip files but is not
+    read (``find_clips`` reads the folder's own files, named exactly ``intersection_NN_*``):
+    a clip's files in a subfolder or named in other case (one entry per clip), archives. A
+    clip left out without a word makes a smaller study that looks whole."""
+    root = Path(src)
+    clips: dict[tuple[Path, str], int] = {}
+    found = []
+    for f in walk(root)[1]:
+        if f.parent == root and _CLIP_RE.match(f.name):
+            continue
+        m = _CLIP_ANY_CASE.match(f.name)
+        if m:
+            key = (f.parent, m.group(1))
+            if key not in clips:
+                where = f.parent.relative_to(root)
+                why = ("in a subfolder: convert dut reads the DUT folder's own files"
+                       if f.parent != root else "named in other case than intersection_NN_*")
+                found.append((key, f"{(where / m.group(1)).as_posix()}_* ({why})"))
+            clips[key] = clips.get(key, 0) + 1
+        elif f.name.lower().endswith(_ARCHIVES):
+            found.append(((f.parent, f.name), f"{f.relative_to(root).as_posix()} (an archive: "
+                                               "convert dut does not open archives; unpack it)"))
+    if not found:
+        return None
+    shown = [text.replace("_* (", f"_* ({clips[key]} file(s), ", 1) if key in clips else text
+             for key, text in found]
+    more = f"; and {len(shown) - 5} more" if len(shown) > 5 else ""
+    return (f"{root}: {len(shown)} clip(s) or archive(s) found here look like DUT clips but "
+            f"are not read: {'; '.join(shown[:5])}{more}")
 
 
 # positions (m) and speeds (m/s) of the trajectory files: beyond these no crosswalk scene
@@ -464,6 +501,9 @@ def convert_dut(src: str | Path, out: str | Path, *, keep_parked: bool = False,
     check_out(out, "convert dut", inputs=[src])
     skipped: list[dict[str, Any]] = []
     clips = find_clips(src, skipped if skip_bad_clips else None)
+    unread = unread_clip_files(src)
+    if unread is not None:
+        warnings.warn(PedcliWarning(unread), stacklevel=2)
     overrides = _overrides_by_clip(geometry, clips)
     reports: list[dict[str, Any]] = []
     with atomic_outputs(out, "convert dut") as stage:
