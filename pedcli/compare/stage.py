@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -53,7 +54,7 @@ from pedcli.compare.speeds import (
 from pedcli.compare.studies import compare_studies
 from pedcli.compare.track_speeds import METHOD as SPEED_METHOD
 from pedcli.compare.track_speeds import crossing_speeds
-from pedcli.errors import InputError
+from pedcli.errors import InputError, PedcliWarning
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
 from pedcli.io.files import check_unchanged, fingerprint
 from pedcli.io.jsonio import write_json
@@ -558,6 +559,22 @@ def _origin(folder: Path) -> str:
     return FeaturesReport.load(path).origin() if present else "unknown"
 
 
+def _check_hdv_is_another_study(study: Study, other: Study) -> None:
+    """``--hdv`` naming the study compared (the same folder, or a copy of its crossings
+    table): every KL divergence against it is 0 and the figures show one study twice,
+    labelled as two. Said in one warning naming both files (a test of the pipeline may
+    compare a study with itself on purpose)."""
+    mine = (study.source.get("tables") or {}).get("crossings") or {}
+    theirs = (other.source.get("tables") or {}).get("crossings") or {}
+    if mine.get("sha256") and mine.get("sha256") == theirs.get("sha256"):
+        same = ("is the study's own" if mine.get("file") == theirs.get("file")
+                else f"holds the same bytes as the study's {mine.get('file')}")
+        warnings.warn(PedcliWarning(
+            f"{theirs.get('file')}: --hdv: this crossings table {same}: the study is "
+            "compared with itself (every KL divergence 0); name the human-driven-vehicle "
+            "study's features folder"), stacklevel=2)
+
+
 def load_study(features: str | Path, tables: Sequence[TableSpec] = (CROSSINGS, GAPS,
                                                                      ACTIONS_TABLE)) -> Study:
     """Read and check a features folder's tables (or those beside a crossings.parquet)."""
@@ -600,6 +617,8 @@ def run_compare(features: str | Path, out: str | Path, config: CompareConfig | N
     if cfg.simulated:  # the user knows better than the features report (truth stripped)
         study.origin = "simulated"
     other = None if cfg.hdv is None else load_study(cfg.hdv, (CROSSINGS,))
+    if other is not None:
+        _check_hdv_is_another_study(study, other)
     result = compare_study(study, refs, hdv=other, seed=cfg.seed, bootstrap=cfg.bootstrap,
                            binning=cfg.binning, progress=progress)
     result.summary["parameters"] = cfg.parameters([r.name for r in refs])

@@ -16,6 +16,7 @@ from scipy import stats
 
 from pedcli.compare import run_compare
 from pedcli.convert.dut import convert_dut
+from pedcli.errors import PedcliWarning
 from tests.compare.scripted import scripted_crossings
 from tests.compare.test_stage import write_study
 
@@ -45,7 +46,8 @@ def dut_features(tmp_path_factory) -> Path:
 def test_against_dut_both_kl_finite_and_larger_than_self(dut_features, tmp_path):
     gaps = stats.gamma(4.0, scale=1.2).ppf((np.arange(60) + 0.5) / 60)
     study = write_study(tmp_path / "study", scripted_crossings(gaps, 6, 10))
-    self_ = run_compare(study, tmp_path / "self", hdv=study, bootstrap=0).summary["hdv_study"]
+    with pytest.warns(PedcliWarning, match="compared with itself"):
+        self_ = run_compare(study, tmp_path / "self", hdv=study, bootstrap=0).summary["hdv_study"]
     res = run_compare(study, tmp_path / "dut", hdv=dut_features, bootstrap=50, seed=1)
     h = res.summary["hdv_study"]
     assert self_["kl_divergence"] < 0.01 and self_["ks_statistic"] < 0.01

@@ -9,7 +9,7 @@ import pytest
 
 from pedcli.compare import run_compare
 from pedcli.compare.result import OPTIONAL, SCHEMA, ComparisonResult, schema_text
-from pedcli.errors import InputError
+from pedcli.errors import InputError, PedcliWarning
 from pedcli.provenance import file_sha256
 from tests.compare.scripted import scripted_crossings
 from tests.compare.test_stage import write_study
@@ -66,7 +66,8 @@ def test_a_comparison_json_without_compared_still_loads(tmp_path):
 
 def test_what_compare_writes_loads_and_saves_byte_identical(tmp_path):
     study = write_study(tmp_path / "f", scripted_crossings(n_participants=3, per_participant=4))
-    run_compare(study, tmp_path / "c", hdv=study, bootstrap=5)
+    with pytest.warns(PedcliWarning, match="compared with itself"):
+        run_compare(study, tmp_path / "c", hdv=study, bootstrap=5)
     path = tmp_path / "c" / "comparison.json"
     res = ComparisonResult.load(path)
     assert res.hdv_study is not None and res.hdv_study["n_gaps"] == [12, 12]

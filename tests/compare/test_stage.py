@@ -11,7 +11,7 @@ from scipy import stats
 
 from pedcli.compare import Study, compare_study, load_references, load_study, run_compare
 from pedcli.compare.stage import OUTPUT_FILES, check_crossings, check_finite
-from pedcli.errors import InputError
+from pedcli.errors import InputError, PedcliWarning
 from pedcli.io.parquet import write_table
 from pedcli.tables import ACTIONS_TABLE, CROSSINGS, GAPS
 from tests.compare.scripted import (
@@ -100,8 +100,10 @@ def test_run_compare_writes_every_output(features, tmp_path):
 
 
 def test_outputs_are_byte_identical_with_the_same_seed(features, tmp_path):
-    run_compare(features, tmp_path / "a", seed=5, bootstrap=30, hdv=features)
-    run_compare(features, tmp_path / "b", seed=5, bootstrap=30, hdv=features)
+    with pytest.warns(PedcliWarning, match="compared with itself"):
+        run_compare(features, tmp_path / "a", seed=5, bootstrap=30, hdv=features)
+    with pytest.warns(PedcliWarning, match="compared with itself"):
+        run_compare(features, tmp_path / "b", seed=5, bootstrap=30, hdv=features)
     for name in OUTPUT_FILES:
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
     a = json.loads((tmp_path / "a" / "comparison.json").read_text())
