@@ -17,6 +17,16 @@ SAMPLE_LOGS = REPO / "sample_logs"
 Result = CliResult
 
 
+def refused_one_line(done: CliResult, out: Path) -> str:
+    """Assert the bad-input rule on a finished command: exit 2, one ``pedcli: error:`` line
+    on stderr, no traceback, no output folder ``out``; the line."""
+    lines = done.err.strip().splitlines()
+    assert done.code == 2 and len(lines) == 1, done.err
+    assert lines[0].startswith("pedcli: error: ") and "Traceback" not in done.err
+    assert not out.exists()
+    return lines[0]
+
+
 def call(argv: list[str], capsys: pytest.CaptureFixture[str]) -> CliResult:
     """Run ``pedcli argv`` in-process (pedcli.cli.main) and return exit code and output."""
     return run_cli(capsys, *argv)

@@ -13,8 +13,9 @@ import pandas as pd
 import pytest
 import yaml
 
-from tests.helpers import CliResult, write_json_mcap
+from tests.helpers import write_json_mcap
 from tests.reliability.conftest import REPO, call
+from tests.reliability.conftest import refused_one_line as _refused
 
 SCENE_02 = {"crosswalk_centre_m": [16.0467, 9.3846], "road_heading_rad": 1.6041,
             "crosswalk_width_m": 6.0672, "lanes": 2, "lane_width_m": 6.3268, "one_way": False}
@@ -45,14 +46,6 @@ def _spec(root: Path, files: dict[str, pd.DataFrame], sources: list[dict]) -> Pa
     path = root / "spec.yaml"
     path.write_text(yaml.safe_dump(spec, sort_keys=False))
     return path
-
-
-def _refused(done: CliResult, out: Path) -> str:
-    lines = done.err.strip().splitlines()
-    assert done.code == 2 and len(lines) == 1, done.err
-    assert lines[0].startswith("pedcli: error: ") and "Traceback" not in done.err
-    assert not out.exists()
-    return lines[0]
 
 
 @pytest.mark.parametrize("other", ["veh", "bike"])

@@ -15,17 +15,10 @@ import pytest
 
 from tests.helpers import CliResult, write_json_mcap
 from tests.reliability.conftest import REPO, call
+from tests.reliability.conftest import refused_one_line as _refused
 
 SAMPLE_MCAP = REPO / "sample_logs" / "mcap" / "p01-aggressive.mcap"
 S = 1_000_000_000  # ns
-
-
-def _refused(done: CliResult, out: Path) -> str:
-    lines = done.err.strip().splitlines()
-    assert done.code == 2 and len(lines) == 1, done.err
-    assert lines[0].startswith("pedcli: error: ") and "Traceback" not in done.err
-    assert not out.exists()
-    return lines[0]
 
 
 def _messages() -> list[tuple[str, int, bytes]]:
