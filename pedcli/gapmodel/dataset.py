@@ -59,7 +59,7 @@ class GapsData:
     feature is missing; ``y``: bool (n,), True = gap accepted; ``groups``: participant ids (n,);
     ``crossings``: crossing keys (n,) (participant|session|crossing_id) or None without a
     ``crossing_id`` column; ``duplicate_groups``: one id per distinct row (n,), or None when no
-    row is duplicated.
+    row is duplicated; ``id_notes``: warnings about ids differing only in letter case.
     """
 
     path: Path
@@ -77,6 +77,7 @@ class GapsData:
     duplicate_groups: np.ndarray | None = None
     n_duplicates: int = 0
     wait_column: str = "wait_time_s as given"
+    id_notes: list[str] = field(default_factory=list)
 
     @property
     def features(self) -> pd.DataFrame:
@@ -154,6 +155,7 @@ def load_gaps(path: str | Path, features: list[str] | None = None,
             raise SchemaError(
                 f"gaps table: feature column {c} is not numeric (dtype {raw[c].dtype})", p)
     df = validate(raw, GAPS, p)
+    id_notes = _id_spellings(df, p)
     X = df[feats].to_numpy(dtype=np.float64, na_value=np.nan)
     y = df["accepted"].to_numpy(dtype=bool)
     groups = df["participant_id"].astype(str).to_numpy()
@@ -190,10 +192,39 @@ def load_gaps(path: str | Path, features: list[str] | None = None,
     data = GapsData(path=p, frame=df, feature_names=feats, X=X, y=y, groups=groups,
                     nan_counts=nan_counts, crossings=_crossing_keys(df),
                     wait_column="causal (wait at the gap start)" if causal_wait
-                    else "wait_time_s as given")
+                    else "wait_time_s as given", id_notes=id_notes)
     data.duplicate_groups, data.n_duplicates = _duplicates(df)
     _attach_crossing_start(data)
     return data
+
+
+def _id_spellings(df: pd.DataFrame, p: Path) -> list[str]:
+    """Ids of one column that name one person or session twice: spaces around an id (an
+    edit in a spreadsheet: invisible there) make another participant, who would sit on both
+    sides of a participant split; refused, naming both. Ids that differ in letter case only
+    (``P03``, ``p03``) are returned as notes (ids are text: pedcli keeps them apart)."""
+    notes = []
+    for col in ("participant_id", "session_id"):
+        if col not in df.columns:
+            continue
+        ids = sorted({str(v) for v in df[col].dropna().unique()})
+        trimmed: dict[str, list[str]] = {}
+        folded: dict[str, list[str]] = {}
+        for v in ids:
+            trimmed.setdefault(v.strip(), []).append(v)
+            folded.setdefault(v.strip().casefold(), []).append(v)
+        padded = [vs for vs in trimmed.values() if len(vs) > 1]
+        if padded:
+            shown = "; ".join(" and ".join(repr(v) for v in vs) for vs in padded[:3])
+            raise InputError(f"gaps table: column {col}: {shown} differ only by spaces around "
+                             f"them ({len(padded)} such id(s)): one {col.split('_')[0]} under "
+                             "two ids (a participant on both sides of a split); trim the ids", p)
+        cased = [vs for vs in folded.values() if len(vs) > 1]
+        if cased:
+            shown = "; ".join(" and ".join(repr(v) for v in vs) for vs in cased[:3])
+            notes.append(f"gaps table: column {col}: {shown} differ only in letter case: read "
+                         "as different ids; if they name one, correct the table")
+    return notes
 
 
 def _causal_wait(raw: pd.DataFrame, p: Path) -> pd.Series:

@@ -28,7 +28,6 @@ import pandas as pd
 from threadpoolctl import threadpool_limits
 
 from pedcli import __version__
-from pedcli.errors import InputError
 from pedcli.gapmodel.bundle import GapModelBundle, save_bundle
 from pedcli.gapmodel.calibration import render_reliability
 from pedcli.gapmodel.cpd import CPD_BINS
@@ -145,7 +144,7 @@ def _train(config: TrainConfig, names: list[str], pool: TaskPool,
     data = load_gaps(config.gaps, config.features, causal_wait=config.causal_wait)
     sha256 = file_sha256(data.path)
     check_unchanged(read)
-    notes.extend(_id_spellings(data))
+    notes.extend(data.id_notes)
     notes.extend(_data_notes(data))
     groups = data.split_groups(protocol.split)
     splits = make_splits(data.y, groups, protocol)
@@ -228,36 +227,6 @@ def _write_outputs(out: Path, proto: dict[str, Any], metrics: dict[str, dict[str
         saved.result()
         files += ["reliability_diagram.png", "gap_model.skops", "params.json"]
     return files
-
-
-def _id_spellings(data: GapsData) -> list[str]:
-    """Ids of one column that name one person or session twice: spaces around an id (an
-    edit in a spreadsheet: invisible there) make another participant, who would sit on both
-    sides of a participant split; refused, naming both. Ids that differ in letter case only
-    (``P03``, ``p03``) are a warning (ids are text: pedcli keeps them apart)."""
-    notes = []
-    for col in ("participant_id", "session_id"):
-        if col not in data.frame.columns:
-            continue
-        ids = sorted({str(v) for v in data.frame[col].dropna().unique()})
-        trimmed: dict[str, list[str]] = {}
-        folded: dict[str, list[str]] = {}
-        for v in ids:
-            trimmed.setdefault(v.strip(), []).append(v)
-            folded.setdefault(v.strip().casefold(), []).append(v)
-        padded = [vs for vs in trimmed.values() if len(vs) > 1]
-        if padded:
-            shown = "; ".join(" and ".join(repr(v) for v in vs) for vs in padded[:3])
-            raise InputError(f"gaps table: column {col}: {shown} differ only by spaces around "
-                             f"them ({len(padded)} such id(s)): one {col.split('_')[0]} under "
-                             "two ids (a participant on both sides of a split); trim the ids",
-                             data.path)
-        cased = [vs for vs in folded.values() if len(vs) > 1]
-        if cased:
-            shown = "; ".join(" and ".join(repr(v) for v in vs) for vs in cased[:3])
-            notes.append(f"gaps table: column {col}: {shown} differ only in letter case: read "
-                         "as different ids; if they name one, correct the table")
-    return notes
 
 
 def _data_notes(data: GapsData) -> list[str]:

@@ -206,3 +206,25 @@ def test_vavi_crossing_keys_and_causal_wait(shared_data):
     j = causal.feature_names.index("wait_time_s")
     assert np.all(causal.X[:, j] <= data.X[:, j] + 1e-9)
     assert causal.wait_column.startswith("causal")
+
+
+def test_ids_differing_by_spaces_are_refused_by_the_loader(tmp_path):
+    # A library caller of load_gaps (not only `pedcli train`) must not get an eleventh
+    # participant out of "p03" and "p03 ".
+    df = synthetic_gaps(60)
+    rows = df.index[df["participant_id"] == "p03"][::2]
+    df.loc[rows, "participant_id"] = "p03 "
+    df.to_csv(tmp_path / "g.csv", index=False)
+    with pytest.raises(InputError, match=r"'p03' and 'p03 ' differ only by spaces") as info:
+        load_gaps(tmp_path / "g.csv")
+    assert "g.csv" in str(info.value)
+
+
+def test_ids_differing_in_case_are_kept_apart_with_a_note(tmp_path):
+    df = synthetic_gaps(60)
+    df.loc[df["participant_id"] == "p04", "participant_id"] = "P04"
+    df.loc[df.index[:3], "participant_id"] = "p04"
+    df.to_csv(tmp_path / "g.csv", index=False)
+    data = load_gaps(tmp_path / "g.csv")
+    assert "P04" in data.participants and "p04" in data.participants
+    assert any("differ only in letter case" in n for n in data.id_notes)
