@@ -45,6 +45,11 @@ def train_cmd(
         False, "--causal-wait",
         help="Use the wait at the gap start instead of the released VR table's wait_time_s "
              "(accumulated to the gap's end); needs its crossing_id and actual_gap_s."),
+    no_model: bool = typer.Option(
+        False, "--no-model",
+        help="Write no gap_model.skops (for runs whose model nothing reads): the SVM is "
+             "still tuned on all gaps (its parameters and threshold are in the protocol) "
+             "but not fitted; every other output is the same."),
     workers: int = options.workers("Worker processes (grid points, fits and ranking refits "
                                    "as tasks; the same outputs as 1)."),
     dask: str | None = options.dask(),
@@ -56,13 +61,14 @@ def train_cmd(
 
     # with worker processes, a side process (forked now: it inherits the stage's modules)
     # imports the figure's and the model file's libraries while the workers compute
-    with SideProcess(SIDE_IMPORTS) if workers > 1 and dask is None else nullcontext() as side:
+    imports = SIDE_IMPORTS if not no_model else tuple(m for m in SIDE_IMPORTS if m != "skops.io")
+    with SideProcess(imports) if workers > 1 and dask is None else nullcontext() as side:
 
         config = TrainConfig(
             gaps, out, split=split, seed=seed, test_size=test_size, repeats=repeats, folds=folds,
             models=models, features=[f.strip() for f in features.split(",") if f.strip()] or None,
             rank_features=not no_ranking, causal_wait=causal_wait, workers=workers,
-            dask_address=dask)
+            dask_address=dask, save_model=not no_model)
         with progress_bar(quiet) as prog:
             task = prog.add_task("train", total=None)
 
@@ -102,8 +108,10 @@ def _render(result: Any, out: Path) -> None:
     if result.ranking:
         _render_ranking(result.ranking, out, caption)
     svm = ", ".join(f"{k}={v}" for k, v in sorted(result.svm_params.items()))
-    console.print(f"saved {result.out_dir / 'gap_model.skops'} (SVM {svm}); "
-                  f"outputs: {', '.join(result.files)}", highlight=False, soft_wrap=True)
+    saved = (f"saved {result.out_dir / 'gap_model.skops'} (SVM {svm})" if result.bundle
+             is not None else f"no model file (--no-model; SVM tuned on all gaps: {svm})")
+    console.print(f"{saved}; outputs: {', '.join(result.files)}", highlight=False,
+                  soft_wrap=True)
 
 
 def _render_ranking(ranking: list[dict[str, Any]], out: Path, caption: str) -> None:

@@ -8,7 +8,9 @@ Outputs in ``out_dir`` (staged and moved in only when everything succeeded):
 - ``feature_ranking.json`` / ``.csv``: Table IV (see :mod:`pedcli.gapmodel.ranking`).
 - ``reliability_diagram.png``: calibration of every model's probabilities.
 - ``gap_model.skops``: the SVM tuned and fitted on all gaps after the evaluation
-  (:class:`pedcli.gapmodel.bundle.GapModelBundle`).
+  (:class:`pedcli.gapmodel.bundle.GapModelBundle`); not with ``save_model=False``
+  (``--no-model``), which still tunes the SVM on all gaps (the protocol records its
+  parameters and threshold) but fits and writes no model: every other file is the same.
 - ``params.json``: the stage parameters, input file and hash, library versions.
 """
 
@@ -20,6 +22,7 @@ import warnings
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -67,7 +70,7 @@ class TrainResult:
     metrics: dict[str, dict[str, float]]
     ranking: list[dict[str, Any]]
     svm_params: dict[str, Any]
-    bundle: GapModelBundle
+    bundle: GapModelBundle | None  # None: no model file (``save_model=False``)
     warnings: list[str] = field(default_factory=list)
     files: list[str] = field(default_factory=list)
 
@@ -83,6 +86,7 @@ class TrainConfig:
     ``causal_wait`` uses the wait at the gap start instead of the released table's (see
     :func:`load_gaps`); ``workers`` / ``dask_address`` run the tasks on that many processes
     or a Dask scheduler (:mod:`pedcli.gapmodel.tasks`): the same outputs as 1.
+    ``save_model`` False: no ``gap_model.skops`` (the final SVM is tuned, not fitted).
     """
 
     gaps: str | Path
@@ -99,6 +103,7 @@ class TrainConfig:
     causal_wait: bool = False
     workers: int = 1
     dask_address: str | None = None
+    save_model: bool = True
 
     @property
     def protocol(self) -> Protocol:
@@ -156,7 +161,7 @@ def _train(config: TrainConfig, names: list[str], pool: TaskPool,
     with threadpool_limits(limits=1), warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         job = EvaluationJob(data.features, data.y, groups, tuple(splits), tuple(names), grid,
-                            protocol.seed, do_rank)
+                            protocol.seed, do_rank, model=config.save_model)
         figure: list[Any] = []  # rendered while the workers run the ranking's refits
         caption = _caption({"description": protocol.describe(folds_made(splits)),
                             "n_rows": data.n_rows,
@@ -164,8 +169,9 @@ def _train(config: TrainConfig, names: list[str], pool: TaskPool,
                             "n_participants": len(data.participants),
                             "rule": MODEL_RULES["svm"], "n_evaluations": len(splits),
                             "wait_time_s": data.wait_column})
+        writers = partial(_import_writers, config.save_model)
         ev = evaluate(pool, job, step,
-                      while_waiting=_import_writers if pool.parallel and not pool.side else None,
+                      while_waiting=writers if pool.parallel and not pool.side else None,
                       on_evaluated=lambda pooled: figure.append(pool.submit_side(
                           render_reliability, {n: (np.concatenate(y), np.concatenate(p))
                                                for n, (y, p) in pooled.items()}, caption)))
@@ -178,10 +184,11 @@ def _train(config: TrainConfig, names: list[str], pool: TaskPool,
         ranking = feature_ranking(data.feature_names, ev.metrics["svm"], ev.drops,
                                   ev.permutation)
     metrics = {n: aggregate(ev.metrics[n]) for n in names}
-    proto = _protocol_dict(protocol, data, splits, names, ev.svm_fits, ev.final, grid)
-    bundle = _make_bundle(ev.final, data, proto, notes)
+    proto = _protocol_dict(protocol, data, splits, names, ev, grid)
+    bundle = _make_bundle(ev.final, data, proto, notes) if config.save_model else None
     files = _write_outputs(Path(config.out_dir), proto, metrics, ev, ranking,
                            _params(config, data, sha256, names, notes), figure[0],
+                           None if bundle is None else
                            lambda path: pool.submit_side(save_bundle, bundle, path))
     return TrainResult(out_dir=Path(config.out_dir), protocol=proto, metrics=metrics,
                        ranking=ranking, svm_params=dict(ev.final.params), bundle=bundle,
@@ -200,32 +207,39 @@ def _progress(on_step: OnStep | None, total: int) -> Callable[[str], None]:
     return step
 
 
-def _import_writers() -> None:
-    """Import the output writers' libraries (matplotlib, skops: ~2 s) while worker processes
-    compute, instead of after them (a pool without a side process: on Dask)."""
+def _import_writers(model: bool = True) -> None:
+    """Import the output writers' libraries (matplotlib, skops: ~2 s; skops only for a
+    ``model`` file) while worker processes compute, instead of after them (a pool without a
+    side process: on Dask)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot
-    import skops.io  # noqa: F401
+
+    if model:
+        import skops.io  # noqa: F401
 
 
 def _write_outputs(out: Path, proto: dict[str, Any], metrics: dict[str, dict[str, float]],
                    ev: Evaluation, ranking: list[dict[str, Any]], params: dict[str, Any],
-                   figure: Any, save_model: Callable[[Path], Any]) -> list[str]:
+                   figure: Any, save_model: Callable[[Path], Any] | None) -> list[str]:
     """Write every output file into ``out`` atomically; the names written. ``figure``: the
     future of the reliability diagram's PNG bytes; ``save_model(path)`` starts writing the
-    model file (a future). (8 parameters: the stage's results, each its own file.)"""
+    model file (a future; None: no model file). (8 parameters: the stage's results, each its
+    own file.)"""
     files: list[str] = []
     with atomic_outputs(out, "train") as stage:
-        saved = save_model(stage / "gap_model.skops")
+        saved = save_model(stage / "gap_model.skops") if save_model is not None else None
         files += _write_metrics(stage, proto, metrics, ev.metrics)
         if ranking:
             files += _write_ranking(stage, proto, ranking, metrics["svm"])
         write_json(stage / "params.json", params)
         write_bytes_atomic(stage / "reliability_diagram.png", figure.result())
-        saved.result()
-        files += ["reliability_diagram.png", "gap_model.skops", "params.json"]
+        files.append("reliability_diagram.png")
+        if saved is not None:
+            saved.result()
+            files.append("gap_model.skops")
+        files.append("params.json")
     return files
 
 
@@ -245,8 +259,8 @@ def _data_notes(data: GapsData) -> list[str]:
 
 
 def _protocol_dict(protocol: Protocol, data: GapsData, splits: list[Any], names: list[str],
-                   svm_fits: list[FittedModel], final: FittedModel,
-                   grid: dict[str, list[Any]]) -> dict[str, Any]:
+                   ev: Evaluation, grid: dict[str, list[Any]]) -> dict[str, Any]:
+    svm_fits = ev.svm_fits
     grouped = protocol.split != "random"
     inner = (f"StratifiedGroupKFold by {GROUPED_BY[protocol.split]}" if grouped
              else "StratifiedKFold")
@@ -281,8 +295,8 @@ def _protocol_dict(protocol: Protocol, data: GapsData, splits: list[Any], names:
         "cpd_bins": [{"observation": o, "bin": w, "last_bin_at": hi} for o, w, hi in CPD_BINS],
         "svm_params_per_evaluation": [f.params for f in svm_fits],
         "svm_threshold_per_evaluation": [f.svm.threshold if f.svm else 0.0 for f in svm_fits],
-        "svm_params_final": final.params,
-        "svm_threshold_final": final.svm.threshold if final.svm else 0.0,
+        "svm_params_final": ev.final.params,
+        "svm_threshold_final": ev.final_threshold,
         "input": str(data.path),
     }
     if grouped:
@@ -448,6 +462,8 @@ def _params(config: TrainConfig, data: GapsData, sha256: str, names: list[str],
         "models": names, "features": list(data.feature_names),
         "rank_features": config.rank_features,
         "causal_wait": config.causal_wait,
+        # only when asked: the params.json of a run with a model file keeps its bytes
+        **({} if config.save_model else {"save_model": False}),
         "versions": library_versions(),
         "notes": _dedupe(notes),
     }

@@ -290,7 +290,9 @@ class EvaluationJob:
     """The data and protocol ``evaluate`` runs: feature rows ``X`` (n, d) by name, labels
     ``y`` (n,), split ``groups`` (n,) or None, the protocol's ``splits``
     (:class:`pedcli.gapmodel.protocols.Split`), the model ``names``, the SVM ``grid``, the
-    ``seed`` of the final model (tuned and fitted on every row) and whether to ``rank``."""
+    ``seed`` of the final model (tuned and fitted on every row), whether to ``rank`` and
+    whether to fit the final ``model`` (False: its tuning only, for the protocol's record:
+    the calibrated fit is left out)."""
 
     X: pd.DataFrame
     y: np.ndarray
@@ -300,6 +302,7 @@ class EvaluationJob:
     grid: dict[str, list[Any]] | None
     seed: int
     rank: bool
+    model: bool = True
 
 
 @dataclass
@@ -309,11 +312,12 @@ class Evaluation:
     metrics: dict[str, list[dict[str, float]]]
     pooled: dict[str, tuple[list[np.ndarray], list[np.ndarray]]]
     svm_fits: list[FittedModel]
-    final: FittedModel
+    final: FittedModel  # estimator and svm None when the job fits no final model
     permutation: np.ndarray | None  # (evaluations, features) mean F1 drops
     drops: dict[str, list[dict[str, float]]]  # feature -> metrics per evaluation
     notes: list[str]
     caught: Caught
+    final_threshold: float = 0.0  # the final part's tuned threshold ``t``
 
 
 Pooled = dict[str, tuple[list[np.ndarray], list[np.ndarray]]]  # model -> (labels, P) per part
@@ -352,6 +356,8 @@ def evaluate(pool: TaskPool, job: EvaluationJob, step: Callable[[str], None],
     for k in chain(untuned, tuned_in_turn(pool, futures)):
         part, plan = parts[k]
         t = tuned[k] = tuning_result(part, plan, points, futures.get(k), caught)
+        if k == n_eval and not job.model:
+            continue  # the final part: tuned for the record, no model fitted
         svm[k] = pool.submit(captured, (run_fit, FitTask(part, "svm", t.params, t.threshold,
                                                          permutation=job.rank and k < n_eval,
                                                          front=t.front)))
@@ -376,14 +382,15 @@ def evaluate(pool: TaskPool, job: EvaluationJob, step: Callable[[str], None],
         for i in range(n_eval):
             by_feature[f].append(result(drops[(i, f)]))
             step(f"drop {f}")
-    fin: FitResult = result(svm[len(parts) - 1])
+    final = FittedModel("svm", None, tuned_list[-1].params, tuned_list[-1].plan)
+    if job.model:
+        fin: FitResult = result(svm[n_eval])
+        final.estimator, final.svm = fin.estimator, fin.svm
     step("final SVM on all gaps")
-    final = FittedModel("svm", fin.estimator, tuned_list[-1].params, tuned_list[-1].plan,
-                        svm=fin.svm)
     notes = [n for t in tuned_list[:n_eval] for n in t.notes]
     notes += [f"final model: {n}" for n in tuned_list[-1].notes]
     return Evaluation(metrics, pooled, svm_fits, final, perm if job.rank else None, by_feature,
-                      notes, caught)
+                      notes, caught, tuned_list[-1].threshold)
 
 
 def _collect_fits(parts: Sequence[tuple[Part, FitPlan]], tuned: Sequence[Tuned],

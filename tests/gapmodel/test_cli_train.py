@@ -76,3 +76,17 @@ def test_huge_values_and_missing_causal_columns_are_one_line_errors(tmp_path, _r
     r = _run(str(tmp_path / "g.csv"), "--out", str(tmp_path / "m"), "--split", "crossing")
     assert r.returncode == 2 and "crossing_id" in r.stderr
     assert not (tmp_path / "m").exists()
+
+
+def test_no_model_option_writes_no_model_file_and_says_so(tmp_path, _run):
+    synthetic_gaps(40, participants=2, seed=1).to_csv(tmp_path / "g.csv", index=False)
+    out = tmp_path / "model"
+    r = _run(str(tmp_path / "g.csv"), "--out", str(out), "--models", "svm", "--no-ranking",
+             "--no-model")
+    assert r.returncode == 0, r.stderr
+    assert not (out / "gap_model.skops").exists() and (out / "classifier_metrics.json").is_file()
+    assert "no model file (--no-model" in " ".join(r.stdout.split())
+    assert json.loads((out / "params.json").read_text())["save_model"] is False
+    r = _run(str(tmp_path / "g.csv"), "--out", str(out), "--models", "svm", "--no-ranking",
+             "--no-model", "--json")
+    assert r.returncode == 0 and "gap_model.skops" not in json.loads(r.stdout)["files"]

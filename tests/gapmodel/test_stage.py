@@ -257,3 +257,41 @@ def test_the_wait_column_and_merged_bins_are_named(tmp_path):
     assert any("quantile bins of wait_time_s that coincide" in n for n in notes), notes
     assert not any("in feature" in n for n in notes), notes
     assert res.protocol["wait_time_s"] == "wait_time_s as given"
+
+
+@pytest.mark.parametrize("split", ["random", "participant"])
+def test_no_model_writes_every_other_file_byte_identical(gaps_csv, tmp_path, split):
+    """``save_model=False`` (``--no-model``): no gap_model.skops; Table III, Table IV, the
+    figure and the protocol (final SVM's tuned parameters and threshold included) are the
+    bytes of a run with the model; params.json says so."""
+    opts = {"split": split, "seed": 3, "repeats": 2, "folds": 3, "svm_grid": SMALL_GRID,
+            "rank_features": split == "random"}
+    full = fit(gaps_csv, tmp_path / "full", **opts)
+    bare = fit(gaps_csv, tmp_path / "bare", save_model=False, **opts)
+    assert not (tmp_path / "bare" / "gap_model.skops").exists() and bare.bundle is None
+    assert bare.files == [f for f in full.files if f != "gap_model.skops"]
+    for name in bare.files:
+        if name != "params.json":
+            assert (tmp_path / "bare" / name).read_bytes() == \
+                (tmp_path / "full" / name).read_bytes(), name
+    assert bare.protocol["svm_threshold_final"] == full.bundle.decision_threshold
+    assert bare.svm_params == full.svm_params
+    p_full, p_bare = (json.loads((tmp_path / d / "params.json").read_text())
+                      for d in ("full", "bare"))
+    assert p_bare.pop("save_model") is False and "save_model" not in p_full
+    # the model's own notes (no t_cross / v_start distribution) go with the model
+    assert [n for n in p_full.pop("notes") if "t_cross" not in n and "v_start" not in n] \
+        == p_bare.pop("notes")
+    assert p_bare == p_full
+
+
+def test_no_model_replaces_an_earlier_model_file(gaps_csv, tmp_path):
+    """A run without a model in the folder of a run with one leaves no stale model."""
+    out = tmp_path / "model"
+    opts = {"split": "random", "seed": 1, "svm_grid": SMALL_GRID, "rank_features": False,
+            "models": "svm"}
+    fit(gaps_csv, out, **opts)
+    assert (out / "gap_model.skops").is_file()
+    fit(gaps_csv, out, save_model=False, **opts)
+    assert not (out / "gap_model.skops").exists()
+    assert (out / "classifier_metrics.json").is_file()
