@@ -42,8 +42,11 @@ from pedcli.io.log_writer import SessionLog, write_csv_session
 from pedcli.io.motion import (
     SPEED_RATIO,
     UNIT_HINT,
+    agent_problem,
     moving_speeds,
+    speed_column_outliers,
     speed_column_ratio,
+    speed_outlier_message,
     unit_problem,
 )
 from pedcli.io.outdir import check_out
@@ -429,9 +432,12 @@ def _check_units(agents: Agents, key: str, spec_path: Path) -> None:
     veh = agents.vehicles
     for kind, df in (("pedestrian", agents.pedestrians), ("vehicle", veh)):
         for f, part in df.groupby("file", sort=True):
-            found = unit_problem(kind, moving_speeds(
-                part["t_s"].to_numpy(), part["id"].to_numpy(dtype=object),
-                part["x"].to_numpy(), part["y"].to_numpy()))
+            speeds = moving_speeds(part["t_s"].to_numpy(), part["id"].to_numpy(dtype=object),
+                                   part["x"].to_numpy(), part["y"].to_numpy())
+            found = unit_problem(kind, speeds)
+            if found is None:  # every agent, not only the median one (pedcli.io.motion)
+                one = agent_problem(kind, speeds, list(pd.unique(part["id"])))
+                found = None if one is None else ("error", one)
             if found is None:
                 continue
             level, what = found
@@ -450,6 +456,14 @@ def _check_units(agents: Agents, key: str, spec_path: Path) -> None:
                                   "the positions (median over moving samples; km/h read as "
                                   f"m/s give 3.6, mph 2.24): speed in other units than "
                                   f"position units per second? (session of {spec_path})", str(f))
+            odd = speed_column_outliers(part["t_s"].to_numpy(),
+                                        part["id"].to_numpy(dtype=object),
+                                        part["x"].to_numpy(), part["y"].to_numpy(),
+                                        part["speed_given"].to_numpy(),
+                                        list(pd.unique(part["id"])))
+            if odd is not None:
+                raise SchemaError(f"{key}: {speed_outlier_message(*odd)} (session of "
+                                  f"{spec_path})", str(f))
 
 
 def road_from_vehicles(vehicles: pd.DataFrame) -> tuple[tuple[float, float], float]:

@@ -87,10 +87,11 @@ def check_units(result: SessionResult, strict: bool) -> None:
             return arrays.floats(t.column(name))
 
         # ids as dictionary codes: no Python string per sample (and no pandas import)
-        codes = arrays.integers(pc.dictionary_encode(table.column(id_col)
-                                                     .combine_chunks()).indices)
+        encoded = pc.dictionary_encode(table.column(id_col).combine_chunks())
+        codes = arrays.integers(encoded.indices)
         found = track_problems(kind, col("t_s"), codes, col("x_m"), col("y_m"),
-                               col("speed_mps") if kind == "vehicle" else None)
+                               col("speed_mps") if kind == "vehicle" else None,
+                               names=encoded.dictionary.to_pylist())
         where = (str(Path(result.source_path) / csv_name) if result.source_format == "csv"
                  else result.source_path)
         back = result.counts[stream].back_step_s if stream in result.counts else 0.0

@@ -17,6 +17,15 @@ fitted to any data set:
 - a vehicle speed column that is not the speed of the positions (the median ratio over
   moving samples beyond :data:`SPEED_RATIO`): an error (km/h give 3.6, mph 2.24).
 
+The same bounds hold for every agent, not only the median one (:func:`agent_problem`,
+:func:`speed_column_outliers`): a file whose rows of one agent are in other units than the
+others' (one vehicle's positions in centimetres, one vehicle's speed in km/h; a file joined
+from two sources) has a median that looks right. A single pedestrian faster than anyone runs,
+a single vehicle beyond any road speed, or a single vehicle's speed column (over at least 10
+moving windows of its own) off its positions' speed by more than :data:`SPEED_RATIO` is an
+error naming the agent. On the real DUT clips 01-10 the fastest pedestrian moves at 2.8 m/s
+and the vehicles' own ratios lie in 0.75-1.28.
+
 A stream whose clock steps forward (one sensor's clock, or the log's) is told by its tracks
 too (:func:`time_jumps`): an agent that moves before and after a hole of at least
 :data:`JUMP_MIN_S` in its samples, but is found again where it was (within
@@ -27,6 +36,8 @@ walker stops just as two samples are lost).
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -124,6 +135,36 @@ def unit_problem(kind: str, speeds: np.ndarray) -> tuple[str, str] | None:
     return None
 
 
+def agent_problem(kind: str, speeds: np.ndarray, names: Sequence[object] | None = None
+                  ) -> str | None:
+    """What the fastest agents say when some of ``kind`` move beyond what any person runs
+    or any road vehicle drives though the median one does not (their rows in other units
+    than the others'); None otherwise. ``speeds`` as :func:`moving_speeds` gives them, in
+    the order of ``names`` (the agents; their positions 0.. when not given)."""
+    v = np.asarray(speeds, np.float64)
+    ok = np.isfinite(v)
+    if not ok.any():
+        return None
+    limit, what = ((PERSON_MAX_MPS, "faster than anyone runs") if kind == "pedestrian"
+                   else (LIMITS["speed_mps"], "faster than any road vehicle"))
+    median = float(np.median(v[ok]))
+    beyond = np.flatnonzero(ok & (v > limit))
+    if median > limit or not len(beyond):
+        return None
+    worst = int(beyond[np.argmax(v[beyond])])
+    name = _name(names[worst] if names is not None else worst)
+    return (f"{len(beyond)} of the {int(ok.sum())} {kind}s move {what} ({limit:g} m/s), "
+            f"{kind} {name} at {v[worst]:.4g} m/s (its 90th-percentile speed over "
+            f"{WINDOW_S:g} s), where the median {kind} moves at {median:.3g} m/s: its rows "
+            "in other units than the others' (centimetres, millimetres, another source "
+            "joined in?), or two agents under one id")
+
+
+def _name(agent: object) -> str:
+    """An agent for messages (features joins session and id with a NUL)."""
+    return str(agent).replace("\x00", " ")
+
+
 def speed_column_ratio(t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray,
                        given: np.ndarray, window_s: float = WINDOW_S) -> float | None:
     """Median of the speed column against the speed of the positions over windows of
@@ -134,6 +175,34 @@ def speed_column_ratio(t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndar
     second tracker noise of a few centimetres changes the positions' speed by a few
     centimetres a second (a central difference between frames would double a slow car's
     speed at 5 cm and 30 Hz)."""
+    ratios = [r for _, r in _agent_ratios(t, ids, x, y, given, window_s)]
+    r_all = np.concatenate(ratios) if ratios else np.zeros(0)
+    return float(np.median(r_all)) if len(r_all) >= 10 else None
+
+
+def speed_column_outliers(t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray,
+                          given: np.ndarray, names: Sequence[object] | None = None,
+                          window_s: float = WINDOW_S) -> tuple[int, object, float] | None:
+    """(how many, the worst agent, its ratio) of the agents whose own speed-column ratio
+    (:func:`speed_column_ratio` over at least 10 of their own moving windows) lies outside
+    [1 / :data:`SPEED_RATIO`, :data:`SPEED_RATIO`]; None when none does. ``names`` as in
+    :func:`agent_problem` (agents in the order of their first row)."""
+    bad: list[tuple[float, int, float]] = []
+    for code, r in _agent_ratios(t, ids, x, y, given, window_s):
+        if len(r) >= 10:
+            ratio = float(np.median(r))
+            if not 1 / SPEED_RATIO <= ratio <= SPEED_RATIO:
+                bad.append((abs(np.log(max(ratio, 1e-12))), code, ratio))
+    if not bad:
+        return None
+    _, code, ratio = max(bad)
+    return len(bad), (names[code] if names is not None else code), ratio
+
+
+def _agent_ratios(t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray,
+                  given: np.ndarray, window_s: float) -> list[tuple[int, np.ndarray]]:
+    """Per agent (its code, in the order of first rows): the speed column against the
+    positions' speed over each moving window (:func:`speed_column_ratio`)."""
     t = np.asarray(t, np.float64)
     x = np.asarray(x, np.float64)
     y = np.asarray(y, np.float64)
@@ -142,7 +211,7 @@ def speed_column_ratio(t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndar
     order = np.lexsort((t, codes))
     tt, xx, yy, gg, cc = t[order], x[order], y[order], g[order], codes[order]
     cuts = np.flatnonzero(np.diff(cc)) + 1
-    ratios = []
+    ratios: list[tuple[int, np.ndarray]] = []
     for lo, hi in zip([0, *cuts.tolist()], [*cuts.tolist(), len(tt)], strict=True):
         ta, xa, ya, ga = tt[lo:hi], xx[lo:hi], yy[lo:hi], gg[lo:hi]
         j = np.searchsorted(ta, ta + window_s, side="left")
@@ -159,9 +228,8 @@ def speed_column_ratio(t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndar
             r = mean_given / np.maximum(pos, 1e-9)
         ok = (np.isfinite(pos) & np.isfinite(mean_given)
               & ((pos >= MOVING_MPS) | (mean_given >= MOVING_MPS)))
-        ratios.append(r[ok])
-    r_all = np.concatenate(ratios) if ratios else np.zeros(0)
-    return float(np.median(r_all)) if len(r_all) >= 10 else None
+        ratios.append((int(cc[lo]), r[ok]))
+    return ratios
 
 
 def time_jumps(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray
@@ -202,14 +270,15 @@ def time_jumps(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.n
     return sorted(found, key=lambda f: f[0])
 
 
-def jump_problem(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray
-                 ) -> str | None:
-    """What :func:`time_jumps` finds, as one message (None when nothing)."""
+def jump_problem(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray,
+                 names: Sequence[object] | None = None) -> str | None:
+    """What :func:`time_jumps` finds, as one message (None when nothing); ``names`` as in
+    :func:`track_problems`."""
     jumps = time_jumps(kind, t, ids, x, y)
     if not jumps:
         return None
     at, hole, moved, speed, agent = jumps[0]
-    name = str(agent).replace("\x00", " ")
+    name = _name(names[int(agent)] if names is not None else agent)  # type: ignore[call-overload]
     return (f"{len(jumps)} time jump(s) in the {kind}s' samples: {kind} {name} is not seen "
             f"for {hole:.3f} s after t = {at:.3f} s and is then where it was ({moved:.2f} m "
             f"on), though it moves at {speed:.3g} m/s before and after: its times jump, it "
@@ -222,21 +291,42 @@ UNIT_HINT = ("positions in other units than metres (centimetres, millimetres, pi
 
 
 def track_problems(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray,
-                   speed: np.ndarray | None = None) -> list[tuple[str, str]]:
-    """Every (level, message) :func:`unit_problem`, for vehicles with a ``speed`` column the
-    speed-column check, and :func:`jump_problem` find in one session's samples of one kind
-    (each message ends in what it may mean)."""
+                   speed: np.ndarray | None = None, names: Sequence[object] | None = None
+                   ) -> list[tuple[str, str]]:
+    """Every (level, message) :func:`unit_problem`, :func:`agent_problem`, for vehicles
+    with a ``speed`` column the speed-column checks (the median and each vehicle's), and
+    :func:`jump_problem` find in one session's samples of one kind (each message ends in
+    what it may mean). ``names``: for integer ``ids`` that code text ids (Arrow dictionary
+    indices), the id each code stands for (messages name agents by it)."""
     found = []
-    p = unit_problem(kind, moving_speeds(t, ids, x, y))
+    speeds = moving_speeds(t, ids, x, y)
+    _, agents = _codes(_ids(ids))
+    shown = [names[int(a)] if names is not None else a  # type: ignore[call-overload]
+             for a in agents]
+    p = unit_problem(kind, speeds)
     if p is not None:
         found.append((p[0], f"{p[1]}: {UNIT_HINT}"))
+    else:
+        one = agent_problem(kind, speeds, shown)
+        if one is not None:
+            found.append(("error", one))
     if speed is not None and kind == "vehicle" and len(t):
         ratio = speed_column_ratio(t, ids, x, y, speed)
         if ratio is not None and not 1 / SPEED_RATIO <= ratio <= SPEED_RATIO:
             found.append(("error", f"the speed column is {ratio:.3g} times the speed of the "
                           "positions (median over moving samples; km/h read as m/s give 3.6, "
                           "mph 2.24): speeds in other units than m/s?"))
-    jump = jump_problem(kind, t, ids, x, y)
+        elif (odd := speed_column_outliers(t, ids, x, y, speed, shown)) is not None:
+            found.append(("error", speed_outlier_message(*odd)))
+    jump = jump_problem(kind, t, ids, x, y, names)
     if jump is not None:
         found.append(("error", jump))
     return found
+
+
+def speed_outlier_message(n: int, agent: object, ratio: float) -> str:
+    """The message of :func:`speed_column_outliers`' finding."""
+    return (f"{n} vehicle(s) whose own speed column is not the speed of their positions: "
+            f"vehicle {_name(agent)}'s is {ratio:.3g} times it (median over its moving "
+            "samples; km/h read as m/s give 3.6, mph 2.24), the other vehicles' agree: that "
+            "vehicle's speeds in other units than m/s (another source joined in?)")
