@@ -560,6 +560,14 @@ def _link(drafts: list[_Draft], root: Path, work: Path, path: Path) -> dict[str,
             else:
                 raise PipelineError(f"{key}: {raw!r} does not exist and no stage writes it",
                                     path)
+        for read in _command_paths(d, root):  # what the command reads is a dependency too
+            for f, s in outs.items():
+                if s.name != d.name and _is_within(read, f):
+                    fdeps += s.outputs
+                    ups.append(s.name)
+            if producer.get(read, d.name) != d.name:
+                fdeps.append(read)
+                ups.append(producer[read])
         files[d.name] = list(dict.fromkeys(fdeps))
         upstream[d.name] = list(dict.fromkeys(ups))
     order = _topological(drafts, upstream, path)
@@ -574,6 +582,31 @@ def _link(drafts: list[_Draft], root: Path, work: Path, path: Path) -> dict[str,
                              params=d.params, upstream=tuple(upstream[name]),
                              description=d.description)
     return stages
+
+
+def _command_paths(d: _Draft, root: Path) -> list[Path]:
+    """The words of a stage's command that may be paths it reads (arguments and option
+    values, absolute; not the command name, option names or the value of ``--out``). A
+    command word in another stage's ``out`` makes that stage upstream even when ``deps``
+    leaves it out: otherwise the stage would run before it, or stay "up to date" on its
+    previous outputs when they change."""
+    found: list[Path] = []
+    words = list(d.argv[1:])
+    skip = False
+    for word in words:
+        if skip:
+            skip = False
+            continue
+        if word == "--out":
+            skip = True
+            continue
+        if word.startswith("-"):
+            if "=" in word and not word.startswith("--out="):
+                found.append(_abs(root, word.split("=", 1)[1]))
+            continue
+        if word.strip():
+            found.append(_abs(root, word))
+    return found
 
 
 def _check_inside_work(d: _Draft, root: Path, work: Path, path: Path) -> None:

@@ -1,0 +1,122 @@
+"""Round 13 (docs/reliability.md, round 13): a fresh round of cases by hand over every
+command; the ones that broke a rule. Inputs are the repo's sample logs; no dataset is
+fetched."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from tests.reliability.conftest import REPO, call
+from tests.reliability.conftest import refused_one_line as _refused
+
+CSV_SESSION = REPO / "sample_logs" / "csv" / "p01-normal"
+
+
+def _session(tmp_path: Path, case: str) -> Path:
+    session = tmp_path / case / "p01-normal"
+    shutil.copytree(CSV_SESSION, session)
+    return session
+
+
+def _one_vehicle(session: Path, vehicle: str, **scale: float) -> None:
+    """The rows of ``vehicle`` in ``vehicles.csv`` with columns multiplied by ``scale``."""
+    df = pd.read_csv(session / "vehicles.csv", dtype={"vehicle_id": str})
+    rows = df["vehicle_id"] == vehicle
+    assert rows.sum() > 30
+    for column, factor in scale.items():
+        df.loc[rows, column] = df.loc[rows, column] * factor
+    df.to_csv(session / "vehicles.csv", index=False)
+
+
+@pytest.mark.parametrize(("case", "scale", "expected"), [
+    ("kmh", {"speed_mps": 3.6},
+     "vehicles: 1 vehicle(s) whose own speed column is not the speed of their positions: "
+     "vehicle v0003's is 3.6 times it"),
+    ("cm", {"x": 100.0, "y": 100.0},
+     "vehicles: 1 of the 14 vehicles move faster than any road vehicle (150 m/s), vehicle "
+     "v0003 at 15"),
+])
+def test_one_agent_in_other_units_than_the_others_is_refused(
+        case: str, scale: dict[str, float], expected: str, tmp_path: Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """One vehicle's rows of ``vehicles.csv`` in other units than the other 13 vehicles'
+    (its speed column in km/h; its positions in centimetres): a file joined from two
+    sources. On main c2a7f80 exit 0 without a word: the checks of round 7 look at the median
+    vehicle, which the other 13 keep right; that vehicle's gaps got a speed 3.6 times too
+    high, or a vehicle at 1573 m/s. Now every agent is held to the bounds the median is:
+    one line naming the file and the vehicle. The untouched session reads without a
+    warning (the real DUT clips: fastest pedestrian 2.8 m/s, vehicles' own ratios
+    0.75-1.28)."""
+    session = _session(tmp_path, case)
+    _one_vehicle(session, "v0003", **scale)
+    out = tmp_path / case / "tracks"
+    line = _refused(call(["ingest", str(session), "--out", str(out)], capsys), out)
+    assert line.startswith(f"pedcli: error: {session / 'vehicles.csv'}: {expected}"), line
+    good = _session(tmp_path, "good")
+    done = call(["ingest", str(good), "--out", str(tmp_path / "good-tracks")], capsys)
+    assert done.code == 0 and "warning" not in done.err, done.err
+
+
+def test_features_refuses_a_tracks_table_with_one_agent_in_centimetres(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The same vehicle in centimetres in a ``vehicles.parquet`` made by another tool:
+    features reads it through the same checks (on c2a7f80: read without a word)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    session = _session(tmp_path, "src")
+    tracks = tmp_path / "tracks"
+    assert call(["ingest", str(session), "--out", str(tracks), "--quiet"], capsys).code == 0
+    table = pq.read_table(tracks / "vehicles.parquet").to_pandas()
+    rows = table["vehicle_id"] == "v0003"
+    table.loc[rows, ["x_m", "y_m"]] *= 100.0
+    pq.write_table(pa.Table.from_pandas(table, preserve_index=False), tracks / "vehicles.parquet")
+    out = tmp_path / "features"
+    line = _refused(call(["features", str(tracks), "--out", str(out), "--quiet"], capsys), out)
+    assert "vehicles.parquet: vehicles table: 1 of the 14 vehicles move faster than any " \
+        "road vehicle" in line and "vehicle p01-normal v0003 at" in line, line
+
+
+def _two_stages(tmp_path: Path, features_first: bool) -> tuple[Path, Path]:
+    logs = tmp_path / "logs"
+    shutil.copytree(REPO / "sample_logs", logs, ignore=shutil.ignore_patterns("*.md", "params.json", "simulation.json"))
+    ingest = ("  ingest:\n    command: ingest ${logs} --out ${out}\n    out: ${work}/tracks\n"
+              "    deps: [\"${logs}\"]\n")
+    features = ("  features:\n    command: features ${work}/tracks --out ${out}\n"
+                "    out: ${work}/features\n")  # no deps: it reads ingest's out all the same
+    pipe = tmp_path / "p.yaml"
+    pipe.write_text(f"work: {tmp_path / 'work'}\nvars:\n  logs: {logs}\nstages:\n"
+                    + (features + ingest if features_first else ingest + features),
+                    encoding="utf-8")
+    return pipe, logs
+
+
+@pytest.mark.parametrize("features_first", [False, True])
+def test_a_stage_reading_another_stages_out_depends_on_it_without_deps(
+        features_first: bool, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A stage whose command reads another stage's ``out`` (``features ${work}/tracks``)
+    but whose ``deps`` leave it out. On main c2a7f80, with the stage second in the file,
+    the logs losing two of their three sessions reran ingest and left features "up to
+    date": a features folder of three sessions beside tracks of one, exit 0, not a word;
+    with it first, the run failed (features ran before ingest). Now what a command reads
+    inside another stage's out makes that stage upstream, as ``deps`` would."""
+    import pyarrow.parquet as pq
+
+    pipe, logs = _two_stages(tmp_path, features_first)
+    done = call(["run", str(pipe), "--quiet"], capsys)
+    assert done.code == 0, done.err
+    shutil.rmtree(logs / "mcap")
+    done = call(["run", str(pipe), "--quiet"], capsys)
+    assert done.code == 0, done.err
+    work = tmp_path / "work"
+    tracks = set(pq.read_table(work / "tracks" / "sessions.parquet")
+                 .column("session_id").to_pylist())
+    features = set(pq.read_table(work / "features" / "actions.parquet")
+                   .column("session_id").to_pylist())
+    assert tracks == features == {"p01-normal"}
+    done = call(["run", str(pipe), "--dry-run"], capsys)
+    assert done.code == 0 and "would run" not in done.out, done.out
