@@ -43,7 +43,7 @@ from pedcli.ingest.units import check_units
 from pedcli.io import arrays
 from pedcli.io import log_schemas as ls
 from pedcli.io.atomic import atomic_outputs
-from pedcli.io.files import check_regular, walk
+from pedcli.io.files import check_regular, check_unchanged, fingerprint, walk
 from pedcli.io.mcap_reader import ChunkPlan, plan_chunk_ranges
 from pedcli.io.outdir import check_out
 from pedcli.io.parquet import dictionary_columns, parquet_writer, write_table
@@ -202,6 +202,22 @@ def discover(inputs: Sequence[str | Path]) -> list[Source]:
             raise InputError("no MCAP files (*.mcap) or CSV session folders (with scene.json) "
                              "found in this folder", p)
     return found
+
+
+def source_files(sources: Sequence[Source], topics: str | Path | None = None) -> list[Path]:
+    """The files ingest reads for ``sources``: each MCAP file, each CSV session folder's
+    own files (and the topic map): fingerprinted before the reads and checked after them
+    (:func:`pedcli.io.files.check_unchanged`), so that tracks never come from a file that
+    another program wrote while ingest read it."""
+    files = [] if topics is None else [Path(topics)]
+    for src in sources:
+        if src.display == STDIN_NAME:
+            continue
+        if src.format == "csv":
+            files += sorted(f for f in src.path.iterdir() if f.is_file())
+        else:
+            files.append(src.path)
+    return files
 
 
 # --- tasks: one per session, or one per chunk range of a long MCAP file --------------------
@@ -475,6 +491,7 @@ def ingest(inputs: Sequence[str | Path], out: str | Path, *, strict: bool = Fals
         raise ParameterError("standard input (-) can only be read with --workers 1, without "
                              "--dask and without --topics")
     out_dir = Path(out)
+    read = fingerprint(source_files(sources, topics))  # the versions about to be read
     splits = plan_splits(sources, workers) if topic_map is None else {}
     done = 0
 
@@ -499,6 +516,7 @@ def ingest(inputs: Sequence[str | Path], out: str | Path, *, strict: bool = Fals
         _check_unique_ids(results)
         for r in results:  # people faster than anyone runs: positions in centimetres?
             check_units(r, strict)
+        check_unchanged(read)  # a recorder still writing, a copy replacing a file
         jobs = [(sd.spec, [r.parts[sd.name] for r in results if sd.name in r.parts],
                  stage / f"{sd.spec.name}.parquet") for sd in STREAMS]
         if workers > 1:  # one thread per table: Parquet encoding releases the GIL

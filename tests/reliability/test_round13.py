@@ -120,3 +120,67 @@ def test_a_stage_reading_another_stages_out_depends_on_it_without_deps(
     assert tracks == features == {"p01-normal"}
     done = call(["run", str(pipe), "--dry-run"], capsys)
     assert done.code == 0 and "would run" not in done.out, done.out
+
+
+_GROW: dict[str, object] = {}  # the file the audit hook appends to at its first open
+_HOOK: list[bool] = []
+
+
+def _grow_hook(event: str, args: tuple[object, ...]) -> None:
+    import os
+
+    if event != "open" or not _GROW or not args or not isinstance(args[0], str | Path):
+        return
+    if os.path.realpath(args[0]) == _GROW.get("path"):
+        path, data = str(_GROW.pop("path")), _GROW.pop("data")
+        assert isinstance(data, bytes)
+        with open(path, "ab") as fh:  # the hook is disarmed: this open passes
+            fh.write(data)
+
+
+def _grow_at_first_open(path: Path, data: bytes) -> None:
+    """Append ``data`` to ``path`` when pedcli first opens it (a recorder or a logger
+    still writing the file while ingest reads it)."""
+    import os
+    import sys
+
+    if not _HOOK:
+        sys.addaudithook(_grow_hook)  # audit hooks cannot be removed: armed per test
+        _HOOK.append(True)
+    _GROW.update(path=os.path.realpath(path), data=data)
+
+
+@pytest.mark.parametrize("fmt", ["mcap", "csv"])
+def test_a_log_that_grows_while_ingest_reads_it_is_refused(
+        fmt: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A log another program is still writing: the MCAP file grows by 200 kB (a
+    recorder's next chunks) or ``pedestrian.csv`` by valid rows 60 s later (a logger's)
+    as ingest opens it. On main c2a7f80 exit 0 without a word: the MCAP file was read
+    with the size ingest saw before (the new bytes never looked at), the CSV's extra
+    samples read as part of the session. Now ingest fingerprints every file it reads
+    before the reads and checks them after (as features, evaluate, compare and train do):
+    one line naming the file."""
+    if fmt == "mcap":
+        target = tmp_path / "logs" / "p01-aggressive.mcap"
+        target.parent.mkdir()
+        shutil.copy(REPO / "sample_logs" / "mcap" / target.name, target)
+        data = target.read_bytes()[-200_000:]
+        logs = target.parent
+    else:
+        logs = _session(tmp_path, "logs")
+        target = logs / "pedestrian.csv"
+        rows = pd.read_csv(target).tail(30)
+        rows["t_s"] += 60.0
+        data = rows.to_csv(header=False, index=False).encode()
+    out = tmp_path / "tracks"
+    _grow_at_first_open(target, data)
+    try:
+        done = call(["ingest", str(logs), "--out", str(out)], capsys)
+    finally:
+        _GROW.clear()
+    line = _refused(done, out)
+    assert line == (f"pedcli: error: {target}: changed while this run read it (another "
+                    "program writing or replacing it?); its outputs would mix two versions "
+                    "of it: run again once it is complete"), line
+    done = call(["ingest", str(logs), "--out", str(out), "--quiet"], capsys)
+    assert done.code == 0, done.err  # complete now: read
