@@ -33,6 +33,7 @@ import queue
 import sys
 import threading
 import time
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -44,7 +45,7 @@ from doit.task import Task
 from doit.tools import config_changed
 
 from pedcli import __version__
-from pedcli.errors import PipelineError
+from pedcli.errors import PedcliWarning, PipelineError
 from pedcli.io.atomic import write_text_atomic
 from pedcli.pipeline.spec import Pipeline, Stage
 from pedcli.pipeline.stage_process import StageProcess, StageRun, stop_all
@@ -57,6 +58,7 @@ from pedcli.pipeline.status import (
     WOULD_RUN,
     StageStatus,
     describe_outputs,
+    summarize_outputs,
 )
 
 DEFAULT_PROGRAM: tuple[str, ...] = (sys.executable, "-m", "pedcli")
@@ -135,6 +137,32 @@ def _check_state_file(pipeline: Pipeline) -> None:
     except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
         raise PipelineError(f"the pipeline state file is unreadable ({exc}); delete it to "
                             "rerun every stage", state) from exc
+
+
+def _warn_of_stages_gone(pipeline: Pipeline) -> None:
+    """One warning per stage the state file records but the pipeline no longer has whose
+    outputs are still in ``work``: they are left from an earlier run (a report over the
+    work folder would show them beside this run's), not written by this pipeline."""
+    try:
+        state = json.loads(pipeline.state_file.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
+        return  # absent (or refused by _check_state_file)
+    if not isinstance(state, dict):
+        return
+    for name, record in state.items():
+        if name in pipeline.stages or not isinstance(record, dict):
+            continue
+        values = record.get("_values_:")
+        outputs = values.get(OutputsUnchanged.KEY) if isinstance(values, dict) else None
+        left = sorted(Path(o) for o in outputs if Path(o).is_file()) if isinstance(
+            outputs, dict) else []
+        if left:
+            shown = describe_outputs(left, pipeline.root)
+            warnings.warn(PedcliWarning(
+                f"{pipeline.path}: stage '{name}' of an earlier run is no longer in this "
+                f"pipeline; its outputs {summarize_outputs(shown)} are left from that run, not "
+                "written by this one: remove them if they are not wanted"),
+                stacklevel=2)
 
 
 class OutputsUnchanged:
@@ -475,6 +503,7 @@ def run(pipeline: Pipeline, force: bool = False, only: str | None = None, quiet:
             raise PipelineError(f"--only {only}: its input {first_missing} does not exist (run the "
                                 f"stages before it first: {ups})", pipeline.path)
     pipeline.work.mkdir(parents=True, exist_ok=True)
+    _warn_of_stages_gone(pipeline)
     scheduler = _Scheduler(pipeline, list(planned), force, quiet, program,
                            jobs if jobs is not None else pipeline.jobs)
     scheduler.run()

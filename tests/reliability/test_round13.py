@@ -184,3 +184,23 @@ def test_a_log_that_grows_while_ingest_reads_it_is_refused(
                     "of it: run again once it is complete"), line
     done = call(["ingest", str(logs), "--out", str(out), "--quiet"], capsys)
     assert done.code == 0, done.err  # complete now: read
+
+
+def test_a_stage_removed_from_the_pipeline_leaves_its_outputs_with_a_warning(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A pipeline run, then its ``features`` stage removed from the file and the pipeline
+    run again. On main c2a7f80 exit 0 without a word: ``work/features`` stays from the
+    earlier run beside this run's outputs (a report over the work folder shows it). Now
+    one warning naming the stage and its outputs (left as they are: pedcli removes only
+    what it knows it wrote and no longer writes, in the stage's own out)."""
+    pipe, _ = _two_stages(tmp_path, features_first=False)
+    assert call(["run", str(pipe), "--quiet"], capsys).code == 0
+    text = pipe.read_text(encoding="utf-8")
+    pipe.write_text(text[:text.index("  features:")], encoding="utf-8")
+    done = call(["run", str(pipe), "--quiet"], capsys)
+    assert done.code == 0, done.err
+    assert done.err.strip() == (
+        f"warning: {pipe}: stage 'features' of an earlier run is no longer in this pipeline; "
+        f"its outputs {tmp_path / 'work' / 'features'}/ (5 files) are left from that run, not "
+        "written by this one: remove them if they are not wanted"), done.err
+    assert (tmp_path / "work" / "features" / "gaps.parquet").is_file()
