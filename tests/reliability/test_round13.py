@@ -83,7 +83,8 @@ def test_features_refuses_a_tracks_table_with_one_agent_in_centimetres(
 
 def _two_stages(tmp_path: Path, features_first: bool) -> tuple[Path, Path]:
     logs = tmp_path / "logs"
-    shutil.copytree(REPO / "sample_logs", logs, ignore=shutil.ignore_patterns("*.md", "params.json", "simulation.json"))
+    shutil.copytree(REPO / "sample_logs", logs,
+                    ignore=shutil.ignore_patterns("*.md", "params.json", "simulation.json"))
     ingest = ("  ingest:\n    command: ingest ${logs} --out ${out}\n    out: ${work}/tracks\n"
               "    deps: [\"${logs}\"]\n")
     features = ("  features:\n    command: features ${work}/tracks --out ${out}\n"
