@@ -205,3 +205,26 @@ def test_a_stage_removed_from_the_pipeline_leaves_its_outputs_with_a_warning(
         f"its outputs {tmp_path / 'work' / 'features'}/ (5 files) are left from that run, not "
         "written by this one: remove them if they are not wanted"), done.err
     assert (tmp_path / "work" / "features" / "gaps.parquet").is_file()
+
+
+def test_convert_tracks_refuses_one_pedestrian_in_centimetres(
+        shared_data: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """DUT clip 02 under a ``convert tracks`` spec, one pedestrian's positions in
+    centimetres (its rows from another source): on main c2a7f80 converted without a word
+    (the median pedestrian walks). Now one line naming the file and the pedestrian; the
+    clip as it is converts."""
+    from tests.reliability.test_round11 import LABELS, _clip02, _one_file, _spec
+
+    ped, veh = _clip02(shared_data)
+    rows = _one_file(ped, veh)
+    one = rows["id"] == 3
+    rows.loc[one, ["x_est", "y_est"]] *= 100.0
+    spec = _spec(tmp_path, {"all.csv": rows}, [{"files": "all.csv", "agent": LABELS}])
+    out = tmp_path / "logs"
+    line = _refused(call(["convert", "tracks", str(spec), "--out", str(out)], capsys), out)
+    assert "all.csv: sessions[0]: " in line and "pedestrian 3 at " in line, line
+    assert "faster than anyone runs (12.5 m/s)" in line, line
+    spec = _spec(tmp_path, {"all.csv": _one_file(ped, veh)},
+                 [{"files": "all.csv", "agent": LABELS}])
+    done = call(["convert", "tracks", str(spec), "--out", str(out)], capsys)
+    assert done.code == 0, done.err
