@@ -175,8 +175,11 @@ def speed_column_ratio(t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndar
     second tracker noise of a few centimetres changes the positions' speed by a few
     centimetres a second (a central difference between frames would double a slow car's
     speed at 5 cm and 30 Hz)."""
-    ratios = [r for _, r in _agent_ratios(t, ids, x, y, given, window_s)]
-    r_all = np.concatenate(ratios) if ratios else np.zeros(0)
+    return _median_ratio(_agent_ratios(t, ids, x, y, given, window_s))
+
+
+def _median_ratio(ratios: list[tuple[int, np.ndarray]]) -> float | None:
+    r_all = np.concatenate([r for _, r in ratios]) if ratios else np.zeros(0)
     return float(np.median(r_all)) if len(r_all) >= 10 else None
 
 
@@ -187,8 +190,13 @@ def speed_column_outliers(t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.n
     (:func:`speed_column_ratio` over at least 10 of their own moving windows) lies outside
     [1 / :data:`SPEED_RATIO`, :data:`SPEED_RATIO`]; None when none does. ``names`` as in
     :func:`agent_problem` (agents in the order of their first row)."""
+    return _outliers(_agent_ratios(t, ids, x, y, given, window_s), names)
+
+
+def _outliers(ratios: list[tuple[int, np.ndarray]], names: Sequence[object] | None
+              ) -> tuple[int, object, float] | None:
     bad: list[tuple[float, int, float]] = []
-    for code, r in _agent_ratios(t, ids, x, y, given, window_s):
+    for code, r in ratios:
         if len(r) >= 10:
             ratio = float(np.median(r))
             if not 1 / SPEED_RATIO <= ratio <= SPEED_RATIO:
@@ -311,12 +319,13 @@ def track_problems(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: 
         if one is not None:
             found.append(("error", one))
     if speed is not None and kind == "vehicle" and len(t):
-        ratio = speed_column_ratio(t, ids, x, y, speed)
+        ratios = _agent_ratios(t, ids, x, y, speed, WINDOW_S)  # once for both checks
+        ratio = _median_ratio(ratios)
         if ratio is not None and not 1 / SPEED_RATIO <= ratio <= SPEED_RATIO:
             found.append(("error", f"the speed column is {ratio:.3g} times the speed of the "
                           "positions (median over moving samples; km/h read as m/s give 3.6, "
                           "mph 2.24): speeds in other units than m/s?"))
-        elif (odd := speed_column_outliers(t, ids, x, y, speed, shown)) is not None:
+        elif (odd := _outliers(ratios, shown)) is not None:
             found.append(("error", speed_outlier_message(*odd)))
     jump = jump_problem(kind, t, ids, x, y, names)
     if jump is not None:
