@@ -26,10 +26,12 @@ order:
    approaches start when its waits end, and who is left waiting depends on who took a gap
    walking up), so both are solved together (:func:`fit_offsets`: Newton's method on the
    two shares of one study, Jacobian by forward differences at the start, Broyden
-   updates, until the step is below :data:`OFFSET_TOL` logit in both). The larger study:
+   updates, until the step is below :data:`OFFSET_TOL` logit in both; the best of the
+   evaluations is kept, not the last). The larger study:
    a 30-participant study's share is one draw of a heavy-tailed population (the long waits
    of a few low-intercept participants), 0.23 +- 0.04 between seeds at fixed offsets
-   (docs/simulator.md, Decisions); fitting to it fitted the offsets to that draw.
+   (docs/simulator-history.md, Decisions, session 13); fitting to it fitted the offsets to
+   that draw.
 
 Nothing here looks at a classifier's score. ``python -m pedcli.simulate.fit_moments
 GAPS.csv --holdout p08,p09,p10 [--out PARAMS.json] [--workers N] [--offsets-only]``
@@ -163,9 +165,11 @@ def fit_offsets(params: dict[str, Any], targets: dict[str, float], workers: int 
     ``targets`` shares approaching and waiting, solved together from ``params``' values:
     Newton's method, the Jacobian by forward differences (:data:`OFFSET_FD_STEP`) at the
     start and Broyden's updates after, steps capped at :data:`OFFSET_MAX_STEP`; done when
-    the next step is below :data:`OFFSET_TOL` in both (the values returned are the last
-    ones simulated). Raises :class:`ParameterError` when :data:`OFFSET_MAX_ITER` steps do
-    not get there."""
+    the next step is below :data:`OFFSET_TOL` in both. The values returned are the best of
+    those simulated (:func:`best_evaluation`: the smallest largest share residual), not
+    the last: the shares of one study are not smooth at the tolerance's scale, so the last
+    Newton step can land further from the targets than an earlier evaluation. Raises
+    :class:`ParameterError` when :data:`OFFSET_MAX_ITER` steps do not get there."""
     target = np.array([targets[p] for p in OFFSET_PATHS])
     evaluations: list[tuple[list[float], list[float]]] = []
 
@@ -202,11 +206,24 @@ def fit_offsets(params: dict[str, Any], targets: dict[str, float], workers: int 
     else:
         raise ParameterError(f"offsets fit: no convergence to {OFFSET_TOL} logit in "
                              f"{OFFSET_MAX_ITER} steps (tried {evaluations})")
-    return [{"parameter": path, "value": float(v), "target": float(t),
-             "simulated": float(r + t), "participants": OFFSET_FIT_PARTICIPANTS,
-             "seed": FIT_SEED, "method": "joint Newton-Broyden on both shares",
+    values, shares = best_evaluation(evaluations, target)
+    return [{"parameter": path, "value": v, "target": float(t), "simulated": s,
+             "participants": OFFSET_FIT_PARTICIPANTS, "seed": FIT_SEED,
+             "method": "joint Newton-Broyden on both shares",
              "evaluations": len(evaluations)}
-            for path, v, t, r in zip(OFFSET_PATHS, x, target, f, strict=True)]
+            for path, v, t, s in zip(OFFSET_PATHS, values, target, shares, strict=True)]
+
+
+def best_evaluation(evaluations: list[tuple[list[float], list[float]]],
+                    target: np.ndarray) -> tuple[list[float], list[float]]:
+    """The (values, shares) of ``evaluations`` (each: the offsets tried, (2,), and the
+    shares simulated there, (2,)) whose largest absolute share residual against ``target``
+    (2,) is smallest; of equally good ones the latest."""
+    def worst(ev: tuple[list[float], list[float]]) -> float:
+        return float(np.max(np.abs(np.asarray(ev[1]) - target)))
+
+    best = min(range(len(evaluations)), key=lambda i: (worst(evaluations[i]), -i))
+    return evaluations[best]
 
 
 def _get_path(params: dict[str, Any], path: str) -> Any:

@@ -77,6 +77,45 @@ def test_fit_offsets_refuses_shares_the_offsets_do_not_move(monkeypatch):
                                        fm.WAIT_OFFSET_PATH: 0.207})
 
 
+def test_fit_offsets_returns_the_best_evaluation_not_the_last(monkeypatch):
+    # shares that are not smooth at the tolerance's scale (as one study's are not: one long
+    # wait more or less is tens of gaps): a ripple of 0.003 on the coupled curves, under
+    # which the Newton-Broyden steps end on a worse point than one they passed
+    seen: list[tuple[float, float, float, float]] = []
+
+    def rippled(params: dict, workers: int = 1, measure: bool = True,
+                participants: int = fm.FIT_PARTICIPANTS) -> pd.DataFrame:
+        off = params["decision"]["calibration"]["offset"]
+        a, w = off["approaching"], off["waiting"]
+        ripple = 0.003 * np.sin(17.0 * a + 173.0 * w)
+        pa = 1.0 / (1.0 + np.exp(-(a - 1.0 - 0.3 * w))) + ripple
+        pw = 1.0 / (1.0 + np.exp(-(w - 3.0 + 0.5 * a))) - ripple
+        n = 200000
+        ka, kw = round(n * pa), round(n * pw)
+        seen.append((a, w, ka / n, kw / n))
+        return pd.DataFrame({"wait_time_s": [0.0] * n + [1.0] * n,
+                             "accepted": [True] * ka + [False] * (n - ka)
+                             + [True] * kw + [False] * (n - kw)})
+
+    monkeypatch.setattr(fm, "simulated_gaps", rippled)
+    fits = fm.fit_offsets(load_params(), {fm.APPROACH_OFFSET_PATH: 0.169,
+                                          fm.WAIT_OFFSET_PATH: 0.207})
+    worst = [max(abs(sa - 0.169), abs(sw - 0.207)) for _, _, sa, sw in seen]
+    best = int(np.argmin(worst))
+    assert best < len(seen) - 1 and worst[best] < worst[-1]  # the last is not the best here
+    assert [f["value"] for f in fits] == [seen[best][0], seen[best][1]]
+    assert [f["simulated"] for f in fits] == [seen[best][2], seen[best][3]]
+    assert fits[0]["evaluations"] == len(seen)
+
+
+def test_best_evaluation_takes_the_smallest_largest_residual_and_the_latest_tie():
+    target = np.array([0.2, 0.3])
+    evs = [([0.0, 0.0], [0.25, 0.30]), ([1.0, 1.0], [0.21, 0.31]),
+           ([2.0, 2.0], [0.19, 0.29]), ([3.0, 3.0], [0.20, 0.34])]
+    assert fm.best_evaluation(evs, target) == evs[2]  # 0.01 / 0.01 ties with 1: latest
+    assert fm.best_evaluation(evs[:2], target) == evs[1]
+
+
 @pytest.mark.shared_data
 def test_offsets_only_command_keeps_the_sway_record(monkeypatch, tmp_path, shared_data):
     monkeypatch.setattr(fm, "simulated_gaps", _coupled_study())
