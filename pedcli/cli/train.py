@@ -47,9 +47,9 @@ def train_cmd(
              "(accumulated to the gap's end); needs its crossing_id and actual_gap_s."),
     no_model: bool = typer.Option(
         False, "--no-model",
-        help="Write no gap_model.skops (for runs whose model nothing reads): the SVM is "
-             "still tuned on all gaps (its parameters and threshold are in the protocol) "
-             "but not fitted; every other output is the same."),
+        help="Write no gap_model.skops (for runs whose model nothing reads): no final SVM "
+             "is tuned or fitted on all gaps (the protocol's svm_params_final and "
+             "svm_threshold_final are null); Table III, IV and the figure are the same."),
     workers: int = options.workers("Worker processes (grid points, fits and ranking refits "
                                    "as tasks; the same outputs as 1)."),
     dask: str | None = options.dask(),
@@ -109,7 +109,7 @@ def _render(result: Any, out: Path) -> None:
         _render_ranking(result.ranking, out, caption)
     svm = ", ".join(f"{k}={v}" for k, v in sorted(result.svm_params.items()))
     saved = (f"saved {result.out_dir / 'gap_model.skops'} (SVM {svm})" if result.bundle
-             is not None else f"no model file (--no-model; SVM tuned on all gaps: {svm})")
+             is not None else "no model file (--no-model)")
     console.print(f"{saved}; outputs: {', '.join(result.files)}", highlight=False,
                   soft_wrap=True)
 

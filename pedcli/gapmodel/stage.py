@@ -9,8 +9,9 @@ Outputs in ``out_dir`` (staged and moved in only when everything succeeded):
 - ``reliability_diagram.png``: calibration of every model's probabilities.
 - ``gap_model.skops``: the SVM tuned and fitted on all gaps after the evaluation
   (:class:`pedcli.gapmodel.bundle.GapModelBundle`); not with ``save_model=False``
-  (``--no-model``), which still tunes the SVM on all gaps (the protocol records its
-  parameters and threshold) but fits and writes no model: every other file is the same.
+  (``--no-model``), which neither tunes nor fits the SVM on all gaps (the protocol's
+  ``svm_params_final`` and ``svm_threshold_final`` are null): Table III and IV and the
+  figure are the same.
 - ``params.json``: the stage parameters, input file and hash, library versions.
 """
 
@@ -86,7 +87,7 @@ class TrainConfig:
     ``causal_wait`` uses the wait at the gap start instead of the released table's (see
     :func:`load_gaps`); ``workers`` / ``dask_address`` run the tasks on that many processes
     or a Dask scheduler (:mod:`pedcli.gapmodel.tasks`): the same outputs as 1.
-    ``save_model`` False: no ``gap_model.skops`` (the final SVM is tuned, not fitted).
+    ``save_model`` False: no ``gap_model.skops`` and no final SVM (neither tuned nor fitted).
     """
 
     gaps: str | Path
@@ -155,7 +156,8 @@ def _train(config: TrainConfig, names: list[str], pool: TaskPool,
     splits = make_splits(data.y, groups, protocol)
     do_rank = config.rank_features and len(data.feature_names) >= 2
     step = _progress(on_step, len(splits) * len(names)
-                     + (len(splits) * len(data.feature_names) if do_rank else 0) + 1)
+                     + (len(splits) * len(data.feature_names) if do_rank else 0)
+                     + int(config.save_model))
     # Single-threaded BLAS/OpenMP: the fits are many and small, and thread pools spinning on a
     # busy machine made them 20-40x slower (scipy's L-BFGS in Platt scaling, boosting).
     with threadpool_limits(limits=1), warnings.catch_warnings(record=True) as caught:
@@ -185,13 +187,15 @@ def _train(config: TrainConfig, names: list[str], pool: TaskPool,
                                   ev.permutation)
     metrics = {n: aggregate(ev.metrics[n]) for n in names}
     proto = _protocol_dict(protocol, data, splits, names, ev, grid)
-    bundle = _make_bundle(ev.final, data, proto, notes) if config.save_model else None
+    bundle = _make_bundle(ev.final, data, proto, notes) if ev.final is not None else None
     files = _write_outputs(Path(config.out_dir), proto, metrics, ev, ranking,
                            _params(config, data, sha256, names, notes), figure[0],
                            None if bundle is None else
                            lambda path: pool.submit_side(save_bundle, bundle, path))
     return TrainResult(out_dir=Path(config.out_dir), protocol=proto, metrics=metrics,
-                       ranking=ranking, svm_params=dict(ev.final.params), bundle=bundle,
+                       ranking=ranking,
+                       svm_params=dict(ev.final.params) if ev.final is not None else {},
+                       bundle=bundle,
                        warnings=_dedupe(notes), files=files)
 
 
@@ -295,7 +299,7 @@ def _protocol_dict(protocol: Protocol, data: GapsData, splits: list[Any], names:
         "cpd_bins": [{"observation": o, "bin": w, "last_bin_at": hi} for o, w, hi in CPD_BINS],
         "svm_params_per_evaluation": [f.params for f in svm_fits],
         "svm_threshold_per_evaluation": [f.svm.threshold if f.svm else 0.0 for f in svm_fits],
-        "svm_params_final": ev.final.params,
+        "svm_params_final": ev.final.params if ev.final is not None else None,
         "svm_threshold_final": ev.final_threshold,
         "input": str(data.path),
     }

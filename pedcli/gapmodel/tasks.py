@@ -312,12 +312,12 @@ class Evaluation:
     metrics: dict[str, list[dict[str, float]]]
     pooled: dict[str, tuple[list[np.ndarray], list[np.ndarray]]]
     svm_fits: list[FittedModel]
-    final: FittedModel  # estimator and svm None when the job fits no final model
+    final: FittedModel | None  # None when the job fits no final model
     permutation: np.ndarray | None  # (evaluations, features) mean F1 drops
     drops: dict[str, list[dict[str, float]]]  # feature -> metrics per evaluation
     notes: list[str]
     caught: Caught
-    final_threshold: float = 0.0  # the final part's tuned threshold ``t``
+    final_threshold: float | None = 0.0  # the final part's tuned threshold ``t``
 
 
 Pooled = dict[str, tuple[list[np.ndarray], list[np.ndarray]]]  # model -> (labels, P) per part
@@ -337,7 +337,8 @@ def evaluate(pool: TaskPool, job: EvaluationJob, step: Callable[[str], None],
     refits may still run).
     """
     parts = [make_part(job.X, job.y, job.groups, s.seed, s.train, s.test) for s in job.splits]
-    parts.append(make_part(job.X, job.y, job.groups, job.seed, np.arange(len(job.y)), None))
+    if job.model:  # the final part: every row
+        parts.append(make_part(job.X, job.y, job.groups, job.seed, np.arange(len(job.y)), None))
     n_eval = len(job.splits)
     caught: Caught = []
     points = candidates(job.grid)
@@ -356,8 +357,6 @@ def evaluate(pool: TaskPool, job: EvaluationJob, step: Callable[[str], None],
     for k in chain(untuned, tuned_in_turn(pool, futures)):
         part, plan = parts[k]
         t = tuned[k] = tuning_result(part, plan, points, futures.get(k), caught)
-        if k == n_eval and not job.model:
-            continue  # the final part: tuned for the record, no model fitted
         svm[k] = pool.submit(captured, (run_fit, FitTask(part, "svm", t.params, t.threshold,
                                                          permutation=job.rank and k < n_eval,
                                                          front=t.front)))
@@ -382,15 +381,16 @@ def evaluate(pool: TaskPool, job: EvaluationJob, step: Callable[[str], None],
         for i in range(n_eval):
             by_feature[f].append(result(drops[(i, f)]))
             step(f"drop {f}")
-    final = FittedModel("svm", None, tuned_list[-1].params, tuned_list[-1].plan)
+    final: FittedModel | None = None
+    notes = [n for t in tuned_list[:n_eval] for n in t.notes]
     if job.model:
         fin: FitResult = result(svm[n_eval])
-        final.estimator, final.svm = fin.estimator, fin.svm
-    step("final SVM on all gaps")
-    notes = [n for t in tuned_list[:n_eval] for n in t.notes]
-    notes += [f"final model: {n}" for n in tuned_list[-1].notes]
+        final = FittedModel("svm", fin.estimator, tuned_list[-1].params, tuned_list[-1].plan,
+                            svm=fin.svm)
+        step("final SVM on all gaps")
+        notes += [f"final model: {n}" for n in tuned_list[-1].notes]
     return Evaluation(metrics, pooled, svm_fits, final, perm if job.rank else None, by_feature,
-                      notes, caught, tuned_list[-1].threshold)
+                      notes, caught, tuned_list[-1].threshold if job.model else None)
 
 
 def _collect_fits(parts: Sequence[tuple[Part, FitPlan]], tuned: Sequence[Tuned],

@@ -85,7 +85,7 @@ def test_no_model_option_writes_no_model_file_and_says_so(tmp_path, _run):
              "--no-model")
     assert r.returncode == 0, r.stderr
     assert not (out / "gap_model.skops").exists() and (out / "classifier_metrics.json").is_file()
-    assert "no model file (--no-model" in " ".join(r.stdout.split())
+    assert "no model file (--no-model)" in " ".join(r.stdout.split())
     assert json.loads((out / "params.json").read_text())["save_model"] is False
     r = _run(str(tmp_path / "g.csv"), "--out", str(out), "--models", "svm", "--no-ranking",
              "--no-model", "--json")

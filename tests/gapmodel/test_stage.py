@@ -261,21 +261,30 @@ def test_the_wait_column_and_merged_bins_are_named(tmp_path):
 
 @pytest.mark.parametrize("split", ["random", "participant"])
 def test_no_model_writes_every_other_file_byte_identical(gaps_csv, tmp_path, split):
-    """``save_model=False`` (``--no-model``): no gap_model.skops; Table III, Table IV, the
-    figure and the protocol (final SVM's tuned parameters and threshold included) are the
-    bytes of a run with the model; params.json says so."""
+    """``save_model=False`` (``--no-model``): no final SVM (neither tuned nor fitted) and no
+    gap_model.skops; Table III, Table IV and the figure are the bytes of a run with the
+    model, the protocol differs only in the final SVM's parameters and threshold (null);
+    params.json says so."""
     opts = {"split": split, "seed": 3, "repeats": 2, "folds": 3, "svm_grid": SMALL_GRID,
             "rank_features": split == "random"}
     full = fit(gaps_csv, tmp_path / "full", **opts)
     bare = fit(gaps_csv, tmp_path / "bare", save_model=False, **opts)
     assert not (tmp_path / "bare" / "gap_model.skops").exists() and bare.bundle is None
     assert bare.files == [f for f in full.files if f != "gap_model.skops"]
+    with_protocol = ("classifier_metrics.json", "feature_ranking.json")
     for name in bare.files:
-        if name != "params.json":
+        if name not in ("params.json", *with_protocol):
             assert (tmp_path / "bare" / name).read_bytes() == \
                 (tmp_path / "full" / name).read_bytes(), name
-    assert bare.protocol["svm_threshold_final"] == full.bundle.decision_threshold
-    assert bare.svm_params == full.svm_params
+    for name in set(with_protocol) & set(bare.files):
+        m_full, m_bare = (json.loads((tmp_path / d / name).read_text())
+                          for d in ("full", "bare"))
+        assert m_bare["protocol"].pop("svm_params_final") is None
+        assert m_bare["protocol"].pop("svm_threshold_final") is None
+        assert m_full["protocol"].pop("svm_threshold_final") == full.bundle.decision_threshold
+        assert m_full["protocol"].pop("svm_params_final") == full.svm_params
+        assert m_bare == m_full, name
+    assert bare.svm_params == {}
     p_full, p_bare = (json.loads((tmp_path / d / "params.json").read_text())
                       for d in ("full", "bare"))
     assert p_bare.pop("save_model") is False and "save_model" not in p_full
