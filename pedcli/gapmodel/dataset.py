@@ -34,7 +34,9 @@ import pyarrow.parquet as pq
 from pedcli.errors import InputError, SchemaError
 from pedcli.features.wait import causal_wait_time
 from pedcli.io.files import check_regular
+from pedcli.io.motion import PERSON_MAX_MPS
 from pedcli.io.parquet import VERIFY, find_table
+from pedcli.plausible import LIMITS
 from pedcli.tables import CROSSINGS, GAP_FEATURES, GAPS, GAPS_REQUIRED_INPUT, validate
 
 MIN_ROWS = 10  # below this no split is meaningful
@@ -43,9 +45,12 @@ FEATURE_LIMIT = 1e6  # |value| beyond this in any feature column is refused
 # The range a feature has by its definition (docs/features.md): a share in [0, 1], distances,
 # a wait and a mean speed magnitude never below 0. A value outside is an export or unit
 # error (a percentage for the ratio, a signed coordinate for a distance), refused, not fitted.
+# Speeds have the ceilings the track tables have: no road vehicle beyond 150 m/s (km/h or mph
+# read as m/s stay below it only for slow traffic), no pedestrian faster than anyone runs.
 FEATURE_DOMAINS: dict[str, tuple[float, float]] = {
     "gaze_ratio": (0.0, 1.0), "wait_time_s": (0.0, math.inf), "av_distance_m": (0.0, math.inf),
-    "cw_distance_m": (0.0, math.inf), "ped_speed_mps": (0.0, math.inf)}
+    "cw_distance_m": (0.0, math.inf), "ped_speed_mps": (0.0, PERSON_MAX_MPS),
+    "av_speed_mps": (0.0, LIMITS["speed_mps"])}
 _DOMAIN_TOLERANCE = 1e-9  # rounding of a computed share or distance
 # accepted gaps' delay from the gap start to the crossing start, first found wins
 DELAY_COLUMNS = ("crossing_delay_s", "on_road_offset_s")

@@ -228,3 +228,13 @@ def test_ids_differing_in_case_are_kept_apart_with_a_note(tmp_path):
     data = load_gaps(tmp_path / "g.csv")
     assert "P04" in data.participants and "p04" in data.participants
     assert any("differ only in letter case" in n for n in data.id_notes)
+
+
+@pytest.mark.parametrize(("col", "value"), [("av_speed_mps", 300.0), ("ped_speed_mps", 45.0),
+                                            ("av_speed_mps", -2.0)])
+def test_speeds_beyond_any_road_vehicle_or_runner_are_refused(tmp_path, col, value):
+    df = synthetic_gaps(60)
+    df.loc[df.index[7], col] = value
+    df.to_csv(tmp_path / "g.csv", index=False)
+    with pytest.raises(SchemaError, match=rf"feature {col} is {value:g} in row\(s\) \[7\]"):
+        load_gaps(tmp_path / "g.csv")
