@@ -206,6 +206,10 @@ def futures_from_table(tab: pa.Table, path: str | Path | None = None) -> Futures
         raise SchemaError(f"predictions table: sample is {int(sample.min())} in row "
                           f"{int(np.argmax(sample < 0))}; expected 0 (the most likely future) "
                           "or a positive sample number", path)
+    if (hz <= 0).any():
+        bad = int(np.argmax(hz <= 0))
+        raise SchemaError(f"predictions table: horizon_s is {hz[bad]:g} in row {bad}; a "
+                          "horizon is a time after the origin (s > 0)", path)
     _check_repeats([sort(k) for k in (sess, ped, origin, model, sample)] + [hz_s],
                    tab, order, path)
     horizons = np.unique(hz_s)

@@ -202,7 +202,10 @@ def test_repeated_rows_and_negative_samples_are_named(tmp_path, preds):
 
     table = pd.read_parquet(preds)
     cases = {"repeat": pd.concat([table, table.iloc[[5]]], ignore_index=True),
-             "negative": table.assign(sample=table["sample"].where(table.index != 7, -1))}
+             "negative": table.assign(sample=table["sample"].where(table.index != 7, -1)),
+             # one future's horizons negated: its rows used to be reported as repeats
+             "horizon": table.assign(horizon_s=table["horizon_s"].where(
+                 ~table.index.isin([4, 5, 6, 7]), -table["horizon_s"]))}
     for name, bad in cases.items():
         path = tmp_path / name / "predictions.parquet"
         write_table(bad, PREDICTIONS, path)
@@ -214,8 +217,10 @@ def test_repeated_rows_and_negative_samples_are_named(tmp_path, preds):
         if name == "repeat":
             assert "1 row(s) repeat another row" in msg
             assert "model hybrid, sample 0, horizon 1.0 s" in msg
-        else:
+        elif name == "negative":
             assert "sample is -1 in row" in msg
+        else:
+            assert "horizon_s is -0.5 in row 4" in msg and "repeat another" not in msg
 
 
 def test_figure_titles_name_the_data(tmp_path, preds, monkeypatch):
