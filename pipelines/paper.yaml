@@ -23,8 +23,8 @@ vars:
   dut_horizon_s: 5
   dt_s: 0.1
 # Only vr-random's gap_model.skops is read (by dut-predict; sim-predict uses pedcli's default
-# model): the other train stages run with no-model (their Table III is the same; the files
-# they write are listed, as pedcli's list of train's files includes the model).
+# model): the other train stages run with no-model (their Table III is the same; pedcli knows
+# that train --no-model writes no model file, so their outputs need no list).
 # Up to two stages run at once (docs/pipelines.md); among the stages ready to run the earliest
 # in this file starts first, so the simulated study, the longest chain, comes first here.
 # The report shows the real data first.
@@ -51,9 +51,6 @@ stages:
     deps: ["${work}/sim/features/gaps.parquet"]
     params: {split: random, seed: "${seed}", test-size: 0.2, repeats: 5, no-ranking: true,
              no-model: true}
-    outputs: &no_model_outputs
-      [classifier_metrics.json, classifier_metrics.csv, classifier_metrics.md,
-       reliability_diagram.png, params.json]
   sim-predict:
     # The automaton's gap model is pedcli's default one (trained on a different simulated
     # study, seed 2021; pipelines/default-model.yaml), not sim-train's: that one saw 80 % of
@@ -87,14 +84,12 @@ stages:
     out: ${work}/vr/model-participant
     deps: ["${vavi}"]
     params: {split: participant, seed: "${seed}", no-ranking: true, no-model: true}
-    outputs: *no_model_outputs
   vr-crossing:
     description: the same models, 5 folds grouped by crossing (the authors' protocol)
     command: train ${vavi} --out ${out}
     out: ${work}/vr/model-crossing
     deps: ["${vavi}"]
     params: {split: crossing, seed: "${seed}", no-ranking: true, no-model: true}
-    outputs: *no_model_outputs
   vr-random-causal:
     description: random 80/20 with the causal wait time (the released one sums to the gap end)
     command: train ${vavi} --out ${out}
@@ -102,21 +97,18 @@ stages:
     deps: ["${vavi}"]
     params: {split: random, seed: "${seed}", test-size: 0.2, repeats: "${repeats}",
              causal-wait: true, no-ranking: true, no-model: true}
-    outputs: *no_model_outputs
   vr-participant-causal:
     command: train ${vavi} --out ${out}
     out: ${work}/vr/model-participant-causal
     deps: ["${vavi}"]
     params: {split: participant, seed: "${seed}", causal-wait: true, no-ranking: true,
              no-model: true}
-    outputs: *no_model_outputs
   vr-crossing-causal:
     command: train ${vavi} --out ${out}
     out: ${work}/vr/model-crossing-causal
     deps: ["${vavi}"]
     params: {split: crossing, seed: "${seed}", causal-wait: true, no-ranking: true,
              no-model: true}
-    outputs: *no_model_outputs
   # ---------------------------------------------------------------- real: DUT clips (Fig. 6)
   dut-convert:
     description: one CSV session per clip, crosswalk geometry measured from its image

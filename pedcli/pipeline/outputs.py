@@ -34,7 +34,8 @@ COMMAND_OUTPUTS: dict[str, tuple[str, ...]] = {
 }
 
 # written only without the option
-_UNLESS = {("train", "--no-ranking"): ("feature_ranking.csv", "feature_ranking.json")}
+_UNLESS = {("train", "--no-ranking"): ("feature_ranking.csv", "feature_ranking.json"),
+           ("train", "--no-model"): ("gap_model.skops",)}
 
 
 def command_outputs(argv: Sequence[str]) -> tuple[str, ...] | None:
