@@ -6,22 +6,20 @@ import math
 import textwrap
 from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from pedcli.compare.distributions import ecdf
+from pedcli.compare.gaps import GapSample
 from pedcli.compare.references import (
     AcceptanceCurveReference,
     GapCdfReference,
     SpeedReference,
 )
 from pedcli.io.atomic import atomic_path
-
-if TYPE_CHECKING:
-    from pedcli.compare.stage import GapSample
 
 _DPI = 150
 _COLOURS = ("#d62728", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f")
@@ -46,7 +44,7 @@ def other_study_label(sessions: Iterable[Any], origin: str) -> str:
 
 def counted(n: int, unit: str) -> str:
     """``10 participants`` / ``1 session``: ``unit`` is what a participant id stands for
-    (:func:`pedcli.compare.stage.participant_unit`)."""
+    (:func:`pedcli.compare.gaps.participant_unit`)."""
     return f"{n} {unit}" + ("" if n == 1 else "s")
 
 

@@ -1,15 +1,6 @@
 """The compare stage: crossings table + reference files -> comparison.json, CSVs, figures.
 
-Accepted gaps entering the gap CDF (the policy, also written into comparison.json):
-
-* a crossing with ``vehicle_stopped = True`` is excluded (the vehicle yielded: the pedestrian
-  crossed in front of a stopped car, not into a traffic gap); counted;
-* a crossing with no ``accepted_gap_s`` (empty) is excluded (no vehicle defined a gap);
-  counted;
-* ``vehicle_stopped`` empty (unknown) with a gap is included; counted;
-* a negative or infinite ``accepted_gap_s`` is bad input (InputError naming the crossing).
-
-The same policy selects the other study's gaps (``--hdv``, :mod:`pedcli.compare.studies`).
+Accepted gaps enter the gap CDF by the gap policy of :mod:`pedcli.compare.gaps`.
 Walking speeds use every crossing, measured from the labelled tracks as the authors did
 (:mod:`pedcli.compare.track_speeds`, pooled by :mod:`pedcli.compare.speeds`); P(accept | gap
 size) uses the evaluated gaps (:mod:`pedcli.compare.acceptance`).
@@ -33,6 +24,7 @@ from pedcli.compare import acceptance as acc
 from pedcli.compare import distributions as dist
 from pedcli.compare import plots
 from pedcli.compare.config import CompareConfig
+from pedcli.compare.gaps import GapSample, participant_unit, select_accepted_gaps
 from pedcli.compare.paper import WALKING_SPEED_NOTE, origin_label, paper_kl_record
 from pedcli.compare.references import (
     AcceptanceCurveReference,
@@ -86,24 +78,6 @@ WASSERSTEIN_NOTE = (f"Wasserstein-1 between the gap sample and the reference dis
 OUTPUT_FILES = ("comparison.json", "comparison.csv", "walking_speed.csv",
                 "walking_speed_participants.csv", "gap_bins.csv", "gap_cdf.png",
                 "acceptance_curve.png", "walking_speed.png", "params.json")
-
-
-@dataclass
-class GapSample:
-    """The accepted gaps used for the CDF comparison and what was left out."""
-
-    gaps: pd.DataFrame  # participant_id, accepted_gap_s (s)
-    counts: dict[str, int]
-    unit: str = "participant"  # what a participant_id stands for (:func:`participant_unit`)
-
-    @property
-    def values_s(self) -> np.ndarray:
-        return self.gaps["accepted_gap_s"].to_numpy(dtype=float)
-
-    def groups(self) -> list[np.ndarray]:
-        """Gap arrays (s), one per participant, in participant order."""
-        return [g["accepted_gap_s"].to_numpy(dtype=float)
-                for _, g in self.gaps.groupby("participant_id", sort=True)]
 
 
 @dataclass
@@ -190,37 +164,6 @@ def check_unique_rows(df: pd.DataFrame, name: str, path: str | Path | None = Non
         where = ", ".join(f"{k} {first[k]}" for k in keys[:3])
         raise InputError(f"{name} table: {int(dup.sum())} duplicated row(s) (same {same}), "
                          f"first {where}; expected each once", path)
-
-
-def participant_unit(crossings: pd.DataFrame) -> str:
-    """What the ``participant_id`` of a crossings table stands for: ``"session"`` when every
-    session is its own participant id (clips of anonymous pedestrians: DUT, ``convert
-    tracks``), else ``"participant"`` (a person, in one or more sessions). Figures and the
-    report count what it is: "10 sessions" for ten clips, not "10 participants"."""
-    if crossings.empty:
-        return "participant"
-    same = crossings["participant_id"].astype(str) == crossings["session_id"].astype(str)
-    return "session" if bool(same.all()) else "participant"
-
-
-def select_accepted_gaps(crossings: pd.DataFrame) -> GapSample:
-    """Apply the gap policy (module docstring) to a validated crossings table."""
-    gap = crossings["accepted_gap_s"].to_numpy(dtype=float)
-    stopped = crossings["vehicle_stopped"]
-    is_stopped = stopped.fillna(False).astype(bool).to_numpy()
-    unknown = stopped.isna().to_numpy()
-    has_gap = np.isfinite(gap)
-    use = has_gap & ~is_stopped
-    counts = {
-        "n_crossings": len(crossings),
-        "n_used": int(use.sum()),
-        "excluded_vehicle_stopped": int(is_stopped.sum()),
-        "excluded_no_accepted_gap": int((~has_gap & ~is_stopped).sum()),
-        "included_vehicle_stopped_unknown": int((unknown & has_gap).sum()),
-    }
-    gaps = crossings.loc[use, ["participant_id", "accepted_gap_s"]].reset_index(drop=True)
-    counts["n_participants"] = int(gaps["participant_id"].nunique())
-    return GapSample(gaps=gaps, counts=counts, unit=participant_unit(crossings))
 
 
 @dataclass

@@ -1,7 +1,7 @@
 """Study against study: two accepted-gap samples measured by the same code and gap measure.
 
 P is this study's accepted gaps, Q the other (human-driven-vehicle) study's, both selected by
-the same gap policy (:func:`pedcli.compare.stage.select_accepted_gaps`: gaps whose vehicle
+the same gap policy (:func:`pedcli.compare.gaps.select_accepted_gaps`: gaps whose vehicle
 stopped for the pedestrian are left out and counted).
 
 * ``kl_divergence`` = KL(P || Q) and ``kl_divergence_reverse`` = KL(Q || P), nats, of the two

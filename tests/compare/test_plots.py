@@ -47,7 +47,7 @@ def test_clips_are_counted_as_sessions_not_participants(tmp_path: Path,
                                                         monkeypatch: pytest.MonkeyPatch) -> None:
     """DUT clips (and other top-view recordings) give each session its own participant id:
     the figures count sessions; a study of people in several sessions counts participants."""
-    from pedcli.compare.stage import participant_unit
+    from pedcli.compare.gaps import participant_unit
     from tests.compare.scripted import scripted_crossings
     from tests.compare.test_stage import write_study
 
