@@ -36,6 +36,7 @@ from pedcli.convert.geometry import (
     FloatArray,
     axis_crossings_x,
     measure_kerbs,
+    read_grey,
 )
 from pedcli.convert.stripes import Band, candidate_bands, row_profile
 from pedcli.errors import InputError, SceneError
@@ -297,3 +298,20 @@ def _source(geom: ClipGeometry, method: str, kerb_rows: str, bands: list[Band],
             "crosswalk_width_within_bounds": bool(lo <= geom.crosswalk_width_m <= hi),
         },
     }
+
+
+def measure_grey(grey: FloatArray, px_per_m: float, clip: str,
+                 source: str | Path | None = None) -> ClipGeometry:
+    """Kerbs and the strongest crosswalk band of a grey image, without trajectories.
+
+    :func:`find_geometry` with no pedestrians (method: :mod:`pedcli.convert.geometry`);
+    :class:`SceneError` when the kerbs or the stripes are not found.
+    """
+    empty = pd.DataFrame({"pedestrian_id": [], "x": [], "y": []})
+    return find_geometry(grey, px_per_m, clip, empty, empty.rename(
+        columns={"pedestrian_id": "vehicle_id"}), source).geometry
+
+
+def measure_background(png: str | Path, px_per_m: float, clip: str) -> ClipGeometry:
+    """Measure one clip's geometry from its background image (:mod:`pedcli.convert.geometry`)."""
+    return measure_grey(read_grey(png), px_per_m, clip, png)

@@ -11,8 +11,8 @@ stay between the kerbs, and the two parked cars' tracks sit on the parked cars. 
 framing differs between clips (the crosswalk centre moves by up to 3 m in the dataset frame),
 so every clip gets its own geometry.
 
-Measurement (:func:`measure_background`)
------------------------------------------
+Measurement (:func:`pedcli.convert.combine.measure_background`)
+---------------------------------------------------------------
 The road runs along the image's vertical axis, the zebra crossing across it.
 
 1. Kerbs, from the rows above the crossing (the top 22 % of the image), in bands of 30 rows:
@@ -222,20 +222,6 @@ def measure_kerbs(grey: FloatArray, rows_end: int) -> tuple[float, float, float]
     return la, slope, ra
 
 
-def measure_grey(grey: FloatArray, px_per_m: float, clip: str,
-                 source: str | Path | None = None) -> ClipGeometry:
-    """Kerbs and the strongest crosswalk band of a grey image, without trajectories.
-
-    :func:`pedcli.convert.combine.find_geometry` with no pedestrians: the module docstring,
-    and :class:`SceneError` when the kerbs or the stripes are not found.
-    """
-    from pedcli.convert.combine import find_geometry
-
-    empty = pd.DataFrame({"pedestrian_id": [], "x": [], "y": []})
-    return find_geometry(grey, px_per_m, clip, empty, empty.rename(
-        columns={"pedestrian_id": "vehicle_id"}), source).geometry
-
-
 def check_ratio(px_per_m: float, image_shape: tuple[int, int], x_m: np.ndarray,
                 y_m: np.ndarray, ratio_path: str | Path) -> None:
     """Check that the trajectories at ``px_per_m`` fall on the image (cropped to them).
@@ -267,11 +253,6 @@ def check_ratio(px_per_m: float, image_shape: tuple[int, int], x_m: np.ndarray,
     raise InputError(f"the ratio {px_per_m:g} px/m does not fit the clip: {span}, so at "
                      "this ratio the tracks would lie far off the image (wrong ratio file, "
                      "or the image belongs to another clip)", ratio_path)
-
-
-def measure_background(png: str | Path, px_per_m: float, clip: str) -> ClipGeometry:
-    """Measure one clip's geometry from its background image (see the module docstring)."""
-    return measure_grey(read_grey(png), px_per_m, clip, png)
 
 
 def traffic_direction(geom: ClipGeometry, vehicles: pd.DataFrame) -> tuple[int, dict[str, int]]:

@@ -11,12 +11,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from pedcli.convert.combine import measure_background, measure_grey
 from pedcli.convert.dut import SITE_FILE
 from pedcli.convert.geometry import (
     ClipGeometry,
     check_clip,
-    measure_background,
-    measure_grey,
     read_px_per_m,
     traffic_direction,
 )

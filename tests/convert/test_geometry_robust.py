@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 from scipy.ndimage import gaussian_filter
 
-from pedcli.convert.combine import find_geometry
+from pedcli.convert.combine import find_geometry, measure_grey
 from pedcli.convert.dut import (
     PED_COLUMNS,
     VEH_COLUMNS,
@@ -25,7 +25,7 @@ from pedcli.convert.dut import (
     find_clips,
     read_track_csv,
 )
-from pedcli.convert.geometry import ClipGeometry, measure_grey, read_grey, read_px_per_m
+from pedcli.convert.geometry import ClipGeometry, read_grey, read_px_per_m
 from pedcli.errors import InputError, PedcliError, SceneError
 from tests.convert.synthetic import write_clip
 
