@@ -29,9 +29,9 @@ order:
    updates, until the step is below :data:`OFFSET_TOL` logit in both; the best of the
    evaluations is kept, not the last). The larger study:
    a 30-participant study's share is one draw of a heavy-tailed population (the long waits
-   of a few low-intercept participants), 0.23 +- 0.04 between seeds at fixed offsets
-   (docs/simulator-history.md, Decisions, session 13); fitting to it fitted the offsets to
-   that draw.
+   of a few low-intercept participants), 0.202 +- 0.035 between 13 seeds at fixed offsets
+   (session 14's offsets, docs/simulator.md Realism; session 13's, 0.23 +- 0.04:
+   docs/simulator-history.md, Decisions); fitting to it fitted the offsets to that draw.
 
 Nothing here looks at a classifier's score. ``python -m pedcli.simulate.fit_moments
 GAPS.csv --holdout p08,p09,p10 [--out PARAMS.json] [--workers N] [--offsets-only]``
