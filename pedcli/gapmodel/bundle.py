@@ -233,6 +233,7 @@ def load_bundle(path: str | Path, computable: Sequence[str] | None = None) -> Ga
             f"{', '.join(computable)}); retrain it with --features among those", p)
     _check_probe(bundle, p)
     _warn_other_sklearn(bundle, pickled_by, p)
+    _warn_other_pedcli(bundle, p)
     return bundle
 
 
@@ -295,6 +296,23 @@ def _warn_other_sklearn(bundle: GapModelBundle, pickled_by: list[str], p: Path) 
             f"{p}: gap model written by scikit-learn {', '.join(other)}, this is {here}: its "
             "predictions may differ from the ones it was trained to give; retrain with "
             "`pedcli train`"), stacklevel=3)
+
+
+def _warn_other_pedcli(bundle: GapModelBundle, p: Path) -> None:
+    """One warning naming the file when the model was written by another pedcli version.
+
+    A warning, not a refusal: :data:`FORMAT_VERSION` already refuses a layout this pedcli
+    cannot read, and a model of another release loads and predicts; what may differ is how
+    that release computed the features it was trained on (the features of the tracks
+    predicted here are this release's), which only a retrain settles."""
+    from pedcli import __version__
+
+    if bundle.pedcli_version != __version__:
+        shown = bundle.pedcli_version.strip()[:40] or "(empty)"
+        warnings.warn(PedcliWarning(
+            f"{p}: gap model written by pedcli {shown}, this is {__version__}: the features "
+            "it was trained on may be computed differently here; retrain with `pedcli "
+            "train`"), stacklevel=3)
 
 
 def _from_payload(payload: Any, p: Path) -> GapModelBundle:

@@ -9,8 +9,10 @@ training median (see :mod:`pedcli.gapmodel.models`). A feature with no value at 
 infinite value or one beyond +-1e6 (no crosswalk scene has a distance, speed or wait that
 large: a unit or export error), a value outside the feature's definitional range (a gaze
 ratio outside [0, 1]; a negative distance to the AV or the crosswalk, wait or pedestrian
-speed), a non-numeric feature column, labels other than booleans or
-0/1, a single class or too few rows are errors naming the file and the column.
+speed), a distance no gap judged at a crosswalk has (an AV beyond 1 km, a pedestrian over
+100 m from the kerb or the crosswalk: millimetres), a non-numeric feature column, labels
+other than booleans or 0/1, a single class or too few rows are errors naming the file and
+the column.
 
 Duplicated rows (identical in every column) are counted and reported; the copies of one gap
 form a group (:attr:`GapsData.duplicate_groups`) that the random split keeps on one side, so
@@ -47,10 +49,28 @@ FEATURE_LIMIT = 1e6  # |value| beyond this in any feature column is refused
 # error (a percentage for the ratio, a signed coordinate for a distance), refused, not fitted.
 # Speeds have the ceilings the track tables have: no road vehicle beyond 150 m/s (km/h or mph
 # read as m/s stay below it only for slow traffic), no pedestrian faster than anyone runs.
+# Distances have the ceilings of a gap judged at a crosswalk:
+# - av_distance_m <= 1000 m: the vehicle a pedestrian judges the gap to is one the pedestrian
+#   sees coming; 1 km is 6.7 s away at the 150 m/s ceiling and 72 s at 50 km/h, and four
+#   times the stopping sight distance roads are designed for at 130 km/h (~250 m). The VR
+#   table's farthest AV is 79 m, pedcli's simulated and DUT tables' 81 m and 12 m.
+# - |curb_distance_m|, cw_distance_m <= 100 m: a gap is judged by a pedestrian waiting at, or
+#   approaching, the crosswalk (the decision zone is 3 m in the paper, 11 m in the
+#   simulator); on the road, |y| - half width is never below minus the half width of a road
+#   (a 12-lane avenue is ~45 m wide). The VR table's farthest is 5.5 m / 10.8 m, DUT's 8.3 m.
+# Metres written in millimetres (x1000) pass these only for distances under 1 m (AV) or 0.1 m
+# (pedestrian): a table of them is refused. Centimetres are refused once an AV is 10 m away
+# or a pedestrian 1 m from the crosswalk; feet (x3.3) are not caught.
+MAX_AV_DISTANCE_M = 1000.0
+MAX_PED_DISTANCE_M = 100.0
 FEATURE_DOMAINS: dict[str, tuple[float, float]] = {
     "gaze_ratio": (0.0, 1.0), "wait_time_s": (0.0, math.inf), "av_distance_m": (0.0, math.inf),
     "cw_distance_m": (0.0, math.inf), "ped_speed_mps": (0.0, PERSON_MAX_MPS),
     "av_speed_mps": (0.0, LIMITS["speed_mps"])}
+# |value| beyond these is no scene's (the distances above), checked after the definitions
+SCENE_CEILINGS: dict[str, float] = {
+    "av_distance_m": MAX_AV_DISTANCE_M, "curb_distance_m": MAX_PED_DISTANCE_M,
+    "cw_distance_m": MAX_PED_DISTANCE_M}
 _DOMAIN_TOLERANCE = 1e-9  # rounding of a computed share or distance
 # accepted gaps' delay from the gap start to the crossing start, first found wins
 DELAY_COLUMNS = ("crossing_delay_s", "on_road_offset_s")
@@ -262,7 +282,8 @@ def _duplicates(df: pd.DataFrame) -> tuple[np.ndarray | None, int]:
 
 def _check_domain(name: str, col: np.ndarray, path: Path) -> None:
     """SchemaError naming ``path`` when feature ``name`` leaves its definitional range
-    (:data:`FEATURE_DOMAINS`; NaN, a missing value, passes)."""
+    (:data:`FEATURE_DOMAINS`) or a scene's (:data:`SCENE_CEILINGS`); NaN, a missing value,
+    passes."""
     lo, hi = FEATURE_DOMAINS.get(name, (-math.inf, math.inf))
     with np.errstate(invalid="ignore"):
         out = (col < lo - _DOMAIN_TOLERANCE) | (col > hi + _DOMAIN_TOLERANCE)
@@ -271,6 +292,15 @@ def _check_domain(name: str, col: np.ndarray, path: Path) -> None:
         raise SchemaError(
             f"gaps table: feature {name} is {col[out][0]:g} in row(s) {rows}; by its "
             f"definition it lies in [{lo:g}, {hi:g}]", path)
+    ceiling = SCENE_CEILINGS.get(name, math.inf)
+    with np.errstate(invalid="ignore"):
+        far = np.abs(col) > ceiling
+    if far.any():
+        rows = np.flatnonzero(far)[:5].tolist()
+        raise SchemaError(
+            f"gaps table: feature {name} is {col[far][0]:g} in row(s) {rows} "
+            f"({int(far.sum())} in all); no gap judged at a crosswalk has |{name}| beyond "
+            f"{ceiling:g} m (millimetres or centimetres?)", path)
 
 
 def _labels(col: pd.Series, p: Path) -> pd.Series:

@@ -362,9 +362,12 @@ def read_mcap(path: Path | IO[bytes], display: str, part_prefix: Path,
                 for b in held:
                     decoder.add(b)
                 held = []
-            elif batch.topic not in TOPIC_FIELDS:
+                continue
+            if batch.topic not in TOPIC_FIELDS:
                 ignored[batch.topic] = ignored.get(batch.topic, 0) + len(batch)
-            elif decoder is None:
+                continue
+            _one_schema(reader.stats, batch.topic, display)
+            if decoder is None:
                 held.append(batch)
             else:
                 decoder.add(batch)
@@ -384,6 +387,17 @@ def read_mcap(path: Path | IO[bytes], display: str, part_prefix: Path,
     parts = {name: [str(w.part_path)] for name, w in writers.items() if w.counts.kept}
     return McapRead(scene, counts, parts, {name: w.bounds() for name, w in writers.items()},
                     reader.stats, ignored, scene_messages, t0_ns=t0)
+
+
+def _one_schema(stats: ReadStats, topic: str, display: str) -> None:
+    """Refuse a contract topic whose messages came on channels with different schemas:
+    read under one topic's fields, the other schema's messages would be dropped as missing
+    a field (or read with another field's meaning)."""
+    clash = stats.schema_clash(topic)
+    if clash is not None:
+        raise McapError(f"topic {topic} is carried on channels with different schemas "
+                        f"({clash}); pedcli reads one schema per topic of the log contract: "
+                        "write each schema on its own topic, or keep one", display)
 
 
 def ingest_mcap(index: int, path: Path | IO[bytes], display: str, part_prefix: Path,
@@ -468,6 +482,12 @@ def combine_ranges(display: str, scene: Scene, reads: list[McapRead], expected: 
         return None
     if any(r.stats.orphan_messages for r in reads[1:]):
         return None  # a channel may have been defined in an earlier range
+    topics: dict[str, set[tuple[str, str, str]]] = {}
+    for r in reads:
+        for topic, seen in r.stats.schemas.items():
+            topics.setdefault(topic, set()).update(seen)
+    if any(len(sigs) > 1 for topic, sigs in topics.items() if topic in TOPIC_FIELDS):
+        return None  # one topic, two schemas in different ranges: refused by one reader
     counts: dict[str, StreamCounts] = {}
     parts: dict[str, list[str]] = {}
     for sd in STREAMS:

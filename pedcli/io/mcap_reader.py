@@ -15,7 +15,9 @@ batch so that no Python object is made per field.
 
 from __future__ import annotations
 
+import contextlib
 import io
+import json
 import os
 import struct
 import zlib
@@ -141,10 +143,33 @@ class ReadStats:
     orphan_messages: int = 0  # messages of a channel never defined
     problems: list[str] = field(default_factory=list)
     clock: ClockWatch = field(default_factory=ClockWatch)  # topics' times in file order
+    # per topic, the schemas of the channels whose messages were read: signature -> "name
+    # (channel id)" (:func:`schema_signature`), to tell one topic carried with two schemas
+    schemas: dict[str, dict[tuple[str, str, str], str]] = field(default_factory=dict)
 
     @property
     def damaged(self) -> bool:
         return bool(self.problems)
+
+    def schema_clash(self, topic: str) -> str | None:
+        """``"A (channel 1), B (channel 4)"`` when the messages read on ``topic`` came on
+        channels with different schemas (two recorders, or a message type renamed or
+        changed between them); else None."""
+        seen = self.schemas.get(topic, {})
+        return ", ".join(seen.values()) if len(seen) > 1 else None
+
+
+def schema_signature(schema: Schema | None) -> tuple[str, str, str]:
+    """What makes two channels' schemas the same: name, encoding and text (a JSON Schema
+    compared as parsed JSON, so that spacing or key order does not make it another one);
+    ``("", "", "")`` for a channel without a schema (schemaless JSON)."""
+    if schema is None:
+        return ("", "", "")
+    text = bytes(schema.data).decode("utf-8", "replace")
+    if schema.encoding == "jsonschema":
+        with contextlib.suppress(ValueError):  # not JSON: compared as it is
+            text = json.dumps(json.loads(text), sort_keys=True, separators=(",", ":"))
+    return (schema.name, schema.encoding, text)
 
 
 class McapBatchReader:
@@ -171,6 +196,7 @@ class McapBatchReader:
         self._counts: dict[str, int] = {}
         self._eager_topics = frozenset(eager_topics)  # yielded one message at a time
         self._eager: set[int] = set()
+        self._sigs: dict[int, tuple[str, str, str]] = {}  # channel id -> schema_signature
 
     # --- public ----------------------------------------------------------------------------
     def batches(self) -> Iterator[ChannelBatch]:
@@ -416,6 +442,7 @@ class McapBatchReader:
 
     def _add_channel(self, channel: Channel) -> None:
         self._channels[channel.id] = channel
+        self._sigs.pop(channel.id, None)
         if channel.topic in self._eager_topics:
             self._eager.add(channel.id)
 
@@ -432,6 +459,12 @@ class McapBatchReader:
         schema = self._schemas.get(channel.schema_id)
         first = self._counts.get(channel.topic, 0)
         self._counts[channel.topic] = first + len(bounds)
+        sig = self._sigs.get(channel_id)
+        if sig is None:
+            sig = self._sigs[channel_id] = schema_signature(schema)
+        seen = self.stats.schemas.setdefault(channel.topic, {})
+        if sig not in seen:
+            seen[sig] = f"{sig[0] or 'no schema'} (channel {channel_id})"
         if len(times) and int(times.min()) < 0:  # uint64 log times >= 2^63 wrapped to int64
             k = int(np.argmax(times < 0))
             raise McapError(f"topic {channel.topic}, message {first + k + 1}: log_time "
