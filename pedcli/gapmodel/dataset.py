@@ -61,8 +61,17 @@ FEATURE_LIMIT = 1e6  # |value| beyond this in any feature column is refused
 # Metres written in millimetres (x1000) pass these only for distances under 1 m (AV) or 0.1 m
 # (pedestrian): a table of them is refused. Centimetres are refused once an AV is 10 m away
 # or a pedestrian 1 m from the crosswalk; feet (x3.3) are not caught.
+# - wait_time_s <= 3600 s: nobody waits an hour at a kerb for a gap (the VR sessions last
+#   minutes; the VR table's longest wait is 136 s, the simulated 197 s); a wait in
+#   milliseconds is refused once it passes 3.6 s.
+# A table that also has the released VR table's ``expected_gap_s`` (the AV's time to arrival,
+# equal to av_distance_m / av_speed_mps in 86 % of its rows, 0.28-1.07 times it in all)
+# is checked against it: a median ratio outside [0.5, 2] is a distance or a speed in other
+# units (km/h or mph: 0.28 or 0.45; feet: 3.3), refused. Without the column, not checked.
 MAX_AV_DISTANCE_M = 1000.0
 MAX_PED_DISTANCE_M = 100.0
+MAX_WAIT_S = 3600.0
+ARRIVAL_RATIO_BOUNDS = (0.5, 2.0)
 FEATURE_DOMAINS: dict[str, tuple[float, float]] = {
     "gaze_ratio": (0.0, 1.0), "wait_time_s": (0.0, math.inf), "av_distance_m": (0.0, math.inf),
     "cw_distance_m": (0.0, math.inf), "ped_speed_mps": (0.0, PERSON_MAX_MPS),
@@ -70,7 +79,7 @@ FEATURE_DOMAINS: dict[str, tuple[float, float]] = {
 # |value| beyond these is no scene's (the distances above), checked after the definitions
 SCENE_CEILINGS: dict[str, float] = {
     "av_distance_m": MAX_AV_DISTANCE_M, "curb_distance_m": MAX_PED_DISTANCE_M,
-    "cw_distance_m": MAX_PED_DISTANCE_M}
+    "cw_distance_m": MAX_PED_DISTANCE_M, "wait_time_s": MAX_WAIT_S}
 _DOMAIN_TOLERANCE = 1e-9  # rounding of a computed share or distance
 # accepted gaps' delay from the gap start to the crossing start, first found wins
 DELAY_COLUMNS = ("crossing_delay_s", "on_road_offset_s")
@@ -181,6 +190,7 @@ def load_gaps(path: str | Path, features: list[str] | None = None,
                 f"gaps table: feature column {c} is not numeric (dtype {raw[c].dtype})", p)
     df = validate(raw, GAPS, p)
     id_notes = _id_spellings(df, p)
+    _check_arrival(df, feats, p)
     X = df[feats].to_numpy(dtype=np.float64, na_value=np.nan)
     y = df["accepted"].to_numpy(dtype=bool)
     groups = df["participant_id"].astype(str).to_numpy()
@@ -297,10 +307,37 @@ def _check_domain(name: str, col: np.ndarray, path: Path) -> None:
         far = np.abs(col) > ceiling
     if far.any():
         rows = np.flatnonzero(far)[:5].tolist()
+        unit, other = ("s", "milliseconds") if name.endswith("_s") else (
+            "m", "millimetres or centimetres")
         raise SchemaError(
             f"gaps table: feature {name} is {col[far][0]:g} in row(s) {rows} "
             f"({int(far.sum())} in all); no gap judged at a crosswalk has |{name}| beyond "
-            f"{ceiling:g} m (millimetres or centimetres?)", path)
+            f"{ceiling:g} {unit} ({other}?)", path)
+
+
+def _check_arrival(df: pd.DataFrame, feats: list[str], path: Path) -> None:
+    """SchemaError when the table's ``expected_gap_s`` (the released VR table's time to
+    arrival) is not av_distance_m / av_speed_mps in the median (:data:`ARRIVAL_RATIO_BOUNDS`):
+    one of the three in other units. Rows without all three, or a standing AV, are left out;
+    a table without the column, or a training without both AV features, is not checked."""
+    if not {"av_distance_m", "av_speed_mps"} <= set(feats) or not all(
+            c in df.columns and pd.api.types.is_numeric_dtype(df[c])
+            for c in ("expected_gap_s", "av_distance_m", "av_speed_mps")):
+        return
+    d, v, g = (df[c].to_numpy(dtype=np.float64, na_value=np.nan)
+               for c in ("av_distance_m", "av_speed_mps", "expected_gap_s"))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = d / v / g
+    ratio = ratio[np.isfinite(ratio) & (ratio > 0)]
+    if ratio.size < MIN_ROWS:
+        return
+    med = float(np.median(ratio))
+    lo, hi = ARRIVAL_RATIO_BOUNDS
+    if not lo <= med <= hi:
+        raise SchemaError(
+            f"gaps table: av_distance_m / av_speed_mps is {med:.3g} times expected_gap_s in "
+            f"the median row (expected {lo:g}-{hi:g}: it is the AV's time to arrival); the "
+            "distance or the speed is in other units (km/h, mph, mm, feet?)", path)
 
 
 def _labels(col: pd.Series, p: Path) -> pd.Series:

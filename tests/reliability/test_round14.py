@@ -51,6 +51,37 @@ def test_a_gaps_table_with_distances_in_millimetres_is_refused(
         load_gaps(tmp_path / "mm.csv")
 
 
+@pytest.mark.parametrize(("column", "scale", "ratio"), [("av_speed_mps", 3.6, "0.278"),
+                                                        ("av_speed_mps", 2.23694, "0.447"),
+                                                        ("av_distance_m", 3.28084, "3.28")])
+def test_a_vr_table_with_the_speed_in_kmh_or_the_distance_in_feet_is_refused(
+        tmp_path: Path, column: str, scale: float, ratio: str) -> None:
+    """A table in the released VR table's layout, whose ``expected_gap_s`` is the AV's time
+    to arrival, with ``av_speed_mps`` in km/h or mph (below the 150 m/s ceiling for any
+    town traffic) or ``av_distance_m`` in feet: on 01da8d8 trained without a word. Now the
+    median av_distance_m / av_speed_mps over expected_gap_s must lie in [0.5, 2]."""
+    df = _gaps_table(tmp_path)
+    df["expected_gap_s"] = (df["av_distance_m"] / df["av_speed_mps"]).round(2)
+    df.to_csv(tmp_path / "m.csv", index=False)
+    assert load_gaps(tmp_path / "m.csv").n_rows == len(df)
+    df[column] = df[column] * scale
+    df.to_csv(tmp_path / "other.csv", index=False)
+    with pytest.raises(SchemaError, match=rf"av_distance_m / av_speed_mps is {ratio} times "
+                                          "expected_gap_s in the median row"):
+        load_gaps(tmp_path / "other.csv")
+
+
+def test_a_wait_in_milliseconds_is_refused(tmp_path: Path) -> None:
+    """``wait_time_s`` in ms (a median wait of 6 s read as 6000 s): on 01da8d8 trained
+    (below the 1e6 cap). Now a wait over an hour is refused."""
+    df = _gaps_table(tmp_path)
+    df["wait_time_s"] = df["wait_time_s"] * 1000.0
+    df.to_csv(tmp_path / "ms.csv", index=False)
+    with pytest.raises(SchemaError, match=r"feature wait_time_s is .* beyond 3600 s "
+                                          r"\(milliseconds\?\)"):
+        load_gaps(tmp_path / "ms.csv")
+
+
 def test_train_refuses_the_millimetre_table_in_one_line(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     df = _gaps_table(tmp_path)
