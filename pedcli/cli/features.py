@@ -88,8 +88,8 @@ def _warnings(rep: dict[str, Any], quiet: bool) -> None:
     units = rep.get("unit_warnings") or {}
     if units:
         first = next(iter(units.values()))
-        warn(f"{len(units)} session(s) with speeds no person walks at (unit_warnings in "
-             f"features_report.json), first: {first}", quiet)
+        warn(f"{len(units)} session(s) whose tracks look wrong (units, frame or copies: "
+             f"unit_warnings in features_report.json), first: {first}", quiet)
     for key, what, why in (
             ("sessions_without_pedestrians", "pedestrian", "no crossing or gap"),
             ("sessions_without_vehicles", "vehicle", "no gap")):

@@ -243,16 +243,18 @@ def read_overrides(path: str | Path) -> dict[str, dict[str, Any]]:
     import jsonschema
     import yaml
 
+    from pedcli.io.yamlio import load_yaml, yaml_problem
+
     p = Path(path)
     check_regular(p)
     if not p.is_file():
         raise InputError("no such geometry file", p)
     try:
-        data = yaml.safe_load(read_text(p)) or {}
+        data = load_yaml(read_text(p)) or {}
     except RecursionError:
         raise InputError("not a readable YAML file: nested too deeply", p) from None
     except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise InputError(f"not a readable YAML file: {str(exc).splitlines()[0]}", p) from None
+        raise InputError(f"not a readable YAML file: {yaml_problem(exc)}", p) from None
     err = jsonschema.exceptions.best_match(
         jsonschema.Draft202012Validator(OVERRIDE_SCHEMA).iter_errors(data))
     if err is not None:

@@ -185,12 +185,14 @@ _LIMITS = {**{c: (LIMITS["x_m"], "m") for c in ("x_est", "y_est")},
            **{c: (LIMITS["speed_mps"], "m/s") for c in ("vx_est", "vy_est", "vel_est")}}
 
 
-def read_track_csv(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:
+def read_track_csv(path: Path, columns: tuple[str, ...], label: str | None = None
+                   ) -> pd.DataFrame:
     """Read a DUT trajectory CSV, checking columns, numbers and (id, frame) uniqueness.
 
     Returns the ``columns`` as int64 (``id``, ``frame``) and float64 (the rest), sorted by
     frame and id, with ``attrs["damage_note"]`` the warning for a file that looks cut short
-    (None). Raises :class:`SchemaError` naming the file, line and column.
+    (None). Raises :class:`SchemaError` naming the file, line and column. ``label``: the
+    one value the file's ``label`` column may hold (``ped``, ``veh``), when it has one.
     """
     check_regular(path)
     note = damage_note(path) if Path(path).is_file() else None
@@ -207,6 +209,8 @@ def read_track_csv(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:
             found = f"{found[:200]}... ({len(raw.columns)} columns, {len(found)} characters)"
         raise SchemaError(f"missing column(s) {', '.join(missing)}; expected "
                           f"{','.join(columns)}, found {found}", path)
+    if label is not None and "label" in raw.columns:
+        _check_label(raw["label"], label, path)
     out = {}
     for col in columns:
         limit, unit = _LIMITS.get(col, (None, ""))
@@ -234,6 +238,19 @@ def read_track_csv(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:
     df = df.sort_values(["frame", "id"], kind="stable").reset_index(drop=True)
     df.attrs["damage_note"] = None if note is None else f"{path}: {note}"
     return df
+
+
+def _check_label(labels: pd.Series, expected: str, path: Path) -> None:
+    """Refuse rows of another label than the file's own (``ped`` in the pedestrian file):
+    they would be read as the file's agents (a cyclist as a pedestrian) without a word."""
+    other = labels.str.strip() != expected
+    if other.any():
+        i = int(np.argmax(other.to_numpy()))
+        kinds = sorted(set(labels[other]))
+        raise SchemaError(
+            f"line {i + 2}, column label: {labels.iloc[i]!r} ({int(other.sum())} row(s) of "
+            f"label(s) {', '.join(map(repr, kinds[:5]))}); this file holds label "
+            f"{expected!r} only: other agents would be read as its own", path)
 
 
 def _parked_ids(veh: pd.DataFrame) -> list[int]:
@@ -416,10 +433,10 @@ def convert_clip(files: ClipFiles, keep_parked: bool = False,
     ``override``: the clip's ``--geometry`` entry (:func:`pedcli.convert.combine.
     override_geometry`), replacing the measurement.
     """
-    ped = read_track_csv(files.ped_csv, PED_COLUMNS)
+    ped = read_track_csv(files.ped_csv, PED_COLUMNS, label="ped")
     if ped.empty:
         raise SchemaError("no pedestrian samples (only a header)", files.ped_csv)
-    veh = read_track_csv(files.veh_csv, VEH_COLUMNS)
+    veh = read_track_csv(files.veh_csv, VEH_COLUMNS, label="veh")
     px_per_m = read_px_per_m(files.ratio_txt)
 
     vid = "veh-" + veh["id"].astype(str)

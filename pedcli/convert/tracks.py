@@ -50,6 +50,7 @@ from pedcli.io.motion import (
     unit_problem,
 )
 from pedcli.io.outdir import check_out
+from pedcli.io.yamlio import load_yaml
 from pedcli.plausible import LIMITS
 from pedcli.scene import Scene, parse_scene
 
@@ -81,14 +82,15 @@ def load_spec(path: str | Path) -> dict[str, Any]:
     if not p.is_file():
         raise InputError("no such spec file", p)
     try:
-        spec = yaml.safe_load(read_text(p))
+        spec = load_yaml(read_text(p))
     except RecursionError:
         raise InputError("not a readable YAML spec: nested too deeply", p) from None
     except (yaml.YAMLError, UnicodeDecodeError) as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}: " if mark is not None else ""
         raise InputError(f"{where}not a readable YAML spec: "
-                         f"{getattr(exc, 'problem', None) or exc}", p) from None
+                         f"{getattr(exc, 'problem', None) or str(exc).splitlines()[0]}",
+                         p) from None
     if not isinstance(spec, dict):
         raise InputError("expected a mapping with a 'sessions' list at the top level", p)
     validator = jsonschema.Draft202012Validator(_schema())
@@ -563,6 +565,54 @@ def _input_files(spec: dict[str, Any], root: Path) -> list[Path]:
     return sorted(set(found))
 
 
+def _kept_labels(src: dict[str, Any]) -> set[str] | None:
+    """The labels a by-label source keeps (as pedestrians or vehicles); None for a source
+    of one kind (it keeps every row)."""
+    agent = src["agent"]
+    if not isinstance(agent, dict):
+        return None
+    return {str(v) for kind in ("pedestrian", "vehicle") for v in agent.get(kind, [])}
+
+
+def _reads_twice(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """Whether two sources reading one file certainly read some of its rows both: one of
+    them keeps every row (one kind, no ``exclude_ids``), or both select by label without
+    ``exclude_ids`` and keep a label in common. (Sources told apart by ``exclude_ids`` may
+    split a file's agents between them: not decided here.)"""
+    def every_row(s: dict[str, Any]) -> bool:
+        return _kept_labels(s) is None and not s.get("exclude_ids")
+    if every_row(a) or every_row(b):
+        return True
+    la, lb = _kept_labels(a), _kept_labels(b)
+    return (la is not None and lb is not None and not a.get("exclude_ids")
+            and not b.get("exclude_ids") and bool(la & lb))
+
+
+def _check_files_read_once(spec: dict[str, Any], root: Path, p: Path) -> None:
+    """Refuse a file that two sources (of one session or of two) both read rows of: its
+    agents would be written twice, as pedestrians and vehicles or in two sessions (a copy
+    and paste in the spec; on main 01da8d8 converted without a word)."""
+    readers: dict[Path, list[tuple[str, dict[str, Any]]]] = {}
+    for i, sess in enumerate(spec["sessions"]):
+        for j, src in enumerate(sess["sources"]):
+            pats = [src["files"]] if isinstance(src["files"], str) else src["files"]
+            hits = {Path(h).resolve() for pat in pats for h in glob.glob(str(root / pat))}
+            for f in sorted(hits):
+                for key, other in readers.get(f, []):
+                    if _reads_twice(other, src):
+                        raise InputError(
+                            f"sessions[{i}].sources[{j}].files: {f.name} is also read by "
+                            f"{key}: rows of it would be converted twice (as "
+                            f"{_as(other)} there, as {_as(src)} here); give each file to "
+                            "one source (agents by label, or by exclude_ids)", p)
+                readers.setdefault(f, []).append((f"sessions[{i}].sources[{j}]", src))
+
+
+def _as(src: dict[str, Any]) -> str:
+    agent = src["agent"]
+    return f"{agent}s" if isinstance(agent, str) else "agents by label"
+
+
 def convert_tracks(spec_path: str | Path, out: str | Path) -> dict[str, Any]:
     """Convert the dataset described by ``spec_path`` into CSV sessions under ``out``.
 
@@ -576,6 +626,7 @@ def convert_tracks(spec_path: str | Path, out: str | Path) -> dict[str, Any]:
     seen: set[str] = set()
     reports: list[dict[str, Any]] = []
     check_out(out, "convert tracks", inputs=[p, *_input_files(spec, root)])
+    _check_files_read_once(spec, root, p)
     with atomic_outputs(out, "convert tracks") as stage:
         for i, sess in enumerate(spec["sessions"]):
             key = f"sessions[{i}]"

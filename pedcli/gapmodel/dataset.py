@@ -24,6 +24,7 @@ end) by the wait at the gap start (:func:`pedcli.features.wait.causal_wait_time`
 
 from __future__ import annotations
 
+import csv
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -147,10 +148,34 @@ def read_any_table(path: Path) -> pd.DataFrame:
     check_regular(path)
     try:
         if path.suffix.lower() == ".csv":
+            _unique_header(_csv_header(path), path)
             return pd.read_csv(path)
-        return pq.read_table(path, **VERIFY).to_pandas()
+        table = pq.read_table(path, **VERIFY)
+        _unique_header(table.column_names, path)
+        return table.to_pandas()
     except (OSError, ValueError, pa.ArrowException, pd.errors.ParserError) as exc:
         raise SchemaError(f"cannot read the gaps table: {exc}", path) from exc
+
+
+def _csv_header(path: Path) -> list[str]:
+    """The first row of a CSV file (empty when it cannot be read as UTF-8 text: pandas then
+    says why)."""
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as fh:
+            return next(csv.reader(fh), [])
+    except (UnicodeDecodeError, csv.Error):
+        return []
+
+
+def _unique_header(names: list[str], path: Path) -> None:
+    """Refuse a header naming a column twice: pandas would rename the second (``x.1``) and
+    train on the first without a word (two exports joined side by side, one in other
+    units?)."""
+    seen: set[str] = set()
+    twice = [n for n in names if n in seen or seen.add(n)]  # type: ignore[func-returns-value]
+    if twice:
+        raise SchemaError(f"gaps table: the header names column(s) {', '.join(sorted(set(twice)))}"
+                          " twice; which one is meant cannot be told: keep one", path)
 
 
 def load_gaps(path: str | Path, features: list[str] | None = None,

@@ -43,6 +43,7 @@ from pedcli.errors import InputError
 from pedcli.ingest.decode import TOPIC_FIELDS
 from pedcli.io import log_schemas as ls
 from pedcli.io.files import check_regular, read_text
+from pedcli.io.yamlio import load_yaml, yaml_problem
 
 # stream name -> the contract topic whose fields it carries
 STREAM_TOPICS = {"pedestrians": ls.PEDESTRIAN_STATE, "vehicles": ls.VEHICLE_STATE,
@@ -192,11 +193,11 @@ def load_topic_map(path: str | Path) -> TopicMap:
     if not p.is_file():
         raise InputError("no such topic map file; expected a YAML file (see docs/design.md)", p)
     try:
-        raw = yaml.safe_load(read_text(p))
+        raw = load_yaml(read_text(p))
     except RecursionError:
         raise InputError("not a readable YAML topic map: nested too deeply", p) from None
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-        raise InputError(f"not a readable YAML topic map: {exc}".splitlines()[0], p) from exc
+        raise InputError(f"not a readable YAML topic map: {yaml_problem(exc)}", p) from exc
     validator = jsonschema.Draft202012Validator(SCHEMA)
     errors = sorted(validator.iter_errors(raw), key=lambda e: list(e.absolute_path))
     if errors:

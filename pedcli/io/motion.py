@@ -37,6 +37,7 @@ walker stops just as two samples are lost).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -294,6 +295,92 @@ def jump_problem(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np
             "split the log at the step")
 
 
+# Vehicles drive along the road: x of the crosswalk frame. A share of their travel along y
+# above this is a frame turned by the scene's road heading (degrees read as radians, the
+# crosswalk's heading given for the road's: 90 degrees off). Where traffic also turns or
+# crosses (the DUT intersection), the share is up to 0.44 in clips 01-10; the simulated
+# studies' is under 0.001. Judged once the vehicles travelled MIN_TRAVEL_M in all.
+ACROSS_SHARE = 0.75
+MIN_TRAVEL_M = 50.0
+
+
+def heading_problem(t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray
+                    ) -> str | None:
+    """A message when the vehicles' samples (crosswalk frame) travel mostly across the road
+    (:data:`ACROSS_SHARE` of the summed |dx| + |dy| between each vehicle's consecutive
+    samples along y); None when they travel along it or too little to tell."""
+    if len(t) < 2:
+        return None
+    codes, _ = _codes(_ids(ids))
+    order = np.lexsort((np.asarray(t, np.float64), codes))
+    same = codes[order][1:] == codes[order][:-1]
+    dx = np.abs(np.diff(np.asarray(x, np.float64)[order]))[same]
+    dy = np.abs(np.diff(np.asarray(y, np.float64)[order]))[same]
+    ok = np.isfinite(dx) & np.isfinite(dy)
+    along, across = float(dx[ok].sum()), float(dy[ok].sum())
+    if along + across < MIN_TRAVEL_M or across <= ACROSS_SHARE * (along + across):
+        return None
+    return (f"{across / (along + across):.0%} of the vehicles' travel is across the road (y "
+            "of the crosswalk frame), not along it (x): the scene's road heading "
+            "(crosswalk.road_heading_rad) is not the road's (degrees read as radians? the "
+            "crosswalk's heading, 90 degrees off?)")
+
+
+def heading_note(heading_rad: float) -> str | None:
+    """A message when a scene's road heading is beyond one turn either way: radians say
+    the same with less than 2 pi, degrees read as radians say more (90 for a road along y
+    reads as 90 rad, which turns the frame by 76 degrees)."""
+    if not math.isfinite(heading_rad) or abs(heading_rad) <= 2 * math.pi + 1e-9:
+        return None
+    return (f"crosswalk.road_heading_rad is {heading_rad:g}, beyond one turn (2 pi = 6.283): "
+            f"degrees read as radians? ({heading_rad:g} degrees are "
+            f"{math.radians(heading_rad):.4g} rad)")
+
+
+def copy_problem(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray,
+                 names: Sequence[object] | None = None) -> str | None:
+    """A message when two agents of one kind have the very same samples (times and
+    positions, at least 2 of them): one agent under two ids (a file, or a source, read
+    twice, renumbered). None when every agent's samples are its own. Agents are compared
+    in full only when their sample count, first and last samples agree."""
+    if len(t) < 4:
+        return None
+    codes, agents = _codes(_ids(ids))
+    tt, xx, yy = (np.asarray(a, np.float64) for a in (t, x, y))
+    order = np.lexsort((tt, codes))
+    c, tt, xx, yy = codes[order], tt[order], xx[order], yy[order]
+    cuts = np.flatnonzero(np.diff(c)) + 1
+    lo = np.concatenate([[0], cuts])
+    hi = np.concatenate([cuts, [len(c)]])
+    summary: dict[tuple[float, ...], list[int]] = {}
+    for k, (a, b) in enumerate(zip(lo.tolist(), hi.tolist(), strict=True)):
+        if b - a >= 2:
+            summary.setdefault((b - a, tt[a], xx[a], yy[a], tt[b - 1], xx[b - 1], yy[b - 1]),
+                               []).append(k)
+    copies: list[tuple[int, int]] = []
+    for group in (g for g in summary.values() if len(g) > 1):
+        seen: dict[bytes, int] = {}
+        for k in group:
+            a, b = int(lo[k]), int(hi[k])
+            key = tt[a:b].tobytes() + xx[a:b].tobytes() + yy[a:b].tobytes()
+            first = seen.setdefault(key, int(c[a]))
+            if first != int(c[a]):
+                copies.append((first, int(c[a])))
+    if not copies:
+        return None
+    copies.sort(key=lambda pair: pair[1])
+
+    def shown(code: int) -> str:
+        agent = agents[code]
+        return _name(names[int(agent)] if names is not None else agent)  # type: ignore[call-overload]
+
+    a, b = copies[0]
+    return (f"{len(copies)} {kind}(s) repeat another {kind}'s samples exactly (the same times "
+            f"and positions): {kind} {shown(b)} is {kind} {shown(a)} under another id (a "
+            "file or a source read twice, renumbered, or a tracker's double?): each copy "
+            "counts as one more agent in the gaps and crossings; remove the copies")
+
+
 UNIT_HINT = ("positions in other units than metres (centimetres, millimetres, pixels) or "
              "times in other units than seconds (milliseconds, frames)?")
 
@@ -302,8 +389,9 @@ def track_problems(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: 
                    speed: np.ndarray | None = None, names: Sequence[object] | None = None
                    ) -> list[tuple[str, str]]:
     """Every (level, message) :func:`unit_problem`, :func:`agent_problem`, for vehicles
-    with a ``speed`` column the speed-column checks (the median and each vehicle's), and
-    :func:`jump_problem` find in one session's samples of one kind (each message ends in
+    with a ``speed`` column the speed-column checks (the median and each vehicle's),
+    :func:`jump_problem`, :func:`copy_problem` and, for vehicles, :func:`heading_problem`
+    (a warning) find in one session's samples of one kind (each message ends in
     what it may mean). ``names``: for integer ``ids`` that code text ids (Arrow dictionary
     indices), the id each code stands for (messages name agents by it)."""
     found = []
@@ -330,7 +418,27 @@ def track_problems(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: 
     jump = jump_problem(kind, t, ids, x, y, names)
     if jump is not None:
         found.append(("error", jump))
+    copies = copy_problem(kind, t, ids, x, y, names)
+    if copies is not None:  # a warning: the real DUT clip 04 has one (ped-10, ped-11)
+        found.append(("warning", copies))
+    if kind == "vehicle" and (turned := heading_problem(t, ids, x, y)) is not None:
+        found.append(("warning", turned))
+    if speed is not None and kind == "vehicle" and (back := negative_speeds(speed)):
+        found.append(("warning", back))
     return found
+
+
+def negative_speeds(speed: np.ndarray) -> str | None:
+    """A message when vehicles' speed column has negative values: a speed is a magnitude
+    (the gaps' av_speed_mps is read from it, and train refuses a negative one); negative
+    values are a signed velocity (reversing, or the road's direction against x)."""
+    s = np.asarray(speed, np.float64)
+    n = int((s < 0).sum())
+    if not n:
+        return None
+    return (f"{n} of {len(s)} samples have a negative speed_mps (down to {float(s.min()):.3g}): "
+            "a speed is a magnitude (a signed velocity logged?); their gaps get a negative "
+            "av_speed_mps, which train refuses: log |speed|")
 
 
 def speed_outlier_message(n: int, agent: object, ratio: float) -> str:
