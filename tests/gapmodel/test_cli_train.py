@@ -90,3 +90,24 @@ def test_no_model_option_writes_no_model_file_and_says_so(tmp_path, _run):
     r = _run(str(tmp_path / "g.csv"), "--out", str(out), "--models", "svm", "--no-ranking",
              "--no-model", "--json")
     assert r.returncode == 0 and "gap_model.skops" not in json.loads(r.stdout)["files"]
+
+
+@pytest.mark.parametrize(("options", "imports_skops"), [([], True), (["--no-model"], False)])
+def test_a_no_model_run_never_imports_skops(tmp_path, options, imports_skops):
+    """skops.io costs a train stage ~1 CPU-s to import (it walks every scikit-learn
+    estimator); a run that writes no model must not pay it (six stages of the main job)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    synthetic_gaps(40, participants=2, seed=1).to_csv(tmp_path / "g.csv", index=False)
+    args = [str(tmp_path / "g.csv"), "--out", str(tmp_path / "m"), "--models", "svm",
+            "--no-ranking", "--quiet", *options]
+    code = ("import sys\nfrom pedcli.cli import main\n"
+            f"main(['train', *{args!r}])\nprint('skops' in sys.modules)")
+    repo = Path(__file__).resolve().parents[2]
+    done = subprocess.run([sys.executable, "-c", code], cwd=repo, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split()[-1] == str(imports_skops)
+    assert (tmp_path / "m" / "gap_model.skops").exists() == imports_skops
