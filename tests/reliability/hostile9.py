@@ -47,6 +47,7 @@ from typing import TYPE_CHECKING, Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from pedcli import __version__
 from tests.reliability.hostile7 import _csv_rows, _csv_write
 
 if TYPE_CHECKING:
@@ -467,8 +468,11 @@ def model9() -> dict[str, tuple[str, Mutate]]:
             _key("format_version", 3))),
         "format_version the text '2'": ("model_refuse", _edit_payload(_key("format_version", "2"))),
         "pedcli_version missing": ("model_refuse", _edit_payload(_key("pedcli_version", _DROP))),
-        "pedcli_version 0.1.0 (an older pedcli, same format)": ("model_same", _edit_payload(
-            _key("pedcli_version", "0.1.0"))),
+        "pedcli_version this pedcli's, written anew (same format)": (
+            "model_same", _edit_payload(_key("pedcli_version", __version__))),
+        # another release: one warning since round 14 (the layout is format_version's)
+        "pedcli_version 9.4.0 (another pedcli, same format)": ("model_tell", _edit_payload(
+            _key("pedcli_version", "9.4.0"))),
         "pedcli_version a number": ("model_refuse", _edit_payload(_key("pedcli_version", 7))),
         "library_versions missing": ("model_same", _edit_payload(_key("library_versions", _DROP))),
         "library_versions naming scikit-learn 0.24.2": ("model_tell", _edit_payload(

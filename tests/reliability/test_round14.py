@@ -207,8 +207,9 @@ def _bag(tmp_path: Path) -> Path:
 def test_a_topic_map_with_an_alias_bomb_is_refused_at_once(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """Nine lines of YAML aliases repeating aliases (10^9 values) as one field's value: on
-    01da8d8 ingest --topics ran for hours (the JSON Schema check walks every value; PyYAML
-    builds them as shared references in no time). Now one line, before any walk."""
+    01da8d8 ingest --topics had not finished after 10 min (the JSON Schema check walks
+    every value; PyYAML builds them as shared references in no time). Now one line, before
+    any walk."""
     from tests.ingest.ros2_bag import TOPIC_MAP
 
     bag = _bag(tmp_path)

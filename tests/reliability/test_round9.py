@@ -93,7 +93,7 @@ def test_a_gap_model_of_another_scikit_learn_is_one_warning_naming_it(
     assert str(p) in text and f"this is {sklearn.__version__}" in text
 
 
-@pytest.mark.parametrize("mutation", ["pedcli_version 0.1.0 (an older pedcli, same format)",
+@pytest.mark.parametrize("mutation", ["pedcli_version this pedcli's, written anew (same format)",
                                       "library_versions missing", "members deflated (same)",
                                       "a logistic regression in place of the SVM"])
 def test_a_gap_model_that_differs_harmlessly_still_loads(tmp_path: Path, mutation: str) -> None:
