@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 import pandas as pd
-from scipy import stats
+from scipy import special
 
 from pedcli.features.guards import (
     APPROACH,
@@ -159,7 +159,7 @@ def _curved(a: FloatArray, rx: FloatArray, ry: FloatArray, ss: FloatArray,
     inv22 = np.linalg.inv(a)[:, 2, 2]
     with np.errstate(divide="ignore", invalid="ignore"):
         f_stat = (bx[:, 2] ** 2 + by[:, 2] ** 2) / (2.0 * inv22) / (rss / dof)
-    crit = stats.f.ppf(1.0 - CURVATURE_LEVEL, 2.0, dof)
+    crit = special.fdtri(2.0, dof, 1.0 - CURVATURE_LEVEL)  # stats.f.ppf, without scipy.stats
     return np.nan_to_num(f_stat, nan=0.0) > crit
 
 
