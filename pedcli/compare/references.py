@@ -32,6 +32,7 @@ from scipy import special, stats
 from pedcli.errors import InputError, ParameterError, PedcliWarning
 from pedcli.io.csv_reader import damage_note
 from pedcli.io.files import check_regular, check_unchanged, fingerprint, read_text
+from pedcli.io.yamlio import load_yaml, yaml_problem
 from pedcli.provenance import file_sha256
 
 FORMAT = "pedcli-reference/1"
@@ -221,7 +222,7 @@ def load_reference_file(path: str | Path, display: str | None = None) -> AnyRefe
     read = fingerprint([p])  # the version read (checked once it is hashed)
     note = damage_note(p) if p.is_file() else None
     try:
-        raw = yaml.safe_load(read_text(p))
+        raw = load_yaml(read_text(p))
     except RecursionError:
         raise InputError("not valid YAML: nested too deeply", p) from None
     except (OSError, UnicodeDecodeError) as exc:
@@ -229,7 +230,7 @@ def load_reference_file(path: str | Path, display: str | None = None) -> AnyRefe
     except yaml.YAMLError as exc:
         hint = "" if p.suffix.lower() in (".yaml", ".yml") else (
             " (a reference curve is a YAML file, see docs/references.md)")
-        raise InputError(f"not valid YAML{hint}: {' '.join(str(exc).split())}", p) from exc
+        raise InputError(f"not valid YAML{hint}: {yaml_problem(exc)}", p) from exc
     ref = parse_reference(raw, p, display=display, sha256=file_sha256(p))
     check_unchanged(read)
     if note:  # a file cut short may still parse: said once it is read

@@ -167,6 +167,19 @@ def test_not_yaml_or_not_a_mapping(tmp_path):
     bad.write_text("- just a list\n")
     with pytest.raises(PedcliError, match="top level"):
         load_reference(bad)
+    # the YAML users write is read by one loader: a key given twice (PyYAML kept the last)
+    # and aliases repeating aliases (a YAML bomb) are refused, naming the file
+    doc = yaml.safe_dump(_speed_dict())
+    bad.write_text(doc + "name: twice\n")
+    with pytest.raises(InputError, match=r"not valid YAML.*duplicate") as info:
+        load_reference(bad)
+    assert info.value.path == str(bad)
+    bomb = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{c}: &{c} [*{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}]\n"
+        for p, c in zip("abcdefgh", "bcdefghi", strict=True))
+    bad.write_text(bomb)
+    with pytest.raises(InputError, match=r"not valid YAML.*aliases expand"):
+        load_reference(bad)
 
 
 def test_parse_reference_accepts_valid_speed_with_sd():
