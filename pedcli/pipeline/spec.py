@@ -42,6 +42,7 @@ from pedcli.errors import PedcliWarning, PipelineError
 from pedcli.io import outdir
 from pedcli.io.csv_reader import damage_note
 from pedcli.io.files import check_regular, read_text, special_file, walk
+from pedcli.io.yamlio import load_yaml
 from pedcli.pipeline.format import NAME_PATTERN, VAR_PATTERN, check_document
 from pedcli.pipeline.outputs import COMMAND_OUTPUTS, command_outputs
 
@@ -108,32 +109,6 @@ class Pipeline:
                 hit.add(stage.name)
                 out.append(stage.name)
         return out
-
-
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """A safe YAML loader that refuses duplicated mapping keys (PyYAML keeps the last)."""
-
-
-def _construct_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: bool = False
-                       ) -> dict[Any, Any]:
-    mapping: dict[Any, Any] = {}
-    loader.flatten_mapping(node)
-    for key_node, value_node in node.value:
-        key = loader.construct_object(key_node, deep=deep)  # type: ignore[no-untyped-call]
-        try:
-            hash(key)
-        except TypeError:
-            raise yaml.constructor.ConstructorError(
-                None, None, "a mapping key must be a plain value", key_node.start_mark) from None
-        if key in mapping:
-            raise yaml.constructor.ConstructorError(
-                None, None, f"duplicated key {key!r}", key_node.start_mark)
-        mapping[key] = loader.construct_object(value_node, deep=deep)  # type: ignore[no-untyped-call]
-    return mapping
-
-
-_UniqueKeyLoader.add_constructor(  # type: ignore[no-untyped-call]
-    yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
 
 
 def load_pipeline(path: str | Path, overrides: Sequence[str] = (), root: str | Path | None = None,
@@ -265,7 +240,7 @@ def parse_pipeline(text: str, path: str | Path, overrides: Sequence[str] = (),
 
 def _load_yaml(text: str, path: Path) -> Any:
     try:
-        return yaml.load(text, Loader=_UniqueKeyLoader)
+        return load_yaml(text)  # repeated keys and alias bombs refused
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""

@@ -112,6 +112,11 @@ def test_bad_overrides(root: Path, sets: list[str], match: str) -> None:
     ("work: w\nstages:\n  a: {command: 'x \"unclosed', outputs: [o]}\n", "stages.a.command"),
     ("work: w\nstages:\n  a: {command: x, outputs: [o]}\n  a: {command: y, outputs: [p]}\n",
      "duplicated key 'a'"),
+    # aliases repeating aliases (10^9 values): refused before anything walks the document
+    ("a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{c}: &{c} [{', '.join([f'*{p}'] * 10)}]\n" for p, c in zip("abcdefgh", "bcdefghi",
+                                                                    strict=True))
+     + "work: w\nstages: {s: {command: x, outputs: [o]}}\n", "aliases expand it"),
     ("work: w\nstages:\n  1a: {command: x, outputs: [o]}\n", "not a valid stage name"),
     ("work: w\nstages:\n  a: {command: 'x ${nope}', outputs: [o]}\n",
      r"unknown variable \$\{nope\}"),
