@@ -12,6 +12,7 @@ from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
 
+from pedcli import __version__
 from pedcli.gapmodel.bundle import GapModelBundle, load_bundle, save_bundle
 from pedcli.gapmodel.svm import threshold_proba
 from pedcli.tables import GAP_FEATURES
@@ -38,7 +39,7 @@ def make_bundle(path: Path, seed: int = 0) -> GapModelBundle:
     pipe.fit(pd.DataFrame(X, columns=list(GAP_FEATURES)), y)
     b = GapModelBundle(pipeline=pipe, feature_names=list(GAP_FEATURES),
                        protocol={"split": "synthetic test"}, training_summary={"n": len(y)},
-                       pedcli_version="test", decision_threshold=0.0,
+                       pedcli_version=__version__, decision_threshold=0.0,
                        accept_proba_threshold=threshold_proba(pipe, 0.0) or 0.5,
                        t_cross_rate_per_s=1 / 0.7, t_cross_loc_s=0.5,
                        v_start_mean_mps=1.6, v_start_sd_mps=0.15)
