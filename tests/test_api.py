@@ -14,7 +14,7 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.pipeline import Pipeline
 
 import pedcli
-from pedcli.errors import InputError, ModelError, SchemaError
+from pedcli.errors import InputError, ModelError, PedcliWarning, SchemaError
 from pedcli.gapmodel.bundle import GapModelBundle, save_bundle
 from pedcli.tables import (
     ACTIONS_TABLE,
@@ -93,7 +93,8 @@ def test_loaders_name_the_missing_folder_or_table(tmp_path: Path,
         pedcli.load_tracks(tmp_path)
     with pytest.raises(InputError, match="actions"):  # a tracks folder is not features
         pedcli.load_features(written["tracks"])
-    with pytest.raises(SchemaError, match="gaps table"):
+    with pytest.raises(SchemaError, match="gaps table"), \
+            pytest.warns(PedcliWarning, match="without column"):
         bad = tmp_path / "features"
         bad.mkdir()
         for name in ("actions", "crossings"):
