@@ -5,6 +5,7 @@ from __future__ import annotations
 import difflib
 import json
 import math
+import unicodedata
 from collections.abc import Collection
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,6 +19,12 @@ from pedcli.io.jsonio import loads_strict
 MAX_LANES = 100
 MAX_WIDTH_M = 1000.0  # lane_width_m and crosswalk.width_m
 MAX_DECISION_ZONE_M = 1e5
+# A road's heading is one direction, given once per scene: any writer can state it within
+# one turn (the log contract's examples and pedcli's own writers use (-pi, pi]). Beyond
+# 2 pi either way the only known source is degrees read as radians (a road along y, 90,
+# turns the frame by 76 degrees); the frame then turns every distance features measure,
+# so the scene is refused rather than warned (a warning leaves every table wrong).
+MAX_HEADING_RAD = 2 * math.pi
 
 # The keys of the log contract's scene object (docs/design.md "Scene"), by object; other
 # keys are allowed by its JSON Schema but pedcli does not read them (warned: a typo such as
@@ -107,6 +114,21 @@ def scene_notes(obj: dict[str, Any], extra_keys: Collection[str] = ()) -> tuple[
     return tuple(notes)
 
 
+def id_problem(value: str) -> str | None:
+    """Why an id (session, participant, condition, agent) cannot be used, or None: a
+    control character (a newline, a tab, an escape code). Ids are table keys, folder names
+    and words in one-line messages; one with a newline splits a CSV row or a message in
+    two, and a cleaned copy could collide with another id, so such ids are refused, never
+    rewritten."""
+    bad = next((c for c in value if unicodedata.category(c) in _CONTROL), None)
+    if bad is None:
+        return None
+    return f"holds the control character {bad!r} (U+{ord(bad):04X}); ids are one-line text"
+
+
+_CONTROL = {"Cc", "Zl", "Zp"}  # controls, line and paragraph separators
+
+
 def parse_scene(obj: Any, source: str | Path | None = None,
                 extra_keys: Collection[str] = ()) -> Scene:
     """Validate a decoded scene object and return a :class:`Scene`.
@@ -122,6 +144,8 @@ def parse_scene(obj: Any, source: str | Path | None = None,
         if not isinstance(obj.get(key), str) or not obj.get(key):
             raise SceneError(f"scene: {key} must be a non-empty string, found {obj.get(key)!r}",
                              source)
+        if (why := id_problem(obj[key])) is not None:
+            raise SceneError(f"scene: {key} {obj[key]!r} {why}", source)
     cw = obj.get("crosswalk")
     road = obj.get("road")
     if not isinstance(cw, dict):
@@ -135,6 +159,10 @@ def parse_scene(obj: Any, source: str | Path | None = None,
         raise SceneError(f"scene: crosswalk.origin_xy must be two finite numbers, found {origin!r}",
                          source)
     heading = _num(cw, "road_heading_rad", "crosswalk.", source)
+    if abs(heading) > MAX_HEADING_RAD + 1e-9:
+        raise SceneError(f"scene: crosswalk.road_heading_rad is {heading:g}, beyond one turn "
+                         f"(|heading| <= 2 pi = 6.283): degrees read as radians? ({heading:g} "
+                         f"degrees are {math.radians(heading):.4g} rad)", source)
     width = _num(cw, "width_m", "crosswalk.", source)
     lanes_raw = road.get("lanes")
     if isinstance(lanes_raw, bool) or not isinstance(lanes_raw, int):

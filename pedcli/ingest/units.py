@@ -20,7 +20,7 @@ import pyarrow.compute as pc
 from pedcli.errors import SchemaError, StrictModeError
 from pedcli.ingest.session import CLOCK_STEP_S, SessionResult
 from pedcli.io import arrays
-from pedcli.io.motion import UNIT_HINT, heading_note, track_problems
+from pedcli.io.motion import UNIT_HINT, track_problems
 
 _KINDS = {"pedestrians": ("pedestrian", "pedestrian_id", "pedestrian.csv"),
           "vehicles": ("vehicle", "vehicle_id", "vehicles.csv")}
@@ -68,13 +68,6 @@ def _clock_problem(result: SessionResult) -> list[tuple[str, str]]:
 def check_units(result: SessionResult, strict: bool) -> None:
     """Raise :class:`SchemaError` (or, under ``strict``, :class:`StrictModeError` for a
     warning) naming the session's file; else add the warnings to ``result``."""
-    note = heading_note(result.scene.road_heading_rad)
-    if note is not None:
-        where = (str(Path(result.source_path) / "scene.json") if result.source_format == "csv"
-                 else result.source_path)
-        if strict:
-            raise StrictModeError(f"scene: {note} (--strict)", where)
-        result.warnings.append(f"{where}: scene: {note}")
     for stream, message in _clock_problem(result):
         where = (str(Path(result.source_path) / f"{'gaze' if stream == 'gaze' else stream}.csv")
                  if result.source_format == "csv" else result.source_path)

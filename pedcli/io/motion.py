@@ -37,7 +37,6 @@ walker stops just as two samples are lost).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -326,17 +325,6 @@ def heading_problem(t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray
             "crosswalk's heading, 90 degrees off?)")
 
 
-def heading_note(heading_rad: float) -> str | None:
-    """A message when a scene's road heading is beyond one turn either way: radians say
-    the same with less than 2 pi, degrees read as radians say more (90 for a road along y
-    reads as 90 rad, which turns the frame by 76 degrees)."""
-    if not math.isfinite(heading_rad) or abs(heading_rad) <= 2 * math.pi + 1e-9:
-        return None
-    return (f"crosswalk.road_heading_rad is {heading_rad:g}, beyond one turn (2 pi = 6.283): "
-            f"degrees read as radians? ({heading_rad:g} degrees are "
-            f"{math.radians(heading_rad):.4g} rad)")
-
-
 def copy_problem(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray,
                  names: Sequence[object] | None = None) -> str | None:
     """A message when two agents of one kind have the very same samples (times and
@@ -381,6 +369,66 @@ def copy_problem(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np
             "counts as one more agent in the gaps and crossings; remove the copies")
 
 
+# A copy shifted by a constant (positions, times or both: a track pasted at another place or
+# time) repeats another agent's steps exactly: the same number of samples, and each step's
+# dt, dx and dy equal to rounding (SHIFT_ROUND: 1 us, 1 um; two agents of the world never
+# move alike to a micrometre at every step, tracker noise alone differs by millimetres).
+# Judged only for an agent whose track has at least SHIFT_MIN_STEPS steps, moves at least
+# SHIFT_MIN_PATH_M, and whose steps are not all one (constant velocity on a fixed clock:
+# two vehicles cruising at one speed, people standing still, step alike without a copy).
+SHIFT_MIN_STEPS = 10
+SHIFT_MIN_PATH_M = 1.0
+SHIFT_ROUND = 1e-6
+
+
+def shifted_copy_problem(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray,
+                         y: np.ndarray, names: Sequence[object] | None = None) -> str | None:
+    """A message when an agent's steps (dt, dx, dy between consecutive samples) repeat
+    another agent's exactly while its samples do not (that is :func:`copy_problem`'s): a
+    copy shifted in place or time. None when none is. Agents are compared in full only when
+    their step count, first and last steps agree."""
+    if len(t) < 2 * (SHIFT_MIN_STEPS + 1):
+        return None
+    codes, agents = _codes(_ids(ids))
+    tt, xx, yy = (np.asarray(a, np.float64) for a in (t, x, y))
+    order = np.lexsort((tt, codes))
+    c, tt, xx, yy = codes[order], tt[order], xx[order], yy[order]
+    with np.errstate(all="ignore"):
+        steps = np.round(np.stack([np.diff(tt), np.diff(xx), np.diff(yy)]) / SHIFT_ROUND)
+        path = np.hypot(np.diff(xx), np.diff(yy))
+    lo = np.flatnonzero(np.r_[True, c[1:] != c[:-1]])  # each agent's first row
+    hi = np.r_[lo[1:], len(c)]
+    summary: dict[tuple[float, ...], list[int]] = {}
+    for k in np.flatnonzero(hi - lo > SHIFT_MIN_STEPS).tolist():
+        a, b = int(lo[k]), int(hi[k]) - 1  # its steps: a .. b - 1
+        st = steps[:, a:b]
+        if (not np.isfinite(st).all() or float(path[a:b].sum()) < SHIFT_MIN_PATH_M
+                or (st == st[:, :1]).all()):
+            continue
+        summary.setdefault((b - a, *st[:, 0].tolist(), *st[:, -1].tolist()), []).append(k)
+    pairs: list[tuple[int, int]] = []
+    for group in (g for g in summary.values() if len(g) > 1):
+        seen: dict[bytes, tuple[int, bytes]] = {}
+        for k in group:
+            a, b = int(lo[k]), int(hi[k])
+            whole = tt[a:b].tobytes() + xx[a:b].tobytes() + yy[a:b].tobytes()
+            first = seen.setdefault(steps[:, a:b - 1].tobytes(), (int(c[a]), whole))
+            if first[0] != int(c[a]) and first[1] != whole:
+                pairs.append((first[0], int(c[a])))
+    if not pairs:
+        return None
+
+    def shown(code: int) -> str:
+        agent = agents[code]
+        return _name(names[int(agent)] if names is not None else agent)  # type: ignore[call-overload]
+
+    a, b = pairs[0]
+    return (f"{len(pairs)} {kind}(s) repeat another {kind}'s steps exactly, shifted in place or "
+            f"time: {kind} {shown(b)} moves as {kind} {shown(a)} does, to a micrometre at each "
+            f"of its samples (a track pasted at another place or time?): each copy counts as "
+            "one more agent in the gaps and crossings; remove the copies")
+
+
 UNIT_HINT = ("positions in other units than metres (centimetres, millimetres, pixels) or "
              "times in other units than seconds (milliseconds, frames)?")
 
@@ -390,10 +438,11 @@ def track_problems(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: 
                    ) -> list[tuple[str, str]]:
     """Every (level, message) :func:`unit_problem`, :func:`agent_problem`, for vehicles
     with a ``speed`` column the speed-column checks (the median and each vehicle's),
-    :func:`jump_problem`, :func:`copy_problem` and, for vehicles, :func:`heading_problem`
-    (a warning) find in one session's samples of one kind (each message ends in
-    what it may mean). ``names``: for integer ``ids`` that code text ids (Arrow dictionary
-    indices), the id each code stands for (messages name agents by it)."""
+    :func:`jump_problem`, :func:`copy_problem`, :func:`shifted_copy_problem` and, for
+    vehicles, :func:`heading_problem` (a warning) find in one session's samples of one kind
+    (each message ends in what it may mean). ``names``: for integer ``ids`` that code text
+    ids (Arrow dictionary indices), the id each code stands for (messages name agents by
+    it)."""
     found = []
     speeds = moving_speeds(t, ids, x, y)
     _, agents = _codes(_ids(ids))
@@ -421,6 +470,8 @@ def track_problems(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: 
     copies = copy_problem(kind, t, ids, x, y, names)
     if copies is not None:  # a warning: the real DUT clip 04 has one (ped-10, ped-11)
         found.append(("warning", copies))
+    if (shifted := shifted_copy_problem(kind, t, ids, x, y, names)) is not None:
+        found.append(("warning", shifted))
     if kind == "vehicle" and (turned := heading_problem(t, ids, x, y)) is not None:
         found.append(("warning", turned))
     if speed is not None and kind == "vehicle" and (back := negative_speeds(speed)):

@@ -263,16 +263,15 @@ def _csv_session(tmp_path: Path, heading: float) -> Path:
     return session
 
 
-@pytest.mark.parametrize("heading", [120.0, 2.0944 + 1.5708])
+@pytest.mark.parametrize("heading", [2.0944 + 1.5708])
 def test_a_road_heading_in_degrees_or_turned_90_degrees_is_warned(
         tmp_path: Path, heading: float, capsys: pytest.CaptureFixture[str]) -> None:
-    """The sample session's road heading (2.0944 rad) written in degrees (120), or the
-    crosswalk's heading given for the road's (90 degrees more): on 01da8d8 ingested without
-    a word, every vehicle driving across the road in the crosswalk frame (features then
-    found 7 gaps where there are 3). Now a warning naming the scene file (beyond one turn)
-    and one naming vehicles.csv (91 % and 100 % of the vehicles' travel across the road);
-    the sample session as it is reads without a warning (the DUT clips' share is at most
-    0.44, where traffic turns)."""
+    """The crosswalk's heading given for the road's (90 degrees more): on 01da8d8 ingested
+    without a word, every vehicle driving across the road in the crosswalk frame (features
+    then found 7 gaps where there are 3). Now a warning naming vehicles.csv (100 % of the
+    vehicles' travel across the road); the sample session as it is reads without a warning
+    (the DUT clips' share is at most 0.44, where traffic turns). The heading in degrees
+    (120), warned in round 14, is refused since round 15 (test_round15)."""
     session = _csv_session(tmp_path, heading)
     out = session.parent / "tracks"
     done = call(["ingest", str(session), "--out", str(out)], capsys)
@@ -281,11 +280,6 @@ def test_a_road_heading_in_degrees_or_turned_90_degrees_is_warned(
     turned = [w for w in warned if w.startswith(f"warning: {session / 'vehicles.csv'}: "
                                                 "vehicles: ") and "across the road" in w]
     assert len(turned) == 1, warned
-    beyond = [w for w in warned if "beyond one turn" in w]
-    assert len(beyond) == (1 if heading > 7 else 0), warned
-    if beyond:
-        assert beyond[0].startswith(f"warning: {session / 'scene.json'}: scene: "
-                                    "crosswalk.road_heading_rad is 120, beyond one turn")
     good = _csv_session(tmp_path, 2.0944)
     done = call(["ingest", str(good), "--out", str(good.parent / "tracks")], capsys)
     assert done.code == 0 and "warning" not in done.err, done.err
