@@ -237,12 +237,15 @@ def _write_outputs(out: Path, proto: dict[str, Any], metrics: dict[str, dict[str
         files += _write_metrics(stage, proto, metrics, ev.metrics)
         if ranking:
             files += _write_ranking(stage, proto, ranking, metrics["svm"])
-        write_json(stage / "params.json", params)
         write_bytes_atomic(stage / "reliability_diagram.png", figure.result())
         files.append("reliability_diagram.png")
         if saved is not None:
             saved.result()
             files.append("gap_model.skops")
+            # the model's hash beside it (save_bundle's bytes are deterministic): predict
+            # warns when the model in the folder is not the one this run wrote
+            params = {**params, "model_sha256": file_sha256(stage / "gap_model.skops")}
+        write_json(stage / "params.json", params)
         files.append("params.json")
     return files
 

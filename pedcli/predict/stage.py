@@ -10,6 +10,7 @@ are computed in batches of origins (vectorised across origins and samples).
 from __future__ import annotations
 
 import functools
+import json
 import warnings
 from collections import deque
 from collections.abc import Callable
@@ -100,6 +101,29 @@ def resolve_model_path(model: str | Path | None) -> Path:
     return p
 
 
+def check_trained_hash(model_path: Path, sha256: str) -> None:
+    """Warn when the ``params.json`` beside a model (``pedcli train``'s) records another
+    ``model_sha256``: the model file was replaced or edited after train wrote it (train's
+    metrics and notes are not this model's). A folder without it, or without the key
+    (trained before it was recorded), is not judged."""
+    params = model_path.parent / "params.json"
+    if not params.is_file():
+        return
+    try:
+        obj = json.loads(params.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return  # not train's params.json: nothing to compare
+    if not isinstance(obj, dict) or obj.get("stage") != "train":
+        return
+    recorded = obj.get("model_sha256")
+    if isinstance(recorded, str) and recorded != sha256:
+        warnings.warn(PedcliWarning(
+            f"{model_path}: its SHA-256 {sha256[:12]}... is not the {recorded[:12]}... "
+            f"that {params} records for the model `pedcli train` wrote there: the model was "
+            "replaced or edited since (the metrics beside it are not this model's)"),
+            stacklevel=3)
+
+
 def load_gap_model(path: Path) -> GapModel:
     """Load a gap-model bundle with the gapmodel stage's safe loader."""
     try:
@@ -122,26 +146,35 @@ class _GroupTask:
     context: bool
 
 
-def _run_group(task: _GroupTask) -> list[tuple[OriginBatch, TrackReport]]:
-    inputs = _read_group(task.tracks, task.sessions)
-    return sessions_origins(inputs, task.origins, task.tracking, task.seed, task.context)
+def _run_group(task: _GroupTask) -> tuple[list[tuple[OriginBatch, TrackReport]], list[str]]:
+    """The group's origins and tracking repairs per session, and the input warnings of
+    :func:`check_samples` (returned: a worker process's warnings would be lost)."""
+    warned: list[str] = []
+    inputs = _read_group(task.tracks, task.sessions, warned)
+    return sessions_origins(inputs, task.origins, task.tracking, task.seed,
+                            task.context), warned
 
 
-def _read_group(tracks: Path, sessions: pd.DataFrame) -> list[SessionInput]:
-    """Read only these sessions' rows of the ingest tables (Parquet row-group filters)."""
+def _read_group(tracks: Path, sessions: pd.DataFrame, warned: list[str] | None = None
+                ) -> list[SessionInput]:
+    """Read only these sessions' rows of the ingest tables (Parquet row-group filters);
+    what :func:`check_samples` warns about (units, frame, copies) is added to ``warned``."""
+    found: list[str] = []
     ids = [str(s) for s in sessions["session_id"]]
     filt = [("session_id", "in", ids)]
     ppath = find_table(tracks, PEDESTRIANS)
     peds = read_table(ppath, PEDESTRIANS, filters=filt)
-    check_samples(peds, PEDESTRIANS.name, ppath)
+    found += check_samples(peds, PEDESTRIANS.name, ppath)
     vpath = tracks / "vehicles.parquet"
     vehicles = read_table(vpath, VEHICLES, filters=filt) if vpath.exists() else pd.DataFrame(
         columns=VEHICLES.columns)
-    check_samples(vehicles, VEHICLES.name, vpath)
+    found += check_samples(vehicles, VEHICLES.name, vpath)
     gpath = tracks / "gaze.parquet"
     gaze = read_table(gpath, GAZE, filters=filt) if gpath.exists() else pd.DataFrame(
         columns=GAZE.columns)
-    check_samples(gaze, GAZE.name, gpath)
+    found += check_samples(gaze, GAZE.name, gpath)
+    if warned is not None:
+        warned += found
     return _session_inputs(peds, vehicles, gaze, sessions)
 
 
@@ -337,15 +370,29 @@ def _collect(tasks: list[_GroupTask], futures: list[Any], op: OriginParams,
     batches: list[OriginBatch] = []
     report = TrackReport()
     per_session: dict[str, int] = {}
+    warned: list[str] = []
     for t, f in zip(tasks, futures, strict=True):
         ids = _task_ids(t)
-        for sid, (b, r) in zip(ids, f.result(), strict=True):
+        results, found = f.result()
+        warned += [w for w in found if w not in warned]
+        for sid, (b, r) in zip(ids, results, strict=True):
             report.add(r)
             per_session[sid] = len(b)
             batches.append(b)
         if on_done is not None:
             on_done(len(per_session) - 1)
+    _warn_tracks(warned)
     return concat_batches(batches, op.n_steps, op.max_vehicles), report, per_session
+
+
+def _warn_tracks(warned: list[str]) -> None:
+    """One warning line for what the track checks found (as `pedcli features` says it)."""
+    if len(warned) == 1:
+        warnings.warn(PedcliWarning(warned[0]), stacklevel=3)
+    elif warned:
+        warnings.warn(PedcliWarning(
+            f"{len(warned)} problems in the tracks (units, frame or copies), first: "
+            f"{warned[0]}"), stacklevel=3)
 
 
 def run_predict(tracks: str | Path, out_dir: str | Path, config: PredictConfig | None = None,
@@ -376,6 +423,7 @@ def run_predict(tracks: str | Path, out_dir: str | Path, config: PredictConfig |
     if "hybrid" in cfg.models and gap_model is None:
         model_path = resolve_model_path(cfg.model)
         model_hash = file_sha256(model_path)
+        check_trained_hash(model_path, model_hash)
         model = ModelFile(str(model_path), model_hash)
     params = {**cfg.params(model_path, model_hash), "data_origin": tracks_origin(tracks),
               "library_versions": library_versions()}
