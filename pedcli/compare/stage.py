@@ -47,6 +47,12 @@ from pedcli.compare.studies import compare_studies
 from pedcli.compare.track_speeds import METHOD as SPEED_METHOD
 from pedcli.compare.track_speeds import crossing_speeds
 from pedcli.errors import InputError, PedcliWarning
+from pedcli.gapmodel.dataset import (
+    SCENE_CEILINGS,
+    check_wait_clock,
+    check_walking,
+    label_notes,
+)
 from pedcli.io.atomic import atomic_outputs, write_text_atomic
 from pedcli.io.files import check_unchanged, fingerprint
 from pedcli.io.jsonio import write_json
@@ -131,6 +137,31 @@ def check_finite(df: pd.DataFrame, spec: TableSpec, path: str | Path | None = No
                       "infinite or implausible value(s)",
                       f"a finite value with |value| <= {LIMITS[unit]:g} or empty",
                       lambda i: f"in row {i}", path)
+        ceiling = SCENE_CEILINGS.get(f.name)  # train's ceilings: one list for both
+        if ceiling is not None:
+            _refuse_first(spec.name, f.name, vals, np.abs(vals) > ceiling,
+                          "value(s) no gap or crossing at a crosswalk has",
+                          f"|value| <= {ceiling:g} (millimetres or milliseconds?)",
+                          lambda i: f"in row {i}", path)
+    check_units(df, spec, path)
+
+
+# the pedestrian speeds of each table compare reads that are walking speeds when moving
+WALKING_COLUMNS = {"crossings": ("crossing_speed_mps", "start_speed_mps"),
+                   "gaps": ("ped_speed_mps",)}
+
+
+def check_units(df: pd.DataFrame, spec: TableSpec, path: str | Path | None = None) -> None:
+    """The checks train makes of a gaps table's units (pedcli.gapmodel.dataset): the
+    median moving pedestrian at a walk (km/h refused), waits growing one second per second
+    of gap_start_s (minutes refused), accepted gaps not the shorter ones (a warning)."""
+    for col in WALKING_COLUMNS.get(spec.name, ()):
+        if col in df.columns:
+            check_walking(df[col], spec.name, path, col)
+    if spec.name == "gaps":
+        check_wait_clock(df, spec.name, path)
+        for note in label_notes(df):
+            warnings.warn(PedcliWarning(f"{path}: {note}" if path else note), stacklevel=3)
 
 
 def _refuse_first(table: str, col: str, vals: np.ndarray, bad: np.ndarray, what: str,

@@ -37,9 +37,10 @@ import pyarrow.parquet as pq
 from pedcli.errors import InputError, SchemaError
 from pedcli.features.wait import causal_wait_time
 from pedcli.io.files import check_regular
-from pedcli.io.motion import PERSON_MAX_MPS
+from pedcli.io.motion import PERSON_MAX_MPS, SLOW_WALK_MPS
 from pedcli.io.parquet import VERIFY, find_table
 from pedcli.plausible import LIMITS
+from pedcli.scene import id_problem
 from pedcli.tables import CROSSINGS, GAP_FEATURES, GAPS, GAPS_REQUIRED_INPUT, validate
 
 MIN_ROWS = 10  # below this no split is meaningful
@@ -69,6 +70,25 @@ FEATURE_LIMIT = 1e6  # |value| beyond this in any feature column is refused
 # equal to av_distance_m / av_speed_mps in 86 % of its rows, 0.28-1.07 times it in all)
 # is checked against it: a median ratio outside [0.5, 2] is a distance or a speed in other
 # units (km/h or mph: 0.28 or 0.45; feet: 3.3), refused. Without the column, not checked.
+# Round 15: units no ceiling sees (docs/reliability.md, round 15), each bound physical:
+# - a crossing, or a pedestrian moving at a gap's start, goes at a walk (1.2-1.5 m/s; the
+#   slowest walkers 0.5 m/s); the *median* moving pedestrian of a table at more than
+#   MAX_MEDIAN_WALK_MPS = 3 m/s (a jog) is km/h read as m/s (x3.6: a 1.3 m/s walk reads 4.7);
+#   moving: ped_speed_mps >= SLOW_WALK_MPS (waiting pedestrians' speeds say nothing).
+# - between two gaps of one crossing, a waiting pedestrian's wait grows by the time between
+#   the gaps' starts (one second per second: both are times); the median of (wait change)
+#   / (gap start change) over the pairs where both grow outside WAIT_CLOCK_BOUNDS is a wait
+#   in other units than gap_start_s (minutes: 1/60, milliseconds: 1000). The bounds leave
+#   a factor 20 below 1 (a wait that starts between the gaps grows slower, and so do two
+#   crossings' gaps paired in a table without crossing_id; waits unrelated to time, as in
+#   a synthetic table, give about 0.2) and 4 above (the released VR table accumulates the
+#   wait to the gap's end: up to 1.3). The VR table's median is 0.92, pedcli's 1.0.
+# - gap acceptance grows with the time to arrival of the gap's vehicle in every study: a
+#   table whose accepted gaps are the shorter ones (a rank test's z below -LABEL_Z, one-sided
+#   p 0.001) has its labels inverted, or another vehicle's distance: a warning.
+MAX_MEDIAN_WALK_MPS = 3.0
+WAIT_CLOCK_BOUNDS = (0.05, 4.0)
+LABEL_Z = 3.0
 MAX_AV_DISTANCE_M = 1000.0
 MAX_PED_DISTANCE_M = 100.0
 MAX_WAIT_S = 3600.0
@@ -94,7 +114,8 @@ class GapsData:
     feature is missing; ``y``: bool (n,), True = gap accepted; ``groups``: participant ids (n,);
     ``crossings``: crossing keys (n,) (participant|session|crossing_id) or None without a
     ``crossing_id`` column; ``duplicate_groups``: one id per distinct row (n,), or None when no
-    row is duplicated; ``id_notes``: warnings about ids differing only in letter case.
+    row is duplicated; ``id_notes``: warnings about ids differing only in letter case, and
+    labels that look inverted (:func:`label_notes`).
     """
 
     path: Path
@@ -207,6 +228,7 @@ def load_gaps(path: str | Path, features: list[str] | None = None,
             f"{', '.join(needed)}{hint}", p)
     raw = raw.copy()
     raw["accepted"] = _labels(raw["accepted"], p)
+    check_wait_clock(raw, "gaps", p)
     if causal_wait:
         raw["wait_time_s"] = _causal_wait(raw, p)
     for c in feats:
@@ -216,6 +238,9 @@ def load_gaps(path: str | Path, features: list[str] | None = None,
     df = validate(raw, GAPS, p)
     id_notes = _id_spellings(df, p)
     _check_arrival(df, feats, p)
+    if "ped_speed_mps" in feats:
+        check_walking(df["ped_speed_mps"], "gaps", p)
+    id_notes += label_notes(df)
     X = df[feats].to_numpy(dtype=np.float64, na_value=np.nan)
     y = df["accepted"].to_numpy(dtype=bool)
     groups = df["participant_id"].astype(str).to_numpy()
@@ -258,6 +283,83 @@ def load_gaps(path: str | Path, features: list[str] | None = None,
     return data
 
 
+def _floats(col: pd.Series) -> np.ndarray:
+    return pd.to_numeric(col, errors="coerce").to_numpy(dtype=np.float64, na_value=np.nan)
+
+
+def check_walking(speeds: pd.Series, table: str, path: str | Path | None,
+                  column: str = "ped_speed_mps") -> None:
+    """SchemaError when the median moving pedestrian (``speeds`` >= SLOW_WALK_MPS) goes
+    faster than :data:`MAX_MEDIAN_WALK_MPS`: speeds in km/h. Under MIN_ROWS moving rows,
+    not judged."""
+    v = _floats(speeds)
+    with np.errstate(invalid="ignore"):
+        v = v[v >= SLOW_WALK_MPS]
+    if v.size < MIN_ROWS:
+        return
+    med = float(np.median(v))
+    if med > MAX_MEDIAN_WALK_MPS:
+        raise SchemaError(
+            f"{table} table: column {column}: the median moving pedestrian goes {med:.3g} "
+            f"m/s ({v.size} rows at >= {SLOW_WALK_MPS:g}), faster than a jog "
+            f"({MAX_MEDIAN_WALK_MPS:g} m/s; people cross at a walk, 1.2-1.5 m/s): km/h "
+            "read as m/s? (x3.6)", path)
+
+
+def check_wait_clock(df: pd.DataFrame, table: str, path: str | Path | None) -> None:
+    """SchemaError when ``wait_time_s`` does not grow with ``gap_start_s`` between a
+    crossing's gaps (:data:`WAIT_CLOCK_BOUNDS`, median over the pairs where both grow): a
+    wait in minutes or milliseconds. Gaps are paired within a crossing (``crossing_id``)
+    or, without one, within a pedestrian's session; under MIN_ROWS pairs, not judged."""
+    keys = [k for k in ("session_id", "pedestrian_id", "crossing_id") if k in df.columns]
+    if "session_id" not in keys or not {"wait_time_s", "gap_start_s"} <= set(df.columns):
+        return
+    d = pd.DataFrame({"w": _floats(df["wait_time_s"]), "t": _floats(df["gap_start_s"])})
+    for k in keys:
+        d[k] = df[k].astype(str).to_numpy()
+    d = d.sort_values([*keys, "t"], kind="stable")
+    same = (d[keys].shift() == d[keys]).all(axis=1).to_numpy()
+    dw = np.diff(d["w"].to_numpy(), prepend=np.nan)
+    dt = np.diff(d["t"].to_numpy(), prepend=np.nan)
+    with np.errstate(invalid="ignore"):
+        ok = same & (dw > 0) & (dt > 0)
+    if int(ok.sum()) < MIN_ROWS:
+        return
+    slope = float(np.median(dw[ok] / dt[ok]))
+    lo, hi = WAIT_CLOCK_BOUNDS
+    if not lo <= slope <= hi:
+        raise SchemaError(
+            f"{table} table: column wait_time_s grows {slope:.3g} s per second of gap_start_s "
+            f"between the gaps of one crossing (median over {int(ok.sum())} pairs; a waiting "
+            f"pedestrian's wait grows 1 s per s, expected {lo:g}-{hi:g}): waits (or gap starts) in "
+            "other units than seconds (waits in minutes: 0.0167, in milliseconds: 1000)?", path)
+
+
+def label_notes(df: pd.DataFrame) -> list[str]:
+    """A note when the accepted gaps are significantly the shorter ones (the vehicle's time to
+    arrival av_distance_m / av_speed_mps, rank-sum z below -:data:`LABEL_Z`): ``accepted``
+    inverted? Without both AV columns or both labels, none."""
+    if not {"av_distance_m", "av_speed_mps", "accepted"} <= set(df.columns):
+        return []
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tta = _floats(df["av_distance_m"]) / _floats(df["av_speed_mps"])
+    acc = df["accepted"].to_numpy(dtype=bool)
+    ok = np.isfinite(tta)
+    tta, acc = tta[ok], acc[ok]
+    n1, n0 = int(acc.sum()), int((~acc).sum())
+    if min(n1, n0) < MIN_PER_CLASS:
+        return []
+    ranks = pd.Series(tta).rank().to_numpy()
+    u = float(ranks[acc].sum()) - n1 * (n1 + 1) / 2
+    z = (u - n1 * n0 / 2) / math.sqrt(n1 * n0 * (n1 + n0 + 1) / 12)
+    if z >= -LABEL_Z:
+        return []
+    med_a, med_r = float(np.median(tta[acc])), float(np.median(tta[~acc]))
+    return [f"gaps table: the accepted gaps are the shorter ones (median time to arrival "
+            f"{med_a:.3g} s accepted, {med_r:.3g} s rejected; rank test z = {z:.2f}): "
+            "pedestrians accept long gaps and reject short ones; accepted inverted?"]
+
+
 def _id_spellings(df: pd.DataFrame, p: Path) -> list[str]:
     """Ids of one column that name one person or session twice: spaces around an id (an
     edit in a spreadsheet: invisible there) make another participant, who would sit on both
@@ -268,6 +370,9 @@ def _id_spellings(df: pd.DataFrame, p: Path) -> list[str]:
         if col not in df.columns:
             continue
         ids = sorted({str(v) for v in df[col].dropna().unique()})
+        for v in ids:  # as a log's scene (pedcli.scene.id_problem): refused, not cleaned
+            if (why := id_problem(v)) is not None:
+                raise InputError(f"gaps table: column {col}: id {v!r} {why}", p)
         trimmed: dict[str, list[str]] = {}
         folded: dict[str, list[str]] = {}
         for v in ids:
