@@ -240,7 +240,7 @@ def load_gaps(path: str | Path, features: list[str] | None = None,
     _check_arrival(df, feats, p)
     if "ped_speed_mps" in feats:
         check_walking(df["ped_speed_mps"], "gaps", p)
-    id_notes += label_notes(df)
+    id_notes += [f"{p}: {note}" for note in label_notes(df)]
     X = df[feats].to_numpy(dtype=np.float64, na_value=np.nan)
     y = df["accepted"].to_numpy(dtype=bool)
     groups = df["participant_id"].astype(str).to_numpy()
@@ -303,7 +303,7 @@ def check_walking(speeds: pd.Series, table: str, path: str | Path | None,
             f"{table} table: column {column}: the median moving pedestrian goes {med:.3g} "
             f"m/s ({v.size} rows at >= {SLOW_WALK_MPS:g}), faster than a jog "
             f"({MAX_MEDIAN_WALK_MPS:g} m/s; people cross at a walk, 1.2-1.5 m/s): km/h "
-            "read as m/s? (x3.6)", path)
+            "or mph read as m/s? (x3.6, x2.24)", path)
 
 
 def check_wait_clock(df: pd.DataFrame, table: str, path: str | Path | None) -> None:
@@ -330,9 +330,9 @@ def check_wait_clock(df: pd.DataFrame, table: str, path: str | Path | None) -> N
     if not lo <= slope <= hi:
         raise SchemaError(
             f"{table} table: column wait_time_s grows {slope:.3g} s per second of gap_start_s "
-            f"between the gaps of one crossing (median over {int(ok.sum())} pairs; a waiting "
-            f"pedestrian's wait grows 1 s per s, expected {lo:g}-{hi:g}): waits (or gap starts) in "
-            "other units than seconds (waits in minutes: 0.0167, in milliseconds: 1000)?", path)
+            f"between a pedestrian's consecutive gaps (median over {int(ok.sum())} pairs; a "
+            f"waiting pedestrian's wait grows 1 s per s, expected {lo:g}-{hi:g}): waits (or gap "
+            "starts) in other units than seconds (waits in minutes: 0.0167, in ms: 1000)?", path)
 
 
 def label_notes(df: pd.DataFrame) -> list[str]:
