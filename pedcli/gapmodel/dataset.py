@@ -228,7 +228,9 @@ def load_gaps(path: str | Path, features: list[str] | None = None,
             f"{', '.join(needed)}{hint}", p)
     raw = raw.copy()
     raw["accepted"] = _labels(raw["accepted"], p)
-    check_wait_clock(raw, "gaps", p)
+    # the waits as given (before --causal-wait), judged after the columns' own ranges
+    clock = raw[[c for c in ("session_id", "pedestrian_id", "crossing_id", "wait_time_s",
+                             "gap_start_s") if c in raw.columns]]
     if causal_wait:
         raw["wait_time_s"] = _causal_wait(raw, p)
     for c in feats:
@@ -264,6 +266,7 @@ def load_gaps(path: str | Path, features: list[str] | None = None,
                 f"gaps table: feature {c} has no values at all; leave it out with --features", p)
         if n_nan:
             nan_counts[c] = n_nan
+    check_wait_clock(clock, "gaps", p)
     n, n_acc = len(y), int(y.sum())
     if n < MIN_ROWS:
         raise InputError(f"gaps table has {n} gap(s); training needs at least {MIN_ROWS}", p)

@@ -373,21 +373,24 @@ def copy_problem(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np
 # time) repeats another agent's steps exactly: the same number of samples, and each step's
 # dt, dx and dy equal to rounding (SHIFT_ROUND: 1 us, 1 um; two agents of the world never
 # move alike to a micrometre at every step, tracker noise alone differs by millimetres).
-# Judged only for an agent whose track has at least SHIFT_MIN_STEPS steps, moves at least
-# SHIFT_MIN_PATH_M, and whose steps are not all one (constant velocity on a fixed clock:
-# two vehicles cruising at one speed, people standing still, step alike without a copy).
+# Judged for pedestrians only (people never repeat each other's steps; vehicles do: two
+# cars at one set speed on one clock, or a simulator's identical yielding profiles), and
+# only for a track of at least SHIFT_MIN_STEPS steps that moves at least SHIFT_MIN_PATH_M
+# and whose step speed varies by at least SHIFT_MIN_SPEED_RANGE_MPS (a scripted walker at
+# constant velocity, or one standing still, steps alike without being a copy).
 SHIFT_MIN_STEPS = 10
 SHIFT_MIN_PATH_M = 1.0
+SHIFT_MIN_SPEED_RANGE_MPS = 0.05
 SHIFT_ROUND = 1e-6
 
 
 def shifted_copy_problem(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray,
                          y: np.ndarray, names: Sequence[object] | None = None) -> str | None:
-    """A message when an agent's steps (dt, dx, dy between consecutive samples) repeat
-    another agent's exactly while its samples do not (that is :func:`copy_problem`'s): a
-    copy shifted in place or time. None when none is. Agents are compared in full only when
-    their step count, first and last steps agree."""
-    if len(t) < 2 * (SHIFT_MIN_STEPS + 1):
+    """A message when a pedestrian's steps (dt, dx, dy between consecutive samples) repeat
+    another's exactly while its samples do not (that is :func:`copy_problem`'s): a copy
+    shifted in place or time. None when none is, and for vehicles (not judged). Agents are
+    compared in full only when their step count, first and last steps agree."""
+    if kind != "pedestrian" or len(t) < 2 * (SHIFT_MIN_STEPS + 1):
         return None
     codes, agents = _codes(_ids(ids))
     tt, xx, yy = (np.asarray(a, np.float64) for a in (t, x, y))
@@ -396,14 +399,16 @@ def shifted_copy_problem(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarra
     with np.errstate(all="ignore"):
         steps = np.round(np.stack([np.diff(tt), np.diff(xx), np.diff(yy)]) / SHIFT_ROUND)
         path = np.hypot(np.diff(xx), np.diff(yy))
+        speed = path / np.diff(tt)
     lo = np.flatnonzero(np.r_[True, c[1:] != c[:-1]])  # each agent's first row
     hi = np.r_[lo[1:], len(c)]
     summary: dict[tuple[float, ...], list[int]] = {}
     for k in np.flatnonzero(hi - lo > SHIFT_MIN_STEPS).tolist():
         a, b = int(lo[k]), int(hi[k]) - 1  # its steps: a .. b - 1
         st = steps[:, a:b]
+        v = speed[a:b]
         if (not np.isfinite(st).all() or float(path[a:b].sum()) < SHIFT_MIN_PATH_M
-                or (st == st[:, :1]).all()):
+                or not np.isfinite(v).all() or float(np.ptp(v)) < SHIFT_MIN_SPEED_RANGE_MPS):
             continue
         summary.setdefault((b - a, *st[:, 0].tolist(), *st[:, -1].tolist()), []).append(k)
     pairs: list[tuple[int, int]] = []

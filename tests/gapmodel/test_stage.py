@@ -13,6 +13,7 @@ import pytest
 from pedcli.errors import InputError
 from pedcli.gapmodel.bundle import load_bundle
 from pedcli.gapmodel.stage import TrainConfig, TrainResult, train
+from pedcli.provenance import file_sha256
 from pedcli.results import ClassifierMetrics, FeatureRanking
 from pedcli.tables import GAP_FEATURES
 from tests.gapmodel.conftest import VAVI, synthetic_gaps
@@ -288,6 +289,7 @@ def test_no_model_writes_every_other_file_byte_identical(gaps_csv, tmp_path, spl
     p_full, p_bare = (json.loads((tmp_path / d / "params.json").read_text())
                       for d in ("full", "bare"))
     assert p_bare.pop("save_model") is False and "save_model" not in p_full
+    assert p_full.pop("model_sha256") == file_sha256(tmp_path / "full" / "gap_model.skops")
     # the model's own notes (no t_cross / v_start distribution) go with the model
     assert [n for n in p_full.pop("notes") if "t_cross" not in n and "v_start" not in n] \
         == p_bare.pop("notes")
