@@ -26,6 +26,13 @@ R = TypeVar("R", bound="ResultFile")
 
 _NUMBER = {"type": ["number", "null"]}  # NaN and infinities are written as null
 _PROTOCOL = {"type": "object"}
+# What a value means bounds it: a distance or a spread is never negative, a horizon or a
+# time step lies after its origin, a share (F1, AUC, Brier) lies in [0, 1]. Null (NaN) passes.
+_METRES = {"type": ["number", "null"], "minimum": 0}
+_SHARE = {"type": ["number", "null"], "minimum": 0, "maximum": 1}
+_SPREAD = {"type": ["number", "null"], "minimum": 0}
+_AFTER_ORIGIN_S = {"type": "number", "exclusiveMinimum": 0}
+_COUNT = {"type": "integer", "minimum": 0}
 
 
 def _schema(name: str, title: str, properties: dict[str, Any], required: list[str]
@@ -96,8 +103,13 @@ _EVALUATED = {"type": "object", "required": ["predictions", "gap_model"],
               "properties": {"predictions": _FILE_HASH,
                              "gap_model": {"anyOf": [_FILE_HASH, {"type": "null"}]}}}
 _TRAJECTORY_ROW = {"type": "object", "required": ["model", "horizon_s", "n"], "properties": {
-    "model": {"type": "string"}, "horizon_s": {"type": "number"}, "n": {"type": "integer"},
-    **{k: _NUMBER for k in ("ade_m", "fde_m", "rmse_m", "min_ade_m", "min_fde_m")}}}
+    "model": {"type": "string"}, "horizon_s": _AFTER_ORIGIN_S, "n": _COUNT,
+    **{k: _METRES for k in ("ade_m", "fde_m", "rmse_m", "min_ade_m", "min_fde_m")}}}
+# evaluate's protocol: sample step, observed history (null: not recorded) and horizons in s,
+# origins scored
+_TRAJECTORY_PROTOCOL = {"type": "object", "properties": {
+    "dt_s": _AFTER_ORIGIN_S, "history_s": {"type": ["number", "null"], "minimum": 0},
+    "horizons_s": {"type": "array", "items": _AFTER_ORIGIN_S}, "n_origins": _COUNT}}
 
 
 @dataclass
@@ -108,7 +120,7 @@ class TrajectoryMetrics(ResultFile):
     FILE: ClassVar[str] = "trajectory_metrics.json"
     SCHEMA: ClassVar[dict[str, Any]] = _schema(
         "trajectory_metrics", "pedcli trajectory metrics by horizon",
-        {"protocol": _PROTOCOL, "rows": {"type": "array", "items": _TRAJECTORY_ROW},
+        {"protocol": _TRAJECTORY_PROTOCOL, "rows": {"type": "array", "items": _TRAJECTORY_ROW},
          "inputs": _EVALUATED},
         ["protocol", "rows"])
 
@@ -125,7 +137,7 @@ class TrajectoryMetricsByState(TrajectoryMetrics):
     FILE: ClassVar[str] = "trajectory_metrics_by_state.json"
     SCHEMA: ClassVar[dict[str, Any]] = _schema(
         "trajectory_metrics_by_state", "pedcli trajectory metrics by origin state",
-        {"protocol": _PROTOCOL, "rows": {"type": "array", "items": {
+        {"protocol": _TRAJECTORY_PROTOCOL, "rows": {"type": "array", "items": {
             **_TRAJECTORY_ROW, "required": ["origin_state", "model", "horizon_s", "n"],
             "properties": {**_TRAJECTORY_ROW["properties"],  # type: ignore[dict-item]
                            "origin_state": {"type": "string"}}}},
@@ -135,10 +147,12 @@ class TrajectoryMetricsByState(TrajectoryMetrics):
 
 _MODEL_METRICS = {"type": "object", "required": ["accuracy", "precision", "recall", "f1",
                                                  "n_test"],
-                  "properties": {k: _NUMBER for k in (
-                      "accuracy", "precision", "recall", "f1", "brier", "roc_auc", "n_test",
-                      "accuracy_sd", "precision_sd", "recall_sd", "f1_sd", "brier_sd",
-                      "roc_auc_sd")}}
+                  "properties": {
+                      **{k: _SHARE for k in ("accuracy", "precision", "recall", "f1", "brier",
+                                             "roc_auc")},
+                      **{f"{k}_sd": _SPREAD for k in ("accuracy", "precision", "recall", "f1",
+                                                      "brier", "roc_auc")},
+                      "n_test": _SPREAD}}  # a mean count over the evaluations
 
 
 @dataclass
@@ -160,9 +174,10 @@ class ClassifierMetrics(ResultFile):
 
 
 _RANKING_ROW = {"type": "object", "required": ["rank", "feature", "f1"], "properties": {
-    "rank": {"type": "integer"}, "feature": {"type": "string"}, "f1": _NUMBER,
-    **{k: _NUMBER for k in ("accuracy", "precision", "recall", "f1_drop", "f1_drop_sd",
-                            "perm_f1_drop", "perm_f1_drop_sd", "paper_f1_without")}}}
+    "rank": {"type": "integer", "minimum": 1}, "feature": {"type": "string"}, "f1": _SHARE,
+    **{k: _SHARE for k in ("accuracy", "precision", "recall", "paper_f1_without")},
+    **{k: _NUMBER for k in ("f1_drop", "perm_f1_drop")},  # a feature may help by its absence
+    **{k: _SPREAD for k in ("f1_drop_sd", "perm_f1_drop_sd")}}}
 
 
 @dataclass
@@ -182,7 +197,9 @@ class FeatureRanking(ResultFile):
 
 
 _OBJECT = {"type": "object"}
-_VS_CV_ROWS = {"type": "array", "items": {"type": "object", "required": ["horizon_s", "n"]}}
+_VS_CV_ROWS = {"type": "array", "items": {"type": "object", "required": ["horizon_s", "n"],
+                                          "properties": {"horizon_s": _AFTER_ORIGIN_S,
+                                                         "n": _COUNT}}}
 _GOAL = {"type": "object", "required": ["metric", "at_s", "no_worse_at", "better_beyond", "met"],
          "properties": {"better_beyond": {"type": "object",
                                           "additionalProperties": {"type": "boolean"}}}}
@@ -224,7 +241,6 @@ class DutBreakdown(ResultFile):
     tuning: dict[str, Any] | None = None
 
 
-_COUNT = {"type": "integer", "minimum": 0}
 _SESSION_COUNTS = {"type": "object", "required": [
     "session_id", "participant_id", "condition", "pedestrians", "pedestrian_samples",
     "crossings", "gaps_evaluated", "gaps_accepted", "gaze_missing"],

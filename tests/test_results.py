@@ -86,3 +86,40 @@ def test_an_absent_optional_block_is_left_out_of_the_file(tmp_path: Path) -> Non
     assert "held_out" not in data and "by_horizon" not in data and data["goal"]["met"] is False
     back = DutBreakdown.load(tmp_path / DutBreakdown.FILE)
     assert back.held_out is None and back.goal == b.goal and back.observed == {"pedestrians": 3}
+
+
+_ROW = {"model": "cv", "horizon_s": 1.0, "n": 10, "ade_m": 0.5, "fde_m": 0.9}
+
+
+@pytest.mark.parametrize(("content", "match"), [
+    ({"protocol": {}, "rows": [{**_ROW, "ade_m": -0.5}]}, r"rows\.0\.ade_m: -0\.5 is less"),
+    ({"protocol": {}, "rows": [{**_ROW, "horizon_s": 0}]}, r"rows\.0\.horizon_s: 0 is less"),
+    ({"protocol": {}, "rows": [{**_ROW, "n": -3}]}, r"rows\.0\.n: -3 is less"),
+    ({"protocol": {"dt_s": True}, "rows": [_ROW]}, r"protocol\.dt_s: True is not of type"),
+    ({"protocol": {"dt_s": -0.1}, "rows": [_ROW]}, r"protocol\.dt_s: -0\.1 is less"),
+])
+def test_a_trajectory_file_that_keeps_its_keys_but_not_their_meaning(
+        tmp_path: Path, content: object, match: str) -> None:
+    """A hand-edited metrics file (a negative error, a horizon at its origin, a boolean step)
+    is refused by the schema, naming the key, before the report renders it."""
+    path = tmp_path / TrajectoryMetrics.FILE
+    path.write_text(json.dumps(content))
+    with pytest.raises(SchemaError, match=match):
+        TrajectoryMetrics.load(path)
+
+
+@pytest.mark.parametrize(("metrics", "match"), [
+    ({"f1": 1.2}, r"models\.svm\.f1: 1\.2 is greater than the maximum of 1"),
+    ({"f1": 0.6, "f1_sd": -0.1}, r"models\.svm\.f1_sd: -0\.1 is less"),
+    ({"roc_auc": -0.2}, r"models\.svm\.roc_auc: -0\.2 is less"),
+])
+def test_classifier_shares_lie_in_zero_one(tmp_path: Path, metrics: dict[str, float],
+                                           match: str) -> None:
+    base = {"accuracy": 0.8, "precision": 0.7, "recall": 0.6, "f1": 0.65, "n_test": 40}
+    path = tmp_path / ClassifierMetrics.FILE
+    path.write_text(json.dumps({"protocol": {"description": "x"},
+                                "models": {"svm": {**base, **metrics}}}))
+    with pytest.raises(SchemaError, match=match):
+        ClassifierMetrics.load(path)
+    ClassifierMetrics(protocol={"description": "x"},  # NaN (written as null) still passes
+                      models={"svm": {**base, "roc_auc": math.nan}}).save(tmp_path / "ok")
