@@ -164,18 +164,30 @@ def _read_group(tracks: Path, sessions: pd.DataFrame, warned: list[str] | None =
     filt = [("session_id", "in", ids)]
     ppath = find_table(tracks, PEDESTRIANS)
     peds = read_table(ppath, PEDESTRIANS, filters=filt)
-    found += check_samples(peds, PEDESTRIANS.name, ppath)
+    found += _check_each_session(peds, PEDESTRIANS.name, ppath)
     vpath = tracks / "vehicles.parquet"
     vehicles = read_table(vpath, VEHICLES, filters=filt) if vpath.exists() else pd.DataFrame(
         columns=VEHICLES.columns)
-    found += check_samples(vehicles, VEHICLES.name, vpath)
+    found += _check_each_session(vehicles, VEHICLES.name, vpath)
     gpath = tracks / "gaze.parquet"
     gaze = read_table(gpath, GAZE, filters=filt) if gpath.exists() else pd.DataFrame(
         columns=GAZE.columns)
-    found += check_samples(gaze, GAZE.name, gpath)
+    found += _check_each_session(gaze, GAZE.name, gpath)
     if warned is not None:
         warned += found
     return _session_inputs(peds, vehicles, gaze, sessions)
+
+
+def _check_each_session(df: pd.DataFrame, name: str, path: Path) -> list[str]:
+    """:func:`check_samples` one session at a time, as features checks them: what it finds
+    does not depend on which sessions a group holds (--workers), and two sessions with the
+    same traffic (a scripted study) are not one session's copies."""
+    if not len(df) or "session_id" not in df.columns:
+        return check_samples(df, name, path)
+    found: list[str] = []
+    for _, part in df.groupby("session_id", sort=False, observed=True):
+        found += [w for w in check_samples(part, name, path) if w not in found]
+    return found
 
 
 def _session_inputs(peds: pd.DataFrame, vehicles: pd.DataFrame, gaze: pd.DataFrame,

@@ -276,3 +276,23 @@ def test_train_records_the_models_hash_and_predict_warns_when_it_changed(
     warned = [w for w in _warnings(done.err) if "SHA-256" in w]
     assert done.code == 0 and len(warned) == 1, done.err
     assert warned[0].startswith(f"warning: {model / 'gap_model.skops'}: its SHA-256 ")
+
+
+def test_predict_judges_each_session_on_its_own(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Two sessions with the same traffic (a scripted study replaying its vehicles, here
+    the sample session under two ids): predict checked the samples of a group of sessions
+    together, so it warned that one session's vehicles copy the other's (and what it found
+    depended on how --workers grouped the sessions); features checks each session alone and
+    says nothing. Now predict checks each session alone too."""
+    logs = tmp_path / "logs"
+    for sid in ("p01-normal", "p02-normal"):
+        shutil.copytree(SAMPLE, logs / sid)
+        (logs / sid / "scene.json").write_text(json.dumps(_scene(session_id=sid)))
+    tracks = tmp_path / "tracks"
+    assert call(["ingest", str(logs), "--out", str(tracks)], capsys).code == 0
+    done = call(["features", str(tracks), "--out", str(tmp_path / "f")], capsys)
+    assert done.code == 0 and not _warnings(done.err), done.err
+    done = call(["predict", str(tracks), "--out", str(tmp_path / "p"), "--models", "cv"],
+                capsys)
+    assert done.code == 0 and not _warnings(done.err), done.err
