@@ -165,6 +165,13 @@ def _name(agent: object) -> str:
     return str(agent).replace("\x00", " ")
 
 
+def _coded(code: int, agents: Sequence[object], names: Sequence[object] | None) -> str:
+    """The agent behind a :func:`_codes` code, for messages (``names``: what integer ids
+    stand for, as in :func:`track_problems`)."""
+    agent = agents[code]
+    return _name(names[int(agent)] if names is not None else agent)  # type: ignore[call-overload]
+
+
 def speed_column_ratio(t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np.ndarray,
                        given: np.ndarray, window_s: float = WINDOW_S) -> float | None:
     """Median of the speed column against the speed of the positions over windows of
@@ -358,13 +365,10 @@ def copy_problem(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarray, y: np
         return None
     copies.sort(key=lambda pair: pair[1])
 
-    def shown(code: int) -> str:
-        agent = agents[code]
-        return _name(names[int(agent)] if names is not None else agent)  # type: ignore[call-overload]
-
     a, b = copies[0]
     return (f"{len(copies)} {kind}(s) repeat another {kind}'s samples exactly (the same times "
-            f"and positions): {kind} {shown(b)} is {kind} {shown(a)} under another id (a "
+            f"and positions): {kind} {_coded(b, agents, names)} is {kind} "
+            f"{_coded(a, agents, names)} under another id (a "
             "file or a source read twice, renumbered, or a tracker's double?): each copy "
             "counts as one more agent in the gaps and crossings; remove the copies")
 
@@ -423,13 +427,10 @@ def shifted_copy_problem(kind: str, t: np.ndarray, ids: np.ndarray, x: np.ndarra
     if not pairs:
         return None
 
-    def shown(code: int) -> str:
-        agent = agents[code]
-        return _name(names[int(agent)] if names is not None else agent)  # type: ignore[call-overload]
-
     a, b = pairs[0]
     return (f"{len(pairs)} {kind}(s) repeat another {kind}'s steps exactly, shifted in place or "
-            f"time: {kind} {shown(b)} moves as {kind} {shown(a)} does, to a micrometre at each "
+            f"time: {kind} {_coded(b, agents, names)} moves as {kind} {_coded(a, agents, names)} "
+            "does, to a micrometre at each "
             f"of its samples (a track pasted at another place or time?): each copy counts as "
             "one more agent in the gaps and crossings; remove the copies")
 
